@@ -1,0 +1,47 @@
+# warmstart: predicted initial guesses for iterative solvers, and an XPBD rod simulator that uses
+# a graph network to predict its constraint projection. One target per box of docs/architecture.md.
+cmake_minimum_required(VERSION 3.25)
+project(warmstart VERSION 0.1.0 LANGUAGES C CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(WarmstartWarnings)
+
+# Dependencies: Debian packages only (scripts/install_deps.sh installs them). Nothing is downloaded.
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Cholmod REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(Threads REQUIRED)
+
+option(WARMSTART_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(WARMSTART_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+# Folder names (e.g. "gnn;rod") left out of the build, for working on one box at a time.
+set(WARMSTART_SKIP_DIRS "" CACHE STRING "Sub-folders to leave out of the build")
+
+# Layer order: warmstart -> gnn -> bridge/adapters -> apps, bench, tests.
+add_subdirectory(warmstart)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/gnn/CMakeLists.txt AND NOT "gnn" IN_LIST WARMSTART_SKIP_DIRS)
+  add_subdirectory(gnn)
+endif()
+add_subdirectory(adapters)
+add_subdirectory(apps)
+add_subdirectory(examples)
+
+if(WARMSTART_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  enable_testing()
+  include(WarmstartTesting)
+  add_subdirectory(tests)
+endif()
+if(WARMSTART_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

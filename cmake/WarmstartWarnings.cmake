@@ -1,0 +1,20 @@
+# Warning and code-generation flags shared by every target of the project.
+# WARMSTART_NATIVE compiles for the build machine's vector units (AVX2/AVX-512, FMA): the graph
+# network inference is 2.8-3x slower with the SSE2 baseline (docs/performance.md). Turn it off to
+# build binaries that run on other x86-64 machines.
+option(WARMSTART_NATIVE "Compile with -march=native" ON)
+option(WARMSTART_WERROR "Treat warnings as errors" OFF)
+
+add_library(warmstart_flags INTERFACE)
+target_compile_options(warmstart_flags INTERFACE -Wall -Wextra -Wpedantic)
+if(WARMSTART_WERROR)
+  target_compile_options(warmstart_flags INTERFACE -Werror)
+endif()
+if(WARMSTART_NATIVE)
+  target_compile_options(warmstart_flags INTERFACE -march=native)
+endif()
+# GCC 12 false positives, silenced only there: -Wmaybe-uninitialized inside Eigen's AVX-512 GEMM
+# packing (the intrinsics' __Y temporaries) and -Wrestrict inside std::string (GCC bug 105651).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  target_compile_options(warmstart_flags INTERFACE -Wno-maybe-uninitialized -Wno-restrict)
+endif()

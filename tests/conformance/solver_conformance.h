@@ -1,0 +1,262 @@
+// The solver conformance suite: properties every LinearSolver of the project must have. Instantiate
+// it with a traits type providing:
+//   static std::unique_ptr<warmstart::LinearSolver> Make(const warmstart::StoppingCriteria&);
+//   static constexpr bool kIterative;        // starts from the guess
+//   static constexpr bool kMatrixFree;       // accepts a matrix-free operator
+//   static constexpr int kMaxIterations;     // budget that suffices for the systems below
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <string>
+
+#include "warmstart/cholmod_solver.h"
+#include "warmstart/linear_solver.h"
+#include "warmstart/test_problems.h"
+
+namespace warmstart::conformance {
+
+// The residual a solver reports is recomputed from x in every solver; a fresh recomputation may
+// differ only by rounding in the matrix-vector product: about n * eps * ||A|| ||x||, far below this
+// fraction of ||b|| for the systems here.
+constexpr double kResidualRecomputationTolerance = 1e-9;
+constexpr double kRelativeTolerance = 1e-8;
+
+inline Vector DenseReference(const SparseMatrix& matrix, const Vector& rhs) {
+  const Matrix dense = Matrix(matrix);
+  return dense.llt().solve(rhs);
+}
+
+inline double TrueResidual(const SparseMatrix& matrix, const Vector& rhs, const Vector& x) {
+  return (rhs - matrix * x).norm();
+}
+
+template <typename Traits>
+class SolverConformanceTest : public ::testing::Test {
+ protected:
+  std::unique_ptr<LinearSolver> MakeSolver(int max_num_iterations = Traits::kMaxIterations,
+                                           double relative_tolerance = kRelativeTolerance) {
+    return Traits::Make(StoppingCriteria{max_num_iterations, relative_tolerance, 0.0});
+  }
+
+  // Solves A x = b from the zero guess and checks convergence, the reported residual against a
+  // recomputed one, and the error against the reference through ||e|| <= ||r_total|| / lambda_min.
+  void CheckAgainstReference(const SparseMatrix& matrix, double min_eigenvalue_lower_bound,
+                             uint64_t seed) {
+    const int n = static_cast<int>(matrix.rows());
+    std::srand(static_cast<unsigned>(seed));
+    const Vector rhs = Vector::Random(n);
+    SparseMatrixOperator op(matrix);
+    Vector x = Vector::Zero(n);
+    auto solver = MakeSolver();
+    const SolveSummary summary = solver->Solve(op, rhs, &x);
+    ASSERT_TRUE(summary.IsConverged()) << summary.BriefReport();
+    const double residual = TrueResidual(matrix, rhs, x);
+    EXPECT_LE(residual, kRelativeTolerance * rhs.norm() * (1 + 1e-6)) << summary.BriefReport();
+    EXPECT_NEAR(summary.final_residual_norm, residual, kResidualRecomputationTolerance * rhs.norm());
+    Vector reference;
+    double reference_residual;
+    if (n <= 600) {
+      reference = DenseReference(matrix, rhs);
+    } else {
+      reference = Vector::Zero(n);
+      CholmodSolver cholmod;
+      ASSERT_TRUE(cholmod.Solve(op, rhs, &reference).IsConverged());
+    }
+    reference_residual = TrueResidual(matrix, rhs, reference);
+    const double error_bound = (residual + reference_residual) / min_eigenvalue_lower_bound;
+    EXPECT_LE((x - reference).norm(), error_bound * (1 + 1e-6) + 1e-14) << summary.BriefReport();
+  }
+};
+
+TYPED_TEST_SUITE_P(SolverConformanceTest);
+
+TYPED_TEST_P(SolverConformanceTest, ZeroRhsGivesZeroSolution) {
+  const auto system = testing::MakeRandomSpdSystem({.size = 50, .seed = 3});
+  SparseMatrixOperator op(system.matrix);
+  Vector x = Vector::Random(50);
+  const SolveSummary summary = this->MakeSolver()->Solve(op, Vector::Zero(50), &x);
+  EXPECT_TRUE(summary.IsConverged()) << summary.BriefReport();
+  EXPECT_TRUE(x.isZero(0.0));
+  EXPECT_EQ(summary.final_residual_norm, 0.0);
+}
+
+TYPED_TEST_P(SolverConformanceTest, ExactGuessTakesZeroIterations) {
+  const auto system = testing::MakeRandomSpdSystem({.size = 80, .scale_spread = 10, .seed = 4});
+  SparseMatrixOperator op(system.matrix);
+  const Vector rhs = Vector::LinSpaced(80, -1.0, 2.0);
+  Vector x = DenseReference(system.matrix, rhs);
+  const Vector exact = x;
+  const SolveSummary summary = this->MakeSolver()->Solve(op, rhs, &x);
+  EXPECT_TRUE(summary.IsConverged()) << summary.BriefReport();
+  EXPECT_EQ(summary.num_iterations, 0) << summary.BriefReport();
+  EXPECT_LE((x - exact).norm(), 1e-10 * exact.norm());
+}
+
+TYPED_TEST_P(SolverConformanceTest, AgreesWithReferenceOnWellConditionedSystems) {
+  for (int size : {1, 2, 7, 60, 500, 5000}) {
+    SCOPED_TRACE("size " + std::to_string(size));
+    const auto system = testing::MakeRandomSpdSystem({.size = size, .seed = 10u + size});
+    this->CheckAgainstReference(system.matrix, system.min_eigenvalue_lower_bound, size);
+  }
+}
+
+TYPED_TEST_P(SolverConformanceTest, AgreesWithReferenceOnBadlyScaledSystems) {
+  // D in [1/30, 30]: condition numbers of 1e6 and more, mostly row scaling as in rods.
+  for (int size : {1, 2, 7, 60, 500, 5000}) {
+    SCOPED_TRACE("size " + std::to_string(size));
+    const auto system =
+        testing::MakeRandomSpdSystem({.size = size, .scale_spread = 30, .seed = 20u + size});
+    this->CheckAgainstReference(system.matrix, system.min_eigenvalue_lower_bound, size);
+  }
+}
+
+TYPED_TEST_P(SolverConformanceTest, AgreesWithReferenceOnRigidBodyChains) {
+  // Block-tridiagonal 6x6 systems of the rod's shape: condition numbers 1e5 to 1e7.
+  for (int num_joints : {1, 5, 30}) {
+    SCOPED_TRACE("joints " + std::to_string(num_joints));
+    const SparseMatrix matrix =
+        testing::MakeRigidBodyChainSystem({.num_joints = num_joints, .seed = 30u + num_joints});
+    const double min_eigenvalue =
+        Eigen::SelfAdjointEigenSolver<Matrix>(Matrix(matrix)).eigenvalues().minCoeff();
+    ASSERT_GT(min_eigenvalue, 0.0);
+    this->CheckAgainstReference(matrix, min_eigenvalue, num_joints);
+  }
+}
+
+TYPED_TEST_P(SolverConformanceTest, InvalidInputLeavesGuessUntouched) {
+  const auto system = testing::MakeRandomSpdSystem({.size = 20, .seed = 5});
+  SparseMatrixOperator op(system.matrix);
+  Vector x = Vector::Random(20);
+  const Vector before = x;
+  const Vector wrong_rhs = Vector::Ones(19);
+  const SolveSummary summary = this->MakeSolver()->Solve(op, wrong_rhs, &x);
+  EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput);
+  EXPECT_NE(summary.message.find("rhs"), std::string::npos) << summary.message;
+  EXPECT_EQ(x, before);
+}
+
+TYPED_TEST_P(SolverConformanceTest, RhsIsNotModified) {
+  const auto system = testing::MakeRandomSpdSystem({.size = 40, .seed = 6});
+  SparseMatrixOperator op(system.matrix);
+  const Vector rhs = Vector::Random(40);
+  Vector rhs_copy = rhs;
+  Vector x = Vector::Zero(40);
+  this->MakeSolver()->Solve(op, rhs_copy, &x);
+  EXPECT_EQ(rhs_copy, rhs);
+}
+
+TYPED_TEST_P(SolverConformanceTest, ExhaustedBudgetReportsMaxIterations) {
+  if (!TypeParam::kIterative) GTEST_SKIP() << "direct solvers have no iteration budget";
+  // A random sparse pattern: incomplete Cholesky is exact (no fill is dropped) on block-tridiagonal
+  // chains, so those would converge in one iteration.
+  const SparseMatrix matrix =
+      testing::MakeRandomSpdSystem({.size = 400, .scale_spread = 30, .seed = 7}).matrix;
+  SparseMatrixOperator op(matrix);
+  const Vector rhs = Vector::Ones(matrix.rows());
+  Vector x = Vector::Zero(matrix.rows());
+  const SolveSummary summary = this->MakeSolver(/*max_num_iterations=*/2, 1e-14)->Solve(op, rhs, &x);
+  EXPECT_EQ(summary.termination_type, TerminationType::kMaxIterations) << summary.BriefReport();
+  EXPECT_EQ(summary.num_iterations, 2);
+  EXPECT_GT(summary.final_residual_norm, summary.tolerance);
+  EXPECT_TRUE(x.allFinite());
+  EXPECT_NEAR(summary.final_residual_norm, TrueResidual(matrix, rhs, x),
+              kResidualRecomputationTolerance * rhs.norm());
+}
+
+TYPED_TEST_P(SolverConformanceTest, NonFiniteInputIsReportedNotPropagated) {
+  const auto system = testing::MakeRandomSpdSystem({.size = 30, .seed = 8});
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  for (double bad : {nan, inf}) {
+    SparseMatrix matrix = system.matrix;
+    matrix.valuePtr()[5] = bad;
+    SparseMatrixOperator bad_op(matrix);
+    Vector x = Vector::Zero(30);
+    SolveSummary summary = this->MakeSolver()->Solve(bad_op, Vector::Ones(30), &x);
+    EXPECT_TRUE(summary.termination_type == TerminationType::kInvalidInput ||
+                summary.termination_type == TerminationType::kNumericalFailure);
+    EXPECT_NE(summary.message.find("matrix"), std::string::npos) << summary.message;
+    EXPECT_TRUE(x.allFinite());
+
+    SparseMatrixOperator op(system.matrix);
+    Vector rhs = Vector::Ones(30);
+    rhs[3] = bad;
+    summary = this->MakeSolver()->Solve(op, rhs, &x);
+    EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput);
+    EXPECT_NE(summary.message.find("rhs"), std::string::npos) << summary.message;
+    EXPECT_TRUE(x.allFinite());
+
+    Vector guess = Vector::Zero(30);
+    guess[4] = bad;
+    summary = this->MakeSolver()->Solve(op, Vector::Ones(30), &guess);
+    if (TypeParam::kIterative) {
+      EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput);
+      EXPECT_NE(summary.message.find("guess"), std::string::npos) << summary.message;
+    } else {
+      EXPECT_TRUE(summary.IsConverged()) << "a direct solver ignores the guess";
+      EXPECT_TRUE(guess.allFinite());
+    }
+  }
+}
+
+TYPED_TEST_P(SolverConformanceTest, IndefiniteMatrixNeverReportsAFalseConvergence) {
+  // A symmetric indefinite matrix: a solver may fail or may (Gauss-Seidel on a diagonally dominant
+  // matrix) converge, but a reported convergence must be real and x must stay finite.
+  SparseMatrix matrix = testing::MakeRandomSpdSystem({.size = 30, .seed = 9}).matrix;
+  matrix.coeffRef(7, 7) = -matrix.coeff(7, 7);
+  SparseMatrixOperator op(matrix);
+  const Vector rhs = Vector::Ones(30);
+  Vector x = Vector::Zero(30);
+  const SolveSummary summary = this->MakeSolver()->Solve(op, rhs, &x);
+  EXPECT_TRUE(x.allFinite());
+  EXPECT_FALSE(summary.message.empty());
+  if (summary.IsConverged()) {
+    EXPECT_LE(TrueResidual(matrix, rhs, x), summary.tolerance * (1 + 1e-6));
+  }
+}
+
+TYPED_TEST_P(SolverConformanceTest, MatrixFreeOperatorGivesTheSameSolutionOrAClearError) {
+  const SparseMatrix matrix = testing::MakeRigidBodyChainSystem({.num_joints = 10, .seed = 11});
+  const int n = static_cast<int>(matrix.rows());
+  SparseMatrixOperator sparse_op(matrix);
+  FunctionOperator free_op(
+      n, [&](const Eigen::Ref<const Vector>& in, Eigen::Ref<Vector> out) { out = matrix * in; },
+      [&](Vector* d) { *d = matrix.diagonal(); },
+      [&](int block_size, std::vector<Matrix>* blocks) {
+        ExtractBlockDiagonal(matrix, block_size, blocks);
+        return true;
+      });
+  const Vector rhs = Vector::LinSpaced(n, 1.0, 2.0);
+  Vector x_sparse = Vector::Zero(n), x_free = Vector::Zero(n);
+  const SolveSummary sparse_summary = this->MakeSolver()->Solve(sparse_op, rhs, &x_sparse);
+  const SolveSummary free_summary = this->MakeSolver()->Solve(free_op, rhs, &x_free);
+  ASSERT_TRUE(sparse_summary.IsConverged()) << sparse_summary.BriefReport();
+  if (TypeParam::kMatrixFree) {
+    EXPECT_TRUE(free_summary.IsConverged()) << free_summary.BriefReport();
+    EXPECT_EQ(free_summary.num_iterations, sparse_summary.num_iterations);
+    EXPECT_LE((x_free - x_sparse).norm(), 1e-10 * x_sparse.norm());
+  } else {
+    EXPECT_EQ(free_summary.termination_type, TerminationType::kInvalidInput);
+    EXPECT_NE(free_summary.message.find("matrix-free"), std::string::npos)
+        << free_summary.message;
+  }
+}
+
+REGISTER_TYPED_TEST_SUITE_P(SolverConformanceTest, ZeroRhsGivesZeroSolution,
+                            ExactGuessTakesZeroIterations,
+                            AgreesWithReferenceOnWellConditionedSystems,
+                            AgreesWithReferenceOnBadlyScaledSystems,
+                            AgreesWithReferenceOnRigidBodyChains,
+                            InvalidInputLeavesGuessUntouched, RhsIsNotModified,
+                            ExhaustedBudgetReportsMaxIterations,
+                            NonFiniteInputIsReportedNotPropagated,
+                            IndefiniteMatrixNeverReportsAFalseConvergence,
+                            MatrixFreeOperatorGivesTheSameSolutionOrAClearError);
+
+}  // namespace warmstart::conformance

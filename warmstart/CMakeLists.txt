@@ -1,0 +1,22 @@
+# The generic warm-start library: operators, solvers (CG, Gauss-Seidel, CHOLMOD), warm starts.
+# Knows no physics and no neural network (checked by the LayeringIsOneDirectional test).
+add_library(warmstart
+  src/linear_operator.cc
+  src/solve_summary.cc
+  src/linear_solver.cc
+  src/preconditioner.cc
+  src/conjugate_gradient.cc
+  src/gauss_seidel.cc
+  src/cholmod_solver.cc
+  src/warm_start.cc
+  src/classical_warm_starts.cc
+  src/solve_with_warm_start.cc
+  src/eigen_style.cc
+  src/internal/solve_checks.cc)
+target_include_directories(warmstart PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                           PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(warmstart PUBLIC Eigen3::Eigen PRIVATE Cholmod::cholmod warmstart_flags)
+
+# Test-system generators shared by tests, benchmarks and examples (not needed by users' solves).
+add_library(warmstart_testing src/test_problems.cc)
+target_link_libraries(warmstart_testing PUBLIC warmstart PRIVATE warmstart_flags)

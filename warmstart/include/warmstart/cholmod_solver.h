@@ -1,0 +1,57 @@
+// The direct reference: sparse Cholesky through SuiteSparse CHOLMOD.
+//
+// Design note. This is what a user would pick instead of an iterative solver, and the ground truth
+// for accuracy. The symbolic analysis (fill-reducing ordering, elimination tree) is kept and reused
+// while the sparsity pattern stays the same, which is the case for every step of a simulation; only
+// the numeric factorisation is redone. The initial guess is ignored. Iterations are reported as 0;
+// the residual is recomputed from the solution so its accuracy is visible in the summary.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "warmstart/linear_solver.h"
+
+namespace warmstart {
+
+enum class CholmodFactorization {
+  kAutomatic,   ///< CHOLMOD's own choice.
+  kSimplicial,  ///< Up-looking LDL'; the right choice for chains and trees (rods).
+  kSupernodal,  ///< BLAS-based supernodal LL'; for denser, 2D/3D-like patterns.
+};
+
+struct CholmodOptions {
+  CholmodFactorization factorization = CholmodFactorization::kSimplicial;
+  bool reuse_symbolic_analysis = true;  ///< Keep the analysis while the pattern is unchanged.
+  /// The residual test of the summary: a direct solve whose residual exceeds
+  /// max(rtol ||b||, atol) reports kNumericalFailure (ill-conditioning), never kConverged.
+  double relative_tolerance = 1e-8;
+  double absolute_tolerance = 0.0;
+  bool IsValid(std::string* error) const;
+};
+
+class CholmodSolver final : public LinearSolver {
+ public:
+  explicit CholmodSolver(const CholmodOptions& options = {});
+  ~CholmodSolver() override;
+  CholmodSolver(const CholmodSolver&) = delete;
+  CholmodSolver& operator=(const CholmodSolver&) = delete;
+
+  SolveSummary Solve(const LinearOperator& op, const Vector& rhs, Vector* x) override;
+  std::string Name() const override;
+  bool UsesInitialGuess() const override { return false; }
+  StoppingCriteria stopping_criteria() const override;
+  void SetStoppingCriteria(const StoppingCriteria& criteria) override;
+
+  /// How many symbolic analyses were run (1 for a simulation whose pattern never changes).
+  int num_symbolic_analyses() const;
+  /// How many numeric factorisations were run.
+  int num_numeric_factorizations() const;
+
+ private:
+  struct Impl;
+  CholmodOptions options_;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace warmstart

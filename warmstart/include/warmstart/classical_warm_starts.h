@@ -1,0 +1,104 @@
+// The classical guesses every learned guess is compared with: zero, the previous solution,
+// polynomial extrapolation of the last solutions, and projection onto their span (Fischer).
+#pragma once
+
+#include <deque>
+#include <memory>
+#include <string>
+
+#include "warmstart/warm_start.h"
+
+namespace warmstart {
+
+/// The canonical guess x0 = 0.
+class ZeroWarmStart final : public WarmStart {
+ public:
+  std::string Name() const override { return "zero"; }
+
+ protected:
+  void DoPredictGuess(const LinearOperator&, const Vector&, Vector* guess) override;
+};
+
+/// x0 = the last observed solution (zero before the first, or after a size change).
+class PreviousSolutionWarmStart final : public WarmStart {
+ public:
+  std::string Name() const override { return "previous"; }
+
+ protected:
+  void DoPredictGuess(const LinearOperator& op, const Vector& rhs, Vector* guess) override;
+  void DoObserveSolution(const LinearOperator& op, const Vector& rhs,
+                         const Vector& solution) override;
+  void DoReset() override;
+
+ private:
+  Vector previous_;
+};
+
+/// Polynomial extrapolation through the last order+1 solutions, as if they were sampled at equal
+/// steps: order 1 gives 2 x1 - x2, order 2 gives 3 x1 - 3 x2 + x3 (x1 the newest). With fewer
+/// solutions observed it uses the highest order the history allows.
+class ExtrapolationWarmStart final : public WarmStart {
+ public:
+  /// `order` in {1, 2}; anything else is clamped to that range.
+  explicit ExtrapolationWarmStart(int order = 1);
+  std::string Name() const override;
+  int order() const { return order_; }
+
+ protected:
+  void DoPredictGuess(const LinearOperator& op, const Vector& rhs, Vector* guess) override;
+  void DoObserveSolution(const LinearOperator& op, const Vector& rhs,
+                         const Vector& solution) override;
+  void DoReset() override;
+
+ private:
+  int order_;
+  std::deque<Vector> history_;  // newest first
+};
+
+/// Projection onto the span of the last k solutions (Fischer 1998; PETSc's KSPGUESSFISCHER): the
+/// guess is the A-orthogonal projection of the unknown solution x* onto span{x_1..x_k}, which needs
+/// only b because u' A x* = u' b. The stored solutions are made A-orthonormal by modified
+/// Gram-Schmidt with the current A at every prediction (k operator applies), since A changes from
+/// system to system in a simulation; nearly dependent directions are dropped. The result is the
+/// best guess in the A-norm that the span offers, so it is never worse than zero in that norm.
+class ProjectionWarmStart final : public WarmStart {
+ public:
+  /// `max_num_vectors` >= 1 solutions are kept (older ones are dropped first).
+  explicit ProjectionWarmStart(int max_num_vectors = 4);
+  std::string Name() const override;
+  int max_num_vectors() const { return max_num_vectors_; }
+  /// Size of the A-orthonormal basis of the last prediction (dependent directions dropped).
+  int last_basis_size() const { return last_basis_size_; }
+
+ protected:
+  void DoPredictGuess(const LinearOperator& op, const Vector& rhs, Vector* guess) override;
+  void DoObserveSolution(const LinearOperator& op, const Vector& rhs,
+                         const Vector& solution) override;
+  void DoReset() override;
+
+ private:
+  int max_num_vectors_;
+  int last_basis_size_ = 0;
+  std::deque<Vector> history_;  // newest first
+  Matrix basis_, applied_basis_;  // n x k workspaces: U and A U
+};
+
+enum class WarmStartType { kZero, kPrevious, kExtrapolation, kProjection };
+
+const char* WarmStartTypeToString(WarmStartType type);
+/// Parses "zero", "previous", "extrapolation", "projection"; false if unknown.
+bool ParseWarmStartType(const std::string& name, WarmStartType* type);
+
+struct ClassicalWarmStartOptions {
+  WarmStartType type = WarmStartType::kZero;
+  int extrapolation_order = 1;      ///< {1, 2}.
+  int projection_num_vectors = 4;   ///< [1, 64].
+  SafeguardOptions safeguard;
+  bool IsValid(std::string* error) const;
+};
+
+/// Creates a classical warm start; nullptr (with `error` set) for invalid options.
+std::unique_ptr<WarmStart> CreateClassicalWarmStart(const ClassicalWarmStartOptions& options,
+                                                    std::string* error);
+
+}  // namespace warmstart

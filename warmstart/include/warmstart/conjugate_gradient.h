@@ -1,0 +1,53 @@
+// Preconditioned conjugate gradient for symmetric positive definite systems.
+//
+// Design note. The kernel follows the textbook PCG recurrence with two safeguards a production
+// solver needs: (1) when the recurrence residual passes the test, the true residual b - A x is
+// recomputed and the iteration continues from it if drift made the recurrence lie, so the summary's
+// final residual is always a real one; (2) p'Ap <= 0 or a non-finite scalar stops the solve with
+// kNumericalFailure and x is left at the last finite iterate. All work vectors live in the solver
+// object and are sized on the first solve of a given size: the iteration loop never allocates,
+// also for matrix-free operators.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "warmstart/linear_solver.h"
+#include "warmstart/preconditioner.h"
+
+namespace warmstart {
+
+struct ConjugateGradientOptions {
+  int max_num_iterations = 1000;     ///< >= 0.
+  double relative_tolerance = 1e-6;  ///< in [0, 1).
+  double absolute_tolerance = 0.0;   ///< >= 0.
+  PreconditionerType preconditioner = PreconditionerType::kJacobi;
+  int block_size = 6;                ///< For kBlockJacobi; >= 1 (6 for rods' joints).
+  bool record_residual_history = false;  ///< Off by default; no cost when off.
+  bool IsValid(std::string* error) const;
+};
+
+class ConjugateGradientSolver final : public LinearSolver {
+ public:
+  explicit ConjugateGradientSolver(const ConjugateGradientOptions& options = {});
+  ~ConjugateGradientSolver() override;
+
+  SolveSummary Solve(const LinearOperator& op, const Vector& rhs, Vector* x) override;
+  std::string Name() const override;
+  bool UsesInitialGuess() const override { return true; }
+  StoppingCriteria stopping_criteria() const override;
+  void SetStoppingCriteria(const StoppingCriteria& criteria) override;
+
+  const ConjugateGradientOptions& options() const { return options_; }
+
+ private:
+  ConjugateGradientOptions options_;
+  std::unique_ptr<Preconditioner> preconditioner_;
+  Vector r_, z_, p_, q_, x_start_;
+};
+
+/// Function form of the solver above (allocates its workspace on each call).
+SolveSummary SolveConjugateGradient(const ConjugateGradientOptions& options,
+                                    const LinearOperator& op, const Vector& rhs, Vector* x);
+
+}  // namespace warmstart

@@ -1,0 +1,53 @@
+// Gauss-Seidel and SOR, point or block, with forward or symmetric sweeps.
+//
+// Design note. One iteration is one sweep (a symmetric sweep is a forward and a backward sweep and
+// counts as one iteration). Block Gauss-Seidel inverts the block_size x block_size diagonal blocks
+// once per solve (Cholesky, falling back to LU for non-symmetric blocks) and updates a whole block
+// at a time; block_size 1 is point Gauss-Seidel. The stopping rule is tested on the true residual,
+// computed every `residual_check_interval` sweeps (each test costs one matrix-vector product).
+// It needs the entries of A: a matrix-free operator is rejected with kInvalidInput.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "warmstart/linear_solver.h"
+
+namespace warmstart {
+
+enum class SweepType { kForward, kSymmetric };
+
+struct GaussSeidelOptions {
+  int max_num_iterations = 1000;     ///< Sweeps, >= 0.
+  double relative_tolerance = 1e-6;  ///< in [0, 1).
+  double absolute_tolerance = 0.0;   ///< >= 0.
+  int block_size = 1;                ///< >= 1; 1 is point Gauss-Seidel, 6 suits rods' joints.
+  double relaxation = 1.0;           ///< SOR factor omega in (0, 2); 1 is Gauss-Seidel.
+  SweepType sweep = SweepType::kForward;
+  int residual_check_interval = 1;   ///< >= 1 sweeps between residual tests.
+  bool record_residual_history = false;
+  bool IsValid(std::string* error) const;
+};
+
+class GaussSeidelSolver final : public LinearSolver {
+ public:
+  explicit GaussSeidelSolver(const GaussSeidelOptions& options = {});
+
+  SolveSummary Solve(const LinearOperator& op, const Vector& rhs, Vector* x) override;
+  std::string Name() const override;
+  bool UsesInitialGuess() const override { return true; }
+  StoppingCriteria stopping_criteria() const override;
+  void SetStoppingCriteria(const StoppingCriteria& criteria) override;
+
+  const GaussSeidelOptions& options() const { return options_; }
+
+ private:
+  GaussSeidelOptions options_;
+  std::vector<Matrix> inverse_blocks_;
+  Vector residual_, x_start_;
+};
+
+SolveSummary SolveGaussSeidel(const GaussSeidelOptions& options, const LinearOperator& op,
+                              const Vector& rhs, Vector* x);
+
+}  // namespace warmstart

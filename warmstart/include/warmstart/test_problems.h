@@ -1,0 +1,64 @@
+// Generators of SPD test systems for tests, benchmarks and examples (target warmstart_testing):
+// sparse diagonally dominant matrices with optional bad row scaling, block-tridiagonal systems
+// J M^-1 J^T + C of random rigid-body chains (the shape of a rod's constraint projection), and
+// slowly varying sequences of such systems for warm-start studies.
+#pragma once
+
+#include <cstdint>
+
+#include "warmstart/types.h"
+
+namespace warmstart::testing {
+
+struct RandomSpdOptions {
+  int size = 100;
+  int off_diagonals_per_row = 4;  ///< Random symmetric off-diagonal entries per row (about).
+  /// Symmetric scaling D A D with D log-uniform in [1/scale_spread, scale_spread]; 1 = none.
+  /// Large spreads give condition numbers ~scale_spread^4 that Jacobi scaling removes, as in rods.
+  double scale_spread = 1.0;
+  uint64_t seed = 1;
+};
+
+/// A = D (B + diag) D with B random sparse symmetric and the diagonal making B + diag strictly
+/// diagonally dominant with margin 1, so lambda_min(B + diag) >= 1.
+struct RandomSpdSystem {
+  SparseMatrix matrix;
+  Vector scaling;  ///< The diagonal of D.
+  /// A lower bound on lambda_min(A): min(D)^2 (Gershgorin on B + diag gives 1).
+  double min_eigenvalue_lower_bound = 0;
+};
+RandomSpdSystem MakeRandomSpdSystem(const RandomSpdOptions& options);
+
+struct RigidBodyChainOptions {
+  int num_joints = 30;            ///< Number of 6x6 diagonal blocks.
+  double link_length = 0.1;       ///< m, distance between neighbouring body centres.
+  double radius = 0.05;           ///< m, of the cylindrical links.
+  double density = 1000.0;        ///< kg/m^3.
+  double time_step = 0.02;        ///< s; compliances are divided by time_step^2.
+  double min_log10_modulus = 4.0; ///< Young's modulus per joint: 10^U(min, max) Pa.
+  double max_log10_modulus = 6.0;
+  double max_bend_angle = 0.3;    ///< rad, random bend between neighbouring links.
+  bool fix_first_body = true;     ///< Zero inverse mass for body 0 (a clamped end).
+  uint64_t seed = 1;
+};
+
+/// S = J M^-1 J^T + alpha_tilde for a chain of num_joints + 1 cylindrical links joined by
+/// 6-row joints (3 point-coincidence rows, 3 relative-rotation rows). Block tridiagonal, SPD.
+SparseMatrix MakeRigidBodyChainSystem(const RigidBodyChainOptions& options);
+
+/// A smooth sequence A(t) = S(chain at time t) with bend angles varying as sin(t + phase), and
+/// b(t) varying smoothly: the situation of consecutive time steps of a simulation.
+class ChainSystemSequence {
+ public:
+  explicit ChainSystemSequence(const RigidBodyChainOptions& options, double time_per_system = 0.02);
+  /// The system number `index` of the sequence.
+  void System(int index, SparseMatrix* matrix, Vector* rhs) const;
+  int size() const { return 6 * options_.num_joints; }
+
+ private:
+  RigidBodyChainOptions options_;
+  double time_per_system_;
+  Vector rhs_base_, rhs_rate_;
+};
+
+}  // namespace warmstart::testing

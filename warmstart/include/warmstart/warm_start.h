@@ -1,0 +1,84 @@
+// The warm-start interface: predict an initial guess for a system, observe its converged solution,
+// reset. The shape of PETSc's KSPGuess (form, update, reset) with Drake's non-virtual interface.
+//
+// Design note. A warm start only proposes; it never decides convergence. The public entry
+// PredictGuess calls the implementation and then applies the safeguard (ApplySafeguard below):
+// a guess of the wrong size or with NaN/inf is replaced by zero and counted, and, if asked, the
+// guess is rescaled by the energy-optimal factor alpha = (x0' b) / (x0' A x0). For SPD A this
+// alpha minimises the A-norm error ||alpha x0 - x*||_A over alpha, so the scaled guess is never
+// worse in the A-norm than the zero guess (alpha = 0 is among the candidates). A bad guess therefore
+// costs iterations, never correctness. Time spent in PredictGuess is the caller's to report: see
+// SolveWithWarmStart, which counts it.
+#pragma once
+
+#include <string>
+
+#include "warmstart/linear_operator.h"
+#include "warmstart/solve_summary.h"
+#include "warmstart/types.h"
+
+namespace warmstart {
+
+struct SafeguardOptions {
+  /// Rescale every accepted guess by alpha = (x0' b) / (x0' A x0) (one extra operator apply).
+  bool energy_optimal_scaling = false;
+};
+
+/// What the safeguard did to one guess.
+struct GuessReport {
+  GuessStatus status = GuessStatus::kNotUsed;
+  double scale = -1;  ///< alpha when scaling was applied, -1 otherwise.
+};
+
+/// Checks `guess` for size rows() and finiteness (replacing it by zero if it fails) and applies the
+/// optional energy-optimal scaling. Usable on its own for guesses that do not come from a WarmStart.
+/// `work` is scratch space of rows() entries (resized if needed; reuse it to avoid allocation).
+GuessReport ApplySafeguard(const SafeguardOptions& options, const LinearOperator& op,
+                           const Vector& rhs, Vector* guess, Vector* work);
+
+class WarmStart {
+ public:
+  virtual ~WarmStart() = default;
+
+  /// Writes a guess for A x = b into `guess` (resized to rows()). Always returns a finite vector of
+  /// the right size; the report says whether the safeguard intervened.
+  GuessReport PredictGuess(const LinearOperator& op, const Vector& rhs, Vector* guess);
+
+  /// Tells the warm start the solution that the solver reached for the system it was last asked
+  /// about. Non-finite or wrong-size solutions are ignored (and counted).
+  void ObserveSolution(const LinearOperator& op, const Vector& rhs, const Vector& solution);
+
+  /// Forgets all history (a new simulation, a change of problem size).
+  void Reset();
+
+  /// Short name with essential options, e.g. "extrapolation(2)".
+  virtual std::string Name() const = 0;
+
+  void set_safeguard_options(const SafeguardOptions& options) { safeguard_ = options; }
+  const SafeguardOptions& safeguard_options() const { return safeguard_; }
+
+  int num_predictions() const { return num_predictions_; }
+  /// Guesses replaced by zero (wrong size, non-finite, or non-positive energy when scaling).
+  int num_rejected_guesses() const { return num_rejected_guesses_; }
+  int num_scaled_guesses() const { return num_scaled_guesses_; }
+  int num_ignored_observations() const { return num_ignored_observations_; }
+
+ protected:
+  /// Writes the raw guess. `guess` arrives sized rows() and zeroed; it may be resized or filled
+  /// with anything: the public entry checks it.
+  virtual void DoPredictGuess(const LinearOperator& op, const Vector& rhs, Vector* guess) = 0;
+  /// Receives a finite solution of size rows().
+  virtual void DoObserveSolution(const LinearOperator& op, const Vector& rhs,
+                                 const Vector& solution);
+  virtual void DoReset() {}
+
+ private:
+  SafeguardOptions safeguard_;
+  Vector work_;
+  int num_predictions_ = 0;
+  int num_rejected_guesses_ = 0;
+  int num_scaled_guesses_ = 0;
+  int num_ignored_observations_ = 0;
+};
+
+}  // namespace warmstart

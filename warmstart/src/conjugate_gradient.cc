@@ -1,0 +1,172 @@
+// Preconditioned conjugate gradient with a true-residual check at convergence (see the header).
+#include "warmstart/conjugate_gradient.h"
+
+#include <cmath>
+#include <sstream>
+
+#include "internal/solve_checks.h"
+
+namespace warmstart {
+
+bool ConjugateGradientOptions::IsValid(std::string* error) const {
+  if (!internal::CheckStopping(max_num_iterations, relative_tolerance, absolute_tolerance,
+                               error)) {
+    return false;
+  }
+  if (block_size < 1) {
+    if (error != nullptr) *error = "block_size = " + std::to_string(block_size) + " must be >= 1";
+    return false;
+  }
+  return true;
+}
+
+ConjugateGradientSolver::ConjugateGradientSolver(const ConjugateGradientOptions& options)
+    : options_(options),
+      preconditioner_(CreatePreconditioner(options.preconditioner, options.block_size)) {}
+
+ConjugateGradientSolver::~ConjugateGradientSolver() = default;
+
+std::string ConjugateGradientSolver::Name() const {
+  std::string name = "conjugate_gradient(";
+  name += PreconditionerTypeToString(options_.preconditioner);
+  if (options_.preconditioner == PreconditionerType::kBlockJacobi) {
+    name += "," + std::to_string(options_.block_size);
+  }
+  return name + ")";
+}
+
+StoppingCriteria ConjugateGradientSolver::stopping_criteria() const {
+  return {options_.max_num_iterations, options_.relative_tolerance, options_.absolute_tolerance};
+}
+
+void ConjugateGradientSolver::SetStoppingCriteria(const StoppingCriteria& criteria) {
+  options_.max_num_iterations = criteria.max_num_iterations;
+  options_.relative_tolerance = criteria.relative_tolerance;
+  options_.absolute_tolerance = criteria.absolute_tolerance;
+}
+
+SolveSummary ConjugateGradientSolver::Solve(const LinearOperator& op, const Vector& rhs,
+                                            Vector* x) {
+  internal::Stopwatch stopwatch;
+  SolveSummary summary;
+  summary.solver = Name();
+  std::string error;
+  if (!options_.IsValid(&error)) {
+    summary.message = "invalid options: " + error;
+    return summary;
+  }
+  if (op.structure() != MatrixStructure::kSymmetricPositiveDefinite) {
+    summary.message = "conjugate gradient needs a symmetric positive definite operator";
+    return summary;
+  }
+  if (!internal::CheckSolveInputs(op, rhs, x, /*uses_guess=*/true, &summary)) return summary;
+  if (!preconditioner_->Compute(op, &error)) {
+    summary.message = error;
+    return summary;
+  }
+
+  const int n = op.rows();
+  r_.resize(n);
+  z_.resize(n);
+  p_.resize(n);
+  q_.resize(n);
+  summary.rhs_norm = rhs.norm();
+  const double tolerance =
+      StoppingCriteria{options_.max_num_iterations, options_.relative_tolerance,
+                       options_.absolute_tolerance}
+          .Threshold(summary.rhs_norm);
+  summary.tolerance = tolerance;
+  auto finish = [&](TerminationType type, std::string message, int iterations) {
+    summary.termination_type = type;
+    summary.message = std::move(message);
+    summary.num_iterations = iterations;
+    summary.time_in_seconds = stopwatch.ElapsedSeconds();
+    return summary;
+  };
+
+  // b = 0 has the exact solution 0 for any non-singular A; no iteration can do better.
+  if (summary.rhs_norm == 0.0) {
+    summary.initial_residual_norm = internal::ResidualNorm(op, rhs, *x, &r_);
+    x->setZero();
+    summary.final_residual_norm = 0.0;
+    return finish(TerminationType::kConverged, "zero right-hand side: x = 0", 0);
+  }
+
+  x_start_ = *x;
+  op.Apply(*x, q_);
+  r_ = rhs - q_;
+  double residual_norm = r_.norm();
+  summary.initial_residual_norm = residual_norm;
+  if (options_.record_residual_history) summary.residual_history.assign(1, residual_norm);
+
+  auto numerical_failure = [&](const std::string& what, int iterations) {
+    if (!x->allFinite()) *x = x_start_;
+    summary.final_residual_norm = internal::ResidualNorm(op, rhs, *x, &q_);
+    return finish(TerminationType::kNumericalFailure, what, iterations);
+  };
+
+  int iteration = 0;
+  bool restart = true;
+  double rz = 0.0;
+  while (true) {
+    if (residual_norm <= tolerance) {
+      // Confirm with the true residual; the recurrence drifts on ill-conditioned systems.
+      const double true_norm = internal::ResidualNorm(op, rhs, *x, &q_);
+      if (true_norm <= tolerance) {
+        summary.final_residual_norm = true_norm;
+        return finish(TerminationType::kConverged, "residual below tolerance", iteration);
+      }
+      r_ = q_;  // q_ holds b - A x from ResidualNorm.
+      residual_norm = true_norm;
+      restart = true;
+    }
+    if (iteration >= options_.max_num_iterations) break;
+    if (!std::isfinite(residual_norm)) return numerical_failure("residual is not finite", iteration);
+
+    preconditioner_->Apply(r_, &z_);
+    const double rz_new = r_.dot(z_);
+    if (!std::isfinite(rz_new) || rz_new <= 0.0) {
+      return numerical_failure("preconditioned residual r'M^-1 r = " + std::to_string(rz_new) +
+                                   " is not positive (preconditioner not SPD?)",
+                               iteration);
+    }
+    if (restart) {
+      p_ = z_;
+      restart = false;
+    } else {
+      p_ = z_ + (rz_new / rz) * p_;
+    }
+    rz = rz_new;
+    op.Apply(p_, q_);
+    const double curvature = p_.dot(q_);
+    if (!std::isfinite(curvature) || curvature <= 0.0) {
+      std::ostringstream out;
+      out << "p'Ap = " << curvature << " at iteration " << iteration
+          << ": the operator is not positive definite or not finite";
+      return numerical_failure(out.str(), iteration);
+    }
+    const double alpha = rz / curvature;
+    x->noalias() += alpha * p_;
+    r_.noalias() -= alpha * q_;
+    residual_norm = r_.norm();
+    ++iteration;
+    if (options_.record_residual_history) summary.residual_history.push_back(residual_norm);
+  }
+
+  summary.final_residual_norm = internal::ResidualNorm(op, rhs, *x, &q_);
+  if (!std::isfinite(summary.final_residual_norm)) {
+    return numerical_failure("final residual is not finite", iteration);
+  }
+  std::ostringstream out;
+  out << "iteration budget of " << options_.max_num_iterations << " exhausted, |r| = "
+      << summary.final_residual_norm << " > tolerance " << tolerance;
+  return finish(TerminationType::kMaxIterations, out.str(), iteration);
+}
+
+SolveSummary SolveConjugateGradient(const ConjugateGradientOptions& options,
+                                    const LinearOperator& op, const Vector& rhs, Vector* x) {
+  ConjugateGradientSolver solver(options);
+  return solver.Solve(op, rhs, x);
+}
+
+}  // namespace warmstart

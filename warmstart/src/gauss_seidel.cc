@@ -1,0 +1,188 @@
+// Point and block Gauss-Seidel / SOR with forward or symmetric sweeps (see the header).
+#include "warmstart/gauss_seidel.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "internal/solve_checks.h"
+
+namespace warmstart {
+namespace {
+
+// A residual this many times larger than max(|r0|, |b|) means the sweeps diverge (possible for
+// matrices that are neither SPD nor diagonally dominant); stop instead of producing inf.
+constexpr double kDivergenceFactor = 1e8;
+
+}  // namespace
+
+bool GaussSeidelOptions::IsValid(std::string* error) const {
+  if (!internal::CheckStopping(max_num_iterations, relative_tolerance, absolute_tolerance,
+                               error)) {
+    return false;
+  }
+  std::ostringstream out;
+  if (block_size < 1) {
+    out << "block_size = " << block_size << " must be >= 1";
+  } else if (!(relaxation > 0.0 && relaxation < 2.0)) {
+    out << "relaxation = " << relaxation << " must be in (0, 2)";
+  } else if (residual_check_interval < 1) {
+    out << "residual_check_interval = " << residual_check_interval << " must be >= 1";
+  } else {
+    return true;
+  }
+  if (error != nullptr) *error = out.str();
+  return false;
+}
+
+GaussSeidelSolver::GaussSeidelSolver(const GaussSeidelOptions& options) : options_(options) {}
+
+std::string GaussSeidelSolver::Name() const {
+  std::ostringstream out;
+  out << (options_.relaxation == 1.0 ? "gauss_seidel(" : "sor(");
+  out << (options_.block_size == 1 ? "point" : "block" + std::to_string(options_.block_size));
+  out << "," << (options_.sweep == SweepType::kForward ? "forward" : "symmetric");
+  if (options_.relaxation != 1.0) out << ",omega=" << options_.relaxation;
+  out << ")";
+  return out.str();
+}
+
+StoppingCriteria GaussSeidelSolver::stopping_criteria() const {
+  return {options_.max_num_iterations, options_.relative_tolerance, options_.absolute_tolerance};
+}
+
+void GaussSeidelSolver::SetStoppingCriteria(const StoppingCriteria& criteria) {
+  options_.max_num_iterations = criteria.max_num_iterations;
+  options_.relative_tolerance = criteria.relative_tolerance;
+  options_.absolute_tolerance = criteria.absolute_tolerance;
+}
+
+SolveSummary GaussSeidelSolver::Solve(const LinearOperator& op, const Vector& rhs, Vector* x) {
+  internal::Stopwatch stopwatch;
+  SolveSummary summary;
+  summary.solver = Name();
+  std::string error;
+  if (!options_.IsValid(&error)) {
+    summary.message = "invalid options: " + error;
+    return summary;
+  }
+  const SparseMatrix* matrix = op.sparse_matrix();
+  if (matrix == nullptr) {
+    summary.message = "Gauss-Seidel needs the matrix entries; the operator is matrix-free";
+    return summary;
+  }
+  if (!internal::CheckSolveInputs(op, rhs, x, /*uses_guess=*/true, &summary)) return summary;
+
+  const int n = op.rows();
+  const int block_size = std::min(options_.block_size, std::max(n, 1));
+  ExtractBlockDiagonal(*matrix, block_size, &inverse_blocks_);
+  for (size_t b = 0; b < inverse_blocks_.size(); ++b) {
+    Matrix& block = inverse_blocks_[b];
+    const Matrix identity = Matrix::Identity(block.rows(), block.cols());
+    Eigen::LLT<Matrix> llt(block);
+    if (llt.info() == Eigen::Success) {
+      block = llt.solve(identity);
+      continue;
+    }
+    Eigen::FullPivLU<Matrix> lu(block);
+    if (!lu.isInvertible()) {
+      summary.message = "diagonal block " + std::to_string(b) + " (rows " +
+                        std::to_string(b * block_size) + "..) is singular";
+      return summary;
+    }
+    block = lu.inverse();
+  }
+
+  summary.rhs_norm = rhs.norm();
+  const double tolerance = stopping_criteria().Threshold(summary.rhs_norm);
+  summary.tolerance = tolerance;
+  auto finish = [&](TerminationType type, std::string message, int iterations) {
+    summary.termination_type = type;
+    summary.message = std::move(message);
+    summary.num_iterations = iterations;
+    summary.time_in_seconds = stopwatch.ElapsedSeconds();
+    return summary;
+  };
+  double residual_norm = internal::ResidualNorm(op, rhs, *x, &residual_);
+  summary.initial_residual_norm = residual_norm;
+  if (options_.record_residual_history) summary.residual_history.assign(1, residual_norm);
+  if (summary.rhs_norm == 0.0) {
+    x->setZero();
+    summary.final_residual_norm = 0.0;
+    return finish(TerminationType::kConverged, "zero right-hand side: x = 0", 0);
+  }
+  x_start_ = *x;
+  const double divergence_limit =
+      kDivergenceFactor * std::max(summary.initial_residual_norm, summary.rhs_norm);
+
+  const int num_blocks = static_cast<int>(inverse_blocks_.size());
+  const double omega = options_.relaxation;
+  const int* outer = matrix->outerIndexPtr();
+  const int* inner = matrix->innerIndexPtr();
+  const double* values = matrix->valuePtr();
+  double local_buffer[64];
+  Vector local_heap;
+  if (block_size > 64) local_heap.resize(block_size);
+  double* local = block_size > 64 ? local_heap.data() : local_buffer;
+  double* xs = x->data();
+
+  auto update_block = [&](int b) {
+    const int begin = b * block_size;
+    const Matrix& inverse = inverse_blocks_[b];
+    const int size = static_cast<int>(inverse.rows());
+    for (int k = 0; k < size; ++k) {
+      const int row = begin + k;
+      double sum = rhs[row];
+      for (int j = outer[row]; j < outer[row + 1]; ++j) sum -= values[j] * xs[inner[j]];
+      local[k] = sum;
+    }
+    for (int k = 0; k < size; ++k) {
+      double delta = 0.0;
+      for (int l = 0; l < size; ++l) delta += inverse(k, l) * local[l];
+      xs[begin + k] += omega * delta;
+    }
+  };
+
+  int iteration = 0;
+  while (true) {
+    if (residual_norm <= tolerance) {
+      summary.final_residual_norm = residual_norm;
+      return finish(TerminationType::kConverged, "residual below tolerance", iteration);
+    }
+    if (!std::isfinite(residual_norm) || residual_norm > divergence_limit) {
+      *x = x_start_;
+      summary.final_residual_norm = summary.initial_residual_norm;
+      std::ostringstream out;
+      out << "sweeps diverge: |r| = " << residual_norm << " after " << iteration
+          << " sweeps (the matrix is neither SPD nor diagonally dominant?); x reset to the guess";
+      return finish(TerminationType::kNumericalFailure, out.str(), iteration);
+    }
+    if (iteration >= options_.max_num_iterations) break;
+    for (int b = 0; b < num_blocks; ++b) update_block(b);
+    if (options_.sweep == SweepType::kSymmetric) {
+      for (int b = num_blocks - 1; b >= 0; --b) update_block(b);
+    }
+    ++iteration;
+    const bool check = iteration % options_.residual_check_interval == 0 ||
+                       iteration == options_.max_num_iterations;
+    if (check || options_.record_residual_history) {
+      residual_norm = internal::ResidualNorm(op, rhs, *x, &residual_);
+      if (options_.record_residual_history) summary.residual_history.push_back(residual_norm);
+    }
+  }
+  summary.final_residual_norm = residual_norm;
+  std::ostringstream out;
+  out << "iteration budget of " << options_.max_num_iterations << " sweeps exhausted, |r| = "
+      << residual_norm << " > tolerance " << tolerance;
+  return finish(TerminationType::kMaxIterations, out.str(), iteration);
+}
+
+SolveSummary SolveGaussSeidel(const GaussSeidelOptions& options, const LinearOperator& op,
+                              const Vector& rhs, Vector* x) {
+  GaussSeidelSolver solver(options);
+  return solver.Solve(op, rhs, x);
+}
+
+}  // namespace warmstart

@@ -1,0 +1,69 @@
+// Boundary checks shared by the solvers (see solve_checks.h).
+#include "internal/solve_checks.h"
+
+#include <cmath>
+#include <sstream>
+
+namespace warmstart::internal {
+
+bool CheckStopping(int max_num_iterations, double relative_tolerance, double absolute_tolerance,
+                   std::string* error) {
+  std::ostringstream out;
+  if (max_num_iterations < 0) {
+    out << "max_num_iterations = " << max_num_iterations << " must be >= 0";
+  } else if (!(relative_tolerance >= 0.0 && relative_tolerance < 1.0)) {
+    out << "relative_tolerance = " << relative_tolerance << " must be in [0, 1)";
+  } else if (!(absolute_tolerance >= 0.0) || !std::isfinite(absolute_tolerance)) {
+    out << "absolute_tolerance = " << absolute_tolerance << " must be finite and >= 0";
+  } else {
+    return true;
+  }
+  if (error != nullptr) *error = out.str();
+  return false;
+}
+
+namespace {
+bool Fail(SolveSummary* summary, const std::string& message) {
+  summary->termination_type = TerminationType::kInvalidInput;
+  summary->message = message;
+  return false;
+}
+}  // namespace
+
+bool CheckSolveInputs(const LinearOperator& op, const Vector& rhs, Vector* x, bool uses_guess,
+                      SolveSummary* summary) {
+  const int n = op.rows();
+  if (op.cols() != n) {
+    return Fail(summary, "operator is " + std::to_string(n) + " x " + std::to_string(op.cols()) +
+                             ", must be square");
+  }
+  if (rhs.size() != n) {
+    return Fail(summary, "rhs has " + std::to_string(rhs.size()) + " entries, operator has " +
+                             std::to_string(n) + " rows");
+  }
+  if (x == nullptr) return Fail(summary, "solution pointer x is null");
+  if (!rhs.allFinite()) return Fail(summary, "rhs contains NaN or inf");
+  if (const SparseMatrix* matrix = op.sparse_matrix(); matrix != nullptr && !AllFinite(*matrix)) {
+    return Fail(summary, "matrix contains NaN or inf");
+  }
+  if (uses_guess) {
+    if (x->size() == 0) {
+      x->setZero(n);
+    } else if (x->size() != n) {
+      return Fail(summary, "initial guess has " + std::to_string(x->size()) +
+                               " entries, operator has " + std::to_string(n) + " rows");
+    } else if (!x->allFinite()) {
+      return Fail(summary, "initial guess contains NaN or inf");
+    }
+  }
+  return true;
+}
+
+double ResidualNorm(const LinearOperator& op, const Vector& rhs, const Vector& x, Vector* work) {
+  work->resize(rhs.size());
+  op.Apply(x, *work);
+  *work = rhs - *work;
+  return work->norm();
+}
+
+}  // namespace warmstart::internal

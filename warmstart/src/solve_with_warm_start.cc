@@ -1,0 +1,26 @@
+// Predict, safeguard, solve, observe: the pipeline every simulator step runs per system.
+#include "warmstart/solve_with_warm_start.h"
+
+#include "internal/solve_checks.h"
+
+namespace warmstart {
+
+SolveSummary SolveWithWarmStart(LinearSolver& solver, WarmStart& warm_start,
+                                const LinearOperator& op, const Vector& rhs, Vector* x) {
+  GuessReport report;
+  double guess_seconds = 0.0;
+  if (solver.UsesInitialGuess()) {
+    internal::Stopwatch stopwatch;
+    report = warm_start.PredictGuess(op, rhs, x);
+    guess_seconds = stopwatch.ElapsedSeconds();
+  }
+  SolveSummary summary = solver.Solve(op, rhs, x);
+  summary.warm_start = warm_start.Name();
+  summary.guess_status = report.status;
+  summary.guess_scale = report.scale;
+  summary.guess_time_in_seconds = guess_seconds;
+  if (summary.IsSolutionUsable()) warm_start.ObserveSolution(op, rhs, *x);
+  return summary;
+}
+
+}  // namespace warmstart

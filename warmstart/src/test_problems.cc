@@ -1,0 +1,201 @@
+// SPD test-system generators (see test_problems.h).
+#include "warmstart/test_problems.h"
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <random>
+#include <vector>
+
+namespace warmstart::testing {
+namespace {
+
+using Matrix3 = Eigen::Matrix3d;
+using Vector3 = Eigen::Vector3d;
+
+Matrix3 Skew(const Vector3& v) {
+  Matrix3 s;
+  s << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return s;
+}
+
+void AddBlock(int row, int col, const Eigen::Matrix<double, 6, 6>& block,
+              std::vector<Eigen::Triplet<double>>* triplets) {
+  for (int i = 0; i < 6; ++i) {
+    for (int j = 0; j < 6; ++j) triplets->emplace_back(row + i, col + j, block(i, j));
+  }
+}
+
+struct Chain {
+  std::vector<Eigen::Quaterniond> orientations;
+  Vector log10_moduli;
+};
+
+using Jacobian = Eigen::Matrix<double, 6, 6>;  // rows: joint; cols: (dx, dphi) of one body
+
+SparseMatrix AssembleChain(const RigidBodyChainOptions& o, const Chain& chain) {
+  const int num_joints = o.num_joints;
+  const int num_bodies = num_joints + 1;
+  const double l = o.link_length, r = o.radius;
+  const double mass = M_PI * r * r * l * o.density;
+  const Vector3 inertia(mass * (3 * r * r + l * l) / 12, mass * (3 * r * r + l * l) / 12,
+                        mass * r * r / 2);
+  std::vector<Eigen::Matrix<double, 6, 6>> inverse_mass(num_bodies);
+  for (int i = 0; i < num_bodies; ++i) {
+    inverse_mass[i].setZero();
+    if (i == 0 && o.fix_first_body) continue;
+    const Matrix3 rotation = chain.orientations[i].toRotationMatrix();
+    inverse_mass[i].topLeftCorner<3, 3>() = Matrix3::Identity() / mass;
+    inverse_mass[i].bottomRightCorner<3, 3>() =
+        rotation * inertia.cwiseInverse().asDiagonal() * rotation.transpose();
+  }
+  const double h2 = o.time_step * o.time_step;
+  const double area_moment = M_PI * std::pow(r, 4) / 4;
+  std::vector<Jacobian> ja(num_joints), jb(num_joints);
+  std::vector<Eigen::Matrix<double, 6, 1>> compliance(num_joints);
+  for (int j = 0; j < num_joints; ++j) {
+    const Eigen::Quaterniond& qa = chain.orientations[j];
+    const Eigen::Quaterniond& qb = chain.orientations[j + 1];
+    const Vector3 ra = qa * Vector3(0, 0, l / 2), rb = qb * Vector3(0, 0, -l / 2);
+    const Eigen::Quaterniond rq = qa.conjugate() * qb;
+    const Matrix3 bend = (rq.w() * Matrix3::Identity() - Skew(rq.vec())) *
+                         qa.toRotationMatrix().transpose() / l;
+    ja[j].setZero();
+    jb[j].setZero();
+    ja[j].topLeftCorner<3, 3>() = Matrix3::Identity();
+    ja[j].topRightCorner<3, 3>() = -Skew(ra);
+    jb[j].topLeftCorner<3, 3>() = -Matrix3::Identity();
+    jb[j].topRightCorner<3, 3>() = Skew(rb);
+    ja[j].bottomRightCorner<3, 3>() = -bend;
+    jb[j].bottomRightCorner<3, 3>() = bend;
+    const double young = std::pow(10.0, chain.log10_moduli[j]);
+    const double shear = young / 2.6;  // Poisson ratio 0.3
+    compliance[j].head<3>().setConstant(1e-10 / h2);
+    compliance[j][3] = 1.0 / (young * area_moment * l * h2);
+    compliance[j][4] = compliance[j][3];
+    compliance[j][5] = 1.0 / (shear * 2 * area_moment * l * h2);
+  }
+  std::vector<Eigen::Triplet<double>> triplets;
+  triplets.reserve(static_cast<size_t>(num_joints) * 3 * 36);
+  for (int j = 0; j < num_joints; ++j) {
+    Eigen::Matrix<double, 6, 6> diagonal = ja[j] * inverse_mass[j] * ja[j].transpose() +
+                                           jb[j] * inverse_mass[j + 1] * jb[j].transpose();
+    diagonal.diagonal() += compliance[j];
+    AddBlock(6 * j, 6 * j, diagonal, &triplets);
+    if (j + 1 < num_joints) {
+      const Eigen::Matrix<double, 6, 6> coupling =
+          jb[j] * inverse_mass[j + 1] * ja[j + 1].transpose();
+      AddBlock(6 * j, 6 * (j + 1), coupling, &triplets);
+      AddBlock(6 * (j + 1), 6 * j, coupling.transpose(), &triplets);
+    }
+  }
+  SparseMatrix matrix(6 * num_joints, 6 * num_joints);
+  matrix.setFromTriplets(triplets.begin(), triplets.end());
+  matrix.makeCompressed();
+  return matrix;
+}
+
+Chain MakeChain(const RigidBodyChainOptions& o, const Vector& bend_angles,
+                const std::vector<Vector3>& axes, const Vector& log10_moduli) {
+  Chain chain;
+  chain.orientations.resize(o.num_joints + 1);
+  chain.orientations[0] = Eigen::Quaterniond::Identity();
+  for (int j = 0; j < o.num_joints; ++j) {
+    chain.orientations[j + 1] =
+        chain.orientations[j] * Eigen::Quaterniond(Eigen::AngleAxisd(bend_angles[j], axes[j]));
+  }
+  chain.log10_moduli = log10_moduli;
+  return chain;
+}
+
+struct ChainRandomness {
+  Vector angles, phases, log10_moduli;
+  std::vector<Vector3> axes;
+};
+
+ChainRandomness DrawChain(const RigidBodyChainOptions& o) {
+  std::mt19937_64 rng(o.seed);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  ChainRandomness c;
+  c.angles.resize(o.num_joints);
+  c.phases.resize(o.num_joints);
+  c.log10_moduli.resize(o.num_joints);
+  c.axes.resize(o.num_joints);
+  for (int j = 0; j < o.num_joints; ++j) {
+    c.angles[j] = o.max_bend_angle * (2 * unit(rng) - 1);
+    c.phases[j] = 2 * M_PI * unit(rng);
+    c.log10_moduli[j] =
+        o.min_log10_modulus + (o.max_log10_modulus - o.min_log10_modulus) * unit(rng);
+    const double a = 2 * M_PI * unit(rng);
+    c.axes[j] = Vector3(std::cos(a), std::sin(a), 0.0);  // bending about axes normal to tangent
+  }
+  return c;
+}
+
+}  // namespace
+
+RandomSpdSystem MakeRandomSpdSystem(const RandomSpdOptions& options) {
+  const int n = options.size;
+  std::mt19937_64 rng(options.seed);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::uniform_int_distribution<int> column(0, std::max(n - 1, 0));
+  std::vector<Eigen::Triplet<double>> triplets;
+  Vector row_sums = Vector::Zero(n);
+  for (int i = 0; i < n; ++i) {
+    for (int k = 0; k < options.off_diagonals_per_row / 2; ++k) {
+      const int j = column(rng);
+      if (j == i) continue;
+      const double value = 2 * unit(rng) - 1;
+      triplets.emplace_back(i, j, value);
+      triplets.emplace_back(j, i, value);
+      row_sums[i] += std::abs(value);
+      row_sums[j] += std::abs(value);
+    }
+  }
+  // Duplicate (i, j) pairs are summed by setFromTriplets; |sum| <= sum of |values| keeps the bound.
+  for (int i = 0; i < n; ++i) triplets.emplace_back(i, i, row_sums[i] + 1.0 + unit(rng));
+  RandomSpdSystem system;
+  system.matrix.resize(n, n);
+  system.matrix.setFromTriplets(triplets.begin(), triplets.end());
+  system.scaling.resize(n);
+  const double log_spread = std::log(std::max(options.scale_spread, 1.0));
+  for (int i = 0; i < n; ++i) system.scaling[i] = std::exp(log_spread * (2 * unit(rng) - 1));
+  system.matrix = system.scaling.asDiagonal() * system.matrix * system.scaling.asDiagonal();
+  system.matrix.makeCompressed();
+  const double min_scale = n > 0 ? system.scaling.minCoeff() : 1.0;
+  system.min_eigenvalue_lower_bound = min_scale * min_scale;
+  return system;
+}
+
+SparseMatrix MakeRigidBodyChainSystem(const RigidBodyChainOptions& options) {
+  const ChainRandomness c = DrawChain(options);
+  return AssembleChain(options, MakeChain(options, c.angles, c.axes, c.log10_moduli));
+}
+
+ChainSystemSequence::ChainSystemSequence(const RigidBodyChainOptions& options,
+                                         double time_per_system)
+    : options_(options), time_per_system_(time_per_system) {
+  std::mt19937_64 rng(options.seed + 7919);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  const int n = 6 * options.num_joints;
+  rhs_base_.resize(n);
+  rhs_rate_.resize(n);
+  for (int i = 0; i < n; ++i) {
+    // Position rows carry larger multipliers than rotation rows, as in rods.
+    const double magnitude = (i % 6) < 3 ? 1.0 : 1e-3;
+    rhs_base_[i] = magnitude * unit(rng);
+    rhs_rate_[i] = magnitude * unit(rng);
+  }
+}
+
+void ChainSystemSequence::System(int index, SparseMatrix* matrix, Vector* rhs) const {
+  const ChainRandomness c = DrawChain(options_);
+  const double t = index * time_per_system_;
+  Vector angles(options_.num_joints);
+  for (int j = 0; j < options_.num_joints; ++j) angles[j] = c.angles[j] * std::cos(t + c.phases[j]);
+  *matrix = AssembleChain(options_, MakeChain(options_, angles, c.axes, c.log10_moduli));
+  // b(t) = S(t) x(t) with a smoothly varying solution x(t) of rod-like component magnitudes.
+  const Vector solution = rhs_base_ * std::cos(t) + rhs_rate_ * std::sin(t);
+  *rhs = *matrix * solution;
+}
+
+}  // namespace warmstart::testing

@@ -1,0 +1,64 @@
+// The warm-start base class (non-virtual interface) and the safeguard every guess passes through.
+#include "warmstart/warm_start.h"
+
+#include <cmath>
+
+namespace warmstart {
+
+GuessReport ApplySafeguard(const SafeguardOptions& options, const LinearOperator& op,
+                           const Vector& rhs, Vector* guess, Vector* work) {
+  const int n = op.rows();
+  GuessReport report;
+  if (guess->size() != n) {
+    guess->setZero(n);
+    report.status = GuessStatus::kRejectedWrongSize;
+    return report;
+  }
+  if (!guess->allFinite()) {
+    guess->setZero();
+    report.status = GuessStatus::kRejectedNonFinite;
+    return report;
+  }
+  report.status = GuessStatus::kAccepted;
+  if (!options.energy_optimal_scaling) return report;
+  work->resize(n);
+  op.Apply(*guess, *work);
+  const double energy = guess->dot(*work);
+  const double projection = guess->dot(rhs);
+  if (energy == 0.0 && guess->isZero(0.0)) return report;  // Zero stays zero; nothing to scale.
+  if (!(energy > 0.0) || !std::isfinite(energy) || !std::isfinite(projection)) {
+    guess->setZero();
+    report.status = GuessStatus::kRejectedNonPositiveEnergy;
+    return report;
+  }
+  // alpha minimises ||alpha x0 - x*||_A^2 = alpha^2 x0'Ax0 - 2 alpha x0'b + const.
+  report.scale = projection / energy;
+  *guess *= report.scale;
+  report.status = GuessStatus::kScaled;
+  return report;
+}
+
+GuessReport WarmStart::PredictGuess(const LinearOperator& op, const Vector& rhs, Vector* guess) {
+  ++num_predictions_;
+  guess->setZero(op.rows());
+  DoPredictGuess(op, rhs, guess);
+  const GuessReport report = ApplySafeguard(safeguard_, op, rhs, guess, &work_);
+  if (IsRejected(report.status)) ++num_rejected_guesses_;
+  if (report.status == GuessStatus::kScaled) ++num_scaled_guesses_;
+  return report;
+}
+
+void WarmStart::ObserveSolution(const LinearOperator& op, const Vector& rhs,
+                                const Vector& solution) {
+  if (solution.size() != op.rows() || rhs.size() != op.rows() || !solution.allFinite()) {
+    ++num_ignored_observations_;
+    return;
+  }
+  DoObserveSolution(op, rhs, solution);
+}
+
+void WarmStart::Reset() { DoReset(); }
+
+void WarmStart::DoObserveSolution(const LinearOperator&, const Vector&, const Vector&) {}
+
+}  // namespace warmstart

@@ -177,13 +177,16 @@ ChainSystemSequence::ChainSystemSequence(const RigidBodyChainOptions& options,
   std::mt19937_64 rng(options.seed + 7919);
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
   const int n = 6 * options.num_joints;
-  rhs_base_.resize(n);
-  rhs_rate_.resize(n);
+  std::uniform_real_distribution<double> frequency(0.5, 3.0);  // rad per unit time
+  solution_base_.resize(n);
+  solution_frequency_.resize(n);
+  solution_phase_.resize(n);
   for (int i = 0; i < n; ++i) {
     // Position rows carry larger multipliers than rotation rows, as in rods.
     const double magnitude = (i % 6) < 3 ? 1.0 : 1e-3;
-    rhs_base_[i] = magnitude * unit(rng);
-    rhs_rate_[i] = magnitude * unit(rng);
+    solution_base_[i] = magnitude * unit(rng);
+    solution_frequency_[i] = frequency(rng);
+    solution_phase_[i] = M_PI * unit(rng);
   }
 }
 
@@ -193,8 +196,11 @@ void ChainSystemSequence::System(int index, SparseMatrix* matrix, Vector* rhs) c
   Vector angles(options_.num_joints);
   for (int j = 0; j < options_.num_joints; ++j) angles[j] = c.angles[j] * std::cos(t + c.phases[j]);
   *matrix = AssembleChain(options_, MakeChain(options_, angles, c.axes, c.log10_moduli));
-  // b(t) = S(t) x(t) with a smoothly varying solution x(t) of rod-like component magnitudes.
-  const Vector solution = rhs_base_ * std::cos(t) + rhs_rate_ * std::sin(t);
+  // b(t) = S(t) x(t) with a smoothly varying solution x(t) of rod-like component magnitudes; each
+  // component has its own frequency, so the solutions do not lie in a low-dimensional subspace.
+  const Vector solution =
+      solution_base_.array() *
+      (1.0 + 0.5 * (solution_frequency_.array() * t + solution_phase_.array()).sin());
   *rhs = *matrix * solution;
 }
 

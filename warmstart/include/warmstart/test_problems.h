@@ -46,8 +46,9 @@ struct RigidBodyChainOptions {
 /// 6-row joints (3 point-coincidence rows, 3 relative-rotation rows). Block tridiagonal, SPD.
 SparseMatrix MakeRigidBodyChainSystem(const RigidBodyChainOptions& options);
 
-/// A smooth sequence A(t) = S(chain at time t) with bend angles varying as sin(t + phase), and
-/// b(t) varying smoothly: the situation of consecutive time steps of a simulation.
+/// A smooth sequence A(t) = S(chain at time t) with bend angles varying as cos(t + phase), and
+/// b(t) = A(t) x(t) for a solution whose components oscillate with their own frequencies: the
+/// situation of consecutive time steps of a simulation.
 class ChainSystemSequence {
  public:
   explicit ChainSystemSequence(const RigidBodyChainOptions& options, double time_per_system = 0.02);
@@ -58,7 +59,7 @@ class ChainSystemSequence {
  private:
   RigidBodyChainOptions options_;
   double time_per_system_;
-  Vector rhs_base_, rhs_rate_;
+  Vector solution_base_, solution_frequency_, solution_phase_;
 };
 
 }  // namespace warmstart::testing

@@ -1,0 +1,2 @@
+add_executable(warmstart_demo warmstart_demo.cc)
+target_link_libraries(warmstart_demo PRIVATE warmstart warmstart_testing warmstart_flags)

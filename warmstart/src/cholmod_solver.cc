@@ -178,6 +178,18 @@ SolveSummary CholmodSolver::Solve(const LinearOperator& op, const Vector& rhs, V
   }
   cholmod_factorize(&view, impl_->factor, &common);
   ++impl_->num_numeric_factorizations;
+  // A simplicial LDL' factorisation succeeds on indefinite matrices (D has negative entries);
+  // an SPD solver must refuse them, so D is checked here (the first entry of each column of L).
+  if (common.status == CHOLMOD_OK && !impl_->factor->is_super && !impl_->factor->is_ll) {
+    const int* column_start = static_cast<const int*>(impl_->factor->p);
+    const double* values = static_cast<const double*>(impl_->factor->x);
+    for (int j = 0; j < n; ++j) {
+      if (!(values[column_start[j]] > 0.0)) {
+        impl_->factor->minor = j;
+        break;
+      }
+    }
+  }
   if (common.status == CHOLMOD_NOT_POSDEF || impl_->factor->minor < static_cast<size_t>(n)) {
     std::ostringstream out;
     out << "matrix is not positive definite (CHOLMOD stopped at column " << impl_->factor->minor

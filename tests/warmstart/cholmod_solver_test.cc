@@ -1,0 +1,61 @@
+// Unit tests of the CHOLMOD direct solver: reuse of the symbolic analysis and failure reporting.
+#include "warmstart/cholmod_solver.h"
+
+#include <gtest/gtest.h>
+
+#include "warmstart/test_problems.h"
+
+namespace warmstart {
+namespace {
+
+TEST(CholmodSolverTest, SymbolicAnalysisIsReusedWhileThePatternRepeats) {
+  const testing::ChainSystemSequence sequence({.num_joints = 40});
+  CholmodSolver solver;
+  SparseMatrix matrix;
+  Vector rhs, x;
+  for (int k = 0; k < 10; ++k) {
+    sequence.System(k, &matrix, &rhs);
+    SparseMatrixOperator op(matrix);
+    ASSERT_TRUE(solver.Solve(op, rhs, &x).IsConverged());
+  }
+  EXPECT_EQ(solver.num_symbolic_analyses(), 1);
+  EXPECT_EQ(solver.num_numeric_factorizations(), 10);
+
+  const SparseMatrix other = testing::MakeRigidBodyChainSystem({.num_joints = 41});
+  SparseMatrixOperator other_op(other);
+  ASSERT_TRUE(solver.Solve(other_op, Vector::Ones(other.rows()), &x).IsConverged());
+  EXPECT_EQ(solver.num_symbolic_analyses(), 2);
+}
+
+TEST(CholmodSolverTest, IndefiniteMatrixIsANumericalFailureAndLeavesXUntouched) {
+  SparseMatrix matrix = testing::MakeRandomSpdSystem({.size = 30, .seed = 2}).matrix;
+  matrix.coeffRef(12, 12) = -5.0 * matrix.coeff(12, 12);
+  SparseMatrixOperator op(matrix);
+  Vector x = Vector::Constant(30, 0.5);
+  const Vector before = x;
+  CholmodSolver solver;
+  const SolveSummary summary = solver.Solve(op, Vector::Ones(30), &x);
+  EXPECT_EQ(summary.termination_type, TerminationType::kNumericalFailure);
+  EXPECT_NE(summary.message.find("not positive definite"), std::string::npos) << summary.message;
+  EXPECT_EQ(x, before);
+  // The solver recovers on the next, valid system.
+  const auto good = testing::MakeRandomSpdSystem({.size = 30, .seed = 3});
+  SparseMatrixOperator good_op(good.matrix);
+  EXPECT_TRUE(solver.Solve(good_op, Vector::Ones(30), &x).IsConverged());
+}
+
+TEST(CholmodSolverTest, SimplicialAndSupernodalGiveTheSameSolution) {
+  const SparseMatrix matrix = testing::MakeRigidBodyChainSystem({.num_joints = 200});
+  SparseMatrixOperator op(matrix);
+  const Vector rhs = Vector::LinSpaced(matrix.rows(), -1, 1);
+  CholmodSolver simplicial({.factorization = CholmodFactorization::kSimplicial});
+  CholmodSolver supernodal({.factorization = CholmodFactorization::kSupernodal});
+  Vector a, b;
+  ASSERT_TRUE(simplicial.Solve(op, rhs, &a).IsConverged());
+  ASSERT_TRUE(supernodal.Solve(op, rhs, &b).IsConverged());
+  // Both are backward stable; the chain's condition number (~1e7) bounds the forward difference.
+  EXPECT_LE((a - b).norm(), 1e-6 * a.norm());
+}
+
+}  // namespace
+}  // namespace warmstart

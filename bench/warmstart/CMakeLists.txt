@@ -1,0 +1,3 @@
+add_executable(solver_bench solver_bench.cc)
+target_link_libraries(solver_bench PRIVATE warmstart warmstart_testing benchmark::benchmark
+                      warmstart_flags)

@@ -1,0 +1,3 @@
+add_executable(integrating_example integrating_example.cc)
+target_link_libraries(integrating_example PRIVATE warmstart warmstart_testing warmstart_flags)
+add_test(NAME IntegratingExampleRuns COMMAND integrating_example)

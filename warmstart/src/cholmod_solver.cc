@@ -102,22 +102,16 @@ int CholmodSolver::num_numeric_factorizations() const {
 }
 
 SolveSummary CholmodSolver::Solve(const LinearOperator& op, const Vector& rhs, Vector* x) {
-  internal::Stopwatch stopwatch;
-  SolveSummary summary;
-  summary.solver = Name();
+  internal::SolveRecord record(Name());
+  SolveSummary& summary = record.summary();
   std::string error;
-  if (!options_.IsValid(&error)) {
-    summary.message = "invalid options: " + error;
-    return summary;
-  }
+  if (!options_.IsValid(&error)) return record.Reject("invalid options: " + error);
   const SparseMatrix* given = op.sparse_matrix();
   if (given == nullptr) {
-    summary.message = "CHOLMOD needs an assembled matrix; the operator is matrix-free";
-    return summary;
+    return record.Reject("CHOLMOD needs an assembled matrix; the operator is matrix-free");
   }
   if (op.structure() != MatrixStructure::kSymmetricPositiveDefinite) {
-    summary.message = "CHOLMOD (Cholesky) needs a symmetric positive definite matrix";
-    return summary;
+    return record.Reject("CHOLMOD (Cholesky) needs a symmetric positive definite matrix");
   }
   if (!internal::CheckSolveInputs(op, rhs, x, /*uses_guess=*/false, &summary)) return summary;
   SparseMatrix compressed;
@@ -131,17 +125,10 @@ SolveSummary CholmodSolver::Solve(const LinearOperator& op, const Vector& rhs, V
   const int n = static_cast<int>(matrix->rows());
   summary.rhs_norm = rhs.norm();
   summary.tolerance = stopping_criteria().Threshold(summary.rhs_norm);
-  auto finish = [&](TerminationType type, std::string message, int iterations) {
-    summary.termination_type = type;
-    summary.message = std::move(message);
-    summary.num_iterations = iterations;
-    summary.time_in_seconds = stopwatch.ElapsedSeconds();
-    return summary;
-  };
   if (n == 0) {
     x->resize(0);
     summary.final_residual_norm = 0.0;
-    return finish(TerminationType::kConverged, "empty system", 0);
+    return record.Finish(TerminationType::kConverged, "empty system", 0);
   }
 
   // Row-major storage of a symmetric matrix read as column-major is the same matrix; CHOLMOD uses
@@ -169,7 +156,7 @@ SolveSummary CholmodSolver::Solve(const LinearOperator& op, const Vector& rhs, V
     if (impl_->factor != nullptr) cholmod_free_factor(&impl_->factor, &common);
     impl_->factor = cholmod_analyze(&view, &common);
     if (impl_->factor == nullptr) {
-      return finish(TerminationType::kNumericalFailure, "cholmod_analyze failed", 0);
+      return record.Finish(TerminationType::kNumericalFailure, "cholmod_analyze failed", 0);
     }
     impl_->pattern_outer.assign(matrix->outerIndexPtr(), matrix->outerIndexPtr() + n + 1);
     impl_->pattern_inner.assign(matrix->innerIndexPtr(),
@@ -197,16 +184,16 @@ SolveSummary CholmodSolver::Solve(const LinearOperator& op, const Vector& rhs, V
     // Drop the failed factor so the next call analyses afresh.
     cholmod_free_factor(&impl_->factor, &common);
     impl_->pattern_outer.clear();
-    return finish(TerminationType::kNumericalFailure, out.str(), 0);
+    return record.Finish(TerminationType::kNumericalFailure, out.str(), 0);
   }
   if (common.status < CHOLMOD_OK) {
-    return finish(TerminationType::kNumericalFailure,
+    return record.Finish(TerminationType::kNumericalFailure,
                   "cholmod_factorize failed with status " + std::to_string(common.status), 0);
   }
 
   Vector solution(n);
   if (!impl_->SolveWithFactor(rhs, solution.data())) {
-    return finish(TerminationType::kNumericalFailure, "cholmod_solve failed", 0);
+    return record.Finish(TerminationType::kNumericalFailure, "cholmod_solve failed", 0);
   }
   if (x->size() > 0 && x->size() == n && x->allFinite()) {
     summary.initial_residual_norm = internal::ResidualNorm(op, rhs, *x, &impl_->residual);
@@ -223,7 +210,7 @@ SolveSummary CholmodSolver::Solve(const LinearOperator& op, const Vector& rhs, V
   }
   summary.final_residual_norm = residual_norm;
   if (!solution.allFinite() || !std::isfinite(residual_norm)) {
-    return finish(TerminationType::kNumericalFailure, "solution is not finite; x untouched",
+    return record.Finish(TerminationType::kNumericalFailure, "solution is not finite; x untouched",
                   refinements);
   }
   *x = solution;
@@ -231,9 +218,9 @@ SolveSummary CholmodSolver::Solve(const LinearOperator& op, const Vector& rhs, V
     std::ostringstream out;
     out << "residual " << residual_norm << " exceeds tolerance " << summary.tolerance << " after "
         << refinements << " refinement steps (ill-conditioned matrix)";
-    return finish(TerminationType::kNumericalFailure, out.str(), refinements);
+    return record.Finish(TerminationType::kNumericalFailure, out.str(), refinements);
   }
-  return finish(TerminationType::kConverged,
+  return record.Finish(TerminationType::kConverged,
                 refinements == 0 ? "direct solve" : "direct solve with iterative refinement",
                 refinements);
 }

@@ -36,34 +36,24 @@ std::string ConjugateGradientSolver::Name() const {
 }
 
 StoppingCriteria ConjugateGradientSolver::stopping_criteria() const {
-  return {options_.max_num_iterations, options_.relative_tolerance, options_.absolute_tolerance};
+  return internal::StoppingCriteriaOf(options_);
 }
 
 void ConjugateGradientSolver::SetStoppingCriteria(const StoppingCriteria& criteria) {
-  options_.max_num_iterations = criteria.max_num_iterations;
-  options_.relative_tolerance = criteria.relative_tolerance;
-  options_.absolute_tolerance = criteria.absolute_tolerance;
+  internal::SetStoppingCriteriaOf(criteria, &options_);
 }
 
 SolveSummary ConjugateGradientSolver::Solve(const LinearOperator& op, const Vector& rhs,
                                             Vector* x) {
-  internal::Stopwatch stopwatch;
-  SolveSummary summary;
-  summary.solver = Name();
+  internal::SolveRecord record(Name());
+  SolveSummary& summary = record.summary();
   std::string error;
-  if (!options_.IsValid(&error)) {
-    summary.message = "invalid options: " + error;
-    return summary;
-  }
+  if (!options_.IsValid(&error)) return record.Reject("invalid options: " + error);
   if (op.structure() != MatrixStructure::kSymmetricPositiveDefinite) {
-    summary.message = "conjugate gradient needs a symmetric positive definite operator";
-    return summary;
+    return record.Reject("conjugate gradient needs a symmetric positive definite operator");
   }
   if (!internal::CheckSolveInputs(op, rhs, x, /*uses_guess=*/true, &summary)) return summary;
-  if (!preconditioner_->Compute(op, &error)) {
-    summary.message = error;
-    return summary;
-  }
+  if (!preconditioner_->Compute(op, &error)) return record.Reject(error);
 
   const int n = op.rows();
   r_.resize(n);
@@ -71,25 +61,15 @@ SolveSummary ConjugateGradientSolver::Solve(const LinearOperator& op, const Vect
   p_.resize(n);
   q_.resize(n);
   summary.rhs_norm = rhs.norm();
-  const double tolerance =
-      StoppingCriteria{options_.max_num_iterations, options_.relative_tolerance,
-                       options_.absolute_tolerance}
-          .Threshold(summary.rhs_norm);
+  const double tolerance = stopping_criteria().Threshold(summary.rhs_norm);
   summary.tolerance = tolerance;
-  auto finish = [&](TerminationType type, std::string message, int iterations) {
-    summary.termination_type = type;
-    summary.message = std::move(message);
-    summary.num_iterations = iterations;
-    summary.time_in_seconds = stopwatch.ElapsedSeconds();
-    return summary;
-  };
 
   // b = 0 has the exact solution 0 for any non-singular A; no iteration can do better.
   if (summary.rhs_norm == 0.0) {
     summary.initial_residual_norm = internal::ResidualNorm(op, rhs, *x, &r_);
     x->setZero();
     summary.final_residual_norm = 0.0;
-    return finish(TerminationType::kConverged, "zero right-hand side: x = 0", 0);
+    return record.Finish(TerminationType::kConverged, "zero right-hand side: x = 0", 0);
   }
 
   x_start_ = *x;
@@ -102,7 +82,7 @@ SolveSummary ConjugateGradientSolver::Solve(const LinearOperator& op, const Vect
   auto numerical_failure = [&](const std::string& what, int iterations) {
     if (!x->allFinite()) *x = x_start_;
     summary.final_residual_norm = internal::ResidualNorm(op, rhs, *x, &q_);
-    return finish(TerminationType::kNumericalFailure, what, iterations);
+    return record.Finish(TerminationType::kNumericalFailure, what, iterations);
   };
 
   int iteration = 0;
@@ -114,7 +94,7 @@ SolveSummary ConjugateGradientSolver::Solve(const LinearOperator& op, const Vect
       const double true_norm = internal::ResidualNorm(op, rhs, *x, &q_);
       if (true_norm <= tolerance) {
         summary.final_residual_norm = true_norm;
-        return finish(TerminationType::kConverged, "residual below tolerance", iteration);
+        return record.Finish(TerminationType::kConverged, "residual below tolerance", iteration);
       }
       r_ = q_;  // q_ holds b - A x from ResidualNorm.
       residual_norm = true_norm;
@@ -160,7 +140,7 @@ SolveSummary ConjugateGradientSolver::Solve(const LinearOperator& op, const Vect
   std::ostringstream out;
   out << "iteration budget of " << options_.max_num_iterations << " exhausted, |r| = "
       << summary.final_residual_norm << " > tolerance " << tolerance;
-  return finish(TerminationType::kMaxIterations, out.str(), iteration);
+  return record.Finish(TerminationType::kMaxIterations, out.str(), iteration);
 }
 
 SolveSummary SolveConjugateGradient(const ConjugateGradientOptions& options,

@@ -50,28 +50,21 @@ std::string GaussSeidelSolver::Name() const {
 }
 
 StoppingCriteria GaussSeidelSolver::stopping_criteria() const {
-  return {options_.max_num_iterations, options_.relative_tolerance, options_.absolute_tolerance};
+  return internal::StoppingCriteriaOf(options_);
 }
 
 void GaussSeidelSolver::SetStoppingCriteria(const StoppingCriteria& criteria) {
-  options_.max_num_iterations = criteria.max_num_iterations;
-  options_.relative_tolerance = criteria.relative_tolerance;
-  options_.absolute_tolerance = criteria.absolute_tolerance;
+  internal::SetStoppingCriteriaOf(criteria, &options_);
 }
 
 SolveSummary GaussSeidelSolver::Solve(const LinearOperator& op, const Vector& rhs, Vector* x) {
-  internal::Stopwatch stopwatch;
-  SolveSummary summary;
-  summary.solver = Name();
+  internal::SolveRecord record(Name());
+  SolveSummary& summary = record.summary();
   std::string error;
-  if (!options_.IsValid(&error)) {
-    summary.message = "invalid options: " + error;
-    return summary;
-  }
+  if (!options_.IsValid(&error)) return record.Reject("invalid options: " + error);
   const SparseMatrix* matrix = op.sparse_matrix();
   if (matrix == nullptr) {
-    summary.message = "Gauss-Seidel needs the matrix entries; the operator is matrix-free";
-    return summary;
+    return record.Reject("Gauss-Seidel needs the matrix entries; the operator is matrix-free");
   }
   if (!internal::CheckSolveInputs(op, rhs, x, /*uses_guess=*/true, &summary)) return summary;
 
@@ -88,9 +81,8 @@ SolveSummary GaussSeidelSolver::Solve(const LinearOperator& op, const Vector& rh
     }
     Eigen::FullPivLU<Matrix> lu(block);
     if (!lu.isInvertible()) {
-      summary.message = "diagonal block " + std::to_string(b) + " (rows " +
-                        std::to_string(b * block_size) + "..) is singular";
-      return summary;
+      return record.Reject("diagonal block " + std::to_string(b) + " (rows " +
+                           std::to_string(b * block_size) + "..) is singular");
     }
     block = lu.inverse();
   }
@@ -98,20 +90,13 @@ SolveSummary GaussSeidelSolver::Solve(const LinearOperator& op, const Vector& rh
   summary.rhs_norm = rhs.norm();
   const double tolerance = stopping_criteria().Threshold(summary.rhs_norm);
   summary.tolerance = tolerance;
-  auto finish = [&](TerminationType type, std::string message, int iterations) {
-    summary.termination_type = type;
-    summary.message = std::move(message);
-    summary.num_iterations = iterations;
-    summary.time_in_seconds = stopwatch.ElapsedSeconds();
-    return summary;
-  };
   double residual_norm = internal::ResidualNorm(op, rhs, *x, &residual_);
   summary.initial_residual_norm = residual_norm;
   if (options_.record_residual_history) summary.residual_history.assign(1, residual_norm);
   if (summary.rhs_norm == 0.0) {
     x->setZero();
     summary.final_residual_norm = 0.0;
-    return finish(TerminationType::kConverged, "zero right-hand side: x = 0", 0);
+    return record.Finish(TerminationType::kConverged, "zero right-hand side: x = 0", 0);
   }
   x_start_ = *x;
   const double divergence_limit =
@@ -149,7 +134,7 @@ SolveSummary GaussSeidelSolver::Solve(const LinearOperator& op, const Vector& rh
   while (true) {
     if (residual_norm <= tolerance) {
       summary.final_residual_norm = residual_norm;
-      return finish(TerminationType::kConverged, "residual below tolerance", iteration);
+      return record.Finish(TerminationType::kConverged, "residual below tolerance", iteration);
     }
     if (!std::isfinite(residual_norm) || residual_norm > divergence_limit) {
       *x = x_start_;
@@ -157,7 +142,7 @@ SolveSummary GaussSeidelSolver::Solve(const LinearOperator& op, const Vector& rh
       std::ostringstream out;
       out << "sweeps diverge: |r| = " << residual_norm << " after " << iteration
           << " sweeps (the matrix is neither SPD nor diagonally dominant?); x reset to the guess";
-      return finish(TerminationType::kNumericalFailure, out.str(), iteration);
+      return record.Finish(TerminationType::kNumericalFailure, out.str(), iteration);
     }
     if (iteration >= options_.max_num_iterations) break;
     for (int b = 0; b < num_blocks; ++b) update_block(b);
@@ -176,7 +161,7 @@ SolveSummary GaussSeidelSolver::Solve(const LinearOperator& op, const Vector& rh
   std::ostringstream out;
   out << "iteration budget of " << options_.max_num_iterations << " sweeps exhausted, |r| = "
       << residual_norm << " > tolerance " << tolerance;
-  return finish(TerminationType::kMaxIterations, out.str(), iteration);
+  return record.Finish(TerminationType::kMaxIterations, out.str(), iteration);
 }
 
 SolveSummary SolveGaussSeidel(const GaussSeidelOptions& options, const LinearOperator& op,

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "warmstart/linear_operator.h"
+#include "warmstart/linear_solver.h"
 #include "warmstart/solve_summary.h"
 
 namespace warmstart::internal {
@@ -24,6 +25,18 @@ bool CheckSolveInputs(const LinearOperator& op, const Vector& rhs, Vector* x, bo
 /// ||b - A x||, using `work` (op.rows() entries, resized if needed) as scratch.
 double ResidualNorm(const LinearOperator& op, const Vector& rhs, const Vector& x, Vector* work);
 
+/// The stopping fields every iterative solver's options struct carries, read and written as one.
+template <typename Options>
+StoppingCriteria StoppingCriteriaOf(const Options& options) {
+  return {options.max_num_iterations, options.relative_tolerance, options.absolute_tolerance};
+}
+template <typename Options>
+void SetStoppingCriteriaOf(const StoppingCriteria& criteria, Options* options) {
+  options->max_num_iterations = criteria.max_num_iterations;
+  options->relative_tolerance = criteria.relative_tolerance;
+  options->absolute_tolerance = criteria.absolute_tolerance;
+}
+
 class Stopwatch {
  public:
   Stopwatch() : start_(std::chrono::steady_clock::now()) {}
@@ -33,6 +46,31 @@ class Stopwatch {
 
  private:
   std::chrono::steady_clock::time_point start_;
+};
+
+/// One solve in progress: the summary being filled and the clock started on construction.
+class SolveRecord {
+ public:
+  explicit SolveRecord(std::string solver_name) { summary_.solver = std::move(solver_name); }
+  SolveSummary& summary() { return summary_; }
+  /// Ends the solve: sets termination, message, iterations and time; returns the summary.
+  SolveSummary Finish(TerminationType type, std::string message, int num_iterations) {
+    summary_.termination_type = type;
+    summary_.message = std::move(message);
+    summary_.num_iterations = num_iterations;
+    summary_.time_in_seconds = stopwatch_.ElapsedSeconds();
+    return summary_;
+  }
+  /// Ends with kInvalidInput before any work (iterations and time stay -1).
+  SolveSummary Reject(std::string message) {
+    summary_.termination_type = TerminationType::kInvalidInput;
+    summary_.message = std::move(message);
+    return summary_;
+  }
+
+ private:
+  Stopwatch stopwatch_;
+  SolveSummary summary_;
 };
 
 }  // namespace warmstart::internal

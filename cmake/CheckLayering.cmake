@@ -1,10 +1,11 @@
 # The layering check (run by ctest as LayeringIsOneDirectional): a library may include only the
 # layers below it. warmstart knows no network and no physics; gnn knows no solver and no physics;
-# adapters never include each other. Usage: cmake -DSOURCE_DIR=<repo> -P CheckLayering.cmake
+# adapters never include each other; the bridge knows no adapter. Usage: cmake -DSOURCE_DIR=<repo> -P CheckLayering.cmake
 set(forbidden_warmstart "gnn/;rod/;bridge/")
 set(forbidden_gnn "warmstart/;rod/;bridge/")
+set(forbidden_bridge "rod/")
 set(violations "")
-foreach(layer warmstart gnn)
+foreach(layer warmstart gnn bridge)
   file(GLOB_RECURSE files "${SOURCE_DIR}/${layer}/*.h" "${SOURCE_DIR}/${layer}/*.cc")
   foreach(f ${files})
     file(STRINGS "${f}" includes REGEX "^[ \t]*#[ \t]*include[ \t]*[<\"]")

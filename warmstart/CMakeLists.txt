@@ -20,3 +20,4 @@ target_link_libraries(warmstart PUBLIC Eigen3::Eigen PRIVATE Cholmod::cholmod wa
 # Test-system generators shared by tests, benchmarks and examples (not needed by users' solves).
 add_library(warmstart_testing src/test_problems.cc)
 target_link_libraries(warmstart_testing PUBLIC warmstart PRIVATE warmstart_flags)
+add_subdirectory(ceres)

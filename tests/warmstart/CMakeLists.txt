@@ -4,3 +4,5 @@ foreach(unit conjugate_gradient gauss_seidel cholmod_solver warm_start classical
   warmstart_add_test(NAME ${unit}_test SOURCES ${unit}_test.cc
                      LIBRARIES warmstart warmstart_testing)
 endforeach()
+warmstart_add_test(NAME nonlinear_least_squares_test SOURCES nonlinear_least_squares_test.cc
+                   LIBRARIES warmstart_ceres)

@@ -17,6 +17,7 @@ class ZeroWarmStart final : public WarmStart {
 
  protected:
   void DoPredictGuess(const LinearOperator&, const Vector&, Vector* guess) override;
+  bool DoHasInformedGuess(int) const override { return false; }
 };
 
 /// x0 = the last observed solution (zero before the first, or after a size change).
@@ -29,6 +30,7 @@ class PreviousSolutionWarmStart final : public WarmStart {
   void DoObserveSolution(const LinearOperator& op, const Vector& rhs,
                          const Vector& solution) override;
   void DoReset() override;
+  bool DoHasInformedGuess(int size) const override { return previous_.size() == size; }
 
  private:
   Vector previous_;
@@ -49,6 +51,9 @@ class ExtrapolationWarmStart final : public WarmStart {
   void DoObserveSolution(const LinearOperator& op, const Vector& rhs,
                          const Vector& solution) override;
   void DoReset() override;
+  bool DoHasInformedGuess(int size) const override {
+    return !history_.empty() && history_.front().size() == size;
+  }
 
  private:
   int order_;
@@ -75,6 +80,9 @@ class ProjectionWarmStart final : public WarmStart {
   void DoObserveSolution(const LinearOperator& op, const Vector& rhs,
                          const Vector& solution) override;
   void DoReset() override;
+  bool DoHasInformedGuess(int size) const override {
+    return !history_.empty() && history_.front().size() == size;
+  }
 
  private:
   int max_num_vectors_;

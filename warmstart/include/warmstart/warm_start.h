@@ -51,6 +51,11 @@ class WarmStart {
   /// Forgets all history (a new simulation, a change of problem size).
   void Reset();
 
+  /// Whether a prediction for an unknown of `size` entries would be informed (history or a model)
+  /// rather than the zero fallback. Nonlinear solvers use it to keep their default starting point
+  /// (zero is no fallback for, e.g., quaternions); linear solvers do not need it.
+  bool HasInformedGuess(int size) const { return DoHasInformedGuess(size); }
+
   /// Short name with essential options, e.g. "extrapolation(2)".
   virtual std::string Name() const = 0;
 
@@ -71,6 +76,7 @@ class WarmStart {
   virtual void DoObserveSolution(const LinearOperator& op, const Vector& rhs,
                                  const Vector& solution);
   virtual void DoReset() {}
+  virtual bool DoHasInformedGuess(int /*size*/) const { return true; }
 
  private:
   SafeguardOptions safeguard_;

@@ -5,13 +5,21 @@
 option(WARMSTART_NATIVE "Compile with -march=native" ON)
 option(WARMSTART_WERROR "Treat warnings as errors" OFF)
 
+# Code generation: part of the libraries' ABI. With -march=native Eigen aligns to 64 bytes and uses
+# its own aligned allocator, so code that links a library must be compiled the same way (freeing a
+# library-allocated vector from code built without the flag crashes). Libraries therefore link
+# warmstart_codegen PUBLIC, which hands the flag to their users.
+add_library(warmstart_codegen INTERFACE)
+if(WARMSTART_NATIVE)
+  target_compile_options(warmstart_codegen INTERFACE -march=native)
+endif()
+
+# Warnings: private to each target.
 add_library(warmstart_flags INTERFACE)
 target_compile_options(warmstart_flags INTERFACE -Wall -Wextra -Wpedantic)
+target_link_libraries(warmstart_flags INTERFACE warmstart_codegen)
 if(WARMSTART_WERROR)
   target_compile_options(warmstart_flags INTERFACE -Werror)
-endif()
-if(WARMSTART_NATIVE)
-  target_compile_options(warmstart_flags INTERFACE -march=native)
 endif()
 # GCC 12 false positives, silenced only there: -Wmaybe-uninitialized inside Eigen's AVX-512 GEMM
 # packing (the intrinsics' __Y temporaries) and -Wrestrict inside std::string (GCC bug 105651).

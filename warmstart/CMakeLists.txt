@@ -15,7 +15,7 @@ add_library(warmstart
   src/internal/solve_checks.cc)
 target_include_directories(warmstart PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                            PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(warmstart PUBLIC Eigen3::Eigen PRIVATE Cholmod::cholmod warmstart_flags)
+target_link_libraries(warmstart PUBLIC Eigen3::Eigen warmstart_codegen PRIVATE Cholmod::cholmod warmstart_flags)
 
 # Test-system generators shared by tests, benchmarks and examples (not needed by users' solves).
 add_library(warmstart_testing src/test_problems.cc)

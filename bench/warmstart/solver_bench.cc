@@ -82,6 +82,7 @@ BENCHMARK_CAPTURE(ConjugateGradient, block_jacobi_1e-6, PreconditionerType::kBlo
 BENCHMARK_CAPTURE(ConjugateGradient, incomplete_cholesky_1e-6,
                   PreconditionerType::kIncompleteCholesky, 1e-6)
     ->Apply(Sizes);
+BENCHMARK_CAPTURE(ConjugateGradient, none_1e-10, PreconditionerType::kNone, 1e-10)->Apply(Sizes);
 BENCHMARK_CAPTURE(ConjugateGradient, jacobi_1e-10, PreconditionerType::kJacobi, 1e-10)
     ->Apply(Sizes);
 BENCHMARK_CAPTURE(ConjugateGradient, block_jacobi_1e-10, PreconditionerType::kBlockJacobi, 1e-10)
@@ -91,6 +92,7 @@ BENCHMARK_CAPTURE(ConjugateGradient, incomplete_cholesky_1e-10,
     ->Apply(Sizes);
 BENCHMARK_CAPTURE(GaussSeidel, block6_symmetric_1e-6, 6, 1e-6)->Apply(Sizes);
 BENCHMARK_CAPTURE(GaussSeidel, point_symmetric_1e-6, 1, 1e-6)->Apply(Sizes);
+BENCHMARK_CAPTURE(GaussSeidel, block6_symmetric_1e-10, 6, 1e-10)->Apply(Sizes);
 BENCHMARK_CAPTURE(Cholmod, simplicial, CholmodFactorization::kSimplicial)->Apply(Sizes);
 BENCHMARK_CAPTURE(Cholmod, supernodal, CholmodFactorization::kSupernodal)->Apply(Sizes);
 

@@ -26,6 +26,13 @@ namespace warmstart::conformance {
 // fraction of ||b|| for the systems here.
 constexpr double kResidualRecomputationTolerance = 1e-9;
 constexpr double kRelativeTolerance = 1e-8;
+// Comparisons of a residual with the threshold it was tested against allow for the rounding of
+// recomputing it once more (a few ulps relative).
+constexpr double kThresholdSlack = 1e-6;
+// An exact guess (dense LLT, backward stable) differs from the returned x only by what the solver
+// did with a residual already below tolerance: nothing for iterative solvers, a fresh solve for
+// direct ones; 1e-10 relative covers the condition number (< 1e4 for that system) times eps.
+constexpr double kExactGuessAgreement = 1e-10;
 
 inline Vector DenseReference(const SparseMatrix& matrix, const Vector& rhs) {
   const Matrix dense = Matrix(matrix);
@@ -57,7 +64,8 @@ class SolverConformanceTest : public ::testing::Test {
     const SolveSummary summary = solver->Solve(op, rhs, &x);
     ASSERT_TRUE(summary.IsConverged()) << summary.BriefReport();
     const double residual = TrueResidual(matrix, rhs, x);
-    EXPECT_LE(residual, kRelativeTolerance * rhs.norm() * (1 + 1e-6)) << summary.BriefReport();
+    EXPECT_LE(residual, kRelativeTolerance * rhs.norm() * (1 + kThresholdSlack))
+        << summary.BriefReport();
     EXPECT_NEAR(summary.final_residual_norm, residual, kResidualRecomputationTolerance * rhs.norm());
     Vector reference;
     double reference_residual;
@@ -70,7 +78,8 @@ class SolverConformanceTest : public ::testing::Test {
     }
     reference_residual = TrueResidual(matrix, rhs, reference);
     const double error_bound = (residual + reference_residual) / min_eigenvalue_lower_bound;
-    EXPECT_LE((x - reference).norm(), error_bound * (1 + 1e-6) + 1e-14) << summary.BriefReport();
+    EXPECT_LE((x - reference).norm(), error_bound * (1 + kThresholdSlack) + 1e-14)
+        << summary.BriefReport();
   }
 };
 
@@ -95,7 +104,7 @@ TYPED_TEST_P(SolverConformanceTest, ExactGuessTakesZeroIterations) {
   const SolveSummary summary = this->MakeSolver()->Solve(op, rhs, &x);
   EXPECT_TRUE(summary.IsConverged()) << summary.BriefReport();
   EXPECT_EQ(summary.num_iterations, 0) << summary.BriefReport();
-  EXPECT_LE((x - exact).norm(), 1e-10 * exact.norm());
+  EXPECT_LE((x - exact).norm(), kExactGuessAgreement * exact.norm());
 }
 
 TYPED_TEST_P(SolverConformanceTest, AgreesWithReferenceOnWellConditionedSystems) {
@@ -217,7 +226,11 @@ TYPED_TEST_P(SolverConformanceTest, IndefiniteMatrixNeverReportsAFalseConvergenc
   EXPECT_TRUE(x.allFinite());
   EXPECT_FALSE(summary.message.empty());
   if (summary.IsConverged()) {
-    EXPECT_LE(TrueResidual(matrix, rhs, x), summary.tolerance * (1 + 1e-6));
+    EXPECT_LE(TrueResidual(matrix, rhs, x), summary.tolerance * (1 + kThresholdSlack));
+  } else {
+    EXPECT_NE(summary.termination_type, TerminationType::kMaxIterations)
+        << "an indefinite system must be detected, not iterated on until the budget ends: "
+        << summary.BriefReport();
   }
 }
 
@@ -248,6 +261,68 @@ TYPED_TEST_P(SolverConformanceTest, MatrixFreeOperatorGivesTheSameSolutionOrACle
   }
 }
 
+
+TYPED_TEST_P(SolverConformanceTest, SolvingInPlaceOfTheRhsIsRejected) {
+  const auto system = testing::MakeRandomSpdSystem({.size = 25, .seed = 12});
+  SparseMatrixOperator op(system.matrix);
+  Vector b = Vector::LinSpaced(25, 1.0, 2.0);
+  const Vector before = b;
+  const SolveSummary summary = this->MakeSolver()->Solve(op, b, &b);
+  EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput);
+  EXPECT_NE(summary.message.find("alias"), std::string::npos) << summary.message;
+  EXPECT_EQ(b, before);
+}
+
+TYPED_TEST_P(SolverConformanceTest, UncompressedMatrixIsRejected) {
+  SparseMatrix matrix(3, 3);
+  matrix.reserve(Eigen::VectorXi::Constant(3, 2));
+  for (int i = 0; i < 3; ++i) matrix.insert(i, i) = 2.0;
+  ASSERT_FALSE(matrix.isCompressed());
+  SparseMatrixOperator op(matrix);
+  Vector x = Vector::Zero(3);
+  const SolveSummary summary = this->MakeSolver()->Solve(op, Vector::Ones(3), &x);
+  EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput);
+  EXPECT_NE(summary.message.find("compressed"), std::string::npos) << summary.message;
+}
+
+TYPED_TEST_P(SolverConformanceTest, AbsoluteToleranceAloneStopsTheSolve) {
+  const SparseMatrix matrix = testing::MakeRigidBodyChainSystem({.num_joints = 20, .seed = 13});
+  SparseMatrixOperator op(matrix);
+  const Vector rhs = Vector::Ones(matrix.rows());
+  const double absolute_tolerance = 1e-7 * rhs.norm();
+  auto solver = this->MakeSolver();
+  solver->SetStoppingCriteria({TypeParam::kMaxIterations, 0.0, absolute_tolerance});
+  Vector x = Vector::Zero(matrix.rows());
+  const SolveSummary summary = solver->Solve(op, rhs, &x);
+  EXPECT_TRUE(summary.IsConverged()) << summary.BriefReport();
+  EXPECT_EQ(summary.tolerance, absolute_tolerance);
+  EXPECT_LE(TrueResidual(matrix, rhs, x), absolute_tolerance * (1 + kThresholdSlack));
+}
+
+TYPED_TEST_P(SolverConformanceTest, ZeroBudgetOnlyEvaluatesTheGuess) {
+  if (!TypeParam::kIterative) GTEST_SKIP() << "direct solvers have no iteration budget";
+  const auto system = testing::MakeRandomSpdSystem({.size = 30, .seed = 14});
+  SparseMatrixOperator op(system.matrix);
+  const Vector rhs = Vector::Ones(30);
+  Vector x = Vector::Constant(30, 0.1);
+  const Vector guess = x;
+  const SolveSummary summary = this->MakeSolver(/*max_num_iterations=*/0)->Solve(op, rhs, &x);
+  EXPECT_EQ(summary.termination_type, TerminationType::kMaxIterations) << summary.BriefReport();
+  EXPECT_EQ(summary.num_iterations, 0);
+  EXPECT_EQ(x, guess);
+  EXPECT_EQ(summary.final_residual_norm, summary.initial_residual_norm);
+}
+
+TYPED_TEST_P(SolverConformanceTest, EmptySystemConverges) {
+  SparseMatrix matrix(0, 0);
+  matrix.makeCompressed();
+  SparseMatrixOperator op(matrix);
+  Vector x;
+  const SolveSummary summary = this->MakeSolver()->Solve(op, Vector(), &x);
+  EXPECT_TRUE(summary.IsConverged()) << summary.BriefReport();
+  EXPECT_EQ(x.size(), 0);
+}
+
 REGISTER_TYPED_TEST_SUITE_P(SolverConformanceTest, ZeroRhsGivesZeroSolution,
                             ExactGuessTakesZeroIterations,
                             AgreesWithReferenceOnWellConditionedSystems,
@@ -257,6 +332,9 @@ REGISTER_TYPED_TEST_SUITE_P(SolverConformanceTest, ZeroRhsGivesZeroSolution,
                             ExhaustedBudgetReportsMaxIterations,
                             NonFiniteInputIsReportedNotPropagated,
                             IndefiniteMatrixNeverReportsAFalseConvergence,
-                            MatrixFreeOperatorGivesTheSameSolutionOrAClearError);
+                            MatrixFreeOperatorGivesTheSameSolutionOrAClearError,
+                            SolvingInPlaceOfTheRhsIsRejected, UncompressedMatrixIsRejected,
+                            AbsoluteToleranceAloneStopsTheSolve, ZeroBudgetOnlyEvaluatesTheGuess,
+                            EmptySystemConverges);
 
 }  // namespace warmstart::conformance

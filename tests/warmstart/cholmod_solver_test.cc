@@ -3,10 +3,17 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+
 #include "warmstart/test_problems.h"
 
 namespace warmstart {
 namespace {
+
+// Both factorisations are backward stable; the chain's condition number (~1e7) times eps bounds
+// the forward difference of their solutions (1e-6 leaves a margin of ~100).
+constexpr double kFactorizationAgreement = 1e-6;
 
 TEST(CholmodSolverTest, SymbolicAnalysisIsReusedWhileThePatternRepeats) {
   const testing::ChainSystemSequence sequence({.num_joints = 40});
@@ -25,6 +32,26 @@ TEST(CholmodSolverTest, SymbolicAnalysisIsReusedWhileThePatternRepeats) {
   SparseMatrixOperator other_op(other);
   ASSERT_TRUE(solver.Solve(other_op, Vector::Ones(other.rows()), &x).IsConverged());
   EXPECT_EQ(solver.num_symbolic_analyses(), 2);
+}
+
+TEST(CholmodSolverTest, SameSizeWithAnotherPatternGetsANewAnalysis) {
+  const auto a = testing::MakeRandomSpdSystem({.size = 50, .seed = 1});
+  const auto b = testing::MakeRandomSpdSystem({.size = 50, .seed = 2});
+  ASSERT_FALSE(a.matrix.nonZeros() == b.matrix.nonZeros() &&
+               std::equal(a.matrix.innerIndexPtr(),
+                          a.matrix.innerIndexPtr() + a.matrix.nonZeros(),
+                          b.matrix.innerIndexPtr()));
+  CholmodSolver solver;
+  Vector x;
+  SparseMatrixOperator op_a(a.matrix), op_b(b.matrix);
+  ASSERT_TRUE(solver.Solve(op_a, Vector::Ones(50), &x).IsConverged());
+  ASSERT_TRUE(solver.Solve(op_b, Vector::Ones(50), &x).IsConverged());
+  // b's solution must be b's, which a stale analysis of a's pattern would not give.
+  EXPECT_LE((Vector::Ones(50) - b.matrix * x).norm(), 1e-8 * std::sqrt(50.0));
+  EXPECT_EQ(solver.num_symbolic_analyses(), 2);
+  CholmodSolver no_reuse({.reuse_symbolic_analysis = false});
+  for (int k = 0; k < 3; ++k) ASSERT_TRUE(no_reuse.Solve(op_a, Vector::Ones(50), &x).IsConverged());
+  EXPECT_EQ(no_reuse.num_symbolic_analyses(), 3);
 }
 
 TEST(CholmodSolverTest, IndefiniteMatrixIsANumericalFailureAndLeavesXUntouched) {
@@ -53,8 +80,7 @@ TEST(CholmodSolverTest, SimplicialAndSupernodalGiveTheSameSolution) {
   Vector a, b;
   ASSERT_TRUE(simplicial.Solve(op, rhs, &a).IsConverged());
   ASSERT_TRUE(supernodal.Solve(op, rhs, &b).IsConverged());
-  // Both are backward stable; the chain's condition number (~1e7) bounds the forward difference.
-  EXPECT_LE((a - b).norm(), 1e-6 * a.norm());
+  EXPECT_LE((a - b).norm(), kFactorizationAgreement * a.norm());
 }
 
 }  // namespace

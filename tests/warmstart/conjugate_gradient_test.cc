@@ -5,21 +5,19 @@
 
 #include <atomic>
 #include <cstdlib>
-#include <new>
 
 #include "warmstart/test_problems.h"
 
-// Counts heap allocations in this test binary, to show the iteration loop allocates nothing.
+// Counts heap allocations in this test binary (Eigen allocates with malloc, std containers with
+// operator new, which calls malloc): glibc's malloc is wrapped, to show loops allocate nothing.
+extern "C" void* __libc_malloc(std::size_t size);
 namespace {
 std::atomic<long> g_num_allocations{0};
 }
-void* operator new(std::size_t size) {
+extern "C" void* malloc(std::size_t size) {
   ++g_num_allocations;
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
+  return __libc_malloc(size);
 }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace warmstart {
 namespace {
@@ -97,32 +95,89 @@ TEST(ConjugateGradientTest, InvalidOptionsAreRejectedWithTheFieldName) {
   EXPECT_EQ(x, before);
 }
 
-TEST(ConjugateGradientTest, MatrixFreeIterationLoopDoesNotAllocate) {
-  const SparseMatrix matrix = testing::MakeRigidBodyChainSystem({.num_joints = 50});
+// Allocations of one solve with a budget of `iterations` (after a warm-up solve of the same size).
+long AllocationsOfOneSolve(ConjugateGradientSolver& solver, const LinearOperator& op,
+                           const Vector& rhs, int iterations) {
+  solver.SetStoppingCriteria({iterations, 0.0, 0.0});
+  Vector x = Vector::Zero(rhs.size());
+  const long before = g_num_allocations.load();
+  const SolveSummary summary = solver.Solve(op, rhs, &x);
+  const long after = g_num_allocations.load();
+  EXPECT_EQ(summary.num_iterations, iterations) << summary.BriefReport();
+  return after - before;
+}
+
+TEST(ConjugateGradientTest, IterationLoopDoesNotAllocateForAnyPreconditioner) {
+  // A random sparse pattern so that incomplete Cholesky is not exact (it would converge at once).
+  const SparseMatrix matrix =
+      testing::MakeRandomSpdSystem({.size = 300, .scale_spread = 30, .seed = 9}).matrix;
   const int n = static_cast<int>(matrix.rows());
-  FunctionOperator op(
+  SparseMatrixOperator sparse_op(matrix);
+  FunctionOperator free_op(
       n, [&](const Eigen::Ref<const Vector>& in, Eigen::Ref<Vector> out) {
         out.noalias() = matrix * in;
       },
-      [&](Vector* d) { *d = matrix.diagonal(); });
+      [&](Vector* d) { *d = matrix.diagonal(); },
+      [&](int block_size, std::vector<Matrix>* blocks) {
+        ExtractBlockDiagonal(matrix, block_size, blocks);
+        return true;
+      });
   const Vector rhs = Vector::Ones(n);
+  for (PreconditionerType type :
+       {PreconditionerType::kNone, PreconditionerType::kJacobi, PreconditionerType::kBlockJacobi,
+        PreconditionerType::kIncompleteCholesky}) {
+    SCOPED_TRACE(PreconditionerTypeToString(type));
+    ConjugateGradientOptions options;
+    options.preconditioner = type;
+    ConjugateGradientSolver solver(options);
+    const LinearOperator& op =
+        type == PreconditionerType::kIncompleteCholesky ? static_cast<const LinearOperator&>(sparse_op)
+                                                        : free_op;
+    AllocationsOfOneSolve(solver, op, rhs, 1);  // warm-up: sizes the workspace
+    const long short_solve = AllocationsOfOneSolve(solver, op, rhs, 3);
+    const long long_solve = AllocationsOfOneSolve(solver, op, rhs, 60);
+    // Allocations per call (summary strings, preconditioner set-up) must not grow with iterations.
+    EXPECT_EQ(short_solve, long_solve);
+  }
+}
+
+TEST(ConjugateGradientTest, TolerancesBelowAttainableAccuracyStopAsStagnated) {
+  const SparseMatrix matrix = testing::MakeRigidBodyChainSystem({.num_joints = 100});
+  SparseMatrixOperator op(matrix);
+  const Vector rhs = Vector::LinSpaced(matrix.rows(), -1, 1);
   ConjugateGradientOptions options;
-  options.relative_tolerance = 1e-14;
-  auto count_allocations = [&](ConjugateGradientSolver& solver, int iterations) {
-    solver.SetStoppingCriteria({iterations, 1e-14, 0.0});
-    Vector x = Vector::Zero(n);
-    const long before = g_num_allocations.load();
-    const SolveSummary summary = solver.Solve(op, rhs, &x);
-    const long after = g_num_allocations.load();
-    EXPECT_EQ(summary.num_iterations, iterations);
-    return after - before;
-  };
-  ConjugateGradientSolver solver(options);
-  count_allocations(solver, 1);  // warm-up: sizes the workspace
-  const long short_solve = count_allocations(solver, 5);
-  const long long_solve = count_allocations(solver, 200);
-  // Allocations per call (summary strings, the Jacobi diagonal) must not grow with iterations.
-  EXPECT_EQ(short_solve, long_solve);
+  options.relative_tolerance = 1e-17;  // below double precision times the condition number
+  options.max_num_iterations = 20000;
+  Vector x = Vector::Zero(matrix.rows());
+  const SolveSummary summary = SolveConjugateGradient(options, op, rhs, &x);
+  EXPECT_EQ(summary.termination_type, TerminationType::kMaxIterations);
+  EXPECT_NE(summary.message.find("stagnated"), std::string::npos) << summary.message;
+  // Without detection the whole budget is spent restarting; a few restarts must suffice.
+  EXPECT_LT(summary.num_iterations, options.max_num_iterations / 4) << summary.BriefReport();
+  EXPECT_TRUE(x.allFinite());
+}
+
+TEST(ConjugateGradientTest, OperatorCallbacksOfTheWrongSizeAreRejected) {
+  const SparseMatrix matrix = testing::MakeRigidBodyChainSystem({.num_joints = 5});
+  const int n = static_cast<int>(matrix.rows());
+  FunctionOperator short_diagonal(
+      n, [&](const Eigen::Ref<const Vector>& in, Eigen::Ref<Vector> out) { out = matrix * in; },
+      [&](Vector* d) { *d = matrix.diagonal().head(n - 3); },
+      [&](int, std::vector<Matrix>* blocks) {
+        blocks->assign(2, Matrix::Identity(6, 6));  // covers 12 of 30 rows
+        return true;
+      });
+  Vector x = Vector::Zero(n);
+  ConjugateGradientOptions options;
+  SolveSummary summary = SolveConjugateGradient(options, short_diagonal, Vector::Ones(n), &x);
+  EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput);
+  EXPECT_NE(summary.message.find("diagonal has 27 entries, expected 30"), std::string::npos)
+      << summary.message;
+  options.preconditioner = PreconditionerType::kBlockJacobi;
+  summary = SolveConjugateGradient(options, short_diagonal, Vector::Ones(n), &x);
+  EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput);
+  EXPECT_NE(summary.message.find("cover 12 rows, expected 30"), std::string::npos)
+      << summary.message;
 }
 
 }  // namespace

@@ -85,6 +85,7 @@ TEST(GaussSeidelTest, DivergingSweepsAreReportedAndTheGuessRestored) {
   matrix.insert(0, 1) = 3;
   matrix.insert(1, 0) = 3;
   matrix.insert(1, 1) = 1;
+  matrix.makeCompressed();
   SparseMatrixOperator op(matrix, MatrixStructure::kGeneral);
   GaussSeidelOptions options;
   options.max_num_iterations = 1000;
@@ -107,6 +108,28 @@ TEST(GaussSeidelTest, ResidualIsTestedAtTheRequestedInterval) {
   const SolveSummary summary = SolveGaussSeidel(options, op, Vector::Ones(20), &x);
   EXPECT_TRUE(summary.IsConverged());
   EXPECT_EQ(summary.num_iterations % 7, 0);
+}
+
+TEST(GaussSeidelTest, NonSymmetricBlocksAreInvertedExactly) {
+  // Block diagonal with non-symmetric 2x2 blocks [[4, -20], [1, 4]]: block Gauss-Seidel is exact
+  // in one sweep if (and only if) each block is inverted as it is, not through one triangle.
+  std::vector<Eigen::Triplet<double>> triplets;
+  for (int b = 0; b < 3; ++b) {
+    triplets.emplace_back(2 * b, 2 * b, 4.0);
+    triplets.emplace_back(2 * b, 2 * b + 1, -20.0);
+    triplets.emplace_back(2 * b + 1, 2 * b, 1.0);
+    triplets.emplace_back(2 * b + 1, 2 * b + 1, 4.0);
+  }
+  SparseMatrix matrix(6, 6);
+  matrix.setFromTriplets(triplets.begin(), triplets.end());
+  SparseMatrixOperator op(matrix, MatrixStructure::kGeneral);
+  GaussSeidelOptions options;
+  options.block_size = 2;
+  options.relative_tolerance = 1e-12;
+  Vector x = Vector::Zero(6);
+  const SolveSummary summary = SolveGaussSeidel(options, op, Vector::Ones(6), &x);
+  EXPECT_TRUE(summary.IsConverged()) << summary.BriefReport();
+  EXPECT_EQ(summary.num_iterations, 1);
 }
 
 TEST(GaussSeidelTest, InvalidOptionsAreRejectedWithTheFieldName) {

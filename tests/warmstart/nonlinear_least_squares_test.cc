@@ -106,6 +106,29 @@ TEST(NonlinearLeastSquaresTest, PreviousSolutionSavesIterationsOnADriftingSequen
   EXPECT_LE(warm_extrapolated, warm_previous);
 }
 
+TEST(NonlinearLeastSquaresTest, ProjectionWarmStartKeepsTheDefaultStart) {
+  // Projection needs the system matrix; in parameter space its guess is exactly zero, which must
+  // not replace an informed default start.
+  ProjectionWarmStart projection(4);
+  NonlinearLeastSquaresOptions options;
+  options.max_num_iterations = 200;
+  Vector parameters = Vector::Zero(2);
+  ceres::Problem first;
+  BuildExponentialFit(0.7, 0.2, &parameters, &first);
+  ASSERT_TRUE(
+      SolveNonlinearLeastSquaresWithWarmStart(options, projection, &first, &parameters)
+          .IsConverged());
+  Vector start(2);
+  start << 0.7, 0.2;  // the exact optimum of the next problem
+  parameters = start;
+  ceres::Problem second;
+  BuildExponentialFit(0.7, 0.2, &parameters, &second);
+  const NonlinearSolveSummary summary =
+      SolveNonlinearLeastSquaresWithWarmStart(options, projection, &second, &parameters);
+  EXPECT_EQ(summary.guess_status, GuessStatus::kNotUsed);
+  EXPECT_LT(summary.initial_cost, 1e-20) << summary.BriefReport();
+}
+
 TEST(NonlinearLeastSquaresTest, NanResidualIsAFailureNotAConvergence) {
   Vector parameters = Vector::Ones(1);
   ceres::Problem problem;

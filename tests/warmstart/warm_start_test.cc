@@ -17,6 +17,10 @@
 namespace warmstart {
 namespace {
 
+// alpha is the exact minimiser over the line through 0 and x0, so the energy-error bounds hold up to
+// rounding in the dot products (relative 1e-9 is generous for n = 150).
+constexpr double kRoundingSlack = 1e-9;
+
 double EnergyNorm(const SparseMatrix& matrix, const Vector& v) { return std::sqrt(v.dot(matrix * v)); }
 
 /// A warm start that returns whatever it is told to, to exercise the safeguard.
@@ -53,10 +57,8 @@ TEST(SafeguardTest, EnergyOptimalScalingNeverIncreasesTheEnergyError) {
     const GuessReport report = ApplySafeguard({.energy_optimal_scaling = true}, op, rhs, &guess, &work);
     ASSERT_EQ(report.status, GuessStatus::kScaled);
     const double scaled_error = EnergyNorm(matrix, guess - exact);
-    // alpha is the exact minimiser over the line through 0 and x0, so both bounds hold up to
-    // rounding in the dot products (relative 1e-9 is generous for n = 150).
-    EXPECT_LE(scaled_error, zero_error * (1 + 1e-9)) << "trial " << trial;
-    EXPECT_LE(scaled_error, unscaled_error * (1 + 1e-9)) << "trial " << trial;
+    EXPECT_LE(scaled_error, zero_error * (1 + kRoundingSlack)) << "trial " << trial;
+    EXPECT_LE(scaled_error, unscaled_error * (1 + kRoundingSlack)) << "trial " << trial;
   }
 }
 
@@ -114,6 +116,34 @@ TEST(SolveWithWarmStartTest, SummaryNamesTheGuessAndItsCost) {
       EXPECT_LT(summary.initial_residual_norm, summary.rhs_norm);
     }
   }
+}
+
+TEST(SolveWithWarmStartTest, InvalidInputLeavesXUntouched) {
+  const SparseMatrix matrix = testing::MakeRigidBodyChainSystem({.num_joints = 5});
+  SparseMatrixOperator op(matrix);
+  ConjugateGradientSolver solver;
+  PreviousSolutionWarmStart warm_start;
+  warm_start.ObserveSolution(op, Vector::Ones(30), Vector::Constant(30, 3.0));
+  Vector rhs = Vector::Ones(30);
+  rhs[1] = std::numeric_limits<double>::quiet_NaN();
+  Vector x = Vector::Constant(30, -1.0);
+  const Vector before = x;
+  const SolveSummary summary = SolveWithWarmStart(solver, warm_start, op, rhs, &x);
+  EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput);
+  EXPECT_EQ(x, before);
+}
+
+TEST(SafeguardTest, RhsOfTheWrongSizeGivesARejectedZeroGuess) {
+  const auto system = testing::MakeRandomSpdSystem({.size = 10});
+  SparseMatrixOperator op(system.matrix);
+  ScriptedWarmStart warm_start;
+  warm_start.set_safeguard_options({.energy_optimal_scaling = true});
+  warm_start.next = Vector::Ones(10);
+  Vector guess;
+  const GuessReport report = warm_start.PredictGuess(op, Vector::Ones(7), &guess);
+  EXPECT_EQ(report.status, GuessStatus::kRejectedWrongSize);
+  EXPECT_TRUE(guess.isZero(0.0));
+  EXPECT_EQ(guess.size(), 10);
 }
 
 TEST(SolveWithWarmStartTest, DirectSolverSkipsThePrediction) {

@@ -24,7 +24,7 @@ struct CholmodSolver::Impl {
   cholmod_dense* solution = nullptr;
   cholmod_dense* workspace_y = nullptr;
   cholmod_dense* workspace_e = nullptr;
-  std::vector<int> pattern_outer, pattern_inner;
+  internal::SparsityPattern pattern;
   int num_symbolic_analyses = 0;
   int num_numeric_factorizations = 0;
   Vector residual, correction;
@@ -39,15 +39,6 @@ struct CholmodSolver::Impl {
     if (workspace_y != nullptr) cholmod_free_dense(&workspace_y, &common);
     if (workspace_e != nullptr) cholmod_free_dense(&workspace_e, &common);
     cholmod_finish(&common);
-  }
-
-  bool SamePattern(const SparseMatrix& matrix) const {
-    const int n = static_cast<int>(matrix.rows());
-    if (factor == nullptr || static_cast<int>(pattern_outer.size()) != n + 1) return false;
-    const int nnz = static_cast<int>(matrix.nonZeros());
-    return std::equal(pattern_outer.begin(), pattern_outer.end(), matrix.outerIndexPtr()) &&
-           static_cast<int>(pattern_inner.size()) == nnz &&
-           std::equal(pattern_inner.begin(), pattern_inner.end(), matrix.innerIndexPtr());
   }
 
   // Solves L L' y = rhs into `out` with the current factor.
@@ -114,13 +105,7 @@ SolveSummary CholmodSolver::Solve(const LinearOperator& op, const Vector& rhs, V
     return record.Reject("CHOLMOD (Cholesky) needs a symmetric positive definite matrix");
   }
   if (!internal::CheckSolveInputs(op, rhs, x, /*uses_guess=*/false, &summary)) return summary;
-  SparseMatrix compressed;
-  const SparseMatrix* matrix = given;
-  if (!given->isCompressed()) {
-    compressed = *given;
-    compressed.makeCompressed();
-    matrix = &compressed;
-  }
+  const SparseMatrix* matrix = given;  // compressed: checked above
 
   const int n = static_cast<int>(matrix->rows());
   summary.rhs_norm = rhs.norm();
@@ -152,22 +137,21 @@ SolveSummary CholmodSolver::Solve(const LinearOperator& op, const Vector& rhs, V
                       : options_.factorization == CholmodFactorization::kSupernodal
                           ? CHOLMOD_SUPERNODAL
                           : CHOLMOD_AUTO;
-  if (!options_.reuse_symbolic_analysis || !impl_->SamePattern(*matrix)) {
+  if (!options_.reuse_symbolic_analysis || impl_->factor == nullptr ||
+      !impl_->pattern.Matches(*matrix)) {
     if (impl_->factor != nullptr) cholmod_free_factor(&impl_->factor, &common);
     impl_->factor = cholmod_analyze(&view, &common);
     if (impl_->factor == nullptr) {
       return record.Finish(TerminationType::kNumericalFailure, "cholmod_analyze failed", 0);
     }
-    impl_->pattern_outer.assign(matrix->outerIndexPtr(), matrix->outerIndexPtr() + n + 1);
-    impl_->pattern_inner.assign(matrix->innerIndexPtr(),
-                                matrix->innerIndexPtr() + matrix->nonZeros());
+    impl_->pattern.Store(*matrix);
     ++impl_->num_symbolic_analyses;
   }
   cholmod_factorize(&view, impl_->factor, &common);
   ++impl_->num_numeric_factorizations;
   // A simplicial LDL' factorisation succeeds on indefinite matrices (D has negative entries);
   // an SPD solver must refuse them, so D is checked here (the first entry of each column of L).
-  if (common.status == CHOLMOD_OK && !impl_->factor->is_super && !impl_->factor->is_ll) {
+  if (common.status >= CHOLMOD_OK && !impl_->factor->is_super && !impl_->factor->is_ll) {
     const int* column_start = static_cast<const int*>(impl_->factor->p);
     const double* values = static_cast<const double*>(impl_->factor->x);
     for (int j = 0; j < n; ++j) {
@@ -183,7 +167,7 @@ SolveSummary CholmodSolver::Solve(const LinearOperator& op, const Vector& rhs, V
         << " of " << n << "); x untouched";
     // Drop the failed factor so the next call analyses afresh.
     cholmod_free_factor(&impl_->factor, &common);
-    impl_->pattern_outer.clear();
+    impl_->pattern.Clear();
     return record.Finish(TerminationType::kNumericalFailure, out.str(), 0);
   }
   if (common.status < CHOLMOD_OK) {
@@ -203,7 +187,7 @@ SolveSummary CholmodSolver::Solve(const LinearOperator& op, const Vector& rhs, V
   impl_->correction.resize(n);
   while (residual_norm > summary.tolerance && refinements < kMaxRefinementSteps &&
          std::isfinite(residual_norm)) {
-    impl_->SolveWithFactor(impl_->residual, impl_->correction.data());
+    if (!impl_->SolveWithFactor(impl_->residual, impl_->correction.data())) break;
     solution += impl_->correction;
     residual_norm = internal::ResidualNorm(op, rhs, solution, &impl_->residual);
     ++refinements;

@@ -2,11 +2,19 @@
 #include "warmstart/conjugate_gradient.h"
 
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "internal/solve_checks.h"
 
 namespace warmstart {
+namespace {
+
+// A restart from the true residual that does not bring it below this fraction of the previous
+// restart's value means the iteration has stagnated at the attainable accuracy.
+constexpr double kStagnationFactor = 0.5;
+
+}  // namespace
 
 bool ConjugateGradientOptions::IsValid(std::string* error) const {
   if (!internal::CheckStopping(max_num_iterations, relative_tolerance, absolute_tolerance,
@@ -88,14 +96,24 @@ SolveSummary ConjugateGradientSolver::Solve(const LinearOperator& op, const Vect
   int iteration = 0;
   bool restart = true;
   double rz = 0.0;
+  double last_restart_norm = std::numeric_limits<double>::infinity();
   while (true) {
     if (residual_norm <= tolerance) {
       // Confirm with the true residual; the recurrence drifts on ill-conditioned systems.
       const double true_norm = internal::ResidualNorm(op, rhs, *x, &q_);
+      summary.final_residual_norm = true_norm;
       if (true_norm <= tolerance) {
-        summary.final_residual_norm = true_norm;
         return record.Finish(TerminationType::kConverged, "residual below tolerance", iteration);
       }
+      // Restarting from the true residual helps once; if restarts stop reducing it, the tolerance
+      // is below the accuracy attainable in floating point and more iterations are wasted.
+      if (true_norm > kStagnationFactor * last_restart_norm) {
+        std::ostringstream out;
+        out << "stagnated at |r| = " << true_norm << " above tolerance " << tolerance
+            << " (the attainable accuracy); restarts no longer reduce the true residual";
+        return record.Finish(TerminationType::kMaxIterations, out.str(), iteration);
+      }
+      last_restart_norm = true_norm;
       r_ = q_;  // q_ holds b - A x from ResidualNorm.
       residual_norm = true_norm;
       restart = true;
@@ -136,6 +154,10 @@ SolveSummary ConjugateGradientSolver::Solve(const LinearOperator& op, const Vect
   summary.final_residual_norm = internal::ResidualNorm(op, rhs, *x, &q_);
   if (!std::isfinite(summary.final_residual_norm)) {
     return numerical_failure("final residual is not finite", iteration);
+  }
+  if (summary.final_residual_norm <= tolerance) {
+    // The recurrence was pessimistic: the true residual of the last iterate already passes.
+    return record.Finish(TerminationType::kConverged, "residual below tolerance", iteration);
   }
   std::ostringstream out;
   out << "iteration budget of " << options_.max_num_iterations << " exhausted, |r| = "

@@ -70,21 +70,41 @@ SolveSummary GaussSeidelSolver::Solve(const LinearOperator& op, const Vector& rh
 
   const int n = op.rows();
   const int block_size = std::min(options_.block_size, std::max(n, 1));
-  ExtractBlockDiagonal(*matrix, block_size, &inverse_blocks_);
-  for (size_t b = 0; b < inverse_blocks_.size(); ++b) {
-    Matrix& block = inverse_blocks_[b];
-    const Matrix identity = Matrix::Identity(block.rows(), block.cols());
-    Eigen::LLT<Matrix> llt(block);
-    if (llt.info() == Eigen::Success) {
-      block = llt.solve(identity);
-      continue;
+  const int num_blocks = n == 0 ? 0 : (n + block_size - 1) / block_size;
+  // The inverse diagonal blocks, stored one after the other (row-major within a block) and
+  // reused between solves, so a solve allocates nothing once the sizes repeat.
+  inverse_values_.resize(static_cast<size_t>(num_blocks) * block_size * block_size);
+  const bool symmetric = op.structure() == MatrixStructure::kSymmetricPositiveDefinite;
+  for (int b = 0; b < num_blocks; ++b) {
+    const int begin = b * block_size;
+    const int size = std::min(block_size, n - begin);
+    Eigen::Map<Matrix> block(inverse_values_.data() + static_cast<size_t>(b) * block_size *
+                                                          block_size,
+                             size, size);
+    block.setZero();
+    for (int row = begin; row < begin + size; ++row) {
+      for (SparseMatrix::InnerIterator it(*matrix, row); it; ++it) {
+        const int col = static_cast<int>(it.col());
+        if (col >= begin && col < begin + size) block(row - begin, col - begin) = it.value();
+      }
     }
-    Eigen::FullPivLU<Matrix> lu(block);
-    if (!lu.isInvertible()) {
-      return record.Reject("diagonal block " + std::to_string(b) + " (rows " +
-                           std::to_string(b * block_size) + "..) is singular");
+    if (symmetric) {
+      // LLT reads one triangle only, so it is used only when the operator is declared SPD.
+      llt_.compute(block);
+      if (llt_.info() != Eigen::Success) {
+        return record.Reject("diagonal block " + std::to_string(b) + " (rows " +
+                             std::to_string(begin) + "..) is not positive definite");
+      }
+      block.setIdentity();
+      llt_.solveInPlace(block);
+    } else {
+      lu_.compute(block);
+      if (!lu_.isInvertible()) {
+        return record.Reject("diagonal block " + std::to_string(b) + " (rows " +
+                             std::to_string(begin) + "..) is singular");
+      }
+      block = lu_.inverse();
     }
-    block = lu.inverse();
   }
 
   summary.rhs_norm = rhs.norm();
@@ -102,7 +122,6 @@ SolveSummary GaussSeidelSolver::Solve(const LinearOperator& op, const Vector& rh
   const double divergence_limit =
       kDivergenceFactor * std::max(summary.initial_residual_norm, summary.rhs_norm);
 
-  const int num_blocks = static_cast<int>(inverse_blocks_.size());
   const double omega = options_.relaxation;
   const int* outer = matrix->outerIndexPtr();
   const int* inner = matrix->innerIndexPtr();
@@ -115,8 +134,9 @@ SolveSummary GaussSeidelSolver::Solve(const LinearOperator& op, const Vector& rh
 
   auto update_block = [&](int b) {
     const int begin = b * block_size;
-    const Matrix& inverse = inverse_blocks_[b];
-    const int size = static_cast<int>(inverse.rows());
+    const int size = std::min(block_size, n - begin);
+    const double* inverse =
+        inverse_values_.data() + static_cast<size_t>(b) * block_size * block_size;
     for (int k = 0; k < size; ++k) {
       const int row = begin + k;
       double sum = rhs[row];
@@ -125,7 +145,8 @@ SolveSummary GaussSeidelSolver::Solve(const LinearOperator& op, const Vector& rh
     }
     for (int k = 0; k < size; ++k) {
       double delta = 0.0;
-      for (int l = 0; l < size; ++l) delta += inverse(k, l) * local[l];
+      // Column-major storage of the size x size inverse.
+      for (int l = 0; l < size; ++l) delta += inverse[k + l * size] * local[l];
       xs[begin + k] += omega * delta;
     }
   };

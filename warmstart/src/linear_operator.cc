@@ -46,10 +46,11 @@ bool FunctionOperator::BlockDiagonal(int block_size, std::vector<Matrix>* blocks
 }
 
 bool AllFinite(const SparseMatrix& matrix) {
-  const double* values = matrix.valuePtr();
-  const Eigen::Index count = matrix.nonZeros();
-  for (Eigen::Index k = 0; k < count; ++k) {
-    if (!std::isfinite(values[k])) return false;
+  // InnerIterator visits only stored entries, also in uncompressed mode (unused slots skipped).
+  for (Eigen::Index row = 0; row < matrix.outerSize(); ++row) {
+    for (SparseMatrix::InnerIterator it(matrix, row); it; ++it) {
+      if (!std::isfinite(it.value())) return false;
+    }
   }
   return true;
 }

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <string>
 
+#include "internal/solve_checks.h"
+
 namespace warmstart {
 
 const char* PreconditionerTypeToString(PreconditionerType type) {
@@ -45,6 +47,12 @@ class JacobiPreconditioner final : public Preconditioner {
       *error = "jacobi preconditioner: the operator does not provide its diagonal";
       return false;
     }
+    if (inverse_diagonal_.size() != op.rows()) {
+      *error = "jacobi preconditioner: the operator's diagonal has " +
+               std::to_string(inverse_diagonal_.size()) + " entries, expected " +
+               std::to_string(op.rows());
+      return false;
+    }
     for (Eigen::Index i = 0; i < inverse_diagonal_.size(); ++i) {
       const double d = inverse_diagonal_[i];
       if (!(d > 0.0) || !std::isfinite(d)) {
@@ -72,14 +80,16 @@ class BlockJacobiPreconditioner final : public Preconditioner {
       *error = "block_jacobi preconditioner: the operator does not provide its diagonal blocks";
       return false;
     }
+    if (!internal::CheckBlockSizes(inverse_blocks_, op.rows(), error)) {
+      *error = "block_jacobi preconditioner: " + *error;
+      return false;
+    }
     for (size_t b = 0; b < inverse_blocks_.size(); ++b) {
-      Eigen::LLT<Matrix> llt(inverse_blocks_[b]);
-      if (llt.info() != Eigen::Success) {
+      if (!internal::InvertSpdBlockInPlace(&inverse_blocks_[b], &llt_)) {
         *error = "block_jacobi preconditioner: diagonal block " + std::to_string(b) +
                  " is not positive definite";
         return false;
       }
-      inverse_blocks_[b] = llt.solve(Matrix::Identity(llt.rows(), llt.cols()));
     }
     return true;
   }
@@ -95,6 +105,7 @@ class BlockJacobiPreconditioner final : public Preconditioner {
  private:
   int block_size_;
   std::vector<Matrix> inverse_blocks_;
+  Eigen::LLT<Matrix> llt_;  // reused: no allocation while block sizes repeat
 };
 
 class IncompleteCholeskyPreconditioner final : public Preconditioner {
@@ -106,18 +117,46 @@ class IncompleteCholeskyPreconditioner final : public Preconditioner {
                "matrix-free";
       return false;
     }
-    factor_.compute(*matrix);
+    // The ordering and symbolic pattern are kept while the sparsity pattern repeats.
+    if (!pattern_.Matches(*matrix)) {
+      factor_.analyzePattern(*matrix);
+      pattern_.Store(*matrix);
+    }
+    factor_.factorize(*matrix);
     if (factor_.info() != Eigen::Success) {
+      pattern_.Clear();
       *error = "incomplete_cholesky preconditioner: factorisation failed";
       return false;
     }
+    work_.resize(matrix->rows());
     return true;
   }
-  void Apply(const Vector& r, Vector* z) const override { *z = factor_.solve(r); }
+  // z = P^-1 S L^-T L^-1 S P r, Eigen's IncompleteCholesky::solve written out so that it runs in
+  // the preallocated work_ vector (Eigen's solve() allocates temporaries on every call).
+  void Apply(const Vector& r, Vector* z) const override {
+    const auto& permutation = factor_.permutationP();
+    const bool permuted = permutation.size() == r.size();
+    if (permuted) {
+      work_.noalias() = permutation * r;
+    } else {
+      work_ = r;
+    }
+    work_.array() *= factor_.scalingS().array();
+    factor_.matrixL().template triangularView<Eigen::Lower>().solveInPlace(work_);
+    factor_.matrixL().adjoint().template triangularView<Eigen::Upper>().solveInPlace(work_);
+    work_.array() *= factor_.scalingS().array();
+    if (permuted) {
+      z->noalias() = permutation.inverse() * work_;
+    } else {
+      *z = work_;
+    }
+  }
 
  private:
   // Eigen's IC(0) with diagonal shifting when a pivot is not positive, AMD ordering.
   Eigen::IncompleteCholesky<double, Eigen::Lower, Eigen::AMDOrdering<int>> factor_;
+  internal::SparsityPattern pattern_;
+  mutable Vector work_;
 };
 
 }  // namespace

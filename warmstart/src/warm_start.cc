@@ -41,6 +41,15 @@ GuessReport ApplySafeguard(const SafeguardOptions& options, const LinearOperator
 GuessReport WarmStart::PredictGuess(const LinearOperator& op, const Vector& rhs, Vector* guess) {
   ++num_predictions_;
   guess->setZero(op.rows());
+  // A guess for a system that does not exist is no guess: the implementation (and the scaling)
+  // would read rhs out of bounds or propagate its NaN.
+  if (rhs.size() != op.rows() || !rhs.allFinite()) {
+    ++num_rejected_guesses_;
+    GuessReport report;
+    report.status = rhs.size() != op.rows() ? GuessStatus::kRejectedWrongSize
+                                            : GuessStatus::kRejectedNonFinite;
+    return report;
+  }
   DoPredictGuess(op, rhs, guess);
   const GuessReport report = ApplySafeguard(safeguard_, op, rhs, guess, &work_);
   if (IsRejected(report.status)) ++num_rejected_guesses_;

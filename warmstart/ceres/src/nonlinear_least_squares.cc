@@ -192,6 +192,7 @@ NonlinearSolveSummary SolveNonlinearLeastSquaresWithWarmStart(
   const ParameterSpaceOperator op(n);
   const Vector zero = Vector::Zero(n);
   GuessStatus status = GuessStatus::kNotUsed;
+  const Vector original = *parameters;
   const auto start = std::chrono::steady_clock::now();
   if (warm_start.HasInformedGuess(n)) {
     Vector guess;
@@ -199,11 +200,15 @@ NonlinearSolveSummary SolveNonlinearLeastSquaresWithWarmStart(
     // Energy scaling against the zero rhs would scale every guess to zero: treat it as rejected.
     status = report.status == GuessStatus::kScaled ? GuessStatus::kRejectedNonPositiveEnergy
                                                    : report.status;
-    if (!IsRejected(status)) *parameters = guess;
+    // Guesses that need the system (projection: sum u_j (u_j' b) with b = 0) come out exactly
+    // zero here; zero is no informed guess for a nonlinear problem, so the default start stays.
+    if (!IsRejected(status) && guess.isZero(0.0)) status = GuessStatus::kNotUsed;
+    if (!IsRejected(status) && status != GuessStatus::kNotUsed) *parameters = guess;
   }
   const double guess_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   NonlinearSolveSummary summary = SolveNonlinearLeastSquares(options, problem, parameters);
+  if (summary.termination_type == TerminationType::kInvalidInput) *parameters = original;
   summary.warm_start = warm_start.Name();
   summary.guess_status = status;
   summary.guess_time_in_seconds = guess_seconds;

@@ -3,8 +3,9 @@
 // Design note. This is what a user would pick instead of an iterative solver, and the ground truth
 // for accuracy. The symbolic analysis (fill-reducing ordering, elimination tree) is kept and reused
 // while the sparsity pattern stays the same, which is the case for every step of a simulation; only
-// the numeric factorisation is redone. The initial guess is ignored. Iterations are reported as 0;
-// the residual is recomputed from the solution so its accuracy is visible in the summary.
+// the numeric factorisation is redone. The initial guess is ignored. Iterations count the steps of
+// iterative refinement (0 unless the first solve missed the residual test); the residual is
+// recomputed from the solution so its accuracy is visible in the summary.
 #pragma once
 
 #include <memory>

@@ -3,8 +3,10 @@
 // Design note. The kernel follows the textbook PCG recurrence with two safeguards a production
 // solver needs: (1) when the recurrence residual passes the test, the true residual b - A x is
 // recomputed and the iteration continues from it if drift made the recurrence lie, so the summary's
-// final residual is always a real one; (2) p'Ap <= 0 or a non-finite scalar stops the solve with
-// kNumericalFailure and x is left at the last finite iterate. All work vectors live in the solver
+// final residual is always a real one; a restart that no longer reduces the true residual ends the
+// solve as kMaxIterations with a "stagnated" message (tolerance below attainable accuracy);
+// (2) p'Ap <= 0 or a non-finite scalar stops the solve with kNumericalFailure; x is then the last
+// iterate if it is finite, the initial guess otherwise. All work vectors live in the solver
 // object and are sized on the first solve of a given size: the iteration loop never allocates,
 // also for matrix-free operators.
 #pragma once

@@ -2,12 +2,14 @@
 //
 // Design note. One iteration is one sweep (a symmetric sweep is a forward and a backward sweep and
 // counts as one iteration). Block Gauss-Seidel inverts the block_size x block_size diagonal blocks
-// once per solve (Cholesky, falling back to LU for non-symmetric blocks) and updates a whole block
-// at a time; block_size 1 is point Gauss-Seidel. The stopping rule is tested on the true residual,
+// once per solve (Cholesky for operators declared SPD, full-pivoting LU otherwise) and updates a
+// whole block at a time; block_size 1 is point Gauss-Seidel. The stopping rule is tested on the true residual,
 // computed every `residual_check_interval` sweeps (each test costs one matrix-vector product).
 // It needs the entries of A: a matrix-free operator is rejected with kInvalidInput.
 #pragma once
 
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
 #include <string>
 #include <vector>
 
@@ -43,7 +45,9 @@ class GaussSeidelSolver final : public LinearSolver {
 
  private:
   GaussSeidelOptions options_;
-  std::vector<Matrix> inverse_blocks_;
+  std::vector<double> inverse_values_;  // inverse diagonal blocks, one after the other
+  Eigen::LLT<Matrix> llt_;              // reused factorisations
+  Eigen::FullPivLU<Matrix> lu_;
   Vector residual_, x_start_;
 };
 

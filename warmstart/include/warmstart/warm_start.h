@@ -41,7 +41,8 @@ class WarmStart {
   virtual ~WarmStart() = default;
 
   /// Writes a guess for A x = b into `guess` (resized to rows()). Always returns a finite vector of
-  /// the right size; the report says whether the safeguard intervened.
+  /// the right size; the report says whether the safeguard intervened. An rhs of the wrong size or
+  /// with NaN/inf gives the zero guess (rejected) without calling the implementation.
   GuessReport PredictGuess(const LinearOperator& op, const Vector& rhs, Vector* guess);
 
   /// Tells the warm start the solution that the solver reached for the system it was last asked

@@ -1,6 +1,7 @@
 // Boundary checks shared by the solvers (see solve_checks.h).
 #include "internal/solve_checks.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -42,9 +43,14 @@ bool CheckSolveInputs(const LinearOperator& op, const Vector& rhs, Vector* x, bo
                              std::to_string(n) + " rows");
   }
   if (x == nullptr) return Fail(summary, "solution pointer x is null");
+  // Solving in place would overwrite b while the iteration still reads it.
+  if (n > 0 && x->data() == rhs.data()) return Fail(summary, "x must not alias rhs");
   if (!rhs.allFinite()) return Fail(summary, "rhs contains NaN or inf");
-  if (const SparseMatrix* matrix = op.sparse_matrix(); matrix != nullptr && !AllFinite(*matrix)) {
-    return Fail(summary, "matrix contains NaN or inf");
+  if (const SparseMatrix* matrix = op.sparse_matrix(); matrix != nullptr) {
+    if (!matrix->isCompressed()) {
+      return Fail(summary, "matrix is not compressed (call makeCompressed() after insert)");
+    }
+    if (!AllFinite(*matrix)) return Fail(summary, "matrix contains NaN or inf");
   }
   if (uses_guess) {
     if (x->size() == 0) {
@@ -56,6 +62,45 @@ bool CheckSolveInputs(const LinearOperator& op, const Vector& rhs, Vector* x, bo
       return Fail(summary, "initial guess contains NaN or inf");
     }
   }
+  return true;
+}
+
+bool SparsityPattern::Matches(const SparseMatrix& matrix) const {
+  const size_t n = static_cast<size_t>(matrix.outerSize());
+  const size_t nnz = static_cast<size_t>(matrix.nonZeros());
+  return outer_.size() == n + 1 && inner_.size() == nnz &&
+         std::equal(outer_.begin(), outer_.end(), matrix.outerIndexPtr()) &&
+         std::equal(inner_.begin(), inner_.end(), matrix.innerIndexPtr());
+}
+
+void SparsityPattern::Store(const SparseMatrix& matrix) {
+  outer_.assign(matrix.outerIndexPtr(), matrix.outerIndexPtr() + matrix.outerSize() + 1);
+  inner_.assign(matrix.innerIndexPtr(), matrix.innerIndexPtr() + matrix.nonZeros());
+}
+
+bool CheckBlockSizes(const std::vector<Matrix>& blocks, int n, std::string* error) {
+  int total = 0;
+  for (size_t b = 0; b < blocks.size(); ++b) {
+    if (blocks[b].rows() != blocks[b].cols()) {
+      *error = "diagonal block " + std::to_string(b) + " is " + std::to_string(blocks[b].rows()) +
+               " x " + std::to_string(blocks[b].cols()) + ", not square";
+      return false;
+    }
+    total += static_cast<int>(blocks[b].rows());
+  }
+  if (total != n) {
+    *error = "diagonal blocks cover " + std::to_string(total) + " rows, expected " +
+             std::to_string(n);
+    return false;
+  }
+  return true;
+}
+
+bool InvertSpdBlockInPlace(Matrix* block, Eigen::LLT<Matrix>* llt) {
+  llt->compute(*block);
+  if (llt->info() != Eigen::Success) return false;
+  block->setIdentity();
+  llt->solveInPlace(*block);
   return true;
 }
 

@@ -2,8 +2,10 @@
 // finiteness, the wall clock, and the true residual norm.
 #pragma once
 
+#include <Eigen/Cholesky>
 #include <chrono>
 #include <string>
+#include <vector>
 
 #include "warmstart/linear_operator.h"
 #include "warmstart/linear_solver.h"
@@ -15,12 +17,31 @@ namespace warmstart::internal {
 bool CheckStopping(int max_num_iterations, double relative_tolerance, double absolute_tolerance,
                    std::string* error);
 
-/// Checks that op is square, rhs has op.rows() entries and is finite, the matrix (if assembled) is
-/// finite, and, when `uses_guess`, that *x is finite with op.rows() entries (an empty x is taken as
-/// the zero guess and resized). Fills summary->termination_type/message and returns false on the
+/// Checks that op is square, rhs has op.rows() entries and is finite, x is not the rhs itself, the
+/// matrix (if assembled) is compressed and finite, and, when `uses_guess`, that *x is finite with
+/// op.rows() entries (an empty x is taken as the zero guess and resized). Fills summary->termination_type/message and returns false on the
 /// first problem; x is then untouched.
 bool CheckSolveInputs(const LinearOperator& op, const Vector& rhs, Vector* x, bool uses_guess,
                       SolveSummary* summary);
+
+/// Remembers a sparsity pattern, to reuse symbolic analyses (CHOLMOD, incomplete Cholesky) while
+/// a sequence of matrices keeps the same pattern.
+class SparsityPattern {
+ public:
+  bool Matches(const SparseMatrix& matrix) const;
+  void Store(const SparseMatrix& matrix);
+  void Clear() { outer_.clear(), inner_.clear(); }
+
+ private:
+  std::vector<int> outer_, inner_;
+};
+
+/// Checks that `blocks` are square and their sizes add up to n (for operator-supplied blocks).
+bool CheckBlockSizes(const std::vector<Matrix>& blocks, int n, std::string* error);
+
+/// Replaces an SPD block by its inverse (Cholesky), using `llt` as reusable workspace; false if the
+/// block is not positive definite. Does not allocate while block sizes repeat.
+bool InvertSpdBlockInPlace(Matrix* block, Eigen::LLT<Matrix>* llt);
 
 /// ||b - A x||, using `work` (op.rows() entries, resized if needed) as scratch.
 double ResidualNorm(const LinearOperator& op, const Vector& rhs, const Vector& x, Vector* work);

@@ -109,16 +109,22 @@ TEST(LearnedWarmStartTest, EncodingFailureFallsBackToZeroAndIsCounted) {
 
 TEST(LearnedWarmStartTest, NonFiniteStateIsRejectedBeforeInference) {
   LearnedWarmStart warm_start(RandomNetwork(2), std::make_shared<BlockChainEncoding>());
-  const warmstart::SparseMatrix matrix =
-      warmstart::testing::MakeRigidBodyChainSystem({.num_joints = 4});
-  warmstart::SparseMatrixOperator op(matrix);
-  warmstart::Vector rhs = warmstart::Vector::Ones(24);
-  rhs[3] = std::numeric_limits<double>::quiet_NaN();
+  // The encoding reads the operator's diagonal: a NaN there is a non-finite network input.
+  const int n = 24;
+  warmstart::FunctionOperator op(
+      n, [](const Eigen::Ref<const warmstart::Vector>& in, Eigen::Ref<warmstart::Vector> out) {
+        out = in;
+      },
+      [n](warmstart::Vector* d) {
+        d->setOnes(n);
+        (*d)[3] = std::numeric_limits<double>::quiet_NaN();
+      });
   warmstart::Vector guess;
-  warm_start.PredictGuess(op, rhs, &guess);
-  EXPECT_TRUE(guess.allFinite());
+  warm_start.PredictGuess(op, warmstart::Vector::Ones(n), &guess);
+  EXPECT_TRUE(guess.isZero(0.0));
   EXPECT_EQ(warm_start.statistics().num_inferences, 0);
   EXPECT_EQ(warm_start.statistics().num_encoding_failures, 1);
+  EXPECT_FALSE(warm_start.statistics().last_error.empty());
 }
 
 TEST(LearnedWarmStartTest, ModelThatDoesNotFitTheEncodingIsRejectedWithTheField) {

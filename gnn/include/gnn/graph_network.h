@@ -1,0 +1,144 @@
+// The graph network (COPINGNet, "Accurately Solving Rod Dynamics with Graph Learning", NeurIPS
+// 2021, Section 3.2) for float32 inference on any graph: encode, M GN-blocks, decode, tanh, times
+// the recorded output norms. This is the main header of the gnn library.
+//
+// Design note
+// -----------
+// Stages of one Predict call on a graph (or a batch concatenated by BatchGraphs) of n nodes and m
+// edges, l = latent size:
+//   1. standardise the raw inputs (Normalizer: (log10?(x) - mean) / std)
+//   2. encode: V = MLP_node_enc(x_v) (l x n), E = MLP_edge_enc(x_e) (l x m); E may be reused from
+//      the workspace when the edge inputs are constant (the paper's cached encoded edges)
+//   3. for each of the M blocks: E' = MLP_edge([E; V_sender; V_receiver]),
+//      A_i = sum (or mean) of E'_j over edges j with receiver i, V' = MLP_node([V; A]),
+//      then E += E', V += V' (residual) or E = E', V = V'
+//   4. decode: y_v = tanh(MLP_node_dec(V)) .* node_norms, y_e = tanh(MLP_edge_dec(E)) .* edge_norms
+// Layout: every feature matrix is d x count, column-major, so every layer is one GEMM over all
+// nodes or edges (W * X + b). GEMMs run over chunks of kChunkColumns columns, which keeps the
+// chunk's intermediate layers in L1/L2 and keeps Eigen's packing buffers on the stack.
+// The first edge-MLP layer is split by input block: [W_s; W_r] * V is one GEMM per node chunk and
+// its two halves are gathered per edge, instead of building the 3l x m concatenation (see
+// docs/gnn.md). The node MLP input [V; A] is one 2l x n buffer, so its first layer is one GEMM.
+// Aggregation is a scatter-add over receivers in edge order (deterministic).
+// Memory: all buffers live in an InferenceWorkspace that grows to the largest graph seen and is
+// never shrunk, so after the first call of a given size Predict does no heap allocation.
+// Errors: shapes and values are checked at the boundary (LoadModel, ValidateGraph, TryPredict);
+// Predict on a validated graph is noexcept and never throws.
+// Training runs in double through a separate pass that stores activations
+// (backpropagation.h); the tests check both passes agree.
+#ifndef GNN_GRAPH_NETWORK_H_
+#define GNN_GRAPH_NETWORK_H_
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "gnn/graph.h"
+#include "gnn/graph_network_config.h"
+#include "gnn/network_parameters.h"
+#include "gnn/normalizer.h"
+
+namespace gnn {
+
+class GraphNetwork;
+
+/// Columns per GEMM chunk in inference.
+inline constexpr int kChunkColumns = 256;
+
+/// Preallocated buffers of GraphNetwork::Predict, sized on first use (grown, never shrunk). One
+/// workspace per thread; it also holds the cached encoded edges. Not thread-safe.
+class InferenceWorkspace {
+ public:
+  InferenceWorkspace() = default;
+
+  /// Allocates for graphs of up to num_nodes / num_edges so later calls do not allocate.
+  void Reserve(const GraphNetworkConfig& config, int num_nodes, int num_edges);
+  /// Forgets the cached encoded edges (the next Predict encodes them again).
+  void InvalidateEdgeCache() { cached_num_edges_ = -1; }
+
+ private:
+  friend class GraphNetwork;
+  Eigen::MatrixXf node_inputs_;        // d_v x capacity, standardised
+  Eigen::MatrixXf edge_inputs_;        // d_e x capacity, standardised
+  Eigen::MatrixXf node_state_;         // 2l x capacity: [V; aggregated E'], the node MLP input
+  Eigen::MatrixXf edges_;              // l x capacity
+  Eigen::MatrixXf encoded_edges_;      // l x capacity (the edge cache)
+  Eigen::MatrixXf projections_;        // 2 first-layer widths x capacity: [W_s V + b; W_r V]
+  Eigen::VectorXf inverse_in_degree_;  // capacity
+  Eigen::MatrixXf chunk_a_, chunk_b_, chunk_c_, chunk_d_;  // max width x kChunkColumns
+  GraphNetworkConfig config_;
+  int node_capacity_ = -1;
+  int edge_capacity_ = -1;
+  int cached_num_edges_ = -1;
+  uint64_t cached_network_id_ = 0;
+};
+
+/// A graph network ready for inference: architecture, float weights, normaliser and free-form
+/// metadata (what data, which command and seed produced it).
+class GraphNetwork {
+ public:
+  /// Checks that the pieces fit together (shapes, finite values); throws std::invalid_argument
+  /// naming the first mismatch (key, expected, found) otherwise.
+  GraphNetwork(const GraphNetworkConfig& config, const GraphNetworkParameters<float>& parameters,
+               const Normalizer& normalizer, nlohmann::json metadata = nlohmann::json::object());
+
+  /// Glorot-initialised weights from `seed` and the identity normaliser. `config` must be valid
+  /// (throws std::invalid_argument otherwise).
+  static GraphNetwork CreateRandom(const GraphNetworkConfig& config, uint64_t seed);
+
+  /// Returns false with the first mismatch in *error unless parameters and normalizer fit config.
+  static bool CheckConsistency(const GraphNetworkConfig& config,
+                               const GraphNetworkParameters<float>& parameters,
+                               const Normalizer& normalizer, std::string* error);
+
+  const GraphNetworkConfig& config() const { return config_; }
+  const GraphNetworkParameters<float>& parameters() const { return parameters_; }
+  const Normalizer& normalizer() const { return normalizer_; }
+  const nlohmann::json& metadata() const { return metadata_; }
+  nlohmann::json* mutable_metadata() { return &metadata_; }
+
+  /// Replaces the weights / normaliser (same checks as the constructor, throws on mismatch).
+  void SetParameters(const GraphNetworkParameters<float>& parameters);
+  void SetNormalizer(const Normalizer& normalizer);
+
+  /// Runs the network on `graph` (one graph or a batch). Precondition: ValidateGraph(*this, graph)
+  /// holds (checked only in debug builds). Resizes outputs->node to d_v_out x n and outputs->edge
+  /// to d_e_out x m (no allocation when the sizes are those of the previous call). With
+  /// reuse_encoded_edges the encoded edges of the previous call with this workspace are reused if
+  /// it was this network with the same edge count; the caller promises the edge inputs are
+  /// unchanged. Bit-identical outputs for identical inputs. No heap allocation once the workspace
+  /// has seen a graph this large.
+  void Predict(const Graph& graph, InferenceWorkspace* workspace, GraphOutputs* outputs,
+               bool reuse_encoded_edges = false) const noexcept;
+
+  /// ValidateGraph, then Predict. Returns false with the reason in *error (outputs untouched).
+  bool TryPredict(const Graph& graph, InferenceWorkspace* workspace, GraphOutputs* outputs,
+                  std::string* error) const;
+
+ private:
+  void UpdateDerivedData();
+
+  GraphNetworkConfig config_;
+  GraphNetworkParameters<float> parameters_;
+  Normalizer normalizer_;
+  nlohmann::json metadata_;
+  std::vector<Eigen::MatrixXf> projection_weights_;  // per block [W_s; W_r] of the edge MLP
+  std::vector<Eigen::VectorXf> projection_biases_;   // per block [b; 0]
+  Eigen::VectorXf node_output_norms_;                // float copies used by Predict
+  Eigen::VectorXf edge_output_norms_;
+  uint64_t id_ = 0;  // changes whenever weights or normaliser change (edge cache key)
+};
+
+/// True if `graph` can be fed to `network`: feature sizes, index ranges, finite features and
+/// positive values of log10-scaled features. Otherwise false with what/expected/found in *error.
+bool ValidateGraph(const GraphNetwork& network, const Graph& graph, std::string* error);
+
+/// Floating-point operations of one inference on n nodes and m edges, counting every linear layer
+/// as 2 * inputs * outputs per column (the concatenated-input MLP; the split first layer does the
+/// same multiply-adds). Activations, biases and aggregation are not counted.
+int64_t CountInferenceFlops(const GraphNetworkConfig& config, int64_t num_nodes, int64_t num_edges);
+
+}  // namespace gnn
+
+#endif  // GNN_GRAPH_NETWORK_H_

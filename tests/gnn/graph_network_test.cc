@@ -1,0 +1,274 @@
+// Tests of float inference: determinism, batching, the encoded-edge cache, agreement with the
+// double training pass for every architecture option, and rejection of mismatched graphs.
+#include "gnn/graph_network.h"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+#include "gnn/backpropagation.h"
+#include "test_graphs.h"
+
+namespace gnn {
+namespace {
+
+using testing::MakeChainGraph;
+using testing::MakeRandomGraph;
+using testing::MakeTinyConfig;
+
+// Float inference against the double pass: a few float roundings per layer on O(1) values.
+constexpr double kFloatVersusDoubleTolerance = 2e-4;
+// Batched vs per-graph GEMMs may use different kernel paths for the last columns of a chunk.
+constexpr float kBatchTolerance = 1e-5f;
+
+GraphNetwork MakeNetworkWithNorms(const GraphNetworkConfig& config, uint64_t seed) {
+  GraphNetwork network = GraphNetwork::CreateRandom(config, seed);
+  Normalizer normalizer = network.normalizer();
+  for (size_t f = 0; f < normalizer.node_inputs.size(); ++f) {
+    normalizer.node_inputs[f] = {false, 0.1 * f, 1.0 + 0.5 * f};
+  }
+  for (size_t f = 0; f < normalizer.edge_inputs.size(); ++f) {
+    normalizer.edge_inputs[f] = {false, -0.2 * f, 2.0};
+  }
+  for (Eigen::Index i = 0; i < normalizer.node_output_norms.size(); ++i) {
+    normalizer.node_output_norms(i) = 1e-3 * (i + 1);
+  }
+  for (Eigen::Index i = 0; i < normalizer.edge_output_norms.size(); ++i) {
+    normalizer.edge_output_norms(i) = 10.0 * (i + 1);
+  }
+  network.SetNormalizer(normalizer);
+  return network;
+}
+
+void ExpectBitIdentical(const GraphOutputs& a, const GraphOutputs& b) {
+  ASSERT_EQ(a.node.rows(), b.node.rows());
+  ASSERT_EQ(a.node.cols(), b.node.cols());
+  ASSERT_EQ(a.edge.rows(), b.edge.rows());
+  ASSERT_EQ(a.edge.cols(), b.edge.cols());
+  EXPECT_EQ(0, std::memcmp(a.node.data(), b.node.data(), sizeof(float) * a.node.size()));
+  EXPECT_EQ(0, std::memcmp(a.edge.data(), b.edge.data(), sizeof(float) * a.edge.size()));
+}
+
+TEST(GraphNetworkTest, PaperConfigHasThreeBlocksTwoLayersWidth32) {
+  const GraphNetworkConfig config = GraphNetworkConfig::Paper(14, 5, 6, 6);
+  EXPECT_EQ(config.num_blocks, 3);
+  EXPECT_EQ(config.num_mlp_layers, 2);
+  EXPECT_EQ(config.hidden_width, 32);
+  EXPECT_EQ(config.latent_size, 32);
+  EXPECT_EQ(config.output_activation, Activation::kTanh);
+  EXPECT_TRUE(config.residual);
+  const GraphNetwork network = GraphNetwork::CreateRandom(config, 1);
+  EXPECT_EQ(network.parameters().blocks[0].edge_mlp.weights[0].cols(), 96);
+  EXPECT_EQ(network.parameters().blocks[0].node_mlp.weights[0].cols(), 64);
+}
+
+TEST(GraphNetworkTest, IdenticalInputsGiveBitIdenticalOutputs) {
+  const GraphNetwork network = MakeNetworkWithNorms(GraphNetworkConfig::Paper(14, 5, 6, 6), 3);
+  const Graph graph = MakeChainGraph(700, 14, 5, 4);  // > 2 chunks
+  InferenceWorkspace workspace;
+  InferenceWorkspace fresh_workspace;
+  GraphOutputs first, second, third;
+  network.Predict(graph, &workspace, &first);
+  network.Predict(graph, &workspace, &second);
+  network.Predict(graph, &fresh_workspace, &third);
+  ExpectBitIdentical(first, second);
+  ExpectBitIdentical(first, third);
+}
+
+TEST(GraphNetworkTest, ReusingEncodedEdgesGivesBitIdenticalOutputs) {
+  const GraphNetwork network = MakeNetworkWithNorms(GraphNetworkConfig::Paper(14, 5, 6, 6), 3);
+  Graph graph = MakeChainGraph(50, 14, 5, 4);
+  InferenceWorkspace workspace;
+  GraphOutputs cold, cached, reference;
+  network.Predict(graph, &workspace, &cold);
+  // New node inputs, same edges: the cache must give what a full recomputation gives.
+  graph.node_features *= 0.5f;
+  network.Predict(graph, &workspace, &cached, /*reuse_encoded_edges=*/true);
+  InferenceWorkspace fresh_workspace;
+  network.Predict(graph, &fresh_workspace, &reference);
+  ExpectBitIdentical(cached, reference);
+}
+
+TEST(GraphNetworkTest, CacheIsNotUsedForAnotherNetworkOrEdgeCount) {
+  const GraphNetwork network_a = MakeNetworkWithNorms(GraphNetworkConfig::Paper(14, 5, 6, 6), 3);
+  const GraphNetwork network_b = MakeNetworkWithNorms(GraphNetworkConfig::Paper(14, 5, 6, 6), 4);
+  const Graph graph = MakeChainGraph(20, 14, 5, 4);
+  const Graph longer = MakeChainGraph(21, 14, 5, 5);
+  InferenceWorkspace workspace, fresh_b, fresh_longer;
+  GraphOutputs ignored, from_cache, reference;
+  network_a.Predict(graph, &workspace, &ignored);
+  network_b.Predict(graph, &workspace, &from_cache, true);
+  network_b.Predict(graph, &fresh_b, &reference);
+  ExpectBitIdentical(from_cache, reference);
+  network_b.Predict(longer, &workspace, &from_cache, true);
+  network_b.Predict(longer, &fresh_longer, &reference);
+  ExpectBitIdentical(from_cache, reference);
+}
+
+TEST(GraphNetworkTest, BatchedPredictionEqualsPerGraphPrediction) {
+  const GraphNetwork network = MakeNetworkWithNorms(GraphNetworkConfig::Paper(14, 5, 6, 6), 7);
+  std::vector<Graph> graphs;
+  graphs.push_back(MakeChainGraph(10, 14, 5, 1));
+  graphs.push_back(MakeChainGraph(300, 14, 5, 2));
+  graphs.push_back(MakeRandomGraph(37, 90, 14, 5, 3));
+  graphs.push_back(MakeChainGraph(2, 14, 5, 4));
+  std::vector<const Graph*> pointers;
+  for (const Graph& graph : graphs) pointers.push_back(&graph);
+  Graph batch;
+  GraphBatchIndex index;
+  ASSERT_TRUE(BatchGraphs(pointers, &batch, &index, nullptr));
+  InferenceWorkspace workspace;
+  GraphOutputs batched;
+  network.Predict(batch, &workspace, &batched);
+  for (int g = 0; g < index.num_graphs(); ++g) {
+    GraphOutputs single, extracted;
+    network.Predict(graphs[g], &workspace, &single);
+    ExtractGraphOutputs(batched, index, g, &extracted);
+    EXPECT_LE((single.node - extracted.node).cwiseAbs().maxCoeff(),
+              kBatchTolerance * network.normalizer().node_output_norms.maxCoeff())
+        << "graph " << g;
+    EXPECT_LE((single.edge - extracted.edge).cwiseAbs().maxCoeff(),
+              kBatchTolerance * network.normalizer().edge_output_norms.maxCoeff())
+        << "graph " << g;
+  }
+}
+
+TEST(GraphNetworkTest, OutputsAreBoundedByTheRecordedNorms) {
+  const GraphNetwork network = MakeNetworkWithNorms(GraphNetworkConfig::Paper(3, 2, 2, 3), 9);
+  Graph graph = MakeChainGraph(40, 3, 2, 4);
+  graph.node_features *= 100.0f;  // saturate the tanh
+  InferenceWorkspace workspace;
+  GraphOutputs outputs;
+  network.Predict(graph, &workspace, &outputs);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_LE(outputs.node.row(i).cwiseAbs().maxCoeff(),
+              static_cast<float>(network.normalizer().node_output_norms(i)));
+  }
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_LE(outputs.edge.row(i).cwiseAbs().maxCoeff(),
+              static_cast<float>(network.normalizer().edge_output_norms(i)));
+  }
+}
+
+struct ConfigCase {
+  const char* name;
+  Aggregation aggregation;
+  bool residual;
+  int num_mlp_layers;
+  int num_blocks;
+  Activation hidden;
+  Activation latent;
+  int node_outputs;
+  int edge_outputs;
+  friend void PrintTo(const ConfigCase& c, std::ostream* os) { *os << c.name; }
+};
+
+class InferenceAgreesWithTrainingPass : public ::testing::TestWithParam<ConfigCase> {};
+
+TEST_P(InferenceAgreesWithTrainingPass, OnARandomGraphLargerThanOneChunk) {
+  const ConfigCase& c = GetParam();
+  GraphNetworkConfig config = MakeTinyConfig(3, 2, c.node_outputs, c.edge_outputs);
+  config.latent_size = 8;
+  config.hidden_width = 12;
+  config.aggregation = c.aggregation;
+  config.residual = c.residual;
+  config.num_mlp_layers = c.num_mlp_layers;
+  config.num_blocks = c.num_blocks;
+  config.hidden_activation = c.hidden;
+  config.latent_activation = c.latent;
+  const GraphNetwork network = MakeNetworkWithNorms(config, 11);
+  const Graph graph = MakeRandomGraph(300, 700, 3, 2, 12);
+  InferenceWorkspace workspace;
+  GraphOutputs outputs;
+  network.Predict(graph, &workspace, &outputs);
+  ForwardPass pass;
+  RunForwardPass(config, network.parameters().Cast<double>(), network.normalizer(), graph, &pass);
+  ASSERT_EQ(outputs.node.rows(), pass.outputs.node.rows());
+  ASSERT_EQ(outputs.edge.rows(), pass.outputs.edge.rows());
+  for (int i = 0; i < outputs.node.rows(); ++i) {
+    EXPECT_LE((outputs.node.row(i).cast<double>() - pass.outputs.node.row(i)).cwiseAbs().maxCoeff(),
+              kFloatVersusDoubleTolerance * network.normalizer().node_output_norms(i));
+  }
+  for (int i = 0; i < outputs.edge.rows(); ++i) {
+    EXPECT_LE((outputs.edge.row(i).cast<double>() - pass.outputs.edge.row(i)).cwiseAbs().maxCoeff(),
+              kFloatVersusDoubleTolerance * network.normalizer().edge_output_norms(i));
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    AllOptions, InferenceAgreesWithTrainingPass,
+    ::testing::Values(ConfigCase{"SumResidual", Aggregation::kSum, true, 2, 3, Activation::kRelu,
+                                 Activation::kIdentity, 2, 3},
+                      ConfigCase{"MeanResidual", Aggregation::kMean, true, 2, 2, Activation::kTanh,
+                                 Activation::kIdentity, 2, 3},
+                      ConfigCase{"SumNoResidual", Aggregation::kSum, false, 2, 2,
+                                 Activation::kSigmoid, Activation::kTanh, 2, 3},
+                      ConfigCase{"OneLayer", Aggregation::kSum, true, 1, 2, Activation::kRelu,
+                                 Activation::kTanh, 2, 3},
+                      ConfigCase{"ThreeLayers", Aggregation::kMean, false, 3, 1, Activation::kRelu,
+                                 Activation::kIdentity, 2, 3},
+                      ConfigCase{"NoBlocks", Aggregation::kSum, true, 2, 0, Activation::kRelu,
+                                 Activation::kIdentity, 2, 3},
+                      ConfigCase{"NodeOutputsOnly", Aggregation::kSum, true, 2, 2,
+                                 Activation::kRelu, Activation::kIdentity, 4, 0},
+                      ConfigCase{"EdgeOutputsOnly", Aggregation::kMean, true, 2, 2,
+                                 Activation::kRelu, Activation::kIdentity, 0, 1}),
+    [](const ::testing::TestParamInfo<ConfigCase>& info) { return info.param.name; });
+
+TEST(GraphNetworkTest, ValidateGraphRejectsWrongFeatureSizeBeforeInference) {
+  const GraphNetwork network =
+      GraphNetwork::CreateRandom(GraphNetworkConfig::Paper(14, 5, 6, 6), 1);
+  const Graph graph = MakeChainGraph(10, 13, 5, 1);
+  InferenceWorkspace workspace;
+  GraphOutputs outputs;
+  outputs.node = Eigen::MatrixXf::Constant(1, 1, 42.0f);
+  std::string error;
+  EXPECT_FALSE(ValidateGraph(network, graph, &error));
+  EXPECT_NE(error.find("expected 14"), std::string::npos) << error;
+  EXPECT_FALSE(network.TryPredict(graph, &workspace, &outputs, &error));
+  EXPECT_EQ(outputs.node(0, 0), 42.0f);  // untouched
+}
+
+TEST(GraphNetworkTest, ValidateGraphRejectsNonPositiveLogScaledFeature) {
+  GraphNetwork network = GraphNetwork::CreateRandom(GraphNetworkConfig::Paper(3, 2, 1, 1), 1);
+  Normalizer normalizer = network.normalizer();
+  normalizer.edge_inputs[1].log10 = true;
+  network.SetNormalizer(normalizer);
+  Graph graph = MakeChainGraph(5, 3, 2, 1);
+  graph.edge_features.row(1).setConstant(1e5f);
+  std::string error;
+  EXPECT_TRUE(ValidateGraph(network, graph, &error)) << error;
+  graph.edge_features(1, 2) = 0.0f;
+  EXPECT_FALSE(ValidateGraph(network, graph, &error));
+  EXPECT_NE(error.find("log10"), std::string::npos) << error;
+}
+
+TEST(GraphNetworkTest, ConstructorRejectsParametersOfTheWrongShape) {
+  const GraphNetworkConfig config = GraphNetworkConfig::Paper(14, 5, 6, 6);
+  GraphNetworkParameters<float> parameters = InitializeParameters(config, 1).Cast<float>();
+  parameters.blocks[1].node_mlp.weights[0].resize(32, 63);
+  const Normalizer normalizer = Normalizer::Identity(14, 5, 6, 6);
+  try {
+    GraphNetwork network(config, parameters, normalizer);
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("blocks[1].node_mlp[0].weight: expected shape 32x64, "
+                                         "found 32x63"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(GraphNetworkTest, FlopCountOfThePaperArchitecture) {
+  const GraphNetworkConfig config = GraphNetworkConfig::Paper(14, 5, 6, 6);
+  // Per node: encoder 2(14*32 + 32*32), 3 node MLPs 2(64*32 + 32*32), decoder 2(32*32 + 32*6).
+  // Per edge: encoder 2(5*32 + 32*32), 3 edge MLPs 2(96*32 + 32*32), decoder 2(32*32 + 32*6).
+  const int64_t per_node =
+      2 * (14 * 32 + 32 * 32) + 3 * 2 * (64 * 32 + 32 * 32) + 2 * (32 * 32 + 32 * 6);
+  const int64_t per_edge =
+      2 * (5 * 32 + 32 * 32) + 3 * 2 * (96 * 32 + 32 * 32) + 2 * (32 * 32 + 32 * 6);
+  EXPECT_EQ(CountInferenceFlops(config, 10, 9), 10 * per_node + 9 * per_edge);
+}
+
+}  // namespace
+}  // namespace gnn

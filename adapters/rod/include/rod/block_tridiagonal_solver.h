@@ -1,0 +1,59 @@
+// The exact reference solver for rods: block LDL^T (block Thomas) of the block-tridiagonal
+// projection matrix, linear in the number of joints, as a warmstart::LinearSolver so that a
+// simulator can pick it like any other ("direct").
+//
+// Design note. For D_j, U_j the diagonal and upper 6x6 blocks, the factorisation is
+// D'_0 = D_0, G_j = D'_j^-1 U_j, D'_{j+1} = D_{j+1} - U_j^T G_j (each D'_j kept as a 6x6
+// Cholesky), then z_j = b_j - G_{j-1}^T z_{j-1} forward and x_j = D'_j^-1 z_j - G_j x_{j+1}
+// backward: about 110 flops per 6x6 block operation and no fill. The blocks come straight from a
+// rod::ProjectionSystem; any other operator must expose a sparse matrix whose 6x6 blocks outside
+// the tridiagonal band are zero. The guess is ignored and 0 iterations are reported. If the
+// recomputed residual exceeds the tolerance, up to two steps of iterative refinement are taken
+// (stiff rods, E = 1e10 Pa, reach condition numbers near 1e15); the residual still above it is
+// reported as kNumericalFailure with the finite solution kept.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Cholesky>
+
+#include "rod/rod_model.h"
+#include "warmstart/linear_solver.h"
+
+namespace rod {
+
+struct BlockTridiagonalOptions {
+  double relative_tolerance = 1e-8;  ///< residual check, in [0, 1).
+  double absolute_tolerance = 0.0;   ///< >= 0.
+  int max_num_refinements = 2;       ///< >= 0.
+  bool IsValid(std::string* error) const;
+};
+
+class BlockTridiagonalSolver final : public warmstart::LinearSolver {
+ public:
+  explicit BlockTridiagonalSolver(const BlockTridiagonalOptions& options = {});
+
+  warmstart::SolveSummary Solve(const warmstart::LinearOperator& op,
+                                const warmstart::Vector& rhs, warmstart::Vector* x) override;
+  std::string Name() const override { return "block_tridiagonal_ldlt"; }
+  bool UsesInitialGuess() const override { return false; }
+  warmstart::StoppingCriteria stopping_criteria() const override;
+  void SetStoppingCriteria(const warmstart::StoppingCriteria& criteria) override;
+
+  /// Factorises the given blocks (upper.size() == diagonal.size() - 1). False if a pivot block
+  /// is not positive definite or not finite.
+  bool Factorize(const std::vector<Matrix6>& diagonal, const std::vector<Matrix6>& upper);
+  /// Solves with the last factorisation (rhs and x of size 6 * blocks; may alias).
+  void SolveFactorized(const warmstart::Vector& rhs, warmstart::Vector* x) const;
+
+ private:
+  BlockTridiagonalOptions options_;
+  bool options_valid_ = true;
+  std::vector<Eigen::LLT<Matrix6>> pivots_;
+  std::vector<Matrix6> gains_;  // G_j
+  std::vector<Matrix6> extracted_diagonal_, extracted_upper_;
+  warmstart::Vector residual_, correction_;
+};
+
+}  // namespace rod

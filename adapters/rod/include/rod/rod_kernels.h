@@ -1,0 +1,42 @@
+// Stateless constraint kernels of the Cosserat rod (docs/rod_simulator.md, "Constraints"): the
+// value and Jacobians of the zero-stretch and bend-twist rows of one joint, the quaternion update
+// q <- normalize(q + G(q) dphi), and the hemisphere rule for quaternions.
+#pragma once
+
+#include "rod/rod_model.h"
+
+namespace rod {
+
+/// [v]x, the cross-product matrix: Skew(v) u = v x u.
+Matrix3 Skew(const Vector3& v);
+
+/// (0, u) (x) q for a pure quaternion (0, u): the quaternion velocity building block.
+Quaternion PureTimes(const Vector3& u, const Quaternion& q);
+
+/// q <- normalize(q + 1/2 (0, dphi) (x) q): applies a world-frame rotation vector dphi (rad).
+void ApplyRotation(const Vector3& rotation_vector, Quaternion* q);
+
+/// Returns q or -q, whichever has a non-negative dot product with `reference`. Use it on any
+/// externally supplied orientation before comparing it with the current one.
+Quaternion AlignHemisphere(const Quaternion& q, const Quaternion& reference);
+
+/// The discrete Darboux vector (2 / lbar) Im(rq) with rq = conj(q_a) q_b moved into the
+/// hemisphere of `rest_relative_rotation`. 1/m.
+Vector3 DarbouxVector(const Quaternion& q_a, const Quaternion& q_b,
+                      const Quaternion& rest_relative_rotation, double average_length);
+
+/// Constraint value C (6) and Jacobians dC/d(dx_a, dphi_a), dC/d(dx_b, dphi_b) (6x6 each) of one
+/// joint at the given poses. C rows 0-2: (x_a + R_a c_a) - (x_b + R_b c_b) in m; rows 3-5:
+/// Omega - Omega_0 in 1/m, expressed in a's body frame. Any output pointer may be null.
+void EvaluateJoint(const Joint& joint, const Vector3& x_a, const Quaternion& q_a,
+                   const Vector3& x_b, const Quaternion& q_b, Vector6* value, Matrix6* jacobian_a,
+                   Matrix6* jacobian_b);
+
+/// The 6x6 inverse generalised mass of a segment at orientation q: diag(m^-1 I, R I^-1 R^T)
+/// (zero for fixed segments).
+Matrix6 InverseMassMatrix(const Segment& segment, const Quaternion& q);
+
+/// World inertia tensor R diag(I) R^T in kg m^2.
+Matrix3 WorldInertia(const Segment& segment, const Quaternion& q);
+
+}  // namespace rod

@@ -1,0 +1,337 @@
+// rodsim: runs the XPBD rod simulator on a scene file and writes a summary, a trajectory and a
+// side-view picture; `rodsim sweep` prints the measurement tables of docs/rod_simulator.md.
+// Thin over the rod library: every check of the input happens before any output is written.
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "rod/rod_contacts.h"
+#include "rod/rod_simulator.h"
+#include "rod/scene.h"
+#include "cli.h"
+#include "sweep.h"
+#include "svg_plot.h"
+
+namespace rodsim {
+namespace {
+
+using Json = nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+constexpr const char* kUsage = R"(usage:
+  rodsim simulate --scene FILE [options]   simulate a scene (docs/scenes.md)
+  rodsim sweep [options]                   print the cost/accuracy tables (docs/rod_simulator.md)
+  rodsim --help
+
+simulate options:
+  --scene FILE          scene JSON (required)
+  --steps N             number of time steps (overrides "steps"), N >= 0
+  --solver TYPE         cg | gauss_seidel | cholmod | direct | xpbd_gauss_seidel
+  --preconditioner P    none | jacobi | block_jacobi | incomplete_cholesky (cg only)
+  --tolerance R         inner relative tolerance, in [0, 1)
+  --outer-iterations K  outer (Newton-like) iterations per step, in [1, 1000]
+  --stopping POLICY     per_step | per_system | eisenstat_walker
+  --operator FORM       assembled | blocks | matrix_free
+  --guess TYPE          warm start: zero | previous | extrapolation | projection
+  --summary OUT.json    write the run summary
+  --trajectory OUT.json write segment centres and orientations per frame
+  --frame-every K       keep every K-th step in the trajectory and plot (default: steps/100)
+  --plot OUT.svg|png    write a side view (x-y plane) of the rods over time
+  --quiet               no progress line
+
+Exit status: 0 on success, 1 on bad input (nothing is written), 3 if the simulation became
+non-finite (the outputs are written, with "finite": false).
+)";
+
+// The output file must be writable; checked before the run so that bad paths fail early.
+void CheckWritable(const std::string& flag, const std::string& path) {
+  const std::filesystem::path parent = std::filesystem::absolute(path).parent_path();
+  if (!std::filesystem::is_directory(parent)) {
+    throw UsageError(flag + ": directory '" + parent.string() + "' does not exist");
+  }
+}
+
+// Writes via a temporary file and a rename so that a failed write leaves no partial output.
+void WriteFile(const std::string& path, const std::string& content) {
+  const std::string temporary = path + ".tmp";
+  {
+    std::ofstream out(temporary, std::ios::binary);
+    out << content;
+    if (!out) throw std::runtime_error("cannot write " + path);
+  }
+  std::filesystem::rename(temporary, path);
+}
+
+Json ToJson(const Eigen::Vector3d& v) { return Json::array({v.x(), v.y(), v.z()}); }
+
+// The contact stage split into detection, projection and restitution (totals over the run), with
+// the candidate and active-contact counts; null when the scene has no contacts.
+Json ContactsJson(const rod::RodContactHandler* contacts) {
+  if (contacts == nullptr) return nullptr;
+  const rod::ContactStatistics& s = contacts->statistics();
+  return {{"seconds", {{"detection", s.total_detection_seconds},
+                       {"projection", s.total_projection_seconds},
+                       {"restitution", s.total_restitution_seconds}}},
+          {"ground_candidates", s.total_ground_candidates},
+          {"rod_candidates", s.total_rod_candidates},
+          {"active_ground_contacts", s.total_active_ground_contacts},
+          {"active_rod_contacts", s.total_active_rod_contacts}};
+}
+
+int Simulate(int argc, char** argv) {
+  const auto flags = ParseFlags(
+      argc, argv, 2,
+      {"--scene", "--steps", "--solver", "--preconditioner", "--tolerance", "--outer-iterations",
+       "--stopping", "--operator", "--guess", "--summary", "--trajectory", "--frame-every",
+       "--plot"},
+      {"--quiet"});
+  auto flag = [&](const std::string& name) -> const std::string* {
+    auto it = flags.find(name);
+    return it == flags.end() ? nullptr : &it->second;
+  };
+  if (flag("--scene") == nullptr) throw UsageError("--scene FILE is required");
+  rod::Scene scene;
+  std::string error;
+  if (!rod::LoadSceneFile(*flag("--scene"), &scene, &error)) throw UsageError(error);
+  rod::ProjectionSolverOptions& solver = scene.simulator.solver;
+  if (const std::string* v = flag("--steps")) scene.num_steps = ParseInt("--steps", *v, 0, 100'000'000);
+  if (const std::string* v = flag("--solver")) {
+    if (!rod::ParseProjectionSolverType(*v, &solver.type)) {
+      throw UsageError("--solver: '" + *v +
+                       "' is not one of cg, gauss_seidel, cholmod, direct, xpbd_gauss_seidel");
+    }
+  }
+  if (const std::string* v = flag("--preconditioner")) {
+    if (!warmstart::ParsePreconditionerType(*v, &solver.preconditioner)) {
+      throw UsageError("--preconditioner: '" + *v +
+                       "' is not one of none, jacobi, block_jacobi, incomplete_cholesky");
+    }
+  }
+  if (const std::string* v = flag("--tolerance")) {
+    solver.relative_tolerance = ParseDouble("--tolerance", *v, 0, 1);
+  }
+  if (const std::string* v = flag("--outer-iterations")) {
+    solver.max_num_outer_iterations = ParseInt("--outer-iterations", *v, 1, 1000);
+  }
+  if (const std::string* v = flag("--stopping")) {
+    if (!rod::ParseStoppingPolicy(*v, &solver.stopping)) {
+      throw UsageError("--stopping: '" + *v + "' is not one of per_step, per_system, eisenstat_walker");
+    }
+  }
+  if (const std::string* v = flag("--operator")) {
+    if (!rod::ParseOperatorForm(*v, &solver.operator_form)) {
+      throw UsageError("--operator: '" + *v + "' is not one of assembled, blocks, matrix_free");
+    }
+  }
+  if (const std::string* v = flag("--guess")) {
+    if (!warmstart::ParseWarmStartType(*v, &scene.simulator.warm_start.type)) {
+      throw UsageError("--guess: '" + *v + "' is not one of zero, previous, extrapolation, projection");
+    }
+  }
+  int frame_every = std::max(1, scene.num_steps / 100);
+  if (const std::string* v = flag("--frame-every")) {
+    frame_every = ParseInt("--frame-every", *v, 1, 100'000'000);
+  }
+  for (const char* output : {"--summary", "--trajectory", "--plot"}) {
+    if (const std::string* v = flag(output)) CheckWritable(output, *v);
+  }
+  if (const std::string* v = flag("--plot")) {
+    const std::string extension = std::filesystem::path(*v).extension().string();
+    if (extension != ".svg" && extension != ".png") {
+      throw UsageError("--plot: the file must end in .svg or .png, got '" + *v + "'");
+    }
+  }
+
+  rod::RodModel model;
+  if (!rod::RodModel::Build(scene.rods, scene.effects, &model, &error)) {
+    throw UsageError(scene.source + ": " + error);
+  }
+  std::unique_ptr<rod::RodSimulator> simulator =
+      rod::RodSimulator::Create(model, scene.simulator, &error);
+  if (simulator == nullptr) throw UsageError(scene.source + ": " + error);
+  // Contacts run only when the scene asks for them: no handler, no collision work.
+  std::unique_ptr<rod::RodContactHandler> contacts;
+  if (scene.HasContacts()) {
+    contacts = rod::RodContactHandler::Create(scene.ground, scene.rod_contacts, &error);
+    if (contacts == nullptr) throw UsageError(scene.source + ": " + error);
+    simulator->set_contact_handler(contacts.get());
+  }
+  rod::RodState state = rod::MakeInitialState(model);
+  const bool quiet = flag("--quiet") != nullptr;
+
+  // Trajectory frames (centres and orientations) and plot frames (joint-point polylines).
+  Json frames = Json::array();
+  std::vector<PlotFrame> plot_frames;
+  std::vector<double> rest_lengths(model.num_rods());
+  for (int r = 0; r < model.num_rods(); ++r) {
+    rest_lengths[r] = rod::PolylineLength(rod::RodPolyline(model, state, r));
+  }
+  std::vector<double> max_length_change(model.num_rods(), 0.0);
+  auto record = [&]() {
+    Json positions = Json::array(), orientations = Json::array();
+    PlotFrame plot;
+    plot.time = state.time;
+    for (int r = 0; r < model.num_rods(); ++r) {
+      const rod::RodRange& range = model.rods()[r];
+      Json rod_positions = Json::array(), rod_orientations = Json::array();
+      for (int s = range.first_segment; s < range.first_segment + range.num_segments; ++s) {
+        rod_positions.push_back(ToJson(state.positions[s]));
+        const rod::Quaternion& q = state.orientations[s];
+        rod_orientations.push_back(Json::array({q.w(), q.x(), q.y(), q.z()}));
+      }
+      positions.push_back(rod_positions);
+      orientations.push_back(rod_orientations);
+      plot.rods.push_back(rod::RodPolyline(model, state, r));
+    }
+    frames.push_back({{"time", state.time}, {"positions", positions}, {"orientations", orientations}});
+    plot_frames.push_back(std::move(plot));
+  };
+  const bool keep_frames = flag("--trajectory") != nullptr || flag("--plot") != nullptr;
+  if (keep_frames) record();
+
+  rod::StageSeconds seconds;
+  std::vector<int> iterations_per_step, outer_per_step;
+  long long total_iterations = 0;
+  int unconverged = 0, failed = 0;
+  double max_violation = 0, max_stretch = 0;
+  bool finite = true;
+  const Clock::time_point start = Clock::now();
+  Clock::time_point last_progress = start;
+  bool progress_shown = false;
+  for (int step = 0; step < scene.num_steps; ++step) {
+    const rod::StepSummary summary = simulator->Step(&state);
+    seconds.Add(summary.seconds);
+    iterations_per_step.push_back(summary.num_inner_iterations);
+    outer_per_step.push_back(summary.num_outer_iterations);
+    total_iterations += summary.num_inner_iterations;
+    unconverged += summary.num_unconverged_solves;
+    failed += summary.num_failed_solves;
+    max_violation = std::max(max_violation, summary.max_constraint_violation);
+    max_stretch = std::max(max_stretch, summary.max_stretch_violation);
+    for (int r = 0; r < model.num_rods(); ++r) {
+      const double length = rod::PolylineLength(rod::RodPolyline(model, state, r));
+      max_length_change[r] = std::max(max_length_change[r], std::abs(length / rest_lengths[r] - 1));
+    }
+    if (!summary.finite) {
+      finite = false;
+      if (keep_frames) record();
+      break;
+    }
+    if (keep_frames && ((step + 1) % frame_every == 0 || step + 1 == scene.num_steps)) record();
+    const Clock::time_point now = Clock::now();
+    if (!quiet && std::chrono::duration<double>(now - last_progress).count() > 0.5) {
+      const double elapsed = std::chrono::duration<double>(now - start).count();
+      std::fprintf(stderr, "\rrodsim: step %d/%d (%.0f%%), %.1f s elapsed, %.1f s left   ",
+                   step + 1, scene.num_steps, 100.0 * (step + 1) / scene.num_steps, elapsed,
+                   elapsed / (step + 1) * (scene.num_steps - step - 1));
+      last_progress = now;
+      progress_shown = true;
+    }
+  }
+  const double total_seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  if (progress_shown) std::fprintf(stderr, "\n");
+
+  Json summary = {
+      {"scene", scene.source},
+      {"steps", static_cast<int>(iterations_per_step.size())},
+      {"time_step", scene.simulator.time_step_in_seconds},
+      {"solver", simulator->SolverName()},
+      {"solver_type", rod::ProjectionSolverTypeToString(solver.type)},
+      {"relative_tolerance", solver.relative_tolerance},
+      {"stopping", rod::StoppingPolicyToString(solver.stopping)},
+      {"operator", rod::OperatorFormToString(solver.operator_form)},
+      {"warm_start", simulator->WarmStartName()},
+      {"effects", simulator->EffectNames()},
+      {"finite", finite},
+      {"num_rods", model.num_rods()},
+      {"num_segments", model.num_segments()},
+      {"num_joints", model.num_joints()},
+      {"iterations", {{"total", total_iterations}, {"per_step", iterations_per_step}}},
+      {"outer_iterations", {{"max_per_step", solver.max_num_outer_iterations},
+                            {"per_step", outer_per_step}}},
+      {"unconverged_solves", unconverged},
+      {"failed_solves", failed},
+      {"seconds", {{"total", total_seconds},
+                   {"predict", seconds.predict},
+                   {"guess", seconds.guess},
+                   {"assemble", seconds.assemble},
+                   {"solve", seconds.solve},
+                   {"contacts", seconds.contacts},
+                   {"velocity", seconds.velocity},
+                   {"measure", seconds.measure}}},
+      {"contacts", ContactsJson(contacts.get())},
+      {"max_constraint_violation", max_violation},
+      {"max_stretch_violation", max_stretch},
+      {"max_relative_length_change", max_length_change},
+  };
+  if (const std::string* path = flag("--summary")) WriteFile(*path, summary.dump(2) + "\n");
+  if (const std::string* path = flag("--trajectory")) {
+    Json rods = Json::array();
+    for (int r = 0; r < model.num_rods(); ++r) {
+      rods.push_back({{"segments", model.rods()[r].num_segments},
+                      {"radius", model.rods()[r].radius},
+                      {"length", model.rods()[r].rest_length}});
+    }
+    const Json trajectory = {
+        {"time_step", scene.simulator.time_step_in_seconds}, {"rods", rods}, {"frames", frames}};
+    WriteFile(*path, trajectory.dump() + "\n");
+  }
+  if (const std::string* path = flag("--plot")) {
+    // At most ~12 instants in the picture, evenly spaced, as in the paper's Figure 8.
+    std::vector<PlotFrame> shown;
+    const size_t stride = std::max<size_t>(1, (plot_frames.size() + 10) / 11);
+    for (size_t f = 0; f < plot_frames.size(); f += stride) shown.push_back(plot_frames[f]);
+    if (!plot_frames.empty() && shown.back().time != plot_frames.back().time) {
+      shown.push_back(plot_frames.back());
+    }
+    if (std::filesystem::path(*path).extension() == ".png") {
+      WriteFile(*path, RenderSideViewPng(shown));
+    } else {
+      WriteFile(*path, RenderSideViewSvg(shown, std::filesystem::path(scene.source).filename().string() +
+                                                    " (side view, x-y plane)"));
+    }
+  }
+  std::printf("%s: %d steps, %s, warm start %s, %lld inner iterations, %.3f s, max violation %.3e%s\n",
+              scene.source.c_str(), static_cast<int>(iterations_per_step.size()),
+              simulator->SolverName().c_str(), simulator->WarmStartName().c_str(), total_iterations,
+              total_seconds, max_violation, finite ? "" : ", NOT FINITE");
+  return finite ? 0 : 3;
+}
+
+}  // namespace
+}  // namespace rodsim
+
+int main(int argc, char** argv) {
+  try {
+    if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h" ||
+        std::string(argv[1]) == "help") {
+      std::fputs(rodsim::kUsage, argc < 2 ? stderr : stdout);
+      return argc < 2 ? 1 : 0;
+    }
+    const std::string command = argv[1];
+    for (int i = 2; i < argc; ++i) {
+      if (std::string(argv[i]) == "--help") {
+        std::fputs(command == "sweep" ? rodsim::kSweepUsage : rodsim::kUsage, stdout);
+        return 0;
+      }
+    }
+    if (command == "simulate") return rodsim::Simulate(argc, argv);
+    if (command == "sweep") return rodsim::Sweep(argc, argv);
+    throw rodsim::UsageError("unknown command '" + command + "' (see rodsim --help)");
+  } catch (const rodsim::UsageError& e) {
+    std::fprintf(stderr, "rodsim: error: %s\n", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "rodsim: error: %s\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,221 @@
+// Measures the rod simulator on the paper's bending rod: per-step time, inner iterations,
+// constraint violation and deviation from the direct solver's trajectory.
+#include "sweep.h"
+
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cli.h"
+#include "rod/rod_simulator.h"
+#include "rod/scene.h"
+
+namespace rodsim {
+
+const char* const kSweepUsage = R"(usage: rodsim sweep [options]
+Runs the paper's bending rod (L = 4 m, r = 0.05 m, E = 1e5 Pa, phi0 = 0, gravity, h = 0.02 s,
+4 outer iterations) and prints Markdown tables; the direct solver is the reference trajectory.
+  --table NAME        scaling | accuracy | all (default all)
+  --segments LIST     N values of the scaling table (default 10,30,100,300,1000)
+  --accuracy-segments LIST  N values of the accuracy table (default 30,100)
+  --steps N           time steps per run (default 50)
+  --young E           Young's modulus in Pa (default 1e5)
+)";
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct RunResult {
+  double milliseconds_per_step = 0;
+  double iterations_per_step = 0;
+  std::vector<double> iterations_per_outer;  // mean over steps, per outer-iteration slot
+  double max_violation = 0;
+  double max_deviation = 0;  // m, from the reference trajectory
+  int unconverged = 0;
+  bool finite = true;
+  std::vector<std::vector<rod::Vector3>> trajectory;
+};
+
+RunResult Run(int num_segments, double young_modulus, int num_steps,
+              const rod::SimulatorOptions& options,
+              const std::vector<std::vector<rod::Vector3>>* reference) {
+  rod::RodDescription description = rod::PaperBendingRod();
+  description.num_segments = num_segments;
+  description.young_modulus = young_modulus;
+  description.torsion_modulus = -1;
+  rod::SceneEffects effects;
+  effects.gravity = rod::Vector3(0, -9.81, 0);
+  rod::RodModel model;
+  std::string error;
+  if (!rod::RodModel::Build({description}, effects, &model, &error)) throw UsageError(error);
+  auto simulator = rod::RodSimulator::Create(model, options, &error);
+  if (simulator == nullptr) throw UsageError(error);
+  rod::RodState state = rod::MakeInitialState(model);
+  RunResult result;
+  result.iterations_per_outer.assign(options.solver.max_num_outer_iterations, 0.0);
+  double seconds = 0;
+  for (int step = 0; step < num_steps; ++step) {
+    const Clock::time_point start = Clock::now();
+    const rod::StepSummary summary = simulator->Step(&state);
+    seconds += std::chrono::duration<double>(Clock::now() - start).count();
+    result.iterations_per_step += summary.num_inner_iterations;
+    for (size_t k = 0; k < summary.inner_iterations_per_outer.size(); ++k) {
+      result.iterations_per_outer[k] += summary.inner_iterations_per_outer[k];
+    }
+    result.max_violation = std::max(result.max_violation, summary.max_constraint_violation);
+    result.unconverged += summary.num_unconverged_solves;
+    if (!summary.finite) result.finite = false;
+    result.trajectory.push_back(state.positions);
+    if (reference != nullptr) {
+      for (size_t s = 0; s < state.positions.size(); ++s) {
+        result.max_deviation = std::max(
+            result.max_deviation, (state.positions[s] - (*reference)[step][s]).norm());
+      }
+    }
+  }
+  result.milliseconds_per_step = 1e3 * seconds / num_steps;
+  result.iterations_per_step /= num_steps;
+  for (double& value : result.iterations_per_outer) value /= num_steps;
+  return result;
+}
+
+rod::SimulatorOptions Options(rod::ProjectionSolverType type,
+                              warmstart::PreconditionerType preconditioner,
+                              warmstart::WarmStartType warm_start, double relative_tolerance,
+                              rod::StoppingPolicy stopping) {
+  rod::SimulatorOptions options;
+  options.time_step_in_seconds = 0.02;
+  options.solver.type = type;
+  options.solver.preconditioner = preconditioner;
+  options.solver.relative_tolerance = relative_tolerance;
+  options.solver.stopping = stopping;
+  options.solver.max_num_iterations = 10000;
+  options.solver.max_num_outer_iterations = 4;
+  options.warm_start.type = warm_start;
+  return options;
+}
+
+std::vector<int> ParseList(const std::string& flag, const std::string& text) {
+  std::vector<int> values;
+  std::stringstream stream(text);
+  std::string item;
+  while (std::getline(stream, item, ',')) values.push_back(ParseInt(flag, item, 2, 100000));
+  if (values.empty()) throw UsageError(flag + ": empty list");
+  return values;
+}
+
+std::string PerOuter(const std::vector<double>& values) {
+  std::string text;
+  char buffer[32];
+  for (double value : values) {
+    std::snprintf(buffer, sizeof(buffer), "%s%.0f", text.empty() ? "" : " / ", value);
+    text += buffer;
+  }
+  return text;
+}
+
+void ScalingTable(const std::vector<int>& segments, double young_modulus, int num_steps) {
+  using rod::ProjectionSolverType;
+  using warmstart::PreconditionerType;
+  using warmstart::WarmStartType;
+  struct Config {
+    const char* solver;
+    const char* guess;
+    rod::SimulatorOptions options;
+  };
+  const rod::StoppingPolicy per_step = rod::StoppingPolicy::kPerStep;
+  const std::vector<Config> configs = {
+      {"direct (block LDL^T)", "-", Options(ProjectionSolverType::kDirect, PreconditionerType::kNone, WarmStartType::kZero, 1e-6, per_step)},
+      {"cholmod (simplicial)", "-", Options(ProjectionSolverType::kCholmod, PreconditionerType::kNone, WarmStartType::kZero, 1e-6, per_step)},
+      {"cg(jacobi) 1e-6", "zero", Options(ProjectionSolverType::kConjugateGradient, PreconditionerType::kJacobi, WarmStartType::kZero, 1e-6, per_step)},
+      {"cg(jacobi) 1e-6", "previous", Options(ProjectionSolverType::kConjugateGradient, PreconditionerType::kJacobi, WarmStartType::kPrevious, 1e-6, per_step)},
+      {"cg(jacobi) 1e-6", "extrapolation", Options(ProjectionSolverType::kConjugateGradient, PreconditionerType::kJacobi, WarmStartType::kExtrapolation, 1e-6, per_step)},
+      {"cg(jacobi) 1e-6", "projection", Options(ProjectionSolverType::kConjugateGradient, PreconditionerType::kJacobi, WarmStartType::kProjection, 1e-6, per_step)},
+      {"cg(block_jacobi) 1e-6", "zero", Options(ProjectionSolverType::kConjugateGradient, PreconditionerType::kBlockJacobi, WarmStartType::kZero, 1e-6, per_step)},
+      {"cg(incomplete_cholesky) 1e-6", "zero", Options(ProjectionSolverType::kConjugateGradient, PreconditionerType::kIncompleteCholesky, WarmStartType::kZero, 1e-6, per_step)},
+      {"gauss_seidel(6x6 blocks) 1e-6", "zero", Options(ProjectionSolverType::kGaussSeidel, PreconditionerType::kNone, WarmStartType::kZero, 1e-6, per_step)},
+      {"xpbd_gauss_seidel (4 sweeps)", "-", Options(ProjectionSolverType::kXpbdGaussSeidel, PreconditionerType::kNone, WarmStartType::kZero, 1e-6, per_step)},
+  };
+  std::printf("\n### Cost against N (bending rod, E = %g Pa, %d steps of 0.02 s, 4 outer iterations, stopping per_step)\n\n",
+              young_modulus, num_steps);
+  std::printf("| N | solver | warm start | ms / step | inner iterations / step | per outer iteration | unconverged solves | max violation | max deviation from direct (m) |\n");
+  std::printf("|---:|---|---|---:|---:|---|---:|---:|---:|\n");
+  for (int n : segments) {
+    std::vector<std::vector<rod::Vector3>> reference;
+    for (size_t c = 0; c < configs.size(); ++c) {
+      // Gauss-Seidel needs ~N^2 sweeps: beyond N = 100 it only burns its budget.
+      if (configs[c].options.solver.type == ProjectionSolverType::kGaussSeidel && n > 100) {
+        continue;
+      }
+      rod::SimulatorOptions options = configs[c].options;
+      if (options.solver.type == ProjectionSolverType::kGaussSeidel) options.solver.max_num_iterations = 2000;
+      const RunResult result = Run(n, young_modulus, num_steps, options, c == 0 ? nullptr : &reference);
+      if (c == 0) reference = result.trajectory;
+      std::printf("| %d | %s | %s | %.3f | %.1f | %s | %d | %.2e | %.2e |%s\n", n, configs[c].solver,
+                  configs[c].guess, result.milliseconds_per_step, result.iterations_per_step,
+                  PerOuter(result.iterations_per_outer).c_str(), result.unconverged,
+                  result.max_violation, result.max_deviation, result.finite ? "" : " NOT FINITE");
+      std::fflush(stdout);
+    }
+  }
+}
+
+void AccuracyTable(const std::vector<int>& segments, double young_modulus, int num_steps) {
+  std::printf("\n### What accuracy costs in time (cg(jacobi), zero guess, bending rod, E = %g Pa, %d steps)\n\n",
+              young_modulus, num_steps);
+  std::printf("| N | stopping | rtol | ms / step | inner iterations / step | per outer iteration | max violation | max deviation from direct (m) |\n");
+  std::printf("|---:|---|---:|---:|---:|---|---:|---:|\n");
+  for (int n : segments) {
+    const RunResult reference =
+        Run(n, young_modulus, num_steps,
+            Options(rod::ProjectionSolverType::kDirect, warmstart::PreconditionerType::kNone,
+                    warmstart::WarmStartType::kZero, 1e-6, rod::StoppingPolicy::kPerStep),
+            nullptr);
+    std::printf("| %d | direct | - | %.3f | 0 | - | %.2e | 0 |\n", n,
+                reference.milliseconds_per_step, reference.max_violation);
+    for (rod::StoppingPolicy policy : {rod::StoppingPolicy::kPerSystem, rod::StoppingPolicy::kPerStep,
+                                       rod::StoppingPolicy::kEisenstatWalker}) {
+      for (double rtol : {1e-2, 1e-3, 1e-4, 1e-6, 1e-8, 1e-10}) {
+        const RunResult result =
+            Run(n, young_modulus, num_steps,
+                Options(rod::ProjectionSolverType::kConjugateGradient,
+                        warmstart::PreconditionerType::kJacobi, warmstart::WarmStartType::kZero,
+                        rtol, policy),
+                &reference.trajectory);
+        std::printf("| %d | %s | %.0e | %.3f | %.1f | %s | %.2e | %.2e |%s\n", n,
+                    rod::StoppingPolicyToString(policy), rtol, result.milliseconds_per_step,
+                    result.iterations_per_step, PerOuter(result.iterations_per_outer).c_str(),
+                    result.max_violation, result.max_deviation, result.finite ? "" : " NOT FINITE");
+        std::fflush(stdout);
+      }
+    }
+  }
+}
+
+}  // namespace
+
+int Sweep(int argc, char** argv) {
+  const auto flags = ParseFlags(argc, argv, 2,
+                                {"--table", "--segments", "--accuracy-segments", "--steps", "--young"}, {});
+  auto value = [&](const std::string& name, const std::string& fallback) {
+    auto it = flags.find(name);
+    return it == flags.end() ? fallback : it->second;
+  };
+  const std::string table = value("--table", "all");
+  if (table != "all" && table != "scaling" && table != "accuracy") {
+    throw UsageError("--table: '" + table + "' is not one of scaling, accuracy, all");
+  }
+  const std::vector<int> segments = ParseList("--segments", value("--segments", "10,30,100,300,1000"));
+  const std::vector<int> accuracy_segments =
+      ParseList("--accuracy-segments", value("--accuracy-segments", "30,100"));
+  const int num_steps = ParseInt("--steps", value("--steps", "50"), 1, 1000000);
+  const double young_modulus = ParseDouble("--young", value("--young", "1e5"), 1e-300, 1e300);
+  if (table == "all" || table == "scaling") ScalingTable(segments, young_modulus, num_steps);
+  if (table == "all" || table == "accuracy") AccuracyTable(accuracy_segments, young_modulus, num_steps);
+  return 0;
+}
+
+}  // namespace rodsim

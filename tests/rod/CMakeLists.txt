@@ -1,0 +1,39 @@
+# Tests of the rod adapter: kernels, model, projection system, direct solver, the step against
+# theory, scenes, and the adapter conformance suite.
+warmstart_add_test(NAME rod_kernels_test SOURCES rod_kernels_test.cc LIBRARIES rod)
+warmstart_add_test(NAME rod_model_test SOURCES rod_model_test.cc LIBRARIES rod)
+warmstart_add_test(NAME projection_system_test SOURCES projection_system_test.cc LIBRARIES rod)
+warmstart_add_test(NAME block_tridiagonal_solver_test SOURCES block_tridiagonal_solver_test.cc
+                   LIBRARIES rod)
+warmstart_add_test(NAME rod_simulator_test SOURCES rod_simulator_test.cc LIBRARIES rod)
+warmstart_add_test(NAME scene_test SOURCES scene_test.cc LIBRARIES rod)
+warmstart_add_test(NAME rod_learned_warm_start_test SOURCES rod_learned_warm_start_test.cc
+                   LIBRARIES rod)
+warmstart_add_test(NAME rod_adapter_conformance_test SOURCES rod_adapter_conformance_test.cc
+                   LIBRARIES rod)
+
+# rodsim on bad input: non-zero exit, a message naming file and key, no output file.
+if(TARGET rodsim)
+  function(rodsim_bad_input_test name scene)
+    string(REPLACE ";" "|" expect "${ARGN}")
+    add_test(NAME RodsimRejectsBadInput.${name}
+             COMMAND ${CMAKE_COMMAND} -DRODSIM=$<TARGET_FILE:rodsim> -DSCENE=${scene}
+                     "-DEXPECT=${expect}" -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/bad_input_${name}
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/rodsim_bad_input_test.cmake)
+  endfunction()
+  set(data ${CMAKE_CURRENT_SOURCE_DIR}/data)
+  rodsim_bad_input_test(missing_file ${data}/does_not_exist.json does_not_exist.json)
+  rodsim_bad_input_test(malformed_json ${data}/malformed.json malformed.json "malformed JSON")
+  rodsim_bad_input_test(negative_radius ${data}/negative_radius.json negative_radius.json
+                        "rods[0].radius" "> 0")
+  rodsim_bad_input_test(zero_segments ${data}/zero_segments.json "rods[0].segments")
+  rodsim_bad_input_test(zero_time_step ${data}/zero_time_step.json time_step "> 0")
+  rodsim_bad_input_test(wrong_type ${data}/wrong_type.json steps integer)
+  rodsim_bad_input_test(unknown_key ${data}/unknown_key.json "rods[0].raduis" radius)
+  add_test(NAME RodsimWritesTheDocumentedSummaryTrajectoryAndPlot
+           COMMAND ${CMAKE_COMMAND} -DRODSIM=$<TARGET_FILE:rodsim>
+                   -DSCENE=${PROJECT_SOURCE_DIR}/scenes/bending_rod.json
+                   -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/rodsim_outputs
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/rodsim_outputs_test.cmake)
+endif()
+include(${CMAKE_CURRENT_SOURCE_DIR}/contacts.cmake OPTIONAL)

@@ -1,0 +1,105 @@
+// The adapter conformance suite: properties every adapter's projection problems must have so that
+// solvers and warm starts can be benchmarked and learned on them. Instantiate with a traits type:
+//   static std::vector<AdapterProblem> MakeProblems(unsigned seed);  // deterministic in seed
+// (It lives here until a second adapter exists; it knows nothing about rods.)
+#pragma once
+
+#include <limits>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "warmstart/conjugate_gradient.h"
+#include "warmstart/linear_operator.h"
+#include "warmstart/solve_with_warm_start.h"
+#include "warmstart/warm_start.h"
+
+namespace conformance {
+
+struct AdapterProblem {
+  warmstart::SparseMatrix matrix;
+  warmstart::Vector rhs;
+  int num_graph_unknowns = 0;  ///< Unknowns the adapter's graph encoding outputs for this system.
+};
+
+// The residual is recomputed from x by every solver; a fresh recomputation differs by rounding in
+// the matrix-vector product only (n eps ||A|| ||x||), far below this fraction of ||b||.
+constexpr double kResidualRecomputationTolerance = 1e-9;
+constexpr double kColdSolveTolerance = 1e-8;
+constexpr int kColdSolveBudget = 20000;
+
+template <typename Traits>
+class AdapterConformanceTest : public ::testing::Test {};
+
+TYPED_TEST_SUITE_P(AdapterConformanceTest);
+
+TYPED_TEST_P(AdapterConformanceTest, ProblemsAreDeterministic) {
+  const std::vector<AdapterProblem> first = TypeParam::MakeProblems(1);
+  const std::vector<AdapterProblem> second = TypeParam::MakeProblems(1);
+  ASSERT_FALSE(first.empty());
+  ASSERT_EQ(first.size(), second.size());
+  for (size_t i = 0; i < first.size(); ++i) {
+    EXPECT_EQ(first[i].rhs, second[i].rhs) << "problem " << i;
+    EXPECT_EQ(warmstart::Matrix(first[i].matrix), warmstart::Matrix(second[i].matrix))
+        << "problem " << i;
+  }
+}
+
+TYPED_TEST_P(AdapterConformanceTest, ColdSolveConvergesAndReportsTheTrueResidual) {
+  for (unsigned seed : {1u, 2u}) {
+    for (const AdapterProblem& problem : TypeParam::MakeProblems(seed)) {
+      const warmstart::SparseMatrixOperator op(problem.matrix);
+      warmstart::ConjugateGradientOptions options;
+      options.relative_tolerance = kColdSolveTolerance;
+      options.max_num_iterations = kColdSolveBudget;
+      warmstart::Vector x = warmstart::Vector::Zero(problem.rhs.size());
+      const warmstart::SolveSummary summary =
+          warmstart::SolveConjugateGradient(options, op, problem.rhs, &x);
+      EXPECT_TRUE(summary.IsConverged()) << summary.BriefReport();
+      const double residual = (problem.rhs - problem.matrix * x).norm();
+      EXPECT_NEAR(summary.final_residual_norm, residual,
+                  kResidualRecomputationTolerance * problem.rhs.norm());
+    }
+  }
+}
+
+TYPED_TEST_P(AdapterConformanceTest, NonFiniteGuessIsRejectedAndTheSolveStillConverges) {
+  class NonFiniteWarmStart final : public warmstart::WarmStart {
+   public:
+    std::string Name() const override { return "non_finite"; }
+
+   protected:
+    void DoPredictGuess(const warmstart::LinearOperator&, const warmstart::Vector&,
+                        warmstart::Vector* guess) override {
+      guess->setConstant(std::numeric_limits<double>::quiet_NaN());
+    }
+  };
+  const AdapterProblem problem = TypeParam::MakeProblems(3).front();
+  const warmstart::SparseMatrixOperator op(problem.matrix);
+  warmstart::ConjugateGradientOptions options;
+  options.relative_tolerance = kColdSolveTolerance;
+  options.max_num_iterations = kColdSolveBudget;
+  warmstart::ConjugateGradientSolver solver(options);
+  NonFiniteWarmStart warm_start;
+  warmstart::Vector x = warmstart::Vector::Zero(problem.rhs.size());
+  const warmstart::SolveSummary summary =
+      warmstart::SolveWithWarmStart(solver, warm_start, op, problem.rhs, &x);
+  EXPECT_EQ(summary.guess_status, warmstart::GuessStatus::kRejectedNonFinite);
+  EXPECT_TRUE(summary.IsConverged()) << summary.BriefReport();
+  EXPECT_TRUE(x.allFinite());
+}
+
+TYPED_TEST_P(AdapterConformanceTest, GraphEncodingMatchesTheUnknowns) {
+  for (const AdapterProblem& problem : TypeParam::MakeProblems(4)) {
+    EXPECT_EQ(problem.num_graph_unknowns, problem.rhs.size());
+    EXPECT_EQ(problem.matrix.rows(), problem.rhs.size());
+    EXPECT_EQ(problem.matrix.cols(), problem.rhs.size());
+  }
+}
+
+REGISTER_TYPED_TEST_SUITE_P(AdapterConformanceTest, ProblemsAreDeterministic,
+                            ColdSolveConvergesAndReportsTheTrueResidual,
+                            NonFiniteGuessIsRejectedAndTheSolveStillConverges,
+                            GraphEncodingMatchesTheUnknowns);
+
+}  // namespace conformance

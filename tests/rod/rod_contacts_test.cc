@@ -1,0 +1,625 @@
+// Checks the rod contact handler: options, candidates (ground, swept rod pairs, exclusions), the
+// projection (ground half-space, rod-rod distance, no tunnelling, fixed segments untouched),
+// Coulomb friction at the Project level, restitution, and end-to-end scenes with RodSimulator
+// (resting, falling, fast impact, inclined ground, energy, identical trajectories before contact).
+#include "rod/rod_contacts.h"
+
+#include <cmath>
+#include <numbers>
+
+#include <gtest/gtest.h>
+
+#include "rod/rod_kernels.h"
+
+namespace rod {
+namespace {
+
+constexpr double kGravity = 9.81;  // m/s^2
+constexpr double kRadius = 0.05;   // m, of every test rod
+// Round-off of positions of order 1 m after a few corrections.
+constexpr double kRoundOff = 1e-12;
+
+// One free straight rod of `num_segments` segments.
+RodDescription StraightRod(int num_segments, double length, const Vector3& origin,
+                           const Vector3& direction, FixedEnds fixed = FixedEnds::kNone) {
+  RodDescription rod;
+  rod.num_segments = num_segments;
+  rod.length = length;
+  rod.radius = kRadius;
+  rod.young_modulus = 1e6;
+  rod.origin = origin;
+  rod.direction = direction;
+  rod.fixed = fixed;
+  return rod;
+}
+
+RodModel BuildModel(const std::vector<RodDescription>& rods, bool gravity = false) {
+  SceneEffects effects;
+  if (gravity) effects.gravity = Vector3(0, -kGravity, 0);
+  RodModel model;
+  std::string error;
+  EXPECT_TRUE(RodModel::Build(rods, effects, &model, &error)) << error;
+  return model;
+}
+
+std::unique_ptr<RodContactHandler> MakeHandler(std::optional<GroundOptions> ground,
+                                               std::optional<RodContactOptions> rods) {
+  std::string error;
+  auto handler = RodContactHandler::Create(ground, rods, &error);
+  EXPECT_NE(handler, nullptr) << error;
+  return handler;
+}
+
+GroundOptions Ground(double friction = 0.0, const Vector3& normal = Vector3::UnitY()) {
+  GroundOptions ground;
+  ground.normal = normal;
+  ground.friction = friction;
+  return ground;
+}
+
+// Signed gap n . e - height - r of both axis ends of segment s.
+double MinGroundGap(const RodModel& model, const RodState& state, int s, const Vector3& normal,
+                    double height = 0.0) {
+  Vector3 start, end;
+  SegmentEndPoints(model.segments()[s], state.positions[s], state.orientations[s], &start, &end);
+  return std::min(normal.dot(start), normal.dot(end)) - height - model.segments()[s].radius;
+}
+
+double AxisDistance(const RodModel& model, const RodState& state, int a, int b) {
+  Vector3 a0, a1, b0, b1;
+  SegmentEndPoints(model.segments()[a], state.positions[a], state.orientations[a], &a0, &a1);
+  SegmentEndPoints(model.segments()[b], state.positions[b], state.orientations[b], &b0, &b1);
+  return std::sqrt(ClosestPointsBetweenSegments(a0, a1, b0, b1).distance_squared);
+}
+
+TEST(ContactOptionsTest, InvalidFieldsAreNamedWithTheirRange) {
+  std::string error;
+  GroundOptions ground;
+  EXPECT_TRUE(ground.IsValid(&error));
+  ground.normal = Vector3(0, 2, 0);
+  EXPECT_FALSE(ground.IsValid(&error));
+  EXPECT_NE(error.find("ground.normal"), std::string::npos) << error;
+  ground = GroundOptions();
+  ground.friction = -0.1;
+  EXPECT_FALSE(ground.IsValid(&error));
+  EXPECT_NE(error.find("ground.friction"), std::string::npos) << error;
+  ground = GroundOptions();
+  ground.restitution = 1.5;
+  EXPECT_FALSE(ground.IsValid(&error));
+  EXPECT_NE(error.find("[0, 1]"), std::string::npos) << error;
+  RodContactOptions rods;
+  EXPECT_TRUE(rods.IsValid(&error));
+  rods.thickness_margin = -1;
+  EXPECT_FALSE(rods.IsValid(&error));
+  EXPECT_NE(error.find("rod_contacts.thickness_margin"), std::string::npos) << error;
+  EXPECT_EQ(RodContactHandler::Create(std::nullopt, rods, &error), nullptr);
+  EXPECT_EQ(RodContactHandler::Create(std::nullopt, std::nullopt, &error), nullptr);
+  EXPECT_FALSE(error.empty());
+}
+
+TEST(RodContactHandlerTest, EffectNamesListOnlyTheGivenContacts) {
+  EXPECT_EQ(MakeHandler(Ground(), std::nullopt)->EffectNames(),
+            std::vector<std::string>{"ground_contacts"});
+  EXPECT_EQ(MakeHandler(std::nullopt, RodContactOptions())->EffectNames(),
+            std::vector<std::string>{"rod_contacts"});
+}
+
+TEST(RodContactHandlerTest, SegmentPushedBelowTheGroundEndsAboveIt) {
+  const RodModel model =
+      BuildModel({StraightRod(1, 0.5, Vector3(0, kRadius, 0), Vector3::UnitX())});
+  auto handler = MakeHandler(Ground(), std::nullopt);
+  const RodState old_state = MakeInitialState(model);
+  // Translated 2 cm below the ground: one Project is exact (both ends solved together).
+  RodState state = old_state;
+  state.positions[0].y() -= 0.02;
+  handler->GenerateCandidates(model, old_state, state);
+  ASSERT_EQ(handler->GroundCandidates().size(), 1u);
+  handler->Project(model, 0.01, &state);
+  EXPECT_GT(MinGroundGap(model, state, 0, Vector3::UnitY()), -kRoundOff);
+  EXPECT_NEAR(state.positions[0].y(), kRadius, kRoundOff);
+  EXPECT_EQ(handler->statistics().num_active_ground_contacts, 2);
+
+  // Tilted by 0.3 rad into the ground: the rotation update is linearised, so a few passes
+  // (the outer iterations of a step) are needed.
+  constexpr double kLinearisedTolerance = 1e-6;  // m, after 4 passes
+  state = old_state;
+  ApplyRotation(Vector3(0, 0, -0.3), &state.orientations[0]);
+  state.positions[0].y() -= 0.01;
+  handler->GenerateCandidates(model, old_state, state);
+  for (int pass = 0; pass < 4; ++pass) handler->Project(model, 0.01, &state);
+  EXPECT_GT(MinGroundGap(model, state, 0, Vector3::UnitY()), -kLinearisedTolerance);
+}
+
+TEST(RodContactHandlerTest, ProjectLeavesTheStateBitIdenticalWithoutContact) {
+  const RodModel model = BuildModel({StraightRod(3, 1.0, Vector3(0, 0.5, 0), Vector3::UnitX()),
+                                     StraightRod(3, 1.0, Vector3(0, 0.7, -0.5), Vector3::UnitZ())});
+  GroundOptions ground = Ground(0.8);
+  ground.thickness_margin = 1.0;  // every segment is a candidate, none touches
+  RodContactOptions rods;
+  rods.friction = 0.8;
+  rods.thickness_margin = 0.5;
+  auto handler = MakeHandler(ground, rods);
+  const RodState old_state = MakeInitialState(model);
+  RodState state = old_state;
+  for (Vector3& x : state.positions) x.y() -= 0.01;
+  handler->GenerateCandidates(model, old_state, state);
+  EXPECT_EQ(handler->statistics().num_ground_candidates, 6);
+  EXPECT_GT(handler->statistics().num_rod_candidates, 0);
+  const RodState before = state;
+  handler->Project(model, 0.01, &state);
+  for (int s = 0; s < model.num_segments(); ++s) {
+    EXPECT_EQ(state.positions[s], before.positions[s]);
+    EXPECT_EQ(state.orientations[s].coeffs(), before.orientations[s].coeffs());
+  }
+  EXPECT_EQ(handler->statistics().num_active_ground_contacts, 0);
+  EXPECT_EQ(handler->statistics().num_active_rod_contacts, 0);
+}
+
+TEST(RodContactHandlerTest, GroundCandidatesAreTheSegmentsWhoseSweptCapsuleReachesTheGround) {
+  // Segments of a vertical rod from y = 0.2 to 2.2 m, falling 0.3 m in the step.
+  const RodModel model = BuildModel({StraightRod(10, 2.0, Vector3(0, 0.2, 0), Vector3::UnitY())});
+  auto handler = MakeHandler(Ground(), std::nullopt);
+  const RodState old_state = MakeInitialState(model);
+  RodState predicted = old_state;
+  for (Vector3& x : predicted.positions) x.y() -= 0.3;
+  handler->GenerateCandidates(model, old_state, predicted);
+  // Segment 0 spans y in [-0.1, 0.1] at p*, segment 1 [0.1, 0.3] (reaches r = 0.05? no).
+  EXPECT_EQ(handler->GroundCandidates(), std::vector<int>{0});
+}
+
+TEST(RodContactHandlerTest, CrossingCapsulesEndSeparated) {
+  // Two free single segments crossing at right angles with axes 0.04 m apart (2 r = 0.1 m).
+  const RodModel model =
+      BuildModel({StraightRod(1, 1.0, Vector3(-0.5, 0, 0), Vector3::UnitX()),
+                  StraightRod(1, 1.0, Vector3(0, 0.04, -0.5), Vector3::UnitZ())});
+  auto handler = MakeHandler(std::nullopt, RodContactOptions());
+  const RodState old_state = MakeInitialState(model);
+  RodState state = old_state;
+  handler->GenerateCandidates(model, old_state, state);
+  ASSERT_EQ(handler->RodCandidates().size(), 1u);
+  handler->Project(model, 0.01, &state);
+  EXPECT_GT(AxisDistance(model, state, 0, 1), 2 * kRadius - kRoundOff);
+  // Equal masses at the centres: each moves half of the 0.06 m, along the y axis.
+  EXPECT_NEAR(state.positions[0].y(), -0.03, kRoundOff);
+  EXPECT_NEAR(state.positions[1].y(), 0.07, kRoundOff);
+  EXPECT_EQ(handler->statistics().num_active_rod_contacts, 1);
+}
+
+TEST(RodContactHandlerTest, FastSegmentThatPassedThroughIsPushedBackToItsStartingSide) {
+  // A segment 0.5 m above a fixed one is predicted 1.5 m lower: 1 m below it (no overlap at p*).
+  const RodModel model = BuildModel(
+      {StraightRod(1, 1.0, Vector3(-0.5, 0, 0), Vector3::UnitX(), FixedEnds::kBoth),
+       StraightRod(1, 1.0, Vector3(0, 0.5, -0.5), Vector3::UnitZ())});
+  auto handler = MakeHandler(std::nullopt, RodContactOptions());
+  const RodState old_state = MakeInitialState(model);
+  RodState state = old_state;
+  state.positions[1].y() -= 1.5;
+  handler->GenerateCandidates(model, old_state, state);
+  ASSERT_EQ(handler->RodCandidates().size(), 1u);
+  const RodState before = state;
+  handler->Project(model, 0.01, &state);
+  EXPECT_NEAR(state.positions[1].y(), 2 * kRadius, kRoundOff);
+  EXPECT_EQ(state.positions[0], before.positions[0]);  // fixed: never moved
+  EXPECT_EQ(state.orientations[0].coeffs(), before.orientations[0].coeffs());
+}
+
+TEST(RodContactHandlerTest, FixedSegmentsAreNeverMoved) {
+  // A rod fixed at both ends (3 segments: first and last fixed) lying half in the ground, and a
+  // free rod pressed into its middle.
+  const RodModel model = BuildModel(
+      {StraightRod(3, 1.5, Vector3(-0.75, 0.0, 0), Vector3::UnitX(), FixedEnds::kBoth),
+       StraightRod(3, 1.5, Vector3(-0.75, 0.05, 0), Vector3::UnitX(), FixedEnds::kFirst)});
+  RodContactOptions rods;
+  rods.friction = 1.0;
+  auto handler = MakeHandler(Ground(1.0), rods);
+  const RodState old_state = MakeInitialState(model);
+  RodState state = old_state;
+  for (Vector3& x : state.positions) x += Vector3(0.01, -0.02, 0.0);  // as if predicted
+  state.positions[0] = old_state.positions[0];
+  state.positions[2] = old_state.positions[2];
+  state.positions[3] = old_state.positions[3];
+  handler->GenerateCandidates(model, old_state, state);
+  for (int pass = 0; pass < 4; ++pass) handler->Project(model, 0.01, &state);
+  for (int s : {0, 2, 3}) {
+    EXPECT_EQ(state.positions[s], old_state.positions[s]) << s;
+    EXPECT_EQ(state.orientations[s].coeffs(), old_state.orientations[s].coeffs()) << s;
+  }
+  EXPECT_GT(handler->statistics().num_active_ground_contacts, 0);
+  EXPECT_GT(handler->statistics().num_active_rod_contacts, 0);
+}
+
+TEST(RodContactHandlerTest, SegmentsOfOneRodThatOverlapAtRestAreNoCandidates) {
+  // Segments of 0.02 m with r = 0.05 m: i and i + 2 overlap at rest and must not push apart.
+  const RodModel model = BuildModel({StraightRod(10, 0.2, Vector3::Zero(), Vector3::UnitX())});
+  auto handler = MakeHandler(std::nullopt, RodContactOptions());
+  const RodState state = MakeInitialState(model);
+  handler->GenerateCandidates(model, state, state);
+  EXPECT_TRUE(handler->RodCandidates().empty());
+}
+
+// A horizontal segment resting on the ground (old state) predicted `penetration` into it and
+// `slip` along `tangent`; returns the tangential displacement left after one Project.
+double SlipAfterProject(const Vector3& normal, const Vector3& axis, const Vector3& tangent,
+                        double friction, double penetration, double slip) {
+  const RodModel model = BuildModel({StraightRod(1, 0.5, kRadius * normal - 0.25 * axis, axis)});
+  auto handler = MakeHandler(Ground(friction, normal), std::nullopt);
+  const RodState old_state = MakeInitialState(model);
+  EXPECT_NEAR(MinGroundGap(model, old_state, 0, normal), 0.0, kRoundOff);
+  RodState state = old_state;
+  state.positions[0] += -penetration * normal + slip * tangent;
+  handler->GenerateCandidates(model, old_state, state);
+  handler->Project(model, 0.01, &state);
+  EXPECT_GT(MinGroundGap(model, state, 0, normal), -kRoundOff);
+  const Vector3 displacement = state.positions[0] - old_state.positions[0];
+  EXPECT_LT(std::abs(displacement.dot(tangent.cross(normal))), kRoundOff);  // stays in its line
+  return displacement.dot(tangent);
+}
+
+TEST(GroundFrictionTest, SegmentSticksBelowMuTimesPenetrationAndSlidesAbove) {
+  constexpr double kMu = 0.5;
+  constexpr double kPenetration = 0.01;  // m
+  const double theta = 0.35;             // rad, for the inclined ground
+  const Vector3 inclined_normal(-std::sin(theta), std::cos(theta), 0);
+  const Vector3 down_slope(-std::cos(theta), -std::sin(theta), 0);
+  struct Case {
+    Vector3 normal, axis, tangent;
+  };
+  const Case cases[] = {
+      {Vector3::UnitY(), Vector3::UnitX(), Vector3::UnitX()},  // slip along the axis
+      {Vector3::UnitY(), Vector3::UnitX(), Vector3::UnitZ()},  // slip across the axis
+      {inclined_normal, Vector3::UnitZ(), down_slope},         // inclined, across the axis
+      {inclined_normal, -down_slope, down_slope},              // inclined, along the axis
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.tangent.transpose());
+    // Sticks: the tangential motion 0.8 mu d is removed fully.
+    EXPECT_NEAR(SlipAfterProject(c.normal, c.axis, c.tangent, kMu, kPenetration,
+                                 0.8 * kMu * kPenetration),
+                0.0, kRoundOff);
+    // Slides: 1.5 mu d is reduced by mu d (dynamic friction), 0.5 mu d is left.
+    EXPECT_NEAR(SlipAfterProject(c.normal, c.axis, c.tangent, kMu, kPenetration,
+                                 1.5 * kMu * kPenetration),
+                0.5 * kMu * kPenetration, kRoundOff);
+    // Without friction nothing of it is removed.
+    EXPECT_NEAR(SlipAfterProject(c.normal, c.axis, c.tangent, 0.0, kPenetration,
+                                 0.8 * kMu * kPenetration),
+                0.8 * kMu * kPenetration, kRoundOff);
+  }
+}
+
+TEST(RodFrictionTest, CrossingSegmentsStickBelowMuTimesPenetrationAndSlideAbove) {
+  // A free segment on a fixed one, pressed 0.01 m in and moved along the fixed one's axis.
+  constexpr double kMu = 0.4;
+  constexpr double kPenetration = 0.01;  // m
+  for (double factor : {0.8, 1.5}) {
+    const RodModel model = BuildModel(
+        {StraightRod(1, 1.0, Vector3(-0.5, 0, 0), Vector3::UnitX(), FixedEnds::kBoth),
+         StraightRod(1, 1.0, Vector3(0, 2 * kRadius, -0.5), Vector3::UnitZ())});
+    RodContactOptions rods;
+    rods.friction = kMu;
+    auto handler = MakeHandler(std::nullopt, rods);
+    const RodState old_state = MakeInitialState(model);
+    RodState state = old_state;
+    const double slip = factor * kMu * kPenetration;
+    state.positions[1] += Vector3(slip, -kPenetration, 0);
+    handler->GenerateCandidates(model, old_state, state);
+    handler->Project(model, 0.01, &state);
+    const double left = state.positions[1].x() - old_state.positions[1].x();
+    EXPECT_NEAR(left, factor < 1 ? 0.0 : slip - kMu * kPenetration, kRoundOff) << factor;
+    EXPECT_NEAR(state.positions[1].y(), 2 * kRadius, kRoundOff);
+  }
+}
+
+TEST(RodContactHandlerTest, RestitutionReflectsTheApproachSpeed) {
+  constexpr double kTimeStep = 0.01;      // s
+  constexpr double kRestitution = 0.6;
+  const RodModel model =
+      BuildModel({StraightRod(1, 0.5, Vector3(0, kRadius + 0.02, 0), Vector3::UnitX())}, true);
+  GroundOptions ground = Ground();
+  ground.restitution = kRestitution;
+  auto handler = MakeHandler(ground, std::nullopt);
+  RodState old_state = MakeInitialState(model);
+  old_state.velocities[0] = Vector3(0, -4.0, 0);
+  RodState state = old_state;
+  state.positions[0] += kTimeStep * old_state.velocities[0];
+  handler->GenerateCandidates(model, old_state, state);
+  handler->Project(model, kTimeStep, &state);
+  state.velocities[0] = (state.positions[0] - old_state.positions[0]) / kTimeStep;
+  state.angular_velocities[0].setZero();
+  handler->ApplyRestitution(model, old_state, kTimeStep, &state);
+  EXPECT_NEAR(state.velocities[0].y(), kRestitution * 4.0, 1e-9);
+  EXPECT_LT(state.angular_velocities[0].norm(), 1e-9);
+}
+
+// ---- End to end: RodSimulator with the handler installed. ----
+
+// A simulation with an optional contact handler; the model lives on the heap because the
+// simulator keeps a reference to it.
+struct ContactSimulation {
+  std::unique_ptr<RodModel> model;
+  std::unique_ptr<RodSimulator> simulator;
+  std::unique_ptr<RodContactHandler> handler;
+  RodState state;
+  double time_step = 0;
+
+  // One step; the simulator calls the handler's restitution after the velocity update.
+  StepSummary Step() { return simulator->Step(&state); }
+};
+
+std::unique_ptr<ContactSimulation> MakeContactSimulation(
+    const std::vector<RodDescription>& rods, std::optional<GroundOptions> ground,
+    std::optional<RodContactOptions> rod_contacts, double time_step, bool gravity = true) {
+  auto simulation = std::make_unique<ContactSimulation>();
+  simulation->model = std::make_unique<RodModel>(BuildModel(rods, gravity));
+  SimulatorOptions options;
+  options.time_step_in_seconds = time_step;
+  options.solver.type = ProjectionSolverType::kDirect;
+  options.solver.max_num_outer_iterations = 4;
+  std::string error;
+  simulation->simulator = RodSimulator::Create(*simulation->model, options, &error);
+  EXPECT_NE(simulation->simulator, nullptr) << error;
+  if (ground || rod_contacts) {
+    simulation->handler = MakeHandler(ground, rod_contacts);
+    simulation->simulator->set_contact_handler(simulation->handler.get());
+  }
+  simulation->state = MakeInitialState(*simulation->model);
+  simulation->time_step = time_step;
+  return simulation;
+}
+
+double MinGroundGapOfAll(const RodModel& model, const RodState& state, const Vector3& normal) {
+  double gap = std::numeric_limits<double>::infinity();
+  for (int s = 0; s < model.num_segments(); ++s) {
+    gap = std::min(gap, MinGroundGap(model, state, s, normal));
+  }
+  return gap;
+}
+
+// Kinetic (translational and rotational) + gravitational + bend-twist elastic energy, J. The
+// stretch rows are (almost) rigid and store no measurable energy.
+double TotalEnergy(const RodModel& model, const RodState& state) {
+  double energy = 0;
+  const Vector3 gravity = model.effects().gravity;
+  for (int s = 0; s < model.num_segments(); ++s) {
+    const Segment& segment = model.segments()[s];
+    if (segment.fixed) continue;
+    const Vector3& w = state.angular_velocities[s];
+    energy += 0.5 * segment.mass * state.velocities[s].squaredNorm() +
+              0.5 * w.dot(WorldInertia(segment, state.orientations[s]) * w) -
+              segment.mass * gravity.dot(state.positions[s]);
+  }
+  for (const Joint& joint : model.joints()) {
+    Vector6 value;
+    EvaluateJoint(joint, state.positions[joint.a], state.orientations[joint.a],
+                  state.positions[joint.b], state.orientations[joint.b], &value, nullptr, nullptr);
+    for (int row = 3; row < 6; ++row) {
+      energy += 0.5 * value[row] * value[row] / joint.compliance[row];
+    }
+  }
+  return energy;
+}
+
+TEST(RodContactSimulationTest, RodRestingOnTheGroundStaysAtRestFor1000Steps) {
+  // Exactly resolved each step: gravity's h^2 g sink is pushed back by a pure translation.
+  constexpr double kCreepTolerance = 1e-9;     // m, total drift over 1000 steps
+  constexpr double kVelocityTolerance = 1e-8;  // m/s, no jitter
+  auto simulation = MakeContactSimulation(
+      {StraightRod(10, 1.0, Vector3(0, kRadius, 0), Vector3::UnitX())}, Ground(0.5),
+      std::nullopt, 0.01);
+  const RodState initial = simulation->state;
+  double max_speed = 0;
+  for (int step = 0; step < 1000; ++step) {
+    ASSERT_TRUE(simulation->Step().finite);
+    for (const Vector3& v : simulation->state.velocities) max_speed = std::max(max_speed, v.norm());
+  }
+  double drift = 0;
+  for (int s = 0; s < simulation->model->num_segments(); ++s) {
+    drift = std::max(drift, (simulation->state.positions[s] - initial.positions[s]).norm());
+  }
+  EXPECT_LT(drift, kCreepTolerance);
+  EXPECT_LT(max_speed, kVelocityTolerance);
+}
+
+TEST(RodContactSimulationTest, FallingHelixNeverEndsBelowTheGround) {
+  // The contact projection runs last in each outer iteration; what is left is the Gauss-Seidel
+  // coupling between neighbouring segments that share a joint (a small fraction of h^2 g).
+  constexpr double kPenetrationTolerance = 1e-4;  // m
+  RodDescription helix;
+  helix.shape = RodShape::kHelix;
+  helix.num_segments = 50;
+  helix.helix_radius = 0.5;
+  helix.helix_height = 0.5;
+  helix.windings = 2.5;
+  helix.torsion_modulus = 1e6;
+  helix.young_modulus = 2.6e6;
+  helix.direction = Vector3::UnitY();
+  helix.origin = Vector3(0, 0.3, 0);
+  helix.fixed = FixedEnds::kNone;
+  RodContactOptions rods;
+  rods.thickness_margin = 0.01;
+  auto simulation = MakeContactSimulation({helix}, Ground(0.3), rods, 0.01);
+  double min_gap = std::numeric_limits<double>::infinity();
+  for (int step = 0; step < 150; ++step) {
+    ASSERT_TRUE(simulation->Step().finite);
+    min_gap = std::min(min_gap, MinGroundGapOfAll(*simulation->model, simulation->state,
+                                                  Vector3::UnitY()));
+  }
+  EXPECT_GT(min_gap, -kPenetrationTolerance);
+  EXPECT_GT(simulation->handler->statistics().total_active_ground_contacts, 0);
+}
+
+// Whether the free rod still holds the bar from above: the parity of the crossings of the ray
+// going up (+y) from `bar_point` with the free rod's polyline, both projected along the bar's
+// axis x onto the y-z plane. It is 1 while the rod lies on (or hangs over) the bar and flips only
+// when the rod passes through the bar or an end of the rod slides past it (far away here: the
+// free rod's ends are 2 m from the crossing).
+int CrossingParity(const std::vector<Vector3>& polyline, const Vector3& bar_point) {
+  int crossings = 0;
+  for (std::size_t k = 0; k + 1 < polyline.size(); ++k) {
+    const Vector3& p = polyline[k];
+    const Vector3& q = polyline[k + 1];
+    const double dp = p.z() - bar_point.z();
+    const double dq = q.z() - bar_point.z();
+    if ((dp < 0) == (dq < 0)) continue;
+    const double y = p.y() + (q.y() - p.y()) * dp / (dp - dq);
+    if (y > bar_point.y()) ++crossings;
+  }
+  return crossings % 2;
+}
+
+struct DropResult {
+  bool held = true;                // the crossing parity stayed 1 at every step
+  double min_axis_distance = 1e9;  // m, over all pairs and steps
+  double max_stretch_violation = 0;  // m
+};
+
+// A free rod (N = 20, L = 4 m, along z) dropped at `speed` m/s across a bar along x: the paper's
+// rod fixed at both ends (N = 30, L = 4.5 m; only its end segments are fixed, so it sags) or a
+// static bar (2 segments, both fixed).
+DropResult DropRodOnBar(bool with_contacts, bool static_bar, double speed, double time_step,
+                        int num_steps) {
+  const int num_bar = static_bar ? 2 : 30;
+  RodDescription bar = StraightRod(num_bar, 4.5, Vector3(-2.25, 0, 0), Vector3::UnitX(),
+                                   FixedEnds::kBoth);
+  RodDescription falling = StraightRod(20, 4.0, Vector3(0, 0.3, -2.0), Vector3::UnitZ());
+  falling.velocity = Vector3(0, -speed, 0);
+  std::optional<RodContactOptions> rods;
+  if (with_contacts) rods = RodContactOptions();
+  auto simulation = MakeContactSimulation({bar, falling}, std::nullopt, rods, time_step);
+  const RodModel& model = *simulation->model;
+  DropResult result;
+  for (int step = 0; step < num_steps; ++step) {
+    const StepSummary summary = simulation->Step();
+    EXPECT_TRUE(summary.finite);
+    result.max_stretch_violation = std::max(result.max_stretch_violation,
+                                            summary.max_stretch_violation);
+    // The bar's point under the crossing: its middle joint (or centre for the static bar).
+    const std::vector<Vector3> bar_line = RodPolyline(model, simulation->state, 0);
+    const Vector3 bar_point = bar_line[bar_line.size() / 2];
+    if (CrossingParity(RodPolyline(model, simulation->state, 1), bar_point) != 1) {
+      result.held = false;
+    }
+    for (int a = 0; a < num_bar; ++a) {
+      for (int b = num_bar; b < num_bar + 20; ++b) {
+        result.min_axis_distance = std::min(result.min_axis_distance,
+                                            AxisDistance(model, simulation->state, a, b));
+      }
+    }
+  }
+  return result;
+}
+
+TEST(RodContactSimulationTest, RodDroppedOnARodFixedAtBothEndsDoesNotPassThrough) {
+  // r = 0.05 m for both rods. What 4 outer iterations of alternating rod and contact projection
+  // leave as overlap at the crossing, where the soft rod folds around the bar.
+  constexpr double kDistanceTolerance = 1e-2;  // m, 10% of the contact distance
+  // 5 m/s: 0.1 m per step, one contact distance: an end-pose test would already miss contacts.
+  const DropResult result = DropRodOnBar(true, false, 5.0, 0.02, 25);
+  EXPECT_TRUE(result.held);
+  EXPECT_GT(result.min_axis_distance, 2 * kRadius - kDistanceTolerance);
+  // Without contacts the rod does pass (the test can fail).
+  EXPECT_FALSE(DropRodOnBar(false, false, 5.0, 0.02, 25).held);
+}
+
+TEST(RodContactSimulationTest, RodDroppedAt30MetresPerSecondOnAStaticBarDoesNotPassThrough) {
+  // 30 m/s with h = 0.005 s: 0.15 m per step (1.5 contact distances). At h = 0.02 s (0.6 m per
+  // step) the contacts still hold at the end of each step, but 4 outer iterations cannot keep
+  // the rod's joints closed while it folds around the bar in one step (they open by ~0.3 m) and
+  // the bar slips through the opening: smaller steps (substeps) are the remedy, docs/contacts.md.
+  constexpr double kDistanceTolerance = 1e-2;  // m, 10% of the contact distance
+  const DropResult result = DropRodOnBar(true, true, 30.0, 0.005, 60);
+  EXPECT_TRUE(result.held);
+  EXPECT_GT(result.min_axis_distance, 2 * kRadius - kDistanceTolerance);
+  EXPECT_FALSE(DropRodOnBar(false, true, 30.0, 0.005, 60).held);
+}
+
+// A free rod (N = 10, L = 1 m) lying along the slope of a ground inclined by theta, released at
+// rest; returns how far its centre moved in 1 s.
+double SlideOnInclinedGround(double theta, double mu) {
+  const Vector3 normal(-std::sin(theta), std::cos(theta), 0);
+  RodDescription rod = StraightRod(10, 1.0, kRadius * normal, Vector3::UnitX());
+  rod.angle_deg = theta * 180.0 / std::numbers::pi;
+  auto simulation = MakeContactSimulation({rod}, Ground(mu, normal), std::nullopt, 0.01);
+  const Vector3 start = simulation->state.positions[5];
+  for (int step = 0; step < 100; ++step) EXPECT_TRUE(simulation->Step().finite);
+  EXPECT_GT(MinGroundGapOfAll(*simulation->model, simulation->state, normal), -1e-9);
+  return (simulation->state.positions[5] - start).norm();
+}
+
+TEST(RodContactSimulationTest, RodOnInclinedGroundSticksBelowTanThetaEqualsMuAndSlidesAbove) {
+  constexpr double kMu = 0.5;
+  constexpr double kStickTolerance = 1e-9;  // m over 1 s: no creep while sticking
+  // Sliding: x = 1/2 g (sin - mu cos) t^2 in the continuum; symplectic Euler at h = 0.01 s over
+  // 100 steps gives 1/2 g (sin - mu cos) h^2 n (n + 1), 1% more.
+  constexpr double kSlideRelativeTolerance = 0.02;
+  const double critical = std::atan(kMu);
+  EXPECT_LT(SlideOnInclinedGround(critical - 0.05, kMu), kStickTolerance);
+  const double theta = critical + 0.1;
+  const double expected =
+      0.5 * kGravity * (std::sin(theta) - kMu * std::cos(theta)) * 0.01 * 0.01 * 100 * 101;
+  EXPECT_NEAR(SlideOnInclinedGround(theta, kMu), expected, kSlideRelativeTolerance * expected);
+}
+
+TEST(RodContactSimulationTest, EnergyDoesNotGrowInAContactScene) {
+  // A tilted rod dropped onto a rod fixed at both ends and onto the ground, with friction and
+  // restitution: gravity is the only force and it is conservative, so the energy may never
+  // exceed the initial one. (It is not monotone step by step even without contacts: the soft
+  // bar exchanges energy with the stretch rows, which this measure leaves out.)
+  constexpr double kEnergyTolerance = 1e-9;  // relative: round-off of the energy sum
+  RodDescription fixed_rod = StraightRod(20, 3.0, Vector3(-1.5, 0.3, 0), Vector3::UnitX(),
+                                         FixedEnds::kBoth);
+  RodDescription falling = StraightRod(20, 2.0, Vector3(0.2, 0.8, -1.0), Vector3::UnitZ());
+  falling.angle_deg = 10;
+  GroundOptions ground = Ground(0.3);
+  ground.restitution = 0.5;
+  RodContactOptions rods;
+  rods.friction = 0.3;
+  auto simulation = MakeContactSimulation({fixed_rod, falling}, ground, rods, 0.01);
+  const double initial = TotalEnergy(*simulation->model, simulation->state);
+  double max_energy = -std::numeric_limits<double>::infinity();
+  double energy = initial;
+  for (int step = 0; step < 200; ++step) {
+    ASSERT_TRUE(simulation->Step().finite);
+    energy = TotalEnergy(*simulation->model, simulation->state);
+    max_energy = std::max(max_energy, energy);
+  }
+  EXPECT_GT(simulation->handler->statistics().total_active_rod_contacts, 0);
+  EXPECT_GT(simulation->handler->statistics().total_active_ground_contacts, 0);
+  EXPECT_LT(max_energy, initial + kEnergyTolerance * std::abs(initial));
+  EXPECT_LT(energy, initial);
+}
+
+TEST(RodContactSimulationTest, SameSceneWithAndWithoutContactsIsIdenticalUntilFirstContact) {
+  const std::vector<RodDescription> rods = {
+      StraightRod(10, 1.0, Vector3(0, 0.5, 0), Vector3::UnitX()),
+      StraightRod(10, 1.0, Vector3(0.5, 0.8, -0.5), Vector3::UnitZ())};
+  RodContactOptions rod_contacts;
+  rod_contacts.friction = 0.5;
+  rod_contacts.thickness_margin = 0.05;
+  GroundOptions ground = Ground(0.5);
+  ground.thickness_margin = 0.05;
+  auto plain = MakeContactSimulation(rods, std::nullopt, std::nullopt, 0.01);
+  auto with_contacts = MakeContactSimulation(rods, ground, rod_contacts, 0.01);
+  int first_contact_step = -1;
+  for (int step = 0; step < 100 && first_contact_step < 0; ++step) {
+    plain->Step();
+    with_contacts->Step();
+    const ContactStatistics& stats = with_contacts->handler->statistics();
+    if (stats.num_active_ground_contacts + stats.num_active_rod_contacts > 0) {
+      first_contact_step = step;
+      break;
+    }
+    for (int s = 0; s < plain->model->num_segments(); ++s) {
+      ASSERT_EQ(plain->state.positions[s], with_contacts->state.positions[s]) << step;
+      ASSERT_EQ(plain->state.orientations[s].coeffs(),
+                with_contacts->state.orientations[s].coeffs());
+      ASSERT_EQ(plain->state.velocities[s], with_contacts->state.velocities[s]);
+    }
+  }
+  // The lower rod reaches the ground after about 0.3 s; candidates appear a step earlier.
+  EXPECT_GT(first_contact_step, 10);
+  EXPECT_GT(with_contacts->handler->statistics().total_ground_candidates, 0);
+}
+
+}  // namespace
+}  // namespace rod

@@ -1,0 +1,554 @@
+// Checks the XPBD step against theory (free fall, cantilever deflection and frequency, length
+// preservation, torsion), the agreement of all projection solvers with the direct one, the
+// stopping policies and warm starts, and that hard cases stay finite and bounded.
+#include "rod/rod_simulator.h"
+
+#include <cmath>
+#include <numbers>
+
+#include <gtest/gtest.h>
+
+#include "rod/rod_kernels.h"
+
+namespace rod {
+namespace {
+
+constexpr double kGravity = 9.81;  // m/s^2
+
+struct Simulation {
+  RodModel model;
+  std::unique_ptr<RodSimulator> simulator;
+  RodState state;
+};
+
+std::unique_ptr<Simulation> MakeSimulation(const std::vector<RodDescription>& rods,
+                                           const SceneEffects& effects,
+                                           const SimulatorOptions& options) {
+  auto simulation = std::make_unique<Simulation>();
+  std::string error;
+  EXPECT_TRUE(RodModel::Build(rods, effects, &simulation->model, &error)) << error;
+  simulation->simulator = RodSimulator::Create(simulation->model, options, &error);
+  EXPECT_NE(simulation->simulator, nullptr) << error;
+  simulation->state = MakeInitialState(simulation->model);
+  return simulation;
+}
+
+SimulatorOptions DirectOptions(double time_step, int outer_iterations = 4) {
+  SimulatorOptions options;
+  options.time_step_in_seconds = time_step;
+  options.solver.type = ProjectionSolverType::kDirect;
+  options.solver.max_num_outer_iterations = outer_iterations;
+  return options;
+}
+
+SceneEffects Gravity() {
+  SceneEffects effects;
+  effects.gravity = Vector3(0, -kGravity, 0);
+  return effects;
+}
+
+// The paper's bending rod (Figure 8 default): phi0 = 0, L = 4 m, r = 0.05 m, E = 1e5 Pa.
+RodDescription BendingRod(int num_segments = 30, double young_modulus = 1e5) {
+  RodDescription rod;
+  rod.num_segments = num_segments;
+  rod.length = 4.0;
+  rod.radius = 0.05;
+  rod.young_modulus = young_modulus;
+  return rod;
+}
+
+Vector3 TipPosition(const Simulation& simulation) {
+  return RodPolyline(simulation.model, simulation.state, 0).back();
+}
+
+TEST(RodSimulatorTest, FreeFallingSegmentFollowsTheSymplecticEulerRecurrence) {
+  // Every operation of the recurrence is done in the same order by the step, except that the
+  // velocity is recovered as (x_new - x_old) / h: cancellation costs a few ulps of |x| / h.
+  constexpr double kRecurrenceTolerance = 1e-10;
+  RodDescription rod;
+  rod.num_segments = 1;
+  rod.fixed = FixedEnds::kNone;
+  rod.velocity = Vector3(1.0, 2.0, -0.5);
+  const double h = 0.01;
+  auto simulation = MakeSimulation({rod}, Gravity(), DirectOptions(h));
+  Vector3 x = simulation->state.positions[0];
+  Vector3 v = rod.velocity;
+  for (int step = 0; step < 200; ++step) {
+    const StepSummary summary = simulation->simulator->Step(&simulation->state);
+    ASSERT_TRUE(summary.finite);
+    v += h * Vector3(0, -kGravity, 0);
+    x += h * v;
+  }
+  EXPECT_LT((simulation->state.positions[0] - x).norm(), kRecurrenceTolerance * x.norm());
+  EXPECT_LT((simulation->state.velocities[0] - v).norm(), kRecurrenceTolerance * 1e2 * v.norm());
+  EXPECT_NEAR(simulation->state.time, 200 * h, 1e-12);
+}
+
+// A cantilever in the linear regime: L_free = 1 m, r = 0.01 m, E = 1e10 Pa gives a tip
+// deflection of 0.49% of the length. N free segments plus the fixed clamp segment.
+struct Cantilever {
+  static constexpr double kFreeLength = 1.0;
+  static constexpr double kRadius = 0.01;
+  static constexpr double kDensity = 1000;
+  static constexpr double kYoungModulus = 1e10;
+  static double AreaMoment() { return std::numbers::pi * std::pow(kRadius, 4) / 4; }
+  static double LineLoad() { return kDensity * std::numbers::pi * kRadius * kRadius * kGravity; }
+  static double StaticDeflection() {
+    return LineLoad() * std::pow(kFreeLength, 4) / (8 * kYoungModulus * AreaMoment());
+  }
+  static double FirstFrequency() {
+    return 1.8751 * 1.8751 / (2 * std::numbers::pi) *
+           std::sqrt(kYoungModulus * AreaMoment() /
+                     (kDensity * std::numbers::pi * kRadius * kRadius * std::pow(kFreeLength, 4)));
+  }
+  static RodDescription Rod(int num_free_segments) {
+    RodDescription rod;
+    rod.num_segments = num_free_segments + 1;
+    rod.length = kFreeLength * (num_free_segments + 1) / num_free_segments;
+    rod.radius = kRadius;
+    rod.density = kDensity;
+    rod.young_modulus = kYoungModulus;
+    return rod;
+  }
+};
+
+double StaticTipDeflection(int num_free_segments) {
+  SceneEffects effects = Gravity();
+  // Mass-proportional damping near critical for the first mode (omega_1 = 55.6 rad/s): it does not
+  // change the static equilibrium, only how fast it is reached.
+  effects.linear_damping = 100;
+  effects.angular_damping = 100;
+  auto simulation = MakeSimulation({Cantilever::Rod(num_free_segments)}, effects,
+                                   DirectOptions(0.002, 8));
+  const double rest_y = TipPosition(*simulation).y();
+  for (int step = 0; step < 1500; ++step) simulation->simulator->Step(&simulation->state);
+  return rest_y - TipPosition(*simulation).y();
+}
+
+TEST(RodSimulatorTest, CantileverStaticDeflectionMatchesBeamTheoryAndConvergesInN) {
+  // The half-length clamp makes the discrete deflection delta (1 + 1/N^2) (second order in N);
+  // what remains is the geometric nonlinearity at 0.5% deflection and the damped approach to
+  // rest (measured 2e-5).
+  constexpr double kDiscreteTheoryTolerance = 5e-4;
+  const double exact = Cantilever::StaticDeflection();
+  ASSERT_LT(exact / Cantilever::kFreeLength, 0.02);  // linear regime
+  double previous_error = 1;
+  for (int n : {4, 8, 16}) {
+    const double deflection = StaticTipDeflection(n);
+    const double error = std::abs(deflection / exact - 1);
+    EXPECT_NEAR(deflection / exact, 1.0 + 1.0 / (n * n), kDiscreteTheoryTolerance) << "N = " << n;
+    EXPECT_LT(error, previous_error / 3) << "N = " << n << ": not second order";
+    previous_error = error;
+  }
+}
+
+// The first natural frequency from upward zero crossings of the tip around its static position,
+// over 1 s (about 9 periods) of free oscillation after release from the straight pose.
+double MeasureFirstFrequency(int num_free_segments, double h) {
+  auto simulation = MakeSimulation({Cantilever::Rod(num_free_segments)}, Gravity(), DirectOptions(h));
+  const double rest_y = TipPosition(*simulation).y();
+  const double center = rest_y - Cantilever::StaticDeflection();
+  std::vector<double> upward_crossings;
+  double previous = rest_y - center;
+  const int num_steps = static_cast<int>(std::lround(1.0 / h));
+  for (int step = 1; step <= num_steps; ++step) {
+    simulation->simulator->Step(&simulation->state);
+    const double offset = TipPosition(*simulation).y() - center;
+    if (previous < 0 && offset >= 0) {
+      upward_crossings.push_back(step * h - h * offset / (offset - previous));
+    }
+    previous = offset;
+  }
+  if (upward_crossings.size() < 3) return 0;
+  const double period = (upward_crossings.back() - upward_crossings.front()) /
+                        (upward_crossings.size() - 1);
+  return 1 / period;
+}
+
+TEST(RodSimulatorTest, CantileverFirstFrequencyMatchesBeamTheory) {
+  // Measured: 8.829 Hz against 8.848 Hz (-0.22%) at N = 16, h = 5e-4 s. Discretisation and the
+  // implicit time integration (h omega = 0.03) each shift the frequency by well under 1%.
+  constexpr double kFrequencyTolerance = 0.01;
+  const double frequency = MeasureFirstFrequency(16, 5e-4);
+  EXPECT_NEAR(frequency / Cantilever::FirstFrequency(), 1.0, kFrequencyTolerance);
+}
+
+TEST(RodSimulatorTest, CantileverFrequencyErrorShrinksWithTheTimeStep) {
+  // Measured: 4.4% at h = 4e-3 s, 0.22% at h = 5e-4 s (the implicit step lowers the frequency).
+  const double exact = Cantilever::FirstFrequency();
+  const double coarse = std::abs(MeasureFirstFrequency(16, 4e-3) / exact - 1);
+  const double fine = std::abs(MeasureFirstFrequency(16, 5e-4) / exact - 1);
+  EXPECT_LT(fine, coarse);
+}
+
+double MaxRelativeLengthChange(const SimulatorOptions& options, double young_modulus,
+                               int num_steps) {
+  auto simulation = MakeSimulation({BendingRod(30, young_modulus)}, Gravity(), options);
+  const double rest_length = PolylineLength(RodPolyline(simulation->model, simulation->state, 0));
+  double max_change = 0;
+  for (int step = 0; step < num_steps; ++step) {
+    const StepSummary summary = simulation->simulator->Step(&simulation->state);
+    EXPECT_TRUE(summary.finite);
+    const double length = PolylineLength(RodPolyline(simulation->model, simulation->state, 0));
+    max_change = std::max(max_change, std::abs(length / rest_length - 1));
+  }
+  return max_change;
+}
+
+TEST(RodSimulatorTest, SoftHangingRodKeepsItsLengthOver1000Steps) {
+  // The paper's Figure 7 (a) asks for an approximately constant length; 1e-3 is the bar,
+  // the direct solver reaches far better.
+  constexpr double kLengthTolerance = 1e-3;
+  for (double young_modulus : {1e4, 1e5, 1e6}) {
+    const double change = MaxRelativeLengthChange(DirectOptions(0.02), young_modulus, 1000);
+    EXPECT_LT(change, kLengthTolerance) << "E = " << young_modulus;
+  }
+  SimulatorOptions cg;
+  cg.solver.type = ProjectionSolverType::kConjugateGradient;
+  const double change = MaxRelativeLengthChange(cg, 1e5, 1000);
+  EXPECT_LT(change, kLengthTolerance);
+}
+
+// A straight rod along x twisted about its tangent, fixed at the first segment, no gravity.
+struct TwistedRod {
+  static RodDescription Rod() {
+    RodDescription rod;
+    rod.num_segments = 21;
+    rod.length = 1.05;
+    rod.radius = 0.02;
+    rod.young_modulus = 1e6;
+    rod.torsion_modulus = 4e5;
+    return rod;
+  }
+  static double TorsionalStiffness() {  // G J in N m^2
+    return 4e5 * std::numbers::pi * std::pow(0.02, 4) / 2;
+  }
+};
+
+double MaxTwistRate(const Simulation& simulation, bool include_clamp) {
+  double max_rate = 0;
+  for (int j = 0; j < simulation.model.num_joints(); ++j) {
+    const Joint& joint = simulation.model.joints()[j];
+    if (joint.clamp && !include_clamp) continue;
+    const Vector3 darboux =
+        DarbouxVector(simulation.state.orientations[joint.a], simulation.state.orientations[joint.b],
+                      joint.rest_relative_rotation, joint.average_length);
+    max_rate = std::max(max_rate, std::abs(darboux.z()));
+  }
+  return max_rate;
+}
+
+TEST(RodSimulatorTest, TwistAppliedToTheRodRelaxesToTheRestTwist) {
+  SceneEffects effects;
+  effects.angular_damping = 20;
+  effects.linear_damping = 20;
+  auto simulation = MakeSimulation({TwistedRod::Rod()}, effects, DirectOptions(0.01));
+  // Twist the free part linearly up to 1 rad at the tip.
+  const int n = simulation->model.num_segments();
+  for (int s = 1; s < n; ++s) {
+    const Quaternion twist(Eigen::AngleAxisd(1.0 * s / (n - 1), Vector3::UnitX()));
+    simulation->state.orientations[s] = twist * simulation->state.orientations[s];
+  }
+  const double initial_rate = MaxTwistRate(*simulation, true);
+  ASSERT_GT(initial_rate, 0.5);
+  for (int step = 0; step < 500; ++step) simulation->simulator->Step(&simulation->state);
+  // 5 s with damping 20 1/s: the torsional modes (omega_1 ~ 30 rad/s) have decayed by e^-50.
+  constexpr double kRelaxedFraction = 1e-6;
+  EXPECT_LT(MaxTwistRate(*simulation, true), kRelaxedFraction * initial_rate);
+}
+
+TEST(RodSimulatorTest, EndTorqueGivesTwistRateTorqueOverTorsionalStiffness) {
+  const double torque = 0.01;  // N m about the tangent
+  SceneEffects effects;
+  effects.angular_damping = 20;
+  effects.linear_damping = 20;
+  ExternalForce force;
+  force.segment = -1;
+  force.torque = Vector3(torque, 0, 0);
+  effects.external_forces.push_back(force);
+  // A small step: XPBD linearises at the predicted pose, which the torque rotates by
+  // h^2 T / I_axial per step (0.08 rad at h = 0.01); the resulting bias is O(h^2).
+  auto simulation = MakeSimulation({TwistedRod::Rod()}, effects, DirectOptions(0.002));
+  for (int step = 0; step < 2500; ++step) simulation->simulator->Step(&simulation->state);
+  const double expected = torque / TwistedRod::TorsionalStiffness();  // 0.1 rad/m
+  // Omega_z = (2 / l) sin(dtheta / 2) differs from dtheta / l by (l theta')^2 / 24 ~ 4e-6.
+  constexpr double kTwistRateTolerance = 1e-4;
+  for (int j = 1; j < simulation->model.num_joints(); ++j) {
+    const Joint& joint = simulation->model.joints()[j];
+    const Vector3 darboux =
+        DarbouxVector(simulation->state.orientations[joint.a],
+                      simulation->state.orientations[joint.b], joint.rest_relative_rotation,
+                      joint.average_length);
+    EXPECT_NEAR(darboux.z() / expected, 1.0, kTwistRateTolerance) << "joint " << j;
+  }
+}
+
+// Runs the paper's bending rod (N = 20) for `num_steps` and returns the segment positions.
+std::vector<Vector3> BendingRodPositions(const SimulatorOptions& options, int num_steps,
+                                         int* total_iterations = nullptr) {
+  auto simulation = MakeSimulation({BendingRod(20)}, Gravity(), options);
+  int iterations = 0;
+  for (int step = 0; step < num_steps; ++step) {
+    const StepSummary summary = simulation->simulator->Step(&simulation->state);
+    EXPECT_TRUE(summary.finite);
+    EXPECT_EQ(summary.num_failed_solves, 0);
+    iterations += summary.num_inner_iterations;
+  }
+  if (total_iterations != nullptr) *total_iterations = iterations;
+  return simulation->state.positions;
+}
+
+double MaxDeviation(const std::vector<Vector3>& a, const std::vector<Vector3>& b) {
+  double deviation = 0;
+  for (size_t i = 0; i < a.size(); ++i) deviation = std::max(deviation, (a[i] - b[i]).norm());
+  return deviation;
+}
+
+struct SolverCase {
+  const char* name;
+  ProjectionSolverType type;
+  warmstart::PreconditionerType preconditioner;
+  OperatorForm form;
+};
+
+TEST(RodSimulatorTest, AllLinearSolversGiveTheDirectTrajectory) {
+  constexpr int kNumSteps = 50;  // 1 s of the bending rod falling from horizontal
+  // Inner solves to 1e-10 relative: the trajectories agree with the direct one to far below a
+  // micrometre; 1e-6 m leaves room for the growth of differences over 50 steps.
+  constexpr double kTrajectoryTolerance = 1e-6;  // m
+  const std::vector<Vector3> reference = BendingRodPositions(DirectOptions(0.02), kNumSteps);
+  const std::vector<SolverCase> cases = {
+      {"direct, matrix-free form", ProjectionSolverType::kDirect,
+       warmstart::PreconditionerType::kNone, OperatorForm::kMatrixFree},
+      {"cg(none)", ProjectionSolverType::kConjugateGradient, warmstart::PreconditionerType::kNone,
+       OperatorForm::kAssembled},
+      {"cg(jacobi)", ProjectionSolverType::kConjugateGradient,
+       warmstart::PreconditionerType::kJacobi, OperatorForm::kAssembled},
+      {"cg(jacobi), blocks", ProjectionSolverType::kConjugateGradient,
+       warmstart::PreconditionerType::kJacobi, OperatorForm::kBlocks},
+      {"cg(jacobi), matrix-free", ProjectionSolverType::kConjugateGradient,
+       warmstart::PreconditionerType::kJacobi, OperatorForm::kMatrixFree},
+      {"cg(block_jacobi)", ProjectionSolverType::kConjugateGradient,
+       warmstart::PreconditionerType::kBlockJacobi, OperatorForm::kAssembled},
+      {"cg(incomplete_cholesky)", ProjectionSolverType::kConjugateGradient,
+       warmstart::PreconditionerType::kIncompleteCholesky, OperatorForm::kAssembled},
+      {"gauss_seidel", ProjectionSolverType::kGaussSeidel, warmstart::PreconditionerType::kNone,
+       OperatorForm::kAssembled},
+      {"cholmod", ProjectionSolverType::kCholmod, warmstart::PreconditionerType::kNone,
+       OperatorForm::kAssembled},
+  };
+  for (const SolverCase& solver_case : cases) {
+    SimulatorOptions options = DirectOptions(0.02);
+    options.solver.type = solver_case.type;
+    options.solver.preconditioner = solver_case.preconditioner;
+    options.solver.operator_form = solver_case.form;
+    options.solver.relative_tolerance = 1e-10;
+    options.solver.max_num_iterations = 100000;
+    options.solver.stopping = StoppingPolicy::kPerSystem;
+    const double deviation = MaxDeviation(BendingRodPositions(options, kNumSteps), reference);
+    EXPECT_LT(deviation, kTrajectoryTolerance) << solver_case.name;
+  }
+}
+
+TEST(RodSimulatorTest, NonlinearGaussSeidelConvergesToTheDirectTrajectory) {
+  // Per-joint XPBD converges to the same constraint manifold, but slowly (1000 sweeps leave
+  // |C + alpha_tilde lambda| ~ 1e-8, measured) and along another path: the accumulated correction
+  // M^-1 sum_j J_j^T dlambda_j depends on where each J_j was evaluated. Measured deviation after
+  // 20 steps: 2.6e-3 m on a 4 m rod whose tip moves ~1.2 m.
+  constexpr double kTrajectoryTolerance = 5e-3;  // m
+  SimulatorOptions direct = DirectOptions(0.02, 100);
+  direct.solver.constraint_tolerance = 1e-10;
+  SimulatorOptions xpbd = direct;
+  xpbd.solver.type = ProjectionSolverType::kXpbdGaussSeidel;
+  xpbd.solver.max_num_outer_iterations = 1000;
+  const double deviation =
+      MaxDeviation(BendingRodPositions(xpbd, 20), BendingRodPositions(direct, 20));
+  EXPECT_LT(deviation, kTrajectoryTolerance);
+}
+
+TEST(RodSimulatorTest, PerStepStoppingSavesIterationsAndKeepsTheAccuracy) {
+  constexpr int kNumSteps = 50;
+  const std::vector<Vector3> reference = BendingRodPositions(DirectOptions(0.02), kNumSteps);
+  SimulatorOptions options;
+  options.solver.relative_tolerance = 1e-6;
+  int per_system_iterations = 0, per_step_iterations = 0, walker_iterations = 0;
+  options.solver.stopping = StoppingPolicy::kPerSystem;
+  const double per_system = MaxDeviation(BendingRodPositions(options, kNumSteps, &per_system_iterations), reference);
+  options.solver.stopping = StoppingPolicy::kPerStep;
+  const double per_step = MaxDeviation(BendingRodPositions(options, kNumSteps, &per_step_iterations), reference);
+  options.solver.stopping = StoppingPolicy::kEisenstatWalker;
+  const double walker = MaxDeviation(BendingRodPositions(options, kNumSteps, &walker_iterations), reference);
+  EXPECT_LT(per_step_iterations, per_system_iterations);
+  EXPECT_LT(walker_iterations, per_system_iterations);
+  // per_step drops only work on corrections below rtol ||b_0||: its trajectory stays within
+  // 1e-4 m of the direct one after 50 steps (measured 1.9e-5 m; per_system 5e-6 m).
+  constexpr double kPolicyTolerance = 1e-4;  // m
+  EXPECT_LT(per_system, kPolicyTolerance);
+  EXPECT_LT(per_step, kPolicyTolerance);
+  // Eisenstat-Walker solves the first system loosely (eta_0 = 0.1); the constraints end as
+  // satisfied as with per_step, but the path of the outer iterations, and with it the step's
+  // momentum balance, changes (measured 1.2e-2 m, see docs/rod_simulator.md).
+  constexpr double kLooseFirstSolveTolerance = 5e-2;  // m
+  EXPECT_LT(walker, kLooseFirstSolveTolerance);
+}
+
+TEST(RodSimulatorTest, EveryClassicalWarmStartPlugsInAndKeepsTheTrajectory) {
+  constexpr int kNumSteps = 30;
+  // rtol 1e-6 per solve; over 30 steps the trajectories differ from the direct one by up to
+  // 8e-5 m (measured), whatever the guess: the guess changes the iterate CG stops at, not the
+  // target it meets.
+  constexpr double kTrajectoryTolerance = 2e-4;  // m
+  const std::vector<Vector3> reference = BendingRodPositions(DirectOptions(0.02), kNumSteps);
+  for (warmstart::WarmStartType type :
+       {warmstart::WarmStartType::kZero, warmstart::WarmStartType::kPrevious,
+        warmstart::WarmStartType::kExtrapolation, warmstart::WarmStartType::kProjection}) {
+    SimulatorOptions options;
+    options.warm_start.type = type;
+    const double deviation = MaxDeviation(BendingRodPositions(options, kNumSteps), reference);
+    EXPECT_LT(deviation, kTrajectoryTolerance) << warmstart::WarmStartTypeToString(type);
+  }
+}
+
+TEST(RodSimulatorTest, OuterLoopStopsOnceTheViolationIsBelowTheTolerance) {
+  SimulatorOptions options = DirectOptions(0.02, 50);
+  options.solver.constraint_tolerance = 1e-8;
+  auto simulation = MakeSimulation({BendingRod(20)}, Gravity(), options);
+  for (int step = 0; step < 10; ++step) {
+    const StepSummary summary = simulation->simulator->Step(&simulation->state);
+    EXPECT_LT(summary.num_outer_iterations, 50);
+    EXPECT_LT(summary.max_constraint_violation, 1e-8);
+  }
+}
+
+TEST(RodSimulatorTest, StateAwareWarmStartReceivesTheRodContext) {
+  class RecordingWarmStart final : public warmstart::WarmStart, public RodContextConsumer {
+   public:
+    std::string Name() const override { return "recording"; }
+    void SetRodContext(const RodStepContext& context) override {
+      ++num_contexts;
+      last_outer_iteration = context.outer_iteration;
+      num_segments = static_cast<int>(context.state->positions.size());
+    }
+    int num_contexts = 0, last_outer_iteration = -1, num_segments = 0;
+
+   protected:
+    void DoPredictGuess(const warmstart::LinearOperator&, const warmstart::Vector&,
+                        warmstart::Vector* guess) override {
+      guess->setZero();
+    }
+  };
+  SimulatorOptions options;
+  auto simulation = MakeSimulation({BendingRod(10)}, Gravity(), options);
+  RecordingWarmStart warm_start;
+  simulation->simulator->set_warm_start(&warm_start);
+  simulation->simulator->Step(&simulation->state);
+  EXPECT_EQ(warm_start.num_contexts, 4);
+  EXPECT_EQ(warm_start.last_outer_iteration, 3);
+  EXPECT_EQ(warm_start.num_segments, 10);
+  EXPECT_EQ(simulation->simulator->WarmStartName(), "recording");
+}
+
+// Hard cases: each must stay finite with every segment within a box around the rod's reach.
+void ExpectFiniteAndBounded(const std::vector<RodDescription>& rods, const SceneEffects& effects,
+                            const SimulatorOptions& options, int num_steps, const char* name) {
+  auto simulation = MakeSimulation(rods, effects, options);
+  double reach = 0;
+  for (const RodDescription& rod : rods) reach = std::max(reach, rod.length);
+  // A rod swinging under gravity never leaves the sphere of its length around the clamp;
+  // 1.5x allows for the first segment's half length and transients.
+  const double bound = 1.5 * reach + 0.1;
+  for (int step = 0; step < num_steps; ++step) {
+    const StepSummary summary = simulation->simulator->Step(&simulation->state);
+    if (!summary.finite) {
+      ADD_FAILURE() << name << ": not finite at step " << step;
+      return;
+    }
+  }
+  for (const Vector3& x : simulation->state.positions) {
+    ASSERT_LT(x.norm(), bound) << name;
+  }
+}
+
+TEST(RodSimulatorTest, HardCasesStayFiniteAndBounded) {
+  const SceneEffects gravity = Gravity();
+  for (double young_modulus : {1e4, 1e6, 1e8, 1e10}) {
+    ExpectFiniteAndBounded({BendingRod(30, young_modulus)}, gravity, DirectOptions(0.02), 300,
+                           "Young's modulus sweep, direct");
+    SimulatorOptions cg;
+    ExpectFiniteAndBounded({BendingRod(30, young_modulus)}, gravity, cg, 100,
+                           "Young's modulus sweep, cg");
+  }
+  ExpectFiniteAndBounded({BendingRod(2)}, gravity, DirectOptions(0.02), 300, "N = 2");
+  ExpectFiniteAndBounded({BendingRod(2000)}, gravity, DirectOptions(0.02), 10, "N = 2000");
+  ExpectFiniteAndBounded({BendingRod(30)}, gravity, DirectOptions(1e-4), 300, "h = 1e-4");
+  ExpectFiniteAndBounded({BendingRod(30)}, gravity, DirectOptions(0.05), 300, "h = 0.05");
+  ExpectFiniteAndBounded({BendingRod(10)}, gravity, DirectOptions(0.02), 10000, "10,000 steps");
+  RodDescription short_segments = BendingRod(200);
+  short_segments.length = 1.0;
+  short_segments.radius = 0.05;  // segments of 5 mm, a tenth of the radius
+  ExpectFiniteAndBounded({short_segments}, gravity, DirectOptions(0.02), 300,
+                         "segments shorter than the radius");
+  RodDescription both = BendingRod(30);
+  both.fixed = FixedEnds::kBoth;
+  ExpectFiniteAndBounded({both}, gravity, DirectOptions(0.02), 300, "both ends fixed");
+  SimulatorOptions xpbd = DirectOptions(0.02, 20);
+  xpbd.solver.type = ProjectionSolverType::kXpbdGaussSeidel;
+  ExpectFiniteAndBounded({BendingRod(30, 1e10)}, gravity, xpbd, 100, "xpbd_gauss_seidel, stiff");
+}
+
+TEST(RodSimulatorTest, ContactHandlerIsCalledAtLines6And13AndAfterTheVelocities) {
+  class CountingHandler final : public ContactHandler {
+   public:
+    void GenerateCandidates(const RodModel&, const RodState&, const RodState&) override {
+      ++num_candidate_calls;
+    }
+    void Project(const RodModel&, double, RodState*) override { ++num_project_calls; }
+    void AfterVelocityUpdate(const RodModel&, const RodState&, double, RodState*) override {
+      ++num_after_velocity_calls;
+    }
+    int num_candidate_calls = 0, num_project_calls = 0, num_after_velocity_calls = 0;
+  };
+  auto simulation = MakeSimulation({BendingRod(5)}, Gravity(), SimulatorOptions{});
+  CountingHandler handler;
+  simulation->simulator->set_contact_handler(&handler);
+  simulation->simulator->Step(&simulation->state);
+  EXPECT_EQ(handler.num_candidate_calls, 1);
+  EXPECT_EQ(handler.num_project_calls, 4);  // once per outer iteration
+  EXPECT_EQ(handler.num_after_velocity_calls, 1);
+  EXPECT_EQ(simulation->simulator->EffectNames(), (std::vector<std::string>{"gravity", "contacts"}));
+}
+
+TEST(RodSimulatorTest, SummaryListsOnlyTheEffectsThatRan) {
+  auto plain = MakeSimulation({BendingRod(5)}, {}, SimulatorOptions{});
+  EXPECT_TRUE(plain->simulator->EffectNames().empty());
+  auto falling = MakeSimulation({BendingRod(5)}, Gravity(), SimulatorOptions{});
+  EXPECT_EQ(falling->simulator->EffectNames(), std::vector<std::string>{"gravity"});
+}
+
+TEST(RodSimulatorTest, RejectsMatrixFreeOperatorForGaussSeidel) {
+  SimulatorOptions options;
+  options.solver.type = ProjectionSolverType::kGaussSeidel;
+  options.solver.operator_form = OperatorForm::kMatrixFree;
+  std::string error;
+  EXPECT_FALSE(options.IsValid(&error));
+  EXPECT_NE(error.find("matrix_free"), std::string::npos) << error;
+}
+
+TEST(RodSimulatorDeathTest, StepWithAStateOfAnotherModelAborts) {
+  auto simulation = MakeSimulation({BendingRod(5)}, {}, SimulatorOptions{});
+  RodState wrong = simulation->state;
+  wrong.positions.pop_back();
+  EXPECT_DEATH(simulation->simulator->Step(&wrong), "does not match the model");
+}
+
+TEST(RodSimulatorTest, RejectsNonPositiveTimeStep) {
+  SimulatorOptions options;
+  options.time_step_in_seconds = 0;
+  std::string error;
+  EXPECT_FALSE(options.IsValid(&error));
+  EXPECT_NE(error.find("time_step"), std::string::npos) << error;
+}
+
+}  // namespace
+}  // namespace rod
+

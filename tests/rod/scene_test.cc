@@ -1,0 +1,169 @@
+// Checks scene parsing: defaults, every shipped scene loads, and bad input gives an error that
+// names the file, the key and the allowed range without touching the output.
+#include "rod/scene.h"
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+namespace rod {
+namespace {
+
+std::string SourceDir() {
+  const char* dir = std::getenv("WARMSTART_SOURCE_DIR");
+  return dir != nullptr ? dir : ".";
+}
+
+std::string ParseError(const std::string& text) {
+  Scene scene;
+  scene.num_steps = 12345;  // must stay untouched
+  std::string error;
+  EXPECT_FALSE(ParseScene(nlohmann::json::parse(text), "test.json", &scene, &error)) << text;
+  EXPECT_EQ(scene.num_steps, 12345);
+  return error;
+}
+
+void ExpectErrorMentions(const std::string& text, const std::vector<std::string>& parts) {
+  const std::string error = ParseError(text);
+  for (const std::string& part : parts) {
+    EXPECT_NE(error.find(part), std::string::npos) << "'" << part << "' not in: " << error;
+  }
+}
+
+TEST(SceneTest, MinimalSceneGetsThePaperDefaults) {
+  Scene scene;
+  std::string error;
+  ASSERT_TRUE(ParseScene(nlohmann::json::parse(R"({"rods": [{}]})"), "s", &scene, &error)) << error;
+  ASSERT_EQ(scene.rods.size(), 1u);
+  EXPECT_EQ(scene.rods[0].num_segments, 30);
+  EXPECT_EQ(scene.rods[0].length, 4.0);
+  EXPECT_EQ(scene.rods[0].young_modulus, 1e5);
+  EXPECT_EQ(scene.rods[0].fixed, FixedEnds::kFirst);
+  EXPECT_EQ(scene.simulator.time_step_in_seconds, 0.02);
+  EXPECT_EQ(scene.simulator.solver.stopping, StoppingPolicy::kPerStep);
+  EXPECT_EQ(scene.effects.gravity, Vector3::Zero());  // effects are off unless asked for
+}
+
+TEST(SceneTest, HelixGetsThePaperHelixDefaults) {
+  Scene scene;
+  std::string error;
+  ASSERT_TRUE(ParseScene(nlohmann::json::parse(R"({"rods": [{"shape": "helix"}]})"), "s", &scene,
+                         &error))
+      << error;
+  EXPECT_EQ(scene.rods[0].num_segments, 60);
+  EXPECT_EQ(scene.rods[0].windings, 2.5);
+  EXPECT_EQ(scene.rods[0].torsion_modulus, 1e5);
+}
+
+TEST(SceneTest, EveryShippedSceneLoadsAndBuildsAModel) {
+  const std::filesystem::path dir = std::filesystem::path(SourceDir()) / "scenes";
+  ASSERT_TRUE(std::filesystem::exists(dir)) << dir;
+  int num_scenes = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    if (entry.path().extension() != ".json") continue;
+    Scene scene;
+    std::string error;
+    ASSERT_TRUE(LoadSceneFile(entry.path().string(), &scene, &error)) << error;
+    RodModel model;
+    EXPECT_TRUE(RodModel::Build(scene.rods, scene.effects, &model, &error)) << error;
+    ++num_scenes;
+  }
+  EXPECT_GE(num_scenes, 5);
+}
+
+TEST(SceneTest, RoundTripThroughJsonKeepsTheScene) {
+  Scene scene;
+  std::string error;
+  ASSERT_TRUE(LoadSceneFile(SourceDir() + "/scenes/two_rods.json", &scene, &error)) << error;
+  Scene again;
+  ASSERT_TRUE(ParseScene(SceneToJson(scene), "round trip", &again, &error)) << error;
+  EXPECT_EQ(SceneToJson(again), SceneToJson(scene));
+}
+
+TEST(SceneTest, ContactKeysAreParsedValidatedAndRoundTripped) {
+  Scene scene;
+  std::string error;
+  ASSERT_TRUE(ParseScene(nlohmann::json::parse(
+                             R"({"rods": [{}], "ground": {"height": -1, "friction": 0.4}})"),
+                         "s", &scene, &error))
+      << error;
+  ASSERT_TRUE(scene.ground.has_value());
+  EXPECT_EQ(scene.ground->height, -1);
+  EXPECT_EQ(scene.ground->friction, 0.4);
+  EXPECT_FALSE(scene.rod_contacts.has_value());
+  EXPECT_TRUE(scene.HasContacts());
+  Scene again;
+  ASSERT_TRUE(ParseScene(SceneToJson(scene), "round trip", &again, &error)) << error;
+  EXPECT_EQ(SceneToJson(again), SceneToJson(scene));
+  ExpectErrorMentions(R"({"rods": [{}], "ground": {"friction": -1}})",
+                      {"test.json", "ground.friction", ">= 0"});
+  ExpectErrorMentions(R"({"rods": [{}], "ground": {"restitution": 2}})",
+                      {"ground.restitution", "[0, 1]"});
+  ExpectErrorMentions(R"({"rods": [{}], "ground": {"normal": [0, 0, 0]}})", {"normal"});
+  ExpectErrorMentions(R"({"rods": [{}], "rod_contacts": {"sweeps": 0}})",
+                      {"rod_contacts.sweeps"});
+  ExpectErrorMentions(R"({"rods": [{}], "rod_contacts": {"frixion": 0.1}})",
+                      {"rod_contacts.frixion", "friction"});
+}
+
+TEST(SceneTest, UnknownKeyIsAnErrorNamingTheKey) {
+  ExpectErrorMentions(R"({"rods": [{}], "time_stpe": 0.1})", {"test.json", "time_stpe", "time_step"});
+  ExpectErrorMentions(R"({"rods": [{"radius": 0.1, "colour": "red"}]})", {"rods[0].colour"});
+  ExpectErrorMentions(R"({"rods": [{}], "solver": {"tolerance": 1e-3}})", {"solver.tolerance"});
+}
+
+TEST(SceneTest, OutOfRangeValuesNameKeyValueAndRange) {
+  ExpectErrorMentions(R"({"rods": [{"radius": -0.05}]})", {"rods[0].radius", "-0.05", "> 0"});
+  ExpectErrorMentions(R"({"rods": [{"segments": 0}]})", {"rods[0].segments", "[1,"});
+  ExpectErrorMentions(R"({"rods": [{}], "time_step": 0})", {"time_step", "> 0"});
+  ExpectErrorMentions(R"({"rods": [{}], "time_step": -1})", {"time_step"});
+  ExpectErrorMentions(R"({"rods": [{}], "solver": {"relative_tolerance": 2}})",
+                      {"solver.relative_tolerance", "[0, 1)"});
+}
+
+TEST(SceneTest, WrongTypesAndChoicesAreErrors) {
+  ExpectErrorMentions(R"({"rods": [{}], "steps": "ten"})", {"steps", "integer"});
+  ExpectErrorMentions(R"({"rods": [{}], "steps": 2.5})", {"steps", "integer"});
+  ExpectErrorMentions(R"({"rods": [{}], "gravity": [0, -9.81]})", {"gravity", "3 numbers"});
+  ExpectErrorMentions(R"({"rods": [{}], "solver": {"type": "multigrid"}})",
+                      {"solver.type", "multigrid", "direct"});
+  ExpectErrorMentions(R"({"rods": [{"fixed": "middle"}]})", {"rods[0].fixed", "both"});
+  ExpectErrorMentions(R"({"rods": [{"shape": "helix", "length": 3}]})", {"rods[0].length"});
+  ExpectErrorMentions(R"({"rods": []})", {"rods"});
+  ExpectErrorMentions(R"([1, 2])", {"object"});
+}
+
+TEST(SceneTest, MissingAndMalformedFilesAreErrorsNamingTheFile) {
+  Scene scene;
+  std::string error;
+  EXPECT_FALSE(LoadSceneFile("/nonexistent/scene.json", &scene, &error));
+  EXPECT_NE(error.find("/nonexistent/scene.json"), std::string::npos) << error;
+  const std::string path = testing::TempDir() + "/malformed_scene.json";
+  { std::ofstream(path) << "{\"rods\": [ {}, }"; }
+  EXPECT_FALSE(LoadSceneFile(path, &scene, &error));
+  EXPECT_NE(error.find("malformed"), std::string::npos) << error;
+  EXPECT_NE(error.find(path), std::string::npos) << error;
+}
+
+TEST(SceneTest, SampledScenariosStayInTable1Ranges) {
+  std::mt19937 random(42);
+  for (int i = 0; i < 100; ++i) {
+    const RodDescription rod = SampleBendingRod({}, random);
+    EXPECT_GE(rod.num_segments, 10);
+    EXPECT_LE(rod.num_segments, 55);
+    EXPECT_GE(rod.young_modulus, 1e4);
+    EXPECT_LE(rod.young_modulus, 1e6);
+    EXPECT_LE(rod.angle_deg, 45);
+    const RodDescription helix = SampleHelix({}, random);
+    EXPECT_GE(helix.num_segments, 45);
+    EXPECT_LE(helix.windings, 3.0);
+    std::string error;
+    EXPECT_TRUE(rod.IsValid(&error)) << error;
+    EXPECT_TRUE(helix.IsValid(&error)) << error;
+  }
+}
+
+}  // namespace
+}  // namespace rod

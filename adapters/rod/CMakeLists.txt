@@ -14,3 +14,4 @@ target_include_directories(rod PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(rod PUBLIC warmstart bridge Eigen3::Eigen nlohmann_json::nlohmann_json
                       PRIVATE warmstart_flags)
 include(${CMAKE_CURRENT_SOURCE_DIR}/contacts.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/ceres.cmake OPTIONAL)

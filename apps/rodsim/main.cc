@@ -14,10 +14,13 @@
 
 #include <nlohmann/json.hpp>
 
+#include "bridge/learned_warm_start.h"
 #include "rod/rod_contacts.h"
+#include "rod/rod_learned_warm_start.h"
 #include "rod/rod_simulator.h"
 #include "rod/scene.h"
 #include "cli.h"
+#include "learning.h"
 #include "sweep.h"
 #include "svg_plot.h"
 
@@ -30,6 +33,8 @@ using Clock = std::chrono::steady_clock;
 constexpr const char* kUsage = R"(usage:
   rodsim simulate --scene FILE [options]   simulate a scene (docs/scenes.md)
   rodsim sweep [options]                   print the cost/accuracy tables (docs/rod_simulator.md)
+  rodsim generate --scenario S --out FILE  simulate Table-1 trajectories into a data set
+  rodsim train --data F --validation F --out MODEL.json   train the learned warm start
   rodsim --help
 
 simulate options:
@@ -42,6 +47,8 @@ simulate options:
   --stopping POLICY     per_step | per_system | eisenstat_walker
   --operator FORM       assembled | blocks | matrix_free
   --guess TYPE          warm start: zero | previous | extrapolation | projection
+  --model MODEL.json    learned warm start (COPINGNet) for the first outer iteration of each
+                        step; a model that does not load or fit the rod encoding is an error
   --summary OUT.json    write the run summary
   --trajectory OUT.json write segment centres and orientations per frame
   --frame-every K       keep every K-th step in the trajectory and plot (default: steps/100)
@@ -92,7 +99,7 @@ int Simulate(int argc, char** argv) {
       argc, argv, 2,
       {"--scene", "--steps", "--solver", "--preconditioner", "--tolerance", "--outer-iterations",
        "--stopping", "--operator", "--guess", "--summary", "--trajectory", "--frame-every",
-       "--plot"},
+       "--plot", "--model"},
       {"--quiet"});
   auto flag = [&](const std::string& name) -> const std::string* {
     auto it = flags.find(name);
@@ -164,6 +171,15 @@ int Simulate(int argc, char** argv) {
     contacts = rod::RodContactHandler::Create(scene.ground, scene.rod_contacts, &error);
     if (contacts == nullptr) throw UsageError(scene.source + ": " + error);
     simulator->set_contact_handler(contacts.get());
+  }
+  // The learned guess: only with an explicit model, which must load and fit (no silent fallback).
+  std::unique_ptr<rod::RodLearnedWarmStart> learned;
+  if (const std::string* path = flag("--model")) {
+    auto network = bridge::LoadNetworkFor(*path, rod::kRodEncodingShape, &error);
+    if (network == nullptr) throw UsageError("--model: " + error);
+    learned = std::make_unique<rod::RodLearnedWarmStart>(network);
+    learned->set_safeguard_options(scene.simulator.warm_start.safeguard);
+    simulator->set_warm_start(learned.get());
   }
   rod::RodState state = rod::MakeInitialState(model);
   const bool quiet = flag("--quiet") != nullptr;
@@ -320,12 +336,18 @@ int main(int argc, char** argv) {
     const std::string command = argv[1];
     for (int i = 2; i < argc; ++i) {
       if (std::string(argv[i]) == "--help") {
-        std::fputs(command == "sweep" ? rodsim::kSweepUsage : rodsim::kUsage, stdout);
+        std::fputs(command == "sweep"      ? rodsim::kSweepUsage
+                   : command == "generate" ? rodsim::kGenerateUsage
+                   : command == "train"    ? rodsim::kTrainUsage
+                                           : rodsim::kUsage,
+                   stdout);
         return 0;
       }
     }
     if (command == "simulate") return rodsim::Simulate(argc, argv);
     if (command == "sweep") return rodsim::Sweep(argc, argv);
+    if (command == "generate") return rodsim::Generate(argc, argv);
+    if (command == "train") return rodsim::Train(argc, argv);
     throw rodsim::UsageError("unknown command '" + command + "' (see rodsim --help)");
   } catch (const rodsim::UsageError& e) {
     std::fprintf(stderr, "rodsim: error: %s\n", e.what());

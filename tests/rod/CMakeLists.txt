@@ -7,6 +7,7 @@ warmstart_add_test(NAME block_tridiagonal_solver_test SOURCES block_tridiagonal_
                    LIBRARIES rod)
 warmstart_add_test(NAME rod_simulator_test SOURCES rod_simulator_test.cc LIBRARIES rod)
 warmstart_add_test(NAME scene_test SOURCES scene_test.cc LIBRARIES rod)
+warmstart_add_test(NAME rod_dataset_test SOURCES rod_dataset_test.cc LIBRARIES rod)
 warmstart_add_test(NAME rod_learned_warm_start_test SOURCES rod_learned_warm_start_test.cc
                    LIBRARIES rod)
 warmstart_add_test(NAME rod_adapter_conformance_test SOURCES rod_adapter_conformance_test.cc
@@ -30,6 +31,31 @@ if(TARGET rodsim)
   rodsim_bad_input_test(zero_time_step ${data}/zero_time_step.json time_step "> 0")
   rodsim_bad_input_test(wrong_type ${data}/wrong_type.json steps integer)
   rodsim_bad_input_test(unknown_key ${data}/unknown_key.json "rods[0].raduis" radius)
+  # A model that does not fit the rod encoding (or does not load) is an error, not a silent zero.
+  add_test(NAME RodsimRejectsBadInput.mismatched_model
+           COMMAND ${CMAKE_COMMAND} -DRODSIM=$<TARGET_FILE:rodsim>
+                   -DSCENE=${PROJECT_SOURCE_DIR}/scenes/bending_rod.json
+                   "-DEXPECT=--model|node_input_size is 12, the encoding needs 14"
+                   "-DEXTRA=--model|${data}/not_a_rod_model.json"
+                   -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/bad_input_mismatched_model
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/rodsim_bad_input_test.cmake)
+  add_test(NAME RodsimRejectsBadInput.missing_model
+           COMMAND ${CMAKE_COMMAND} -DRODSIM=$<TARGET_FILE:rodsim>
+                   -DSCENE=${PROJECT_SOURCE_DIR}/scenes/bending_rod.json
+                   "-DEXPECT=--model|no_such_model.json"
+                   "-DEXTRA=--model|${data}/no_such_model.json"
+                   -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/bad_input_missing_model
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/rodsim_bad_input_test.cmake)
+  # Every shipped model loads, fits the encoding and drives a finite, converging simulation
+  # (CI never retrains; scripts/train_models.sh does).
+  file(GLOB shipped_models ${PROJECT_SOURCE_DIR}/models/*.json)
+  foreach(model ${shipped_models})
+    get_filename_component(model_name ${model} NAME_WE)
+    add_test(NAME RodsimRunsTheShippedModel.${model_name}
+             COMMAND rodsim simulate --scene ${PROJECT_SOURCE_DIR}/scenes/bending_rod.json
+                     --steps 20 --quiet --model ${model}
+                     --summary ${CMAKE_CURRENT_BINARY_DIR}/shipped_${model_name}_summary.json)
+  endforeach()
   add_test(NAME RodsimWritesTheDocumentedSummaryTrajectoryAndPlot
            COMMAND ${CMAKE_COMMAND} -DRODSIM=$<TARGET_FILE:rodsim>
                    -DSCENE=${PROJECT_SOURCE_DIR}/scenes/bending_rod.json

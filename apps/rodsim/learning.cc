@@ -1,0 +1,171 @@
+// rodsim generate (Table-1 trajectories -> data set file) and rodsim train (data set -> model file
+// with the command, seed and data description in its metadata).
+#include "learning.h"
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include "cli.h"
+#include "gnn/model_file.h"
+#include "gnn/trainer.h"
+#include "rod/rod_dataset.h"
+#include "rod/rod_learned_warm_start.h"
+
+namespace rodsim {
+
+const char* const kGenerateUsage = R"(usage: rodsim generate --scenario bending_rod|helix --out FILE [options]
+  --trajectories N   trajectories (default 256; the paper uses 256 training, 100 validation)
+  --steps N          steps per trajectory (default 50)
+  --seed S           seed of the Table-1 sampling (default 1; use another for validation)
+  --threads T        threads over trajectories (default 2)
+Simulates Table-1 trajectories with the direct solver and writes one sample per step (the first
+outer iteration: input graph, converged dlambda and the applied dp); format in rod/rod_dataset.h.
+)";
+
+const char* const kTrainUsage = R"(usage: rodsim train --data FILE --validation FILE --out MODEL.json [options]
+  --epochs N         maximum epochs (default 30)
+  --batch N          samples per Adam step (default 32)
+  --learning-rate R  Adam learning rate (default 1e-3, the paper's)
+  --blocks M         GN blocks (default 3)  --layers L  MLP layers (default 2)  --width W (default 32)
+  --patience P       early-stopping patience in epochs (default 5)
+  --seed S           shuffling and initialisation seed (default 1)
+  --checkpoint FILE  write the best model every epoch
+Trains the paper's COPINGNet with the MSE loss on normalised outputs (max-abs norms per output
+component) and writes the model with the command, seed and data description in its metadata.
+)";
+
+namespace {
+
+std::string CommandLine(int argc, char** argv) {
+  std::string line = "rodsim";
+  for (int i = 1; i < argc; ++i) line += std::string(" ") + argv[i];
+  return line;
+}
+
+void CheckParent(const std::string& flag, const std::string& path) {
+  const std::filesystem::path parent = std::filesystem::absolute(path).parent_path();
+  if (!std::filesystem::is_directory(parent)) {
+    throw UsageError(flag + ": directory '" + parent.string() + "' does not exist");
+  }
+}
+
+}  // namespace
+
+int Generate(int argc, char** argv) {
+  auto flags = ParseFlags(argc, argv, 2,
+                          {"--scenario", "--out", "--trajectories", "--steps", "--seed", "--threads"},
+                          {"--quiet"});
+  if (!flags.count("--scenario")) throw UsageError("--scenario bending_rod|helix is required");
+  if (!flags.count("--out")) throw UsageError("--out FILE is required");
+  rod::DatasetOptions options;
+  if (!rod::ParseScenario(flags["--scenario"], &options.scenario)) {
+    throw UsageError("--scenario: '" + flags["--scenario"] + "' is not one of bending_rod, helix");
+  }
+  if (flags.count("--trajectories")) {
+    options.num_trajectories = ParseInt("--trajectories", flags["--trajectories"], 1, 1'000'000);
+  }
+  if (flags.count("--steps")) options.num_steps = ParseInt("--steps", flags["--steps"], 1, 1'000'000);
+  if (flags.count("--seed")) {
+    options.seed = static_cast<uint64_t>(ParseInt("--seed", flags["--seed"], 0, 2'000'000'000));
+  }
+  if (flags.count("--threads")) options.num_threads = ParseInt("--threads", flags["--threads"], 1, 64);
+  CheckParent("--out", flags["--out"]);
+  const bool quiet = flags.count("--quiet") > 0;
+  if (!quiet) {
+    options.progress = [](int done, int total) {
+      std::fprintf(stderr, "\rrodsim generate: trajectory %d/%d (%.0f%%)   ", done, total,
+                   100.0 * done / total);
+      if (done == total) std::fprintf(stderr, "\n");
+    };
+  }
+  const auto start = std::chrono::steady_clock::now();
+  gnn::Dataset samples;
+  std::string error;
+  if (!rod::GenerateDataset(options, &samples, &error)) throw UsageError(error);
+  nlohmann::json metadata = rod::DatasetMetadata(options, static_cast<int>(samples.size()));
+  metadata["command"] = CommandLine(argc, argv);
+  if (!rod::SaveDataset(flags["--out"], samples, metadata, &error)) throw UsageError(error);
+  std::printf("rodsim generate: %zu samples from %d %s trajectories in %.1f s -> %s\n",
+              samples.size(), options.num_trajectories, rod::ScenarioToString(options.scenario),
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+              flags["--out"].c_str());
+  return 0;
+}
+
+int Train(int argc, char** argv) {
+  auto flags = ParseFlags(argc, argv, 2,
+                          {"--data", "--validation", "--out", "--epochs", "--batch",
+                           "--learning-rate", "--blocks", "--layers", "--width", "--patience",
+                           "--seed", "--checkpoint"},
+                          {"--quiet"});
+  for (const char* required : {"--data", "--validation", "--out"}) {
+    if (!flags.count(required)) throw UsageError(std::string(required) + " FILE is required");
+  }
+  CheckParent("--out", flags["--out"]);
+  gnn::Dataset training, validation;
+  nlohmann::json training_metadata, validation_metadata;
+  std::string error;
+  if (!rod::LoadDataset(flags["--data"], &training, &training_metadata, &error)) {
+    throw UsageError(error);
+  }
+  if (!rod::LoadDataset(flags["--validation"], &validation, &validation_metadata, &error)) {
+    throw UsageError(error);
+  }
+  gnn::GraphNetworkConfig config = gnn::GraphNetworkConfig::Paper(
+      rod::RodGraph::kNodeInputSize, rod::RodGraph::kEdgeInputSize, rod::RodGraph::kNodeOutputSize,
+      rod::RodGraph::kEdgeOutputSize);
+  if (flags.count("--blocks")) config.num_blocks = ParseInt("--blocks", flags["--blocks"], 0, 16);
+  if (flags.count("--layers")) config.num_mlp_layers = ParseInt("--layers", flags["--layers"], 1, 8);
+  if (flags.count("--width")) {
+    config.hidden_width = config.latent_size = ParseInt("--width", flags["--width"], 1, 1024);
+  }
+  gnn::TrainerOptions options;
+  options.max_num_epochs = flags.count("--epochs") ? ParseInt("--epochs", flags["--epochs"], 1, 100000) : 30;
+  options.batch_size = flags.count("--batch") ? ParseInt("--batch", flags["--batch"], 1, 100000) : 32;
+  options.adam.learning_rate =
+      flags.count("--learning-rate") ? ParseDouble("--learning-rate", flags["--learning-rate"], 0, 1) : 1e-3;
+  options.early_stopping_patience =
+      flags.count("--patience") ? ParseInt("--patience", flags["--patience"], 0, 100000) : 5;
+  const uint64_t seed =
+      flags.count("--seed") ? static_cast<uint64_t>(ParseInt("--seed", flags["--seed"], 0, 2'000'000'000)) : 1;
+  options.seed = seed;
+  options.num_threads = 2;
+  if (flags.count("--checkpoint")) {
+    options.checkpoint_path = flags["--checkpoint"];
+    options.checkpoint_interval = 1;
+  }
+  if (!flags.count("--quiet")) {
+    options.progress_callback = [](const gnn::EpochReport& report) {
+      std::fprintf(stderr, "rodsim train: epoch %d train %.4e validation %.4e\n", report.epoch,
+                   report.train_loss, report.validation_loss);
+    };
+  }
+  gnn::GraphNetwork network = gnn::GraphNetwork::CreateRandom(config, seed);
+  network.SetNormalizer(rod::RodNormalizerLayout());
+  gnn::MseLoss loss;
+  gnn::Trainer trainer(options);
+  const gnn::TrainingSummary summary = trainer.Train(training, &validation, loss, &network);
+  std::printf("%s\n", summary.BriefReport().c_str());
+  if (summary.termination == gnn::TrainingTermination::kInvalidInput ||
+      summary.termination == gnn::TrainingTermination::kNonFiniteLoss) {
+    throw UsageError("training failed: " + summary.message);
+  }
+  nlohmann::json& metadata = *network.mutable_metadata();
+  metadata["command"] = CommandLine(argc, argv);
+  metadata["seed"] = seed;
+  metadata["training_data"] = training_metadata;
+  metadata["validation_data"] = validation_metadata;
+  metadata["training"] = {{"termination", std::string(gnn::TrainingTerminationName(summary.termination))},
+                          {"epochs", summary.train_loss.size()},
+                          {"best_epoch", summary.best_epoch},
+                          {"train_loss", summary.train_loss},
+                          {"validation_loss", summary.validation_loss},
+                          {"loss", "mse on max-abs normalised outputs"}};
+  if (!gnn::TrySaveModel(network, flags["--out"], &error)) throw UsageError(error);
+  std::printf("rodsim train: wrote %s\n", flags["--out"].c_str());
+  return 0;
+}
+
+}  // namespace rodsim

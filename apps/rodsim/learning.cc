@@ -32,6 +32,7 @@ const char* const kTrainUsage = R"(usage: rodsim train --data FILE --validation 
   --patience P       early-stopping patience in epochs (default 5)
   --seed S           shuffling and initialisation seed (default 1)
   --checkpoint FILE  write the best model every epoch
+  --threads T        threads over the samples of a mini-batch (default 2; results identical)
 Trains the paper's COPINGNet with the MSE loss on normalised outputs (max-abs norms per output
 component) and writes the model with the command, seed and data description in its metadata.
 )";
@@ -98,7 +99,7 @@ int Train(int argc, char** argv) {
   auto flags = ParseFlags(argc, argv, 2,
                           {"--data", "--validation", "--out", "--epochs", "--batch",
                            "--learning-rate", "--blocks", "--layers", "--width", "--patience",
-                           "--seed", "--checkpoint"},
+                           "--seed", "--checkpoint", "--threads"},
                           {"--quiet"});
   for (const char* required : {"--data", "--validation", "--out"}) {
     if (!flags.count(required)) throw UsageError(std::string(required) + " FILE is required");
@@ -131,7 +132,7 @@ int Train(int argc, char** argv) {
   const uint64_t seed =
       flags.count("--seed") ? static_cast<uint64_t>(ParseInt("--seed", flags["--seed"], 0, 2'000'000'000)) : 1;
   options.seed = seed;
-  options.num_threads = 2;
+  options.num_threads = flags.count("--threads") ? ParseInt("--threads", flags["--threads"], 1, 64) : 2;
   if (flags.count("--checkpoint")) {
     options.checkpoint_path = flags["--checkpoint"];
     options.checkpoint_interval = 1;

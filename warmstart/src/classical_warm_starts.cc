@@ -1,6 +1,8 @@
 // Zero, previous-solution, extrapolation and projection (Fischer) warm starts.
 #include "warmstart/classical_warm_starts.h"
 
+#include "warmstart/enum_names.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -133,14 +135,10 @@ const char* WarmStartTypeToString(WarmStartType type) {
 }
 
 bool ParseWarmStartType(const std::string& name, WarmStartType* type) {
-  for (WarmStartType t : {WarmStartType::kZero, WarmStartType::kPrevious,
-                          WarmStartType::kExtrapolation, WarmStartType::kProjection}) {
-    if (name == WarmStartTypeToString(t)) {
-      *type = t;
-      return true;
-    }
-  }
-  return false;
+  return ParseEnumName(name,
+                       {WarmStartType::kZero, WarmStartType::kPrevious, WarmStartType::kExtrapolation,
+                        WarmStartType::kProjection},
+                       WarmStartTypeToString, type);
 }
 
 bool ClassicalWarmStartOptions::IsValid(std::string* error) const {

@@ -1,6 +1,8 @@
 // Jacobi, block-Jacobi and incomplete-Cholesky preconditioners for conjugate gradient.
 #include "warmstart/preconditioner.h"
 
+#include "warmstart/enum_names.h"
+
 #include <Eigen/Cholesky>
 #include <Eigen/IterativeLinearSolvers>
 #include <cmath>
@@ -21,15 +23,10 @@ const char* PreconditionerTypeToString(PreconditionerType type) {
 }
 
 bool ParsePreconditionerType(const std::string& name, PreconditionerType* type) {
-  for (PreconditionerType t : {PreconditionerType::kNone, PreconditionerType::kJacobi,
-                               PreconditionerType::kBlockJacobi,
-                               PreconditionerType::kIncompleteCholesky}) {
-    if (name == PreconditionerTypeToString(t)) {
-      *type = t;
-      return true;
-    }
-  }
-  return false;
+  return ParseEnumName(name,
+                       {PreconditionerType::kNone, PreconditionerType::kJacobi,
+                        PreconditionerType::kBlockJacobi, PreconditionerType::kIncompleteCholesky},
+                       PreconditionerTypeToString, type);
 }
 
 namespace {

@@ -2,6 +2,8 @@
 // forms (CSR, 6x6 blocks, matrix-free).
 #include "rod/projection_system.h"
 
+#include "warmstart/enum_names.h"
+
 #include <vector>
 
 namespace rod {
@@ -16,10 +18,9 @@ const char* OperatorFormToString(OperatorForm form) {
 }
 
 bool ParseOperatorForm(const std::string& name, OperatorForm* form) {
-  if (name == "assembled") { *form = OperatorForm::kAssembled; return true; }
-  if (name == "blocks") { *form = OperatorForm::kBlocks; return true; }
-  if (name == "matrix_free") { *form = OperatorForm::kMatrixFree; return true; }
-  return false;
+  return warmstart::ParseEnumName(
+      name, {OperatorForm::kAssembled, OperatorForm::kBlocks, OperatorForm::kMatrixFree},
+      OperatorFormToString, form);
 }
 
 void ProjectionSystem::Initialize(const RodModel& model, OperatorForm form) {

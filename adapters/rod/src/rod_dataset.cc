@@ -2,6 +2,8 @@
 // binary file format (see the header).
 #include "rod/rod_dataset.h"
 
+#include "warmstart/enum_names.h"
+
 #include <atomic>
 #include <cstring>
 #include <fstream>
@@ -122,14 +124,8 @@ const char* ScenarioToString(Scenario scenario) {
 }
 
 bool ParseScenario(const std::string& name, Scenario* scenario) {
-  if (name == "bending_rod") {
-    *scenario = Scenario::kBendingRod;
-  } else if (name == "helix") {
-    *scenario = Scenario::kHelix;
-  } else {
-    return false;
-  }
-  return true;
+  return warmstart::ParseEnumName(name, {Scenario::kBendingRod, Scenario::kHelix},
+                                  ScenarioToString, scenario);
 }
 
 bool DatasetOptions::IsValid(std::string* error) const {

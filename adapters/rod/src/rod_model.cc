@@ -2,6 +2,8 @@
 // vectors, clamp handling and compliances (docs/rod_simulator.md).
 #include "rod/rod_model.h"
 
+#include "warmstart/enum_names.h"
+
 #include <cmath>
 #include <numbers>
 #include <sstream>
@@ -74,17 +76,14 @@ const char* FixedEndsToString(FixedEnds fixed) {
 }
 
 bool ParseRodShape(const std::string& name, RodShape* shape) {
-  if (name == "straight") { *shape = RodShape::kStraight; return true; }
-  if (name == "helix") { *shape = RodShape::kHelix; return true; }
-  return false;
+  return warmstart::ParseEnumName(name, {RodShape::kStraight, RodShape::kHelix}, RodShapeToString,
+                                  shape);
 }
 
 bool ParseFixedEnds(const std::string& name, FixedEnds* fixed) {
-  if (name == "none") { *fixed = FixedEnds::kNone; return true; }
-  if (name == "first") { *fixed = FixedEnds::kFirst; return true; }
-  if (name == "last") { *fixed = FixedEnds::kLast; return true; }
-  if (name == "both") { *fixed = FixedEnds::kBoth; return true; }
-  return false;
+  return warmstart::ParseEnumName(
+      name, {FixedEnds::kNone, FixedEnds::kFirst, FixedEnds::kLast, FixedEnds::kBoth},
+      FixedEndsToString, fixed);
 }
 
 bool RodDescription::IsValid(std::string* error) const {

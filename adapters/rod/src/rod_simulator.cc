@@ -2,6 +2,8 @@
 // start; see the design note in rod/rod_simulator.h.
 #include "rod/rod_simulator.h"
 
+#include "warmstart/enum_names.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -62,16 +64,12 @@ const char* ProjectionSolverTypeToString(ProjectionSolverType type) {
 }
 
 bool ParseProjectionSolverType(const std::string& name, ProjectionSolverType* type) {
-  for (ProjectionSolverType candidate :
-       {ProjectionSolverType::kConjugateGradient, ProjectionSolverType::kGaussSeidel,
-        ProjectionSolverType::kCholmod, ProjectionSolverType::kDirect,
-        ProjectionSolverType::kXpbdGaussSeidel}) {
-    if (name == ProjectionSolverTypeToString(candidate)) {
-      *type = candidate;
-      return true;
-    }
-  }
-  return false;
+  return warmstart::ParseEnumName(
+      name,
+      {ProjectionSolverType::kConjugateGradient, ProjectionSolverType::kGaussSeidel,
+       ProjectionSolverType::kCholmod, ProjectionSolverType::kDirect,
+       ProjectionSolverType::kXpbdGaussSeidel},
+      ProjectionSolverTypeToString, type);
 }
 
 const char* StoppingPolicyToString(StoppingPolicy policy) {
@@ -84,14 +82,9 @@ const char* StoppingPolicyToString(StoppingPolicy policy) {
 }
 
 bool ParseStoppingPolicy(const std::string& name, StoppingPolicy* policy) {
-  for (StoppingPolicy candidate :
-       {StoppingPolicy::kPerSystem, StoppingPolicy::kPerStep, StoppingPolicy::kEisenstatWalker}) {
-    if (name == StoppingPolicyToString(candidate)) {
-      *policy = candidate;
-      return true;
-    }
-  }
-  return false;
+  return warmstart::ParseEnumName(
+      name, {StoppingPolicy::kPerSystem, StoppingPolicy::kPerStep, StoppingPolicy::kEisenstatWalker},
+      StoppingPolicyToString, policy);
 }
 
 bool ProjectionSolverOptions::IsValid(std::string* error) const {

@@ -1,6 +1,8 @@
 // Ceres-based nonlinear least squares with the library's options/summary shape and warm starts.
 #include "warmstart/nonlinear_least_squares.h"
 
+#include "warmstart/enum_names.h"
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -8,13 +10,6 @@
 
 namespace warmstart {
 namespace {
-
-constexpr TrustRegionStrategy kStrategies[] = {TrustRegionStrategy::kLevenbergMarquardt,
-                                               TrustRegionStrategy::kDogleg};
-constexpr NonlinearLinearSolver kLinearSolvers[] = {
-    NonlinearLinearSolver::kDenseQr, NonlinearLinearSolver::kDenseNormalCholesky,
-    NonlinearLinearSolver::kSparseNormalCholesky, NonlinearLinearSolver::kIterativeSchur,
-    NonlinearLinearSolver::kCgnr};
 
 ceres::LinearSolverType ToCeres(NonlinearLinearSolver solver) {
   switch (solver) {
@@ -47,13 +42,8 @@ const char* TrustRegionStrategyToString(TrustRegionStrategy strategy) {
 }
 
 bool ParseTrustRegionStrategy(const std::string& name, TrustRegionStrategy* strategy) {
-  for (TrustRegionStrategy s : kStrategies) {
-    if (name == TrustRegionStrategyToString(s)) {
-      *strategy = s;
-      return true;
-    }
-  }
-  return false;
+  return ParseEnumName(name, {TrustRegionStrategy::kLevenbergMarquardt, TrustRegionStrategy::kDogleg},
+                       TrustRegionStrategyToString, strategy);
 }
 
 const char* NonlinearLinearSolverToString(NonlinearLinearSolver solver) {
@@ -68,13 +58,11 @@ const char* NonlinearLinearSolverToString(NonlinearLinearSolver solver) {
 }
 
 bool ParseNonlinearLinearSolver(const std::string& name, NonlinearLinearSolver* solver) {
-  for (NonlinearLinearSolver s : kLinearSolvers) {
-    if (name == NonlinearLinearSolverToString(s)) {
-      *solver = s;
-      return true;
-    }
-  }
-  return false;
+  return ParseEnumName(name,
+                       {NonlinearLinearSolver::kDenseQr, NonlinearLinearSolver::kDenseNormalCholesky,
+                        NonlinearLinearSolver::kSparseNormalCholesky,
+                        NonlinearLinearSolver::kIterativeSchur, NonlinearLinearSolver::kCgnr},
+                       NonlinearLinearSolverToString, solver);
 }
 
 bool NonlinearLeastSquaresOptions::IsValid(std::string* error) const {

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -15,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "bridge/learned_warm_start.h"
+#include "rod/rod_ceres_step.h"
 #include "rod/rod_contacts.h"
 #include "rod/rod_learned_warm_start.h"
 #include "rod/rod_simulator.h"
@@ -40,7 +42,7 @@ constexpr const char* kUsage = R"(usage:
 simulate options:
   --scene FILE          scene JSON (required)
   --steps N             number of time steps (overrides "steps"), N >= 0
-  --solver TYPE         cg | gauss_seidel | cholmod | direct | xpbd_gauss_seidel
+  --solver TYPE         cg | gauss_seidel | cholmod | direct | xpbd_gauss_seidel | ceres
   --preconditioner P    none | jacobi | block_jacobi | incomplete_cholesky (cg only)
   --tolerance R         inner relative tolerance, in [0, 1)
   --outer-iterations K  outer (Newton-like) iterations per step, in [1, 1000]
@@ -114,7 +116,7 @@ int Simulate(int argc, char** argv) {
   if (const std::string* v = flag("--solver")) {
     if (!rod::ParseProjectionSolverType(*v, &solver.type)) {
       throw UsageError("--solver: '" + *v +
-                       "' is not one of cg, gauss_seidel, cholmod, direct, xpbd_gauss_seidel");
+                       "' is not one of cg, gauss_seidel, cholmod, direct, xpbd_gauss_seidel, ceres");
     }
   }
   if (const std::string* v = flag("--preconditioner")) {
@@ -162,24 +164,71 @@ int Simulate(int argc, char** argv) {
   if (!rod::RodModel::Build(scene.rods, scene.effects, &model, &error)) {
     throw UsageError(scene.source + ": " + error);
   }
-  std::unique_ptr<rod::RodSimulator> simulator =
-      rod::RodSimulator::Create(model, scene.simulator, &error);
-  if (simulator == nullptr) throw UsageError(scene.source + ": " + error);
+  // The step: XPBD with a projection solver, or (solver type "ceres") the whole step as nonlinear
+  // least squares. Both are driven through `advance` and described by the three names below.
+  std::function<rod::StepSummary(rod::RodState*)> advance;
+  std::string solver_name, warm_start_name;
+  std::vector<std::string> effect_names;
+  std::unique_ptr<rod::RodSimulator> simulator;
+  std::unique_ptr<rod::RodCeresStepper> ceres_stepper;
+  if (solver.type == rod::ProjectionSolverType::kCeres) {
+    if (scene.HasContacts()) {
+      throw UsageError(scene.source + ": solver.type = ceres does not support contacts "
+                       "(ground, rod_contacts)");
+    }
+    if (flag("--model") != nullptr) {
+      throw UsageError("--model: the learned guess drives the XPBD projection; with solver type "
+                       "ceres use a cg/gauss_seidel solver instead");
+    }
+    rod::RodCeresStepperOptions ceres;
+    ceres.time_step_in_seconds = scene.simulator.time_step_in_seconds;
+    ceres.start = solver.ceres_start;
+    ceres_stepper = rod::RodCeresStepper::Create(model, ceres, &error);
+    if (ceres_stepper == nullptr) throw UsageError(scene.source + ": " + error);
+    advance = [&](rod::RodState* state) {
+      const rod::RodCeresStepSummary ceres_summary = ceres_stepper->Step(state);
+      rod::StepSummary summary;
+      summary.num_outer_iterations = 1;
+      summary.num_inner_iterations = std::max(0, ceres_summary.solve.num_iterations);
+      summary.inner_iterations_per_outer = {summary.num_inner_iterations};
+      if (!ceres_summary.solve.IsConverged()) ++summary.num_unconverged_solves;
+      if (!ceres_summary.solve.IsSolutionUsable()) ++summary.num_failed_solves;
+      summary.max_stretch_violation = ceres_summary.max_stretch_violation;
+      // The Ceres step has no multipliers: its bend-twist rows are elastic energy, not a
+      // constraint, so the violation reported is that of the zero-stretch rows.
+      summary.max_constraint_violation = ceres_summary.max_stretch_violation;
+      summary.finite = ceres_summary.finite;
+      summary.seconds = ceres_summary.seconds;
+      return summary;
+    };
+    solver_name = "ceres(levenberg_marquardt,sparse_normal_cholesky)";
+    warm_start_name = rod::RodCeresStartToString(ceres.start);
+    effect_names = model.EffectNames();
+  } else {
+    simulator = rod::RodSimulator::Create(model, scene.simulator, &error);
+    if (simulator == nullptr) throw UsageError(scene.source + ": " + error);
+  }
   // Contacts run only when the scene asks for them: no handler, no collision work.
   std::unique_ptr<rod::RodContactHandler> contacts;
-  if (scene.HasContacts()) {
+  if (scene.HasContacts() && simulator != nullptr) {
     contacts = rod::RodContactHandler::Create(scene.ground, scene.rod_contacts, &error);
     if (contacts == nullptr) throw UsageError(scene.source + ": " + error);
     simulator->set_contact_handler(contacts.get());
   }
   // The learned guess: only with an explicit model, which must load and fit (no silent fallback).
   std::unique_ptr<rod::RodLearnedWarmStart> learned;
-  if (const std::string* path = flag("--model")) {
+  if (const std::string* path = flag("--model"); path != nullptr && simulator != nullptr) {
     auto network = bridge::LoadNetworkFor(*path, rod::kRodEncodingShape, &error);
     if (network == nullptr) throw UsageError("--model: " + error);
     learned = std::make_unique<rod::RodLearnedWarmStart>(network);
     learned->set_safeguard_options(scene.simulator.warm_start.safeguard);
     simulator->set_warm_start(learned.get());
+  }
+  if (simulator != nullptr) {
+    advance = [&](rod::RodState* state) { return simulator->Step(state); };
+    solver_name = simulator->SolverName();
+    warm_start_name = simulator->WarmStartName();
+    effect_names = simulator->EffectNames();
   }
   rod::RodState state = rod::MakeInitialState(model);
   const bool quiet = flag("--quiet") != nullptr;
@@ -224,7 +273,7 @@ int Simulate(int argc, char** argv) {
   Clock::time_point last_progress = start;
   bool progress_shown = false;
   for (int step = 0; step < scene.num_steps; ++step) {
-    const rod::StepSummary summary = simulator->Step(&state);
+    const rod::StepSummary summary = advance(&state);
     seconds.Add(summary.seconds);
     iterations_per_step.push_back(summary.num_inner_iterations);
     outer_per_step.push_back(summary.num_outer_iterations);
@@ -260,13 +309,13 @@ int Simulate(int argc, char** argv) {
       {"scene", scene.source},
       {"steps", static_cast<int>(iterations_per_step.size())},
       {"time_step", scene.simulator.time_step_in_seconds},
-      {"solver", simulator->SolverName()},
+      {"solver", solver_name},
       {"solver_type", rod::ProjectionSolverTypeToString(solver.type)},
       {"relative_tolerance", solver.relative_tolerance},
       {"stopping", rod::StoppingPolicyToString(solver.stopping)},
       {"operator", rod::OperatorFormToString(solver.operator_form)},
-      {"warm_start", simulator->WarmStartName()},
-      {"effects", simulator->EffectNames()},
+      {"warm_start", warm_start_name},
+      {"effects", effect_names},
       {"finite", finite},
       {"num_rods", model.num_rods()},
       {"num_segments", model.num_segments()},
@@ -318,7 +367,7 @@ int Simulate(int argc, char** argv) {
   }
   std::printf("%s: %d steps, %s, warm start %s, %lld inner iterations, %.3f s, max violation %.3e%s\n",
               scene.source.c_str(), static_cast<int>(iterations_per_step.size()),
-              simulator->SolverName().c_str(), simulator->WarmStartName().c_str(), total_iterations,
+              solver_name.c_str(), warm_start_name.c_str(), total_iterations,
               total_seconds, max_violation, finite ? "" : ", NOT FINITE");
   return finite ? 0 : 3;
 }

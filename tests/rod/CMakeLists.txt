@@ -56,6 +56,12 @@ if(TARGET rodsim)
                      --steps 20 --quiet --model ${model}
                      --summary ${CMAKE_CURRENT_BINARY_DIR}/shipped_${model_name}_summary.json)
   endforeach()
+  rodsim_bad_input_test(ceres_with_contacts ${data}/ceres_with_contacts.json
+                        ceres_with_contacts.json "does not support contacts")
+  add_test(NAME RodsimRunsTheCeresStep
+           COMMAND rodsim simulate --scene ${PROJECT_SOURCE_DIR}/scenes/bending_rod_ceres.json
+                   --steps 10 --quiet
+                   --summary ${CMAKE_CURRENT_BINARY_DIR}/ceres_step_summary.json)
   add_test(NAME RodsimWritesTheDocumentedSummaryTrajectoryAndPlot
            COMMAND ${CMAKE_COMMAND} -DRODSIM=$<TARGET_FILE:rodsim>
                    -DSCENE=${PROJECT_SOURCE_DIR}/scenes/bending_rod.json

@@ -153,25 +153,7 @@ class JointCost final : public ceres::SizedCostFunction<6, 3, 4, 3, 4> {
 
 }  // namespace
 
-const char* RodCeresStartToString(RodCeresStart start) {
-  switch (start) {
-    case RodCeresStart::kInertialPrediction: return "inertial";
-    case RodCeresStart::kPreviousSolution: return "previous";
-    case RodCeresStart::kExtrapolation: return "extrapolation";
-    case RodCeresStart::kPreviousCorrection: return "previous_correction";
-    case RodCeresStart::kPredictedCorrection: return "predicted_correction";
-  }
-  return "unknown";
-}
 
-bool ParseRodCeresStart(const std::string& name, RodCeresStart* start) {
-  return warmstart::ParseEnumName(
-      name,
-      {RodCeresStart::kInertialPrediction, RodCeresStart::kPreviousSolution,
-       RodCeresStart::kExtrapolation, RodCeresStart::kPreviousCorrection,
-       RodCeresStart::kPredictedCorrection},
-      RodCeresStartToString, start);
-}
 
 bool RodCeresStepperOptions::IsValid(std::string* error) const {
   if (!(time_step_in_seconds > 0) || !std::isfinite(time_step_in_seconds)) {

@@ -59,6 +59,7 @@ const char* ProjectionSolverTypeToString(ProjectionSolverType type) {
     case ProjectionSolverType::kCholmod: return "cholmod";
     case ProjectionSolverType::kDirect: return "direct";
     case ProjectionSolverType::kXpbdGaussSeidel: return "xpbd_gauss_seidel";
+    case ProjectionSolverType::kCeres: return "ceres";
   }
   return "unknown";
 }
@@ -68,7 +69,7 @@ bool ParseProjectionSolverType(const std::string& name, ProjectionSolverType* ty
       name,
       {ProjectionSolverType::kConjugateGradient, ProjectionSolverType::kGaussSeidel,
        ProjectionSolverType::kCholmod, ProjectionSolverType::kDirect,
-       ProjectionSolverType::kXpbdGaussSeidel},
+       ProjectionSolverType::kXpbdGaussSeidel, ProjectionSolverType::kCeres},
       ProjectionSolverTypeToString, type);
 }
 
@@ -79,6 +80,26 @@ const char* StoppingPolicyToString(StoppingPolicy policy) {
     case StoppingPolicy::kEisenstatWalker: return "eisenstat_walker";
   }
   return "unknown";
+}
+
+const char* RodCeresStartToString(RodCeresStart start) {
+  switch (start) {
+    case RodCeresStart::kInertialPrediction: return "inertial";
+    case RodCeresStart::kPreviousSolution: return "previous";
+    case RodCeresStart::kExtrapolation: return "extrapolation";
+    case RodCeresStart::kPreviousCorrection: return "previous_correction";
+    case RodCeresStart::kPredictedCorrection: return "predicted_correction";
+  }
+  return "unknown";
+}
+
+bool ParseRodCeresStart(const std::string& name, RodCeresStart* start) {
+  return warmstart::ParseEnumName(
+      name,
+      {RodCeresStart::kInertialPrediction, RodCeresStart::kPreviousSolution,
+       RodCeresStart::kExtrapolation, RodCeresStart::kPreviousCorrection,
+       RodCeresStart::kPredictedCorrection},
+      RodCeresStartToString, start);
 }
 
 bool ParseStoppingPolicy(const std::string& name, StoppingPolicy* policy) {
@@ -180,6 +201,10 @@ std::unique_ptr<RodSimulator> RodSimulator::Create(const RodModel& model,
     }
     case ProjectionSolverType::kXpbdGaussSeidel:
       break;
+    case ProjectionSolverType::kCeres:
+      Fail(error, "solver.type = ceres is run by RodCeresStepper (rod_ceres_step.h), not by "
+                  "RodSimulator");
+      return nullptr;
   }
   for (int j = 0; j < solver.max_num_outer_iterations; ++j) {
     std::string message;

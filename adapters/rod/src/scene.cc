@@ -255,10 +255,10 @@ bool ParseSolver(const Json& json, ProjectionSolverOptions* solver, std::string*
   ObjectReader reader(json, "solver", error);
   if (!reader.CheckKeys({"type", "preconditioner", "relative_tolerance", "max_iterations",
                          "outer_iterations", "stopping", "constraint_tolerance", "operator",
-                         "eisenstat_walker_gamma", "eisenstat_walker_max_forcing"})) {
+                         "eisenstat_walker_gamma", "eisenstat_walker_max_forcing", "start"})) {
     return false;
   }
-  reader.Choice("type", "cg, gauss_seidel, cholmod, direct, xpbd_gauss_seidel",
+  reader.Choice("type", "cg, gauss_seidel, cholmod, direct, xpbd_gauss_seidel, ceres",
                 ParseProjectionSolverType, &solver->type);
   reader.Choice("preconditioner", "none, jacobi, block_jacobi, incomplete_cholesky",
                 warmstart::ParsePreconditionerType, &solver->preconditioner);
@@ -271,6 +271,9 @@ bool ParseSolver(const Json& json, ProjectionSolverOptions* solver, std::string*
   reader.Choice("operator", "assembled, blocks, matrix_free", ParseOperatorForm,
                 &solver->operator_form);
   reader.Number("eisenstat_walker_gamma", {0, 1, true, false}, "", &solver->eisenstat_walker_gamma);
+  reader.Choice("start",
+                "inertial, previous, extrapolation, previous_correction, predicted_correction",
+                ParseRodCeresStart, &solver->ceres_start);
   reader.Number("eisenstat_walker_max_forcing", {0, 1, true, true}, "",
                 &solver->eisenstat_walker_max_forcing);
   if (!reader.ok()) return false;
@@ -526,7 +529,8 @@ Json SceneToJson(const Scene& scene) {
       {"constraint_tolerance", solver.constraint_tolerance},
       {"operator", OperatorFormToString(solver.operator_form)},
       {"eisenstat_walker_gamma", solver.eisenstat_walker_gamma},
-      {"eisenstat_walker_max_forcing", solver.eisenstat_walker_max_forcing}};
+      {"eisenstat_walker_max_forcing", solver.eisenstat_walker_max_forcing},
+      {"start", RodCeresStartToString(solver.ceres_start)}};
   const warmstart::ClassicalWarmStartOptions& warm_start = scene.simulator.warm_start;
   json["warm_start"] = {{"type", warmstart::WarmStartTypeToString(warm_start.type)},
                         {"extrapolation_order", warm_start.extrapolation_order},

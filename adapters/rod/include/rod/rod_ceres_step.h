@@ -37,19 +37,6 @@ class Manifold;
 
 namespace rod {
 
-/// Where each Ceres solve starts.
-enum class RodCeresStart {
-  kInertialPrediction,  ///< "inertial": p* (the cold start).
-  kPreviousSolution,    ///< "previous": the last step's solution (PreviousSolutionWarmStart).
-  kExtrapolation,       ///< "extrapolation": 2 p_n - p_{n-1} (ExtrapolationWarmStart, order 1).
-  kPreviousCorrection,  ///< "previous_correction": p* + the last step's correction p - p*.
-  /// "predicted_correction": p* + the dp given by set_predicted_correction (e.g. a network);
-  /// falls back to p* when none was given for this step.
-  kPredictedCorrection,
-};
-const char* RodCeresStartToString(RodCeresStart start);
-bool ParseRodCeresStart(const std::string& name, RodCeresStart* start);
-
 struct RodCeresStepperOptions {
   double time_step_in_seconds = 0.02;  ///< h > 0, s.
   warmstart::NonlinearLeastSquaresOptions solver;

@@ -45,9 +45,25 @@ enum class ProjectionSolverType {
   kCholmod,            ///< "cholmod" (simplicial)
   kDirect,             ///< "direct": BlockTridiagonalSolver
   kXpbdGaussSeidel,    ///< "xpbd_gauss_seidel": per-joint nonlinear Gauss-Seidel, no S
+  /// "ceres": the whole step as nonlinear least squares (RodCeresStepper, target rod_ceres);
+  /// RodSimulator rejects it, rodsim runs the Ceres stepper instead.
+  kCeres,
 };
 const char* ProjectionSolverTypeToString(ProjectionSolverType type);
 bool ParseProjectionSolverType(const std::string& name, ProjectionSolverType* type);
+
+/// Where each Ceres solve of the "ceres" step starts (RodCeresStepper, rod_ceres_step.h).
+enum class RodCeresStart {
+  kInertialPrediction,  ///< "inertial": p* (the cold start).
+  kPreviousSolution,    ///< "previous": the last step's solution (PreviousSolutionWarmStart).
+  kExtrapolation,       ///< "extrapolation": 2 p_n - p_{n-1} (ExtrapolationWarmStart, order 1).
+  kPreviousCorrection,  ///< "previous_correction": p* + the last step's correction p - p*.
+  /// "predicted_correction": p* + the dp given by set_predicted_correction (e.g. a network);
+  /// falls back to p* when none was given for this step.
+  kPredictedCorrection,
+};
+const char* RodCeresStartToString(RodCeresStart start);
+bool ParseRodCeresStart(const std::string& name, RodCeresStart* start);
 
 enum class StoppingPolicy { kPerSystem, kPerStep, kEisenstatWalker };
 const char* StoppingPolicyToString(StoppingPolicy policy);
@@ -68,6 +84,8 @@ struct ProjectionSolverOptions {
   OperatorForm operator_form = OperatorForm::kBlocks;
   double eisenstat_walker_gamma = 0.9;         ///< in (0, 1].
   double eisenstat_walker_max_forcing = 1e-1;  ///< eta_max in (0, 1).
+  /// Type "ceres" only: the start of each solve (scene key "start").
+  RodCeresStart ceres_start = RodCeresStart::kPreviousCorrection;
   bool IsValid(std::string* error) const;
 };
 

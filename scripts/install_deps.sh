@@ -3,7 +3,7 @@
 # Idempotent and silent when everything is present; needs root (or sudo) to install.
 set -euo pipefail
 packages=(build-essential cmake libeigen3-dev libsuitesparse-dev libceres-dev nlohmann-json3-dev
-          libgtest-dev libgmock-dev libbenchmark-dev)
+          libgtest-dev libbenchmark-dev)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -185,7 +185,14 @@ std::unique_ptr<RodCeresStepper> RodCeresStepper::Create(const RodModel& model,
   stepper->parameters_ = warmstart::Vector::Zero(kParametersPerSegment * num_segments);
   stepper->targets_.assign(num_segments, Target{});
   stepper->last_correction_.assign(num_segments, Vector6::Zero());
-  GatherExternalForces(model, &stepper->segment_forces_, &stepper->segment_torques_);
+  stepper->segment_forces_.assign(num_segments, Vector3::Zero());
+  stepper->segment_torques_.assign(num_segments, Vector3::Zero());
+  for (const ExternalForce& force : model.effects().external_forces) {
+    const RodRange& range = model.rods()[force.rod];
+    const int local = force.segment >= 0 ? force.segment : range.num_segments + force.segment;
+    stepper->segment_forces_[range.first_segment + local] += force.force;
+    stepper->segment_torques_[range.first_segment + local] += force.torque;
+  }
   switch (options.start) {
     case RodCeresStart::kPreviousSolution:
       stepper->warm_start_ = std::make_unique<warmstart::PreviousSolutionWarmStart>();
@@ -254,8 +261,26 @@ void RodCeresStepper::ApplyCorrection(const std::vector<Vector6>& correction) {
   }
 }
 
+// The same stage as RodSimulator::Predict: symplectic Euler with gravity, external forces and
+// the gyroscopic term.
 void RodCeresStepper::Predict(RodState* state) {
-  PredictSegments(model_, options_.time_step_in_seconds, segment_forces_, segment_torques_, state);
+  const double h = options_.time_step_in_seconds;
+  const Vector3& gravity = model_.effects().gravity;
+  for (int s = 0; s < model_.num_segments(); ++s) {
+    const Segment& segment = model_.segments()[s];
+    if (segment.fixed) continue;
+    Vector3& v = state->velocities[s];
+    v += h * (gravity + segment.inverse_mass * segment_forces_[s]);
+    state->positions[s] += h * v;
+    Vector3& w = state->angular_velocities[s];
+    Quaternion& q = state->orientations[s];
+    const Matrix3 rotation = q.toRotationMatrix();
+    const Vector3 body_w = rotation.transpose() * w;
+    const Vector3 body_torque = rotation.transpose() * segment_torques_[s] -
+                                body_w.cross(segment.inertia.cwiseProduct(body_w));
+    w += h * (rotation * segment.inverse_inertia.cwiseProduct(body_torque));
+    ApplyRotation(h * w, &q);
+  }
 }
 
 RodCeresStepSummary RodCeresStepper::Step(RodState* state) {
@@ -317,10 +342,14 @@ RodCeresStepSummary RodCeresStepper::Step(RodState* state) {
   }
 
   start = Clock::now();
+  const double linear_factor = std::max(0.0, 1.0 - h * model_.effects().linear_damping);
+  const double angular_factor = std::max(0.0, 1.0 - h * model_.effects().angular_damping);
   for (int s = 0; s < num_segments; ++s) {
     if (model_.segments()[s].fixed) {
       state->positions[s] = old_state.positions[s];
       state->orientations[s] = old_state.orientations[s];
+      state->velocities[s].setZero();
+      state->angular_velocities[s].setZero();
       last_correction_[s].setZero();
       continue;
     }
@@ -335,8 +364,11 @@ RodCeresStepSummary RodCeresStepper::Step(RodState* state) {
     last_correction_[s].tail<3>() = 2.0 * d.vec();
     state->positions[s] = x;
     state->orientations[s] = q;
+    state->velocities[s] = linear_factor * (x - old_state.positions[s]) / h;
+    Quaternion delta = q * old_state.orientations[s].conjugate();
+    if (delta.w() < 0) delta.coeffs() *= -1.0;
+    state->angular_velocities[s] = angular_factor * (2.0 / h) * delta.vec();
   }
-  UpdateSegmentVelocities(model_, old_state, h, state);
   has_last_correction_ = true;
   state->time += h;
   summary.seconds.velocity = SecondsSince(start);

@@ -2,8 +2,6 @@
 // checked against finite differences in tests/rod/rod_kernels_test.cc).
 #include "rod/rod_kernels.h"
 
-#include <algorithm>
-
 namespace rod {
 
 Matrix3 Skew(const Vector3& v) {
@@ -81,59 +79,6 @@ Matrix6 InverseMassMatrix(const Segment& segment, const Quaternion& q) {
 Matrix3 WorldInertia(const Segment& segment, const Quaternion& q) {
   const Matrix3 rotation = q.toRotationMatrix();
   return rotation * segment.inertia.asDiagonal() * rotation.transpose();
-}
-
-void GatherExternalForces(const RodModel& model, std::vector<Vector3>* forces,
-                          std::vector<Vector3>* torques) {
-  forces->assign(model.num_segments(), Vector3::Zero());
-  torques->assign(model.num_segments(), Vector3::Zero());
-  for (const ExternalForce& force : model.effects().external_forces) {
-    const RodRange& range = model.rods()[force.rod];
-    const int local = force.segment >= 0 ? force.segment : range.num_segments + force.segment;
-    (*forces)[range.first_segment + local] += force.force;
-    (*torques)[range.first_segment + local] += force.torque;
-  }
-}
-
-void PredictSegments(const RodModel& model, double time_step_in_seconds,
-                     const std::vector<Vector3>& forces, const std::vector<Vector3>& torques,
-                     RodState* state) {
-  const double h = time_step_in_seconds;
-  const Vector3& gravity = model.effects().gravity;
-  for (int s = 0; s < model.num_segments(); ++s) {
-    const Segment& segment = model.segments()[s];
-    if (segment.fixed) continue;
-    Vector3& v = state->velocities[s];
-    v += h * (gravity + segment.inverse_mass * forces[s]);
-    state->positions[s] += h * v;
-    // w += h I^-1 (tau - w x I w) in the world frame, then q <- normalize(q + h/2 (0, w) q).
-    Vector3& w = state->angular_velocities[s];
-    Quaternion& q = state->orientations[s];
-    const Matrix3 rotation = q.toRotationMatrix();
-    const Vector3 body_w = rotation.transpose() * w;
-    const Vector3 body_torque = rotation.transpose() * torques[s] -
-                                body_w.cross(segment.inertia.cwiseProduct(body_w));
-    w += h * (rotation * segment.inverse_inertia.cwiseProduct(body_torque));
-    ApplyRotation(h * w, &q);
-  }
-}
-
-void UpdateSegmentVelocities(const RodModel& model, const RodState& old_state,
-                             double time_step_in_seconds, RodState* state) {
-  const double h = time_step_in_seconds;
-  const double linear_factor = std::max(0.0, 1.0 - h * model.effects().linear_damping);
-  const double angular_factor = std::max(0.0, 1.0 - h * model.effects().angular_damping);
-  for (int s = 0; s < model.num_segments(); ++s) {
-    if (model.segments()[s].fixed) {
-      state->velocities[s].setZero();
-      state->angular_velocities[s].setZero();
-      continue;
-    }
-    state->velocities[s] = linear_factor * (state->positions[s] - old_state.positions[s]) / h;
-    Quaternion delta = state->orientations[s] * old_state.orientations[s].conjugate();
-    if (delta.w() < 0) delta.coeffs() *= -1.0;
-    state->angular_velocities[s] = angular_factor * (2.0 / h) * delta.vec();
-  }
 }
 
 }  // namespace rod

@@ -4,7 +4,6 @@
 #pragma once
 
 #include "rod/rod_model.h"
-#include "rod/rod_state.h"
 
 namespace rod {
 
@@ -39,21 +38,5 @@ Matrix6 InverseMassMatrix(const Segment& segment, const Quaternion& q);
 
 /// World inertia tensor R diag(I) R^T in kg m^2.
 Matrix3 WorldInertia(const Segment& segment, const Quaternion& q);
-
-/// The external-force effect gathered per segment (world frame, N and N m): the sum of the
-/// model's ExternalForce entries on each segment. Allocates the two vectors.
-void GatherExternalForces(const RodModel& model, std::vector<Vector3>* forces,
-                          std::vector<Vector3>* torques);
-
-/// Algorithm 1, lines 1-4, for every free segment: v += h (g + f / m); x += h v;
-/// w += h I^-1 (tau - w x I w) (world frame); q <- normalize(q + h/2 (0, w) q).
-void PredictSegments(const RodModel& model, double time_step_in_seconds,
-                     const std::vector<Vector3>& forces, const std::vector<Vector3>& torques,
-                     RodState* state);
-
-/// Algorithm 1, lines 16-19: v = (x - x_old) / h, w = 2 Im(q conj(q_old)) / h (hemisphere-
-/// consistent), then the damping effect; fixed segments get zero velocities.
-void UpdateSegmentVelocities(const RodModel& model, const RodState& old_state,
-                             double time_step_in_seconds, RodState* state);
 
 }  // namespace rod

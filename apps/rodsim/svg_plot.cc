@@ -25,27 +25,34 @@ std::string Escape(const std::string& text) {
   return out;
 }
 
-}  // namespace
-
-std::string RenderSideViewSvg(const std::vector<PlotFrame>& frames, const std::string& title) {
-  constexpr double kWidth = 800, kHeight = 600, kMargin = 60;
+// The x-y bounding box of every finite joint point of every frame, padded by 5% of its larger
+// side (at least 1e-6 m), shared by the SVG and PNG views.
+struct PlotBounds {
+  double min_x, max_x, min_y, max_y;
+};
+PlotBounds PaddedBounds(const std::vector<PlotFrame>& frames) {
   double min_x = std::numeric_limits<double>::infinity(), max_x = -min_x;
   double min_y = min_x, max_y = -min_x;
   for (const PlotFrame& frame : frames) {
     for (const auto& rod : frame.rods) {
       for (const Eigen::Vector3d& p : rod) {
         if (!p.allFinite()) continue;
-        min_x = std::min(min_x, p.x());
-        max_x = std::max(max_x, p.x());
-        min_y = std::min(min_y, p.y());
-        max_y = std::max(max_y, p.y());
+        min_x = std::min(min_x, p.x()), max_x = std::max(max_x, p.x());
+        min_y = std::min(min_y, p.y()), max_y = std::max(max_y, p.y());
       }
     }
   }
   if (!(min_x <= max_x)) min_x = max_x = min_y = max_y = 0;
   const double span = std::max({max_x - min_x, max_y - min_y, 1e-6});
   const double pad = 0.05 * span;
-  min_x -= pad, max_x += pad, min_y -= pad, max_y += pad;
+  return {min_x - pad, max_x + pad, min_y - pad, max_y + pad};
+}
+
+}  // namespace
+
+std::string RenderSideViewSvg(const std::vector<PlotFrame>& frames, const std::string& title) {
+  constexpr double kWidth = 800, kHeight = 600, kMargin = 60;
+  const auto [min_x, max_x, min_y, max_y] = PaddedBounds(frames);
   const double scale = std::min((kWidth - 2 * kMargin) / (max_x - min_x),
                                 (kHeight - 2 * kMargin) / (max_y - min_y));
   auto sx = [&](double x) { return kMargin + (x - min_x) * scale; };
@@ -138,20 +145,7 @@ void PutChunk(std::string* png, const char* type, const std::string& data) {
 std::string RenderSideViewPng(const std::vector<PlotFrame>& frames) {
   constexpr int kWidth = 800, kHeight = 600, kMargin = 40;
   std::vector<unsigned char> pixels(3 * kWidth * kHeight, 255);
-  double min_x = std::numeric_limits<double>::infinity(), max_x = -min_x;
-  double min_y = min_x, max_y = -min_x;
-  for (const PlotFrame& frame : frames) {
-    for (const auto& rod : frame.rods) {
-      for (const Eigen::Vector3d& p : rod) {
-        if (!p.allFinite()) continue;
-        min_x = std::min(min_x, p.x()), max_x = std::max(max_x, p.x());
-        min_y = std::min(min_y, p.y()), max_y = std::max(max_y, p.y());
-      }
-    }
-  }
-  if (!(min_x <= max_x)) min_x = max_x = min_y = max_y = 0;
-  const double span = std::max({max_x - min_x, max_y - min_y, 1e-6});
-  min_x -= 0.05 * span, max_x += 0.05 * span, min_y -= 0.05 * span, max_y += 0.05 * span;
+  const auto [min_x, max_x, min_y, max_y] = PaddedBounds(frames);
   const double scale = std::min((kWidth - 2.0 * kMargin) / (max_x - min_x),
                                 (kHeight - 2.0 * kMargin) / (max_y - min_y));
   auto plot = [&](double px, double py, int red, int green, int blue) {

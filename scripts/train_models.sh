@@ -1,15 +1,32 @@
 #!/usr/bin/env bash
 # Regenerates the shipped models from scratch with the project's own commands (data from the
 # paper's Table 1 with fixed seeds, then training with a fixed seed). Not run by CI: CI only checks
-# that the shipped models load and work. Takes about 2 minutes on 2 cores.
+# that the shipped models load and work. Takes about 8 minutes on 2 cores; retraining gives the
+# same weights bit for bit (seeded data and shuffling, fixed-order reductions).
+#   models/bending_mse.json  the paper's recipe: world-frame encoding, dlambda from scratch, MSE
+#   models/bending.json      rod-relative positions, correction to the previous step's dlambda,
+#                            energy-norm loss with S stored per sample (docs/learned_warm_start.md)
+#   models/helix.json        the same recipe on the helix data set
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/build.sh
 mkdir -p out/data models
 rodsim=./build/bin/rodsim
+
 $rodsim generate --scenario bending_rod --trajectories 256 --steps 50 --seed 1 \
   --out out/data/bending_train.bin --quiet
 $rodsim generate --scenario bending_rod --trajectories 100 --steps 50 --seed 2 \
   --out out/data/bending_validation.bin --quiet
 $rodsim train --data out/data/bending_train.bin --validation out/data/bending_validation.bin \
   --out models/bending_mse.json --epochs 30 --patience 5 --seed 1 --quiet
+
+for scenario in bending_rod helix; do
+  name=${scenario%_rod}
+  $rodsim generate --scenario $scenario --trajectories 256 --steps 50 --seed 1 \
+    --encoding correction --system-blocks --out out/data/${name}_correction_train.bin --quiet
+  $rodsim generate --scenario $scenario --trajectories 100 --steps 50 --seed 2 \
+    --encoding correction --system-blocks --out out/data/${name}_correction_validation.bin --quiet
+  $rodsim train --data out/data/${name}_correction_train.bin \
+    --validation out/data/${name}_correction_validation.bin --loss energy --node-weight 0.1 \
+    --out models/${name}.json --epochs 30 --patience 5 --seed 1 --quiet
+done

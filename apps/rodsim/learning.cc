@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <string>
 
 #include "cli.h"
@@ -20,6 +21,11 @@ const char* const kGenerateUsage = R"(usage: rodsim generate --scenario bending_
   --steps N          steps per trajectory (default 50)
   --seed S           seed of the Table-1 sampling (default 1; use another for validation)
   --threads T        threads over trajectories (default 2)
+  --encoding E       paper (world positions, dlambda from scratch; default) or correction
+                     (rod-relative positions, dlambda minus the previous step's) or rhs_scaled
+                     (rod-relative positions, b / max|b| as edge inputs, dlambda / max|b|);
+                     rod/rod_graph.h
+  --system-blocks    also store each sample's projection matrix S (for --loss energy in train)
 Simulates Table-1 trajectories with the direct solver and writes one sample per step (the first
 outer iteration: input graph, converged dlambda and the applied dp); format in rod/rod_dataset.h.
 )";
@@ -33,8 +39,14 @@ const char* const kTrainUsage = R"(usage: rodsim train --data FILE --validation 
   --seed S           shuffling and initialisation seed (default 1)
   --checkpoint FILE  write the best model every epoch
   --threads T        threads over the samples of a mini-batch (default 2; results identical)
-Trains the paper's COPINGNet with the MSE loss on normalised outputs (max-abs norms per output
-component) and writes the model with the command, seed and data description in its metadata.
+  --loss L           mse (the paper's: max-abs normalised outputs; default) or energy (the
+                     energy norm of the multipliers' error relative to the zero guess's, in S,
+                     plus --node-weight times the MSE of dp; needs --system-blocks data)
+  --node-weight W    weight of the dp term of the energy loss (default 0.1)
+  --initial MODEL    start from this model's weights and normaliser (fine-tuning; with
+                     --learning-rate 1e-30 and --epochs 1 it reports MODEL's loss on the data)
+Trains COPINGNet on data of one encoding (both sets must share it) and writes the model with the
+encoding, the command, seed and data description in its metadata.
 )";
 
 namespace {
@@ -56,8 +68,9 @@ void CheckParent(const std::string& flag, const std::string& path) {
 
 int Generate(int argc, char** argv) {
   auto flags = ParseFlags(argc, argv, 2,
-                          {"--scenario", "--out", "--trajectories", "--steps", "--seed", "--threads"},
-                          {"--quiet"});
+                          {"--scenario", "--out", "--trajectories", "--steps", "--seed", "--threads",
+                           "--encoding"},
+                          {"--quiet", "--system-blocks"});
   if (!flags.count("--scenario")) throw UsageError("--scenario bending_rod|helix is required");
   if (!flags.count("--out")) throw UsageError("--out FILE is required");
   rod::DatasetOptions options;
@@ -72,6 +85,19 @@ int Generate(int argc, char** argv) {
     options.seed = static_cast<uint64_t>(ParseInt("--seed", flags["--seed"], 0, 2'000'000'000));
   }
   if (flags.count("--threads")) options.num_threads = ParseInt("--threads", flags["--threads"], 1, 64);
+  if (flags.count("--encoding")) {
+    if (flags["--encoding"] == "paper") {
+      options.encoding = rod::RodEncoding::Paper();
+    } else if (flags["--encoding"] == "correction") {
+      options.encoding = rod::RodEncoding::Correction();
+    } else if (flags["--encoding"] == "rhs_scaled") {
+      options.encoding = rod::RodEncoding::RhsScaled();
+    } else {
+      throw UsageError("--encoding: '" + flags["--encoding"] +
+                       "' is not one of paper, correction, rhs_scaled");
+    }
+  }
+  options.record_system_blocks = flags.count("--system-blocks") > 0;
   CheckParent("--out", flags["--out"]);
   const bool quiet = flags.count("--quiet") > 0;
   if (!quiet) {
@@ -82,14 +108,13 @@ int Generate(int argc, char** argv) {
     };
   }
   const auto start = std::chrono::steady_clock::now();
-  gnn::Dataset samples;
+  rod::RodDataset dataset;
   std::string error;
-  if (!rod::GenerateDataset(options, &samples, &error)) throw UsageError(error);
-  nlohmann::json metadata = rod::DatasetMetadata(options, static_cast<int>(samples.size()));
-  metadata["command"] = CommandLine(argc, argv);
-  if (!rod::SaveDataset(flags["--out"], samples, metadata, &error)) throw UsageError(error);
+  if (!rod::GenerateDataset(options, &dataset, &error)) throw UsageError(error);
+  dataset.metadata["command"] = CommandLine(argc, argv);
+  if (!rod::SaveDataset(flags["--out"], dataset, &error)) throw UsageError(error);
   std::printf("rodsim generate: %zu samples from %d %s trajectories in %.1f s -> %s\n",
-              samples.size(), options.num_trajectories, rod::ScenarioToString(options.scenario),
+              dataset.samples.size(), options.num_trajectories, rod::ScenarioToString(options.scenario),
               std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
               flags["--out"].c_str());
   return 0;
@@ -99,24 +124,36 @@ int Train(int argc, char** argv) {
   auto flags = ParseFlags(argc, argv, 2,
                           {"--data", "--validation", "--out", "--epochs", "--batch",
                            "--learning-rate", "--blocks", "--layers", "--width", "--patience",
-                           "--seed", "--checkpoint", "--threads"},
+                           "--seed", "--checkpoint", "--threads", "--loss", "--node-weight", "--initial"},
                           {"--quiet"});
   for (const char* required : {"--data", "--validation", "--out"}) {
     if (!flags.count(required)) throw UsageError(std::string(required) + " FILE is required");
   }
   CheckParent("--out", flags["--out"]);
-  gnn::Dataset training, validation;
-  nlohmann::json training_metadata, validation_metadata;
-  std::string error;
-  if (!rod::LoadDataset(flags["--data"], &training, &training_metadata, &error)) {
-    throw UsageError(error);
+  const std::string loss_name = flags.count("--loss") ? flags["--loss"] : "mse";
+  if (loss_name != "mse" && loss_name != "energy") {
+    throw UsageError("--loss: '" + loss_name + "' is not one of mse, energy");
   }
-  if (!rod::LoadDataset(flags["--validation"], &validation, &validation_metadata, &error)) {
-    throw UsageError(error);
+  const double node_weight =
+      flags.count("--node-weight") ? ParseDouble("--node-weight", flags["--node-weight"], 0, 1e6) : 0.1;
+  rod::RodDataset training, validation;
+  std::string error;
+  if (!rod::LoadDataset(flags["--data"], &training, &error)) throw UsageError(error);
+  if (!rod::LoadDataset(flags["--validation"], &validation, &error)) throw UsageError(error);
+  if (!(training.encoding == validation.encoding)) {
+    throw UsageError("--validation: encoding " + validation.encoding.ToJson().dump() +
+                     " differs from the training data's " + training.encoding.ToJson().dump());
+  }
+  std::unique_ptr<gnn::Loss> loss;
+  if (loss_name == "energy") {
+    loss = rod::RodEnergyLoss::Create(training, &validation, node_weight, &error);
+    if (loss == nullptr) throw UsageError("--loss energy: " + error);
+  } else {
+    loss = std::make_unique<gnn::MseLoss>();
   }
   gnn::GraphNetworkConfig config = gnn::GraphNetworkConfig::Paper(
-      rod::RodGraph::kNodeInputSize, rod::RodGraph::kEdgeInputSize, rod::RodGraph::kNodeOutputSize,
-      rod::RodGraph::kEdgeOutputSize);
+      rod::RodGraph::kNodeInputSize, training.encoding.edge_input_size(),
+      rod::RodGraph::kNodeOutputSize, rod::RodGraph::kEdgeOutputSize);
   if (flags.count("--blocks")) config.num_blocks = ParseInt("--blocks", flags["--blocks"], 0, 16);
   if (flags.count("--layers")) config.num_mlp_layers = ParseInt("--layers", flags["--layers"], 1, 8);
   if (flags.count("--width")) {
@@ -144,10 +181,23 @@ int Train(int argc, char** argv) {
     };
   }
   gnn::GraphNetwork network = gnn::GraphNetwork::CreateRandom(config, seed);
-  network.SetNormalizer(rod::RodNormalizerLayout());
-  gnn::MseLoss loss;
+  network.SetNormalizer(rod::RodNormalizerLayout(training.encoding));
+  if (flags.count("--initial")) {
+    const rod::RodNetwork initial = rod::LoadRodNetwork(flags["--initial"], &error);
+    if (initial.network == nullptr) throw UsageError("--initial: " + error);
+    if (!(initial.encoding == training.encoding)) {
+      throw UsageError("--initial: the model's encoding " + initial.encoding.ToJson().dump() +
+                       " differs from the data's " + training.encoding.ToJson().dump());
+    }
+    network = *initial.network;
+    *network.mutable_metadata() = nlohmann::json::object();
+    options.fit_normalizer = false;
+  }
+  // Set before training so that checkpoints run with the right encoding too.
+  (*network.mutable_metadata())["rod_encoding"] = training.encoding.ToJson();
   gnn::Trainer trainer(options);
-  const gnn::TrainingSummary summary = trainer.Train(training, &validation, loss, &network);
+  const gnn::TrainingSummary summary =
+      trainer.Train(training.samples, &validation.samples, *loss, &network);
   std::printf("%s\n", summary.BriefReport().c_str());
   if (summary.termination == gnn::TrainingTermination::kInvalidInput ||
       summary.termination == gnn::TrainingTermination::kNonFiniteLoss) {
@@ -156,14 +206,18 @@ int Train(int argc, char** argv) {
   nlohmann::json& metadata = *network.mutable_metadata();
   metadata["command"] = CommandLine(argc, argv);
   metadata["seed"] = seed;
-  metadata["training_data"] = training_metadata;
-  metadata["validation_data"] = validation_metadata;
+  metadata["training_data"] = training.metadata;
+  metadata["validation_data"] = validation.metadata;
   metadata["training"] = {{"termination", std::string(gnn::TrainingTerminationName(summary.termination))},
                           {"epochs", summary.train_loss.size()},
                           {"best_epoch", summary.best_epoch},
                           {"train_loss", summary.train_loss},
                           {"validation_loss", summary.validation_loss},
-                          {"loss", "mse on max-abs normalised outputs"}};
+                          {"loss", loss_name == "energy"
+                                       ? "energy norm of the dlambda error in S relative to the "
+                                         "zero guess's, plus " + std::to_string(node_weight) +
+                                         " x mse of max-abs normalised dp"
+                                       : "mse on max-abs normalised outputs"}};
   if (!gnn::TrySaveModel(network, flags["--out"], &error)) throw UsageError(error);
   std::printf("rodsim train: wrote %s\n", flags["--out"].c_str());
   return 0;

@@ -22,6 +22,7 @@
 #include "rod/rod_simulator.h"
 #include "rod/scene.h"
 #include "cli.h"
+#include "evaluate.h"
 #include "learning.h"
 #include "sweep.h"
 #include "svg_plot.h"
@@ -37,6 +38,7 @@ constexpr const char* kUsage = R"(usage:
   rodsim sweep [options]                   print the cost/accuracy tables (docs/rod_simulator.md)
   rodsim generate --scenario S --out FILE  simulate Table-1 trajectories into a data set
   rodsim train --data F --validation F --out MODEL.json   train the learned warm start
+  rodsim evaluate --study NAME [options]   the learned guess beside every classical one
   rodsim --help
 
 simulate options:
@@ -176,15 +178,23 @@ int Simulate(int argc, char** argv) {
       throw UsageError(scene.source + ": solver.type = ceres does not support contacts "
                        "(ground, rod_contacts)");
     }
-    if (flag("--model") != nullptr) {
-      throw UsageError("--model: the learned guess drives the XPBD projection; with solver type "
-                       "ceres use a cg/gauss_seidel solver instead");
+    if (flag("--model") != nullptr && solver.ceres_start != rod::RodCeresStart::kPredictedCorrection) {
+      throw UsageError("--model: with solver type ceres the network's dp is the start "
+                       "\"predicted_correction\" only (scene key solver.start)");
     }
     rod::RodCeresStepperOptions ceres;
     ceres.time_step_in_seconds = scene.simulator.time_step_in_seconds;
     ceres.start = solver.ceres_start;
     ceres_stepper = rod::RodCeresStepper::Create(model, ceres, &error);
     if (ceres_stepper == nullptr) throw UsageError(scene.source + ": " + error);
+    if (const std::string* path = flag("--model"); path != nullptr) {
+      const rod::RodNetwork network = rod::LoadRodNetwork(*path, &error);
+      if (network.network == nullptr) throw UsageError("--model: " + error);
+      auto predictor = std::make_shared<rod::RodCorrectionNetwork>(network);
+      ceres_stepper->set_correction_predictor(
+          [predictor](const rod::RodModel& m, const rod::RodState& predicted,
+                      std::vector<rod::Vector6>* dp) { return predictor->Predict(m, predicted, dp); });
+    }
     advance = [&](rod::RodState* state) {
       const rod::RodCeresStepSummary ceres_summary = ceres_stepper->Step(state);
       rod::StepSummary summary;
@@ -218,8 +228,8 @@ int Simulate(int argc, char** argv) {
   // The learned guess: only with an explicit model, which must load and fit (no silent fallback).
   std::unique_ptr<rod::RodLearnedWarmStart> learned;
   if (const std::string* path = flag("--model"); path != nullptr && simulator != nullptr) {
-    auto network = bridge::LoadNetworkFor(*path, rod::kRodEncodingShape, &error);
-    if (network == nullptr) throw UsageError("--model: " + error);
+    const rod::RodNetwork network = rod::LoadRodNetwork(*path, &error);
+    if (network.network == nullptr) throw UsageError("--model: " + error);
     learned = std::make_unique<rod::RodLearnedWarmStart>(network);
     learned->set_safeguard_options(scene.simulator.warm_start.safeguard);
     simulator->set_warm_start(learned.get());
@@ -388,6 +398,7 @@ int main(int argc, char** argv) {
         std::fputs(command == "sweep"      ? rodsim::kSweepUsage
                    : command == "generate" ? rodsim::kGenerateUsage
                    : command == "train"    ? rodsim::kTrainUsage
+                   : command == "evaluate" ? rodsim::kEvaluateUsage
                                            : rodsim::kUsage,
                    stdout);
         return 0;
@@ -397,6 +408,7 @@ int main(int argc, char** argv) {
     if (command == "sweep") return rodsim::Sweep(argc, argv);
     if (command == "generate") return rodsim::Generate(argc, argv);
     if (command == "train") return rodsim::Train(argc, argv);
+    if (command == "evaluate") return rodsim::Evaluate(argc, argv);
     throw rodsim::UsageError("unknown command '" + command + "' (see rodsim --help)");
   } catch (const rodsim::UsageError& e) {
     std::fprintf(stderr, "rodsim: error: %s\n", e.what());

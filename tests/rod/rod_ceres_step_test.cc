@@ -237,6 +237,40 @@ TEST(RodCeresStepTest, PredictedCorrectionHookMovesTheStart) {
   EXPECT_EQ(cold.solve.guess_status, warmstart::GuessStatus::kNotUsed);
 }
 
+TEST(RodCeresStepTest, CorrectionPredictorSeesTheInertialPredictionEveryStep) {
+  const RodModel model = BuildModel(SoftRod(), Gravity());
+  RodCeresStepperOptions options;
+  options.start = RodCeresStart::kPredictedCorrection;
+  std::string error;
+  auto stepper = RodCeresStepper::Create(model, options, &error);
+  auto reference = RodCeresStepper::Create(model, options, &error);
+  ASSERT_NE(stepper, nullptr) << error;
+  const double h = options.time_step_in_seconds;
+  int calls = 0;
+  const RodState initial = MakeInitialState(model);
+  const int last = model.num_segments() - 1;
+  stepper->set_correction_predictor(
+      [&](const RodModel&, const RodState& predicted, std::vector<Vector6>* correction) {
+        if (calls == 0) {
+          // From rest, p* of a free segment is x - h^2 g exactly (symplectic Euler).
+          EXPECT_NEAR(predicted.positions[last].y(),
+                      initial.positions[last].y() - h * h * kGravity, 1e-12);
+        }
+        ++calls;
+        correction->assign(3, Vector6::Constant(std::nan("")));  // a bad prediction...
+        return calls % 2 == 0;  // ...handed over on every other step, refused on the others
+      });
+  RodState state = initial, expected = initial;
+  for (int step = 0; step < 4; ++step) {
+    const RodCeresStepSummary summary = stepper->Step(&state);
+    reference->Step(&expected);
+    EXPECT_TRUE(summary.finite);
+  }
+  EXPECT_EQ(calls, 4);
+  // Wrong-sized, non-finite or refused predictions all start from p*: same as no predictor.
+  EXPECT_EQ(MaxPositionDifference(state, expected), 0.0);
+}
+
 TEST(RodCeresStepTest, NanInTheStateIsAFailureNotAConvergence) {
   const RodModel model = BuildModel(SoftRod(), Gravity());
   std::string error;

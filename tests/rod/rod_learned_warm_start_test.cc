@@ -9,6 +9,7 @@
 #include <memory>
 
 #include "gnn/model_file.h"
+#include "warmstart/classical_warm_starts.h"
 
 namespace rod {
 namespace {
@@ -70,6 +71,112 @@ TEST(RodLearnedWarmStartTest, ModelForAnotherEncodingIsRejectedWithTheField) {
   EXPECT_NE(error.find("node_input_size is 12, the encoding needs 14"), std::string::npos)
       << error;
   std::remove(path.c_str());
+}
+
+TEST(RodEncodingTest, ReadsItsJsonAndNamesBadKeysAndValues) {
+  for (const RodEncoding& encoding :
+       {RodEncoding::Paper(), RodEncoding::Correction(), RodEncoding::RhsScaled()}) {
+    RodEncoding parsed;
+    std::string error;
+    ASSERT_TRUE(RodEncoding::FromJson(encoding.ToJson(), &parsed, &error)) << error;
+    EXPECT_EQ(parsed, encoding);
+  }
+  RodEncoding untouched = RodEncoding::Correction();
+  std::string error;
+  EXPECT_FALSE(RodEncoding::FromJson({{"target", "guess"}}, &untouched, &error));
+  EXPECT_NE(error.find("rod_encoding.target: 'guess' is not one of"), std::string::npos) << error;
+  EXPECT_FALSE(RodEncoding::FromJson({{"frame", "world"}}, &untouched, &error));
+  EXPECT_NE(error.find("unknown key 'frame'"), std::string::npos) << error;
+  EXPECT_FALSE(RodEncoding::FromJson({{"positions", 3}}, &untouched, &error));
+  EXPECT_NE(error.find("rod_encoding.positions: expected a string"), std::string::npos) << error;
+  EXPECT_EQ(untouched, RodEncoding::Correction());
+  ASSERT_TRUE(RodEncoding::FromJson(nlohmann::json(), &untouched, &error));
+  EXPECT_EQ(untouched, RodEncoding::Paper());  // files without the key are the paper's
+}
+
+TEST(RodEncodingTest, RodRelativePositionsAreInvariantToTranslatingTheScene) {
+  RodDescription rod;
+  rod.num_segments = 8;
+  RodDescription moved = rod;
+  moved.origin = Vector3(3.0, -2.0, 7.5);
+  SceneEffects effects;
+  RodModel model, moved_model;
+  std::string error;
+  ASSERT_TRUE(RodModel::Build({rod}, effects, &model, &error)) << error;
+  ASSERT_TRUE(RodModel::Build({moved}, effects, &moved_model, &error)) << error;
+  const RodState state = MakeInitialState(model), moved_state = MakeInitialState(moved_model);
+  const RodGraph relative = EncodeRodGraph(model, state, RodEncoding::Correction());
+  const RodGraph moved_relative = EncodeRodGraph(moved_model, moved_state, RodEncoding::Correction());
+  EXPECT_LE((relative.node_inputs - moved_relative.node_inputs).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_EQ(relative.edge_inputs.cols(), 11);
+  const RodGraph world = EncodeRodGraph(model, state);
+  const RodGraph moved_world = EncodeRodGraph(moved_model, moved_state);
+  EXPECT_NEAR((moved_world.node_inputs - world.node_inputs)(0, 2), 7.5, 1e-12);
+  EXPECT_EQ(world.edge_inputs.cols(), 5);
+  // The rhs-scaled target: b / max|b| in the last six edge inputs and beta as output_scale.
+  const Eigen::VectorXd rhs = Eigen::VectorXd::LinSpaced(6 * model.num_joints(), -4.0, 2.0);
+  const RodGraph scaled = EncodeRodGraph(model, state, RodEncoding::RhsScaled(), nullptr, &rhs);
+  EXPECT_DOUBLE_EQ(scaled.output_scale, 4.0);
+  EXPECT_DOUBLE_EQ(scaled.edge_inputs(0, 5), -1.0);
+}
+
+TEST(RodLearnedWarmStartTest, ModelWhoseEncodingDoesNotFitItsNetworkIsRejected) {
+  const std::string path = ::testing::TempDir() + "/wrong_encoding.json";
+  gnn::GraphNetwork network = gnn::GraphNetwork::CreateRandom(
+      gnn::GraphNetworkConfig::Paper(RodGraph::kNodeInputSize, RodGraph::kEdgeInputSize,
+                                     RodGraph::kNodeOutputSize, RodGraph::kEdgeOutputSize),
+      2);
+  (*network.mutable_metadata())["rod_encoding"] = RodEncoding::Correction().ToJson();
+  gnn::SaveModel(network, path);
+  std::string error;
+  EXPECT_EQ(LoadRodNetwork(path, &error).network, nullptr);
+  EXPECT_NE(error.find(path), std::string::npos) << error;
+  EXPECT_NE(error.find("correction_to_previous"), std::string::npos) << error;
+  (*network.mutable_metadata())["rod_encoding"] = {{"target", "psychic"}};
+  gnn::SaveModel(network, path);
+  EXPECT_EQ(LoadRodNetwork(path, &error).network, nullptr);
+  EXPECT_NE(error.find("metadata.rod_encoding.target"), std::string::npos) << error;
+  (*network.mutable_metadata()).erase("rod_encoding");
+  gnn::SaveModel(network, path);
+  const RodNetwork loaded = LoadRodNetwork(path, &error);
+  ASSERT_NE(loaded.network, nullptr) << error;
+  EXPECT_EQ(loaded.encoding, RodEncoding::Paper());
+  std::remove(path.c_str());
+}
+
+TEST(RodLearnedWarmStartTest, CorrectionEncodingAddsThePreviousSolutionAndCombinesWithProjection) {
+  RodModel model;
+  std::string error;
+  RodDescription rod;
+  rod.num_segments = 12;
+  SceneEffects effects;
+  effects.gravity = Vector3(0, -9.81, 0);
+  ASSERT_TRUE(RodModel::Build({rod}, effects, &model, &error)) << error;
+  SimulatorOptions options;
+  options.solver.relative_tolerance = 1e-10;
+  auto network = std::make_shared<const gnn::GraphNetwork>(gnn::GraphNetwork::CreateRandom(
+      gnn::GraphNetworkConfig::Paper(RodGraph::kNodeInputSize, 11, RodGraph::kNodeOutputSize,
+                                     RodGraph::kEdgeOutputSize),
+      7));
+  RodLearnedWarmStart plain(network, 1, RodEncoding::Correction());
+  RodLearnedWarmStart combined(network, 1, RodEncoding::Correction());
+  warmstart::ClassicalWarmStartOptions projection;
+  projection.type = warmstart::WarmStartType::kProjection;
+  ASSERT_TRUE(combined.CombineWithClassical(projection, &error)) << error;
+  EXPECT_EQ(combined.Name(), "galerkin(learned(rod)+projection(4))");
+  for (RodLearnedWarmStart* warm_start : {&plain, &combined}) {
+    auto simulator = RodSimulator::Create(model, options, &error);
+    ASSERT_NE(simulator, nullptr) << error;
+    simulator->set_warm_start(warm_start);
+    RodState state = MakeInitialState(model);
+    for (int step = 0; step < 5; ++step) {
+      const StepSummary summary = simulator->Step(&state);
+      ASSERT_TRUE(summary.finite);
+      EXPECT_EQ(summary.num_unconverged_solves, 0);
+    }
+    EXPECT_EQ(warm_start->statistics().num_inferences, 5);
+    EXPECT_EQ(warm_start->statistics().num_encoding_failures, 0);
+  }
 }
 
 }  // namespace

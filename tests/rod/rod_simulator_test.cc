@@ -409,6 +409,26 @@ TEST(RodSimulatorTest, EveryClassicalWarmStartPlugsInAndKeepsTheTrajectory) {
   }
 }
 
+TEST(RodSimulatorTest, GuessOnlyAppliesTheGuessWithoutASolveAndSaysSo) {
+  // With the zero guess and no solve, nothing corrects the inertial prediction: every free
+  // segment falls freely, (1/2) g t^2 after the steps (symplectic Euler: g h^2 n(n+1)/2).
+  SimulatorOptions options;
+  options.solver.type = ProjectionSolverType::kGuessOnly;
+  auto simulation = MakeSimulation({BendingRod(10)}, Gravity(), options);
+  const Vector3 start = simulation->state.positions[9];
+  constexpr int kSteps = 5;
+  for (int step = 0; step < kSteps; ++step) {
+    const StepSummary summary = simulation->simulator->Step(&simulation->state);
+    EXPECT_EQ(summary.num_inner_iterations, 0);
+    EXPECT_EQ(summary.num_unconverged_solves, options.solver.max_num_outer_iterations);
+    EXPECT_EQ(summary.num_failed_solves, 0);
+  }
+  const double h = options.time_step_in_seconds;
+  EXPECT_NEAR(simulation->state.positions[9].y() - start.y(),
+              -kGravity * h * h * kSteps * (kSteps + 1) / 2, 1e-12);
+  EXPECT_EQ(simulation->simulator->SolverName(), "guess_only");
+}
+
 TEST(RodSimulatorTest, OuterLoopStopsOnceTheViolationIsBelowTheTolerance) {
   SimulatorOptions options = DirectOptions(0.02, 50);
   options.solver.constraint_tolerance = 1e-8;

@@ -89,6 +89,40 @@ TEST(ProjectionWarmStartTest, DropsDependentDirections) {
   EXPECT_TRUE(guess.allFinite());
 }
 
+TEST(GalerkinCombinationWarmStartTest, IsNeverWorseInTheEnergyNormThanAnyMember) {
+  const SparseMatrix matrix = testing::MakeRigidBodyChainSystem({.num_joints = 12, .seed = 5});
+  SparseMatrixOperator op(matrix);
+  const int n = static_cast<int>(matrix.rows());
+  const Vector rhs = Vector::LinSpaced(n, -1, 2);
+  const Vector exact = Matrix(matrix).llt().solve(rhs);
+  PreviousSolutionWarmStart previous;
+  ExtrapolationWarmStart extrapolation(1);
+  GalerkinCombinationWarmStart combined({&previous, &extrapolation});
+  EXPECT_EQ(combined.Name(), "galerkin(previous+extrapolation(1))");
+  EXPECT_FALSE(combined.HasInformedGuess(n));
+  Vector guess;
+  combined.PredictGuess(op, rhs, &guess);  // no member knows anything yet: zero
+  EXPECT_TRUE(guess.isZero(0.0));
+  EXPECT_EQ(combined.last_basis_size(), 0);
+  // Observations reach both members: two noisy solutions.
+  combined.ObserveSolution(op, rhs, exact + 0.4 * Vector::Random(n).cwiseProduct(exact));
+  combined.ObserveSolution(op, rhs, exact + 0.2 * Vector::Random(n).cwiseProduct(exact));
+  EXPECT_TRUE(combined.HasInformedGuess(n));
+  Vector previous_guess, extrapolation_guess;
+  previous.PredictGuess(op, rhs, &previous_guess);
+  extrapolation.PredictGuess(op, rhs, &extrapolation_guess);
+  combined.PredictGuess(op, rhs, &guess);
+  EXPECT_EQ(combined.last_basis_size(), 2);
+  auto energy_error = [&](const Vector& x) { return std::sqrt((x - exact).dot(matrix * (x - exact))); };
+  EXPECT_LE(energy_error(guess), energy_error(previous_guess) * (1 + 1e-9));
+  EXPECT_LE(energy_error(guess), energy_error(extrapolation_guess) * (1 + 1e-9));
+  EXPECT_LT(energy_error(guess), 0.99 * std::min(energy_error(previous_guess),
+                                                 energy_error(extrapolation_guess)));
+  combined.Reset();
+  EXPECT_FALSE(previous.HasInformedGuess(n));
+  EXPECT_FALSE(extrapolation.HasInformedGuess(n));
+}
+
 TEST(ClassicalWarmStartFactoryTest, ParsesNamesAndRejectsBadOptions) {
   WarmStartType type;
   for (const char* name : {"zero", "previous", "extrapolation", "projection"}) {

@@ -78,28 +78,27 @@ std::string ProjectionWarmStart::Name() const {
   return "projection(" + std::to_string(max_num_vectors_) + ")";
 }
 
-void ProjectionWarmStart::DoPredictGuess(const LinearOperator& op, const Vector& rhs,
-                                         Vector* guess) {
-  last_basis_size_ = 0;
+int ProjectOntoSpan(const LinearOperator& op, const Vector& rhs,
+                    const std::vector<const Vector*>& directions, Matrix* basis,
+                    Matrix* applied_basis, Vector* guess) {
   const int n = op.rows();
-  if (history_.empty() || history_.front().size() != n) return;
-  const int k = static_cast<int>(history_.size());
-  basis_.resize(n, k);
-  applied_basis_.resize(n, k);
+  basis->resize(n, static_cast<Eigen::Index>(directions.size()));
+  applied_basis->resize(n, static_cast<Eigen::Index>(directions.size()));
   int m = 0;
-  for (const Vector& stored : history_) {
-    auto u = basis_.col(m);
-    auto au = applied_basis_.col(m);
-    u = stored;
+  for (const Vector* direction : directions) {
+    if (direction == nullptr || direction->size() != n) continue;
+    auto u = basis->col(m);
+    auto au = applied_basis->col(m);
+    u = *direction;
     op.Apply(u, au);
     const double original_energy = u.dot(au);
     if (!(original_energy > 0.0) || !std::isfinite(original_energy)) continue;
     // Modified Gram-Schmidt in the A inner product, twice ("twice is enough", Kahan/Parlett).
     for (int pass = 0; pass < 2; ++pass) {
       for (int j = 0; j < m; ++j) {
-        const double c = basis_.col(j).dot(au);
-        u.noalias() -= c * basis_.col(j);
-        au.noalias() -= c * applied_basis_.col(j);
+        const double c = basis->col(j).dot(au);
+        u.noalias() -= c * basis->col(j);
+        au.noalias() -= c * applied_basis->col(j);
       }
     }
     const double energy = u.dot(au);
@@ -109,9 +108,60 @@ void ProjectionWarmStart::DoPredictGuess(const LinearOperator& op, const Vector&
     au *= inverse_norm;
     ++m;
   }
-  last_basis_size_ = m;
   // x0 = sum_j u_j (u_j' A x*) = sum_j u_j (u_j' b): the A-orthogonal projection of x*.
-  for (int j = 0; j < m; ++j) guess->noalias() += basis_.col(j).dot(rhs) * basis_.col(j);
+  guess->setZero(n);
+  for (int j = 0; j < m; ++j) guess->noalias() += basis->col(j).dot(rhs) * basis->col(j);
+  return m;
+}
+
+void ProjectionWarmStart::DoPredictGuess(const LinearOperator& op, const Vector& rhs,
+                                         Vector* guess) {
+  last_basis_size_ = 0;
+  if (history_.empty() || history_.front().size() != op.rows()) return;
+  directions_.clear();
+  for (const Vector& stored : history_) directions_.push_back(&stored);
+  last_basis_size_ = ProjectOntoSpan(op, rhs, directions_, &basis_, &applied_basis_, guess);
+}
+
+GalerkinCombinationWarmStart::GalerkinCombinationWarmStart(std::vector<WarmStart*> members)
+    : members_(std::move(members)) {}
+
+std::string GalerkinCombinationWarmStart::Name() const {
+  std::string name = "galerkin(";
+  for (size_t k = 0; k < members_.size(); ++k) {
+    name += (k > 0 ? "+" : "") + members_[k]->Name();
+  }
+  return name + ")";
+}
+
+void GalerkinCombinationWarmStart::DoPredictGuess(const LinearOperator& op, const Vector& rhs,
+                                                  Vector* guess) {
+  member_guesses_.resize(members_.size());
+  directions_.clear();
+  for (size_t k = 0; k < members_.size(); ++k) {
+    members_[k]->PredictGuess(op, rhs, &member_guesses_[k]);
+    if (member_guesses_[k].size() == op.rows() && member_guesses_[k].squaredNorm() > 0) {
+      directions_.push_back(&member_guesses_[k]);
+    }
+  }
+  last_basis_size_ = ProjectOntoSpan(op, rhs, directions_, &basis_, &applied_basis_, guess);
+}
+
+void GalerkinCombinationWarmStart::DoObserveSolution(const LinearOperator& op, const Vector& rhs,
+                                                     const Vector& solution) {
+  for (WarmStart* member : members_) member->ObserveSolution(op, rhs, solution);
+}
+
+void GalerkinCombinationWarmStart::DoReset() {
+  for (WarmStart* member : members_) member->Reset();
+  last_basis_size_ = 0;
+}
+
+bool GalerkinCombinationWarmStart::DoHasInformedGuess(int size) const {
+  for (const WarmStart* member : members_) {
+    if (member->HasInformedGuess(size)) return true;
+  }
+  return false;
 }
 
 void ProjectionWarmStart::DoObserveSolution(const LinearOperator&, const Vector&,

@@ -309,6 +309,10 @@ RodCeresStepSummary RodCeresStepper::Step(RodState* state) {
   summary.seconds.predict = SecondsSince(start);
 
   start = Clock::now();
+  if (options_.start == RodCeresStart::kPredictedCorrection && correction_predictor_) {
+    std::vector<Vector6> correction;
+    if (correction_predictor_(model_, *state, &correction)) set_predicted_correction(correction);
+  }
   bool corrected = false;
   if (options_.start == RodCeresStart::kPreviousCorrection && has_last_correction_) {
     ApplyCorrection(last_correction_);

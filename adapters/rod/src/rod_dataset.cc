@@ -6,33 +6,40 @@
 
 #include <atomic>
 #include <cstring>
+#include <limits>
 #include <fstream>
 #include <mutex>
 #include <random>
 #include <thread>
 
+#include "rod/projection_system.h"
 #include "rod/rod_learned_warm_start.h"
 #include "rod/scene.h"
 
 namespace rod {
 namespace {
 
-constexpr char kMagic[8] = {'W', 'S', 'R', 'O', 'D', '0', '1', '\n'};
+constexpr char kMagic[8] = {'W', 'S', 'R', 'O', 'D', '0', '2', '\n'};
 
 // Records the first outer iteration of every step: the graph of p_0 when the simulator hands over
-// the context, dlambda when the solve is observed, dp when the context of iteration 1 shows p_1.
+// the context, dlambda (and S) when the solve is observed, dp when the context of iteration 1
+// shows p_1. Keeps each step's dlambda as the next step's "previous" for the correction target.
 class SampleRecorder final : public warmstart::WarmStart, public RodContextConsumer {
  public:
-  explicit SampleRecorder(gnn::Dataset* samples) : samples_(samples) {}
+  SampleRecorder(const DatasetOptions& options, RodDataset* dataset)
+      : options_(options), dataset_(dataset) {}
   std::string Name() const override { return "recorder"; }
 
   void SetRodContext(const RodStepContext& context) override {
     iteration_ = context.outer_iteration;
     if (iteration_ == 0) {
       pending_ = gnn::Sample();
-      ToNetworkGraph(EncodeRodGraph(*context.model, *context.state), &pending_.graph);
+      ToNetworkGraph(EncodeRodGraph(*context.model, *context.state, options_.encoding, &previous_),
+                     &pending_.graph);
       positions_ = context.state->positions;
       orientations_ = context.state->orientations;
+      model_ = context.model;
+      state_ = context.state;
       has_pending_ = true;
       has_multipliers_ = false;
     } else if (iteration_ == 1 && has_pending_ && has_multipliers_) {
@@ -43,7 +50,8 @@ class SampleRecorder final : public warmstart::WarmStart, public RodContextConsu
         const Vector3 rotation = 2.0 * (relative.w() >= 0 ? 1.0 : -1.0) * relative.vec();
         pending_.targets.node.col(s) << context.state->positions[s] - positions_[s], rotation;
       }
-      samples_->push_back(std::move(pending_));
+      dataset_->samples.push_back(std::move(pending_));
+      if (options_.record_system_blocks) dataset_->systems.push_back(std::move(pending_system_));
       has_pending_ = false;
     }
   }
@@ -51,25 +59,48 @@ class SampleRecorder final : public warmstart::WarmStart, public RodContextConsu
  protected:
   void DoPredictGuess(const warmstart::LinearOperator&, const warmstart::Vector&,
                       warmstart::Vector*) override {}
-  void DoObserveSolution(const warmstart::LinearOperator&, const warmstart::Vector&,
+  void DoObserveSolution(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
                          const warmstart::Vector& solution) override {
     if (iteration_ != 0 || !has_pending_) return;
     const int m = static_cast<int>(solution.size()) / 6;
     pending_.targets.edge = Eigen::Map<const Eigen::MatrixXd>(solution.data(), 6, m);
+    if (options_.encoding.target == RodTarget::kScaledByRhs) {
+      // The state is still p_0 here (the correction is applied after the solve returns).
+      const RodGraph graph = EncodeRodGraph(*model_, *state_, options_.encoding, nullptr, &rhs);
+      ToNetworkGraph(graph, &pending_.graph);
+      pending_.targets.edge /= graph.output_scale;
+    }
+    if (options_.encoding.target == RodTarget::kCorrectionToPrevious &&
+        previous_.size() == solution.size()) {
+      pending_.targets.edge -= Eigen::Map<const Eigen::MatrixXd>(previous_.data(), 6, m);
+    }
+    previous_ = solution;
+    if (options_.record_system_blocks) {
+      const auto* system = dynamic_cast<const ProjectionSystem*>(&op);
+      if (system != nullptr) {
+        pending_system_.diagonal = system->diagonal_blocks();
+        pending_system_.upper = system->upper_blocks();
+      }
+    }
     has_multipliers_ = true;
   }
 
  private:
-  gnn::Dataset* samples_;
+  DatasetOptions options_;
+  RodDataset* dataset_;
   gnn::Sample pending_;
+  SystemBlocks pending_system_;
+  warmstart::Vector previous_;
   std::vector<Vector3> positions_;
   std::vector<Quaternion> orientations_;
+  const RodModel* model_ = nullptr;
+  const RodState* state_ = nullptr;
   int iteration_ = 0;
   bool has_pending_ = false;
   bool has_multipliers_ = false;
 };
 
-bool SimulateTrajectory(const DatasetOptions& options, int index, gnn::Dataset* samples,
+bool SimulateTrajectory(const DatasetOptions& options, int index, RodDataset* samples,
                         std::string* error) {
   std::seed_seq seeds{static_cast<uint32_t>(options.seed), static_cast<uint32_t>(options.seed >> 32),
                       static_cast<uint32_t>(index)};
@@ -87,7 +118,7 @@ bool SimulateTrajectory(const DatasetOptions& options, int index, gnn::Dataset* 
   simulator_options.solver.max_num_outer_iterations = options.outer_iterations;
   auto simulator = RodSimulator::Create(model, simulator_options, error);
   if (simulator == nullptr) return false;
-  SampleRecorder recorder(samples);
+  SampleRecorder recorder(options, samples);
   simulator->set_warm_start(&recorder);
   RodState state = MakeInitialState(model);
   for (int step = 0; step < options.num_steps; ++step) {
@@ -141,9 +172,9 @@ bool DatasetOptions::IsValid(std::string* error) const {
   return true;
 }
 
-bool GenerateDataset(const DatasetOptions& options, gnn::Dataset* samples, std::string* error) {
+bool GenerateDataset(const DatasetOptions& options, RodDataset* dataset, std::string* error) {
   if (!options.IsValid(error)) return false;
-  std::vector<gnn::Dataset> per_trajectory(options.num_trajectories);
+  std::vector<RodDataset> per_trajectory(options.num_trajectories);
   std::vector<std::string> errors(options.num_trajectories);
   std::atomic<int> next{0};
   std::atomic<int> done{0};
@@ -168,9 +199,18 @@ bool GenerateDataset(const DatasetOptions& options, gnn::Dataset* samples, std::
       return false;
     }
   }
-  for (gnn::Dataset& trajectory : per_trajectory) {
-    for (gnn::Sample& sample : trajectory) samples->push_back(std::move(sample));
+  RodDataset result;
+  result.encoding = options.encoding;
+  for (RodDataset& trajectory : per_trajectory) {
+    if (options.record_system_blocks && trajectory.systems.size() != trajectory.samples.size()) {
+      *error = "the projection system was not recorded (the direct solver must see S)";
+      return false;
+    }
+    for (gnn::Sample& sample : trajectory.samples) result.samples.push_back(std::move(sample));
+    for (SystemBlocks& system : trajectory.systems) result.systems.push_back(std::move(system));
   }
+  result.metadata = DatasetMetadata(options, static_cast<int>(result.samples.size()));
+  *dataset = std::move(result);
   return true;
 }
 
@@ -182,8 +222,15 @@ nlohmann::json DatasetMetadata(const DatasetOptions& options, int num_samples) {
           {"outer_iterations", options.outer_iterations},
           {"seed", options.seed},
           {"samples", num_samples},
-          {"sample", "first outer iteration of each step; targets: dp per node, dlambda per edge "
-                     "(direct solver)"},
+          {"rod_encoding", options.encoding.ToJson()},
+          {"system_blocks", options.record_system_blocks},
+          {"sample", std::string("first outer iteration of each step; targets: dp per node, ") +
+                         (options.encoding.target == RodTarget::kCorrectionToPrevious
+                              ? "dlambda minus the previous step's dlambda"
+                          : options.encoding.target == RodTarget::kScaledByRhs
+                              ? "dlambda / max|b|"
+                              : "dlambda") +
+                         " per edge (direct solver)"},
           {"ranges", options.scenario == Scenario::kBendingRod
                          ? "paper Table 1: N in 10..55, E = 10^U(4,6) Pa, angle U(0,45) deg, "
                            "length U(1,5) m, r 0.05 m, rho 1000 kg/m^3"
@@ -191,37 +238,64 @@ nlohmann::json DatasetMetadata(const DatasetOptions& options, int num_samples) {
                            "height U(0.4,0.6) m, windings U(2,3), r 0.05 m, rho 1000 kg/m^3"}};
 }
 
-gnn::Normalizer RodNormalizerLayout() {
+gnn::Normalizer RodNormalizerLayout(const RodEncoding& encoding) {
   gnn::Normalizer normalizer =
-      gnn::Normalizer::Identity(RodGraph::kNodeInputSize, RodGraph::kEdgeInputSize,
+      gnn::Normalizer::Identity(RodGraph::kNodeInputSize, encoding.edge_input_size(),
                                 RodGraph::kNodeOutputSize, RodGraph::kEdgeOutputSize);
   normalizer.edge_inputs[3].log10 = true;  // Young's modulus
   normalizer.edge_inputs[4].log10 = true;  // torsion modulus
   return normalizer;
 }
 
-bool SaveDataset(const std::string& path, const gnn::Dataset& samples,
-                 const nlohmann::json& metadata, std::string* error) {
+void SystemBlocks::Apply(const Eigen::Ref<const Eigen::VectorXd>& x,
+                         Eigen::Ref<Eigen::VectorXd> y) const {
+  const int m = static_cast<int>(diagonal.size());
+  for (int j = 0; j < m; ++j) {
+    Vector6 sum = diagonal[j] * x.segment<6>(6 * j);
+    if (j + 1 < m) sum.noalias() += upper[j] * x.segment<6>(6 * j + 6);
+    if (j > 0) sum.noalias() += upper[j - 1].transpose() * x.segment<6>(6 * j - 6);
+    y.segment<6>(6 * j) = sum;
+  }
+}
+
+bool SaveDataset(const std::string& path, const RodDataset& dataset, std::string* error) {
+  const bool with_blocks = !dataset.systems.empty();
+  if (with_blocks && dataset.systems.size() != dataset.samples.size()) {
+    *error = path + ": " + std::to_string(dataset.systems.size()) + " systems for " +
+             std::to_string(dataset.samples.size()) + " samples";
+    return false;
+  }
   std::ofstream out(path, std::ios::binary);
   if (!out) {
     *error = path + ": cannot open for writing";
     return false;
   }
   out.write(kMagic, sizeof(kMagic));
+  nlohmann::json metadata = dataset.metadata.is_object() ? dataset.metadata : nlohmann::json::object();
+  metadata["rod_encoding"] = dataset.encoding.ToJson();
+  metadata["system_blocks"] = with_blocks;
   const std::string text = metadata.dump();
   Write<uint64_t>(out, text.size());
   out.write(text.data(), static_cast<std::streamsize>(text.size()));
-  Write<uint64_t>(out, samples.size());
-  for (const gnn::Sample& sample : samples) {
+  Write<uint64_t>(out, dataset.samples.size());
+  for (size_t k = 0; k < dataset.samples.size(); ++k) {
+    const gnn::Sample& sample = dataset.samples[k];
     const int32_t n = sample.graph.num_nodes(), m = sample.graph.num_edges();
+    const int32_t e = static_cast<int32_t>(sample.graph.edge_features.rows());
     Write(out, n);
     Write(out, m);
+    Write(out, e);
     WriteFloats(out, sample.graph.node_features);
     WriteFloats(out, sample.graph.edge_features);
     out.write(reinterpret_cast<const char*>(sample.graph.senders.data()), sizeof(int32_t) * m);
     out.write(reinterpret_cast<const char*>(sample.graph.receivers.data()), sizeof(int32_t) * m);
     WriteFloats(out, sample.targets.node.cast<float>());
     WriteFloats(out, sample.targets.edge.cast<float>());
+    if (with_blocks) {
+      const SystemBlocks& system = dataset.systems[k];
+      for (const Matrix6& block : system.diagonal) Write(out, block);
+      for (const Matrix6& block : system.upper) Write(out, block);
+    }
   }
   if (!out) {
     *error = path + ": write failed";
@@ -230,8 +304,7 @@ bool SaveDataset(const std::string& path, const gnn::Dataset& samples,
   return true;
 }
 
-bool LoadDataset(const std::string& path, gnn::Dataset* samples, nlohmann::json* metadata,
-                 std::string* error) {
+bool LoadDataset(const std::string& path, RodDataset* dataset, std::string* error) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     *error = path + ": cannot open the data set";
@@ -239,7 +312,8 @@ bool LoadDataset(const std::string& path, gnn::Dataset* samples, nlohmann::json*
   }
   char magic[sizeof(kMagic)];
   if (!in.read(magic, sizeof(magic)) || std::memcmp(magic, kMagic, sizeof(kMagic)) != 0) {
-    *error = path + ": not a rod data set (bad magic, expected WSROD01)";
+    *error = path + ": not a rod data set of this version (bad magic, expected WSROD02; "
+                    "regenerate it with rodsim generate)";
     return false;
   }
   uint64_t length = 0, count = 0;
@@ -252,27 +326,46 @@ bool LoadDataset(const std::string& path, gnn::Dataset* samples, nlohmann::json*
     *error = path + ": truncated metadata";
     return false;
   }
-  nlohmann::json parsed_metadata = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (parsed_metadata.is_discarded()) {
-    *error = path + ": metadata is not valid JSON";
+  RodDataset loaded;
+  loaded.metadata = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (loaded.metadata.is_discarded() || !loaded.metadata.is_object()) {
+    *error = path + ": metadata is not a valid JSON object";
     return false;
   }
+  std::string encoding_error;
+  if (!RodEncoding::FromJson(loaded.metadata.value("rod_encoding", nlohmann::json()),
+                             &loaded.encoding, &encoding_error)) {
+    *error = path + ": metadata." + encoding_error;
+    return false;
+  }
+  const nlohmann::json blocks_flag = loaded.metadata.value("system_blocks", nlohmann::json(false));
+  if (!blocks_flag.is_boolean()) {
+    *error = path + ": metadata.system_blocks: expected true or false";
+    return false;
+  }
+  const bool with_blocks = blocks_flag.get<bool>();
+  const int32_t expected_edge_inputs = loaded.encoding.edge_input_size();
   if (!Read(in, &count)) {
     *error = path + ": truncated sample count";
     return false;
   }
-  gnn::Dataset loaded;
-  loaded.reserve(count);
+  loaded.samples.reserve(count);
   for (uint64_t k = 0; k < count; ++k) {
-    int32_t n = 0, m = 0;
+    int32_t n = 0, m = 0, e = 0;
     const std::string where = path + ": sample " + std::to_string(k);
-    if (!Read(in, &n) || !Read(in, &m) || n < 1 || m < 0 || n > 10'000'000 || m > 10'000'000) {
+    if (!Read(in, &n) || !Read(in, &m) || !Read(in, &e) || n < 1 || m < 0 || n > 10'000'000 ||
+        m > 10'000'000) {
       *error = where + ": truncated or invalid sizes";
+      return false;
+    }
+    if (e != expected_edge_inputs) {
+      *error = where + ": " + std::to_string(e) + " edge inputs, the encoding " +
+               loaded.encoding.ToJson().dump() + " has " + std::to_string(expected_edge_inputs);
       return false;
     }
     gnn::Sample sample;
     sample.graph.node_features.resize(RodGraph::kNodeInputSize, n);
-    sample.graph.edge_features.resize(RodGraph::kEdgeInputSize, m);
+    sample.graph.edge_features.resize(e, m);
     sample.graph.senders.resize(m);
     sample.graph.receivers.resize(m);
     Eigen::MatrixXf node_targets(RodGraph::kNodeOutputSize, n),
@@ -282,6 +375,13 @@ bool LoadDataset(const std::string& path, gnn::Dataset* samples, nlohmann::json*
     ok = ok && in.read(reinterpret_cast<char*>(sample.graph.senders.data()), sizeof(int32_t) * m);
     ok = ok && in.read(reinterpret_cast<char*>(sample.graph.receivers.data()), sizeof(int32_t) * m);
     ok = ok && ReadFloats(in, &node_targets) && ReadFloats(in, &edge_targets);
+    SystemBlocks system;
+    if (ok && with_blocks) {
+      system.diagonal.resize(m);
+      system.upper.resize(m > 0 ? m - 1 : 0);
+      for (Matrix6& block : system.diagonal) ok = ok && Read(in, &block);
+      for (Matrix6& block : system.upper) ok = ok && Read(in, &block);
+    }
     if (!ok) {
       *error = where + ": truncated";
       return false;
@@ -294,18 +394,81 @@ bool LoadDataset(const std::string& path, gnn::Dataset* samples, nlohmann::json*
         return false;
       }
     }
-    if (!sample.graph.node_features.allFinite() || !sample.graph.edge_features.allFinite() ||
-        !node_targets.allFinite() || !edge_targets.allFinite()) {
+    bool finite = sample.graph.node_features.allFinite() &&
+                  sample.graph.edge_features.allFinite() && node_targets.allFinite() &&
+                  edge_targets.allFinite();
+    for (const Matrix6& block : system.diagonal) finite = finite && block.allFinite();
+    for (const Matrix6& block : system.upper) finite = finite && block.allFinite();
+    if (!finite) {
       *error = where + ": contains NaN or inf";
       return false;
     }
     sample.targets.node = node_targets.cast<double>();
     sample.targets.edge = edge_targets.cast<double>();
-    loaded.push_back(std::move(sample));
+    loaded.samples.push_back(std::move(sample));
+    if (with_blocks) loaded.systems.push_back(std::move(system));
   }
-  *samples = std::move(loaded);
-  if (metadata != nullptr) *metadata = std::move(parsed_metadata);
+  *dataset = std::move(loaded);
   return true;
+}
+
+std::unique_ptr<RodEnergyLoss> RodEnergyLoss::Create(const RodDataset& training,
+                                                     const RodDataset* validation,
+                                                     double node_weight, std::string* error) {
+  std::unique_ptr<RodEnergyLoss> loss(new RodEnergyLoss());
+  loss->training_ = &training;
+  loss->validation_ = validation;
+  loss->node_weight_ = node_weight;
+  auto energies = [&](const RodDataset& set, const char* name, std::vector<double>* out) {
+    if (set.systems.size() != set.samples.size()) {
+      *error = std::string("the energy loss needs the projection matrices: the ") + name +
+               " data set has none (generate it with --system-blocks)";
+      return false;
+    }
+    const bool correction = set.encoding.target == RodTarget::kCorrectionToPrevious;
+    out->resize(set.samples.size());
+    for (size_t k = 0; k < set.samples.size(); ++k) {
+      const gnn::Sample& sample = set.samples[k];
+      const int m = sample.graph.num_edges();
+      Eigen::VectorXd full = Eigen::Map<const Eigen::VectorXd>(sample.targets.edge.data(), 6 * m);
+      if (correction) {
+        for (int j = 0; j < m; ++j) {
+          full.segment<6>(6 * j) += sample.graph.edge_features.col(j).tail<6>().cast<double>();
+        }
+      }
+      Eigen::VectorXd product(6 * m);
+      set.systems[k].Apply(full, product);
+      // A sample with no load at all (lambda* = 0) weighs like one whose zero guess is exact.
+      (*out)[k] = std::max(full.dot(product), std::numeric_limits<double>::min());
+    }
+    return true;
+  };
+  if (!energies(training, "training", &loss->training_energy_)) return nullptr;
+  if (validation != nullptr && !energies(*validation, "validation", &loss->validation_energy_)) {
+    return nullptr;
+  }
+  return loss;
+}
+
+double RodEnergyLoss::Evaluate(const gnn::GraphValues& prediction, const gnn::GraphValues& target,
+                               const gnn::LossContext& context, gnn::GraphValues* gradient) const {
+  const bool validation = context.from_validation_set && validation_ != nullptr;
+  const RodDataset& set = validation ? *validation_ : *training_;
+  const std::vector<double>& energies = validation ? validation_energy_ : training_energy_;
+  const SystemBlocks& system = set.systems.at(static_cast<size_t>(context.sample_index));
+  const double energy = energies[static_cast<size_t>(context.sample_index)];
+  const int m = static_cast<int>(prediction.edge.cols());
+  const Eigen::MatrixXd difference = prediction.edge - target.edge;
+  const Eigen::Map<const Eigen::VectorXd> error(difference.data(), 6 * m);
+  Eigen::VectorXd product(6 * m);
+  system.Apply(error, product);
+  double value = error.dot(product) / energy;
+  gnn::MseLoss node_loss(node_weight_, 0.0);
+  value += node_loss.Evaluate(prediction, target, context, gradient);
+  if (gradient != nullptr) {
+    gradient->edge = Eigen::Map<const Eigen::MatrixXd>(product.data(), 6, m) * (2.0 / energy);
+  }
+  return value;
 }
 
 }  // namespace rod

@@ -1,36 +1,118 @@
-// The paper's graph encoding (nodes = segments, edges = joints).
+// The paper's graph encoding (nodes = segments, edges = joints) and its two options.
 #include "rod/rod_graph.h"
 
+#include <cmath>
+
 #include "rod/rod_kernels.h"
+#include "warmstart/enum_names.h"
 
 namespace rod {
 
-RodGraph EncodeRodGraph(const RodModel& model, const RodState& state) {
+const char* RodPositionFrameToString(RodPositionFrame frame) {
+  return frame == RodPositionFrame::kRodRelative ? "rod_relative" : "world";
+}
+
+const char* RodTargetToString(RodTarget target) {
+  switch (target) {
+    case RodTarget::kCorrectionToPrevious: return "correction_to_previous";
+    case RodTarget::kScaledByRhs: return "rhs_scaled";
+    case RodTarget::kMultipliers: break;
+  }
+  return "multipliers";
+}
+
+nlohmann::json RodEncoding::ToJson() const {
+  return {{"positions", RodPositionFrameToString(positions)},
+          {"target", RodTargetToString(target)}};
+}
+
+bool RodEncoding::FromJson(const nlohmann::json& json, RodEncoding* encoding, std::string* error) {
+  RodEncoding parsed;
+  if (json.is_null()) {
+    *encoding = parsed;
+    return true;
+  }
+  if (!json.is_object()) {
+    *error = "rod_encoding: expected an object";
+    return false;
+  }
+  for (const auto& [key, value] : json.items()) {
+    if (key != "positions" && key != "target") {
+      *error = "rod_encoding: unknown key '" + key + "' (allowed: positions, target)";
+      return false;
+    }
+    if (!value.is_string()) {
+      *error = "rod_encoding." + key + ": expected a string";
+      return false;
+    }
+  }
+  if (json.contains("positions") &&
+      !warmstart::ParseEnumName(json["positions"].get<std::string>(),
+                                {RodPositionFrame::kWorld, RodPositionFrame::kRodRelative},
+                                RodPositionFrameToString, &parsed.positions)) {
+    *error = "rod_encoding.positions: '" + json["positions"].get<std::string>() +
+             "' is not one of world, rod_relative";
+    return false;
+  }
+  if (json.contains("target") &&
+      !warmstart::ParseEnumName(json["target"].get<std::string>(),
+                                {RodTarget::kMultipliers, RodTarget::kCorrectionToPrevious,
+                                 RodTarget::kScaledByRhs},
+                                RodTargetToString, &parsed.target)) {
+    *error = "rod_encoding.target: '" + json["target"].get<std::string>() +
+             "' is not one of multipliers, correction_to_previous, rhs_scaled";
+    return false;
+  }
+  *encoding = parsed;
+  return true;
+}
+
+RodGraph EncodeRodGraph(const RodModel& model, const RodState& state, const RodEncoding& encoding,
+                        const Eigen::VectorXd* previous_multipliers, const Eigen::VectorXd* rhs) {
   RodGraph graph;
   graph.num_nodes = model.num_segments();
   graph.node_inputs.resize(graph.num_nodes, RodGraph::kNodeInputSize);
   for (const RodRange& range : model.rods()) {
     const bool first_free = !model.segments()[range.first_segment].fixed;
     const bool last_free = !model.segments()[range.first_segment + range.num_segments - 1].fixed;
+    const Vector3 origin = encoding.positions == RodPositionFrame::kRodRelative
+                               ? state.positions[range.first_segment]
+                               : Vector3::Zero();
     for (int i = 0; i < range.num_segments; ++i) {
       const int s = range.first_segment + i;
       const Segment& segment = model.segments()[s];
       const Quaternion q = AlignHemisphere(state.orientations[s], model.rest_pose().orientations[s]);
-      Eigen::Matrix<double, RodGraph::kNodeInputSize, 1> row;
-      row << state.positions[s], q.w(), q.x(), q.y(), q.z(), segment.radius, segment.density,
-          segment.length,
+      for (int k = 0; k < 3; ++k) graph.node_inputs(s, k) = state.positions[s][k] - origin[k];
+      Eigen::Matrix<double, RodGraph::kNodeInputSize - 3, 1> rest;
+      rest << q.w(), q.x(), q.y(), q.z(), segment.radius, segment.density, segment.length,
           range.num_segments > 1 ? static_cast<double>(i) / (range.num_segments - 1) : 0.0,
           segment.fixed ? 0.0 : 1.0, first_free ? 1.0 : 0.0, last_free ? 1.0 : 0.0;
-      graph.node_inputs.row(s) = row.transpose();
+      graph.node_inputs.row(s).tail<RodGraph::kNodeInputSize - 3>() = rest.transpose();
     }
   }
-  graph.edge_inputs.resize(model.num_joints(), RodGraph::kEdgeInputSize);
-  for (int j = 0; j < model.num_joints(); ++j) {
+  const int m = model.num_joints();
+  graph.edge_inputs.setZero(m, encoding.edge_input_size());
+  const bool with_previous = encoding.target == RodTarget::kCorrectionToPrevious &&
+                             previous_multipliers != nullptr &&
+                             previous_multipliers->size() == 6 * m;
+  for (int j = 0; j < m; ++j) {
     const Joint& joint = model.joints()[j];
     graph.senders.push_back(joint.a);
     graph.receivers.push_back(joint.b);
-    graph.edge_inputs.row(j) << joint.rest_darboux.transpose(), joint.young_modulus,
+    graph.edge_inputs.row(j).head<5>() << joint.rest_darboux.transpose(), joint.young_modulus,
         joint.torsion_modulus;
+    if (with_previous) {
+      graph.edge_inputs.row(j).tail<6>() = previous_multipliers->segment<6>(6 * j).transpose();
+    }
+  }
+  if (encoding.target == RodTarget::kScaledByRhs && rhs != nullptr && rhs->size() == 6 * m) {
+    const double beta = m > 0 ? rhs->lpNorm<Eigen::Infinity>() : 0.0;
+    if (beta > 0 && std::isfinite(beta)) {
+      graph.output_scale = beta;
+      for (int j = 0; j < m; ++j) {
+        graph.edge_inputs.row(j).tail<6>() = rhs->segment<6>(6 * j).transpose() / beta;
+      }
+    }
   }
   return graph;
 }

@@ -50,6 +50,36 @@ bool NeedsMatrix(const ProjectionSolverOptions& options) {
           options.preconditioner == warmstart::PreconditionerType::kIncompleteCholesky);
 }
 
+// The end-to-end mode's "solver": keeps the initial guess as the answer and says so.
+class GuessOnlySolver final : public warmstart::LinearSolver {
+ public:
+  warmstart::SolveSummary Solve(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
+                                warmstart::Vector* x) override {
+    warmstart::SolveSummary summary;
+    summary.solver = Name();
+    if (x->size() != rhs.size()) x->setZero(rhs.size());
+    warmstart::Vector residual(rhs.size());
+    op.Apply(*x, residual);
+    residual = rhs - residual;
+    summary.num_iterations = 0;
+    summary.initial_residual_norm = summary.final_residual_norm = residual.norm();
+    summary.rhs_norm = rhs.norm();
+    summary.termination_type = x->allFinite() ? warmstart::TerminationType::kMaxIterations
+                                              : warmstart::TerminationType::kNumericalFailure;
+    summary.message = "guess_only: the guess is the answer (no solve)";
+    return summary;
+  }
+  std::string Name() const override { return "guess_only"; }
+  bool UsesInitialGuess() const override { return true; }
+  warmstart::StoppingCriteria stopping_criteria() const override { return criteria_; }
+  void SetStoppingCriteria(const warmstart::StoppingCriteria& criteria) override {
+    criteria_ = criteria;
+  }
+
+ private:
+  warmstart::StoppingCriteria criteria_;
+};
+
 }  // namespace
 
 const char* ProjectionSolverTypeToString(ProjectionSolverType type) {
@@ -60,6 +90,7 @@ const char* ProjectionSolverTypeToString(ProjectionSolverType type) {
     case ProjectionSolverType::kDirect: return "direct";
     case ProjectionSolverType::kXpbdGaussSeidel: return "xpbd_gauss_seidel";
     case ProjectionSolverType::kCeres: return "ceres";
+    case ProjectionSolverType::kGuessOnly: return "guess_only";
   }
   return "unknown";
 }
@@ -69,7 +100,8 @@ bool ParseProjectionSolverType(const std::string& name, ProjectionSolverType* ty
       name,
       {ProjectionSolverType::kConjugateGradient, ProjectionSolverType::kGaussSeidel,
        ProjectionSolverType::kCholmod, ProjectionSolverType::kDirect,
-       ProjectionSolverType::kXpbdGaussSeidel, ProjectionSolverType::kCeres},
+       ProjectionSolverType::kXpbdGaussSeidel, ProjectionSolverType::kCeres,
+       ProjectionSolverType::kGuessOnly},
       ProjectionSolverTypeToString, type);
 }
 
@@ -200,6 +232,9 @@ std::unique_ptr<RodSimulator> RodSimulator::Create(const RodModel& model,
       break;
     }
     case ProjectionSolverType::kXpbdGaussSeidel:
+      break;
+    case ProjectionSolverType::kGuessOnly:
+      simulator->solver_ = std::make_unique<GuessOnlySolver>();
       break;
     case ProjectionSolverType::kCeres:
       Fail(error, "solver.type = ceres is run by RodCeresStepper (rod_ceres_step.h), not by "

@@ -5,6 +5,7 @@
 #include <deque>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "warmstart/warm_start.h"
 
@@ -88,8 +89,45 @@ class ProjectionWarmStart final : public WarmStart {
   int max_num_vectors_;
   int last_basis_size_ = 0;
   std::deque<Vector> history_;  // newest first
+  std::vector<const Vector*> directions_;
   Matrix basis_, applied_basis_;  // n x k workspaces: U and A U
 };
+
+/// The guesses of several warm starts combined into the best guess their span offers in the
+/// A-norm (a Galerkin projection, like ProjectionWarmStart but over the members' guesses): never
+/// worse in that norm than any member, at one operator apply per member on top of the members'
+/// own cost. For example a learned guess with projection(4): the network supplies what the
+/// history cannot, the history what the network gets wrong. Members are not owned; observations
+/// and resets are passed on to each.
+class GalerkinCombinationWarmStart final : public WarmStart {
+ public:
+  explicit GalerkinCombinationWarmStart(std::vector<WarmStart*> members);
+  std::string Name() const override;
+  /// Directions kept in the last prediction (zero or dependent guesses are dropped).
+  int last_basis_size() const { return last_basis_size_; }
+
+ protected:
+  void DoPredictGuess(const LinearOperator& op, const Vector& rhs, Vector* guess) override;
+  void DoObserveSolution(const LinearOperator& op, const Vector& rhs,
+                         const Vector& solution) override;
+  void DoReset() override;
+  bool DoHasInformedGuess(int size) const override;
+
+ private:
+  std::vector<WarmStart*> members_;
+  std::vector<Vector> member_guesses_;
+  std::vector<const Vector*> directions_;
+  Matrix basis_, applied_basis_;
+  int last_basis_size_ = 0;
+};
+
+/// Writes into `guess` the A-orthogonal projection of the solution of A x = b onto the span of
+/// `directions` (null or wrongly sized entries skipped), using u' A x* = u' b: modified
+/// Gram-Schmidt in the A inner product, twice, dropping nearly dependent directions. `basis` and
+/// `applied_basis` are workspaces (U and A U). Returns the size of the basis used.
+int ProjectOntoSpan(const LinearOperator& op, const Vector& rhs,
+                    const std::vector<const Vector*>& directions, Matrix* basis,
+                    Matrix* applied_basis, Vector* guess);
 
 enum class WarmStartType { kZero, kPrevious, kExtrapolation, kProjection };
 

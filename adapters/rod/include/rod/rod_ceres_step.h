@@ -20,6 +20,7 @@
 // v = (x - x_old) / h, w = 2 Im(q conj(q_old)) / h, damping, and lambda = -alpha_tilde^-1 C(p).
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -71,6 +72,14 @@ class RodCeresStepper {
   /// rad) used by the next step when start == kPredictedCorrection, then forgotten. Wrong sizes
   /// or non-finite values are ignored (the step starts from p*).
   void set_predicted_correction(const std::vector<Vector6>& correction);
+  /// Start (c) of issue 7 driven by a predictor (e.g. the network's dp, RodCorrectionNetwork):
+  /// called in every step with start == kPredictedCorrection on the inertial prediction p*; a
+  /// false return or a bad correction starts from p*. Its time counts as the guess's.
+  using CorrectionPredictor =
+      std::function<bool(const RodModel&, const RodState& predicted, std::vector<Vector6>*)>;
+  void set_correction_predictor(CorrectionPredictor predictor) {
+    correction_predictor_ = std::move(predictor);
+  }
 
   const RodModel& model() const { return model_; }
   const RodCeresStepperOptions& options() const { return options_; }
@@ -100,6 +109,7 @@ class RodCeresStepper {
   std::unique_ptr<ceres::Problem> problem_;
   std::unique_ptr<warmstart::WarmStart> warm_start_;
   std::vector<Vector6> last_correction_, predicted_correction_;
+  CorrectionPredictor correction_predictor_;
   bool has_last_correction_ = false;
   std::vector<Vector3> segment_forces_, segment_torques_;
 };

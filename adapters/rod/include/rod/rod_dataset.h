@@ -3,27 +3,34 @@
 // projection result) samples, and a compact binary file format for them.
 //
 // Design note. A sample is the first outer iteration of one time step: the input graph is the
-// paper's encoding of the state p_0 (rod_graph.h); the edge targets are the converged dlambda of
-// that iteration's projection system (direct block LDL^T, the exact solution) in joint order; the
-// node targets are the segment corrections dp = (dx, dphi) that the iteration applied (dphi the
-// world rotation vector 2 Im(q_1 conj(q_0))). The network predicts for the first outer iteration
-// only (RodLearnedWarmStart's default): later iterations' corrections are orders of magnitude
-// smaller and would dominate nothing but the normalisation. Trajectories are independent and
-// seeded by (seed, index), so the data are the same for any thread count.
+// encoding (rod_graph.h, with the data set's RodEncoding) of the state p_0; the edge targets are
+// the converged dlambda of that iteration's projection system (direct block LDL^T, the exact
+// solution) in joint order, minus the previous step's converged dlambda when the encoding's target
+// is the correction; the node targets are the segment corrections dp = (dx, dphi) that the
+// iteration applied (dphi the world rotation vector 2 Im(q_1 conj(q_0))). The network predicts for
+// the first outer iteration only (RodLearnedWarmStart's default): later iterations' corrections
+// are orders of magnitude smaller and would dominate nothing but the normalisation. Optionally
+// the sample keeps the projection matrix S itself (its diagonal and upper 6x6 blocks), so that a
+// loss can measure the error in the norm CG works in (RodEnergyLoss). Trajectories are independent
+// and seeded by (seed, index), so the data are the same for any thread count.
 //
-// File format (little-endian): the 8 bytes "WSROD01\n"; uint64 length and that many bytes of
-// JSON metadata (scenario, counts, seed, command); uint64 number of samples; then per sample
-// int32 n (nodes), int32 m (edges), float32 node features (14 x n, column per node), float32 edge
-// features (5 x m), int32 senders (m), int32 receivers (m), float32 node targets (6 x n), float32
-// edge targets (6 x m). About 4 kB per sample at N = 30.
+// File format (little-endian): the 8 bytes "WSROD02\n"; uint64 length and that many bytes of
+// JSON metadata (scenario, counts, seed, command, "rod_encoding", "system_blocks"); uint64 number
+// of samples; then per sample int32 n (nodes), int32 m (edges), int32 e (edge inputs, 5 or 11),
+// float32 node features (14 x n, column per node), float32 edge features (e x m), int32 senders
+// (m), int32 receivers (m), float32 node targets (6 x n), float32 edge targets (6 x m) and, if
+// "system_blocks" is true, float64 diagonal blocks (36 x m, column-major 6x6 each) and float64
+// upper blocks (36 x (m - 1)). About 4 kB per sample at N = 30 without the blocks, 21 kB with.
 #pragma once
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
+#include "gnn/loss.h"
 #include "gnn/trainer.h"
 #include "rod/rod_graph.h"
 #include "rod/rod_simulator.h"
@@ -42,25 +49,67 @@ struct DatasetOptions {
   int outer_iterations = 4;         ///< Of the simulated step, >= 2 (dp needs the second).
   uint64_t seed = 1;
   int num_threads = 2;              ///< Threads over trajectories, >= 1.
+  RodEncoding encoding;             ///< Inputs and targets of the samples.
+  bool record_system_blocks = false;  ///< Keep S per sample (for RodEnergyLoss).
   /// Called after every finished trajectory with (done, total); from worker threads, serialised.
   std::function<void(int, int)> progress;
   bool IsValid(std::string* error) const;
 };
 
-/// Simulates the trajectories and appends their samples to `samples` in trajectory order.
-/// False with `error` if the options are invalid or a trajectory became non-finite.
-bool GenerateDataset(const DatasetOptions& options, gnn::Dataset* samples, std::string* error);
+/// The projection matrix of one sample: D_j and U_j = S_{j, j+1} (rod/projection_system.h).
+struct SystemBlocks {
+  std::vector<Matrix6> diagonal;
+  std::vector<Matrix6> upper;  ///< diagonal.size() - 1 blocks (zero between rods).
+  /// y = S x for x of 6 * diagonal.size() entries.
+  void Apply(const Eigen::Ref<const Eigen::VectorXd>& x, Eigen::Ref<Eigen::VectorXd> y) const;
+};
+
+/// Samples with what they were made from. `systems` is empty or has one entry per sample.
+struct RodDataset {
+  gnn::Dataset samples;
+  std::vector<SystemBlocks> systems;
+  RodEncoding encoding;
+  nlohmann::json metadata = nlohmann::json::object();
+};
+
+/// Simulates the trajectories into `dataset` (samples in trajectory order; metadata from
+/// DatasetMetadata). False with `error` if the options are invalid or a trajectory became
+/// non-finite; `dataset` is untouched then.
+bool GenerateDataset(const DatasetOptions& options, RodDataset* dataset, std::string* error);
 
 /// The metadata block describing how a data set was made.
 nlohmann::json DatasetMetadata(const DatasetOptions& options, int num_samples);
 
 /// The gnn normaliser layout of the rod encoding: log10 on the two moduli of the edges.
-gnn::Normalizer RodNormalizerLayout();
+gnn::Normalizer RodNormalizerLayout(const RodEncoding& encoding = RodEncoding::Paper());
 
-bool SaveDataset(const std::string& path, const gnn::Dataset& samples,
-                 const nlohmann::json& metadata, std::string* error);
-/// Reads a data set; every size is checked (file, sample index, what). `samples` untouched on error.
-bool LoadDataset(const std::string& path, gnn::Dataset* samples, nlohmann::json* metadata,
-                 std::string* error);
+/// Writes the data set; its metadata gets "rod_encoding" and "system_blocks" set.
+bool SaveDataset(const std::string& path, const RodDataset& dataset, std::string* error);
+/// Reads a data set; every size is checked (file, sample index, what). `dataset` untouched on error.
+bool LoadDataset(const std::string& path, RodDataset* dataset, std::string* error);
+
+/// The energy norm of the edge error relative to the zero guess's, the measure of what CG needs:
+///   (y - y*)' S (y - y*) / (lambda*' S lambda*)
+/// with lambda* the full converged multipliers (the target plus, for the correction target, the
+/// previous multipliers in the edge inputs), plus node_weight times the MSE of the node outputs
+/// (max-abs normalised, as gnn::MseLoss). Needs the data sets' system blocks; samples are looked
+/// up by LossContext (training or validation set, index). 1 means no better than the zero guess.
+class RodEnergyLoss final : public gnn::Loss {
+ public:
+  /// Both data sets must outlive the loss; `validation` may be null. False with *error (in
+  /// Create) if a set has no system blocks.
+  static std::unique_ptr<RodEnergyLoss> Create(const RodDataset& training,
+                                               const RodDataset* validation, double node_weight,
+                                               std::string* error);
+  double Evaluate(const gnn::GraphValues& prediction, const gnn::GraphValues& target,
+                  const gnn::LossContext& context, gnn::GraphValues* gradient) const override;
+
+ private:
+  RodEnergyLoss() = default;
+  const RodDataset* training_ = nullptr;
+  const RodDataset* validation_ = nullptr;
+  std::vector<double> training_energy_, validation_energy_;  // lambda*' S lambda* per sample
+  double node_weight_ = 0;
+};
 
 }  // namespace rod

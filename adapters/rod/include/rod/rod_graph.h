@@ -4,32 +4,87 @@
 // 1 if free and 0 if fixed. Edge inputs (5): rest Darboux vector (3), E, G (raw Pa; a network
 // normalises them). Outputs: dp (6) per node, dlambda (6) per edge, so the edges' outputs are
 // exactly the unknowns of the projection system in joint order.
+//
+// Design note. Two choices are options (RodEncoding) because the paper's recipe does not pay on
+// its own (docs/learned_warm_start.md):
+// - the frame of x: the world frame (the paper) or relative to the rod's first segment, which
+//   makes the prediction invariant to translating the whole scene (orientations stay in the
+//   world frame: gravity fixes a direction, so rotating a scene is not a symmetry of the step);
+// - the target: dlambda itself (the paper) or the correction to the previous step's converged
+//   first-iteration multipliers, which are then appended to the edge inputs (6 more, 11 in all).
+//   The guess is previous + predicted correction: the network learns a small change on top of
+//   the best cheap classical guess instead of the whole, badly scaled answer.
+// - or the target scaled by the system's right-hand side: b = -(C + alpha_tilde lambda) of the
+//   projection system, divided by beta = max |b_i|, is appended to the edge inputs (6 more) and
+//   the network predicts dlambda / beta. The solution is linear in b, so this target does not
+//   change with the load's size, and the constraint violation that b carries, invisible in
+//   positions of metres stored as floats, becomes an input.
+// The encoding is stored in the model file's metadata ("rod_encoding"), so a model always runs
+// with the encoding it was trained on; a file without the key is the paper's encoding.
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
+#include <nlohmann/json.hpp>
 
 #include "rod/rod_model.h"
 #include "rod/rod_state.h"
 
 namespace rod {
 
+enum class RodPositionFrame { kWorld, kRodRelative };
+enum class RodTarget { kMultipliers, kCorrectionToPrevious, kScaledByRhs };
+const char* RodPositionFrameToString(RodPositionFrame frame);
+const char* RodTargetToString(RodTarget target);
+
+struct RodEncoding {
+  RodPositionFrame positions = RodPositionFrame::kWorld;
+  RodTarget target = RodTarget::kMultipliers;
+
+  /// The paper's encoding (world frame, dlambda from scratch).
+  static RodEncoding Paper() { return {}; }
+  /// Rod-relative positions, correction to the previous step's multipliers.
+  static RodEncoding Correction() {
+    return {RodPositionFrame::kRodRelative, RodTarget::kCorrectionToPrevious};
+  }
+  /// Rod-relative positions, dlambda / beta with b / beta as edge inputs.
+  static RodEncoding RhsScaled() { return {RodPositionFrame::kRodRelative, RodTarget::kScaledByRhs}; }
+  int edge_input_size() const { return target == RodTarget::kMultipliers ? 5 : 11; }
+  bool operator==(const RodEncoding&) const = default;
+
+  nlohmann::json ToJson() const;
+  /// Reads {"positions": "world"|"rod_relative", "target": "multipliers"|
+  /// "correction_to_previous"}; a missing object is the paper's encoding. False with the key and
+  /// the value named in *error otherwise; *encoding untouched then.
+  static bool FromJson(const nlohmann::json& json, RodEncoding* encoding, std::string* error);
+};
+
 struct RodGraph {
   static constexpr int kNodeInputSize = 14;
-  static constexpr int kEdgeInputSize = 5;
+  static constexpr int kEdgeInputSize = 5;  ///< Of the paper's encoding; see RodEncoding.
   static constexpr int kNodeOutputSize = 6;
   static constexpr int kEdgeOutputSize = 6;
   int num_nodes = 0;
   std::vector<int> senders;    ///< joint a per edge
   std::vector<int> receivers;  ///< joint b per edge
   Eigen::MatrixXd node_inputs;  ///< num_nodes x 14
-  Eigen::MatrixXd edge_inputs;  ///< num_edges x 5
+  Eigen::MatrixXd edge_inputs;  ///< num_edges x encoding.edge_input_size()
+  /// beta of the kScaledByRhs target (outputs times it are dlambda); 1 otherwise.
+  double output_scale = 1.0;
   int num_edges() const { return static_cast<int>(senders.size()); }
 };
 
 /// Encodes the model and the current state. Orientations are made hemisphere-consistent with the
-/// rest pose (w >= 0 relative to it) so that q and -q encode alike.
-RodGraph EncodeRodGraph(const RodModel& model, const RodState& state);
+/// rest pose (w >= 0 relative to it) so that q and -q encode alike. With the correction target,
+/// `previous_multipliers` (6 per joint, joint order) are appended to the edge inputs; null or of
+/// the wrong size means none (zeros, as on a trajectory's first step). With the rhs-scaled
+/// target, `rhs` (6 per joint) gives the inputs and output_scale; null or a zero rhs gives zero
+/// inputs and output_scale 1.
+RodGraph EncodeRodGraph(const RodModel& model, const RodState& state,
+                        const RodEncoding& encoding = RodEncoding::Paper(),
+                        const Eigen::VectorXd* previous_multipliers = nullptr,
+                        const Eigen::VectorXd* rhs = nullptr);
 
 }  // namespace rod

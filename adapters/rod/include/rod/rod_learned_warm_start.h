@@ -16,22 +16,37 @@
 #include <string>
 
 #include "bridge/learned_warm_start.h"
+#include "warmstart/classical_warm_starts.h"
 #include "rod/rod_graph.h"
 #include "rod/rod_simulator.h"
 
 namespace rod {
 
-/// The feature sizes of the rod encoding, for bridge::LoadNetworkFor.
+/// The feature sizes of the paper's rod encoding, for bridge::LoadNetworkFor.
 inline constexpr bridge::EncodingShape kRodEncodingShape{
     RodGraph::kNodeInputSize, RodGraph::kEdgeInputSize, RodGraph::kNodeOutputSize,
     RodGraph::kEdgeOutputSize};
+/// The feature sizes of `encoding`.
+bridge::EncodingShape RodEncodingShape(const RodEncoding& encoding);
+
+/// A rod model file: the network and the encoding it was trained with (its metadata's
+/// "rod_encoding"). Null with the file and the problem named in *error if it does not load, if the
+/// encoding is unknown or if the network does not fit it.
+struct RodNetwork {
+  std::shared_ptr<const gnn::GraphNetwork> network;
+  RodEncoding encoding;
+};
+RodNetwork LoadRodNetwork(const std::string& path, std::string* error);
 
 /// Converts the rod encoding to the network's graph type (features as float columns).
 void ToNetworkGraph(const RodGraph& rod_graph, gnn::Graph* graph);
 
 class RodGraphEncoding final : public bridge::GraphEncoding {
  public:
+  explicit RodGraphEncoding(const RodEncoding& encoding = RodEncoding::Paper())
+      : encoding_(encoding) {}
   std::string Name() const override { return "rod"; }
+  const RodEncoding& encoding() const { return encoding_; }
   void SetContext(const RodStepContext& context) { context_ = context; }
   const RodStepContext& context() const { return context_; }
   bool Encode(const warmstart::LinearOperator& op, const warmstart::Vector& rhs, gnn::Graph* graph,
@@ -39,11 +54,40 @@ class RodGraphEncoding final : public bridge::GraphEncoding {
   void Decode(const gnn::GraphOutputs& outputs, const warmstart::LinearOperator& op,
               const warmstart::Vector& rhs, warmstart::Vector* guess) override;
   /// Edge inputs are the model's (rest Darboux vector, moduli): constant for one model.
-  bool EdgeInputsUnchanged() const override { return encoded_model_ == context_.model; }
+  /// Edge inputs are the model's (rest Darboux vector, moduli) and, with the correction or the
+  /// rhs-scaled target, the previous multipliers or b, which change every solve.
+  bool EdgeInputsUnchanged() const override {
+    return encoding_.target == RodTarget::kMultipliers && encoded_model_ == context_.model;
+  }
+  /// Keeps the first outer iteration's solution as the next step's base guess.
+  void Observe(const warmstart::Vector& solution) override;
+  void Reset() override { previous_.resize(0); }
 
  private:
+  RodEncoding encoding_;
   RodStepContext context_;
+  warmstart::Vector previous_;  // first-iteration multipliers of the last step (correction target)
+  double output_scale_ = 1.0;   // beta of the last encoding (rhs-scaled target)
   const RodModel* encoded_model_ = nullptr;
+};
+
+/// The network's node outputs as segment corrections dp (dx, world rotation vector) for a state:
+/// the guess of solvers over positions (the Ceres step's start (c)) and of the end-to-end mode.
+/// Inputs that need a solve (previous multipliers, b) are encoded as zeros, as on a first step.
+class RodCorrectionNetwork {
+ public:
+  explicit RodCorrectionNetwork(const RodNetwork& model) : model_(model) {}
+  /// False (correction untouched) if the graph does not fit the network or an output is not
+  /// finite.
+  bool Predict(const RodModel& model, const RodState& state, std::vector<Vector6>* correction);
+  double inference_seconds() const { return inference_seconds_; }
+
+ private:
+  RodNetwork model_;
+  gnn::InferenceWorkspace workspace_;
+  gnn::Graph graph_;
+  gnn::GraphOutputs outputs_;
+  double inference_seconds_ = 0;
 };
 
 /// A LearnedWarmStart that receives the rod context from RodSimulator.
@@ -52,8 +96,19 @@ class RodLearnedWarmStart final : public warmstart::WarmStart, public RodContext
   /// Outer iterations 0 .. learned_outer_iterations - 1 use the network (>= 1); later ones
   /// get the zero guess (counted in num_zero_guesses).
   RodLearnedWarmStart(std::shared_ptr<const gnn::GraphNetwork> network,
-                      int learned_outer_iterations = 1);
-  std::string Name() const override { return learned_.Name(); }
+                      int learned_outer_iterations = 1,
+                      const RodEncoding& encoding = RodEncoding::Paper());
+  /// From a loaded model file (network and encoding).
+  explicit RodLearnedWarmStart(const RodNetwork& model, int learned_outer_iterations = 1)
+      : RodLearnedWarmStart(model.network, learned_outer_iterations, model.encoding) {}
+  std::string Name() const override {
+    return combined_ != nullptr ? combined_->Name() : learned_.Name();
+  }
+  /// Combines the network's guess with a classical one of the same (first) slot into the best
+  /// guess of their span in the energy norm (warmstart::GalerkinCombinationWarmStart). False with
+  /// *error for invalid options (nothing changes then).
+  bool CombineWithClassical(const warmstart::ClassicalWarmStartOptions& options,
+                            std::string* error);
   void SetRodContext(const RodStepContext& context) override { encoding_->SetContext(context); }
   const bridge::LearnedWarmStartStatistics& statistics() const { return learned_.statistics(); }
   /// The network outputs of the last inference (dp per node, dlambda per edge).
@@ -65,13 +120,18 @@ class RodLearnedWarmStart final : public warmstart::WarmStart, public RodContext
                       warmstart::Vector* guess) override;
   void DoObserveSolution(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
                          const warmstart::Vector& solution) override;
-  void DoReset() override { learned_.Reset(); }
+  void DoReset() override {
+    learned_.Reset();
+    if (companion_ != nullptr) companion_->Reset();
+  }
 
  private:
   int learned_outer_iterations_;
   int num_zero_guesses_ = 0;
   std::shared_ptr<RodGraphEncoding> encoding_;
   bridge::LearnedWarmStart learned_;
+  std::unique_ptr<warmstart::WarmStart> companion_;
+  std::unique_ptr<warmstart::GalerkinCombinationWarmStart> combined_;
 };
 
 }  // namespace rod

@@ -48,6 +48,10 @@ enum class ProjectionSolverType {
   /// "ceres": the whole step as nonlinear least squares (RodCeresStepper, target rod_ceres);
   /// RodSimulator rejects it, rodsim runs the Ceres stepper instead.
   kCeres,
+  /// "guess_only": no solve; the warm start's guess is applied as the correction (reported as
+  /// unconverged, 0 iterations). Only for the paper's end-to-end comparison (Figure 7 b), where a
+  /// network replaces the solver; never a way to simulate.
+  kGuessOnly,
 };
 const char* ProjectionSolverTypeToString(ProjectionSolverType type);
 bool ParseProjectionSolverType(const std::string& name, ProjectionSolverType* type);

@@ -1,0 +1,690 @@
+// rodsim evaluate: runs the rod simulator with every guess (zero, previous, extrapolation,
+// projection, learned models) on held-out Table-1 scenes, scene files and the paper's studies, and
+// prints Markdown tables. Times are per step and include the guess (inference, encoding) wherever
+// a speed-up is reported; the guess's initial error is measured in a separate pass so that the
+// measurement never enters a timing.
+#include "evaluate.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <memory>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "cli.h"
+#include "rod/block_tridiagonal_solver.h"
+#include "rod/projection_system.h"
+#include "rod/rod_dataset.h"
+#include "rod/rod_learned_warm_start.h"
+#include "rod/rod_simulator.h"
+#include "rod/scene.h"
+#include "warmstart/classical_warm_starts.h"
+
+namespace rodsim {
+
+const char* const kEvaluateUsage = R"(usage: rodsim evaluate --study NAME [options]
+Studies (each prints a Markdown table; docs/learned_warm_start.md shows them with their commands):
+  heldout         Table-1 scenes not seen in training (--scenario, --scenes K, --seed S): CG
+                  iterations and projection time per step of every guess, relative to zero
+  scene           one scene file (--scene FILE) with every guess
+  discretization  the paper's Figure 5: N from --segments against inference / CG time, the
+                  iteration ratio and the net speed-ups of the projection and of the step
+  temporal        the paper's Figure 6: iterations per step over --steps (default 1000), in
+                  windows; --csv FILE writes every step
+  stability       the paper's Figure 7: relative rod length over --steps (default 1000) with the
+                  learned guess + CG and with the network replacing the solver (guess_only)
+  architecture    the paper's Figure 4: every model of --models on held-out scenes: iteration
+                  ratio and inference time against blocks, layers and width
+Options:
+  --models LIST        comma-separated model files (learned guesses; default models/bending.json)
+  --scenario S         bending_rod | helix (default bending_rod)
+  --scene FILE         scene file (study scene)
+  --scenes K           held-out scenes (default 20)      --seed S  their seed (default 3)
+  --steps N            steps per run (default 50; temporal and stability 1000)
+  --segments LIST      N values (discretization; default 10,20,30,55,80,110,165 for bending_rod,
+                       45,75,105,150,210,315 for helix)
+  --tolerances LIST    CG relative tolerances (default 1e-6,1e-3)
+  --stopping LIST      stopping policies (default per_step,per_system)
+  --csv FILE           per-step series (temporal, stability)
+)";
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// One guess under evaluation: a classical warm start or a learned model.
+struct Guess {
+  std::string label;
+  warmstart::WarmStartType classical = warmstart::WarmStartType::kZero;
+  const rod::RodNetwork* learned = nullptr;
+  bool energy_optimal_scaling = false;
+  bool with_projection = false;  // learned: Galerkin combination with projection(4)
+};
+
+struct RunStats {
+  int steps = 0;
+  double iterations = 0;        // inner iterations per step
+  double first_iterations = 0;  // of the first outer iteration, per step
+  double guess_ms = 0;          // per step (learned: encode + inference + decode + safeguard)
+  double solve_ms = 0;
+  double step_ms = 0;
+  double inference_ms = 0;      // learned only
+  int unconverged = 0;
+  bool finite = true;
+  std::vector<int> iterations_per_step;
+  std::vector<double> length_ratio_per_step;  // rod 0 length / rest length
+  // Diagnostics of the first outer iteration's guess (median over steps, mean over scenes;
+  // separate pass).
+  double relative_energy_error = 0;    // e' S e / x*' S x*
+  double relative_residual = 0;        // ||b - S x0|| / ||b||
+  double stretch_relative_error = 0;   // ||e|| / ||x*|| over the stretch rows
+  double rotation_relative_error = 0;  // over the bend-twist rows
+  double projection_ms() const { return guess_ms + solve_ms; }
+};
+
+// Wraps the guess of every outer-iteration slot and, on the first slot, measures the guess
+// against the exact solution of the same system (direct block LDL^T).
+class DiagnosingWarmStart final : public warmstart::WarmStart, public rod::RodContextConsumer {
+ public:
+  DiagnosingWarmStart(std::vector<std::unique_ptr<warmstart::WarmStart>> slots,
+                      warmstart::WarmStart* shared)
+      : slots_(std::move(slots)), shared_(shared) {}
+  std::string Name() const override { return Current()->Name(); }
+  void SetRodContext(const rod::RodStepContext& context) override {
+    iteration_ = context.outer_iteration;
+    if (auto* consumer = dynamic_cast<rod::RodContextConsumer*>(Current())) {
+      consumer->SetRodContext(context);
+    }
+  }
+  std::vector<double> energy, residual, stretch, rotation;  // per step
+
+ protected:
+  void DoPredictGuess(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
+                      warmstart::Vector* guess) override {
+    Current()->PredictGuess(op, rhs, guess);
+    const auto* system = dynamic_cast<const rod::ProjectionSystem*>(&op);
+    if (iteration_ != 0 || system == nullptr || rhs.norm() == 0) return;
+    if (!direct_.Factorize(system->diagonal_blocks(), system->upper_blocks())) return;
+    warmstart::Vector exact(rhs.size()), product(rhs.size());
+    direct_.SolveFactorized(rhs, &exact);
+    const warmstart::Vector error = *guess - exact;
+    op.Apply(error, product);
+    const double exact_energy = exact.dot(rhs);
+    energy.push_back(error.dot(product) / exact_energy);
+    op.Apply(*guess, product);
+    residual.push_back((rhs - product).norm() / rhs.norm());
+    double stretch_error = 0, stretch_norm = 0, rotation_error = 0, rotation_norm = 0;
+    for (Eigen::Index j = 0; j + 6 <= rhs.size(); j += 6) {
+      stretch_error += error.segment<3>(j).squaredNorm();
+      stretch_norm += exact.segment<3>(j).squaredNorm();
+      rotation_error += error.segment<3>(j + 3).squaredNorm();
+      rotation_norm += exact.segment<3>(j + 3).squaredNorm();
+    }
+    stretch.push_back(stretch_norm > 0 ? std::sqrt(stretch_error / stretch_norm) : 0);
+    rotation.push_back(rotation_norm > 0 ? std::sqrt(rotation_error / rotation_norm) : 0);
+  }
+  void DoObserveSolution(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
+                         const warmstart::Vector& solution) override {
+    Current()->ObserveSolution(op, rhs, solution);
+  }
+  void DoReset() override {
+    for (auto& slot : slots_) slot->Reset();
+    if (shared_ != nullptr) shared_->Reset();
+  }
+
+ private:
+  warmstart::WarmStart* Current() const {
+    if (shared_ != nullptr) return shared_;
+    return slots_[std::min<size_t>(static_cast<size_t>(iteration_), slots_.size() - 1)].get();
+  }
+  std::vector<std::unique_ptr<warmstart::WarmStart>> slots_;
+  warmstart::WarmStart* shared_;
+  rod::BlockTridiagonalSolver direct_;
+  int iteration_ = 0;
+};
+
+// The median: the errors of single steps span orders of magnitude, a mean would be one step's.
+double Median(std::vector<double> values) {
+  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+  return values[values.size() / 2];
+}
+
+std::unique_ptr<rod::RodLearnedWarmStart> MakeLearned(const Guess& guess) {
+  auto learned = std::make_unique<rod::RodLearnedWarmStart>(*guess.learned);
+  warmstart::SafeguardOptions safeguard;
+  safeguard.energy_optimal_scaling = guess.energy_optimal_scaling;
+  learned->set_safeguard_options(safeguard);
+  if (guess.with_projection) {
+    warmstart::ClassicalWarmStartOptions projection;
+    projection.type = warmstart::WarmStartType::kProjection;
+    std::string error;
+    if (!learned->CombineWithClassical(projection, &error)) throw UsageError(error);
+  }
+  return learned;
+}
+
+// Runs `steps` steps of `model` from its initial state. With `diagnose`, the guesses are measured
+// (and the timings are not meaningful).
+RunStats Run(const rod::RodModel& model, rod::SimulatorOptions options, const Guess& guess,
+             int steps, bool diagnose) {
+  options.warm_start.type = guess.classical;
+  options.warm_start.safeguard.energy_optimal_scaling = guess.energy_optimal_scaling;
+  std::string error;
+  auto simulator = rod::RodSimulator::Create(model, options, &error);
+  if (simulator == nullptr) throw UsageError(error);
+  std::unique_ptr<rod::RodLearnedWarmStart> learned;
+  if (guess.learned != nullptr) learned = MakeLearned(guess);
+  std::unique_ptr<DiagnosingWarmStart> diagnosing;
+  if (diagnose) {
+    std::vector<std::unique_ptr<warmstart::WarmStart>> slots;
+    if (learned == nullptr) {
+      for (int k = 0; k < options.solver.max_num_outer_iterations; ++k) {
+        slots.push_back(warmstart::CreateClassicalWarmStart(options.warm_start, &error));
+        if (slots.back() == nullptr) throw UsageError(error);
+      }
+    }
+    diagnosing = std::make_unique<DiagnosingWarmStart>(std::move(slots), learned.get());
+    simulator->set_warm_start(diagnosing.get());
+  } else if (learned != nullptr) {
+    simulator->set_warm_start(learned.get());
+  }
+  rod::RodState state = rod::MakeInitialState(model);
+  const double rest_length = rod::PolylineLength(rod::RodPolyline(model, state, 0));
+  RunStats stats;
+  stats.steps = steps;
+  for (int step = 0; step < steps; ++step) {
+    const Clock::time_point start = Clock::now();
+    const rod::StepSummary summary = simulator->Step(&state);
+    stats.step_ms += 1e3 * std::chrono::duration<double>(Clock::now() - start).count();
+    stats.iterations += summary.num_inner_iterations;
+    stats.first_iterations +=
+        summary.inner_iterations_per_outer.empty() ? 0 : summary.inner_iterations_per_outer[0];
+    stats.guess_ms += 1e3 * summary.seconds.guess;
+    stats.solve_ms += 1e3 * summary.seconds.solve;
+    stats.unconverged += summary.num_unconverged_solves;
+    stats.iterations_per_step.push_back(summary.num_inner_iterations);
+    stats.length_ratio_per_step.push_back(
+        rod::PolylineLength(rod::RodPolyline(model, state, 0)) / rest_length);
+    if (!summary.finite) {
+      stats.finite = false;
+      stats.steps = step + 1;
+      break;
+    }
+  }
+  const double n = std::max(1, stats.steps);
+  for (double* value : {&stats.iterations, &stats.first_iterations, &stats.guess_ms,
+                        &stats.solve_ms, &stats.step_ms}) {
+    *value /= n;
+  }
+  if (learned != nullptr) stats.inference_ms = 1e3 * learned->statistics().inference_seconds / n;
+  if (diagnosing != nullptr && !diagnosing->energy.empty()) {
+    stats.relative_energy_error = Median(diagnosing->energy);
+    stats.relative_residual = Median(diagnosing->residual);
+    stats.stretch_relative_error = Median(diagnosing->stretch);
+    stats.rotation_relative_error = Median(diagnosing->rotation);
+  }
+  return stats;
+}
+
+// Timing pass plus diagnostic pass; the iteration counts of both are identical.
+RunStats Measure(const rod::RodModel& model, const rod::SimulatorOptions& options,
+                 const Guess& guess, int steps) {
+  RunStats timed = Run(model, options, guess, steps, false);
+  const RunStats measured = Run(model, options, guess, steps, true);
+  timed.relative_energy_error = measured.relative_energy_error;
+  timed.relative_residual = measured.relative_residual;
+  timed.stretch_relative_error = measured.stretch_relative_error;
+  timed.rotation_relative_error = measured.rotation_relative_error;
+  return timed;
+}
+
+// Averages over scenes (each scene's per-step means weigh alike).
+void Accumulate(const RunStats& run, double weight, RunStats* sum) {
+  sum->iterations += weight * run.iterations;
+  sum->first_iterations += weight * run.first_iterations;
+  sum->guess_ms += weight * run.guess_ms;
+  sum->solve_ms += weight * run.solve_ms;
+  sum->step_ms += weight * run.step_ms;
+  sum->inference_ms += weight * run.inference_ms;
+  sum->relative_energy_error += weight * run.relative_energy_error;
+  sum->relative_residual += weight * run.relative_residual;
+  sum->stretch_relative_error += weight * run.stretch_relative_error;
+  sum->rotation_relative_error += weight * run.rotation_relative_error;
+  sum->unconverged += run.unconverged;
+  sum->finite = sum->finite && run.finite;
+}
+
+std::vector<std::string> SplitList(const std::string& text) {
+  std::vector<std::string> items;
+  std::stringstream stream(text);
+  std::string item;
+  while (std::getline(stream, item, ',')) {
+    if (!item.empty()) items.push_back(item);
+  }
+  return items;
+}
+
+struct Settings {
+  std::vector<rod::RodNetwork> models;
+  std::vector<std::string> model_paths;
+  rod::Scenario scenario = rod::Scenario::kBendingRod;
+  std::string scene_path;
+  int num_scenes = 20;
+  uint64_t seed = 3;
+  int steps = -1;
+  std::vector<int> segments;
+  std::vector<double> tolerances = {1e-6, 1e-3};
+  std::vector<rod::StoppingPolicy> stopping = {rod::StoppingPolicy::kPerStep,
+                                               rod::StoppingPolicy::kPerSystem};
+  std::string csv_path;
+};
+
+std::vector<Guess> AllGuesses(const Settings& settings) {
+  using warmstart::WarmStartType;
+  std::vector<Guess> guesses = {{"zero", WarmStartType::kZero},
+                                {"previous", WarmStartType::kPrevious},
+                                {"extrapolation(1)", WarmStartType::kExtrapolation},
+                                {"projection(4)", WarmStartType::kProjection}};
+  for (size_t k = 0; k < settings.models.size(); ++k) {
+    guesses.push_back({"learned " + settings.model_paths[k], WarmStartType::kZero,
+                       &settings.models[k]});
+    guesses.push_back({"learned + projection(4) " + settings.model_paths[k], WarmStartType::kZero,
+                       &settings.models[k], false, true});
+  }
+  return guesses;
+}
+
+rod::SimulatorOptions CgOptions(double rtol, rod::StoppingPolicy stopping) {
+  rod::SimulatorOptions options;
+  options.time_step_in_seconds = 0.02;
+  options.solver.type = rod::ProjectionSolverType::kConjugateGradient;
+  options.solver.preconditioner = warmstart::PreconditionerType::kJacobi;
+  options.solver.relative_tolerance = rtol;
+  options.solver.max_num_iterations = 10000;
+  options.solver.max_num_outer_iterations = 4;
+  options.solver.stopping = stopping;
+  return options;
+}
+
+rod::RodModel BuildModel(const std::vector<rod::RodDescription>& rods,
+                         const rod::SceneEffects& effects) {
+  rod::RodModel model;
+  std::string error;
+  if (!rod::RodModel::Build(rods, effects, &model, &error)) throw UsageError(error);
+  return model;
+}
+
+rod::SceneEffects Gravity() {
+  rod::SceneEffects effects;
+  effects.gravity = rod::Vector3(0, -9.81, 0);
+  return effects;
+}
+
+// The held-out scenes: Table-1 samples with a seed the training data did not use.
+std::vector<rod::RodModel> HeldOutModels(const Settings& settings) {
+  std::vector<rod::RodModel> models;
+  for (int k = 0; k < settings.num_scenes; ++k) {
+    std::seed_seq seeds{static_cast<uint32_t>(settings.seed),
+                        static_cast<uint32_t>(settings.seed >> 32), static_cast<uint32_t>(k)};
+    std::mt19937 random(seeds);
+    const rod::RodDescription rod = settings.scenario == rod::Scenario::kBendingRod
+                                        ? rod::SampleBendingRod(rod::BendingRodRanges(), random)
+                                        : rod::SampleHelix(rod::HelixRanges(), random);
+    models.push_back(BuildModel({rod}, Gravity()));
+  }
+  return models;
+}
+
+void PrintGuessTableHeader() {
+  std::printf("| rtol | stopping | guess | CG it / step | first outer it / step | ratio to zero | "
+              "energy error of guess | residual of guess | stretch / rotation rel. error | "
+              "guess ms | projection ms (guess + solve) | projection ratio | step ms |\n");
+  std::printf("|---:|---|---|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|\n");
+}
+
+void PrintGuessRow(double rtol, rod::StoppingPolicy stopping, const std::string& label,
+                   const RunStats& run, const RunStats& zero) {
+  std::printf("| %.0e | %s | %s | %.1f | %.1f | %.2f | %.2e | %.2e | %.2e / %.2e | %.4f | %.4f | "
+              "%.2f | %.4f |%s\n",
+              rtol, rod::StoppingPolicyToString(stopping), label.c_str(), run.iterations,
+              run.first_iterations, run.iterations / zero.iterations, run.relative_energy_error,
+              run.relative_residual, run.stretch_relative_error, run.rotation_relative_error,
+              run.guess_ms, run.projection_ms(), run.projection_ms() / zero.projection_ms(),
+              run.step_ms, run.finite ? "" : " NOT FINITE");
+  std::fflush(stdout);
+}
+
+void DirectRow(const std::vector<rod::RodModel>& models, int steps) {
+  rod::SimulatorOptions options = CgOptions(1e-8, rod::StoppingPolicy::kPerStep);
+  options.solver.type = rod::ProjectionSolverType::kDirect;
+  RunStats sum;
+  for (const rod::RodModel& model : models) {
+    Accumulate(Run(model, options, {"direct"}, steps, false), 1.0 / models.size(), &sum);
+  }
+  std::printf("\nDirect solver (block LDL^T, exact): projection %.4f ms / step, step %.4f ms.\n",
+              sum.projection_ms(), sum.step_ms);
+}
+
+void GuessStudy(const Settings& settings, const std::vector<rod::RodModel>& models, int steps,
+                const std::string& what) {
+  std::printf("\n### Every guess on %s (%d steps each, Jacobi-CG, 4 outer iterations, h = 0.02 s)\n\n",
+              what.c_str(), steps);
+  PrintGuessTableHeader();
+  const std::vector<Guess> guesses = AllGuesses(settings);
+  for (double rtol : settings.tolerances) {
+    for (rod::StoppingPolicy stopping : settings.stopping) {
+      std::vector<RunStats> sums(guesses.size());
+      for (const rod::RodModel& model : models) {
+        for (size_t g = 0; g < guesses.size(); ++g) {
+          Accumulate(Measure(model, CgOptions(rtol, stopping), guesses[g], steps),
+                     1.0 / models.size(), &sums[g]);
+        }
+      }
+      for (size_t g = 0; g < guesses.size(); ++g) {
+        PrintGuessRow(rtol, stopping, guesses[g].label, sums[g], sums[0]);
+      }
+    }
+  }
+  DirectRow(models, steps);
+}
+
+const rod::RodNetwork& FirstModel(const Settings& settings) {
+  if (settings.models.empty()) throw UsageError("--models: this study needs a learned model");
+  return settings.models.front();
+}
+
+rod::RodDescription PaperRod(rod::Scenario scenario, int segments) {
+  rod::RodDescription rod =
+      scenario == rod::Scenario::kBendingRod ? rod::PaperBendingRod() : rod::PaperHelix();
+  rod.num_segments = segments;
+  return rod;
+}
+
+void DiscretizationStudy(const Settings& settings) {
+  const rod::RodNetwork& network = FirstModel(settings);
+  const int steps = settings.steps > 0 ? settings.steps : 50;
+  const std::vector<int> segments =
+      !settings.segments.empty() ? settings.segments
+      : settings.scenario == rod::Scenario::kBendingRod ? std::vector<int>{10, 20, 30, 55, 80, 110, 165}
+                                                         : std::vector<int>{45, 75, 105, 150, 210, 315};
+  const Guess learned{"learned", warmstart::WarmStartType::kZero, &network};
+  std::printf("\n### Discretisation (Figure 5): paper %s, %d steps, Jacobi-CG, model %s\n\n",
+              rod::ScenarioToString(settings.scenario), steps, settings.model_paths[0].c_str());
+  std::printf("| N | rtol | stopping | t_infer / t_CG(zero) | CG it ratio (learned / zero) | "
+              "best classical it ratio | projection speed-up (inference counted) | "
+              "step speed-up | direct projection ms | zero projection ms |\n");
+  std::printf("|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|\n");
+  for (int n : segments) {
+    const rod::RodModel model = BuildModel({PaperRod(settings.scenario, n)}, Gravity());
+    rod::SimulatorOptions direct = CgOptions(1e-8, rod::StoppingPolicy::kPerStep);
+    direct.solver.type = rod::ProjectionSolverType::kDirect;
+    const RunStats exact = Run(model, direct, {"direct"}, steps, false);
+    for (double rtol : settings.tolerances) {
+      for (rod::StoppingPolicy stopping : settings.stopping) {
+        const rod::SimulatorOptions options = CgOptions(rtol, stopping);
+        const RunStats zero = Run(model, options, {"zero"}, steps, false);
+        const RunStats with = Run(model, options, learned, steps, false);
+        double best = 1e300;
+        for (warmstart::WarmStartType type :
+             {warmstart::WarmStartType::kPrevious, warmstart::WarmStartType::kExtrapolation,
+              warmstart::WarmStartType::kProjection}) {
+          best = std::min(best, Run(model, options, {"classical", type}, steps, false).iterations);
+        }
+        std::printf("| %d | %.0e | %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.4f | %.4f |\n", n,
+                    rtol, rod::StoppingPolicyToString(stopping), with.guess_ms / zero.solve_ms,
+                    with.iterations / zero.iterations, best / zero.iterations,
+                    zero.projection_ms() / with.projection_ms(), zero.step_ms / with.step_ms,
+                    exact.projection_ms(), zero.projection_ms());
+        std::fflush(stdout);
+      }
+    }
+  }
+}
+
+void WriteCsv(const std::string& path, const std::vector<std::string>& names,
+              const std::vector<const std::vector<double>*>& columns) {
+  if (path.empty()) return;
+  std::ofstream out(path);
+  if (!out) throw UsageError("--csv: cannot write '" + path + "'");
+  out << "step";
+  for (const std::string& name : names) out << "," << name;
+  out << "\n";
+  size_t rows = 0;
+  for (const auto* column : columns) rows = std::max(rows, column->size());
+  for (size_t r = 0; r < rows; ++r) {
+    out << r + 1;
+    for (const auto* column : columns) {
+      out << ",";
+      if (r < column->size()) out << (*column)[r];
+    }
+    out << "\n";
+  }
+}
+
+std::vector<double> ToDouble(const std::vector<int>& values) {
+  return std::vector<double>(values.begin(), values.end());
+}
+
+void TemporalStudy(const Settings& settings) {
+  const rod::RodNetwork& network = FirstModel(settings);
+  const int steps = settings.steps > 0 ? settings.steps : 1000;
+  const rod::RodDescription rod = PaperRod(
+      settings.scenario, settings.segments.empty() ? (settings.scenario == rod::Scenario::kBendingRod ? 30 : 50)
+                                                   : settings.segments[0]);
+  const rod::RodModel model = BuildModel({rod}, Gravity());
+  const double rtol = settings.tolerances.front();
+  const rod::StoppingPolicy stopping = settings.stopping.front();
+  const rod::SimulatorOptions options = CgOptions(rtol, stopping);
+  std::vector<Guess> guesses = AllGuesses(settings);
+  guesses.resize(4);
+  guesses.push_back({"learned", warmstart::WarmStartType::kZero, &network});
+  std::vector<RunStats> runs;
+  for (const Guess& guess : guesses) runs.push_back(Run(model, options, guess, steps, false));
+  std::printf("\n### Temporal evolution (Figure 6): paper %s, N = %d, rtol %.0e, %s, mean CG "
+              "iterations per step in windows of %d steps\n\n",
+              rod::ScenarioToString(settings.scenario), rod.num_segments, rtol,
+              rod::StoppingPolicyToString(stopping), std::max(1, steps / 10));
+  std::printf("| steps |");
+  for (const Guess& guess : guesses) std::printf(" %s |", guess.label.c_str());
+  std::printf(" learned / zero |\n|---|");
+  for (size_t g = 0; g <= guesses.size(); ++g) std::printf("---:|");
+  std::printf("\n");
+  const int window = std::max(1, steps / 10);
+  for (int first = 0; first < steps; first += window) {
+    std::printf("| %d-%d |", first + 1, std::min(steps, first + window));
+    std::vector<double> means;
+    for (const RunStats& run : runs) {
+      double sum = 0;
+      int count = 0;
+      for (int s = first; s < std::min<int>(first + window, run.iterations_per_step.size()); ++s) {
+        sum += run.iterations_per_step[s];
+        ++count;
+      }
+      means.push_back(count > 0 ? sum / count : 0);
+      std::printf(" %.1f |", means.back());
+    }
+    std::printf(" %.2f |\n", means.back() / means.front());
+  }
+  std::printf("| all |");
+  for (const RunStats& run : runs) std::printf(" %.1f |", run.iterations);
+  std::printf(" %.2f |\n", runs.back().iterations / runs.front().iterations);
+  std::vector<std::vector<double>> columns;
+  for (const RunStats& run : runs) columns.push_back(ToDouble(run.iterations_per_step));
+  std::vector<std::string> names;
+  std::vector<const std::vector<double>*> pointers;
+  for (size_t g = 0; g < guesses.size(); ++g) {
+    names.push_back(guesses[g].label);
+    pointers.push_back(&columns[g]);
+  }
+  WriteCsv(settings.csv_path, names, pointers);
+}
+
+void StabilityStudy(const Settings& settings) {
+  const rod::RodNetwork& network = FirstModel(settings);
+  const int steps = settings.steps > 0 ? settings.steps : 1000;
+  const rod::RodDescription rod = PaperRod(
+      settings.scenario, settings.segments.empty() ? (settings.scenario == rod::Scenario::kBendingRod ? 30 : 50)
+                                                   : settings.segments[0]);
+  const rod::RodModel model = BuildModel({rod}, Gravity());
+  const rod::SimulatorOptions options =
+      CgOptions(settings.tolerances.front(), settings.stopping.front());
+  rod::SimulatorOptions end_to_end = options;
+  end_to_end.solver.type = rod::ProjectionSolverType::kGuessOnly;
+  const Guess learned{"learned", warmstart::WarmStartType::kZero, &network};
+  struct Row {
+    const char* label;
+    RunStats run;
+  };
+  const std::vector<Row> rows = {
+      {"zero guess + CG", Run(model, options, {"zero"}, steps, false)},
+      {"learned guess + CG", Run(model, options, learned, steps, false)},
+      {"network replaces the solver (guess_only)", Run(model, end_to_end, learned, steps, false)}};
+  std::printf("\n### Long-term stability (Figure 7): paper %s, N = %d, rtol %.0e, relative rod "
+              "length (polyline of segment centres / initial)\n\n",
+              rod::ScenarioToString(settings.scenario), rod.num_segments, settings.tolerances.front());
+  std::printf("| run | steps finite | after 1 step | after 10 | after 100 | after %d | max |1 - ratio| |\n",
+              steps);
+  std::printf("|---|---:|---:|---:|---:|---:|---:|\n");
+  for (const Row& row : rows) {
+    const auto& series = row.run.length_ratio_per_step;
+    auto at = [&](int step) {
+      return step <= static_cast<int>(series.size()) ? series[step - 1] : std::nan("");
+    };
+    double worst = 0;
+    for (double value : series) worst = std::max(worst, std::abs(1 - value));
+    std::printf("| %s | %zu | %.6f | %.6f | %.6f | %.6f | %.2e |%s\n", row.label, series.size(),
+                at(1), at(10), at(100), at(steps), worst, row.run.finite ? "" : " NOT FINITE");
+  }
+  WriteCsv(settings.csv_path, {"zero_cg", "learned_cg", "guess_only"},
+           {&rows[0].run.length_ratio_per_step, &rows[1].run.length_ratio_per_step,
+            &rows[2].run.length_ratio_per_step});
+}
+
+void ArchitectureStudy(const Settings& settings) {
+  if (settings.models.empty()) throw UsageError("--models: the architecture study needs models");
+  const std::vector<rod::RodModel> models = HeldOutModels(settings);
+  const int steps = settings.steps > 0 ? settings.steps : 50;
+  const double rtol = settings.tolerances.front();
+  const rod::StoppingPolicy stopping = settings.stopping.front();
+  std::printf("\n### Architecture (Figure 4): %d held-out %s scenes (seed %llu), %d steps, rtol "
+              "%.0e, %s\n\n",
+              settings.num_scenes, rod::ScenarioToString(settings.scenario),
+              static_cast<unsigned long long>(settings.seed), steps, rtol,
+              rod::StoppingPolicyToString(stopping));
+  std::printf("| model | blocks | layers | width | parameters | CG it ratio (learned / zero) | "
+              "energy error of guess | inference ms / step | projection ratio |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+  RunStats zero;
+  for (const rod::RodModel& model : models) {
+    Accumulate(Run(model, CgOptions(rtol, stopping), {"zero"}, steps, false), 1.0 / models.size(),
+               &zero);
+  }
+  for (size_t k = 0; k < settings.models.size(); ++k) {
+    const Guess guess{"learned", warmstart::WarmStartType::kZero, &settings.models[k]};
+    RunStats sum;
+    for (const rod::RodModel& model : models) {
+      Accumulate(Measure(model, CgOptions(rtol, stopping), guess, steps), 1.0 / models.size(), &sum);
+    }
+    const gnn::GraphNetworkConfig& config = settings.models[k].network->config();
+    std::printf("| %s | %d | %d | %d | %lld | %.2f | %.2e | %.4f | %.2f |\n",
+                settings.model_paths[k].c_str(), config.num_blocks, config.num_mlp_layers,
+                config.hidden_width,
+                static_cast<long long>(settings.models[k].network->parameters().NumScalars()),
+                sum.iterations / zero.iterations, sum.relative_energy_error, sum.inference_ms,
+                sum.projection_ms() / zero.projection_ms());
+    std::fflush(stdout);
+  }
+}
+
+}  // namespace
+
+int Evaluate(int argc, char** argv) {
+  auto flags = ParseFlags(argc, argv, 2,
+                          {"--study", "--models", "--scenario", "--scene", "--scenes", "--seed",
+                           "--steps", "--segments", "--tolerances", "--stopping", "--csv"},
+                          {});
+  Settings settings;
+  const std::string study = flags.count("--study") ? flags["--study"] : "";
+  const std::vector<std::string> studies = {"heldout", "scene", "discretization", "temporal",
+                                            "stability", "architecture"};
+  if (std::find(studies.begin(), studies.end(), study) == studies.end()) {
+    throw UsageError("--study: '" + study +
+                     "' is not one of heldout, scene, discretization, temporal, stability, "
+                     "architecture");
+  }
+  if (flags.count("--scenario") && !rod::ParseScenario(flags["--scenario"], &settings.scenario)) {
+    throw UsageError("--scenario: '" + flags["--scenario"] + "' is not one of bending_rod, helix");
+  }
+  const std::string models = flags.count("--models") ? flags["--models"] : "models/bending.json";
+  for (const std::string& path : SplitList(models)) {
+    std::string error;
+    rod::RodNetwork network = rod::LoadRodNetwork(path, &error);
+    if (network.network == nullptr) throw UsageError("--models: " + error);
+    settings.models.push_back(std::move(network));
+    settings.model_paths.push_back(path);
+  }
+  if (flags.count("--scenes")) settings.num_scenes = ParseInt("--scenes", flags["--scenes"], 1, 100000);
+  if (flags.count("--seed")) {
+    settings.seed = static_cast<uint64_t>(ParseInt("--seed", flags["--seed"], 0, 2'000'000'000));
+  }
+  if (flags.count("--steps")) settings.steps = ParseInt("--steps", flags["--steps"], 1, 10'000'000);
+  if (flags.count("--segments")) {
+    for (const std::string& item : SplitList(flags["--segments"])) {
+      settings.segments.push_back(ParseInt("--segments", item, 2, 100000));
+    }
+  }
+  if (flags.count("--tolerances")) {
+    settings.tolerances.clear();
+    for (const std::string& item : SplitList(flags["--tolerances"])) {
+      settings.tolerances.push_back(ParseDouble("--tolerances", item, 0, 1));
+    }
+    if (settings.tolerances.empty()) throw UsageError("--tolerances: empty list");
+  }
+  if (flags.count("--stopping")) {
+    settings.stopping.clear();
+    for (const std::string& item : SplitList(flags["--stopping"])) {
+      rod::StoppingPolicy policy;
+      if (!rod::ParseStoppingPolicy(item, &policy)) {
+        throw UsageError("--stopping: '" + item + "' is not one of per_step, per_system, "
+                         "eisenstat_walker");
+      }
+      settings.stopping.push_back(policy);
+    }
+    if (settings.stopping.empty()) throw UsageError("--stopping: empty list");
+  }
+  if (flags.count("--csv")) settings.csv_path = flags["--csv"];
+  if (study == "heldout") {
+    const int steps = settings.steps > 0 ? settings.steps : 50;
+    GuessStudy(settings, HeldOutModels(settings), steps,
+               std::to_string(settings.num_scenes) + " held-out " +
+                   rod::ScenarioToString(settings.scenario) + " scenes (Table 1, seed " +
+                   std::to_string(settings.seed) + ")");
+  } else if (study == "scene") {
+    if (!flags.count("--scene")) throw UsageError("--scene FILE is required for study scene");
+    rod::Scene scene;
+    std::string error;
+    if (!rod::LoadSceneFile(flags["--scene"], &scene, &error)) throw UsageError(error);
+    if (scene.HasContacts()) {
+      throw UsageError("--scene: study scene runs scenes without contacts; use rodsim simulate");
+    }
+    const int steps = settings.steps > 0 ? settings.steps : scene.num_steps;
+    GuessStudy(settings, {BuildModel(scene.rods, scene.effects)}, steps, flags["--scene"]);
+  } else if (study == "discretization") {
+    DiscretizationStudy(settings);
+  } else if (study == "temporal") {
+    TemporalStudy(settings);
+  } else if (study == "stability") {
+    StabilityStudy(settings);
+  } else {
+    ArchitectureStudy(settings);
+  }
+  return 0;
+}
+
+}  // namespace rodsim

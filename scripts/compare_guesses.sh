@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scene=${1:-scenes/bending_rod.json}
-model=${2:-models/bending_mse.json}
+model=${2:-models/bending.json}
 rodsim=./build/bin/rodsim
 summary=$(mktemp)
 scaled=$(mktemp --suffix=.json)

@@ -8,6 +8,6 @@ mkdir -p out
 ./build/bin/rodsim simulate --scene scenes/bending_rod.json \
   --summary out/bending_rod_summary.json --trajectory out/bending_rod_trajectory.json \
   --plot out/bending_rod.svg "$@"
-./build/bin/rodsim simulate --scene scenes/bending_rod.json --model models/bending_mse.json \
+./build/bin/rodsim simulate --scene scenes/bending_rod.json --model models/bending.json \
   --summary out/bending_rod_learned_summary.json --quiet
 echo "main job: wrote out/bending_rod_summary.json, out/bending_rod_trajectory.json, out/bending_rod.svg, out/bending_rod_learned_summary.json"

@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # Regenerates the shipped models from scratch with the project's own commands (data from the
 # paper's Table 1 with fixed seeds, then training with a fixed seed). Not run by CI: CI only checks
-# that the shipped models load and work. Takes about 8 minutes on 2 cores; retraining gives the
+# that the shipped models load and work. Takes about 6 minutes on 2 cores; retraining gives the
 # same weights bit for bit (seeded data and shuffling, fixed-order reductions).
 #   models/bending_mse.json  the paper's recipe: world-frame encoding, dlambda from scratch, MSE
-#   models/bending.json      rod-relative positions, correction to the previous step's dlambda,
-#                            energy-norm loss with S stored per sample (docs/learned_warm_start.md)
+#   models/bending.json      rod-relative positions, the correction to the projection(4) guess,
+#                            trained on log10 of the energy-norm error relative to that guess's,
+#                            with S stored per sample, on trajectories driven by Jacobi-CG at the
+#                            tolerances of run time (docs/learned_warm_start.md)
 #   models/helix.json        the same recipe on the helix data set
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -23,10 +25,13 @@ $rodsim train --data out/data/bending_train.bin --validation out/data/bending_va
 for scenario in bending_rod helix; do
   name=${scenario%_rod}
   $rodsim generate --scenario $scenario --trajectories 256 --steps 50 --seed 1 \
-    --encoding correction --system-blocks --out out/data/${name}_correction_train.bin --quiet
+    --encoding projection_correction --system-blocks --cg-tolerances 1e-2,1e-3,1e-4,1e-6 \
+    --out out/data/${name}_projection_train.bin --quiet
   $rodsim generate --scenario $scenario --trajectories 100 --steps 50 --seed 2 \
-    --encoding correction --system-blocks --out out/data/${name}_correction_validation.bin --quiet
-  $rodsim train --data out/data/${name}_correction_train.bin \
-    --validation out/data/${name}_correction_validation.bin --loss energy --node-weight 0.1 \
-    --out models/${name}.json --epochs 30 --patience 5 --seed 1 --quiet
+    --encoding projection_correction --system-blocks --cg-tolerances 1e-2,1e-3,1e-4,1e-6 \
+    --out out/data/${name}_projection_validation.bin --quiet
+  $rodsim train --data out/data/${name}_projection_train.bin \
+    --validation out/data/${name}_projection_validation.bin --loss log_energy \
+    --energy-reference base --node-weight 0.01 --learning-rate 1e-4 --epochs 60 --patience 8 \
+    --seed 1 --out models/${name}.json --quiet
 done

@@ -65,6 +65,8 @@ struct Guess {
   const rod::RodNetwork* learned = nullptr;
   bool energy_optimal_scaling = false;
   bool with_projection = false;  // learned: Galerkin combination with projection(4)
+  /// learned: the guess of the outer iterations after the first (the network serves the first).
+  warmstart::WarmStartType later = warmstart::WarmStartType::kZero;
 };
 
 struct RunStats {
@@ -160,6 +162,10 @@ std::unique_ptr<rod::RodLearnedWarmStart> MakeLearned(const Guess& guess) {
   warmstart::SafeguardOptions safeguard;
   safeguard.energy_optimal_scaling = guess.energy_optimal_scaling;
   learned->set_safeguard_options(safeguard);
+  warmstart::ClassicalWarmStartOptions later;
+  later.type = guess.later;
+  std::string later_error;
+  if (!learned->SetLaterSlots(later, &later_error)) throw UsageError(later_error);
   if (guess.with_projection) {
     warmstart::ClassicalWarmStartOptions projection;
     projection.type = warmstart::WarmStartType::kProjection;
@@ -292,10 +298,14 @@ std::vector<Guess> AllGuesses(const Settings& settings) {
                                 {"extrapolation(1)", WarmStartType::kExtrapolation},
                                 {"projection(4)", WarmStartType::kProjection}};
   for (size_t k = 0; k < settings.models.size(); ++k) {
-    guesses.push_back({"learned " + settings.model_paths[k], WarmStartType::kZero,
+    const std::string& path = settings.model_paths[k];
+    guesses.push_back({"learned " + path + " (later outer iterations: zero)", WarmStartType::kZero,
                        &settings.models[k]});
-    guesses.push_back({"learned + projection(4) " + settings.model_paths[k], WarmStartType::kZero,
-                       &settings.models[k], false, true});
+    guesses.push_back({"learned " + path + " (later: projection(4))", WarmStartType::kZero,
+                       &settings.models[k], false, false, WarmStartType::kProjection});
+    guesses.push_back({"galerkin(learned + projection(4)) " + path + " (later: projection(4))",
+                       WarmStartType::kZero, &settings.models[k], false, true,
+                       WarmStartType::kProjection});
   }
   return guesses;
 }
@@ -413,7 +423,8 @@ void DiscretizationStudy(const Settings& settings) {
       !settings.segments.empty() ? settings.segments
       : settings.scenario == rod::Scenario::kBendingRod ? std::vector<int>{10, 20, 30, 55, 80, 110, 165}
                                                          : std::vector<int>{45, 75, 105, 150, 210, 315};
-  const Guess learned{"learned", warmstart::WarmStartType::kZero, &network};
+  const Guess learned{"learned", warmstart::WarmStartType::kZero, &network, false, false,
+                      warmstart::WarmStartType::kProjection};
   std::printf("\n### Discretisation (Figure 5): paper %s, %d steps, Jacobi-CG, model %s\n\n",
               rod::ScenarioToString(settings.scenario), steps, settings.model_paths[0].c_str());
   std::printf("| N | rtol | stopping | t_infer / t_CG(zero) | CG it ratio (learned / zero) | "
@@ -483,7 +494,9 @@ void TemporalStudy(const Settings& settings) {
   const rod::SimulatorOptions options = CgOptions(rtol, stopping);
   std::vector<Guess> guesses = AllGuesses(settings);
   guesses.resize(4);
-  guesses.push_back({"learned", warmstart::WarmStartType::kZero, &network});
+  guesses.push_back({"learned (later: zero)", warmstart::WarmStartType::kZero, &network});
+  guesses.push_back({"learned (later: projection(4))", warmstart::WarmStartType::kZero, &network,
+                     false, false, warmstart::WarmStartType::kProjection});
   std::vector<RunStats> runs;
   for (const Guess& guess : guesses) runs.push_back(Run(model, options, guess, steps, false));
   std::printf("\n### Temporal evolution (Figure 6): paper %s, N = %d, rtol %.0e, %s, mean CG "
@@ -492,7 +505,7 @@ void TemporalStudy(const Settings& settings) {
               rod::StoppingPolicyToString(stopping), std::max(1, steps / 10));
   std::printf("| steps |");
   for (const Guess& guess : guesses) std::printf(" %s |", guess.label.c_str());
-  std::printf(" learned / zero |\n|---|");
+  std::printf(" learned (later: projection(4)) / zero |\n|---|");
   for (size_t g = 0; g <= guesses.size(); ++g) std::printf("---:|");
   std::printf("\n");
   const int window = std::max(1, steps / 10);
@@ -577,16 +590,24 @@ void ArchitectureStudy(const Settings& settings) {
               settings.num_scenes, rod::ScenarioToString(settings.scenario),
               static_cast<unsigned long long>(settings.seed), steps, rtol,
               rod::StoppingPolicyToString(stopping));
+  std::printf("Learned guess in the first outer iteration, projection(4) in the later ones.\n\n");
   std::printf("| model | blocks | layers | width | parameters | CG it ratio (learned / zero) | "
               "energy error of guess | inference ms / step | projection ratio |\n");
   std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
-  RunStats zero;
+  RunStats zero, projection;
   for (const rod::RodModel& model : models) {
     Accumulate(Run(model, CgOptions(rtol, stopping), {"zero"}, steps, false), 1.0 / models.size(),
                &zero);
+    Accumulate(Measure(model, CgOptions(rtol, stopping),
+                       {"projection", warmstart::WarmStartType::kProjection}, steps),
+               1.0 / models.size(), &projection);
   }
+  std::printf("| projection(4), no network | - | - | - | - | %.2f | %.2e | - | %.2f |\n",
+              projection.iterations / zero.iterations, projection.relative_energy_error,
+              projection.projection_ms() / zero.projection_ms());
   for (size_t k = 0; k < settings.models.size(); ++k) {
-    const Guess guess{"learned", warmstart::WarmStartType::kZero, &settings.models[k]};
+    const Guess guess{"learned", warmstart::WarmStartType::kZero, &settings.models[k], false, false,
+                      warmstart::WarmStartType::kProjection};
     RunStats sum;
     for (const rod::RodModel& model : models) {
       Accumulate(Measure(model, CgOptions(rtol, stopping), guess, steps), 1.0 / models.size(), &sum);

@@ -22,10 +22,14 @@ const char* const kGenerateUsage = R"(usage: rodsim generate --scenario bending_
   --seed S           seed of the Table-1 sampling (default 1; use another for validation)
   --threads T        threads over trajectories (default 2)
   --encoding E       paper (world positions, dlambda from scratch; default) or correction
-                     (rod-relative positions, dlambda minus the previous step's) or rhs_scaled
+                     (rod-relative positions, dlambda minus the previous step's),
+                     projection_correction (dlambda minus the projection(4) guess) or rhs_scaled
                      (rod-relative positions, b / max|b| as edge inputs, dlambda / max|b|);
                      rod/rod_graph.h
   --system-blocks    also store each sample's projection matrix S (for --loss energy in train)
+  --cg-tolerances L  drive trajectory t by Jacobi-CG at tolerance L[t % |L|] (e.g. 1e-2,1e-4,1e-6)
+                     instead of the direct solver, so the states and previous multipliers are
+                     those of run time; the dlambda targets stay exact
 Simulates Table-1 trajectories with the direct solver and writes one sample per step (the first
 outer iteration: input graph, converged dlambda and the applied dp); format in rod/rod_dataset.h.
 )";
@@ -41,8 +45,12 @@ const char* const kTrainUsage = R"(usage: rodsim train --data FILE --validation 
   --threads T        threads over the samples of a mini-batch (default 2; results identical)
   --loss L           mse (the paper's: max-abs normalised outputs; default) or energy (the
                      energy norm of the multipliers' error relative to the zero guess's, in S,
-                     plus --node-weight times the MSE of dp; needs --system-blocks data)
+                     plus --node-weight times the MSE of dp; needs --system-blocks data) or
+                     log_energy (log10 of that ratio: its mean is the geometric mean)
   --node-weight W    weight of the dp term of the energy loss (default 0.1)
+  --energy-reference R  zero (default): the energy error relative to the zero guess's; base:
+                     relative to the base guess's (correction encodings)
+  --lr-decay F       learning rate factor per epoch, in (0, 1] (default 1)
   --initial MODEL    start from this model's weights and normaliser (fine-tuning; with
                      --learning-rate 1e-30 and --epochs 1 it reports MODEL's loss on the data)
 Trains COPINGNet on data of one encoding (both sets must share it) and writes the model with the
@@ -69,7 +77,7 @@ void CheckParent(const std::string& flag, const std::string& path) {
 int Generate(int argc, char** argv) {
   auto flags = ParseFlags(argc, argv, 2,
                           {"--scenario", "--out", "--trajectories", "--steps", "--seed", "--threads",
-                           "--encoding"},
+                           "--encoding", "--cg-tolerances"},
                           {"--quiet", "--system-blocks"});
   if (!flags.count("--scenario")) throw UsageError("--scenario bending_rod|helix is required");
   if (!flags.count("--out")) throw UsageError("--out FILE is required");
@@ -90,14 +98,24 @@ int Generate(int argc, char** argv) {
       options.encoding = rod::RodEncoding::Paper();
     } else if (flags["--encoding"] == "correction") {
       options.encoding = rod::RodEncoding::Correction();
+    } else if (flags["--encoding"] == "projection_correction") {
+      options.encoding = rod::RodEncoding::ProjectionCorrection();
     } else if (flags["--encoding"] == "rhs_scaled") {
       options.encoding = rod::RodEncoding::RhsScaled();
     } else {
       throw UsageError("--encoding: '" + flags["--encoding"] +
-                       "' is not one of paper, correction, rhs_scaled");
+                       "' is not one of paper, correction, projection_correction, rhs_scaled");
     }
   }
   options.record_system_blocks = flags.count("--system-blocks") > 0;
+  if (flags.count("--cg-tolerances")) {
+    std::stringstream list(flags["--cg-tolerances"]);
+    std::string item;
+    while (std::getline(list, item, ',')) {
+      options.cg_tolerances.push_back(ParseDouble("--cg-tolerances", item, 1e-300, 1));
+    }
+    if (options.cg_tolerances.empty()) throw UsageError("--cg-tolerances: empty list");
+  }
   CheckParent("--out", flags["--out"]);
   const bool quiet = flags.count("--quiet") > 0;
   if (!quiet) {
@@ -124,15 +142,15 @@ int Train(int argc, char** argv) {
   auto flags = ParseFlags(argc, argv, 2,
                           {"--data", "--validation", "--out", "--epochs", "--batch",
                            "--learning-rate", "--blocks", "--layers", "--width", "--patience",
-                           "--seed", "--checkpoint", "--threads", "--loss", "--node-weight", "--initial"},
+                           "--seed", "--checkpoint", "--threads", "--loss", "--node-weight", "--initial", "--lr-decay", "--energy-reference"},
                           {"--quiet"});
   for (const char* required : {"--data", "--validation", "--out"}) {
     if (!flags.count(required)) throw UsageError(std::string(required) + " FILE is required");
   }
   CheckParent("--out", flags["--out"]);
   const std::string loss_name = flags.count("--loss") ? flags["--loss"] : "mse";
-  if (loss_name != "mse" && loss_name != "energy") {
-    throw UsageError("--loss: '" + loss_name + "' is not one of mse, energy");
+  if (loss_name != "mse" && loss_name != "energy" && loss_name != "log_energy") {
+    throw UsageError("--loss: '" + loss_name + "' is not one of mse, energy, log_energy");
   }
   const double node_weight =
       flags.count("--node-weight") ? ParseDouble("--node-weight", flags["--node-weight"], 0, 1e6) : 0.1;
@@ -145,8 +163,14 @@ int Train(int argc, char** argv) {
                      " differs from the training data's " + training.encoding.ToJson().dump());
   }
   std::unique_ptr<gnn::Loss> loss;
-  if (loss_name == "energy") {
-    loss = rod::RodEnergyLoss::Create(training, &validation, node_weight, &error);
+  if (loss_name != "mse") {
+    const std::string reference =
+        flags.count("--energy-reference") ? flags["--energy-reference"] : "zero";
+    if (reference != "zero" && reference != "base") {
+      throw UsageError("--energy-reference: '" + reference + "' is not one of zero, base");
+    }
+    loss = rod::RodEnergyLoss::Create(training, &validation, node_weight, &error,
+                                      reference == "base", loss_name == "log_energy");
     if (loss == nullptr) throw UsageError("--loss energy: " + error);
   } else {
     loss = std::make_unique<gnn::MseLoss>();
@@ -164,6 +188,9 @@ int Train(int argc, char** argv) {
   options.batch_size = flags.count("--batch") ? ParseInt("--batch", flags["--batch"], 1, 100000) : 32;
   options.adam.learning_rate =
       flags.count("--learning-rate") ? ParseDouble("--learning-rate", flags["--learning-rate"], 0, 1) : 1e-3;
+  if (flags.count("--lr-decay")) {
+    options.learning_rate_decay = ParseDouble("--lr-decay", flags["--lr-decay"], 1e-300, 1.0000001);
+  }
   options.early_stopping_patience =
       flags.count("--patience") ? ParseInt("--patience", flags["--patience"], 0, 100000) : 5;
   const uint64_t seed =
@@ -182,6 +209,16 @@ int Train(int argc, char** argv) {
   }
   gnn::GraphNetwork network = gnn::GraphNetwork::CreateRandom(config, seed);
   network.SetNormalizer(rod::RodNormalizerLayout(training.encoding));
+  if (training.encoding.has_base_guess()) {
+    // Residual learning: start from the base guess (zero correction) by zeroing the edge
+    // decoder's last layer, so the first epoch's loss is the base's, not a random network's.
+    gnn::GraphNetworkParameters<float> parameters = network.parameters();
+    if (!parameters.edge_decoder.weights.empty()) {
+      parameters.edge_decoder.weights.back().setZero();
+      parameters.edge_decoder.biases.back().setZero();
+      network.SetParameters(parameters);
+    }
+  }
   if (flags.count("--initial")) {
     const rod::RodNetwork initial = rod::LoadRodNetwork(flags["--initial"], &error);
     if (initial.network == nullptr) throw UsageError("--initial: " + error);
@@ -213,11 +250,16 @@ int Train(int argc, char** argv) {
                           {"best_epoch", summary.best_epoch},
                           {"train_loss", summary.train_loss},
                           {"validation_loss", summary.validation_loss},
-                          {"loss", loss_name == "energy"
-                                       ? "energy norm of the dlambda error in S relative to the "
-                                         "zero guess's, plus " + std::to_string(node_weight) +
-                                         " x mse of max-abs normalised dp"
-                                       : "mse on max-abs normalised outputs"}};
+                          {"loss", loss_name == "mse"
+                                       ? std::string("mse on max-abs normalised outputs")
+                                       : std::string(loss_name == "log_energy" ? "log10 of the " : "") +
+                                         "energy norm of the dlambda error in S relative to the " +
+                                         (flags.count("--energy-reference") &&
+                                                  flags["--energy-reference"] == "base"
+                                              ? "base guess's"
+                                              : "zero guess's") +
+                                         ", plus " + std::to_string(node_weight) +
+                                         " x mse of max-abs normalised dp"}};
   if (!gnn::TrySaveModel(network, flags["--out"], &error)) throw UsageError(error);
   std::printf("rodsim train: wrote %s\n", flags["--out"].c_str());
   return 0;

@@ -52,7 +52,10 @@ simulate options:
   --operator FORM       assembled | blocks | matrix_free
   --guess TYPE          warm start: zero | previous | extrapolation | projection
   --model MODEL.json    learned warm start (COPINGNet) for the first outer iteration of each
-                        step; a model that does not load or fit the rod encoding is an error
+                        step (the later ones keep the scene's or --guess's warm start); a model
+                        that does not load or fit the rod encoding is an error
+  --combine-with TYPE   with --model: the best guess in the span of the network's and this
+                        classical guess (Galerkin; e.g. projection)
   --summary OUT.json    write the run summary
   --trajectory OUT.json write segment centres and orientations per frame
   --frame-every K       keep every K-th step in the trajectory and plot (default: steps/100)
@@ -103,7 +106,7 @@ int Simulate(int argc, char** argv) {
       argc, argv, 2,
       {"--scene", "--steps", "--solver", "--preconditioner", "--tolerance", "--outer-iterations",
        "--stopping", "--operator", "--guess", "--summary", "--trajectory", "--frame-every",
-       "--plot", "--model"},
+       "--plot", "--model", "--combine-with"},
       {"--quiet"});
   auto flag = [&](const std::string& name) -> const std::string* {
     auto it = flags.find(name);
@@ -226,12 +229,29 @@ int Simulate(int argc, char** argv) {
     simulator->set_contact_handler(contacts.get());
   }
   // The learned guess: only with an explicit model, which must load and fit (no silent fallback).
+  if (flag("--combine-with") != nullptr && (flag("--model") == nullptr || simulator == nullptr)) {
+    throw UsageError("--combine-with needs --model and an XPBD projection solver");
+  }
   std::unique_ptr<rod::RodLearnedWarmStart> learned;
   if (const std::string* path = flag("--model"); path != nullptr && simulator != nullptr) {
     const rod::RodNetwork network = rod::LoadRodNetwork(*path, &error);
     if (network.network == nullptr) throw UsageError("--model: " + error);
     learned = std::make_unique<rod::RodLearnedWarmStart>(network);
     learned->set_safeguard_options(scene.simulator.warm_start.safeguard);
+    // The network serves the first outer iteration; the scene's guess serves the others.
+    if (!learned->SetLaterSlots(scene.simulator.warm_start, &error)) {
+      throw UsageError(scene.source + ": warm_start: " + error);
+    }
+    if (const std::string* with = flag("--combine-with"); with != nullptr) {
+      warmstart::ClassicalWarmStartOptions classical = scene.simulator.warm_start;
+      if (!warmstart::ParseWarmStartType(*with, &classical.type)) {
+        throw UsageError("--combine-with: '" + *with +
+                         "' is not one of zero, previous, extrapolation, projection");
+      }
+      if (!learned->CombineWithClassical(classical, &error)) {
+        throw UsageError("--combine-with: " + error);
+      }
+    }
     simulator->set_warm_start(learned.get());
   }
   if (simulator != nullptr) {

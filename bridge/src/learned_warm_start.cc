@@ -41,10 +41,10 @@ void LearnedWarmStart::DoPredictGuess(const warmstart::LinearOperator& op,
   statistics_.decode_seconds += SecondsSince(start);
 }
 
-void LearnedWarmStart::DoObserveSolution(const warmstart::LinearOperator&,
-                                         const warmstart::Vector&,
+void LearnedWarmStart::DoObserveSolution(const warmstart::LinearOperator& op,
+                                         const warmstart::Vector& rhs,
                                          const warmstart::Vector& solution) {
-  encoding_->Observe(solution);
+  encoding_->Observe(op, rhs, solution);
 }
 
 void LearnedWarmStart::DoReset() {

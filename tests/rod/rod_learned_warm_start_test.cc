@@ -74,8 +74,8 @@ TEST(RodLearnedWarmStartTest, ModelForAnotherEncodingIsRejectedWithTheField) {
 }
 
 TEST(RodEncodingTest, ReadsItsJsonAndNamesBadKeysAndValues) {
-  for (const RodEncoding& encoding :
-       {RodEncoding::Paper(), RodEncoding::Correction(), RodEncoding::RhsScaled()}) {
+  for (const RodEncoding& encoding : {RodEncoding::Paper(), RodEncoding::Correction(),
+                                      RodEncoding::RhsScaled(), RodEncoding::ProjectionCorrection()}) {
     RodEncoding parsed;
     std::string error;
     ASSERT_TRUE(RodEncoding::FromJson(encoding.ToJson(), &parsed, &error)) << error;
@@ -177,6 +177,52 @@ TEST(RodLearnedWarmStartTest, CorrectionEncodingAddsThePreviousSolutionAndCombin
     EXPECT_EQ(warm_start->statistics().num_inferences, 5);
     EXPECT_EQ(warm_start->statistics().num_encoding_failures, 0);
   }
+}
+
+// A network whose correction is exactly zero must reproduce projection(4) step for step: the
+// encoding forms the same projection guess from the same first-iteration solutions as the
+// simulator's own slot-0 warm start, and the later slots get projection(4) too. Any mismatch in
+// the base guess, its decoding or the later slots changes the iteration counts.
+TEST(RodLearnedWarmStartTest, ZeroCorrectionToProjectionReproducesTheProjectionGuess) {
+  RodModel model;
+  std::string error;
+  RodDescription rod;
+  rod.num_segments = 15;
+  rod.young_modulus = 1e5;
+  SceneEffects effects;
+  effects.gravity = Vector3(0, -9.81, 0);
+  ASSERT_TRUE(RodModel::Build({rod}, effects, &model, &error)) << error;
+  gnn::GraphNetwork network = gnn::GraphNetwork::CreateRandom(
+      gnn::GraphNetworkConfig::Paper(RodGraph::kNodeInputSize, 11, RodGraph::kNodeOutputSize,
+                                     RodGraph::kEdgeOutputSize),
+      9);
+  gnn::GraphNetworkParameters<float> parameters = network.parameters();
+  parameters.edge_decoder.weights.back().setZero();
+  parameters.edge_decoder.biases.back().setZero();
+  network.SetParameters(parameters);
+  RodLearnedWarmStart learned(std::make_shared<const gnn::GraphNetwork>(std::move(network)), 1,
+                              RodEncoding::ProjectionCorrection());
+  warmstart::ClassicalWarmStartOptions projection;
+  projection.type = warmstart::WarmStartType::kProjection;
+  ASSERT_TRUE(learned.SetLaterSlots(projection, &error)) << error;
+  SimulatorOptions options;
+  options.warm_start = projection;
+  auto classical = RodSimulator::Create(model, options, &error);
+  auto with_network = RodSimulator::Create(model, options, &error);
+  ASSERT_NE(with_network, nullptr) << error;
+  with_network->set_warm_start(&learned);
+  RodState a = MakeInitialState(model), b = MakeInitialState(model);
+  int classical_iterations = 0, learned_iterations = 0;
+  for (int step = 0; step < 20; ++step) {
+    const StepSummary expected = classical->Step(&a);
+    const StepSummary actual = with_network->Step(&b);
+    EXPECT_EQ(actual.inner_iterations_per_outer, expected.inner_iterations_per_outer) << step;
+    classical_iterations += expected.num_inner_iterations;
+    learned_iterations += actual.num_inner_iterations;
+  }
+  EXPECT_EQ(learned_iterations, classical_iterations);
+  EXPECT_EQ(learned.statistics().num_inferences, 20);
+  EXPECT_EQ(learned.num_zero_guesses(), 0);  // the later slots were projection, not zero
 }
 
 }  // namespace

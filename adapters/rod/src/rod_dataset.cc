@@ -2,6 +2,7 @@
 // binary file format (see the header).
 #include "rod/rod_dataset.h"
 
+#include "warmstart/classical_warm_starts.h"
 #include "warmstart/enum_names.h"
 
 #include <atomic>
@@ -12,6 +13,7 @@
 #include <random>
 #include <thread>
 
+#include "rod/block_tridiagonal_solver.h"
 #include "rod/projection_system.h"
 #include "rod/rod_learned_warm_start.h"
 #include "rod/scene.h"
@@ -63,7 +65,16 @@ class SampleRecorder final : public warmstart::WarmStart, public RodContextConsu
                          const warmstart::Vector& solution) override {
     if (iteration_ != 0 || !has_pending_) return;
     const int m = static_cast<int>(solution.size()) / 6;
-    pending_.targets.edge = Eigen::Map<const Eigen::MatrixXd>(solution.data(), 6, m);
+    const auto* system = dynamic_cast<const ProjectionSystem*>(&op);
+    if (options_.cg_tolerances.empty() || system == nullptr) {
+      pending_.targets.edge = Eigen::Map<const Eigen::MatrixXd>(solution.data(), 6, m);
+    } else {
+      // Driven by a loose solve: the target is still the exact solution of this system.
+      if (!direct_.Factorize(system->diagonal_blocks(), system->upper_blocks())) return;
+      exact_.resize(solution.size());
+      direct_.SolveFactorized(rhs, &exact_);
+      pending_.targets.edge = Eigen::Map<const Eigen::MatrixXd>(exact_.data(), 6, m);
+    }
     if (options_.encoding.target == RodTarget::kScaledByRhs) {
       // The state is still p_0 here (the correction is applied after the solve returns).
       const RodGraph graph = EncodeRodGraph(*model_, *state_, options_.encoding, nullptr, &rhs);
@@ -74,9 +85,16 @@ class SampleRecorder final : public warmstart::WarmStart, public RodContextConsu
         previous_.size() == solution.size()) {
       pending_.targets.edge -= Eigen::Map<const Eigen::MatrixXd>(previous_.data(), 6, m);
     }
+    if (options_.encoding.target == RodTarget::kCorrectionToProjection) {
+      // The base is the guess projection(4) forms for this system from the earlier steps'
+      // solutions, as RodGraphEncoding does at run time.
+      projection_.PredictGuess(op, rhs, &base_);
+      ToNetworkGraph(EncodeRodGraph(*model_, *state_, options_.encoding, &base_), &pending_.graph);
+      pending_.targets.edge -= Eigen::Map<const Eigen::MatrixXd>(base_.data(), 6, m);
+      projection_.ObserveSolution(op, rhs, solution);
+    }
     previous_ = solution;
     if (options_.record_system_blocks) {
-      const auto* system = dynamic_cast<const ProjectionSystem*>(&op);
       if (system != nullptr) {
         pending_system_.diagonal = system->diagonal_blocks();
         pending_system_.upper = system->upper_blocks();
@@ -90,7 +108,9 @@ class SampleRecorder final : public warmstart::WarmStart, public RodContextConsu
   RodDataset* dataset_;
   gnn::Sample pending_;
   SystemBlocks pending_system_;
-  warmstart::Vector previous_;
+  warmstart::Vector previous_, exact_, base_;
+  warmstart::ProjectionWarmStart projection_{4};
+  BlockTridiagonalSolver direct_;
   std::vector<Vector3> positions_;
   std::vector<Quaternion> orientations_;
   const RodModel* model_ = nullptr;
@@ -116,6 +136,13 @@ bool SimulateTrajectory(const DatasetOptions& options, int index, RodDataset* sa
   simulator_options.time_step_in_seconds = options.time_step_in_seconds;
   simulator_options.solver.type = ProjectionSolverType::kDirect;
   simulator_options.solver.max_num_outer_iterations = options.outer_iterations;
+  if (!options.cg_tolerances.empty()) {
+    simulator_options.solver.type = ProjectionSolverType::kConjugateGradient;
+    simulator_options.solver.preconditioner = warmstart::PreconditionerType::kJacobi;
+    simulator_options.solver.max_num_iterations = 10000;
+    simulator_options.solver.relative_tolerance =
+        options.cg_tolerances[static_cast<size_t>(index) % options.cg_tolerances.size()];
+  }
   auto simulator = RodSimulator::Create(model, simulator_options, error);
   if (simulator == nullptr) return false;
   SampleRecorder recorder(options, samples);
@@ -169,6 +196,11 @@ bool DatasetOptions::IsValid(std::string* error) const {
   if (!(time_step_in_seconds > 0)) return fail("time_step must be > 0 s");
   if (outer_iterations < 2) return fail("outer_iterations must be >= 2 (dp needs the second)");
   if (num_threads < 1) return fail("num_threads must be >= 1");
+  for (double tolerance : cg_tolerances) {
+    if (!(tolerance > 0 && tolerance < 1)) {
+      return fail("cg_tolerances: " + std::to_string(tolerance) + " is not in (0, 1)");
+    }
+  }
   return true;
 }
 
@@ -224,9 +256,15 @@ nlohmann::json DatasetMetadata(const DatasetOptions& options, int num_samples) {
           {"samples", num_samples},
           {"rod_encoding", options.encoding.ToJson()},
           {"system_blocks", options.record_system_blocks},
+          {"driven_by", options.cg_tolerances.empty()
+                            ? nlohmann::json("direct")
+                            : nlohmann::json({{"solver", "cg(jacobi), per_step"},
+                                              {"tolerances", options.cg_tolerances}})},
           {"sample", std::string("first outer iteration of each step; targets: dp per node, ") +
                          (options.encoding.target == RodTarget::kCorrectionToPrevious
                               ? "dlambda minus the previous step's dlambda"
+                          : options.encoding.target == RodTarget::kCorrectionToProjection
+                              ? "dlambda minus the projection(4) guess"
                           : options.encoding.target == RodTarget::kScaledByRhs
                               ? "dlambda / max|b|"
                               : "dlambda") +
@@ -414,8 +452,10 @@ bool LoadDataset(const std::string& path, RodDataset* dataset, std::string* erro
 
 std::unique_ptr<RodEnergyLoss> RodEnergyLoss::Create(const RodDataset& training,
                                                      const RodDataset* validation,
-                                                     double node_weight, std::string* error) {
+                                                     double node_weight, std::string* error,
+                                                     bool relative_to_base, bool logarithmic) {
   std::unique_ptr<RodEnergyLoss> loss(new RodEnergyLoss());
+  loss->logarithmic_ = logarithmic;
   loss->training_ = &training;
   loss->validation_ = validation;
   loss->node_weight_ = node_weight;
@@ -425,13 +465,13 @@ std::unique_ptr<RodEnergyLoss> RodEnergyLoss::Create(const RodDataset& training,
                " data set has none (generate it with --system-blocks)";
       return false;
     }
-    const bool correction = set.encoding.target == RodTarget::kCorrectionToPrevious;
+    const bool correction = set.encoding.has_base_guess();
     out->resize(set.samples.size());
     for (size_t k = 0; k < set.samples.size(); ++k) {
       const gnn::Sample& sample = set.samples[k];
       const int m = sample.graph.num_edges();
       Eigen::VectorXd full = Eigen::Map<const Eigen::VectorXd>(sample.targets.edge.data(), 6 * m);
-      if (correction) {
+      if (correction && !relative_to_base) {
         for (int j = 0; j < m; ++j) {
           full.segment<6>(6 * j) += sample.graph.edge_features.col(j).tail<6>().cast<double>();
         }
@@ -462,11 +502,15 @@ double RodEnergyLoss::Evaluate(const gnn::GraphValues& prediction, const gnn::Gr
   const Eigen::Map<const Eigen::VectorXd> error(difference.data(), 6 * m);
   Eigen::VectorXd product(6 * m);
   system.Apply(error, product);
-  double value = error.dot(product) / energy;
+  const double ratio = error.dot(product) / energy;
+  // log: d log(ratio + floor) / dy = (2 S e / energy) / (ratio + floor).
+  const double edge_value = logarithmic_ ? std::log10(ratio + kLogFloor) : ratio;
+  const double edge_factor =
+      logarithmic_ ? 2.0 / energy / ((ratio + kLogFloor) * std::log(10.0)) : 2.0 / energy;
   gnn::MseLoss node_loss(node_weight_, 0.0);
-  value += node_loss.Evaluate(prediction, target, context, gradient);
+  const double value = edge_value + node_loss.Evaluate(prediction, target, context, gradient);
   if (gradient != nullptr) {
-    gradient->edge = Eigen::Map<const Eigen::MatrixXd>(product.data(), 6, m) * (2.0 / energy);
+    gradient->edge = Eigen::Map<const Eigen::MatrixXd>(product.data(), 6, m) * edge_factor;
   }
   return value;
 }

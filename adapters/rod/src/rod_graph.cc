@@ -16,6 +16,7 @@ const char* RodTargetToString(RodTarget target) {
   switch (target) {
     case RodTarget::kCorrectionToPrevious: return "correction_to_previous";
     case RodTarget::kScaledByRhs: return "rhs_scaled";
+    case RodTarget::kCorrectionToProjection: return "correction_to_projection";
     case RodTarget::kMultipliers: break;
   }
   return "multipliers";
@@ -57,10 +58,11 @@ bool RodEncoding::FromJson(const nlohmann::json& json, RodEncoding* encoding, st
   if (json.contains("target") &&
       !warmstart::ParseEnumName(json["target"].get<std::string>(),
                                 {RodTarget::kMultipliers, RodTarget::kCorrectionToPrevious,
-                                 RodTarget::kScaledByRhs},
+                                 RodTarget::kScaledByRhs, RodTarget::kCorrectionToProjection},
                                 RodTargetToString, &parsed.target)) {
     *error = "rod_encoding.target: '" + json["target"].get<std::string>() +
-             "' is not one of multipliers, correction_to_previous, rhs_scaled";
+             "' is not one of multipliers, correction_to_previous, rhs_scaled, "
+             "correction_to_projection";
     return false;
   }
   *encoding = parsed;
@@ -92,7 +94,7 @@ RodGraph EncodeRodGraph(const RodModel& model, const RodState& state, const RodE
   }
   const int m = model.num_joints();
   graph.edge_inputs.setZero(m, encoding.edge_input_size());
-  const bool with_previous = encoding.target == RodTarget::kCorrectionToPrevious &&
+  const bool with_previous = encoding.has_base_guess() &&
                              previous_multipliers != nullptr &&
                              previous_multipliers->size() == 6 * m;
   for (int j = 0; j < m; ++j) {

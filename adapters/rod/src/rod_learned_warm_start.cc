@@ -27,8 +27,14 @@ bool RodGraphEncoding::Encode(const warmstart::LinearOperator& op, const warmsta
              std::to_string(context_.model->num_constraint_rows());
     return false;
   }
+  base_.resize(0);
+  if (encoding_.target == RodTarget::kCorrectionToPrevious) {
+    base_ = previous_;
+  } else if (encoding_.target == RodTarget::kCorrectionToProjection) {
+    projection_.PredictGuess(op, rhs, &base_);
+  }
   const RodGraph rod_graph =
-      EncodeRodGraph(*context_.model, *context_.state, encoding_, &previous_, &rhs);
+      EncodeRodGraph(*context_.model, *context_.state, encoding_, &base_, &rhs);
   output_scale_ = rod_graph.output_scale;
   ToNetworkGraph(rod_graph, graph);
   encoded_model_ = context_.model;
@@ -38,16 +44,20 @@ bool RodGraphEncoding::Encode(const warmstart::LinearOperator& op, const warmsta
 void RodGraphEncoding::Decode(const gnn::GraphOutputs& outputs, const warmstart::LinearOperator&,
                               const warmstart::Vector&, warmstart::Vector* guess) {
   // Edge j is joint j, whose six multipliers are rows 6j..6j+5 of the unknown.
-  const bool correction = encoding_.target == RodTarget::kCorrectionToPrevious &&
-                          previous_.size() == guess->size();
+  const bool correction = encoding_.has_base_guess() && base_.size() == guess->size();
   for (int j = 0; j < outputs.edge.cols(); ++j) {
     guess->segment<6>(6 * j) = output_scale_ * outputs.edge.col(j).cast<double>();
-    if (correction) guess->segment<6>(6 * j) += previous_.segment<6>(6 * j);
+    if (correction) guess->segment<6>(6 * j) += base_.segment<6>(6 * j);
   }
 }
 
-void RodGraphEncoding::Observe(const warmstart::Vector& solution) {
-  if (context_.outer_iteration == 0) previous_ = solution;
+void RodGraphEncoding::Observe(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
+                               const warmstart::Vector& solution) {
+  if (context_.outer_iteration != 0) return;
+  previous_ = solution;
+  if (encoding_.target == RodTarget::kCorrectionToProjection) {
+    projection_.ObserveSolution(op, rhs, solution);
+  }
 }
 
 bridge::EncodingShape RodEncodingShape(const RodEncoding& encoding) {
@@ -104,7 +114,12 @@ RodLearnedWarmStart::RodLearnedWarmStart(std::shared_ptr<const gnn::GraphNetwork
 
 void RodLearnedWarmStart::DoPredictGuess(const warmstart::LinearOperator& op,
                                          const warmstart::Vector& rhs, warmstart::Vector* guess) {
-  if (encoding_->context().outer_iteration >= learned_outer_iterations_) {
+  const int slot = encoding_->context().outer_iteration;
+  if (slot >= learned_outer_iterations_) {
+    if (warmstart::WarmStart* later = LaterSlot(slot)) {
+      later->PredictGuess(op, rhs, guess);
+      return;
+    }
     ++num_zero_guesses_;
     return;  // the zero guess
   }
@@ -115,6 +130,26 @@ void RodLearnedWarmStart::DoPredictGuess(const warmstart::LinearOperator& op,
   } else {
     learned_.PredictGuess(op, rhs, guess);
   }
+}
+
+bool RodLearnedWarmStart::SetLaterSlots(const warmstart::ClassicalWarmStartOptions& options,
+                                        std::string* error) {
+  if (!options.IsValid(error)) return false;
+  later_options_ = options;
+  later_slots_.clear();
+  return true;
+}
+
+warmstart::WarmStart* RodLearnedWarmStart::LaterSlot(int slot) {
+  if (!later_options_.has_value() || later_options_->type == warmstart::WarmStartType::kZero) {
+    return nullptr;
+  }
+  if (later_slots_.size() <= static_cast<size_t>(slot)) later_slots_.resize(slot + 1);
+  if (later_slots_[slot] == nullptr) {
+    std::string error;  // the options were validated in SetLaterSlots
+    later_slots_[slot] = warmstart::CreateClassicalWarmStart(*later_options_, &error);
+  }
+  return later_slots_[slot].get();
 }
 
 bool RodLearnedWarmStart::CombineWithClassical(const warmstart::ClassicalWarmStartOptions& options,
@@ -131,8 +166,12 @@ bool RodLearnedWarmStart::CombineWithClassical(const warmstart::ClassicalWarmSta
 void RodLearnedWarmStart::DoObserveSolution(const warmstart::LinearOperator& op,
                                             const warmstart::Vector& rhs,
                                             const warmstart::Vector& solution) {
+  const int slot = encoding_->context().outer_iteration;
+  if (slot >= learned_outer_iterations_) {
+    if (warmstart::WarmStart* later = LaterSlot(slot)) later->ObserveSolution(op, rhs, solution);
+  }
   // The companion keeps the first slot's history only; the encoding filters by slot itself.
-  if (combined_ != nullptr && encoding_->context().outer_iteration == 0) {
+  if (combined_ != nullptr && slot == 0) {
     combined_->ObserveSolution(op, rhs, solution);
   } else {
     learned_.ObserveSolution(op, rhs, solution);

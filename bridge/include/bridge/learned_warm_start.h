@@ -35,8 +35,10 @@ class GraphEncoding {
   /// with op.rows() entries.
   virtual void Decode(const gnn::GraphOutputs& outputs, const warmstart::LinearOperator& op,
                       const warmstart::Vector& rhs, warmstart::Vector* guess) = 0;
-  /// Receives every usable solution (e.g. for encodings that predict a correction to it).
-  virtual void Observe(const warmstart::Vector& /*solution*/) {}
+  /// Receives every usable solution with its system (e.g. for encodings that predict a
+  /// correction to a guess formed from earlier solutions).
+  virtual void Observe(const warmstart::LinearOperator& /*op*/, const warmstart::Vector& /*rhs*/,
+                       const warmstart::Vector& /*solution*/) {}
   virtual void Reset() {}
   /// True while the edge inputs equal those of the previous Encode: the network may then reuse
   /// its encoded edges (the paper's cached edge encoding).

@@ -27,6 +27,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -51,6 +52,12 @@ struct DatasetOptions {
   int num_threads = 2;              ///< Threads over trajectories, >= 1.
   RodEncoding encoding;             ///< Inputs and targets of the samples.
   bool record_system_blocks = false;  ///< Keep S per sample (for RodEnergyLoss).
+  /// Empty: the direct solver drives every trajectory (exact states). Otherwise trajectory t is
+  /// driven by Jacobi-CG (per_step stopping) at relative tolerance cg_tolerances[t % size], so
+  /// the states carry the constraint drift and the previous multipliers the error of a loose
+  /// solve, as at run time; the edge targets stay exact (a direct solve of each recorded system),
+  /// the node targets are the dp that was applied.
+  std::vector<double> cg_tolerances;
   /// Called after every finished trajectory with (done, total); from worker threads, serialised.
   std::function<void(int, int)> progress;
   bool IsValid(std::string* error) const;
@@ -94,13 +101,19 @@ bool LoadDataset(const std::string& path, RodDataset* dataset, std::string* erro
 /// previous multipliers in the edge inputs), plus node_weight times the MSE of the node outputs
 /// (max-abs normalised, as gnn::MseLoss). Needs the data sets' system blocks; samples are looked
 /// up by LossContext (training or validation set, index). 1 means no better than the zero guess.
+/// With `logarithmic`, the edge term is log10 of that ratio: the mean is then the geometric mean,
+/// which is what CG iteration counts follow (they grow with the log of the initial error), and
+/// no single sample whose base guess is already nearly exact dominates.
 class RodEnergyLoss final : public gnn::Loss {
  public:
   /// Both data sets must outlive the loss; `validation` may be null. False with *error (in
   /// Create) if a set has no system blocks.
+  /// With relative_to_base, the denominator is the energy of the base guess's error (the
+  /// target's own energy) instead of lambda*' S lambda*: 1 then means no better than the base.
   static std::unique_ptr<RodEnergyLoss> Create(const RodDataset& training,
                                                const RodDataset* validation, double node_weight,
-                                               std::string* error);
+                                               std::string* error, bool relative_to_base = false,
+                                               bool logarithmic = false);
   double Evaluate(const gnn::GraphValues& prediction, const gnn::GraphValues& target,
                   const gnn::LossContext& context, gnn::GraphValues* gradient) const override;
 
@@ -110,6 +123,10 @@ class RodEnergyLoss final : public gnn::Loss {
   const RodDataset* validation_ = nullptr;
   std::vector<double> training_energy_, validation_energy_;  // lambda*' S lambda* per sample
   double node_weight_ = 0;
+  bool logarithmic_ = false;
+  /// The log loss is log10(ratio + 1e-6): the floor keeps an exact guess finite (and is far
+  /// below what float32 outputs reach).
+  static constexpr double kLogFloor = 1e-6;
 };
 
 }  // namespace rod

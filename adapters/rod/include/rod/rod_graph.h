@@ -14,6 +14,9 @@
 //   first-iteration multipliers, which are then appended to the edge inputs (6 more, 11 in all).
 //   The guess is previous + predicted correction: the network learns a small change on top of
 //   the best cheap classical guess instead of the whole, badly scaled answer.
+// - or the correction to the projection guess (warmstart::ProjectionWarmStart over the last four
+//   first-iteration solutions, formed for the system at hand), the best classical guess here:
+//   the projection guess is appended to the edge inputs and the network learns what it misses;
 // - or the target scaled by the system's right-hand side: b = -(C + alpha_tilde lambda) of the
 //   projection system, divided by beta = max |b_i|, is appended to the edge inputs (6 more) and
 //   the network predicts dlambda / beta. The solution is linear in b, so this target does not
@@ -35,7 +38,7 @@
 namespace rod {
 
 enum class RodPositionFrame { kWorld, kRodRelative };
-enum class RodTarget { kMultipliers, kCorrectionToPrevious, kScaledByRhs };
+enum class RodTarget { kMultipliers, kCorrectionToPrevious, kScaledByRhs, kCorrectionToProjection };
 const char* RodPositionFrameToString(RodPositionFrame frame);
 const char* RodTargetToString(RodTarget target);
 
@@ -48,6 +51,15 @@ struct RodEncoding {
   /// Rod-relative positions, correction to the previous step's multipliers.
   static RodEncoding Correction() {
     return {RodPositionFrame::kRodRelative, RodTarget::kCorrectionToPrevious};
+  }
+  /// Rod-relative positions, correction to the projection(4) guess.
+  static RodEncoding ProjectionCorrection() {
+    return {RodPositionFrame::kRodRelative, RodTarget::kCorrectionToProjection};
+  }
+  /// True if the target is a correction to a base guess given in the last six edge inputs.
+  bool has_base_guess() const {
+    return target == RodTarget::kCorrectionToPrevious ||
+           target == RodTarget::kCorrectionToProjection;
   }
   /// Rod-relative positions, dlambda / beta with b / beta as edge inputs.
   static RodEncoding RhsScaled() { return {RodPositionFrame::kRodRelative, RodTarget::kScaledByRhs}; }
@@ -77,9 +89,9 @@ struct RodGraph {
 };
 
 /// Encodes the model and the current state. Orientations are made hemisphere-consistent with the
-/// rest pose (w >= 0 relative to it) so that q and -q encode alike. With the correction target,
-/// `previous_multipliers` (6 per joint, joint order) are appended to the edge inputs; null or of
-/// the wrong size means none (zeros, as on a trajectory's first step). With the rhs-scaled
+/// rest pose (w >= 0 relative to it) so that q and -q encode alike. With a correction target,
+/// `previous_multipliers` (the base guess, 6 per joint, joint order) are appended to the edge
+/// inputs; null or of the wrong size means none (zeros, as on a trajectory's first step). With the rhs-scaled
 /// target, `rhs` (6 per joint) gives the inputs and output_scale; null or a zero rhs gives zero
 /// inputs and output_scale 1.
 RodGraph EncodeRodGraph(const RodModel& model, const RodState& state,

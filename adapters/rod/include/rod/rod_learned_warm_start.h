@@ -13,6 +13,8 @@
 #pragma once
 
 #include <memory>
+#include <optional>
+#include <vector>
 #include <string>
 
 #include "bridge/learned_warm_start.h"
@@ -59,14 +61,20 @@ class RodGraphEncoding final : public bridge::GraphEncoding {
   bool EdgeInputsUnchanged() const override {
     return encoding_.target == RodTarget::kMultipliers && encoded_model_ == context_.model;
   }
-  /// Keeps the first outer iteration's solution as the next step's base guess.
-  void Observe(const warmstart::Vector& solution) override;
-  void Reset() override { previous_.resize(0); }
+  /// Keeps the first outer iteration's solution for the next step's base guess.
+  void Observe(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
+               const warmstart::Vector& solution) override;
+  void Reset() override {
+    previous_.resize(0);
+    projection_.Reset();
+  }
 
  private:
   RodEncoding encoding_;
   RodStepContext context_;
   warmstart::Vector previous_;  // first-iteration multipliers of the last step (correction target)
+  warmstart::ProjectionWarmStart projection_{4};  // over first-iteration solutions
+  warmstart::Vector base_;      // the base guess of the last encoding
   double output_scale_ = 1.0;   // beta of the last encoding (rhs-scaled target)
   const RodModel* encoded_model_ = nullptr;
 };
@@ -109,6 +117,10 @@ class RodLearnedWarmStart final : public warmstart::WarmStart, public RodContext
   /// *error for invalid options (nothing changes then).
   bool CombineWithClassical(const warmstart::ClassicalWarmStartOptions& options,
                             std::string* error);
+  /// The outer iterations the network does not serve get this classical guess, one instance per
+  /// slot as RodSimulator's own (default: zero, counted in num_zero_guesses). False with *error
+  /// for invalid options.
+  bool SetLaterSlots(const warmstart::ClassicalWarmStartOptions& options, std::string* error);
   void SetRodContext(const RodStepContext& context) override { encoding_->SetContext(context); }
   const bridge::LearnedWarmStartStatistics& statistics() const { return learned_.statistics(); }
   /// The network outputs of the last inference (dp per node, dlambda per edge).
@@ -123,6 +135,7 @@ class RodLearnedWarmStart final : public warmstart::WarmStart, public RodContext
   void DoReset() override {
     learned_.Reset();
     if (companion_ != nullptr) companion_->Reset();
+    later_slots_.clear();
   }
 
  private:
@@ -132,6 +145,9 @@ class RodLearnedWarmStart final : public warmstart::WarmStart, public RodContext
   bridge::LearnedWarmStart learned_;
   std::unique_ptr<warmstart::WarmStart> companion_;
   std::unique_ptr<warmstart::GalerkinCombinationWarmStart> combined_;
+  std::optional<warmstart::ClassicalWarmStartOptions> later_options_;
+  std::vector<std::unique_ptr<warmstart::WarmStart>> later_slots_;  // by outer iteration
+  warmstart::WarmStart* LaterSlot(int slot);
 };
 
 }  // namespace rod

@@ -41,6 +41,9 @@ Studies (each prints a Markdown table; docs/learned_warm_start.md shows them wit
                   learned guess + CG and with the network replacing the solver (guess_only)
   architecture    the paper's Figure 4: every model of --models on held-out scenes: iteration
                   ratio and inference time against blocks, layers and width
+  pareto          what accuracy costs in time: CG at tolerances 1e-1..1e-8 and Gauss-Seidel at
+                  budgets 1..32, each with every guess: time per step against the constraint
+                  violation and the deviation from the direct solver's trajectory; --csv FILE
 Options:
   --models LIST        comma-separated model files (learned guesses; default models/bending.json)
   --scenario S         bending_rod | helix (default bending_rod)
@@ -51,7 +54,7 @@ Options:
                        45,75,105,150,210,315 for helix)
   --tolerances LIST    CG relative tolerances (default 1e-6,1e-3)
   --stopping LIST      stopping policies (default per_step,per_system)
-  --csv FILE           per-step series (temporal, stability)
+  --csv FILE           per-step series (temporal, stability) or the points (pareto)
 )";
 
 namespace {
@@ -81,6 +84,9 @@ struct RunStats {
   bool finite = true;
   std::vector<int> iterations_per_step;
   std::vector<double> length_ratio_per_step;  // rod 0 length / rest length
+  std::vector<std::vector<rod::Vector3>> trajectory;  // segment positions after each step
+  double max_violation = 0;  // max over steps of max |C + alpha_tilde lambda|
+  double max_deviation = 0;  // m, from the reference trajectory (if given)
   // Diagnostics of the first outer iteration's guess (median over steps, mean over scenes;
   // separate pass).
   double relative_energy_error = 0;    // e' S e / x*' S x*
@@ -178,7 +184,8 @@ std::unique_ptr<rod::RodLearnedWarmStart> MakeLearned(const Guess& guess) {
 // Runs `steps` steps of `model` from its initial state. With `diagnose`, the guesses are measured
 // (and the timings are not meaningful).
 RunStats Run(const rod::RodModel& model, rod::SimulatorOptions options, const Guess& guess,
-             int steps, bool diagnose) {
+             int steps, bool diagnose,
+             const std::vector<std::vector<rod::Vector3>>* reference = nullptr) {
   options.warm_start.type = guess.classical;
   options.warm_start.safeguard.energy_optimal_scaling = guess.energy_optimal_scaling;
   std::string error;
@@ -217,6 +224,15 @@ RunStats Run(const rod::RodModel& model, rod::SimulatorOptions options, const Gu
     stats.iterations_per_step.push_back(summary.num_inner_iterations);
     stats.length_ratio_per_step.push_back(
         rod::PolylineLength(rod::RodPolyline(model, state, 0)) / rest_length);
+    stats.max_violation = std::max(stats.max_violation, summary.max_constraint_violation);
+    if (reference != nullptr && step < static_cast<int>(reference->size())) {
+      for (size_t s = 0; s < state.positions.size(); ++s) {
+        stats.max_deviation =
+            std::max(stats.max_deviation, (state.positions[s] - (*reference)[step][s]).norm());
+      }
+    } else if (reference == nullptr) {
+      stats.trajectory.push_back(state.positions);
+    }
     if (!summary.finite) {
       stats.finite = false;
       stats.steps = step + 1;
@@ -427,7 +443,7 @@ void DiscretizationStudy(const Settings& settings) {
                       warmstart::WarmStartType::kProjection};
   std::printf("\n### Discretisation (Figure 5): paper %s, %d steps, Jacobi-CG, model %s\n\n",
               rod::ScenarioToString(settings.scenario), steps, settings.model_paths[0].c_str());
-  std::printf("| N | rtol | stopping | t_infer / t_CG(zero) | CG it ratio (learned / zero) | "
+  std::printf("| N | rtol | stopping | t_guess / t_CG(zero) | CG it ratio (learned / zero) | "
               "best classical it ratio | projection speed-up (inference counted) | "
               "step speed-up | direct projection ms | zero projection ms |\n");
   std::printf("|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|\n");
@@ -623,6 +639,69 @@ void ArchitectureStudy(const Settings& settings) {
   }
 }
 
+// What accuracy costs in time: every solver x guess at a range of tolerances (CG) or fixed
+// iteration budgets (Gauss-Seidel), against the direct solver's trajectory.
+void ParetoStudy(const Settings& settings) {
+  const int steps = settings.steps > 0 ? settings.steps : 100;
+  const rod::RodDescription rod = PaperRod(
+      settings.scenario, settings.segments.empty() ? (settings.scenario == rod::Scenario::kBendingRod ? 30 : 50)
+                                                   : settings.segments[0]);
+  const rod::RodModel model = BuildModel({rod}, Gravity());
+  rod::SimulatorOptions direct = CgOptions(1e-10, rod::StoppingPolicy::kPerStep);
+  direct.solver.type = rod::ProjectionSolverType::kDirect;
+  const RunStats exact = Run(model, direct, {"direct"}, steps, false);
+  std::vector<Guess> guesses = AllGuesses(settings);
+  guesses.resize(4);
+  for (size_t k = 0; k < settings.models.size(); ++k) {
+    guesses.push_back({"learned " + settings.model_paths[k] + " (later: projection(4))",
+                       warmstart::WarmStartType::kZero, &settings.models[k], false, false,
+                       warmstart::WarmStartType::kProjection});
+  }
+  std::printf("\n### What accuracy costs in time: paper %s, N = %d, %d steps, h = 0.02 s, 4 outer "
+              "iterations, per_step; deviation = max over steps and segments of |x - x_direct|\n\n",
+              rod::ScenarioToString(settings.scenario), rod.num_segments, steps);
+  std::printf("| solver | guess | rtol or budget | ms / step | CG or GS iterations / step | "
+              "max violation | max deviation from direct (m) |\n|---|---|---:|---:|---:|---:|---:|\n");
+  std::printf("| direct (block LDL^T) | - | exact | %.4f | 0 | %.2e | 0 |\n", exact.step_ms,
+              exact.max_violation);
+  std::ofstream csv;
+  if (!settings.csv_path.empty()) {
+    csv.open(settings.csv_path);
+    if (!csv) throw UsageError("--csv: cannot write '" + settings.csv_path + "'");
+    csv << "solver,guess,setting,ms_per_step,max_violation,max_deviation\n";
+    csv << "direct,-,exact," << exact.step_ms << "," << exact.max_violation << ",0\n";
+  }
+  struct Sweep {
+    const char* solver;
+    rod::ProjectionSolverType type;
+    std::vector<double> settings;  // rtol (CG) or iteration budget (GS)
+  };
+  const std::vector<Sweep> sweeps = {
+      {"cg(jacobi)", rod::ProjectionSolverType::kConjugateGradient, {1e-1, 1e-2, 1e-3, 1e-4, 1e-6, 1e-8}},
+      {"gauss_seidel(6x6) fixed budget", rod::ProjectionSolverType::kGaussSeidel, {1, 2, 4, 8, 16, 32}}};
+  for (const Sweep& sweep : sweeps) {
+    for (const Guess& guess : guesses) {
+      for (double setting : sweep.settings) {
+        rod::SimulatorOptions options = CgOptions(setting, rod::StoppingPolicy::kPerStep);
+        options.solver.type = sweep.type;
+        if (sweep.type == rod::ProjectionSolverType::kGaussSeidel) {
+          options.solver.relative_tolerance = 0;  // the budget decides
+          options.solver.max_num_iterations = static_cast<int>(setting);
+        }
+        const RunStats run = Run(model, options, guess, steps, false, &exact.trajectory);
+        std::printf("| %s | %s | %g | %.4f | %.1f | %.2e | %.2e |%s\n", sweep.solver,
+                    guess.label.c_str(), setting, run.step_ms, run.iterations, run.max_violation,
+                    run.max_deviation, run.finite ? "" : " NOT FINITE");
+        std::fflush(stdout);
+        if (csv.is_open()) {
+          csv << sweep.solver << "," << guess.label << "," << setting << "," << run.step_ms << ","
+              << run.max_violation << "," << run.max_deviation << "\n";
+        }
+      }
+    }
+  }
+}
+
 }  // namespace
 
 int Evaluate(int argc, char** argv) {
@@ -633,11 +712,11 @@ int Evaluate(int argc, char** argv) {
   Settings settings;
   const std::string study = flags.count("--study") ? flags["--study"] : "";
   const std::vector<std::string> studies = {"heldout", "scene", "discretization", "temporal",
-                                            "stability", "architecture"};
+                                            "stability", "architecture", "pareto"};
   if (std::find(studies.begin(), studies.end(), study) == studies.end()) {
     throw UsageError("--study: '" + study +
                      "' is not one of heldout, scene, discretization, temporal, stability, "
-                     "architecture");
+                     "architecture, pareto");
   }
   if (flags.count("--scenario") && !rod::ParseScenario(flags["--scenario"], &settings.scenario)) {
     throw UsageError("--scenario: '" + flags["--scenario"] + "' is not one of bending_rod, helix");
@@ -702,6 +781,8 @@ int Evaluate(int argc, char** argv) {
     TemporalStudy(settings);
   } else if (study == "stability") {
     StabilityStudy(settings);
+  } else if (study == "pareto") {
+    ParetoStudy(settings);
   } else {
     ArchitectureStudy(settings);
   }

@@ -56,6 +56,22 @@ if(TARGET rodsim)
                      --steps 20 --quiet --model ${model}
                      --summary ${CMAKE_CURRENT_BINARY_DIR}/shipped_${model_name}_summary.json)
   endforeach()
+  add_test(NAME RodsimRejectsBadInput.combine_without_model
+           COMMAND ${CMAKE_COMMAND} -DRODSIM=$<TARGET_FILE:rodsim>
+                   -DSCENE=${PROJECT_SOURCE_DIR}/scenes/bending_rod.json
+                   "-DEXPECT=--combine-with needs --model"
+                   "-DEXTRA=--combine-with|projection"
+                   -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/bad_input_combine_without_model
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/rodsim_bad_input_test.cmake)
+  # rodsim evaluate runs a small study end to end with the shipped model (every guess, the
+  # diagnostic pass included), and rejects an unknown study by name.
+  add_test(NAME RodsimEvaluateRunsAHeldOutStudy
+           COMMAND rodsim evaluate --study heldout --models ${PROJECT_SOURCE_DIR}/models/bending.json
+                   --scenes 1 --steps 3 --tolerances 1e-3 --stopping per_step)
+  add_test(NAME RodsimEvaluateRejectsAnUnknownStudy
+           COMMAND rodsim evaluate --study figure9)
+  set_tests_properties(RodsimEvaluateRejectsAnUnknownStudy PROPERTIES
+                       PASS_REGULAR_EXPRESSION "--study: .figure9. is not one of heldout")
   rodsim_bad_input_test(ceres_with_contacts ${data}/ceres_with_contacts.json
                         ceres_with_contacts.json "does not support contacts")
   add_test(NAME RodsimRunsTheCeresStep

@@ -46,7 +46,8 @@ const char* const kTrainUsage = R"(usage: rodsim train --data FILE --validation 
   --loss L           mse (the paper's: max-abs normalised outputs; default) or energy (the
                      energy norm of the multipliers' error relative to the zero guess's, in S,
                      plus --node-weight times the MSE of dp; needs --system-blocks data) or
-                     log_energy (log10 of that ratio: its mean is the geometric mean)
+                     log_energy (log10 of that ratio: its mean is the geometric mean) or
+                     log_jacobi (the same in the norm e' diag(S) e)
   --node-weight W    weight of the dp term of the energy loss (default 0.1)
   --energy-reference R  zero (default): the energy error relative to the zero guess's; base:
                      relative to the base guess's (correction encodings)
@@ -149,8 +150,9 @@ int Train(int argc, char** argv) {
   }
   CheckParent("--out", flags["--out"]);
   const std::string loss_name = flags.count("--loss") ? flags["--loss"] : "mse";
-  if (loss_name != "mse" && loss_name != "energy" && loss_name != "log_energy") {
-    throw UsageError("--loss: '" + loss_name + "' is not one of mse, energy, log_energy");
+  if (loss_name != "mse" && loss_name != "energy" && loss_name != "log_energy" &&
+      loss_name != "log_jacobi") {
+    throw UsageError("--loss: '" + loss_name + "' is not one of mse, energy, log_energy, log_jacobi");
   }
   const double node_weight =
       flags.count("--node-weight") ? ParseDouble("--node-weight", flags["--node-weight"], 0, 1e6) : 0.1;
@@ -170,7 +172,8 @@ int Train(int argc, char** argv) {
       throw UsageError("--energy-reference: '" + reference + "' is not one of zero, base");
     }
     loss = rod::RodEnergyLoss::Create(training, &validation, node_weight, &error,
-                                      reference == "base", loss_name == "log_energy");
+                                      reference == "base", loss_name != "energy",
+                                      loss_name == "log_jacobi");
     if (loss == nullptr) throw UsageError("--loss energy: " + error);
   } else {
     loss = std::make_unique<gnn::MseLoss>();
@@ -252,8 +255,10 @@ int Train(int argc, char** argv) {
                           {"validation_loss", summary.validation_loss},
                           {"loss", loss_name == "mse"
                                        ? std::string("mse on max-abs normalised outputs")
-                                       : std::string(loss_name == "log_energy" ? "log10 of the " : "") +
-                                         "energy norm of the dlambda error in S relative to the " +
+                                       : std::string(loss_name != "energy" ? "log10 of the " : "") +
+                                         (loss_name == "log_jacobi" ? "Jacobi norm (diag S)"
+                                                                    : "energy norm") +
+                                         " of the dlambda error relative to the " +
                                          (flags.count("--energy-reference") &&
                                                   flags["--energy-reference"] == "base"
                                               ? "base guess's"

@@ -54,6 +54,8 @@ simulate options:
   --model MODEL.json    learned warm start (COPINGNet) for the first outer iteration of each
                         step (the later ones keep the scene's or --guess's warm start); a model
                         that does not load or fit the rod encoding is an error
+  --model-fallback      with --model: if the model does not load or fit, warn and run with the
+                        scene's warm start (the summary's "model_fallback" says why)
   --combine-with TYPE   with --model: the best guess in the span of the network's and this
                         classical guess (Galerkin; e.g. projection)
   --summary OUT.json    write the run summary
@@ -107,7 +109,7 @@ int Simulate(int argc, char** argv) {
       {"--scene", "--steps", "--solver", "--preconditioner", "--tolerance", "--outer-iterations",
        "--stopping", "--operator", "--guess", "--summary", "--trajectory", "--frame-every",
        "--plot", "--model", "--combine-with"},
-      {"--quiet"});
+      {"--quiet", "--model-fallback"});
   auto flag = [&](const std::string& name) -> const std::string* {
     auto it = flags.find(name);
     return it == flags.end() ? nullptr : &it->second;
@@ -188,6 +190,11 @@ int Simulate(int argc, char** argv) {
     rod::RodCeresStepperOptions ceres;
     ceres.time_step_in_seconds = scene.simulator.time_step_in_seconds;
     ceres.start = solver.ceres_start;
+    // The scene reader accepted only names that these parsers know (test in rod_ceres).
+    warmstart::ParseTrustRegionStrategy(solver.ceres.trust_region, &ceres.solver.trust_region);
+    warmstart::ParseNonlinearLinearSolver(solver.ceres.linear_solver, &ceres.solver.linear_solver);
+    ceres.solver.max_num_iterations = solver.ceres.max_iterations;
+    ceres.solver.function_tolerance = solver.ceres.function_tolerance;
     ceres_stepper = rod::RodCeresStepper::Create(model, ceres, &error);
     if (ceres_stepper == nullptr) throw UsageError(scene.source + ": " + error);
     if (const std::string* path = flag("--model"); path != nullptr) {
@@ -214,7 +221,8 @@ int Simulate(int argc, char** argv) {
       summary.seconds = ceres_summary.seconds;
       return summary;
     };
-    solver_name = "ceres(levenberg_marquardt,sparse_normal_cholesky)";
+    solver_name = std::string("ceres(") + warmstart::TrustRegionStrategyToString(ceres.solver.trust_region) +
+                  "," + warmstart::NonlinearLinearSolverToString(ceres.solver.linear_solver) + ")";
     warm_start_name = rod::RodCeresStartToString(ceres.start);
     effect_names = model.EffectNames();
   } else {
@@ -228,14 +236,27 @@ int Simulate(int argc, char** argv) {
     if (contacts == nullptr) throw UsageError(scene.source + ": " + error);
     simulator->set_contact_handler(contacts.get());
   }
-  // The learned guess: only with an explicit model, which must load and fit (no silent fallback).
+  // The learned guess: only with an explicit model, which must load and fit; falling back to the
+  // scene's guess happens only when asked (--model-fallback), with a warning and in the summary.
+  std::string model_fallback;
+  if (flag("--model-fallback") != nullptr && flag("--model") == nullptr) {
+    throw UsageError("--model-fallback needs --model");
+  }
   if (flag("--combine-with") != nullptr && (flag("--model") == nullptr || simulator == nullptr)) {
     throw UsageError("--combine-with needs --model and an XPBD projection solver");
   }
   std::unique_ptr<rod::RodLearnedWarmStart> learned;
+  rod::RodNetwork network;
   if (const std::string* path = flag("--model"); path != nullptr && simulator != nullptr) {
-    const rod::RodNetwork network = rod::LoadRodNetwork(*path, &error);
-    if (network.network == nullptr) throw UsageError("--model: " + error);
+    network = rod::LoadRodNetwork(*path, &error);
+    if (network.network == nullptr) {
+      if (flag("--model-fallback") == nullptr) throw UsageError("--model: " + error);
+      model_fallback = error;
+      std::fprintf(stderr, "rodsim: warning: --model: %s; running with the scene's warm start "
+                   "instead (--model-fallback)\n", error.c_str());
+    }
+  }
+  if (network.network != nullptr) {
     learned = std::make_unique<rod::RodLearnedWarmStart>(network);
     learned->set_safeguard_options(scene.simulator.warm_start.safeguard);
     // The network serves the first outer iteration; the scene's guess serves the others.
@@ -345,6 +366,7 @@ int Simulate(int argc, char** argv) {
       {"stopping", rod::StoppingPolicyToString(solver.stopping)},
       {"operator", rod::OperatorFormToString(solver.operator_form)},
       {"warm_start", warm_start_name},
+      {"model_fallback", model_fallback.empty() ? Json(nullptr) : Json(model_fallback)},
       {"effects", effect_names},
       {"finite", finite},
       {"num_rods", model.num_rods()},

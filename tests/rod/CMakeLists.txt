@@ -63,6 +63,13 @@ if(TARGET rodsim)
                    "-DEXTRA=--combine-with|projection"
                    -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/bad_input_combine_without_model
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/rodsim_bad_input_test.cmake)
+  # A bad model falls back to the scene's guess only when asked, with the reason on stderr.
+  add_test(NAME RodsimFallsBackFromABadModelOnlyWhenAsked
+           COMMAND rodsim simulate --scene ${PROJECT_SOURCE_DIR}/scenes/bending_rod.json --steps 2
+                   --quiet --model ${data}/malformed.json --model-fallback
+                   --summary ${CMAKE_CURRENT_BINARY_DIR}/fallback_summary.json)
+  set_tests_properties(RodsimFallsBackFromABadModelOnlyWhenAsked PROPERTIES
+                       PASS_REGULAR_EXPRESSION "malformed.json.*running with the scene's warm start")
   # rodsim evaluate runs a small study end to end with the shipped model (every guess, the
   # diagnostic pass included), and rejects an unknown study by name.
   add_test(NAME RodsimEvaluateRunsAHeldOutStudy

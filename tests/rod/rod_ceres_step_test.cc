@@ -271,6 +271,22 @@ TEST(RodCeresStepTest, CorrectionPredictorSeesTheInertialPredictionEveryStep) {
   EXPECT_EQ(MaxPositionDifference(state, expected), 0.0);
 }
 
+TEST(RodCeresStepTest, SceneNamesOfTheCeresOptionsAreTheSolverFamilysNames) {
+  // The scene reader (no Ceres headers) and warmstart_ceres must agree on every name.
+  for (const std::string& name : RodCeresTrustRegionNames()) {
+    warmstart::TrustRegionStrategy strategy;
+    ASSERT_TRUE(warmstart::ParseTrustRegionStrategy(name, &strategy)) << name;
+    EXPECT_EQ(name, warmstart::TrustRegionStrategyToString(strategy));
+  }
+  for (const std::string& name : RodCeresLinearSolverNames()) {
+    warmstart::NonlinearLinearSolver solver;
+    ASSERT_TRUE(warmstart::ParseNonlinearLinearSolver(name, &solver)) << name;
+    EXPECT_EQ(name, warmstart::NonlinearLinearSolverToString(solver));
+  }
+  EXPECT_EQ(RodCeresTrustRegionNames().size(), 2u);  // every strategy of the family
+  EXPECT_EQ(RodCeresLinearSolverNames().size(), 5u);  // every linear solver of the family
+}
+
 TEST(RodCeresStepTest, NanInTheStateIsAFailureNotAConvergence) {
   const RodModel model = BuildModel(SoftRod(), Gravity());
   std::string error;

@@ -135,6 +135,32 @@ TEST(SceneTest, WrongTypesAndChoicesAreErrors) {
   ExpectErrorMentions(R"([1, 2])", {"object"});
 }
 
+TEST(SceneTest, CeresOptionsAreParsedValidatedAndRoundTripped) {
+  Scene scene;
+  std::string error;
+  ASSERT_TRUE(ParseScene(nlohmann::json::parse(R"({"rods": [{}], "solver": {"type": "ceres",
+      "ceres": {"trust_region": "dogleg", "linear_solver": "dense_qr", "max_iterations": 7,
+                "function_tolerance": 1e-6}}})"),
+                         "s", &scene, &error))
+      << error;
+  EXPECT_EQ(scene.simulator.solver.ceres.trust_region, "dogleg");
+  EXPECT_EQ(scene.simulator.solver.ceres.linear_solver, "dense_qr");
+  EXPECT_EQ(scene.simulator.solver.ceres.max_iterations, 7);
+  EXPECT_EQ(scene.simulator.solver.ceres.function_tolerance, 1e-6);
+  Scene again;
+  ASSERT_TRUE(ParseScene(SceneToJson(scene), "again", &again, &error)) << error;
+  EXPECT_EQ(again.simulator.solver.ceres.trust_region, "dogleg");
+  EXPECT_EQ(again.simulator.solver.ceres.max_iterations, 7);
+  ExpectErrorMentions(R"({"rods": [{}], "solver": {"ceres": {"trust_region": "line_search"}}})",
+                      {"solver.ceres.trust_region", "line_search", "levenberg_marquardt, dogleg"});
+  ExpectErrorMentions(R"({"rods": [{}], "solver": {"ceres": {"linear_solver": "lu"}}})",
+                      {"solver.ceres.linear_solver", "lu", "sparse_normal_cholesky"});
+  ExpectErrorMentions(R"({"rods": [{}], "solver": {"ceres": {"max_iterations": 0}}})",
+                      {"solver.ceres.max_iterations"});
+  ExpectErrorMentions(R"({"rods": [{}], "solver": {"ceres": {"thread_count": 2}}})",
+                      {"solver.ceres.thread_count"});
+}
+
 TEST(SceneTest, MissingAndMalformedFilesAreErrorsNamingTheFile) {
   Scene scene;
   std::string error;

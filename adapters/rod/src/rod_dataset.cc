@@ -453,9 +453,11 @@ bool LoadDataset(const std::string& path, RodDataset* dataset, std::string* erro
 std::unique_ptr<RodEnergyLoss> RodEnergyLoss::Create(const RodDataset& training,
                                                      const RodDataset* validation,
                                                      double node_weight, std::string* error,
-                                                     bool relative_to_base, bool logarithmic) {
+                                                     bool relative_to_base, bool logarithmic,
+                                                     bool jacobi) {
   std::unique_ptr<RodEnergyLoss> loss(new RodEnergyLoss());
   loss->logarithmic_ = logarithmic;
+  loss->jacobi_ = jacobi;
   loss->training_ = &training;
   loss->validation_ = validation;
   loss->node_weight_ = node_weight;
@@ -477,7 +479,7 @@ std::unique_ptr<RodEnergyLoss> RodEnergyLoss::Create(const RodDataset& training,
         }
       }
       Eigen::VectorXd product(6 * m);
-      set.systems[k].Apply(full, product);
+      loss->ApplyNorm(set.systems[k], full, product);
       // A sample with no load at all (lambda* = 0) weighs like one whose zero guess is exact.
       (*out)[k] = std::max(full.dot(product), std::numeric_limits<double>::min());
     }
@@ -488,6 +490,17 @@ std::unique_ptr<RodEnergyLoss> RodEnergyLoss::Create(const RodDataset& training,
     return nullptr;
   }
   return loss;
+}
+
+void RodEnergyLoss::ApplyNorm(const SystemBlocks& system, const Eigen::Ref<const Eigen::VectorXd>& x,
+                              Eigen::Ref<Eigen::VectorXd> y) const {
+  if (!jacobi_) {
+    system.Apply(x, y);
+    return;
+  }
+  for (size_t j = 0; j < system.diagonal.size(); ++j) {
+    y.segment<6>(6 * j) = system.diagonal[j].diagonal().cwiseProduct(x.segment<6>(6 * j));
+  }
 }
 
 double RodEnergyLoss::Evaluate(const gnn::GraphValues& prediction, const gnn::GraphValues& target,
@@ -501,7 +514,7 @@ double RodEnergyLoss::Evaluate(const gnn::GraphValues& prediction, const gnn::Gr
   const Eigen::MatrixXd difference = prediction.edge - target.edge;
   const Eigen::Map<const Eigen::VectorXd> error(difference.data(), 6 * m);
   Eigen::VectorXd product(6 * m);
-  system.Apply(error, product);
+  ApplyNorm(system, error, product);
   const double ratio = error.dot(product) / energy;
   // log: d log(ratio + floor) / dy = (2 S e / energy) / (ratio + floor).
   const double edge_value = logarithmic_ ? std::log10(ratio + kLogFloor) : ratio;

@@ -82,6 +82,18 @@ class GuessOnlySolver final : public warmstart::LinearSolver {
 
 }  // namespace
 
+const std::vector<std::string>& RodCeresTrustRegionNames() {
+  static const std::vector<std::string> names = {"levenberg_marquardt", "dogleg"};
+  return names;
+}
+
+const std::vector<std::string>& RodCeresLinearSolverNames() {
+  static const std::vector<std::string> names = {"dense_qr", "dense_normal_cholesky",
+                                                 "sparse_normal_cholesky", "iterative_schur",
+                                                 "cgnr"};
+  return names;
+}
+
 const char* ProjectionSolverTypeToString(ProjectionSolverType type) {
   switch (type) {
     case ProjectionSolverType::kConjugateGradient: return "cg";

@@ -2,6 +2,7 @@
 // name the file, the key path, the value and the allowed range), and the paper's scenarios.
 #include "rod/scene.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -251,11 +252,48 @@ bool ParseRod(const Json& json, const std::string& path, RodDescription* rod, st
   return true;
 }
 
+// A name from `names`, or false with the allowed ones in the message.
+bool OneOf(const std::string& name, const std::vector<std::string>& names) {
+  return std::find(names.begin(), names.end(), name) != names.end();
+}
+
+std::string Joined(const std::vector<std::string>& names) {
+  std::string text;
+  for (const std::string& name : names) text += (text.empty() ? "" : ", ") + name;
+  return text;
+}
+
+bool ParseCeresOptions(const Json& json, RodCeresSolverOptions* ceres, std::string* error) {
+  ObjectReader reader(json, "solver.ceres", error);
+  if (!reader.CheckKeys({"trust_region", "linear_solver", "max_iterations", "function_tolerance"})) {
+    return false;
+  }
+  RodCeresSolverOptions parsed = *ceres;
+  reader.Choice("trust_region", Joined(RodCeresTrustRegionNames()),
+                [](const std::string& name, std::string* out) {
+                  *out = name;
+                  return OneOf(name, RodCeresTrustRegionNames());
+                },
+                &parsed.trust_region);
+  reader.Choice("linear_solver", Joined(RodCeresLinearSolverNames()),
+                [](const std::string& name, std::string* out) {
+                  *out = name;
+                  return OneOf(name, RodCeresLinearSolverNames());
+                },
+                &parsed.linear_solver);
+  reader.Integer("max_iterations", 1, 1'000'000, &parsed.max_iterations);
+  reader.Number("function_tolerance", {0, 1, true, true}, "", &parsed.function_tolerance);
+  if (!reader.ok()) return false;
+  *ceres = parsed;
+  return true;
+}
+
 bool ParseSolver(const Json& json, ProjectionSolverOptions* solver, std::string* error) {
   ObjectReader reader(json, "solver", error);
   if (!reader.CheckKeys({"type", "preconditioner", "relative_tolerance", "max_iterations",
                          "outer_iterations", "stopping", "constraint_tolerance", "operator",
-                         "eisenstat_walker_gamma", "eisenstat_walker_max_forcing", "start"})) {
+                         "eisenstat_walker_gamma", "eisenstat_walker_max_forcing", "start",
+                         "ceres"})) {
     return false;
   }
   reader.Choice("type", "cg, gauss_seidel, cholmod, direct, xpbd_gauss_seidel, ceres",
@@ -276,6 +314,9 @@ bool ParseSolver(const Json& json, ProjectionSolverOptions* solver, std::string*
                 ParseRodCeresStart, &solver->ceres_start);
   reader.Number("eisenstat_walker_max_forcing", {0, 1, true, true}, "",
                 &solver->eisenstat_walker_max_forcing);
+  if (const Json* ceres = reader.Object("ceres")) {
+    if (!ParseCeresOptions(*ceres, &solver->ceres, error)) return false;
+  }
   if (!reader.ok()) return false;
   std::string message;
   if (!solver->IsValid(&message)) return reader.Fail(message);
@@ -530,7 +571,11 @@ Json SceneToJson(const Scene& scene) {
       {"operator", OperatorFormToString(solver.operator_form)},
       {"eisenstat_walker_gamma", solver.eisenstat_walker_gamma},
       {"eisenstat_walker_max_forcing", solver.eisenstat_walker_max_forcing},
-      {"start", RodCeresStartToString(solver.ceres_start)}};
+      {"start", RodCeresStartToString(solver.ceres_start)},
+      {"ceres", {{"trust_region", solver.ceres.trust_region},
+                 {"linear_solver", solver.ceres.linear_solver},
+                 {"max_iterations", solver.ceres.max_iterations},
+                 {"function_tolerance", solver.ceres.function_tolerance}}}};
   const warmstart::ClassicalWarmStartOptions& warm_start = scene.simulator.warm_start;
   json["warm_start"] = {{"type", warmstart::WarmStartTypeToString(warm_start.type)},
                         {"extrapolation_order", warm_start.extrapolation_order},

@@ -103,7 +103,9 @@ bool LoadDataset(const std::string& path, RodDataset* dataset, std::string* erro
 /// up by LossContext (training or validation set, index). 1 means no better than the zero guess.
 /// With `logarithmic`, the edge term is log10 of that ratio: the mean is then the geometric mean,
 /// which is what CG iteration counts follow (they grow with the log of the initial error), and
-/// no single sample whose base guess is already nearly exact dominates.
+/// no single sample whose base guess is already nearly exact dominates. With `jacobi`, the norm
+/// is e' diag(S) e: every mode of the Jacobi-scaled S weighs alike, where the energy norm weighs
+/// the slow (small-eigenvalue) modes that set CG's iteration count least.
 class RodEnergyLoss final : public gnn::Loss {
  public:
   /// Both data sets must outlive the loss; `validation` may be null. False with *error (in
@@ -113,7 +115,7 @@ class RodEnergyLoss final : public gnn::Loss {
   static std::unique_ptr<RodEnergyLoss> Create(const RodDataset& training,
                                                const RodDataset* validation, double node_weight,
                                                std::string* error, bool relative_to_base = false,
-                                               bool logarithmic = false);
+                                               bool logarithmic = false, bool jacobi = false);
   double Evaluate(const gnn::GraphValues& prediction, const gnn::GraphValues& target,
                   const gnn::LossContext& context, gnn::GraphValues* gradient) const override;
 
@@ -124,6 +126,9 @@ class RodEnergyLoss final : public gnn::Loss {
   std::vector<double> training_energy_, validation_energy_;  // lambda*' S lambda* per sample
   double node_weight_ = 0;
   bool logarithmic_ = false;
+  bool jacobi_ = false;  // the Jacobi norm e' diag(S) e instead of e' S e
+  void ApplyNorm(const SystemBlocks& system, const Eigen::Ref<const Eigen::VectorXd>& x,
+                 Eigen::Ref<Eigen::VectorXd> y) const;
   /// The log loss is log10(ratio + 1e-6): the floor keeps an exact guess finite (and is far
   /// below what float32 outputs reach).
   static constexpr double kLogFloor = 1e-6;

@@ -73,6 +73,19 @@ enum class StoppingPolicy { kPerSystem, kPerStep, kEisenstatWalker };
 const char* StoppingPolicyToString(StoppingPolicy policy);
 bool ParseStoppingPolicy(const std::string& name, StoppingPolicy* policy);
 
+/// Type "ceres" only (scene object "solver": {"ceres": {...}}): the nonlinear solver's options by
+/// name, so that the rod library needs no Ceres headers; rodsim converts them for
+/// RodCeresStepper (the names are warmstart_ceres's, checked by a rod_ceres test).
+struct RodCeresSolverOptions {
+  std::string trust_region = "levenberg_marquardt";
+  std::string linear_solver = "sparse_normal_cholesky";
+  int max_iterations = 50;            ///< >= 1.
+  double function_tolerance = 1e-10;  ///< in (0, 1).
+};
+/// The names the scene accepts for RodCeresSolverOptions.
+const std::vector<std::string>& RodCeresTrustRegionNames();
+const std::vector<std::string>& RodCeresLinearSolverNames();
+
 struct ProjectionSolverOptions {
   ProjectionSolverType type = ProjectionSolverType::kConjugateGradient;
   warmstart::PreconditionerType preconditioner = warmstart::PreconditionerType::kJacobi;
@@ -90,6 +103,7 @@ struct ProjectionSolverOptions {
   double eisenstat_walker_max_forcing = 1e-1;  ///< eta_max in (0, 1).
   /// Type "ceres" only: the start of each solve (scene key "start").
   RodCeresStart ceres_start = RodCeresStart::kPreviousCorrection;
+  RodCeresSolverOptions ceres;
   bool IsValid(std::string* error) const;
 };
 

@@ -14,7 +14,9 @@ $rodsim evaluate --study heldout --scenario bending_rod --models $bending --scen
 $rodsim evaluate --study heldout --scenario helix --models models/helix.json --scenes 5 \
   --tolerances 1e-6,1e-3 --stopping per_step > $out/heldout_helix.md
 $rodsim evaluate --study discretization --scenario bending_rod --models models/bending.json \
-  --tolerances 1e-6,1e-3 --stopping per_step > $out/discretization_bending.md
+  --tolerances 1e-6,1e-3 > $out/discretization_bending.md
+$rodsim evaluate --study discretization --scenario helix --models models/helix.json \
+  --tolerances 1e-6 --stopping per_step > $out/discretization_helix.md
 $rodsim evaluate --study temporal --models models/bending.json --csv $out/temporal.csv \
   > $out/temporal.md
 $rodsim evaluate --study stability --models models/bending.json --csv $out/stability.csv \
@@ -63,3 +65,7 @@ python3 scripts/plots.py pareto $out/pareto.csv docs/figures/pareto_bending_devi
   --title "Bending rod N = 30: time per step against the deviation from the direct solver"
 python3 scripts/plots.py pareto $out/pareto.csv docs/figures/pareto_bending_violation.svg \
   --y max_violation --title "Bending rod N = 30: time per step against the constraint violation"
+$rodsim evaluate --study pareto --scenario helix --models models/helix.json --csv $out/pareto_helix.csv \
+  > $out/pareto_helix.md
+python3 scripts/plots.py pareto $out/pareto_helix.csv docs/figures/pareto_helix_deviation.svg \
+  --title "Helix N = 50: time per step against the deviation from the direct solver"

@@ -30,8 +30,7 @@ bash scripts/contact_speedups.sh > $out/contacts.md
   printf "| Ceres start | model | LM iterations / step | guess ms / step | step ms / step |\n|---|---|---:|---:|---:|\n"
   scene=$(mktemp --suffix=.json)
   summary=$(mktemp)
-  for run in "inertial -" "previous_correction -" "predicted_correction models/bending_mse.json" \
-             "predicted_correction models/bending.json"; do
+  for run in "inertial -" "previous_correction -" "predicted_correction models/bending_mse.json"; do
     read -r start model <<<"$run"
     python3 - "$start" "$scene" <<'PY'
 import json, sys

@@ -259,6 +259,11 @@ RunStats Measure(const rod::RodModel& model, const rod::SimulatorOptions& option
                  const Guess& guess, int steps) {
   RunStats timed = Run(model, options, guess, steps, false);
   const RunStats measured = Run(model, options, guess, steps, true);
+  if (measured.iterations != timed.iterations) {
+    std::fprintf(stderr, "rodsim evaluate: warning: the diagnostic pass of %s took %.1f iterations "
+                 "per step, the timed pass %.1f\n", guess.label.c_str(), measured.iterations,
+                 timed.iterations);
+  }
   timed.relative_energy_error = measured.relative_energy_error;
   timed.relative_residual = measured.relative_residual;
   timed.stretch_relative_error = measured.stretch_relative_error;

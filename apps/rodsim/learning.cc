@@ -3,6 +3,7 @@
 #include "learning.h"
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -154,6 +155,10 @@ int Train(int argc, char** argv) {
       loss_name != "log_jacobi") {
     throw UsageError("--loss: '" + loss_name + "' is not one of mse, energy, log_energy, log_jacobi");
   }
+  if (loss_name == "mse" && (flags.count("--energy-reference") || flags.count("--node-weight"))) {
+    throw UsageError("--energy-reference and --node-weight belong to the energy losses, not to "
+                     "--loss mse");
+  }
   const double node_weight =
       flags.count("--node-weight") ? ParseDouble("--node-weight", flags["--node-weight"], 0, 1e6) : 0.1;
   rod::RodDataset training, validation;
@@ -192,7 +197,8 @@ int Train(int argc, char** argv) {
   options.adam.learning_rate =
       flags.count("--learning-rate") ? ParseDouble("--learning-rate", flags["--learning-rate"], 0, 1) : 1e-3;
   if (flags.count("--lr-decay")) {
-    options.learning_rate_decay = ParseDouble("--lr-decay", flags["--lr-decay"], 1e-300, 1.0000001);
+    options.learning_rate_decay =
+        ParseDouble("--lr-decay", flags["--lr-decay"], 1e-300, std::nextafter(1.0, 2.0));
   }
   options.early_stopping_patience =
       flags.count("--patience") ? ParseInt("--patience", flags["--patience"], 0, 100000) : 5;

@@ -178,6 +178,7 @@ int Simulate(int argc, char** argv) {
   std::vector<std::string> effect_names;
   std::unique_ptr<rod::RodSimulator> simulator;
   std::unique_ptr<rod::RodCeresStepper> ceres_stepper;
+  std::string model_fallback;  // why --model-fallback was needed, empty if it was not
   if (solver.type == rod::ProjectionSolverType::kCeres) {
     if (scene.HasContacts()) {
       throw UsageError(scene.source + ": solver.type = ceres does not support contacts "
@@ -190,20 +191,38 @@ int Simulate(int argc, char** argv) {
     rod::RodCeresStepperOptions ceres;
     ceres.time_step_in_seconds = scene.simulator.time_step_in_seconds;
     ceres.start = solver.ceres_start;
-    // The scene reader accepted only names that these parsers know (test in rod_ceres).
-    warmstart::ParseTrustRegionStrategy(solver.ceres.trust_region, &ceres.solver.trust_region);
-    warmstart::ParseNonlinearLinearSolver(solver.ceres.linear_solver, &ceres.solver.linear_solver);
+    // The scene reader accepts only names that these parsers know (test in rod_ceres).
+    if (!warmstart::ParseTrustRegionStrategy(solver.ceres.trust_region, &ceres.solver.trust_region) ||
+        !warmstart::ParseNonlinearLinearSolver(solver.ceres.linear_solver,
+                                               &ceres.solver.linear_solver)) {
+      throw UsageError(scene.source + ": solver.ceres: unknown trust region or linear solver");
+    }
     ceres.solver.max_num_iterations = solver.ceres.max_iterations;
     ceres.solver.function_tolerance = solver.ceres.function_tolerance;
     ceres_stepper = rod::RodCeresStepper::Create(model, ceres, &error);
     if (ceres_stepper == nullptr) throw UsageError(scene.source + ": " + error);
     if (const std::string* path = flag("--model"); path != nullptr) {
       const rod::RodNetwork network = rod::LoadRodNetwork(*path, &error);
-      if (network.network == nullptr) throw UsageError("--model: " + error);
-      auto predictor = std::make_shared<rod::RodCorrectionNetwork>(network);
-      ceres_stepper->set_correction_predictor(
-          [predictor](const rod::RodModel& m, const rod::RodState& predicted,
-                      std::vector<rod::Vector6>* dp) { return predictor->Predict(m, predicted, dp); });
+      if (network.network == nullptr && flag("--model-fallback") == nullptr) {
+        throw UsageError("--model: " + error);
+      }
+      if (network.network == nullptr) {
+        model_fallback = error;
+        std::fprintf(stderr, "rodsim: warning: --model: %s; starting from p* instead "
+                     "(--model-fallback)\n", error.c_str());
+      } else if (network.encoding.target != rod::RodTarget::kMultipliers) {
+        // The Ceres step has no first-iteration solutions or b to give such a model.
+        throw UsageError("--model: " + *path + " uses the rod encoding " +
+                         network.encoding.ToJson().dump() +
+                         ", which needs the projection solve's history; the Ceres start needs "
+                         "target \"multipliers\" (e.g. models/bending_mse.json)");
+      }
+      if (network.network != nullptr) {
+        auto predictor = std::make_shared<rod::RodCorrectionNetwork>(network);
+        ceres_stepper->set_correction_predictor(
+            [predictor](const rod::RodModel& m, const rod::RodState& predicted,
+                        std::vector<rod::Vector6>* dp) { return predictor->Predict(m, predicted, dp); });
+      }
     }
     advance = [&](rod::RodState* state) {
       const rod::RodCeresStepSummary ceres_summary = ceres_stepper->Step(state);
@@ -238,7 +257,6 @@ int Simulate(int argc, char** argv) {
   }
   // The learned guess: only with an explicit model, which must load and fit; falling back to the
   // scene's guess happens only when asked (--model-fallback), with a warning and in the summary.
-  std::string model_fallback;
   if (flag("--model-fallback") != nullptr && flag("--model") == nullptr) {
     throw UsageError("--model-fallback needs --model");
   }

@@ -10,6 +10,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "rod/rod_kernels.h"
 #include "rod/rod_simulator.h"
 
@@ -256,19 +258,34 @@ TEST(RodCeresStepTest, CorrectionPredictorSeesTheInertialPredictionEveryStep) {
           EXPECT_NEAR(predicted.positions[last].y(),
                       initial.positions[last].y() - h * h * kGravity, 1e-12);
         }
-        ++calls;
-        correction->assign(3, Vector6::Constant(std::nan("")));  // a bad prediction...
-        return calls % 2 == 0;  // ...handed over on every other step, refused on the others
+        const int call = calls++;
+        if (call == 0) return false;  // refused
+        if (call == 1) {
+          correction->assign(3, Vector6::Zero());  // wrong size
+        } else if (call == 2) {
+          correction->assign(model.num_segments(), Vector6::Zero());
+          (*correction)[last](1) = std::nan("");  // not finite
+        } else {
+          correction->assign(model.num_segments(), Vector6::Zero());  // valid: p* + 0
+        }
+        return true;
       });
+  ASSERT_NE(reference, nullptr) << error;
   RodState state = initial, expected = initial;
   for (int step = 0; step < 4; ++step) {
     const RodCeresStepSummary summary = stepper->Step(&state);
     reference->Step(&expected);
     EXPECT_TRUE(summary.finite);
+    // Only the valid prediction is used; the others start from p* as if there were none.
+    EXPECT_EQ(summary.solve.guess_status, step == 3 ? warmstart::GuessStatus::kAccepted
+                                                    : warmstart::GuessStatus::kNotUsed)
+        << step;
+    // Refused, wrong-sized and non-finite predictions change nothing, bit for bit.
+    if (step == 2) EXPECT_EQ(MaxPositionDifference(state, expected), 0.0);
   }
   EXPECT_EQ(calls, 4);
-  // Wrong-sized, non-finite or refused predictions all start from p*: same as no predictor.
-  EXPECT_EQ(MaxPositionDifference(state, expected), 0.0);
+  // p* + 0 is p* up to the renormalisation of the quaternions a zero rotation goes through.
+  EXPECT_LT(MaxPositionDifference(state, expected), 1e-12);
 }
 
 TEST(RodCeresStepTest, SceneNamesOfTheCeresOptionsAreTheSolverFamilysNames) {
@@ -283,8 +300,20 @@ TEST(RodCeresStepTest, SceneNamesOfTheCeresOptionsAreTheSolverFamilysNames) {
     ASSERT_TRUE(warmstart::ParseNonlinearLinearSolver(name, &solver)) << name;
     EXPECT_EQ(name, warmstart::NonlinearLinearSolverToString(solver));
   }
-  EXPECT_EQ(RodCeresTrustRegionNames().size(), 2u);  // every strategy of the family
-  EXPECT_EQ(RodCeresLinearSolverNames().size(), 5u);  // every linear solver of the family
+  // And every value of the family has its name in the scene's lists.
+  auto listed = [](const std::vector<std::string>& names, const char* name) {
+    return std::find(names.begin(), names.end(), name) != names.end();
+  };
+  for (warmstart::TrustRegionStrategy strategy :
+       {warmstart::TrustRegionStrategy::kLevenbergMarquardt, warmstart::TrustRegionStrategy::kDogleg}) {
+    EXPECT_TRUE(listed(RodCeresTrustRegionNames(), warmstart::TrustRegionStrategyToString(strategy)));
+  }
+  for (warmstart::NonlinearLinearSolver solver :
+       {warmstart::NonlinearLinearSolver::kDenseQr, warmstart::NonlinearLinearSolver::kDenseNormalCholesky,
+        warmstart::NonlinearLinearSolver::kSparseNormalCholesky,
+        warmstart::NonlinearLinearSolver::kIterativeSchur, warmstart::NonlinearLinearSolver::kCgnr}) {
+    EXPECT_TRUE(listed(RodCeresLinearSolverNames(), warmstart::NonlinearLinearSolverToString(solver)));
+  }
 }
 
 TEST(RodCeresStepTest, NanInTheStateIsAFailureNotAConvergence) {

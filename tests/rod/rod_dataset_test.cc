@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <memory>
@@ -107,6 +108,67 @@ TEST(RodDatasetTest, FileRoundTripAndCorruptFilesAreRejected) {
   std::remove(path.c_str());
   std::remove(truncated.c_str());
   std::remove(bad_magic.c_str());
+}
+
+// The energy losses' gradients against central differences, for every variant (plain, log10,
+// Jacobi norm; relative to zero or to the base guess), on samples of the shipped recipe's
+// encoding (projection correction, CG-driven). A wrong factor, sign or norm fails here.
+TEST(RodDatasetTest, EnergyLossGradientsMatchFiniteDifferences) {
+  DatasetOptions options = SmallBendingRods(1, 4, 1);
+  options.encoding = RodEncoding::ProjectionCorrection();
+  options.record_system_blocks = true;
+  options.cg_tolerances = {1e-3};
+  RodDataset dataset;
+  std::string error;
+  ASSERT_TRUE(GenerateDataset(options, &dataset, &error)) << error;
+  ASSERT_EQ(dataset.systems.size(), dataset.samples.size());
+  const gnn::Sample& sample = dataset.samples.back();  // a step with a non-zero base
+  EXPECT_GT(sample.graph.edge_features.bottomRows(6).norm(), 0.0);
+  const Eigen::VectorXd node_norms = Eigen::VectorXd::Constant(6, 0.3);
+  const Eigen::VectorXd edge_norms = Eigen::VectorXd::Constant(6, 1.0);
+  gnn::LossContext context;
+  context.sample_index = static_cast<int>(dataset.samples.size()) - 1;
+  context.node_output_norms = &node_norms;
+  context.edge_output_norms = &edge_norms;
+  struct Variant {
+    bool relative_to_base, logarithmic, jacobi;
+  };
+  for (const Variant& variant :
+       {Variant{false, false, false}, Variant{true, false, false}, Variant{true, true, false},
+        Variant{false, true, true}, Variant{true, true, true}}) {
+    auto loss = RodEnergyLoss::Create(dataset, nullptr, 0.5, &error, variant.relative_to_base,
+                                      variant.logarithmic, variant.jacobi);
+    ASSERT_NE(loss, nullptr) << error;
+    gnn::GraphValues prediction = sample.targets;
+    std::mt19937 random(5);
+    std::normal_distribution<double> noise(0.0, 1.0);
+    const double edge_scale = sample.targets.edge.cwiseAbs().maxCoeff();
+    // Errors of the size of the target itself keep every variant's value near 1, so that the
+    // differences are not lost to rounding.
+    for (double& value : prediction.edge.reshaped()) value *= 1.0 + 0.3 * noise(random);
+    for (double& value : prediction.node.reshaped()) value += 0.1 * noise(random);
+    gnn::GraphValues gradient;
+    const double value = loss->Evaluate(prediction, sample.targets, context, &gradient);
+    ASSERT_TRUE(std::isfinite(value));
+    auto check = [&](Eigen::MatrixXd* entries, const Eigen::MatrixXd& analytic, double step) {
+      for (Eigen::Index k = 0; k < entries->size(); k += 7) {
+        const double saved = entries->data()[k];
+        entries->data()[k] = saved + step;
+        const double plus = loss->Evaluate(prediction, sample.targets, context, nullptr);
+        entries->data()[k] = saved - step;
+        const double minus = loss->Evaluate(prediction, sample.targets, context, nullptr);
+        entries->data()[k] = saved;
+        const double numeric = (plus - minus) / (2 * step);
+        // Central differences: O(step^2) truncation, so 1e-5 of the gradient's scale.
+        EXPECT_NEAR(analytic.data()[k], numeric, 1e-5 * (analytic.cwiseAbs().maxCoeff() + 1e-300))
+            << "variant " << variant.relative_to_base << variant.logarithmic << variant.jacobi
+            << " entry " << k;
+      }
+    };
+    // Small steps: in stiff rows a step of 1e-4 of the largest entry already bends the log.
+    check(&prediction.edge, gradient.edge, 1e-7 * edge_scale);
+    check(&prediction.node, gradient.node, 1e-5);
+  }
 }
 
 // Inner CG iterations of the first outer iteration over `steps` steps of `description`, with

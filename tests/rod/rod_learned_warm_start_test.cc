@@ -179,11 +179,12 @@ TEST(RodLearnedWarmStartTest, CorrectionEncodingAddsThePreviousSolutionAndCombin
   }
 }
 
-// A network whose correction is exactly zero must reproduce projection(4) step for step: the
-// encoding forms the same projection guess from the same first-iteration solutions as the
-// simulator's own slot-0 warm start, and the later slots get projection(4) too. Any mismatch in
-// the base guess, its decoding or the later slots changes the iteration counts.
-TEST(RodLearnedWarmStartTest, ZeroCorrectionToProjectionReproducesTheProjectionGuess) {
+// A network whose correction is exactly zero must reproduce its base guess step for step: the
+// encoding forms the base (previous solution, or projection(4)) from the same first-iteration
+// solutions as the simulator's own slot-0 warm start, and the later slots get the same classical
+// guess. A base dropped, added twice, taken from the wrong slot or mis-ordered changes the
+// iteration counts.
+void ExpectZeroCorrectionReproduces(const RodEncoding& encoding, warmstart::WarmStartType base) {
   RodModel model;
   std::string error;
   RodDescription rod;
@@ -193,22 +194,23 @@ TEST(RodLearnedWarmStartTest, ZeroCorrectionToProjectionReproducesTheProjectionG
   effects.gravity = Vector3(0, -9.81, 0);
   ASSERT_TRUE(RodModel::Build({rod}, effects, &model, &error)) << error;
   gnn::GraphNetwork network = gnn::GraphNetwork::CreateRandom(
-      gnn::GraphNetworkConfig::Paper(RodGraph::kNodeInputSize, 11, RodGraph::kNodeOutputSize,
-                                     RodGraph::kEdgeOutputSize),
+      gnn::GraphNetworkConfig::Paper(RodGraph::kNodeInputSize, encoding.edge_input_size(),
+                                     RodGraph::kNodeOutputSize, RodGraph::kEdgeOutputSize),
       9);
   gnn::GraphNetworkParameters<float> parameters = network.parameters();
   parameters.edge_decoder.weights.back().setZero();
   parameters.edge_decoder.biases.back().setZero();
   network.SetParameters(parameters);
   RodLearnedWarmStart learned(std::make_shared<const gnn::GraphNetwork>(std::move(network)), 1,
-                              RodEncoding::ProjectionCorrection());
-  warmstart::ClassicalWarmStartOptions projection;
-  projection.type = warmstart::WarmStartType::kProjection;
-  ASSERT_TRUE(learned.SetLaterSlots(projection, &error)) << error;
+                              encoding);
+  warmstart::ClassicalWarmStartOptions classical_options;
+  classical_options.type = base;
+  ASSERT_TRUE(learned.SetLaterSlots(classical_options, &error)) << error;
   SimulatorOptions options;
-  options.warm_start = projection;
+  options.warm_start = classical_options;
   auto classical = RodSimulator::Create(model, options, &error);
   auto with_network = RodSimulator::Create(model, options, &error);
+  ASSERT_NE(classical, nullptr) << error;
   ASSERT_NE(with_network, nullptr) << error;
   with_network->set_warm_start(&learned);
   RodState a = MakeInitialState(model), b = MakeInitialState(model);
@@ -222,7 +224,23 @@ TEST(RodLearnedWarmStartTest, ZeroCorrectionToProjectionReproducesTheProjectionG
   }
   EXPECT_EQ(learned_iterations, classical_iterations);
   EXPECT_EQ(learned.statistics().num_inferences, 20);
-  EXPECT_EQ(learned.num_zero_guesses(), 0);  // the later slots were projection, not zero
+  EXPECT_EQ(learned.num_zero_guesses(), 0);  // the later slots were classical, not zero
+  // The zero guess would need more: the base was really used.
+  SimulatorOptions zero_options;
+  auto zero = RodSimulator::Create(model, zero_options, &error);
+  RodState c = MakeInitialState(model);
+  int zero_iterations = 0;
+  for (int step = 0; step < 20; ++step) zero_iterations += zero->Step(&c).num_inner_iterations;
+  EXPECT_NE(learned_iterations, zero_iterations);
+}
+
+TEST(RodLearnedWarmStartTest, ZeroCorrectionToProjectionReproducesTheProjectionGuess) {
+  ExpectZeroCorrectionReproduces(RodEncoding::ProjectionCorrection(),
+                                 warmstart::WarmStartType::kProjection);
+}
+
+TEST(RodLearnedWarmStartTest, ZeroCorrectionToPreviousReproducesThePreviousGuess) {
+  ExpectZeroCorrectionReproduces(RodEncoding::Correction(), warmstart::WarmStartType::kPrevious);
 }
 
 }  // namespace

@@ -427,6 +427,25 @@ TEST(RodSimulatorTest, GuessOnlyAppliesTheGuessWithoutASolveAndSaysSo) {
   EXPECT_NEAR(simulation->state.positions[9].y() - start.y(),
               -kGravity * h * h * kSteps * (kSteps + 1) / 2, 1e-12);
   EXPECT_EQ(simulation->simulator->SolverName(), "guess_only");
+
+  // A non-zero guess is applied as it is: the rod moves differently than in free fall, and still
+  // no solver iteration runs.
+  class ConstantGuess final : public warmstart::WarmStart {
+   public:
+    std::string Name() const override { return "constant"; }
+
+   protected:
+    void DoPredictGuess(const warmstart::LinearOperator&, const warmstart::Vector& rhs,
+                        warmstart::Vector* guess) override {
+      *guess = warmstart::Vector::Constant(rhs.size(), 1e-4);
+    }
+  } constant;
+  auto guided = MakeSimulation({BendingRod(10)}, Gravity(), options);
+  guided->simulator->set_warm_start(&constant);
+  for (int step = 0; step < kSteps; ++step) {
+    EXPECT_EQ(guided->simulator->Step(&guided->state).num_inner_iterations, 0);
+  }
+  EXPECT_GT((guided->state.positions[9] - simulation->state.positions[9]).norm(), 1e-6);
 }
 
 TEST(RodSimulatorTest, OuterLoopStopsOnceTheViolationIsBelowTheTolerance) {

@@ -326,10 +326,12 @@ RodCeresStepSummary RodCeresStepper::Step(RodState* state) {
   summary.seconds.guess = SecondsSince(start);
 
   start = Clock::now();
+  double guess_inside_solve = 0;  // the warm start's prediction, timed inside this window
   if (warm_start_ != nullptr) {
     summary.solve = warmstart::SolveNonlinearLeastSquaresWithWarmStart(options_.solver, *warm_start_,
                                                                        problem_.get(), &parameters_);
-    summary.seconds.guess += std::max(0.0, summary.solve.guess_time_in_seconds);
+    guess_inside_solve = std::max(0.0, summary.solve.guess_time_in_seconds);
+    summary.seconds.guess += guess_inside_solve;
   } else {
     summary.solve = warmstart::SolveNonlinearLeastSquares(options_.solver, problem_.get(), &parameters_);
     summary.solve.warm_start = RodCeresStartToString(options_.start);
@@ -337,7 +339,7 @@ RodCeresStepSummary RodCeresStepper::Step(RodState* state) {
         corrected ? warmstart::GuessStatus::kAccepted : warmstart::GuessStatus::kNotUsed;
     summary.solve.guess_time_in_seconds = summary.seconds.guess;
   }
-  summary.seconds.solve = std::max(0.0, SecondsSince(start) - summary.seconds.guess);
+  summary.seconds.solve = std::max(0.0, SecondsSince(start) - guess_inside_solve);
 
   if (!summary.solve.IsSolutionUsable()) {
     *state = old_state;

@@ -69,8 +69,16 @@ class SampleRecorder final : public warmstart::WarmStart, public RodContextConsu
     if (options_.cg_tolerances.empty() || system == nullptr) {
       pending_.targets.edge = Eigen::Map<const Eigen::MatrixXd>(solution.data(), 6, m);
     } else {
-      // Driven by a loose solve: the target is still the exact solution of this system.
-      if (!direct_.Factorize(system->diagonal_blocks(), system->upper_blocks())) return;
+      // Driven by a loose solve: the target is still the exact solution of this system. Without
+      // one the sample is dropped, but the histories still see the solution, as at run time.
+      if (!direct_.Factorize(system->diagonal_blocks(), system->upper_blocks())) {
+        if (options_.encoding.target == RodTarget::kCorrectionToProjection) {
+          projection_.ObserveSolution(op, rhs, solution);
+        }
+        previous_ = solution;
+        has_pending_ = false;
+        return;
+      }
       exact_.resize(solution.size());
       direct_.SolveFactorized(rhs, &exact_);
       pending_.targets.edge = Eigen::Map<const Eigen::MatrixXd>(exact_.data(), 6, m);

@@ -27,10 +27,13 @@ bool RodGraphEncoding::Encode(const warmstart::LinearOperator& op, const warmsta
              std::to_string(context_.model->num_constraint_rows());
     return false;
   }
+  // The base guesses are histories of first-iteration solutions: they belong to slot 0 only (a
+  // network asked for later slots gets none, as on a first step).
   base_.resize(0);
-  if (encoding_.target == RodTarget::kCorrectionToPrevious) {
+  if (context_.outer_iteration == 0 && encoding_.target == RodTarget::kCorrectionToPrevious) {
     base_ = previous_;
-  } else if (encoding_.target == RodTarget::kCorrectionToProjection) {
+  } else if (context_.outer_iteration == 0 &&
+             encoding_.target == RodTarget::kCorrectionToProjection) {
     projection_.PredictGuess(op, rhs, &base_);
   }
   const RodGraph rod_graph =

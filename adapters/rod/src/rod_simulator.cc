@@ -112,8 +112,7 @@ bool ParseProjectionSolverType(const std::string& name, ProjectionSolverType* ty
       name,
       {ProjectionSolverType::kConjugateGradient, ProjectionSolverType::kGaussSeidel,
        ProjectionSolverType::kCholmod, ProjectionSolverType::kDirect,
-       ProjectionSolverType::kXpbdGaussSeidel, ProjectionSolverType::kCeres,
-       ProjectionSolverType::kGuessOnly},
+       ProjectionSolverType::kXpbdGaussSeidel, ProjectionSolverType::kCeres},
       ProjectionSolverTypeToString, type);
 }
 
@@ -153,6 +152,26 @@ bool ParseStoppingPolicy(const std::string& name, StoppingPolicy* policy) {
 }
 
 bool ProjectionSolverOptions::IsValid(std::string* error) const {
+  auto known = [](const std::vector<std::string>& names, const std::string& name) {
+    return std::find(names.begin(), names.end(), name) != names.end();
+  };
+  if (!known(RodCeresTrustRegionNames(), ceres.trust_region)) {
+    return Fail(error, "solver.ceres.trust_region = \"" + ceres.trust_region +
+                           "\" is not one of levenberg_marquardt, dogleg");
+  }
+  if (!known(RodCeresLinearSolverNames(), ceres.linear_solver)) {
+    return Fail(error, "solver.ceres.linear_solver = \"" + ceres.linear_solver +
+                           "\" is not one of dense_qr, dense_normal_cholesky, "
+                           "sparse_normal_cholesky, iterative_schur, cgnr");
+  }
+  if (ceres.max_iterations < 1) {
+    return Fail(error, "solver.ceres.max_iterations = " + std::to_string(ceres.max_iterations) +
+                           " is out of range ([1, ...))");
+  }
+  if (!(ceres.function_tolerance > 0 && ceres.function_tolerance < 1)) {
+    return Fail(error, "solver.ceres.function_tolerance = " +
+                           std::to_string(ceres.function_tolerance) + " is out of range ((0, 1))");
+  }
   if (!(relative_tolerance >= 0 && relative_tolerance < 1)) {
     return Fail(error, "solver.relative_tolerance = " + std::to_string(relative_tolerance) +
                            " is out of range ([0, 1))");

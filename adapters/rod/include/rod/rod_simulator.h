@@ -49,8 +49,9 @@ enum class ProjectionSolverType {
   /// RodSimulator rejects it, rodsim runs the Ceres stepper instead.
   kCeres,
   /// "guess_only": no solve; the warm start's guess is applied as the correction (reported as
-  /// unconverged, 0 iterations). Only for the paper's end-to-end comparison (Figure 7 b), where a
-  /// network replaces the solver; never a way to simulate.
+  /// unconverged, 0 iterations). Only for the paper's end-to-end comparison (Figure 7 b, rodsim
+  /// evaluate --study stability), where a network replaces the solver; never a way to simulate,
+  /// so scenes and --solver cannot select it (ParseProjectionSolverType does not accept it).
   kGuessOnly,
 };
 const char* ProjectionSolverTypeToString(ProjectionSolverType type);
@@ -124,7 +125,8 @@ struct RodStepContext {
 };
 
 /// Mix-in for warm starts that need the rod state (e.g. a graph network): the simulator calls
-/// SetRodContext right before PredictGuess. The pointers are valid only during that call chain.
+/// SetRodContext right before PredictGuess. The pointers stay valid, and the state unchanged,
+/// until the ObserveSolution of the same solve returns (the correction is applied after it).
 class RodContextConsumer {
  public:
   virtual ~RodContextConsumer() = default;

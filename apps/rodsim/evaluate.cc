@@ -437,6 +437,14 @@ rod::RodDescription PaperRod(rod::Scenario scenario, int segments) {
   return rod;
 }
 
+// The single rod of the temporal, stability and pareto studies: the paper's rod of the scenario,
+// N = 30 (bending rod) or 50 (helix) unless --segments gives one.
+rod::RodDescription StudyRod(const Settings& settings) {
+  const int default_segments = settings.scenario == rod::Scenario::kBendingRod ? 30 : 50;
+  return PaperRod(settings.scenario,
+                  settings.segments.empty() ? default_segments : settings.segments.front());
+}
+
 void DiscretizationStudy(const Settings& settings) {
   const rod::RodNetwork& network = FirstModel(settings);
   const int steps = settings.steps > 0 ? settings.steps : 50;
@@ -506,9 +514,7 @@ std::vector<double> ToDouble(const std::vector<int>& values) {
 void TemporalStudy(const Settings& settings) {
   const rod::RodNetwork& network = FirstModel(settings);
   const int steps = settings.steps > 0 ? settings.steps : 1000;
-  const rod::RodDescription rod = PaperRod(
-      settings.scenario, settings.segments.empty() ? (settings.scenario == rod::Scenario::kBendingRod ? 30 : 50)
-                                                   : settings.segments[0]);
+  const rod::RodDescription rod = StudyRod(settings);
   const rod::RodModel model = BuildModel({rod}, Gravity());
   const double rtol = settings.tolerances.front();
   const rod::StoppingPolicy stopping = settings.stopping.front();
@@ -562,9 +568,7 @@ void TemporalStudy(const Settings& settings) {
 void StabilityStudy(const Settings& settings) {
   const rod::RodNetwork& network = FirstModel(settings);
   const int steps = settings.steps > 0 ? settings.steps : 1000;
-  const rod::RodDescription rod = PaperRod(
-      settings.scenario, settings.segments.empty() ? (settings.scenario == rod::Scenario::kBendingRod ? 30 : 50)
-                                                   : settings.segments[0]);
+  const rod::RodDescription rod = StudyRod(settings);
   const rod::RodModel model = BuildModel({rod}, Gravity());
   const rod::SimulatorOptions options =
       CgOptions(settings.tolerances.front(), settings.stopping.front());
@@ -648,9 +652,7 @@ void ArchitectureStudy(const Settings& settings) {
 // iteration budgets (Gauss-Seidel), against the direct solver's trajectory.
 void ParetoStudy(const Settings& settings) {
   const int steps = settings.steps > 0 ? settings.steps : 100;
-  const rod::RodDescription rod = PaperRod(
-      settings.scenario, settings.segments.empty() ? (settings.scenario == rod::Scenario::kBendingRod ? 30 : 50)
-                                                   : settings.segments[0]);
+  const rod::RodDescription rod = StudyRod(settings);
   const rod::RodModel model = BuildModel({rod}, Gravity());
   rod::SimulatorOptions direct = CgOptions(1e-10, rod::StoppingPolicy::kPerStep);
   direct.solver.type = rod::ProjectionSolverType::kDirect;

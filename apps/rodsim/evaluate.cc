@@ -310,6 +310,13 @@ struct Settings {
   std::vector<rod::StoppingPolicy> stopping = {rod::StoppingPolicy::kPerStep,
                                                rod::StoppingPolicy::kPerSystem};
   std::string csv_path;
+  /// Time step and outer iterations of every run (the scene's own in the scene study).
+  rod::SimulatorOptions base = [] {
+    rod::SimulatorOptions options;
+    options.time_step_in_seconds = 0.02;
+    options.solver.max_num_outer_iterations = 4;
+    return options;
+  }();
 };
 
 std::vector<Guess> AllGuesses(const Settings& settings) {
@@ -331,14 +338,17 @@ std::vector<Guess> AllGuesses(const Settings& settings) {
   return guesses;
 }
 
-rod::SimulatorOptions CgOptions(double rtol, rod::StoppingPolicy stopping) {
+// Jacobi-CG at `rtol` on top of `base` (time step and outer iterations: 0.02 s and 4, the
+// paper's, or a scene's own for the scene study).
+rod::SimulatorOptions CgOptions(const rod::SimulatorOptions& base, double rtol,
+                                rod::StoppingPolicy stopping) {
   rod::SimulatorOptions options;
-  options.time_step_in_seconds = 0.02;
+  options.time_step_in_seconds = base.time_step_in_seconds;
   options.solver.type = rod::ProjectionSolverType::kConjugateGradient;
   options.solver.preconditioner = warmstart::PreconditionerType::kJacobi;
   options.solver.relative_tolerance = rtol;
   options.solver.max_num_iterations = 10000;
-  options.solver.max_num_outer_iterations = 4;
+  options.solver.max_num_outer_iterations = base.solver.max_num_outer_iterations;
   options.solver.stopping = stopping;
   return options;
 }
@@ -391,8 +401,8 @@ void PrintGuessRow(double rtol, rod::StoppingPolicy stopping, const std::string&
   std::fflush(stdout);
 }
 
-void DirectRow(const std::vector<rod::RodModel>& models, int steps) {
-  rod::SimulatorOptions options = CgOptions(1e-8, rod::StoppingPolicy::kPerStep);
+void DirectRow(const Settings& settings, const std::vector<rod::RodModel>& models, int steps) {
+  rod::SimulatorOptions options = CgOptions(settings.base, 1e-8, rod::StoppingPolicy::kPerStep);
   options.solver.type = rod::ProjectionSolverType::kDirect;
   RunStats sum;
   for (const rod::RodModel& model : models) {
@@ -404,8 +414,9 @@ void DirectRow(const std::vector<rod::RodModel>& models, int steps) {
 
 void GuessStudy(const Settings& settings, const std::vector<rod::RodModel>& models, int steps,
                 const std::string& what) {
-  std::printf("\n### Every guess on %s (%d steps each, Jacobi-CG, 4 outer iterations, h = 0.02 s)\n\n",
-              what.c_str(), steps);
+  std::printf("\n### Every guess on %s (%d steps each, Jacobi-CG, %d outer iterations, h = %g s)\n\n",
+              what.c_str(), steps, settings.base.solver.max_num_outer_iterations,
+              settings.base.time_step_in_seconds);
   PrintGuessTableHeader();
   const std::vector<Guess> guesses = AllGuesses(settings);
   for (double rtol : settings.tolerances) {
@@ -413,7 +424,7 @@ void GuessStudy(const Settings& settings, const std::vector<rod::RodModel>& mode
       std::vector<RunStats> sums(guesses.size());
       for (const rod::RodModel& model : models) {
         for (size_t g = 0; g < guesses.size(); ++g) {
-          Accumulate(Measure(model, CgOptions(rtol, stopping), guesses[g], steps),
+          Accumulate(Measure(model, CgOptions(settings.base, rtol, stopping), guesses[g], steps),
                      1.0 / models.size(), &sums[g]);
         }
       }
@@ -422,7 +433,7 @@ void GuessStudy(const Settings& settings, const std::vector<rod::RodModel>& mode
       }
     }
   }
-  DirectRow(models, steps);
+  DirectRow(settings, models, steps);
 }
 
 const rod::RodNetwork& FirstModel(const Settings& settings) {
@@ -462,12 +473,12 @@ void DiscretizationStudy(const Settings& settings) {
   std::printf("|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|\n");
   for (int n : segments) {
     const rod::RodModel model = BuildModel({PaperRod(settings.scenario, n)}, Gravity());
-    rod::SimulatorOptions direct = CgOptions(1e-8, rod::StoppingPolicy::kPerStep);
+    rod::SimulatorOptions direct = CgOptions(settings.base, 1e-8, rod::StoppingPolicy::kPerStep);
     direct.solver.type = rod::ProjectionSolverType::kDirect;
     const RunStats exact = Run(model, direct, {"direct"}, steps, false);
     for (double rtol : settings.tolerances) {
       for (rod::StoppingPolicy stopping : settings.stopping) {
-        const rod::SimulatorOptions options = CgOptions(rtol, stopping);
+        const rod::SimulatorOptions options = CgOptions(settings.base, rtol, stopping);
         const RunStats zero = Run(model, options, {"zero"}, steps, false);
         const RunStats with = Run(model, options, learned, steps, false);
         double best = 1e300;
@@ -518,7 +529,7 @@ void TemporalStudy(const Settings& settings) {
   const rod::RodModel model = BuildModel({rod}, Gravity());
   const double rtol = settings.tolerances.front();
   const rod::StoppingPolicy stopping = settings.stopping.front();
-  const rod::SimulatorOptions options = CgOptions(rtol, stopping);
+  const rod::SimulatorOptions options = CgOptions(settings.base, rtol, stopping);
   std::vector<Guess> guesses = AllGuesses(settings);
   guesses.resize(4);
   guesses.push_back({"learned (later: zero)", warmstart::WarmStartType::kZero, &network});
@@ -571,7 +582,7 @@ void StabilityStudy(const Settings& settings) {
   const rod::RodDescription rod = StudyRod(settings);
   const rod::RodModel model = BuildModel({rod}, Gravity());
   const rod::SimulatorOptions options =
-      CgOptions(settings.tolerances.front(), settings.stopping.front());
+      CgOptions(settings.base, settings.tolerances.front(), settings.stopping.front());
   rod::SimulatorOptions end_to_end = options;
   end_to_end.solver.type = rod::ProjectionSolverType::kGuessOnly;
   const Guess learned{"learned", warmstart::WarmStartType::kZero, &network};
@@ -621,9 +632,9 @@ void ArchitectureStudy(const Settings& settings) {
   std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   RunStats zero, projection;
   for (const rod::RodModel& model : models) {
-    Accumulate(Run(model, CgOptions(rtol, stopping), {"zero"}, steps, false), 1.0 / models.size(),
+    Accumulate(Run(model, CgOptions(settings.base, rtol, stopping), {"zero"}, steps, false), 1.0 / models.size(),
                &zero);
-    Accumulate(Measure(model, CgOptions(rtol, stopping),
+    Accumulate(Measure(model, CgOptions(settings.base, rtol, stopping),
                        {"projection", warmstart::WarmStartType::kProjection}, steps),
                1.0 / models.size(), &projection);
   }
@@ -635,7 +646,7 @@ void ArchitectureStudy(const Settings& settings) {
                       warmstart::WarmStartType::kProjection};
     RunStats sum;
     for (const rod::RodModel& model : models) {
-      Accumulate(Measure(model, CgOptions(rtol, stopping), guess, steps), 1.0 / models.size(), &sum);
+      Accumulate(Measure(model, CgOptions(settings.base, rtol, stopping), guess, steps), 1.0 / models.size(), &sum);
     }
     const gnn::GraphNetworkConfig& config = settings.models[k].network->config();
     std::printf("| %s | %d | %d | %d | %lld | %.2f | %.2e | %.4f | %.2f |\n",
@@ -654,7 +665,7 @@ void ParetoStudy(const Settings& settings) {
   const int steps = settings.steps > 0 ? settings.steps : 100;
   const rod::RodDescription rod = StudyRod(settings);
   const rod::RodModel model = BuildModel({rod}, Gravity());
-  rod::SimulatorOptions direct = CgOptions(1e-10, rod::StoppingPolicy::kPerStep);
+  rod::SimulatorOptions direct = CgOptions(settings.base, 1e-10, rod::StoppingPolicy::kPerStep);
   direct.solver.type = rod::ProjectionSolverType::kDirect;
   const RunStats exact = Run(model, direct, {"direct"}, steps, false);
   std::vector<Guess> guesses = AllGuesses(settings);
@@ -689,7 +700,7 @@ void ParetoStudy(const Settings& settings) {
   for (const Sweep& sweep : sweeps) {
     for (const Guess& guess : guesses) {
       for (double setting : sweep.settings) {
-        rod::SimulatorOptions options = CgOptions(setting, rod::StoppingPolicy::kPerStep);
+        rod::SimulatorOptions options = CgOptions(settings.base, setting, rod::StoppingPolicy::kPerStep);
         options.solver.type = sweep.type;
         if (sweep.type == rod::ProjectionSolverType::kGaussSeidel) {
           options.solver.relative_tolerance = 0;  // the budget decides
@@ -781,6 +792,7 @@ int Evaluate(int argc, char** argv) {
       throw UsageError("--scene: study scene runs scenes without contacts; use rodsim simulate");
     }
     const int steps = settings.steps > 0 ? settings.steps : scene.num_steps;
+    settings.base = scene.simulator;  // the scene's time step and outer iterations
     GuessStudy(settings, {BuildModel(scene.rods, scene.effects)}, steps, flags["--scene"]);
   } else if (study == "discretization") {
     DiscretizationStudy(settings);

@@ -720,6 +720,20 @@ void ParetoStudy(const Settings& settings) {
   }
 }
 
+// The first runs of a process are slower (first touch of memory, caches, clock ramp-up) and would
+// inflate whichever configuration a study times first: a short throwaway run of each kind first.
+void WarmUp(const Settings& settings) {
+  const rod::RodModel model = BuildModel({PaperRod(rod::Scenario::kBendingRod, 30)}, Gravity());
+  rod::SimulatorOptions direct = CgOptions(settings.base, 1e-8, rod::StoppingPolicy::kPerStep);
+  direct.solver.type = rod::ProjectionSolverType::kDirect;
+  Run(model, direct, {"direct"}, 50, false);
+  Run(model, CgOptions(settings.base, 1e-6, rod::StoppingPolicy::kPerStep), {"zero"}, 50, false);
+  for (const rod::RodNetwork& network : settings.models) {
+    Run(model, CgOptions(settings.base, 1e-6, rod::StoppingPolicy::kPerStep),
+        {"learned", warmstart::WarmStartType::kZero, &network}, 50, false);
+  }
+}
+
 }  // namespace
 
 int Evaluate(int argc, char** argv) {
@@ -777,6 +791,7 @@ int Evaluate(int argc, char** argv) {
     if (settings.stopping.empty()) throw UsageError("--stopping: empty list");
   }
   if (flags.count("--csv")) settings.csv_path = flags["--csv"];
+  WarmUp(settings);
   if (study == "heldout") {
     const int steps = settings.steps > 0 ? settings.steps : 50;
     GuessStudy(settings, HeldOutModels(settings), steps,

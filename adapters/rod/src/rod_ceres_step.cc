@@ -185,14 +185,7 @@ std::unique_ptr<RodCeresStepper> RodCeresStepper::Create(const RodModel& model,
   stepper->parameters_ = warmstart::Vector::Zero(kParametersPerSegment * num_segments);
   stepper->targets_.assign(num_segments, Target{});
   stepper->last_correction_.assign(num_segments, Vector6::Zero());
-  stepper->segment_forces_.assign(num_segments, Vector3::Zero());
-  stepper->segment_torques_.assign(num_segments, Vector3::Zero());
-  for (const ExternalForce& force : model.effects().external_forces) {
-    const RodRange& range = model.rods()[force.rod];
-    const int local = force.segment >= 0 ? force.segment : range.num_segments + force.segment;
-    stepper->segment_forces_[range.first_segment + local] += force.force;
-    stepper->segment_torques_[range.first_segment + local] += force.torque;
-  }
+  GatherExternalForces(model, &stepper->segment_forces_, &stepper->segment_torques_);
   switch (options.start) {
     case RodCeresStart::kPreviousSolution:
       stepper->warm_start_ = std::make_unique<warmstart::PreviousSolutionWarmStart>();
@@ -261,26 +254,9 @@ void RodCeresStepper::ApplyCorrection(const std::vector<Vector6>& correction) {
   }
 }
 
-// The same stage as RodSimulator::Predict: symplectic Euler with gravity, external forces and
-// the gyroscopic term.
+// The same stage as RodSimulator::Predict (rod_kernels.h).
 void RodCeresStepper::Predict(RodState* state) {
-  const double h = options_.time_step_in_seconds;
-  const Vector3& gravity = model_.effects().gravity;
-  for (int s = 0; s < model_.num_segments(); ++s) {
-    const Segment& segment = model_.segments()[s];
-    if (segment.fixed) continue;
-    Vector3& v = state->velocities[s];
-    v += h * (gravity + segment.inverse_mass * segment_forces_[s]);
-    state->positions[s] += h * v;
-    Vector3& w = state->angular_velocities[s];
-    Quaternion& q = state->orientations[s];
-    const Matrix3 rotation = q.toRotationMatrix();
-    const Vector3 body_w = rotation.transpose() * w;
-    const Vector3 body_torque = rotation.transpose() * segment_torques_[s] -
-                                body_w.cross(segment.inertia.cwiseProduct(body_w));
-    w += h * (rotation * segment.inverse_inertia.cwiseProduct(body_torque));
-    ApplyRotation(h * w, &q);
-  }
+  PredictSegments(model_, options_.time_step_in_seconds, segment_forces_, segment_torques_, state);
 }
 
 RodCeresStepSummary RodCeresStepper::Step(RodState* state) {

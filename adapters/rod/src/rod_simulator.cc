@@ -292,14 +292,7 @@ std::unique_ptr<RodSimulator> RodSimulator::Create(const RodModel& model,
   simulator->segment_corrections_.assign(num_segments, Vector6::Zero());
   simulator->rhs_ = warmstart::Vector::Zero(6 * num_joints);
   simulator->delta_lambda_ = warmstart::Vector::Zero(6 * num_joints);
-  simulator->segment_forces_.assign(num_segments, Vector3::Zero());
-  simulator->segment_torques_.assign(num_segments, Vector3::Zero());
-  for (const ExternalForce& force : model.effects().external_forces) {
-    const RodRange& range = model.rods()[force.rod];
-    const int local = force.segment >= 0 ? force.segment : range.num_segments + force.segment;
-    simulator->segment_forces_[range.first_segment + local] += force.force;
-    simulator->segment_torques_[range.first_segment + local] += force.torque;
-  }
+  GatherExternalForces(model, &simulator->segment_forces_, &simulator->segment_torques_);
   return simulator;
 }
 
@@ -329,24 +322,7 @@ warmstart::WarmStart* RodSimulator::WarmStartForSlot(int outer_iteration) {
 }
 
 void RodSimulator::Predict(RodState* state) {
-  const double h = options_.time_step_in_seconds;
-  const Vector3& gravity = model_.effects().gravity;
-  for (int s = 0; s < model_.num_segments(); ++s) {
-    const Segment& segment = model_.segments()[s];
-    if (segment.fixed) continue;
-    Vector3& v = state->velocities[s];
-    v += h * (gravity + segment.inverse_mass * segment_forces_[s]);
-    state->positions[s] += h * v;
-    // w += h I^-1 (tau - w x I w) in the world frame, then q <- normalize(q + h/2 (0, w) q).
-    Vector3& w = state->angular_velocities[s];
-    Quaternion& q = state->orientations[s];
-    const Matrix3 rotation = q.toRotationMatrix();
-    const Vector3 body_w = rotation.transpose() * w;
-    const Vector3 body_torque =
-        rotation.transpose() * segment_torques_[s] - body_w.cross(segment.inertia.cwiseProduct(body_w));
-    w += h * (rotation * segment.inverse_inertia.cwiseProduct(body_torque));
-    ApplyRotation(h * w, &q);
-  }
+  PredictSegments(model_, options_.time_step_in_seconds, segment_forces_, segment_torques_, state);
 }
 
 void RodSimulator::Linearize(const RodState& state) {

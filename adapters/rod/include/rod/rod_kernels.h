@@ -3,7 +3,10 @@
 // q <- normalize(q + G(q) dphi), and the hemisphere rule for quaternions.
 #pragma once
 
+#include <vector>
+
 #include "rod/rod_model.h"
+#include "rod/rod_state.h"
 
 namespace rod {
 
@@ -38,5 +41,45 @@ Matrix6 InverseMassMatrix(const Segment& segment, const Quaternion& q);
 
 /// World inertia tensor R diag(I) R^T in kg m^2.
 Matrix3 WorldInertia(const Segment& segment, const Quaternion& q);
+
+// The two stages RodSimulator and RodCeresStepper share. Inline on purpose: compiled into each
+// caller, their floating-point contraction is that of the code they replaced, so trajectories
+// (and every iteration count in docs/) stay bit for bit what they were.
+
+/// The external-force effect per segment (world frame, N and N m): the sum of the model's
+/// ExternalForce entries on each segment.
+inline void GatherExternalForces(const RodModel& model, std::vector<Vector3>* forces,
+                                 std::vector<Vector3>* torques) {
+  forces->assign(model.num_segments(), Vector3::Zero());
+  torques->assign(model.num_segments(), Vector3::Zero());
+  for (const ExternalForce& force : model.effects().external_forces) {
+    const RodRange& range = model.rods()[force.rod];
+    const int local = force.segment >= 0 ? force.segment : range.num_segments + force.segment;
+    (*forces)[range.first_segment + local] += force.force;
+    (*torques)[range.first_segment + local] += force.torque;
+  }
+}
+
+/// Algorithm 1, lines 1-4, for every free segment: v += h (g + f / m); x += h v;
+/// w += h I^-1 (tau - w x I w) in the world frame, then q <- normalize(q + h/2 (0, w) q).
+inline void PredictSegments(const RodModel& model, double h, const std::vector<Vector3>& forces,
+                            const std::vector<Vector3>& torques, RodState* state) {
+  const Vector3& gravity = model.effects().gravity;
+  for (int s = 0; s < model.num_segments(); ++s) {
+    const Segment& segment = model.segments()[s];
+    if (segment.fixed) continue;
+    Vector3& v = state->velocities[s];
+    v += h * (gravity + segment.inverse_mass * forces[s]);
+    state->positions[s] += h * v;
+    Vector3& w = state->angular_velocities[s];
+    Quaternion& q = state->orientations[s];
+    const Matrix3 rotation = q.toRotationMatrix();
+    const Vector3 body_w = rotation.transpose() * w;
+    const Vector3 body_torque =
+        rotation.transpose() * torques[s] - body_w.cross(segment.inertia.cwiseProduct(body_w));
+    w += h * (rotation * segment.inverse_inertia.cwiseProduct(body_torque));
+    ApplyRotation(h * w, &q);
+  }
+}
 
 }  // namespace rod

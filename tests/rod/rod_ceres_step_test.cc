@@ -281,7 +281,9 @@ TEST(RodCeresStepTest, CorrectionPredictorSeesTheInertialPredictionEveryStep) {
                                                     : warmstart::GuessStatus::kNotUsed)
         << step;
     // Refused, wrong-sized and non-finite predictions change nothing, bit for bit.
-    if (step == 2) EXPECT_EQ(MaxPositionDifference(state, expected), 0.0);
+    if (step == 2) {
+      EXPECT_EQ(MaxPositionDifference(state, expected), 0.0);
+    }
   }
   EXPECT_EQ(calls, 4);
   // p* + 0 is p* up to the renormalisation of the quaternions a zero rotation goes through.

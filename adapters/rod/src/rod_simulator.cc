@@ -152,17 +152,18 @@ bool ParseStoppingPolicy(const std::string& name, StoppingPolicy* policy) {
 }
 
 bool ProjectionSolverOptions::IsValid(std::string* error) const {
-  auto known = [](const std::vector<std::string>& names, const std::string& name) {
-    return std::find(names.begin(), names.end(), name) != names.end();
+  // A Ceres choice by name: one of `names`, or an error listing them.
+  auto check_name = [&](const char* key, const std::string& name,
+                        const std::vector<std::string>& names) {
+    if (std::find(names.begin(), names.end(), name) != names.end()) return true;
+    std::string allowed;
+    for (const std::string& known : names) allowed += (allowed.empty() ? "" : ", ") + known;
+    return Fail(error, std::string("solver.ceres.") + key + " = \"" + name + "\" is not one of " +
+                           allowed);
   };
-  if (!known(RodCeresTrustRegionNames(), ceres.trust_region)) {
-    return Fail(error, "solver.ceres.trust_region = \"" + ceres.trust_region +
-                           "\" is not one of levenberg_marquardt, dogleg");
-  }
-  if (!known(RodCeresLinearSolverNames(), ceres.linear_solver)) {
-    return Fail(error, "solver.ceres.linear_solver = \"" + ceres.linear_solver +
-                           "\" is not one of dense_qr, dense_normal_cholesky, "
-                           "sparse_normal_cholesky, iterative_schur, cgnr");
+  if (!check_name("trust_region", ceres.trust_region, RodCeresTrustRegionNames()) ||
+      !check_name("linear_solver", ceres.linear_solver, RodCeresLinearSolverNames())) {
+    return false;
   }
   if (ceres.max_iterations < 1) {
     return Fail(error, "solver.ceres.max_iterations = " + std::to_string(ceres.max_iterations) +

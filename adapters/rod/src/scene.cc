@@ -2,7 +2,6 @@
 // name the file, the key path, the value and the allowed range), and the paper's scenarios.
 #include "rod/scene.h"
 
-#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -252,35 +251,15 @@ bool ParseRod(const Json& json, const std::string& path, RodDescription* rod, st
   return true;
 }
 
-// A name from `names`, or false with the allowed ones in the message.
-bool OneOf(const std::string& name, const std::vector<std::string>& names) {
-  return std::find(names.begin(), names.end(), name) != names.end();
-}
-
-std::string Joined(const std::vector<std::string>& names) {
-  std::string text;
-  for (const std::string& name : names) text += (text.empty() ? "" : ", ") + name;
-  return text;
-}
-
 bool ParseCeresOptions(const Json& json, RodCeresSolverOptions* ceres, std::string* error) {
   ObjectReader reader(json, "solver.ceres", error);
   if (!reader.CheckKeys({"trust_region", "linear_solver", "max_iterations", "function_tolerance"})) {
     return false;
   }
+  // The names are checked, with the allowed ones listed, by ProjectionSolverOptions::IsValid.
   RodCeresSolverOptions parsed = *ceres;
-  reader.Choice("trust_region", Joined(RodCeresTrustRegionNames()),
-                [](const std::string& name, std::string* out) {
-                  *out = name;
-                  return OneOf(name, RodCeresTrustRegionNames());
-                },
-                &parsed.trust_region);
-  reader.Choice("linear_solver", Joined(RodCeresLinearSolverNames()),
-                [](const std::string& name, std::string* out) {
-                  *out = name;
-                  return OneOf(name, RodCeresLinearSolverNames());
-                },
-                &parsed.linear_solver);
+  reader.String("trust_region", &parsed.trust_region);
+  reader.String("linear_solver", &parsed.linear_solver);
   reader.Integer("max_iterations", 1, 1'000'000, &parsed.max_iterations);
   reader.Number("function_tolerance", {0, 1, true, true}, "", &parsed.function_tolerance);
   if (!reader.ok()) return false;

@@ -48,6 +48,16 @@ PlotBounds PaddedBounds(const std::vector<PlotFrame>& frames) {
   return {min_x - pad, max_x + pad, min_y - pad, max_y + pad};
 }
 
+// Light blue for the first frame to dark blue for the last, shared by the SVG and PNG views.
+struct Colour {
+  int red, green, blue;
+};
+Colour FrameColour(size_t frame, size_t num_frames) {
+  const double t = num_frames > 1 ? static_cast<double>(frame) / (num_frames - 1) : 1.0;
+  return {static_cast<int>(std::lround(200 - 180 * t)), static_cast<int>(std::lround(220 - 160 * t)),
+          static_cast<int>(std::lround(255 - 95 * t))};
+}
+
 }  // namespace
 
 std::string RenderSideViewSvg(const std::vector<PlotFrame>& frames, const std::string& title) {
@@ -87,10 +97,7 @@ std::string RenderSideViewSvg(const std::vector<PlotFrame>& frames, const std::s
   svg << "</g>\n";
   const double stroke = 2.0;
   for (size_t f = 0; f < frames.size(); ++f) {
-    const double t = frames.size() > 1 ? static_cast<double>(f) / (frames.size() - 1) : 1.0;
-    const int red = static_cast<int>(std::lround(200 - 180 * t));
-    const int green = static_cast<int>(std::lround(220 - 160 * t));
-    const int blue = static_cast<int>(std::lround(255 - 95 * t));
+    const auto [red, green, blue] = FrameColour(f, frames.size());
     for (const auto& rod : frames[f].rods) {
       svg << "<polyline fill=\"none\" stroke=\"rgb(" << red << "," << green << "," << blue
           << ")\" stroke-width=\"" << stroke << "\" points=\"";
@@ -175,10 +182,7 @@ std::string RenderSideViewPng(const std::vector<PlotFrame>& frames) {
     plot(kWidth - kMargin / 2, y, 200, 200, 200);
   }
   for (size_t f = 0; f < frames.size(); ++f) {
-    const double t = frames.size() > 1 ? static_cast<double>(f) / (frames.size() - 1) : 1.0;
-    const int red = static_cast<int>(std::lround(200 - 180 * t));
-    const int green = static_cast<int>(std::lround(220 - 160 * t));
-    const int blue = static_cast<int>(std::lround(255 - 95 * t));
+    const auto [red, green, blue] = FrameColour(f, frames.size());
     for (const auto& rod : frames[f].rods) {
       for (size_t i = 1; i < rod.size(); ++i) {
         if (!rod[i - 1].allFinite() || !rod[i].allFinite()) continue;

@@ -58,11 +58,8 @@ inline Graph MakeRandomGraph(int num_nodes, int num_edges, int node_size, int ed
 /// A small architecture for fast tests.
 inline GraphNetworkConfig MakeTinyConfig(int node_input_size, int edge_input_size,
                                          int node_output_size, int edge_output_size) {
-  GraphNetworkConfig config;
-  config.node_input_size = node_input_size;
-  config.edge_input_size = edge_input_size;
-  config.node_output_size = node_output_size;
-  config.edge_output_size = edge_output_size;
+  GraphNetworkConfig config = GraphNetworkConfig::Paper(node_input_size, edge_input_size,
+                                                       node_output_size, edge_output_size);
   config.latent_size = 4;
   config.hidden_width = 5;
   config.num_mlp_layers = 2;

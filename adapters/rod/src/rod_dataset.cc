@@ -35,9 +35,7 @@ class SampleRecorder final : public warmstart::WarmStart, public RodContextConsu
   void SetRodContext(const RodStepContext& context) override {
     iteration_ = context.outer_iteration;
     if (iteration_ == 0) {
-      pending_ = gnn::Sample();
-      ToNetworkGraph(EncodeRodGraph(*context.model, *context.state, options_.encoding, &previous_),
-                     &pending_.graph);
+      pending_ = gnn::Sample();  // its graph is encoded when the solve is observed (b, base)
       positions_ = context.state->positions;
       orientations_ = context.state->orientations;
       model_ = context.model;
@@ -66,16 +64,16 @@ class SampleRecorder final : public warmstart::WarmStart, public RodContextConsu
     if (iteration_ != 0 || !has_pending_) return;
     const int m = static_cast<int>(solution.size()) / 6;
     const auto* system = dynamic_cast<const ProjectionSystem*>(&op);
+    // The base for this system, formed from the earlier steps' solutions as at run time; then
+    // this solution joins the history, whatever becomes of the sample.
+    base_guess_.Form(op, rhs, &base_);
+    base_guess_.Observe(op, rhs, solution);
     if (options_.cg_tolerances.empty() || system == nullptr) {
       pending_.targets.edge = Eigen::Map<const Eigen::MatrixXd>(solution.data(), 6, m);
     } else {
       // Driven by a loose solve: the target is still the exact solution of this system. Without
-      // one the sample is dropped, but the histories still see the solution, as at run time.
+      // one the sample is dropped.
       if (!direct_.Factorize(system->diagonal_blocks(), system->upper_blocks())) {
-        if (options_.encoding.target == RodTarget::kCorrectionToProjection) {
-          projection_.ObserveSolution(op, rhs, solution);
-        }
-        previous_ = solution;
         has_pending_ = false;
         return;
       }
@@ -83,25 +81,14 @@ class SampleRecorder final : public warmstart::WarmStart, public RodContextConsu
       direct_.SolveFactorized(rhs, &exact_);
       pending_.targets.edge = Eigen::Map<const Eigen::MatrixXd>(exact_.data(), 6, m);
     }
-    if (options_.encoding.target == RodTarget::kScaledByRhs) {
-      // The state is still p_0 here (the correction is applied after the solve returns).
-      const RodGraph graph = EncodeRodGraph(*model_, *state_, options_.encoding, nullptr, &rhs);
-      ToNetworkGraph(graph, &pending_.graph);
-      pending_.targets.edge /= graph.output_scale;
-    }
-    if (options_.encoding.target == RodTarget::kCorrectionToPrevious &&
-        previous_.size() == solution.size()) {
-      pending_.targets.edge -= Eigen::Map<const Eigen::MatrixXd>(previous_.data(), 6, m);
-    }
-    if (options_.encoding.target == RodTarget::kCorrectionToProjection) {
-      // The base is the guess projection(4) forms for this system from the earlier steps'
-      // solutions, as RodGraphEncoding does at run time.
-      projection_.PredictGuess(op, rhs, &base_);
-      ToNetworkGraph(EncodeRodGraph(*model_, *state_, options_.encoding, &base_), &pending_.graph);
+    // The state is still p_0 here (the correction is applied after the solve returns), so this
+    // is the graph RodGraphEncoding builds for the same solve.
+    const RodGraph graph = EncodeRodGraph(*model_, *state_, options_.encoding, &base_, &rhs);
+    ToNetworkGraph(graph, &pending_.graph);
+    if (options_.encoding.has_base_guess() && base_.size() == solution.size()) {
       pending_.targets.edge -= Eigen::Map<const Eigen::MatrixXd>(base_.data(), 6, m);
-      projection_.ObserveSolution(op, rhs, solution);
     }
-    previous_ = solution;
+    pending_.targets.edge /= graph.output_scale;
     if (options_.record_system_blocks) {
       if (system != nullptr) {
         pending_system_.diagonal = system->diagonal_blocks();
@@ -116,8 +103,8 @@ class SampleRecorder final : public warmstart::WarmStart, public RodContextConsu
   RodDataset* dataset_;
   gnn::Sample pending_;
   SystemBlocks pending_system_;
-  warmstart::Vector previous_, exact_, base_;
-  warmstart::ProjectionWarmStart projection_{4};
+  RodBaseGuess base_guess_{options_.encoding};
+  warmstart::Vector exact_, base_;
   BlockTridiagonalSolver direct_;
   std::vector<Vector3> positions_;
   std::vector<Quaternion> orientations_;

@@ -30,12 +30,7 @@ bool RodGraphEncoding::Encode(const warmstart::LinearOperator& op, const warmsta
   // The base guesses are histories of first-iteration solutions: they belong to slot 0 only (a
   // network asked for later slots gets none, as on a first step).
   base_.resize(0);
-  if (context_.outer_iteration == 0 && encoding_.target == RodTarget::kCorrectionToPrevious) {
-    base_ = previous_;
-  } else if (context_.outer_iteration == 0 &&
-             encoding_.target == RodTarget::kCorrectionToProjection) {
-    projection_.PredictGuess(op, rhs, &base_);
-  }
+  if (context_.outer_iteration == 0) base_guess_.Form(op, rhs, &base_);
   const RodGraph rod_graph =
       EncodeRodGraph(*context_.model, *context_.state, encoding_, &base_, &rhs);
   output_scale_ = rod_graph.output_scale;
@@ -56,11 +51,30 @@ void RodGraphEncoding::Decode(const gnn::GraphOutputs& outputs, const warmstart:
 
 void RodGraphEncoding::Observe(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
                                const warmstart::Vector& solution) {
-  if (context_.outer_iteration != 0) return;
-  previous_ = solution;
+  if (context_.outer_iteration == 0) base_guess_.Observe(op, rhs, solution);
+}
+
+void RodBaseGuess::Form(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
+                        warmstart::Vector* base) {
+  base->resize(0);
+  if (encoding_.target == RodTarget::kCorrectionToPrevious) {
+    *base = previous_;
+  } else if (encoding_.target == RodTarget::kCorrectionToProjection) {
+    projection_.PredictGuess(op, rhs, base);
+  }
+}
+
+void RodBaseGuess::Observe(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
+                           const warmstart::Vector& solution) {
+  if (encoding_.target == RodTarget::kCorrectionToPrevious) previous_ = solution;
   if (encoding_.target == RodTarget::kCorrectionToProjection) {
     projection_.ObserveSolution(op, rhs, solution);
   }
+}
+
+void RodBaseGuess::Reset() {
+  previous_.resize(0);
+  projection_.Reset();
 }
 
 bridge::EncodingShape RodEncodingShape(const RodEncoding& encoding) {

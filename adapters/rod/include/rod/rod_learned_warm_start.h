@@ -43,10 +43,31 @@ RodNetwork LoadRodNetwork(const std::string& path, std::string* error);
 /// Converts the rod encoding to the network's graph type (features as float columns).
 void ToNetworkGraph(const RodGraph& rod_graph, gnn::Graph* graph);
 
+/// The base guess of the correction targets (RodEncoding::has_base_guess): the previous step's
+/// first-iteration solution, or the projection(4) guess over the earlier ones, formed for the
+/// system about to be solved. RodGraphEncoding (run time) and the training-data recorder share
+/// it, so the data's base is the run time's by construction. Feed it first-iteration solutions
+/// only.
+class RodBaseGuess {
+ public:
+  explicit RodBaseGuess(const RodEncoding& encoding) : encoding_(encoding) {}
+  /// The base for (op, rhs); empty if the target has none or nothing was observed yet.
+  void Form(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
+            warmstart::Vector* base);
+  void Observe(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
+               const warmstart::Vector& solution);
+  void Reset();
+
+ private:
+  RodEncoding encoding_;
+  warmstart::Vector previous_;
+  warmstart::ProjectionWarmStart projection_{4};
+};
+
 class RodGraphEncoding final : public bridge::GraphEncoding {
  public:
   explicit RodGraphEncoding(const RodEncoding& encoding = RodEncoding::Paper())
-      : encoding_(encoding) {}
+      : encoding_(encoding), base_guess_(encoding) {}
   std::string Name() const override { return "rod"; }
   const RodEncoding& encoding() const { return encoding_; }
   void SetContext(const RodStepContext& context) { context_ = context; }
@@ -64,17 +85,13 @@ class RodGraphEncoding final : public bridge::GraphEncoding {
   /// Keeps the first outer iteration's solution for the next step's base guess.
   void Observe(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
                const warmstart::Vector& solution) override;
-  void Reset() override {
-    previous_.resize(0);
-    projection_.Reset();
-  }
+  void Reset() override { base_guess_.Reset(); }
 
  private:
   RodEncoding encoding_;
   RodStepContext context_;
-  warmstart::Vector previous_;  // first-iteration multipliers of the last step (correction target)
-  warmstart::ProjectionWarmStart projection_{4};  // over first-iteration solutions
-  warmstart::Vector base_;      // the base guess of the last encoding
+  RodBaseGuess base_guess_;    // over first-iteration solutions
+  warmstart::Vector base_;     // the base guess of the last encoding
   double output_scale_ = 1.0;   // beta of the last encoding (rhs-scaled target)
   const RodModel* encoded_model_ = nullptr;
 };

@@ -2,7 +2,9 @@
 # Regenerates the shipped models from scratch with the project's own commands (data from the
 # paper's Table 1 with fixed seeds, then training with a fixed seed). Not run by CI: CI only checks
 # that the shipped models load and work. Takes about 6 minutes on 2 cores; retraining gives the
-# same weights bit for bit (seeded data and shuffling, fixed-order reductions).
+# same weights bit for bit on one machine (seeded data and shuffling, fixed-order reductions);
+# with -march=native on AVX-512 the helix data can differ in the last bits between thread counts
+# (docs/learned_warm_start.md, "Shipped models").
 #   models/bending_mse.json  the paper's recipe: world-frame encoding, dlambda from scratch, MSE
 #   models/bending.json      rod-relative positions, the correction to the projection(4) guess,
 #                            trained on log10 of the energy-norm error relative to that guess's,

@@ -54,6 +54,9 @@ TEST(RodDatasetTest, OneSamplePerStepWithTheEncodingShapes) {
   }
 }
 
+// Bending rods only: with -march=native on AVX-512 the last bits of helix data depend on memory
+// addresses (rod_dataset.h), so a helix version of this test would fail there for a reason that
+// is not a threading bug.
 TEST(RodDatasetTest, DataDoNotDependOnTheThreadCount) {
   RodDataset one, two;
   std::string error;

@@ -12,7 +12,10 @@
 // are orders of magnitude smaller and would dominate nothing but the normalisation. Optionally
 // the sample keeps the projection matrix S itself (its diagonal and upper 6x6 blocks), so that a
 // loss can measure the error in the norm CG works in (RodEnergyLoss). Trajectories are independent
-// and seeded by (seed, index), so the data are the same for any thread count.
+// and seeded by (seed, index). With a portable build the data are the same for any thread count;
+// with -march=native on AVX-512 machines Eigen's vectorised reductions over 6x6 blocks depend on
+// where the blocks lie in memory (address mod 64), so the last bits of helix data can change
+// with the thread count or the allocation pattern (bending-rod data were unaffected, checked).
 //
 // File format (little-endian): the 8 bytes "WSROD02\n"; uint64 length and that many bytes of
 // JSON metadata (scenario, counts, seed, command, "rod_encoding", "system_blocks"); uint64 number

@@ -319,12 +319,19 @@ struct Settings {
   }();
 };
 
+std::vector<Guess> ClassicalGuesses() {
+  using warmstart::WarmStartType;
+  return {{"zero", WarmStartType::kZero},
+          {"previous", WarmStartType::kPrevious},
+          {"extrapolation(1)", WarmStartType::kExtrapolation},
+          {"projection(4)", WarmStartType::kProjection}};
+}
+
+// The classical guesses, then three rows per model: alone, with projection(4) in the later
+// outer iterations, and combined with projection(4).
 std::vector<Guess> AllGuesses(const Settings& settings) {
   using warmstart::WarmStartType;
-  std::vector<Guess> guesses = {{"zero", WarmStartType::kZero},
-                                {"previous", WarmStartType::kPrevious},
-                                {"extrapolation(1)", WarmStartType::kExtrapolation},
-                                {"projection(4)", WarmStartType::kProjection}};
+  std::vector<Guess> guesses = ClassicalGuesses();
   for (size_t k = 0; k < settings.models.size(); ++k) {
     const std::string& path = settings.model_paths[k];
     guesses.push_back({"learned " + path + " (later outer iterations: zero)", WarmStartType::kZero,
@@ -530,8 +537,7 @@ void TemporalStudy(const Settings& settings) {
   const double rtol = settings.tolerances.front();
   const rod::StoppingPolicy stopping = settings.stopping.front();
   const rod::SimulatorOptions options = CgOptions(settings.base, rtol, stopping);
-  std::vector<Guess> guesses = AllGuesses(settings);
-  guesses.resize(4);
+  std::vector<Guess> guesses = ClassicalGuesses();
   guesses.push_back({"learned (later: zero)", warmstart::WarmStartType::kZero, &network});
   guesses.push_back({"learned (later: projection(4))", warmstart::WarmStartType::kZero, &network,
                      false, false, warmstart::WarmStartType::kProjection});
@@ -668,8 +674,7 @@ void ParetoStudy(const Settings& settings) {
   rod::SimulatorOptions direct = CgOptions(settings.base, 1e-10, rod::StoppingPolicy::kPerStep);
   direct.solver.type = rod::ProjectionSolverType::kDirect;
   const RunStats exact = Run(model, direct, {"direct"}, steps, false);
-  std::vector<Guess> guesses = AllGuesses(settings);
-  guesses.resize(4);
+  std::vector<Guess> guesses = ClassicalGuesses();
   for (size_t k = 0; k < settings.models.size(); ++k) {
     guesses.push_back({"learned " + settings.model_paths[k] + " (later: projection(4))",
                        warmstart::WarmStartType::kZero, &settings.models[k], false, false,

@@ -22,6 +22,15 @@ if(TARGET rodsim)
                      "-DEXPECT=${expect}" -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/bad_input_${name}
                      -P ${CMAKE_CURRENT_SOURCE_DIR}/rodsim_bad_input_test.cmake)
   endfunction()
+  # The same for bad command-line flags on the default scene: EXTRA is "arg|arg...".
+  function(rodsim_bad_flags_test name extra)
+    string(REPLACE ";" "|" expect "${ARGN}")
+    add_test(NAME RodsimRejectsBadInput.${name}
+             COMMAND ${CMAKE_COMMAND} -DRODSIM=$<TARGET_FILE:rodsim>
+                     -DSCENE=${PROJECT_SOURCE_DIR}/scenes/bending_rod.json "-DEXPECT=${expect}"
+                     "-DEXTRA=${extra}" -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/bad_input_${name}
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/rodsim_bad_input_test.cmake)
+  endfunction()
   set(data ${CMAKE_CURRENT_SOURCE_DIR}/data)
   rodsim_bad_input_test(missing_file ${data}/does_not_exist.json does_not_exist.json)
   rodsim_bad_input_test(malformed_json ${data}/malformed.json malformed.json "malformed JSON")
@@ -32,20 +41,10 @@ if(TARGET rodsim)
   rodsim_bad_input_test(wrong_type ${data}/wrong_type.json steps integer)
   rodsim_bad_input_test(unknown_key ${data}/unknown_key.json "rods[0].raduis" radius)
   # A model that does not fit the rod encoding (or does not load) is an error, not a silent zero.
-  add_test(NAME RodsimRejectsBadInput.mismatched_model
-           COMMAND ${CMAKE_COMMAND} -DRODSIM=$<TARGET_FILE:rodsim>
-                   -DSCENE=${PROJECT_SOURCE_DIR}/scenes/bending_rod.json
-                   "-DEXPECT=--model|node_input_size is 12, the encoding needs 14"
-                   "-DEXTRA=--model|${data}/not_a_rod_model.json"
-                   -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/bad_input_mismatched_model
-                   -P ${CMAKE_CURRENT_SOURCE_DIR}/rodsim_bad_input_test.cmake)
-  add_test(NAME RodsimRejectsBadInput.missing_model
-           COMMAND ${CMAKE_COMMAND} -DRODSIM=$<TARGET_FILE:rodsim>
-                   -DSCENE=${PROJECT_SOURCE_DIR}/scenes/bending_rod.json
-                   "-DEXPECT=--model|no_such_model.json"
-                   "-DEXTRA=--model|${data}/no_such_model.json"
-                   -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/bad_input_missing_model
-                   -P ${CMAKE_CURRENT_SOURCE_DIR}/rodsim_bad_input_test.cmake)
+  rodsim_bad_flags_test(mismatched_model "--model|${data}/not_a_rod_model.json"
+                        --model "node_input_size is 12, the encoding needs 14")
+  rodsim_bad_flags_test(missing_model "--model|${data}/no_such_model.json"
+                        --model no_such_model.json)
   # Every shipped model loads, fits the encoding and drives a finite, converging simulation
   # (CI never retrains; scripts/train_models.sh does).
   file(GLOB shipped_models ${PROJECT_SOURCE_DIR}/models/*.json)
@@ -56,13 +55,8 @@ if(TARGET rodsim)
                      --steps 20 --quiet --model ${model}
                      --summary ${CMAKE_CURRENT_BINARY_DIR}/shipped_${model_name}_summary.json)
   endforeach()
-  add_test(NAME RodsimRejectsBadInput.combine_without_model
-           COMMAND ${CMAKE_COMMAND} -DRODSIM=$<TARGET_FILE:rodsim>
-                   -DSCENE=${PROJECT_SOURCE_DIR}/scenes/bending_rod.json
-                   "-DEXPECT=--combine-with needs --model"
-                   "-DEXTRA=--combine-with|projection"
-                   -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/bad_input_combine_without_model
-                   -P ${CMAKE_CURRENT_SOURCE_DIR}/rodsim_bad_input_test.cmake)
+  rodsim_bad_flags_test(combine_without_model "--combine-with|projection"
+                        "--combine-with needs --model")
   # A bad model falls back to the scene's guess only when asked, with the reason on stderr.
   add_test(NAME RodsimFallsBackFromABadModelOnlyWhenAsked
            COMMAND rodsim simulate --scene ${PROJECT_SOURCE_DIR}/scenes/bending_rod.json --steps 2

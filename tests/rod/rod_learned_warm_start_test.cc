@@ -21,14 +21,21 @@ std::shared_ptr<const gnn::GraphNetwork> RandomRodNetwork(uint64_t seed) {
       seed));
 }
 
-TEST(RodLearnedWarmStartTest, RandomNetworkNeverMakesAStepFail) {
-  RodModel model;
-  std::string error;
+// A straight rod of `num_segments` segments (E = 1e5 Pa), fixed at its first, under gravity.
+RodModel RodUnderGravity(int num_segments) {
   RodDescription rod;
-  rod.num_segments = 20;
+  rod.num_segments = num_segments;
   SceneEffects effects;
   effects.gravity = Vector3(0, -9.81, 0);
-  ASSERT_TRUE(RodModel::Build({rod}, effects, &model, &error)) << error;
+  RodModel model;
+  std::string error;
+  EXPECT_TRUE(RodModel::Build({rod}, effects, &model, &error)) << error;
+  return model;
+}
+
+TEST(RodLearnedWarmStartTest, RandomNetworkNeverMakesAStepFail) {
+  const RodModel model = RodUnderGravity(20);
+  std::string error;
   SimulatorOptions options;
   options.solver.relative_tolerance = 1e-8;
   auto simulator = RodSimulator::Create(model, options, &error);
@@ -145,13 +152,8 @@ TEST(RodLearnedWarmStartTest, ModelWhoseEncodingDoesNotFitItsNetworkIsRejected) 
 }
 
 TEST(RodLearnedWarmStartTest, CorrectionEncodingAddsThePreviousSolutionAndCombinesWithProjection) {
-  RodModel model;
+  const RodModel model = RodUnderGravity(12);
   std::string error;
-  RodDescription rod;
-  rod.num_segments = 12;
-  SceneEffects effects;
-  effects.gravity = Vector3(0, -9.81, 0);
-  ASSERT_TRUE(RodModel::Build({rod}, effects, &model, &error)) << error;
   SimulatorOptions options;
   options.solver.relative_tolerance = 1e-10;
   auto network = std::make_shared<const gnn::GraphNetwork>(gnn::GraphNetwork::CreateRandom(
@@ -185,14 +187,8 @@ TEST(RodLearnedWarmStartTest, CorrectionEncodingAddsThePreviousSolutionAndCombin
 // guess. A base dropped, added twice, taken from the wrong slot or mis-ordered changes the
 // iteration counts.
 void ExpectZeroCorrectionReproduces(const RodEncoding& encoding, warmstart::WarmStartType base) {
-  RodModel model;
+  const RodModel model = RodUnderGravity(15);
   std::string error;
-  RodDescription rod;
-  rod.num_segments = 15;
-  rod.young_modulus = 1e5;
-  SceneEffects effects;
-  effects.gravity = Vector3(0, -9.81, 0);
-  ASSERT_TRUE(RodModel::Build({rod}, effects, &model, &error)) << error;
   gnn::GraphNetwork network = gnn::GraphNetwork::CreateRandom(
       gnn::GraphNetworkConfig::Paper(RodGraph::kNodeInputSize, encoding.edge_input_size(),
                                      RodGraph::kNodeOutputSize, RodGraph::kEdgeOutputSize),

@@ -326,14 +326,23 @@ int Simulate(int argc, char** argv) {
       orientations.push_back(rod_orientations);
       plot.rods.push_back(rod::RodPolyline(model, state, r));
     }
-    frames.push_back({{"time", state.time}, {"positions", positions}, {"orientations", orientations}});
+    Json frame = {{"time", state.time}, {"positions", positions}, {"orientations", orientations}};
+    if (contacts != nullptr) {
+      // Active contacts of the step that ended here, as global segment indices (-1: the ground).
+      Json active = Json::array();
+      for (const auto& [a, b] : contacts->ActiveContacts()) active.push_back(Json::array({a, b}));
+      frame["contacts"] = active;
+    }
+    frames.push_back(std::move(frame));
     plot_frames.push_back(std::move(plot));
   };
   const bool keep_frames = flag("--trajectory") != nullptr || flag("--plot") != nullptr;
   if (keep_frames) record();
 
   rod::StageSeconds seconds;
-  std::vector<int> iterations_per_step, outer_per_step;
+  std::vector<int> iterations_per_step, outer_per_step, active_contacts_per_step;
+  std::vector<double> violation_per_step, stretch_per_step;
+  std::map<std::string, std::vector<double>> stage_seconds_per_step;
   long long total_iterations = 0;
   int unconverged = 0, failed = 0;
   double max_violation = 0, max_stretch = 0;
@@ -346,6 +355,18 @@ int Simulate(int argc, char** argv) {
     seconds.Add(summary.seconds);
     iterations_per_step.push_back(summary.num_inner_iterations);
     outer_per_step.push_back(summary.num_outer_iterations);
+    violation_per_step.push_back(summary.max_constraint_violation);
+    stretch_per_step.push_back(summary.max_stretch_violation);
+    for (const auto& [name, value] :
+         {std::pair<const char*, double>{"predict", summary.seconds.predict},
+          {"guess", summary.seconds.guess}, {"assemble", summary.seconds.assemble},
+          {"solve", summary.seconds.solve}, {"contacts", summary.seconds.contacts},
+          {"velocity", summary.seconds.velocity}, {"measure", summary.seconds.measure}}) {
+      stage_seconds_per_step[name].push_back(value);
+    }
+    if (contacts != nullptr) {
+      active_contacts_per_step.push_back(static_cast<int>(contacts->ActiveContacts().size()));
+    }
     total_iterations += summary.num_inner_iterations;
     unconverged += summary.num_unconverged_solves;
     failed += summary.num_failed_solves;
@@ -407,17 +428,36 @@ int Simulate(int argc, char** argv) {
       {"max_constraint_violation", max_violation},
       {"max_stretch_violation", max_stretch},
       {"max_relative_length_change", max_length_change},
+      // One entry per step: what each step cost and how accurate it ended.
+      {"series", {{"inner_iterations", iterations_per_step},
+                  {"outer_iterations", outer_per_step},
+                  {"max_constraint_violation", violation_per_step},
+                  {"max_stretch_violation", stretch_per_step},
+                  {"seconds", stage_seconds_per_step},
+                  {"active_contacts", contacts != nullptr ? Json(active_contacts_per_step)
+                                                          : Json(nullptr)}}},
   };
   if (const std::string* path = flag("--summary")) WriteFile(*path, summary.dump(2) + "\n");
   if (const std::string* path = flag("--trajectory")) {
     Json rods = Json::array();
     for (int r = 0; r < model.num_rods(); ++r) {
-      rods.push_back({{"segments", model.rods()[r].num_segments},
-                      {"radius", model.rods()[r].radius},
-                      {"length", model.rods()[r].rest_length}});
+      const rod::RodRange& range = model.rods()[r];
+      Json fixed = Json::array();
+      for (int s = 0; s < range.num_segments; ++s) {
+        if (model.segments()[range.first_segment + s].fixed) fixed.push_back(s);
+      }
+      rods.push_back({{"segments", range.num_segments},
+                      {"first_segment", range.first_segment},
+                      {"radius", range.radius},
+                      {"length", range.rest_length},
+                      {"fixed_segments", fixed}});
     }
-    const Json trajectory = {
+    Json trajectory = {
         {"time_step", scene.simulator.time_step_in_seconds}, {"rods", rods}, {"frames", frames}};
+    if (scene.ground) {
+      trajectory["ground"] = {{"height", scene.ground->height},
+                              {"normal", ToJson(scene.ground->normal.normalized())}};
+    }
     WriteFile(*path, trajectory.dump() + "\n");
   }
   if (const std::string* path = flag("--plot")) {

@@ -234,6 +234,19 @@ std::vector<CandidatePair> RodContactHandler::RodCandidates() const {
   return pairs;
 }
 
+std::vector<std::pair<int, int>> RodContactHandler::ActiveContacts() const {
+  std::vector<std::pair<int, int>> active;
+  for (const RodPairContact& contact : rod_pairs_) {
+    if (contact.normal_impulse > 0) active.emplace_back(contact.a, contact.b);
+  }
+  for (const GroundContact& contact : ground_contacts_) {
+    if (contact.normal_impulse[0] > 0 || contact.normal_impulse[1] > 0) {
+      active.emplace_back(contact.segment, -1);
+    }
+  }
+  return active;
+}
+
 void RodContactHandler::GenerateCandidates(const RodModel& model, const RodState& old_state,
                                            const RodState& predicted_state) {
   const Clock::time_point start = Clock::now();

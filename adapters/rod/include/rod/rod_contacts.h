@@ -60,6 +60,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "rod/contact_geometry.h"
@@ -147,6 +148,9 @@ class RodContactHandler : public ContactHandler {
   /// Of the current step: the ground candidate segments and the rod candidate pairs.
   std::vector<int> GroundCandidates() const;
   std::vector<CandidatePair> RodCandidates() const;
+  /// Of the current step: the contacts that pushed (accumulated normal impulse > 0), as segment
+  /// pairs (a, b) for rod-rod contacts and (segment, -1) for the ground, in candidate order.
+  std::vector<std::pair<int, int>> ActiveContacts() const;
 
  private:
   RodContactHandler(const std::optional<GroundOptions>& ground,

@@ -11,6 +11,9 @@ add_library(warmstart
   src/warm_start.cc
   src/classical_warm_starts.cc
   src/solve_with_warm_start.cc
+  src/unknown_layout.cc
+  src/inner_stopping.cc
+  src/outer_loop.cc
   src/eigen_style.cc
   src/internal/solve_checks.cc)
 target_include_directories(warmstart PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

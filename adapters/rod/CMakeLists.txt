@@ -2,6 +2,7 @@
 add_library(rod
   src/block_tridiagonal_solver.cc
   src/projection_system.cc
+  src/projection_strategies.cc
   src/rod_dataset.cc
   src/rod_graph.cc
   src/rod_kernels.cc

@@ -96,28 +96,27 @@ struct RunStats {
   double projection_ms() const { return guess_ms + solve_ms; }
 };
 
-// Wraps the guess of every outer-iteration slot and, on the first slot, measures the guess
-// against the exact solution of the same system (direct block LDL^T).
-class DiagnosingWarmStart final : public warmstart::WarmStart, public rod::RodContextConsumer {
+// Wraps the step's warm start and measures its guess of the first outer iteration against the
+// exact solution of the same system (direct block LDL^T).
+class DiagnosingWarmStart final : public warmstart::WarmStart {
  public:
-  DiagnosingWarmStart(std::vector<std::unique_ptr<warmstart::WarmStart>> slots,
-                      warmstart::WarmStart* shared)
-      : slots_(std::move(slots)), shared_(shared) {}
-  std::string Name() const override { return Current()->Name(); }
-  void SetRodContext(const rod::RodStepContext& context) override {
-    iteration_ = context.outer_iteration;
-    if (auto* consumer = dynamic_cast<rod::RodContextConsumer*>(Current())) {
-      consumer->SetRodContext(context);
-    }
-  }
+  explicit DiagnosingWarmStart(warmstart::WarmStart* inner) : inner_(inner) {}
+  std::string Name() const override { return inner_->Name(); }
   std::vector<double> energy, residual, stretch, rotation;  // per step
 
  protected:
+  void DoBeginOuterIteration(int outer_iteration) override {
+    iteration_ = outer_iteration;
+    inner_->BeginOuterIteration(outer_iteration);
+  }
   void DoPredictGuess(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
                       warmstart::Vector* guess) override {
-    Current()->PredictGuess(op, rhs, guess);
+    inner_->PredictGuess(op, rhs, guess);
     const auto* system = dynamic_cast<const rod::ProjectionSystem*>(&op);
-    if (iteration_ != 0 || system == nullptr || rhs.norm() == 0) return;
+    if (iteration_ != 0 || system == nullptr || !system->IsBlockTridiagonal() ||
+        rhs.norm() == 0) {
+      return;
+    }
     if (!direct_.Factorize(system->diagonal_blocks(), system->upper_blocks())) return;
     warmstart::Vector exact(rhs.size()), product(rhs.size());
     direct_.SolveFactorized(rhs, &exact);
@@ -139,20 +138,12 @@ class DiagnosingWarmStart final : public warmstart::WarmStart, public rod::RodCo
   }
   void DoObserveSolution(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
                          const warmstart::Vector& solution) override {
-    Current()->ObserveSolution(op, rhs, solution);
+    inner_->ObserveSolution(op, rhs, solution);
   }
-  void DoReset() override {
-    for (auto& slot : slots_) slot->Reset();
-    if (shared_ != nullptr) shared_->Reset();
-  }
+  void DoReset() override { inner_->Reset(); }
 
  private:
-  warmstart::WarmStart* Current() const {
-    if (shared_ != nullptr) return shared_;
-    return slots_[std::min<size_t>(static_cast<size_t>(iteration_), slots_.size() - 1)].get();
-  }
-  std::vector<std::unique_ptr<warmstart::WarmStart>> slots_;
-  warmstart::WarmStart* shared_;
+  warmstart::WarmStart* inner_;
   rod::BlockTridiagonalSolver direct_;
   int iteration_ = 0;
 };
@@ -163,21 +154,20 @@ double Median(std::vector<double> values) {
   return values[values.size() / 2];
 }
 
-std::unique_ptr<rod::RodLearnedWarmStart> MakeLearned(const Guess& guess) {
-  auto learned = std::make_unique<rod::RodLearnedWarmStart>(*guess.learned);
+// The step's warm start of a learned guess: the network in the first outer iteration (combined
+// with projection(4) when asked), the guess's `later` classical one after it.
+std::unique_ptr<warmstart::OuterIterationWarmStart> MakeLearned(const Guess& guess,
+                                                                int num_outer_iterations) {
   warmstart::SafeguardOptions safeguard;
   safeguard.energy_optimal_scaling = guess.energy_optimal_scaling;
-  learned->set_safeguard_options(safeguard);
   warmstart::ClassicalWarmStartOptions later;
   later.type = guess.later;
-  std::string later_error;
-  if (!learned->SetLaterSlots(later, &later_error)) throw UsageError(later_error);
-  if (guess.with_projection) {
-    warmstart::ClassicalWarmStartOptions projection;
-    projection.type = warmstart::WarmStartType::kProjection;
-    std::string error;
-    if (!learned->CombineWithClassical(projection, &error)) throw UsageError(error);
-  }
+  warmstart::ClassicalWarmStartOptions projection;
+  projection.type = warmstart::WarmStartType::kProjection;
+  std::string error;
+  auto learned = rod::MakeLearnedWarmStart(*guess.learned, safeguard, later, num_outer_iterations,
+                                           guess.with_projection ? &projection : nullptr, &error);
+  if (learned == nullptr) throw UsageError(error);
   return learned;
 }
 
@@ -191,21 +181,21 @@ RunStats Run(const rod::RodModel& model, rod::SimulatorOptions options, const Gu
   std::string error;
   auto simulator = rod::RodSimulator::Create(model, options, &error);
   if (simulator == nullptr) throw UsageError(error);
-  std::unique_ptr<rod::RodLearnedWarmStart> learned;
-  if (guess.learned != nullptr) learned = MakeLearned(guess);
+  const int num_outer = options.solver.outer.max_num_outer_iterations;
+  std::unique_ptr<warmstart::OuterIterationWarmStart> warm_start =
+      guess.learned != nullptr
+          ? MakeLearned(guess, num_outer)
+          : warmstart::CreateOuterIterationWarmStart(options.warm_start, num_outer, &error);
+  if (warm_start == nullptr) throw UsageError(error);
+  const auto* learned = guess.learned != nullptr
+                            ? &dynamic_cast<const rod::RodLearnedWarmStart&>(warm_start->slot(0))
+                            : nullptr;
   std::unique_ptr<DiagnosingWarmStart> diagnosing;
   if (diagnose) {
-    std::vector<std::unique_ptr<warmstart::WarmStart>> slots;
-    if (learned == nullptr) {
-      for (int k = 0; k < options.solver.max_num_outer_iterations; ++k) {
-        slots.push_back(warmstart::CreateClassicalWarmStart(options.warm_start, &error));
-        if (slots.back() == nullptr) throw UsageError(error);
-      }
-    }
-    diagnosing = std::make_unique<DiagnosingWarmStart>(std::move(slots), learned.get());
+    diagnosing = std::make_unique<DiagnosingWarmStart>(warm_start.get());
     simulator->set_warm_start(diagnosing.get());
-  } else if (learned != nullptr) {
-    simulator->set_warm_start(learned.get());
+  } else {
+    simulator->set_warm_start(warm_start.get());
   }
   rod::RodState state = rod::MakeInitialState(model);
   const double rest_length = rod::PolylineLength(rod::RodPolyline(model, state, 0));
@@ -307,14 +297,14 @@ struct Settings {
   int steps = -1;
   std::vector<int> segments;
   std::vector<double> tolerances = {1e-6, 1e-3};
-  std::vector<rod::StoppingPolicy> stopping = {rod::StoppingPolicy::kPerStep,
-                                               rod::StoppingPolicy::kPerSystem};
+  std::vector<warmstart::StoppingPolicy> stopping = {warmstart::StoppingPolicy::kPerStep,
+                                               warmstart::StoppingPolicy::kPerSystem};
   std::string csv_path;
   /// Time step and outer iterations of every run (the scene's own in the scene study).
   rod::SimulatorOptions base = [] {
     rod::SimulatorOptions options;
     options.time_step_in_seconds = 0.02;
-    options.solver.max_num_outer_iterations = 4;
+    options.solver.outer.max_num_outer_iterations = 4;
     return options;
   }();
 };
@@ -348,15 +338,15 @@ std::vector<Guess> AllGuesses(const Settings& settings) {
 // Jacobi-CG at `rtol` on top of `base` (time step and outer iterations: 0.02 s and 4, the
 // paper's, or a scene's own for the scene study).
 rod::SimulatorOptions CgOptions(const rod::SimulatorOptions& base, double rtol,
-                                rod::StoppingPolicy stopping) {
+                                warmstart::StoppingPolicy stopping) {
   rod::SimulatorOptions options;
   options.time_step_in_seconds = base.time_step_in_seconds;
   options.solver.type = rod::ProjectionSolverType::kConjugateGradient;
   options.solver.preconditioner = warmstart::PreconditionerType::kJacobi;
-  options.solver.relative_tolerance = rtol;
-  options.solver.max_num_iterations = 10000;
-  options.solver.max_num_outer_iterations = base.solver.max_num_outer_iterations;
-  options.solver.stopping = stopping;
+  options.solver.inner.relative_tolerance = rtol;
+  options.solver.inner.max_num_iterations = 10000;
+  options.solver.outer.max_num_outer_iterations = base.solver.outer.max_num_outer_iterations;
+  options.solver.inner.policy = stopping;
   return options;
 }
 
@@ -396,11 +386,11 @@ void PrintGuessTableHeader() {
   std::printf("|---:|---|---|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|\n");
 }
 
-void PrintGuessRow(double rtol, rod::StoppingPolicy stopping, const std::string& label,
+void PrintGuessRow(double rtol, warmstart::StoppingPolicy stopping, const std::string& label,
                    const RunStats& run, const RunStats& zero) {
   std::printf("| %.0e | %s | %s | %.1f | %.1f | %.2f | %.2e | %.2e | %.2e / %.2e | %.4f | %.4f | "
               "%.2f | %.4f |%s\n",
-              rtol, rod::StoppingPolicyToString(stopping), label.c_str(), run.iterations,
+              rtol, warmstart::StoppingPolicyToString(stopping), label.c_str(), run.iterations,
               run.first_iterations, run.iterations / zero.iterations, run.relative_energy_error,
               run.relative_residual, run.stretch_relative_error, run.rotation_relative_error,
               run.guess_ms, run.projection_ms(), run.projection_ms() / zero.projection_ms(),
@@ -409,7 +399,7 @@ void PrintGuessRow(double rtol, rod::StoppingPolicy stopping, const std::string&
 }
 
 void DirectRow(const Settings& settings, const std::vector<rod::RodModel>& models, int steps) {
-  rod::SimulatorOptions options = CgOptions(settings.base, 1e-8, rod::StoppingPolicy::kPerStep);
+  rod::SimulatorOptions options = CgOptions(settings.base, 1e-8, warmstart::StoppingPolicy::kPerStep);
   options.solver.type = rod::ProjectionSolverType::kDirect;
   RunStats sum;
   for (const rod::RodModel& model : models) {
@@ -422,12 +412,12 @@ void DirectRow(const Settings& settings, const std::vector<rod::RodModel>& model
 void GuessStudy(const Settings& settings, const std::vector<rod::RodModel>& models, int steps,
                 const std::string& what) {
   std::printf("\n### Every guess on %s (%d steps each, Jacobi-CG, %d outer iterations, h = %g s)\n\n",
-              what.c_str(), steps, settings.base.solver.max_num_outer_iterations,
+              what.c_str(), steps, settings.base.solver.outer.max_num_outer_iterations,
               settings.base.time_step_in_seconds);
   PrintGuessTableHeader();
   const std::vector<Guess> guesses = AllGuesses(settings);
   for (double rtol : settings.tolerances) {
-    for (rod::StoppingPolicy stopping : settings.stopping) {
+    for (warmstart::StoppingPolicy stopping : settings.stopping) {
       std::vector<RunStats> sums(guesses.size());
       for (const rod::RodModel& model : models) {
         for (size_t g = 0; g < guesses.size(); ++g) {
@@ -480,11 +470,11 @@ void DiscretizationStudy(const Settings& settings) {
   std::printf("|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|\n");
   for (int n : segments) {
     const rod::RodModel model = BuildModel({PaperRod(settings.scenario, n)}, Gravity());
-    rod::SimulatorOptions direct = CgOptions(settings.base, 1e-8, rod::StoppingPolicy::kPerStep);
+    rod::SimulatorOptions direct = CgOptions(settings.base, 1e-8, warmstart::StoppingPolicy::kPerStep);
     direct.solver.type = rod::ProjectionSolverType::kDirect;
     const RunStats exact = Run(model, direct, {"direct"}, steps, false);
     for (double rtol : settings.tolerances) {
-      for (rod::StoppingPolicy stopping : settings.stopping) {
+      for (warmstart::StoppingPolicy stopping : settings.stopping) {
         const rod::SimulatorOptions options = CgOptions(settings.base, rtol, stopping);
         const RunStats zero = Run(model, options, {"zero"}, steps, false);
         const RunStats with = Run(model, options, learned, steps, false);
@@ -495,7 +485,7 @@ void DiscretizationStudy(const Settings& settings) {
           best = std::min(best, Run(model, options, {"classical", type}, steps, false).iterations);
         }
         std::printf("| %d | %.0e | %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.4f | %.4f |\n", n,
-                    rtol, rod::StoppingPolicyToString(stopping), with.guess_ms / zero.solve_ms,
+                    rtol, warmstart::StoppingPolicyToString(stopping), with.guess_ms / zero.solve_ms,
                     with.iterations / zero.iterations, best / zero.iterations,
                     zero.projection_ms() / with.projection_ms(), zero.step_ms / with.step_ms,
                     exact.projection_ms(), zero.projection_ms());
@@ -535,7 +525,7 @@ void TemporalStudy(const Settings& settings) {
   const rod::RodDescription rod = StudyRod(settings);
   const rod::RodModel model = BuildModel({rod}, Gravity());
   const double rtol = settings.tolerances.front();
-  const rod::StoppingPolicy stopping = settings.stopping.front();
+  const warmstart::StoppingPolicy stopping = settings.stopping.front();
   const rod::SimulatorOptions options = CgOptions(settings.base, rtol, stopping);
   std::vector<Guess> guesses = ClassicalGuesses();
   guesses.push_back({"learned (later: zero)", warmstart::WarmStartType::kZero, &network});
@@ -546,7 +536,7 @@ void TemporalStudy(const Settings& settings) {
   std::printf("\n### Temporal evolution (Figure 6): paper %s, N = %d, rtol %.0e, %s, mean CG "
               "iterations per step in windows of %d steps\n\n",
               rod::ScenarioToString(settings.scenario), rod.num_segments, rtol,
-              rod::StoppingPolicyToString(stopping), std::max(1, steps / 10));
+              warmstart::StoppingPolicyToString(stopping), std::max(1, steps / 10));
   std::printf("| steps |");
   for (const Guess& guess : guesses) std::printf(" %s |", guess.label.c_str());
   std::printf(" learned (later: projection(4)) / zero |\n|---|");
@@ -626,12 +616,12 @@ void ArchitectureStudy(const Settings& settings) {
   const std::vector<rod::RodModel> models = HeldOutModels(settings);
   const int steps = settings.steps > 0 ? settings.steps : 50;
   const double rtol = settings.tolerances.front();
-  const rod::StoppingPolicy stopping = settings.stopping.front();
+  const warmstart::StoppingPolicy stopping = settings.stopping.front();
   std::printf("\n### Architecture (Figure 4): %d held-out %s scenes (seed %llu), %d steps, rtol "
               "%.0e, %s\n\n",
               settings.num_scenes, rod::ScenarioToString(settings.scenario),
               static_cast<unsigned long long>(settings.seed), steps, rtol,
-              rod::StoppingPolicyToString(stopping));
+              warmstart::StoppingPolicyToString(stopping));
   std::printf("Learned guess in the first outer iteration, projection(4) in the later ones.\n\n");
   std::printf("| model | blocks | layers | width | parameters | CG it ratio (learned / zero) | "
               "energy error of guess | inference ms / step | projection ratio |\n");
@@ -671,7 +661,7 @@ void ParetoStudy(const Settings& settings) {
   const int steps = settings.steps > 0 ? settings.steps : 100;
   const rod::RodDescription rod = StudyRod(settings);
   const rod::RodModel model = BuildModel({rod}, Gravity());
-  rod::SimulatorOptions direct = CgOptions(settings.base, 1e-10, rod::StoppingPolicy::kPerStep);
+  rod::SimulatorOptions direct = CgOptions(settings.base, 1e-10, warmstart::StoppingPolicy::kPerStep);
   direct.solver.type = rod::ProjectionSolverType::kDirect;
   const RunStats exact = Run(model, direct, {"direct"}, steps, false);
   std::vector<Guess> guesses = ClassicalGuesses();
@@ -705,11 +695,11 @@ void ParetoStudy(const Settings& settings) {
   for (const Sweep& sweep : sweeps) {
     for (const Guess& guess : guesses) {
       for (double setting : sweep.settings) {
-        rod::SimulatorOptions options = CgOptions(settings.base, setting, rod::StoppingPolicy::kPerStep);
+        rod::SimulatorOptions options = CgOptions(settings.base, setting, warmstart::StoppingPolicy::kPerStep);
         options.solver.type = sweep.type;
         if (sweep.type == rod::ProjectionSolverType::kGaussSeidel) {
-          options.solver.relative_tolerance = 0;  // the budget decides
-          options.solver.max_num_iterations = static_cast<int>(setting);
+          options.solver.inner.relative_tolerance = 0;  // the budget decides
+          options.solver.inner.max_num_iterations = static_cast<int>(setting);
         }
         const RunStats run = Run(model, options, guess, steps, false, &exact.trajectory);
         std::printf("| %s | %s | %g | %.4f | %.1f | %.2e | %.2e |%s\n", sweep.solver,
@@ -729,12 +719,12 @@ void ParetoStudy(const Settings& settings) {
 // inflate whichever configuration a study times first: a short throwaway run of each kind first.
 void WarmUp(const Settings& settings) {
   const rod::RodModel model = BuildModel({PaperRod(rod::Scenario::kBendingRod, 30)}, Gravity());
-  rod::SimulatorOptions direct = CgOptions(settings.base, 1e-8, rod::StoppingPolicy::kPerStep);
+  rod::SimulatorOptions direct = CgOptions(settings.base, 1e-8, warmstart::StoppingPolicy::kPerStep);
   direct.solver.type = rod::ProjectionSolverType::kDirect;
   Run(model, direct, {"direct"}, 50, false);
-  Run(model, CgOptions(settings.base, 1e-6, rod::StoppingPolicy::kPerStep), {"zero"}, 50, false);
+  Run(model, CgOptions(settings.base, 1e-6, warmstart::StoppingPolicy::kPerStep), {"zero"}, 50, false);
   for (const rod::RodNetwork& network : settings.models) {
-    Run(model, CgOptions(settings.base, 1e-6, rod::StoppingPolicy::kPerStep),
+    Run(model, CgOptions(settings.base, 1e-6, warmstart::StoppingPolicy::kPerStep),
         {"learned", warmstart::WarmStartType::kZero, &network}, 50, false);
   }
 }
@@ -786,8 +776,8 @@ int Evaluate(int argc, char** argv) {
   if (flags.count("--stopping")) {
     settings.stopping.clear();
     for (const std::string& item : SplitList(flags["--stopping"])) {
-      rod::StoppingPolicy policy;
-      if (!rod::ParseStoppingPolicy(item, &policy)) {
+      warmstart::StoppingPolicy policy;
+      if (!warmstart::ParseStoppingPolicy(item, &policy)) {
         throw UsageError("--stopping: '" + item + "' is not one of per_step, per_system, "
                          "eisenstat_walker");
       }

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -133,13 +134,13 @@ int Simulate(int argc, char** argv) {
     }
   }
   if (const std::string* v = flag("--tolerance")) {
-    solver.relative_tolerance = ParseDouble("--tolerance", *v, 0, 1);
+    solver.inner.relative_tolerance = ParseDouble("--tolerance", *v, 0, 1);
   }
   if (const std::string* v = flag("--outer-iterations")) {
-    solver.max_num_outer_iterations = ParseInt("--outer-iterations", *v, 1, 1000);
+    solver.outer.max_num_outer_iterations = ParseInt("--outer-iterations", *v, 1, 1000);
   }
   if (const std::string* v = flag("--stopping")) {
-    if (!rod::ParseStoppingPolicy(*v, &solver.stopping)) {
+    if (!warmstart::ParseStoppingPolicy(*v, &solver.inner.policy)) {
       throw UsageError("--stopping: '" + *v + "' is not one of per_step, per_system, eisenstat_walker");
     }
   }
@@ -184,13 +185,13 @@ int Simulate(int argc, char** argv) {
       throw UsageError(scene.source + ": solver.type = ceres does not support contacts "
                        "(ground, rod_contacts)");
     }
-    if (flag("--model") != nullptr && solver.ceres_start != rod::RodCeresStart::kPredictedCorrection) {
+    if (flag("--model") != nullptr && solver.ceres.start != rod::RodCeresStart::kPredictedCorrection) {
       throw UsageError("--model: with solver type ceres the network's dp is the start "
                        "\"predicted_correction\" only (scene key solver.start)");
     }
     rod::RodCeresStepperOptions ceres;
     ceres.time_step_in_seconds = scene.simulator.time_step_in_seconds;
-    ceres.start = solver.ceres_start;
+    ceres.start = solver.ceres.start;
     // The scene reader accepts only names that these parsers know (test in rod_ceres).
     if (!warmstart::ParseTrustRegionStrategy(solver.ceres.trust_region, &ceres.solver.trust_region) ||
         !warmstart::ParseNonlinearLinearSolver(solver.ceres.linear_solver,
@@ -224,26 +225,10 @@ int Simulate(int argc, char** argv) {
                         std::vector<rod::Vector6>* dp) { return predictor->Predict(m, predicted, dp); });
       }
     }
-    advance = [&](rod::RodState* state) {
-      const rod::RodCeresStepSummary ceres_summary = ceres_stepper->Step(state);
-      rod::StepSummary summary;
-      summary.num_outer_iterations = 1;
-      summary.num_inner_iterations = std::max(0, ceres_summary.solve.num_iterations);
-      summary.inner_iterations_per_outer = {summary.num_inner_iterations};
-      if (!ceres_summary.solve.IsConverged()) ++summary.num_unconverged_solves;
-      if (!ceres_summary.solve.IsSolutionUsable()) ++summary.num_failed_solves;
-      summary.max_stretch_violation = ceres_summary.max_stretch_violation;
-      // The Ceres step has no multipliers: its bend-twist rows are elastic energy, not a
-      // constraint, so the violation reported is that of the zero-stretch rows.
-      summary.max_constraint_violation = ceres_summary.max_stretch_violation;
-      summary.finite = ceres_summary.finite;
-      summary.seconds = ceres_summary.seconds;
-      return summary;
-    };
-    solver_name = std::string("ceres(") + warmstart::TrustRegionStrategyToString(ceres.solver.trust_region) +
-                  "," + warmstart::NonlinearLinearSolverToString(ceres.solver.linear_solver) + ")";
-    warm_start_name = rod::RodCeresStartToString(ceres.start);
-    effect_names = model.EffectNames();
+    advance = [&](rod::RodState* state) { return ceres_stepper->Step(state); };
+    solver_name = ceres_stepper->SolverName();
+    warm_start_name = ceres_stepper->WarmStartName();
+    effect_names = ceres_stepper->EffectNames();
   } else {
     simulator = rod::RodSimulator::Create(model, scene.simulator, &error);
     if (simulator == nullptr) throw UsageError(scene.source + ": " + error);
@@ -263,7 +248,7 @@ int Simulate(int argc, char** argv) {
   if (flag("--combine-with") != nullptr && (flag("--model") == nullptr || simulator == nullptr)) {
     throw UsageError("--combine-with needs --model and an XPBD projection solver");
   }
-  std::unique_ptr<rod::RodLearnedWarmStart> learned;
+  std::unique_ptr<warmstart::OuterIterationWarmStart> learned;
   rod::RodNetwork network;
   if (const std::string* path = flag("--model"); path != nullptr && simulator != nullptr) {
     network = rod::LoadRodNetwork(*path, &error);
@@ -275,22 +260,20 @@ int Simulate(int argc, char** argv) {
     }
   }
   if (network.network != nullptr) {
-    learned = std::make_unique<rod::RodLearnedWarmStart>(network);
-    learned->set_safeguard_options(scene.simulator.warm_start.safeguard);
     // The network serves the first outer iteration; the scene's guess serves the others.
-    if (!learned->SetLaterSlots(scene.simulator.warm_start, &error)) {
-      throw UsageError(scene.source + ": warm_start: " + error);
-    }
+    std::optional<warmstart::ClassicalWarmStartOptions> combine;
     if (const std::string* with = flag("--combine-with"); with != nullptr) {
-      warmstart::ClassicalWarmStartOptions classical = scene.simulator.warm_start;
-      if (!warmstart::ParseWarmStartType(*with, &classical.type)) {
+      combine = scene.simulator.warm_start;
+      if (!warmstart::ParseWarmStartType(*with, &combine->type)) {
         throw UsageError("--combine-with: '" + *with +
                          "' is not one of zero, previous, extrapolation, projection");
       }
-      if (!learned->CombineWithClassical(classical, &error)) {
-        throw UsageError("--combine-with: " + error);
-      }
     }
+    learned = rod::MakeLearnedWarmStart(network, scene.simulator.warm_start.safeguard,
+                                        scene.simulator.warm_start,
+                                        solver.outer.max_num_outer_iterations,
+                                        combine ? &*combine : nullptr, &error);
+    if (learned == nullptr) throw UsageError(scene.source + ": warm_start: " + error);
     simulator->set_warm_start(learned.get());
   }
   if (simulator != nullptr) {
@@ -360,7 +343,7 @@ int Simulate(int argc, char** argv) {
     for (const auto& [name, value] :
          {std::pair<const char*, double>{"predict", summary.seconds.predict},
           {"guess", summary.seconds.guess}, {"assemble", summary.seconds.assemble},
-          {"solve", summary.seconds.solve}, {"contacts", summary.seconds.contacts},
+          {"solve", summary.seconds.solve}, {"contacts", summary.seconds.contacts()},
           {"velocity", summary.seconds.velocity}, {"measure", summary.seconds.measure}}) {
       stage_seconds_per_step[name].push_back(value);
     }
@@ -401,8 +384,8 @@ int Simulate(int argc, char** argv) {
       {"time_step", scene.simulator.time_step_in_seconds},
       {"solver", solver_name},
       {"solver_type", rod::ProjectionSolverTypeToString(solver.type)},
-      {"relative_tolerance", solver.relative_tolerance},
-      {"stopping", rod::StoppingPolicyToString(solver.stopping)},
+      {"relative_tolerance", solver.inner.relative_tolerance},
+      {"stopping", warmstart::StoppingPolicyToString(solver.inner.policy)},
       {"operator", rod::OperatorFormToString(solver.operator_form)},
       {"warm_start", warm_start_name},
       {"model_fallback", model_fallback.empty() ? Json(nullptr) : Json(model_fallback)},
@@ -412,7 +395,7 @@ int Simulate(int argc, char** argv) {
       {"num_segments", model.num_segments()},
       {"num_joints", model.num_joints()},
       {"iterations", {{"total", total_iterations}, {"per_step", iterations_per_step}}},
-      {"outer_iterations", {{"max_per_step", solver.max_num_outer_iterations},
+      {"outer_iterations", {{"max_per_step", solver.outer.max_num_outer_iterations},
                             {"per_step", outer_per_step}}},
       {"unconverged_solves", unconverged},
       {"failed_solves", failed},
@@ -421,7 +404,7 @@ int Simulate(int argc, char** argv) {
                    {"guess", seconds.guess},
                    {"assemble", seconds.assemble},
                    {"solve", seconds.solve},
-                   {"contacts", seconds.contacts},
+                   {"contacts", seconds.contacts()},
                    {"velocity", seconds.velocity},
                    {"measure", seconds.measure}}},
       {"contacts", ContactsJson(contacts.get())},

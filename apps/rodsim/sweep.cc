@@ -55,7 +55,7 @@ RunResult Run(int num_segments, double young_modulus, int num_steps,
   if (simulator == nullptr) throw UsageError(error);
   rod::RodState state = rod::MakeInitialState(model);
   RunResult result;
-  result.iterations_per_outer.assign(options.solver.max_num_outer_iterations, 0.0);
+  result.iterations_per_outer.assign(options.solver.outer.max_num_outer_iterations, 0.0);
   double seconds = 0;
   for (int step = 0; step < num_steps; ++step) {
     const Clock::time_point start = Clock::now();
@@ -85,15 +85,15 @@ RunResult Run(int num_segments, double young_modulus, int num_steps,
 rod::SimulatorOptions Options(rod::ProjectionSolverType type,
                               warmstart::PreconditionerType preconditioner,
                               warmstart::WarmStartType warm_start, double relative_tolerance,
-                              rod::StoppingPolicy stopping) {
+                              warmstart::StoppingPolicy stopping) {
   rod::SimulatorOptions options;
   options.time_step_in_seconds = 0.02;
   options.solver.type = type;
   options.solver.preconditioner = preconditioner;
-  options.solver.relative_tolerance = relative_tolerance;
-  options.solver.stopping = stopping;
-  options.solver.max_num_iterations = 10000;
-  options.solver.max_num_outer_iterations = 4;
+  options.solver.inner.relative_tolerance = relative_tolerance;
+  options.solver.inner.policy = stopping;
+  options.solver.inner.max_num_iterations = 10000;
+  options.solver.outer.max_num_outer_iterations = 4;
   options.warm_start.type = warm_start;
   return options;
 }
@@ -126,7 +126,7 @@ void ScalingTable(const std::vector<int>& segments, double young_modulus, int nu
     const char* guess;
     rod::SimulatorOptions options;
   };
-  const rod::StoppingPolicy per_step = rod::StoppingPolicy::kPerStep;
+  const warmstart::StoppingPolicy per_step = warmstart::StoppingPolicy::kPerStep;
   const std::vector<Config> configs = {
       {"direct (block LDL^T)", "-", Options(ProjectionSolverType::kDirect, PreconditionerType::kNone, WarmStartType::kZero, 1e-6, per_step)},
       {"cholmod (simplicial)", "-", Options(ProjectionSolverType::kCholmod, PreconditionerType::kNone, WarmStartType::kZero, 1e-6, per_step)},
@@ -151,7 +151,7 @@ void ScalingTable(const std::vector<int>& segments, double young_modulus, int nu
         continue;
       }
       rod::SimulatorOptions options = configs[c].options;
-      if (options.solver.type == ProjectionSolverType::kGaussSeidel) options.solver.max_num_iterations = 2000;
+      if (options.solver.type == ProjectionSolverType::kGaussSeidel) options.solver.inner.max_num_iterations = 2000;
       const RunResult result = Run(n, young_modulus, num_steps, options, c == 0 ? nullptr : &reference);
       if (c == 0) reference = result.trajectory;
       std::printf("| %d | %s | %s | %.3f | %.1f | %s | %d | %.2e | %.2e |%s\n", n, configs[c].solver,
@@ -172,12 +172,12 @@ void AccuracyTable(const std::vector<int>& segments, double young_modulus, int n
     const RunResult reference =
         Run(n, young_modulus, num_steps,
             Options(rod::ProjectionSolverType::kDirect, warmstart::PreconditionerType::kNone,
-                    warmstart::WarmStartType::kZero, 1e-6, rod::StoppingPolicy::kPerStep),
+                    warmstart::WarmStartType::kZero, 1e-6, warmstart::StoppingPolicy::kPerStep),
             nullptr);
     std::printf("| %d | direct | - | %.3f | 0 | - | %.2e | 0 |\n", n,
                 reference.milliseconds_per_step, reference.max_violation);
-    for (rod::StoppingPolicy policy : {rod::StoppingPolicy::kPerSystem, rod::StoppingPolicy::kPerStep,
-                                       rod::StoppingPolicy::kEisenstatWalker}) {
+    for (warmstart::StoppingPolicy policy : {warmstart::StoppingPolicy::kPerSystem, warmstart::StoppingPolicy::kPerStep,
+                                       warmstart::StoppingPolicy::kEisenstatWalker}) {
       for (double rtol : {1e-2, 1e-3, 1e-4, 1e-6, 1e-8, 1e-10}) {
         const RunResult result =
             Run(n, young_modulus, num_steps,
@@ -186,7 +186,7 @@ void AccuracyTable(const std::vector<int>& segments, double young_modulus, int n
                         rtol, policy),
                 &reference.trajectory);
         std::printf("| %d | %s | %.0e | %.3f | %.1f | %s | %.2e | %.2e |%s\n", n,
-                    rod::StoppingPolicyToString(policy), rtol, result.milliseconds_per_step,
+                    warmstart::StoppingPolicyToString(policy), rtol, result.milliseconds_per_step,
                     result.iterations_per_step, PerOuter(result.iterations_per_outer).c_str(),
                     result.max_violation, result.max_deviation, result.finite ? "" : " NOT FINITE");
         std::fflush(stdout);

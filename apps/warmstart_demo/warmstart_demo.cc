@@ -34,10 +34,13 @@ Sequence MakeSequence(const testing::ChainSystemSequence& generator, int num_sys
   sequence.rhs.resize(num_systems);
   sequence.solutions.resize(num_systems);
   CholmodSolver cholmod;
+  // The reference's residual check: 1e-8 relative (a direct solve's accuracy on these systems).
+  const StoppingCriteria reference{0, 1e-8, 0.0};
   for (int k = 0; k < num_systems; ++k) {
     generator.System(k, &sequence.matrices[k], &sequence.rhs[k]);
     SparseMatrixOperator op(sequence.matrices[k]);
-    const SolveSummary summary = cholmod.Solve(op, sequence.rhs[k], &sequence.solutions[k]);
+    const SolveSummary summary =
+        cholmod.Solve(op, sequence.rhs[k], reference, &sequence.solutions[k]);
     sequence.direct_seconds += summary.time_in_seconds;
   }
   return sequence;
@@ -51,13 +54,15 @@ struct Row {
   double max_relative_error = 0;  // ||x - x_direct|| / ||x_direct||
 };
 
-Row Run(LinearSolver& solver, WarmStart& warm_start, const Sequence& sequence) {
+Row Run(LinearSolver& solver, const StoppingCriteria& criteria, WarmStart& warm_start,
+        const Sequence& sequence) {
   Row row;
   Vector x;
   std::vector<double> relative_residuals;
   for (size_t k = 0; k < sequence.matrices.size(); ++k) {
     SparseMatrixOperator op(sequence.matrices[k]);
-    const SolveSummary summary = SolveWithWarmStart(solver, warm_start, op, sequence.rhs[k], &x);
+    const SolveSummary summary =
+        SolveWithWarmStart(solver, warm_start, op, sequence.rhs[k], criteria, &x);
     if (!summary.IsConverged()) ++row.not_converged;
     row.iterations += summary.num_iterations;
     if (summary.initial_residual_norm >= 0) {
@@ -99,30 +104,28 @@ std::string GuessName(const ClassicalWarmStartOptions& options) {
 }
 
 void PrintSolverTable(const Sequence& sequence) {
-  std::vector<std::unique_ptr<LinearSolver>> solvers;
+  std::vector<std::pair<std::unique_ptr<LinearSolver>, StoppingCriteria>> solvers;
   for (double tolerance : {1e-6, 1e-10}) {
-    ConjugateGradientOptions cg;
-    cg.relative_tolerance = tolerance;
-    cg.max_num_iterations = 10000;
-    solvers.push_back(std::make_unique<ConjugateGradientSolver>(cg));
+    solvers.emplace_back(std::make_unique<ConjugateGradientSolver>(),
+                         StoppingCriteria{10000, tolerance, 0.0});
   }
   GaussSeidelOptions gs;
   gs.block_size = 6;
   gs.sweep = SweepType::kSymmetric;
-  gs.max_num_iterations = 20;  // a fixed real-time budget: the guess decides the accuracy
-  gs.relative_tolerance = 1e-6;
-  solvers.push_back(std::make_unique<GaussSeidelSolver>(gs));
+  // A fixed real-time budget of 20 sweeps: the guess decides the accuracy.
+  const StoppingCriteria gs_budget{20, 1e-6, 0.0};
+  solvers.emplace_back(std::make_unique<GaussSeidelSolver>(gs), gs_budget);
 
   std::printf("\n%-32s %-20s %6s %10s %11s %10s %10s %10s %9s\n", "solver", "guess", "rtol",
               "iterations", "med|r0|/|b|", "guess ms", "solve ms", "total ms", "not conv.");
-  for (const auto& solver : solvers) {
+  for (const auto& [solver, criteria] : solvers) {
     for (const ClassicalWarmStartOptions& options : ClassicalGuesses(true)) {
       std::string error;
       auto warm_start = CreateClassicalWarmStart(options, &error);
-      const Row row = Run(*solver, *warm_start, sequence);
+      const Row row = Run(*solver, criteria, *warm_start, sequence);
       std::printf("%-32s %-20s %6.0e %10ld %11.2e %10.3f %10.3f %10.3f %9d\n",
                   solver->Name().c_str(), GuessName(options).c_str(),
-                  solver->stopping_criteria().relative_tolerance, row.iterations,
+                  criteria.relative_tolerance, row.iterations,
                   row.median_initial_relative_residual, 1e3 * row.guess_seconds,
                   1e3 * row.solve_seconds, 1e3 * (row.guess_seconds + row.solve_seconds),
                   row.not_converged);
@@ -133,7 +136,7 @@ void PrintSolverTable(const Sequence& sequence) {
   std::printf("\nTimes are totals over the %zu systems; 'total' counts the guess. Gauss-Seidel "
               "runs a fixed budget of %d sweeps, so 'not conv.' counts systems it left above "
               "1e-6.\n",
-              sequence.matrices.size(), gs.max_num_iterations);
+              sequence.matrices.size(), gs_budget.max_num_iterations);
 }
 
 void PrintAccuracySweep(const Sequence& sequence) {
@@ -144,13 +147,10 @@ void PrintAccuracySweep(const Sequence& sequence) {
               "max rel. error");
   for (double tolerance : {1e-2, 1e-3, 1e-4, 1e-6, 1e-8, 1e-10}) {
     for (const ClassicalWarmStartOptions& options : ClassicalGuesses(false)) {
-      ConjugateGradientOptions cg;
-      cg.relative_tolerance = tolerance;
-      cg.max_num_iterations = 10000;
-      ConjugateGradientSolver solver(cg);
+      ConjugateGradientSolver solver;
       std::string error;
       auto warm_start = CreateClassicalWarmStart(options, &error);
-      const Row row = Run(solver, *warm_start, sequence);
+      const Row row = Run(solver, {10000, tolerance, 0.0}, *warm_start, sequence);
       std::printf("%6.0e %-18s %12.1f %14.1f %14.2e\n", tolerance, GuessName(options).c_str(),
                   row.iterations / num_systems,
                   1e6 * (row.guess_seconds + row.solve_seconds) / num_systems,

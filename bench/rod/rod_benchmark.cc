@@ -14,6 +14,9 @@
 
 namespace {
 
+// The residual check of the direct solves (1e-8 relative).
+const warmstart::StoppingCriteria kDirect{0, 1e-8, 0.0};
+
 // The bending rod of N segments, stepped 10 times with the direct solver, linearised.
 struct Fixture {
   explicit Fixture(int num_segments, rod::OperatorForm form = rod::OperatorForm::kAssembled) {
@@ -41,7 +44,7 @@ struct Fixture {
       inverse_masses.push_back(rod::InverseMassMatrix(model.segments()[s], state.orientations[s]));
     }
     system.Initialize(model, form);
-    system.Assemble(model, jacobians_a, jacobians_b, inverse_masses, 0.02);
+    system.Assemble(jacobians_a, jacobians_b, inverse_masses, 0.02);
     rhs.resize(model.num_constraint_rows());
     for (int j = 0; j < model.num_joints(); ++j) {
       rhs.segment<6>(6 * j) = -values[j];
@@ -59,7 +62,7 @@ struct Fixture {
 void BM_AssembleByBlocks(benchmark::State& bench) {
   Fixture fixture(static_cast<int>(bench.range(0)));
   for (auto _ : bench) {
-    fixture.system.Assemble(fixture.model, fixture.jacobians_a, fixture.jacobians_b,
+    fixture.system.Assemble(fixture.jacobians_a, fixture.jacobians_b,
                             fixture.inverse_masses, 0.02);
     benchmark::ClobberMemory();
   }
@@ -87,7 +90,7 @@ void BM_DirectBlockLdlt(benchmark::State& bench) {
   rod::BlockTridiagonalSolver solver;
   warmstart::Vector x = warmstart::Vector::Zero(fixture.rhs.size());
   for (auto _ : bench) {
-    solver.Solve(fixture.system, fixture.rhs, &x);
+    solver.Solve(fixture.system, fixture.rhs, kDirect, &x);
     benchmark::DoNotOptimize(x.data());
   }
 }
@@ -108,7 +111,7 @@ void BM_CholmodSimplicial(benchmark::State& bench) {
   warmstart::CholmodSolver solver;
   warmstart::Vector x = warmstart::Vector::Zero(fixture.rhs.size());
   for (auto _ : bench) {
-    solver.Solve(fixture.system, fixture.rhs, &x);
+    solver.Solve(fixture.system, fixture.rhs, kDirect, &x);
     benchmark::DoNotOptimize(x.data());
   }
 }
@@ -120,7 +123,7 @@ void BM_JacobiConjugateGradient1e6(benchmark::State& bench) {
   int iterations = 0;
   for (auto _ : bench) {
     x.setZero(fixture.rhs.size());
-    iterations = solver.Solve(fixture.system, fixture.rhs, &x).num_iterations;
+    iterations = solver.Solve(fixture.system, fixture.rhs, {100000, 1e-6, 0.0}, &x).num_iterations;
     benchmark::DoNotOptimize(x.data());
   }
   bench.counters["iterations"] = iterations;

@@ -99,7 +99,7 @@ rod::RodState RunCeres(const rod::RodModel& model, RodCeresStart start, int num_
   long iterations = 0;
   for (int step = 0; step < num_steps; ++step) {
     const auto begin = Clock::now();
-    const rod::RodCeresStepSummary summary = stepper->Step(&state);
+    const rod::RodCeresStepSummary summary = stepper->StepCeres(&state);
     seconds += std::chrono::duration<double>(Clock::now() - begin).count();
     iterations += summary.solve.num_iterations;
     row->max_stretch_violation = std::max(row->max_stretch_violation, summary.max_stretch_violation);
@@ -135,8 +135,8 @@ int main(int argc, char** argv) {
     rod::SimulatorOptions reference_options;
     reference_options.time_step_in_seconds = h;
     reference_options.solver.type = rod::ProjectionSolverType::kDirect;
-    reference_options.solver.max_num_outer_iterations = 20;
-    reference_options.solver.constraint_tolerance = 1e-10;
+    reference_options.solver.outer.max_num_outer_iterations = 20;
+    reference_options.solver.outer.violation_tolerance = 1e-10;
     Row reference_row;
     const rod::RodState reference = RunXpbd(model, reference_options, num_steps, &reference_row);
     reference_row.method = "xpbd direct, <=20 outer to 1e-10 (ref)";
@@ -157,7 +157,7 @@ int main(int argc, char** argv) {
       options.time_step_in_seconds = h;
       options.solver.type =
           direct ? rod::ProjectionSolverType::kDirect : rod::ProjectionSolverType::kConjugateGradient;
-      options.solver.max_num_outer_iterations = scene.xpbd_outer_iterations;
+      options.solver.outer.max_num_outer_iterations = scene.xpbd_outer_iterations;
       Row row;
       row.method = std::string(direct ? "xpbd direct, " : "xpbd jacobi-cg 1e-6, ") +
                    std::to_string(scene.xpbd_outer_iterations) + " outer";

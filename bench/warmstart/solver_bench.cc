@@ -25,7 +25,7 @@ const SparseMatrix& Chain(int num_joints) {
   return it->second;
 }
 
-void RunSolver(benchmark::State& state, LinearSolver& solver) {
+void RunSolver(benchmark::State& state, LinearSolver& solver, const StoppingCriteria& criteria) {
   const SparseMatrix& matrix = Chain(static_cast<int>(state.range(0)));
   SparseMatrixOperator op(matrix);
   const Vector rhs = Vector::LinSpaced(matrix.rows(), -1.0, 1.0);
@@ -33,7 +33,7 @@ void RunSolver(benchmark::State& state, LinearSolver& solver) {
   SolveSummary summary;
   for (auto _ : state) {
     x.setZero(matrix.rows());
-    summary = solver.Solve(op, rhs, &x);
+    summary = solver.Solve(op, rhs, criteria, &x);
     benchmark::DoNotOptimize(x.data());
   }
   state.counters["iterations"] = summary.num_iterations;
@@ -46,28 +46,25 @@ void ConjugateGradient(benchmark::State& state, PreconditionerType preconditione
                        double tolerance) {
   ConjugateGradientOptions options;
   options.preconditioner = preconditioner;
-  options.relative_tolerance = tolerance;
-  options.max_num_iterations = 100000;
   ConjugateGradientSolver solver(options);
-  RunSolver(state, solver);
+  RunSolver(state, solver, {100000, tolerance, 0.0});
 }
 
 void GaussSeidel(benchmark::State& state, int block_size, double tolerance) {
   GaussSeidelOptions options;
   options.block_size = block_size;
   options.sweep = SweepType::kSymmetric;
-  options.relative_tolerance = tolerance;
-  options.max_num_iterations = 5000;  // ~1 s at N=1000: beyond that it is not a contender
   options.residual_check_interval = 5;
   GaussSeidelSolver solver(options);
-  RunSolver(state, solver);
+  // 5000 sweeps take ~1 s at N=1000: beyond that it is not a contender.
+  RunSolver(state, solver, {5000, tolerance, 0.0});
 }
 
 void Cholmod(benchmark::State& state, CholmodFactorization factorization) {
   CholmodOptions options;
   options.factorization = factorization;
   CholmodSolver solver(options);
-  RunSolver(state, solver);
+  RunSolver(state, solver, {0, 1e-8, 0.0});  // the residual check of a direct solve
 }
 
 void Sizes(benchmark::internal::Benchmark* b) {

@@ -1,9 +1,10 @@
 // The solver conformance suite: properties every LinearSolver of the project must have. Instantiate
 // it with a traits type providing:
-//   static std::unique_ptr<warmstart::LinearSolver> Make(const warmstart::StoppingCriteria&);
-//   static constexpr bool kIterative;        // starts from the guess
-//   static constexpr bool kMatrixFree;       // accepts a matrix-free operator
+//   static std::unique_ptr<warmstart::LinearSolver> Make();
 //   static constexpr int kMaxIterations;     // budget that suffices for the systems below
+// What a solver needs (entries, SPD, a block-tridiagonal pattern) and whether it starts from the
+// guess is read from its requirements(), which the suite checks against its behaviour: a solver
+// that solves only some patterns must reject the others as invalid input, naming the pattern.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -43,25 +44,58 @@ inline double TrueResidual(const SparseMatrix& matrix, const Vector& rhs, const 
   return (rhs - matrix * x).norm();
 }
 
+// True if `matrix` is block tridiagonal with 6x6 blocks (a chain's pattern).
+inline bool IsBlockTridiagonal6(const SparseMatrix& matrix) {
+  if (matrix.rows() % 6 != 0) return false;
+  for (Eigen::Index row = 0; row < matrix.outerSize(); ++row) {
+    for (SparseMatrix::InnerIterator it(matrix, row); it; ++it) {
+      if (std::abs(row / 6 - it.col() / 6) > 1) return false;
+    }
+  }
+  return true;
+}
+
 template <typename Traits>
 class SolverConformanceTest : public ::testing::Test {
  protected:
-  std::unique_ptr<LinearSolver> MakeSolver(int max_num_iterations = Traits::kMaxIterations,
-                                           double relative_tolerance = kRelativeTolerance) {
-    return Traits::Make(StoppingCriteria{max_num_iterations, relative_tolerance, 0.0});
+  std::unique_ptr<LinearSolver> MakeSolver() { return Traits::Make(); }
+  static StoppingCriteria Criteria(int max_num_iterations = Traits::kMaxIterations,
+                                   double relative_tolerance = kRelativeTolerance,
+                                   double absolute_tolerance = 0.0) {
+    return {max_num_iterations, relative_tolerance, absolute_tolerance};
+  }
+  bool Iterative() { return MakeSolver()->requirements().uses_initial_guess; }
+
+  // A solver restricted to block-tridiagonal patterns must reject any other pattern as invalid
+  // input, with a message naming the pattern and x untouched. Returns true (the caller returns)
+  // when the matrix is such a pattern.
+  bool RejectsUnsupportedPattern(const SparseMatrix& matrix) {
+    if (!MakeSolver()->requirements().needs_block_tridiagonal || IsBlockTridiagonal6(matrix)) {
+      return false;
+    }
+    SparseMatrixOperator op(matrix);
+    const Vector rhs = Vector::LinSpaced(matrix.rows(), 1.0, 2.0);
+    Vector x = Vector::Constant(matrix.rows(), 0.5);
+    const Vector before = x;
+    const SolveSummary summary = MakeSolver()->Solve(op, rhs, Criteria(), &x);
+    EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput) << summary.BriefReport();
+    EXPECT_NE(summary.message.find("block tridiagonal"), std::string::npos) << summary.message;
+    EXPECT_EQ(x, before);
+    return true;
   }
 
   // Solves A x = b from the zero guess and checks convergence, the reported residual against a
   // recomputed one, and the error against the reference through ||e|| <= ||r_total|| / lambda_min.
   void CheckAgainstReference(const SparseMatrix& matrix, double min_eigenvalue_lower_bound,
                              uint64_t seed) {
+    if (RejectsUnsupportedPattern(matrix)) return;
     const int n = static_cast<int>(matrix.rows());
     std::srand(static_cast<unsigned>(seed));
     const Vector rhs = Vector::Random(n);
     SparseMatrixOperator op(matrix);
     Vector x = Vector::Zero(n);
     auto solver = MakeSolver();
-    const SolveSummary summary = solver->Solve(op, rhs, &x);
+    const SolveSummary summary = solver->Solve(op, rhs, Criteria(), &x);
     ASSERT_TRUE(summary.IsConverged()) << summary.BriefReport();
     const double residual = TrueResidual(matrix, rhs, x);
     EXPECT_LE(residual, kRelativeTolerance * rhs.norm() * (1 + kThresholdSlack))
@@ -74,7 +108,7 @@ class SolverConformanceTest : public ::testing::Test {
     } else {
       reference = Vector::Zero(n);
       CholmodSolver cholmod;
-      ASSERT_TRUE(cholmod.Solve(op, rhs, &reference).IsConverged());
+      ASSERT_TRUE(cholmod.Solve(op, rhs, Criteria(0, 1e-12), &reference).IsConverged());
     }
     reference_residual = TrueResidual(matrix, rhs, reference);
     const double error_bound = (residual + reference_residual) / min_eigenvalue_lower_bound;
@@ -89,7 +123,8 @@ TYPED_TEST_P(SolverConformanceTest, ZeroRhsGivesZeroSolution) {
   const auto system = testing::MakeRandomSpdSystem({.size = 50, .seed = 3});
   SparseMatrixOperator op(system.matrix);
   Vector x = Vector::Random(50);
-  const SolveSummary summary = this->MakeSolver()->Solve(op, Vector::Zero(50), &x);
+  const SolveSummary summary =
+      this->MakeSolver()->Solve(op, Vector::Zero(50), this->Criteria(), &x);
   EXPECT_TRUE(summary.IsConverged()) << summary.BriefReport();
   EXPECT_TRUE(x.isZero(0.0));
   EXPECT_EQ(summary.final_residual_norm, 0.0);
@@ -97,11 +132,12 @@ TYPED_TEST_P(SolverConformanceTest, ZeroRhsGivesZeroSolution) {
 
 TYPED_TEST_P(SolverConformanceTest, ExactGuessTakesZeroIterations) {
   const auto system = testing::MakeRandomSpdSystem({.size = 80, .scale_spread = 10, .seed = 4});
+  if (this->RejectsUnsupportedPattern(system.matrix)) return;
   SparseMatrixOperator op(system.matrix);
   const Vector rhs = Vector::LinSpaced(80, -1.0, 2.0);
   Vector x = DenseReference(system.matrix, rhs);
   const Vector exact = x;
-  const SolveSummary summary = this->MakeSolver()->Solve(op, rhs, &x);
+  const SolveSummary summary = this->MakeSolver()->Solve(op, rhs, this->Criteria(), &x);
   EXPECT_TRUE(summary.IsConverged()) << summary.BriefReport();
   EXPECT_EQ(summary.num_iterations, 0) << summary.BriefReport();
   EXPECT_LE((x - exact).norm(), kExactGuessAgreement * exact.norm());
@@ -144,7 +180,7 @@ TYPED_TEST_P(SolverConformanceTest, InvalidInputLeavesGuessUntouched) {
   Vector x = Vector::Random(20);
   const Vector before = x;
   const Vector wrong_rhs = Vector::Ones(19);
-  const SolveSummary summary = this->MakeSolver()->Solve(op, wrong_rhs, &x);
+  const SolveSummary summary = this->MakeSolver()->Solve(op, wrong_rhs, this->Criteria(), &x);
   EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput);
   EXPECT_NE(summary.message.find("rhs"), std::string::npos) << summary.message;
   EXPECT_EQ(x, before);
@@ -156,12 +192,12 @@ TYPED_TEST_P(SolverConformanceTest, RhsIsNotModified) {
   const Vector rhs = Vector::Random(40);
   Vector rhs_copy = rhs;
   Vector x = Vector::Zero(40);
-  this->MakeSolver()->Solve(op, rhs_copy, &x);
+  this->MakeSolver()->Solve(op, rhs_copy, this->Criteria(), &x);
   EXPECT_EQ(rhs_copy, rhs);
 }
 
 TYPED_TEST_P(SolverConformanceTest, ExhaustedBudgetReportsMaxIterations) {
-  if (!TypeParam::kIterative) GTEST_SKIP() << "direct solvers have no iteration budget";
+  if (!this->Iterative()) GTEST_SKIP() << "direct solvers have no iteration budget";
   // A random sparse pattern: incomplete Cholesky is exact (no fill is dropped) on block-tridiagonal
   // chains, so those would converge in one iteration.
   const SparseMatrix matrix =
@@ -169,7 +205,8 @@ TYPED_TEST_P(SolverConformanceTest, ExhaustedBudgetReportsMaxIterations) {
   SparseMatrixOperator op(matrix);
   const Vector rhs = Vector::Ones(matrix.rows());
   Vector x = Vector::Zero(matrix.rows());
-  const SolveSummary summary = this->MakeSolver(/*max_num_iterations=*/2, 1e-14)->Solve(op, rhs, &x);
+  const SolveSummary summary =
+      this->MakeSolver()->Solve(op, rhs, this->Criteria(/*max_num_iterations=*/2, 1e-14), &x);
   EXPECT_EQ(summary.termination_type, TerminationType::kMaxIterations) << summary.BriefReport();
   EXPECT_EQ(summary.num_iterations, 2);
   EXPECT_GT(summary.final_residual_norm, summary.tolerance);
@@ -187,7 +224,8 @@ TYPED_TEST_P(SolverConformanceTest, NonFiniteInputIsReportedNotPropagated) {
     matrix.valuePtr()[5] = bad;
     SparseMatrixOperator bad_op(matrix);
     Vector x = Vector::Zero(30);
-    SolveSummary summary = this->MakeSolver()->Solve(bad_op, Vector::Ones(30), &x);
+    SolveSummary summary =
+        this->MakeSolver()->Solve(bad_op, Vector::Ones(30), this->Criteria(), &x);
     EXPECT_TRUE(summary.termination_type == TerminationType::kInvalidInput ||
                 summary.termination_type == TerminationType::kNumericalFailure);
     EXPECT_NE(summary.message.find("matrix"), std::string::npos) << summary.message;
@@ -196,20 +234,23 @@ TYPED_TEST_P(SolverConformanceTest, NonFiniteInputIsReportedNotPropagated) {
     SparseMatrixOperator op(system.matrix);
     Vector rhs = Vector::Ones(30);
     rhs[3] = bad;
-    summary = this->MakeSolver()->Solve(op, rhs, &x);
+    summary = this->MakeSolver()->Solve(op, rhs, this->Criteria(), &x);
     EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput);
     EXPECT_NE(summary.message.find("rhs"), std::string::npos) << summary.message;
     EXPECT_TRUE(x.allFinite());
 
     Vector guess = Vector::Zero(30);
     guess[4] = bad;
-    summary = this->MakeSolver()->Solve(op, Vector::Ones(30), &guess);
-    if (TypeParam::kIterative) {
+    summary = this->MakeSolver()->Solve(op, Vector::Ones(30), this->Criteria(), &guess);
+    if (this->Iterative()) {
       EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput);
       EXPECT_NE(summary.message.find("guess"), std::string::npos) << summary.message;
-    } else {
+    } else if (!this->MakeSolver()->requirements().needs_block_tridiagonal) {
       EXPECT_TRUE(summary.IsConverged()) << "a direct solver ignores the guess";
       EXPECT_TRUE(guess.allFinite());
+    } else {
+      // This random pattern is not one the solver takes: rejected, the guess left as it was.
+      EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput) << summary.message;
     }
   }
 }
@@ -222,7 +263,7 @@ TYPED_TEST_P(SolverConformanceTest, IndefiniteMatrixNeverReportsAFalseConvergenc
   SparseMatrixOperator op(matrix);
   const Vector rhs = Vector::Ones(30);
   Vector x = Vector::Zero(30);
-  const SolveSummary summary = this->MakeSolver()->Solve(op, rhs, &x);
+  const SolveSummary summary = this->MakeSolver()->Solve(op, rhs, this->Criteria(), &x);
   EXPECT_TRUE(x.allFinite());
   EXPECT_FALSE(summary.message.empty());
   if (summary.IsConverged()) {
@@ -247,17 +288,26 @@ TYPED_TEST_P(SolverConformanceTest, MatrixFreeOperatorGivesTheSameSolutionOrACle
       });
   const Vector rhs = Vector::LinSpaced(n, 1.0, 2.0);
   Vector x_sparse = Vector::Zero(n), x_free = Vector::Zero(n);
-  const SolveSummary sparse_summary = this->MakeSolver()->Solve(sparse_op, rhs, &x_sparse);
-  const SolveSummary free_summary = this->MakeSolver()->Solve(free_op, rhs, &x_free);
+  const SolveSummary sparse_summary =
+      this->MakeSolver()->Solve(sparse_op, rhs, this->Criteria(), &x_sparse);
+  const SolveSummary free_summary =
+      this->MakeSolver()->Solve(free_op, rhs, this->Criteria(), &x_free);
   ASSERT_TRUE(sparse_summary.IsConverged()) << sparse_summary.BriefReport();
-  if (TypeParam::kMatrixFree) {
+  const SolverRequirements requirements = this->MakeSolver()->requirements();
+  if (!requirements.needs_matrix_entries && !requirements.needs_block_tridiagonal) {
     EXPECT_TRUE(free_summary.IsConverged()) << free_summary.BriefReport();
     EXPECT_EQ(free_summary.num_iterations, sparse_summary.num_iterations);
     EXPECT_LE((x_free - x_sparse).norm(), 1e-10 * x_sparse.norm());
-  } else {
+  } else if (requirements.needs_matrix_entries) {
     EXPECT_EQ(free_summary.termination_type, TerminationType::kInvalidInput);
     EXPECT_NE(free_summary.message.find("matrix-free"), std::string::npos)
         << free_summary.message;
+  } else {
+    // A pattern-restricted solver that reads its operator's own blocks may reject an operator
+    // that has neither blocks nor entries; it must say so as invalid input.
+    EXPECT_TRUE(free_summary.IsConverged() ||
+                free_summary.termination_type == TerminationType::kInvalidInput)
+        << free_summary.BriefReport();
   }
 }
 
@@ -267,7 +317,7 @@ TYPED_TEST_P(SolverConformanceTest, SolvingInPlaceOfTheRhsIsRejected) {
   SparseMatrixOperator op(system.matrix);
   Vector b = Vector::LinSpaced(25, 1.0, 2.0);
   const Vector before = b;
-  const SolveSummary summary = this->MakeSolver()->Solve(op, b, &b);
+  const SolveSummary summary = this->MakeSolver()->Solve(op, b, this->Criteria(), &b);
   EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput);
   EXPECT_NE(summary.message.find("alias"), std::string::npos) << summary.message;
   EXPECT_EQ(b, before);
@@ -280,7 +330,8 @@ TYPED_TEST_P(SolverConformanceTest, UncompressedMatrixIsRejected) {
   ASSERT_FALSE(matrix.isCompressed());
   SparseMatrixOperator op(matrix);
   Vector x = Vector::Zero(3);
-  const SolveSummary summary = this->MakeSolver()->Solve(op, Vector::Ones(3), &x);
+  const SolveSummary summary =
+      this->MakeSolver()->Solve(op, Vector::Ones(3), this->Criteria(), &x);
   EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput);
   EXPECT_NE(summary.message.find("compressed"), std::string::npos) << summary.message;
 }
@@ -290,23 +341,23 @@ TYPED_TEST_P(SolverConformanceTest, AbsoluteToleranceAloneStopsTheSolve) {
   SparseMatrixOperator op(matrix);
   const Vector rhs = Vector::Ones(matrix.rows());
   const double absolute_tolerance = 1e-7 * rhs.norm();
-  auto solver = this->MakeSolver();
-  solver->SetStoppingCriteria({TypeParam::kMaxIterations, 0.0, absolute_tolerance});
   Vector x = Vector::Zero(matrix.rows());
-  const SolveSummary summary = solver->Solve(op, rhs, &x);
+  const SolveSummary summary = this->MakeSolver()->Solve(
+      op, rhs, this->Criteria(TypeParam::kMaxIterations, 0.0, absolute_tolerance), &x);
   EXPECT_TRUE(summary.IsConverged()) << summary.BriefReport();
   EXPECT_EQ(summary.tolerance, absolute_tolerance);
   EXPECT_LE(TrueResidual(matrix, rhs, x), absolute_tolerance * (1 + kThresholdSlack));
 }
 
 TYPED_TEST_P(SolverConformanceTest, ZeroBudgetOnlyEvaluatesTheGuess) {
-  if (!TypeParam::kIterative) GTEST_SKIP() << "direct solvers have no iteration budget";
+  if (!this->Iterative()) GTEST_SKIP() << "direct solvers have no iteration budget";
   const auto system = testing::MakeRandomSpdSystem({.size = 30, .seed = 14});
   SparseMatrixOperator op(system.matrix);
   const Vector rhs = Vector::Ones(30);
   Vector x = Vector::Constant(30, 0.1);
   const Vector guess = x;
-  const SolveSummary summary = this->MakeSolver(/*max_num_iterations=*/0)->Solve(op, rhs, &x);
+  const SolveSummary summary =
+      this->MakeSolver()->Solve(op, rhs, this->Criteria(/*max_num_iterations=*/0), &x);
   EXPECT_EQ(summary.termination_type, TerminationType::kMaxIterations) << summary.BriefReport();
   EXPECT_EQ(summary.num_iterations, 0);
   EXPECT_EQ(x, guess);
@@ -318,7 +369,7 @@ TYPED_TEST_P(SolverConformanceTest, EmptySystemConverges) {
   matrix.makeCompressed();
   SparseMatrixOperator op(matrix);
   Vector x;
-  const SolveSummary summary = this->MakeSolver()->Solve(op, Vector(), &x);
+  const SolveSummary summary = this->MakeSolver()->Solve(op, Vector(), this->Criteria(), &x);
   EXPECT_TRUE(summary.IsConverged()) << summary.BriefReport();
   EXPECT_EQ(x.size(), 0);
 }

@@ -8,56 +8,44 @@
 namespace warmstart::conformance {
 namespace {
 
-template <PreconditionerType kPreconditioner, bool kFree>
+template <PreconditionerType kPreconditioner>
 struct ConjugateGradientTraits {
-  static constexpr bool kIterative = true;
-  static constexpr bool kMatrixFree = kFree;
   static constexpr int kMaxIterations = 20000;
-  static std::unique_ptr<LinearSolver> Make(const StoppingCriteria& stopping) {
+  static std::unique_ptr<LinearSolver> Make() {
     ConjugateGradientOptions options;
     options.preconditioner = kPreconditioner;
     options.block_size = 6;
-    auto solver = std::make_unique<ConjugateGradientSolver>(options);
-    solver->SetStoppingCriteria(stopping);
-    return solver;
+    return std::make_unique<ConjugateGradientSolver>(options);
   }
 };
 
 template <int kBlockSize, SweepType kSweep, int kRelaxationPercent>
 struct GaussSeidelTraits {
-  static constexpr bool kIterative = true;
-  static constexpr bool kMatrixFree = false;
   static constexpr int kMaxIterations = 20000;
-  static std::unique_ptr<LinearSolver> Make(const StoppingCriteria& stopping) {
+  static std::unique_ptr<LinearSolver> Make() {
     GaussSeidelOptions options;
     options.block_size = kBlockSize;
     options.sweep = kSweep;
     options.relaxation = kRelaxationPercent / 100.0;
-    auto solver = std::make_unique<GaussSeidelSolver>(options);
-    solver->SetStoppingCriteria(stopping);
-    return solver;
+    return std::make_unique<GaussSeidelSolver>(options);
   }
 };
 
 template <CholmodFactorization kFactorization>
 struct CholmodTraits {
-  static constexpr bool kIterative = false;
-  static constexpr bool kMatrixFree = false;
   static constexpr int kMaxIterations = 2;
-  static std::unique_ptr<LinearSolver> Make(const StoppingCriteria& stopping) {
+  static std::unique_ptr<LinearSolver> Make() {
     CholmodOptions options;
     options.factorization = kFactorization;
-    auto solver = std::make_unique<CholmodSolver>(options);
-    solver->SetStoppingCriteria(stopping);
-    return solver;
+    return std::make_unique<CholmodSolver>(options);
   }
 };
 
 using Solvers = ::testing::Types<
-    ConjugateGradientTraits<PreconditionerType::kNone, true>,
-    ConjugateGradientTraits<PreconditionerType::kJacobi, true>,
-    ConjugateGradientTraits<PreconditionerType::kBlockJacobi, true>,
-    ConjugateGradientTraits<PreconditionerType::kIncompleteCholesky, false>,
+    ConjugateGradientTraits<PreconditionerType::kNone>,
+    ConjugateGradientTraits<PreconditionerType::kJacobi>,
+    ConjugateGradientTraits<PreconditionerType::kBlockJacobi>,
+    ConjugateGradientTraits<PreconditionerType::kIncompleteCholesky>,
     GaussSeidelTraits<1, SweepType::kForward, 100>, GaussSeidelTraits<6, SweepType::kForward, 100>,
     GaussSeidelTraits<6, SweepType::kSymmetric, 100>, GaussSeidelTraits<1, SweepType::kForward, 130>,
     CholmodTraits<CholmodFactorization::kSimplicial>,

@@ -5,6 +5,10 @@ warmstart_add_test(NAME rod_model_test SOURCES rod_model_test.cc LIBRARIES rod)
 warmstart_add_test(NAME projection_system_test SOURCES projection_system_test.cc LIBRARIES rod)
 warmstart_add_test(NAME block_tridiagonal_solver_test SOURCES block_tridiagonal_solver_test.cc
                    LIBRARIES rod)
+warmstart_add_test(NAME block_tridiagonal_conformance_test
+                   SOURCES block_tridiagonal_conformance_test.cc LIBRARIES rod warmstart_testing)
+target_include_directories(block_tridiagonal_conformance_test
+                           PRIVATE ${PROJECT_SOURCE_DIR}/tests/conformance)
 warmstart_add_test(NAME rod_simulator_test SOURCES rod_simulator_test.cc LIBRARIES rod)
 warmstart_add_test(NAME scene_test SOURCES scene_test.cc LIBRARIES rod)
 warmstart_add_test(NAME rod_dataset_test SOURCES rod_dataset_test.cc LIBRARIES rod)
@@ -12,6 +16,8 @@ warmstart_add_test(NAME rod_learned_warm_start_test SOURCES rod_learned_warm_sta
                    LIBRARIES rod)
 warmstart_add_test(NAME rod_adapter_conformance_test SOURCES rod_adapter_conformance_test.cc
                    LIBRARIES rod)
+target_include_directories(rod_adapter_conformance_test
+                           PRIVATE ${PROJECT_SOURCE_DIR}/tests/conformance)
 
 # rodsim on bad input: non-zero exit, a message naming file and key, no output file.
 if(TARGET rodsim)

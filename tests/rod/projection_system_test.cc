@@ -2,6 +2,8 @@
 // the CSR, block and matrix-free applies agree.
 #include "rod/projection_system.h"
 
+#include <cstdint>
+#include <limits>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -81,12 +83,12 @@ TEST(ProjectionSystemTest, AssembledMatrixEqualsTheDenseProduct) {
   const double h = 0.02;
   ProjectionSystem system;
   system.Initialize(model, OperatorForm::kAssembled);
-  system.Assemble(model, lin.jacobians_a, lin.jacobians_b, lin.inverse_masses, h);
+  system.Assemble(lin.jacobians_a, lin.jacobians_b, lin.inverse_masses, h);
   const Eigen::MatrixXd dense = DenseSystem(model, lin, h);
   const Eigen::MatrixXd assembled = Eigen::MatrixXd(*system.sparse_matrix());
   EXPECT_LT((assembled - dense).norm(), kAgreement * dense.norm());
   // Assembling again into the same pattern gives the same matrix (no stale values).
-  system.Assemble(model, lin.jacobians_a, lin.jacobians_b, lin.inverse_masses, h);
+  system.Assemble(lin.jacobians_a, lin.jacobians_b, lin.inverse_masses, h);
   EXPECT_LT((Eigen::MatrixXd(*system.sparse_matrix()) - dense).norm(), kAgreement * dense.norm());
 }
 
@@ -103,7 +105,7 @@ TEST(ProjectionSystemTest, AllOperatorFormsApplyTheSameMatrix) {
   for (OperatorForm form : {OperatorForm::kAssembled, OperatorForm::kBlocks, OperatorForm::kMatrixFree}) {
     ProjectionSystem system;
     system.Initialize(model, form);
-    system.Assemble(model, lin.jacobians_a, lin.jacobians_b, lin.inverse_masses, 0.01);
+    system.Assemble(lin.jacobians_a, lin.jacobians_b, lin.inverse_masses, 0.01);
     Eigen::VectorXd y(x.size());
     system.Apply(x, y);
     EXPECT_LT((y - expected).norm(), kAgreement * expected.norm()) << OperatorFormToString(form);
@@ -123,10 +125,144 @@ TEST(ProjectionSystemTest, JointsOfDifferentRodsAreNotCoupled) {
   const Linearization lin = Linearize(model, &state);
   ProjectionSystem system;
   system.Initialize(model, OperatorForm::kBlocks);
-  system.Assemble(model, lin.jacobians_a, lin.jacobians_b, lin.inverse_masses, 0.02);
+  system.Assemble(lin.jacobians_a, lin.jacobians_b, lin.inverse_masses, 0.02);
   const int last_of_first_rod = model.rods()[0].num_joints - 1;
+  EXPECT_TRUE(system.IsBlockTridiagonal());
   EXPECT_EQ(system.upper_blocks()[last_of_first_rod].norm(), 0.0);
   EXPECT_GT(system.upper_blocks()[last_of_first_rod - 1].norm(), 0.0);
+}
+
+// Rows of any size between any segments (joints, then 1-row contacts against the world, a 3-row
+// and a 1-row block between segments of different rods, and a 6-row block between
+// non-neighbours of one rod): every form applies J W J^T + alpha_tilde, the CSR matrix is the
+// dense product, and the layout keys the blocks.
+TEST(ProjectionSystemTest, BlocksOfAnySizeBetweenAnySegmentsGiveTheDenseProduct) {
+  const RodModel model = TwoRodModel();
+  RodState state = MakeInitialState(model);
+  const Linearization joints = Linearize(model, &state);
+  std::vector<ConstraintBlock> blocks = JointBlocks(model);
+  std::vector<Matrix6> jacobians_a = joints.jacobians_a, jacobians_b = joints.jacobians_b;
+  std::mt19937 random(kSeed + 2);
+  std::normal_distribution<double> normal;
+  auto add = [&](int size, int a, int b, ConstraintKind kind, std::uint32_t first,
+                 std::uint32_t second) {
+    ConstraintBlock block;
+    block.size = size;
+    block.segment_a = a;
+    block.segment_b = b;
+    block.key.kind = kind;
+    block.key.first = first;
+    block.key.second = second;
+    for (int r = 0; r < size; ++r) block.compliance[r] = 1e-7 * (1 + r);
+    blocks.push_back(block);
+    Matrix6 ja = Matrix6::Zero(), jb = Matrix6::Zero();
+    for (int r = 0; r < size; ++r) {
+      for (int c = 0; c < 6; ++c) {
+        ja(r, c) = normal(random);
+        jb(r, c) = b >= 0 ? normal(random) : 0.0;
+      }
+    }
+    jacobians_a.push_back(ja);
+    jacobians_b.push_back(jb);
+  };
+  add(1, 3, -1, ConstraintKind::kGroundContact, 3, 0);
+  add(1, 3, -1, ConstraintKind::kGroundContact, 3, 1);
+  add(3, 2, 9, ConstraintKind::kRodContact, 2, 9);
+  add(1, 4, 12, ConstraintKind::kRodContact, 4, 12);
+  add(6, 1, 5, ConstraintKind::kJunction, 0, 0);
+  const double h = 0.01;
+  const int num_segments = model.num_segments();
+  int rows = 0;
+  for (const ConstraintBlock& block : blocks) rows += block.size;
+  Eigen::MatrixXd jacobian = Eigen::MatrixXd::Zero(rows, 6 * num_segments);
+  Eigen::MatrixXd inverse_mass = Eigen::MatrixXd::Zero(6 * num_segments, 6 * num_segments);
+  Eigen::VectorXd alpha(rows);
+  for (size_t i = 0, row = 0; i < blocks.size(); row += blocks[i].size, ++i) {
+    const ConstraintBlock& block = blocks[i];
+    const int size = block.size;
+    jacobian.block(row, 6 * block.segment_a, size, 6) = jacobians_a[i].topRows(size);
+    if (block.segment_b >= 0) {
+      jacobian.block(row, 6 * block.segment_b, size, 6) = jacobians_b[i].topRows(size);
+    }
+    alpha.segment(row, size) = block.compliance.head(size) / (h * h);
+  }
+  for (int s = 0; s < num_segments; ++s) {
+    inverse_mass.block<6, 6>(6 * s, 6 * s) = joints.inverse_masses[s];
+  }
+  Eigen::MatrixXd dense = jacobian * inverse_mass * jacobian.transpose();
+  dense.diagonal() += alpha;
+  Eigen::VectorXd x(rows);
+  for (int i = 0; i < rows; ++i) x[i] = normal(random);
+  const Eigen::VectorXd expected = dense * x;
+  for (OperatorForm form :
+       {OperatorForm::kAssembled, OperatorForm::kBlocks, OperatorForm::kMatrixFree}) {
+    SCOPED_TRACE(OperatorFormToString(form));
+    ProjectionSystem system;
+    system.SetStructure(blocks, model, form);
+    system.Assemble(jacobians_a, jacobians_b, joints.inverse_masses, h);
+    ASSERT_EQ(system.rows(), rows);
+    EXPECT_FALSE(system.IsBlockTridiagonal());
+    Eigen::VectorXd y(rows);
+    system.Apply(x, y);
+    EXPECT_LT((y - expected).norm(), kAgreement * expected.norm());
+    warmstart::Vector diagonal;
+    ASSERT_TRUE(system.Diagonal(&diagonal));
+    EXPECT_LT((diagonal - dense.diagonal()).norm(), kAgreement * dense.diagonal().norm());
+    std::vector<warmstart::Matrix> diagonal_blocks;
+    ASSERT_TRUE(system.BlockDiagonal(4, &diagonal_blocks));
+    for (size_t b = 0; b < diagonal_blocks.size(); ++b) {
+      const int start = static_cast<int>(4 * b);
+      const int length = static_cast<int>(diagonal_blocks[b].rows());
+      EXPECT_LT((diagonal_blocks[b] - dense.block(start, start, length, length)).norm(),
+                kAgreement * dense.norm());
+    }
+    if (form != OperatorForm::kMatrixFree) {
+      EXPECT_LT((Eigen::MatrixXd(*system.sparse_matrix()) - dense).norm(),
+                kAgreement * dense.norm());
+    }
+    std::string error;
+    ASSERT_TRUE(system.layout()->IsValid(rows, &error)) << error;
+    EXPECT_EQ(system.layout()->num_blocks(), static_cast<int>(blocks.size()));
+    EXPECT_EQ(ConstraintKey::Unpack(system.layout()->block_keys.back()).kind,
+              ConstraintKind::kJunction);
+    EXPECT_TRUE(system.AllEntriesFinite());
+  }
+}
+
+TEST(ProjectionSystemTest, KeysRoundTripAndDifferForEveryField) {
+  ConstraintKey key{ConstraintKind::kRodContact, 123456, 7654321, 3};
+  const ConstraintKey back = ConstraintKey::Unpack(key.Pack());
+  EXPECT_EQ(back.kind, key.kind);
+  EXPECT_EQ(back.first, key.first);
+  EXPECT_EQ(back.second, key.second);
+  EXPECT_EQ(back.feature, key.feature);
+  for (ConstraintKey other : {ConstraintKey{ConstraintKind::kGroundContact, 123456, 7654321, 3},
+                              ConstraintKey{ConstraintKind::kRodContact, 123457, 7654321, 3},
+                              ConstraintKey{ConstraintKind::kRodContact, 123456, 7654320, 3},
+                              ConstraintKey{ConstraintKind::kRodContact, 123456, 7654321, 2}}) {
+    EXPECT_NE(other.Pack(), key.Pack());
+  }
+}
+
+TEST(ProjectionSystemTest, CorrectionBoundsFollowTheMultipliers) {
+  const RodModel model = TwoRodModel();
+  std::vector<ConstraintBlock> blocks = JointBlocks(model);
+  ConstraintBlock contact;
+  contact.size = 1;
+  contact.segment_a = 2;
+  contact.key.kind = ConstraintKind::kGroundContact;
+  contact.lower[0] = 0.0;  // a unilateral contact: lambda >= 0
+  blocks.push_back(contact);
+  ProjectionSystem system;
+  system.SetStructure(blocks, model, OperatorForm::kBlocks);
+  ASSERT_TRUE(system.HasBounds());
+  Eigen::VectorXd lambda = Eigen::VectorXd::Zero(system.rows());
+  lambda[system.rows() - 1] = 0.25;
+  warmstart::Bounds bounds;
+  system.CorrectionBounds(lambda, &bounds);
+  EXPECT_EQ(bounds.lower[system.rows() - 1], -0.25);  // dlambda >= -lambda
+  EXPECT_EQ(bounds.upper[system.rows() - 1], std::numeric_limits<double>::infinity());
+  EXPECT_EQ(bounds.lower[0], -std::numeric_limits<double>::infinity());
 }
 
 }  // namespace

@@ -10,28 +10,24 @@
 namespace {
 
 // Records every projection system the simulator asks a guess for (and proposes zero).
-class RecordingWarmStart final : public warmstart::WarmStart, public rod::RodContextConsumer {
+class RecordingWarmStart final : public warmstart::WarmStart {
  public:
   std::string Name() const override { return "recording"; }
-  void SetRodContext(const rod::RodStepContext& context) override {
-    const rod::RodGraph graph = rod::EncodeRodGraph(*context.model, *context.state);
-    num_graph_unknowns_ = graph.num_edges() * rod::RodGraph::kEdgeOutputSize;
-  }
   std::vector<conformance::AdapterProblem> problems;
 
  protected:
   void DoPredictGuess(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
                       warmstart::Vector* guess) override {
+    const rod::RodStepContext* context = rod::RodContextOf(op);
+    ASSERT_NE(context, nullptr);
+    const rod::RodGraph graph = rod::EncodeRodGraph(*context->model, *context->state);
     conformance::AdapterProblem problem;
     problem.matrix = *op.sparse_matrix();
     problem.rhs = rhs;
-    problem.num_graph_unknowns = num_graph_unknowns_;
+    problem.num_graph_unknowns = graph.num_edges() * rod::RodGraph::kEdgeOutputSize;
     problems.push_back(std::move(problem));
     guess->setZero();
   }
-
- private:
-  int num_graph_unknowns_ = 0;
 };
 
 struct RodAdapterTraits {
@@ -46,7 +42,7 @@ struct RodAdapterTraits {
       std::string error;
       EXPECT_TRUE(rod::RodModel::Build({description}, effects, &model, &error)) << error;
       rod::SimulatorOptions options;
-      options.solver.max_num_outer_iterations = 2;
+      options.solver.outer.max_num_outer_iterations = 2;
       auto simulator = rod::RodSimulator::Create(model, options, &error);
       EXPECT_NE(simulator, nullptr) << error;
       RecordingWarmStart recorder;

@@ -61,9 +61,9 @@ SimulatorOptions ConvergedXpbd(double h) {
   SimulatorOptions options;
   options.time_step_in_seconds = h;
   options.solver.type = ProjectionSolverType::kDirect;
-  options.solver.max_num_outer_iterations = 20;
-  options.solver.constraint_tolerance = 1e-12;
-  options.solver.relative_tolerance = 1e-12;
+  options.solver.outer.max_num_outer_iterations = 20;
+  options.solver.outer.violation_tolerance = 1e-12;
+  options.solver.inner.relative_tolerance = 1e-12;
   return options;
 }
 
@@ -104,7 +104,7 @@ double RelativeDifferenceToXpbd(const RodDescription& rod, double h, int num_ste
   double max_difference = 0, max_displacement = 0;
   for (int step = 0; step < num_steps; ++step) {
     xpbd->Step(&xpbd_state);
-    const RodCeresStepSummary summary = ceres_stepper->Step(&ceres_state);
+    const RodCeresStepSummary summary = ceres_stepper->StepCeres(&ceres_state);
     EXPECT_TRUE(summary.solve.IsConverged()) << summary.solve.BriefReport();
     EXPECT_TRUE(summary.finite);
     max_difference = std::max(max_difference, MaxPositionDifference(xpbd_state, ceres_state));
@@ -148,7 +148,7 @@ TEST(RodCeresStepTest, FreeSegmentFollowsTheInertialPredictionExactly) {
   Vector3 x = state.positions[0], v = state.velocities[0];
   const double h = 0.02;
   for (int step = 0; step < 50; ++step) {
-    const RodCeresStepSummary summary = stepper->Step(&state);
+    const RodCeresStepSummary summary = stepper->StepCeres(&state);
     ASSERT_TRUE(summary.solve.IsConverged()) << summary.solve.BriefReport();
     v += h * Vector3(0, -kGravity, 0);
     x += h * v;
@@ -175,7 +175,7 @@ TEST(RodCeresStepTest, WarmStartsAgainstTheInertialPrediction) {
     int total = 0;
     double seconds = 0;
     for (int step = 0; step < 20; ++step) {
-      const RodCeresStepSummary summary = stepper->Step(&state);
+      const RodCeresStepSummary summary = stepper->StepCeres(&state);
       EXPECT_TRUE(summary.solve.IsConverged()) << summary.solve.BriefReport();
       total += summary.solve.num_iterations;
       seconds += summary.seconds.solve;
@@ -203,9 +203,9 @@ TEST(RodCeresStepTest, PredictedCorrectionHookMovesTheStart) {
   auto stepper = RodCeresStepper::Create(model, options, &error);
   ASSERT_NE(stepper, nullptr) << error;
   RodState before = MakeInitialState(model);
-  for (int step = 0; step < 3; ++step) stepper->Step(&before);
+  for (int step = 0; step < 3; ++step) stepper->StepCeres(&before);
   RodState first = before;
-  const RodCeresStepSummary cold = stepper->Step(&first);  // no prediction given: p*
+  const RodCeresStepSummary cold = stepper->StepCeres(&first);  // no prediction given: p*
   ASSERT_TRUE(cold.solve.IsConverged()) << cold.solve.BriefReport();
   const double h = options.time_step_in_seconds;
   std::vector<Vector6> correction(model.num_segments(), Vector6::Zero());
@@ -229,7 +229,7 @@ TEST(RodCeresStepTest, PredictedCorrectionHookMovesTheStart) {
   }
   stepper->set_predicted_correction(correction);
   RodState second = before;
-  const RodCeresStepSummary warm = stepper->Step(&second);
+  const RodCeresStepSummary warm = stepper->StepCeres(&second);
   ASSERT_TRUE(warm.solve.IsConverged()) << warm.solve.BriefReport();
   EXPECT_LT(warm.solve.initial_cost, 0.1 * cold.solve.initial_cost)
       << warm.solve.BriefReport() << " vs " << cold.solve.BriefReport();
@@ -273,7 +273,7 @@ TEST(RodCeresStepTest, CorrectionPredictorSeesTheInertialPredictionEveryStep) {
   ASSERT_NE(reference, nullptr) << error;
   RodState state = initial, expected = initial;
   for (int step = 0; step < 4; ++step) {
-    const RodCeresStepSummary summary = stepper->Step(&state);
+    const RodCeresStepSummary summary = stepper->StepCeres(&state);
     reference->Step(&expected);
     EXPECT_TRUE(summary.finite);
     // Only the valid prediction is used; the others start from p* as if there were none.
@@ -326,7 +326,7 @@ TEST(RodCeresStepTest, NanInTheStateIsAFailureNotAConvergence) {
   RodState state = MakeInitialState(model);
   state.velocities[5].x() = std::numeric_limits<double>::quiet_NaN();
   const Vector3 position = state.positions[5];
-  const RodCeresStepSummary summary = stepper->Step(&state);
+  const RodCeresStepSummary summary = stepper->StepCeres(&state);
   EXPECT_EQ(state.positions[5], position);  // the state is left as it was
   EXPECT_EQ(state.time, 0.0);
   EXPECT_FALSE(summary.solve.IsConverged()) << summary.solve.BriefReport();

@@ -354,7 +354,7 @@ std::unique_ptr<ContactSimulation> MakeContactSimulation(
   SimulatorOptions options;
   options.time_step_in_seconds = time_step;
   options.solver.type = ProjectionSolverType::kDirect;
-  options.solver.max_num_outer_iterations = 4;
+  options.solver.outer.max_num_outer_iterations = 4;
   std::string error;
   simulation->simulator = RodSimulator::Create(*simulation->model, options, &error);
   EXPECT_NE(simulation->simulator, nullptr) << error;

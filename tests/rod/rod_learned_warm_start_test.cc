@@ -33,15 +33,34 @@ RodModel RodUnderGravity(int num_segments) {
   return model;
 }
 
+// The step's warm start with the network in outer iteration 0 and `later` after it.
+std::unique_ptr<warmstart::OuterIterationWarmStart> LearnedFirstIteration(
+    std::shared_ptr<const gnn::GraphNetwork> network, const RodEncoding& encoding,
+    warmstart::WarmStartType later, const warmstart::ClassicalWarmStartOptions* combine = nullptr,
+    int num_outer_iterations = 4) {
+  warmstart::ClassicalWarmStartOptions later_options;
+  later_options.type = later;
+  std::string error;
+  auto warm_start = MakeLearnedWarmStart({std::move(network), encoding}, {}, later_options,
+                                         num_outer_iterations, combine, &error);
+  EXPECT_NE(warm_start, nullptr) << error;
+  return warm_start;
+}
+
+const RodLearnedWarmStart& LearnedSlot(const warmstart::OuterIterationWarmStart& warm_start) {
+  return dynamic_cast<const RodLearnedWarmStart&>(warm_start.slot(0));
+}
+
 TEST(RodLearnedWarmStartTest, RandomNetworkNeverMakesAStepFail) {
   const RodModel model = RodUnderGravity(20);
   std::string error;
   SimulatorOptions options;
-  options.solver.relative_tolerance = 1e-8;
+  options.solver.inner.relative_tolerance = 1e-8;
   auto simulator = RodSimulator::Create(model, options, &error);
   ASSERT_NE(simulator, nullptr) << error;
-  RodLearnedWarmStart warm_start(RandomRodNetwork(5), /*learned_outer_iterations=*/1);
-  simulator->set_warm_start(&warm_start);
+  auto warm_start =
+      LearnedFirstIteration(RandomRodNetwork(5), RodEncoding::Paper(), warmstart::WarmStartType::kZero);
+  simulator->set_warm_start(warm_start.get());
   RodState state = MakeInitialState(model);
   constexpr int kSteps = 30;
   for (int step = 0; step < kSteps; ++step) {
@@ -50,11 +69,13 @@ TEST(RodLearnedWarmStartTest, RandomNetworkNeverMakesAStepFail) {
     EXPECT_EQ(summary.num_failed_solves, 0);
     EXPECT_EQ(summary.num_unconverged_solves, 0);
   }
-  EXPECT_EQ(warm_start.statistics().num_inferences, kSteps);
-  EXPECT_EQ(warm_start.statistics().num_encoding_failures, 0);
-  EXPECT_EQ(warm_start.num_zero_guesses(), kSteps * (options.solver.max_num_outer_iterations - 1));
-  EXPECT_GT(warm_start.statistics().inference_seconds, 0.0);
-  EXPECT_EQ(simulator->WarmStartName(), "learned(rod)");
+  const RodLearnedWarmStart& learned = LearnedSlot(*warm_start);
+  EXPECT_EQ(learned.statistics().num_inferences, kSteps);  // outer iteration 0 only
+  EXPECT_EQ(learned.statistics().num_encoding_failures, 0);
+  EXPECT_EQ(warm_start->slot(1).num_predictions(), kSteps);
+  EXPECT_EQ(warm_start->slot(3).num_predictions(), kSteps);
+  EXPECT_GT(learned.statistics().inference_seconds, 0.0);
+  EXPECT_EQ(simulator->WarmStartName(), "learned(rod), later zero");
 }
 
 TEST(RodLearnedWarmStartTest, WithoutARodContextTheGuessIsZeroAndCounted) {
@@ -155,18 +176,19 @@ TEST(RodLearnedWarmStartTest, CorrectionEncodingAddsThePreviousSolutionAndCombin
   const RodModel model = RodUnderGravity(12);
   std::string error;
   SimulatorOptions options;
-  options.solver.relative_tolerance = 1e-10;
+  options.solver.inner.relative_tolerance = 1e-10;
   auto network = std::make_shared<const gnn::GraphNetwork>(gnn::GraphNetwork::CreateRandom(
       gnn::GraphNetworkConfig::Paper(RodGraph::kNodeInputSize, 11, RodGraph::kNodeOutputSize,
                                      RodGraph::kEdgeOutputSize),
       7));
-  RodLearnedWarmStart plain(network, 1, RodEncoding::Correction());
-  RodLearnedWarmStart combined(network, 1, RodEncoding::Correction());
   warmstart::ClassicalWarmStartOptions projection;
   projection.type = warmstart::WarmStartType::kProjection;
-  ASSERT_TRUE(combined.CombineWithClassical(projection, &error)) << error;
-  EXPECT_EQ(combined.Name(), "galerkin(learned(rod)+projection(4))");
-  for (RodLearnedWarmStart* warm_start : {&plain, &combined}) {
+  auto plain = LearnedFirstIteration(network, RodEncoding::Correction(),
+                                     warmstart::WarmStartType::kZero);
+  auto combined = LearnedFirstIteration(network, RodEncoding::Correction(),
+                                        warmstart::WarmStartType::kZero, &projection);
+  EXPECT_EQ(combined->slot(0).Name(), "galerkin(learned(rod)+projection(4))");
+  for (warmstart::OuterIterationWarmStart* warm_start : {plain.get(), combined.get()}) {
     auto simulator = RodSimulator::Create(model, options, &error);
     ASSERT_NE(simulator, nullptr) << error;
     simulator->set_warm_start(warm_start);
@@ -176,8 +198,8 @@ TEST(RodLearnedWarmStartTest, CorrectionEncodingAddsThePreviousSolutionAndCombin
       ASSERT_TRUE(summary.finite);
       EXPECT_EQ(summary.num_unconverged_solves, 0);
     }
-    EXPECT_EQ(warm_start->statistics().num_inferences, 5);
-    EXPECT_EQ(warm_start->statistics().num_encoding_failures, 0);
+    EXPECT_EQ(LearnedSlot(*warm_start).statistics().num_inferences, 5);
+    EXPECT_EQ(LearnedSlot(*warm_start).statistics().num_encoding_failures, 0);
   }
 }
 
@@ -197,18 +219,17 @@ void ExpectZeroCorrectionReproduces(const RodEncoding& encoding, warmstart::Warm
   parameters.edge_decoder.weights.back().setZero();
   parameters.edge_decoder.biases.back().setZero();
   network.SetParameters(parameters);
-  RodLearnedWarmStart learned(std::make_shared<const gnn::GraphNetwork>(std::move(network)), 1,
-                              encoding);
+  auto learned = LearnedFirstIteration(
+      std::make_shared<const gnn::GraphNetwork>(std::move(network)), encoding, base);
   warmstart::ClassicalWarmStartOptions classical_options;
   classical_options.type = base;
-  ASSERT_TRUE(learned.SetLaterSlots(classical_options, &error)) << error;
   SimulatorOptions options;
   options.warm_start = classical_options;
   auto classical = RodSimulator::Create(model, options, &error);
   auto with_network = RodSimulator::Create(model, options, &error);
   ASSERT_NE(classical, nullptr) << error;
   ASSERT_NE(with_network, nullptr) << error;
-  with_network->set_warm_start(&learned);
+  with_network->set_warm_start(learned.get());
   RodState a = MakeInitialState(model), b = MakeInitialState(model);
   int classical_iterations = 0, learned_iterations = 0;
   for (int step = 0; step < 20; ++step) {
@@ -219,8 +240,8 @@ void ExpectZeroCorrectionReproduces(const RodEncoding& encoding, warmstart::Warm
     learned_iterations += actual.num_inner_iterations;
   }
   EXPECT_EQ(learned_iterations, classical_iterations);
-  EXPECT_EQ(learned.statistics().num_inferences, 20);
-  EXPECT_EQ(learned.num_zero_guesses(), 0);  // the later slots were classical, not zero
+  EXPECT_EQ(LearnedSlot(*learned).statistics().num_inferences, 20);
+  EXPECT_EQ(learned->Name(), "learned(rod), later " + learned->slot(1).Name());
   // The zero guess would need more: the base was really used.
   SimulatorOptions zero_options;
   auto zero = RodSimulator::Create(model, zero_options, &error);

@@ -37,7 +37,7 @@ SimulatorOptions DirectOptions(double time_step, int outer_iterations = 4) {
   SimulatorOptions options;
   options.time_step_in_seconds = time_step;
   options.solver.type = ProjectionSolverType::kDirect;
-  options.solver.max_num_outer_iterations = outer_iterations;
+  options.solver.outer.max_num_outer_iterations = outer_iterations;
   return options;
 }
 
@@ -342,9 +342,9 @@ TEST(RodSimulatorTest, AllLinearSolversGiveTheDirectTrajectory) {
     options.solver.type = solver_case.type;
     options.solver.preconditioner = solver_case.preconditioner;
     options.solver.operator_form = solver_case.form;
-    options.solver.relative_tolerance = 1e-10;
-    options.solver.max_num_iterations = 100000;
-    options.solver.stopping = StoppingPolicy::kPerSystem;
+    options.solver.inner.relative_tolerance = 1e-10;
+    options.solver.inner.max_num_iterations = 100000;
+    options.solver.inner.policy = warmstart::StoppingPolicy::kPerSystem;
     const double deviation = MaxDeviation(BendingRodPositions(options, kNumSteps), reference);
     EXPECT_LT(deviation, kTrajectoryTolerance) << solver_case.name;
   }
@@ -357,10 +357,10 @@ TEST(RodSimulatorTest, NonlinearGaussSeidelConvergesToTheDirectTrajectory) {
   // 20 steps: 2.6e-3 m on a 4 m rod whose tip moves ~1.2 m.
   constexpr double kTrajectoryTolerance = 5e-3;  // m
   SimulatorOptions direct = DirectOptions(0.02, 100);
-  direct.solver.constraint_tolerance = 1e-10;
+  direct.solver.outer.violation_tolerance = 1e-10;
   SimulatorOptions xpbd = direct;
   xpbd.solver.type = ProjectionSolverType::kXpbdGaussSeidel;
-  xpbd.solver.max_num_outer_iterations = 1000;
+  xpbd.solver.outer.max_num_outer_iterations = 1000;
   const double deviation =
       MaxDeviation(BendingRodPositions(xpbd, 20), BendingRodPositions(direct, 20));
   EXPECT_LT(deviation, kTrajectoryTolerance);
@@ -370,13 +370,13 @@ TEST(RodSimulatorTest, PerStepStoppingSavesIterationsAndKeepsTheAccuracy) {
   constexpr int kNumSteps = 50;
   const std::vector<Vector3> reference = BendingRodPositions(DirectOptions(0.02), kNumSteps);
   SimulatorOptions options;
-  options.solver.relative_tolerance = 1e-6;
+  options.solver.inner.relative_tolerance = 1e-6;
   int per_system_iterations = 0, per_step_iterations = 0, walker_iterations = 0;
-  options.solver.stopping = StoppingPolicy::kPerSystem;
+  options.solver.inner.policy = warmstart::StoppingPolicy::kPerSystem;
   const double per_system = MaxDeviation(BendingRodPositions(options, kNumSteps, &per_system_iterations), reference);
-  options.solver.stopping = StoppingPolicy::kPerStep;
+  options.solver.inner.policy = warmstart::StoppingPolicy::kPerStep;
   const double per_step = MaxDeviation(BendingRodPositions(options, kNumSteps, &per_step_iterations), reference);
-  options.solver.stopping = StoppingPolicy::kEisenstatWalker;
+  options.solver.inner.policy = warmstart::StoppingPolicy::kEisenstatWalker;
   const double walker = MaxDeviation(BendingRodPositions(options, kNumSteps, &walker_iterations), reference);
   EXPECT_LT(per_step_iterations, per_system_iterations);
   EXPECT_LT(walker_iterations, per_system_iterations);
@@ -420,7 +420,7 @@ TEST(RodSimulatorTest, GuessOnlyAppliesTheGuessWithoutASolveAndSaysSo) {
   for (int step = 0; step < kSteps; ++step) {
     const StepSummary summary = simulation->simulator->Step(&simulation->state);
     EXPECT_EQ(summary.num_inner_iterations, 0);
-    EXPECT_EQ(summary.num_unconverged_solves, options.solver.max_num_outer_iterations);
+    EXPECT_EQ(summary.num_unconverged_solves, options.solver.outer.max_num_outer_iterations);
     EXPECT_EQ(summary.num_failed_solves, 0);
   }
   const double h = options.time_step_in_seconds;
@@ -450,7 +450,7 @@ TEST(RodSimulatorTest, GuessOnlyAppliesTheGuessWithoutASolveAndSaysSo) {
 
 TEST(RodSimulatorTest, OuterLoopStopsOnceTheViolationIsBelowTheTolerance) {
   SimulatorOptions options = DirectOptions(0.02, 50);
-  options.solver.constraint_tolerance = 1e-8;
+  options.solver.outer.violation_tolerance = 1e-8;
   auto simulation = MakeSimulation({BendingRod(20)}, Gravity(), options);
   for (int step = 0; step < 10; ++step) {
     const StepSummary summary = simulation->simulator->Step(&simulation->state);
@@ -459,20 +459,21 @@ TEST(RodSimulatorTest, OuterLoopStopsOnceTheViolationIsBelowTheTolerance) {
   }
 }
 
-TEST(RodSimulatorTest, StateAwareWarmStartReceivesTheRodContext) {
-  class RecordingWarmStart final : public warmstart::WarmStart, public RodContextConsumer {
+TEST(RodSimulatorTest, StateAwareWarmStartReadsTheRodContextFromTheSystem) {
+  class RecordingWarmStart final : public warmstart::WarmStart {
    public:
     std::string Name() const override { return "recording"; }
-    void SetRodContext(const RodStepContext& context) override {
-      ++num_contexts;
-      last_outer_iteration = context.outer_iteration;
-      num_segments = static_cast<int>(context.state->positions.size());
-    }
-    int num_contexts = 0, last_outer_iteration = -1, num_segments = 0;
+    int num_contexts = 0, last_outer_iteration = -1, num_segments = 0, num_begins = 0;
 
    protected:
-    void DoPredictGuess(const warmstart::LinearOperator&, const warmstart::Vector&,
+    void DoBeginOuterIteration(int) override { ++num_begins; }
+    void DoPredictGuess(const warmstart::LinearOperator& op, const warmstart::Vector&,
                         warmstart::Vector* guess) override {
+      const RodStepContext* context = RodContextOf(op);
+      ASSERT_NE(context, nullptr);
+      ++num_contexts;
+      last_outer_iteration = context->outer_iteration;
+      num_segments = static_cast<int>(context->state->positions.size());
       guess->setZero();
     }
   };
@@ -482,9 +483,14 @@ TEST(RodSimulatorTest, StateAwareWarmStartReceivesTheRodContext) {
   simulation->simulator->set_warm_start(&warm_start);
   simulation->simulator->Step(&simulation->state);
   EXPECT_EQ(warm_start.num_contexts, 4);
+  EXPECT_EQ(warm_start.num_begins, 4);
   EXPECT_EQ(warm_start.last_outer_iteration, 3);
   EXPECT_EQ(warm_start.num_segments, 10);
   EXPECT_EQ(simulation->simulator->WarmStartName(), "recording");
+  // An operator that is not a step's system carries no context.
+  warmstart::SparseMatrix matrix(2, 2);
+  matrix.setIdentity();
+  EXPECT_EQ(RodContextOf(warmstart::SparseMatrixOperator(matrix)), nullptr);
 }
 
 // Hard cases: each must stay finite with every segment within a box around the rod's reach.

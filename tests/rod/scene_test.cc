@@ -42,7 +42,7 @@ TEST(SceneTest, MinimalSceneGetsThePaperDefaults) {
   EXPECT_EQ(scene.rods[0].young_modulus, 1e5);
   EXPECT_EQ(scene.rods[0].fixed, FixedEnds::kFirst);
   EXPECT_EQ(scene.simulator.time_step_in_seconds, 0.02);
-  EXPECT_EQ(scene.simulator.solver.stopping, StoppingPolicy::kPerStep);
+  EXPECT_EQ(scene.simulator.solver.inner.policy, warmstart::StoppingPolicy::kPerStep);
   EXPECT_EQ(scene.effects.gravity, Vector3::Zero());  // effects are off unless asked for
 }
 
@@ -143,6 +143,10 @@ TEST(SceneTest, CeresOptionsAreParsedValidatedAndRoundTripped) {
                 "function_tolerance": 1e-6}}})"),
                          "s", &scene, &error))
       << error;
+  Scene unused;
+  EXPECT_TRUE(ParseScene(nlohmann::json::parse(R"({"rods": [{}], "solver": {"type": "cg",
+      "ceres": {"trust_region": "not_used_by_cg"}}})"), "cg", &unused, &error))
+      << "an unselected solver's options are not validated: " << error;
   EXPECT_EQ(scene.simulator.solver.ceres.trust_region, "dogleg");
   EXPECT_EQ(scene.simulator.solver.ceres.linear_solver, "dense_qr");
   EXPECT_EQ(scene.simulator.solver.ceres.max_iterations, 7);
@@ -151,9 +155,12 @@ TEST(SceneTest, CeresOptionsAreParsedValidatedAndRoundTripped) {
   ASSERT_TRUE(ParseScene(SceneToJson(scene), "again", &again, &error)) << error;
   EXPECT_EQ(again.simulator.solver.ceres.trust_region, "dogleg");
   EXPECT_EQ(again.simulator.solver.ceres.max_iterations, 7);
-  ExpectErrorMentions(R"({"rods": [{}], "solver": {"ceres": {"trust_region": "line_search"}}})",
+  // The Ceres options are validated when the Ceres step is selected (their keys always).
+  ExpectErrorMentions(
+      R"({"rods": [{}], "solver": {"type": "ceres", "ceres": {"trust_region": "line_search"}}})",
                       {"solver.ceres.trust_region", "line_search", "levenberg_marquardt, dogleg"});
-  ExpectErrorMentions(R"({"rods": [{}], "solver": {"ceres": {"linear_solver": "lu"}}})",
+  ExpectErrorMentions(
+      R"({"rods": [{}], "solver": {"type": "ceres", "ceres": {"linear_solver": "lu"}}})",
                       {"solver.ceres.linear_solver", "lu", "sparse_normal_cholesky"});
   ExpectErrorMentions(R"({"rods": [{}], "solver": {"ceres": {"max_iterations": 0}}})",
                       {"solver.ceres.max_iterations"});

@@ -14,6 +14,8 @@ namespace {
 // Both factorisations are backward stable; the chain's condition number (~1e7) times eps bounds
 // the forward difference of their solutions (1e-6 leaves a margin of ~100).
 constexpr double kFactorizationAgreement = 1e-6;
+// The residual check of the solves: 1e-8 relative, what a direct solve reaches on these systems.
+const StoppingCriteria kDirect{0, 1e-8, 0.0};
 
 TEST(CholmodSolverTest, SymbolicAnalysisIsReusedWhileThePatternRepeats) {
   const testing::ChainSystemSequence sequence({.num_joints = 40});
@@ -23,14 +25,14 @@ TEST(CholmodSolverTest, SymbolicAnalysisIsReusedWhileThePatternRepeats) {
   for (int k = 0; k < 10; ++k) {
     sequence.System(k, &matrix, &rhs);
     SparseMatrixOperator op(matrix);
-    ASSERT_TRUE(solver.Solve(op, rhs, &x).IsConverged());
+    ASSERT_TRUE(solver.Solve(op, rhs, kDirect, &x).IsConverged());
   }
   EXPECT_EQ(solver.num_symbolic_analyses(), 1);
   EXPECT_EQ(solver.num_numeric_factorizations(), 10);
 
   const SparseMatrix other = testing::MakeRigidBodyChainSystem({.num_joints = 41});
   SparseMatrixOperator other_op(other);
-  ASSERT_TRUE(solver.Solve(other_op, Vector::Ones(other.rows()), &x).IsConverged());
+  ASSERT_TRUE(solver.Solve(other_op, Vector::Ones(other.rows()), kDirect, &x).IsConverged());
   EXPECT_EQ(solver.num_symbolic_analyses(), 2);
 }
 
@@ -44,13 +46,15 @@ TEST(CholmodSolverTest, SameSizeWithAnotherPatternGetsANewAnalysis) {
   CholmodSolver solver;
   Vector x;
   SparseMatrixOperator op_a(a.matrix), op_b(b.matrix);
-  ASSERT_TRUE(solver.Solve(op_a, Vector::Ones(50), &x).IsConverged());
-  ASSERT_TRUE(solver.Solve(op_b, Vector::Ones(50), &x).IsConverged());
+  ASSERT_TRUE(solver.Solve(op_a, Vector::Ones(50), kDirect, &x).IsConverged());
+  ASSERT_TRUE(solver.Solve(op_b, Vector::Ones(50), kDirect, &x).IsConverged());
   // b's solution must be b's, which a stale analysis of a's pattern would not give.
   EXPECT_LE((Vector::Ones(50) - b.matrix * x).norm(), 1e-8 * std::sqrt(50.0));
   EXPECT_EQ(solver.num_symbolic_analyses(), 2);
   CholmodSolver no_reuse({.reuse_symbolic_analysis = false});
-  for (int k = 0; k < 3; ++k) ASSERT_TRUE(no_reuse.Solve(op_a, Vector::Ones(50), &x).IsConverged());
+  for (int k = 0; k < 3; ++k) {
+    ASSERT_TRUE(no_reuse.Solve(op_a, Vector::Ones(50), kDirect, &x).IsConverged());
+  }
   EXPECT_EQ(no_reuse.num_symbolic_analyses(), 3);
 }
 
@@ -61,14 +65,14 @@ TEST(CholmodSolverTest, IndefiniteMatrixIsANumericalFailureAndLeavesXUntouched) 
   Vector x = Vector::Constant(30, 0.5);
   const Vector before = x;
   CholmodSolver solver;
-  const SolveSummary summary = solver.Solve(op, Vector::Ones(30), &x);
+  const SolveSummary summary = solver.Solve(op, Vector::Ones(30), kDirect, &x);
   EXPECT_EQ(summary.termination_type, TerminationType::kNumericalFailure);
   EXPECT_NE(summary.message.find("not positive definite"), std::string::npos) << summary.message;
   EXPECT_EQ(x, before);
   // The solver recovers on the next, valid system.
   const auto good = testing::MakeRandomSpdSystem({.size = 30, .seed = 3});
   SparseMatrixOperator good_op(good.matrix);
-  EXPECT_TRUE(solver.Solve(good_op, Vector::Ones(30), &x).IsConverged());
+  EXPECT_TRUE(solver.Solve(good_op, Vector::Ones(30), kDirect, &x).IsConverged());
 }
 
 TEST(CholmodSolverTest, SimplicialAndSupernodalGiveTheSameSolution) {
@@ -78,8 +82,8 @@ TEST(CholmodSolverTest, SimplicialAndSupernodalGiveTheSameSolution) {
   CholmodSolver simplicial({.factorization = CholmodFactorization::kSimplicial});
   CholmodSolver supernodal({.factorization = CholmodFactorization::kSupernodal});
   Vector a, b;
-  ASSERT_TRUE(simplicial.Solve(op, rhs, &a).IsConverged());
-  ASSERT_TRUE(supernodal.Solve(op, rhs, &b).IsConverged());
+  ASSERT_TRUE(simplicial.Solve(op, rhs, kDirect, &a).IsConverged());
+  ASSERT_TRUE(supernodal.Solve(op, rhs, kDirect, &b).IsConverged());
   EXPECT_LE((a - b).norm(), kFactorizationAgreement * a.norm());
 }
 

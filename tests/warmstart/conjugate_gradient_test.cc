@@ -27,12 +27,12 @@ TEST(ConjugateGradientTest, JacobiRemovesTheRowScalingOfABadlyScaledSystem) {
   SparseMatrixOperator op(system.matrix);
   const Vector rhs = Vector::Ones(400);
   ConjugateGradientOptions options;
-  options.max_num_iterations = 100000;
+  const StoppingCriteria criteria{100000, 1e-6, 0.0};
   options.preconditioner = PreconditionerType::kNone;
   Vector x_none = Vector::Zero(400), x_jacobi = Vector::Zero(400);
-  const SolveSummary none = SolveConjugateGradient(options, op, rhs, &x_none);
+  const SolveSummary none = SolveConjugateGradient(options, criteria, op, rhs, &x_none);
   options.preconditioner = PreconditionerType::kJacobi;
-  const SolveSummary jacobi = SolveConjugateGradient(options, op, rhs, &x_jacobi);
+  const SolveSummary jacobi = SolveConjugateGradient(options, criteria, op, rhs, &x_jacobi);
   ASSERT_TRUE(none.IsConverged()) << none.BriefReport();
   ASSERT_TRUE(jacobi.IsConverged()) << jacobi.BriefReport();
   // Jacobi undoes D exactly here (the unscaled matrix has condition number < 10), so it must be
@@ -46,11 +46,11 @@ TEST(ConjugateGradientTest, ResidualHistoryIsRecordedOnlyWhenRequested) {
   const Vector rhs = Vector::Ones(matrix.rows());
   ConjugateGradientOptions options;
   Vector x = Vector::Zero(matrix.rows());
-  SolveSummary summary = SolveConjugateGradient(options, op, rhs, &x);
+  SolveSummary summary = SolveConjugateGradient(options, {}, op, rhs, &x);
   EXPECT_TRUE(summary.residual_history.empty());
   options.record_residual_history = true;
   x.setZero();
-  summary = SolveConjugateGradient(options, op, rhs, &x);
+  summary = SolveConjugateGradient(options, {}, op, rhs, &x);
   ASSERT_EQ(static_cast<int>(summary.residual_history.size()), summary.num_iterations + 1);
   EXPECT_EQ(summary.residual_history.front(), summary.initial_residual_norm);
   EXPECT_LE(summary.residual_history.back(), summary.tolerance);
@@ -60,27 +60,34 @@ TEST(ConjugateGradientTest, AbsoluteToleranceWinsWhenLarger) {
   const SparseMatrix matrix = testing::MakeRigidBodyChainSystem({.num_joints = 30});
   SparseMatrixOperator op(matrix);
   const Vector rhs = Vector::Ones(matrix.rows());
-  ConjugateGradientOptions options;
-  options.relative_tolerance = 1e-12;
-  options.absolute_tolerance = 1e-3 * rhs.norm();
+  const StoppingCriteria criteria{1000, 1e-12, 1e-3 * rhs.norm()};
   Vector x = Vector::Zero(matrix.rows());
-  const SolveSummary summary = SolveConjugateGradient(options, op, rhs, &x);
+  const SolveSummary summary = SolveConjugateGradient({}, criteria, op, rhs, &x);
   EXPECT_TRUE(summary.IsConverged());
-  EXPECT_EQ(summary.tolerance, options.absolute_tolerance);
-  EXPECT_LE(summary.final_residual_norm, options.absolute_tolerance);
+  EXPECT_EQ(summary.tolerance, criteria.absolute_tolerance);
+  EXPECT_LE(summary.final_residual_norm, criteria.absolute_tolerance);
 }
 
 TEST(ConjugateGradientTest, InvalidOptionsAreRejectedWithTheFieldName) {
-  ConjugateGradientOptions options;
   std::string error;
-  options.relative_tolerance = 1.5;
-  EXPECT_FALSE(options.IsValid(&error));
+  StoppingCriteria criteria;
+  criteria.relative_tolerance = 1.5;
+  EXPECT_FALSE(criteria.IsValid(&error));
   EXPECT_NE(error.find("relative_tolerance"), std::string::npos);
-  options = {};
-  options.max_num_iterations = -1;
-  EXPECT_FALSE(options.IsValid(&error));
+  criteria = {};
+  criteria.max_num_iterations = -1;
+  EXPECT_FALSE(criteria.IsValid(&error));
   EXPECT_NE(error.find("max_num_iterations"), std::string::npos);
-  options = {};
+  const SparseMatrix chain = testing::MakeRigidBodyChainSystem({.num_joints = 2});
+  SparseMatrixOperator chain_op(chain);
+  Vector untouched = Vector::Ones(chain.rows());
+  const SolveSummary rejected =
+      SolveConjugateGradient({}, criteria, chain_op, Vector::Ones(chain.rows()), &untouched);
+  EXPECT_EQ(rejected.termination_type, TerminationType::kInvalidInput);
+  EXPECT_NE(rejected.message.find("max_num_iterations"), std::string::npos) << rejected.message;
+  EXPECT_EQ(untouched, Vector::Ones(chain.rows()));
+
+  ConjugateGradientOptions options;
   options.block_size = 0;
   EXPECT_FALSE(options.IsValid(&error));
   EXPECT_NE(error.find("block_size"), std::string::npos);
@@ -89,7 +96,7 @@ TEST(ConjugateGradientTest, InvalidOptionsAreRejectedWithTheFieldName) {
   SparseMatrixOperator op(matrix);
   Vector x = Vector::Ones(matrix.rows());
   const Vector before = x;
-  const SolveSummary summary = SolveConjugateGradient(options, op, Vector::Ones(18), &x);
+  const SolveSummary summary = SolveConjugateGradient(options, {}, op, Vector::Ones(18), &x);
   EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput);
   EXPECT_NE(summary.message.find("block_size"), std::string::npos);
   EXPECT_EQ(x, before);
@@ -98,10 +105,10 @@ TEST(ConjugateGradientTest, InvalidOptionsAreRejectedWithTheFieldName) {
 // Allocations of one solve with a budget of `iterations` (after a warm-up solve of the same size).
 long AllocationsOfOneSolve(ConjugateGradientSolver& solver, const LinearOperator& op,
                            const Vector& rhs, int iterations) {
-  solver.SetStoppingCriteria({iterations, 0.0, 0.0});
+  const StoppingCriteria criteria{iterations, 0.0, 0.0};
   Vector x = Vector::Zero(rhs.size());
   const long before = g_num_allocations.load();
-  const SolveSummary summary = solver.Solve(op, rhs, &x);
+  const SolveSummary summary = solver.Solve(op, rhs, criteria, &x);
   const long after = g_num_allocations.load();
   EXPECT_EQ(summary.num_iterations, iterations) << summary.BriefReport();
   return after - before;
@@ -145,15 +152,14 @@ TEST(ConjugateGradientTest, TolerancesBelowAttainableAccuracyStopAsStagnated) {
   const SparseMatrix matrix = testing::MakeRigidBodyChainSystem({.num_joints = 100});
   SparseMatrixOperator op(matrix);
   const Vector rhs = Vector::LinSpaced(matrix.rows(), -1, 1);
-  ConjugateGradientOptions options;
-  options.relative_tolerance = 1e-17;  // below double precision times the condition number
-  options.max_num_iterations = 20000;
+  // rtol below double precision times the condition number.
+  const StoppingCriteria criteria{20000, 1e-17, 0.0};
   Vector x = Vector::Zero(matrix.rows());
-  const SolveSummary summary = SolveConjugateGradient(options, op, rhs, &x);
+  const SolveSummary summary = SolveConjugateGradient({}, criteria, op, rhs, &x);
   EXPECT_EQ(summary.termination_type, TerminationType::kMaxIterations);
   EXPECT_NE(summary.message.find("stagnated"), std::string::npos) << summary.message;
   // Without detection the whole budget is spent restarting; a few restarts must suffice.
-  EXPECT_LT(summary.num_iterations, options.max_num_iterations / 4) << summary.BriefReport();
+  EXPECT_LT(summary.num_iterations, criteria.max_num_iterations / 4) << summary.BriefReport();
   EXPECT_TRUE(x.allFinite());
 }
 
@@ -169,12 +175,12 @@ TEST(ConjugateGradientTest, OperatorCallbacksOfTheWrongSizeAreRejected) {
       });
   Vector x = Vector::Zero(n);
   ConjugateGradientOptions options;
-  SolveSummary summary = SolveConjugateGradient(options, short_diagonal, Vector::Ones(n), &x);
+  SolveSummary summary = SolveConjugateGradient(options, {}, short_diagonal, Vector::Ones(n), &x);
   EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput);
   EXPECT_NE(summary.message.find("diagonal has 27 entries, expected 30"), std::string::npos)
       << summary.message;
   options.preconditioner = PreconditionerType::kBlockJacobi;
-  summary = SolveConjugateGradient(options, short_diagonal, Vector::Ones(n), &x);
+  summary = SolveConjugateGradient(options, {}, short_diagonal, Vector::Ones(n), &x);
   EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput);
   EXPECT_NE(summary.message.find("cover 12 rows, expected 30"), std::string::npos)
       << summary.message;

@@ -17,10 +17,24 @@ TEST(EigenStyleSolverTest, SolveWithGuessMatchesTheOptionsApi) {
   const Vector x = solver.compute(matrix).solveWithGuess(rhs, Vector::Zero(matrix.rows()));
   SparseMatrixOperator op(matrix);
   Vector y = Vector::Zero(matrix.rows());
-  const SolveSummary summary = SolveConjugateGradient({}, op, rhs, &y);
+  const SolveSummary summary = SolveConjugateGradient({}, {}, op, rhs, &y);
   EXPECT_EQ(x, y);
   EXPECT_EQ(solver.iterations(), summary.num_iterations);
   EXPECT_LE(solver.error(), 1e-6);
+}
+
+TEST(EigenStyleSolverTest, ToleranceAndBudgetApplyToTheFollowingSolves) {
+  const SparseMatrix matrix = testing::MakeRigidBodyChainSystem({.num_joints = 15});
+  const Vector rhs = Vector::Ones(matrix.rows());
+  EigenStyleSolver solver(std::make_unique<ConjugateGradientSolver>(), nullptr);
+  solver.compute(matrix).setTolerance(1e-10).solve(rhs);
+  EXPECT_TRUE(solver.summary().IsConverged());
+  EXPECT_LE(solver.error(), 1e-10);
+  const int tight = solver.iterations();
+  solver.setMaxIterations(3).solve(rhs);
+  EXPECT_EQ(solver.iterations(), 3);
+  EXPECT_EQ(solver.summary().termination_type, TerminationType::kMaxIterations);
+  EXPECT_GT(tight, 3);
 }
 
 TEST(EigenStyleSolverTest, SolveRemembersTheWarmStartBetweenCalls) {

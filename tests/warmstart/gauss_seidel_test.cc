@@ -32,9 +32,9 @@ TEST(GaussSeidelTest, BlockSweepSolvesABlockDiagonalSystemExactlyInOneSweep) {
   SparseMatrixOperator op(chain);
   GaussSeidelOptions options;
   options.block_size = 6;
-  options.relative_tolerance = 1e-12;
   Vector x = Vector::Zero(60);
-  const SolveSummary summary = SolveGaussSeidel(options, op, Vector::Ones(60), &x);
+  const SolveSummary summary =
+      SolveGaussSeidel(options, {1000, 1e-12, 0.0}, op, Vector::Ones(60), &x);
   EXPECT_TRUE(summary.IsConverged()) << summary.BriefReport();
   EXPECT_EQ(summary.num_iterations, 1);
 }
@@ -46,13 +46,12 @@ TEST(GaussSeidelTest, OptimalSorBeatsGaussSeidelOnPoisson) {
   SparseMatrixOperator op(matrix);
   const Vector rhs = Vector::Ones(kSize);
   GaussSeidelOptions options;
-  options.relative_tolerance = 1e-8;
-  options.max_num_iterations = 100000;
+  const StoppingCriteria criteria{100000, 1e-8, 0.0};
   Vector x = Vector::Zero(kSize);
-  const SolveSummary gauss_seidel = SolveGaussSeidel(options, op, rhs, &x);
+  const SolveSummary gauss_seidel = SolveGaussSeidel(options, criteria, op, rhs, &x);
   options.relaxation = 2.0 / (1.0 + std::sin(M_PI / (kSize + 1)));
   x.setZero();
-  const SolveSummary sor = SolveGaussSeidel(options, op, rhs, &x);
+  const SolveSummary sor = SolveGaussSeidel(options, criteria, op, rhs, &x);
   ASSERT_TRUE(gauss_seidel.IsConverged());
   ASSERT_TRUE(sor.IsConverged());
   // Spectral radii: GS cos^2(pi h) ~ 0.9962, SOR(opt) omega - 1 ~ 0.88: ~10x fewer sweeps in
@@ -65,11 +64,10 @@ TEST(GaussSeidelTest, SymmetricSweepsCountAsOneIterationAndConverge) {
   SparseMatrixOperator op(matrix);
   GaussSeidelOptions options;
   options.sweep = SweepType::kSymmetric;
-  options.relative_tolerance = 1e-8;
-  options.max_num_iterations = 100000;
   options.record_residual_history = true;
   Vector x = Vector::Zero(30);
-  const SolveSummary summary = SolveGaussSeidel(options, op, Vector::Ones(30), &x);
+  const SolveSummary summary =
+      SolveGaussSeidel(options, {100000, 1e-8, 0.0}, op, Vector::Ones(30), &x);
   EXPECT_TRUE(summary.IsConverged());
   EXPECT_EQ(static_cast<int>(summary.residual_history.size()), summary.num_iterations + 1);
   // For SPD A, symmetric Gauss-Seidel decreases the A-norm error monotonically; the residual
@@ -88,11 +86,11 @@ TEST(GaussSeidelTest, DivergingSweepsAreReportedAndTheGuessRestored) {
   matrix.makeCompressed();
   SparseMatrixOperator op(matrix, MatrixStructure::kGeneral);
   GaussSeidelOptions options;
-  options.max_num_iterations = 1000;
   Vector x(2);
   x << 0.25, -0.5;
   const Vector guess = x;
-  const SolveSummary summary = SolveGaussSeidel(options, op, Vector::Ones(2), &x);
+  const SolveSummary summary =
+      SolveGaussSeidel(options, {1000, 1e-6, 0.0}, op, Vector::Ones(2), &x);
   EXPECT_EQ(summary.termination_type, TerminationType::kNumericalFailure);
   EXPECT_NE(summary.message.find("diverge"), std::string::npos) << summary.message;
   EXPECT_EQ(x, guess);
@@ -103,9 +101,9 @@ TEST(GaussSeidelTest, ResidualIsTestedAtTheRequestedInterval) {
   SparseMatrixOperator op(matrix);
   GaussSeidelOptions options;
   options.residual_check_interval = 7;
-  options.max_num_iterations = 100000;
   Vector x = Vector::Zero(20);
-  const SolveSummary summary = SolveGaussSeidel(options, op, Vector::Ones(20), &x);
+  const SolveSummary summary =
+      SolveGaussSeidel(options, {100000, 1e-6, 0.0}, op, Vector::Ones(20), &x);
   EXPECT_TRUE(summary.IsConverged());
   EXPECT_EQ(summary.num_iterations % 7, 0);
 }
@@ -125,9 +123,9 @@ TEST(GaussSeidelTest, NonSymmetricBlocksAreInvertedExactly) {
   SparseMatrixOperator op(matrix, MatrixStructure::kGeneral);
   GaussSeidelOptions options;
   options.block_size = 2;
-  options.relative_tolerance = 1e-12;
   Vector x = Vector::Zero(6);
-  const SolveSummary summary = SolveGaussSeidel(options, op, Vector::Ones(6), &x);
+  const SolveSummary summary =
+      SolveGaussSeidel(options, {1000, 1e-12, 0.0}, op, Vector::Ones(6), &x);
   EXPECT_TRUE(summary.IsConverged()) << summary.BriefReport();
   EXPECT_EQ(summary.num_iterations, 1);
 }
@@ -142,6 +140,61 @@ TEST(GaussSeidelTest, InvalidOptionsAreRejectedWithTheFieldName) {
   options.residual_check_interval = 0;
   EXPECT_FALSE(options.IsValid(&error));
   EXPECT_NE(error.find("residual_check_interval"), std::string::npos);
+}
+
+// The bounded problem min 1/2 x'Ax - b'x subject to x >= 0 for the 1D Poisson matrix with a
+// right-hand side that pushes part of x below zero: the solution of this LCP has x_i = 0 with
+// (Ax - b)_i >= 0 where the constraint is active, (Ax - b)_i = 0 elsewhere.
+TEST(GaussSeidelTest, ProjectedSweepsSolveTheBoxConstrainedProblem) {
+  constexpr int kSize = 40;
+  const SparseMatrix matrix = Poisson1d(kSize);
+  SparseMatrixOperator op(matrix);
+  const Vector rhs = Vector::LinSpaced(kSize, -1.0, 1.0);  // the left half pulls x negative
+  Bounds bounds;
+  bounds.lower = Vector::Zero(kSize);
+  Vector x = Vector::Constant(kSize, -3.0);  // infeasible guess: projected first
+  GaussSeidelSolver solver;
+  const SolveSummary summary = solver.Solve(op, rhs, {100000, 1e-10, 0.0}, &x, &bounds);
+  ASSERT_TRUE(summary.IsConverged()) << summary.BriefReport();
+  EXPECT_GE(x.minCoeff(), 0.0);
+  const Vector gradient = matrix * x - rhs;
+  // Complementarity to the solve's accuracy (1e-10 relative, the stopping rule): the projected
+  // residual is what the solve drove below tolerance.
+  const double tolerance = 1e-9 * rhs.norm();
+  int num_active = 0;
+  for (int i = 0; i < kSize; ++i) {
+    if (x[i] == 0.0) {
+      ++num_active;
+      EXPECT_GE(gradient[i], -tolerance) << "row " << i;
+    } else {
+      EXPECT_NEAR(gradient[i], 0.0, tolerance) << "row " << i;
+    }
+  }
+  EXPECT_GT(num_active, 0) << "the test must have active bounds";
+  EXPECT_LT(num_active, kSize);
+  Vector work;
+  EXPECT_NEAR(summary.final_residual_norm, ProjectedResidualNorm(op, rhs, bounds, x, &work),
+              1e-12 * rhs.norm());
+}
+
+TEST(GaussSeidelTest, BoundsAreRefusedByBlockSweepsAndCheckedForSize) {
+  const SparseMatrix matrix = Poisson1d(12);
+  SparseMatrixOperator op(matrix);
+  Bounds bounds;
+  bounds.lower = Vector::Zero(12);
+  GaussSeidelOptions block;
+  block.block_size = 6;
+  Vector x = Vector::Ones(12);
+  SolveSummary summary =
+      GaussSeidelSolver(block).Solve(op, Vector::Ones(12), {100, 1e-8, 0.0}, &x, &bounds);
+  EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput);
+  EXPECT_NE(summary.message.find("does not honour bounds"), std::string::npos) << summary.message;
+  bounds.lower = Vector::Zero(5);
+  summary = GaussSeidelSolver().Solve(op, Vector::Ones(12), {100, 1e-8, 0.0}, &x, &bounds);
+  EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput);
+  EXPECT_NE(summary.message.find("bounds.lower has 5 entries"), std::string::npos)
+      << summary.message;
+  EXPECT_EQ(x, Vector::Ones(12));
 }
 
 }  // namespace

@@ -107,7 +107,7 @@ TEST(SolveWithWarmStartTest, SummaryNamesTheGuessAndItsCost) {
   for (int k = 0; k < 3; ++k) {
     sequence.System(k, &matrix, &rhs);
     SparseMatrixOperator op(matrix);
-    const SolveSummary summary = SolveWithWarmStart(solver, warm_start, op, rhs, &x);
+    const SolveSummary summary = SolveWithWarmStart(solver, warm_start, op, rhs, {}, &x);
     EXPECT_EQ(summary.warm_start, "previous");
     EXPECT_EQ(summary.guess_status, GuessStatus::kAccepted);
     EXPECT_GE(summary.guess_time_in_seconds, 0.0);
@@ -128,7 +128,7 @@ TEST(SolveWithWarmStartTest, InvalidInputLeavesXUntouched) {
   rhs[1] = std::numeric_limits<double>::quiet_NaN();
   Vector x = Vector::Constant(30, -1.0);
   const Vector before = x;
-  const SolveSummary summary = SolveWithWarmStart(solver, warm_start, op, rhs, &x);
+  const SolveSummary summary = SolveWithWarmStart(solver, warm_start, op, rhs, {}, &x);
   EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput);
   EXPECT_EQ(x, before);
 }
@@ -152,7 +152,8 @@ TEST(SolveWithWarmStartTest, DirectSolverSkipsThePrediction) {
   CholmodSolver solver;
   ScriptedWarmStart warm_start;
   Vector x;
-  const SolveSummary summary = SolveWithWarmStart(solver, warm_start, op, Vector::Ones(15), &x);
+  const SolveSummary summary =
+      SolveWithWarmStart(solver, warm_start, op, Vector::Ones(15), {}, &x);
   EXPECT_TRUE(summary.IsConverged());
   EXPECT_EQ(summary.guess_status, GuessStatus::kNotUsed);
   EXPECT_EQ(warm_start.num_predictions(), 0);

@@ -60,10 +60,6 @@ struct CholmodSolver::Impl {
   }
 };
 
-bool CholmodOptions::IsValid(std::string* error) const {
-  return internal::CheckStopping(0, relative_tolerance, absolute_tolerance, error);
-}
-
 CholmodSolver::CholmodSolver(const CholmodOptions& options)
     : options_(options), impl_(std::make_unique<Impl>()) {}
 
@@ -78,13 +74,11 @@ std::string CholmodSolver::Name() const {
   return "cholmod";
 }
 
-StoppingCriteria CholmodSolver::stopping_criteria() const {
-  return {kMaxRefinementSteps, options_.relative_tolerance, options_.absolute_tolerance};
-}
-
-void CholmodSolver::SetStoppingCriteria(const StoppingCriteria& criteria) {
-  options_.relative_tolerance = criteria.relative_tolerance;
-  options_.absolute_tolerance = criteria.absolute_tolerance;
+SolverRequirements CholmodSolver::requirements() const {
+  SolverRequirements requirements;
+  requirements.needs_matrix_entries = true;
+  requirements.uses_initial_guess = false;
+  return requirements;
 }
 
 int CholmodSolver::num_symbolic_analyses() const { return impl_->num_symbolic_analyses; }
@@ -92,29 +86,14 @@ int CholmodSolver::num_numeric_factorizations() const {
   return impl_->num_numeric_factorizations;
 }
 
-SolveSummary CholmodSolver::Solve(const LinearOperator& op, const Vector& rhs, Vector* x) {
-  internal::SolveRecord record(Name());
-  SolveSummary& summary = record.summary();
-  std::string error;
-  if (!options_.IsValid(&error)) return record.Reject("invalid options: " + error);
-  const SparseMatrix* given = op.sparse_matrix();
-  if (given == nullptr) {
-    return record.Reject("CHOLMOD needs an assembled matrix; the operator is matrix-free");
-  }
-  if (op.structure() != MatrixStructure::kSymmetricPositiveDefinite) {
-    return record.Reject("CHOLMOD (Cholesky) needs a symmetric positive definite matrix");
-  }
-  if (!internal::CheckSolveInputs(op, rhs, x, /*uses_guess=*/false, &summary)) return summary;
-  const SparseMatrix* matrix = given;  // compressed: checked above
-
+void CholmodSolver::DoSolve(const LinearOperator& op, const Vector& rhs, const StoppingCriteria&,
+                            const Bounds*, Vector* x, SolveSummary* summary_out) {
+  SolveSummary& summary = *summary_out;
+  auto finish = [&](TerminationType type, std::string message, int iterations) {
+    summary.SetTermination(type, std::move(message), iterations);
+  };
+  const SparseMatrix* matrix = op.sparse_matrix();  // present and compressed: checked by Solve
   const int n = static_cast<int>(matrix->rows());
-  summary.rhs_norm = rhs.norm();
-  summary.tolerance = stopping_criteria().Threshold(summary.rhs_norm);
-  if (n == 0) {
-    x->resize(0);
-    summary.final_residual_norm = 0.0;
-    return record.Finish(TerminationType::kConverged, "empty system", 0);
-  }
 
   // Row-major storage of a symmetric matrix read as column-major is the same matrix; CHOLMOD uses
   // its lower triangle (stype = -1).
@@ -142,7 +121,7 @@ SolveSummary CholmodSolver::Solve(const LinearOperator& op, const Vector& rhs, V
     if (impl_->factor != nullptr) cholmod_free_factor(&impl_->factor, &common);
     impl_->factor = cholmod_analyze(&view, &common);
     if (impl_->factor == nullptr) {
-      return record.Finish(TerminationType::kNumericalFailure, "cholmod_analyze failed", 0);
+      return finish(TerminationType::kNumericalFailure, "cholmod_analyze failed", 0);
     }
     impl_->pattern.Store(*matrix);
     ++impl_->num_symbolic_analyses;
@@ -164,23 +143,20 @@ SolveSummary CholmodSolver::Solve(const LinearOperator& op, const Vector& rhs, V
   if (common.status == CHOLMOD_NOT_POSDEF || impl_->factor->minor < static_cast<size_t>(n)) {
     std::ostringstream out;
     out << "matrix is not positive definite (CHOLMOD stopped at column " << impl_->factor->minor
-        << " of " << n << "); x untouched";
+        << " of " << n << "); x = 0";
     // Drop the failed factor so the next call analyses afresh.
     cholmod_free_factor(&impl_->factor, &common);
     impl_->pattern.Clear();
-    return record.Finish(TerminationType::kNumericalFailure, out.str(), 0);
+    return finish(TerminationType::kNumericalFailure, out.str(), 0);
   }
   if (common.status < CHOLMOD_OK) {
-    return record.Finish(TerminationType::kNumericalFailure,
+    return finish(TerminationType::kNumericalFailure,
                   "cholmod_factorize failed with status " + std::to_string(common.status), 0);
   }
 
   Vector solution(n);
   if (!impl_->SolveWithFactor(rhs, solution.data())) {
-    return record.Finish(TerminationType::kNumericalFailure, "cholmod_solve failed", 0);
-  }
-  if (x->size() > 0 && x->size() == n && x->allFinite()) {
-    summary.initial_residual_norm = internal::ResidualNorm(op, rhs, *x, &impl_->residual);
+    return finish(TerminationType::kNumericalFailure, "cholmod_solve failed", 0);
   }
   double residual_norm = internal::ResidualNorm(op, rhs, solution, &impl_->residual);
   int refinements = 0;
@@ -194,7 +170,7 @@ SolveSummary CholmodSolver::Solve(const LinearOperator& op, const Vector& rhs, V
   }
   summary.final_residual_norm = residual_norm;
   if (!solution.allFinite() || !std::isfinite(residual_norm)) {
-    return record.Finish(TerminationType::kNumericalFailure, "solution is not finite; x untouched",
+    return finish(TerminationType::kNumericalFailure, "solution is not finite; x = 0",
                   refinements);
   }
   *x = solution;
@@ -202,11 +178,11 @@ SolveSummary CholmodSolver::Solve(const LinearOperator& op, const Vector& rhs, V
     std::ostringstream out;
     out << "residual " << residual_norm << " exceeds tolerance " << summary.tolerance << " after "
         << refinements << " refinement steps (ill-conditioned matrix)";
-    return record.Finish(TerminationType::kNumericalFailure, out.str(), refinements);
+    return finish(TerminationType::kNumericalFailure, out.str(), refinements);
   }
-  return record.Finish(TerminationType::kConverged,
-                refinements == 0 ? "direct solve" : "direct solve with iterative refinement",
-                refinements);
+  finish(TerminationType::kConverged,
+         refinements == 0 ? "direct solve" : "direct solve with iterative refinement",
+         refinements);
 }
 
 }  // namespace warmstart

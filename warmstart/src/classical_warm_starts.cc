@@ -14,17 +14,32 @@ namespace {
 // divide by a norm that is mostly rounding error.
 constexpr double kDependenceThreshold = 1e-10;
 
-void PushHistory(const Vector& solution, int capacity, std::deque<Vector>* history) {
-  if (!history->empty() && history->front().size() != solution.size()) history->clear();
+// Pushes the newest solution, reusing the oldest entry's storage once the history is full. A
+// solution without keys cannot be carried over to a system of another size, so the history is
+// dropped when such a solution changes the size.
+void PushHistory(const Vector& solution, const UnknownLayout* layout, int capacity,
+                 std::deque<KeyedSolution>* history) {
+  if (!history->empty()) {
+    const KeyedSolution& newest = history->front();
+    const bool keyed = layout != nullptr && newest.has_layout;
+    if (!keyed && newest.values.size() != solution.size()) history->clear();
+  }
   if (static_cast<int>(history->size()) == capacity) {
-    // Reuse the oldest vector's storage for the newest solution.
-    Vector recycled = std::move(history->back());
+    KeyedSolution recycled = std::move(history->back());
     history->pop_back();
-    recycled = solution;
+    recycled.Assign(solution, layout);
     history->push_front(std::move(recycled));
   } else {
-    history->push_front(solution);
+    history->emplace_front();
+    history->front().Assign(solution, layout);
   }
+}
+
+// Informed for a system of `size` unknowns if the newest solution fits it directly or by keys.
+bool HistoryFits(const std::deque<KeyedSolution>& history, int size) {
+  if (history.empty()) return false;
+  const KeyedSolution& newest = history.front();
+  return newest.has_layout ? newest.values.size() > 0 : newest.values.size() == size;
 }
 
 }  // namespace
@@ -35,15 +50,28 @@ void ZeroWarmStart::DoPredictGuess(const LinearOperator&, const Vector&, Vector*
 
 void PreviousSolutionWarmStart::DoPredictGuess(const LinearOperator& op, const Vector&,
                                                Vector* guess) {
-  if (previous_.size() == op.rows()) *guess = previous_;
+  const UnknownLayout* layout = op.layout();
+  last_num_blocks_ = layout != nullptr ? layout->num_blocks() : 0;
+  last_num_matched_blocks_ = 0;
+  if (previous_.values.size() == 0 && !previous_.has_layout) return;
+  const Vector* recalled = RecallSolution(previous_, layout, op.rows(), &map_, &scratch_,
+                                          &last_num_matched_blocks_);
+  if (recalled != nullptr) *guess = *recalled;
 }
 
-void PreviousSolutionWarmStart::DoObserveSolution(const LinearOperator&, const Vector&,
+void PreviousSolutionWarmStart::DoObserveSolution(const LinearOperator& op, const Vector&,
                                                   const Vector& solution) {
-  previous_ = solution;
+  previous_.Assign(solution, op.layout());
 }
 
-void PreviousSolutionWarmStart::DoReset() { previous_.resize(0); }
+void PreviousSolutionWarmStart::DoReset() {
+  previous_ = KeyedSolution();
+  last_num_blocks_ = last_num_matched_blocks_ = 0;
+}
+
+bool PreviousSolutionWarmStart::DoHasInformedGuess(int size) const {
+  return previous_.has_layout ? previous_.values.size() > 0 : previous_.values.size() == size;
+}
 
 ExtrapolationWarmStart::ExtrapolationWarmStart(int order) : order_(std::clamp(order, 1, 2)) {}
 
@@ -53,23 +81,36 @@ std::string ExtrapolationWarmStart::Name() const {
 
 void ExtrapolationWarmStart::DoPredictGuess(const LinearOperator& op, const Vector&,
                                             Vector* guess) {
-  if (history_.empty() || history_.front().size() != op.rows()) return;
-  const int order = std::min(order_, static_cast<int>(history_.size()) - 1);
+  // The newest solutions that carry over to this system, newest first.
+  const Vector* recalled[3] = {nullptr, nullptr, nullptr};
+  int available = 0;
+  const int wanted = std::min(order_ + 1, static_cast<int>(history_.size()));
+  for (int k = 0; k < wanted; ++k) {
+    recalled[k] = RecallSolution(history_[k], op.layout(), op.rows(), &map_, &scratch_[k]);
+    if (recalled[k] == nullptr) break;
+    ++available;
+  }
+  if (available == 0) return;
+  const int order = std::min(order_, available - 1);
   if (order == 0) {
-    *guess = history_[0];
+    *guess = *recalled[0];
   } else if (order == 1) {
-    *guess = 2.0 * history_[0] - history_[1];
+    *guess = 2.0 * *recalled[0] - *recalled[1];
   } else {
-    *guess = 3.0 * history_[0] - 3.0 * history_[1] + history_[2];
+    *guess = 3.0 * *recalled[0] - 3.0 * *recalled[1] + *recalled[2];
   }
 }
 
-void ExtrapolationWarmStart::DoObserveSolution(const LinearOperator&, const Vector&,
+void ExtrapolationWarmStart::DoObserveSolution(const LinearOperator& op, const Vector&,
                                                const Vector& solution) {
-  PushHistory(solution, order_ + 1, &history_);
+  PushHistory(solution, op.layout(), order_ + 1, &history_);
 }
 
 void ExtrapolationWarmStart::DoReset() { history_.clear(); }
+
+bool ExtrapolationWarmStart::DoHasInformedGuess(int size) const {
+  return HistoryFits(history_, size);
+}
 
 ProjectionWarmStart::ProjectionWarmStart(int max_num_vectors)
     : max_num_vectors_(std::max(1, max_num_vectors)) {}
@@ -117,10 +158,19 @@ int ProjectOntoSpan(const LinearOperator& op, const Vector& rhs,
 void ProjectionWarmStart::DoPredictGuess(const LinearOperator& op, const Vector& rhs,
                                          Vector* guess) {
   last_basis_size_ = 0;
-  if (history_.empty() || history_.front().size() != op.rows()) return;
   directions_.clear();
-  for (const Vector& stored : history_) directions_.push_back(&stored);
+  scratch_.resize(history_.size());
+  for (size_t k = 0; k < history_.size(); ++k) {
+    const Vector* recalled =
+        RecallSolution(history_[k], op.layout(), op.rows(), &map_, &scratch_[k]);
+    if (recalled != nullptr) directions_.push_back(recalled);
+  }
+  if (directions_.empty()) return;
   last_basis_size_ = ProjectOntoSpan(op, rhs, directions_, &basis_, &applied_basis_, guess);
+}
+
+bool ProjectionWarmStart::DoHasInformedGuess(int size) const {
+  return HistoryFits(history_, size);
 }
 
 GalerkinCombinationWarmStart::GalerkinCombinationWarmStart(std::vector<WarmStart*> members)
@@ -164,9 +214,53 @@ bool GalerkinCombinationWarmStart::DoHasInformedGuess(int size) const {
   return false;
 }
 
-void ProjectionWarmStart::DoObserveSolution(const LinearOperator&, const Vector&,
+void ProjectionWarmStart::DoObserveSolution(const LinearOperator& op, const Vector&,
                                             const Vector& solution) {
-  PushHistory(solution, max_num_vectors_, &history_);
+  PushHistory(solution, op.layout(), max_num_vectors_, &history_);
+}
+
+OuterIterationWarmStart::OuterIterationWarmStart(std::vector<std::unique_ptr<WarmStart>> slots)
+    : slots_(std::move(slots)) {}
+
+std::string OuterIterationWarmStart::Name() const {
+  if (slots_.empty()) return "none";
+  const std::string first = slots_.front()->Name();
+  if (slots_.size() == 1) return first;
+  const std::string later = slots_[1]->Name();
+  bool all_first = true, later_alike = true;
+  for (size_t k = 1; k < slots_.size(); ++k) {
+    all_first = all_first && slots_[k]->Name() == first;
+    later_alike = later_alike && slots_[k]->Name() == later;
+  }
+  if (all_first) return first;
+  if (later_alike) return first + ", later " + later;
+  std::string name = first;
+  for (size_t k = 1; k < slots_.size(); ++k) name += ", then " + slots_[k]->Name();
+  return name;
+}
+
+void OuterIterationWarmStart::DoBeginOuterIteration(int outer_iteration) {
+  current_ = std::clamp(outer_iteration, 0, static_cast<int>(slots_.size()) - 1);
+  slots_[current_]->BeginOuterIteration(outer_iteration);
+}
+
+void OuterIterationWarmStart::DoPredictGuess(const LinearOperator& op, const Vector& rhs,
+                                             Vector* guess) {
+  slots_[current_]->PredictGuess(op, rhs, guess);
+}
+
+void OuterIterationWarmStart::DoObserveSolution(const LinearOperator& op, const Vector& rhs,
+                                                const Vector& solution) {
+  slots_[current_]->ObserveSolution(op, rhs, solution);
+}
+
+void OuterIterationWarmStart::DoReset() {
+  for (auto& slot : slots_) slot->Reset();
+  current_ = 0;
+}
+
+bool OuterIterationWarmStart::DoHasInformedGuess(int size) const {
+  return slots_[current_]->HasInformedGuess(size);
 }
 
 void ProjectionWarmStart::DoReset() {
@@ -206,6 +300,20 @@ bool ClassicalWarmStartOptions::IsValid(std::string* error) const {
     return false;
   }
   return true;
+}
+
+std::unique_ptr<OuterIterationWarmStart> CreateOuterIterationWarmStart(
+    const ClassicalWarmStartOptions& options, int num_slots, std::string* error) {
+  if (num_slots < 1) {
+    if (error != nullptr) *error = "num_slots = " + std::to_string(num_slots) + " must be >= 1";
+    return nullptr;
+  }
+  std::vector<std::unique_ptr<WarmStart>> slots;
+  for (int k = 0; k < num_slots; ++k) {
+    slots.push_back(CreateClassicalWarmStart(options, error));
+    if (slots.back() == nullptr) return nullptr;
+  }
+  return std::make_unique<OuterIterationWarmStart>(std::move(slots));
 }
 
 std::unique_ptr<WarmStart> CreateClassicalWarmStart(const ClassicalWarmStartOptions& options,

@@ -17,10 +17,6 @@ constexpr double kStagnationFactor = 0.5;
 }  // namespace
 
 bool ConjugateGradientOptions::IsValid(std::string* error) const {
-  if (!internal::CheckStopping(max_num_iterations, relative_tolerance, absolute_tolerance,
-                               error)) {
-    return false;
-  }
   if (block_size < 1) {
     if (error != nullptr) *error = "block_size = " + std::to_string(block_size) + " must be >= 1";
     return false;
@@ -43,42 +39,34 @@ std::string ConjugateGradientSolver::Name() const {
   return name + ")";
 }
 
-StoppingCriteria ConjugateGradientSolver::stopping_criteria() const {
-  return internal::StoppingCriteriaOf(options_);
+SolverRequirements ConjugateGradientSolver::requirements() const {
+  SolverRequirements requirements;
+  requirements.needs_matrix_entries =
+      options_.preconditioner == PreconditionerType::kIncompleteCholesky;
+  return requirements;
 }
 
-void ConjugateGradientSolver::SetStoppingCriteria(const StoppingCriteria& criteria) {
-  internal::SetStoppingCriteriaOf(criteria, &options_);
-}
-
-SolveSummary ConjugateGradientSolver::Solve(const LinearOperator& op, const Vector& rhs,
-                                            Vector* x) {
-  internal::SolveRecord record(Name());
-  SolveSummary& summary = record.summary();
+void ConjugateGradientSolver::DoSolve(const LinearOperator& op, const Vector& rhs,
+                                      const StoppingCriteria& criteria, const Bounds*, Vector* x,
+                                      SolveSummary* summary_out) {
+  SolveSummary& summary = *summary_out;
+  auto finish = [&](TerminationType type, std::string message, int iterations) {
+    summary.SetTermination(type, std::move(message), iterations);
+  };
   std::string error;
-  if (!options_.IsValid(&error)) return record.Reject("invalid options: " + error);
-  if (op.structure() != MatrixStructure::kSymmetricPositiveDefinite) {
-    return record.Reject("conjugate gradient needs a symmetric positive definite operator");
+  if (!options_.IsValid(&error)) {
+    return finish(TerminationType::kInvalidInput, "invalid options: " + error, -1);
   }
-  if (!internal::CheckSolveInputs(op, rhs, x, /*uses_guess=*/true, &summary)) return summary;
-  if (!preconditioner_->Compute(op, &error)) return record.Reject(error);
+  if (!preconditioner_->Compute(op, &error)) {
+    return finish(TerminationType::kInvalidInput, error, -1);
+  }
 
   const int n = op.rows();
   r_.resize(n);
   z_.resize(n);
   p_.resize(n);
   q_.resize(n);
-  summary.rhs_norm = rhs.norm();
-  const double tolerance = stopping_criteria().Threshold(summary.rhs_norm);
-  summary.tolerance = tolerance;
-
-  // b = 0 has the exact solution 0 for any non-singular A; no iteration can do better.
-  if (summary.rhs_norm == 0.0) {
-    summary.initial_residual_norm = internal::ResidualNorm(op, rhs, *x, &r_);
-    x->setZero();
-    summary.final_residual_norm = 0.0;
-    return record.Finish(TerminationType::kConverged, "zero right-hand side: x = 0", 0);
-  }
+  const double tolerance = summary.tolerance;
 
   x_start_ = *x;
   op.Apply(*x, q_);
@@ -90,7 +78,7 @@ SolveSummary ConjugateGradientSolver::Solve(const LinearOperator& op, const Vect
   auto numerical_failure = [&](const std::string& what, int iterations) {
     if (!x->allFinite()) *x = x_start_;
     summary.final_residual_norm = internal::ResidualNorm(op, rhs, *x, &q_);
-    return record.Finish(TerminationType::kNumericalFailure, what, iterations);
+    return finish(TerminationType::kNumericalFailure, what, iterations);
   };
 
   int iteration = 0;
@@ -103,7 +91,7 @@ SolveSummary ConjugateGradientSolver::Solve(const LinearOperator& op, const Vect
       const double true_norm = internal::ResidualNorm(op, rhs, *x, &q_);
       summary.final_residual_norm = true_norm;
       if (true_norm <= tolerance) {
-        return record.Finish(TerminationType::kConverged, "residual below tolerance", iteration);
+        return finish(TerminationType::kConverged, "residual below tolerance", iteration);
       }
       // Restarting from the true residual helps once; if restarts stop reducing it, the tolerance
       // is below the accuracy attainable in floating point and more iterations are wasted.
@@ -111,14 +99,14 @@ SolveSummary ConjugateGradientSolver::Solve(const LinearOperator& op, const Vect
         std::ostringstream out;
         out << "stagnated at |r| = " << true_norm << " above tolerance " << tolerance
             << " (the attainable accuracy); restarts no longer reduce the true residual";
-        return record.Finish(TerminationType::kMaxIterations, out.str(), iteration);
+        return finish(TerminationType::kMaxIterations, out.str(), iteration);
       }
       last_restart_norm = true_norm;
       r_ = q_;  // q_ holds b - A x from ResidualNorm.
       residual_norm = true_norm;
       restart = true;
     }
-    if (iteration >= options_.max_num_iterations) break;
+    if (iteration >= criteria.max_num_iterations) break;
     if (!std::isfinite(residual_norm)) return numerical_failure("residual is not finite", iteration);
 
     preconditioner_->Apply(r_, &z_);
@@ -157,18 +145,19 @@ SolveSummary ConjugateGradientSolver::Solve(const LinearOperator& op, const Vect
   }
   if (summary.final_residual_norm <= tolerance) {
     // The recurrence was pessimistic: the true residual of the last iterate already passes.
-    return record.Finish(TerminationType::kConverged, "residual below tolerance", iteration);
+    return finish(TerminationType::kConverged, "residual below tolerance", iteration);
   }
   std::ostringstream out;
-  out << "iteration budget of " << options_.max_num_iterations << " exhausted, |r| = "
+  out << "iteration budget of " << criteria.max_num_iterations << " exhausted, |r| = "
       << summary.final_residual_norm << " > tolerance " << tolerance;
-  return record.Finish(TerminationType::kMaxIterations, out.str(), iteration);
+  return finish(TerminationType::kMaxIterations, out.str(), iteration);
 }
 
 SolveSummary SolveConjugateGradient(const ConjugateGradientOptions& options,
-                                    const LinearOperator& op, const Vector& rhs, Vector* x) {
+                                    const StoppingCriteria& criteria, const LinearOperator& op,
+                                    const Vector& rhs, Vector* x) {
   ConjugateGradientSolver solver(options);
-  return solver.Solve(op, rhs, x);
+  return solver.Solve(op, rhs, criteria, x);
 }
 
 }  // namespace warmstart

@@ -17,6 +17,16 @@ EigenStyleSolver& EigenStyleSolver::compute(const SparseMatrix& matrix) {
   return *this;
 }
 
+EigenStyleSolver& EigenStyleSolver::setTolerance(double tolerance) {
+  criteria_.relative_tolerance = tolerance;
+  return *this;
+}
+
+EigenStyleSolver& EigenStyleSolver::setMaxIterations(int max_iterations) {
+  criteria_.max_num_iterations = max_iterations;
+  return *this;
+}
+
 Vector EigenStyleSolver::solveWithGuess(const Vector& rhs, const Vector& x0) {
   Vector x = x0;
   if (!op_) {
@@ -24,7 +34,7 @@ Vector EigenStyleSolver::solveWithGuess(const Vector& rhs, const Vector& x0) {
     summary_.message = "compute(matrix) was not called";
     return x;
   }
-  summary_ = solver_->Solve(*op_, rhs, &x);
+  summary_ = solver_->Solve(*op_, rhs, criteria_, &x);
   if (summary_.IsSolutionUsable()) warm_start_->ObserveSolution(*op_, rhs, x);
   return x;
 }
@@ -36,7 +46,7 @@ Vector EigenStyleSolver::solve(const Vector& rhs) {
     summary_.message = "compute(matrix) was not called";
     return x;
   }
-  summary_ = SolveWithWarmStart(*solver_, *warm_start_, *op_, rhs, &x);
+  summary_ = SolveWithWarmStart(*solver_, *warm_start_, *op_, rhs, criteria_, &x);
   return x;
 }
 

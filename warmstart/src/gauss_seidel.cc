@@ -19,10 +19,6 @@ constexpr double kDivergenceFactor = 1e8;
 }  // namespace
 
 bool GaussSeidelOptions::IsValid(std::string* error) const {
-  if (!internal::CheckStopping(max_num_iterations, relative_tolerance, absolute_tolerance,
-                               error)) {
-    return false;
-  }
   std::ostringstream out;
   if (block_size < 1) {
     out << "block_size = " << block_size << " must be >= 1";
@@ -49,25 +45,26 @@ std::string GaussSeidelSolver::Name() const {
   return out.str();
 }
 
-StoppingCriteria GaussSeidelSolver::stopping_criteria() const {
-  return internal::StoppingCriteriaOf(options_);
+SolverRequirements GaussSeidelSolver::requirements() const {
+  SolverRequirements requirements;
+  requirements.needs_matrix_entries = true;
+  requirements.needs_symmetric_positive_definite = false;
+  requirements.honours_bounds = options_.block_size == 1;
+  return requirements;
 }
 
-void GaussSeidelSolver::SetStoppingCriteria(const StoppingCriteria& criteria) {
-  internal::SetStoppingCriteriaOf(criteria, &options_);
-}
-
-SolveSummary GaussSeidelSolver::Solve(const LinearOperator& op, const Vector& rhs, Vector* x) {
-  internal::SolveRecord record(Name());
-  SolveSummary& summary = record.summary();
+void GaussSeidelSolver::DoSolve(const LinearOperator& op, const Vector& rhs,
+                                const StoppingCriteria& criteria, const Bounds* bounds, Vector* x,
+                                SolveSummary* summary_out) {
+  SolveSummary& summary = *summary_out;
+  auto finish = [&](TerminationType type, std::string message, int iterations) {
+    summary.SetTermination(type, std::move(message), iterations);
+  };
   std::string error;
-  if (!options_.IsValid(&error)) return record.Reject("invalid options: " + error);
-  const SparseMatrix* matrix = op.sparse_matrix();
-  if (matrix == nullptr) {
-    return record.Reject("Gauss-Seidel needs the matrix entries; the operator is matrix-free");
+  if (!options_.IsValid(&error)) {
+    return finish(TerminationType::kInvalidInput, "invalid options: " + error, -1);
   }
-  if (!internal::CheckSolveInputs(op, rhs, x, /*uses_guess=*/true, &summary)) return summary;
-
+  const SparseMatrix* matrix = op.sparse_matrix();  // present: requirements() asks for it
   const int n = op.rows();
   const int block_size = std::min(options_.block_size, std::max(n, 1));
   const int num_blocks = n == 0 ? 0 : (n + block_size - 1) / block_size;
@@ -92,32 +89,39 @@ SolveSummary GaussSeidelSolver::Solve(const LinearOperator& op, const Vector& rh
       // LLT reads one triangle only, so it is used only when the operator is declared SPD.
       llt_.compute(block);
       if (llt_.info() != Eigen::Success) {
-        return record.Reject("diagonal block " + std::to_string(b) + " (rows " +
-                             std::to_string(begin) + "..) is not positive definite");
+        return finish(TerminationType::kInvalidInput,
+                      "diagonal block " + std::to_string(b) + " (rows " + std::to_string(begin) +
+                          "..) is not positive definite",
+                      -1);
       }
       block.setIdentity();
       llt_.solveInPlace(block);
     } else {
       lu_.compute(block);
       if (!lu_.isInvertible()) {
-        return record.Reject("diagonal block " + std::to_string(b) + " (rows " +
-                             std::to_string(begin) + "..) is singular");
+        return finish(TerminationType::kInvalidInput,
+                      "diagonal block " + std::to_string(b) + " (rows " + std::to_string(begin) +
+                          "..) is singular",
+                      -1);
       }
       block = lu_.inverse();
     }
   }
 
-  summary.rhs_norm = rhs.norm();
-  const double tolerance = stopping_criteria().Threshold(summary.rhs_norm);
-  summary.tolerance = tolerance;
-  double residual_norm = internal::ResidualNorm(op, rhs, *x, &residual_);
+  const double tolerance = summary.tolerance;
+  // Projected Gauss-Seidel starts from the guess projected onto the box and measures the
+  // projected residual.
+  const bool has_lower = bounds != nullptr && bounds->lower.size() == n;
+  const bool has_upper = bounds != nullptr && bounds->upper.size() == n;
+  if (has_lower) *x = x->cwiseMax(bounds->lower);
+  if (has_upper) *x = x->cwiseMin(bounds->upper);
+  auto residual_of = [&](const Vector& iterate) {
+    return bounds != nullptr ? ProjectedResidualNorm(op, rhs, *bounds, iterate, &residual_)
+                             : internal::ResidualNorm(op, rhs, iterate, &residual_);
+  };
+  double residual_norm = residual_of(*x);
   summary.initial_residual_norm = residual_norm;
   if (options_.record_residual_history) summary.residual_history.assign(1, residual_norm);
-  if (summary.rhs_norm == 0.0) {
-    x->setZero();
-    summary.final_residual_norm = 0.0;
-    return record.Finish(TerminationType::kConverged, "zero right-hand side: x = 0", 0);
-  }
   x_start_ = *x;
   const double divergence_limit =
       kDivergenceFactor * std::max(summary.initial_residual_norm, summary.rhs_norm);
@@ -149,13 +153,17 @@ SolveSummary GaussSeidelSolver::Solve(const LinearOperator& op, const Vector& rh
       for (int l = 0; l < size; ++l) delta += inverse[k + l * size] * local[l];
       xs[begin + k] += omega * delta;
     }
+    if (has_lower || has_upper) {  // block_size 1 (requirements): a projection per row
+      if (has_lower) xs[begin] = std::max(xs[begin], bounds->lower[begin]);
+      if (has_upper) xs[begin] = std::min(xs[begin], bounds->upper[begin]);
+    }
   };
 
   int iteration = 0;
   while (true) {
     if (residual_norm <= tolerance) {
       summary.final_residual_norm = residual_norm;
-      return record.Finish(TerminationType::kConverged, "residual below tolerance", iteration);
+      return finish(TerminationType::kConverged, "residual below tolerance", iteration);
     }
     if (!std::isfinite(residual_norm) || residual_norm > divergence_limit) {
       *x = x_start_;
@@ -163,32 +171,32 @@ SolveSummary GaussSeidelSolver::Solve(const LinearOperator& op, const Vector& rh
       std::ostringstream out;
       out << "sweeps diverge: |r| = " << residual_norm << " after " << iteration
           << " sweeps (the matrix is neither SPD nor diagonally dominant?); x reset to the guess";
-      return record.Finish(TerminationType::kNumericalFailure, out.str(), iteration);
+      return finish(TerminationType::kNumericalFailure, out.str(), iteration);
     }
-    if (iteration >= options_.max_num_iterations) break;
+    if (iteration >= criteria.max_num_iterations) break;
     for (int b = 0; b < num_blocks; ++b) update_block(b);
     if (options_.sweep == SweepType::kSymmetric) {
       for (int b = num_blocks - 1; b >= 0; --b) update_block(b);
     }
     ++iteration;
     const bool check = iteration % options_.residual_check_interval == 0 ||
-                       iteration == options_.max_num_iterations;
+                       iteration == criteria.max_num_iterations;
     if (check || options_.record_residual_history) {
-      residual_norm = internal::ResidualNorm(op, rhs, *x, &residual_);
+      residual_norm = residual_of(*x);
       if (options_.record_residual_history) summary.residual_history.push_back(residual_norm);
     }
   }
   summary.final_residual_norm = residual_norm;
   std::ostringstream out;
-  out << "iteration budget of " << options_.max_num_iterations << " sweeps exhausted, |r| = "
+  out << "iteration budget of " << criteria.max_num_iterations << " sweeps exhausted, |r| = "
       << residual_norm << " > tolerance " << tolerance;
-  return record.Finish(TerminationType::kMaxIterations, out.str(), iteration);
+  finish(TerminationType::kMaxIterations, out.str(), iteration);
 }
 
-SolveSummary SolveGaussSeidel(const GaussSeidelOptions& options, const LinearOperator& op,
-                              const Vector& rhs, Vector* x) {
+SolveSummary SolveGaussSeidel(const GaussSeidelOptions& options, const StoppingCriteria& criteria,
+                              const LinearOperator& op, const Vector& rhs, Vector* x) {
   GaussSeidelSolver solver(options);
-  return solver.Solve(op, rhs, x);
+  return solver.Solve(op, rhs, criteria, x);
 }
 
 }  // namespace warmstart

@@ -11,6 +11,11 @@ bool LinearOperator::Diagonal(Vector*) const { return false; }
 
 bool LinearOperator::BlockDiagonal(int, std::vector<Matrix>*) const { return false; }
 
+bool LinearOperator::AllEntriesFinite() const {
+  const SparseMatrix* matrix = sparse_matrix();
+  return matrix == nullptr || AllFinite(*matrix);
+}
+
 void SparseMatrixOperator::Apply(const Eigen::Ref<const Vector>& x, Eigen::Ref<Vector> y) const {
   y.noalias() = matrix_ * x;
 }

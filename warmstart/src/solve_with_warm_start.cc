@@ -6,18 +6,20 @@
 namespace warmstart {
 
 SolveSummary SolveWithWarmStart(LinearSolver& solver, WarmStart& warm_start,
-                                const LinearOperator& op, const Vector& rhs, Vector* x) {
+                                const LinearOperator& op, const Vector& rhs,
+                                const StoppingCriteria& criteria, Vector* x,
+                                const Bounds* bounds) {
   GuessReport report;
   double guess_seconds = 0.0;
   // Invalid input must leave x as it was; the guess is written into x before the solver checks
   // its inputs, so x is kept and restored in that case.
   const Vector original = *x;
-  if (solver.UsesInitialGuess()) {
+  if (solver.requirements().uses_initial_guess) {
     internal::Stopwatch stopwatch;
     report = warm_start.PredictGuess(op, rhs, x);
     guess_seconds = stopwatch.ElapsedSeconds();
   }
-  SolveSummary summary = solver.Solve(op, rhs, x);
+  SolveSummary summary = solver.Solve(op, rhs, criteria, x, bounds);
   if (summary.termination_type == TerminationType::kInvalidInput) *x = original;
   summary.warm_start = warm_start.Name();
   summary.guess_status = report.status;

@@ -1,7 +1,6 @@
 // Block LDL^T (block Thomas) for the block-tridiagonal rod projection matrix.
 #include "rod/block_tridiagonal_solver.h"
 
-#include <chrono>
 #include <cmath>
 #include <sstream>
 
@@ -9,12 +8,6 @@
 
 namespace rod {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double SecondsSince(Clock::time_point start) {
-  return std::chrono::duration<double>(Clock::now() - start).count();
-}
 
 // Extracts the tridiagonal 6x6 blocks of a CSR matrix; false if an entry lies outside the band.
 bool ExtractTridiagonalBlocks(const warmstart::SparseMatrix& matrix, std::vector<Matrix6>* diagonal,
@@ -41,37 +34,22 @@ bool ExtractTridiagonalBlocks(const warmstart::SparseMatrix& matrix, std::vector
 }  // namespace
 
 bool BlockTridiagonalOptions::IsValid(std::string* error) const {
-  if (!(relative_tolerance >= 0 && relative_tolerance < 1)) {
-    if (error) *error = "relative_tolerance must be in [0, 1)";
-    return false;
-  }
-  if (!(absolute_tolerance >= 0) || !std::isfinite(absolute_tolerance)) {
-    if (error) *error = "absolute_tolerance must be >= 0";
-    return false;
-  }
   if (max_num_refinements < 0) {
-    if (error) *error = "max_num_refinements must be >= 0";
+    if (error) *error = "max_num_refinements = " + std::to_string(max_num_refinements) +
+                        " must be >= 0";
     return false;
   }
   return true;
 }
 
 BlockTridiagonalSolver::BlockTridiagonalSolver(const BlockTridiagonalOptions& options)
-    : options_(options), options_valid_(options.IsValid(nullptr)) {}
+    : options_(options) {}
 
-warmstart::StoppingCriteria BlockTridiagonalSolver::stopping_criteria() const {
-  warmstart::StoppingCriteria criteria;
-  criteria.max_num_iterations = 0;
-  criteria.relative_tolerance = options_.relative_tolerance;
-  criteria.absolute_tolerance = options_.absolute_tolerance;
-  return criteria;
-}
-
-void BlockTridiagonalSolver::SetStoppingCriteria(const warmstart::StoppingCriteria& criteria) {
-  // A direct solve has no iteration budget; only the residual check uses the tolerances.
-  options_.relative_tolerance = criteria.relative_tolerance;
-  options_.absolute_tolerance = criteria.absolute_tolerance;
-  options_valid_ = options_.IsValid(nullptr);
+warmstart::SolverRequirements BlockTridiagonalSolver::requirements() const {
+  warmstart::SolverRequirements requirements;
+  requirements.uses_initial_guess = false;
+  requirements.needs_block_tridiagonal = true;
+  return requirements;
 }
 
 bool BlockTridiagonalSolver::Factorize(const std::vector<Matrix6>& diagonal,
@@ -106,52 +84,43 @@ void BlockTridiagonalSolver::SolveFactorized(const warmstart::Vector& rhs,
   }
 }
 
-warmstart::SolveSummary BlockTridiagonalSolver::Solve(const warmstart::LinearOperator& op,
-                                                      const warmstart::Vector& rhs,
-                                                      warmstart::Vector* x) {
-  const Clock::time_point start = Clock::now();
-  warmstart::SolveSummary summary;
-  summary.solver = Name();
-  auto invalid = [&](const std::string& message) {
-    summary.termination_type = warmstart::TerminationType::kInvalidInput;
-    summary.message = message;
-    summary.time_in_seconds = SecondsSince(start);
-    return summary;
-  };
-  if (!options_valid_) return invalid("invalid options or stopping criteria");
-  if (x == nullptr) return invalid("x is null");
-  if (op.rows() != op.cols() || op.rows() % 6 != 0) {
-    return invalid("the operator must be square with a multiple of 6 rows, got " +
-                   std::to_string(op.rows()) + " x " + std::to_string(op.cols()));
+void BlockTridiagonalSolver::DoSolve(const warmstart::LinearOperator& op,
+                                     const warmstart::Vector& rhs,
+                                     const warmstart::StoppingCriteria&, const warmstart::Bounds*,
+                                     warmstart::Vector* x, warmstart::SolveSummary* summary) {
+  using warmstart::TerminationType;
+  std::string error;
+  if (!options_.IsValid(&error)) {
+    return summary->SetTermination(TerminationType::kInvalidInput, "invalid options: " + error, -1);
   }
-  if (rhs.size() != op.rows()) {
-    return invalid("rhs has " + std::to_string(rhs.size()) + " entries, the operator " +
-                   std::to_string(op.rows()) + " rows");
+  if (op.rows() % 6 != 0) {
+    return summary->SetTermination(
+        TerminationType::kInvalidInput,
+        "the matrix is not block tridiagonal with 6x6 blocks: " + std::to_string(op.rows()) +
+            " rows is not a multiple of 6",
+        -1);
   }
-  if (!rhs.allFinite()) return invalid("rhs is not finite");
   const std::vector<Matrix6>* diagonal = nullptr;
   const std::vector<Matrix6>* upper = nullptr;
-  if (const auto* system = dynamic_cast<const ProjectionSystem*>(&op)) {
+  const auto* system = dynamic_cast<const ProjectionSystem*>(&op);
+  if (system != nullptr && system->IsBlockTridiagonal()) {
     diagonal = &system->diagonal_blocks();
     upper = &system->upper_blocks();
   } else if (op.sparse_matrix() != nullptr) {
     if (!ExtractTridiagonalBlocks(*op.sparse_matrix(), &extracted_diagonal_, &extracted_upper_)) {
-      return invalid("the matrix is not block tridiagonal with 6x6 blocks");
+      return summary->SetTermination(TerminationType::kInvalidInput,
+                                     "the matrix is not block tridiagonal with 6x6 blocks", -1);
     }
     diagonal = &extracted_diagonal_;
     upper = &extracted_upper_;
   } else {
-    return invalid("needs a rod::ProjectionSystem or an operator with a sparse matrix");
+    return summary->SetTermination(
+        TerminationType::kInvalidInput,
+        "needs a block-tridiagonal rod::ProjectionSystem or an operator with a sparse matrix", -1);
   }
-  summary.num_iterations = 0;
-  summary.rhs_norm = rhs.norm();
-  summary.tolerance = std::max(options_.relative_tolerance * summary.rhs_norm,
-                               options_.absolute_tolerance);
   if (!Factorize(*diagonal, *upper)) {
-    summary.termination_type = warmstart::TerminationType::kNumericalFailure;
-    summary.message = "a pivot block is not positive definite (or not finite)";
-    summary.time_in_seconds = SecondsSince(start);
-    return summary;
+    return summary->SetTermination(TerminationType::kNumericalFailure,
+                                   "a pivot block is not positive definite", 0);
   }
   residual_.resize(rhs.size());
   SolveFactorized(rhs, x);
@@ -159,7 +128,7 @@ warmstart::SolveSummary BlockTridiagonalSolver::Solve(const warmstart::LinearOpe
   residual_ = rhs - residual_;
   double residual_norm = residual_.norm();
   int num_refinements = 0;
-  while (residual_norm > summary.tolerance && num_refinements < options_.max_num_refinements &&
+  while (residual_norm > summary->tolerance && num_refinements < options_.max_num_refinements &&
          std::isfinite(residual_norm)) {
     SolveFactorized(residual_, &correction_);
     *x += correction_;
@@ -168,24 +137,23 @@ warmstart::SolveSummary BlockTridiagonalSolver::Solve(const warmstart::LinearOpe
     residual_norm = residual_.norm();
     ++num_refinements;
   }
-  summary.final_residual_norm = residual_norm;
+  summary->final_residual_norm = residual_norm;
   std::ostringstream message;
+  TerminationType outcome;
   if (!x->allFinite() || !std::isfinite(residual_norm)) {
     x->setZero();
-    summary.termination_type = warmstart::TerminationType::kNumericalFailure;
+    outcome = TerminationType::kNumericalFailure;
     message << "the solution is not finite; x set to zero";
-  } else if (residual_norm <= summary.tolerance) {
-    summary.termination_type = warmstart::TerminationType::kConverged;
+  } else if (residual_norm <= summary->tolerance) {
+    outcome = TerminationType::kConverged;
     message << "block LDL^T solve";
   } else {
-    summary.termination_type = warmstart::TerminationType::kNumericalFailure;
-    message << "residual " << residual_norm << " above the tolerance " << summary.tolerance
+    outcome = TerminationType::kNumericalFailure;
+    message << "residual " << residual_norm << " above the tolerance " << summary->tolerance
             << " (ill-conditioned); the finite solution is kept";
   }
   if (num_refinements > 0) message << ", " << num_refinements << " refinement step(s)";
-  summary.message = message.str();
-  summary.time_in_seconds = SecondsSince(start);
-  return summary;
+  summary->SetTermination(outcome, message.str(), 0);
 }
 
 }  // namespace rod

@@ -259,7 +259,7 @@ void RodCeresStepper::Predict(RodState* state) {
   PredictSegments(model_, options_.time_step_in_seconds, segment_forces_, segment_torques_, state);
 }
 
-RodCeresStepSummary RodCeresStepper::Step(RodState* state) {
+RodCeresStepSummary RodCeresStepper::StepCeres(RodState* state) {
   RodCeresStepSummary summary;
   const int num_segments = model_.num_segments();
   const size_t size = static_cast<size_t>(num_segments);
@@ -373,6 +373,31 @@ RodCeresStepSummary RodCeresStepper::Step(RodState* state) {
   summary.finite = IsFinite(*state);
   summary.seconds.measure = SecondsSince(start);
   return summary;
+}
+
+StepSummary RodCeresStepper::Step(RodState* state) {
+  const RodCeresStepSummary ceres = StepCeres(state);
+  StepSummary summary;
+  summary.num_outer_iterations = 1;
+  summary.num_inner_iterations = std::max(0, ceres.solve.num_iterations);
+  summary.inner_iterations_per_outer = {summary.num_inner_iterations};
+  if (!ceres.solve.IsConverged()) ++summary.num_unconverged_solves;
+  if (!ceres.solve.IsSolutionUsable()) ++summary.num_failed_solves;
+  summary.max_stretch_violation = ceres.max_stretch_violation;
+  summary.max_constraint_violation = ceres.max_stretch_violation;
+  summary.finite = ceres.finite;
+  summary.seconds = ceres.seconds;
+  return summary;
+}
+
+std::string RodCeresStepper::SolverName() const {
+  return std::string("ceres(") +
+         warmstart::TrustRegionStrategyToString(options_.solver.trust_region) + "," +
+         warmstart::NonlinearLinearSolverToString(options_.solver.linear_solver) + ")";
+}
+
+std::string RodCeresStepper::WarmStartName() const {
+  return RodCeresStartToString(options_.start);
 }
 
 }  // namespace rod

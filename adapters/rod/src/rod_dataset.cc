@@ -23,45 +23,45 @@ namespace {
 
 constexpr char kMagic[8] = {'W', 'S', 'R', 'O', 'D', '0', '2', '\n'};
 
-// Records the first outer iteration of every step: the graph of p_0 when the simulator hands over
-// the context, dlambda (and S) when the solve is observed, dp when the context of iteration 1
-// shows p_1. Keeps each step's dlambda as the next step's "previous" for the correction target.
-class SampleRecorder final : public warmstart::WarmStart, public RodContextConsumer {
+// Records the first outer iteration of every step: the graph of p_0 and dlambda (and S) when the
+// solve of outer iteration 0 is observed (the state behind the system is still p_0 then), dp when
+// outer iteration 1 begins (the state is p_1 by then). Keeps each step's dlambda as the next
+// step's "previous" for the correction target. Never predicts (the zero guess).
+class SampleRecorder final : public warmstart::WarmStart {
  public:
   SampleRecorder(const DatasetOptions& options, RodDataset* dataset)
       : options_(options), dataset_(dataset) {}
   std::string Name() const override { return "recorder"; }
 
-  void SetRodContext(const RodStepContext& context) override {
-    iteration_ = context.outer_iteration;
-    if (iteration_ == 0) {
-      pending_ = gnn::Sample();  // its graph is encoded when the solve is observed (b, base)
-      positions_ = context.state->positions;
-      orientations_ = context.state->orientations;
-      model_ = context.model;
-      state_ = context.state;
-      has_pending_ = true;
-      has_multipliers_ = false;
-    } else if (iteration_ == 1 && has_pending_ && has_multipliers_) {
-      const int n = static_cast<int>(positions_.size());
-      pending_.targets.node.resize(6, n);
-      for (int s = 0; s < n; ++s) {
-        const Quaternion relative = context.state->orientations[s] * orientations_[s].conjugate();
-        const Vector3 rotation = 2.0 * (relative.w() >= 0 ? 1.0 : -1.0) * relative.vec();
-        pending_.targets.node.col(s) << context.state->positions[s] - positions_[s], rotation;
-      }
-      dataset_->samples.push_back(std::move(pending_));
-      if (options_.record_system_blocks) dataset_->systems.push_back(std::move(pending_system_));
-      has_pending_ = false;
-    }
-  }
-
  protected:
   void DoPredictGuess(const warmstart::LinearOperator&, const warmstart::Vector&,
                       warmstart::Vector*) override {}
+  void DoBeginOuterIteration(int outer_iteration) override {
+    iteration_ = outer_iteration;
+    if (iteration_ == 0) has_pending_ = false;  // a sample never outlives its step
+    if (iteration_ != 1 || !has_pending_) return;
+    const int n = static_cast<int>(positions_.size());
+    pending_.targets.node.resize(6, n);
+    for (int s = 0; s < n; ++s) {
+      const Quaternion relative = state_->orientations[s] * orientations_[s].conjugate();
+      const Vector3 rotation = 2.0 * (relative.w() >= 0 ? 1.0 : -1.0) * relative.vec();
+      pending_.targets.node.col(s) << state_->positions[s] - positions_[s], rotation;
+    }
+    dataset_->samples.push_back(std::move(pending_));
+    if (options_.record_system_blocks) dataset_->systems.push_back(std::move(pending_system_));
+    has_pending_ = false;
+  }
   void DoObserveSolution(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
                          const warmstart::Vector& solution) override {
-    if (iteration_ != 0 || !has_pending_) return;
+    const RodStepContext* context = RodContextOf(op);
+    if (iteration_ != 0 || context == nullptr) return;
+    // A new step: its graph is encoded now, from p_0 and this system's b and base guess.
+    pending_ = gnn::Sample();
+    positions_ = context->state->positions;
+    orientations_ = context->state->orientations;
+    model_ = context->model;
+    state_ = context->state;
+    has_pending_ = true;
     const int m = static_cast<int>(solution.size()) / 6;
     const auto* system = dynamic_cast<const ProjectionSystem*>(&op);
     // The base for this system, formed from the earlier steps' solutions as at run time; then
@@ -95,7 +95,6 @@ class SampleRecorder final : public warmstart::WarmStart, public RodContextConsu
         pending_system_.upper = system->upper_blocks();
       }
     }
-    has_multipliers_ = true;
   }
 
  private:
@@ -112,7 +111,6 @@ class SampleRecorder final : public warmstart::WarmStart, public RodContextConsu
   const RodState* state_ = nullptr;
   int iteration_ = 0;
   bool has_pending_ = false;
-  bool has_multipliers_ = false;
 };
 
 bool SimulateTrajectory(const DatasetOptions& options, int index, RodDataset* samples,
@@ -130,12 +128,12 @@ bool SimulateTrajectory(const DatasetOptions& options, int index, RodDataset* sa
   SimulatorOptions simulator_options;
   simulator_options.time_step_in_seconds = options.time_step_in_seconds;
   simulator_options.solver.type = ProjectionSolverType::kDirect;
-  simulator_options.solver.max_num_outer_iterations = options.outer_iterations;
+  simulator_options.solver.outer.max_num_outer_iterations = options.outer_iterations;
   if (!options.cg_tolerances.empty()) {
     simulator_options.solver.type = ProjectionSolverType::kConjugateGradient;
     simulator_options.solver.preconditioner = warmstart::PreconditionerType::kJacobi;
-    simulator_options.solver.max_num_iterations = 10000;
-    simulator_options.solver.relative_tolerance =
+    simulator_options.solver.inner.max_num_iterations = 10000;
+    simulator_options.solver.inner.relative_tolerance =
         options.cg_tolerances[static_cast<size_t>(index) % options.cg_tolerances.size()];
   }
   auto simulator = RodSimulator::Create(model, simulator_options, error);

@@ -81,4 +81,18 @@ Matrix3 WorldInertia(const Segment& segment, const Quaternion& q) {
   return rotation * segment.inertia.asDiagonal() * rotation.transpose();
 }
 
+void ConstraintResidual(const RodModel& model, const RodState& state, double time_step_in_seconds,
+                        Eigen::VectorXd* residual) {
+  const double inverse_h2 = 1.0 / (time_step_in_seconds * time_step_in_seconds);
+  residual->resize(model.num_constraint_rows());
+  Vector6 value;
+  for (int j = 0; j < model.num_joints(); ++j) {
+    const Joint& joint = model.joints()[j];
+    EvaluateJoint(joint, state.positions[joint.a], state.orientations[joint.a],
+                  state.positions[joint.b], state.orientations[joint.b], &value, nullptr, nullptr);
+    residual->segment<6>(6 * j) =
+        value + (joint.compliance * inverse_h2).cwiseProduct(state.multipliers.segment<6>(6 * j));
+  }
+}
+
 }  // namespace rod

@@ -18,40 +18,59 @@ void ToNetworkGraph(const RodGraph& rod_graph, gnn::Graph* graph) {
 
 bool RodGraphEncoding::Encode(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
                               gnn::Graph* graph, std::string* error) {
-  if (context_.model == nullptr || context_.state == nullptr) {
-    *error = "no rod context: the rod learned warm start must be driven by RodSimulator";
+  const RodStepContext* context = RodContextOf(op);
+  if (context == nullptr || context->state == nullptr) {
+    *error = "no rod context: the rod learned warm start needs a rod::ProjectionSystem driven by "
+             "a step";
     return false;
   }
-  if (op.rows() != context_.model->num_constraint_rows()) {
-    *error = "system has " + std::to_string(op.rows()) + " rows, the rod model " +
-             std::to_string(context_.model->num_constraint_rows());
-    return false;
+  const auto& system = static_cast<const ProjectionSystem&>(op);
+  const RodModel& model = *context->model;
+  // Edge j (joint j) must have a block of the system: the network predicts joints only.
+  joint_offsets_.assign(model.num_joints(), -1);
+  for (int b = 0; b < system.num_blocks(); ++b) {
+    const ConstraintBlock& block = system.blocks()[b];
+    if (block.key.kind == ConstraintKind::kJoint &&
+        block.key.first < static_cast<std::uint32_t>(model.num_joints())) {
+      joint_offsets_[block.key.first] = system.block_offset(b);
+    }
   }
-  // The base guesses are histories of first-iteration solutions: they belong to slot 0 only (a
-  // network asked for later slots gets none, as on a first step).
+  for (int j = 0; j < model.num_joints(); ++j) {
+    if (joint_offsets_[j] < 0) {
+      *error = "joint " + std::to_string(j) + " has no rows in the system";
+      return false;
+    }
+  }
+  // The base guesses are histories of first-iteration solutions: they belong to outer iteration
+  // 0 only (a network asked for later ones gets none, as on a first step).
   base_.resize(0);
-  if (context_.outer_iteration == 0) base_guess_.Form(op, rhs, &base_);
-  const RodGraph rod_graph =
-      EncodeRodGraph(*context_.model, *context_.state, encoding_, &base_, &rhs);
+  if (context->outer_iteration == 0) base_guess_.Form(op, rhs, &base_);
+  const RodGraph rod_graph = EncodeRodGraph(model, *context->state, encoding_, &base_, &rhs);
   output_scale_ = rod_graph.output_scale;
   ToNetworkGraph(rod_graph, graph);
-  encoded_model_ = context_.model;
+  encoded_model_ = last_model_;
+  last_model_ = context->model;
   return true;
 }
 
 void RodGraphEncoding::Decode(const gnn::GraphOutputs& outputs, const warmstart::LinearOperator&,
                               const warmstart::Vector&, warmstart::Vector* guess) {
-  // Edge j is joint j, whose six multipliers are rows 6j..6j+5 of the unknown.
+  // Edge j is joint j, whose six multipliers are the rows of its block; rows of other blocks
+  // (contacts) keep the zero guess.
   const bool correction = encoding_.has_base_guess() && base_.size() == guess->size();
   for (int j = 0; j < outputs.edge.cols(); ++j) {
-    guess->segment<6>(6 * j) = output_scale_ * outputs.edge.col(j).cast<double>();
-    if (correction) guess->segment<6>(6 * j) += base_.segment<6>(6 * j);
+    const int offset = joint_offsets_[j];
+    guess->segment<6>(offset) = output_scale_ * outputs.edge.col(j).cast<double>();
+    if (correction) guess->segment<6>(offset) += base_.segment<6>(offset);
   }
 }
 
 void RodGraphEncoding::Observe(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
                                const warmstart::Vector& solution) {
-  if (context_.outer_iteration == 0) base_guess_.Observe(op, rhs, solution);
+  const RodStepContext* context = RodContextOf(op);
+  if (context != nullptr && context->outer_iteration == 0) {
+    base_guess_.Observe(op, rhs, solution);
+  }
 }
 
 void RodBaseGuess::Form(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
@@ -124,22 +143,12 @@ RodNetwork LoadRodNetwork(const std::string& path, std::string* error) {
 }
 
 RodLearnedWarmStart::RodLearnedWarmStart(std::shared_ptr<const gnn::GraphNetwork> network,
-                                         int learned_outer_iterations, const RodEncoding& encoding)
-    : learned_outer_iterations_(std::max(1, learned_outer_iterations)),
-      encoding_(std::make_shared<RodGraphEncoding>(encoding)),
+                                         const RodEncoding& encoding)
+    : encoding_(std::make_shared<RodGraphEncoding>(encoding)),
       learned_(std::move(network), encoding_) {}
 
 void RodLearnedWarmStart::DoPredictGuess(const warmstart::LinearOperator& op,
                                          const warmstart::Vector& rhs, warmstart::Vector* guess) {
-  const int slot = encoding_->context().outer_iteration;
-  if (slot >= learned_outer_iterations_) {
-    if (warmstart::WarmStart* later = LaterSlot(slot)) {
-      later->PredictGuess(op, rhs, guess);
-      return;
-    }
-    ++num_zero_guesses_;
-    return;  // the zero guess
-  }
   // The inner warm start's safeguard only checks size and finiteness; this one's public entry
   // applies the configured safeguard (e.g. energy-optimal scaling) on top.
   if (combined_ != nullptr) {
@@ -147,26 +156,6 @@ void RodLearnedWarmStart::DoPredictGuess(const warmstart::LinearOperator& op,
   } else {
     learned_.PredictGuess(op, rhs, guess);
   }
-}
-
-bool RodLearnedWarmStart::SetLaterSlots(const warmstart::ClassicalWarmStartOptions& options,
-                                        std::string* error) {
-  if (!options.IsValid(error)) return false;
-  later_options_ = options;
-  later_slots_.clear();
-  return true;
-}
-
-warmstart::WarmStart* RodLearnedWarmStart::LaterSlot(int slot) {
-  if (!later_options_.has_value() || later_options_->type == warmstart::WarmStartType::kZero) {
-    return nullptr;
-  }
-  if (later_slots_.size() <= static_cast<size_t>(slot)) later_slots_.resize(slot + 1);
-  if (later_slots_[slot] == nullptr) {
-    std::string error;  // the options were validated in SetLaterSlots
-    later_slots_[slot] = warmstart::CreateClassicalWarmStart(*later_options_, &error);
-  }
-  return later_slots_[slot].get();
 }
 
 bool RodLearnedWarmStart::CombineWithClassical(const warmstart::ClassicalWarmStartOptions& options,
@@ -183,16 +172,33 @@ bool RodLearnedWarmStart::CombineWithClassical(const warmstart::ClassicalWarmSta
 void RodLearnedWarmStart::DoObserveSolution(const warmstart::LinearOperator& op,
                                             const warmstart::Vector& rhs,
                                             const warmstart::Vector& solution) {
-  const int slot = encoding_->context().outer_iteration;
-  if (slot >= learned_outer_iterations_) {
-    if (warmstart::WarmStart* later = LaterSlot(slot)) later->ObserveSolution(op, rhs, solution);
-  }
-  // The companion keeps the first slot's history only; the encoding filters by slot itself.
-  if (combined_ != nullptr && slot == 0) {
+  if (combined_ != nullptr) {
     combined_->ObserveSolution(op, rhs, solution);
   } else {
     learned_.ObserveSolution(op, rhs, solution);
   }
+}
+
+std::unique_ptr<warmstart::OuterIterationWarmStart> MakeLearnedWarmStart(
+    const RodNetwork& network, const warmstart::SafeguardOptions& safeguard,
+    const warmstart::ClassicalWarmStartOptions& later, int num_outer_iterations,
+    const warmstart::ClassicalWarmStartOptions* combine_with, std::string* error) {
+  if (network.network == nullptr) {
+    if (error != nullptr) *error = "no network";
+    return nullptr;
+  }
+  auto learned = std::make_unique<RodLearnedWarmStart>(network);
+  learned->set_safeguard_options(safeguard);
+  if (combine_with != nullptr && !learned->CombineWithClassical(*combine_with, error)) {
+    return nullptr;
+  }
+  std::vector<std::unique_ptr<warmstart::WarmStart>> slots;
+  slots.push_back(std::move(learned));
+  for (int k = 1; k < num_outer_iterations; ++k) {
+    slots.push_back(warmstart::CreateClassicalWarmStart(later, error));
+    if (slots.back() == nullptr) return nullptr;
+  }
+  return std::make_unique<warmstart::OuterIterationWarmStart>(std::move(slots));
 }
 
 }  // namespace rod

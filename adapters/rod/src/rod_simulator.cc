@@ -1,30 +1,23 @@
-// The XPBD step (Algorithm 1) with a pluggable projection solver, inner stopping policy and warm
-// start; see the design note in rod/rod_simulator.h.
+// The XPBD step (Algorithm 1) as a pipeline of stages with a pluggable projection strategy; see
+// the design note in rod/rod_simulator.h.
 #include "rod/rod_simulator.h"
 
-#include "warmstart/enum_names.h"
-
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <sstream>
 
+#include "rod/block_tridiagonal_solver.h"
+#include "rod/projection_strategies.h"
 #include "rod/rod_kernels.h"
 #include "warmstart/cholmod_solver.h"
 #include "warmstart/conjugate_gradient.h"
+#include "warmstart/enum_names.h"
 #include "warmstart/gauss_seidel.h"
-#include "warmstart/solve_with_warm_start.h"
+#include "warmstart/scoped_timer.h"
 
 namespace rod {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double SecondsSince(Clock::time_point start) {
-  return std::chrono::duration<double>(Clock::now() - start).count();
-}
 
 bool Fail(std::string* error, const std::string& message) {
   if (error != nullptr) *error = message;
@@ -42,42 +35,30 @@ bool Fail(std::string* error, const std::string& message) {
     }                                                                                   \
   } while (false)
 
-// Gauss-Seidel, incomplete Cholesky and CHOLMOD need the entries of S.
-bool NeedsMatrix(const ProjectionSolverOptions& options) {
-  return options.type == ProjectionSolverType::kGaussSeidel ||
-         options.type == ProjectionSolverType::kCholmod ||
-         (options.type == ProjectionSolverType::kConjugateGradient &&
-          options.preconditioner == warmstart::PreconditionerType::kIncompleteCholesky);
-}
-
 // The end-to-end mode's "solver": keeps the initial guess as the answer and says so.
 class GuessOnlySolver final : public warmstart::LinearSolver {
  public:
-  warmstart::SolveSummary Solve(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
-                                warmstart::Vector* x) override {
-    warmstart::SolveSummary summary;
-    summary.solver = Name();
-    if (x->size() != rhs.size()) x->setZero(rhs.size());
-    warmstart::Vector residual(rhs.size());
-    op.Apply(*x, residual);
-    residual = rhs - residual;
-    summary.num_iterations = 0;
-    summary.initial_residual_norm = summary.final_residual_norm = residual.norm();
-    summary.rhs_norm = rhs.norm();
-    summary.termination_type = x->allFinite() ? warmstart::TerminationType::kMaxIterations
-                                              : warmstart::TerminationType::kNumericalFailure;
-    summary.message = "guess_only: the guess is the answer (no solve)";
-    return summary;
-  }
   std::string Name() const override { return "guess_only"; }
-  bool UsesInitialGuess() const override { return true; }
-  warmstart::StoppingCriteria stopping_criteria() const override { return criteria_; }
-  void SetStoppingCriteria(const warmstart::StoppingCriteria& criteria) override {
-    criteria_ = criteria;
+  warmstart::SolverRequirements requirements() const override {
+    warmstart::SolverRequirements requirements;
+    requirements.needs_symmetric_positive_definite = false;
+    return requirements;
+  }
+
+ protected:
+  void DoSolve(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
+               const warmstart::StoppingCriteria&, const warmstart::Bounds*, warmstart::Vector* x,
+               warmstart::SolveSummary* summary) override {
+    residual_.resize(rhs.size());
+    op.Apply(*x, residual_);
+    residual_ = rhs - residual_;
+    summary->initial_residual_norm = summary->final_residual_norm = residual_.norm();
+    summary->SetTermination(warmstart::TerminationType::kMaxIterations,
+                            "guess_only: the guess is the answer (no solve)", 0);
   }
 
  private:
-  warmstart::StoppingCriteria criteria_;
+  warmstart::Vector residual_;
 };
 
 }  // namespace
@@ -107,22 +88,22 @@ const char* ProjectionSolverTypeToString(ProjectionSolverType type) {
   return "unknown";
 }
 
-bool ParseProjectionSolverType(const std::string& name, ProjectionSolverType* type) {
-  return warmstart::ParseEnumName(
-      name,
-      {ProjectionSolverType::kConjugateGradient, ProjectionSolverType::kGaussSeidel,
-       ProjectionSolverType::kCholmod, ProjectionSolverType::kDirect,
-       ProjectionSolverType::kXpbdGaussSeidel, ProjectionSolverType::kCeres},
-      ProjectionSolverTypeToString, type);
+const std::vector<ProjectionSolverType>& SelectableProjectionSolverTypes() {
+  static const std::vector<ProjectionSolverType> types = {
+      ProjectionSolverType::kConjugateGradient, ProjectionSolverType::kGaussSeidel,
+      ProjectionSolverType::kCholmod,           ProjectionSolverType::kDirect,
+      ProjectionSolverType::kXpbdGaussSeidel,   ProjectionSolverType::kCeres};
+  return types;
 }
 
-const char* StoppingPolicyToString(StoppingPolicy policy) {
-  switch (policy) {
-    case StoppingPolicy::kPerSystem: return "per_system";
-    case StoppingPolicy::kPerStep: return "per_step";
-    case StoppingPolicy::kEisenstatWalker: return "eisenstat_walker";
+bool ParseProjectionSolverType(const std::string& name, ProjectionSolverType* type) {
+  for (ProjectionSolverType candidate : SelectableProjectionSolverTypes()) {
+    if (name == ProjectionSolverTypeToString(candidate)) {
+      *type = candidate;
+      return true;
+    }
   }
-  return "unknown";
+  return false;
 }
 
 const char* RodCeresStartToString(RodCeresStart start) {
@@ -136,75 +117,96 @@ const char* RodCeresStartToString(RodCeresStart start) {
   return "unknown";
 }
 
-bool ParseRodCeresStart(const std::string& name, RodCeresStart* start) {
-  return warmstart::ParseEnumName(
-      name,
-      {RodCeresStart::kInertialPrediction, RodCeresStart::kPreviousSolution,
-       RodCeresStart::kExtrapolation, RodCeresStart::kPreviousCorrection,
-       RodCeresStart::kPredictedCorrection},
-      RodCeresStartToString, start);
+const std::vector<RodCeresStart>& AllRodCeresStarts() {
+  static const std::vector<RodCeresStart> starts = {
+      RodCeresStart::kInertialPrediction, RodCeresStart::kPreviousSolution,
+      RodCeresStart::kExtrapolation, RodCeresStart::kPreviousCorrection,
+      RodCeresStart::kPredictedCorrection};
+  return starts;
 }
 
-bool ParseStoppingPolicy(const std::string& name, StoppingPolicy* policy) {
-  return warmstart::ParseEnumName(
-      name, {StoppingPolicy::kPerSystem, StoppingPolicy::kPerStep, StoppingPolicy::kEisenstatWalker},
-      StoppingPolicyToString, policy);
+bool ParseRodCeresStart(const std::string& name, RodCeresStart* start) {
+  for (RodCeresStart candidate : AllRodCeresStarts()) {
+    if (name == RodCeresStartToString(candidate)) {
+      *start = candidate;
+      return true;
+    }
+  }
+  return false;
+}
+
+std::unique_ptr<warmstart::LinearSolver> CreateProjectionSolver(
+    const ProjectionSolverOptions& options) {
+  switch (options.type) {
+    case ProjectionSolverType::kConjugateGradient: {
+      warmstart::ConjugateGradientOptions cg;
+      cg.preconditioner = options.preconditioner;
+      cg.block_size = 6;
+      return std::make_unique<warmstart::ConjugateGradientSolver>(cg);
+    }
+    case ProjectionSolverType::kGaussSeidel: {
+      warmstart::GaussSeidelOptions gs;
+      gs.block_size = 6;
+      return std::make_unique<warmstart::GaussSeidelSolver>(gs);
+    }
+    case ProjectionSolverType::kCholmod: {
+      warmstart::CholmodOptions cholmod;
+      cholmod.factorization = warmstart::CholmodFactorization::kSimplicial;
+      return std::make_unique<warmstart::CholmodSolver>(cholmod);
+    }
+    case ProjectionSolverType::kDirect:
+      return std::make_unique<BlockTridiagonalSolver>();
+    case ProjectionSolverType::kGuessOnly:
+      return std::make_unique<GuessOnlySolver>();
+    case ProjectionSolverType::kXpbdGaussSeidel:
+    case ProjectionSolverType::kCeres:
+      return nullptr;
+  }
+  return nullptr;
 }
 
 bool ProjectionSolverOptions::IsValid(std::string* error) const {
-  // A Ceres choice by name: one of `names`, or an error listing them.
-  auto check_name = [&](const char* key, const std::string& name,
-                        const std::vector<std::string>& names) {
-    if (std::find(names.begin(), names.end(), name) != names.end()) return true;
-    std::string allowed;
-    for (const std::string& known : names) allowed += (allowed.empty() ? "" : ", ") + known;
-    return Fail(error, std::string("solver.ceres.") + key + " = \"" + name + "\" is not one of " +
-                           allowed);
-  };
-  if (!check_name("trust_region", ceres.trust_region, RodCeresTrustRegionNames()) ||
-      !check_name("linear_solver", ceres.linear_solver, RodCeresLinearSolverNames())) {
-    return false;
+  std::string message;
+  if (!outer.IsValid(&message)) return Fail(error, "solver: " + message);
+  if (type == ProjectionSolverType::kCeres) {
+    // A Ceres choice by name: one of `names`, or an error listing them.
+    auto check_name = [&](const char* key, const std::string& name,
+                          const std::vector<std::string>& names) {
+      if (std::find(names.begin(), names.end(), name) != names.end()) return true;
+      std::string allowed;
+      for (const std::string& known : names) allowed += (allowed.empty() ? "" : ", ") + known;
+      return Fail(error, std::string("solver.ceres.") + key + ": value \"" + name +
+                             "\" is not allowed (allowed: " + allowed + ")");
+    };
+    if (!check_name("trust_region", ceres.trust_region, RodCeresTrustRegionNames()) ||
+        !check_name("linear_solver", ceres.linear_solver, RodCeresLinearSolverNames())) {
+      return false;
+    }
+    if (ceres.max_iterations < 1) {
+      return Fail(error, "solver.ceres.max_iterations: value " +
+                             std::to_string(ceres.max_iterations) + " is out of range (>= 1)");
+    }
+    if (!(ceres.function_tolerance > 0 && ceres.function_tolerance < 1)) {
+      return Fail(error, "solver.ceres.function_tolerance: value " +
+                             std::to_string(ceres.function_tolerance) +
+                             " is out of range ((0, 1))");
+    }
+    return true;
   }
-  if (ceres.max_iterations < 1) {
-    return Fail(error, "solver.ceres.max_iterations = " + std::to_string(ceres.max_iterations) +
-                           " is out of range ([1, ...))");
-  }
-  if (!(ceres.function_tolerance > 0 && ceres.function_tolerance < 1)) {
-    return Fail(error, "solver.ceres.function_tolerance = " +
-                           std::to_string(ceres.function_tolerance) + " is out of range ((0, 1))");
-  }
-  if (!(relative_tolerance >= 0 && relative_tolerance < 1)) {
-    return Fail(error, "solver.relative_tolerance = " + std::to_string(relative_tolerance) +
-                           " is out of range ([0, 1))");
-  }
-  if (max_num_iterations < 1) {
-    return Fail(error, "solver.max_iterations = " + std::to_string(max_num_iterations) +
-                           " is out of range (>= 1)");
-  }
-  if (max_num_outer_iterations < 1 || max_num_outer_iterations > 1000) {
-    return Fail(error, "solver.outer_iterations = " + std::to_string(max_num_outer_iterations) +
-                           " is out of range ([1, 1000])");
-  }
-  if (!(constraint_tolerance >= 0) || !std::isfinite(constraint_tolerance)) {
-    return Fail(error, "solver.constraint_tolerance must be finite and >= 0");
-  }
-  if (!(eisenstat_walker_gamma > 0 && eisenstat_walker_gamma <= 1)) {
-    return Fail(error, "solver.eisenstat_walker_gamma must be in (0, 1]");
-  }
-  if (!(eisenstat_walker_max_forcing > 0 && eisenstat_walker_max_forcing < 1)) {
-    return Fail(error, "solver.eisenstat_walker_max_forcing must be in (0, 1)");
-  }
-  if (operator_form == OperatorForm::kMatrixFree && NeedsMatrix(*this)) {
-    return Fail(error, std::string("solver.operator = \"matrix_free\" cannot be used with ") +
-                           ProjectionSolverTypeToString(type) +
-                           " (it needs the entries of S); use \"assembled\" or \"blocks\"");
+  if (!inner.IsValid(&message)) return Fail(error, "solver: " + message);
+  if (const auto solver = CreateProjectionSolver(*this); solver != nullptr) {
+    if (operator_form == OperatorForm::kMatrixFree && solver->requirements().needs_matrix_entries) {
+      return Fail(error, std::string("solver.operator: value \"matrix_free\" is not allowed with ") +
+                             solver->Name() +
+                             ", which needs the entries of S (allowed: assembled, blocks)");
+    }
   }
   return true;
 }
 
 bool SimulatorOptions::IsValid(std::string* error) const {
   if (!(time_step_in_seconds > 0) || !std::isfinite(time_step_in_seconds)) {
-    return Fail(error, "time_step = " + std::to_string(time_step_in_seconds) +
+    return Fail(error, "time_step: value " + std::to_string(time_step_in_seconds) +
                            " is out of range (> 0 s)");
   }
   if (!solver.IsValid(error)) return false;
@@ -213,86 +215,62 @@ bool SimulatorOptions::IsValid(std::string* error) const {
   return true;
 }
 
+double StageSeconds::Total() const {
+  return predict + detect + assemble + guess + solve + contact_projection + velocity +
+         post_stabilize + measure;
+}
+
 void StageSeconds::Add(const StageSeconds& other) {
   predict += other.predict;
-  guess += other.guess;
+  detect += other.detect;
   assemble += other.assemble;
+  guess += other.guess;
   solve += other.solve;
-  contacts += other.contacts;
+  contact_projection += other.contact_projection;
   velocity += other.velocity;
+  post_stabilize += other.post_stabilize;
   measure += other.measure;
+}
+
+const RodStepContext* RodContextOf(const warmstart::LinearOperator& op) {
+  const auto* system = dynamic_cast<const ProjectionSystem*>(&op);
+  if (system == nullptr || system->context().model == nullptr) return nullptr;
+  return &system->context();
 }
 
 RodSimulator::RodSimulator(const RodModel& model, const SimulatorOptions& options)
     : model_(model), options_(options) {}
 
+RodSimulator::~RodSimulator() = default;
+
 std::unique_ptr<RodSimulator> RodSimulator::Create(const RodModel& model,
                                                    const SimulatorOptions& options,
                                                    std::string* error) {
   if (!options.IsValid(error)) return nullptr;
-  std::unique_ptr<RodSimulator> simulator(new RodSimulator(model, options));
   const ProjectionSolverOptions& solver = options.solver;
-  switch (solver.type) {
-    case ProjectionSolverType::kConjugateGradient: {
-      warmstart::ConjugateGradientOptions cg;
-      cg.max_num_iterations = solver.max_num_iterations;
-      cg.relative_tolerance = solver.relative_tolerance;
-      cg.preconditioner = solver.preconditioner;
-      cg.block_size = 6;
-      simulator->solver_ = std::make_unique<warmstart::ConjugateGradientSolver>(cg);
-      break;
-    }
-    case ProjectionSolverType::kGaussSeidel: {
-      warmstart::GaussSeidelOptions gs;
-      gs.max_num_iterations = solver.max_num_iterations;
-      gs.relative_tolerance = solver.relative_tolerance;
-      gs.block_size = 6;
-      simulator->solver_ = std::make_unique<warmstart::GaussSeidelSolver>(gs);
-      break;
-    }
-    case ProjectionSolverType::kCholmod: {
-      warmstart::CholmodOptions cholmod;
-      cholmod.factorization = warmstart::CholmodFactorization::kSimplicial;
-      cholmod.relative_tolerance = std::max(solver.relative_tolerance, 1e-12);
-      simulator->solver_ = std::make_unique<warmstart::CholmodSolver>(cholmod);
-      break;
-    }
-    case ProjectionSolverType::kDirect: {
-      BlockTridiagonalOptions direct;
-      direct.relative_tolerance = solver.relative_tolerance;
-      simulator->solver_ = std::make_unique<BlockTridiagonalSolver>(direct);
-      break;
-    }
-    case ProjectionSolverType::kXpbdGaussSeidel:
-      break;
-    case ProjectionSolverType::kGuessOnly:
-      simulator->solver_ = std::make_unique<GuessOnlySolver>();
-      break;
-    case ProjectionSolverType::kCeres:
-      Fail(error, "solver.type = ceres is run by RodCeresStepper (rod_ceres_step.h), not by "
-                  "RodSimulator");
-      return nullptr;
+  if (solver.type == ProjectionSolverType::kCeres) {
+    Fail(error, "solver.type = ceres is run by RodCeresStepper (rod_ceres_step.h), not by "
+                "RodSimulator");
+    return nullptr;
   }
-  for (int j = 0; j < solver.max_num_outer_iterations; ++j) {
+  std::unique_ptr<RodSimulator> simulator(new RodSimulator(model, options));
+  if (solver.type == ProjectionSolverType::kXpbdGaussSeidel) {
+    simulator->projection_ = std::make_unique<NonlinearGaussSeidelProjection>(model, solver.outer);
+  } else {
     std::string message;
-    std::unique_ptr<warmstart::WarmStart> warm_start =
-        warmstart::CreateClassicalWarmStart(options.warm_start, &message);
-    if (warm_start == nullptr) {
-      Fail(error, "warm_start: " + message);
+    auto warm_start = warmstart::CreateOuterIterationWarmStart(
+        options.warm_start, solver.outer.max_num_outer_iterations, &message);
+    auto stopping = warmstart::CreateInnerStopping(solver.inner, &message);
+    if (warm_start == nullptr || stopping == nullptr) {
+      Fail(error, message);
       return nullptr;
     }
-    simulator->warm_starts_.push_back(std::move(warm_start));
+    auto linearized = std::make_unique<LinearizedProjection>(
+        model, CreateProjectionSolver(solver), std::move(stopping), std::move(warm_start),
+        solver.outer, solver.operator_form);
+    simulator->linearized_ = linearized.get();
+    simulator->projection_ = std::move(linearized);
   }
-  const int num_segments = model.num_segments();
-  const int num_joints = model.num_joints();
-  simulator->system_.Initialize(model, solver.operator_form);
-  simulator->values_.assign(num_joints, Vector6::Zero());
-  simulator->jacobians_a_.assign(num_joints, Matrix6::Zero());
-  simulator->jacobians_b_.assign(num_joints, Matrix6::Zero());
-  simulator->inverse_masses_.assign(num_segments, Matrix6::Zero());
-  simulator->segment_corrections_.assign(num_segments, Vector6::Zero());
-  simulator->rhs_ = warmstart::Vector::Zero(6 * num_joints);
-  simulator->delta_lambda_ = warmstart::Vector::Zero(6 * num_joints);
   GatherExternalForces(model, &simulator->segment_forces_, &simulator->segment_torques_);
   return simulator;
 }
@@ -305,98 +283,29 @@ std::vector<std::string> RodSimulator::EffectNames() const {
   return names;
 }
 
-std::string RodSimulator::SolverName() const {
-  if (solver_ == nullptr) return "xpbd_gauss_seidel";
-  return solver_->Name();
+std::string RodSimulator::SolverName() const { return projection_->SolverName(); }
+
+std::string RodSimulator::WarmStartName() const { return projection_->WarmStartName(); }
+
+void RodSimulator::set_contact_handler(ContactHandler* handler) {
+  contact_handler_ = handler;
+  projection_->set_contact_handler(handler);
 }
 
-std::string RodSimulator::WarmStartName() const {
-  if (solver_ == nullptr || !solver_->UsesInitialGuess()) return "none";
-  if (external_warm_start_ != nullptr) return external_warm_start_->Name();
-  return warm_starts_.front()->Name();
+void RodSimulator::set_warm_start(warmstart::WarmStart* warm_start) {
+  if (linearized_ != nullptr) linearized_->set_warm_start(warm_start);
 }
 
-warmstart::WarmStart* RodSimulator::WarmStartForSlot(int outer_iteration) {
-  if (external_warm_start_ != nullptr) return external_warm_start_;
-  return warm_starts_[std::min<int>(outer_iteration, static_cast<int>(warm_starts_.size()) - 1)]
-      .get();
+const ProjectionSystem* RodSimulator::system() const {
+  return linearized_ != nullptr ? &linearized_->projection_system() : nullptr;
 }
 
-void RodSimulator::Predict(RodState* state) {
-  PredictSegments(model_, options_.time_step_in_seconds, segment_forces_, segment_torques_, state);
+const warmstart::SolveSummary& RodSimulator::last_solve_summary() const {
+  static const warmstart::SolveSummary kNone;
+  return linearized_ != nullptr ? linearized_->last_solve_summary() : kNone;
 }
 
-void RodSimulator::Linearize(const RodState& state) {
-  const double inverse_h2 = 1.0 / (options_.time_step_in_seconds * options_.time_step_in_seconds);
-  for (int s = 0; s < model_.num_segments(); ++s) {
-    inverse_masses_[s] = InverseMassMatrix(model_.segments()[s], state.orientations[s]);
-  }
-  for (int j = 0; j < model_.num_joints(); ++j) {
-    const Joint& joint = model_.joints()[j];
-    EvaluateJoint(joint, state.positions[joint.a], state.orientations[joint.a],
-                  state.positions[joint.b], state.orientations[joint.b], &values_[j],
-                  &jacobians_a_[j], &jacobians_b_[j]);
-    rhs_.segment<6>(6 * j) =
-        -values_[j] - (joint.compliance * inverse_h2).cwiseProduct(state.multipliers.segment<6>(6 * j));
-  }
-}
-
-void RodSimulator::ApplyCorrection(const warmstart::Vector& delta_lambda, RodState* state) {
-  state->multipliers += delta_lambda;
-  for (Vector6& correction : segment_corrections_) correction.setZero();
-  for (int j = 0; j < model_.num_joints(); ++j) {
-    const Joint& joint = model_.joints()[j];
-    segment_corrections_[joint.a].noalias() += jacobians_a_[j].transpose() * delta_lambda.segment<6>(6 * j);
-    segment_corrections_[joint.b].noalias() += jacobians_b_[j].transpose() * delta_lambda.segment<6>(6 * j);
-  }
-  for (int s = 0; s < model_.num_segments(); ++s) {
-    if (model_.segments()[s].fixed) continue;
-    const Vector6 dp = inverse_masses_[s] * segment_corrections_[s];
-    state->positions[s] += dp.head<3>();
-    ApplyRotation(dp.tail<3>(), &state->orientations[s]);
-  }
-}
-
-int RodSimulator::XpbdGaussSeidelSweep(RodState* state) {
-  const double inverse_h2 = 1.0 / (options_.time_step_in_seconds * options_.time_step_in_seconds);
-  Vector6 value;
-  Matrix6 jacobian_a, jacobian_b;
-  for (int j = 0; j < model_.num_joints(); ++j) {
-    const Joint& joint = model_.joints()[j];
-    EvaluateJoint(joint, state->positions[joint.a], state->orientations[joint.a],
-                  state->positions[joint.b], state->orientations[joint.b], &value, &jacobian_a,
-                  &jacobian_b);
-    const Matrix6 inverse_mass_a = InverseMassMatrix(model_.segments()[joint.a], state->orientations[joint.a]);
-    const Matrix6 inverse_mass_b = InverseMassMatrix(model_.segments()[joint.b], state->orientations[joint.b]);
-    const Vector6 alpha = joint.compliance * inverse_h2;
-    // Products one at a time: Eigen evaluates a fixed-size triple product lazily, 2-5x slower.
-    const Matrix6 weighted_a = jacobian_a * inverse_mass_a;
-    const Matrix6 weighted_b = jacobian_b * inverse_mass_b;
-    Matrix6 local;
-    local.noalias() = weighted_a * jacobian_a.transpose();
-    local.noalias() += weighted_b * jacobian_b.transpose();
-    local.diagonal() += alpha;
-    const Vector6 rhs = -value - alpha.cwiseProduct(state->multipliers.segment<6>(6 * j));
-    const Eigen::LLT<Matrix6> factor(local);
-    if (factor.info() != Eigen::Success) continue;
-    const Vector6 delta = factor.solve(rhs);
-    if (!delta.allFinite()) continue;
-    state->multipliers.segment<6>(6 * j) += delta;
-    if (!model_.segments()[joint.a].fixed) {
-      const Vector6 dp = weighted_a.transpose() * delta;
-      state->positions[joint.a] += dp.head<3>();
-      ApplyRotation(dp.tail<3>(), &state->orientations[joint.a]);
-    }
-    if (!model_.segments()[joint.b].fixed) {
-      const Vector6 dp = weighted_b.transpose() * delta;
-      state->positions[joint.b] += dp.head<3>();
-      ApplyRotation(dp.tail<3>(), &state->orientations[joint.b]);
-    }
-  }
-  return 1;
-}
-
-void RodSimulator::UpdateVelocities(RodState* state) {
+void RodSimulator::UpdateVelocities(RodState* state) const {
   const double h = options_.time_step_in_seconds;
   const double linear_factor = std::max(0.0, 1.0 - h * model_.effects().linear_damping);
   const double angular_factor = std::max(0.0, 1.0 - h * model_.effects().angular_damping);
@@ -415,27 +324,25 @@ void RodSimulator::UpdateVelocities(RodState* state) {
   }
 }
 
-void RodSimulator::ConstraintResidual(const RodModel& model, const RodState& state,
-                                      double time_step_in_seconds, Eigen::VectorXd* residual) {
-  const double inverse_h2 = 1.0 / (time_step_in_seconds * time_step_in_seconds);
-  residual->resize(model.num_constraint_rows());
+void RodSimulator::Measure(const RodState& state, StepSummary* summary) const {
+  const double inverse_h2 = 1.0 / (options_.time_step_in_seconds * options_.time_step_in_seconds);
+  double max_violation = 0.0, max_stretch = 0.0;
   Vector6 value;
-  for (int j = 0; j < model.num_joints(); ++j) {
-    const Joint& joint = model.joints()[j];
+  for (int j = 0; j < model_.num_joints(); ++j) {
+    const Joint& joint = model_.joints()[j];
     EvaluateJoint(joint, state.positions[joint.a], state.orientations[joint.a],
                   state.positions[joint.b], state.orientations[joint.b], &value, nullptr, nullptr);
-    residual->segment<6>(6 * j) =
+    const Vector6 residual =
         value + (joint.compliance * inverse_h2).cwiseProduct(state.multipliers.segment<6>(6 * j));
+    max_violation = std::max(max_violation, residual.lpNorm<Eigen::Infinity>());
+    max_stretch = std::max(max_stretch, value.head<3>().lpNorm<Eigen::Infinity>());
   }
+  summary->max_constraint_violation = max_violation;
+  summary->max_stretch_violation = max_stretch;
+  summary->finite = IsFinite(state) && std::isfinite(max_violation);
 }
 
 StepSummary RodSimulator::Step(RodState* state) {
-  StepSummary summary;
-  const ProjectionSolverOptions& solver_options = options_.solver;
-  const double h = options_.time_step_in_seconds;
-  const int num_outer = solver_options.max_num_outer_iterations;
-  const bool check_violation = solver_options.constraint_tolerance > 0;
-
   const size_t num_segments = static_cast<size_t>(model_.num_segments());
   ROD_CHECK(state != nullptr && state->positions.size() == num_segments &&
                 state->orientations.size() == num_segments &&
@@ -443,144 +350,36 @@ StepSummary RodSimulator::Step(RodState* state) {
                 state->angular_velocities.size() == num_segments &&
                 state->multipliers.size() == model_.num_constraint_rows(),
             "the state does not match the model; make it with MakeInitialState(model)");
-  Clock::time_point start = Clock::now();
+  StepSummary summary;
+  const double h = options_.time_step_in_seconds;
   old_state_ = *state;
-  Predict(state);
-  summary.seconds.predict = SecondsSince(start);
-
+  {
+    warmstart::ScopedTimer timer(&summary.seconds.predict);
+    PredictSegments(model_, h, segment_forces_, segment_torques_, state);
+  }
   if (contact_handler_ != nullptr) {
-    start = Clock::now();
+    warmstart::ScopedTimer timer(&summary.seconds.detect);
     contact_handler_->GenerateCandidates(model_, old_state_, *state);
-    summary.seconds.contacts += SecondsSince(start);
   }
   state->multipliers.setZero();
-
-  double first_rhs_norm = -1;
-  double previous_rhs_norm = -1;
-  double previous_forcing = solver_options.eisenstat_walker_max_forcing;
-  for (int j = 0; j < num_outer && model_.num_joints() > 0; ++j) {
-    if (solver_ == nullptr) {
-      if (check_violation && j > 0) {
-        start = Clock::now();
-        ConstraintResidual(model_, *state, h, &residual_);
-        summary.seconds.measure += SecondsSince(start);
-        if (residual_.lpNorm<Eigen::Infinity>() < solver_options.constraint_tolerance) break;
-      }
-      start = Clock::now();
-      const int sweeps = XpbdGaussSeidelSweep(state);
-      summary.seconds.solve += SecondsSince(start);
-      summary.num_inner_iterations += sweeps;
-      summary.inner_iterations_per_outer.push_back(sweeps);
-      ++summary.num_outer_iterations;
-    } else {
-      start = Clock::now();
-      Linearize(*state);
-      system_.Assemble(model_, jacobians_a_, jacobians_b_, inverse_masses_, h);
-      summary.seconds.assemble += SecondsSince(start);
-      const double rhs_norm = rhs_.norm();
-      // -b is the residual C + alpha_tilde lambda of the current iterate.
-      if (check_violation && rhs_.lpNorm<Eigen::Infinity>() < solver_options.constraint_tolerance) {
-        break;
-      }
-      summary.rhs_norms.push_back(rhs_norm);
-
-      warmstart::StoppingCriteria criteria;
-      criteria.max_num_iterations = solver_options.max_num_iterations;
-      const double rtol = solver_options.relative_tolerance;
-      if (j == 0) first_rhs_norm = rhs_norm;
-      switch (solver_options.stopping) {
-        case StoppingPolicy::kPerSystem:
-          criteria.relative_tolerance = rtol;
-          criteria.absolute_tolerance = 0;
-          break;
-        case StoppingPolicy::kPerStep:
-          criteria.relative_tolerance = j == 0 ? rtol : 0.0;
-          criteria.absolute_tolerance = j == 0 ? 0.0 : rtol * first_rhs_norm;
-          break;
-        case StoppingPolicy::kEisenstatWalker: {
-          // Choice 2 of Eisenstat & Walker (1996) with their safeguard, capped at eta_max and
-          // floored by the per_step target (no solve is asked for more than rtol ||b_0||).
-          const double eta_max = solver_options.eisenstat_walker_max_forcing;
-          double forcing = eta_max;
-          if (j > 0 && previous_rhs_norm > 0) {
-            const double ratio = rhs_norm / previous_rhs_norm;
-            forcing = solver_options.eisenstat_walker_gamma * ratio * ratio;
-            const double safeguard =
-                solver_options.eisenstat_walker_gamma * previous_forcing * previous_forcing;
-            if (safeguard > 0.1) forcing = std::max(forcing, safeguard);
-            forcing = std::min(forcing, eta_max);
-          }
-          previous_forcing = forcing;
-          criteria.relative_tolerance = std::max(forcing, rtol);
-          criteria.absolute_tolerance = rtol * first_rhs_norm;
-          break;
-        }
-      }
-      previous_rhs_norm = rhs_norm;
-      solver_->SetStoppingCriteria(criteria);
-
-      warmstart::WarmStart* warm_start = WarmStartForSlot(j);
-      if (auto* consumer = dynamic_cast<RodContextConsumer*>(warm_start)) {
-        RodStepContext context;
-        context.model = &model_;
-        context.state = state;
-        context.previous_state = &old_state_;
-        context.outer_iteration = j;
-        context.time_step_in_seconds = h;
-        consumer->SetRodContext(context);
-      }
-      delta_lambda_.setZero(rhs_.size());
-      start = Clock::now();
-      last_summary_ = warmstart::SolveWithWarmStart(*solver_, *warm_start, system_, rhs_, &delta_lambda_);
-      const double elapsed = SecondsSince(start);
-      const double guess_seconds = std::max(0.0, last_summary_.guess_time_in_seconds);
-      summary.seconds.guess += guess_seconds;
-      const int iterations = std::max(0, last_summary_.num_iterations);
-      summary.num_inner_iterations += iterations;
-      summary.inner_iterations_per_outer.push_back(iterations);
-      ++summary.num_outer_iterations;
-      if (!last_summary_.IsConverged()) ++summary.num_unconverged_solves;
-      start = Clock::now();
-      const bool usable =
-          last_summary_.termination_type != warmstart::TerminationType::kInvalidInput &&
-          delta_lambda_.size() == rhs_.size() && delta_lambda_.allFinite();
-      if (usable) {
-        ApplyCorrection(delta_lambda_, state);
-      } else {
-        ++summary.num_failed_solves;
-      }
-      summary.seconds.solve += std::max(0.0, elapsed - guess_seconds) + SecondsSince(start);
-    }
-    if (contact_handler_ != nullptr) {
-      start = Clock::now();
-      contact_handler_->Project(model_, h, state);
-      summary.seconds.contacts += SecondsSince(start);
-    }
+  RodStepContext context;
+  context.model = &model_;
+  context.previous_state = &old_state_;
+  context.time_step_in_seconds = h;
+  projection_->Project(context, state, &summary);
+  {
+    warmstart::ScopedTimer timer(&summary.seconds.velocity);
+    UpdateVelocities(state);
+    state->time += h;
   }
-
-  start = Clock::now();
-  UpdateVelocities(state);
-  state->time += h;
-  summary.seconds.velocity = SecondsSince(start);
   if (contact_handler_ != nullptr) {
-    start = Clock::now();
+    warmstart::ScopedTimer timer(&summary.seconds.post_stabilize);
     contact_handler_->AfterVelocityUpdate(model_, old_state_, h, state);
-    summary.seconds.contacts += SecondsSince(start);
   }
-
-  start = Clock::now();
-  ConstraintResidual(model_, *state, h, &residual_);
-  summary.max_constraint_violation = residual_.size() > 0 ? residual_.lpNorm<Eigen::Infinity>() : 0.0;
-  for (int j = 0; j < model_.num_joints(); ++j) {
-    Vector6 value;
-    const Joint& joint = model_.joints()[j];
-    EvaluateJoint(joint, state->positions[joint.a], state->orientations[joint.a],
-                  state->positions[joint.b], state->orientations[joint.b], &value, nullptr, nullptr);
-    summary.max_stretch_violation =
-        std::max(summary.max_stretch_violation, value.head<3>().lpNorm<Eigen::Infinity>());
+  {
+    warmstart::ScopedTimer timer(&summary.seconds.measure);
+    Measure(*state, &summary);
   }
-  summary.finite = IsFinite(*state) && std::isfinite(summary.max_constraint_violation);
-  summary.seconds.measure += SecondsSince(start);
   return summary;
 }
 

@@ -279,20 +279,21 @@ bool ParseSolver(const Json& json, ProjectionSolverOptions* solver, std::string*
                 ParseProjectionSolverType, &solver->type);
   reader.Choice("preconditioner", "none, jacobi, block_jacobi, incomplete_cholesky",
                 warmstart::ParsePreconditionerType, &solver->preconditioner);
-  reader.Number("relative_tolerance", HalfOpen(0, 1), "", &solver->relative_tolerance);
-  reader.Integer("max_iterations", 1, 100'000'000, &solver->max_num_iterations);
-  reader.Integer("outer_iterations", 1, 1000, &solver->max_num_outer_iterations);
-  reader.Choice("stopping", "per_system, per_step, eisenstat_walker", ParseStoppingPolicy,
-                &solver->stopping);
-  reader.Number("constraint_tolerance", NonNegative(), "", &solver->constraint_tolerance);
+  reader.Number("relative_tolerance", HalfOpen(0, 1), "", &solver->inner.relative_tolerance);
+  reader.Integer("max_iterations", 1, 100'000'000, &solver->inner.max_num_iterations);
+  reader.Integer("outer_iterations", 1, 1000, &solver->outer.max_num_outer_iterations);
+  reader.Choice("stopping", "per_system, per_step, eisenstat_walker",
+                warmstart::ParseStoppingPolicy, &solver->inner.policy);
+  reader.Number("constraint_tolerance", NonNegative(), "", &solver->outer.violation_tolerance);
   reader.Choice("operator", "assembled, blocks, matrix_free", ParseOperatorForm,
                 &solver->operator_form);
-  reader.Number("eisenstat_walker_gamma", {0, 1, true, false}, "", &solver->eisenstat_walker_gamma);
+  reader.Number("eisenstat_walker_gamma", {0, 1, true, false}, "",
+                &solver->inner.eisenstat_walker_gamma);
   reader.Choice("start",
                 "inertial, previous, extrapolation, previous_correction, predicted_correction",
-                ParseRodCeresStart, &solver->ceres_start);
+                ParseRodCeresStart, &solver->ceres.start);
   reader.Number("eisenstat_walker_max_forcing", {0, 1, true, true}, "",
-                &solver->eisenstat_walker_max_forcing);
+                &solver->inner.eisenstat_walker_max_forcing);
   if (const Json* ceres = reader.Object("ceres")) {
     if (!ParseCeresOptions(*ceres, &solver->ceres, error)) return false;
   }
@@ -542,15 +543,15 @@ Json SceneToJson(const Scene& scene) {
   json["solver"] = {
       {"type", ProjectionSolverTypeToString(solver.type)},
       {"preconditioner", warmstart::PreconditionerTypeToString(solver.preconditioner)},
-      {"relative_tolerance", solver.relative_tolerance},
-      {"max_iterations", solver.max_num_iterations},
-      {"outer_iterations", solver.max_num_outer_iterations},
-      {"stopping", StoppingPolicyToString(solver.stopping)},
-      {"constraint_tolerance", solver.constraint_tolerance},
+      {"relative_tolerance", solver.inner.relative_tolerance},
+      {"max_iterations", solver.inner.max_num_iterations},
+      {"outer_iterations", solver.outer.max_num_outer_iterations},
+      {"stopping", warmstart::StoppingPolicyToString(solver.inner.policy)},
+      {"constraint_tolerance", solver.outer.violation_tolerance},
       {"operator", OperatorFormToString(solver.operator_form)},
-      {"eisenstat_walker_gamma", solver.eisenstat_walker_gamma},
-      {"eisenstat_walker_max_forcing", solver.eisenstat_walker_max_forcing},
-      {"start", RodCeresStartToString(solver.ceres_start)},
+      {"eisenstat_walker_gamma", solver.inner.eisenstat_walker_gamma},
+      {"eisenstat_walker_max_forcing", solver.inner.eisenstat_walker_max_forcing},
+      {"start", RodCeresStartToString(solver.ceres.start)},
       {"ceres", {{"trust_region", solver.ceres.trust_region},
                  {"linear_solver", solver.ceres.linear_solver},
                  {"max_iterations", solver.ceres.max_iterations},

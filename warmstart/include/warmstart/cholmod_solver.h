@@ -5,7 +5,10 @@
 // while the sparsity pattern stays the same, which is the case for every step of a simulation; only
 // the numeric factorisation is redone. The initial guess is ignored. Iterations count the steps of
 // iterative refinement (0 unless the first solve missed the residual test); the residual is
-// recomputed from the solution so its accuracy is visible in the summary.
+// recomputed from the solution so its accuracy is visible in the summary. The residual test is the
+// stopping rule of the solve's StoppingCriteria: a direct solve whose residual exceeds
+// max(rtol ||b||, atol) after the refinements reports kNumericalFailure (ill-conditioning), never
+// kConverged; the criteria's iteration budget is not used (at most two refinement steps).
 #pragma once
 
 #include <memory>
@@ -24,11 +27,6 @@ enum class CholmodFactorization {
 struct CholmodOptions {
   CholmodFactorization factorization = CholmodFactorization::kSimplicial;
   bool reuse_symbolic_analysis = true;  ///< Keep the analysis while the pattern is unchanged.
-  /// The residual test of the summary: a direct solve whose residual exceeds
-  /// max(rtol ||b||, atol) reports kNumericalFailure (ill-conditioning), never kConverged.
-  double relative_tolerance = 1e-8;
-  double absolute_tolerance = 0.0;
-  bool IsValid(std::string* error) const;
 };
 
 class CholmodSolver final : public LinearSolver {
@@ -38,16 +36,18 @@ class CholmodSolver final : public LinearSolver {
   CholmodSolver(const CholmodSolver&) = delete;
   CholmodSolver& operator=(const CholmodSolver&) = delete;
 
-  SolveSummary Solve(const LinearOperator& op, const Vector& rhs, Vector* x) override;
   std::string Name() const override;
-  bool UsesInitialGuess() const override { return false; }
-  StoppingCriteria stopping_criteria() const override;
-  void SetStoppingCriteria(const StoppingCriteria& criteria) override;
+  /// Entries, SPD; ignores the guess; no bounds.
+  SolverRequirements requirements() const override;
 
   /// How many symbolic analyses were run (1 for a simulation whose pattern never changes).
   int num_symbolic_analyses() const;
   /// How many numeric factorisations were run.
   int num_numeric_factorizations() const;
+
+ protected:
+  void DoSolve(const LinearOperator& op, const Vector& rhs, const StoppingCriteria& criteria,
+               const Bounds* bounds, Vector* x, SolveSummary* summary) override;
 
  private:
   struct Impl;

@@ -1,5 +1,12 @@
 // The classical guesses every learned guess is compared with: zero, the previous solution,
-// polynomial extrapolation of the last solutions, and projection onto their span (Fischer).
+// polynomial extrapolation of the last solutions, and projection onto their span (Fischer), and
+// the composites that combine guesses: per outer iteration, and the best of several (Galerkin).
+//
+// Design note. The history-based guesses remember each solution with the layout of its system
+// (unknown_layout.h). When the next system has the same blocks the solution is used as it is;
+// when blocks were added, removed or reordered (contacts appearing and vanishing) it is carried
+// over block by block by key, new blocks starting from zero; a system without a layout must have
+// the same size, or the history is not used (the zero guess, as after Reset).
 #pragma once
 
 #include <deque>
@@ -7,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "warmstart/unknown_layout.h"
 #include "warmstart/warm_start.h"
 
 namespace warmstart {
@@ -21,25 +29,35 @@ class ZeroWarmStart final : public WarmStart {
   bool DoHasInformedGuess(int) const override { return false; }
 };
 
-/// x0 = the last observed solution (zero before the first, or after a size change).
+/// x0 = the last observed solution, carried over by key when the blocks changed (zero before the
+/// first, or when it cannot be carried over).
 class PreviousSolutionWarmStart final : public WarmStart {
  public:
   std::string Name() const override { return "previous"; }
+  /// Of the last prediction: blocks of the system, and how many were carried over from the
+  /// previous solution (the others started from zero). Both 0 if the system had no layout.
+  int last_num_blocks() const { return last_num_blocks_; }
+  int last_num_matched_blocks() const { return last_num_matched_blocks_; }
 
  protected:
   void DoPredictGuess(const LinearOperator& op, const Vector& rhs, Vector* guess) override;
   void DoObserveSolution(const LinearOperator& op, const Vector& rhs,
                          const Vector& solution) override;
   void DoReset() override;
-  bool DoHasInformedGuess(int size) const override { return previous_.size() == size; }
+  bool DoHasInformedGuess(int size) const override;
 
  private:
-  Vector previous_;
+  KeyedSolution previous_;
+  LayoutMap map_;
+  Vector scratch_;
+  int last_num_blocks_ = 0;
+  int last_num_matched_blocks_ = 0;
 };
 
 /// Polynomial extrapolation through the last order+1 solutions, as if they were sampled at equal
 /// steps: order 1 gives 2 x1 - x2, order 2 gives 3 x1 - 3 x2 + x3 (x1 the newest). With fewer
-/// solutions observed it uses the highest order the history allows.
+/// solutions observed (or fewer that carry over to the current system) it uses the highest order
+/// the history allows.
 class ExtrapolationWarmStart final : public WarmStart {
  public:
   /// `order` in {1, 2}; anything else is clamped to that range.
@@ -52,13 +70,13 @@ class ExtrapolationWarmStart final : public WarmStart {
   void DoObserveSolution(const LinearOperator& op, const Vector& rhs,
                          const Vector& solution) override;
   void DoReset() override;
-  bool DoHasInformedGuess(int size) const override {
-    return !history_.empty() && history_.front().size() == size;
-  }
+  bool DoHasInformedGuess(int size) const override;
 
  private:
   int order_;
-  std::deque<Vector> history_;  // newest first
+  std::deque<KeyedSolution> history_;  // newest first
+  LayoutMap map_;
+  Vector scratch_[3];
 };
 
 /// Projection onto the span of the last k solutions (Fischer 1998; PETSc's KSPGUESSFISCHER): the
@@ -81,14 +99,14 @@ class ProjectionWarmStart final : public WarmStart {
   void DoObserveSolution(const LinearOperator& op, const Vector& rhs,
                          const Vector& solution) override;
   void DoReset() override;
-  bool DoHasInformedGuess(int size) const override {
-    return !history_.empty() && history_.front().size() == size;
-  }
+  bool DoHasInformedGuess(int size) const override;
 
  private:
   int max_num_vectors_;
   int last_basis_size_ = 0;
-  std::deque<Vector> history_;  // newest first
+  std::deque<KeyedSolution> history_;  // newest first
+  LayoutMap map_;
+  std::vector<Vector> scratch_;  // remapped solutions, one per stored one
   std::vector<const Vector*> directions_;
   Matrix basis_, applied_basis_;  // n x k workspaces: U and A U
 };
@@ -121,6 +139,37 @@ class GalerkinCombinationWarmStart final : public WarmStart {
   int last_basis_size_ = 0;
 };
 
+/// One warm start per outer iteration of a nonlinear solve (e.g. the outer iterations of an XPBD
+/// step): slot k serves outer iteration k, the last slot every later one, selected by
+/// BeginOuterIteration. "previous" in slot k thus means the last step's solution of the same outer
+/// iteration, whose system resembles this one: a step's corrections shrink by orders of magnitude
+/// from one outer iteration to the next, so one shared history would mix them. A learned guess
+/// goes in slot 0 with classical ones after it. Owns its slots; each observes only the solutions
+/// of the systems it predicted for.
+class OuterIterationWarmStart final : public WarmStart {
+ public:
+  /// `slots` must not be empty and hold no null entry.
+  explicit OuterIterationWarmStart(std::vector<std::unique_ptr<WarmStart>> slots);
+  /// The slots' common name, or "<slot 0>, later <slot 1>" (e.g. "learned(rod), later zero").
+  std::string Name() const override;
+  int num_slots() const { return static_cast<int>(slots_.size()); }
+  WarmStart& slot(int k) { return *slots_[k]; }
+  const WarmStart& slot(int k) const { return *slots_[k]; }
+  int current_slot() const { return current_; }
+
+ protected:
+  void DoPredictGuess(const LinearOperator& op, const Vector& rhs, Vector* guess) override;
+  void DoObserveSolution(const LinearOperator& op, const Vector& rhs,
+                         const Vector& solution) override;
+  void DoReset() override;
+  bool DoHasInformedGuess(int size) const override;
+  void DoBeginOuterIteration(int outer_iteration) override;
+
+ private:
+  std::vector<std::unique_ptr<WarmStart>> slots_;
+  int current_ = 0;
+};
+
 /// Writes into `guess` the A-orthogonal projection of the solution of A x = b onto the span of
 /// `directions` (null or wrongly sized entries skipped), using u' A x* = u' b: modified
 /// Gram-Schmidt in the A inner product, twice, dropping nearly dependent directions. `basis` and
@@ -146,5 +195,10 @@ struct ClassicalWarmStartOptions {
 /// Creates a classical warm start; nullptr (with `error` set) for invalid options.
 std::unique_ptr<WarmStart> CreateClassicalWarmStart(const ClassicalWarmStartOptions& options,
                                                     std::string* error);
+
+/// An OuterIterationWarmStart whose slots 0..num_slots-1 are each a fresh classical warm start
+/// of `options` (nullptr with `error` for invalid options or num_slots < 1).
+std::unique_ptr<OuterIterationWarmStart> CreateOuterIterationWarmStart(
+    const ClassicalWarmStartOptions& options, int num_slots, std::string* error);
 
 }  // namespace warmstart

@@ -19,10 +19,8 @@
 
 namespace warmstart {
 
+/// The solver's configuration; the stopping rule is the StoppingCriteria of each Solve.
 struct ConjugateGradientOptions {
-  int max_num_iterations = 1000;     ///< >= 0.
-  double relative_tolerance = 1e-6;  ///< in [0, 1).
-  double absolute_tolerance = 0.0;   ///< >= 0.
   PreconditionerType preconditioner = PreconditionerType::kJacobi;
   int block_size = 6;                ///< For kBlockJacobi; >= 1 (6 for rods' joints).
   bool record_residual_history = false;  ///< Off by default; no cost when off.
@@ -34,13 +32,15 @@ class ConjugateGradientSolver final : public LinearSolver {
   explicit ConjugateGradientSolver(const ConjugateGradientOptions& options = {});
   ~ConjugateGradientSolver() override;
 
-  SolveSummary Solve(const LinearOperator& op, const Vector& rhs, Vector* x) override;
   std::string Name() const override;
-  bool UsesInitialGuess() const override { return true; }
-  StoppingCriteria stopping_criteria() const override;
-  void SetStoppingCriteria(const StoppingCriteria& criteria) override;
+  /// SPD; the entries only with incomplete Cholesky; no bounds.
+  SolverRequirements requirements() const override;
 
   const ConjugateGradientOptions& options() const { return options_; }
+
+ protected:
+  void DoSolve(const LinearOperator& op, const Vector& rhs, const StoppingCriteria& criteria,
+               const Bounds* bounds, Vector* x, SolveSummary* summary) override;
 
  private:
   ConjugateGradientOptions options_;
@@ -50,6 +50,7 @@ class ConjugateGradientSolver final : public LinearSolver {
 
 /// Function form of the solver above (allocates its workspace on each call).
 SolveSummary SolveConjugateGradient(const ConjugateGradientOptions& options,
-                                    const LinearOperator& op, const Vector& rhs, Vector* x);
+                                    const StoppingCriteria& criteria, const LinearOperator& op,
+                                    const Vector& rhs, Vector* x);
 
 }  // namespace warmstart

@@ -17,6 +17,10 @@ class EigenStyleSolver {
 
   /// Keeps a reference to `matrix`; it must outlive the following solves.
   EigenStyleSolver& compute(const SparseMatrix& matrix);
+  /// The relative tolerance of the following solves (Eigen's setTolerance; default 1e-6).
+  EigenStyleSolver& setTolerance(double tolerance);
+  /// The iteration budget of the following solves (default 1000).
+  EigenStyleSolver& setMaxIterations(int max_iterations);
   /// Solves from the explicit guess x0.
   Vector solveWithGuess(const Vector& rhs, const Vector& x0);
   /// Solves from the warm start's prediction (zero without a warm start).
@@ -30,6 +34,7 @@ class EigenStyleSolver {
   std::unique_ptr<LinearSolver> solver_;
   std::unique_ptr<WarmStart> warm_start_;
   std::unique_ptr<SparseMatrixOperator> op_;
+  StoppingCriteria criteria_;
   SolveSummary summary_;
 };
 

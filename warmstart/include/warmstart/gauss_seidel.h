@@ -5,7 +5,11 @@
 // once per solve (Cholesky for operators declared SPD, full-pivoting LU otherwise) and updates a
 // whole block at a time; block_size 1 is point Gauss-Seidel. The stopping rule is tested on the true residual,
 // computed every `residual_check_interval` sweeps (each test costs one matrix-vector product).
-// It needs the entries of A: a matrix-free operator is rejected with kInvalidInput.
+// It needs the entries of A: a matrix-free operator is rejected with kInvalidInput. Point
+// Gauss-Seidel (block_size 1) honours bounds: each update is clamped to [lower, upper], which
+// is projected Gauss-Seidel, the classical solver of the bounded (box) linear complementarity
+// problems of contacts; its stopping rule then uses the projected residual
+// (ProjectedResidualNorm).
 #pragma once
 
 #include <Eigen/Cholesky>
@@ -19,10 +23,9 @@ namespace warmstart {
 
 enum class SweepType { kForward, kSymmetric };
 
+/// The solver's configuration; the stopping rule (budget in sweeps) is the StoppingCriteria of
+/// each Solve.
 struct GaussSeidelOptions {
-  int max_num_iterations = 1000;     ///< Sweeps, >= 0.
-  double relative_tolerance = 1e-6;  ///< in [0, 1).
-  double absolute_tolerance = 0.0;   ///< >= 0.
   int block_size = 1;                ///< >= 1; 1 is point Gauss-Seidel, 6 suits rods' joints.
   double relaxation = 1.0;           ///< SOR factor omega in (0, 2); 1 is Gauss-Seidel.
   SweepType sweep = SweepType::kForward;
@@ -35,13 +38,16 @@ class GaussSeidelSolver final : public LinearSolver {
  public:
   explicit GaussSeidelSolver(const GaussSeidelOptions& options = {});
 
-  SolveSummary Solve(const LinearOperator& op, const Vector& rhs, Vector* x) override;
   std::string Name() const override;
-  bool UsesInitialGuess() const override { return true; }
-  StoppingCriteria stopping_criteria() const override;
-  void SetStoppingCriteria(const StoppingCriteria& criteria) override;
+  /// Needs the entries; SPD or not (converges for SPD and strictly diagonally dominant A);
+  /// bounds with point sweeps (block_size 1) only.
+  SolverRequirements requirements() const override;
 
   const GaussSeidelOptions& options() const { return options_; }
+
+ protected:
+  void DoSolve(const LinearOperator& op, const Vector& rhs, const StoppingCriteria& criteria,
+               const Bounds* bounds, Vector* x, SolveSummary* summary) override;
 
  private:
   GaussSeidelOptions options_;
@@ -51,7 +57,7 @@ class GaussSeidelSolver final : public LinearSolver {
   Vector residual_, x_start_;
 };
 
-SolveSummary SolveGaussSeidel(const GaussSeidelOptions& options, const LinearOperator& op,
-                              const Vector& rhs, Vector* x);
+SolveSummary SolveGaussSeidel(const GaussSeidelOptions& options, const StoppingCriteria& criteria,
+                              const LinearOperator& op, const Vector& rhs, Vector* x);
 
 }  // namespace warmstart

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "warmstart/types.h"
+#include "warmstart/unknown_layout.h"
 
 namespace warmstart {
 
@@ -41,6 +42,14 @@ class LinearOperator {
   /// The assembled matrix, or nullptr for a matrix-free operator. The pointer stays valid as long
   /// as the operator lives and is not modified.
   virtual const SparseMatrix* sparse_matrix() const { return nullptr; }
+
+  /// False if an entry the operator stores is NaN or inf (checked by every solver before it
+  /// starts). Default: the assembled matrix's values, or true for an operator that stores none.
+  virtual bool AllEntriesFinite() const;
+
+  /// How the unknowns group into keyed blocks (for warm starts that carry values across systems
+  /// whose rows appear and vanish), or nullptr if the operator does not say.
+  virtual const UnknownLayout* layout() const { return nullptr; }
 };
 
 /// An operator over an assembled sparse matrix, which it references (does not copy).

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace warmstart {
@@ -48,6 +49,13 @@ struct SolveSummary {
   GuessStatus guess_status = GuessStatus::kNotUsed;
   double guess_scale = -1;              ///< The energy-optimal factor applied, -1 if none.
   double guess_time_in_seconds = -1;    ///< Time to predict and safeguard the guess.
+
+  /// Sets how the solve ended (for solver implementations).
+  void SetTermination(TerminationType type, std::string text, int iterations) {
+    termination_type = type;
+    message = std::move(text);
+    num_iterations = iterations;
+  }
 
   bool IsConverged() const { return termination_type == TerminationType::kConverged; }
   /// Converged or out of budget: x is a finite approximation worth using.

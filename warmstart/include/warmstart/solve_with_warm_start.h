@@ -11,6 +11,8 @@ namespace warmstart {
 /// guess fields say which guess was used, whether the safeguard intervened and how long the guess
 /// took; time_in_seconds stays the solver's time, so total cost = guess + solve time.
 SolveSummary SolveWithWarmStart(LinearSolver& solver, WarmStart& warm_start,
-                                const LinearOperator& op, const Vector& rhs, Vector* x);
+                                const LinearOperator& op, const Vector& rhs,
+                                const StoppingCriteria& criteria, Vector* x,
+                                const Bounds* bounds = nullptr);
 
 }  // namespace warmstart

@@ -52,6 +52,12 @@ class WarmStart {
   /// Forgets all history (a new simulation, a change of problem size).
   void Reset();
 
+  /// Says which outer (Newton-like) iteration of a nonlinear solve the next predictions are for
+  /// (0: the first system of a time step). The generic outer loop (outer_loop.h) calls it before
+  /// each solve, so that composites (OuterIterationWarmStart) can keep one history per outer
+  /// iteration; simple warm starts ignore it.
+  void BeginOuterIteration(int outer_iteration) { DoBeginOuterIteration(outer_iteration); }
+
   /// Whether a prediction for an unknown of `size` entries would be informed (history or a model)
   /// rather than the zero fallback. Nonlinear solvers use it to keep their default starting point
   /// (zero is no fallback for, e.g., quaternions); linear solvers do not need it.
@@ -78,6 +84,7 @@ class WarmStart {
                                  const Vector& solution);
   virtual void DoReset() {}
   virtual bool DoHasInformedGuess(int /*size*/) const { return true; }
+  virtual void DoBeginOuterIteration(int /*outer_iteration*/) {}
 
  private:
   SafeguardOptions safeguard_;

@@ -46,12 +46,11 @@ bool CheckSolveInputs(const LinearOperator& op, const Vector& rhs, Vector* x, bo
   // Solving in place would overwrite b while the iteration still reads it.
   if (n > 0 && x->data() == rhs.data()) return Fail(summary, "x must not alias rhs");
   if (!rhs.allFinite()) return Fail(summary, "rhs contains NaN or inf");
-  if (const SparseMatrix* matrix = op.sparse_matrix(); matrix != nullptr) {
-    if (!matrix->isCompressed()) {
-      return Fail(summary, "matrix is not compressed (call makeCompressed() after insert)");
-    }
-    if (!AllFinite(*matrix)) return Fail(summary, "matrix contains NaN or inf");
+  if (const SparseMatrix* matrix = op.sparse_matrix();
+      matrix != nullptr && !matrix->isCompressed()) {
+    return Fail(summary, "matrix is not compressed (call makeCompressed() after insert)");
   }
+  if (!op.AllEntriesFinite()) return Fail(summary, "matrix contains NaN or inf");
   if (uses_guess) {
     if (x->size() == 0) {
       x->setZero(n);

@@ -18,9 +18,10 @@ bool CheckStopping(int max_num_iterations, double relative_tolerance, double abs
                    std::string* error);
 
 /// Checks that op is square, rhs has op.rows() entries and is finite, x is not the rhs itself, the
-/// matrix (if assembled) is compressed and finite, and, when `uses_guess`, that *x is finite with
-/// op.rows() entries (an empty x is taken as the zero guess and resized). Fills summary->termination_type/message and returns false on the
-/// first problem; x is then untouched.
+/// matrix (if assembled) is compressed, the operator's entries are finite
+/// (LinearOperator::AllEntriesFinite), and, when `uses_guess`, that *x is finite with op.rows()
+/// entries (an empty x is taken as the zero guess and resized). Fills
+/// summary->termination_type/message and returns false on the first problem; x is then untouched.
 bool CheckSolveInputs(const LinearOperator& op, const Vector& rhs, Vector* x, bool uses_guess,
                       SolveSummary* summary);
 
@@ -46,18 +47,6 @@ bool InvertSpdBlockInPlace(Matrix* block, Eigen::LLT<Matrix>* llt);
 /// ||b - A x||, using `work` (op.rows() entries, resized if needed) as scratch.
 double ResidualNorm(const LinearOperator& op, const Vector& rhs, const Vector& x, Vector* work);
 
-/// The stopping fields every iterative solver's options struct carries, read and written as one.
-template <typename Options>
-StoppingCriteria StoppingCriteriaOf(const Options& options) {
-  return {options.max_num_iterations, options.relative_tolerance, options.absolute_tolerance};
-}
-template <typename Options>
-void SetStoppingCriteriaOf(const StoppingCriteria& criteria, Options* options) {
-  options->max_num_iterations = criteria.max_num_iterations;
-  options->relative_tolerance = criteria.relative_tolerance;
-  options->absolute_tolerance = criteria.absolute_tolerance;
-}
-
 class Stopwatch {
  public:
   Stopwatch() : start_(std::chrono::steady_clock::now()) {}
@@ -82,6 +71,7 @@ class SolveRecord {
     summary_.time_in_seconds = stopwatch_.ElapsedSeconds();
     return summary_;
   }
+  double ElapsedSeconds() const { return stopwatch_.ElapsedSeconds(); }
   /// Ends with kInvalidInput before any work (iterations and time stay -1).
   SolveSummary Reject(std::string message) {
     summary_.termination_type = TerminationType::kInvalidInput;

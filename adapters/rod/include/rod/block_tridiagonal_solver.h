@@ -7,10 +7,11 @@
 // Cholesky), then z_j = b_j - G_{j-1}^T z_{j-1} forward and x_j = D'_j^-1 z_j - G_j x_{j+1}
 // backward: about 110 flops per 6x6 block operation and no fill. The blocks come straight from a
 // rod::ProjectionSystem; any other operator must expose a sparse matrix whose 6x6 blocks outside
-// the tridiagonal band are zero. The guess is ignored and 0 iterations are reported. If the
-// recomputed residual exceeds the tolerance, up to two steps of iterative refinement are taken
-// (stiff rods, E = 1e10 Pa, reach condition numbers near 1e15); the residual still above it is
-// reported as kNumericalFailure with the finite solution kept.
+// the tridiagonal band are zero (others are rejected as invalid input). The guess is ignored and
+// 0 iterations are reported. If the recomputed residual exceeds the tolerance of the solve's
+// criteria, up to max_num_refinements steps of iterative refinement are taken (stiff rods,
+// E = 1e10 Pa, reach condition numbers near 1e15); the residual still above it is reported as
+// kNumericalFailure with the finite solution kept.
 #pragma once
 
 #include <string>
@@ -24,9 +25,7 @@
 namespace rod {
 
 struct BlockTridiagonalOptions {
-  double relative_tolerance = 1e-8;  ///< residual check, in [0, 1).
-  double absolute_tolerance = 0.0;   ///< >= 0.
-  int max_num_refinements = 2;       ///< >= 0.
+  int max_num_refinements = 2;  ///< >= 0.
   bool IsValid(std::string* error) const;
 };
 
@@ -34,12 +33,10 @@ class BlockTridiagonalSolver final : public warmstart::LinearSolver {
  public:
   explicit BlockTridiagonalSolver(const BlockTridiagonalOptions& options = {});
 
-  warmstart::SolveSummary Solve(const warmstart::LinearOperator& op,
-                                const warmstart::Vector& rhs, warmstart::Vector* x) override;
   std::string Name() const override { return "block_tridiagonal_ldlt"; }
-  bool UsesInitialGuess() const override { return false; }
-  warmstart::StoppingCriteria stopping_criteria() const override;
-  void SetStoppingCriteria(const warmstart::StoppingCriteria& criteria) override;
+  /// SPD, block tridiagonal with 6x6 blocks (the entries or a ProjectionSystem's blocks); ignores
+  /// the guess; no bounds.
+  warmstart::SolverRequirements requirements() const override;
 
   /// Factorises the given blocks (upper.size() == diagonal.size() - 1). False if a pivot block
   /// is not positive definite or not finite.
@@ -47,9 +44,13 @@ class BlockTridiagonalSolver final : public warmstart::LinearSolver {
   /// Solves with the last factorisation (rhs and x of size 6 * blocks; may alias).
   void SolveFactorized(const warmstart::Vector& rhs, warmstart::Vector* x) const;
 
+ protected:
+  void DoSolve(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
+               const warmstart::StoppingCriteria& criteria, const warmstart::Bounds* bounds,
+               warmstart::Vector* x, warmstart::SolveSummary* summary) override;
+
  private:
   BlockTridiagonalOptions options_;
-  bool options_valid_ = true;
   std::vector<Eigen::LLT<Matrix6>> pivots_;
   std::vector<Matrix6> gains_;  // G_j
   std::vector<Matrix6> extracted_diagonal_, extracted_upper_;

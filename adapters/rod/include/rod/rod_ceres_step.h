@@ -28,6 +28,7 @@
 #include "rod/rod_model.h"
 #include "rod/rod_simulator.h"
 #include "rod/rod_state.h"
+#include "rod/stepper.h"
 #include "warmstart/nonlinear_least_squares.h"
 #include "warmstart/warm_start.h"
 
@@ -54,19 +55,27 @@ struct RodCeresStepSummary {
   StageSeconds seconds;
 };
 
-class RodCeresStepper {
+class RodCeresStepper final : public Stepper {
  public:
   /// Builds the Ceres problem once for `model` (which must outlive the stepper). nullptr with
   /// `error` naming the option if the options are invalid.
   static std::unique_ptr<RodCeresStepper> Create(const RodModel& model,
                                                  const RodCeresStepperOptions& options,
                                                  std::string* error);
-  ~RodCeresStepper();
+  ~RodCeresStepper() override;
 
   /// Advances `state` by one step (aborts if the state does not belong to the model). Never
   /// throws. If the solve gives no usable solution (NaN in the state or the residuals, invalid
   /// input), the state is left as it was and the summary says why.
-  RodCeresStepSummary Step(RodState* state);
+  RodCeresStepSummary StepCeres(RodState* state);
+  /// StepCeres in the common summary: one outer iteration whose inner iterations are Ceres's;
+  /// the violation is that of the zero-stretch rows (the bend-twist rows are elastic energy
+  /// here, not a constraint with multipliers).
+  StepSummary Step(RodState* state) override;
+  std::string SolverName() const override;
+  /// The start's name ("previous_correction", ...).
+  std::string WarmStartName() const override;
+  std::vector<std::string> EffectNames() const override { return model_.EffectNames(); }
 
   /// The hook for a predicted correction dp (6 per segment: dx in m, world rotation vector in
   /// rad) used by the next step when start == kPredictedCorrection, then forgotten. Wrong sizes
@@ -81,7 +90,7 @@ class RodCeresStepper {
     correction_predictor_ = std::move(predictor);
   }
 
-  const RodModel& model() const { return model_; }
+  const RodModel& model() const override { return model_; }
   const RodCeresStepperOptions& options() const { return options_; }
   /// Number of parameters: 7 per segment.
   int num_parameters() const { return static_cast<int>(parameters_.size()); }

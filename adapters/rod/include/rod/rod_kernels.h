@@ -42,6 +42,11 @@ Matrix6 InverseMassMatrix(const Segment& segment, const Quaternion& q);
 /// World inertia tensor R diag(I) R^T in kg m^2.
 Matrix3 WorldInertia(const Segment& segment, const Quaternion& q);
 
+/// The residual C(p) + alpha_tilde lambda of every joint of the state (6 per joint, resized)
+/// for time step h: the nonlinear XPBD residual.
+void ConstraintResidual(const RodModel& model, const RodState& state, double time_step_in_seconds,
+                        Eigen::VectorXd* residual);
+
 // The two stages RodSimulator and RodCeresStepper share. Inline on purpose: compiled into each
 // caller, their floating-point contraction is that of the code they replaced, so trajectories
 // (and every iteration count in docs/) stay bit for bit what they were.

@@ -2,14 +2,15 @@
 // rod_graph.h fed to a gnn::GraphNetwork through the bridge, with the predicted dlambda (edge
 // outputs, one 6-vector per joint) as the initial guess of the projection solve.
 //
-// Design note. The simulator hands the current state to the warm start before every prediction
-// (RodContextConsumer); RodGraphEncoding turns it into the network's graph and the edge outputs
-// back into dlambda in joint order, which is the unknown's ordering. The paper predicts for every
-// outer iteration, but the network does not know which one it is in: by the second outer
-// iteration the correction is orders of magnitude smaller than the first (performance_notes.md),
-// so a network trained on first iterations would be a poor guess there. `learned_outer_iterations`
-// limits the network to the first slots; later slots get the zero guess. Every guess passes the
-// safeguard of WarmStart::PredictGuess like any other.
+// Design note. The rod state a prediction needs travels with the system being solved: the step's
+// ProjectionSystem carries its RodStepContext (RodContextOf), which RodGraphEncoding turns into
+// the network's graph; the edge outputs go back into the unknown by key, edge j into the block of
+// joint j (other rows, e.g. contacts, get zero). The paper predicts for every outer iteration, but
+// the network does not know which one it is in: by the second outer iteration the correction is
+// orders of magnitude smaller than the first (performance_notes.md), so the network serves the
+// first outer iteration and classical guesses the later ones, composed by
+// warmstart::OuterIterationWarmStart (MakeLearnedWarmStart). Every guess passes the safeguard of
+// WarmStart::PredictGuess like any other.
 #pragma once
 
 #include <memory>
@@ -21,6 +22,7 @@
 #include "warmstart/classical_warm_starts.h"
 #include "rod/rod_graph.h"
 #include "rod/rod_simulator.h"
+#include "rod/step_context.h"
 
 namespace rod {
 
@@ -70,8 +72,6 @@ class RodGraphEncoding final : public bridge::GraphEncoding {
       : encoding_(encoding), base_guess_(encoding) {}
   std::string Name() const override { return "rod"; }
   const RodEncoding& encoding() const { return encoding_; }
-  void SetContext(const RodStepContext& context) { context_ = context; }
-  const RodStepContext& context() const { return context_; }
   bool Encode(const warmstart::LinearOperator& op, const warmstart::Vector& rhs, gnn::Graph* graph,
               std::string* error) override;
   void Decode(const gnn::GraphOutputs& outputs, const warmstart::LinearOperator& op,
@@ -80,7 +80,8 @@ class RodGraphEncoding final : public bridge::GraphEncoding {
   /// Edge inputs are the model's (rest Darboux vector, moduli) and, with the correction or the
   /// rhs-scaled target, the previous multipliers or b, which change every solve.
   bool EdgeInputsUnchanged() const override {
-    return encoding_.target == RodTarget::kMultipliers && encoded_model_ == context_.model;
+    return encoding_.target == RodTarget::kMultipliers && encoded_model_ != nullptr &&
+           encoded_model_ == last_model_;
   }
   /// Keeps the first outer iteration's solution for the next step's base guess.
   void Observe(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
@@ -89,11 +90,12 @@ class RodGraphEncoding final : public bridge::GraphEncoding {
 
  private:
   RodEncoding encoding_;
-  RodStepContext context_;
   RodBaseGuess base_guess_;    // over first-iteration solutions
   warmstart::Vector base_;     // the base guess of the last encoding
   double output_scale_ = 1.0;   // beta of the last encoding (rhs-scaled target)
-  const RodModel* encoded_model_ = nullptr;
+  const RodModel* encoded_model_ = nullptr;  // of the encoding before the last
+  const RodModel* last_model_ = nullptr;     // of the last encoding
+  std::vector<int> joint_offsets_;           // row of joint j's block in the last system
 };
 
 /// The network's node outputs as segment corrections dp (dx, world rotation vector) for a state:
@@ -115,34 +117,27 @@ class RodCorrectionNetwork {
   double inference_seconds_ = 0;
 };
 
-/// A LearnedWarmStart that receives the rod context from RodSimulator.
-class RodLearnedWarmStart final : public warmstart::WarmStart, public RodContextConsumer {
+/// The network's guess for the projection system it is asked about (a ProjectionSystem driven by
+/// a step; other operators get the zero guess, counted as encoding failures), optionally combined
+/// with a classical guess. Meant for the first outer iteration (MakeLearnedWarmStart).
+class RodLearnedWarmStart final : public warmstart::WarmStart {
  public:
-  /// Outer iterations 0 .. learned_outer_iterations - 1 use the network (>= 1); later ones
-  /// get the zero guess (counted in num_zero_guesses).
-  RodLearnedWarmStart(std::shared_ptr<const gnn::GraphNetwork> network,
-                      int learned_outer_iterations = 1,
-                      const RodEncoding& encoding = RodEncoding::Paper());
+  explicit RodLearnedWarmStart(std::shared_ptr<const gnn::GraphNetwork> network,
+                               const RodEncoding& encoding = RodEncoding::Paper());
   /// From a loaded model file (network and encoding).
-  explicit RodLearnedWarmStart(const RodNetwork& model, int learned_outer_iterations = 1)
-      : RodLearnedWarmStart(model.network, learned_outer_iterations, model.encoding) {}
+  explicit RodLearnedWarmStart(const RodNetwork& model)
+      : RodLearnedWarmStart(model.network, model.encoding) {}
   std::string Name() const override {
     return combined_ != nullptr ? combined_->Name() : learned_.Name();
   }
-  /// Combines the network's guess with a classical one of the same (first) slot into the best
-  /// guess of their span in the energy norm (warmstart::GalerkinCombinationWarmStart). False with
-  /// *error for invalid options (nothing changes then).
+  /// Combines the network's guess with a classical one into the best guess of their span in the
+  /// energy norm (warmstart::GalerkinCombinationWarmStart). False with *error for invalid options
+  /// (nothing changes then).
   bool CombineWithClassical(const warmstart::ClassicalWarmStartOptions& options,
                             std::string* error);
-  /// The outer iterations the network does not serve get this classical guess, one instance per
-  /// slot as RodSimulator's own (default: zero, counted in num_zero_guesses). False with *error
-  /// for invalid options.
-  bool SetLaterSlots(const warmstart::ClassicalWarmStartOptions& options, std::string* error);
-  void SetRodContext(const RodStepContext& context) override { encoding_->SetContext(context); }
   const bridge::LearnedWarmStartStatistics& statistics() const { return learned_.statistics(); }
   /// The network outputs of the last inference (dp per node, dlambda per edge).
   const gnn::GraphOutputs& last_outputs() const { return learned_.last_outputs(); }
-  int num_zero_guesses() const { return num_zero_guesses_; }
 
  protected:
   void DoPredictGuess(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
@@ -152,19 +147,21 @@ class RodLearnedWarmStart final : public warmstart::WarmStart, public RodContext
   void DoReset() override {
     learned_.Reset();
     if (companion_ != nullptr) companion_->Reset();
-    later_slots_.clear();
   }
 
  private:
-  int learned_outer_iterations_;
-  int num_zero_guesses_ = 0;
   std::shared_ptr<RodGraphEncoding> encoding_;
   bridge::LearnedWarmStart learned_;
   std::unique_ptr<warmstart::WarmStart> companion_;
   std::unique_ptr<warmstart::GalerkinCombinationWarmStart> combined_;
-  std::optional<warmstart::ClassicalWarmStartOptions> later_options_;
-  std::vector<std::unique_ptr<warmstart::WarmStart>> later_slots_;  // by outer iteration
-  warmstart::WarmStart* LaterSlot(int slot);
 };
+
+/// The warm start of a step with a learned guess: outer iteration 0 the network (with the
+/// safeguard `safeguard`, combined with a classical `combine_with` when given), the later ones
+/// each a classical warm start of `later`. nullptr with *error for invalid options.
+std::unique_ptr<warmstart::OuterIterationWarmStart> MakeLearnedWarmStart(
+    const RodNetwork& network, const warmstart::SafeguardOptions& safeguard,
+    const warmstart::ClassicalWarmStartOptions& later, int num_outer_iterations,
+    const warmstart::ClassicalWarmStartOptions* combine_with, std::string* error);
 
 }  // namespace rod

@@ -1,39 +1,39 @@
-// The XPBD step of the paper's Algorithm 1 for Cosserat rods, with the projection system solved by
-// any warmstart::LinearSolver (or by per-joint nonlinear Gauss-Seidel) and its initial guess formed
-// by any warmstart::WarmStart.
+// The XPBD step of the paper's Algorithm 1 for Cosserat rods, as a Stepper: the projection system
+// solved by any warmstart::LinearSolver from any warmstart::WarmStart's guess (or per-joint
+// nonlinear Gauss-Seidel), contacts through a ContactHandler.
 //
-// Design note. One step runs these stages, each timed separately in the StepSummary:
-//   predict   symplectic Euler for v, x, w, q of free segments (effects: gravity, forces);
-//   contacts  ContactHandler::GenerateCandidates(p, p*)            (Algorithm 1, line 6);
-//   for each outer iteration j (fixed count, or until the violation is below a tolerance):
-//     assemble  C, J per joint, M^-1 per segment, S and b = -C - alpha_tilde lambda;
-//     guess     the warm start of slot j predicts dlambda (one warm start per outer-iteration
-//               slot, so "previous" means the previous step's solve of the same slot);
-//     solve     S dlambda = b with the inner stopping policy; then lambda += dlambda,
-//               dp = M^-1 J^T dlambda, x += dx, q <- normalize(q + G(q) dphi);
-//     contacts  ContactHandler::Project(state)                       (Algorithm 1, line 13);
-//   velocity  v = (x - x_old) / h, w = 2 Im(q conj(q_old)) / h, then damping.
-// The inner stopping policy decides the target of each solve: per_system uses rtol ||b_j|| (the
-// paper's setting); per_step (the default) uses rtol ||b_0|| for j = 0 and keeps that absolute
-// target for the later outer iterations, whose right-hand sides are corrections of the first, so
-// no iterations are spent on corrections already below the step's accuracy; eisenstat_walker uses
-// the forcing term eta_j = gamma (||b_j|| / ||b_{j-1}||)^2 (Eisenstat-Walker choice 2,
-// safeguarded, eta_0 = eta_max), floored by the per_step target. docs/rod_simulator.md has what
-// each costs and keeps. A warm start that implements RodContextConsumer receives the
-// model, the current state and the outer-iteration index before every prediction (the hook for a
-// learned warm start); others see only the operator and the right-hand side.
+// Design note. Step runs the stages of stepper.h:
+//   predict          PredictSegments (symplectic Euler of v, x, w, q of the free segments);
+//   detect           ContactHandler::GenerateCandidates(p, p*)      (Algorithm 1, line 6);
+//   project          the ProjectionStrategy (projection_strategies.h): by default the linearised
+//                    projection, i.e. warmstart's generic outer loop over this rod's
+//                    LinearizedProblem (assemble S and b = -C - alpha_tilde lambda, predict the
+//                    guess, solve to the inner stopping policy's target, apply the correction,
+//                    then ContactHandler::Project, Algorithm 1 line 13); or classic XPBD's
+//                    per-joint nonlinear Gauss-Seidel;
+//   velocity         v = (x - x_old) / h, w = 2 Im(q conj(q_old)) / h, then damping;
+//   post_stabilize   ContactHandler::AfterVelocityUpdate (restitution);
+//   measure          one pass over the joints: max |C + alpha_tilde lambda| and max |C_stretch|.
+// The inner stopping policies (warmstart/inner_stopping.h) decide the target of each solve;
+// docs/rod_simulator.md has what each costs and keeps. The warm start is one per outer
+// iteration (warmstart::OuterIterationWarmStart), so "previous" means the previous step's solve
+// of the same outer iteration; a learned warm start reads the rod state it needs from the system
+// it is asked about (RodContextOf).
 #pragma once
 
 #include <memory>
 #include <string>
 #include <vector>
 
-#include "rod/block_tridiagonal_solver.h"
+#include "rod/contact_handler.h"
 #include "rod/projection_system.h"
 #include "rod/rod_model.h"
 #include "rod/rod_state.h"
+#include "rod/stepper.h"
 #include "warmstart/classical_warm_starts.h"
+#include "warmstart/inner_stopping.h"
 #include "warmstart/linear_solver.h"
+#include "warmstart/outer_loop.h"
 #include "warmstart/preconditioner.h"
 #include "warmstart/warm_start.h"
 
@@ -46,7 +46,7 @@ enum class ProjectionSolverType {
   kDirect,             ///< "direct": BlockTridiagonalSolver
   kXpbdGaussSeidel,    ///< "xpbd_gauss_seidel": per-joint nonlinear Gauss-Seidel, no S
   /// "ceres": the whole step as nonlinear least squares (RodCeresStepper, target rod_ceres);
-  /// RodSimulator rejects it, rodsim runs the Ceres stepper instead.
+  /// RodSimulator rejects it, CreateStepper builds the Ceres stepper instead.
   kCeres,
   /// "guess_only": no solve; the warm start's guess is applied as the correction (reported as
   /// unconverged, 0 iterations). Only for the paper's end-to-end comparison (Figure 7 b, rodsim
@@ -56,6 +56,8 @@ enum class ProjectionSolverType {
 };
 const char* ProjectionSolverTypeToString(ProjectionSolverType type);
 bool ParseProjectionSolverType(const std::string& name, ProjectionSolverType* type);
+/// The types scenes and --solver accept, in documentation order.
+const std::vector<ProjectionSolverType>& SelectableProjectionSolverTypes();
 
 /// Where each Ceres solve of the "ceres" step starts (RodCeresStepper, rod_ceres_step.h).
 enum class RodCeresStart {
@@ -69,15 +71,14 @@ enum class RodCeresStart {
 };
 const char* RodCeresStartToString(RodCeresStart start);
 bool ParseRodCeresStart(const std::string& name, RodCeresStart* start);
+const std::vector<RodCeresStart>& AllRodCeresStarts();
 
-enum class StoppingPolicy { kPerSystem, kPerStep, kEisenstatWalker };
-const char* StoppingPolicyToString(StoppingPolicy policy);
-bool ParseStoppingPolicy(const std::string& name, StoppingPolicy* policy);
-
-/// Type "ceres" only (scene object "solver": {"ceres": {...}}): the nonlinear solver's options by
-/// name, so that the rod library needs no Ceres headers; rodsim converts them for
-/// RodCeresStepper (the names are warmstart_ceres's, checked by a rod_ceres test).
+/// Type "ceres" only (scene object "solver": {"ceres": {...}} and key "start"): the nonlinear
+/// solver's options by name, so that the rod library needs no Ceres headers; CreateStepper
+/// converts them for RodCeresStepper (the names are warmstart_ceres's, checked by a rod_ceres
+/// test).
 struct RodCeresSolverOptions {
+  RodCeresStart start = RodCeresStart::kPreviousCorrection;
   std::string trust_region = "levenberg_marquardt";
   std::string linear_solver = "sparse_normal_cholesky";
   int max_iterations = 50;            ///< >= 1.
@@ -87,23 +88,20 @@ struct RodCeresSolverOptions {
 const std::vector<std::string>& RodCeresTrustRegionNames();
 const std::vector<std::string>& RodCeresLinearSolverNames();
 
+/// How each step projects its constraints. The fields of a solver type are checked only when
+/// that type is selected (IsValid).
 struct ProjectionSolverOptions {
   ProjectionSolverType type = ProjectionSolverType::kConjugateGradient;
+  /// cg only.
   warmstart::PreconditionerType preconditioner = warmstart::PreconditionerType::kJacobi;
-  double relative_tolerance = 1e-6;  ///< rtol of the inner solves, in [0, 1).
-  int max_num_iterations = 1000;     ///< Inner iterations per solve, >= 1.
-  int max_num_outer_iterations = 4;  ///< K of Algorithm 1, in [1, 1000].
-  /// > 0: stop the outer loop once max |C + alpha_tilde lambda| is below it (checked after each
-  /// outer iteration, at most max_num_outer_iterations); 0: always run all of them.
-  double constraint_tolerance = 0.0;
-  StoppingPolicy stopping = StoppingPolicy::kPerStep;
-  /// kBlocks: the 6x6 block SpMV is 3.7x faster than CSR at N = 1000 (bench/rod) and the CSR
-  /// matrix is still there for solvers that need entries.
+  /// Linear solvers only. kBlocks: the 6x6 block SpMV is 3.7x faster than CSR at N = 1000
+  /// (bench/rod) and the CSR matrix is still there for solvers that need entries.
   OperatorForm operator_form = OperatorForm::kBlocks;
-  double eisenstat_walker_gamma = 0.9;         ///< in (0, 1].
-  double eisenstat_walker_max_forcing = 1e-1;  ///< eta_max in (0, 1).
-  /// Type "ceres" only: the start of each solve (scene key "start").
-  RodCeresStart ceres_start = RodCeresStart::kPreviousCorrection;
+  /// The inner (linear) solves: stopping policy, rtol, iteration budget per solve.
+  warmstart::InnerStoppingOptions inner;
+  /// K of Algorithm 1 and the outer tolerance on max |C + alpha_tilde lambda| (0: run all K).
+  warmstart::OuterLoopOptions outer;
+  /// ceres only.
   RodCeresSolverOptions ceres;
   bool IsValid(std::string* error) const;
 };
@@ -115,121 +113,58 @@ struct SimulatorOptions {
   bool IsValid(std::string* error) const;
 };
 
-/// What the step gives a state-aware (learned) warm start before each prediction.
-struct RodStepContext {
-  const RodModel* model = nullptr;
-  const RodState* state = nullptr;  ///< The current iterate p_j, lambda_j (not yet corrected).
-  const RodState* previous_state = nullptr;  ///< The state at the start of the step.
-  int outer_iteration = 0;
-  double time_step_in_seconds = 0;
-};
+/// The linear solver of a linear projection type (cg, gauss_seidel, cholmod, direct,
+/// guess_only); nullptr for xpbd_gauss_seidel and ceres.
+std::unique_ptr<warmstart::LinearSolver> CreateProjectionSolver(
+    const ProjectionSolverOptions& options);
 
-/// Mix-in for warm starts that need the rod state (e.g. a graph network): the simulator calls
-/// SetRodContext right before PredictGuess. The pointers stay valid, and the state unchanged,
-/// until the ObserveSolution of the same solve returns (the correction is applied after it).
-class RodContextConsumer {
+/// The step context of `op` if it is a rod ProjectionSystem driven by a step, else nullptr (for
+/// warm starts that need the rod state behind a system).
+const RodStepContext* RodContextOf(const warmstart::LinearOperator& op);
+
+class ProjectionStrategy;
+class LinearizedProjection;
+
+class RodSimulator final : public Stepper {
  public:
-  virtual ~RodContextConsumer() = default;
-  virtual void SetRodContext(const RodStepContext& context) = 0;
-};
-
-/// Contacts slot in here (Algorithm 1, lines 6 and 13). Not implemented in this issue.
-class ContactHandler {
- public:
-  virtual ~ContactHandler() = default;
-  /// Line 6: collision candidates from the old and the predicted state.
-  virtual void GenerateCandidates(const RodModel& model, const RodState& old_state,
-                                  const RodState& predicted_state) = 0;
-  /// Line 13: projects the contact constraints on the current iterate.
-  virtual void Project(const RodModel& model, double time_step_in_seconds, RodState* state) = 0;
-  /// After the velocity update of the same step (e.g. restitution, which changes v and w only).
-  /// `old_state` is the state at the start of the step. Default: nothing.
-  virtual void AfterVelocityUpdate(const RodModel& model, const RodState& old_state,
-                                   double time_step_in_seconds, RodState* state) {
-    (void)model, (void)old_state, (void)time_step_in_seconds, (void)state;
-  }
-  /// The effect names the simulator summary lists for this handler.
-  virtual std::vector<std::string> EffectNames() const { return {"contacts"}; }
-};
-
-struct StageSeconds {
-  double predict = 0, guess = 0, assemble = 0, solve = 0, contacts = 0, velocity = 0;
-  /// The end-of-step constraint evaluation for the summary (and the outer-loop test).
-  double measure = 0;
-  double Total() const {
-    return predict + guess + assemble + solve + contacts + velocity + measure;
-  }
-  void Add(const StageSeconds& other);
-};
-
-struct StepSummary {
-  int num_outer_iterations = 0;
-  int num_inner_iterations = 0;  ///< Summed over outer iterations.
-  std::vector<int> inner_iterations_per_outer;
-  std::vector<double> rhs_norms;  ///< ||b_j|| per outer iteration.
-  int num_failed_solves = 0;      ///< Solves whose result was not usable (dlambda set to 0).
-  int num_unconverged_solves = 0;
-  /// max over rows of |C + alpha_tilde lambda| at the end of the step (stretch rows m,
-  /// bend-twist rows 1/m); the nonlinear XPBD residual.
-  double max_constraint_violation = 0;
-  double max_stretch_violation = 0;  ///< m, max |C_stretch| at the end of the step.
-  bool finite = true;
-  StageSeconds seconds;
-};
-
-class RodSimulator {
- public:
-  /// Keeps a reference to `model` (must outlive the simulator). Options must be valid (checked
-  /// with Create).
+  /// Keeps a reference to `model` (must outlive the simulator). nullptr with `error` naming the
+  /// option if the options are invalid.
   static std::unique_ptr<RodSimulator> Create(const RodModel& model,
                                               const SimulatorOptions& options,
                                               std::string* error);
+  ~RodSimulator() override;
 
-  /// Advances `state` by one time step. Never throws; numerical trouble is in the summary.
-  StepSummary Step(RodState* state);
+  StepSummary Step(RodState* state) override;
+  const RodModel& model() const override { return model_; }
+  std::string SolverName() const override;
+  std::string WarmStartName() const override;
+  /// The model's effects, then the contact handler's.
+  std::vector<std::string> EffectNames() const override;
 
-  /// Optional; not owned. Adds "contacts" to the effects.
-  void set_contact_handler(ContactHandler* handler) { contact_handler_ = handler; }
-  /// Replaces the warm start of every outer-iteration slot by one shared instance (not owned);
-  /// for warm starts that are not classical (e.g. learned). nullptr restores the classical ones.
-  void set_warm_start(warmstart::WarmStart* warm_start) { external_warm_start_ = warm_start; }
+  /// Optional; not owned.
+  void set_contact_handler(ContactHandler* handler);
+  /// Replaces the per-outer-iteration classical warm start by `warm_start` (not owned; e.g. an
+  /// OuterIterationWarmStart with a learned guess in slot 0); nullptr restores the classical one.
+  /// Ignored by the nonlinear Gauss-Seidel strategy, which forms no system.
+  void set_warm_start(warmstart::WarmStart* warm_start);
 
-  const RodModel& model() const { return model_; }
   const SimulatorOptions& options() const { return options_; }
-  /// The effects that run in each step ("gravity", "damping", "external_forces", "contacts").
-  std::vector<std::string> EffectNames() const;
-  std::string SolverName() const;
-  std::string WarmStartName() const;
-  /// The last assembled system (for tests and adapters).
-  const ProjectionSystem& system() const { return system_; }
-  const warmstart::SolveSummary& last_solve_summary() const { return last_summary_; }
-
-  /// The residual vector C(p) + alpha_tilde lambda of the state (6 per joint) for time step h.
-  static void ConstraintResidual(const RodModel& model, const RodState& state,
-                                 double time_step_in_seconds, Eigen::VectorXd* residual);
+  /// The last assembled system, or nullptr for the nonlinear Gauss-Seidel strategy.
+  const ProjectionSystem* system() const;
+  /// The last linear solve (empty for the nonlinear Gauss-Seidel strategy).
+  const warmstart::SolveSummary& last_solve_summary() const;
 
  private:
   RodSimulator(const RodModel& model, const SimulatorOptions& options);
-  void Predict(RodState* state);
-  void Linearize(const RodState& state);  // C, J, M^-1 and b
-  void ApplyCorrection(const warmstart::Vector& delta_lambda, RodState* state);
-  int XpbdGaussSeidelSweep(RodState* state);
-  void UpdateVelocities(RodState* state);
-  warmstart::WarmStart* WarmStartForSlot(int outer_iteration);
+  void UpdateVelocities(RodState* state) const;
+  void Measure(const RodState& state, StepSummary* summary) const;
 
   const RodModel& model_;
   SimulatorOptions options_;
-  std::unique_ptr<warmstart::LinearSolver> solver_;
-  std::vector<std::unique_ptr<warmstart::WarmStart>> warm_starts_;
-  warmstart::WarmStart* external_warm_start_ = nullptr;
+  std::unique_ptr<ProjectionStrategy> projection_;
+  LinearizedProjection* linearized_ = nullptr;  // projection_, when it is the linearised one
   ContactHandler* contact_handler_ = nullptr;
-  ProjectionSystem system_;
-  warmstart::SolveSummary last_summary_;
   RodState old_state_;
-  std::vector<Vector6> values_;
-  std::vector<Matrix6> jacobians_a_, jacobians_b_, inverse_masses_;
-  warmstart::Vector rhs_, delta_lambda_, residual_;
-  std::vector<Vector6> segment_corrections_;
   std::vector<Vector3> segment_forces_, segment_torques_;  // external force effect, world
 };
 

@@ -1,7 +1,8 @@
 // The adapter conformance suite: properties every adapter's projection problems must have so that
 // solvers and warm starts can be benchmarked and learned on them. Instantiate with a traits type:
 //   static std::vector<AdapterProblem> MakeProblems(unsigned seed);  // deterministic in seed
-// (It lives here until a second adapter exists; it knows nothing about rods.)
+// It knows no adapter: each adapter's test instantiates it with systems recorded from its own
+// simulations (tests/rod, tests/springs).
 #pragma once
 
 #include <limits>
@@ -49,12 +50,9 @@ TYPED_TEST_P(AdapterConformanceTest, ColdSolveConvergesAndReportsTheTrueResidual
   for (unsigned seed : {1u, 2u}) {
     for (const AdapterProblem& problem : TypeParam::MakeProblems(seed)) {
       const warmstart::SparseMatrixOperator op(problem.matrix);
-      warmstart::ConjugateGradientOptions options;
-      options.relative_tolerance = kColdSolveTolerance;
-      options.max_num_iterations = kColdSolveBudget;
       warmstart::Vector x = warmstart::Vector::Zero(problem.rhs.size());
-      const warmstart::SolveSummary summary =
-          warmstart::SolveConjugateGradient(options, op, problem.rhs, &x);
+      const warmstart::SolveSummary summary = warmstart::SolveConjugateGradient(
+          {}, {kColdSolveBudget, kColdSolveTolerance, 0.0}, op, problem.rhs, &x);
       EXPECT_TRUE(summary.IsConverged()) << summary.BriefReport();
       const double residual = (problem.rhs - problem.matrix * x).norm();
       EXPECT_NEAR(summary.final_residual_norm, residual,
@@ -76,14 +74,11 @@ TYPED_TEST_P(AdapterConformanceTest, NonFiniteGuessIsRejectedAndTheSolveStillCon
   };
   const AdapterProblem problem = TypeParam::MakeProblems(3).front();
   const warmstart::SparseMatrixOperator op(problem.matrix);
-  warmstart::ConjugateGradientOptions options;
-  options.relative_tolerance = kColdSolveTolerance;
-  options.max_num_iterations = kColdSolveBudget;
-  warmstart::ConjugateGradientSolver solver(options);
+  warmstart::ConjugateGradientSolver solver;
   NonFiniteWarmStart warm_start;
   warmstart::Vector x = warmstart::Vector::Zero(problem.rhs.size());
-  const warmstart::SolveSummary summary =
-      warmstart::SolveWithWarmStart(solver, warm_start, op, problem.rhs, &x);
+  const warmstart::SolveSummary summary = warmstart::SolveWithWarmStart(
+      solver, warm_start, op, problem.rhs, {kColdSolveBudget, kColdSolveTolerance, 0.0}, &x);
   EXPECT_EQ(summary.guess_status, warmstart::GuessStatus::kRejectedNonFinite);
   EXPECT_TRUE(summary.IsConverged()) << summary.BriefReport();
   EXPECT_TRUE(x.allFinite());

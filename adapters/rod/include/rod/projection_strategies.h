@@ -1,0 +1,114 @@
+// The two ways a step projects the rod constraints onto the predicted state: the linearised
+// projection (a global linear system per outer iteration, any linear solver and warm start,
+// through warmstart's generic outer loop) and classic XPBD's per-joint nonlinear Gauss-Seidel.
+// Both run the contact pass after each outer iteration when a scene has contacts.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "rod/contact_handler.h"
+#include "rod/projection_system.h"
+#include "rod/rod_model.h"
+#include "rod/rod_state.h"
+#include "rod/step_context.h"
+#include "rod/stepper.h"
+#include "warmstart/inner_stopping.h"
+#include "warmstart/linear_solver.h"
+#include "warmstart/outer_loop.h"
+#include "warmstart/warm_start.h"
+
+namespace rod {
+
+class ProjectionStrategy {
+ public:
+  virtual ~ProjectionStrategy() = default;
+  /// Projects the constraints of `state` (the prediction p*, multipliers zero) in place, given
+  /// the step's `context` (model, previous state, h; state and outer_iteration are set by the
+  /// strategy). Fills the iteration counts and the assemble, guess, solve and
+  /// contact_projection seconds of *summary.
+  virtual void Project(const RodStepContext& context, RodState* state, StepSummary* summary) = 0;
+  /// The solver's name, e.g. "conjugate_gradient(jacobi)" or "xpbd_gauss_seidel".
+  virtual std::string SolverName() const = 0;
+  virtual std::string WarmStartName() const = 0;
+  /// Not owned; nullptr: no contacts.
+  void set_contact_handler(ContactHandler* handler) { contacts_ = handler; }
+
+ protected:
+  /// The contact pass after outer iteration j (timed as contact_projection).
+  void ProjectContacts(const RodStepContext& context, RodState* state, StepSummary* summary);
+
+  ContactHandler* contacts_ = nullptr;
+};
+
+/// Per outer iteration: linearise (C, J, M^-1), assemble S and b = -C - alpha_tilde lambda, solve
+/// S dlambda = b from the warm start's guess to the inner stopping policy's target, then
+/// lambda += dlambda, dp = M^-1 J^T dlambda, x += dx, q <- normalize(q + G(q) dphi).
+class LinearizedProjection final : public ProjectionStrategy, private warmstart::LinearizedProblem {
+ public:
+  /// Takes the solver, the stopping policy and the (classical, per-outer-iteration) warm start.
+  LinearizedProjection(const RodModel& model, std::unique_ptr<warmstart::LinearSolver> solver,
+                       std::unique_ptr<warmstart::InnerStopping> stopping,
+                       std::unique_ptr<warmstart::WarmStart> warm_start,
+                       const warmstart::OuterLoopOptions& outer, OperatorForm form);
+  void Project(const RodStepContext& context, RodState* state, StepSummary* summary) override;
+  std::string SolverName() const override { return solver_->Name(); }
+  std::string WarmStartName() const override;
+
+  /// Not owned; nullptr restores the own warm start.
+  void set_warm_start(warmstart::WarmStart* warm_start) { external_warm_start_ = warm_start; }
+  const ProjectionSystem& projection_system() const { return system_; }
+  const warmstart::SolveSummary& last_solve_summary() const { return last_solve_; }
+
+ private:
+  // warmstart::LinearizedProblem
+  void Linearize(int outer_iteration) override;
+  const warmstart::LinearOperator& system() const override { return system_; }
+  const warmstart::Vector& rhs() const override { return rhs_; }
+  double Violation() const override;
+  void ApplyCorrection(const warmstart::Vector& delta_lambda) override;
+  void AfterCorrection(int outer_iteration) override;
+
+  const RodModel& model_;
+  std::unique_ptr<warmstart::LinearSolver> solver_;
+  std::unique_ptr<warmstart::InnerStopping> stopping_;
+  std::unique_ptr<warmstart::WarmStart> warm_start_;
+  warmstart::WarmStart* external_warm_start_ = nullptr;
+  warmstart::OuterLoopOptions outer_;
+  warmstart::OuterLoop loop_;
+  ProjectionSystem system_;
+  warmstart::SolveSummary last_solve_;
+  // The step being projected (valid during Project).
+  RodStepContext context_;
+  RodState* state_ = nullptr;
+  StepSummary* summary_ = nullptr;
+  std::vector<Vector6> values_;
+  std::vector<Matrix6> jacobians_a_, jacobians_b_, inverse_masses_;
+  warmstart::Vector rhs_;
+  std::vector<Vector6> segment_corrections_;
+};
+
+/// Classic XPBD: each outer iteration is one Gauss-Seidel sweep over the joints, each joint's
+/// 6x6 local system solved exactly at the current poses; no global system, no warm start. With
+/// an outer tolerance the sweeps stop once max |C + alpha_tilde lambda| is below it. A joint whose
+/// local system is not positive definite (or gives a non-finite correction) is skipped in that
+/// sweep and counted (StepSummary::num_failed_local_solves).
+class NonlinearGaussSeidelProjection final : public ProjectionStrategy {
+ public:
+  NonlinearGaussSeidelProjection(const RodModel& model, const warmstart::OuterLoopOptions& outer)
+      : model_(model), outer_(outer) {}
+  void Project(const RodStepContext& context, RodState* state, StepSummary* summary) override;
+  std::string SolverName() const override { return "xpbd_gauss_seidel"; }
+  std::string WarmStartName() const override { return "none"; }
+
+ private:
+  /// One sweep; returns the number of joints whose local solve failed.
+  int Sweep(double time_step_in_seconds, RodState* state) const;
+
+  const RodModel& model_;
+  warmstart::OuterLoopOptions outer_;
+  Eigen::VectorXd residual_;
+};
+
+}  // namespace rod

@@ -1,0 +1,66 @@
+// The interface of a rod time stepper, whatever its method (XPBD with any projection strategy,
+// or the whole step as nonlinear least squares over Ceres), and the summary every step returns.
+//
+// Design note. A step is a short pipeline of named stages, each timed in StageSeconds:
+//   predict         symplectic Euler for the free segments (gravity, forces);
+//   detect          contact candidates from (p, p*), only in scenes with contacts;
+//   project         the constraint projection: assemble (linearise and build S), guess (the
+//                   warm start), solve (the linear solve and the correction), contact_projection
+//                   (the separate contact pass of the alternating scheme);
+//   velocity        v = (x - x_old) / h, w = 2 Im(q conj(q_old)) / h, damping;
+//   post_stabilize  corrections after the velocity update (ground restitution), contacts only;
+//   measure         one pass over the constraints for the step's violation figures.
+// A stage a scene does not ask for costs nothing: there is no contact object without contacts.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "rod/rod_model.h"
+#include "rod/rod_state.h"
+
+namespace rod {
+
+struct StageSeconds {
+  double predict = 0, detect = 0, assemble = 0, guess = 0, solve = 0, contact_projection = 0,
+         velocity = 0, post_stabilize = 0, measure = 0;
+  /// Everything the contacts cost: detect + contact_projection + post_stabilize.
+  double contacts() const { return detect + contact_projection + post_stabilize; }
+  double Total() const;
+  void Add(const StageSeconds& other);
+};
+
+struct StepSummary {
+  int num_outer_iterations = 0;
+  int num_inner_iterations = 0;  ///< Summed over outer iterations.
+  std::vector<int> inner_iterations_per_outer;
+  std::vector<double> rhs_norms;  ///< ||b_j|| per outer iteration.
+  int num_failed_solves = 0;      ///< Solves whose result was not usable (nothing applied).
+  int num_unconverged_solves = 0;
+  /// Per-joint local solves of the nonlinear Gauss-Seidel strategy that failed (a 6x6 block not
+  /// positive definite or a non-finite correction): that joint was skipped in that sweep.
+  int num_failed_local_solves = 0;
+  /// max over rows of |C + alpha_tilde lambda| at the end of the step (stretch rows m,
+  /// bend-twist rows 1/m); the nonlinear XPBD residual.
+  double max_constraint_violation = 0;
+  double max_stretch_violation = 0;  ///< m, max |C_stretch| at the end of the step.
+  bool finite = true;
+  StageSeconds seconds;
+};
+
+class Stepper {
+ public:
+  virtual ~Stepper() = default;
+  /// Advances `state` by one time step. Never throws; numerical trouble is in the summary. The
+  /// state must belong to the model (a programming error otherwise: aborts with a message).
+  virtual StepSummary Step(RodState* state) = 0;
+  virtual const RodModel& model() const = 0;
+  /// E.g. "conjugate_gradient(jacobi)", "ceres(levenberg_marquardt,sparse_normal_cholesky)".
+  virtual std::string SolverName() const = 0;
+  /// The guess of the solves ("none" for solvers that ignore guesses).
+  virtual std::string WarmStartName() const = 0;
+  /// The effects that run in each step ("gravity", "damping", "external_forces", contacts).
+  virtual std::vector<std::string> EffectNames() const = 0;
+};
+
+}  // namespace rod

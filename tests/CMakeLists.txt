@@ -10,3 +10,9 @@ endforeach()
 add_test(NAME LayeringIsOneDirectional
          COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
                  -P ${PROJECT_SOURCE_DIR}/cmake/CheckLayering.cmake)
+# The check itself must catch violations: a fixture tree with one of each kind.
+add_test(NAME LayeringCheckCatchesViolations
+         COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/layering/violating
+                 -P ${PROJECT_SOURCE_DIR}/cmake/CheckLayering.cmake)
+set_tests_properties(LayeringCheckCatchesViolations PROPERTIES PASS_REGULAR_EXPRESSION
+  "uses_gnn.cc: #include \"gnn/graph.h\".*uses_rod.cc: #include \"rod/rod_model.h\".*uses_learning.cc: #include \"rod/rod_learned_warm_start.h\" \\(a stage above this one\\)")

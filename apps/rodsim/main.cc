@@ -16,12 +16,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "bridge/learned_warm_start.h"
-#include "rod/rod_ceres_step.h"
-#include "rod/rod_contacts.h"
 #include "rod/rod_learned_warm_start.h"
-#include "rod/rod_simulator.h"
 #include "rod/scene.h"
+#include "rod/scene_run.h"
+#include "rod/scene_stepper.h"
 #include "cli.h"
 #include "evaluate.h"
 #include "learning.h"
@@ -32,7 +30,6 @@ namespace rodsim {
 namespace {
 
 using Json = nlohmann::json;
-using Clock = std::chrono::steady_clock;
 
 constexpr const char* kUsage = R"(usage:
   rodsim simulate --scene FILE [options]   simulate a scene (docs/scenes.md)
@@ -86,22 +83,6 @@ void WriteFile(const std::string& path, const std::string& content) {
     if (!out) throw std::runtime_error("cannot write " + path);
   }
   std::filesystem::rename(temporary, path);
-}
-
-Json ToJson(const Eigen::Vector3d& v) { return Json::array({v.x(), v.y(), v.z()}); }
-
-// The contact stage split into detection, projection and restitution (totals over the run), with
-// the candidate and active-contact counts; null when the scene has no contacts.
-Json ContactsJson(const rod::RodContactHandler* contacts) {
-  if (contacts == nullptr) return nullptr;
-  const rod::ContactStatistics& s = contacts->statistics();
-  return {{"seconds", {{"detection", s.total_detection_seconds},
-                       {"projection", s.total_projection_seconds},
-                       {"restitution", s.total_restitution_seconds}}},
-          {"ground_candidates", s.total_ground_candidates},
-          {"rod_candidates", s.total_rod_candidates},
-          {"active_ground_contacts", s.total_active_ground_contacts},
-          {"active_rod_contacts", s.total_active_rod_contacts}};
 }
 
 int Simulate(int argc, char** argv) {
@@ -167,289 +148,90 @@ int Simulate(int argc, char** argv) {
       throw UsageError("--plot: the file must end in .svg or .png, got '" + *v + "'");
     }
   }
+  if (!rod::CheckSimulatorOptions(scene.simulator, &error)) {
+    throw UsageError(scene.source + ": " + error);
+  }
 
   rod::RodModel model;
   if (!rod::RodModel::Build(scene.rods, scene.effects, &model, &error)) {
     throw UsageError(scene.source + ": " + error);
-  }
-  // The step: XPBD with a projection solver, or (solver type "ceres") the whole step as nonlinear
-  // least squares. Both are driven through `advance` and described by the three names below.
-  std::function<rod::StepSummary(rod::RodState*)> advance;
-  std::string solver_name, warm_start_name;
-  std::vector<std::string> effect_names;
-  std::unique_ptr<rod::RodSimulator> simulator;
-  std::unique_ptr<rod::RodCeresStepper> ceres_stepper;
-  std::string model_fallback;  // why --model-fallback was needed, empty if it was not
-  if (solver.type == rod::ProjectionSolverType::kCeres) {
-    if (scene.HasContacts()) {
-      throw UsageError(scene.source + ": solver.type = ceres does not support contacts "
-                       "(ground, rod_contacts)");
-    }
-    if (flag("--model") != nullptr && solver.ceres.start != rod::RodCeresStart::kPredictedCorrection) {
-      throw UsageError("--model: with solver type ceres the network's dp is the start "
-                       "\"predicted_correction\" only (scene key solver.start)");
-    }
-    rod::RodCeresStepperOptions ceres;
-    ceres.time_step_in_seconds = scene.simulator.time_step_in_seconds;
-    ceres.start = solver.ceres.start;
-    // The scene reader accepts only names that these parsers know (test in rod_ceres).
-    if (!warmstart::ParseTrustRegionStrategy(solver.ceres.trust_region, &ceres.solver.trust_region) ||
-        !warmstart::ParseNonlinearLinearSolver(solver.ceres.linear_solver,
-                                               &ceres.solver.linear_solver)) {
-      throw UsageError(scene.source + ": solver.ceres: unknown trust region or linear solver");
-    }
-    ceres.solver.max_num_iterations = solver.ceres.max_iterations;
-    ceres.solver.function_tolerance = solver.ceres.function_tolerance;
-    ceres_stepper = rod::RodCeresStepper::Create(model, ceres, &error);
-    if (ceres_stepper == nullptr) throw UsageError(scene.source + ": " + error);
-    if (const std::string* path = flag("--model"); path != nullptr) {
-      const rod::RodNetwork network = rod::LoadRodNetwork(*path, &error);
-      if (network.network == nullptr && flag("--model-fallback") == nullptr) {
-        throw UsageError("--model: " + error);
-      }
-      if (network.network == nullptr) {
-        model_fallback = error;
-        std::fprintf(stderr, "rodsim: warning: --model: %s; starting from p* instead "
-                     "(--model-fallback)\n", error.c_str());
-      } else if (network.encoding.target != rod::RodTarget::kMultipliers) {
-        // The Ceres step has no first-iteration solutions or b to give such a model.
-        throw UsageError("--model: " + *path + " uses the rod encoding " +
-                         network.encoding.ToJson().dump() +
-                         ", which needs the projection solve's history; the Ceres start needs "
-                         "target \"multipliers\" (e.g. models/bending_mse.json)");
-      }
-      if (network.network != nullptr) {
-        auto predictor = std::make_shared<rod::RodCorrectionNetwork>(network);
-        ceres_stepper->set_correction_predictor(
-            [predictor](const rod::RodModel& m, const rod::RodState& predicted,
-                        std::vector<rod::Vector6>* dp) { return predictor->Predict(m, predicted, dp); });
-      }
-    }
-    advance = [&](rod::RodState* state) { return ceres_stepper->Step(state); };
-    solver_name = ceres_stepper->SolverName();
-    warm_start_name = ceres_stepper->WarmStartName();
-    effect_names = ceres_stepper->EffectNames();
-  } else {
-    simulator = rod::RodSimulator::Create(model, scene.simulator, &error);
-    if (simulator == nullptr) throw UsageError(scene.source + ": " + error);
-  }
-  // Contacts run only when the scene asks for them: no handler, no collision work.
-  std::unique_ptr<rod::RodContactHandler> contacts;
-  if (scene.HasContacts() && simulator != nullptr) {
-    contacts = rod::RodContactHandler::Create(scene.ground, scene.rod_contacts, &error);
-    if (contacts == nullptr) throw UsageError(scene.source + ": " + error);
-    simulator->set_contact_handler(contacts.get());
   }
   // The learned guess: only with an explicit model, which must load and fit; falling back to the
   // scene's guess happens only when asked (--model-fallback), with a warning and in the summary.
   if (flag("--model-fallback") != nullptr && flag("--model") == nullptr) {
     throw UsageError("--model-fallback needs --model");
   }
-  if (flag("--combine-with") != nullptr && (flag("--model") == nullptr || simulator == nullptr)) {
+  if (flag("--combine-with") != nullptr && flag("--model") == nullptr) {
     throw UsageError("--combine-with needs --model and an XPBD projection solver");
   }
-  std::unique_ptr<warmstart::OuterIterationWarmStart> learned;
+  rod::StepperExtras extras;
   rod::RodNetwork network;
-  if (const std::string* path = flag("--model"); path != nullptr && simulator != nullptr) {
+  std::string model_fallback;  // why --model-fallback was needed, empty if it was not
+  if (const std::string* path = flag("--model"); path != nullptr) {
     network = rod::LoadRodNetwork(*path, &error);
     if (network.network == nullptr) {
       if (flag("--model-fallback") == nullptr) throw UsageError("--model: " + error);
       model_fallback = error;
       std::fprintf(stderr, "rodsim: warning: --model: %s; running with the scene's warm start "
                    "instead (--model-fallback)\n", error.c_str());
-    }
-  }
-  if (network.network != nullptr) {
-    // The network serves the first outer iteration; the scene's guess serves the others.
-    std::optional<warmstart::ClassicalWarmStartOptions> combine;
-    if (const std::string* with = flag("--combine-with"); with != nullptr) {
-      combine = scene.simulator.warm_start;
-      if (!warmstart::ParseWarmStartType(*with, &combine->type)) {
-        throw UsageError("--combine-with: '" + *with +
-                         "' is not one of zero, previous, extrapolation, projection");
+    } else {
+      if (!rod::CheckLearnedModelFits(scene, network, &error)) {
+        throw UsageError("--model: " + *path + ": " + error);
       }
+      extras.network = &network;
     }
-    learned = rod::MakeLearnedWarmStart(network, scene.simulator.warm_start.safeguard,
-                                        scene.simulator.warm_start,
-                                        solver.outer.max_num_outer_iterations,
-                                        combine ? &*combine : nullptr, &error);
-    if (learned == nullptr) throw UsageError(scene.source + ": warm_start: " + error);
-    simulator->set_warm_start(learned.get());
   }
-  if (simulator != nullptr) {
-    advance = [&](rod::RodState* state) { return simulator->Step(state); };
-    solver_name = simulator->SolverName();
-    warm_start_name = simulator->WarmStartName();
-    effect_names = simulator->EffectNames();
+  if (const std::string* with = flag("--combine-with"); with != nullptr) {
+    warmstart::WarmStartType type;
+    if (!warmstart::ParseWarmStartType(*with, &type)) {
+      throw UsageError("--combine-with: '" + *with +
+                       "' is not one of zero, previous, extrapolation, projection");
+    }
+    if (solver.type == rod::ProjectionSolverType::kCeres) {
+      throw UsageError("--combine-with needs --model and an XPBD projection solver");
+    }
+    if (extras.network != nullptr) extras.combine_with = type;
   }
+  std::unique_ptr<rod::SceneStepper> stepper = rod::CreateStepper(scene, model, extras, &error);
+  if (stepper == nullptr) throw UsageError(scene.source + ": " + error);
+
   rod::RodState state = rod::MakeInitialState(model);
-  const bool quiet = flag("--quiet") != nullptr;
-
-  // Trajectory frames (centres and orientations) and plot frames (joint-point polylines).
-  Json frames = Json::array();
-  std::vector<PlotFrame> plot_frames;
-  std::vector<double> rest_lengths(model.num_rods());
-  for (int r = 0; r < model.num_rods(); ++r) {
-    rest_lengths[r] = rod::PolylineLength(rod::RodPolyline(model, state, r));
-  }
-  std::vector<double> max_length_change(model.num_rods(), 0.0);
-  auto record = [&]() {
-    Json positions = Json::array(), orientations = Json::array();
-    PlotFrame plot;
-    plot.time = state.time;
-    for (int r = 0; r < model.num_rods(); ++r) {
-      const rod::RodRange& range = model.rods()[r];
-      Json rod_positions = Json::array(), rod_orientations = Json::array();
-      for (int s = range.first_segment; s < range.first_segment + range.num_segments; ++s) {
-        rod_positions.push_back(ToJson(state.positions[s]));
-        const rod::Quaternion& q = state.orientations[s];
-        rod_orientations.push_back(Json::array({q.w(), q.x(), q.y(), q.z()}));
-      }
-      positions.push_back(rod_positions);
-      orientations.push_back(rod_orientations);
-      plot.rods.push_back(rod::RodPolyline(model, state, r));
-    }
-    Json frame = {{"time", state.time}, {"positions", positions}, {"orientations", orientations}};
-    if (contacts != nullptr) {
-      // Active contacts of the step that ended here, as global segment indices (-1: the ground).
-      Json active = Json::array();
-      for (const auto& [a, b] : contacts->ActiveContacts()) active.push_back(Json::array({a, b}));
-      frame["contacts"] = active;
-    }
-    frames.push_back(std::move(frame));
-    plot_frames.push_back(std::move(plot));
-  };
-  const bool keep_frames = flag("--trajectory") != nullptr || flag("--plot") != nullptr;
-  if (keep_frames) record();
-
-  rod::StageSeconds seconds;
-  std::vector<int> iterations_per_step, outer_per_step, active_contacts_per_step;
-  std::vector<double> violation_per_step, stretch_per_step;
-  std::map<std::string, std::vector<double>> stage_seconds_per_step;
-  long long total_iterations = 0;
-  int unconverged = 0, failed = 0;
-  double max_violation = 0, max_stretch = 0;
-  bool finite = true;
-  const Clock::time_point start = Clock::now();
-  Clock::time_point last_progress = start;
+  rod::SceneRunOptions run_options;
+  run_options.num_steps = scene.num_steps;
+  run_options.frame_every = frame_every;
+  run_options.keep_frames = flag("--trajectory") != nullptr || flag("--plot") != nullptr;
   bool progress_shown = false;
-  for (int step = 0; step < scene.num_steps; ++step) {
-    const rod::StepSummary summary = advance(&state);
-    seconds.Add(summary.seconds);
-    iterations_per_step.push_back(summary.num_inner_iterations);
-    outer_per_step.push_back(summary.num_outer_iterations);
-    violation_per_step.push_back(summary.max_constraint_violation);
-    stretch_per_step.push_back(summary.max_stretch_violation);
-    for (const auto& [name, value] :
-         {std::pair<const char*, double>{"predict", summary.seconds.predict},
-          {"guess", summary.seconds.guess}, {"assemble", summary.seconds.assemble},
-          {"solve", summary.seconds.solve}, {"contacts", summary.seconds.contacts()},
-          {"velocity", summary.seconds.velocity}, {"measure", summary.seconds.measure}}) {
-      stage_seconds_per_step[name].push_back(value);
-    }
-    if (contacts != nullptr) {
-      active_contacts_per_step.push_back(static_cast<int>(contacts->ActiveContacts().size()));
-    }
-    total_iterations += summary.num_inner_iterations;
-    unconverged += summary.num_unconverged_solves;
-    failed += summary.num_failed_solves;
-    max_violation = std::max(max_violation, summary.max_constraint_violation);
-    max_stretch = std::max(max_stretch, summary.max_stretch_violation);
-    for (int r = 0; r < model.num_rods(); ++r) {
-      const double length = rod::PolylineLength(rod::RodPolyline(model, state, r));
-      max_length_change[r] = std::max(max_length_change[r], std::abs(length / rest_lengths[r] - 1));
-    }
-    if (!summary.finite) {
-      finite = false;
-      if (keep_frames) record();
-      break;
-    }
-    if (keep_frames && ((step + 1) % frame_every == 0 || step + 1 == scene.num_steps)) record();
-    const Clock::time_point now = Clock::now();
-    if (!quiet && std::chrono::duration<double>(now - last_progress).count() > 0.5) {
-      const double elapsed = std::chrono::duration<double>(now - start).count();
-      std::fprintf(stderr, "\rrodsim: step %d/%d (%.0f%%), %.1f s elapsed, %.1f s left   ",
-                   step + 1, scene.num_steps, 100.0 * (step + 1) / scene.num_steps, elapsed,
-                   elapsed / (step + 1) * (scene.num_steps - step - 1));
-      last_progress = now;
+  if (flag("--quiet") == nullptr) {
+    run_options.progress = [&](int done, int total, double elapsed) {
+      std::fprintf(stderr, "\rrodsim: step %d/%d (%.0f%%), %.1f s elapsed, %.1f s left   ", done,
+                   total, 100.0 * done / total, elapsed, elapsed / done * (total - done));
       progress_shown = true;
-    }
+    };
   }
-  const double total_seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  const rod::SceneRun run = rod::RunScene(*stepper, &state, run_options);
   if (progress_shown) std::fprintf(stderr, "\n");
 
-  Json summary = {
-      {"scene", scene.source},
-      {"steps", static_cast<int>(iterations_per_step.size())},
-      {"time_step", scene.simulator.time_step_in_seconds},
-      {"solver", solver_name},
-      {"solver_type", rod::ProjectionSolverTypeToString(solver.type)},
-      {"relative_tolerance", solver.inner.relative_tolerance},
-      {"stopping", warmstart::StoppingPolicyToString(solver.inner.policy)},
-      {"operator", rod::OperatorFormToString(solver.operator_form)},
-      {"warm_start", warm_start_name},
-      {"model_fallback", model_fallback.empty() ? Json(nullptr) : Json(model_fallback)},
-      {"effects", effect_names},
-      {"finite", finite},
-      {"num_rods", model.num_rods()},
-      {"num_segments", model.num_segments()},
-      {"num_joints", model.num_joints()},
-      {"iterations", {{"total", total_iterations}, {"per_step", iterations_per_step}}},
-      {"outer_iterations", {{"max_per_step", solver.outer.max_num_outer_iterations},
-                            {"per_step", outer_per_step}}},
-      {"unconverged_solves", unconverged},
-      {"failed_solves", failed},
-      {"seconds", {{"total", total_seconds},
-                   {"predict", seconds.predict},
-                   {"guess", seconds.guess},
-                   {"assemble", seconds.assemble},
-                   {"solve", seconds.solve},
-                   {"contacts", seconds.contacts()},
-                   {"velocity", seconds.velocity},
-                   {"measure", seconds.measure}}},
-      {"contacts", ContactsJson(contacts.get())},
-      {"max_constraint_violation", max_violation},
-      {"max_stretch_violation", max_stretch},
-      {"max_relative_length_change", max_length_change},
-      // One entry per step: what each step cost and how accurate it ended.
-      {"series", {{"inner_iterations", iterations_per_step},
-                  {"outer_iterations", outer_per_step},
-                  {"max_constraint_violation", violation_per_step},
-                  {"max_stretch_violation", stretch_per_step},
-                  {"seconds", stage_seconds_per_step},
-                  {"active_contacts", contacts != nullptr ? Json(active_contacts_per_step)
-                                                          : Json(nullptr)}}},
-  };
-  if (const std::string* path = flag("--summary")) WriteFile(*path, summary.dump(2) + "\n");
+  if (const std::string* path = flag("--summary")) {
+    WriteFile(*path, rod::SceneRunSummaryJson(scene, *stepper, run, model_fallback).dump(2) + "\n");
+  }
   if (const std::string* path = flag("--trajectory")) {
-    Json rods = Json::array();
-    for (int r = 0; r < model.num_rods(); ++r) {
-      const rod::RodRange& range = model.rods()[r];
-      Json fixed = Json::array();
-      for (int s = 0; s < range.num_segments; ++s) {
-        if (model.segments()[range.first_segment + s].fixed) fixed.push_back(s);
-      }
-      rods.push_back({{"segments", range.num_segments},
-                      {"first_segment", range.first_segment},
-                      {"radius", range.radius},
-                      {"length", range.rest_length},
-                      {"fixed_segments", fixed}});
-    }
-    Json trajectory = {
-        {"time_step", scene.simulator.time_step_in_seconds}, {"rods", rods}, {"frames", frames}};
-    if (scene.ground) {
-      trajectory["ground"] = {{"height", scene.ground->height},
-                              {"normal", ToJson(scene.ground->normal.normalized())}};
-    }
-    WriteFile(*path, trajectory.dump() + "\n");
+    WriteFile(*path, rod::SceneRunTrajectoryJson(scene, model, run).dump() + "\n");
   }
   if (const std::string* path = flag("--plot")) {
     // At most ~12 instants in the picture, evenly spaced, as in the paper's Figure 8.
     std::vector<PlotFrame> shown;
-    const size_t stride = std::max<size_t>(1, (plot_frames.size() + 10) / 11);
-    for (size_t f = 0; f < plot_frames.size(); f += stride) shown.push_back(plot_frames[f]);
-    if (!plot_frames.empty() && shown.back().time != plot_frames.back().time) {
-      shown.push_back(plot_frames.back());
+    const size_t stride = std::max<size_t>(1, (run.frames.size() + 10) / 11);
+    auto plot_frame = [&](const rod::SceneFrame& frame) {
+      PlotFrame plot;
+      plot.time = frame.state.time;
+      for (int r = 0; r < model.num_rods(); ++r) {
+        plot.rods.push_back(rod::RodPolyline(model, frame.state, r));
+      }
+      return plot;
+    };
+    for (size_t f = 0; f < run.frames.size(); f += stride) shown.push_back(plot_frame(run.frames[f]));
+    if (!run.frames.empty() && shown.back().time != run.frames.back().state.time) {
+      shown.push_back(plot_frame(run.frames.back()));
     }
     if (std::filesystem::path(*path).extension() == ".png") {
       WriteFile(*path, RenderSideViewPng(shown));
@@ -459,10 +241,10 @@ int Simulate(int argc, char** argv) {
     }
   }
   std::printf("%s: %d steps, %s, warm start %s, %lld inner iterations, %.3f s, max violation %.3e%s\n",
-              scene.source.c_str(), static_cast<int>(iterations_per_step.size()),
-              solver_name.c_str(), warm_start_name.c_str(), total_iterations,
-              total_seconds, max_violation, finite ? "" : ", NOT FINITE");
-  return finite ? 0 : 3;
+              scene.source.c_str(), run.num_steps, stepper->SolverName().c_str(),
+              stepper->WarmStartName().c_str(), run.num_inner_iterations, run.total_seconds,
+              run.max_constraint_violation, run.finite ? "" : ", NOT FINITE");
+  return run.finite ? 0 : 3;
 }
 
 }  // namespace

@@ -1,3 +1,7 @@
 # Google Benchmark of the rod simulator's stages against N (docs/rod_simulator.md).
+if(NOT TARGET rod_solve)
+  message(STATUS "Skipping this benchmark: it needs rod_solve, which is not built")
+  return()
+endif()
 add_executable(rod_benchmark rod_benchmark.cc)
-target_link_libraries(rod_benchmark PRIVATE rod benchmark::benchmark warmstart_flags)
+target_link_libraries(rod_benchmark PRIVATE rod_solve benchmark::benchmark warmstart_flags)

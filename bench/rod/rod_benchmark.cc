@@ -8,7 +8,7 @@
 #include "rod/block_tridiagonal_solver.h"
 #include "rod/rod_kernels.h"
 #include "rod/rod_simulator.h"
-#include "rod/scene.h"
+#include "rod/paper_scenarios.h"
 #include "warmstart/cholmod_solver.h"
 #include "warmstart/conjugate_gradient.h"
 

@@ -1,23 +1,37 @@
-# Tests of the rod adapter: kernels, model, projection system, direct solver, the step against
-# theory, scenes, and the adapter conformance suite.
-warmstart_add_test(NAME rod_kernels_test SOURCES rod_kernels_test.cc LIBRARIES rod)
-warmstart_add_test(NAME rod_model_test SOURCES rod_model_test.cc LIBRARIES rod)
-warmstart_add_test(NAME projection_system_test SOURCES projection_system_test.cc LIBRARIES rod)
+# Tests of the rod adapter, each linked to the lowest stage target it needs (so that a build
+# with WARMSTART_SKIP_DIRS keeps the tests of what it builds): kernels and model, projection
+# system, direct solver, the step against theory, scenes, learning, data, and the adapter and
+# solver conformance suites.
+warmstart_add_test(NAME rod_kernels_test SOURCES rod_kernels_test.cc LIBRARIES rod_model)
+warmstart_add_test(NAME rod_model_test SOURCES rod_model_test.cc LIBRARIES rod_model)
+warmstart_add_test(NAME projection_system_test SOURCES projection_system_test.cc
+                   LIBRARIES rod_solve)
 warmstart_add_test(NAME block_tridiagonal_solver_test SOURCES block_tridiagonal_solver_test.cc
-                   LIBRARIES rod)
+                   LIBRARIES rod_solve)
 warmstart_add_test(NAME block_tridiagonal_conformance_test
-                   SOURCES block_tridiagonal_conformance_test.cc LIBRARIES rod warmstart_testing)
-target_include_directories(block_tridiagonal_conformance_test
-                           PRIVATE ${PROJECT_SOURCE_DIR}/tests/conformance)
-warmstart_add_test(NAME rod_simulator_test SOURCES rod_simulator_test.cc LIBRARIES rod)
-warmstart_add_test(NAME scene_test SOURCES scene_test.cc LIBRARIES rod)
-warmstart_add_test(NAME rod_dataset_test SOURCES rod_dataset_test.cc LIBRARIES rod)
+                   SOURCES block_tridiagonal_conformance_test.cc
+                   LIBRARIES rod_solve warmstart_testing)
+if(TARGET block_tridiagonal_conformance_test)
+  target_include_directories(block_tridiagonal_conformance_test
+                             PRIVATE ${PROJECT_SOURCE_DIR}/tests/conformance)
+endif()
+warmstart_add_test(NAME rod_simulator_test SOURCES rod_simulator_test.cc LIBRARIES rod_solve)
+warmstart_add_test(NAME contact_geometry_test SOURCES contact_geometry_test.cc
+                   LIBRARIES rod_contacts)
+warmstart_add_test(NAME spatial_hash_test SOURCES spatial_hash_test.cc LIBRARIES rod_contacts)
+warmstart_add_test(NAME rod_contacts_test SOURCES rod_contacts_test.cc LIBRARIES rod_contacts)
 warmstart_add_test(NAME rod_learned_warm_start_test SOURCES rod_learned_warm_start_test.cc
-                   LIBRARIES rod)
+                   LIBRARIES rod_learning)
 warmstart_add_test(NAME rod_adapter_conformance_test SOURCES rod_adapter_conformance_test.cc
-                   LIBRARIES rod)
-target_include_directories(rod_adapter_conformance_test
-                           PRIVATE ${PROJECT_SOURCE_DIR}/tests/conformance)
+                   LIBRARIES rod_learning)
+if(TARGET rod_adapter_conformance_test)
+  target_include_directories(rod_adapter_conformance_test
+                             PRIVATE ${PROJECT_SOURCE_DIR}/tests/conformance)
+endif()
+warmstart_add_test(NAME rod_dataset_test SOURCES rod_dataset_test.cc LIBRARIES rod_data)
+warmstart_add_test(NAME rod_ceres_step_test SOURCES rod_ceres_step_test.cc
+                   LIBRARIES rod_ceres rod_solve)
+warmstart_add_test(NAME scene_test SOURCES scene_test.cc LIBRARIES rod)
 
 # rodsim on bad input: non-zero exit, a message naming file and key, no output file.
 if(TARGET rodsim)
@@ -91,5 +105,3 @@ if(TARGET rodsim)
                    -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/rodsim_outputs
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/rodsim_outputs_test.cmake)
 endif()
-include(${CMAKE_CURRENT_SOURCE_DIR}/contacts.cmake OPTIONAL)
-include(${CMAKE_CURRENT_SOURCE_DIR}/ceres.cmake OPTIONAL)

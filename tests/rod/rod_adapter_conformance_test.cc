@@ -5,7 +5,7 @@
 #include "adapter_conformance.h"
 #include "rod/rod_graph.h"
 #include "rod/rod_simulator.h"
-#include "rod/scene.h"
+#include "rod/paper_scenarios.h"
 
 namespace {
 

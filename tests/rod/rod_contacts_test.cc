@@ -3,6 +3,7 @@
 // Coulomb friction at the Project level, restitution, and end-to-end scenes with RodSimulator
 // (resting, falling, fast impact, inclined ground, energy, identical trajectories before contact).
 #include "rod/rod_contacts.h"
+#include "rod/rod_simulator.h"
 
 #include <cmath>
 #include <numbers>

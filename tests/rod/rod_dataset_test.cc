@@ -13,7 +13,7 @@
 
 #include "gnn/loss.h"
 #include "rod/rod_learned_warm_start.h"
-#include "rod/scene.h"
+#include "rod/paper_scenarios.h"
 
 namespace rod {
 namespace {

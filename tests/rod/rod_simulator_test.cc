@@ -575,8 +575,11 @@ TEST(RodSimulatorTest, RejectsMatrixFreeOperatorForGaussSeidel) {
   options.solver.type = ProjectionSolverType::kGaussSeidel;
   options.solver.operator_form = OperatorForm::kMatrixFree;
   std::string error;
-  EXPECT_FALSE(options.IsValid(&error));
+  EXPECT_TRUE(options.IsValid(&error)) << "the ranges are fine: " << error;
+  EXPECT_FALSE(CheckSimulatorOptions(options, &error));
   EXPECT_NE(error.find("matrix_free"), std::string::npos) << error;
+  EXPECT_EQ(RodSimulator::Create(RodModel(), options, &error), nullptr);
+  EXPECT_NE(error.find("gauss_seidel"), std::string::npos) << error;
 }
 
 TEST(RodSimulatorDeathTest, StepWithAStateOfAnotherModelAborts) {

@@ -70,7 +70,7 @@ void GaussSeidelSolver::DoSolve(const LinearOperator& op, const Vector& rhs,
   const int num_blocks = n == 0 ? 0 : (n + block_size - 1) / block_size;
   // The inverse diagonal blocks, stored one after the other (row-major within a block) and
   // reused between solves, so a solve allocates nothing once the sizes repeat.
-  inverse_values_.resize(static_cast<size_t>(num_blocks) * block_size * block_size);
+  inverse_values_.resize(static_cast<Eigen::Index>(num_blocks) * block_size * block_size);
   const bool symmetric = op.structure() == MatrixStructure::kSymmetricPositiveDefinite;
   for (int b = 0; b < num_blocks; ++b) {
     const int begin = b * block_size;

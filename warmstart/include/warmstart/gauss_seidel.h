@@ -51,7 +51,10 @@ class GaussSeidelSolver final : public LinearSolver {
 
  private:
   GaussSeidelOptions options_;
-  std::vector<double> inverse_values_;  // inverse diagonal blocks, one after the other
+  // The inverse diagonal blocks, one after the other, in Eigen's 64-byte aligned storage: the
+  // in-place solves that form them vectorise by runtime address, so an unaligned buffer would
+  // make the rounding depend on the heap's state.
+  Vector inverse_values_;
   Eigen::LLT<Matrix> llt_;              // reused factorisations
   Eigen::FullPivLU<Matrix> lu_;
   Vector residual_, x_start_;

@@ -1,0 +1,679 @@
+// The rod contact handler: ground and rod-rod candidates, their position-level projection with
+// Coulomb friction, and ground restitution (rod_contacts.h has the design note).
+#include "rod/rod_contacts.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include <Eigen/Cholesky>
+
+#include "rod/rod_kernels.h"
+
+namespace rod {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double SecondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// |normal| may differ from 1 by this much in options: scene files carry rounded decimals (an
+// inclined normal written with 3 digits, [-0.342, 0.940, 0], has |n| = 1.0003). It is normalised.
+constexpr double kNormalTolerance = 1e-3;
+// Distances (m) and direction lengths below this are treated as zero: no normal can be taken.
+constexpr double kTinyDistance = 1e-12;
+// A 2x2 system of two point rows is treated as singular when det <= this * (trace)^2, i.e. when
+// the two rows are dependent to about 1e-10 (a segment standing on its axis, zero length).
+constexpr double kSingularRatio = 1e-10;
+// Upper bound of RodContactOptions::num_sweeps (a guard against typos such as 1e6).
+constexpr int kMaxNumSweeps = 100;
+// Relative tolerance on r_a + r_b of "touching at rest" for segments of one rod.
+constexpr double kRestTouchingTolerance = 1e-9;
+// Friction acts on a contact of this step while its gap is below this fraction of the radius
+// (the normal pass leaves resolved contacts at a gap of about 0; a contact lifted off by more
+// than this is no longer touching).
+constexpr double kFrictionGapFraction = 1e-2;
+
+// Everything a point constraint needs of one segment at the current iterate.
+struct Body {
+  Vector3 x;
+  Matrix3 rotation;
+  Matrix3 inverse_inertia;  // world frame, 1/(kg m^2)
+  double inverse_mass = 0;
+  bool movable = false;
+};
+
+Body MakeBody(const Segment& segment, const Vector3& x, const Quaternion& q) {
+  Body body;
+  body.x = x;
+  body.rotation = q.toRotationMatrix();
+  body.inverse_inertia =
+      body.rotation * segment.inverse_inertia.asDiagonal() * body.rotation.transpose();
+  body.inverse_mass = segment.inverse_mass;
+  body.movable = !segment.fixed && (segment.inverse_mass > 0 || segment.inverse_inertia.any());
+  return body;
+}
+
+// w = (1/m) |dir|^2 + (rho x dir)^T I^-1 (rho x dir): the generalised inverse mass of a point
+// constraint along dir acting at arm rho.
+double InverseMassAlong(const Body& body, const Vector3& rho, const Vector3& direction) {
+  if (!body.movable) return 0.0;
+  const Vector3 arm = rho.cross(direction);
+  return body.inverse_mass * direction.squaredNorm() + arm.dot(body.inverse_inertia * arm);
+}
+
+// The coupling of two rows on one body: (1/m) d_1 . d_2 + (rho_1 x d_1)^T I^-1 (rho_2 x d_2).
+double Coupling(const Body& body, const Vector3& rho_1, const Vector3& direction_1,
+                const Vector3& rho_2, const Vector3& direction_2) {
+  return body.inverse_mass * direction_1.dot(direction_2) +
+         rho_1.cross(direction_1).dot(body.inverse_inertia * rho_2.cross(direction_2));
+}
+
+// Applies the impulse (kg m) at arm rho: x += impulse / m, q <- normalize(q + 1/2 (0, dphi) q)
+// with dphi = I^-1 (rho x impulse).
+void ApplyImpulse(const Body& body, const Vector3& linear, const Vector3& angular, Vector3* x,
+                  Quaternion* q) {
+  if (!body.movable) return;
+  *x += body.inverse_mass * linear;
+  ApplyRotation(body.inverse_inertia * angular, q);
+}
+
+// Solves the rows of one body, A lambda = rhs with A = [[a00, a01], [a01, a11]], for the rows
+// whose `use` flag is set. Dependent rows (a singular A: both ends of a segment seen along the
+// same direction, e.g. slip along its axis) get the minimum-norm solution A^+ rhs, which shares
+// the work between the two rows instead of loading one of them.
+void SolveTwoRows(double a00, double a01, double a11, const double rhs[2], const bool use[2],
+                  double lambda[2]) {
+  lambda[0] = lambda[1] = 0;
+  if (use[0] && use[1]) {
+    const double det = a00 * a11 - a01 * a01;
+    const double trace = a00 + a11;
+    if (det > kSingularRatio * trace * trace) {
+      lambda[0] = (a11 * rhs[0] - a01 * rhs[1]) / det;
+      lambda[1] = (a00 * rhs[1] - a01 * rhs[0]) / det;
+    } else if (trace > 0) {
+      // Rank one: A = trace w w^T with |w| = 1, so A^+ = A / trace^2.
+      lambda[0] = (a00 * rhs[0] + a01 * rhs[1]) / (trace * trace);
+      lambda[1] = (a01 * rhs[0] + a11 * rhs[1]) / (trace * trace);
+    }
+    return;
+  }
+  if (use[0] && a00 > 0) lambda[0] = rhs[0] / a00;
+  if (use[1] && a11 > 0) lambda[1] = rhs[1] / a11;
+}
+
+// The 2x2 linear complementarity problem of two unilateral rows of one body: lambda >= 0 with
+// residual A lambda - violation >= 0 and lambda . residual = 0 (violation_k > 0 means row k is
+// violated by that much; <= 0 means it has that much room). Enumerates the four active sets, as
+// the problem is tiny: pushing one end of a segment may lift the other or drive it further in.
+void SolveTwoRowComplementarity(double a00, double a01, double a11, const double violation[2],
+                                double lambda[2]) {
+  constexpr double kSlack = 1e-14;  // relative round-off allowed in the complementarity test
+  const double scale = kSlack * (std::abs(violation[0]) + std::abs(violation[1]));
+  const bool both[2] = {true, true};
+  SolveTwoRows(a00, a01, a11, violation, both, lambda);
+  if (lambda[0] >= 0 && lambda[1] >= 0) {
+    const double r0 = a00 * lambda[0] + a01 * lambda[1] - violation[0];
+    const double r1 = a01 * lambda[0] + a11 * lambda[1] - violation[1];
+    if (r0 >= -scale && r1 >= -scale) return;
+  }
+  for (int k = 0; k < 2; ++k) {
+    const double a_kk = k == 0 ? a00 : a11;
+    if (violation[k] <= 0 || a_kk <= 0) continue;
+    const double value = violation[k] / a_kk;
+    const double other_residual = a01 * value - violation[1 - k];
+    if (other_residual >= -scale) {
+      lambda[k] = value;
+      lambda[1 - k] = 0;
+      return;
+    }
+  }
+  // Neither row alone works and both together need a pull: nothing is violated, or A is
+  // degenerate; push the more violated row alone (never pull).
+  lambda[0] = lambda[1] = 0;
+  const int k = violation[0] >= violation[1] ? 0 : 1;
+  const double a_kk = k == 0 ? a00 : a11;
+  if (violation[k] > 0 && a_kk > 0) lambda[k] = violation[k] / a_kk;
+}
+
+// The body-frame axis coordinate of end k: -l/2 for k = 0, +l/2 for k = 1 (m).
+double EndCoordinate(const Segment& segment, int k) {
+  return (k == 0 ? -0.5 : 0.5) * segment.length;
+}
+
+bool SizesMatch(const RodModel& model, const RodState& state) {
+  return static_cast<int>(state.positions.size()) == model.num_segments() &&
+         static_cast<int>(state.orientations.size()) == model.num_segments();
+}
+
+// Keeps the accumulated friction impulse inside the cone |t| <= mu n (Coulomb).
+Vector3 ClampToCone(const Vector3& tangent_impulse, double mu, double normal_impulse) {
+  const double limit = mu * normal_impulse;
+  const double norm = tangent_impulse.norm();
+  if (norm <= limit) return tangent_impulse;
+  return tangent_impulse * (limit / norm);
+}
+
+}  // namespace
+
+bool GroundOptions::IsValid(std::string* error) const {
+  std::ostringstream message;
+  if (!std::isfinite(height)) {
+    message << "ground.height must be finite (m), got " << height;
+  } else if (!normal.allFinite() || std::abs(normal.norm() - 1.0) > kNormalTolerance) {
+    message << "ground.normal must be a unit vector (|n| within " << kNormalTolerance
+            << " of 1), got [" << normal.x() << ", " << normal.y() << ", " << normal.z() << "]";
+  } else if (!(friction >= 0) || !std::isfinite(friction)) {
+    message << "ground.friction must be >= 0, got " << friction;
+  } else if (!(restitution >= 0 && restitution <= 1)) {
+    message << "ground.restitution must be in [0, 1], got " << restitution;
+  } else if (!(thickness_margin >= 0) || !std::isfinite(thickness_margin)) {
+    message << "ground.thickness_margin must be >= 0 (m), got " << thickness_margin;
+  } else {
+    return true;
+  }
+  if (error != nullptr) *error = message.str();
+  return false;
+}
+
+bool RodContactOptions::IsValid(std::string* error) const {
+  std::ostringstream message;
+  if (!(friction >= 0) || !std::isfinite(friction)) {
+    message << "rod_contacts.friction must be >= 0, got " << friction;
+  } else if (!(thickness_margin >= 0) || !std::isfinite(thickness_margin)) {
+    message << "rod_contacts.thickness_margin must be >= 0 (m), got " << thickness_margin;
+  } else if (num_sweeps < 1 || num_sweeps > kMaxNumSweeps) {
+    message << "rod_contacts.sweeps must be in [1, " << kMaxNumSweeps << "], got " << num_sweeps;
+  } else {
+    return true;
+  }
+  if (error != nullptr) *error = message.str();
+  return false;
+}
+
+std::unique_ptr<RodContactHandler> RodContactHandler::Create(
+    const std::optional<GroundOptions>& ground, const std::optional<RodContactOptions>& rods,
+    std::string* error) {
+  std::string local_error;
+  if (!ground && !rods) {
+    local_error = "neither ground nor rod_contacts is given: install no contact handler";
+  } else if (ground && !ground->IsValid(&local_error)) {
+  } else if (rods && !rods->IsValid(&local_error)) {
+  } else {
+    return std::unique_ptr<RodContactHandler>(new RodContactHandler(ground, rods));
+  }
+  if (error != nullptr) *error = local_error;
+  return nullptr;
+}
+
+RodContactHandler::RodContactHandler(const std::optional<GroundOptions>& ground,
+                                     const std::optional<RodContactOptions>& rods)
+    : ground_(ground), rod_contacts_(rods) {
+  if (ground_) ground_normal_ = ground_->normal.normalized();
+}
+
+std::vector<std::string> RodContactHandler::EffectNames() const {
+  std::vector<std::string> names;
+  if (ground_) names.push_back("ground_contacts");
+  if (rod_contacts_) names.push_back("rod_contacts");
+  return names;
+}
+
+std::vector<int> RodContactHandler::GroundCandidates() const {
+  std::vector<int> segments;
+  for (const GroundContact& contact : ground_contacts_) segments.push_back(contact.segment);
+  return segments;
+}
+
+std::vector<CandidatePair> RodContactHandler::RodCandidates() const {
+  std::vector<CandidatePair> pairs;
+  for (const RodPairContact& contact : rod_pairs_) pairs.push_back({contact.a, contact.b});
+  return pairs;
+}
+
+std::vector<std::pair<int, int>> RodContactHandler::ActiveContacts() const {
+  std::vector<std::pair<int, int>> active;
+  for (const RodPairContact& contact : rod_pairs_) {
+    if (contact.normal_impulse > 0) active.emplace_back(contact.a, contact.b);
+  }
+  for (const GroundContact& contact : ground_contacts_) {
+    if (contact.normal_impulse[0] > 0 || contact.normal_impulse[1] > 0) {
+      active.emplace_back(contact.segment, -1);
+    }
+  }
+  return active;
+}
+
+void RodContactHandler::GenerateCandidates(const RodModel& model, const RodState& old_state,
+                                           const RodState& predicted_state) {
+  const Clock::time_point start = Clock::now();
+  ContactStatistics& stats = statistics_;
+  stats.num_ground_candidates = stats.num_rod_candidates = 0;
+  stats.num_active_ground_contacts = stats.num_active_rod_contacts = 0;
+  stats.num_projections = 0;
+  stats.projection_seconds = stats.restitution_seconds = 0;
+  ++stats.num_steps;
+  ground_contacts_.clear();
+  rod_pairs_.clear();
+  ground_candidate_flags_.assign(model.num_segments(), 0);
+  valid_step_ = SizesMatch(model, old_state) && SizesMatch(model, predicted_state);
+  if (!valid_step_) {
+    stats.detection_seconds = SecondsSince(start);
+    stats.total_detection_seconds += stats.detection_seconds;
+    return;
+  }
+  old_positions_ = old_state.positions;
+  old_orientations_ = old_state.orientations;
+  const int n = model.num_segments();
+  const std::vector<Segment>& segments = model.segments();
+
+  if (ground_) {
+    for (int s = 0; s < n; ++s) {
+      const Segment& segment = segments[s];
+      if (segment.fixed) continue;
+      Vector3 ends[4];
+      SegmentEndPoints(segment, old_state.positions[s], old_state.orientations[s], &ends[0],
+                       &ends[1]);
+      SegmentEndPoints(segment, predicted_state.positions[s], predicted_state.orientations[s],
+                       &ends[2], &ends[3]);
+      double gap = std::numeric_limits<double>::infinity();
+      for (const Vector3& end : ends) {
+        gap = std::min(gap, ground_normal_.dot(end) - ground_->height - segment.radius);
+      }
+      // A non-finite state is not a candidate (!(gap >= margin) would make it one).
+      if (gap < ground_->thickness_margin) {
+        GroundContact contact;
+        contact.segment = s;
+        ground_contacts_.push_back(contact);
+        ground_candidate_flags_[s] = 1;
+      }
+    }
+  }
+
+  if (rod_contacts_) {
+    const double half_margin = 0.5 * rod_contacts_->thickness_margin;
+    broad_phase_input_.boxes.resize(n);
+    broad_phase_input_.groups.resize(n);
+    broad_phase_input_.fixed.resize(n);
+    for (int s = 0; s < n; ++s) {
+      const Segment& segment = segments[s];
+      Vector3 a0, b0, a1, b1;
+      SegmentEndPoints(segment, old_state.positions[s], old_state.orientations[s], &a0, &b0);
+      SegmentEndPoints(segment, predicted_state.positions[s], predicted_state.orientations[s], &a1,
+                       &b1);
+      broad_phase_input_.boxes[s] = SweptCapsuleAabb(a0, b0, a1, b1, segment.radius + half_margin);
+      broad_phase_input_.groups[s] = segment.rod;
+      broad_phase_input_.fixed[s] = segment.fixed ? 1 : 0;
+    }
+    spatial_hash_.FindCandidatePairs(broad_phase_input_, &pairs_);
+    const RestPose& rest = model.rest_pose();
+    const bool have_rest = static_cast<int>(rest.positions.size()) == n &&
+                           static_cast<int>(rest.orientations.size()) == n;
+    for (const CandidatePair& pair : pairs_) {
+      const Segment& segment_a = segments[pair.first];
+      const Segment& segment_b = segments[pair.second];
+      const double contact_distance = segment_a.radius + segment_b.radius;
+      if (segment_a.rod == segment_b.rod && have_rest) {
+        Vector3 a0, a1, b0, b1;
+        SegmentEndPoints(segment_a, rest.positions[pair.first], rest.orientations[pair.first],
+                         &a0, &a1);
+        SegmentEndPoints(segment_b, rest.positions[pair.second], rest.orientations[pair.second],
+                         &b0, &b1);
+        const SegmentClosestPoints closest = ClosestPointsBetweenSegments(a0, a1, b0, b1);
+        // Touching or overlapping at rest (within round-off): by construction, not a contact.
+        const double touching = contact_distance * (1.0 + kRestTouchingTolerance);
+        if (closest.distance_squared <= touching * touching) continue;
+      }
+      RodPairContact contact;
+      contact.a = pair.first;
+      contact.b = pair.second;
+      Vector3 a0, a1, b0, b1;
+      SegmentEndPoints(segment_a, old_state.positions[pair.first],
+                       old_state.orientations[pair.first], &a0, &a1);
+      SegmentEndPoints(segment_b, old_state.positions[pair.second],
+                       old_state.orientations[pair.second], &b0, &b1);
+      const SegmentClosestPoints closest = ClosestPointsBetweenSegments(a0, a1, b0, b1);
+      const Vector3 difference = closest.point_a - closest.point_b;
+      const double distance = difference.norm();
+      if (distance > kTinyDistance) {
+        contact.old_normal = difference / distance;
+      } else {
+        // The axes touch at the start of the step: either side of d1 x d2 will do.
+        const Vector3 cross = (a1 - a0).cross(b1 - b0);
+        if (cross.norm() > kTinyDistance) contact.old_normal = cross.normalized();
+      }
+      rod_pairs_.push_back(contact);
+    }
+  }
+  stats.num_ground_candidates = static_cast<int>(ground_contacts_.size());
+  stats.num_rod_candidates = static_cast<int>(rod_pairs_.size());
+  stats.total_ground_candidates += stats.num_ground_candidates;
+  stats.total_rod_candidates += stats.num_rod_candidates;
+  stats.detection_seconds = SecondsSince(start);
+  stats.total_detection_seconds += stats.detection_seconds;
+}
+
+void RodContactHandler::Project(const RodModel& model, double /*time_step_in_seconds*/,
+                                RodState* state) {
+  const Clock::time_point start = Clock::now();
+  if (valid_step_ && SizesMatch(model, *state) &&
+      static_cast<int>(old_positions_.size()) == model.num_segments()) {
+    // Ground contacts of different segments are independent inside one pass; rod pairs couple
+    // through shared segments, and a single Gauss-Seidel sweep leaves a crossing of four
+    // segments up to 30% of its depth violated, so rod contacts get num_sweeps sweeps. Each
+    // sweep first closes the joints next to segments in contact (from the previous passes of
+    // this step; see the design note), then the rod pairs, then the ground, last: it is the
+    // constraint that must hold at the end (a pile of rods pressed into the ground by rod-rod
+    // corrections would otherwise stay below it).
+    const int num_sweeps = rod_contacts_ ? rod_contacts_->num_sweeps : 1;
+    for (int sweep = 0; sweep < num_sweeps; ++sweep) {
+      ProjectContactJoints(model, state);
+      if (rod_contacts_) ProjectRodPairs(model, state);
+      if (ground_) ProjectGround(model, state);
+    }
+  }
+  ContactStatistics& stats = statistics_;
+  int active_ground = 0;
+  for (const GroundContact& contact : ground_contacts_) {
+    active_ground += (contact.normal_impulse[0] > 0) + (contact.normal_impulse[1] > 0);
+  }
+  int active_rods = 0;
+  for (const RodPairContact& contact : rod_pairs_) active_rods += contact.normal_impulse > 0;
+  stats.total_active_ground_contacts += active_ground - stats.num_active_ground_contacts;
+  stats.total_active_rod_contacts += active_rods - stats.num_active_rod_contacts;
+  stats.num_active_ground_contacts = active_ground;
+  stats.num_active_rod_contacts = active_rods;
+  ++stats.num_projections;
+  const double seconds = SecondsSince(start);
+  stats.projection_seconds += seconds;
+  stats.total_projection_seconds += seconds;
+}
+
+void RodContactHandler::ProjectGround(const RodModel& model, RodState* state) {
+  const Vector3& n = ground_normal_;
+  const double height = ground_->height;
+  const double mu = ground_->friction;
+  for (GroundContact& contact : ground_contacts_) {
+    const int s = contact.segment;
+    const Segment& segment = model.segments()[s];
+    Vector3& x = state->positions[s];
+    Quaternion& q = state->orientations[s];
+    Body body = MakeBody(segment, x, q);
+    if (!body.movable) continue;
+    Vector3 rho[2];
+    double gap[2];
+    for (int k = 0; k < 2; ++k) {
+      rho[k] = body.rotation * Vector3(0, 0, EndCoordinate(segment, k));
+      gap[k] = n.dot(x + rho[k]) - height - segment.radius;
+    }
+    // Normal rows: C_k = gap_k >= 0, both ends at once (a 2x2 complementarity problem).
+    if (gap[0] < 0 || gap[1] < 0) {
+      const double violation[2] = {-gap[0], -gap[1]};
+      double lambda[2];
+      SolveTwoRowComplementarity(InverseMassAlong(body, rho[0], n),
+                                 Coupling(body, rho[0], n, rho[1], n),
+                                 InverseMassAlong(body, rho[1], n), violation, lambda);
+      if (lambda[0] > 0 || lambda[1] > 0) {
+        const Vector3 linear = (lambda[0] + lambda[1]) * n;
+        const Vector3 angular = rho[0].cross(n) * lambda[0] + rho[1].cross(n) * lambda[1];
+        ApplyImpulse(body, linear, angular, &x, &q);
+        contact.normal_impulse[0] += lambda[0];
+        contact.normal_impulse[1] += lambda[1];
+      }
+    }
+    // Friction rows along the tangential displacement since the start of the step.
+    if (mu <= 0 || (contact.normal_impulse[0] <= 0 && contact.normal_impulse[1] <= 0)) continue;
+    body = MakeBody(segment, x, q);
+    const Matrix3 old_rotation = old_orientations_[s].toRotationMatrix();
+    Vector3 direction[2] = {Vector3::Zero(), Vector3::Zero()};
+    double slip[2] = {0, 0};
+    bool has_slip[2] = {false, false};
+    for (int k = 0; k < 2; ++k) {
+      const Vector3 local(0, 0, EndCoordinate(segment, k));
+      rho[k] = body.rotation * local;
+      const double gap_now = n.dot(x + rho[k]) - height - segment.radius;
+      if (contact.normal_impulse[k] <= 0 || gap_now > kFrictionGapFraction * segment.radius) {
+        continue;
+      }
+      const Vector3 displacement = (x + rho[k]) - (old_positions_[s] + old_rotation * local);
+      const Vector3 tangential = displacement - displacement.dot(n) * n;
+      slip[k] = tangential.norm();
+      if (slip[k] <= kTinyDistance) continue;
+      direction[k] = tangential / slip[k];
+      has_slip[k] = true;
+    }
+    if (!has_slip[0] && !has_slip[1]) continue;
+    double lambda[2];
+    const double a00 = InverseMassAlong(body, rho[0], direction[0]);
+    const double a11 = InverseMassAlong(body, rho[1], direction[1]);
+    const double a01 = Coupling(body, rho[0], direction[0], rho[1], direction[1]);
+    SolveTwoRows(a00, a01, a11, slip, has_slip, lambda);
+    Vector3 linear = Vector3::Zero();
+    Vector3 angular = Vector3::Zero();
+    for (int k = 0; k < 2; ++k) {
+      if (contact.normal_impulse[k] <= 0 || lambda[k] == 0) continue;
+      const Vector3 wanted = contact.tangent_impulse[k] - lambda[k] * direction[k];
+      const Vector3 allowed = ClampToCone(wanted, mu, contact.normal_impulse[k]);
+      const Vector3 impulse = allowed - contact.tangent_impulse[k];
+      contact.tangent_impulse[k] = allowed;
+      linear += impulse;
+      angular += rho[k].cross(impulse);
+    }
+    if (linear.squaredNorm() > 0 || angular.squaredNorm() > 0) {
+      ApplyImpulse(body, linear, angular, &x, &q);
+    }
+  }
+}
+
+void RodContactHandler::AddGroundCandidateIfNear(const RodModel& model, const RodState& state,
+                                                 int s) {
+  if (!ground_ || ground_candidate_flags_[s] != 0) return;
+  const Segment& segment = model.segments()[s];
+  if (segment.fixed) return;
+  Vector3 start, end;
+  SegmentEndPoints(segment, state.positions[s], state.orientations[s], &start, &end);
+  const double gap = std::min(ground_normal_.dot(start), ground_normal_.dot(end)) -
+                     ground_->height - segment.radius;
+  if (gap < ground_->thickness_margin) {
+    GroundContact contact;
+    contact.segment = s;
+    ground_contacts_.push_back(contact);
+    ground_candidate_flags_[s] = 1;
+  }
+}
+
+void RodContactHandler::ProjectContactJoints(const RodModel& model, RodState* state) {
+  // The joints next to segments with an active contact of this step, in joint order.
+  const int num_segments = model.num_segments();
+  contact_segment_flags_.assign(num_segments, 0);
+  bool any = false;
+  for (const GroundContact& contact : ground_contacts_) {
+    if (contact.normal_impulse[0] > 0 || contact.normal_impulse[1] > 0) {
+      contact_segment_flags_[contact.segment] = 1;
+      any = true;
+    }
+  }
+  for (const RodPairContact& contact : rod_pairs_) {
+    if (contact.normal_impulse > 0) {
+      contact_segment_flags_[contact.a] = contact_segment_flags_[contact.b] = 1;
+      any = true;
+    }
+  }
+  if (!any) return;
+  const std::vector<Joint>& joints = model.joints();
+  for (int j = 0; j < model.num_joints(); ++j) {
+    const Joint& joint = joints[j];
+    if (contact_segment_flags_[joint.a] == 0 && contact_segment_flags_[joint.b] == 0) continue;
+    AddGroundCandidateIfNear(model, *state, joint.a);
+    AddGroundCandidateIfNear(model, *state, joint.b);
+    const Segment& segment_a = model.segments()[joint.a];
+    const Segment& segment_b = model.segments()[joint.b];
+    Vector3& xa = state->positions[joint.a];
+    Vector3& xb = state->positions[joint.b];
+    Quaternion& qa = state->orientations[joint.a];
+    Quaternion& qb = state->orientations[joint.b];
+    const Body body_a = MakeBody(segment_a, xa, qa);
+    const Body body_b = MakeBody(segment_b, xb, qb);
+    const Vector3 rho_a = body_a.rotation * joint.joint_point_a;
+    const Vector3 rho_b = body_b.rotation * joint.joint_point_b;
+    const Vector3 violation = (xa + rho_a) - (xb + rho_b);
+    if (violation.squaredNorm() == 0) continue;
+    // K = sum over bodies of (1/m) 1 - [rho]x I^-1 [rho]x: the 3x3 generalised inverse mass of a
+    // point-to-point constraint.
+    Matrix3 k = Matrix3::Zero();
+    for (const auto& [body, rho] : {std::pair<const Body&, const Vector3&>(body_a, rho_a),
+                                    std::pair<const Body&, const Vector3&>(body_b, rho_b)}) {
+      if (!body.movable) continue;
+      const Matrix3 skew = Skew(rho);
+      k += body.inverse_mass * Matrix3::Identity() - skew * body.inverse_inertia * skew;
+    }
+    // 64-byte aligned: the factorisation's rounding must not depend on the stack address.
+    alignas(64) const Eigen::LDLT<Matrix3> factorization(k);
+    if (factorization.info() != Eigen::Success) continue;
+    const Vector3 impulse = factorization.solve(-violation);  // on a; -impulse on b
+    if (!impulse.allFinite()) continue;
+    ApplyImpulse(body_a, impulse, rho_a.cross(impulse), &xa, &qa);
+    ApplyImpulse(body_b, -impulse, -rho_b.cross(impulse), &xb, &qb);
+  }
+}
+
+void RodContactHandler::ProjectRodPairs(const RodModel& model, RodState* state) {
+  const double mu = rod_contacts_->friction;
+  for (RodPairContact& contact : rod_pairs_) {
+    const int ia = contact.a;
+    const int ib = contact.b;
+    const Segment& segment_a = model.segments()[ia];
+    const Segment& segment_b = model.segments()[ib];
+    Vector3& xa = state->positions[ia];
+    Vector3& xb = state->positions[ib];
+    Quaternion& qa = state->orientations[ia];
+    Quaternion& qb = state->orientations[ib];
+    Body body_a = MakeBody(segment_a, xa, qa);
+    Body body_b = MakeBody(segment_b, xb, qb);
+    if (!body_a.movable && !body_b.movable) continue;
+    Vector3 a0, a1, b0, b1;
+    SegmentEndPoints(segment_a, xa, qa, &a0, &a1);
+    SegmentEndPoints(segment_b, xb, qb, &b0, &b1);
+    const SegmentClosestPoints closest = ClosestPointsBetweenSegments(a0, a1, b0, b1);
+    const Vector3 difference = closest.point_a - closest.point_b;
+    const double distance = difference.norm();
+    const Vector3& old_normal = contact.old_normal;
+    const bool have_old = old_normal.squaredNorm() > 0;
+    Vector3 n;
+    double signed_distance;
+    if (distance > kTinyDistance && (!have_old || difference.dot(old_normal) > 0)) {
+      n = difference / distance;
+      signed_distance = distance;
+    } else if (have_old) {
+      // Passed through each other (or touching axes): push back to the starting side.
+      n = old_normal;
+      signed_distance = difference.dot(old_normal);
+    } else {
+      continue;  // coincident axes with no history: no direction to push along
+    }
+    const double contact_distance = segment_a.radius + segment_b.radius;
+    // Material points of the contact on each axis (body-frame z coordinates).
+    const Vector3 local_a(0, 0, (closest.s - 0.5) * segment_a.length);
+    const Vector3 local_b(0, 0, (closest.t - 0.5) * segment_b.length);
+    Vector3 rho_a = body_a.rotation * local_a;
+    Vector3 rho_b = body_b.rotation * local_b;
+    const double violation = signed_distance - contact_distance;
+    if (violation < 0) {
+      const double w = InverseMassAlong(body_a, rho_a, n) + InverseMassAlong(body_b, rho_b, n);
+      if (w <= 0) continue;
+      const double lambda = -violation / w;
+      ApplyImpulse(body_a, lambda * n, rho_a.cross(n) * lambda, &xa, &qa);
+      ApplyImpulse(body_b, -lambda * n, -rho_b.cross(n) * lambda, &xb, &qb);
+      contact.normal_impulse += lambda;
+    }
+    if (mu <= 0 || contact.normal_impulse <= 0) continue;
+    body_a = MakeBody(segment_a, xa, qa);
+    body_b = MakeBody(segment_b, xb, qb);
+    rho_a = body_a.rotation * local_a;
+    rho_b = body_b.rotation * local_b;
+    const Vector3 point_a = xa + rho_a;
+    const Vector3 point_b = xb + rho_b;
+    const double gap_now = (point_a - point_b).dot(n) - contact_distance;
+    if (gap_now > kFrictionGapFraction * std::min(segment_a.radius, segment_b.radius)) continue;
+    const Vector3 old_a = old_positions_[ia] + old_orientations_[ia] * local_a;
+    const Vector3 old_b = old_positions_[ib] + old_orientations_[ib] * local_b;
+    const Vector3 relative = (point_a - old_a) - (point_b - old_b);
+    const Vector3 tangential = relative - relative.dot(n) * n;
+    const double slip = tangential.norm();
+    if (slip <= kTinyDistance) continue;
+    const Vector3 direction = tangential / slip;
+    const double w = InverseMassAlong(body_a, rho_a, direction) +
+                     InverseMassAlong(body_b, rho_b, direction);
+    if (w <= 0) continue;
+    const Vector3 wanted = contact.tangent_impulse - (slip / w) * direction;
+    const Vector3 allowed = ClampToCone(wanted, mu, contact.normal_impulse);
+    const Vector3 impulse = allowed - contact.tangent_impulse;  // on a; -impulse on b
+    contact.tangent_impulse = allowed;
+    ApplyImpulse(body_a, impulse, rho_a.cross(impulse), &xa, &qa);
+    ApplyImpulse(body_b, -impulse, -rho_b.cross(impulse), &xb, &qb);
+  }
+}
+
+void RodContactHandler::ApplyRestitution(const RodModel& model, const RodState& old_state,
+                                         double time_step_in_seconds, RodState* state) {
+  if (!ground_ || ground_->restitution <= 0 || !valid_step_) return;
+  const Clock::time_point start = Clock::now();
+  const int num = model.num_segments();
+  const bool sizes_ok =
+      SizesMatch(model, *state) && SizesMatch(model, old_state) &&
+      static_cast<int>(state->velocities.size()) == num &&
+      static_cast<int>(state->angular_velocities.size()) == num &&
+      static_cast<int>(old_state.velocities.size()) == num &&
+      static_cast<int>(old_state.angular_velocities.size()) == num;
+  if (sizes_ok) {
+    const Vector3& n = ground_normal_;
+    const double e = ground_->restitution;
+    // Approaches slower than two steps of free fall are resting contacts (Mueller et al. 2020).
+    const double threshold = 2.0 * model.effects().gravity.norm() * time_step_in_seconds;
+    for (const GroundContact& contact : ground_contacts_) {
+      if (contact.normal_impulse[0] <= 0 && contact.normal_impulse[1] <= 0) continue;
+      const int s = contact.segment;
+      const Segment& segment = model.segments()[s];
+      const Body body = MakeBody(segment, state->positions[s], state->orientations[s]);
+      if (!body.movable) continue;
+      const Matrix3 old_rotation = old_state.orientations[s].toRotationMatrix();
+      Vector3& v = state->velocities[s];
+      Vector3& w = state->angular_velocities[s];
+      Vector3 rho[2];
+      double shortfall[2] = {-1, -1};  // target - current normal velocity per end, m/s
+      bool any = false;
+      for (int k = 0; k < 2; ++k) {
+        const Vector3 local(0, 0, EndCoordinate(segment, k));
+        rho[k] = body.rotation * local;
+        const double current = n.dot(v + w.cross(rho[k]));
+        if (contact.normal_impulse[k] <= 0) {
+          shortfall[k] = -std::max(0.0, current);  // may not be driven into the ground
+          continue;
+        }
+        const double approach =
+            n.dot(old_state.velocities[s] +
+                  old_state.angular_velocities[s].cross(old_rotation * local));
+        const double target = approach < -threshold ? -e * approach : 0.0;
+        shortfall[k] = target - current;
+        any = any || (approach < -threshold && shortfall[k] > 0);
+      }
+      if (!any) continue;
+      double impulse[2];
+      SolveTwoRowComplementarity(InverseMassAlong(body, rho[0], n),
+                                 Coupling(body, rho[0], n, rho[1], n),
+                                 InverseMassAlong(body, rho[1], n), shortfall, impulse);
+      impulse[0] = std::max(0.0, impulse[0]);
+      impulse[1] = std::max(0.0, impulse[1]);
+      v += body.inverse_mass * (impulse[0] + impulse[1]) * n;
+      w += body.inverse_inertia * (rho[0].cross(n) * impulse[0] + rho[1].cross(n) * impulse[1]);
+    }
+  }
+  const double seconds = SecondsSince(start);
+  statistics_.restitution_seconds += seconds;
+  statistics_.total_restitution_seconds += seconds;
+}
+
+}  // namespace rod

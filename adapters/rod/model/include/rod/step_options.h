@@ -1,0 +1,102 @@
+// The options of a rod time step (how the constraints are projected, by which solver, from which
+// guess) as plain data with their range checks: what scenes and command lines set, read by every
+// stepper. The model layer owns them so that scene files can be parsed without the solvers.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "warmstart/classical_warm_starts.h"
+#include "warmstart/inner_stopping.h"
+#include "warmstart/outer_loop.h"
+#include "warmstart/preconditioner.h"
+
+namespace rod {
+
+/// How the operator applies itself and what it exposes to solvers.
+enum class OperatorForm {
+  kAssembled,   ///< CSR matrix (Eigen SpMV); exposes sparse_matrix(). Needed by Gauss-Seidel,
+                ///< incomplete Cholesky and CHOLMOD.
+  kBlocks,      ///< 6x6 block SpMV; also exposes sparse_matrix().
+  kMatrixFree,  ///< y = J (M^-1 (J^T x)) + alpha_tilde x; exposes no matrix (only diagonals).
+};
+const char* OperatorFormToString(OperatorForm form);
+bool ParseOperatorForm(const std::string& name, OperatorForm* form);
+
+enum class ProjectionSolverType {
+  kConjugateGradient,  ///< "cg"
+  kGaussSeidel,        ///< "gauss_seidel" (block 6x6, forward sweeps)
+  kCholmod,            ///< "cholmod" (simplicial)
+  kDirect,             ///< "direct": BlockTridiagonalSolver
+  kXpbdGaussSeidel,    ///< "xpbd_gauss_seidel": per-joint nonlinear Gauss-Seidel, no S
+  /// "ceres": the whole step as nonlinear least squares (RodCeresStepper, target rod_ceres);
+  /// RodSimulator rejects it, CreateStepper builds the Ceres stepper instead.
+  kCeres,
+  /// "guess_only": no solve; the warm start's guess is applied as the correction (reported as
+  /// unconverged, 0 iterations). Only for the paper's end-to-end comparison (Figure 7 b, rodsim
+  /// evaluate --study stability), where a network replaces the solver; never a way to simulate,
+  /// so scenes and --solver cannot select it (ParseProjectionSolverType does not accept it).
+  kGuessOnly,
+};
+const char* ProjectionSolverTypeToString(ProjectionSolverType type);
+bool ParseProjectionSolverType(const std::string& name, ProjectionSolverType* type);
+/// The types scenes and --solver accept, in documentation order.
+const std::vector<ProjectionSolverType>& SelectableProjectionSolverTypes();
+
+/// Where each Ceres solve of the "ceres" step starts (RodCeresStepper, rod_ceres_step.h).
+enum class RodCeresStart {
+  kInertialPrediction,  ///< "inertial": p* (the cold start).
+  kPreviousSolution,    ///< "previous": the last step's solution (PreviousSolutionWarmStart).
+  kExtrapolation,       ///< "extrapolation": 2 p_n - p_{n-1} (ExtrapolationWarmStart, order 1).
+  kPreviousCorrection,  ///< "previous_correction": p* + the last step's correction p - p*.
+  /// "predicted_correction": p* + the dp given by set_predicted_correction (e.g. a network);
+  /// falls back to p* when none was given for this step.
+  kPredictedCorrection,
+};
+const char* RodCeresStartToString(RodCeresStart start);
+bool ParseRodCeresStart(const std::string& name, RodCeresStart* start);
+const std::vector<RodCeresStart>& AllRodCeresStarts();
+
+/// Type "ceres" only (scene object "solver": {"ceres": {...}} and key "start"): the nonlinear
+/// solver's options by name, so that the rod library needs no Ceres headers; CreateStepper
+/// converts them for RodCeresStepper (the names are warmstart_ceres's, checked by a rod_ceres
+/// test).
+struct RodCeresSolverOptions {
+  RodCeresStart start = RodCeresStart::kPreviousCorrection;
+  std::string trust_region = "levenberg_marquardt";
+  std::string linear_solver = "sparse_normal_cholesky";
+  int max_iterations = 50;            ///< >= 1.
+  double function_tolerance = 1e-10;  ///< in (0, 1).
+};
+/// The names the scene accepts for RodCeresSolverOptions.
+const std::vector<std::string>& RodCeresTrustRegionNames();
+const std::vector<std::string>& RodCeresLinearSolverNames();
+
+/// How each step projects its constraints. The fields of a solver type are checked only when
+/// that type is selected (IsValid).
+struct ProjectionSolverOptions {
+  ProjectionSolverType type = ProjectionSolverType::kConjugateGradient;
+  /// cg only.
+  warmstart::PreconditionerType preconditioner = warmstart::PreconditionerType::kJacobi;
+  /// Linear solvers only. kBlocks: the 6x6 block SpMV is 3.7x faster than CSR at N = 1000
+  /// (bench/rod) and the CSR matrix is still there for solvers that need entries.
+  OperatorForm operator_form = OperatorForm::kBlocks;
+  /// The inner (linear) solves: stopping policy, rtol, iteration budget per solve.
+  warmstart::InnerStoppingOptions inner;
+  /// K of Algorithm 1 and the outer tolerance on max |C + alpha_tilde lambda| (0: run all K).
+  warmstart::OuterLoopOptions outer;
+  /// ceres only.
+  RodCeresSolverOptions ceres;
+  /// The ranges of the selected type's fields (what needs a solver object is checked by
+  /// CheckSimulatorOptions, rod_simulator.h).
+  bool IsValid(std::string* error) const;
+};
+
+struct SimulatorOptions {
+  double time_step_in_seconds = 0.02;  ///< h > 0.
+  ProjectionSolverOptions solver;
+  warmstart::ClassicalWarmStartOptions warm_start;
+  bool IsValid(std::string* error) const;
+};
+
+}  // namespace rod

@@ -1,0 +1,50 @@
+// Scene files: JSON -> rod descriptions, scene effects and simulator options (docs/scenes.md), and
+// the paper's two scenarios (bending rod, helix) with the sampling ranges of its Table 1.
+//
+// Design note. Parsing is strict: every key must be known (an unknown key is an error that names
+// it and lists the allowed ones), every value has a type and a range, and an error message names
+// the file, the key path (e.g. rods[1].radius), the value and the allowed range. Defaults are
+// those of the paper's Figure 8: a straight rod defaults to the bending rod (phi0 = 0, N = 30,
+// L = 4 m, E = 1e5 Pa), a helix to the elastic helix (HR = HH = 0.5 m, 2.5 windings, N = 60,
+// G = 1e5 Pa); both are fixed at the first segment. Gravity, damping and forces default to off.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "rod/paper_scenarios.h"
+#include "rod/rod_contacts.h"
+#include "rod/rod_model.h"
+#include "rod/step_options.h"
+
+namespace rod {
+
+struct Scene {
+  std::string source;       ///< File name (or "<string>"), used in messages.
+  std::string description;  ///< Free text from the file.
+  int num_steps = 100;      ///< "steps", >= 0.
+  SimulatorOptions simulator;
+  SceneEffects effects;
+  std::vector<RodDescription> rods;
+  /// "ground": contacts with a half-space (absent: no ground, no collision work).
+  std::optional<GroundOptions> ground;
+  /// "rod_contacts": contacts between segments (absent: none).
+  std::optional<RodContactOptions> rod_contacts;
+  bool HasContacts() const { return ground.has_value() || rod_contacts.has_value(); }
+};
+
+/// Parses a scene from JSON. On failure returns false with "<source>: <message>" in `error` and
+/// leaves `scene` untouched.
+bool ParseScene(const nlohmann::json& json, const std::string& source, Scene* scene,
+                std::string* error);
+
+/// Reads and parses a scene file (missing file and malformed JSON are errors naming the file).
+bool LoadSceneFile(const std::string& path, Scene* scene, std::string* error);
+
+/// The scene as JSON with every key spelled out (defaults included); ParseScene reads it back.
+nlohmann::json SceneToJson(const Scene& scene);
+
+}  // namespace rod

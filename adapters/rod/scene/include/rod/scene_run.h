@@ -1,0 +1,67 @@
+// Runs a scene's stepper for a number of steps and records what a run reports: per-step series
+// (iterations, violations, stage times, contacts), totals, the rods' length change and,
+// optionally, trajectory frames; and writes them as the summary and trajectory JSON documented
+// in docs/rod_simulator.md. The loop of `rodsim simulate`, usable by any caller.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "rod/rod_state.h"
+#include "rod/scene.h"
+#include "rod/scene_stepper.h"
+#include "rod/stepper.h"
+
+namespace rod {
+
+struct SceneRunOptions {
+  int num_steps = 100;      ///< >= 0.
+  bool keep_frames = false;  ///< Record trajectory frames (the initial state is frame 0).
+  int frame_every = 1;      ///< >= 1: keep every k-th step's frame (and the last one).
+  /// Called about every `progress_interval_seconds` with (steps done, steps total, seconds).
+  std::function<void(int, int, double)> progress;
+  double progress_interval_seconds = 0.5;
+};
+
+/// One recorded instant.
+struct SceneFrame {
+  RodState state;  ///< Positions, orientations and time (the rest as the step left it).
+  /// Contacts that pushed in the step that ended here: (a, b) global segments, b = -1 the ground.
+  std::vector<std::pair<int, int>> contacts;
+};
+
+struct SceneRun {
+  int num_steps = 0;    ///< Steps run (fewer than asked if the state became non-finite).
+  bool finite = true;
+  double total_seconds = 0;  ///< Wall time of the stepping loop.
+  StageSeconds seconds;      ///< Summed over the steps.
+  long long num_inner_iterations = 0;
+  int num_unconverged_solves = 0;
+  int num_failed_solves = 0;
+  double max_constraint_violation = 0;
+  double max_stretch_violation = 0;
+  std::vector<double> max_relative_length_change;  ///< Per rod, polyline through joint points.
+  // Per step.
+  std::vector<int> inner_iterations, outer_iterations, active_contacts;
+  std::vector<double> constraint_violation, stretch_violation;
+  std::vector<StageSeconds> stage_seconds;
+  std::vector<SceneFrame> frames;
+};
+
+/// Steps `state` with `stepper` (stops early once the state is non-finite, keeping that frame).
+SceneRun RunScene(SceneStepper& stepper, RodState* state, const SceneRunOptions& options);
+
+/// The run summary (docs/rod_simulator.md, "Summary JSON"). `model_fallback` is why a learned
+/// model was replaced by the scene's guess (empty: it was not).
+nlohmann::json SceneRunSummaryJson(const Scene& scene, SceneStepper& stepper, const SceneRun& run,
+                                   const std::string& model_fallback);
+
+/// The trajectory (docs/rod_simulator.md, "Trajectory JSON") of the run's frames.
+nlohmann::json SceneRunTrajectoryJson(const Scene& scene, const RodModel& model,
+                                      const SceneRun& run);
+
+}  // namespace rod

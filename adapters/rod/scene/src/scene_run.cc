@@ -1,0 +1,206 @@
+// The run loop of a scene and its summary and trajectory JSON (see scene_run.h).
+#include "rod/scene_run.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+
+#include "warmstart/inner_stopping.h"
+
+namespace rod {
+namespace {
+
+using Json = nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+Json ToJson(const Vector3& v) { return Json::array({v.x(), v.y(), v.z()}); }
+
+double SecondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// The stages by the names of the summary's "seconds" (the older keys first: contacts is the sum
+// of detect, contact_projection and post_stabilize).
+std::vector<std::pair<const char*, double>> NamedStages(const StageSeconds& s) {
+  return {{"predict", s.predict},
+          {"guess", s.guess},
+          {"assemble", s.assemble},
+          {"solve", s.solve},
+          {"contacts", s.contacts()},
+          {"velocity", s.velocity},
+          {"measure", s.measure},
+          {"detect", s.detect},
+          {"contact_projection", s.contact_projection},
+          {"post_stabilize", s.post_stabilize}};
+}
+
+// The contact stage split into detection, projection and restitution (totals over the run), with
+// the candidate and active-contact counts; null when the scene has no contacts.
+Json ContactsJson(const RodContactHandler* contacts) {
+  if (contacts == nullptr) return nullptr;
+  const ContactStatistics& s = contacts->statistics();
+  return {{"seconds", {{"detection", s.total_detection_seconds},
+                       {"projection", s.total_projection_seconds},
+                       {"restitution", s.total_restitution_seconds}}},
+          {"ground_candidates", s.total_ground_candidates},
+          {"rod_candidates", s.total_rod_candidates},
+          {"active_ground_contacts", s.total_active_ground_contacts},
+          {"active_rod_contacts", s.total_active_rod_contacts}};
+}
+
+}  // namespace
+
+SceneRun RunScene(SceneStepper& stepper, RodState* state, const SceneRunOptions& options) {
+  const RodModel& model = stepper.model();
+  SceneRun run;
+  std::vector<double> rest_lengths(model.num_rods());
+  for (int r = 0; r < model.num_rods(); ++r) {
+    rest_lengths[r] = PolylineLength(RodPolyline(model, *state, r));
+  }
+  run.max_relative_length_change.assign(model.num_rods(), 0.0);
+  auto record = [&]() {
+    SceneFrame frame;
+    frame.state = *state;
+    if (stepper.contacts() != nullptr) frame.contacts = stepper.contacts()->ActiveContacts();
+    run.frames.push_back(std::move(frame));
+  };
+  if (options.keep_frames) record();
+  const Clock::time_point start = Clock::now();
+  Clock::time_point last_progress = start;
+  const int frame_every = std::max(1, options.frame_every);
+  for (int step = 0; step < options.num_steps; ++step) {
+    const StepSummary summary = stepper.Step(state);
+    ++run.num_steps;
+    run.seconds.Add(summary.seconds);
+    run.inner_iterations.push_back(summary.num_inner_iterations);
+    run.outer_iterations.push_back(summary.num_outer_iterations);
+    run.num_inner_iterations += summary.num_inner_iterations;
+    run.num_unconverged_solves += summary.num_unconverged_solves;
+    run.num_failed_solves += summary.num_failed_solves;
+    run.max_constraint_violation =
+        std::max(run.max_constraint_violation, summary.max_constraint_violation);
+    run.max_stretch_violation = std::max(run.max_stretch_violation, summary.max_stretch_violation);
+    run.constraint_violation.push_back(summary.max_constraint_violation);
+    run.stretch_violation.push_back(summary.max_stretch_violation);
+    run.stage_seconds.push_back(summary.seconds);
+    if (stepper.contacts() != nullptr) {
+      run.active_contacts.push_back(static_cast<int>(stepper.contacts()->ActiveContacts().size()));
+    }
+    for (int r = 0; r < model.num_rods(); ++r) {
+      const double length = PolylineLength(RodPolyline(model, *state, r));
+      run.max_relative_length_change[r] =
+          std::max(run.max_relative_length_change[r], std::abs(length / rest_lengths[r] - 1));
+    }
+    if (!summary.finite) {
+      run.finite = false;
+      if (options.keep_frames) record();
+      break;
+    }
+    if (options.keep_frames &&
+        ((step + 1) % frame_every == 0 || step + 1 == options.num_steps)) {
+      record();
+    }
+    if (options.progress && SecondsSince(last_progress) > options.progress_interval_seconds) {
+      options.progress(step + 1, options.num_steps, SecondsSince(start));
+      last_progress = Clock::now();
+    }
+  }
+  run.total_seconds = SecondsSince(start);
+  return run;
+}
+
+Json SceneRunSummaryJson(const Scene& scene, SceneStepper& stepper, const SceneRun& run,
+                         const std::string& model_fallback) {
+  const RodModel& model = stepper.model();
+  const ProjectionSolverOptions& solver = scene.simulator.solver;
+  Json seconds = {{"total", run.total_seconds}};
+  for (const auto& [name, value] : NamedStages(run.seconds)) seconds[name] = value;
+  std::map<std::string, std::vector<double>> stage_series;
+  for (const StageSeconds& step : run.stage_seconds) {
+    for (const auto& [name, value] : NamedStages(step)) stage_series[name].push_back(value);
+  }
+  return {
+      {"scene", scene.source},
+      {"steps", run.num_steps},
+      {"time_step", scene.simulator.time_step_in_seconds},
+      {"solver", stepper.SolverName()},
+      {"solver_type", ProjectionSolverTypeToString(solver.type)},
+      {"relative_tolerance", solver.inner.relative_tolerance},
+      {"stopping", warmstart::StoppingPolicyToString(solver.inner.policy)},
+      {"operator", OperatorFormToString(solver.operator_form)},
+      {"warm_start", stepper.WarmStartName()},
+      {"model_fallback", model_fallback.empty() ? Json(nullptr) : Json(model_fallback)},
+      {"effects", stepper.EffectNames()},
+      {"finite", run.finite},
+      {"num_rods", model.num_rods()},
+      {"num_segments", model.num_segments()},
+      {"num_joints", model.num_joints()},
+      {"iterations", {{"total", run.num_inner_iterations}, {"per_step", run.inner_iterations}}},
+      {"outer_iterations", {{"max_per_step", solver.outer.max_num_outer_iterations},
+                            {"per_step", run.outer_iterations}}},
+      {"unconverged_solves", run.num_unconverged_solves},
+      {"failed_solves", run.num_failed_solves},
+      {"seconds", seconds},
+      {"contacts", ContactsJson(stepper.contacts())},
+      {"max_constraint_violation", run.max_constraint_violation},
+      {"max_stretch_violation", run.max_stretch_violation},
+      {"max_relative_length_change", run.max_relative_length_change},
+      // One entry per step: what each step cost and how accurate it ended.
+      {"series", {{"inner_iterations", run.inner_iterations},
+                  {"outer_iterations", run.outer_iterations},
+                  {"max_constraint_violation", run.constraint_violation},
+                  {"max_stretch_violation", run.stretch_violation},
+                  {"seconds", stage_series},
+                  {"active_contacts", stepper.contacts() != nullptr ? Json(run.active_contacts)
+                                                                    : Json(nullptr)}}},
+  };
+}
+
+Json SceneRunTrajectoryJson(const Scene& scene, const RodModel& model, const SceneRun& run) {
+  Json rods = Json::array();
+  for (int r = 0; r < model.num_rods(); ++r) {
+    const RodRange& range = model.rods()[r];
+    Json fixed = Json::array();
+    for (int s = 0; s < range.num_segments; ++s) {
+      if (model.segments()[range.first_segment + s].fixed) fixed.push_back(s);
+    }
+    rods.push_back({{"segments", range.num_segments},
+                    {"first_segment", range.first_segment},
+                    {"radius", range.radius},
+                    {"length", range.rest_length},
+                    {"fixed_segments", fixed}});
+  }
+  Json frames = Json::array();
+  for (const SceneFrame& recorded : run.frames) {
+    const RodState& state = recorded.state;
+    Json positions = Json::array(), orientations = Json::array();
+    for (int r = 0; r < model.num_rods(); ++r) {
+      const RodRange& range = model.rods()[r];
+      Json rod_positions = Json::array(), rod_orientations = Json::array();
+      for (int s = range.first_segment; s < range.first_segment + range.num_segments; ++s) {
+        rod_positions.push_back(ToJson(state.positions[s]));
+        const Quaternion& q = state.orientations[s];
+        rod_orientations.push_back(Json::array({q.w(), q.x(), q.y(), q.z()}));
+      }
+      positions.push_back(rod_positions);
+      orientations.push_back(rod_orientations);
+    }
+    Json frame = {{"time", state.time}, {"positions", positions}, {"orientations", orientations}};
+    if (scene.HasContacts()) {
+      Json active = Json::array();
+      for (const auto& [a, b] : recorded.contacts) active.push_back(Json::array({a, b}));
+      frame["contacts"] = active;
+    }
+    frames.push_back(std::move(frame));
+  }
+  Json trajectory = {
+      {"time_step", scene.simulator.time_step_in_seconds}, {"rods", rods}, {"frames", frames}};
+  if (scene.ground) {
+    trajectory["ground"] = {{"height", scene.ground->height},
+                            {"normal", ToJson(scene.ground->normal.normalized())}};
+  }
+  return trajectory;
+}
+
+}  // namespace rod

@@ -1,0 +1,102 @@
+// The XPBD step of the paper's Algorithm 1 for Cosserat rods, as a Stepper: the projection system
+// solved by any warmstart::LinearSolver from any warmstart::WarmStart's guess (or per-joint
+// nonlinear Gauss-Seidel), contacts through a ContactHandler.
+//
+// Design note. Step runs the stages of stepper.h:
+//   predict          PredictSegments (symplectic Euler of v, x, w, q of the free segments);
+//   detect           ContactHandler::GenerateCandidates(p, p*)      (Algorithm 1, line 6);
+//   project          the ProjectionStrategy (projection_strategies.h): by default the linearised
+//                    projection, i.e. warmstart's generic outer loop over this rod's
+//                    LinearizedProblem (assemble S and b = -C - alpha_tilde lambda, predict the
+//                    guess, solve to the inner stopping policy's target, apply the correction,
+//                    then ContactHandler::Project, Algorithm 1 line 13); or classic XPBD's
+//                    per-joint nonlinear Gauss-Seidel;
+//   velocity         v = (x - x_old) / h, w = 2 Im(q conj(q_old)) / h, then damping;
+//   post_stabilize   ContactHandler::AfterVelocityUpdate (restitution);
+//   measure          one pass over the joints: max |C + alpha_tilde lambda| and max |C_stretch|.
+// The inner stopping policies (warmstart/inner_stopping.h) decide the target of each solve;
+// docs/rod_simulator.md has what each costs and keeps. The warm start is one per outer
+// iteration (warmstart::OuterIterationWarmStart), so "previous" means the previous step's solve
+// of the same outer iteration; a learned warm start reads the rod state it needs from the system
+// it is asked about (RodContextOf).
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "rod/contact_handler.h"
+#include "rod/projection_system.h"
+#include "rod/rod_model.h"
+#include "rod/rod_state.h"
+#include "rod/step_options.h"
+#include "rod/stepper.h"
+#include "warmstart/classical_warm_starts.h"
+#include "warmstart/inner_stopping.h"
+#include "warmstart/linear_solver.h"
+#include "warmstart/outer_loop.h"
+#include "warmstart/preconditioner.h"
+#include "warmstart/warm_start.h"
+
+namespace rod {
+
+/// The linear solver of a linear projection type (cg, gauss_seidel, cholmod, direct,
+/// guess_only); nullptr for xpbd_gauss_seidel and ceres.
+std::unique_ptr<warmstart::LinearSolver> CreateProjectionSolver(
+    const ProjectionSolverOptions& options);
+
+/// SimulatorOptions::IsValid and what only a solver knows: a matrix-free operator for a solver
+/// that needs the entries of S is refused, the solver named. False with the key named in *error.
+bool CheckSimulatorOptions(const SimulatorOptions& options, std::string* error);
+
+/// The step context of `op` if it is a rod ProjectionSystem driven by a step, else nullptr (for
+/// warm starts that need the rod state behind a system).
+const RodStepContext* RodContextOf(const warmstart::LinearOperator& op);
+
+class ProjectionStrategy;
+class LinearizedProjection;
+
+class RodSimulator final : public Stepper {
+ public:
+  /// Keeps a reference to `model` (must outlive the simulator). nullptr with `error` naming the
+  /// option if the options are invalid.
+  static std::unique_ptr<RodSimulator> Create(const RodModel& model,
+                                              const SimulatorOptions& options,
+                                              std::string* error);
+  ~RodSimulator() override;
+
+  StepSummary Step(RodState* state) override;
+  const RodModel& model() const override { return model_; }
+  std::string SolverName() const override;
+  std::string WarmStartName() const override;
+  /// The model's effects, then the contact handler's.
+  std::vector<std::string> EffectNames() const override;
+
+  /// Optional; not owned.
+  void set_contact_handler(ContactHandler* handler);
+  /// Replaces the per-outer-iteration classical warm start by `warm_start` (not owned; e.g. an
+  /// OuterIterationWarmStart with a learned guess in slot 0); nullptr restores the classical one.
+  /// Ignored by the nonlinear Gauss-Seidel strategy, which forms no system.
+  void set_warm_start(warmstart::WarmStart* warm_start);
+
+  const SimulatorOptions& options() const { return options_; }
+  /// The last assembled system, or nullptr for the nonlinear Gauss-Seidel strategy.
+  const ProjectionSystem* system() const;
+  /// The last linear solve (empty for the nonlinear Gauss-Seidel strategy).
+  const warmstart::SolveSummary& last_solve_summary() const;
+
+ private:
+  RodSimulator(const RodModel& model, const SimulatorOptions& options);
+  void UpdateVelocities(RodState* state) const;
+  void Measure(const RodState& state, StepSummary* summary) const;
+
+  const RodModel& model_;
+  SimulatorOptions options_;
+  std::unique_ptr<ProjectionStrategy> projection_;
+  LinearizedProjection* linearized_ = nullptr;  // projection_, when it is the linearised one
+  ContactHandler* contact_handler_ = nullptr;
+  RodState old_state_;
+  std::vector<Vector3> segment_forces_, segment_torques_;  // external force effect, world
+};
+
+}  // namespace rod

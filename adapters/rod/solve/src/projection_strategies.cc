@@ -1,0 +1,192 @@
+// The linearised projection over warmstart's outer loop, and per-joint nonlinear Gauss-Seidel
+// (see projection_strategies.h).
+#include "rod/projection_strategies.h"
+
+#include <Eigen/Cholesky>
+
+#include "rod/rod_kernels.h"
+#include "warmstart/scoped_timer.h"
+
+namespace rod {
+
+void ProjectionStrategy::ProjectContacts(const RodStepContext& context, RodState* state,
+                                         StepSummary* summary) {
+  if (contacts_ == nullptr) return;
+  warmstart::ScopedTimer timer(&summary->seconds.contact_projection);
+  contacts_->Project(*context.model, context.time_step_in_seconds, state);
+}
+
+LinearizedProjection::LinearizedProjection(const RodModel& model,
+                                           std::unique_ptr<warmstart::LinearSolver> solver,
+                                           std::unique_ptr<warmstart::InnerStopping> stopping,
+                                           std::unique_ptr<warmstart::WarmStart> warm_start,
+                                           const warmstart::OuterLoopOptions& outer,
+                                           OperatorForm form)
+    : model_(model),
+      solver_(std::move(solver)),
+      stopping_(std::move(stopping)),
+      warm_start_(std::move(warm_start)),
+      outer_(outer) {
+  const int num_segments = model.num_segments();
+  const int num_joints = model.num_joints();
+  system_.Initialize(model, form);
+  values_.assign(num_joints, Vector6::Zero());
+  jacobians_a_.assign(num_joints, Matrix6::Zero());
+  jacobians_b_.assign(num_joints, Matrix6::Zero());
+  inverse_masses_.assign(num_segments, Matrix6::Zero());
+  segment_corrections_.assign(num_segments, Vector6::Zero());
+  rhs_ = warmstart::Vector::Zero(system_.rows());
+}
+
+std::string LinearizedProjection::WarmStartName() const {
+  if (!solver_->requirements().uses_initial_guess) return "none";
+  return (external_warm_start_ != nullptr ? external_warm_start_ : warm_start_.get())->Name();
+}
+
+void LinearizedProjection::Project(const RodStepContext& context, RodState* state,
+                                   StepSummary* summary) {
+  context_ = context;
+  context_.state = state;
+  state_ = state;
+  summary_ = summary;
+  if (system_.rows() == 0) {
+    // Nothing to solve (single-segment rods); the contact pass still runs.
+    for (int j = 0; j < outer_.max_num_outer_iterations && contacts_ != nullptr; ++j) {
+      ProjectContacts(context_, state_, summary_);
+    }
+    return;
+  }
+  warmstart::WarmStart& warm_start =
+      external_warm_start_ != nullptr ? *external_warm_start_ : *warm_start_;
+  const warmstart::OuterLoopSummary loop =
+      loop_.Run(*this, *solver_, warm_start, *stopping_, outer_);
+  last_solve_ = loop.last_solve;
+  summary->num_outer_iterations = loop.num_outer_iterations;
+  summary->num_inner_iterations = loop.num_inner_iterations;
+  summary->inner_iterations_per_outer = loop.inner_iterations_per_outer;
+  summary->rhs_norms = loop.rhs_norms;
+  summary->num_failed_solves = loop.num_failed_solves;
+  summary->num_unconverged_solves = loop.num_unconverged_solves;
+  summary->seconds.assemble += loop.linearize_seconds;
+  summary->seconds.guess += loop.guess_seconds;
+  summary->seconds.solve += loop.solve_seconds;
+}
+
+void LinearizedProjection::Linearize(int outer_iteration) {
+  const RodState& state = *state_;
+  context_.outer_iteration = outer_iteration;
+  system_.set_context(context_);
+  const double h = context_.time_step_in_seconds;
+  const double inverse_h2 = 1.0 / (h * h);
+  for (int s = 0; s < model_.num_segments(); ++s) {
+    inverse_masses_[s] = InverseMassMatrix(model_.segments()[s], state.orientations[s]);
+  }
+  for (int j = 0; j < model_.num_joints(); ++j) {
+    const Joint& joint = model_.joints()[j];
+    EvaluateJoint(joint, state.positions[joint.a], state.orientations[joint.a],
+                  state.positions[joint.b], state.orientations[joint.b], &values_[j],
+                  &jacobians_a_[j], &jacobians_b_[j]);
+    rhs_.segment<6>(6 * j) =
+        -values_[j] -
+        (joint.compliance * inverse_h2).cwiseProduct(state.multipliers.segment<6>(6 * j));
+  }
+  system_.Assemble(jacobians_a_, jacobians_b_, inverse_masses_, h);
+}
+
+double LinearizedProjection::Violation() const {
+  // -b is the residual C + alpha_tilde lambda of the current iterate.
+  return rhs_.lpNorm<Eigen::Infinity>();
+}
+
+void LinearizedProjection::ApplyCorrection(const warmstart::Vector& delta_lambda) {
+  RodState* state = state_;
+  state->multipliers += delta_lambda;
+  for (Vector6& correction : segment_corrections_) correction.setZero();
+  for (int j = 0; j < model_.num_joints(); ++j) {
+    const Joint& joint = model_.joints()[j];
+    segment_corrections_[joint.a].noalias() +=
+        jacobians_a_[j].transpose() * delta_lambda.segment<6>(6 * j);
+    segment_corrections_[joint.b].noalias() +=
+        jacobians_b_[j].transpose() * delta_lambda.segment<6>(6 * j);
+  }
+  for (int s = 0; s < model_.num_segments(); ++s) {
+    if (model_.segments()[s].fixed) continue;
+    const Vector6 dp = inverse_masses_[s] * segment_corrections_[s];
+    state->positions[s] += dp.head<3>();
+    ApplyRotation(dp.tail<3>(), &state->orientations[s]);
+  }
+}
+
+void LinearizedProjection::AfterCorrection(int) { ProjectContacts(context_, state_, summary_); }
+
+void NonlinearGaussSeidelProjection::Project(const RodStepContext& context, RodState* state,
+                                             StepSummary* summary) {
+  const double h = context.time_step_in_seconds;
+  const bool check_violation = outer_.violation_tolerance > 0;
+  for (int j = 0; j < outer_.max_num_outer_iterations; ++j) {
+    if (model_.num_joints() > 0) {
+      warmstart::ScopedTimer timer(&summary->seconds.solve);
+      if (check_violation && j > 0) {
+        ConstraintResidual(model_, *state, h, &residual_);
+        if (residual_.lpNorm<Eigen::Infinity>() < outer_.violation_tolerance) break;
+      }
+      summary->num_failed_local_solves += Sweep(h, state);
+      ++summary->num_inner_iterations;
+      summary->inner_iterations_per_outer.push_back(1);
+      ++summary->num_outer_iterations;
+    }
+    ProjectContacts(context, state, summary);
+  }
+}
+
+int NonlinearGaussSeidelProjection::Sweep(double time_step_in_seconds, RodState* state) const {
+  const double inverse_h2 = 1.0 / (time_step_in_seconds * time_step_in_seconds);
+  int num_failed = 0;
+  Vector6 value;
+  Matrix6 jacobian_a, jacobian_b;
+  for (int j = 0; j < model_.num_joints(); ++j) {
+    const Joint& joint = model_.joints()[j];
+    EvaluateJoint(joint, state->positions[joint.a], state->orientations[joint.a],
+                  state->positions[joint.b], state->orientations[joint.b], &value, &jacobian_a,
+                  &jacobian_b);
+    const Matrix6 inverse_mass_a =
+        InverseMassMatrix(model_.segments()[joint.a], state->orientations[joint.a]);
+    const Matrix6 inverse_mass_b =
+        InverseMassMatrix(model_.segments()[joint.b], state->orientations[joint.b]);
+    const Vector6 alpha = joint.compliance * inverse_h2;
+    // Products one at a time: Eigen evaluates a fixed-size triple product lazily, 2-5x slower.
+    const Matrix6 weighted_a = jacobian_a * inverse_mass_a;
+    const Matrix6 weighted_b = jacobian_b * inverse_mass_b;
+    Matrix6 local;
+    local.noalias() = weighted_a * jacobian_a.transpose();
+    local.noalias() += weighted_b * jacobian_b.transpose();
+    local.diagonal() += alpha;
+    const Vector6 rhs = -value - alpha.cwiseProduct(state->multipliers.segment<6>(6 * j));
+    // 64-byte aligned: the factorisation's vectorisation (and so its rounding) depends on the
+    // address mod 64, which on the stack would vary with the caller.
+    alignas(64) const Eigen::LLT<Matrix6> factor(local);
+    if (factor.info() != Eigen::Success) {
+      ++num_failed;
+      continue;
+    }
+    const Vector6 delta = factor.solve(rhs);
+    if (!delta.allFinite()) {
+      ++num_failed;
+      continue;
+    }
+    state->multipliers.segment<6>(6 * j) += delta;
+    if (!model_.segments()[joint.a].fixed) {
+      const Vector6 dp = weighted_a.transpose() * delta;
+      state->positions[joint.a] += dp.head<3>();
+      ApplyRotation(dp.tail<3>(), &state->orientations[joint.a]);
+    }
+    if (!model_.segments()[joint.b].fixed) {
+      const Vector6 dp = weighted_b.transpose() * delta;
+      state->positions[joint.b] += dp.head<3>();
+      ApplyRotation(dp.tail<3>(), &state->orientations[joint.b]);
+    }
+  }
+  return num_failed;
+}
+
+}  // namespace rod

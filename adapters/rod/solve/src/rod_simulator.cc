@@ -1,0 +1,261 @@
+// The XPBD step (Algorithm 1) as a pipeline of stages with a pluggable projection strategy; see
+// the design note in rod/rod_simulator.h.
+#include "rod/rod_simulator.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include "rod/block_tridiagonal_solver.h"
+#include "rod/projection_strategies.h"
+#include "rod/rod_kernels.h"
+#include "warmstart/cholmod_solver.h"
+#include "warmstart/conjugate_gradient.h"
+#include "warmstart/enum_names.h"
+#include "warmstart/gauss_seidel.h"
+#include "warmstart/scoped_timer.h"
+
+namespace rod {
+namespace {
+
+bool Fail(std::string* error, const std::string& message) {
+  if (error != nullptr) *error = message;
+  return false;
+}
+
+// Always-on check for programming errors (a state that does not belong to the model): aborts
+// with file, line and message.
+#define ROD_CHECK(condition, message)                                                   \
+  do {                                                                                  \
+    if (!(condition)) {                                                                 \
+      std::fprintf(stderr, "%s:%d: check failed: %s (%s)\n", __FILE__, __LINE__, #condition, \
+                   message);                                                            \
+      std::abort();                                                                     \
+    }                                                                                   \
+  } while (false)
+
+// The end-to-end mode's "solver": keeps the initial guess as the answer and says so.
+class GuessOnlySolver final : public warmstart::LinearSolver {
+ public:
+  std::string Name() const override { return "guess_only"; }
+  warmstart::SolverRequirements requirements() const override {
+    warmstart::SolverRequirements requirements;
+    requirements.needs_symmetric_positive_definite = false;
+    return requirements;
+  }
+
+ protected:
+  void DoSolve(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
+               const warmstart::StoppingCriteria&, const warmstart::Bounds*, warmstart::Vector* x,
+               warmstart::SolveSummary* summary) override {
+    residual_.resize(rhs.size());
+    op.Apply(*x, residual_);
+    residual_ = rhs - residual_;
+    summary->initial_residual_norm = summary->final_residual_norm = residual_.norm();
+    summary->SetTermination(warmstart::TerminationType::kMaxIterations,
+                            "guess_only: the guess is the answer (no solve)", 0);
+  }
+
+ private:
+  warmstart::Vector residual_;
+};
+
+}  // namespace
+
+std::unique_ptr<warmstart::LinearSolver> CreateProjectionSolver(
+    const ProjectionSolverOptions& options) {
+  switch (options.type) {
+    case ProjectionSolverType::kConjugateGradient: {
+      warmstart::ConjugateGradientOptions cg;
+      cg.preconditioner = options.preconditioner;
+      cg.block_size = 6;
+      return std::make_unique<warmstart::ConjugateGradientSolver>(cg);
+    }
+    case ProjectionSolverType::kGaussSeidel: {
+      warmstart::GaussSeidelOptions gs;
+      gs.block_size = 6;
+      return std::make_unique<warmstart::GaussSeidelSolver>(gs);
+    }
+    case ProjectionSolverType::kCholmod: {
+      warmstart::CholmodOptions cholmod;
+      cholmod.factorization = warmstart::CholmodFactorization::kSimplicial;
+      return std::make_unique<warmstart::CholmodSolver>(cholmod);
+    }
+    case ProjectionSolverType::kDirect:
+      return std::make_unique<BlockTridiagonalSolver>();
+    case ProjectionSolverType::kGuessOnly:
+      return std::make_unique<GuessOnlySolver>();
+    case ProjectionSolverType::kXpbdGaussSeidel:
+    case ProjectionSolverType::kCeres:
+      return nullptr;
+  }
+  return nullptr;
+}
+
+bool CheckSimulatorOptions(const SimulatorOptions& options, std::string* error) {
+  if (!options.IsValid(error)) return false;
+  const ProjectionSolverOptions& solver = options.solver;
+  if (const auto linear = CreateProjectionSolver(solver); linear != nullptr) {
+    if (solver.operator_form == OperatorForm::kMatrixFree &&
+        linear->requirements().needs_matrix_entries) {
+      return Fail(error, std::string("solver.operator: value \"matrix_free\" is not allowed with ") +
+                             linear->Name() +
+                             ", which needs the entries of S (allowed: assembled, blocks)");
+    }
+  }
+  return true;
+}
+
+const RodStepContext* RodContextOf(const warmstart::LinearOperator& op) {
+  const auto* system = dynamic_cast<const ProjectionSystem*>(&op);
+  if (system == nullptr || system->context().model == nullptr) return nullptr;
+  return &system->context();
+}
+
+RodSimulator::RodSimulator(const RodModel& model, const SimulatorOptions& options)
+    : model_(model), options_(options) {}
+
+RodSimulator::~RodSimulator() = default;
+
+std::unique_ptr<RodSimulator> RodSimulator::Create(const RodModel& model,
+                                                   const SimulatorOptions& options,
+                                                   std::string* error) {
+  if (!CheckSimulatorOptions(options, error)) return nullptr;
+  const ProjectionSolverOptions& solver = options.solver;
+  if (solver.type == ProjectionSolverType::kCeres) {
+    Fail(error, "solver.type = ceres is run by RodCeresStepper (rod_ceres_step.h), not by "
+                "RodSimulator");
+    return nullptr;
+  }
+  std::unique_ptr<RodSimulator> simulator(new RodSimulator(model, options));
+  if (solver.type == ProjectionSolverType::kXpbdGaussSeidel) {
+    simulator->projection_ = std::make_unique<NonlinearGaussSeidelProjection>(model, solver.outer);
+  } else {
+    std::string message;
+    auto warm_start = warmstart::CreateOuterIterationWarmStart(
+        options.warm_start, solver.outer.max_num_outer_iterations, &message);
+    auto stopping = warmstart::CreateInnerStopping(solver.inner, &message);
+    if (warm_start == nullptr || stopping == nullptr) {
+      Fail(error, message);
+      return nullptr;
+    }
+    auto linearized = std::make_unique<LinearizedProjection>(
+        model, CreateProjectionSolver(solver), std::move(stopping), std::move(warm_start),
+        solver.outer, solver.operator_form);
+    simulator->linearized_ = linearized.get();
+    simulator->projection_ = std::move(linearized);
+  }
+  GatherExternalForces(model, &simulator->segment_forces_, &simulator->segment_torques_);
+  return simulator;
+}
+
+std::vector<std::string> RodSimulator::EffectNames() const {
+  std::vector<std::string> names = model_.EffectNames();
+  if (contact_handler_ != nullptr) {
+    for (const std::string& name : contact_handler_->EffectNames()) names.push_back(name);
+  }
+  return names;
+}
+
+std::string RodSimulator::SolverName() const { return projection_->SolverName(); }
+
+std::string RodSimulator::WarmStartName() const { return projection_->WarmStartName(); }
+
+void RodSimulator::set_contact_handler(ContactHandler* handler) {
+  contact_handler_ = handler;
+  projection_->set_contact_handler(handler);
+}
+
+void RodSimulator::set_warm_start(warmstart::WarmStart* warm_start) {
+  if (linearized_ != nullptr) linearized_->set_warm_start(warm_start);
+}
+
+const ProjectionSystem* RodSimulator::system() const {
+  return linearized_ != nullptr ? &linearized_->projection_system() : nullptr;
+}
+
+const warmstart::SolveSummary& RodSimulator::last_solve_summary() const {
+  static const warmstart::SolveSummary kNone;
+  return linearized_ != nullptr ? linearized_->last_solve_summary() : kNone;
+}
+
+void RodSimulator::UpdateVelocities(RodState* state) const {
+  const double h = options_.time_step_in_seconds;
+  const double linear_factor = std::max(0.0, 1.0 - h * model_.effects().linear_damping);
+  const double angular_factor = std::max(0.0, 1.0 - h * model_.effects().angular_damping);
+  for (int s = 0; s < model_.num_segments(); ++s) {
+    if (model_.segments()[s].fixed) {
+      state->velocities[s].setZero();
+      state->angular_velocities[s].setZero();
+      continue;
+    }
+    state->velocities[s] = (state->positions[s] - old_state_.positions[s]) / h;
+    Quaternion delta = state->orientations[s] * old_state_.orientations[s].conjugate();
+    if (delta.w() < 0) delta.coeffs() *= -1.0;
+    state->angular_velocities[s] = (2.0 / h) * delta.vec();
+    state->velocities[s] *= linear_factor;
+    state->angular_velocities[s] *= angular_factor;
+  }
+}
+
+void RodSimulator::Measure(const RodState& state, StepSummary* summary) const {
+  const double inverse_h2 = 1.0 / (options_.time_step_in_seconds * options_.time_step_in_seconds);
+  double max_violation = 0.0, max_stretch = 0.0;
+  Vector6 value;
+  for (int j = 0; j < model_.num_joints(); ++j) {
+    const Joint& joint = model_.joints()[j];
+    EvaluateJoint(joint, state.positions[joint.a], state.orientations[joint.a],
+                  state.positions[joint.b], state.orientations[joint.b], &value, nullptr, nullptr);
+    const Vector6 residual =
+        value + (joint.compliance * inverse_h2).cwiseProduct(state.multipliers.segment<6>(6 * j));
+    max_violation = std::max(max_violation, residual.lpNorm<Eigen::Infinity>());
+    max_stretch = std::max(max_stretch, value.head<3>().lpNorm<Eigen::Infinity>());
+  }
+  summary->max_constraint_violation = max_violation;
+  summary->max_stretch_violation = max_stretch;
+  summary->finite = IsFinite(state) && std::isfinite(max_violation);
+}
+
+StepSummary RodSimulator::Step(RodState* state) {
+  const size_t num_segments = static_cast<size_t>(model_.num_segments());
+  ROD_CHECK(state != nullptr && state->positions.size() == num_segments &&
+                state->orientations.size() == num_segments &&
+                state->velocities.size() == num_segments &&
+                state->angular_velocities.size() == num_segments &&
+                state->multipliers.size() == model_.num_constraint_rows(),
+            "the state does not match the model; make it with MakeInitialState(model)");
+  StepSummary summary;
+  const double h = options_.time_step_in_seconds;
+  old_state_ = *state;
+  {
+    warmstart::ScopedTimer timer(&summary.seconds.predict);
+    PredictSegments(model_, h, segment_forces_, segment_torques_, state);
+  }
+  if (contact_handler_ != nullptr) {
+    warmstart::ScopedTimer timer(&summary.seconds.detect);
+    contact_handler_->GenerateCandidates(model_, old_state_, *state);
+  }
+  state->multipliers.setZero();
+  RodStepContext context;
+  context.model = &model_;
+  context.previous_state = &old_state_;
+  context.time_step_in_seconds = h;
+  projection_->Project(context, state, &summary);
+  {
+    warmstart::ScopedTimer timer(&summary.seconds.velocity);
+    UpdateVelocities(state);
+    state->time += h;
+  }
+  if (contact_handler_ != nullptr) {
+    warmstart::ScopedTimer timer(&summary.seconds.post_stabilize);
+    contact_handler_->AfterVelocityUpdate(model_, old_state_, h, state);
+  }
+  {
+    warmstart::ScopedTimer timer(&summary.seconds.measure);
+    Measure(*state, &summary);
+  }
+  return summary;
+}
+
+}  // namespace rod

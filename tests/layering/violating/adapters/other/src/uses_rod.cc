@@ -1,0 +1,2 @@
+// Violates "adapters never include each other".
+#include "rod/rod_model.h"

@@ -1,0 +1,1 @@
+// A header of the fixture's lowest rod stage.

@@ -1,0 +1,2 @@
+// Violates the generic layer: warmstart may not include gnn.
+#include "gnn/graph.h"

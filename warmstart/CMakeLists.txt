@@ -14,6 +14,7 @@ add_library(warmstart
   src/unknown_layout.cc
   src/inner_stopping.cc
   src/outer_loop.cc
+  src/option_schema.cc
   src/eigen_style.cc
   src/internal/solve_checks.cc)
 target_include_directories(warmstart PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

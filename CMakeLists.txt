@@ -26,13 +26,14 @@ option(WARMSTART_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 # Folder names (e.g. "gnn;rod") left out of the build, for working on one box at a time.
 set(WARMSTART_SKIP_DIRS "" CACHE STRING "Sub-folders to leave out of the build")
 
-# Layer order: warmstart -> gnn -> bridge/adapters -> apps, bench, tests.
+# Layer order: warmstart -> gnn -> bridge/adapters -> viewer (the page script) -> apps, bench, tests.
 add_subdirectory(warmstart)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/gnn/CMakeLists.txt AND NOT "gnn" IN_LIST WARMSTART_SKIP_DIRS)
   add_subdirectory(gnn)
   add_subdirectory(bridge)
 endif()
 add_subdirectory(adapters)
+add_subdirectory(viewer)
 add_subdirectory(apps)
 add_subdirectory(examples)
 

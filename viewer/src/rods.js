@@ -1,0 +1,208 @@
+// One run as a three.js scene: every segment a capsule of the rod's radius and segment length,
+// placed by its centre and orientation (local z = tangent) with two dark stripes along its local
+// +x and -x axes, so that twist shows from every side; boxes around fixed segments, red beads at active contacts, and the
+// ground plane with a grid (or, without a ground, a reference grid below the rods).
+import * as THREE from 'three';
+
+export const ROD_COLOURS = ['#d9622b', '#2f7fd8', '#2ea86b', '#a04fd0', '#c9a227', '#d8437f',
+                            '#1aa3b8', '#7a8c1f'];
+export const CONTACT_COLOUR = '#ff2020';
+export const BACKGROUND = '#eef1f5';
+const GROUND_COLOUR = '#a9aaa4';
+const FIXED_COLOUR = '#303030';
+const STRIPE_BRIGHTNESS = 0.3;  // the stripe's colour relative to the rod's
+const STRIPE_HALF_WIDTH = Math.PI / 9;  // rad, around the local +x and -x axes
+
+// A capsule along z of the given radius and cylinder length, non-indexed so that each triangle
+// can carry its own colour: dark where it faces the local +x or -x axis (the stripes).
+function stripedCapsule(radius, length, detail) {
+  const geometry = new THREE.CapsuleGeometry(radius, length, detail.cap, detail.radial)
+    .rotateX(Math.PI / 2).toNonIndexed();
+  const position = geometry.getAttribute('position');
+  const colours = new Float32Array(position.count * 3);
+  for (let t = 0; t < position.count; t += 3) {
+    let x = 0, y = 0;
+    for (let v = t; v < t + 3; ++v) { x += position.getX(v); y += position.getY(v); }
+    const angle = Math.abs(Math.atan2(y, x));
+    const inStripe = Math.hypot(x, y) > 1e-9 && (angle < STRIPE_HALF_WIDTH || angle > Math.PI - STRIPE_HALF_WIDTH);
+    colours.fill(inStripe ? STRIPE_BRIGHTNESS : 1, 3 * t, 3 * t + 9);
+  }
+  geometry.setAttribute('color', new THREE.BufferAttribute(colours, 3));
+  return geometry;
+}
+
+// A round grid spacing: 1, 2 or 5 times a power of ten, about a tenth of `extent`.
+export function niceStep(extent) {
+  const raw = Math.max(extent, 1e-9) / 10, power = 10 ** Math.floor(Math.log10(raw));
+  const m = raw / power;
+  return (m < 1.5 ? 1 : m < 3.5 ? 2 : m < 7.5 ? 5 : 10) * power;
+}
+
+// The scene's up direction: the ground normal, else +y.
+export function upDirection(meta) {
+  return meta.ground ? new THREE.Vector3(...meta.ground.normal).normalize() : new THREE.Vector3(0, 1, 0);
+}
+
+// The box of every position of every run (from the header), grown by the largest radius.
+export function sceneBox(meta) {
+  const { min, step } = meta.position_box;
+  const radius = Math.max(...meta.rods.map((r) => r.radius));
+  const lo = new THREE.Vector3(...min).subScalar(radius);
+  const hi = new THREE.Vector3(min[0] + 65535 * step[0], min[1] + 65535 * step[1], min[2] + 65535 * step[2])
+    .addScalar(radius);
+  return new THREE.Box3(lo, hi);
+}
+
+export class RodScene {
+  constructor(meta, data) {
+    this.meta = meta;
+    this.data = data;
+    this.scene = new THREE.Scene();
+    this.scene.background = new THREE.Color(BACKGROUND);
+    this.scene.add(new THREE.HemisphereLight(0xffffff, 0x8a8a80, 2.0));
+    const sun = new THREE.DirectionalLight(0xffffff, 1.6);
+    sun.position.copy(upDirection(meta)).multiplyScalar(3).add(new THREE.Vector3(1.5, 0, 2));
+    this.scene.add(sun);
+
+    // Fewer triangles per capsule when there are many segments.
+    const many = meta.num_segments > 5000;
+    const detail = many ? { cap: 1, radial: 8 } : { cap: 3, radial: 16 };
+    const material = new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.55, metalness: 0 });
+    this.rodMeshes = meta.rods.map((rod) => {
+      const mesh = new THREE.InstancedMesh(stripedCapsule(rod.radius, rod.length / rod.segments, detail),
+                                           material, rod.segments);
+      mesh.frustumCulled = false;  // instances move every frame; their bounds are not tracked
+      mesh.instanceMatrix.setUsage(THREE.DynamicDrawUsage);
+      mesh.setColorAt(0, new THREE.Color());  // creates the per-instance colour buffer
+      this.scene.add(mesh);
+      return mesh;
+    });
+
+    // Fixed segments: a dark box around each.
+    this.fixed = [];
+    meta.rods.forEach((rod, r) => rod.fixed_segments.forEach((i) => this.fixed.push({ rod: r, segment: rod.first_segment + i })));
+    this.fixedMesh = new THREE.InstancedMesh(new THREE.BoxGeometry(1, 1, 1),
+      new THREE.MeshStandardMaterial({ color: FIXED_COLOUR, roughness: 0.8 }), Math.max(1, this.fixed.length));
+    this.fixedMesh.count = this.fixed.length;
+    this.fixedMesh.frustumCulled = false;
+    this.scene.add(this.fixedMesh);
+
+    // Active contacts: a red bead at the touching point, half the rod's radius, so that it shows
+    // between touching rods and under a rod on the ground without hiding them.
+    this.rodOfSegment = new Int32Array(meta.num_segments);
+    meta.rods.forEach((rod, r) => this.rodOfSegment.fill(r, rod.first_segment, rod.first_segment + rod.segments));
+    const maxContacts = data.contacts ? Math.max(1, ...data.contacts.map((c) => c.length / 2)) : 1;
+    this.contactMesh = new THREE.InstancedMesh(new THREE.SphereGeometry(1, 12, 8),
+      new THREE.MeshStandardMaterial({ color: CONTACT_COLOUR, roughness: 0.4, emissive: '#600000' }), maxContacts);
+    this.contactMesh.count = 0;
+    this.contactMesh.frustumCulled = false;
+    this.scene.add(this.contactMesh);
+    this.showContacts = true;
+
+    this.addGround();
+    this.positions = new Float32Array(3 * meta.num_segments);
+    this.orientations = new Float32Array(4 * meta.num_segments);
+    this.frame = -1;
+  }
+
+  // The ground (a plane with a grid) or, without one, a faint reference grid under the rods.
+  addGround() {
+    const meta = this.meta, box = sceneBox(meta), up = upDirection(meta);
+    const size = box.getSize(new THREE.Vector3()), centre = box.getCenter(new THREE.Vector3());
+    const extent = Math.max(size.x, size.y, size.z);
+    this.gridStep = niceStep(extent);
+    const divisions = 2 * Math.ceil(1.5 * extent / this.gridStep);
+    const span = divisions * this.gridStep;
+    let height;
+    if (meta.ground) {
+      height = meta.ground.height;
+    } else {
+      // Just below the lowest point of the motion along up.
+      height = Math.min(...[0, 1].flatMap((i) => [0, 1].flatMap((j) => [0, 1].map((k) =>
+        new THREE.Vector3(i ? box.max.x : box.min.x, j ? box.max.y : box.min.y, k ? box.max.z : box.min.z).dot(up)))));
+    }
+    this.groundHeight = height;
+    // Centre the plane under the rods: the box centre projected onto the plane.
+    const origin = centre.clone().addScaledVector(up, height - centre.dot(up));
+    const rotation = new THREE.Quaternion().setFromUnitVectors(new THREE.Vector3(0, 1, 0), up);
+    const grid = new THREE.GridHelper(span, divisions, meta.ground ? 0x6f706b : 0xb5bac2,
+                                      meta.ground ? 0x8e8f89 : 0xd3d7dd);
+    grid.quaternion.copy(rotation);
+    grid.position.copy(origin).addScaledVector(up, meta.ground ? 1e-4 * extent : 0);
+    this.scene.add(grid);
+    if (meta.ground) {
+      const plane = new THREE.Mesh(new THREE.PlaneGeometry(span, span).rotateX(-Math.PI / 2),
+        new THREE.MeshStandardMaterial({ color: GROUND_COLOUR, roughness: 1, side: THREE.DoubleSide }));
+      plane.quaternion.copy(rotation);
+      plane.position.copy(origin);
+      this.scene.add(plane);
+    }
+  }
+
+  // Places every segment, marker and contact of `frame` (clamped to this run's last frame).
+  setFrame(frame) {
+    frame = Math.min(frame, this.data.numFrames - 1);
+    if (frame === this.frame) return;
+    this.frame = frame;
+    const p = this.data.positions(frame, this.positions), q = this.data.orientations(frame, this.orientations);
+    const matrix = new THREE.Matrix4(), quaternion = new THREE.Quaternion(), position = new THREE.Vector3();
+    const one = new THREE.Vector3(1, 1, 1);
+    this.meta.rods.forEach((rod, r) => {
+      const array = this.rodMeshes[r].instanceMatrix.array;
+      for (let i = 0; i < rod.segments; ++i) {
+        const s = rod.first_segment + i;
+        quaternion.set(q[4 * s], q[4 * s + 1], q[4 * s + 2], q[4 * s + 3]);
+        position.set(p[3 * s], p[3 * s + 1], p[3 * s + 2]);
+        matrix.compose(position, quaternion, one).toArray(array, 16 * i);
+      }
+      this.rodMeshes[r].instanceMatrix.needsUpdate = true;
+    });
+    this.fixed.forEach(({ rod, segment }, k) => {
+      const r = this.meta.rods[rod], l = r.length / r.segments;
+      quaternion.set(q[4 * segment], q[4 * segment + 1], q[4 * segment + 2], q[4 * segment + 3]);
+      position.set(p[3 * segment], p[3 * segment + 1], p[3 * segment + 2]);
+      this.fixedMesh.setMatrixAt(k, matrix.compose(position, quaternion,
+        new THREE.Vector3(2.6 * r.radius, 2.6 * r.radius, 1.04 * l)));
+    });
+    this.fixedMesh.instanceMatrix.needsUpdate = true;
+    this.updateContacts();
+  }
+
+  updateContacts() {
+    const list = this.data.contacts ? this.data.contacts[this.frame] : [];
+    const p = this.positions, up = upDirection(this.meta), noRotation = new THREE.Quaternion();
+    const matrix = new THREE.Matrix4(), at = new THREE.Vector3(), other = new THREE.Vector3();
+    this.contactMesh.count = this.showContacts ? list.length / 2 : 0;
+    for (let c = 0; c < this.contactMesh.count; ++c) {
+      const a = list[2 * c], b = list[2 * c + 1];
+      const radius = this.meta.rods[this.rodOfSegment[a]].radius;
+      at.set(p[3 * a], p[3 * a + 1], p[3 * a + 2]);
+      if (b < 0) {
+        at.addScaledVector(up, -radius);  // where the segment touches the ground
+      } else {
+        at.lerp(other.set(p[3 * b], p[3 * b + 1], p[3 * b + 2]), 0.5);
+      }
+      const s = 0.5 * radius;
+      this.contactMesh.setMatrixAt(c, matrix.compose(at, noRotation, new THREE.Vector3(s, s, s)));
+    }
+    this.contactMesh.instanceMatrix.needsUpdate = true;
+  }
+
+  setContactsShown(shown) {
+    this.showContacts = shown;
+    this.updateContacts();
+  }
+
+  // Per-segment colours: `colours` holds r, g, b (linear) per segment.
+  setColours(colours) {
+    this.meta.rods.forEach((rod, r) => {
+      const mesh = this.rodMeshes[r];
+      mesh.instanceColor.array.set(colours.subarray(3 * rod.first_segment, 3 * (rod.first_segment + rod.segments)));
+      mesh.instanceColor.needsUpdate = true;
+    });
+  }
+
+  activeContacts() {
+    return this.contactMesh.count;
+  }
+}

@@ -12,6 +12,8 @@ elseif(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/node_modules/esbuild/package.json
   set(viewer_reason "viewer/node_modules is missing (scripts/install_deps.sh runs npm ci in viewer/)")
 endif()
 set_property(GLOBAL PROPERTY WARMSTART_VIEWER_MISSING_REASON "${viewer_reason}")
+# Configure again when node_modules appears or goes (the folder's time stamp changes then).
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR})
 if(viewer_reason)
   message(WARNING "viewer: not built: ${viewer_reason}. rodsim view and simulate --view will say "
                   "so, and the viewer tests are skipped.")

@@ -26,6 +26,7 @@
 #include "learning.h"
 #include "sweep.h"
 #include "svg_plot.h"
+#include "view.h"
 
 namespace rodsim {
 namespace {
@@ -39,6 +40,7 @@ constexpr const char* kUsage = R"(usage:
   rodsim generate --scenario S --out FILE  simulate Table-1 trajectories into a data set
   rodsim train --data F --validation F --out MODEL.json   train the learned warm start
   rodsim evaluate --study NAME [options]   the learned guess beside every classical one
+  rodsim view --trajectory T.json --out PAGE.html   play runs in 3D in a browser (docs/viewer.md)
   rodsim --help
 
 simulate options:
@@ -61,7 +63,9 @@ simulate options:
   --summary OUT.json    write the run summary
   --trajectory OUT.json write segment centres and orientations per frame
   --frame-every K       keep every K-th step in the trajectory and plot (default: steps/100)
-  --plot OUT.svg|png    write a side view (x-y plane) of the rods over time
+  --plot OUT.svg|png    write a side view of the rods over time (axes in m, ground, time colours)
+  --plot-plane P        the plot's projection plane: xy (default) | xz | yz
+  --view OUT.html       write the 3D viewer page of this run (rodsim view --help)
   --quiet               no progress line
 
 Exit status: 0 on success, 1 on bad input (nothing is written), 3 if the simulation became
@@ -108,7 +112,7 @@ int Simulate(int argc, char** argv) {
       argc, argv, 2,
       {"--scene", "--steps", "--solver", "--preconditioner", "--tolerance", "--outer-iterations",
        "--stopping", "--operator", "--guess", "--summary", "--trajectory", "--frame-every",
-       "--plot", "--model", "--combine-with"},
+       "--plot", "--model", "--combine-with", "--view", "--plot-plane"},
       {"--quiet", "--model-fallback"});
   auto flag = [&](const std::string& name) -> const std::string* {
     auto it = flags.find(name);
@@ -157,7 +161,7 @@ int Simulate(int argc, char** argv) {
   if (const std::string* v = flag("--frame-every")) {
     frame_every = ParseInt("--frame-every", *v, 1, 100'000'000);
   }
-  for (const char* output : {"--summary", "--trajectory", "--plot"}) {
+  for (const char* output : {"--summary", "--trajectory", "--plot", "--view"}) {
     if (const std::string* v = flag(output)) CheckWritable(output, *v);
   }
   if (const std::string* v = flag("--plot")) {
@@ -165,6 +169,11 @@ int Simulate(int argc, char** argv) {
     if (extension != ".svg" && extension != ".png") {
       throw UsageError("--plot: the file must end in .svg or .png, got '" + *v + "'");
     }
+  }
+  if (flag("--view") != nullptr) RequireViewer("--view");
+  PlotPlane plot_plane = PlotPlane::kXY;
+  if (const std::string* v = flag("--plot-plane"); v != nullptr && !ParsePlotPlane(*v, &plot_plane)) {
+    throw UsageError("--plot-plane: '" + *v + "' is not one of xy, xz, yz");
   }
 
   rod::RodModel model;
@@ -336,7 +345,8 @@ int Simulate(int argc, char** argv) {
     frames.push_back(std::move(frame));
     plot_frames.push_back(std::move(plot));
   };
-  const bool keep_frames = flag("--trajectory") != nullptr || flag("--plot") != nullptr;
+  const bool keep_frames = flag("--trajectory") != nullptr || flag("--plot") != nullptr ||
+                           flag("--view") != nullptr;
   if (keep_frames) record();
 
   rod::StageSeconds seconds;
@@ -438,7 +448,7 @@ int Simulate(int argc, char** argv) {
                                                           : Json(nullptr)}}},
   };
   if (const std::string* path = flag("--summary")) WriteFile(*path, summary.dump(2) + "\n");
-  if (const std::string* path = flag("--trajectory")) {
+  if (flag("--trajectory") != nullptr || flag("--view") != nullptr) {
     Json rods = Json::array();
     for (int r = 0; r < model.num_rods(); ++r) {
       const rod::RodRange& range = model.rods()[r];
@@ -458,7 +468,8 @@ int Simulate(int argc, char** argv) {
       trajectory["ground"] = {{"height", scene.ground->height},
                               {"normal", ToJson(scene.ground->normal.normalized())}};
     }
-    WriteFile(*path, trajectory.dump() + "\n");
+    if (const std::string* path = flag("--trajectory")) WriteFile(*path, trajectory.dump() + "\n");
+    if (const std::string* path = flag("--view")) WriteSimulationView(*path, trajectory, summary, scene.source);
   }
   if (const std::string* path = flag("--plot")) {
     // At most ~12 instants in the picture, evenly spaced, as in the paper's Figure 8.
@@ -468,11 +479,18 @@ int Simulate(int argc, char** argv) {
     if (!plot_frames.empty() && shown.back().time != plot_frames.back().time) {
       shown.push_back(plot_frames.back());
     }
+    SideViewOptions plot_options;
+    plot_options.title = std::filesystem::path(scene.source).filename().string();
+    plot_options.plane = plot_plane;
+    if (scene.ground) {
+      plot_options.has_ground = true;
+      plot_options.ground_height = scene.ground->height;
+      plot_options.ground_normal = scene.ground->normal.normalized();
+    }
     if (std::filesystem::path(*path).extension() == ".png") {
-      WriteFile(*path, RenderSideViewPng(shown));
+      WriteFile(*path, RenderSideViewPng(shown, plot_options));
     } else {
-      WriteFile(*path, RenderSideViewSvg(shown, std::filesystem::path(scene.source).filename().string() +
-                                                    " (side view, x-y plane)"));
+      WriteFile(*path, RenderSideViewSvg(shown, plot_options));
     }
   }
   std::printf("%s: %d steps, %s, warm start %s, %lld inner iterations, %.3f s, max violation %.3e%s\n",
@@ -499,6 +517,7 @@ int main(int argc, char** argv) {
                    : command == "generate" ? rodsim::kGenerateUsage
                    : command == "train"    ? rodsim::kTrainUsage
                    : command == "evaluate" ? rodsim::kEvaluateUsage
+                   : command == "view"     ? rodsim::kViewUsage
                                            : rodsim::kUsage,
                    stdout);
         return 0;
@@ -509,6 +528,7 @@ int main(int argc, char** argv) {
     if (command == "generate") return rodsim::Generate(argc, argv);
     if (command == "train") return rodsim::Train(argc, argv);
     if (command == "evaluate") return rodsim::Evaluate(argc, argv);
+    if (command == "view") return rodsim::View(argc, argv);
     throw rodsim::UsageError("unknown command '" + command + "' (see rodsim --help)");
   } catch (const rodsim::UsageError& e) {
     std::fprintf(stderr, "rodsim: error: %s\n", e.what());

@@ -1,4 +1,6 @@
-// A side view of rods over time (x horizontal, y up, like the paper's Figure 8) as SVG or PNG.
+// Static pictures of rods over time: the centre lines at a few instants projected onto a chosen
+// coordinate plane, as an SVG that explains itself (title, axes with ticks in metres, the
+// ground line, a colour bar for time, a legend) or as a PNG of the same drawing without text.
 #pragma once
 
 #include <string>
@@ -14,12 +16,27 @@ struct PlotFrame {
   std::vector<std::vector<Eigen::Vector3d>> rods;
 };
 
-/// Writes the frames (drawn light to dark with time) into an SVG document string. The view is
-/// the x-y plane, scaled to fit with equal axes.
-std::string RenderSideViewSvg(const std::vector<PlotFrame>& frames, const std::string& title);
+/// The projection plane: the first axis is drawn to the right, the second up.
+enum class PlotPlane { kXY, kXZ, kYZ };
 
-/// The same picture as a PNG file's bytes (800 x 600 RGB, no text; uncompressed deflate blocks,
+/// "xy", "xz" or "yz"; false (and `plane` untouched) for anything else.
+bool ParsePlotPlane(const std::string& text, PlotPlane* plane);
+
+struct SideViewOptions {
+  std::string title;  ///< e.g. the scene file's name; the plane and times are added below it
+  PlotPlane plane = PlotPlane::kXY;
+  bool has_ground = false;
+  double ground_height = 0;                                 ///< m, along the normal
+  Eigen::Vector3d ground_normal = Eigen::Vector3d::UnitY();  ///< unit
+};
+
+/// The frames (coloured by time) as an SVG document, 900 x 620, equal axis scaling. The ground
+/// is drawn as a line where the plane sees it edge-on (its normal within ~6 degrees of the
+/// picture plane); otherwise the legend says that it faces the viewer.
+std::string RenderSideViewSvg(const std::vector<PlotFrame>& frames, const SideViewOptions& options);
+
+/// The same drawing as a PNG file's bytes (900 x 620 RGB, no text; uncompressed deflate blocks,
 /// so no zlib is needed).
-std::string RenderSideViewPng(const std::vector<PlotFrame>& frames);
+std::string RenderSideViewPng(const std::vector<PlotFrame>& frames, const SideViewOptions& options);
 
 }  // namespace rodsim

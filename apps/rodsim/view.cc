@@ -486,8 +486,9 @@ std::string FileStem(const std::string& path) { return std::filesystem::path(pat
 std::string DefaultLabel(const CheckedRun& run) {
   if (run.summary.is_object() && run.summary.contains("warm_start") && run.summary.contains("solver") &&
       run.summary["warm_start"].is_string() && run.summary["solver"].is_string()) {
-    return run.summary["warm_start"].get<std::string>() + " guess, " +
-           run.summary["solver"].get<std::string>();
+    const std::string warm_start = run.summary["warm_start"].get<std::string>();
+    const std::string solver = run.summary["solver"].get<std::string>();
+    return warm_start == "none" ? solver : warm_start + " guess, " + solver;
   }
   return FileStem(run.source);
 }
@@ -530,9 +531,9 @@ size_t WriteViewPage(const std::vector<ViewRun>& runs, const ViewOptions& option
   if (options.frame_every < 1) throw UsageError("--frame-every must be >= 1");
   std::vector<CheckedRun> checked;
   for (const ViewRun& run : runs) {
-    CheckedRun c = CheckTrajectory(run.trajectory, run.trajectory_source);
+    CheckedRun c = CheckTrajectory(*run.trajectory, run.trajectory_source);
     c.summary_source = run.summary_source;
-    if (!run.summary.is_null()) CheckSummary(run.summary, run.summary_source, &c);
+    if (run.summary != nullptr && !run.summary->is_null()) CheckSummary(*run.summary, run.summary_source, &c);
     c.label = run.label;
     checked.push_back(std::move(c));
   }
@@ -724,8 +725,8 @@ void RequireViewer(const std::string& flag) { ViewerScriptOrThrow(flag); }
 void WriteSimulationView(const std::string& path, const Json& trajectory, const Json& summary,
                          const std::string& scene_source) {
   ViewRun run;
-  run.trajectory = trajectory;
-  run.summary = summary;
+  run.trajectory = &trajectory;
+  run.summary = &summary;
   run.trajectory_source = scene_source + " (trajectory of this run)";
   run.summary_source = scene_source + " (summary of this run)";
   const size_t size = WriteViewPage({run}, ViewOptions{}, path);
@@ -774,14 +775,18 @@ int View(int argc, char** argv) {
     }
   }
   if (const std::string* v = flag("--title")) options.title = *v;
+  std::vector<Json> documents;  // trajectories, then summaries
+  documents.reserve(trajectories.size() + summaries.size());
+  for (const std::string& file : trajectories) documents.push_back(ReadJsonFile(file));
+  for (const std::string& file : summaries) documents.push_back(ReadJsonFile(file));
   std::vector<ViewRun> runs;
   for (size_t k = 0; k < trajectories.size(); ++k) {
     ViewRun run;
     run.trajectory_source = trajectories[k];
-    run.trajectory = ReadJsonFile(trajectories[k]);
+    run.trajectory = &documents[k];
     if (!summaries.empty()) {
       run.summary_source = summaries[k];
-      run.summary = ReadJsonFile(summaries[k]);
+      run.summary = &documents[trajectories.size() + k];
     }
     if (!labels.empty()) run.label = labels[k];
     runs.push_back(std::move(run));

@@ -31,10 +31,11 @@ enum class ViewPrecision {
   kFloat32,    ///< positions 3 x float32, orientations 4 x float32: 28 bytes
 };
 
-/// One run shown in the page.
+/// One run shown in the page. The JSON is not owned (trajectories can be gigabytes) and must
+/// outlive the call.
 struct ViewRun {
-  nlohmann::json trajectory;          ///< as written by `simulate --trajectory`
-  nlohmann::json summary = nullptr;   ///< as written by `simulate --summary`, or null
+  const nlohmann::json* trajectory = nullptr;  ///< as written by `simulate --trajectory`
+  const nlohmann::json* summary = nullptr;     ///< as written by `simulate --summary`, or null
   std::string label;                  ///< shown in the page; empty: derived from the sources
   std::string trajectory_source;      ///< file name used in messages
   std::string summary_source;         ///< file name used in messages

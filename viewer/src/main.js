@@ -2,7 +2,7 @@
 // own viewport with one shared camera and clock, and drives playback, colouring and the charts.
 // URL hash parameters (for links, reproducible pictures and the tests): frame=N|last, field=NAME,
 // canvas=WxH (a fixed size of each viewport in CSS px), camera=x,y,z,tx,ty,tz (position and
-// target), selftest=1.
+// target), selftest=1, measure=1 (time ten frames of playback into the report).
 import { problems } from './errors.js';
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
@@ -49,10 +49,12 @@ export class Viewer {
     this.fieldRange = {};
     this.fixedSize = size;
     this.buildPage();
-    this.renderer = new THREE.WebGLRenderer({ antialias: true });
+    // Multisampling costs more than it shows when the rods are many and thin.
+    this.renderer = new THREE.WebGLRenderer({ antialias: meta.num_segments <= 5000 });
     this.renderer.setPixelRatio(window.devicePixelRatio || 1);
     this.holder.appendChild(this.renderer.domElement);
     this.scenes = this.runs.map((data) => new RodScene(meta, data));
+    timing.built = performance.now();
     this.camera = new THREE.PerspectiveCamera(FIELD_OF_VIEW, 1, 1e-3, 1e3);
     this.camera.up.copy(upDirection(meta));
     this.controls = new OrbitControls(this.camera, this.renderer.domElement);
@@ -261,13 +263,13 @@ export class Viewer {
   }
 
   applyColours() {
-    const colour = new THREE.Color();
+    const colour = new THREE.Color(), palette = ROD_COLOURS.map((hex) => new THREE.Color(hex));
     this.scenes.forEach((scene, k) => {
       const data = this.runs[k], frame = Math.min(this.frame, data.numFrames - 1);
       const v = fieldValues(this.field, this.meta, data, frame, this.values, this.scratch);
       const [lo, hi] = FIELDS[this.field].categorical ? [0, 1] : this.range(this.field);
       for (let s = 0; s < v.length; ++s) {
-        if (FIELDS[this.field].categorical) colour.set(ROD_COLOURS[v[s] % ROD_COLOURS.length]);
+        if (FIELDS[this.field].categorical) colour.copy(palette[v[s] % palette.length]);
         else viridis((v[s] - lo) / (hi - lo), colour);
         this.colours[3 * s] = colour.r; this.colours[3 * s + 1] = colour.g; this.colours[3 * s + 2] = colour.b;
       }
@@ -345,11 +347,22 @@ function start() {
     viewer.setField(field && FIELDS[field] ? field : 'rod');
     const frame = hash.get('frame');
     viewer.setFrame(frame === 'last' ? viewer.numFrames - 1 : Number(frame) || 0);
+    timing.framed = performance.now();
     viewer.render();
     // Time to the first drawn frame: reading one pixel waits until the GPU has finished it.
     const gl = viewer.renderer.getContext();
     gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, new Uint8Array(4));
     timing.firstFrame = performance.now();
+    if (hash.get('measure')) {
+      // Playback cost: place, colour and draw ten frames, each read back (ms per frame).
+      const begin = performance.now();
+      for (let k = 1; k <= 10; ++k) {
+        viewer.setFrame((viewer.frame + 1) % viewer.numFrames);
+        viewer.render();
+        gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, new Uint8Array(4));
+      }
+      timing.msPerFrame = (performance.now() - begin) / 10;
+    }
     if (hash.get('selftest')) runSelfTest(viewer);
     if (frame === null && !hash.get('selftest')) viewer.play();
     requestAnimationFrame((t) => viewer.loop(t));

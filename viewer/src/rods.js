@@ -53,6 +53,20 @@ export function sceneBox(meta) {
   return new THREE.Box3(lo, hi);
 }
 
+// The column-major 4x4 matrix of segment s (rotation from its quaternion x, y, z, w in q, then
+// its centre from p) into array at offset: the same as Matrix4.compose with unit scale, without
+// objects, since it runs for every segment of every frame.
+function writeRigidMatrix(array, offset, p, q, s) {
+  const x = q[4 * s], y = q[4 * s + 1], z = q[4 * s + 2], w = q[4 * s + 3];
+  const x2 = x + x, y2 = y + y, z2 = z + z;
+  const xx = x * x2, xy = x * y2, xz = x * z2, yy = y * y2, yz = y * z2, zz = z * z2;
+  const wx = w * x2, wy = w * y2, wz = w * z2;
+  array[offset] = 1 - (yy + zz); array[offset + 1] = xy + wz; array[offset + 2] = xz - wy; array[offset + 3] = 0;
+  array[offset + 4] = xy - wz; array[offset + 5] = 1 - (xx + zz); array[offset + 6] = yz + wx; array[offset + 7] = 0;
+  array[offset + 8] = xz + wy; array[offset + 9] = yz - wx; array[offset + 10] = 1 - (xx + yy); array[offset + 11] = 0;
+  array[offset + 12] = p[3 * s]; array[offset + 13] = p[3 * s + 1]; array[offset + 14] = p[3 * s + 2]; array[offset + 15] = 1;
+}
+
 export class RodScene {
   constructor(meta, data) {
     this.meta = meta;
@@ -146,15 +160,9 @@ export class RodScene {
     this.frame = frame;
     const p = this.data.positions(frame, this.positions), q = this.data.orientations(frame, this.orientations);
     const matrix = new THREE.Matrix4(), quaternion = new THREE.Quaternion(), position = new THREE.Vector3();
-    const one = new THREE.Vector3(1, 1, 1);
     this.meta.rods.forEach((rod, r) => {
       const array = this.rodMeshes[r].instanceMatrix.array;
-      for (let i = 0; i < rod.segments; ++i) {
-        const s = rod.first_segment + i;
-        quaternion.set(q[4 * s], q[4 * s + 1], q[4 * s + 2], q[4 * s + 3]);
-        position.set(p[3 * s], p[3 * s + 1], p[3 * s + 2]);
-        matrix.compose(position, quaternion, one).toArray(array, 16 * i);
-      }
+      for (let i = 0; i < rod.segments; ++i) writeRigidMatrix(array, 16 * i, p, q, rod.first_segment + i);
       this.rodMeshes[r].instanceMatrix.needsUpdate = true;
     });
     this.fixed.forEach(({ rod, segment }, k) => {

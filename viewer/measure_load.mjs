@@ -1,0 +1,62 @@
+// Page sizes and load times of the viewer (the table of docs/viewer.md): a single rod, a contact
+// scene and 200 cantilevers of 100 segments (20,000 segments) for 500 steps, at every frame and at
+// every 5th, each page loaded REPEATS times in headless Chromium (software WebGL, SwiftShader).
+// Prints a Markdown table of medians. Usage (after a build, with chromium installed):
+//   node viewer/measure_load.mjs [REPEATS]        writes its pages into out/viewer_measure/
+import { execFileSync, spawnSync } from 'node:child_process';
+import { mkdirSync, mkdtempSync, rmSync, statSync, writeFileSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+
+const root = new URL('..', import.meta.url).pathname, out = join(root, 'out', 'viewer_measure');
+const rodsim = join(root, 'build', 'bin', 'rodsim'), repeats = Number(process.argv[2] || 3);
+mkdirSync(out, { recursive: true });
+
+// 200 cantilevers along x, fanned in angle and spread in z, stiffness varying: 20,000 segments.
+const rods = [];
+for (let i = 0; i < 20; ++i) {
+  for (let j = 0; j < 10; ++j) {
+    const a = ((-30 + 6 * j) * Math.PI) / 180;
+    rods.push({ shape: 'straight', segments: 100, length: 1.0, radius: 0.01, density: 1000,
+                young_modulus: 2e5 * (1 + 0.2 * j), torsion_modulus: 8e4, origin: [0, 0, 0.15 * i + 0.02 * j],
+                direction: [Math.cos(a), Math.sin(a), 0], fixed: 'first' });
+  }
+}
+writeFileSync(join(out, 'many_rods.json'), JSON.stringify({
+  description: '200 cantilevers of 100 segments (20,000 segments) under gravity: the viewer\'s scale case.',
+  time_step: 0.01, steps: 500, gravity: [0, -9.81, 0], solver: { type: 'direct', outer_iterations: 2 }, rods }));
+
+const pages = [
+  ['bending rod (1 rod)', 'scenes/bending_rod.json', 1],
+  ['helix on the ground (contacts)', 'scenes/helix_on_ground.json', 1],
+  ['200 rods, every frame', join(out, 'many_rods.json'), 1],
+  ['200 rods, every 5th frame', join(out, 'many_rods.json'), 5],
+];
+const median = (values) => values.slice().sort((a, b) => a - b)[Math.floor(values.length / 2)];
+console.log('| page | segments | frames | page MB | HTML parsed (ms) | decoded (ms) | first frame drawn (ms) | ms per frame of playback |');
+console.log('|---|---:|---:|---:|---:|---:|---:|---:|');
+pages.forEach(([name, scene, every], k) => {
+  const page = join(out, `page_${k}.html`);
+  execFileSync(rodsim, ['simulate', '--scene', join(root, scene), '--frame-every', String(every), '--quiet',
+                        '--summary', join(out, `summary_${k}.json`), '--view', page], { stdio: 'ignore' });
+  const runs = [];
+  for (let r = 0; r < repeats; ++r) {
+    const profile = mkdtempSync(join(tmpdir(), 'viewer-measure-'));
+    const result = spawnSync('chromium', ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic',
+      '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync',
+      `--user-data-dir=${profile}`, '--enable-unsafe-swiftshader', '--use-angle=swiftshader',
+      '--window-size=1200,700', '--dump-dom', `file://${page}#frame=0&canvas=860x600&measure=1`],
+      { encoding: 'utf8', maxBuffer: 1 << 28 });
+    rmSync(profile, { recursive: true, force: true });
+    const report = JSON.parse(/<pre id="ws-report"[^>]*>([^<]*)<\/pre>/.exec(result.stdout)[1].replaceAll('&quot;', '"'));
+    if (report.problems.length) throw new Error(`${name}: ${JSON.stringify(report.problems)}`);
+    runs.push(report);
+  }
+  const t = (key) => median(runs.map((r) => r.timing[key])).toFixed(0);
+  const meta = JSON.parse(execFileSync('node', ['-e', `
+    const html = require('fs').readFileSync(${JSON.stringify(page)}, 'latin1');
+    const m = /id="ws-meta">([^<]*)</.exec(html); const j = JSON.parse(m[1]);
+    console.log(JSON.stringify({ segments: j.num_segments, frames: j.frame_times.length }));`], { encoding: 'utf8' }));
+  console.log(`| ${name} | ${meta.segments} | ${meta.frames} | ${(statSync(page).size / 1e6).toFixed(1)} | ${t('scriptStart')} | ` +
+              `${t('decoded')} | ${t('firstFrame')} | ${median(runs.map((r) => r.timing.msPerFrame)).toFixed(0)} |`);
+});

@@ -6,7 +6,7 @@
 import { execFileSync, spawnSync } from 'node:child_process';
 import { mkdirSync, mkdtempSync, rmSync, statSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
-import { join } from 'node:path';
+import { join, resolve } from 'node:path';
 
 const root = new URL('..', import.meta.url).pathname, out = join(root, 'out', 'viewer_measure');
 const rodsim = join(root, 'build', 'bin', 'rodsim'), repeats = Number(process.argv[2] || 3);
@@ -37,7 +37,7 @@ console.log('| page | segments | frames | page MB | HTML parsed (ms) | decoded (
 console.log('|---|---:|---:|---:|---:|---:|---:|---:|');
 pages.forEach(([name, scene, every], k) => {
   const page = join(out, `page_${k}.html`);
-  execFileSync(rodsim, ['simulate', '--scene', join(root, scene), '--frame-every', String(every), '--quiet',
+  execFileSync(rodsim, ['simulate', '--scene', resolve(root, scene), '--frame-every', String(every), '--quiet',
                         '--summary', join(out, `summary_${k}.json`), '--view', page], { stdio: 'ignore' });
   const runs = [];
   for (let r = 0; r < repeats; ++r) {

@@ -46,7 +46,7 @@ export function upDirection(meta) {
 // The box of every position of every run (from the header), grown by the largest radius.
 export function sceneBox(meta) {
   const { min, step } = meta.position_box;
-  const radius = Math.max(...meta.rods.map((r) => r.radius));
+  const radius = meta.rods.reduce((m, r) => Math.max(m, r.radius), 0);
   const lo = new THREE.Vector3(...min).subScalar(radius);
   const hi = new THREE.Vector3(min[0] + 65535 * step[0], min[1] + 65535 * step[1], min[2] + 65535 * step[2])
     .addScalar(radius);
@@ -105,7 +105,7 @@ export class RodScene {
     // between touching rods and under a rod on the ground without hiding them.
     this.rodOfSegment = new Int32Array(meta.num_segments);
     meta.rods.forEach((rod, r) => this.rodOfSegment.fill(r, rod.first_segment, rod.first_segment + rod.segments));
-    const maxContacts = data.contacts ? Math.max(1, ...data.contacts.map((c) => c.length / 2)) : 1;
+    const maxContacts = data.contacts ? data.contacts.reduce((m, c) => Math.max(m, c.length / 2), 1) : 1;
     this.contactMesh = new THREE.InstancedMesh(new THREE.SphereGeometry(1, 12, 8),
       new THREE.MeshStandardMaterial({ color: CONTACT_COLOUR, roughness: 0.4, emissive: '#600000' }), maxContacts);
     this.contactMesh.count = 0;

@@ -53,6 +53,9 @@ rodsim_view_test(RodsimViewWritesAPage.WithEveryKthFrameAndTheLast
 rodsim_view_test(RodsimViewWritesAPage.OfTwoRunsOfOneScene
                  "view|--trajectory|${good},${data}/three_segments_zero_guess.json|--labels|a,b|--out|@OUT@"
                  NEEDS_VIEWER FRAMES 3)
+rodsim_view_test(RodsimSimulateWritesItsViewPage
+                 "simulate|--scene|${PROJECT_SOURCE_DIR}/scenes/bending_rod.json|--steps|3|--quiet|--view|@OUT@"
+                 NEEDS_VIEWER FRAMES 4)
 rodsim_view_test(RodsimViewRefuses.AMissingFile "view|--trajectory|${data}/no_such_file.json|--out|@OUT@"
                  REFUSED EXPECT no_such_file.json "cannot open")
 rodsim_view_test(RodsimViewRefuses.MalformedJson "view|--trajectory|${data}/malformed.json|--out|@OUT@"

@@ -1,0 +1,10 @@
+# springs: an implicit (backward Euler) mass-spring simulator, chains and cloth patches, over
+# warmstart's generic outer loop: the second adapter, proving the library's interfaces.
+add_library(springs
+  src/spring_kernels.cc
+  src/spring_model.cc
+  src/spring_simulator.cc
+  src/spring_system.cc
+)
+target_include_directories(springs PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(springs PUBLIC warmstart Eigen3::Eigen PRIVATE warmstart_flags)

@@ -1,11 +1,13 @@
 # The layering check (run by ctest as LayeringIsOneDirectional): a library may include only the
 # layers below it. warmstart knows no network and no physics; gnn knows no solver and no physics;
 # adapters never include each other; the bridge knows no adapter. Usage: cmake -DSOURCE_DIR=<repo> -P CheckLayering.cmake
-set(forbidden_warmstart "gnn/;rod/;bridge/")
-set(forbidden_gnn "warmstart/;rod/;bridge/")
-set(forbidden_bridge "rod/")
+set(forbidden_warmstart "gnn/;rod/;springs/;bridge/")
+set(forbidden_gnn "warmstart/;rod/;springs/;bridge/")
+set(forbidden_bridge "rod/;springs/")
+set(forbidden_adapters/rod "springs/")
+set(forbidden_adapters/springs "rod/")
 set(violations "")
-foreach(layer warmstart gnn bridge)
+foreach(layer warmstart gnn bridge adapters/rod adapters/springs)
   file(GLOB_RECURSE files "${SOURCE_DIR}/${layer}/*.h" "${SOURCE_DIR}/${layer}/*.cc")
   foreach(f ${files})
     file(STRINGS "${f}" includes REGEX "^[ \t]*#[ \t]*include[ \t]*[<\"]")

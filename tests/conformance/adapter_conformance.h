@@ -12,7 +12,9 @@
 
 #include "warmstart/conjugate_gradient.h"
 #include "warmstart/linear_operator.h"
+#include "warmstart/classical_warm_starts.h"
 #include "warmstart/solve_with_warm_start.h"
+#include "warmstart/unknown_layout.h"
 #include "warmstart/warm_start.h"
 
 namespace conformance {
@@ -21,6 +23,9 @@ struct AdapterProblem {
   warmstart::SparseMatrix matrix;
   warmstart::Vector rhs;
   int num_graph_unknowns = 0;  ///< Unknowns the adapter's graph encoding outputs for this system.
+  /// The operator's layout() as the solvers saw it; leave empty (no blocks) if the adapter's
+  /// operator gives none.
+  warmstart::UnknownLayout layout;
 };
 
 // The residual is recomputed from x by every solver; a fresh recomputation differs by rounding in
@@ -92,9 +97,48 @@ TYPED_TEST_P(AdapterConformanceTest, GraphEncodingMatchesTheUnknowns) {
   }
 }
 
+// A layout, where the adapter gives one, must describe exactly the system's unknowns, and keyed
+// warm starts must carry a solution over by it: the previous solution, remembered with the
+// layout, is matched block for block in a system with the same layout.
+TYPED_TEST_P(AdapterConformanceTest, LayoutDescribesTheUnknownsAndCarriesSolutionsOver) {
+  int num_with_layout = 0;
+  for (const AdapterProblem& problem : TypeParam::MakeProblems(5)) {
+    if (problem.layout.num_blocks() == 0) continue;  // the adapter gives no layout
+    ++num_with_layout;
+    const int n = static_cast<int>(problem.rhs.size());
+    std::string error;
+    EXPECT_TRUE(problem.layout.IsValid(n, &error)) << error;
+    class KeyedOperator final : public warmstart::LinearOperator {
+     public:
+      explicit KeyedOperator(const AdapterProblem& p) : problem_(p), matrix_(p.matrix) {}
+      int rows() const override { return matrix_.rows(); }
+      int cols() const override { return matrix_.cols(); }
+      void Apply(const Eigen::Ref<const warmstart::Vector>& x,
+                 Eigen::Ref<warmstart::Vector> y) const override {
+        matrix_.Apply(x, y);
+      }
+      const warmstart::UnknownLayout* layout() const override { return &problem_.layout; }
+
+     private:
+      const AdapterProblem& problem_;
+      warmstart::SparseMatrixOperator matrix_;
+    };
+    const KeyedOperator op(problem);
+    warmstart::PreviousSolutionWarmStart previous;
+    const warmstart::Vector solution = warmstart::Vector::LinSpaced(n, -1.0, 1.0);
+    previous.ObserveSolution(op, problem.rhs, solution);
+    warmstart::Vector guess;
+    previous.PredictGuess(op, problem.rhs, &guess);
+    EXPECT_EQ(previous.last_num_matched_blocks(), problem.layout.num_blocks());
+    EXPECT_EQ(guess, solution);
+  }
+  if (num_with_layout == 0) GTEST_SKIP() << "the adapter's problems carry no layout";
+}
+
 REGISTER_TYPED_TEST_SUITE_P(AdapterConformanceTest, ProblemsAreDeterministic,
                             ColdSolveConvergesAndReportsTheTrueResidual,
                             NonFiniteGuessIsRejectedAndTheSolveStillConverges,
-                            GraphEncodingMatchesTheUnknowns);
+                            GraphEncodingMatchesTheUnknowns,
+                            LayoutDescribesTheUnknownsAndCarriesSolutionsOver);
 
 }  // namespace conformance

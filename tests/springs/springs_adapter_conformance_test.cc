@@ -25,6 +25,7 @@ class RecordingWarmStart final : public warmstart::WarmStart {
     // Without a graph encoding, the unknowns a learned guess would have to produce are the
     // layout's: one 3-block (dv) per free particle.
     problem.num_graph_unknowns = 3 * op.layout()->num_blocks();
+    problem.layout = *op.layout();
     problems.push_back(std::move(problem));
     guess->setZero();
   }

@@ -6,8 +6,12 @@ set(forbidden_gnn "warmstart/;rod/;springs/;bridge/")
 set(forbidden_bridge "rod/;springs/")
 set(forbidden_adapters/rod "springs/")
 set(forbidden_adapters/springs "rod/")
+# The springs step needs no network: only its learning folder (springs_learning) sees the bridge.
+set(forbidden_adapters/springs/include "rod/;bridge/;gnn/")
+set(forbidden_adapters/springs/src "rod/;bridge/;gnn/")
 set(violations "")
-foreach(layer warmstart gnn bridge adapters/rod adapters/springs)
+foreach(layer warmstart gnn bridge adapters/rod adapters/springs adapters/springs/include
+        adapters/springs/src)
   file(GLOB_RECURSE files "${SOURCE_DIR}/${layer}/*.h" "${SOURCE_DIR}/${layer}/*.cc")
   foreach(f ${files})
     file(STRINGS "${f}" includes REGEX "^[ \t]*#[ \t]*include[ \t]*[<\"]")

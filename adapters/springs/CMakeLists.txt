@@ -8,3 +8,10 @@ add_library(springs
 )
 target_include_directories(springs PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(springs PUBLIC warmstart Eigen3::Eigen PRIVATE warmstart_flags)
+
+# springs_learning: the graph encoding that plugs a graph network into the springs step through
+# bridge::LearnedWarmStart. Its own folder and include path, so that `springs` neither links nor
+# exposes the network.
+add_library(springs_learning learning/src/spring_graph.cc)
+target_include_directories(springs_learning PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/learning/include)
+target_link_libraries(springs_learning PUBLIC springs bridge PRIVATE warmstart_flags)

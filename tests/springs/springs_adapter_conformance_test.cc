@@ -1,14 +1,16 @@
 // The adapter conformance suite instantiated for the springs adapter: Newton systems recorded
 // from backward Euler simulations of a hanging chain and of cloth patches (sizes drawn from the
-// seed), each system exactly as the solvers saw it.
+// seed), each system exactly as the solvers saw it, with the unknowns its graph encoding decodes.
 #include <random>
 
 #include "adapter_conformance.h"
+#include "springs/spring_graph.h"
 #include "springs/spring_simulator.h"
 
 namespace {
 
-// Records every Newton system the simulator asks a guess for (and proposes zero).
+// Records every Newton system the simulator asks a guess for, and the unknowns the springs graph
+// encoding would decode for it (and proposes zero).
 class RecordingWarmStart final : public warmstart::WarmStart {
  public:
   std::string Name() const override { return "recording"; }
@@ -22,13 +24,17 @@ class RecordingWarmStart final : public warmstart::WarmStart {
     conformance::AdapterProblem problem;
     problem.matrix = *op.sparse_matrix();
     problem.rhs = rhs;
-    // Without a graph encoding, the unknowns a learned guess would have to produce are the
-    // layout's: one 3-block (dv) per free particle.
-    problem.num_graph_unknowns = 3 * op.layout()->num_blocks();
+    gnn::Graph graph;
+    std::string error;
+    EXPECT_TRUE(encoding_.Encode(op, rhs, &graph, &error)) << error;
+    problem.num_graph_unknowns = springs::SpringGraphEncoding::NumDecodedUnknowns(graph);
     problem.layout = *op.layout();
     problems.push_back(std::move(problem));
     guess->setZero();
   }
+
+ private:
+  springs::SpringGraphEncoding encoding_;
 };
 
 void Record(const springs::SpringModelDescription& description, double time_step, int num_steps,

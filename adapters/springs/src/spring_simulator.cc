@@ -308,7 +308,7 @@ double SpringSimulator::ComputeResidual() {
                   velocities_, &positions_, &forces_, &rhs_);
 }
 
-void SpringSimulator::Linearize(int) {
+void SpringSimulator::Linearize(int outer_iteration) {
   violation_ = ComputeResidual();
   summary_->violations.push_back(violation_);
   for (int s = 0; s < model_.num_springs(); ++s) {
@@ -319,6 +319,8 @@ void SpringSimulator::Linearize(int) {
   }
   const double h = options_.time_step_in_seconds;
   system_.Assemble(model_, hessians_, 1.0 + h * model_.mass_damping(), h);
+  // positions_ stays x^j until the correction (the line search reuses it only after the solve).
+  system_.set_context({&model_, &positions_, &velocities_, h, outer_iteration});
 }
 
 double SpringSimulator::Potential(const Eigen::VectorXd& velocities, double* scale) {

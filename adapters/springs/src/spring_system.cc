@@ -125,4 +125,10 @@ bool SpringSystem::BlockDiagonal(int block_size, std::vector<warmstart::Matrix>*
   return true;
 }
 
+const SpringStepContext* SpringContextOf(const warmstart::LinearOperator& op) {
+  const auto* system = dynamic_cast<const SpringSystem*>(&op);
+  if (system == nullptr || system->context().model == nullptr) return nullptr;
+  return &system->context();
+}
+
 }  // namespace springs

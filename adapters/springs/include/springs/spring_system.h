@@ -24,11 +24,24 @@
 
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "springs/spring_model.h"
 #include "warmstart/linear_operator.h"
 #include "warmstart/unknown_layout.h"
 
 namespace springs {
+
+/// What a step hands to the parts that need the state behind a system (a learned warm start
+/// encodes the particles' current iterate): carried by the SpringSystem being solved, valid
+/// while that system's solve runs.
+struct SpringStepContext {
+  const SpringModel* model = nullptr;
+  const Eigen::VectorXd* positions = nullptr;   ///< x^j = x_n + h v^j, 3 per particle, m.
+  const Eigen::VectorXd* velocities = nullptr;  ///< v^j, 3 per particle, m/s.
+  double time_step_in_seconds = 0;              ///< h, s.
+  int outer_iteration = 0;                      ///< j, the Newton iteration.
+};
 
 class SpringSystem final : public warmstart::LinearOperator {
  public:
@@ -55,6 +68,10 @@ class SpringSystem final : public warmstart::LinearOperator {
   /// One block of 3 per free particle, keyed by the particle index.
   const warmstart::UnknownLayout* layout() const override { return &layout_; }
 
+  /// Set by the step before each solve (see SpringStepContext).
+  void set_context(const SpringStepContext& context) { context_ = context; }
+  const SpringStepContext& context() const { return context_; }
+
   /// The assembled diagonal blocks, one per free particle.
   const std::vector<Matrix3>& diagonal_blocks() const { return diagonal_blocks_; }
   /// Stored 3x3 blocks: free particles plus the distinct free-free particle pairs joined by
@@ -64,6 +81,7 @@ class SpringSystem final : public warmstart::LinearOperator {
  private:
   int num_rows_ = 0;
   int num_stored_blocks_ = 0;
+  SpringStepContext context_;
   warmstart::SparseMatrix matrix_;
   warmstart::UnknownLayout layout_;
   std::vector<Matrix3> diagonal_blocks_;
@@ -74,5 +92,8 @@ class SpringSystem final : public warmstart::LinearOperator {
   // either end is pinned (then the spring has no off-diagonal block).
   std::vector<int> position_in_row_of_a_, position_in_row_of_b_;
 };
+
+/// The step context of `op` if it is a SpringSystem driven by a step, else nullptr.
+const SpringStepContext* SpringContextOf(const warmstart::LinearOperator& op);
 
 }  // namespace springs

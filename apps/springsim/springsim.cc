@@ -32,6 +32,7 @@ commands:
 common options:
   --time-step S     h in s                                               [0.01]
   --tolerance V     Newton's violation tolerance, m/s                    [1e-6]
+  --max-newton K    Newton iterations at most                            [10]
   --rtol R          the inner solves' relative tolerance (per_step)      [1e-8]
 
 The cloth is 1 m x 1 m, 0.25 kg in total, structural springs 1e3 N/m, shear 1e2 N/m, pinned at
@@ -99,6 +100,8 @@ springs::SpringSimulatorOptions CommonOptions(const std::map<std::string, std::s
   options.solver.outer.violation_tolerance =
       ParsePositive("--tolerance", Flag(flags, "--tolerance", "1e-6"));
   options.solver.inner.relative_tolerance = ParsePositive("--rtol", Flag(flags, "--rtol", "1e-8"));
+  options.solver.outer.max_num_outer_iterations =
+      ParsePositiveInt("--max-newton", Flag(flags, "--max-newton", "10"));
   return options;
 }
 
@@ -151,7 +154,7 @@ RunTotals RunCloth(int size, const springs::SpringSimulatorOptions& options, int
 
 int Table(int argc, char** argv) {
   const auto flags = ParseFlags(
-      argc, argv, {"--sizes", "--steps", "--repeat", "--time-step", "--tolerance", "--rtol"});
+      argc, argv, {"--sizes", "--steps", "--repeat", "--time-step", "--tolerance", "--rtol", "--max-newton"});
   const int num_steps = ParsePositiveInt("--steps", Flag(flags, "--steps", "100"));
   const int num_repeats = ParsePositiveInt("--repeat", Flag(flags, "--repeat", "3"));
   std::vector<int> sizes;
@@ -214,7 +217,7 @@ int Table(int argc, char** argv) {
 int Simulate(int argc, char** argv) {
   const auto flags = ParseFlags(argc, argv,
                                 {"--shape", "--size", "--steps", "--solver", "--warm-start",
-                                 "--time-step", "--tolerance", "--rtol"});
+                                 "--time-step", "--tolerance", "--rtol", "--max-newton"});
   springs::SpringSimulatorOptions options = CommonOptions(flags);
   const std::string solver = Flag(flags, "--solver", "cg");
   if (!springs::ParseSpringSolverType(solver, &options.solver.type)) {

@@ -17,8 +17,8 @@
 // Violation() is the outer convergence measure: max over free particles p of |r_p| / m_p, in m/s,
 // the velocity error the Newton residual still leaves on the worst particle. It is a maximum and
 // per unit mass, so it means the same for any particle count and any mass per particle: a 2-norm
-// grows like sqrt(N) at equal accuracy, and |r_p| alone scales with m_p, which halves when a
-// cloth is refined. The loop stops once it is below solver.outer.violation_tolerance (m/s), or
+// grows like sqrt(N) at equal accuracy, and |r_p| alone scales with m_p, which shrinks when a
+// cloth is refined at fixed total mass. The loop stops once it is below solver.outer.violation_tolerance (m/s), or
 // after solver.outer.max_num_outer_iterations Newton iterations. The inner policy's absolute
 // target is capped at m_min tol / 2 (kg m/s): a looser one lets a solve "converge" with a zero
 // correction while the violation is still above tol, and Newton would stall there.
@@ -26,11 +26,13 @@
 // Line search. The step is the minimiser of the incremental potential
 //   Phi(v) = 1/2 |v - v_n|_M^2 + h c / 2 |v|_M^2 - h v' M g + E_springs(x_n + h v),
 // whose gradient is -r(v) and whose (projected) Hessian is the system matrix, so dv is a descent
-// direction of Phi. Far from the solution (stiff springs rotating, k h^2 / m = 1e5 and more) a
-// full Newton step overshoots and Newton wanders (measured: a violation of 190 m/s after K = 10
-// on a 1e8 N/m chain of 1 g particles); with line_search on, ApplyCorrection backtracks
-// (halving, Armijo constant 1e-4) until Phi decreases, so every iteration makes progress. Near
-// the solution the full step passes the test and Newton keeps its quadratic rate.
+// direction of Phi. Far from the solution (stiff springs, large steps: k h^2 / m = 1e11) a full
+// Newton step can overshoot so far that the step gains energy (measured: +600 J from rest on a
+// 1e8 N/m cloth of 1 g particles at h = 1 s); with line_search on, ApplyCorrection backtracks
+// (halving, Armijo constant 1e-4) until Phi decreases, which kept the energy at or below the
+// start. It does not make Newton converge in fewer iterations there (on a stiff chain it needs
+// more: docs/adding_an_adapter.md). Near the solution the full step passes the test and Newton
+// keeps its quadratic rate.
 //
 // Energy. For convex spring energies (every spring stretched, or a motion along the springs) a
 // backward Euler step never increases the mechanical energy: E_{n+1} + T_{n+1} <= E_n + T_n -
@@ -82,8 +84,8 @@ struct SpringSolverOptions {
   warmstart::OuterLoopOptions outer = DefaultOuter();
   bool IsValid(std::string* error) const;
 
-  /// per_step with rtol 1e-8: the first solve's target 1e-8 ||r(v_n)||, which the default
-  /// outer tolerance needs on the largest models (50x50 cloth) before it runs out of K.
+  /// per_step with rtol 1e-8; the later solves' absolute target 1e-8 ||r(v^0)|| is capped further
+  /// by what the outer tolerance needs (design note).
   static warmstart::InnerStoppingOptions DefaultInner();
   /// K = 10 Newton iterations, 1e-6 m/s.
   static warmstart::OuterLoopOptions DefaultOuter();

@@ -160,9 +160,10 @@ TEST(SpringSimulatorTest, MassOnASpringHasTheBackwardEulerPeriodAndDecay) {
 }
 
 TEST(SpringSimulatorTest, MassOnASpringNeverGainsEnergy) {
-  // The energy drop per step is 1/2 m |v_{n+1} - v_n|^2 plus the convex gap (at least 1e-7 J
-  // here); rounding of E (about 0.1 J) is 1e-16 J, and the converged Newton residual (1e-12 m/s)
-  // changes E by m v 1e-12 = 1e-14 J.
+  // The energy drop per step is 1/2 m |v_{n+1} - v_n|^2 plus the convex gap 1/2 k |x_{n+1} -
+  // x_n|^2, together 1/2 h^2 k w^2 R^2 (R the radius of (u, v / w)): 8e-5 J at the start, 3e-8 J
+  // after the 500 steps' decay. Rounding of E (about 0.1 J) is 1e-17 J, and the converged Newton
+  // residual (1e-12 m/s) changes E by m v 1e-12 = 3e-14 J.
   constexpr double kEnergyRoundOff = 1e-12;  // J
   const double h = 2 * std::numbers::pi / Oscillator::Omega() / 50;
   SpringSimulatorOptions options = CholmodOptions(h);

@@ -6,7 +6,7 @@
 #   inside the rod adapter each stage includes only the stages below it:
 #     model < solve < {contacts, learning < data}, model < ceres, and scene (the top) sees all;
 #     model, solve, contacts and ceres include nothing of gnn or the bridge (learning is above
-#     solve).
+#     solve); likewise the springs adapter outside its learning folder.
 # Usage: cmake -DSOURCE_DIR=<repo> -P CheckLayering.cmake
 set(violations "")
 
@@ -82,6 +82,13 @@ foreach(name ${adapter_names})
   endforeach()
   if(others)
     check_tree("${SOURCE_DIR}/adapters/${name}" "${others}" ANY)
+  endif()
+endforeach()
+
+# The springs step needs no network: only its learning folder (springs_learning) sees the bridge.
+foreach(part include src)
+  if(IS_DIRECTORY "${SOURCE_DIR}/adapters/springs/${part}")
+    check_tree("${SOURCE_DIR}/adapters/springs/${part}" "bridge/;gnn/;ceres/" ANY)
   endif()
 endforeach()
 

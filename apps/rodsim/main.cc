@@ -32,7 +32,27 @@ namespace {
 
 using Json = nlohmann::json;
 
-constexpr const char* kUsage = R"(usage:
+// The flags of simulate that set a scene option: each checked by the schema that declares the
+// key, and listed in the usage with what that schema allows.
+struct SceneFlag {
+  const char* flag;
+  const char* value;
+  const char* key;
+  const char* help;
+};
+constexpr SceneFlag kSceneFlags[] = {
+    {"--steps", "N", "steps", "number of time steps (overrides \"steps\")"},
+    {"--solver", "TYPE", "solver.type", "projection solver"},
+    {"--preconditioner", "P", "solver.preconditioner", "of cg"},
+    {"--tolerance", "R", "solver.relative_tolerance", "inner relative tolerance"},
+    {"--outer-iterations", "K", "solver.outer_iterations", "outer (Newton-like) iterations per step"},
+    {"--stopping", "POLICY", "solver.stopping", "inner stopping policy"},
+    {"--operator", "FORM", "solver.operator", "how S applies itself"},
+    {"--guess", "TYPE", "warm_start.type", "warm start"},
+};
+
+std::string Usage() {
+  std::string usage = R"(usage:
   rodsim simulate --scene FILE [options]   simulate a scene (docs/scenes.md)
   rodsim sweep [options]                   print the cost/accuracy tables (docs/rod_simulator.md)
   rodsim generate --scenario S --out FILE  simulate Table-1 trajectories into a data set
@@ -43,15 +63,13 @@ constexpr const char* kUsage = R"(usage:
 
 simulate options:
   --scene FILE          scene JSON (required)
-  --steps N             number of time steps (overrides "steps"), N >= 0
-  --solver TYPE         cg | gauss_seidel | cholmod | direct | xpbd_gauss_seidel | ceres
-  --preconditioner P    none | jacobi | block_jacobi | incomplete_cholesky (cg only)
-  --tolerance R         inner relative tolerance, in [0, 1)
-  --outer-iterations K  outer (Newton-like) iterations per step, in [1, 1000]
-  --stopping POLICY     per_step | per_system | eisenstat_walker
-  --operator FORM       assembled | blocks | matrix_free
-  --guess TYPE          warm start: zero | previous | extrapolation | projection
-  --model MODEL.json    learned warm start (COPINGNet) for the first outer iteration of each
+)";
+  for (const SceneFlag& f : kSceneFlags) {
+    std::string left = std::string("  ") + f.flag + " " + f.value;
+    left.resize(std::max<size_t>(left.size() + 1, 24), ' ');
+    usage += left + f.help + ": " + rod::SceneOptionAllowed(f.key) + "\n";
+  }
+  usage += R"(  --model MODEL.json    learned warm start (COPINGNet) for the first outer iteration of each
                         step (the later ones keep the scene's or --guess's warm start); a model
                         that does not load or fit the rod encoding is an error
   --model-fallback      with --model: if the model does not load or fit, warn and run with the
@@ -69,6 +87,8 @@ simulate options:
 Exit status: 0 on success, 1 on bad input (nothing is written), 3 if the simulation became
 non-finite (the outputs are written, with "finite": false).
 )";
+  return usage;
+}
 
 // The output file must be writable; checked before the run so that bad paths fail early.
 void CheckWritable(const std::string& flag, const std::string& path) {
@@ -92,9 +112,13 @@ void WriteFile(const std::string& path, const std::string& content) {
 int Simulate(int argc, char** argv) {
   const auto flags = ParseFlags(
       argc, argv, 2,
-      {"--scene", "--steps", "--solver", "--preconditioner", "--tolerance", "--outer-iterations",
-       "--stopping", "--operator", "--guess", "--summary", "--trajectory", "--frame-every",
-       "--plot", "--model", "--combine-with", "--view", "--plot-plane"},
+      [] {
+        std::vector<std::string> valued = {"--scene", "--summary", "--trajectory", "--frame-every",
+                                           "--plot", "--model", "--combine-with", "--view",
+                                           "--plot-plane"};
+        for (const SceneFlag& f : kSceneFlags) valued.push_back(f.flag);
+        return valued;
+      }(),
       {"--quiet", "--model-fallback"});
   auto flag = [&](const std::string& name) -> const std::string* {
     auto it = flags.find(name);
@@ -105,38 +129,9 @@ int Simulate(int argc, char** argv) {
   std::string error;
   if (!rod::LoadSceneFile(*flag("--scene"), &scene, &error)) throw UsageError(error);
   rod::ProjectionSolverOptions& solver = scene.simulator.solver;
-  if (const std::string* v = flag("--steps")) scene.num_steps = ParseInt("--steps", *v, 0, 100'000'000);
-  if (const std::string* v = flag("--solver")) {
-    if (!rod::ParseProjectionSolverType(*v, &solver.type)) {
-      throw UsageError("--solver: '" + *v +
-                       "' is not one of cg, gauss_seidel, cholmod, direct, xpbd_gauss_seidel, ceres");
-    }
-  }
-  if (const std::string* v = flag("--preconditioner")) {
-    if (!warmstart::ParsePreconditionerType(*v, &solver.preconditioner)) {
-      throw UsageError("--preconditioner: '" + *v +
-                       "' is not one of none, jacobi, block_jacobi, incomplete_cholesky");
-    }
-  }
-  if (const std::string* v = flag("--tolerance")) {
-    solver.inner.relative_tolerance = ParseDouble("--tolerance", *v, 0, 1);
-  }
-  if (const std::string* v = flag("--outer-iterations")) {
-    solver.outer.max_num_outer_iterations = ParseInt("--outer-iterations", *v, 1, 1000);
-  }
-  if (const std::string* v = flag("--stopping")) {
-    if (!warmstart::ParseStoppingPolicy(*v, &solver.inner.policy)) {
-      throw UsageError("--stopping: '" + *v + "' is not one of per_step, per_system, eisenstat_walker");
-    }
-  }
-  if (const std::string* v = flag("--operator")) {
-    if (!rod::ParseOperatorForm(*v, &solver.operator_form)) {
-      throw UsageError("--operator: '" + *v + "' is not one of assembled, blocks, matrix_free");
-    }
-  }
-  if (const std::string* v = flag("--guess")) {
-    if (!warmstart::ParseWarmStartType(*v, &scene.simulator.warm_start.type)) {
-      throw UsageError("--guess: '" + *v + "' is not one of zero, previous, extrapolation, projection");
+  for (const SceneFlag& f : kSceneFlags) {
+    if (const std::string* v = flag(f.flag)) {
+      if (!rod::SetSceneOption(f.key, *v, f.flag, &scene, &error)) throw UsageError(error);
     }
   }
   int frame_every = std::max(1, scene.num_steps / 100);
@@ -274,7 +269,7 @@ int main(int argc, char** argv) {
   try {
     if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h" ||
         std::string(argv[1]) == "help") {
-      std::fputs(rodsim::kUsage, argc < 2 ? stderr : stdout);
+      std::fputs(rodsim::Usage().c_str(), argc < 2 ? stderr : stdout);
       return argc < 2 ? 1 : 0;
     }
     const std::string command = argv[1];
@@ -285,7 +280,7 @@ int main(int argc, char** argv) {
                    : command == "train"    ? rodsim::kTrainUsage
                    : command == "evaluate" ? rodsim::kEvaluateUsage
                    : command == "view"     ? rodsim::kViewUsage
-                                           : rodsim::kUsage,
+                                           : rodsim::Usage().c_str(),
                    stdout);
         return 0;
       }

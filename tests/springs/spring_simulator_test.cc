@@ -586,9 +586,9 @@ TEST(SpringSimulatorTest, BadOptionsAreRejectedWithTheFieldNamed) {
   cases[1].options.solver.gauss_seidel_block_size = 2;
   cases[1].expected = "solver.gauss_seidel_block_size: value 2 is out of range (1 or 3)";
   cases[2].options.solver.outer.max_num_outer_iterations = 0;
-  cases[2].expected = "solver.outer.max_num_outer_iterations";
+  cases[2].expected = "solver.outer_iterations: value 0 is out of range";
   cases[3].options.solver.inner.relative_tolerance = 1.5;
-  cases[3].expected = "solver.inner.relative_tolerance";
+  cases[3].expected = "solver.relative_tolerance";
   cases[4].options.warm_start.projection_num_vectors = 0;
   cases[4].options.warm_start.type = warmstart::WarmStartType::kProjection;
   cases[4].expected = "warm_start.projection_num_vectors";

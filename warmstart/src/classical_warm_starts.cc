@@ -278,28 +278,47 @@ const char* WarmStartTypeToString(WarmStartType type) {
   return "unknown";
 }
 
+const std::vector<WarmStartType>& AllWarmStartTypes() {
+  static const std::vector<WarmStartType> types = {WarmStartType::kZero, WarmStartType::kPrevious,
+                                                   WarmStartType::kExtrapolation,
+                                                   WarmStartType::kProjection};
+  return types;
+}
+
 bool ParseWarmStartType(const std::string& name, WarmStartType* type) {
-  return ParseEnumName(name,
-                       {WarmStartType::kZero, WarmStartType::kPrevious, WarmStartType::kExtrapolation,
-                        WarmStartType::kProjection},
-                       WarmStartTypeToString, type);
+  for (WarmStartType candidate : AllWarmStartTypes()) {
+    if (name == WarmStartTypeToString(candidate)) {
+      *type = candidate;
+      return true;
+    }
+  }
+  return false;
+}
+
+const OptionSchema<ClassicalWarmStartOptions>& ClassicalWarmStartSchema() {
+  using Options = ClassicalWarmStartOptions;
+  static const OptionSchema<Options> schema = [] {
+    OptionSchema<Options> s;
+    s.Choice<WarmStartType>("type", AllWarmStartTypes(), WarmStartTypeToString,
+                            [](Options& o) -> WarmStartType& { return o.type; },
+                            "the guess: zero, the previous solution, extrapolation, projection");
+    s.Integer("extrapolation_order", 1, 2, [](Options& o) -> int& { return o.extrapolation_order; },
+              "polynomial order through the last order + 1 solutions")
+        .When([](const Options& o) { return o.type == WarmStartType::kExtrapolation; });
+    s.Integer("projection_num_vectors", 1, 64,
+              [](Options& o) -> int& { return o.projection_num_vectors; },
+              "solutions kept for the projection")
+        .When([](const Options& o) { return o.type == WarmStartType::kProjection; });
+    s.Boolean("energy_optimal_scaling",
+              [](Options& o) -> bool& { return o.safeguard.energy_optimal_scaling; },
+              "rescale every guess by the energy-optimal factor");
+    return s;
+  }();
+  return schema;
 }
 
 bool ClassicalWarmStartOptions::IsValid(std::string* error) const {
-  if (extrapolation_order < 1 || extrapolation_order > 2) {
-    if (error != nullptr) {
-      *error = "extrapolation_order = " + std::to_string(extrapolation_order) + " must be 1 or 2";
-    }
-    return false;
-  }
-  if (projection_num_vectors < 1 || projection_num_vectors > 64) {
-    if (error != nullptr) {
-      *error = "projection_num_vectors = " + std::to_string(projection_num_vectors) +
-               " must be in [1, 64]";
-    }
-    return false;
-  }
-  return true;
+  return ClassicalWarmStartSchema().Validate(*this, "", error);
 }
 
 std::unique_ptr<OuterIterationWarmStart> CreateOuterIterationWarmStart(

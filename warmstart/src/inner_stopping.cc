@@ -2,10 +2,7 @@
 #include "warmstart/inner_stopping.h"
 
 #include <algorithm>
-#include <sstream>
 
-#include "internal/solve_checks.h"
-#include "warmstart/enum_names.h"
 
 namespace warmstart {
 
@@ -18,27 +15,51 @@ const char* StoppingPolicyToString(StoppingPolicy policy) {
   return "unknown";
 }
 
+const std::vector<StoppingPolicy>& AllStoppingPolicies() {
+  static const std::vector<StoppingPolicy> policies = {
+      StoppingPolicy::kPerStep, StoppingPolicy::kPerSystem, StoppingPolicy::kEisenstatWalker};
+  return policies;
+}
+
 bool ParseStoppingPolicy(const std::string& name, StoppingPolicy* policy) {
-  return ParseEnumName(name,
-                       {StoppingPolicy::kPerSystem, StoppingPolicy::kPerStep,
-                        StoppingPolicy::kEisenstatWalker},
-                       StoppingPolicyToString, policy);
+  for (StoppingPolicy candidate : AllStoppingPolicies()) {
+    if (name == StoppingPolicyToString(candidate)) {
+      *policy = candidate;
+      return true;
+    }
+  }
+  return false;
+}
+
+const OptionSchema<InnerStoppingOptions>& InnerStoppingSchema() {
+  using Options = InnerStoppingOptions;
+  static const OptionSchema<Options> schema = [] {
+    auto walker = [](const Options& o) { return o.policy == StoppingPolicy::kEisenstatWalker; };
+    OptionSchema<Options> s;
+    s.Choice<StoppingPolicy>("stopping", AllStoppingPolicies(), StoppingPolicyToString,
+                             [](Options& o) -> StoppingPolicy& { return o.policy; },
+                             "the target of each inner solve (docs/rod_simulator.md)");
+    s.Number("relative_tolerance", NumberRange::HalfOpen(0, 1), "",
+             [](Options& o) -> double& { return o.relative_tolerance; },
+             "rtol of the inner solves: ||b - A x|| <= rtol ||b||");
+    s.Integer("max_iterations", 1, 100'000'000,
+              [](Options& o) -> int& { return o.max_num_iterations; },
+              "inner iterations per solve");
+    s.Number("eisenstat_walker_gamma", NumberRange::OpenClosed(0, 1), "",
+             [](Options& o) -> double& { return o.eisenstat_walker_gamma; },
+             "gamma of the forcing term")
+        .When(walker);
+    s.Number("eisenstat_walker_max_forcing", NumberRange::Open(0, 1), "",
+             [](Options& o) -> double& { return o.eisenstat_walker_max_forcing; },
+             "eta_max, the loosest forcing term")
+        .When(walker);
+    return s;
+  }();
+  return schema;
 }
 
 bool InnerStoppingOptions::IsValid(std::string* error) const {
-  if (!internal::CheckStopping(max_num_iterations, relative_tolerance, 0.0, error)) return false;
-  if (policy != StoppingPolicy::kEisenstatWalker) return true;
-  std::ostringstream out;
-  if (!(eisenstat_walker_gamma > 0 && eisenstat_walker_gamma <= 1)) {
-    out << "eisenstat_walker_gamma = " << eisenstat_walker_gamma << " must be in (0, 1]";
-  } else if (!(eisenstat_walker_max_forcing > 0 && eisenstat_walker_max_forcing < 1)) {
-    out << "eisenstat_walker_max_forcing = " << eisenstat_walker_max_forcing
-        << " must be in (0, 1)";
-  } else {
-    return true;
-  }
-  if (error != nullptr) *error = out.str();
-  return false;
+  return InnerStoppingSchema().Validate(*this, "", error);
 }
 
 StoppingCriteria PerSystemStopping::Next(int, double) {

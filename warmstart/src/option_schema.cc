@@ -25,8 +25,13 @@ bool NumberRange::Contains(double value) const {
 }
 
 std::string FormatNumber(double value) {
-  // The shortest of %.1g .. %.17g that reads back as the same double.
   char buffer[32];
+  // Whole numbers as integers (1000, not 1e+03); others as the shortest of %.1g .. %.17g that
+  // reads back as the same double.
+  if (std::isfinite(value) && std::abs(value) < 1e15 && value == std::floor(value)) {
+    std::snprintf(buffer, sizeof(buffer), "%.0f", value);
+    return buffer;
+  }
   for (int digits = 1; digits <= 17; ++digits) {
     std::snprintf(buffer, sizeof(buffer), "%.*g", digits, value);
     if (std::strtod(buffer, nullptr) == value) break;

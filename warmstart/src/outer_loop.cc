@@ -8,22 +8,23 @@
 
 namespace warmstart {
 
+const OptionSchema<OuterLoopOptions>& OuterLoopSchema() {
+  using Options = OuterLoopOptions;
+  static const OptionSchema<Options> schema = [] {
+    OptionSchema<Options> s;
+    s.Integer("outer_iterations", 1, 1000,
+              [](Options& o) -> int& { return o.max_num_outer_iterations; },
+              "outer (Newton-like) iterations per step, at most");
+    s.Number("constraint_tolerance", NumberRange::NonNegative(), "",
+             [](Options& o) -> double& { return o.violation_tolerance; },
+             "stop the outer iterations once the violation is below it; 0: run them all");
+    return s;
+  }();
+  return schema;
+}
+
 bool OuterLoopOptions::IsValid(std::string* error) const {
-  if (max_num_outer_iterations < 1 || max_num_outer_iterations > 1000) {
-    if (error != nullptr) {
-      *error = "max_num_outer_iterations = " + std::to_string(max_num_outer_iterations) +
-               " must be in [1, 1000]";
-    }
-    return false;
-  }
-  if (!(violation_tolerance >= 0) || !std::isfinite(violation_tolerance)) {
-    if (error != nullptr) {
-      *error = "violation_tolerance = " + std::to_string(violation_tolerance) +
-               " must be finite and >= 0";
-    }
-    return false;
-  }
-  return true;
+  return OuterLoopSchema().Validate(*this, "", error);
 }
 
 OuterLoopSummary OuterLoop::Run(LinearizedProblem& problem, LinearSolver& solver,

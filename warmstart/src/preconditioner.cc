@@ -22,6 +22,13 @@ const char* PreconditionerTypeToString(PreconditionerType type) {
   return "unknown";
 }
 
+const std::vector<PreconditionerType>& AllPreconditionerTypes() {
+  static const std::vector<PreconditionerType> types = {
+      PreconditionerType::kJacobi, PreconditionerType::kNone, PreconditionerType::kBlockJacobi,
+      PreconditionerType::kIncompleteCholesky};
+  return types;
+}
+
 bool ParsePreconditionerType(const std::string& name, PreconditionerType* type) {
   return ParseEnumName(name,
                        {PreconditionerType::kNone, PreconditionerType::kJacobi,

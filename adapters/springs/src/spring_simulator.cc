@@ -168,15 +168,16 @@ warmstart::OuterLoopOptions SpringSolverOptions::DefaultOuter() {
 }
 
 bool SpringSolverOptions::IsValid(std::string* error) const {
-  std::string message;
   if (type == SpringSolverType::kGaussSeidel && gauss_seidel_block_size != 1 &&
       gauss_seidel_block_size != 3) {
     return Fail(error, "solver.gauss_seidel_block_size: value " +
                            std::to_string(gauss_seidel_block_size) + " is out of range (1 or 3)");
   }
-  // The library's option structs say what is wrong in their own words; the prefix names where.
-  if (!outer.IsValid(&message)) return Fail(error, "solver.outer." + message);
-  if (!inner.IsValid(&message)) return Fail(error, "solver.inner." + message);
+  // The library's schemas name the keys; the prefix says where they sit.
+  if (!warmstart::OuterLoopSchema().Validate(outer, "solver.", error) ||
+      !warmstart::InnerStoppingSchema().Validate(inner, "solver.", error)) {
+    return false;
+  }
   return true;
 }
 
@@ -187,8 +188,9 @@ bool SpringSimulatorOptions::IsValid(std::string* error) const {
     return Fail(error, out.str());
   }
   if (!solver.IsValid(error)) return false;
-  std::string message;
-  if (!warm_start.IsValid(&message)) return Fail(error, "warm_start." + message);
+  if (!warmstart::ClassicalWarmStartSchema().Validate(warm_start, "warm_start.", error)) {
+    return false;
+  }
   return true;
 }
 

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "warmstart/option_schema.h"
 #include "warmstart/unknown_layout.h"
 #include "warmstart/warm_start.h"
 
@@ -184,13 +185,21 @@ const char* WarmStartTypeToString(WarmStartType type);
 /// Parses "zero", "previous", "extrapolation", "projection"; false if unknown.
 bool ParseWarmStartType(const std::string& name, WarmStartType* type);
 
+/// The types in documentation order.
+const std::vector<WarmStartType>& AllWarmStartTypes();
+
 struct ClassicalWarmStartOptions {
   WarmStartType type = WarmStartType::kZero;
-  int extrapolation_order = 1;      ///< {1, 2}.
-  int projection_num_vectors = 4;   ///< [1, 64].
+  int extrapolation_order = 1;      ///< {1, 2}; extrapolation only.
+  int projection_num_vectors = 4;   ///< [1, 64]; projection only.
   SafeguardOptions safeguard;
+  /// ClassicalWarmStartSchema().Validate with no key prefix.
   bool IsValid(std::string* error) const;
 };
+
+/// The declared fields (keys "type", "extrapolation_order", "projection_num_vectors",
+/// "energy_optimal_scaling"), each order and count checked only for its type.
+const OptionSchema<ClassicalWarmStartOptions>& ClassicalWarmStartSchema();
 
 /// Creates a classical warm start; nullptr (with `error` set) for invalid options.
 std::unique_ptr<WarmStart> CreateClassicalWarmStart(const ClassicalWarmStartOptions& options,

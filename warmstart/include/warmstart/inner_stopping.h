@@ -19,6 +19,7 @@
 #include <string>
 
 #include "warmstart/linear_solver.h"
+#include "warmstart/option_schema.h"
 
 namespace warmstart {
 
@@ -27,15 +28,22 @@ const char* StoppingPolicyToString(StoppingPolicy policy);
 /// Parses "per_system", "per_step", "eisenstat_walker"; false if unknown.
 bool ParseStoppingPolicy(const std::string& name, StoppingPolicy* policy);
 
+const std::vector<StoppingPolicy>& AllStoppingPolicies();
+
 struct InnerStoppingOptions {
   StoppingPolicy policy = StoppingPolicy::kPerStep;
   double relative_tolerance = 1e-6;  ///< rtol, in [0, 1).
-  int max_num_iterations = 1000;     ///< Inner iterations per solve, >= 0.
+  int max_num_iterations = 1000;     ///< Inner iterations per solve, >= 1.
   double eisenstat_walker_gamma = 0.9;         ///< eisenstat_walker only: in (0, 1].
   double eisenstat_walker_max_forcing = 1e-1;  ///< eisenstat_walker only: eta_max in (0, 1).
-  /// Checks the fields the policy uses (the Eisenstat-Walker ones only for that policy).
+  /// InnerStoppingSchema().Validate with no key prefix (the Eisenstat-Walker fields only for
+  /// that policy).
   bool IsValid(std::string* error) const;
 };
+
+/// The declared fields: "stopping", "relative_tolerance", "max_iterations",
+/// "eisenstat_walker_gamma", "eisenstat_walker_max_forcing" (the names scenes use).
+const OptionSchema<InnerStoppingOptions>& InnerStoppingSchema();
 
 class InnerStopping {
  public:

@@ -17,7 +17,10 @@
 #include <limits>
 #include <sstream>
 #include <string>
+#include <type_traits>
 #include <vector>
+
+#include <Eigen/Core>
 
 namespace warmstart {
 
@@ -58,7 +61,7 @@ std::vector<std::string> EnumNames(const std::vector<Enum>& values,
 /// A number as the messages print it (shortest round trip: 1e-06, 0.5, 3).
 std::string FormatNumber(double value);
 
-enum class OptionKind { kNumber, kInteger, kBoolean, kChoice };
+enum class OptionKind { kNumber, kInteger, kBoolean, kChoice, kVector3 };
 
 template <typename Options>
 class OptionSchema {
@@ -70,19 +73,24 @@ class OptionSchema {
     std::string help;
     NumberRange range;                 ///< kNumber and kInteger
     std::vector<std::string> choices;  ///< kChoice
+    std::vector<std::string> internal_choices;  ///< kChoice: valid in code, not selectable
     std::function<bool(const Options&)> applies;  ///< null: always
+    std::string condition_text;  ///< when `applies` holds, in words (e.g. "shape helix")
     std::function<double(const Options&)> get_number;
     std::function<void(Options*, double)> set_number;
     std::function<bool(const Options&)> get_boolean;
     std::function<void(Options*, bool)> set_boolean;
     std::function<std::string(const Options&)> get_choice;
     std::function<bool(Options*, const std::string&)> set_choice;  ///< false: not a choice
+    std::function<Eigen::Vector3d(const Options&)> get_vector;
+    std::function<void(Options*, const Eigen::Vector3d&)> set_vector;
 
     bool AppliesTo(const Options& options) const { return !applies || applies(options); }
     /// The allowed values as the messages say them.
     std::string AllowedText() const {
       if (kind == OptionKind::kChoice) return JoinChoices(choices);
       if (kind == OptionKind::kBoolean) return "true, false";
+      if (kind == OptionKind::kVector3) return unit.empty() ? "3 finite numbers" : "3 finite numbers in " + unit;
       std::string text = range.Text();
       if (kind == OptionKind::kInteger) text += ", an integer";
       return unit.empty() ? text : text + " " + unit;
@@ -94,6 +102,10 @@ class OptionSchema {
         case OptionKind::kInteger: return std::to_string(static_cast<long long>(get_number(options)));
         case OptionKind::kBoolean: return get_boolean(options) ? "true" : "false";
         case OptionKind::kChoice: return get_choice(options);
+        case OptionKind::kVector3: {
+          const Eigen::Vector3d v = get_vector(options);
+          return "[" + FormatNumber(v.x()) + ", " + FormatNumber(v.y()) + ", " + FormatNumber(v.z()) + "]";
+        }
       }
       return {};
     }
@@ -128,12 +140,25 @@ class OptionSchema {
     fields_.push_back(std::move(field));
     return *this;
   }
-  /// An enum field: the choices are the names of `values` (their ToString).
+  /// A 3-vector field (finite components).
+  OptionSchema& Vector3(std::string key, std::string unit, Eigen::Vector3d& (*member)(Options&),
+                        std::string help = {}) {
+    Field field = MakeField(std::move(key), OptionKind::kVector3, std::move(unit), std::move(help));
+    field.get_vector = [member](const Options& o) { return member(const_cast<Options&>(o)); };
+    field.set_vector = [member](Options* o, const Eigen::Vector3d& v) { member(*o) = v; };
+    fields_.push_back(std::move(field));
+    return *this;
+  }
+  /// An enum field: the choices are the names of `values` (their ToString). `internal` are
+  /// values that options set in code may hold (Validate accepts them) but that files and
+  /// command lines cannot choose (e.g. a mode only a study uses).
   template <typename Enum>
   OptionSchema& Choice(std::string key, std::vector<Enum> values, const char* (*to_string)(Enum),
-                       Enum& (*member)(Options&), std::string help = {}) {
+                       Enum& (*member)(Options&), std::string help = {},
+                       const std::vector<Enum>& internal = {}) {
     Field field = MakeField(std::move(key), OptionKind::kChoice, {}, std::move(help));
     field.choices = EnumNames(values, to_string);
+    field.internal_choices = EnumNames(internal, to_string);
     field.get_choice = [member, to_string](const Options& o) {
       return std::string(to_string(member(const_cast<Options&>(o))));
     };
@@ -167,9 +192,55 @@ class OptionSchema {
     fields_.push_back(std::move(field));
     return *this;
   }
-  /// Makes the last declared field conditional: validated (and written) only when `condition`.
-  OptionSchema& When(std::function<bool(const Options&)> condition) {
+  /// Declares the fields of a sub-struct's schema as fields of this one, reached through
+  /// `member`, with their keys; `condition` (optional) applies to all of them on top of their own.
+  template <typename Sub>
+  OptionSchema& Include(const OptionSchema<Sub>& sub,
+                        std::type_identity_t<Sub& (*)(Options&)> member,
+                        std::function<bool(const Options&)> condition = nullptr) {
+    for (const auto& inner : sub.fields()) {
+      Field field = MakeField(inner.key, inner.kind, inner.unit, inner.help);
+      field.condition_text = inner.condition_text;
+      field.range = inner.range;
+      field.choices = inner.choices;
+      field.internal_choices = inner.internal_choices;
+      auto of = [member](const Options& o) -> const Sub& { return member(const_cast<Options&>(o)); };
+      field.applies = [condition, inner_applies = inner.applies, of](const Options& o) {
+        return (!condition || condition(o)) && (!inner_applies || inner_applies(of(o)));
+      };
+      if (inner.get_number) {
+        field.get_number = [get = inner.get_number, of](const Options& o) { return get(of(o)); };
+        field.set_number = [set = inner.set_number, member](Options* o, double v) {
+          set(&member(*o), v);
+        };
+      }
+      if (inner.get_boolean) {
+        field.get_boolean = [get = inner.get_boolean, of](const Options& o) { return get(of(o)); };
+        field.set_boolean = [set = inner.set_boolean, member](Options* o, bool v) {
+          set(&member(*o), v);
+        };
+      }
+      if (inner.get_choice) {
+        field.get_choice = [get = inner.get_choice, of](const Options& o) { return get(of(o)); };
+        field.set_choice = [set = inner.set_choice, member](Options* o, const std::string& v) {
+          return set(&member(*o), v);
+        };
+      }
+      if (inner.get_vector) {
+        field.get_vector = [get = inner.get_vector, of](const Options& o) { return get(of(o)); };
+        field.set_vector = [set = inner.set_vector, member](Options* o, const Eigen::Vector3d& v) {
+          set(&member(*o), v);
+        };
+      }
+      fields_.push_back(std::move(field));
+    }
+    return *this;
+  }
+  /// Makes the last declared field conditional: validated (and written) only when `condition`;
+  /// `text` says when in words, for messages and docs (e.g. "shape helix").
+  OptionSchema& When(std::function<bool(const Options&)> condition, std::string text = {}) {
     fields_.back().applies = std::move(condition);
+    fields_.back().condition_text = std::move(text);
     return *this;
   }
 
@@ -200,10 +271,19 @@ class OptionSchema {
           }
           return false;
         }
+      } else if (field.kind == OptionKind::kVector3) {
+        if (!field.get_vector(options).allFinite()) {
+          if (error != nullptr) {
+            *error = OutOfRangeMessage(prefix + field.key, field.ValueText(options),
+                                       field.AllowedText());
+          }
+          return false;
+        }
       } else if (field.kind == OptionKind::kChoice) {
         const std::string value = field.get_choice(options);
         bool known = false;
         for (const std::string& choice : field.choices) known = known || choice == value;
+        for (const std::string& choice : field.internal_choices) known = known || choice == value;
         if (!known) {
           if (error != nullptr) *error = NotAllowedMessage(prefix + field.key, value, field.choices);
           return false;
@@ -252,6 +332,9 @@ class OptionSchema {
           return false;
         }
         break;
+      case OptionKind::kVector3:
+        if (error != nullptr) *error = name + ": a vector cannot be set from one value";
+        return false;
     }
     *options = changed;
     return true;

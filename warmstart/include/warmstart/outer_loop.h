@@ -23,6 +23,7 @@
 
 #include "warmstart/inner_stopping.h"
 #include "warmstart/linear_solver.h"
+#include "warmstart/option_schema.h"
 #include "warmstart/warm_start.h"
 
 namespace warmstart {
@@ -52,8 +53,13 @@ struct OuterLoopOptions {
   /// > 0: stop once Violation() is below it (tested after each Linearize); 0: run every outer
   /// iteration.
   double violation_tolerance = 0.0;
+  /// OuterLoopSchema().Validate with no key prefix.
   bool IsValid(std::string* error) const;
 };
+
+/// The declared fields: "outer_iterations", "constraint_tolerance" (the names scenes use; the
+/// tolerance is on the nonlinear residual, the constraint violation of a projection).
+const OptionSchema<OuterLoopOptions>& OuterLoopSchema();
 
 struct OuterLoopSummary {
   int num_outer_iterations = 0;  ///< Linear solves run.

@@ -16,6 +16,8 @@ enum class PreconditionerType { kNone, kJacobi, kBlockJacobi, kIncompleteCholesk
 const char* PreconditionerTypeToString(PreconditionerType type);
 /// Parses "none", "jacobi", "block_jacobi", "incomplete_cholesky"; false if unknown.
 bool ParsePreconditionerType(const std::string& name, PreconditionerType* type);
+/// The types in documentation order.
+const std::vector<PreconditionerType>& AllPreconditionerTypes();
 
 class Preconditioner {
  public:

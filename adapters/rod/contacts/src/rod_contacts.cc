@@ -159,39 +159,57 @@ Vector3 ClampToCone(const Vector3& tangent_impulse, double mu, double normal_imp
 
 }  // namespace
 
+const warmstart::OptionSchema<GroundOptions>& GroundSchema() {
+  using warmstart::NumberRange;
+  static const warmstart::OptionSchema<GroundOptions> schema = [] {
+    warmstart::OptionSchema<GroundOptions> s;
+    s.Number("height", NumberRange::Any(), "m", [](GroundOptions& o) -> double& { return o.height; },
+             "the plane is normal . x = height");
+    s.Vector3("normal", "", [](GroundOptions& o) -> Vector3& { return o.normal; },
+              "unit vector (within 1e-3), pointing out of the ground");
+    s.Number("friction", NumberRange::NonNegative(), "",
+             [](GroundOptions& o) -> double& { return o.friction; }, "mu, static and dynamic");
+    s.Number("restitution", NumberRange::Closed(0, 1), "",
+             [](GroundOptions& o) -> double& { return o.restitution; });
+    s.Number("thickness_margin", NumberRange::NonNegative(), "m",
+             [](GroundOptions& o) -> double& { return o.thickness_margin; },
+             "candidates come this close to the plane");
+    return s;
+  }();
+  return schema;
+}
+
+const warmstart::OptionSchema<RodContactOptions>& RodContactSchema() {
+  using warmstart::NumberRange;
+  static const warmstart::OptionSchema<RodContactOptions> schema = [] {
+    warmstart::OptionSchema<RodContactOptions> s;
+    s.Number("friction", NumberRange::NonNegative(), "",
+             [](RodContactOptions& o) -> double& { return o.friction; }, "mu, static and dynamic");
+    s.Number("thickness_margin", NumberRange::NonNegative(), "m",
+             [](RodContactOptions& o) -> double& { return o.thickness_margin; },
+             "candidates when the swept capsules come this close");
+    s.Integer("sweeps", 1, kMaxNumSweeps, [](RodContactOptions& o) -> int& { return o.num_sweeps; },
+              "Gauss-Seidel sweeps over all contacts per contact pass");
+    return s;
+  }();
+  return schema;
+}
+
 bool GroundOptions::IsValid(std::string* error) const {
-  std::ostringstream message;
-  if (!std::isfinite(height)) {
-    message << "ground.height must be finite (m), got " << height;
-  } else if (!normal.allFinite() || std::abs(normal.norm() - 1.0) > kNormalTolerance) {
-    message << "ground.normal must be a unit vector (|n| within " << kNormalTolerance
-            << " of 1), got [" << normal.x() << ", " << normal.y() << ", " << normal.z() << "]";
-  } else if (!(friction >= 0) || !std::isfinite(friction)) {
-    message << "ground.friction must be >= 0, got " << friction;
-  } else if (!(restitution >= 0 && restitution <= 1)) {
-    message << "ground.restitution must be in [0, 1], got " << restitution;
-  } else if (!(thickness_margin >= 0) || !std::isfinite(thickness_margin)) {
-    message << "ground.thickness_margin must be >= 0 (m), got " << thickness_margin;
-  } else {
-    return true;
+  if (!GroundSchema().Validate(*this, "ground.", error)) return false;
+  if (std::abs(normal.norm() - 1.0) > kNormalTolerance) {
+    if (error != nullptr) {
+      *error = warmstart::OutOfRangeMessage(
+          "ground.normal", GroundSchema().Find("normal")->ValueText(*this),
+          "a unit vector, |n| within 1e-3 of 1");
+    }
+    return false;
   }
-  if (error != nullptr) *error = message.str();
-  return false;
+  return true;
 }
 
 bool RodContactOptions::IsValid(std::string* error) const {
-  std::ostringstream message;
-  if (!(friction >= 0) || !std::isfinite(friction)) {
-    message << "rod_contacts.friction must be >= 0, got " << friction;
-  } else if (!(thickness_margin >= 0) || !std::isfinite(thickness_margin)) {
-    message << "rod_contacts.thickness_margin must be >= 0 (m), got " << thickness_margin;
-  } else if (num_sweeps < 1 || num_sweeps > kMaxNumSweeps) {
-    message << "rod_contacts.sweeps must be in [1, " << kMaxNumSweeps << "], got " << num_sweeps;
-  } else {
-    return true;
-  }
-  if (error != nullptr) *error = message.str();
-  return false;
+  return RodContactSchema().Validate(*this, "rod_contacts.", error);
 }
 
 std::unique_ptr<RodContactHandler> RodContactHandler::Create(

@@ -19,14 +19,6 @@ bool Fail(std::string* error, const std::string& message) {
   return false;
 }
 
-std::string Describe(const char* field, double value, const char* range) {
-  std::ostringstream out;
-  out << field << " = " << value << " is out of range (" << range << ")";
-  return out.str();
-}
-
-bool IsFiniteVector(const Vector3& v) { return v.allFinite(); }
-
 // The centreline points P_0..P_N of one rod (N + 1 points, segment i from P_i to P_i+1).
 std::vector<Vector3> Centreline(const RodDescription& rod) {
   const int n = rod.num_segments;
@@ -75,6 +67,17 @@ const char* FixedEndsToString(FixedEnds fixed) {
   return "unknown";
 }
 
+const std::vector<RodShape>& AllRodShapes() {
+  static const std::vector<RodShape> shapes = {RodShape::kStraight, RodShape::kHelix};
+  return shapes;
+}
+
+const std::vector<FixedEnds>& AllFixedEnds() {
+  static const std::vector<FixedEnds> ends = {FixedEnds::kFirst, FixedEnds::kLast,
+                                              FixedEnds::kBoth, FixedEnds::kNone};
+  return ends;
+}
+
 bool ParseRodShape(const std::string& name, RodShape* shape) {
   return warmstart::ParseEnumName(name, {RodShape::kStraight, RodShape::kHelix}, RodShapeToString,
                                   shape);
@@ -86,41 +89,124 @@ bool ParseFixedEnds(const std::string& name, FixedEnds* fixed) {
       FixedEndsToString, fixed);
 }
 
+const warmstart::OptionSchema<RodDescription>& RodDescriptionSchema() {
+  using warmstart::NumberRange;
+  using Rod = RodDescription;
+  static const warmstart::OptionSchema<Rod> schema = [] {
+    auto straight = [](const Rod& r) { return r.shape == RodShape::kStraight; };
+    auto helix = [](const Rod& r) { return r.shape == RodShape::kHelix; };
+    warmstart::OptionSchema<Rod> s;
+    s.Choice<RodShape>("shape", AllRodShapes(), RodShapeToString,
+                       [](Rod& r) -> RodShape& { return r.shape; },
+                       "straight (the paper's bending rod) or helix");
+    s.Integer("segments", 1, kMaxNumSegments, [](Rod& r) -> int& { return r.num_segments; },
+              "rigid segments N");
+    s.Number("length", NumberRange::Positive(), "m", [](Rod& r) -> double& { return r.length; },
+             "total length L (all segments, the fixed one included)")
+        .When(straight, "shape straight");
+    s.Number("radius", NumberRange::Positive(), "m", [](Rod& r) -> double& { return r.radius; });
+    s.Number("density", NumberRange::Positive(), "kg/m^3",
+             [](Rod& r) -> double& { return r.density; });
+    s.Number("young_modulus", NumberRange::Positive(), "Pa",
+             [](Rod& r) -> double& { return r.young_modulus; });
+    s.Number("torsion_modulus", NumberRange::Positive(), "Pa",
+             [](Rod& r) -> double& { return r.torsion_modulus; },
+             "shear modulus G (default E / (2 (1 + 0.3)))")
+        .When([](const Rod& r) { return r.torsion_modulus != -1; }, "a given torsion modulus");
+    s.Vector3("origin", "m", [](Rod& r) -> Vector3& { return r.origin; },
+              "the start of the centreline");
+    s.Vector3("direction", "", [](Rod& r) -> Vector3& { return r.direction; },
+              "straight: the tangent before tilting; helix: the axis (normalised, not zero)");
+    s.Number("angle_deg", NumberRange::Closed(-90, 90), "degrees",
+             [](Rod& r) -> double& { return r.angle_deg; },
+             "tilt of the tangent towards +y (the paper's phi0)")
+        .When(straight, "shape straight");
+    s.Choice<FixedEnds>("fixed", AllFixedEnds(), FixedEndsToString,
+                        [](Rod& r) -> FixedEnds& { return r.fixed; },
+                        "which end segments are fixed");
+    s.Vector3("velocity", "m/s", [](Rod& r) -> Vector3& { return r.velocity; },
+              "initial velocity of every free segment");
+    s.Number("stretch_compliance", NumberRange::NonNegative(), "m/N",
+             [](Rod& r) -> double& { return r.stretch_compliance; },
+             "XPBD compliance of the zero-stretch rows");
+    s.Number("helix_radius", NumberRange::Positive(), "m",
+             [](Rod& r) -> double& { return r.helix_radius; })
+        .When(helix, "shape helix");
+    s.Number("helix_height", NumberRange::NonNegative(), "m",
+             [](Rod& r) -> double& { return r.helix_height; }, "total rise along the axis")
+        .When(helix, "shape helix");
+    s.Number("windings", NumberRange::Positive(), "", [](Rod& r) -> double& { return r.windings; },
+             "number of turns")
+        .When(helix, "shape helix");
+    return s;
+  }();
+  return schema;
+}
+
 bool RodDescription::IsValid(std::string* error) const {
-  if (num_segments < 1 || num_segments > kMaxNumSegments) {
-    return Fail(error, Describe("segments", num_segments, ">= 1 and <= 1e7"));
+  if (!RodDescriptionSchema().Validate(*this, "", error)) return false;
+  if (direction.norm() < 1e-12) {
+    return Fail(error, "direction: value [0, 0, 0] is out of range (a non-zero vector)");
   }
-  if (!(radius > 0) || !std::isfinite(radius)) return Fail(error, Describe("radius", radius, "> 0 m"));
-  if (!(density > 0) || !std::isfinite(density)) {
-    return Fail(error, Describe("density", density, "> 0 kg/m^3"));
+  return true;
+}
+
+const warmstart::OptionSchema<SceneEffects>& GravitySchema() {
+  static const warmstart::OptionSchema<SceneEffects> schema = [] {
+    warmstart::OptionSchema<SceneEffects> s;
+    s.Vector3("gravity", "m/s^2", [](SceneEffects& e) -> Vector3& { return e.gravity; },
+              "the effect runs when it is not zero");
+    return s;
+  }();
+  return schema;
+}
+
+const warmstart::OptionSchema<SceneEffects>& DampingSchema() {
+  using warmstart::NumberRange;
+  static const warmstart::OptionSchema<SceneEffects> schema = [] {
+    warmstart::OptionSchema<SceneEffects> s;
+    s.Number("linear", NumberRange::NonNegative(), "1/s",
+             [](SceneEffects& e) -> double& { return e.linear_damping; },
+             "v *= max(0, 1 - h c) after each step");
+    s.Number("angular", NumberRange::NonNegative(), "1/s",
+             [](SceneEffects& e) -> double& { return e.angular_damping; });
+    return s;
+  }();
+  return schema;
+}
+
+const warmstart::OptionSchema<ExternalForce>& ExternalForceSchema() {
+  static const warmstart::OptionSchema<ExternalForce> schema = [] {
+    warmstart::OptionSchema<ExternalForce> s;
+    s.Vector3("force", "N", [](ExternalForce& f) -> Vector3& { return f.force; }, "world frame");
+    s.Vector3("torque", "N m", [](ExternalForce& f) -> Vector3& { return f.torque; },
+              "world frame");
+    return s;
+  }();
+  return schema;
+}
+
+bool SceneEffects::IsValid(const std::vector<RodDescription>& rods, std::string* error) const {
+  if (!GravitySchema().Validate(*this, "", error) ||
+      !DampingSchema().Validate(*this, "damping.", error)) {
+    return false;
   }
-  if (!(young_modulus > 0) || !std::isfinite(young_modulus)) {
-    return Fail(error, Describe("young_modulus", young_modulus, "> 0 Pa"));
-  }
-  if (torsion_modulus != -1 && (!(torsion_modulus > 0) || !std::isfinite(torsion_modulus))) {
-    return Fail(error, Describe("torsion_modulus", torsion_modulus, "> 0 Pa"));
-  }
-  if (!IsFiniteVector(origin)) return Fail(error, "origin is not finite");
-  if (!IsFiniteVector(direction) || direction.norm() < 1e-12) {
-    return Fail(error, "direction must be a finite non-zero vector");
-  }
-  if (!IsFiniteVector(velocity)) return Fail(error, "velocity is not finite");
-  if (!std::isfinite(angle_deg)) return Fail(error, Describe("angle_deg", angle_deg, "finite"));
-  if (!(stretch_compliance >= 0) || !std::isfinite(stretch_compliance)) {
-    return Fail(error, Describe("stretch_compliance", stretch_compliance, ">= 0 m/N"));
-  }
-  if (shape == RodShape::kStraight) {
-    if (!(length > 0) || !std::isfinite(length)) return Fail(error, Describe("length", length, "> 0 m"));
-  } else {
-    if (!(helix_radius > 0) || !std::isfinite(helix_radius)) {
-      return Fail(error, Describe("helix_radius", helix_radius, "> 0 m"));
+  for (size_t f = 0; f < external_forces.size(); ++f) {
+    const ExternalForce& force = external_forces[f];
+    const std::string where = "external_forces[" + std::to_string(f) + "]";
+    if (force.rod < 0 || force.rod >= static_cast<int>(rods.size())) {
+      return Fail(error, warmstart::OutOfRangeMessage(
+                             where + ".rod", std::to_string(force.rod),
+                             "[0, " + std::to_string(rods.size()) + "), a rod index"));
     }
-    if (!(helix_height >= 0) || !std::isfinite(helix_height)) {
-      return Fail(error, Describe("helix_height", helix_height, ">= 0 m"));
+    const int n = rods[force.rod].num_segments;
+    if (force.segment < -n || force.segment >= n) {
+      return Fail(error, warmstart::OutOfRangeMessage(
+                             where + ".segment", std::to_string(force.segment),
+                             "[-" + std::to_string(n) + ", " + std::to_string(n) +
+                                 "), a segment of rod " + std::to_string(force.rod)));
     }
-    if (!(windings > 0) || !std::isfinite(windings)) {
-      return Fail(error, Describe("windings", windings, "> 0"));
-    }
+    if (!ExternalForceSchema().Validate(force, where + ".", error)) return false;
   }
   return true;
 }
@@ -131,30 +217,7 @@ bool RodModel::Build(const std::vector<RodDescription>& rods, const SceneEffects
     std::string message;
     if (!rods[r].IsValid(&message)) return Fail(error, "rods[" + std::to_string(r) + "]." + message);
   }
-  if (!effects.gravity.allFinite()) return Fail(error, "gravity is not finite");
-  if (!(effects.linear_damping >= 0) || !std::isfinite(effects.linear_damping)) {
-    return Fail(error, Describe("damping.linear", effects.linear_damping, ">= 0 1/s"));
-  }
-  if (!(effects.angular_damping >= 0) || !std::isfinite(effects.angular_damping)) {
-    return Fail(error, Describe("damping.angular", effects.angular_damping, ">= 0 1/s"));
-  }
-  for (size_t f = 0; f < effects.external_forces.size(); ++f) {
-    const ExternalForce& force = effects.external_forces[f];
-    const std::string where = "external_forces[" + std::to_string(f) + "]";
-    if (force.rod < 0 || force.rod >= static_cast<int>(rods.size())) {
-      return Fail(error, where + ".rod = " + std::to_string(force.rod) + " is out of range ([0, " +
-                             std::to_string(rods.size()) + "))");
-    }
-    const int n = rods[force.rod].num_segments;
-    if (force.segment < -n || force.segment >= n) {
-      return Fail(error, where + ".segment = " + std::to_string(force.segment) +
-                             " is out of range ([-" + std::to_string(n) + ", " +
-                             std::to_string(n) + "))");
-    }
-    if (!force.force.allFinite() || !force.torque.allFinite()) {
-      return Fail(error, where + " is not finite");
-    }
-  }
+  if (!effects.IsValid(rods, error)) return false;
 
   RodModel built;
   built.descriptions_ = rods;

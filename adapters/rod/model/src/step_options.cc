@@ -103,47 +103,87 @@ bool ParseRodCeresStart(const std::string& name, RodCeresStart* start) {
   return false;
 }
 
+const std::vector<OperatorForm>& AllOperatorForms() {
+  static const std::vector<OperatorForm> forms = {OperatorForm::kBlocks, OperatorForm::kAssembled,
+                                                  OperatorForm::kMatrixFree};
+  return forms;
+}
+
+namespace {
+
+bool IsLinear(const ProjectionSolverOptions& o) {
+  return o.type != ProjectionSolverType::kXpbdGaussSeidel &&
+         o.type != ProjectionSolverType::kCeres;
+}
+
+}  // namespace
+
+const warmstart::OptionSchema<ProjectionSolverOptions>& ProjectionSolverSchema() {
+  using Options = ProjectionSolverOptions;
+  static const warmstart::OptionSchema<Options> schema = [] {
+    warmstart::OptionSchema<Options> s;
+    s.Choice<ProjectionSolverType>(
+        "type", SelectableProjectionSolverTypes(), ProjectionSolverTypeToString,
+        [](Options& o) -> ProjectionSolverType& { return o.type; },
+        "how each step projects its constraints (docs/rod_simulator.md)",
+        {ProjectionSolverType::kGuessOnly});
+    s.Choice<warmstart::PreconditionerType>(
+         "preconditioner", warmstart::AllPreconditionerTypes(),
+         warmstart::PreconditionerTypeToString,
+         [](Options& o) -> warmstart::PreconditionerType& { return o.preconditioner; },
+         "of the conjugate gradient")
+        .When([](const Options& o) { return o.type == ProjectionSolverType::kConjugateGradient; },
+              "type cg");
+    s.Choice<OperatorForm>("operator", AllOperatorForms(), OperatorFormToString,
+                           [](Options& o) -> OperatorForm& { return o.operator_form; },
+                           "how S applies itself: 6x6 blocks, CSR, or matrix-free")
+        .When(IsLinear, "a linear projection solver");
+    s.Include(warmstart::InnerStoppingSchema(),
+              [](Options& o) -> warmstart::InnerStoppingOptions& { return o.inner; }, IsLinear);
+    s.Include(warmstart::OuterLoopSchema(),
+              [](Options& o) -> warmstart::OuterLoopOptions& { return o.outer; },
+              [](const Options& o) { return o.type != ProjectionSolverType::kCeres; });
+    s.Choice<RodCeresStart>("start", AllRodCeresStarts(), RodCeresStartToString,
+                            [](Options& o) -> RodCeresStart& { return o.ceres.start; },
+                            "where each Ceres solve starts")
+        .When([](const Options& o) { return o.type == ProjectionSolverType::kCeres; },
+              "type ceres");
+    return s;
+  }();
+  return schema;
+}
+
+const warmstart::OptionSchema<RodCeresSolverOptions>& RodCeresSolverSchema() {
+  using warmstart::NumberRange;
+  using Options = RodCeresSolverOptions;
+  static const warmstart::OptionSchema<Options> schema = [] {
+    warmstart::OptionSchema<Options> s;
+    s.Name("trust_region", RodCeresTrustRegionNames(),
+           [](Options& o) -> std::string& { return o.trust_region; });
+    s.Name("linear_solver", RodCeresLinearSolverNames(),
+           [](Options& o) -> std::string& { return o.linear_solver; });
+    s.Integer("max_iterations", 1, 1'000'000, [](Options& o) -> int& { return o.max_iterations; },
+              "Levenberg-Marquardt (or dogleg) iterations per step");
+    s.Number("function_tolerance", NumberRange::Open(0, 1), "",
+             [](Options& o) -> double& { return o.function_tolerance; });
+    return s;
+  }();
+  return schema;
+}
+
 bool ProjectionSolverOptions::IsValid(std::string* error) const {
-  std::string message;
-  if (!outer.IsValid(&message)) return Fail(error, "solver: " + message);
-  if (type == ProjectionSolverType::kCeres) {
-    // A Ceres choice by name: one of `names`, or an error listing them.
-    auto check_name = [&](const char* key, const std::string& name,
-                          const std::vector<std::string>& names) {
-      if (std::find(names.begin(), names.end(), name) != names.end()) return true;
-      std::string allowed;
-      for (const std::string& known : names) allowed += (allowed.empty() ? "" : ", ") + known;
-      return Fail(error, std::string("solver.ceres.") + key + ": value \"" + name +
-                             "\" is not allowed (allowed: " + allowed + ")");
-    };
-    if (!check_name("trust_region", ceres.trust_region, RodCeresTrustRegionNames()) ||
-        !check_name("linear_solver", ceres.linear_solver, RodCeresLinearSolverNames())) {
-      return false;
-    }
-    if (ceres.max_iterations < 1) {
-      return Fail(error, "solver.ceres.max_iterations: value " +
-                             std::to_string(ceres.max_iterations) + " is out of range (>= 1)");
-    }
-    if (!(ceres.function_tolerance > 0 && ceres.function_tolerance < 1)) {
-      return Fail(error, "solver.ceres.function_tolerance: value " +
-                             std::to_string(ceres.function_tolerance) +
-                             " is out of range ((0, 1))");
-    }
-    return true;
-  }
-  if (!inner.IsValid(&message)) return Fail(error, "solver: " + message);
-  return true;
+  if (!ProjectionSolverSchema().Validate(*this, "solver.", error)) return false;
+  return type != ProjectionSolverType::kCeres ||
+         RodCeresSolverSchema().Validate(ceres, "solver.ceres.", error);
 }
 
 bool SimulatorOptions::IsValid(std::string* error) const {
   if (!(time_step_in_seconds > 0) || !std::isfinite(time_step_in_seconds)) {
-    return Fail(error, "time_step: value " + std::to_string(time_step_in_seconds) +
-                           " is out of range (> 0 s)");
+    return Fail(error, warmstart::OutOfRangeMessage(
+                           "time_step", warmstart::FormatNumber(time_step_in_seconds), "> 0 s"));
   }
-  if (!solver.IsValid(error)) return false;
-  std::string message;
-  if (!warm_start.IsValid(&message)) return Fail(error, "warm_start: " + message);
-  return true;
+  return solver.IsValid(error) &&
+         warmstart::ClassicalWarmStartSchema().Validate(warm_start, "warm_start.", error);
 }
 
 }  // namespace rod

@@ -1,52 +1,19 @@
-// Strict JSON scene parsing (unknown keys, wrong types and out-of-range values are errors that
-// name the file, the key path, the value and the allowed range), and the paper's scenarios.
+// Strict JSON scene parsing over the declared option schemas: every key, type, range and choice
+// comes from the schema of the options it fills (warmstart's OptionSchema), so the scene reader,
+// the validation, SceneToJson and rodsim's flags all read one declaration. Messages name the
+// file, the key path (e.g. rods[1].radius), the value and what is allowed.
 #include "rod/scene.h"
-
-#include "rod/rod_simulator.h"
 
 #include <cmath>
 #include <fstream>
-#include <limits>
 #include <set>
-#include <sstream>
+
+#include "rod/rod_simulator.h"
 
 namespace rod {
 namespace {
 
 using Json = nlohmann::json;
-
-constexpr double kInf = std::numeric_limits<double>::infinity();
-
-// A numeric range with its text for messages.
-struct Range {
-  double min = -kInf;
-  double max = kInf;
-  bool min_open = false;  // min excluded
-  bool max_open = false;
-  std::string Text() const {
-    std::ostringstream out;
-    if (min == -kInf && max == kInf) return "any finite number";
-    if (max == kInf) {
-      out << (min_open ? "> " : ">= ") << min;
-    } else if (min == -kInf) {
-      out << (max_open ? "< " : "<= ") << max;
-    } else {
-      out << (min_open ? "(" : "[") << min << ", " << max << (max_open ? ")" : "]");
-    }
-    return out.str();
-  }
-  bool Contains(double value) const {
-    if (!std::isfinite(value)) return false;
-    if (min_open ? !(value > min) : !(value >= min)) return false;
-    if (max_open ? !(value < max) : !(value <= max)) return false;
-    return true;
-  }
-};
-
-Range Positive() { return {0, kInf, true, false}; }
-Range NonNegative() { return {0, kInf, false, false}; }
-Range Between(double min, double max) { return {min, max, false, false}; }
-Range HalfOpen(double min, double max) { return {min, max, false, true}; }
 
 std::string TypeName(const Json& value) {
   if (value.is_number_integer() || value.is_number_unsigned()) return "integer";
@@ -54,303 +21,217 @@ std::string TypeName(const Json& value) {
   return value.type_name();
 }
 
-// Reads one JSON object under a key path, recording the first error.
-class ObjectReader {
- public:
-  ObjectReader(const Json& object, std::string path, std::string* error)
-      : object_(object), path_(std::move(path)), error_(error) {}
+std::string Join(const std::string& path, const std::string& key) {
+  return path.empty() ? key : path + "." + key;
+}
 
-  bool ok() const { return error_->empty(); }
+Json VectorJson(const Eigen::Vector3d& v) { return Json::array({v.x(), v.y(), v.z()}); }
 
-  std::string Key(const std::string& key) const {
-    return path_.empty() ? key : path_ + "." + key;
+// Reads the keys of the object `json` at `path` that `schema` declares into *options; keys in
+// `objects` are nested objects or arrays the caller reads itself. Unknown keys, wrong types and
+// values that are not among a field's choices are errors (unless the field does not apply to the
+// options read, or `lenient`: the options of an unselected solver are not validated, their keys
+// are); ranges are checked afterwards by the options' IsValid (which validates what applies).
+// With `reject_inapplicable`, a key whose field does not apply (e.g. a helix key on a straight
+// rod) is an error naming when it applies.
+template <typename Options>
+bool ReadFields(const Json& json, const warmstart::OptionSchema<Options>& schema,
+                const std::string& path, const std::vector<std::string>& objects,
+                bool reject_inapplicable, Options* options, std::string* error,
+                bool lenient = false) {
+  using Kind = warmstart::OptionKind;
+  if (!json.is_object()) {
+    *error = path + ": expected an object, got " + TypeName(json);
+    return false;
   }
-
-  // Every key must be in `allowed`.
-  bool CheckKeys(const std::vector<std::string>& allowed) {
-    if (!ok()) return false;
-    const std::set<std::string> known(allowed.begin(), allowed.end());
-    for (auto it = object_.begin(); it != object_.end(); ++it) {
-      if (known.count(it.key()) == 0) {
-        std::string list;
-        for (const std::string& name : allowed) list += (list.empty() ? "" : ", ") + name;
-        return Fail("key \"" + Key(it.key()) + "\" is unknown (allowed keys: " + list + ")");
+  std::vector<std::string> allowed = schema.Keys();
+  allowed.insert(allowed.end(), objects.begin(), objects.end());
+  const std::set<std::string> nested(objects.begin(), objects.end());
+  Options read = *options;
+  // Choices that are not allowed: an error only if their field applies once all keys are read.
+  std::vector<std::pair<const typename warmstart::OptionSchema<Options>::Field*, std::string>>
+      bad_choices;
+  for (auto it = json.begin(); it != json.end(); ++it) {
+    const std::string key = Join(path, it.key());
+    if (nested.count(it.key()) != 0) continue;
+    const auto* field = schema.Find(it.key());
+    if (field == nullptr) {
+      *error = "key \"" + key + "\" is unknown (allowed keys: " + warmstart::JoinChoices(allowed) +
+               ")";
+      return false;
+    }
+    const Json& value = it.value();
+    auto type_error = [&](const std::string& expected) {
+      *error = key + ": expected " + expected + ", got " + TypeName(value) + " " + value.dump();
+      return false;
+    };
+    switch (field->kind) {
+      case Kind::kNumber:
+        if (!value.is_number()) {
+          return type_error("a number" + (field->unit.empty() ? "" : " (" + field->unit + ")"));
+        }
+        field->set_number(&read, value.get<double>());
+        break;
+      case Kind::kInteger: {
+        const bool integral = value.is_number_integer() || value.is_number_unsigned() ||
+                              (value.is_number_float() && std::isfinite(value.get<double>()) &&
+                               std::floor(value.get<double>()) == value.get<double>());
+        if (!integral) return type_error("an integer");
+        const double number = value.get<double>();
+        if (!field->range.Contains(number)) {
+          *error = warmstart::OutOfRangeMessage(key, value.dump(), field->AllowedText());
+          return false;
+        }
+        field->set_number(&read, number);
+        break;
+      }
+      case Kind::kBoolean:
+        if (!value.is_boolean()) return type_error("true or false");
+        field->set_boolean(&read, value.get<bool>());
+        break;
+      case Kind::kChoice:
+        if (!value.is_string()) return type_error("a string");
+        if (!field->set_choice(&read, value.get<std::string>())) {
+          bad_choices.emplace_back(field, value.get<std::string>());
+        }
+        break;
+      case Kind::kVector3:
+        if (!value.is_array() || value.size() != 3 || !value[0].is_number() ||
+            !value[1].is_number() || !value[2].is_number()) {
+          return type_error("an array of 3 numbers" +
+                            (field->unit.empty() ? "" : " (" + field->unit + ")"));
+        }
+        field->set_vector(&read, Eigen::Vector3d(value[0].get<double>(), value[1].get<double>(),
+                                                 value[2].get<double>()));
+        break;
+    }
+  }
+  for (const auto& [field, value] : bad_choices) {
+    if (lenient || !field->AppliesTo(read)) continue;
+    *error = warmstart::NotAllowedMessage(Join(path, field->key), value, field->choices);
+    return false;
+  }
+  if (reject_inapplicable) {
+    for (auto it = json.begin(); it != json.end(); ++it) {
+      const auto* field = schema.Find(it.key());
+      if (field != nullptr && !field->AppliesTo(read)) {
+        *error = "key \"" + Join(path, it.key()) + "\" applies only with " + field->condition_text;
+        return false;
       }
     }
-    return true;
   }
-
-  bool Has(const std::string& key) const { return object_.contains(key); }
-
-  void Number(const std::string& key, const Range& range, const std::string& unit, double* out) {
-    if (!ok() || !Has(key)) return;
-    const Json& value = object_.at(key);
-    if (!value.is_number()) {
-      Fail("key \"" + Key(key) + "\": expected a number" + UnitText(unit) + ", got " +
-           TypeName(value) + " " + value.dump());
-      return;
-    }
-    const double number = value.get<double>();
-    if (!range.Contains(number)) {
-      Fail("key \"" + Key(key) + "\": value " + value.dump() + " is out of range (" +
-           range.Text() + UnitText(unit) + ")");
-      return;
-    }
-    *out = number;
-  }
-
-  void Integer(const std::string& key, long long min, long long max, int* out) {
-    if (!ok() || !Has(key)) return;
-    const Json& value = object_.at(key);
-    bool integral = value.is_number_integer() || value.is_number_unsigned();
-    if (value.is_number_float()) {
-      const double number = value.get<double>();
-      integral = std::isfinite(number) && std::floor(number) == number;
-    }
-    if (!integral) {
-      Fail("key \"" + Key(key) + "\": expected an integer, got " + TypeName(value) + " " +
-           value.dump());
-      return;
-    }
-    const double number = value.get<double>();
-    if (number < static_cast<double>(min) || number > static_cast<double>(max)) {
-      Fail("key \"" + Key(key) + "\": value " + value.dump() + " is out of range ([" +
-           std::to_string(min) + ", " + std::to_string(max) + "])");
-      return;
-    }
-    *out = static_cast<int>(number);
-  }
-
-  void Boolean(const std::string& key, bool* out) {
-    if (!ok() || !Has(key)) return;
-    const Json& value = object_.at(key);
-    if (!value.is_boolean()) {
-      Fail("key \"" + Key(key) + "\": expected true or false, got " + TypeName(value) + " " +
-           value.dump());
-      return;
-    }
-    *out = value.get<bool>();
-  }
-
-  void String(const std::string& key, std::string* out) {
-    if (!ok() || !Has(key)) return;
-    const Json& value = object_.at(key);
-    if (!value.is_string()) {
-      Fail("key \"" + Key(key) + "\": expected a string, got " + TypeName(value) + " " +
-           value.dump());
-      return;
-    }
-    *out = value.get<std::string>();
-  }
-
-  // A string from a fixed set of choices, converted by `parse`.
-  template <typename T, typename Parse>
-  void Choice(const std::string& key, const std::string& choices, Parse parse, T* out) {
-    std::string text;
-    if (!ok() || !Has(key)) return;
-    String(key, &text);
-    if (!ok()) return;
-    T parsed;
-    if (!parse(text, &parsed)) {
-      Fail("key \"" + Key(key) + "\": value \"" + text + "\" is not allowed (allowed: " +
-           choices + ")");
-      return;
-    }
-    *out = parsed;
-  }
-
-  void Vector(const std::string& key, const std::string& unit, Vector3* out) {
-    if (!ok() || !Has(key)) return;
-    const Json& value = object_.at(key);
-    if (!value.is_array() || value.size() != 3 || !value[0].is_number() ||
-        !value[1].is_number() || !value[2].is_number()) {
-      Fail("key \"" + Key(key) + "\": expected an array of 3 numbers" + UnitText(unit) +
-           ", got " + value.dump());
-      return;
-    }
-    Vector3 vector(value[0].get<double>(), value[1].get<double>(), value[2].get<double>());
-    if (!vector.allFinite()) {
-      Fail("key \"" + Key(key) + "\": values must be finite");
-      return;
-    }
-    *out = vector;
-  }
-
-  // A nested object; returns nullptr (and records an error) if the value is not an object.
-  const Json* Object(const std::string& key) {
-    if (!ok() || !Has(key)) return nullptr;
-    const Json& value = object_.at(key);
-    if (!value.is_object()) {
-      Fail("key \"" + Key(key) + "\": expected an object, got " + TypeName(value));
-      return nullptr;
-    }
-    return &value;
-  }
-
-  const Json* Array(const std::string& key) {
-    if (!ok() || !Has(key)) return nullptr;
-    const Json& value = object_.at(key);
-    if (!value.is_array()) {
-      Fail("key \"" + Key(key) + "\": expected an array, got " + TypeName(value));
-      return nullptr;
-    }
-    return &value;
-  }
-
-  bool Fail(const std::string& message) {
-    if (error_->empty()) *error_ = message;
-    return false;
-  }
-
- private:
-  static std::string UnitText(const std::string& unit) { return unit.empty() ? "" : " " + unit; }
-
-  const Json& object_;
-  std::string path_;
-  std::string* error_;
-};
-
-bool ParseRod(const Json& json, const std::string& path, RodDescription* rod, std::string* error) {
-  if (!json.is_object()) {
-    *error = "key \"" + path + "\": expected an object, got " + TypeName(json);
-    return false;
-  }
-  ObjectReader reader(json, path, error);
-  RodShape shape = RodShape::kStraight;
-  reader.Choice("shape", "straight, helix", ParseRodShape, &shape);
-  if (!reader.ok()) return false;
-  *rod = shape == RodShape::kStraight ? PaperBendingRod() : PaperHelix();
-  std::vector<std::string> keys = {"shape", "segments", "radius", "density", "young_modulus",
-                                   "torsion_modulus", "origin", "direction", "fixed", "velocity",
-                                   "stretch_compliance"};
-  if (shape == RodShape::kStraight) {
-    keys.insert(keys.end(), {"length", "angle_deg"});
-  } else {
-    keys.insert(keys.end(), {"helix_radius", "helix_height", "windings"});
-  }
-  if (!reader.CheckKeys(keys)) return false;
-  reader.Integer("segments", 1, 10'000'000, &rod->num_segments);
-  reader.Number("radius", Positive(), "m", &rod->radius);
-  reader.Number("density", Positive(), "kg/m^3", &rod->density);
-  reader.Number("young_modulus", Positive(), "Pa", &rod->young_modulus);
-  reader.Number("torsion_modulus", Positive(), "Pa", &rod->torsion_modulus);
-  reader.Vector("origin", "m", &rod->origin);
-  reader.Vector("direction", "", &rod->direction);
-  if (reader.ok() && rod->direction.norm() < 1e-12) {
-    return reader.Fail("key \"" + reader.Key("direction") + "\": must not be the zero vector");
-  }
-  reader.Choice("fixed", "first, last, both, none", ParseFixedEnds, &rod->fixed);
-  reader.Vector("velocity", "m/s", &rod->velocity);
-  reader.Number("stretch_compliance", NonNegative(), "m/N", &rod->stretch_compliance);
-  reader.Number("length", Positive(), "m", &rod->length);
-  reader.Number("angle_deg", Between(-90, 90), "degrees", &rod->angle_deg);
-  reader.Number("helix_radius", Positive(), "m", &rod->helix_radius);
-  reader.Number("helix_height", NonNegative(), "m", &rod->helix_height);
-  reader.Number("windings", Positive(), "", &rod->windings);
-  if (!reader.ok()) return false;
-  std::string message;
-  if (!rod->IsValid(&message)) return reader.Fail(path + "." + message);
+  *options = read;
   return true;
 }
 
-bool ParseCeresOptions(const Json& json, RodCeresSolverOptions* ceres, std::string* error) {
-  ObjectReader reader(json, "solver.ceres", error);
-  if (!reader.CheckKeys({"trust_region", "linear_solver", "max_iterations", "function_tolerance"})) {
+// The fields of `schema` that apply to `options`, as JSON.
+template <typename Options>
+void WriteFields(const warmstart::OptionSchema<Options>& schema, const Options& options,
+                 Json* json) {
+  using Kind = warmstart::OptionKind;
+  for (const auto& field : schema.fields()) {
+    if (!field.AppliesTo(options)) continue;
+    switch (field.kind) {
+      case Kind::kNumber: (*json)[field.key] = field.get_number(options); break;
+      case Kind::kInteger: (*json)[field.key] = static_cast<long long>(field.get_number(options)); break;
+      case Kind::kBoolean: (*json)[field.key] = field.get_boolean(options); break;
+      case Kind::kChoice: (*json)[field.key] = field.get_choice(options); break;
+      case Kind::kVector3: (*json)[field.key] = VectorJson(field.get_vector(options)); break;
+    }
+  }
+}
+
+// The scene's own keys (the rest are objects and arrays read below).
+const warmstart::OptionSchema<Scene>& SceneSchema() {
+  using warmstart::NumberRange;
+  static const warmstart::OptionSchema<Scene> schema = [] {
+    warmstart::OptionSchema<Scene> s;
+    s.Number("time_step", NumberRange::Positive(), "s",
+             [](Scene& scene) -> double& { return scene.simulator.time_step_in_seconds; },
+             "h of every step");
+    s.Integer("steps", 0, 100'000'000, [](Scene& scene) -> int& { return scene.num_steps; });
+    return s;
+  }();
+  return schema;
+}
+
+const std::vector<std::string>& SceneObjectKeys() {
+  static const std::vector<std::string> keys = {"description", "gravity", "damping",
+                                                "external_forces", "solver", "warm_start",
+                                                "rods", "ground", "rod_contacts"};
+  return keys;
+}
+
+bool ParseRod(const Json& json, const std::string& path, RodDescription* rod, std::string* error) {
+  if (!json.is_object()) {
+    *error = path + ": expected an object, got " + TypeName(json);
     return false;
   }
-  // The names are checked, with the allowed ones listed, by ProjectionSolverOptions::IsValid.
-  RodCeresSolverOptions parsed = *ceres;
-  reader.String("trust_region", &parsed.trust_region);
-  reader.String("linear_solver", &parsed.linear_solver);
-  reader.Integer("max_iterations", 1, 1'000'000, &parsed.max_iterations);
-  reader.Number("function_tolerance", {0, 1, true, true}, "", &parsed.function_tolerance);
-  if (!reader.ok()) return false;
-  *ceres = parsed;
+  // The shape picks the defaults: the paper's bending rod or its helix.
+  RodDescription shaped;
+  if (json.contains("shape")) {
+    if (!ReadFields(Json{{"shape", json.at("shape")}}, RodDescriptionSchema(), path, {}, false,
+                    &shaped, error)) {
+      return false;
+    }
+  }
+  RodDescription parsed = shaped.shape == RodShape::kStraight ? PaperBendingRod() : PaperHelix();
+  if (!ReadFields(json, RodDescriptionSchema(), path, {}, /*reject_inapplicable=*/true, &parsed,
+                  error)) {
+    return false;
+  }
+  std::string message;
+  if (!parsed.IsValid(&message)) {
+    *error = path + "." + message;
+    return false;
+  }
+  *rod = parsed;
   return true;
 }
 
 bool ParseSolver(const Json& json, ProjectionSolverOptions* solver, std::string* error) {
-  ObjectReader reader(json, "solver", error);
-  if (!reader.CheckKeys({"type", "preconditioner", "relative_tolerance", "max_iterations",
-                         "outer_iterations", "stopping", "constraint_tolerance", "operator",
-                         "eisenstat_walker_gamma", "eisenstat_walker_max_forcing", "start",
-                         "ceres"})) {
+  ProjectionSolverOptions parsed = *solver;
+  if (!ReadFields(json, ProjectionSolverSchema(), "solver", {"ceres"}, false, &parsed, error)) {
     return false;
   }
-  reader.Choice("type", "cg, gauss_seidel, cholmod, direct, xpbd_gauss_seidel, ceres",
-                ParseProjectionSolverType, &solver->type);
-  reader.Choice("preconditioner", "none, jacobi, block_jacobi, incomplete_cholesky",
-                warmstart::ParsePreconditionerType, &solver->preconditioner);
-  reader.Number("relative_tolerance", HalfOpen(0, 1), "", &solver->inner.relative_tolerance);
-  reader.Integer("max_iterations", 1, 100'000'000, &solver->inner.max_num_iterations);
-  reader.Integer("outer_iterations", 1, 1000, &solver->outer.max_num_outer_iterations);
-  reader.Choice("stopping", "per_system, per_step, eisenstat_walker",
-                warmstart::ParseStoppingPolicy, &solver->inner.policy);
-  reader.Number("constraint_tolerance", NonNegative(), "", &solver->outer.violation_tolerance);
-  reader.Choice("operator", "assembled, blocks, matrix_free", ParseOperatorForm,
-                &solver->operator_form);
-  reader.Number("eisenstat_walker_gamma", {0, 1, true, false}, "",
-                &solver->inner.eisenstat_walker_gamma);
-  reader.Choice("start",
-                "inertial, previous, extrapolation, previous_correction, predicted_correction",
-                ParseRodCeresStart, &solver->ceres.start);
-  reader.Number("eisenstat_walker_max_forcing", {0, 1, true, true}, "",
-                &solver->inner.eisenstat_walker_max_forcing);
-  if (const Json* ceres = reader.Object("ceres")) {
-    if (!ParseCeresOptions(*ceres, &solver->ceres, error)) return false;
+  // The Ceres options' keys are always checked, their values only when the Ceres step runs.
+  if (json.contains("ceres") &&
+      !ReadFields(json.at("ceres"), RodCeresSolverSchema(), "solver.ceres", {}, false,
+                  &parsed.ceres, error, parsed.type != ProjectionSolverType::kCeres)) {
+    return false;
   }
-  if (!reader.ok()) return false;
-  std::string message;
-  if (!solver->IsValid(&message)) return reader.Fail(message);
+  if (!parsed.IsValid(error)) return false;
+  *solver = parsed;
   return true;
 }
 
-bool ParseWarmStart(const Json& json, warmstart::ClassicalWarmStartOptions* warm_start,
-                    std::string* error) {
-  ObjectReader reader(json, "warm_start", error);
-  if (!reader.CheckKeys({"type", "extrapolation_order", "projection_num_vectors",
-                         "energy_optimal_scaling"})) {
+bool ParseExternalForces(const Json& json, const std::vector<RodDescription>& rods,
+                         std::vector<ExternalForce>* forces, std::string* error) {
+  if (!json.is_array()) {
+    *error = "external_forces: expected an array, got " + TypeName(json);
     return false;
   }
-  reader.Choice("type", "zero, previous, extrapolation, projection", warmstart::ParseWarmStartType,
-                &warm_start->type);
-  reader.Integer("extrapolation_order", 1, 2, &warm_start->extrapolation_order);
-  reader.Integer("projection_num_vectors", 1, 64, &warm_start->projection_num_vectors);
-  reader.Boolean("energy_optimal_scaling", &warm_start->safeguard.energy_optimal_scaling);
-  if (!reader.ok()) return false;
-  std::string message;
-  if (!warm_start->IsValid(&message)) return reader.Fail("warm_start: " + message);
-  return true;
-}
-
-Json ToJson(const Vector3& v) { return Json::array({v.x(), v.y(), v.z()}); }
-
-bool ParseGround(const Json& json, GroundOptions* ground, std::string* error) {
-  ObjectReader reader(json, "ground", error);
-  if (!reader.CheckKeys({"height", "normal", "friction", "restitution", "thickness_margin"})) {
-    return false;
+  for (size_t f = 0; f < json.size(); ++f) {
+    const std::string path = "external_forces[" + std::to_string(f) + "]";
+    const Json& entry = json[f];
+    ExternalForce force;
+    if (!ReadFields(entry, ExternalForceSchema(), path, {"rod", "segment"}, false, &force,
+                    error)) {
+      return false;
+    }
+    for (const char* key : {"rod", "segment"}) {
+      if (!entry.contains(key)) continue;
+      if (!entry.at(key).is_number_integer()) {
+        *error = path + "." + key + ": expected an integer, got " + entry.at(key).dump();
+        return false;
+      }
+      (std::string(key) == "rod" ? force.rod : force.segment) = entry.at(key).get<int>();
+    }
+    forces->push_back(force);
   }
-  reader.Number("height", {}, "m", &ground->height);
-  reader.Vector("normal", "", &ground->normal);
-  reader.Number("friction", NonNegative(), "", &ground->friction);
-  reader.Number("restitution", Between(0, 1), "", &ground->restitution);
-  reader.Number("thickness_margin", NonNegative(), "m", &ground->thickness_margin);
-  if (!reader.ok()) return false;
-  std::string message;
-  if (!ground->IsValid(&message)) return reader.Fail(message);
-  return true;
-}
-
-bool ParseRodContacts(const Json& json, RodContactOptions* contacts, std::string* error) {
-  ObjectReader reader(json, "rod_contacts", error);
-  if (!reader.CheckKeys({"friction", "thickness_margin", "sweeps"})) return false;
-  reader.Number("friction", NonNegative(), "", &contacts->friction);
-  reader.Number("thickness_margin", NonNegative(), "m", &contacts->thickness_margin);
-  reader.Integer("sweeps", 1, 100, &contacts->num_sweeps);
-  if (!reader.ok()) return false;
-  std::string message;
-  if (!contacts->IsValid(&message)) return reader.Fail(message);
-  return true;
+  SceneEffects effects;
+  effects.external_forces = *forces;
+  return effects.IsValid(rods, error);
 }
 
 }  // namespace
@@ -367,67 +248,65 @@ bool ParseScene(const Json& json, const std::string& source, Scene* scene, std::
   }
   Scene parsed;
   parsed.source = source;
-  ObjectReader reader(json, "", &message);
-  if (!reader.CheckKeys({"description", "time_step", "steps", "gravity", "damping",
-                         "external_forces", "solver", "warm_start", "rods", "ground",
-                         "rod_contacts"})) {
+  if (!ReadFields(json, SceneSchema(), "", SceneObjectKeys(), false, &parsed, &message)) {
     return fail();
   }
-  reader.String("description", &parsed.description);
-  reader.Number("time_step", Positive(), "s", &parsed.simulator.time_step_in_seconds);
-  reader.Integer("steps", 0, 100'000'000, &parsed.num_steps);
-  reader.Vector("gravity", "m/s^2", &parsed.effects.gravity);
-  if (const Json* damping = reader.Object("damping")) {
-    ObjectReader damping_reader(*damping, "damping", &message);
-    if (damping_reader.CheckKeys({"linear", "angular"})) {
-      damping_reader.Number("linear", NonNegative(), "1/s", &parsed.effects.linear_damping);
-      damping_reader.Number("angular", NonNegative(), "1/s", &parsed.effects.angular_damping);
+  if (json.contains("description")) {
+    if (!json.at("description").is_string()) {
+      message = "description: expected a string, got " + TypeName(json.at("description"));
+      return fail();
     }
+    parsed.description = json.at("description").get<std::string>();
   }
-  if (const Json* solver = reader.Object("solver")) {
-    if (message.empty()) ParseSolver(*solver, &parsed.simulator.solver, &message);
-  }
-  if (const Json* warm_start = reader.Object("warm_start")) {
-    if (message.empty()) ParseWarmStart(*warm_start, &parsed.simulator.warm_start, &message);
-  }
-  if (const Json* ground = reader.Object("ground")) {
-    if (message.empty()) ParseGround(*ground, &parsed.ground.emplace(), &message);
-  }
-  if (const Json* contacts = reader.Object("rod_contacts")) {
-    if (message.empty()) ParseRodContacts(*contacts, &parsed.rod_contacts.emplace(), &message);
-  }
-  if (!message.empty()) return fail();
-  const Json* rods = reader.Array("rods");
-  if (!message.empty()) return fail();
-  if (rods == nullptr || rods->empty()) {
-    message = "key \"rods\": at least one rod is required";
+  if (json.contains("gravity") &&
+      !ReadFields(Json{{"gravity", json.at("gravity")}}, GravitySchema(), "", {}, false,
+                  &parsed.effects, &message)) {
     return fail();
   }
-  for (size_t r = 0; r < rods->size(); ++r) {
+  if (json.contains("damping") &&
+      !ReadFields(json.at("damping"), DampingSchema(), "damping", {}, false, &parsed.effects,
+                  &message)) {
+    return fail();
+  }
+  if (json.contains("solver") &&
+      !ParseSolver(json.at("solver"), &parsed.simulator.solver, &message)) {
+    return fail();
+  }
+  if (json.contains("warm_start") &&
+      !ReadFields(json.at("warm_start"), warmstart::ClassicalWarmStartSchema(), "warm_start", {},
+                  false, &parsed.simulator.warm_start, &message)) {
+    return fail();
+  }
+  if (json.contains("ground") &&
+      !ReadFields(json.at("ground"), GroundSchema(), "ground", {}, false,
+                  &parsed.ground.emplace(), &message)) {
+    return fail();
+  }
+  if (json.contains("rod_contacts") &&
+      !ReadFields(json.at("rod_contacts"), RodContactSchema(), "rod_contacts", {}, false,
+                  &parsed.rod_contacts.emplace(), &message)) {
+    return fail();
+  }
+  if (parsed.ground && !parsed.ground->IsValid(&message)) return fail();
+  if (parsed.rod_contacts && !parsed.rod_contacts->IsValid(&message)) return fail();
+  if (!json.contains("rods") || !json.at("rods").is_array() || json.at("rods").empty()) {
+    message = json.contains("rods") && !json.at("rods").is_array()
+                  ? "rods: expected an array, got " + TypeName(json.at("rods"))
+                  : "key \"rods\": at least one rod is required";
+    return fail();
+  }
+  const Json& rods = json.at("rods");
+  for (size_t r = 0; r < rods.size(); ++r) {
     RodDescription rod;
-    if (!ParseRod((*rods)[r], "rods[" + std::to_string(r) + "]", &rod, &message)) return fail();
+    if (!ParseRod(rods[r], "rods[" + std::to_string(r) + "]", &rod, &message)) return fail();
     parsed.rods.push_back(rod);
   }
-  if (const Json* forces = reader.Array("external_forces")) {
-    for (size_t f = 0; f < forces->size() && message.empty(); ++f) {
-      const std::string path = "external_forces[" + std::to_string(f) + "]";
-      if (!(*forces)[f].is_object()) {
-        message = "key \"" + path + "\": expected an object";
-        break;
-      }
-      ObjectReader force_reader((*forces)[f], path, &message);
-      if (!force_reader.CheckKeys({"rod", "segment", "force", "torque"})) break;
-      ExternalForce force;
-      force_reader.Integer("rod", 0, static_cast<long long>(parsed.rods.size()) - 1, &force.rod);
-      if (!message.empty()) break;
-      const int n = parsed.rods[force.rod].num_segments;
-      force_reader.Integer("segment", -n, n - 1, &force.segment);
-      force_reader.Vector("force", "N", &force.force);
-      force_reader.Vector("torque", "N m", &force.torque);
-      parsed.effects.external_forces.push_back(force);
-    }
+  if (json.contains("external_forces") &&
+      !ParseExternalForces(json.at("external_forces"), parsed.rods,
+                           &parsed.effects.external_forces, &message)) {
+    return fail();
   }
-  if (!message.empty()) return fail();
+  if (!parsed.effects.IsValid(parsed.rods, &message)) return fail();
   if (!CheckSimulatorOptions(parsed.simulator, &message)) return fail();
   *scene = std::move(parsed);
   return true;
@@ -482,78 +361,81 @@ bool LoadSceneFile(const std::string& path, Scene* scene, std::string* error) {
 Json SceneToJson(const Scene& scene) {
   Json json;
   if (!scene.description.empty()) json["description"] = scene.description;
-  json["time_step"] = scene.simulator.time_step_in_seconds;
-  json["steps"] = scene.num_steps;
-  json["gravity"] = ToJson(scene.effects.gravity);
-  json["damping"] = {{"linear", scene.effects.linear_damping},
-                     {"angular", scene.effects.angular_damping}};
-  const ProjectionSolverOptions& solver = scene.simulator.solver;
-  json["solver"] = {
-      {"type", ProjectionSolverTypeToString(solver.type)},
-      {"preconditioner", warmstart::PreconditionerTypeToString(solver.preconditioner)},
-      {"relative_tolerance", solver.inner.relative_tolerance},
-      {"max_iterations", solver.inner.max_num_iterations},
-      {"outer_iterations", solver.outer.max_num_outer_iterations},
-      {"stopping", warmstart::StoppingPolicyToString(solver.inner.policy)},
-      {"constraint_tolerance", solver.outer.violation_tolerance},
-      {"operator", OperatorFormToString(solver.operator_form)},
-      {"eisenstat_walker_gamma", solver.inner.eisenstat_walker_gamma},
-      {"eisenstat_walker_max_forcing", solver.inner.eisenstat_walker_max_forcing},
-      {"start", RodCeresStartToString(solver.ceres.start)},
-      {"ceres", {{"trust_region", solver.ceres.trust_region},
-                 {"linear_solver", solver.ceres.linear_solver},
-                 {"max_iterations", solver.ceres.max_iterations},
-                 {"function_tolerance", solver.ceres.function_tolerance}}}};
-  const warmstart::ClassicalWarmStartOptions& warm_start = scene.simulator.warm_start;
-  json["warm_start"] = {{"type", warmstart::WarmStartTypeToString(warm_start.type)},
-                        {"extrapolation_order", warm_start.extrapolation_order},
-                        {"projection_num_vectors", warm_start.projection_num_vectors},
-                        {"energy_optimal_scaling", warm_start.safeguard.energy_optimal_scaling}};
+  WriteFields(SceneSchema(), scene, &json);
+  WriteFields(GravitySchema(), scene.effects, &json);
+  Json damping = Json::object();
+  WriteFields(DampingSchema(), scene.effects, &damping);
+  json["damping"] = damping;
+  Json solver = Json::object();
+  WriteFields(ProjectionSolverSchema(), scene.simulator.solver, &solver);
+  Json ceres = Json::object();
+  WriteFields(RodCeresSolverSchema(), scene.simulator.solver.ceres, &ceres);
+  solver["ceres"] = ceres;
+  json["solver"] = solver;
+  Json warm_start = Json::object();
+  WriteFields(warmstart::ClassicalWarmStartSchema(), scene.simulator.warm_start, &warm_start);
+  json["warm_start"] = warm_start;
   json["rods"] = Json::array();
   for (const RodDescription& rod : scene.rods) {
-    Json r = {{"shape", RodShapeToString(rod.shape)},
-              {"segments", rod.num_segments},
-              {"radius", rod.radius},
-              {"density", rod.density},
-              {"young_modulus", rod.young_modulus},
-              {"origin", ToJson(rod.origin)},
-              {"direction", ToJson(rod.direction)},
-              {"fixed", FixedEndsToString(rod.fixed)},
-              {"velocity", ToJson(rod.velocity)},
-              {"stretch_compliance", rod.stretch_compliance}};
-    if (rod.torsion_modulus > 0) r["torsion_modulus"] = rod.torsion_modulus;
-    if (rod.shape == RodShape::kStraight) {
-      r["length"] = rod.length;
-      r["angle_deg"] = rod.angle_deg;
-    } else {
-      r["helix_radius"] = rod.helix_radius;
-      r["helix_height"] = rod.helix_height;
-      r["windings"] = rod.windings;
-    }
-    json["rods"].push_back(r);
+    Json entry = Json::object();
+    WriteFields(RodDescriptionSchema(), rod, &entry);
+    json["rods"].push_back(entry);
   }
   if (scene.ground) {
-    json["ground"] = {{"height", scene.ground->height},
-                      {"normal", ToJson(scene.ground->normal)},
-                      {"friction", scene.ground->friction},
-                      {"restitution", scene.ground->restitution},
-                      {"thickness_margin", scene.ground->thickness_margin}};
+    Json ground = Json::object();
+    WriteFields(GroundSchema(), *scene.ground, &ground);
+    json["ground"] = ground;
   }
   if (scene.rod_contacts) {
-    json["rod_contacts"] = {{"friction", scene.rod_contacts->friction},
-                            {"thickness_margin", scene.rod_contacts->thickness_margin},
-                            {"sweeps", scene.rod_contacts->num_sweeps}};
+    Json contacts = Json::object();
+    WriteFields(RodContactSchema(), *scene.rod_contacts, &contacts);
+    json["rod_contacts"] = contacts;
   }
   if (!scene.effects.external_forces.empty()) {
     json["external_forces"] = Json::array();
     for (const ExternalForce& force : scene.effects.external_forces) {
-      json["external_forces"].push_back({{"rod", force.rod},
-                                         {"segment", force.segment},
-                                         {"force", ToJson(force.force)},
-                                         {"torque", ToJson(force.torque)}});
+      Json entry = {{"rod", force.rod}, {"segment", force.segment}};
+      WriteFields(ExternalForceSchema(), force, &entry);
+      json["external_forces"].push_back(entry);
     }
   }
   return json;
+}
+
+bool SetSceneOption(const std::string& key_path, const std::string& text, const std::string& name,
+                    Scene* scene, std::string* error) {
+  const size_t dot = key_path.find('.');
+  const std::string object = dot == std::string::npos ? "" : key_path.substr(0, dot);
+  const std::string key = dot == std::string::npos ? key_path : key_path.substr(dot + 1);
+  if (object.empty()) return SceneSchema().SetFromText(key, text, name, scene, error);
+  if (object == "solver") {
+    return ProjectionSolverSchema().SetFromText(key, text, name, &scene->simulator.solver, error);
+  }
+  if (object == "warm_start") {
+    return warmstart::ClassicalWarmStartSchema().SetFromText(key, text, name,
+                                                             &scene->simulator.warm_start, error);
+  }
+  if (error != nullptr) *error = name + ": no scene option \"" + key_path + "\"";
+  return false;
+}
+
+std::string SceneOptionAllowed(const std::string& key_path) {
+  const size_t dot = key_path.find('.');
+  const std::string object = dot == std::string::npos ? "" : key_path.substr(0, dot);
+  const std::string key = dot == std::string::npos ? key_path : key_path.substr(dot + 1);
+  if (object.empty()) {
+    const auto* field = SceneSchema().Find(key);
+    return field != nullptr ? field->AllowedText() : "";
+  }
+  if (object == "solver") {
+    const auto* field = ProjectionSolverSchema().Find(key);
+    return field != nullptr ? field->AllowedText() : "";
+  }
+  if (object == "warm_start") {
+    const auto* field = warmstart::ClassicalWarmStartSchema().Find(key);
+    return field != nullptr ? field->AllowedText() : "";
+  }
+  return "";
 }
 
 }  // namespace rod

@@ -68,6 +68,7 @@
 #include "rod/contact_handler.h"
 #include "rod/rod_state.h"
 #include "rod/spatial_hash.h"
+#include "warmstart/option_schema.h"
 
 namespace rod {
 
@@ -95,6 +96,12 @@ struct RodContactOptions {
   int num_sweeps = 4;
   bool IsValid(std::string* error) const;
 };
+
+/// The keys of the scene object "ground" (height m, normal, friction, restitution,
+/// thickness_margin m).
+const warmstart::OptionSchema<GroundOptions>& GroundSchema();
+/// The keys of the scene object "rod_contacts" (friction, thickness_margin m, sweeps).
+const warmstart::OptionSchema<RodContactOptions>& RodContactSchema();
 
 /// Counters and timings, readable at any time. "Last step" values are reset by
 /// GenerateCandidates; totals accumulate until ResetStatistics.

@@ -19,6 +19,8 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "warmstart/option_schema.h"
+
 namespace rod {
 
 using Vector3 = Eigen::Vector3d;
@@ -34,6 +36,8 @@ const char* RodShapeToString(RodShape shape);
 const char* FixedEndsToString(FixedEnds fixed);
 bool ParseRodShape(const std::string& name, RodShape* shape);
 bool ParseFixedEnds(const std::string& name, FixedEnds* fixed);
+const std::vector<RodShape>& AllRodShapes();
+const std::vector<FixedEnds>& AllFixedEnds();
 
 /// One rod as a scene describes it. Units in the comments; defaults are the paper's Figure 8
 /// bending rod (phi0 = 0, N = 30, L = 4 m, E = 1e5 Pa).
@@ -59,8 +63,15 @@ struct RodDescription {
   /// XPBD compliance of the zero-stretch rows in m/N (divided by h^2 in the step). The default is
   /// the tiny regularisation that makes the rod inextensible and unshearable.
   double stretch_compliance = 1e-10;
+  /// RodDescriptionSchema().Validate (keys as in scene files, no prefix) and the checks that
+  /// need more than one field (direction not zero).
   bool IsValid(std::string* error) const;
 };
+
+/// The declared fields of a rod (the keys of a scene's "rods" entries; the straight-only and
+/// helix-only keys apply to that shape only; "torsion_modulus" only when given, -1 meaning
+/// E / (2 (1 + 0.3))).
+const warmstart::OptionSchema<RodDescription>& RodDescriptionSchema();
 
 /// A point force on one segment (external force effect).
 struct ExternalForce {
@@ -76,7 +87,18 @@ struct SceneEffects {
   double linear_damping = 0.0;         ///< 1/s, >= 0; v *= max(0, 1 - h c) after each step.
   double angular_damping = 0.0;        ///< 1/s, >= 0.
   std::vector<ExternalForce> external_forces;
+  /// The gravity and damping fields (DampingSchema, keys under "damping."), and each force's rod
+  /// and segment against `rods` (keys "external_forces[i].rod", ...).
+  bool IsValid(const std::vector<RodDescription>& rods, std::string* error) const;
 };
+
+/// The scene key "gravity" (m/s^2).
+const warmstart::OptionSchema<SceneEffects>& GravitySchema();
+/// The keys of the scene object "damping": "linear", "angular" (1/s).
+const warmstart::OptionSchema<SceneEffects>& DampingSchema();
+/// The keys of an "external_forces" entry other than its rod and segment: "force" (N) and
+/// "torque" (N m).
+const warmstart::OptionSchema<ExternalForce>& ExternalForceSchema();
 
 struct Segment {
   double length = 0;       ///< m

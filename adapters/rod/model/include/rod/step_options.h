@@ -8,6 +8,7 @@
 
 #include "warmstart/classical_warm_starts.h"
 #include "warmstart/inner_stopping.h"
+#include "warmstart/option_schema.h"
 #include "warmstart/outer_loop.h"
 #include "warmstart/preconditioner.h"
 
@@ -22,6 +23,7 @@ enum class OperatorForm {
 };
 const char* OperatorFormToString(OperatorForm form);
 bool ParseOperatorForm(const std::string& name, OperatorForm* form);
+const std::vector<OperatorForm>& AllOperatorForms();
 
 enum class ProjectionSolverType {
   kConjugateGradient,  ///< "cg"
@@ -91,6 +93,15 @@ struct ProjectionSolverOptions {
   /// CheckSimulatorOptions, rod_simulator.h).
   bool IsValid(std::string* error) const;
 };
+
+/// The keys of a scene's "solver" object: "type", "preconditioner" (cg), "operator" (linear
+/// solvers), the inner stopping fields (linear solvers: "stopping", "relative_tolerance",
+/// "max_iterations", the Eisenstat-Walker ones), the outer fields ("outer_iterations",
+/// "constraint_tolerance"; not for ceres) and "start" (ceres); each checked only when it applies.
+const warmstart::OptionSchema<ProjectionSolverOptions>& ProjectionSolverSchema();
+/// The keys of "solver.ceres": "trust_region", "linear_solver", "max_iterations",
+/// "function_tolerance".
+const warmstart::OptionSchema<RodCeresSolverOptions>& RodCeresSolverSchema();
 
 struct SimulatorOptions {
   double time_step_in_seconds = 0.02;  ///< h > 0.

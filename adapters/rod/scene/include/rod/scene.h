@@ -44,7 +44,19 @@ bool ParseScene(const nlohmann::json& json, const std::string& source, Scene* sc
 /// Reads and parses a scene file (missing file and malformed JSON are errors naming the file).
 bool LoadSceneFile(const std::string& path, Scene* scene, std::string* error);
 
-/// The scene as JSON with every key spelled out (defaults included); ParseScene reads it back.
+/// The scene as JSON with every key that applies spelled out (defaults included); ParseScene
+/// reads it back.
 nlohmann::json SceneToJson(const Scene& scene);
+
+/// Sets the option at `key_path` (a scene key: "steps", "solver.relative_tolerance",
+/// "warm_start.type", ...) from text, checked against the schema that declares it (type,
+/// range, choices); `name` is what messages call it (e.g. the flag "--tolerance"). False with
+/// *error and *scene unchanged. Options that depend on others are checked together afterwards
+/// (CheckSimulatorOptions).
+bool SetSceneOption(const std::string& key_path, const std::string& text, const std::string& name,
+                    Scene* scene, std::string* error);
+/// What the option at `key_path` accepts, as the messages say it ("cg, gauss_seidel, ...",
+/// "[0, 1)"), for usage texts; empty for an unknown key.
+std::string SceneOptionAllowed(const std::string& key_path);
 
 }  // namespace rod

@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <set>
 
 #include <gtest/gtest.h>
 
@@ -196,6 +197,70 @@ TEST(SceneTest, SampledScenariosStayInTable1Ranges) {
     EXPECT_TRUE(rod.IsValid(&error)) << error;
     EXPECT_TRUE(helix.IsValid(&error)) << error;
   }
+}
+
+// The keys listed in docs/scenes.md under "## <heading>" (the first column, `key`, of its table).
+std::set<std::string> DocumentedKeys(const std::string& heading) {
+  std::ifstream file(SourceDir() + "/docs/scenes.md");
+  std::set<std::string> keys;
+  std::string line;
+  bool inside = false;
+  while (std::getline(file, line)) {
+    if (line.rfind("## ", 0) == 0) {
+      inside = line == "## " + heading;
+      continue;
+    }
+    if (!inside || line.rfind("| `", 0) != 0) continue;
+    const size_t end = line.find('`', 3);
+    if (end != std::string::npos) keys.insert(line.substr(3, end - 3));
+  }
+  return keys;
+}
+
+template <typename Options>
+std::set<std::string> DeclaredKeys(const warmstart::OptionSchema<Options>& schema,
+                                   std::initializer_list<std::string> extra = {}) {
+  std::set<std::string> keys(extra);
+  for (const std::string& key : schema.Keys()) keys.insert(key);
+  return keys;
+}
+
+// The scene reference documents exactly the keys the schemas declare: a key added, renamed or
+// removed in code and not in docs/scenes.md (or the other way round) fails here.
+TEST(SceneTest, DocsListEveryDeclaredKeyAndNoOther) {
+  EXPECT_EQ(DocumentedKeys("`solver`"), DeclaredKeys(ProjectionSolverSchema(), {"ceres"}));
+  EXPECT_EQ(DocumentedKeys("`solver.ceres`"), DeclaredKeys(RodCeresSolverSchema()));
+  EXPECT_EQ(DocumentedKeys("`warm_start`"), DeclaredKeys(warmstart::ClassicalWarmStartSchema()));
+  EXPECT_EQ(DocumentedKeys("`damping`"), DeclaredKeys(DampingSchema()));
+  EXPECT_EQ(DocumentedKeys("`external_forces` (each entry)"),
+            DeclaredKeys(ExternalForceSchema(), {"rod", "segment"}));
+  EXPECT_EQ(DocumentedKeys("`rods` (each entry)"), DeclaredKeys(RodDescriptionSchema()));
+  EXPECT_EQ(DocumentedKeys("`ground`"), DeclaredKeys(GroundSchema()));
+  EXPECT_EQ(DocumentedKeys("`rod_contacts`"), DeclaredKeys(RodContactSchema()));
+  EXPECT_EQ(DocumentedKeys("Top level"),
+            std::set<std::string>({"description", "time_step", "steps", "gravity", "damping",
+                                   "external_forces", "solver", "warm_start", "rods", "ground",
+                                   "rod_contacts"}));
+}
+
+TEST(SceneTest, CommandLineOptionsUseTheSchemasChecks) {
+  Scene scene;
+  std::string error;
+  ASSERT_TRUE(LoadSceneFile(SourceDir() + "/scenes/bending_rod.json", &scene, &error)) << error;
+  EXPECT_TRUE(SetSceneOption("solver.relative_tolerance", "1e-3", "--tolerance", &scene, &error));
+  EXPECT_EQ(scene.simulator.solver.inner.relative_tolerance, 1e-3);
+  EXPECT_FALSE(SetSceneOption("solver.relative_tolerance", "2", "--tolerance", &scene, &error));
+  EXPECT_EQ(error, "--tolerance: value '2' is out of range ([0, 1))");
+  EXPECT_EQ(scene.simulator.solver.inner.relative_tolerance, 1e-3);  // unchanged
+  EXPECT_FALSE(SetSceneOption("solver.type", "magic", "--solver", &scene, &error));
+  EXPECT_NE(error.find("allowed: cg, gauss_seidel"), std::string::npos) << error;
+  EXPECT_FALSE(SetSceneOption("solver.type", "guess_only", "--solver", &scene, &error))
+      << "the end-to-end mode is not a way to simulate";
+  EXPECT_FALSE(SetSceneOption("steps", "2.5", "--steps", &scene, &error));
+  EXPECT_TRUE(SetSceneOption("warm_start.type", "projection", "--guess", &scene, &error));
+  EXPECT_EQ(scene.simulator.warm_start.type, warmstart::WarmStartType::kProjection);
+  EXPECT_EQ(SceneOptionAllowed("solver.stopping"), "per_step, per_system, eisenstat_walker");
+  EXPECT_EQ(SceneOptionAllowed("no.such.key"), "");
 }
 
 }  // namespace

@@ -24,6 +24,7 @@
 #include "rod/rod_learned_warm_start.h"
 #include "rod/rod_simulator.h"
 #include "rod/scene.h"
+#include "rod/scene_stepper.h"
 #include "warmstart/classical_warm_starts.h"
 
 namespace rodsim {
@@ -171,16 +172,30 @@ std::unique_ptr<warmstart::OuterIterationWarmStart> MakeLearned(const Guess& gue
   return learned;
 }
 
-// Runs `steps` steps of `model` from its initial state. With `diagnose`, the guesses are measured
-// (and the timings are not meaningful).
-RunStats Run(const rod::RodModel& model, rod::SimulatorOptions options, const Guess& guess,
+// A scene to study: its rods, effects and contacts, and the model built from them (the options
+// of each run are the study's, not the scene's).
+struct StudyCase {
+  rod::Scene scene;
+  rod::RodModel model;
+};
+
+// Runs `steps` steps of `study` from its initial state with the stepper the scene asks for
+// (contacts included), the projection options `options` and the guess `guess`. With `diagnose`,
+// the guesses are measured (and the timings are not meaningful).
+RunStats Run(const StudyCase& study, rod::SimulatorOptions options, const Guess& guess,
              int steps, bool diagnose,
              const std::vector<std::vector<rod::Vector3>>* reference = nullptr) {
   options.warm_start.type = guess.classical;
   options.warm_start.safeguard.energy_optimal_scaling = guess.energy_optimal_scaling;
+  const rod::RodModel& model = study.model;
+  rod::Scene scene = study.scene;
+  scene.simulator = options;
   std::string error;
-  auto simulator = rod::RodSimulator::Create(model, options, &error);
-  if (simulator == nullptr) throw UsageError(error);
+  std::unique_ptr<rod::SceneStepper> stepper = rod::CreateStepper(scene, model, {}, &error);
+  if (stepper == nullptr || stepper->xpbd() == nullptr) {
+    throw UsageError(stepper == nullptr ? error : "the evaluation needs an XPBD solver");
+  }
+  rod::RodSimulator* simulator = stepper->xpbd();
   const int num_outer = options.solver.outer.max_num_outer_iterations;
   std::unique_ptr<warmstart::OuterIterationWarmStart> warm_start =
       guess.learned != nullptr
@@ -203,7 +218,7 @@ RunStats Run(const rod::RodModel& model, rod::SimulatorOptions options, const Gu
   stats.steps = steps;
   for (int step = 0; step < steps; ++step) {
     const Clock::time_point start = Clock::now();
-    const rod::StepSummary summary = simulator->Step(&state);
+    const rod::StepSummary summary = stepper->Step(&state);
     stats.step_ms += 1e3 * std::chrono::duration<double>(Clock::now() - start).count();
     stats.iterations += summary.num_inner_iterations;
     stats.first_iterations +=
@@ -245,7 +260,7 @@ RunStats Run(const rod::RodModel& model, rod::SimulatorOptions options, const Gu
 }
 
 // Timing pass plus diagnostic pass; the iteration counts of both are identical.
-RunStats Measure(const rod::RodModel& model, const rod::SimulatorOptions& options,
+RunStats Measure(const StudyCase& model, const rod::SimulatorOptions& options,
                  const Guess& guess, int steps) {
   RunStats timed = Run(model, options, guess, steps, false);
   const RunStats measured = Run(model, options, guess, steps, true);
@@ -350,12 +365,14 @@ rod::SimulatorOptions CgOptions(const rod::SimulatorOptions& base, double rtol,
   return options;
 }
 
-rod::RodModel BuildModel(const std::vector<rod::RodDescription>& rods,
-                         const rod::SceneEffects& effects) {
-  rod::RodModel model;
+StudyCase BuildModel(const std::vector<rod::RodDescription>& rods,
+                     const rod::SceneEffects& effects) {
+  StudyCase study;
+  study.scene.rods = rods;
+  study.scene.effects = effects;
   std::string error;
-  if (!rod::RodModel::Build(rods, effects, &model, &error)) throw UsageError(error);
-  return model;
+  if (!rod::RodModel::Build(rods, effects, &study.model, &error)) throw UsageError(error);
+  return study;
 }
 
 rod::SceneEffects Gravity() {
@@ -365,8 +382,8 @@ rod::SceneEffects Gravity() {
 }
 
 // The held-out scenes: Table-1 samples with a seed the training data did not use.
-std::vector<rod::RodModel> HeldOutModels(const Settings& settings) {
-  std::vector<rod::RodModel> models;
+std::vector<StudyCase> HeldOutModels(const Settings& settings) {
+  std::vector<StudyCase> models;
   for (int k = 0; k < settings.num_scenes; ++k) {
     std::seed_seq seeds{static_cast<uint32_t>(settings.seed),
                         static_cast<uint32_t>(settings.seed >> 32), static_cast<uint32_t>(k)};
@@ -398,18 +415,18 @@ void PrintGuessRow(double rtol, warmstart::StoppingPolicy stopping, const std::s
   std::fflush(stdout);
 }
 
-void DirectRow(const Settings& settings, const std::vector<rod::RodModel>& models, int steps) {
+void DirectRow(const Settings& settings, const std::vector<StudyCase>& models, int steps) {
   rod::SimulatorOptions options = CgOptions(settings.base, 1e-8, warmstart::StoppingPolicy::kPerStep);
   options.solver.type = rod::ProjectionSolverType::kDirect;
   RunStats sum;
-  for (const rod::RodModel& model : models) {
+  for (const StudyCase& model : models) {
     Accumulate(Run(model, options, {"direct"}, steps, false), 1.0 / models.size(), &sum);
   }
   std::printf("\nDirect solver (block LDL^T, exact): projection %.4f ms / step, step %.4f ms.\n",
               sum.projection_ms(), sum.step_ms);
 }
 
-void GuessStudy(const Settings& settings, const std::vector<rod::RodModel>& models, int steps,
+void GuessStudy(const Settings& settings, const std::vector<StudyCase>& models, int steps,
                 const std::string& what) {
   std::printf("\n### Every guess on %s (%d steps each, Jacobi-CG, %d outer iterations, h = %g s)\n\n",
               what.c_str(), steps, settings.base.solver.outer.max_num_outer_iterations,
@@ -419,7 +436,7 @@ void GuessStudy(const Settings& settings, const std::vector<rod::RodModel>& mode
   for (double rtol : settings.tolerances) {
     for (warmstart::StoppingPolicy stopping : settings.stopping) {
       std::vector<RunStats> sums(guesses.size());
-      for (const rod::RodModel& model : models) {
+      for (const StudyCase& model : models) {
         for (size_t g = 0; g < guesses.size(); ++g) {
           Accumulate(Measure(model, CgOptions(settings.base, rtol, stopping), guesses[g], steps),
                      1.0 / models.size(), &sums[g]);
@@ -469,7 +486,7 @@ void DiscretizationStudy(const Settings& settings) {
               "step speed-up | direct projection ms | zero projection ms |\n");
   std::printf("|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|\n");
   for (int n : segments) {
-    const rod::RodModel model = BuildModel({PaperRod(settings.scenario, n)}, Gravity());
+    const StudyCase model = BuildModel({PaperRod(settings.scenario, n)}, Gravity());
     rod::SimulatorOptions direct = CgOptions(settings.base, 1e-8, warmstart::StoppingPolicy::kPerStep);
     direct.solver.type = rod::ProjectionSolverType::kDirect;
     const RunStats exact = Run(model, direct, {"direct"}, steps, false);
@@ -523,7 +540,7 @@ void TemporalStudy(const Settings& settings) {
   const rod::RodNetwork& network = FirstModel(settings);
   const int steps = settings.steps > 0 ? settings.steps : 1000;
   const rod::RodDescription rod = StudyRod(settings);
-  const rod::RodModel model = BuildModel({rod}, Gravity());
+  const StudyCase model = BuildModel({rod}, Gravity());
   const double rtol = settings.tolerances.front();
   const warmstart::StoppingPolicy stopping = settings.stopping.front();
   const rod::SimulatorOptions options = CgOptions(settings.base, rtol, stopping);
@@ -576,7 +593,7 @@ void StabilityStudy(const Settings& settings) {
   const rod::RodNetwork& network = FirstModel(settings);
   const int steps = settings.steps > 0 ? settings.steps : 1000;
   const rod::RodDescription rod = StudyRod(settings);
-  const rod::RodModel model = BuildModel({rod}, Gravity());
+  const StudyCase model = BuildModel({rod}, Gravity());
   const rod::SimulatorOptions options =
       CgOptions(settings.base, settings.tolerances.front(), settings.stopping.front());
   rod::SimulatorOptions end_to_end = options;
@@ -613,7 +630,7 @@ void StabilityStudy(const Settings& settings) {
 
 void ArchitectureStudy(const Settings& settings) {
   if (settings.models.empty()) throw UsageError("--models: the architecture study needs models");
-  const std::vector<rod::RodModel> models = HeldOutModels(settings);
+  const std::vector<StudyCase> models = HeldOutModels(settings);
   const int steps = settings.steps > 0 ? settings.steps : 50;
   const double rtol = settings.tolerances.front();
   const warmstart::StoppingPolicy stopping = settings.stopping.front();
@@ -627,7 +644,7 @@ void ArchitectureStudy(const Settings& settings) {
               "energy error of guess | inference ms / step | projection ratio |\n");
   std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   RunStats zero, projection;
-  for (const rod::RodModel& model : models) {
+  for (const StudyCase& model : models) {
     Accumulate(Run(model, CgOptions(settings.base, rtol, stopping), {"zero"}, steps, false), 1.0 / models.size(),
                &zero);
     Accumulate(Measure(model, CgOptions(settings.base, rtol, stopping),
@@ -641,7 +658,7 @@ void ArchitectureStudy(const Settings& settings) {
     const Guess guess{"learned", warmstart::WarmStartType::kZero, &settings.models[k], false, false,
                       warmstart::WarmStartType::kProjection};
     RunStats sum;
-    for (const rod::RodModel& model : models) {
+    for (const StudyCase& model : models) {
       Accumulate(Measure(model, CgOptions(settings.base, rtol, stopping), guess, steps), 1.0 / models.size(), &sum);
     }
     const gnn::GraphNetworkConfig& config = settings.models[k].network->config();
@@ -660,7 +677,7 @@ void ArchitectureStudy(const Settings& settings) {
 void ParetoStudy(const Settings& settings) {
   const int steps = settings.steps > 0 ? settings.steps : 100;
   const rod::RodDescription rod = StudyRod(settings);
-  const rod::RodModel model = BuildModel({rod}, Gravity());
+  const StudyCase model = BuildModel({rod}, Gravity());
   rod::SimulatorOptions direct = CgOptions(settings.base, 1e-10, warmstart::StoppingPolicy::kPerStep);
   direct.solver.type = rod::ProjectionSolverType::kDirect;
   const RunStats exact = Run(model, direct, {"direct"}, steps, false);
@@ -718,7 +735,7 @@ void ParetoStudy(const Settings& settings) {
 // The first runs of a process are slower (first touch of memory, caches, clock ramp-up) and would
 // inflate whichever configuration a study times first: a short throwaway run of each kind first.
 void WarmUp(const Settings& settings) {
-  const rod::RodModel model = BuildModel({PaperRod(rod::Scenario::kBendingRod, 30)}, Gravity());
+  const StudyCase model = BuildModel({PaperRod(rod::Scenario::kBendingRod, 30)}, Gravity());
   rod::SimulatorOptions direct = CgOptions(settings.base, 1e-8, warmstart::StoppingPolicy::kPerStep);
   direct.solver.type = rod::ProjectionSolverType::kDirect;
   Run(model, direct, {"direct"}, 50, false);
@@ -798,12 +815,13 @@ int Evaluate(int argc, char** argv) {
     rod::Scene scene;
     std::string error;
     if (!rod::LoadSceneFile(flags["--scene"], &scene, &error)) throw UsageError(error);
-    if (scene.HasContacts()) {
-      throw UsageError("--scene: study scene runs scenes without contacts; use rodsim simulate");
-    }
     const int steps = settings.steps > 0 ? settings.steps : scene.num_steps;
     settings.base = scene.simulator;  // the scene's time step and outer iterations
-    GuessStudy(settings, {BuildModel(scene.rods, scene.effects)}, steps, flags["--scene"]);
+    // The scene as it is (its contacts too); each run takes the study's projection options.
+    std::vector<StudyCase> cases(1);
+    cases[0] = BuildModel(scene.rods, scene.effects);
+    cases[0].scene = scene;
+    GuessStudy(settings, cases, steps, flags["--scene"]);
   } else if (study == "discretization") {
     DiscretizationStudy(settings);
   } else if (study == "temporal") {

@@ -71,9 +71,10 @@ if(TARGET rodsim)
   foreach(model ${shipped_models})
     get_filename_component(model_name ${model} NAME_WE)
     add_test(NAME RodsimRunsTheShippedModel.${model_name}
-             COMMAND rodsim simulate --scene ${PROJECT_SOURCE_DIR}/scenes/bending_rod.json
-                     --steps 20 --quiet --model ${model}
-                     --summary ${CMAKE_CURRENT_BINARY_DIR}/shipped_${model_name}_summary.json)
+             COMMAND ${CMAKE_COMMAND} -DRODSIM=$<TARGET_FILE:rodsim>
+                     -DSCENE=${PROJECT_SOURCE_DIR}/scenes/bending_rod.json -DMODEL=${model}
+                     -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/shipped_${model_name}
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/rodsim_shipped_model_test.cmake)
   endforeach()
   rodsim_bad_flags_test(combine_without_model "--combine-with|projection"
                         "--combine-with needs --model")

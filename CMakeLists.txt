@@ -20,6 +20,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Cholmod REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
+include(WarmstartAbi)
 
 option(WARMSTART_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(WARMSTART_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)

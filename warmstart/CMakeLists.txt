@@ -17,7 +17,10 @@ add_library(warmstart
   src/option_schema.cc
   src/eigen_style.cc
   src/internal/solve_checks.cc)
-target_include_directories(warmstart PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+# warmstart/config.h is generated (cmake/WarmstartAbi.cmake).
+target_include_directories(warmstart PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                            $<BUILD_INTERFACE:${WARMSTART_GENERATED_INCLUDE_DIR}>
+                                            $<INSTALL_INTERFACE:include>
                            PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(warmstart PUBLIC Eigen3::Eigen warmstart_codegen PRIVATE Cholmod::cholmod warmstart_flags)
 

@@ -14,12 +14,14 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(WarmstartWarnings)
+include(WarmstartInstall)  # warmstart_install_library(), warmstart_install_package()
 
 # Dependencies: Debian packages only (scripts/install_deps.sh installs them). Nothing is downloaded.
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Cholmod REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
+# warmstart/config.h: Eigen's alignment and vector width under the libraries' flags (the ABI guard).
 include(WarmstartAbi)
 
 option(WARMSTART_BUILD_TESTS "Build the GoogleTest suites" ON)
@@ -34,6 +36,8 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/gnn/CMakeLists.txt AND NOT "gnn" IN_LIST W
   add_subdirectory(bridge)
 endif()
 add_subdirectory(adapters)
+# Every library exists now: the package cmake --install writes (find_package(warmstart)).
+warmstart_install_package()
 add_subdirectory(apps)
 add_subdirectory(examples)
 

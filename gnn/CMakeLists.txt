@@ -12,7 +12,9 @@ add_library(gnn
   src/adam.cc
   src/trainer.cc
   src/model_file.cc)
-target_include_directories(gnn PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(gnn PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                      $<INSTALL_INTERFACE:include>)
 # Eigen and nlohmann-json appear in public headers (matrices in the API, metadata as json).
 target_link_libraries(gnn PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json warmstart_codegen
-                      PRIVATE Threads::Threads warmstart_flags)
+                      PRIVATE Threads::Threads $<BUILD_INTERFACE:warmstart_flags>)
+warmstart_install_library(gnn HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/include)

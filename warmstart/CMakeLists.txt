@@ -22,7 +22,12 @@ target_include_directories(warmstart PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SO
                                             $<BUILD_INTERFACE:${WARMSTART_GENERATED_INCLUDE_DIR}>
                                             $<INSTALL_INTERFACE:include>
                            PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(warmstart PUBLIC Eigen3::Eigen warmstart_codegen PRIVATE Cholmod::cholmod warmstart_flags)
+# Warning flags stay in the build tree ($<BUILD_INTERFACE>); the code-generation flags are exported.
+target_link_libraries(warmstart PUBLIC Eigen3::Eigen warmstart_codegen
+                      PRIVATE Cholmod::cholmod $<BUILD_INTERFACE:warmstart_flags>)
+# test_problems.h belongs to warmstart_testing, which is not installed (WarmstartInstall.cmake).
+warmstart_install_library(warmstart HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/include
+                          EXCLUDE test_problems.h)
 
 # Test-system generators shared by tests, benchmarks and examples (not needed by users' solves).
 add_library(warmstart_testing src/test_problems.cc)

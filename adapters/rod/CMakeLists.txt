@@ -16,8 +16,11 @@ function(rod_add_library name)
     endif()
   endforeach()
   add_library(${name} ${ARG_SOURCES})
-  target_include_directories(${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/${ARG_DIR}/include)
-  target_link_libraries(${name} PUBLIC ${ARG_PUBLIC} PRIVATE ${ARG_PRIVATE} warmstart_flags)
+  target_include_directories(${name} PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/${ARG_DIR}/include> $<INSTALL_INTERFACE:include>)
+  target_link_libraries(${name} PUBLIC ${ARG_PUBLIC}
+                        PRIVATE ${ARG_PRIVATE} $<BUILD_INTERFACE:warmstart_flags>)
+  warmstart_install_library(${name} HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/${ARG_DIR}/include)
 endfunction()
 
 rod_add_library(rod_model DIR model

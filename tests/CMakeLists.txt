@@ -1,6 +1,8 @@
 # Every sub-folder with a CMakeLists.txt is one box of this layer (see docs/architecture.md).
 file(GLOB children LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*)
 list(SORT children)
+# tests/consumer is a project of its own, built against the installed tree by tests/build.
+list(REMOVE_ITEM children consumer)
 foreach(child ${children})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${child}/CMakeLists.txt AND NOT child IN_LIST WARMSTART_SKIP_DIRS)
     add_subdirectory(${child})

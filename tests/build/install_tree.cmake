@@ -1,0 +1,35 @@
+# Installs the build tree <BUILD_DIR> into a fresh <PREFIX> (cmake --install) and checks that the
+# package files, the generated ABI header and a header of each box arrived, and that no build-only
+# target or warning flag was exported.
+# Usage: cmake -DBUILD_DIR=<build> -DPREFIX=<dir> -P install_tree.cmake
+file(REMOVE_RECURSE "${PREFIX}")
+execute_process(COMMAND "${CMAKE_COMMAND}" --install "${BUILD_DIR}" --prefix "${PREFIX}"
+                RESULT_VARIABLE result OUTPUT_VARIABLE output ERROR_VARIABLE output)
+if(NOT result EQUAL 0)
+  message(FATAL_ERROR "cmake --install ${BUILD_DIR} --prefix ${PREFIX} failed:\n${output}")
+endif()
+file(GLOB_RECURSE config "${PREFIX}/*/warmstartConfig.cmake")
+if(NOT config)
+  message(FATAL_ERROR "no warmstartConfig.cmake under ${PREFIX}")
+endif()
+get_filename_component(config_dir "${config}" DIRECTORY)
+foreach(file ${config_dir}/warmstartConfigVersion.cmake ${config_dir}/warmstartTargets.cmake
+             ${config_dir}/FindCholmod.cmake ${config_dir}/WarmstartCeres.cmake
+             ${PREFIX}/include/warmstart/config.h ${PREFIX}/include/warmstart/types.h
+             ${PREFIX}/include/warmstart/nonlinear_least_squares.h ${PREFIX}/include/gnn/graph.h
+             ${PREFIX}/include/bridge/learned_warm_start.h ${PREFIX}/include/rod/rod_model.h
+             ${PREFIX}/include/rod/scene_stepper.h)
+  if(NOT EXISTS "${file}")
+    message(FATAL_ERROR "cmake --install did not install ${file}")
+  endif()
+endforeach()
+if(EXISTS "${PREFIX}/include/warmstart/test_problems.h")
+  message(FATAL_ERROR "test_problems.h (warmstart_testing, build-only) was installed")
+endif()
+file(READ "${config_dir}/warmstartTargets.cmake" targets)
+foreach(leak warmstart_flags warmstart_testing -Wall)
+  if(targets MATCHES "${leak}")
+    message(FATAL_ERROR "the exported targets mention ${leak}, which is build-only")
+  endif()
+endforeach()
+message(STATUS "Installed into ${PREFIX}")

@@ -17,9 +17,17 @@ add_library(warmstart
   src/option_schema.cc
   src/eigen_style.cc
   src/internal/solve_checks.cc)
-target_include_directories(warmstart PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+# warmstart/config.h is generated (cmake/WarmstartAbi.cmake).
+target_include_directories(warmstart PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                            $<BUILD_INTERFACE:${WARMSTART_GENERATED_INCLUDE_DIR}>
+                                            $<INSTALL_INTERFACE:include>
                            PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(warmstart PUBLIC Eigen3::Eigen warmstart_codegen PRIVATE Cholmod::cholmod warmstart_flags)
+# Warning flags stay in the build tree ($<BUILD_INTERFACE>); the code-generation flags are exported.
+target_link_libraries(warmstart PUBLIC Eigen3::Eigen warmstart_codegen
+                      PRIVATE Cholmod::cholmod $<BUILD_INTERFACE:warmstart_flags>)
+# test_problems.h belongs to warmstart_testing, which is not installed (WarmstartInstall.cmake).
+warmstart_install_library(warmstart HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/include
+                          EXCLUDE test_problems.h)
 
 # Test-system generators shared by tests, benchmarks and examples (not needed by users' solves).
 add_library(warmstart_testing src/test_problems.cc)

@@ -6,12 +6,24 @@ add_library(springs
   src/spring_simulator.cc
   src/spring_system.cc
 )
-target_include_directories(springs PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(springs PUBLIC warmstart Eigen3::Eigen PRIVATE warmstart_flags)
+target_include_directories(springs PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                          $<INSTALL_INTERFACE:include>)
+target_link_libraries(springs PUBLIC warmstart Eigen3::Eigen
+                      PRIVATE $<BUILD_INTERFACE:warmstart_flags>)
+warmstart_install_library(springs HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/include)
 
 # springs_learning: the graph encoding that plugs a graph network into the springs step through
 # bridge::LearnedWarmStart. Its own folder and include path, so that `springs` neither links nor
 # exposes the network.
-add_library(springs_learning learning/src/spring_graph.cc)
-target_include_directories(springs_learning PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/learning/include)
-target_link_libraries(springs_learning PUBLIC springs bridge PRIVATE warmstart_flags)
+if(TARGET bridge)
+  add_library(springs_learning learning/src/spring_graph.cc)
+  target_include_directories(springs_learning
+                             PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/learning/include>
+                                    $<INSTALL_INTERFACE:include>)
+  target_link_libraries(springs_learning PUBLIC springs bridge
+                        PRIVATE $<BUILD_INTERFACE:warmstart_flags>)
+  warmstart_install_library(springs_learning
+                            HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/learning/include)
+else()
+  message(STATUS "Skipping springs_learning: it needs bridge, which is not built")
+endif()

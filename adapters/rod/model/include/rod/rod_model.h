@@ -20,6 +20,7 @@
 #include <Eigen/Geometry>
 
 #include "warmstart/option_schema.h"
+#include "warmstart/types.h"  // the ABI guard of the installed headers
 
 namespace rod {
 

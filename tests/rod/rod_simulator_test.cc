@@ -4,6 +4,7 @@
 #include "rod/rod_simulator.h"
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include <gtest/gtest.h>
@@ -364,6 +365,29 @@ TEST(RodSimulatorTest, NonlinearGaussSeidelConvergesToTheDirectTrajectory) {
   const double deviation =
       MaxDeviation(BendingRodPositions(xpbd, 20), BendingRodPositions(direct, 20));
   EXPECT_LT(deviation, kTrajectoryTolerance);
+}
+
+TEST(RodSimulatorTest, NonlinearGaussSeidelSkipsAndCountsJointsWhoseLocalSolveFails) {
+  // A segment whose position is not finite makes the local systems of its two joints non-finite.
+  // Each sweep must skip both (counted), leave their multipliers alone and keep every other
+  // segment finite, and the step must report itself as not finite.
+  constexpr int kSweeps = 5;
+  SimulatorOptions options = DirectOptions(0.01, kSweeps);
+  options.solver.type = ProjectionSolverType::kXpbdGaussSeidel;
+  auto simulation = MakeSimulation({BendingRod(10)}, Gravity(), options);
+  constexpr int kBroken = 5;
+  simulation->state.positions[kBroken].x() = std::numeric_limits<double>::quiet_NaN();
+  const StepSummary summary = simulation->simulator->Step(&simulation->state);
+  EXPECT_FALSE(summary.finite);
+  EXPECT_EQ(summary.num_outer_iterations, kSweeps);
+  EXPECT_EQ(summary.num_failed_local_solves, 2 * kSweeps);
+  for (int j : {kBroken - 1, kBroken}) {
+    EXPECT_TRUE(simulation->state.multipliers.segment<6>(6 * j).isZero()) << "joint " << j;
+  }
+  for (int s = 0; s < simulation->model.num_segments(); ++s) {
+    if (s == kBroken) continue;
+    EXPECT_TRUE(simulation->state.positions[s].allFinite()) << "segment " << s;
+  }
 }
 
 TEST(RodSimulatorTest, PerStepStoppingSavesIterationsAndKeepsTheAccuracy) {

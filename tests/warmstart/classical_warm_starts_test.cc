@@ -142,5 +142,54 @@ TEST(ClassicalWarmStartFactoryTest, ParsesNamesAndRejectsBadOptions) {
   EXPECT_EQ(warm_start->Name(), "projection(5)");
 }
 
+TEST(OuterIterationWarmStartTest, EachOuterIterationKeepsItsOwnHistoryAndTheLastSlotServesLaterOnes) {
+  const auto system = testing::MakeRandomSpdSystem({.size = 6});
+  SparseMatrixOperator op(system.matrix);
+  const Vector rhs = Vector::Ones(6);
+  std::string error;
+  ClassicalWarmStartOptions previous;
+  previous.type = WarmStartType::kPrevious;
+  std::unique_ptr<OuterIterationWarmStart> warm_start =
+      CreateOuterIterationWarmStart(previous, 2, &error);
+  ASSERT_NE(warm_start, nullptr) << error;
+  EXPECT_EQ(warm_start->num_slots(), 2);
+  EXPECT_EQ(warm_start->Name(), "previous");
+  // One step of three outer iterations: slot 0 sees iteration 0, slot 1 iterations 1 and 2.
+  for (int k = 0; k < 3; ++k) {
+    warm_start->BeginOuterIteration(k);
+    EXPECT_EQ(warm_start->current_slot(), std::min(k, 1));
+    // Iteration 2 shares slot 1 with iteration 1, which has just been observed.
+    EXPECT_EQ(warm_start->HasInformedGuess(6), k == 2) << k;
+    warm_start->ObserveSolution(op, rhs, Vector::Constant(6, 10.0 + k));
+  }
+  // Next step: iteration 0 recalls iteration 0's solution, not the last one observed.
+  Vector guess;
+  warm_start->BeginOuterIteration(0);
+  warm_start->PredictGuess(op, rhs, &guess);
+  EXPECT_EQ(guess, Vector::Constant(6, 10.0));
+  warm_start->BeginOuterIteration(5);
+  warm_start->PredictGuess(op, rhs, &guess);
+  EXPECT_EQ(guess, Vector::Constant(6, 12.0)) << "the last slot holds the last iteration's solution";
+  warm_start->Reset();
+  EXPECT_EQ(warm_start->current_slot(), 0);
+  EXPECT_FALSE(warm_start->HasInformedGuess(6));
+  EXPECT_EQ(CreateOuterIterationWarmStart({}, 0, &error), nullptr);
+  EXPECT_NE(error.find("num_slots = 0"), std::string::npos) << error;
+}
+
+TEST(OuterIterationWarmStartTest, NameSaysWhichGuessServesWhichIteration) {
+  std::vector<std::unique_ptr<WarmStart>> slots;
+  slots.push_back(std::make_unique<PreviousSolutionWarmStart>());
+  slots.push_back(std::make_unique<ZeroWarmStart>());
+  slots.push_back(std::make_unique<ZeroWarmStart>());
+  EXPECT_EQ(OuterIterationWarmStart(std::move(slots)).Name(), "previous, later zero");
+  slots.clear();
+  slots.push_back(std::make_unique<ZeroWarmStart>());
+  slots.push_back(std::make_unique<PreviousSolutionWarmStart>());
+  slots.push_back(std::make_unique<ExtrapolationWarmStart>(1));
+  EXPECT_EQ(OuterIterationWarmStart(std::move(slots)).Name(),
+            "zero, then previous, then extrapolation(1)");
+}
+
 }  // namespace
 }  // namespace warmstart

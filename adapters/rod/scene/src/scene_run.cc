@@ -78,6 +78,7 @@ SceneRun RunScene(SceneStepper& stepper, RodState* state, const SceneRunOptions&
     run.num_inner_iterations += summary.num_inner_iterations;
     run.num_unconverged_solves += summary.num_unconverged_solves;
     run.num_failed_solves += summary.num_failed_solves;
+    run.num_failed_local_solves += summary.num_failed_local_solves;
     run.max_constraint_violation =
         std::max(run.max_constraint_violation, summary.max_constraint_violation);
     run.max_stretch_violation = std::max(run.max_stretch_violation, summary.max_stretch_violation);
@@ -141,6 +142,7 @@ Json SceneRunSummaryJson(const Scene& scene, SceneStepper& stepper, const SceneR
                             {"per_step", run.outer_iterations}}},
       {"unconverged_solves", run.num_unconverged_solves},
       {"failed_solves", run.num_failed_solves},
+      {"failed_local_solves", run.num_failed_local_solves},
       {"seconds", seconds},
       {"contacts", ContactsJson(stepper.contacts())},
       {"max_constraint_violation", run.max_constraint_violation},

@@ -42,6 +42,7 @@ struct SceneRun {
   long long num_inner_iterations = 0;
   int num_unconverged_solves = 0;
   int num_failed_solves = 0;
+  int num_failed_local_solves = 0;  ///< xpbd_gauss_seidel joints skipped in a sweep.
   double max_constraint_violation = 0;
   double max_stretch_violation = 0;
   std::vector<double> max_relative_length_change;  ///< Per rod, polyline through joint points.

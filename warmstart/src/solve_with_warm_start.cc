@@ -12,8 +12,10 @@ SolveSummary SolveWithWarmStart(LinearSolver& solver, WarmStart& warm_start,
   GuessReport report;
   double guess_seconds = 0.0;
   // Invalid input must leave x as it was; the guess is written into x before the solver checks
-  // its inputs, so x is kept and restored in that case.
-  const Vector original = *x;
+  // its inputs, so x is kept and restored in that case. The copy goes to a per-thread workspace
+  // so that a sequence of solves of one size does not allocate.
+  thread_local Vector original;
+  original = *x;
   if (solver.requirements().uses_initial_guess) {
     internal::Stopwatch stopwatch;
     report = warm_start.PredictGuess(op, rhs, x);

@@ -13,33 +13,79 @@
 namespace warmstart {
 namespace {
 
-// F(x) = x^3 + x - c componentwise; the Jacobian diag(3 x^2 + 1) is SPD.
-class CubicProblem final : public LinearizedProblem {
+// A componentwise problem F(x) = 0 with Jacobian diag(F'(x)) (> 0, so CG applies), its residual
+// at every iterate recorded.
+class ScalarProblem : public LinearizedProblem {
  public:
-  explicit CubicProblem(Vector c) : c_(std::move(c)), x_(Vector::Zero(c_.size())) {}
+  explicit ScalarProblem(Vector x0) : x_(std::move(x0)) {}
+  virtual double F(double x, int i) const = 0;
+  virtual double DF(double x, int i) const = 0;
+  void Evaluate(int iterate) override {
+    evaluated_.push_back(iterate);
+    rhs_.resize(x_.size());
+    for (Eigen::Index i = 0; i < x_.size(); ++i) rhs_[i] = -F(x_[i], static_cast<int>(i));
+  }
   void Linearize(int outer_iteration) override {
     linearized_.push_back(outer_iteration);
     jacobian_.resize(x_.size(), x_.size());
     std::vector<Eigen::Triplet<double, int>> diagonal;
     for (Eigen::Index i = 0; i < x_.size(); ++i) {
-      diagonal.emplace_back(static_cast<int>(i), static_cast<int>(i), 3 * x_[i] * x_[i] + 1);
+      diagonal.emplace_back(static_cast<int>(i), static_cast<int>(i),
+                            DF(x_[i], static_cast<int>(i)));
     }
     jacobian_.setFromTriplets(diagonal.begin(), diagonal.end());
-    rhs_ = -(x_.array().cube() + x_.array() - c_.array()).matrix();
     op_ = std::make_unique<SparseMatrixOperator>(jacobian_);
   }
   const LinearOperator& system() const override { return *op_; }
   const Vector& rhs() const override { return rhs_; }
   double Violation() const override { return rhs_.lpNorm<Eigen::Infinity>(); }
   void ApplyCorrection(const Vector& correction) override { x_ += correction; }
-  void AfterCorrection(int outer_iteration) override { after_.push_back(outer_iteration); }
+  bool SupportsLineSearch() const override { return true; }
+  void SaveIterate() override { saved_ = x_; }
+  void RestoreIterate() override { x_ = saved_; }
+  bool AfterCorrection(int outer_iteration) override {
+    after_.push_back(outer_iteration);
+    return false;
+  }
+  double InnerToleranceCap(double violation_tolerance) const override {
+    return cap_ ? 0.5 * violation_tolerance : LinearizedProblem::InnerToleranceCap(0);
+  }
   const Vector& x() const { return x_; }
-  std::vector<int> linearized_, after_;
+  std::vector<int> evaluated_, linearized_, after_;
+  bool cap_ = true;
 
  private:
-  Vector c_, x_, rhs_;
+  Vector x_, saved_, rhs_;
   SparseMatrix jacobian_;
   std::unique_ptr<SparseMatrixOperator> op_;
+};
+
+// F(x) = x^3 + x - c componentwise; the Jacobian diag(3 x^2 + 1) is SPD.
+class CubicProblem final : public ScalarProblem {
+ public:
+  explicit CubicProblem(Vector c) : ScalarProblem(Vector::Zero(c.size())), c_(std::move(c)) {}
+  double F(double x, int i) const override { return x * x * x + x - c_[i]; }
+  double DF(double x, int) const override { return 3 * x * x + 1; }
+
+ private:
+  Vector c_;
+};
+
+// F(x) = atan(x): Newton's textbook failure. From |x_0| > 1.39 the full steps overshoot and
+// |x| grows without bound; halving them converges.
+class ArctanProblem final : public ScalarProblem {
+ public:
+  explicit ArctanProblem(double x0) : ScalarProblem(Vector::Constant(1, x0)) {}
+  double F(double x, int) const override { return std::atan(x); }
+  double DF(double x, int) const override { return 1.0 / (1.0 + x * x); }
+};
+
+// F(x) = -x with a Jacobian of +1: every correction points uphill, so no step length helps.
+class UphillProblem final : public ScalarProblem {
+ public:
+  UphillProblem() : ScalarProblem(Vector::Constant(1, 1.0)) {}
+  double F(double x, int) const override { return -x; }
+  double DF(double, int) const override { return 1.0; }
 };
 
 TEST(OuterLoopTest, NewtonConvergesQuadraticallyAndStopsAtTheTolerance) {
@@ -57,10 +103,15 @@ TEST(OuterLoopTest, NewtonConvergesQuadraticallyAndStopsAtTheTolerance) {
   EXPECT_EQ(summary.num_failed_solves, 0);
   EXPECT_EQ(summary.num_unconverged_solves, 0);
   ASSERT_EQ(static_cast<int>(summary.rhs_norms.size()), summary.num_outer_iterations);
-  // The last linearisation is where the violation was found below the tolerance: one more
-  // Linearize than solves; AfterCorrection follows every solve.
-  EXPECT_EQ(static_cast<int>(problem.linearized_.size()), summary.num_outer_iterations + 1);
+  // One Linearize per solve, one Evaluate per iterate (the last found below the tolerance), and
+  // AfterCorrection after every solve.
+  EXPECT_EQ(static_cast<int>(problem.linearized_.size()), summary.num_outer_iterations);
+  EXPECT_EQ(static_cast<int>(problem.evaluated_.size()), summary.num_outer_iterations + 1);
   EXPECT_EQ(static_cast<int>(problem.after_.size()), summary.num_outer_iterations);
+  ASSERT_EQ(static_cast<int>(summary.violations.size()), summary.num_outer_iterations + 1);
+  EXPECT_LT(summary.final_violation, 1e-10);
+  EXPECT_EQ(summary.final_violation, summary.violations.back());
+  EXPECT_EQ(summary.initial_violation, 10.0) << "F(0) = -c, max c = 10";
   // Quadratic convergence near the root: ||b_{j+1}|| <= C ||b_j||^2 once ||b_j|| < 1.
   const std::vector<double>& norms = summary.rhs_norms;
   for (size_t j = 1; j < norms.size(); ++j) {
@@ -94,9 +145,91 @@ TEST(OuterLoopTest, WithoutATolerancePlainKIterationsRunAndTheWarmStartSeesEachO
   OuterLoop loop;
   const OuterLoopSummary summary = loop.Run(problem, solver, warm_start, stopping, options);
   EXPECT_EQ(summary.num_outer_iterations, 3);
-  EXPECT_FALSE(summary.reached_violation_tolerance);
+  EXPECT_FALSE(summary.reached_violation_tolerance) << "no tolerance, no convergence claim";
   EXPECT_EQ(warm_start.begun, (std::vector<int>{0, 1, 2}));
   EXPECT_EQ(problem.linearized_, (std::vector<int>{0, 1, 2}));
+  // The iterate after the last correction is evaluated too: the summary knows where it ended.
+  EXPECT_EQ(problem.evaluated_, (std::vector<int>{0, 1, 2, 3}));
+  const double x = problem.x()[0];
+  EXPECT_DOUBLE_EQ(summary.final_violation, std::abs(x * x * x + x - 2.0));
+}
+
+TEST(OuterLoopTest, TheCapComesFirstAndTheSummarySaysTheToleranceWasMissed) {
+  CubicProblem problem(Vector::Constant(2, 50.0));
+  ConjugateGradientSolver solver;
+  PerSystemStopping stopping(1e-12, 100);
+  ZeroWarmStart zero;
+  OuterLoopOptions options;
+  options.max_num_outer_iterations = 2;
+  options.violation_tolerance = 1e-10;
+  OuterLoop loop;
+  const OuterLoopSummary summary = loop.Run(problem, solver, zero, stopping, options);
+  EXPECT_EQ(summary.num_outer_iterations, 2);
+  EXPECT_FALSE(summary.reached_violation_tolerance);
+  EXPECT_GT(summary.final_violation, options.violation_tolerance);
+  EXPECT_EQ(summary.violations.size(), 3u);
+}
+
+TEST(OuterLoopTest, LineSearchHalvesTheStepsThatWouldDivergeAndNewtonConverges) {
+  constexpr double kStart = 3.0;  // |x_0| > 1.39: plain Newton diverges
+  OuterLoopOptions options;
+  options.max_num_outer_iterations = 30;
+  options.violation_tolerance = 1e-12;
+  ConjugateGradientSolver solver;
+  PerSystemStopping stopping(1e-14, 10);
+  ZeroWarmStart zero;
+  OuterLoop loop;
+  ArctanProblem plain(kStart);
+  const OuterLoopSummary diverged = loop.Run(plain, solver, zero, stopping, options);
+  EXPECT_FALSE(diverged.reached_violation_tolerance);
+  EXPECT_GT(std::abs(plain.x()[0]), 1e6) << "the full steps overshoot further every time";
+  options.line_search = true;
+  ArctanProblem damped(kStart);
+  const OuterLoopSummary summary = loop.Run(damped, solver, zero, stopping, options);
+  EXPECT_TRUE(summary.reached_violation_tolerance);
+  EXPECT_LT(std::abs(damped.x()[0]), 1e-12);
+  EXPECT_GT(summary.num_line_search_halvings, 0);
+  EXPECT_EQ(summary.num_failed_line_searches, 0);
+  for (size_t j = 1; j < summary.violations.size(); ++j) {
+    EXPECT_LT(summary.violations[j], summary.violations[j - 1]) << "the merit decreases: " << j;
+  }
+}
+
+TEST(OuterLoopTest, ALineSearchThatFindsNoDecreaseIsCountedAndKeepsTheBestTrial) {
+  UphillProblem problem;
+  ConjugateGradientSolver solver;
+  PerSystemStopping stopping(1e-14, 10);
+  ZeroWarmStart zero;
+  OuterLoopOptions options;
+  options.max_num_outer_iterations = 1;
+  options.violation_tolerance = 1e-12;
+  options.line_search = true;
+  options.max_num_halvings = 4;
+  OuterLoop loop;
+  const OuterLoopSummary summary = loop.Run(problem, solver, zero, stopping, options);
+  EXPECT_EQ(summary.num_failed_line_searches, 1);
+  EXPECT_EQ(summary.num_line_search_halvings, 4);
+  // dx = +1 from x = 1; the smallest trial, s = 1/16, is the least bad one.
+  EXPECT_DOUBLE_EQ(problem.x()[0], 1.0 + 1.0 / 16);
+  EXPECT_DOUBLE_EQ(summary.final_violation, 1.0 + 1.0 / 16);
+  EXPECT_FALSE(summary.reached_violation_tolerance);
+}
+
+TEST(OuterLoopTest, TheInnerToleranceCapKeepsALooseAbsoluteTargetFromStallingNewton) {
+  // per_step asks the later solves for rtol ||b_0|| = 1e-3 x 10 absolute; once the residual is
+  // below that, a solve "converges" at once with dx = 0 and Newton stalls above 1e-10.
+  OuterLoopOptions options;
+  options.max_num_outer_iterations = 20;
+  options.violation_tolerance = 1e-10;
+  ConjugateGradientSolver solver;
+  PerStepStopping stopping(1e-3, 100);
+  ZeroWarmStart zero;
+  OuterLoop loop;
+  CubicProblem uncapped(Vector::Constant(3, 10.0));
+  uncapped.cap_ = false;
+  EXPECT_FALSE(loop.Run(uncapped, solver, zero, stopping, options).reached_violation_tolerance);
+  CubicProblem capped(Vector::Constant(3, 10.0));
+  EXPECT_TRUE(loop.Run(capped, solver, zero, stopping, options).reached_violation_tolerance);
 }
 
 TEST(OuterLoopTest, AnInvalidSolveIsCountedAndAppliesNothing) {
@@ -132,6 +265,12 @@ TEST(OuterLoopTest, OptionsNameTheSceneKeys) {
   options.violation_tolerance = -1;
   EXPECT_FALSE(options.IsValid(&error));
   EXPECT_NE(error.find("constraint_tolerance"), std::string::npos) << error;
+  options.violation_tolerance = 1e-6;
+  options.max_num_halvings = 0;
+  EXPECT_TRUE(options.IsValid(&error)) << "halvings are checked only with the line search";
+  options.line_search = true;
+  EXPECT_FALSE(options.IsValid(&error));
+  EXPECT_NE(error.find("line_search_halvings"), std::string::npos) << error;
 }
 
 }  // namespace

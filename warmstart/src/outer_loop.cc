@@ -2,6 +2,7 @@
 #include "warmstart/outer_loop.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include "internal/solve_checks.h"
 #include "warmstart/solve_with_warm_start.h"
@@ -17,7 +18,14 @@ const OptionSchema<OuterLoopOptions>& OuterLoopSchema() {
               "outer (Newton-like) iterations per step, at most");
     s.Number("constraint_tolerance", NumberRange::NonNegative(), "",
              [](Options& o) -> double& { return o.violation_tolerance; },
-             "stop the outer iterations once the violation is below it; 0: run them all");
+             "stop the outer iterations once the violation is below it, and report the step as "
+             "unconverged if outer_iterations runs out first; 0: run them all (a fixed count)");
+    s.Boolean("line_search", [](Options& o) -> bool& { return o.line_search; },
+              "halve a correction until the residual decreases enough");
+    s.Integer("line_search_halvings", 1, 30,
+              [](Options& o) -> int& { return o.max_num_halvings; },
+              "halvings of one correction, at most")
+        .When([](const Options& o) { return o.line_search; });
     return s;
   }();
   return schema;
@@ -27,24 +35,68 @@ bool OuterLoopOptions::IsValid(std::string* error) const {
   return OuterLoopSchema().Validate(*this, "", error);
 }
 
+void OuterLoop::ApplyWithLineSearch(LinearizedProblem& problem, int outer_iteration, double eta,
+                                    const OuterLoopOptions& options, OuterLoopSummary* summary) {
+  // Eisenstat and Walker's sufficient-decrease constant.
+  constexpr double kSufficientDecrease = 1e-4;
+  const double merit = problem.Merit();
+  const double decrease = kSufficientDecrease * (1.0 - std::min(std::max(eta, 0.0), 1.0));
+  problem.SaveIterate();
+  double step = 1.0, best_step = 1.0, best_merit = std::numeric_limits<double>::infinity();
+  for (int halving = 0;; ++halving) {
+    if (halving > 0) problem.RestoreIterate();
+    if (step == 1.0) {
+      problem.ApplyCorrection(correction_);
+    } else {
+      scaled_ = step * correction_;
+      problem.ApplyCorrection(scaled_);
+    }
+    problem.Evaluate(outer_iteration + 1);
+    const double trial = problem.Merit();
+    if (std::isfinite(trial) && trial <= (1.0 - decrease * step) * merit) return;
+    if (std::isfinite(trial) && trial < best_merit) best_merit = trial, best_step = step;
+    if (halving == options.max_num_halvings) break;
+    step *= 0.5;
+    ++summary->num_line_search_halvings;
+  }
+  // No trial passed: keep the best one (the last trial is the current iterate otherwise).
+  ++summary->num_failed_line_searches;
+  if (best_step != step) {
+    problem.RestoreIterate();
+    scaled_ = best_step * correction_;
+    problem.ApplyCorrection(scaled_);
+    problem.Evaluate(outer_iteration + 1);
+  }
+}
+
 OuterLoopSummary OuterLoop::Run(LinearizedProblem& problem, LinearSolver& solver,
                                 WarmStart& warm_start, InnerStopping& stopping,
                                 const OuterLoopOptions& options) {
   OuterLoopSummary summary;
   stopping.Begin();
-  const bool check_violation = options.violation_tolerance > 0;
-  for (int j = 0; j < options.max_num_outer_iterations; ++j) {
-    internal::Stopwatch linearize;
-    problem.Linearize(j);
-    summary.linearize_seconds += linearize.ElapsedSeconds();
-    if (check_violation && problem.Violation() < options.violation_tolerance) {
+  const double tolerance = options.violation_tolerance;
+  const bool check_violation = tolerance > 0;
+  const bool line_search = options.line_search && problem.SupportsLineSearch();
+  const double inner_cap =
+      check_violation ? problem.InnerToleranceCap(tolerance) : std::numeric_limits<double>::infinity();
+  internal::Stopwatch evaluate;
+  problem.Evaluate(0);
+  summary.linearize_seconds += evaluate.ElapsedSeconds();
+  summary.violations.push_back(problem.Violation());
+  for (int j = 0;; ++j) {
+    if (check_violation && summary.violations.back() < tolerance) {
       summary.reached_violation_tolerance = true;
       break;
     }
+    if (j == options.max_num_outer_iterations) break;
+    internal::Stopwatch linearize;
+    problem.Linearize(j);
+    summary.linearize_seconds += linearize.ElapsedSeconds();
     const Vector& rhs = problem.rhs();
     const double rhs_norm = rhs.norm();
     summary.rhs_norms.push_back(rhs_norm);
-    const StoppingCriteria criteria = stopping.Next(j, rhs_norm);
+    StoppingCriteria criteria = stopping.Next(j, rhs_norm);
+    criteria.absolute_tolerance = std::min(criteria.absolute_tolerance, inner_cap);
     warm_start.BeginOuterIteration(j);
     correction_.setZero(rhs.size());
     internal::Stopwatch solve;
@@ -61,14 +113,26 @@ OuterLoopSummary OuterLoop::Run(LinearizedProblem& problem, LinearSolver& solver
     internal::Stopwatch apply;
     const bool usable = summary.last_solve.termination_type != TerminationType::kInvalidInput &&
                         correction_.size() == rhs.size() && correction_.allFinite();
-    if (usable) {
-      problem.ApplyCorrection(correction_);
-    } else {
+    bool evaluated = false;
+    if (!usable) {
       ++summary.num_failed_solves;
+    } else if (line_search) {
+      const double eta = rhs_norm > 0 ? summary.last_solve.final_residual_norm / rhs_norm : 0.0;
+      ApplyWithLineSearch(problem, j, eta, options, &summary);
+      evaluated = true;
+    } else {
+      problem.ApplyCorrection(correction_);
     }
     summary.solve_seconds += std::max(0.0, elapsed - guess_seconds) + apply.ElapsedSeconds();
-    problem.AfterCorrection(j);
+    if (problem.AfterCorrection(j) || !evaluated) {
+      internal::Stopwatch again;
+      problem.Evaluate(j + 1);
+      summary.linearize_seconds += again.ElapsedSeconds();
+    }
+    summary.violations.push_back(problem.Violation());
   }
+  summary.initial_violation = summary.violations.front();
+  summary.final_violation = summary.violations.back();
   return summary;
 }
 

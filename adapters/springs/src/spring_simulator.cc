@@ -109,30 +109,6 @@ double Potential(const SpringModel& model, double h, const Eigen::VectorXd& old_
   return potential;
 }
 
-// The library's stopping policy with its absolute target capped by what the outer tolerance
-// needs. Violation() < tol holds once every |r_p| < m_p tol, which ||r|| <= m_min tol
-// guarantees; half of that is left to the linear solve, half to the nonlinear remainder. Without
-// the cap, per_step's later targets rtol ||r(v^0)|| (and eisenstat_walker's floor) can exceed
-// m_min tol: the solve then reports convergence after 0 iterations with a zero correction and
-// Newton stalls just above the tolerance until K runs out (measured on a 6x6 cloth at 1e-10 m/s:
-// 35 of 40 iterations did nothing). With the cap, a violation above tol always means
-// ||r|| > m_min tol > target, so every solve makes progress.
-class OuterToleranceCap final : public warmstart::InnerStopping {
- public:
-  OuterToleranceCap(std::unique_ptr<warmstart::InnerStopping> policy, double cap)
-      : policy_(std::move(policy)), cap_(cap) {}
-  void Begin() override { policy_->Begin(); }
-  warmstart::StoppingCriteria Next(int outer_iteration, double rhs_norm) override {
-    warmstart::StoppingCriteria criteria = policy_->Next(outer_iteration, rhs_norm);
-    if (cap_ > 0) criteria.absolute_tolerance = std::min(criteria.absolute_tolerance, cap_);
-    return criteria;
-  }
-  std::string Name() const override { return policy_->Name(); }
-
- private:
-  std::unique_ptr<warmstart::InnerStopping> policy_;
-  double cap_;
-};
 
 }  // namespace
 
@@ -256,16 +232,7 @@ bool SpringSimulator::MakeParts(const SpringSimulatorOptions& options,
   if (!options.IsValid(error)) return false;
   std::string message;
   *solver = CreateSpringSolver(options.solver);
-  auto policy = warmstart::CreateInnerStopping(options.solver.inner, &message);
-  if (policy != nullptr) {
-    double min_mass = 0;
-    for (int i : model_.free_particles()) {
-      const double mass = model_.particles()[i].mass;
-      if (min_mass == 0 || mass < min_mass) min_mass = mass;
-    }
-    *stopping = std::make_unique<OuterToleranceCap>(
-        std::move(policy), 0.5 * min_mass * options.solver.outer.violation_tolerance);
-  }
+  *stopping = warmstart::CreateInnerStopping(options.solver.inner, &message);
   *warm_start = warmstart::CreateOuterIterationWarmStart(
       options.warm_start, options.solver.outer.max_num_outer_iterations, &message);
   if (*solver == nullptr || *stopping == nullptr || *warm_start == nullptr) {
@@ -310,9 +277,25 @@ double SpringSimulator::ComputeResidual() {
                   velocities_, &positions_, &forces_, &rhs_);
 }
 
+void SpringSimulator::Evaluate(int) { violation_ = ComputeResidual(); }
+
+double SpringSimulator::InnerToleranceCap(double violation_tolerance) const {
+  // Violation() < tol holds once every |r_p| < m_p tol, which ||r|| <= m_min tol guarantees;
+  // half of that is left to the linear solve, half to the nonlinear remainder. Without the cap,
+  // per_step's later targets rtol ||r(v^0)|| (and eisenstat_walker's floor) can exceed m_min tol:
+  // the solve then reports convergence after 0 iterations with a zero correction and Newton
+  // stalls just above the tolerance until K runs out (measured on a 6x6 cloth at 1e-10 m/s: 35
+  // of 40 iterations did nothing). With the cap, a violation above tol always means
+  // ||r|| > m_min tol > target, so every solve makes progress.
+  double min_mass = 0;
+  for (int i : model_.free_particles()) {
+    const double mass = model_.particles()[i].mass;
+    if (min_mass == 0 || mass < min_mass) min_mass = mass;
+  }
+  return 0.5 * min_mass * violation_tolerance;
+}
+
 void SpringSimulator::Linearize(int outer_iteration) {
-  violation_ = ComputeResidual();
-  summary_->violations.push_back(violation_);
   for (int s = 0; s < model_.num_springs(); ++s) {
     const Spring& spring = model_.springs()[s];
     hessians_[s] = ProjectedSpringHessian(positions_.segment<3>(3 * spring.a),
@@ -399,6 +382,7 @@ StepSummary SpringSimulator::Step(SpringState* state) {
     summary.num_failed_solves = loop.num_failed_solves;
     summary.num_unconverged_solves = loop.num_unconverged_solves;
     summary.reached_violation_tolerance = loop.reached_violation_tolerance;
+    summary.violations = loop.violations;
     summary.seconds.assemble += loop.linearize_seconds;
     summary.seconds.guess += loop.guess_seconds;
     summary.seconds.solve += loop.solve_seconds;
@@ -411,10 +395,6 @@ StepSummary SpringSimulator::Step(SpringState* state) {
   }
   {
     warmstart::ScopedTimer timer(&summary.seconds.measure);
-    // The loop measured the final iterate only if it stopped on the tolerance.
-    if (model_.num_free_particles() > 0 && !summary.reached_violation_tolerance) {
-      summary.violations.push_back(ComputeResidual());
-    }
     summary.violation = summary.violations.empty() ? 0.0 : summary.violations.back();
     summary.finite = IsFinite(*state);
   }

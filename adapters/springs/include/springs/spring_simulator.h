@@ -18,10 +18,11 @@
 // the velocity error the Newton residual still leaves on the worst particle. It is a maximum and
 // per unit mass, so it means the same for any particle count and any mass per particle: a 2-norm
 // grows like sqrt(N) at equal accuracy, and |r_p| alone scales with m_p, which shrinks when a
-// cloth is refined at fixed total mass. The loop stops once it is below solver.outer.violation_tolerance (m/s), or
-// after solver.outer.max_num_outer_iterations Newton iterations. The inner policy's absolute
-// target is capped at m_min tol / 2 (kg m/s): a looser one lets a solve "converge" with a zero
-// correction while the violation is still above tol, and Newton would stall there.
+// cloth is refined at fixed total mass. The loop stops once it is below
+// solver.outer.violation_tolerance (m/s), or after solver.outer.max_num_outer_iterations Newton
+// iterations. InnerToleranceCap caps the inner policy's absolute target at m_min tol / 2
+// (kg m/s): a looser one lets a solve "converge" with a zero correction while the violation is
+// still above tol, and Newton would stall there.
 //
 // Line search. The step is the minimiser of the incremental potential
 //   Phi(v) = 1/2 |v - v_n|_M^2 + h c / 2 |v|_M^2 - h v' M g + E_springs(x_n + h v),
@@ -192,7 +193,9 @@ class SpringSimulator final : private warmstart::LinearizedProblem {
   double Potential(const Eigen::VectorXd& velocities, double* scale);
 
   // warmstart::LinearizedProblem
+  void Evaluate(int iterate) override;
   void Linearize(int outer_iteration) override;
+  double InnerToleranceCap(double violation_tolerance) const override;
   const warmstart::LinearOperator& system() const override { return system_; }
   const warmstart::Vector& rhs() const override { return rhs_; }
   double Violation() const override { return violation_; }

@@ -319,7 +319,7 @@ struct Settings {
   rod::SimulatorOptions base = [] {
     rod::SimulatorOptions options;
     options.time_step_in_seconds = 0.02;
-    options.solver.outer.max_num_outer_iterations = 4;
+    options.solver.outer = rod::FixedOuterIterations(4);
     return options;
   }();
 };
@@ -360,7 +360,7 @@ rod::SimulatorOptions CgOptions(const rod::SimulatorOptions& base, double rtol,
   options.solver.preconditioner = warmstart::PreconditionerType::kJacobi;
   options.solver.inner.relative_tolerance = rtol;
   options.solver.inner.max_num_iterations = 10000;
-  options.solver.outer.max_num_outer_iterations = base.solver.outer.max_num_outer_iterations;
+  options.solver.outer = base.solver.outer;
   options.solver.inner.policy = stopping;
   return options;
 }

@@ -46,6 +46,10 @@ constexpr SceneFlag kSceneFlags[] = {
     {"--preconditioner", "P", "solver.preconditioner", "of cg"},
     {"--tolerance", "R", "solver.relative_tolerance", "inner relative tolerance"},
     {"--outer-iterations", "K", "solver.outer_iterations", "outer (Newton-like) iterations per step"},
+    {"--constraint-tolerance", "T", "solver.constraint_tolerance",
+     "outer tolerance on the scaled residual (0: a fixed count)"},
+    {"--line-search", "B", "solver.line_search", "backtrack outer corrections"},
+    {"--substeps", "K", "substeps", "substeps per step"},
     {"--stopping", "POLICY", "solver.stopping", "inner stopping policy"},
     {"--operator", "FORM", "solver.operator", "how S applies itself"},
     {"--guess", "TYPE", "warm_start.type", "warm start"},
@@ -82,10 +86,12 @@ simulate options:
   --plot OUT.svg|png    write a side view of the rods over time (axes in m, ground, time colours)
   --plot-plane P        the plot's projection plane: xy (default) | xz | yz
   --view OUT.html       write the 3D viewer page of this run (rodsim view --help)
+  --strict              a step that ends above solver.constraint_tolerance is an error (exit 3)
   --quiet               no progress line
 
 Exit status: 0 on success, 1 on bad input (nothing is written), 3 if the simulation became
-non-finite (the outputs are written, with "finite": false).
+non-finite (the outputs are written, with "finite": false) or, with --strict (or the scene key
+"strict"), if a step did not converge (the outputs are written, with "converged": false).
 )";
   return usage;
 }
@@ -119,7 +125,7 @@ int Simulate(int argc, char** argv) {
         for (const SceneFlag& f : kSceneFlags) valued.push_back(f.flag);
         return valued;
       }(),
-      {"--quiet", "--model-fallback"});
+      {"--quiet", "--model-fallback", "--strict"});
   auto flag = [&](const std::string& name) -> const std::string* {
     auto it = flags.find(name);
     return it == flags.end() ? nullptr : &it->second;
@@ -134,6 +140,7 @@ int Simulate(int argc, char** argv) {
       if (!rod::SetSceneOption(f.key, *v, f.flag, &scene, &error)) throw UsageError(error);
     }
   }
+  if (flag("--strict") != nullptr) scene.strict = true;
   int frame_every = std::max(1, scene.num_steps / 100);
   if (const std::string* v = flag("--frame-every")) {
     frame_every = ParseInt("--frame-every", *v, 1, 100'000'000);
@@ -259,7 +266,17 @@ int Simulate(int argc, char** argv) {
               scene.source.c_str(), run.num_steps, stepper->SolverName().c_str(),
               stepper->WarmStartName().c_str(), run.num_inner_iterations, run.total_seconds,
               run.max_constraint_violation, run.finite ? "" : ", NOT FINITE");
-  return run.finite ? 0 : 3;
+  if (!run.Converged()) {
+    std::fprintf(stderr,
+                 "rodsim: %s: %d of %d steps ended above solver.constraint_tolerance = %g (worst "
+                 "residual %.3g at step %d); raise solver.outer_iterations (now %d), add substeps "
+                 "or lower time_step\n",
+                 scene.strict ? "error" : "warning", run.num_unconverged_steps, run.num_steps,
+                 solver.outer.violation_tolerance, run.worst_violation, run.worst_violation_step,
+                 solver.outer.max_num_outer_iterations);
+  }
+  if (!run.finite) return 3;
+  return scene.strict && !run.Converged() ? 3 : 0;
 }
 
 }  // namespace

@@ -93,7 +93,7 @@ rod::SimulatorOptions Options(rod::ProjectionSolverType type,
   options.solver.inner.relative_tolerance = relative_tolerance;
   options.solver.inner.policy = stopping;
   options.solver.inner.max_num_iterations = 10000;
-  options.solver.outer.max_num_outer_iterations = 4;
+  options.solver.outer = rod::FixedOuterIterations(4);
   options.warm_start.type = warm_start;
   return options;
 }

@@ -76,6 +76,15 @@ if(TARGET rodsim)
                      -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/shipped_${model_name}
                      -P ${CMAKE_CURRENT_SOURCE_DIR}/rodsim_shipped_model_test.cmake)
   endforeach()
+  rodsim_bad_flags_test(zero_substeps "--substeps|0" --substeps "[1, 1000]")
+  rodsim_bad_flags_test(negative_constraint_tolerance "--constraint-tolerance|-1"
+                        --constraint-tolerance ">= 0")
+  # Unconverged steps are reported (stderr, summary, trajectory), --strict makes them exit 3.
+  add_test(NAME RodsimReportsUnconvergedStepsAndStrictFails
+           COMMAND ${CMAKE_COMMAND} -DRODSIM=$<TARGET_FILE:rodsim>
+                   -DSCENE=${PROJECT_SOURCE_DIR}/scenes/soft_rod_length.json
+                   -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/convergence
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/rodsim_convergence_test.cmake)
   rodsim_bad_flags_test(combine_without_model "--combine-with|projection"
                         "--combine-with needs --model")
   # A bad model falls back to the scene's guess only when asked, with the reason on stderr.

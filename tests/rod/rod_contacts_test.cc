@@ -349,13 +349,18 @@ struct ContactSimulation {
 
 std::unique_ptr<ContactSimulation> MakeContactSimulation(
     const std::vector<RodDescription>& rods, std::optional<GroundOptions> ground,
-    std::optional<RodContactOptions> rod_contacts, double time_step, bool gravity = true) {
+    std::optional<RodContactOptions> rod_contacts, double time_step, bool gravity = true,
+    std::optional<warmstart::OuterLoopOptions> outer = std::nullopt) {
   auto simulation = std::make_unique<ContactSimulation>();
   simulation->model = std::make_unique<RodModel>(BuildModel(rods, gravity));
   SimulatorOptions options;
   options.time_step_in_seconds = time_step;
   options.solver.type = ProjectionSolverType::kDirect;
-  options.solver.outer.max_num_outer_iterations = 4;
+  // The paper's fixed K = 4 with the alternating contact pass. Under a tolerance the alternation
+  // of joint solve and contact pass converges slowly on a rod sticking to an incline (scaled
+  // residual 2.4e-4, 1.5e-4, 1.3e-4, 1.2e-4 over 4 iterations at step 60, from 1e-15 at step 0),
+  // and the step then reports itself unconverged; ContactStepsBelowTheirTolerance... checks that.
+  options.solver.outer = outer.value_or(FixedOuterIterations(4));
   std::string error;
   simulation->simulator = RodSimulator::Create(*simulation->model, options, &error);
   EXPECT_NE(simulation->simulator, nullptr) << error;
@@ -559,6 +564,46 @@ TEST(RodContactSimulationTest, RodOnInclinedGroundSticksBelowTanThetaEqualsMuAnd
   const double expected =
       0.5 * kGravity * (std::sin(theta) - kMu * std::cos(theta)) * 0.01 * 0.01 * 100 * 101;
   EXPECT_NEAR(SlideOnInclinedGround(theta, kMu), expected, kSlideRelativeTolerance * expected);
+}
+
+TEST(RodContactSimulationTest, ContactStepsBelowTheirToleranceSayConvergedAndTheOthersDoNot) {
+  // Under the default tolerance the step's converged flag and violation must agree with an
+  // independent measurement of the end state: the scaled joint residual (ConstraintResidual
+  // times ConstraintRowScales) and the deepest ground penetration over a segment length. Run on
+  // a rod that sticks to an incline (where the alternating projection converges slowly) and on
+  // one that slides.
+  constexpr double kMu = 0.5;
+  constexpr double kAgreement = 1e-12;  // the same quantity computed twice: round-off only
+  for (double theta : {std::atan(kMu) - 0.05, std::atan(kMu) + 0.1}) {
+    const Vector3 normal(-std::sin(theta), std::cos(theta), 0);
+    RodDescription rod = StraightRod(10, 1.0, kRadius * normal, Vector3::UnitX());
+    rod.angle_deg = theta * 180.0 / std::numbers::pi;
+    auto simulation = MakeContactSimulation({rod}, Ground(kMu, normal), std::nullopt, 0.01, true,
+                                            RodOuterLoopDefaults());
+    const RodModel& model = *simulation->model;
+    const Eigen::VectorXd scales = ConstraintRowScales(model);
+    int num_unconverged = 0;
+    for (int step = 0; step < 100; ++step) {
+      const StepSummary summary = simulation->Step();
+      ASSERT_TRUE(summary.finite);
+      ASSERT_TRUE(summary.has_tolerance);
+      // The state before the velocity update is gone; the positions are unchanged by it, and so
+      // are the residual and the penetrations (restitution is 0 here).
+      Eigen::VectorXd residual;
+      ConstraintResidual(model, simulation->state, 0.01, &residual);
+      double measured = residual.cwiseProduct(scales).lpNorm<Eigen::Infinity>();
+      for (int s = 0; s < model.num_segments(); ++s) {
+        measured = std::max(measured, -MinGroundGap(model, simulation->state, s, normal) /
+                                          model.segments()[s].length);
+      }
+      EXPECT_NEAR(summary.violation, measured, kAgreement) << "theta " << theta << " step " << step;
+      EXPECT_EQ(summary.converged, measured < kDefaultConstraintTolerance)
+          << "theta " << theta << " step " << step << " violation " << measured;
+      num_unconverged += !summary.converged;
+    }
+    RecordProperty(theta < std::atan(kMu) ? "unconverged_sticking" : "unconverged_sliding",
+                   num_unconverged);
+  }
 }
 
 TEST(RodContactSimulationTest, EnergyDoesNotGrowInAContactScene) {

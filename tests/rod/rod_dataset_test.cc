@@ -186,6 +186,7 @@ int FirstOuterIterations(const RodDescription& description, int steps,
   std::string error;
   EXPECT_TRUE(RodModel::Build({description}, effects, &model, &error)) << error;
   SimulatorOptions options;
+  options.solver.outer = FixedOuterIterations(4);  // as the data were generated
   options.solver.inner.relative_tolerance = 1e-3;
   auto simulator = RodSimulator::Create(model, options, &error);
   EXPECT_NE(simulator, nullptr) << error;

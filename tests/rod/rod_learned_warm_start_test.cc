@@ -55,6 +55,7 @@ TEST(RodLearnedWarmStartTest, RandomNetworkNeverMakesAStepFail) {
   const RodModel model = RodUnderGravity(20);
   std::string error;
   SimulatorOptions options;
+  options.solver.outer = FixedOuterIterations(4);  // the paper's K: a slot per outer iteration
   options.solver.inner.relative_tolerance = 1e-8;
   auto simulator = RodSimulator::Create(model, options, &error);
   ASSERT_NE(simulator, nullptr) << error;
@@ -176,6 +177,7 @@ TEST(RodLearnedWarmStartTest, CorrectionEncodingAddsThePreviousSolutionAndCombin
   const RodModel model = RodUnderGravity(12);
   std::string error;
   SimulatorOptions options;
+  options.solver.outer = FixedOuterIterations(4);  // the paper's K: a slot per outer iteration
   options.solver.inner.relative_tolerance = 1e-10;
   auto network = std::make_shared<const gnn::GraphNetwork>(gnn::GraphNetwork::CreateRandom(
       gnn::GraphNetworkConfig::Paper(RodGraph::kNodeInputSize, 11, RodGraph::kNodeOutputSize,
@@ -224,6 +226,7 @@ void ExpectZeroCorrectionReproduces(const RodEncoding& encoding, warmstart::Warm
   warmstart::ClassicalWarmStartOptions classical_options;
   classical_options.type = base;
   SimulatorOptions options;
+  options.solver.outer = FixedOuterIterations(4);  // the paper's K: a slot per outer iteration
   options.warm_start = classical_options;
   auto classical = RodSimulator::Create(model, options, &error);
   auto with_network = RodSimulator::Create(model, options, &error);
@@ -244,6 +247,7 @@ void ExpectZeroCorrectionReproduces(const RodEncoding& encoding, warmstart::Warm
   EXPECT_EQ(learned->Name(), "learned(rod), later " + learned->slot(1).Name());
   // The zero guess would need more: the base was really used.
   SimulatorOptions zero_options;
+  zero_options.solver.outer = FixedOuterIterations(4);
   auto zero = RodSimulator::Create(model, zero_options, &error);
   RodState c = MakeInitialState(model);
   int zero_iterations = 0;

@@ -34,7 +34,7 @@ std::unique_ptr<Simulation> MakeSimulation(const std::vector<RodDescription>& ro
   return simulation;
 }
 
-SimulatorOptions DirectOptions(double time_step, int outer_iterations = 4) {
+SimulatorOptions DirectOptions(double time_step, int outer_iterations = kDefaultMaxOuterIterations) {
   SimulatorOptions options;
   options.time_step_in_seconds = time_step;
   options.solver.type = ProjectionSolverType::kDirect;
@@ -243,7 +243,13 @@ TEST(RodSimulatorTest, TwistAppliedToTheRodRelaxesToTheRestTwist) {
   SceneEffects effects;
   effects.angular_damping = 20;
   effects.linear_damping = 20;
-  auto simulation = MakeSimulation({TwistedRod::Rod()}, effects, DirectOptions(0.01));
+  // A converged step may leave a residual below the constraint tolerance (1e-5 of a bend-twist
+  // row times lbar = 0.05 m: 2e-4 1/m of twist rate) that no later step removes, because a
+  // state within the tolerance needs no correction. Relaxation to 1e-6 of 1 rad/m needs a
+  // tolerance well below that: 1e-10.
+  SimulatorOptions options = DirectOptions(0.01);
+  options.solver.outer.violation_tolerance = 1e-10;
+  auto simulation = MakeSimulation({TwistedRod::Rod()}, effects, options);
   // Twist the free part linearly up to 1 rad at the tip.
   const int n = simulation->model.num_segments();
   for (int s = 1; s < n; ++s) {
@@ -483,6 +489,43 @@ TEST(RodSimulatorTest, OuterLoopStopsOnceTheViolationIsBelowTheTolerance) {
   }
 }
 
+TEST(RodSimulatorTest, SubstepsAreStepsOfHOverKAndTheStepSummaryAddsThemUp) {
+  // A step of h with K substeps runs the same operations as K steps of h / K (0.02 / 4 is exact
+  // in binary), so the states agree bit for bit; the step's summary is the sum of the substeps'
+  // counts, the maximum of their violations and the conjunction of their converged flags.
+  constexpr int kSubsteps = 4;
+  SimulatorOptions substepped = DirectOptions(0.02);
+  substepped.num_substeps = kSubsteps;
+  SimulatorOptions small = DirectOptions(0.02 / kSubsteps);
+  auto a = MakeSimulation({BendingRod(12)}, Gravity(), substepped);
+  auto b = MakeSimulation({BendingRod(12)}, Gravity(), small);
+  for (int step = 0; step < 10; ++step) {
+    const StepSummary big = a->simulator->Step(&a->state);
+    int outer = 0;
+    double violation = 0;
+    bool converged = true;
+    size_t num_violations = 0;
+    for (int k = 0; k < kSubsteps; ++k) {
+      const StepSummary part = b->simulator->Step(&b->state);
+      outer += part.num_outer_iterations;
+      violation = std::max(violation, part.violation);
+      converged = converged && part.converged;
+      num_violations += part.violations.size();
+    }
+    EXPECT_EQ(big.num_outer_iterations, outer) << step;
+    EXPECT_EQ(big.violation, violation) << step;
+    EXPECT_EQ(big.converged, converged) << step;
+    EXPECT_EQ(big.violations.size(), num_violations) << step;
+  }
+  for (int s = 0; s < a->model.num_segments(); ++s) {
+    EXPECT_EQ(a->state.positions[s], b->state.positions[s]) << s;
+    EXPECT_EQ(a->state.orientations[s].coeffs(), b->state.orientations[s].coeffs()) << s;
+  }
+  EXPECT_EQ(a->state.time, b->state.time);
+  EXPECT_GT((a->state.positions.back() - MakeInitialState(a->model).positions.back()).norm(), 0.01)
+      << "the rod must have moved for the comparison to mean anything";
+}
+
 TEST(RodSimulatorTest, StateAwareWarmStartReadsTheRodContextFromTheSystem) {
   class RecordingWarmStart final : public warmstart::WarmStart {
    public:
@@ -502,6 +545,8 @@ TEST(RodSimulatorTest, StateAwareWarmStartReadsTheRodContextFromTheSystem) {
     }
   };
   SimulatorOptions options;
+  options.solver.outer.violation_tolerance = 0;  // the paper's fixed count: 4 outer iterations
+  options.solver.outer.max_num_outer_iterations = 4;
   auto simulation = MakeSimulation({BendingRod(10)}, Gravity(), options);
   RecordingWarmStart warm_start;
   simulation->simulator->set_warm_start(&warm_start);
@@ -577,7 +622,10 @@ TEST(RodSimulatorTest, ContactHandlerIsCalledAtLines6And13AndAfterTheVelocities)
     }
     int num_candidate_calls = 0, num_project_calls = 0, num_after_velocity_calls = 0;
   };
-  auto simulation = MakeSimulation({BendingRod(5)}, Gravity(), SimulatorOptions{});
+  SimulatorOptions fixed_count;
+  fixed_count.solver.outer.violation_tolerance = 0;  // the paper's fixed count K = 4
+  fixed_count.solver.outer.max_num_outer_iterations = 4;
+  auto simulation = MakeSimulation({BendingRod(5)}, Gravity(), fixed_count);
   CountingHandler handler;
   simulation->simulator->set_contact_handler(&handler);
   simulation->simulator->Step(&simulation->state);
@@ -585,6 +633,48 @@ TEST(RodSimulatorTest, ContactHandlerIsCalledAtLines6And13AndAfterTheVelocities)
   EXPECT_EQ(handler.num_project_calls, 4);  // once per outer iteration
   EXPECT_EQ(handler.num_after_velocity_calls, 1);
   EXPECT_EQ(simulation->simulator->EffectNames(), (std::vector<std::string>{"gravity", "contacts"}));
+}
+
+TEST(RodSimulatorTest, ContactViolationKeepsTheOuterLoopRunningUntilItIsBelowTheTolerance) {
+  // A straight rod falling under gravity satisfies its joints at the prediction, so only the
+  // contact violation can keep the loop going. This handler reports a violation that each
+  // projection halves: from 1, the loop must run until 2^-k < tolerance, then stop.
+  class HalvingHandler final : public ContactHandler {
+   public:
+    void GenerateCandidates(const RodModel&, const RodState&, const RodState&) override {
+      violation = 1.0;
+    }
+    void Project(const RodModel&, double, RodState*) override {
+      violation *= 0.5;
+      ++num_project_calls;
+    }
+    double Violation(const RodModel&, const RodState&) const override { return violation; }
+    double violation = 0.0;
+    int num_project_calls = 0;
+  };
+  constexpr double kTolerance = 1e-3;  // 2^-10 = 9.8e-4 is the first value below it
+  for (ProjectionSolverType type :
+       {ProjectionSolverType::kDirect, ProjectionSolverType::kXpbdGaussSeidel}) {
+    SimulatorOptions options;
+    options.solver.type = type;
+    options.solver.outer.violation_tolerance = kTolerance;
+    auto simulation = MakeSimulation({BendingRod(5)}, {}, options);
+    HalvingHandler handler;
+    simulation->simulator->set_contact_handler(&handler);
+    const StepSummary summary = simulation->simulator->Step(&simulation->state);
+    EXPECT_EQ(handler.num_project_calls, 10) << ProjectionSolverTypeToString(type);
+    EXPECT_TRUE(summary.converged) << ProjectionSolverTypeToString(type);
+    EXPECT_LT(summary.violation, kTolerance) << ProjectionSolverTypeToString(type);
+    // With a cap below 10 the step ends above the tolerance and says so.
+    options.solver.outer.max_num_outer_iterations = 6;
+    auto capped = MakeSimulation({BendingRod(5)}, {}, options);
+    HalvingHandler capped_handler;
+    capped->simulator->set_contact_handler(&capped_handler);
+    const StepSummary capped_summary = capped->simulator->Step(&capped->state);
+    EXPECT_EQ(capped_handler.num_project_calls, 6) << ProjectionSolverTypeToString(type);
+    EXPECT_FALSE(capped_summary.converged) << ProjectionSolverTypeToString(type);
+    EXPECT_NEAR(capped_summary.violation, 1.0 / 64, 1e-15) << ProjectionSolverTypeToString(type);
+  }
 }
 
 TEST(RodSimulatorTest, SummaryListsOnlyTheEffectsThatRan) {

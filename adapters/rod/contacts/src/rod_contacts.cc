@@ -558,6 +558,63 @@ void RodContactHandler::ProjectContactJoints(const RodModel& model, RodState* st
   }
 }
 
+bool RodContactHandler::PairSeparation(const RodModel& model, const RodState& state,
+                                       const RodPairContact& contact,
+                                       SegmentClosestPoints* closest, Vector3* normal,
+                                       double* signed_distance) {
+  const Segment& segment_a = model.segments()[contact.a];
+  const Segment& segment_b = model.segments()[contact.b];
+  Vector3 a0, a1, b0, b1;
+  SegmentEndPoints(segment_a, state.positions[contact.a], state.orientations[contact.a], &a0,
+                   &a1);
+  SegmentEndPoints(segment_b, state.positions[contact.b], state.orientations[contact.b], &b0,
+                   &b1);
+  *closest = ClosestPointsBetweenSegments(a0, a1, b0, b1);
+  const Vector3 difference = closest->point_a - closest->point_b;
+  const double distance = difference.norm();
+  const Vector3& old_normal = contact.old_normal;
+  const bool have_old = old_normal.squaredNorm() > 0;
+  if (distance > kTinyDistance && (!have_old || difference.dot(old_normal) > 0)) {
+    *normal = difference / distance;
+    *signed_distance = distance;
+    return true;
+  }
+  if (have_old) {
+    // Passed through each other (or touching axes): push back to the starting side.
+    *normal = old_normal;
+    *signed_distance = difference.dot(old_normal);
+    return true;
+  }
+  return false;  // coincident axes with no history: no direction to push along
+}
+
+double RodContactHandler::Violation(const RodModel& model, const RodState& state) const {
+  if (!valid_step_ || !SizesMatch(model, state)) return 0.0;
+  double violation = 0.0;
+  if (ground_) {
+    for (const GroundContact& contact : ground_contacts_) {
+      const Segment& segment = model.segments()[contact.segment];
+      Vector3 start, end;
+      SegmentEndPoints(segment, state.positions[contact.segment],
+                       state.orientations[contact.segment], &start, &end);
+      const double gap = std::min(ground_normal_.dot(start), ground_normal_.dot(end)) -
+                         ground_->height - segment.radius;
+      violation = std::max(violation, -gap / segment.length);
+    }
+  }
+  for (const RodPairContact& contact : rod_pairs_) {
+    SegmentClosestPoints closest;
+    Vector3 n;
+    double signed_distance;
+    if (!PairSeparation(model, state, contact, &closest, &n, &signed_distance)) continue;
+    const Segment& segment_a = model.segments()[contact.a];
+    const Segment& segment_b = model.segments()[contact.b];
+    const double depth = segment_a.radius + segment_b.radius - signed_distance;
+    violation = std::max(violation, depth / std::min(segment_a.length, segment_b.length));
+  }
+  return violation;
+}
+
 void RodContactHandler::ProjectRodPairs(const RodModel& model, RodState* state) {
   const double mu = rod_contacts_->friction;
   for (RodPairContact& contact : rod_pairs_) {
@@ -572,26 +629,10 @@ void RodContactHandler::ProjectRodPairs(const RodModel& model, RodState* state) 
     Body body_a = MakeBody(segment_a, xa, qa);
     Body body_b = MakeBody(segment_b, xb, qb);
     if (!body_a.movable && !body_b.movable) continue;
-    Vector3 a0, a1, b0, b1;
-    SegmentEndPoints(segment_a, xa, qa, &a0, &a1);
-    SegmentEndPoints(segment_b, xb, qb, &b0, &b1);
-    const SegmentClosestPoints closest = ClosestPointsBetweenSegments(a0, a1, b0, b1);
-    const Vector3 difference = closest.point_a - closest.point_b;
-    const double distance = difference.norm();
-    const Vector3& old_normal = contact.old_normal;
-    const bool have_old = old_normal.squaredNorm() > 0;
+    SegmentClosestPoints closest;
     Vector3 n;
     double signed_distance;
-    if (distance > kTinyDistance && (!have_old || difference.dot(old_normal) > 0)) {
-      n = difference / distance;
-      signed_distance = distance;
-    } else if (have_old) {
-      // Passed through each other (or touching axes): push back to the starting side.
-      n = old_normal;
-      signed_distance = difference.dot(old_normal);
-    } else {
-      continue;  // coincident axes with no history: no direction to push along
-    }
+    if (!PairSeparation(model, *state, contact, &closest, &n, &signed_distance)) continue;
     const double contact_distance = segment_a.radius + segment_b.radius;
     // Material points of the contact on each axis (body-frame z coordinates).
     const Vector3 local_a(0, 0, (closest.s - 0.5) * segment_a.length);

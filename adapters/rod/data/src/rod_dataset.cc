@@ -128,7 +128,7 @@ bool SimulateTrajectory(const DatasetOptions& options, int index, RodDataset* sa
   SimulatorOptions simulator_options;
   simulator_options.time_step_in_seconds = options.time_step_in_seconds;
   simulator_options.solver.type = ProjectionSolverType::kDirect;
-  simulator_options.solver.outer.max_num_outer_iterations = options.outer_iterations;
+  simulator_options.solver.outer = FixedOuterIterations(options.outer_iterations);
   if (!options.cg_tolerances.empty()) {
     simulator_options.solver.type = ProjectionSolverType::kConjugateGradient;
     simulator_options.solver.preconditioner = warmstart::PreconditionerType::kJacobi;

@@ -95,4 +95,14 @@ void ConstraintResidual(const RodModel& model, const RodState& state, double tim
   }
 }
 
+Eigen::VectorXd ConstraintRowScales(const RodModel& model) {
+  Eigen::VectorXd scales(model.num_constraint_rows());
+  for (int j = 0; j < model.num_joints(); ++j) {
+    const double length = model.joints()[j].average_length;
+    scales.segment<3>(6 * j).setConstant(1.0 / length);
+    scales.segment<3>(6 * j + 3).setConstant(length);
+  }
+  return scales;
+}
+
 }  // namespace rod

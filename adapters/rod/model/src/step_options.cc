@@ -177,12 +177,23 @@ bool ProjectionSolverOptions::IsValid(std::string* error) const {
          RodCeresSolverSchema().Validate(ceres, "solver.ceres.", error);
 }
 
+const warmstart::OptionSchema<SimulatorOptions>& SimulatorStepSchema() {
+  using warmstart::NumberRange;
+  static const warmstart::OptionSchema<SimulatorOptions> schema = [] {
+    warmstart::OptionSchema<SimulatorOptions> s;
+    s.Number("time_step", NumberRange::Positive(), "s",
+             [](SimulatorOptions& o) -> double& { return o.time_step_in_seconds; },
+             "h of every step");
+    s.Integer("substeps", 1, kMaxNumSubsteps,
+              [](SimulatorOptions& o) -> int& { return o.num_substeps; },
+              "each step runs as this many substeps of h / substeps");
+    return s;
+  }();
+  return schema;
+}
+
 bool SimulatorOptions::IsValid(std::string* error) const {
-  if (!(time_step_in_seconds > 0) || !std::isfinite(time_step_in_seconds)) {
-    return Fail(error, warmstart::OutOfRangeMessage(
-                           "time_step", warmstart::FormatNumber(time_step_in_seconds), "> 0 s"));
-  }
-  return solver.IsValid(error) &&
+  return SimulatorStepSchema().Validate(*this, "", error) && solver.IsValid(error) &&
          warmstart::ClassicalWarmStartSchema().Validate(warm_start, "warm_start.", error);
 }
 

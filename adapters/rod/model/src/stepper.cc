@@ -1,6 +1,8 @@
 // The stage times of a step (see stepper.h).
 #include "rod/stepper.h"
 
+#include <algorithm>
+
 namespace rod {
 
 double StageSeconds::Total() const {
@@ -18,6 +20,23 @@ void StageSeconds::Add(const StageSeconds& other) {
   velocity += other.velocity;
   post_stabilize += other.post_stabilize;
   measure += other.measure;
+}
+
+void AddSubstep(const StepSummary& substep, StepSummary* step) {
+  auto append = [](const auto& from, auto* to) { to->insert(to->end(), from.begin(), from.end()); };
+  step->num_outer_iterations += substep.num_outer_iterations;
+  step->num_inner_iterations += substep.num_inner_iterations;
+  append(substep.inner_iterations_per_outer, &step->inner_iterations_per_outer);
+  append(substep.rhs_norms, &step->rhs_norms);
+  step->num_failed_solves += substep.num_failed_solves;
+  step->num_unconverged_solves += substep.num_unconverged_solves;
+  step->num_failed_local_solves += substep.num_failed_local_solves;
+  append(substep.violations, &step->violations);
+  step->violation = std::max(step->violation, substep.violation);
+  step->converged = step->converged && substep.converged;
+  step->num_line_search_halvings += substep.num_line_search_halvings;
+  step->num_failed_line_searches += substep.num_failed_line_searches;
+  step->seconds.Add(substep.seconds);
 }
 
 }  // namespace rod

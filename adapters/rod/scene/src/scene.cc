@@ -146,10 +146,11 @@ const warmstart::OptionSchema<Scene>& SceneSchema() {
   using warmstart::NumberRange;
   static const warmstart::OptionSchema<Scene> schema = [] {
     warmstart::OptionSchema<Scene> s;
-    s.Number("time_step", NumberRange::Positive(), "s",
-             [](Scene& scene) -> double& { return scene.simulator.time_step_in_seconds; },
-             "h of every step");
+    s.Include(SimulatorStepSchema(),
+              [](Scene& scene) -> SimulatorOptions& { return scene.simulator; });
     s.Integer("steps", 0, 100'000'000, [](Scene& scene) -> int& { return scene.num_steps; });
+    s.Boolean("strict", [](Scene& scene) -> bool& { return scene.strict; },
+              "a step that ends above solver.constraint_tolerance is an error (exit status 3)");
     return s;
   }();
   return schema;

@@ -79,6 +79,22 @@ SceneRun RunScene(SceneStepper& stepper, RodState* state, const SceneRunOptions&
     run.num_unconverged_solves += summary.num_unconverged_solves;
     run.num_failed_solves += summary.num_failed_solves;
     run.num_failed_local_solves += summary.num_failed_local_solves;
+    run.has_tolerance = summary.has_tolerance;
+    if (summary.has_tolerance && !summary.converged) {
+      if (run.num_unconverged_steps == 0) run.first_unconverged_step = step;
+      ++run.num_unconverged_steps;
+    }
+    if (run.worst_violation_step < 0 || summary.violation > run.worst_violation) {
+      run.worst_violation = summary.violation;
+      run.worst_violation_step = step;
+    }
+    run.num_line_search_halvings += summary.num_line_search_halvings;
+    run.num_failed_line_searches += summary.num_failed_line_searches;
+    run.residual.push_back(summary.violation);
+    run.residuals.push_back(summary.violations);
+    run.line_search_halvings.push_back(summary.num_line_search_halvings);
+    run.failed_line_searches.push_back(summary.num_failed_line_searches);
+    run.converged.push_back(!summary.has_tolerance || summary.converged);
     run.max_constraint_violation =
         std::max(run.max_constraint_violation, summary.max_constraint_violation);
     run.max_stretch_violation = std::max(run.max_stretch_violation, summary.max_stretch_violation);
@@ -121,6 +137,8 @@ Json SceneRunSummaryJson(const Scene& scene, SceneStepper& stepper, const SceneR
   for (const StageSeconds& step : run.stage_seconds) {
     for (const auto& [name, value] : NamedStages(step)) stage_series[name].push_back(value);
   }
+  // 1 / 0 rather than true / false: every series is numeric, so plots and the viewer read it.
+  std::vector<int> converged_series(run.converged.begin(), run.converged.end());
   return {
       {"scene", scene.source},
       {"steps", run.num_steps},
@@ -134,6 +152,8 @@ Json SceneRunSummaryJson(const Scene& scene, SceneStepper& stepper, const SceneR
       {"model_fallback", model_fallback.empty() ? Json(nullptr) : Json(model_fallback)},
       {"effects", stepper.EffectNames()},
       {"finite", run.finite},
+      {"strict", scene.strict},
+      {"substeps", scene.simulator.num_substeps},
       {"num_rods", model.num_rods()},
       {"num_segments", model.num_segments()},
       {"num_joints", model.num_joints()},
@@ -143,6 +163,19 @@ Json SceneRunSummaryJson(const Scene& scene, SceneStepper& stepper, const SceneR
       {"unconverged_solves", run.num_unconverged_solves},
       {"failed_solves", run.num_failed_solves},
       {"failed_local_solves", run.num_failed_local_solves},
+      {"convergence",
+       {{"constraint_tolerance", solver.outer.violation_tolerance},
+        {"converged", run.Converged()},
+        {"unconverged_steps", run.num_unconverged_steps},
+        {"first_unconverged_step",
+         run.first_unconverged_step >= 0 ? Json(run.first_unconverged_step) : Json(nullptr)},
+        {"worst_residual", run.worst_violation},
+        {"worst_residual_step",
+         run.worst_violation_step >= 0 ? Json(run.worst_violation_step) : Json(nullptr)},
+        {"line_search_halvings", run.num_line_search_halvings},
+        {"failed_line_searches", run.num_failed_line_searches},
+        // Per step, the scaled residual of each iterate: the start, then after every correction.
+        {"residual_per_iterate", run.residuals}}},
       {"seconds", seconds},
       {"contacts", ContactsJson(stepper.contacts())},
       {"max_constraint_violation", run.max_constraint_violation},
@@ -151,6 +184,10 @@ Json SceneRunSummaryJson(const Scene& scene, SceneStepper& stepper, const SceneR
       // One entry per step: what each step cost and how accurate it ended.
       {"series", {{"inner_iterations", run.inner_iterations},
                   {"outer_iterations", run.outer_iterations},
+                  {"residual", run.residual},
+                  {"converged", converged_series},
+                  {"line_search_halvings", run.line_search_halvings},
+                  {"failed_line_searches", run.failed_line_searches},
                   {"max_constraint_violation", run.constraint_violation},
                   {"max_stretch_violation", run.stretch_violation},
                   {"seconds", stage_series},
@@ -196,8 +233,10 @@ Json SceneRunTrajectoryJson(const Scene& scene, const RodModel& model, const Sce
     }
     frames.push_back(std::move(frame));
   }
-  Json trajectory = {
-      {"time_step", scene.simulator.time_step_in_seconds}, {"rods", rods}, {"frames", frames}};
+  Json trajectory = {{"time_step", scene.simulator.time_step_in_seconds},
+                     {"rods", rods},
+                     {"frames", frames},
+                     {"converged", run.Converged()}};
   if (scene.ground) {
     trajectory["ground"] = {{"height", scene.ground->height},
                             {"normal", ToJson(scene.ground->normal.normalized())}};

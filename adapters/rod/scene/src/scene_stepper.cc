@@ -54,6 +54,12 @@ std::unique_ptr<SceneStepper> CreateStepper(const Scene& scene, const RodModel& 
       Fail(error, "solver.type = ceres does not support contacts (ground, rod_contacts)");
       return nullptr;
     }
+    if (options.num_substeps != 1) {
+      Fail(error, "substeps: value " + std::to_string(options.num_substeps) +
+                      " is not allowed with solver.type = ceres (allowed: 1; the Ceres step is "
+                      "implicit: lower time_step instead)");
+      return nullptr;
+    }
     RodCeresStepperOptions ceres;
     ceres.time_step_in_seconds = options.time_step_in_seconds;
     ceres.start = solver.ceres.start;

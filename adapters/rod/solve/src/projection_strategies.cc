@@ -4,6 +4,10 @@
 
 #include <Eigen/Cholesky>
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
 #include "rod/rod_kernels.h"
 #include "warmstart/scoped_timer.h"
 
@@ -14,6 +18,11 @@ void ProjectionStrategy::ProjectContacts(const RodStepContext& context, RodState
   if (contacts_ == nullptr) return;
   warmstart::ScopedTimer timer(&summary->seconds.contact_projection);
   contacts_->Project(*context.model, context.time_step_in_seconds, state);
+}
+
+double ProjectionStrategy::ContactViolation(const RodStepContext& context,
+                                            const RodState& state) const {
+  return contacts_ != nullptr ? contacts_->Violation(*context.model, state) : 0.0;
 }
 
 LinearizedProjection::LinearizedProjection(const RodModel& model,
@@ -36,6 +45,8 @@ LinearizedProjection::LinearizedProjection(const RodModel& model,
   inverse_masses_.assign(num_segments, Matrix6::Zero());
   segment_corrections_.assign(num_segments, Vector6::Zero());
   rhs_ = warmstart::Vector::Zero(system_.rows());
+  row_scales_ = ConstraintRowScales(model);
+  max_row_scale_ = row_scales_.size() > 0 ? row_scales_.maxCoeff() : 0.0;
 }
 
 std::string LinearizedProjection::WarmStartName() const {
@@ -50,10 +61,20 @@ void LinearizedProjection::Project(const RodStepContext& context, RodState* stat
   state_ = state;
   summary_ = summary;
   if (system_.rows() == 0) {
-    // Nothing to solve (single-segment rods); the contact pass still runs.
+    // Nothing to solve (single-segment rods); the contact passes still run, under the same
+    // tolerance and cap as the outer iterations.
+    const double tolerance = outer_.violation_tolerance;
+    double violation = ContactViolation(context_, *state);
+    summary->violations.assign(1, violation);
     for (int j = 0; j < outer_.max_num_outer_iterations && contacts_ != nullptr; ++j) {
+      if (tolerance > 0 && violation < tolerance) break;
       ProjectContacts(context_, state_, summary_);
+      violation = ContactViolation(context_, *state);
+      summary->violations.push_back(violation);
     }
+    summary->violation = violation;
+    summary->has_tolerance = tolerance > 0;
+    summary->converged = tolerance > 0 && violation < tolerance;
     return;
   }
   warmstart::WarmStart& warm_start =
@@ -67,35 +88,73 @@ void LinearizedProjection::Project(const RodStepContext& context, RodState* stat
   summary->rhs_norms = loop.rhs_norms;
   summary->num_failed_solves = loop.num_failed_solves;
   summary->num_unconverged_solves = loop.num_unconverged_solves;
+  summary->violations = loop.violations;
+  summary->violation = loop.final_violation;
+  summary->has_tolerance = outer_.violation_tolerance > 0;
+  summary->converged = loop.reached_violation_tolerance;
+  summary->num_line_search_halvings = loop.num_line_search_halvings;
+  summary->num_failed_line_searches = loop.num_failed_line_searches;
   summary->seconds.assemble += loop.linearize_seconds;
   summary->seconds.guess += loop.guess_seconds;
   summary->seconds.solve += loop.solve_seconds;
+}
+
+void LinearizedProjection::Evaluate(int) {
+  const RodState& state = *state_;
+  const double inverse_h2 = 1.0 / (context_.time_step_in_seconds * context_.time_step_in_seconds);
+  double violation = 0.0, merit = 0.0;
+  for (int j = 0; j < model_.num_joints(); ++j) {
+    const Joint& joint = model_.joints()[j];
+    EvaluateJoint(joint, state.positions[joint.a], state.orientations[joint.a],
+                  state.positions[joint.b], state.orientations[joint.b], &values_[j], nullptr,
+                  nullptr);
+    rhs_.segment<6>(6 * j) =
+        -values_[j] -
+        (joint.compliance * inverse_h2).cwiseProduct(state.multipliers.segment<6>(6 * j));
+    const Vector6 scaled = rhs_.segment<6>(6 * j).cwiseProduct(row_scales_.segment<6>(6 * j));
+    violation = std::max(violation, scaled.lpNorm<Eigen::Infinity>());
+    merit += scaled.squaredNorm();
+  }
+  const double contact_violation = ContactViolation(context_, state);
+  violation_ = std::max(violation, contact_violation);
+  merit_ = std::sqrt(merit + contact_violation * contact_violation);
 }
 
 void LinearizedProjection::Linearize(int outer_iteration) {
   const RodState& state = *state_;
   context_.outer_iteration = outer_iteration;
   system_.set_context(context_);
-  const double h = context_.time_step_in_seconds;
-  const double inverse_h2 = 1.0 / (h * h);
   for (int s = 0; s < model_.num_segments(); ++s) {
     inverse_masses_[s] = InverseMassMatrix(model_.segments()[s], state.orientations[s]);
   }
+  Vector6 value;  // already in rhs_ from Evaluate at this iterate
   for (int j = 0; j < model_.num_joints(); ++j) {
     const Joint& joint = model_.joints()[j];
     EvaluateJoint(joint, state.positions[joint.a], state.orientations[joint.a],
-                  state.positions[joint.b], state.orientations[joint.b], &values_[j],
+                  state.positions[joint.b], state.orientations[joint.b], &value,
                   &jacobians_a_[j], &jacobians_b_[j]);
-    rhs_.segment<6>(6 * j) =
-        -values_[j] -
-        (joint.compliance * inverse_h2).cwiseProduct(state.multipliers.segment<6>(6 * j));
   }
-  system_.Assemble(jacobians_a_, jacobians_b_, inverse_masses_, h);
+  system_.Assemble(jacobians_a_, jacobians_b_, inverse_masses_, context_.time_step_in_seconds);
 }
 
-double LinearizedProjection::Violation() const {
-  // -b is the residual C + alpha_tilde lambda of the current iterate.
-  return rhs_.lpNorm<Eigen::Infinity>();
+double LinearizedProjection::InnerToleranceCap(double violation_tolerance) const {
+  // |w_i r_i| <= max(w) ||r||_2: a linear residual below tol / (2 max w) leaves at most half the
+  // tolerance to the linearisation, so a solve that stops there has done what the outer
+  // tolerance needs and no more is wasted on it.
+  return max_row_scale_ > 0 ? 0.5 * violation_tolerance / max_row_scale_
+                            : std::numeric_limits<double>::infinity();
+}
+
+void LinearizedProjection::SaveIterate() {
+  saved_positions_ = state_->positions;
+  saved_orientations_ = state_->orientations;
+  saved_multipliers_ = state_->multipliers;
+}
+
+void LinearizedProjection::RestoreIterate() {
+  state_->positions = saved_positions_;
+  state_->orientations = saved_orientations_;
+  state_->multipliers = saved_multipliers_;
 }
 
 void LinearizedProjection::ApplyCorrection(const warmstart::Vector& delta_lambda) {
@@ -117,26 +176,48 @@ void LinearizedProjection::ApplyCorrection(const warmstart::Vector& delta_lambda
   }
 }
 
-void LinearizedProjection::AfterCorrection(int) { ProjectContacts(context_, state_, summary_); }
+bool LinearizedProjection::AfterCorrection(int) {
+  if (contacts_ == nullptr) return false;
+  ProjectContacts(context_, state_, summary_);
+  return true;
+}
+
+NonlinearGaussSeidelProjection::NonlinearGaussSeidelProjection(
+    const RodModel& model, const warmstart::OuterLoopOptions& outer)
+    : model_(model), outer_(outer), row_scales_(ConstraintRowScales(model)) {}
 
 void NonlinearGaussSeidelProjection::Project(const RodStepContext& context, RodState* state,
                                              StepSummary* summary) {
   const double h = context.time_step_in_seconds;
-  const bool check_violation = outer_.violation_tolerance > 0;
-  for (int j = 0; j < outer_.max_num_outer_iterations; ++j) {
+  const double tolerance = outer_.violation_tolerance;
+  summary->has_tolerance = tolerance > 0;
+  auto measure = [&]() {
+    warmstart::ScopedTimer timer(&summary->seconds.assemble);
+    ConstraintResidual(model_, *state, h, &residual_);
+    const double joint_violation =
+        residual_.size() > 0 ? residual_.cwiseProduct(row_scales_).lpNorm<Eigen::Infinity>() : 0.0;
+    const double violation = std::max(joint_violation, ContactViolation(context, *state));
+    summary->violations.push_back(violation);
+    return violation;
+  };
+  double violation = measure();
+  for (int j = 0;; ++j) {
+    if (tolerance > 0 && violation < tolerance) {
+      summary->converged = true;
+      break;
+    }
+    if (j == outer_.max_num_outer_iterations) break;
     if (model_.num_joints() > 0) {
       warmstart::ScopedTimer timer(&summary->seconds.solve);
-      if (check_violation && j > 0) {
-        ConstraintResidual(model_, *state, h, &residual_);
-        if (residual_.lpNorm<Eigen::Infinity>() < outer_.violation_tolerance) break;
-      }
       summary->num_failed_local_solves += Sweep(h, state);
       ++summary->num_inner_iterations;
       summary->inner_iterations_per_outer.push_back(1);
       ++summary->num_outer_iterations;
     }
     ProjectContacts(context, state, summary);
+    violation = measure();
   }
+  summary->violation = violation;
 }
 
 int NonlinearGaussSeidelProjection::Sweep(double time_step_in_seconds, RodState* state) const {

@@ -180,8 +180,7 @@ const warmstart::SolveSummary& RodSimulator::last_solve_summary() const {
   return linearized_ != nullptr ? linearized_->last_solve_summary() : kNone;
 }
 
-void RodSimulator::UpdateVelocities(RodState* state) const {
-  const double h = options_.time_step_in_seconds;
+void RodSimulator::UpdateVelocities(double h, RodState* state) const {
   const double linear_factor = std::max(0.0, 1.0 - h * model_.effects().linear_damping);
   const double angular_factor = std::max(0.0, 1.0 - h * model_.effects().angular_damping);
   for (int s = 0; s < model_.num_segments(); ++s) {
@@ -199,8 +198,8 @@ void RodSimulator::UpdateVelocities(RodState* state) const {
   }
 }
 
-void RodSimulator::Measure(const RodState& state, StepSummary* summary) const {
-  const double inverse_h2 = 1.0 / (options_.time_step_in_seconds * options_.time_step_in_seconds);
+void RodSimulator::Measure(double h, const RodState& state, StepSummary* summary) const {
+  const double inverse_h2 = 1.0 / (h * h);
   double max_violation = 0.0, max_stretch = 0.0;
   Vector6 value;
   for (int j = 0; j < model_.num_joints(); ++j) {
@@ -225,15 +224,30 @@ StepSummary RodSimulator::Step(RodState* state) {
                 state->angular_velocities.size() == num_segments &&
                 state->multipliers.size() == model_.num_constraint_rows(),
             "the state does not match the model; make it with MakeInitialState(model)");
+  const int num_substeps = options_.num_substeps;
+  const double h = options_.time_step_in_seconds / num_substeps;
   StepSummary summary;
-  const double h = options_.time_step_in_seconds;
+  Substep(h, state, &summary);
+  for (int k = 1; k < num_substeps; ++k) {
+    StepSummary substep;
+    Substep(h, state, &substep);
+    AddSubstep(substep, &summary);
+  }
+  {
+    warmstart::ScopedTimer timer(&summary.seconds.measure);
+    Measure(h, *state, &summary);
+  }
+  return summary;
+}
+
+void RodSimulator::Substep(double h, RodState* state, StepSummary* summary) {
   old_state_ = *state;
   {
-    warmstart::ScopedTimer timer(&summary.seconds.predict);
+    warmstart::ScopedTimer timer(&summary->seconds.predict);
     PredictSegments(model_, h, segment_forces_, segment_torques_, state);
   }
   if (contact_handler_ != nullptr) {
-    warmstart::ScopedTimer timer(&summary.seconds.detect);
+    warmstart::ScopedTimer timer(&summary->seconds.detect);
     contact_handler_->GenerateCandidates(model_, old_state_, *state);
   }
   state->multipliers.setZero();
@@ -241,21 +255,16 @@ StepSummary RodSimulator::Step(RodState* state) {
   context.model = &model_;
   context.previous_state = &old_state_;
   context.time_step_in_seconds = h;
-  projection_->Project(context, state, &summary);
+  projection_->Project(context, state, summary);
   {
-    warmstart::ScopedTimer timer(&summary.seconds.velocity);
-    UpdateVelocities(state);
+    warmstart::ScopedTimer timer(&summary->seconds.velocity);
+    UpdateVelocities(h, state);
     state->time += h;
   }
   if (contact_handler_ != nullptr) {
-    warmstart::ScopedTimer timer(&summary.seconds.post_stabilize);
+    warmstart::ScopedTimer timer(&summary->seconds.post_stabilize);
     contact_handler_->AfterVelocityUpdate(model_, old_state_, h, state);
   }
-  {
-    warmstart::ScopedTimer timer(&summary.seconds.measure);
-    Measure(*state, &summary);
-  }
-  return summary;
 }
 
 }  // namespace rod

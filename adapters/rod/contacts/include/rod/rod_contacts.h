@@ -136,6 +136,10 @@ class RodContactHandler : public ContactHandler {
   /// free segments only, and only of contacts that are violated (or sticking with friction): a
   /// step without contact leaves the state bit-identical.
   void Project(const RodModel& model, double time_step_in_seconds, RodState* state) override;
+  /// The deepest penetration among the candidates of this step at `state`, divided by the length
+  /// of the (shorter) segment in contact, so that it compares with the strain-scaled joint
+  /// violation; 0 when nothing penetrates.
+  double Violation(const RodModel& model, const RodState& state) const override;
   /// After the velocity update of the same step: restitution of the active ground contacts (see
   /// the design note); changes v and w only. Does nothing when ground restitution is 0.
   void ApplyRestitution(const RodModel& model, const RodState& old_state,
@@ -177,6 +181,12 @@ class RodContactHandler : public ContactHandler {
   void ProjectGround(const RodModel& model, RodState* state);
   void ProjectRodPairs(const RodModel& model, RodState* state);
   void ProjectContactJoints(const RodModel& model, RodState* state);
+  // The closest axis points of a candidate pair, the normal from b to a and the signed axis
+  // distance (negative once the axes passed through each other); false when the axes coincide
+  // and the pair has no normal from the start of the step.
+  static bool PairSeparation(const RodModel& model, const RodState& state,
+                             const RodPairContact& contact, SegmentClosestPoints* closest,
+                             Vector3* normal, double* signed_distance);
   void AddGroundCandidateIfNear(const RodModel& model, const RodState& state, int segment);
 
   std::optional<GroundOptions> ground_;

@@ -74,6 +74,34 @@ struct RodCeresSolverOptions {
 const std::vector<std::string>& RodCeresTrustRegionNames();
 const std::vector<std::string>& RodCeresLinearSolverNames();
 
+/// The rods' outer-loop defaults. A relative tolerance of 1e-5 bounds every rod's length error
+/// by 1e-5 of its length at the end of a converged step; in the grid of hard cases (E 1e4..1e10
+/// Pa, N 2..2000, h 1e-4..0.05 s; rodsim sweep --study convergence) the worst step needed 12
+/// outer iterations, so a cap of 25 leaves room and still bounds the cost of a step that
+/// cannot converge (it is reported). The line search is off: Newton with exact or tight solves
+/// converged on the whole grid without it, and backtracking on the residual slowed it
+/// (docs/rod_simulator.md, "Convergence").
+constexpr double kDefaultConstraintTolerance = 1e-5;
+constexpr int kMaxNumSubsteps = 1000;
+constexpr int kDefaultMaxOuterIterations = 25;
+inline warmstart::OuterLoopOptions RodOuterLoopDefaults() {
+  warmstart::OuterLoopOptions outer;
+  outer.max_num_outer_iterations = kDefaultMaxOuterIterations;
+  outer.violation_tolerance = kDefaultConstraintTolerance;
+  outer.line_search = false;
+  return outer;
+}
+/// The paper's Algorithm 1: exactly K outer iterations whatever the residual (violation
+/// tolerance 0). Data generation and the learned-guess studies use it, so that every step has
+/// the same number of systems to predict and the comparisons count the same work.
+inline warmstart::OuterLoopOptions FixedOuterIterations(int k) {
+  warmstart::OuterLoopOptions outer;
+  outer.max_num_outer_iterations = k;
+  outer.violation_tolerance = 0.0;
+  outer.line_search = false;
+  return outer;
+}
+
 /// How each step projects its constraints. The fields of a solver type are checked only when
 /// that type is selected (IsValid).
 struct ProjectionSolverOptions {
@@ -85,8 +113,11 @@ struct ProjectionSolverOptions {
   OperatorForm operator_form = OperatorForm::kBlocks;
   /// The inner (linear) solves: stopping policy, rtol, iteration budget per solve.
   warmstart::InnerStoppingOptions inner;
-  /// K of Algorithm 1 and the outer tolerance on max |C + alpha_tilde lambda| (0: run all K).
-  warmstart::OuterLoopOptions outer;
+  /// The outer loop: by default it runs until the scaled residual (ConstraintRowScales) is
+  /// below kDefaultConstraintTolerance, at most kDefaultMaxOuterIterations times, without line
+  /// search (RodOuterLoopDefaults). A fixed count K, as in the paper's Algorithm 1, is the
+  /// explicit choice violation_tolerance = 0.
+  warmstart::OuterLoopOptions outer = RodOuterLoopDefaults();
   /// ceres only.
   RodCeresSolverOptions ceres;
   /// The ranges of the selected type's fields (what needs a solver object is checked by
@@ -105,9 +136,15 @@ const warmstart::OptionSchema<RodCeresSolverOptions>& RodCeresSolverSchema();
 
 struct SimulatorOptions {
   double time_step_in_seconds = 0.02;  ///< h > 0.
+  /// Each step of h runs as this many substeps of h / num_substeps (Macklin et al. 2019, "Small
+  /// steps in physics simulation"), in [1, kMaxNumSubsteps]; scene key "substeps".
+  int num_substeps = 1;
   ProjectionSolverOptions solver;
   warmstart::ClassicalWarmStartOptions warm_start;
   bool IsValid(std::string* error) const;
 };
+
+/// The step's own keys, "time_step" (s, > 0) and "substeps".
+const warmstart::OptionSchema<SimulatorOptions>& SimulatorStepSchema();
 
 }  // namespace rod

@@ -40,6 +40,19 @@ struct StepSummary {
   /// Per-joint local solves of the nonlinear Gauss-Seidel strategy that failed (a 6x6 block not
   /// positive definite or a non-finite correction): that joint was skipped in that sweep.
   int num_failed_local_solves = 0;
+  /// The scaled nonlinear residual max_rows |w (C + alpha_tilde lambda)| (ConstraintRowScales:
+  /// dimensionless, the units of solver.constraint_tolerance) at each iterate of the projection:
+  /// violations[0] at the prediction, the last entry at the end of the step (`violation`).
+  std::vector<double> violations;
+  double violation = 0;
+  /// The step ended below solver.constraint_tolerance. Without a tolerance (a fixed count of
+  /// outer iterations) no step claims convergence and none is counted as unconverged.
+  bool converged = false;
+  bool has_tolerance = false;
+  /// Halvings of corrections by the line search, and corrections none of whose trials decreased
+  /// the residual enough (the best was kept).
+  int num_line_search_halvings = 0;
+  int num_failed_line_searches = 0;
   /// max over rows of |C + alpha_tilde lambda| at the end of the step (stretch rows m,
   /// bend-twist rows 1/m); the nonlinear XPBD residual.
   double max_constraint_violation = 0;
@@ -47,6 +60,13 @@ struct StepSummary {
   bool finite = true;
   StageSeconds seconds;
 };
+
+/// Folds the summary of a later substep into `step`, which holds the earlier substeps' (a copy of
+/// the first substep's summary to begin with): counts and stage times add,
+/// per-solve and per-iterate lists append, the step converged if every substep did, its
+/// violation is the worst substep's. The measured figures (max_constraint_violation,
+/// max_stretch_violation, finite) are left to the caller's measure stage.
+void AddSubstep(const StepSummary& substep, StepSummary* step);
 
 class Stepper {
  public:

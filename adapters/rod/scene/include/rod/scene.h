@@ -26,6 +26,9 @@ struct Scene {
   std::string source;       ///< File name (or "<string>"), used in messages.
   std::string description;  ///< Free text from the file.
   int num_steps = 100;      ///< "steps", >= 0.
+  /// "strict": unconverged steps (above solver.constraint_tolerance) make the run fail (rodsim
+  /// exits with status 3, its outputs written and marked unconverged).
+  bool strict = false;
   SimulatorOptions simulator;
   SceneEffects effects;
   std::vector<RodDescription> rods;

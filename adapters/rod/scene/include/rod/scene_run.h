@@ -46,9 +46,24 @@ struct SceneRun {
   double max_constraint_violation = 0;
   double max_stretch_violation = 0;
   std::vector<double> max_relative_length_change;  ///< Per rod, polyline through joint points.
+  /// Convergence (StepSummary::violation, converged): steps that ended above the tolerance, the
+  /// worst final scaled residual of any step and the step (0-based) it came from.
+  bool has_tolerance = false;
+  int num_unconverged_steps = 0;
+  int first_unconverged_step = -1;
+  double worst_violation = 0;
+  int worst_violation_step = -1;
+  int num_line_search_halvings = 0;
+  int num_failed_line_searches = 0;
+  /// No step ended above the tolerance (always true without one).
+  bool Converged() const { return !has_tolerance || num_unconverged_steps == 0; }
   // Per step.
   std::vector<int> inner_iterations, outer_iterations, active_contacts;
   std::vector<double> constraint_violation, stretch_violation;
+  std::vector<double> residual;  ///< StepSummary::violation: the scaled residual at the end.
+  std::vector<std::vector<double>> residuals;  ///< StepSummary::violations (per iterate).
+  std::vector<int> line_search_halvings, failed_line_searches;
+  std::vector<bool> converged;
   std::vector<StageSeconds> stage_seconds;
   std::vector<SceneFrame> frames;
 };

@@ -18,6 +18,14 @@ class ContactHandler {
                                   const RodState& predicted_state) = 0;
   /// Line 13: projects the contact constraints on the current iterate.
   virtual void Project(const RodModel& model, double time_step_in_seconds, RodState* state) = 0;
+  /// How far `state` violates the contact constraints, in the units of the scaled joint
+  /// violation (dimensionless: a depth over a segment length). The projection keeps iterating
+  /// while this is above its constraint tolerance. Default: 0 (the handler reports nothing and
+  /// the projection stops on the joints alone).
+  virtual double Violation(const RodModel& model, const RodState& state) const {
+    (void)model, (void)state;
+    return 0.0;
+  }
   /// After the velocity update of the same step (e.g. restitution, which changes v and w only).
   /// `old_state` is the state at the start of the step. Default: nothing.
   virtual void AfterVelocityUpdate(const RodModel& model, const RodState& old_state,

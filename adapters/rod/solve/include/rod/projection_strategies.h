@@ -39,6 +39,8 @@ class ProjectionStrategy {
   /// The contact pass after outer iteration j (timed as contact_projection).
   void ProjectContacts(const RodStepContext& context, RodState* state, StepSummary* summary);
 
+  // The handler's Violation at `state` (0 without a handler).
+  double ContactViolation(const RodStepContext& context, const RodState& state) const;
   ContactHandler* contacts_ = nullptr;
 };
 
@@ -62,13 +64,20 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   const warmstart::SolveSummary& last_solve_summary() const { return last_solve_; }
 
  private:
-  // warmstart::LinearizedProblem
+  // warmstart::LinearizedProblem. Violation and Merit are the inf- and 2-norm of the scaled
+  // residual w (C + alpha_tilde lambda) (ConstraintRowScales).
+  void Evaluate(int iterate) override;
   void Linearize(int outer_iteration) override;
   const warmstart::LinearOperator& system() const override { return system_; }
   const warmstart::Vector& rhs() const override { return rhs_; }
-  double Violation() const override;
+  double Violation() const override { return violation_; }
+  double Merit() const override { return merit_; }
+  double InnerToleranceCap(double violation_tolerance) const override;
   void ApplyCorrection(const warmstart::Vector& delta_lambda) override;
-  void AfterCorrection(int outer_iteration) override;
+  bool SupportsLineSearch() const override { return true; }
+  void SaveIterate() override;
+  void RestoreIterate() override;
+  bool AfterCorrection(int outer_iteration) override;
 
   const RodModel& model_;
   std::unique_ptr<warmstart::LinearSolver> solver_;
@@ -87,17 +96,24 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   std::vector<Matrix6> jacobians_a_, jacobians_b_, inverse_masses_;
   warmstart::Vector rhs_;
   std::vector<Vector6> segment_corrections_;
+  Eigen::VectorXd row_scales_;
+  double max_row_scale_ = 0;
+  double violation_ = 0, merit_ = 0;
+  // The iterate saved for the line search.
+  std::vector<Vector3> saved_positions_;
+  std::vector<Quaternion> saved_orientations_;
+  Eigen::VectorXd saved_multipliers_;
 };
 
 /// Classic XPBD: each outer iteration is one Gauss-Seidel sweep over the joints, each joint's
 /// 6x6 local system solved exactly at the current poses; no global system, no warm start. With
-/// an outer tolerance the sweeps stop once max |C + alpha_tilde lambda| is below it. A joint whose
+/// an outer tolerance the sweeps stop once the scaled residual max |w (C + alpha_tilde lambda)|
+/// is below it (and the step counts as unconverged if the sweeps run out first). A joint whose
 /// local system is not positive definite (or gives a non-finite correction) is skipped in that
 /// sweep and counted (StepSummary::num_failed_local_solves).
 class NonlinearGaussSeidelProjection final : public ProjectionStrategy {
  public:
-  NonlinearGaussSeidelProjection(const RodModel& model, const warmstart::OuterLoopOptions& outer)
-      : model_(model), outer_(outer) {}
+  NonlinearGaussSeidelProjection(const RodModel& model, const warmstart::OuterLoopOptions& outer);
   void Project(const RodStepContext& context, RodState* state, StepSummary* summary) override;
   std::string SolverName() const override { return "xpbd_gauss_seidel"; }
   std::string WarmStartName() const override { return "none"; }
@@ -108,7 +124,7 @@ class NonlinearGaussSeidelProjection final : public ProjectionStrategy {
 
   const RodModel& model_;
   warmstart::OuterLoopOptions outer_;
-  Eigen::VectorXd residual_;
+  Eigen::VectorXd residual_, row_scales_;
 };
 
 }  // namespace rod

@@ -2,7 +2,8 @@
 // solved by any warmstart::LinearSolver from any warmstart::WarmStart's guess (or per-joint
 // nonlinear Gauss-Seidel), contacts through a ContactHandler.
 //
-// Design note. Step runs the stages of stepper.h:
+// Design note. Step runs the stages of stepper.h (with substeps, all but measure once per substep
+// of h / substeps):
 //   predict          PredictSegments (symplectic Euler of v, x, w, q of the free segments);
 //   detect           ContactHandler::GenerateCandidates(p, p*)      (Algorithm 1, line 6);
 //   project          the ProjectionStrategy (projection_strategies.h): by default the linearised
@@ -87,8 +88,10 @@ class RodSimulator final : public Stepper {
 
  private:
   RodSimulator(const RodModel& model, const SimulatorOptions& options);
-  void UpdateVelocities(RodState* state) const;
-  void Measure(const RodState& state, StepSummary* summary) const;
+  // One (sub)step of h: predict, detect, project, velocity, post-stabilise.
+  void Substep(double time_step_in_seconds, RodState* state, StepSummary* summary);
+  void UpdateVelocities(double time_step_in_seconds, RodState* state) const;
+  void Measure(double time_step_in_seconds, const RodState& state, StepSummary* summary) const;
 
   const RodModel& model_;
   SimulatorOptions options_;

@@ -216,8 +216,12 @@ int Train(int argc, char** argv) {
                    report.train_loss, report.validation_loss);
     };
   }
+  // The architecture comes from the flags and the data's encoding: check it before CreateRandom.
+  if (!config.IsValid(&error)) throw UsageError("--blocks/--layers/--width: " + error);
   gnn::GraphNetwork network = gnn::GraphNetwork::CreateRandom(config, seed);
-  network.SetNormalizer(rod::RodNormalizerLayout(training.encoding));
+  if (!network.SetNormalizer(rod::RodNormalizerLayout(training.encoding), &error)) {
+    throw UsageError(flags["--data"] + ": " + error);
+  }
   if (training.encoding.has_base_guess()) {
     // Residual learning: start from the base guess (zero correction) by zeroing the edge
     // decoder's last layer, so the first epoch's loss is the base's, not a random network's.
@@ -225,7 +229,7 @@ int Train(int argc, char** argv) {
     if (!parameters.edge_decoder.weights.empty()) {
       parameters.edge_decoder.weights.back().setZero();
       parameters.edge_decoder.biases.back().setZero();
-      network.SetParameters(parameters);
+      if (!network.SetParameters(parameters, &error)) throw UsageError(error);
     }
   }
   if (flags.count("--initial")) {
@@ -271,7 +275,7 @@ int Train(int argc, char** argv) {
                                               : "zero guess's") +
                                          ", plus " + std::to_string(node_weight) +
                                          " x mse of max-abs normalised dp"}};
-  if (!gnn::TrySaveModel(network, flags["--out"], &error)) throw UsageError(error);
+  if (!gnn::SaveModel(network, flags["--out"], &error)) throw UsageError(error);
   std::printf("rodsim train: wrote %s\n", flags["--out"].c_str());
   return 0;
 }

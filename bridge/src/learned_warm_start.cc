@@ -74,7 +74,7 @@ std::shared_ptr<const gnn::GraphNetwork> LoadNetworkFor(const std::string& path,
                                                         std::string* error) {
   std::optional<gnn::GraphNetwork> network;
   std::string load_error;
-  if (!gnn::TryLoadModel(path, &network, &load_error)) {
+  if (!gnn::LoadModel(path, &network, &load_error)) {
     if (error != nullptr) *error = load_error;
     return nullptr;
   }

@@ -7,7 +7,8 @@
 #include <cassert>
 #include <cmath>
 #include <sstream>
-#include <stdexcept>
+
+#include "internal/check.h"
 
 namespace gnn {
 namespace {
@@ -156,21 +157,30 @@ void InferenceWorkspace::Reserve(const GraphNetworkConfig& config, int num_nodes
 
 GraphNetwork::GraphNetwork(const GraphNetworkConfig& config,
                            const GraphNetworkParameters<float>& parameters,
-                           const Normalizer& normalizer, nlohmann::json metadata)
+                           const Normalizer& normalizer)
     : config_(config),
       parameters_(parameters),
       normalizer_(normalizer),
-      metadata_(std::move(metadata)) {
-  std::string error;
-  if (!CheckConsistency(config_, parameters_, normalizer_, &error)) {
-    throw std::invalid_argument("GraphNetwork: " + error);
-  }
+      metadata_(nlohmann::json::object()) {
   UpdateDerivedData();
+}
+
+bool GraphNetwork::Create(const GraphNetworkConfig& config,
+                          const GraphNetworkParameters<float>& parameters,
+                          const Normalizer& normalizer, std::optional<GraphNetwork>* network,
+                          std::string* error) {
+  std::string problem;
+  if (!CheckConsistency(config, parameters, normalizer, &problem)) {
+    if (error != nullptr) *error = "GraphNetwork: " + problem;
+    return false;
+  }
+  network->emplace(GraphNetwork(config, parameters, normalizer));
+  return true;
 }
 
 GraphNetwork GraphNetwork::CreateRandom(const GraphNetworkConfig& config, uint64_t seed) {
   std::string error;
-  if (!config.IsValid(&error)) throw std::invalid_argument("GraphNetwork: " + error);
+  GNN_CHECK(config.IsValid(&error), "GraphNetwork::CreateRandom: " + error);
   return GraphNetwork(config, InitializeParameters(config, seed).Cast<float>(),
                       Normalizer::Identity(config.node_input_size, config.edge_input_size,
                                            config.node_output_size, config.edge_output_size));
@@ -218,22 +228,27 @@ bool GraphNetwork::CheckConsistency(const GraphNetworkConfig& config,
                             config.edge_output_size, error);
 }
 
-void GraphNetwork::SetParameters(const GraphNetworkParameters<float>& parameters) {
-  std::string error;
-  if (!CheckConsistency(config_, parameters, normalizer_, &error)) {
-    throw std::invalid_argument("GraphNetwork::SetParameters: " + error);
+bool GraphNetwork::SetParameters(const GraphNetworkParameters<float>& parameters,
+                                 std::string* error) {
+  std::string problem;
+  if (!CheckConsistency(config_, parameters, normalizer_, &problem)) {
+    if (error != nullptr) *error = "GraphNetwork::SetParameters: " + problem;
+    return false;
   }
   parameters_ = parameters;
   UpdateDerivedData();
+  return true;
 }
 
-void GraphNetwork::SetNormalizer(const Normalizer& normalizer) {
-  std::string error;
-  if (!CheckConsistency(config_, parameters_, normalizer, &error)) {
-    throw std::invalid_argument("GraphNetwork::SetNormalizer: " + error);
+bool GraphNetwork::SetNormalizer(const Normalizer& normalizer, std::string* error) {
+  std::string problem;
+  if (!CheckConsistency(config_, parameters_, normalizer, &problem)) {
+    if (error != nullptr) *error = "GraphNetwork::SetNormalizer: " + problem;
+    return false;
   }
   normalizer_ = normalizer;
   UpdateDerivedData();
+  return true;
 }
 
 void GraphNetwork::UpdateDerivedData() {

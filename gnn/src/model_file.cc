@@ -5,6 +5,9 @@
 #include <fstream>
 #include <limits>
 #include <sstream>
+#include <utility>
+
+#include "internal/check.h"
 
 namespace gnn {
 namespace {
@@ -51,168 +54,249 @@ json NormsToJson(const Eigen::VectorXd& norms) {
   return values;
 }
 
-// Reads values out of a JSON document, throwing ModelFileError with the source and key path.
+// Records why a model file cannot be read or written.
+bool Fail(std::string* error, const std::string& message) {
+  if (error != nullptr) *error = message;
+  return false;
+}
+
+// Collects the message of the first syntax error, for text that json::parse(text, nullptr,
+// false) discarded: the same message json::parse would throw, without the exception.
+class ParseErrorCollector : public nlohmann::json_sax<json> {
+ public:
+  bool null() override { return true; }
+  bool boolean(bool) override { return true; }
+  bool number_integer(number_integer_t) override { return true; }
+  bool number_unsigned(number_unsigned_t) override { return true; }
+  bool number_float(number_float_t, const string_t&) override { return true; }
+  bool string(string_t&) override { return true; }
+  bool binary(binary_t&) override { return true; }
+  bool start_object(std::size_t) override { return true; }
+  bool key(string_t&) override { return true; }
+  bool end_object() override { return true; }
+  bool start_array(std::size_t) override { return true; }
+  bool end_array() override { return true; }
+  bool parse_error(std::size_t, const std::string&, const json::exception& exception) override {
+    message = exception.what();
+    return false;
+  }
+
+  std::string message = "unknown parse error";
+};
+
+// Reads values out of a JSON document. Every method returns false after writing
+// "<source>: <key>: <problem>" into *error, and writes its output only on success.
 class Reader {
  public:
-  explicit Reader(std::string source) : source_(std::move(source)) {}
+  Reader(std::string source, std::string* error) : source_(std::move(source)), error_(error) {}
 
-  [[noreturn]] void Fail(const std::string& key, const std::string& problem) const {
-    throw ModelFileError(source_ + ": " + key + ": " + problem);
+  bool Fail(const std::string& key, const std::string& problem) const {
+    return gnn::Fail(error_, source_ + ": " + key + ": " + problem);
   }
 
-  const json& Require(const json& object, const std::string& parent, const char* key) const {
-    const std::string path = parent.empty() ? key : parent + "." + key;
-    if (!object.is_object()) Fail(parent.empty() ? "<root>" : parent, "expected an object");
+  bool Require(const json& object, const std::string& parent, const char* key,
+               const json** value) const {
+    if (!object.is_object()) return Fail(parent.empty() ? "<root>" : parent, "expected an object");
     const auto it = object.find(key);
-    if (it == object.end()) Fail(path, "missing key");
-    return *it;
+    if (it == object.end()) return Fail(Path(parent, key), "missing key");
+    *value = &*it;
+    return true;
   }
 
-  int Int(const json& object, const std::string& parent, const char* key) const {
-    const json& value = Require(object, parent, key);
-    if (!value.is_number_integer())
-      Fail(Path(parent, key), "expected an integer, found " + Show(value));
-    const int64_t number = value.get<int64_t>();
+  bool Int(const json& object, const std::string& parent, const char* key, int* result) const {
+    const json* value = nullptr;
+    if (!Require(object, parent, key, &value)) return false;
+    if (!value->is_number_integer()) {
+      return Fail(Path(parent, key), "expected an integer, found " + Show(*value));
+    }
+    const int64_t number = value->get<int64_t>();
     if (number < std::numeric_limits<int>::min() || number > std::numeric_limits<int>::max()) {
-      Fail(Path(parent, key), "integer out of range: " + value.dump());
+      return Fail(Path(parent, key), "integer out of range: " + value->dump());
     }
-    return static_cast<int>(number);
+    *result = static_cast<int>(number);
+    return true;
   }
 
-  bool Bool(const json& object, const std::string& parent, const char* key) const {
-    const json& value = Require(object, parent, key);
-    if (!value.is_boolean())
-      Fail(Path(parent, key), "expected true or false, found " + Show(value));
-    return value.get<bool>();
+  bool Bool(const json& object, const std::string& parent, const char* key, bool* result) const {
+    const json* value = nullptr;
+    if (!Require(object, parent, key, &value)) return false;
+    if (!value->is_boolean()) {
+      return Fail(Path(parent, key), "expected true or false, found " + Show(*value));
+    }
+    *result = value->get<bool>();
+    return true;
   }
 
-  std::string String(const json& object, const std::string& parent, const char* key) const {
-    const json& value = Require(object, parent, key);
-    if (!value.is_string()) Fail(Path(parent, key), "expected a string, found " + Show(value));
-    return value.get<std::string>();
+  bool String(const json& object, const std::string& parent, const char* key,
+              std::string* result) const {
+    const json* value = nullptr;
+    if (!Require(object, parent, key, &value)) return false;
+    if (!value->is_string()) {
+      return Fail(Path(parent, key), "expected a string, found " + Show(*value));
+    }
+    *result = value->get<std::string>();
+    return true;
   }
 
-  double Number(const json& value, const std::string& path) const {
+  bool Number(const json& value, const std::string& path, double* result) const {
     if (value.is_null()) {
-      Fail(path, "expected a finite number, found null (how JSON writers store NaN/infinity)");
+      return Fail(path,
+                  "expected a finite number, found null (how JSON writers store NaN/infinity)");
     }
-    if (!value.is_number()) Fail(path, "expected a number, found " + Show(value));
+    if (!value.is_number()) return Fail(path, "expected a number, found " + Show(value));
     const double number = value.get<double>();
-    if (!std::isfinite(number)) Fail(path, "expected a finite number, found " + value.dump());
-    return number;
-  }
-
-  float Float(const json& value, const std::string& path) const {
-    const double number = Number(value, path);
-    if (std::abs(number) > std::numeric_limits<float>::max()) {
-      Fail(path, "value " + value.dump() + " overflows float32");
+    if (!std::isfinite(number)) {
+      return Fail(path, "expected a finite number, found " + value.dump());
     }
-    return static_cast<float>(number);
+    *result = number;
+    return true;
   }
 
-  Eigen::MatrixXf Matrix(const json& value, const std::string& path, int rows, int cols) const {
-    if (!value.is_array()) Fail(path, "expected an array of rows, found " + Show(value));
+  bool Float(const json& value, const std::string& path, float* result) const {
+    double number = 0.0;
+    if (!Number(value, path, &number)) return false;
+    if (std::abs(number) > std::numeric_limits<float>::max()) {
+      return Fail(path, "value " + value.dump() + " overflows float32");
+    }
+    *result = static_cast<float>(number);
+    return true;
+  }
+
+  bool Matrix(const json& value, const std::string& path, int rows, int cols,
+              Eigen::MatrixXf* result) const {
+    if (!value.is_array()) return Fail(path, "expected an array of rows, found " + Show(value));
     const int found_rows = static_cast<int>(value.size());
     const int found_cols =
         found_rows > 0 && value[0].is_array() ? static_cast<int>(value[0].size()) : 0;
     if (found_rows != rows || found_cols != cols) {
-      Fail(path, "expected shape " + std::to_string(rows) + "x" + std::to_string(cols) +
-                     ", found " + std::to_string(found_rows) + "x" + std::to_string(found_cols));
+      return Fail(path, "expected shape " + std::to_string(rows) + "x" + std::to_string(cols) +
+                            ", found " + std::to_string(found_rows) + "x" +
+                            std::to_string(found_cols));
     }
     Eigen::MatrixXf matrix(rows, cols);
     for (int r = 0; r < rows; ++r) {
       const json& row = value[r];
       const std::string row_path = path + "[" + std::to_string(r) + "]";
       if (!row.is_array() || static_cast<int>(row.size()) != cols) {
-        Fail(row_path,
-             "expected a row of " + std::to_string(cols) + " numbers, found " + Show(row));
+        return Fail(row_path,
+                    "expected a row of " + std::to_string(cols) + " numbers, found " + Show(row));
       }
       for (int c = 0; c < cols; ++c) {
-        matrix(r, c) = Float(row[c], row_path + "[" + std::to_string(c) + "]");
+        if (!Float(row[c], row_path + "[" + std::to_string(c) + "]", &matrix(r, c))) return false;
       }
     }
-    return matrix;
+    *result = std::move(matrix);
+    return true;
   }
 
-  Eigen::VectorXd Vector(const json& value, const std::string& path, int size) const {
-    if (!value.is_array()) Fail(path, "expected an array, found " + Show(value));
-    if (static_cast<int>(value.size()) != size) {
-      Fail(path,
-           "expected shape " + std::to_string(size) + ", found " + std::to_string(value.size()));
-    }
+  bool Vector(const json& value, const std::string& path, int size,
+              Eigen::VectorXd* result) const {
+    if (!CheckArrayShape(value, path, size)) return false;
     Eigen::VectorXd vector(size);
-    for (int i = 0; i < size; ++i)
-      vector(i) = Number(value[i], path + "[" + std::to_string(i) + "]");
-    return vector;
-  }
-
-  Eigen::VectorXf FloatVector(const json& value, const std::string& path, int size) const {
-    if (!value.is_array()) Fail(path, "expected an array, found " + Show(value));
-    if (static_cast<int>(value.size()) != size) {
-      Fail(path,
-           "expected shape " + std::to_string(size) + ", found " + std::to_string(value.size()));
+    for (int i = 0; i < size; ++i) {
+      if (!Number(value[i], path + "[" + std::to_string(i) + "]", &vector(i))) return false;
     }
-    Eigen::VectorXf vector(size);
-    for (int i = 0; i < size; ++i)
-      vector(i) = Float(value[i], path + "[" + std::to_string(i) + "]");
-    return vector;
+    *result = std::move(vector);
+    return true;
   }
 
-  MlpParameters<float> Mlp(const json& weights, const char* key, const std::string& parent,
-                           const std::vector<int>& sizes) const {
+  bool FloatVector(const json& value, const std::string& path, int size,
+                   Eigen::VectorXf* result) const {
+    if (!CheckArrayShape(value, path, size)) return false;
+    Eigen::VectorXf vector(size);
+    for (int i = 0; i < size; ++i) {
+      if (!Float(value[i], path + "[" + std::to_string(i) + "]", &vector(i))) return false;
+    }
+    *result = std::move(vector);
+    return true;
+  }
+
+  bool Mlp(const json& weights, const char* key, const std::string& parent,
+           const std::vector<int>& sizes, MlpParameters<float>* result) const {
     const std::string path = Path(parent, key);
-    const json& layers = Require(weights, parent, key);
+    const json* layers = nullptr;
+    if (!Require(weights, parent, key, &layers)) return false;
     const int num_layers = static_cast<int>(sizes.size()) - 1;
-    if (!layers.is_array()) Fail(path, "expected an array of layers, found " + Show(layers));
-    if (static_cast<int>(layers.size()) != num_layers) {
-      Fail(path, "expected " + std::to_string(num_layers) + " layers, found " +
-                     std::to_string(layers.size()));
+    if (!layers->is_array()) {
+      return Fail(path, "expected an array of layers, found " + Show(*layers));
+    }
+    if (static_cast<int>(layers->size()) != num_layers) {
+      return Fail(path, "expected " + std::to_string(num_layers) + " layers, found " +
+                            std::to_string(layers->size()));
     }
     MlpParameters<float> mlp;
+    mlp.weights.resize(num_layers);
+    mlp.biases.resize(num_layers);
     for (int i = 0; i < num_layers; ++i) {
       const std::string layer_path = path + "[" + std::to_string(i) + "]";
-      mlp.weights.push_back(Matrix(Require(layers[i], layer_path, "weight"), layer_path + ".weight",
-                                   sizes[i + 1], sizes[i]));
-      mlp.biases.push_back(
-          FloatVector(Require(layers[i], layer_path, "bias"), layer_path + ".bias", sizes[i + 1]));
+      const json* weight = nullptr;
+      const json* bias = nullptr;
+      if (!Require((*layers)[i], layer_path, "weight", &weight) ||
+          !Matrix(*weight, layer_path + ".weight", sizes[i + 1], sizes[i], &mlp.weights[i]) ||
+          !Require((*layers)[i], layer_path, "bias", &bias) ||
+          !FloatVector(*bias, layer_path + ".bias", sizes[i + 1], &mlp.biases[i])) {
+        return false;
+      }
     }
-    return mlp;
+    *result = std::move(mlp);
+    return true;
   }
 
-  std::vector<FeatureTransform> Transforms(const json& normalizer, const char* key,
-                                           int size) const {
+  bool Transforms(const json& normalizer, const char* key, int size,
+                  std::vector<FeatureTransform>* result) const {
     const std::string path = Path("normalizer", key);
-    const json& values = Require(normalizer, "normalizer", key);
-    if (!values.is_array()) Fail(path, "expected an array, found " + Show(values));
-    if (static_cast<int>(values.size()) != size) {
-      Fail(path,
-           "expected " + std::to_string(size) + " entries, found " + std::to_string(values.size()));
+    const json* values = nullptr;
+    if (!Require(normalizer, "normalizer", key, &values)) return false;
+    if (!values->is_array()) return Fail(path, "expected an array, found " + Show(*values));
+    if (static_cast<int>(values->size()) != size) {
+      return Fail(path, "expected " + std::to_string(size) + " entries, found " +
+                            std::to_string(values->size()));
     }
     std::vector<FeatureTransform> transforms(size);
     for (int f = 0; f < size; ++f) {
+      const json& value = (*values)[f];
       const std::string entry = path + "[" + std::to_string(f) + "]";
-      transforms[f].log10 = Bool(values[f], entry, "log10");
-      transforms[f].mean = Number(Require(values[f], entry, "mean"), entry + ".mean");
-      transforms[f].std = Number(Require(values[f], entry, "std"), entry + ".std");
-      if (!(transforms[f].std > 0.0))
-        Fail(entry + ".std", "expected > 0, found " + std::to_string(transforms[f].std));
+      const json* mean = nullptr;
+      const json* deviation = nullptr;
+      if (!Bool(value, entry, "log10", &transforms[f].log10) ||
+          !Require(value, entry, "mean", &mean) ||
+          !Number(*mean, entry + ".mean", &transforms[f].mean) ||
+          !Require(value, entry, "std", &deviation) ||
+          !Number(*deviation, entry + ".std", &transforms[f].std)) {
+        return false;
+      }
+      if (!(transforms[f].std > 0.0)) {
+        return Fail(entry + ".std", "expected > 0, found " + std::to_string(transforms[f].std));
+      }
     }
-    return transforms;
+    *result = std::move(transforms);
+    return true;
   }
 
   static std::string Path(const std::string& parent, const char* key) {
     return parent.empty() ? std::string(key) : parent + "." + key;
   }
 
+  // A short description of `value` for messages. Strings that are not UTF-8 (possible in a
+  // document built in code) are shown with replacement characters instead of making dump throw.
   static std::string Show(const json& value) {
-    std::string text = value.is_array() ? "an array of " + std::to_string(value.size()) + " entries"
-                       : value.is_object() ? "an object"
-                                           : value.dump();
-    return text;
+    if (value.is_array()) return "an array of " + std::to_string(value.size()) + " entries";
+    if (value.is_object()) return "an object";
+    return value.dump(-1, ' ', false, json::error_handler_t::replace);
   }
 
  private:
+  bool CheckArrayShape(const json& value, const std::string& path, int size) const {
+    if (!value.is_array()) return Fail(path, "expected an array, found " + Show(value));
+    if (static_cast<int>(value.size()) != size) {
+      return Fail(path, "expected shape " + std::to_string(size) + ", found " +
+                            std::to_string(value.size()));
+    }
+    return true;
+  }
+
   std::string source_;
+  std::string* error_;
 };
 
 }  // namespace
@@ -261,148 +345,181 @@ json ModelToJson(const GraphNetwork& network) {
   return model;
 }
 
-GraphNetwork ModelFromJson(const json& model, const std::string& source) {
-  const Reader reader(source);
-  if (!model.is_object())
-    reader.Fail("<root>", "expected a JSON object, found " + Reader::Show(model));
-  const std::string format = reader.String(model, "", "format");
+bool ModelFromJson(const json& model, const std::string& source,
+                   std::optional<GraphNetwork>* network, std::string* error) {
+  const Reader reader(source, error);
+  if (!model.is_object()) {
+    return reader.Fail("<root>", "expected a JSON object, found " + Reader::Show(model));
+  }
+  std::string format;
+  if (!reader.String(model, "", "format", &format)) return false;
   if (format != kModelFormatName) {
-    reader.Fail("format",
-                std::string("expected \"") + kModelFormatName + "\", found \"" + format + "\"");
+    return reader.Fail("format", std::string("expected \"") + kModelFormatName + "\", found \"" +
+                                     format + "\"");
   }
-  const int version = reader.Int(model, "", "format_version");
+  int version = 0;
+  if (!reader.Int(model, "", "format_version", &version)) return false;
   if (version != kModelFormatVersion) {
-    reader.Fail("format_version", "expected " + std::to_string(kModelFormatVersion) + ", found " +
-                                      std::to_string(version));
+    return reader.Fail("format_version", "expected " + std::to_string(kModelFormatVersion) +
+                                             ", found " + std::to_string(version));
   }
-  const json& a = reader.Require(model, "", "architecture");
+  const json* a = nullptr;
+  if (!reader.Require(model, "", "architecture", &a)) return false;
   GraphNetworkConfig config;
-  config.node_input_size = reader.Int(a, "architecture", "node_input_size");
-  config.edge_input_size = reader.Int(a, "architecture", "edge_input_size");
-  config.node_output_size = reader.Int(a, "architecture", "node_output_size");
-  config.edge_output_size = reader.Int(a, "architecture", "edge_output_size");
-  config.latent_size = reader.Int(a, "architecture", "latent_size");
-  config.hidden_width = reader.Int(a, "architecture", "hidden_width");
-  config.num_mlp_layers = reader.Int(a, "architecture", "num_mlp_layers");
-  config.num_blocks = reader.Int(a, "architecture", "num_blocks");
-  auto activation = [&](const char* key) {
-    const std::string name = reader.String(a, "architecture", key);
+  for (const auto& [key, field] : {std::pair{"node_input_size", &config.node_input_size},
+                                   std::pair{"edge_input_size", &config.edge_input_size},
+                                   std::pair{"node_output_size", &config.node_output_size},
+                                   std::pair{"edge_output_size", &config.edge_output_size},
+                                   std::pair{"latent_size", &config.latent_size},
+                                   std::pair{"hidden_width", &config.hidden_width},
+                                   std::pair{"num_mlp_layers", &config.num_mlp_layers},
+                                   std::pair{"num_blocks", &config.num_blocks}}) {
+    if (!reader.Int(*a, "architecture", key, field)) return false;
+  }
+  for (const auto& [key, field] :
+       {std::pair{"hidden_activation", &config.hidden_activation},
+        std::pair{"latent_activation", &config.latent_activation},
+        std::pair{"output_activation", &config.output_activation}}) {
+    std::string name;
+    if (!reader.String(*a, "architecture", key, &name)) return false;
     const std::optional<Activation> parsed = ParseActivation(name);
     if (!parsed) {
-      reader.Fail(Reader::Path("architecture", key),
-                  "unknown activation \"" + name + "\" (allowed: identity, relu, tanh, sigmoid)");
+      return reader.Fail(Reader::Path("architecture", key),
+                         "unknown activation \"" + name +
+                             "\" (allowed: identity, relu, tanh, sigmoid)");
     }
-    return *parsed;
-  };
-  config.hidden_activation = activation("hidden_activation");
-  config.latent_activation = activation("latent_activation");
-  config.output_activation = activation("output_activation");
-  const std::string aggregation = reader.String(a, "architecture", "aggregation");
-  if (!ParseAggregation(aggregation)) {
-    reader.Fail("architecture.aggregation",
-                "unknown aggregation \"" + aggregation + "\" (allowed: sum, mean)");
+    *field = *parsed;
   }
-  config.aggregation = *ParseAggregation(aggregation);
-  config.residual = reader.Bool(a, "architecture", "residual");
-  std::string error;
-  if (!config.IsValid(&error)) throw ModelFileError(source + ": " + error);
+  std::string aggregation;
+  if (!reader.String(*a, "architecture", "aggregation", &aggregation)) return false;
+  const std::optional<Aggregation> parsed_aggregation = ParseAggregation(aggregation);
+  if (!parsed_aggregation) {
+    return reader.Fail("architecture.aggregation",
+                       "unknown aggregation \"" + aggregation + "\" (allowed: sum, mean)");
+  }
+  config.aggregation = *parsed_aggregation;
+  if (!reader.Bool(*a, "architecture", "residual", &config.residual)) return false;
+  std::string problem;
+  if (!config.IsValid(&problem)) return Fail(error, source + ": " + problem);
 
-  const json& nj = reader.Require(model, "", "normalizer");
+  const json* nj = nullptr;
+  const json* node_norms = nullptr;
+  const json* edge_norms = nullptr;
   Normalizer normalizer;
-  normalizer.node_inputs = reader.Transforms(nj, "node_inputs", config.node_input_size);
-  normalizer.edge_inputs = reader.Transforms(nj, "edge_inputs", config.edge_input_size);
-  normalizer.node_output_norms =
-      reader.Vector(reader.Require(nj, "normalizer", "node_output_norms"),
-                    "normalizer.node_output_norms", config.node_output_size);
-  normalizer.edge_output_norms =
-      reader.Vector(reader.Require(nj, "normalizer", "edge_output_norms"),
-                    "normalizer.edge_output_norms", config.edge_output_size);
+  if (!reader.Require(model, "", "normalizer", &nj) ||
+      !reader.Transforms(*nj, "node_inputs", config.node_input_size, &normalizer.node_inputs) ||
+      !reader.Transforms(*nj, "edge_inputs", config.edge_input_size, &normalizer.edge_inputs) ||
+      !reader.Require(*nj, "normalizer", "node_output_norms", &node_norms) ||
+      !reader.Vector(*node_norms, "normalizer.node_output_norms", config.node_output_size,
+                     &normalizer.node_output_norms) ||
+      !reader.Require(*nj, "normalizer", "edge_output_norms", &edge_norms) ||
+      !reader.Vector(*edge_norms, "normalizer.edge_output_norms", config.edge_output_size,
+                     &normalizer.edge_output_norms)) {
+    return false;
+  }
 
-  const json& w = reader.Require(model, "", "weights");
+  const json* w = nullptr;
+  if (!reader.Require(model, "", "weights", &w)) return false;
   const int l = config.latent_size;
   GraphNetworkParameters<float> parameters;
-  parameters.node_encoder =
-      reader.Mlp(w, "node_encoder", "weights", MlpLayerSizes(config, config.node_input_size, l));
-  parameters.edge_encoder =
-      reader.Mlp(w, "edge_encoder", "weights", MlpLayerSizes(config, config.edge_input_size, l));
-  const json& blocks = reader.Require(w, "weights", "blocks");
-  if (!blocks.is_array() || static_cast<int>(blocks.size()) != config.num_blocks) {
-    reader.Fail("weights.blocks", "expected an array of " + std::to_string(config.num_blocks) +
-                                      " blocks (architecture.num_blocks), found " +
-                                      Reader::Show(blocks));
+  if (!reader.Mlp(*w, "node_encoder", "weights", MlpLayerSizes(config, config.node_input_size, l),
+                  &parameters.node_encoder) ||
+      !reader.Mlp(*w, "edge_encoder", "weights", MlpLayerSizes(config, config.edge_input_size, l),
+                  &parameters.edge_encoder)) {
+    return false;
   }
+  const json* blocks = nullptr;
+  if (!reader.Require(*w, "weights", "blocks", &blocks)) return false;
+  if (!blocks->is_array() || static_cast<int>(blocks->size()) != config.num_blocks) {
+    return reader.Fail("weights.blocks", "expected an array of " +
+                                             std::to_string(config.num_blocks) +
+                                             " blocks (architecture.num_blocks), found " +
+                                             Reader::Show(*blocks));
+  }
+  parameters.blocks.resize(config.num_blocks);
   for (int k = 0; k < config.num_blocks; ++k) {
     const std::string path = "weights.blocks[" + std::to_string(k) + "]";
-    BlockParameters<float> block;
-    block.edge_mlp = reader.Mlp(blocks[k], "edge_mlp", path, MlpLayerSizes(config, 3 * l, l));
-    block.node_mlp = reader.Mlp(blocks[k], "node_mlp", path, MlpLayerSizes(config, 2 * l, l));
-    parameters.blocks.push_back(std::move(block));
+    BlockParameters<float>& block = parameters.blocks[k];
+    if (!reader.Mlp((*blocks)[k], "edge_mlp", path, MlpLayerSizes(config, 3 * l, l),
+                    &block.edge_mlp) ||
+        !reader.Mlp((*blocks)[k], "node_mlp", path, MlpLayerSizes(config, 2 * l, l),
+                    &block.node_mlp)) {
+      return false;
+    }
   }
   const std::vector<int> no_layers(1, l);
-  parameters.node_decoder = reader.Mlp(
-      w, "node_decoder", "weights",
-      config.node_output_size > 0 ? MlpLayerSizes(config, l, config.node_output_size) : no_layers);
-  parameters.edge_decoder = reader.Mlp(
-      w, "edge_decoder", "weights",
-      config.edge_output_size > 0 ? MlpLayerSizes(config, l, config.edge_output_size) : no_layers);
+  if (!reader.Mlp(*w, "node_decoder", "weights",
+                  config.node_output_size > 0 ? MlpLayerSizes(config, l, config.node_output_size)
+                                              : no_layers,
+                  &parameters.node_decoder) ||
+      !reader.Mlp(*w, "edge_decoder", "weights",
+                  config.edge_output_size > 0 ? MlpLayerSizes(config, l, config.edge_output_size)
+                                              : no_layers,
+                  &parameters.edge_decoder)) {
+    return false;
+  }
 
   json metadata = json::object();
   if (const auto it = model.find("metadata"); it != model.end()) {
-    if (!it->is_object()) reader.Fail("metadata", "expected an object, found " + Reader::Show(*it));
+    if (!it->is_object()) {
+      return reader.Fail("metadata", "expected an object, found " + Reader::Show(*it));
+    }
     metadata = *it;
   }
-  if (!GraphNetwork::CheckConsistency(config, parameters, normalizer, &error)) {
-    throw ModelFileError(source + ": " + error);
+  // The pieces are read; what remains is how they fit together (e.g. norms > 0).
+  if (!GraphNetwork::CheckConsistency(config, parameters, normalizer, &problem)) {
+    return Fail(error, source + ": " + problem);
   }
-  return GraphNetwork(config, parameters, normalizer, std::move(metadata));
+  std::optional<GraphNetwork> built;
+  const bool created = GraphNetwork::Create(config, parameters, normalizer, &built, &problem);
+  GNN_CHECK(created, problem);  // CheckConsistency accepted the same pieces
+  *built->mutable_metadata() = std::move(metadata);
+  *network = std::move(built);
+  return true;
 }
 
-GraphNetwork ParseModel(const std::string& text, const std::string& source) {
-  json model;
-  try {
-    model = json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw ModelFileError(source + ": not valid JSON (truncated or corrupted file?): " + e.what());
+bool ParseModel(const std::string& text, const std::string& source,
+                std::optional<GraphNetwork>* network, std::string* error) {
+  const json model = json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (model.is_discarded()) {
+    ParseErrorCollector collector;
+    json::sax_parse(text, &collector);
+    return Fail(error,
+                source + ": not valid JSON (truncated or corrupted file?): " + collector.message);
   }
-  return ModelFromJson(model, source);
+  return ModelFromJson(model, source, network, error);
 }
 
-GraphNetwork LoadModel(const std::string& path) {
+bool LoadModel(const std::string& path, std::optional<GraphNetwork>* network,
+               std::string* error) {
   std::ifstream file(path, std::ios::binary);
-  if (!file) throw ModelFileError(path + ": cannot open the file for reading");
+  if (!file) return Fail(error, path + ": cannot open the file for reading");
   std::ostringstream text;
   text << file.rdbuf();
-  if (file.bad()) throw ModelFileError(path + ": read error");
-  return ParseModel(text.str(), path);
+  if (file.bad()) return Fail(error, path + ": read error");
+  return ParseModel(text.str(), path, network, error);
 }
 
-void SaveModel(const GraphNetwork& network, const std::string& path) {
+bool SaveModel(const GraphNetwork& network, const std::string& path, std::string* error) {
+  // The loader accepts only an object; refuse to write a file it would reject.
+  if (!network.metadata().is_object()) {
+    return Fail(error, path + ": metadata: expected an object, found " +
+                           Reader::Show(network.metadata()));
+  }
+  // Serialise before opening, so that a model that cannot be written leaves the file as it was.
+  // dump is the one call here that throws: on metadata strings that are not UTF-8.
+  std::string text;
+  try {
+    text = ModelToJson(network).dump(1);
+  } catch (const json::type_error& exception) {
+    return Fail(error, path + ": metadata: " + exception.what());
+  }
   std::ofstream file(path, std::ios::binary | std::ios::trunc);
-  if (!file) throw ModelFileError(path + ": cannot open the file for writing");
-  file << ModelToJson(network).dump(1) << "\n";
+  if (!file) return Fail(error, path + ": cannot open the file for writing");
+  file << text << "\n";
   file.flush();
-  if (!file) throw ModelFileError(path + ": write error");
-}
-
-bool TryLoadModel(const std::string& path, std::optional<GraphNetwork>* network,
-                  std::string* error) {
-  try {
-    network->emplace(LoadModel(path));
-    return true;
-  } catch (const ModelFileError& e) {
-    if (error != nullptr) *error = e.what();
-    return false;
-  }
-}
-
-bool TrySaveModel(const GraphNetwork& network, const std::string& path, std::string* error) {
-  try {
-    SaveModel(network, path);
-    return true;
-  } catch (const ModelFileError& e) {
-    if (error != nullptr) *error = e.what();
-    return false;
-  }
+  if (!file) return Fail(error, path + ": write error");
+  return true;
 }
 
 }  // namespace gnn

@@ -246,7 +246,10 @@ TrainingSummary Trainer::Train(const Dataset& training, const Dataset* validatio
       targets.push_back(&reference.sample->targets);
     }
     normalizer.Fit(graphs, targets);
-    network->SetNormalizer(normalizer);
+    if (!network->SetNormalizer(normalizer, &error)) {
+      summary.message = "fitted normalizer: " + error;
+      return summary;
+    }
   }
   const GraphNetworkConfig& config = network->config();
   const Normalizer& normalizer = network->normalizer();
@@ -323,9 +326,11 @@ TrainingSummary Trainer::Train(const Dataset& training, const Dataset* validatio
     }
     if (!options_.checkpoint_path.empty() && epoch % options_.checkpoint_interval == 0) {
       GraphNetwork checkpoint = *network;
-      checkpoint.SetParameters(parameters.Cast<float>());
-      (*checkpoint.mutable_metadata())["checkpoint_epoch"] = epoch;
-      if (!TrySaveModel(checkpoint, options_.checkpoint_path, &error)) {
+      nlohmann::json& metadata = *checkpoint.mutable_metadata();
+      // SaveModel names metadata that is not an object; operator[] would throw on it.
+      if (metadata.is_object()) metadata["checkpoint_epoch"] = epoch;
+      if (!checkpoint.SetParameters(parameters.Cast<float>(), &error) ||
+          !SaveModel(checkpoint, options_.checkpoint_path, &error)) {
         summary.termination = TrainingTermination::kCheckpointFailed;
         summary.message = error;
         break;
@@ -345,7 +350,12 @@ TrainingSummary Trainer::Train(const Dataset& training, const Dataset* validatio
     // After a non-finite loss the current weights are unusable: always go back to the best.
     parameters.FromFlat(best_parameters);
   }
-  network->SetParameters(parameters.Cast<float>());
+  // Finite double weights beyond the float range become infinite: a numerical outcome, reported
+  // in the summary with the network left as it was.
+  if (!network->SetParameters(parameters.Cast<float>(), &error)) {
+    summary.termination = TrainingTermination::kNonFiniteLoss;
+    summary.message = "trained weights do not fit float32: " + error;
+  }
   summary.time_in_seconds = elapsed();
   return summary;
 }

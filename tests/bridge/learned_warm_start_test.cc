@@ -129,15 +129,17 @@ TEST(LearnedWarmStartTest, NonFiniteStateIsRejectedBeforeInference) {
 
 TEST(LearnedWarmStartTest, ModelThatDoesNotFitTheEncodingIsRejectedWithTheField) {
   const std::string path = ::testing::TempDir() + "/mismatched_model.json";
-  gnn::SaveModel(gnn::GraphNetwork::CreateRandom(gnn::GraphNetworkConfig::Paper(14, 5, 6, 6), 3),
-                 path);
   std::string error;
+  ASSERT_TRUE(gnn::SaveModel(
+      gnn::GraphNetwork::CreateRandom(gnn::GraphNetworkConfig::Paper(14, 5, 6, 6), 3), path, &error))
+      << error;
   EXPECT_EQ(LoadNetworkFor(path, BlockChainEncoding::kShape, &error), nullptr);
   EXPECT_NE(error.find("node_input_size"), std::string::npos) << error;
   EXPECT_NE(error.find(path), std::string::npos) << error;
   EXPECT_EQ(LoadNetworkFor(path, {14, 5, 6, 6}, &error) == nullptr, false) << error;
   EXPECT_EQ(LoadNetworkFor(path + ".missing", {14, 5, 6, 6}, &error), nullptr);
-  EXPECT_FALSE(error.empty());
+  EXPECT_NE(error.find(path + ".missing: cannot open the file for reading"), std::string::npos)
+      << error;
   std::remove(path.c_str());
 }
 

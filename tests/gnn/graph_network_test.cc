@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <limits>
+#include <optional>
 
 #include "gnn/backpropagation.h"
 #include "test_graphs.h"
@@ -36,7 +38,8 @@ GraphNetwork MakeNetworkWithNorms(const GraphNetworkConfig& config, uint64_t see
   for (Eigen::Index i = 0; i < normalizer.edge_output_norms.size(); ++i) {
     normalizer.edge_output_norms(i) = 10.0 * (i + 1);
   }
-  network.SetNormalizer(normalizer);
+  std::string error;
+  EXPECT_TRUE(network.SetNormalizer(normalizer, &error)) << error;
   return network;
 }
 
@@ -47,6 +50,24 @@ void ExpectBitIdentical(const GraphOutputs& a, const GraphOutputs& b) {
   ASSERT_EQ(a.edge.cols(), b.edge.cols());
   EXPECT_EQ(0, std::memcmp(a.node.data(), b.node.data(), sizeof(float) * a.node.size()));
   EXPECT_EQ(0, std::memcmp(a.edge.data(), b.edge.data(), sizeof(float) * a.edge.size()));
+}
+
+// Same architecture, normaliser, metadata and weights, and bit-identical predictions.
+void ExpectSameNetwork(const GraphNetwork& actual, const GraphNetwork& expected) {
+  ASSERT_EQ(actual.config(), expected.config());
+  EXPECT_EQ(actual.normalizer(), expected.normalizer());
+  EXPECT_EQ(actual.metadata(), expected.metadata());
+  Eigen::VectorXd actual_weights, expected_weights;
+  actual.parameters().ToFlat(&actual_weights);
+  expected.parameters().ToFlat(&expected_weights);
+  EXPECT_EQ(actual_weights, expected_weights);
+  const GraphNetworkConfig& config = expected.config();
+  const Graph graph = MakeChainGraph(20, config.node_input_size, config.edge_input_size, 6);
+  InferenceWorkspace workspace;
+  GraphOutputs actual_outputs, expected_outputs;
+  actual.Predict(graph, &workspace, &actual_outputs);
+  expected.Predict(graph, &workspace, &expected_outputs);
+  ExpectBitIdentical(actual_outputs, expected_outputs);
 }
 
 TEST(GraphNetworkTest, PaperConfigHasThreeBlocksTwoLayersWidth32) {
@@ -233,30 +254,114 @@ TEST(GraphNetworkTest, ValidateGraphRejectsNonPositiveLogScaledFeature) {
   GraphNetwork network = GraphNetwork::CreateRandom(GraphNetworkConfig::Paper(3, 2, 1, 1), 1);
   Normalizer normalizer = network.normalizer();
   normalizer.edge_inputs[1].log10 = true;
-  network.SetNormalizer(normalizer);
+  std::string error;
+  ASSERT_TRUE(network.SetNormalizer(normalizer, &error)) << error;
   Graph graph = MakeChainGraph(5, 3, 2, 1);
   graph.edge_features.row(1).setConstant(1e5f);
-  std::string error;
   EXPECT_TRUE(ValidateGraph(network, graph, &error)) << error;
   graph.edge_features(1, 2) = 0.0f;
   EXPECT_FALSE(ValidateGraph(network, graph, &error));
   EXPECT_NE(error.find("log10"), std::string::npos) << error;
 }
 
-TEST(GraphNetworkTest, ConstructorRejectsParametersOfTheWrongShape) {
+TEST(GraphNetworkTest, CreateBuildsANetworkFromPiecesThatFit) {
+  const GraphNetworkConfig config = GraphNetworkConfig::Paper(14, 5, 6, 6);
+  const GraphNetworkParameters<float> parameters = InitializeParameters(config, 1).Cast<float>();
+  std::optional<GraphNetwork> network;
+  std::string error;
+  ASSERT_TRUE(GraphNetwork::Create(config, parameters, Normalizer::Identity(14, 5, 6, 6), &network,
+                                   &error))
+      << error;
+  ASSERT_TRUE(network.has_value());
+  EXPECT_EQ(network->config(), config);
+  EXPECT_EQ(network->metadata(), nlohmann::json::object());
+  // The same weights as CreateRandom with the same seed, hence the same predictions.
+  ExpectSameNetwork(*network, GraphNetwork::CreateRandom(config, 1));
+}
+
+TEST(GraphNetworkTest, CreateRejectsParametersOfTheWrongShapeAndLeavesTheOutputAlone) {
   const GraphNetworkConfig config = GraphNetworkConfig::Paper(14, 5, 6, 6);
   GraphNetworkParameters<float> parameters = InitializeParameters(config, 1).Cast<float>();
   parameters.blocks[1].node_mlp.weights[0].resize(32, 63);
   const Normalizer normalizer = Normalizer::Identity(14, 5, 6, 6);
-  try {
-    GraphNetwork network(config, parameters, normalizer);
-    FAIL() << "expected std::invalid_argument";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("blocks[1].node_mlp[0].weight: expected shape 32x64, "
-                                         "found 32x63"),
-              std::string::npos)
-        << e.what();
-  }
+  const GraphNetwork previous = MakeNetworkWithNorms(MakeTinyConfig(3, 2, 1, 1), 5);
+  std::optional<GraphNetwork> network = previous;
+  std::string error;
+  EXPECT_FALSE(GraphNetwork::Create(config, parameters, normalizer, &network, &error));
+  EXPECT_NE(error.find("GraphNetwork: weights.blocks[1].node_mlp[0].weight: expected shape "
+                       "32x64, found 32x63"),
+            std::string::npos)
+      << error;
+  ASSERT_TRUE(network.has_value());
+  ExpectSameNetwork(*network, previous);
+  // An invalid architecture and a normaliser of the wrong size are named the same way.
+  GraphNetworkConfig bad_config = config;
+  bad_config.num_mlp_layers = 0;
+  EXPECT_FALSE(GraphNetwork::Create(bad_config, parameters, normalizer, &network, &error));
+  EXPECT_NE(error.find("architecture.num_mlp_layers = 0 outside the allowed range"),
+            std::string::npos)
+      << error;
+  ExpectSameNetwork(*network, previous);
+  std::optional<GraphNetwork> empty;
+  EXPECT_FALSE(GraphNetwork::Create(config, InitializeParameters(config, 1).Cast<float>(),
+                                    Normalizer::Identity(14, 4, 6, 6), &empty, &error));
+  EXPECT_NE(error.find("normalizer.edge_inputs: expected 5 entries, found 4"), std::string::npos)
+      << error;
+  EXPECT_FALSE(empty.has_value());
+}
+
+TEST(GraphNetworkTest, SetParametersRejectsMismatchesAndKeepsTheNetwork) {
+  GraphNetwork network = MakeNetworkWithNorms(GraphNetworkConfig::Paper(14, 5, 6, 6), 3);
+  const GraphNetwork before = network;
+  GraphNetworkParameters<float> parameters = network.parameters();
+  parameters.node_decoder.biases[1].resize(5);
+  std::string error;
+  EXPECT_FALSE(network.SetParameters(parameters, &error));
+  EXPECT_NE(error.find("GraphNetwork::SetParameters: weights.node_decoder[1].bias: expected "
+                       "shape 6, found 5"),
+            std::string::npos)
+      << error;
+  ExpectSameNetwork(network, before);
+  parameters = network.parameters();
+  parameters.edge_encoder.weights[0](2, 3) = std::numeric_limits<float>::infinity();
+  EXPECT_FALSE(network.SetParameters(parameters, &error));
+  EXPECT_NE(error.find("weights.edge_encoder[0].weight: contains a non-finite value"),
+            std::string::npos)
+      << error;
+  ExpectSameNetwork(network, before);
+  // Accepted weights replace the old ones.
+  parameters = network.parameters();
+  parameters.node_encoder.biases[0].setConstant(0.25f);
+  ASSERT_TRUE(network.SetParameters(parameters, &error)) << error;
+  EXPECT_EQ(network.parameters().node_encoder.biases[0], parameters.node_encoder.biases[0]);
+}
+
+TEST(GraphNetworkTest, SetNormalizerRejectsMismatchesAndKeepsTheNetwork) {
+  GraphNetwork network = MakeNetworkWithNorms(GraphNetworkConfig::Paper(14, 5, 6, 6), 3);
+  const GraphNetwork before = network;
+  Normalizer normalizer = network.normalizer();
+  normalizer.node_output_norms(4) = 0.0;
+  std::string error;
+  EXPECT_FALSE(network.SetNormalizer(normalizer, &error));
+  EXPECT_NE(error.find("GraphNetwork::SetNormalizer: normalizer.node_output_norms[4] = 0 "
+                       "(expected finite and > 0)"),
+            std::string::npos)
+      << error;
+  ExpectSameNetwork(network, before);
+  normalizer = network.normalizer();
+  normalizer.node_inputs.pop_back();
+  EXPECT_FALSE(network.SetNormalizer(normalizer, &error));
+  EXPECT_NE(error.find("normalizer.node_inputs: expected 14 entries, found 13"),
+            std::string::npos)
+      << error;
+  ExpectSameNetwork(network, before);
+}
+
+TEST(GraphNetworkDeathTest, CreateRandomOnAnInvalidConfigIsABugThatAborts) {
+  GraphNetworkConfig config = GraphNetworkConfig::Paper(14, 5, 6, 6);
+  config.latent_size = 0;
+  EXPECT_DEATH(GraphNetwork::CreateRandom(config, 1),
+               "graph_network.cc:[0-9]+: check failed: .*architecture.latent_size = 0");
 }
 
 TEST(GraphNetworkTest, FlopCountOfThePaperArchitecture) {

@@ -1,5 +1,6 @@
 // Tests of the JSON model file: bit-identical round trip, and clear errors for malformed files
-// (missing keys, wrong shapes, NaN weights, truncated text, wrong version or names).
+// (missing keys, wrong shapes, NaN weights, truncated text, wrong version or names) and files that
+// cannot be read or written, each returned as false with a message and the output untouched.
 #include "gnn/model_file.h"
 
 #include <gtest/gtest.h>
@@ -8,6 +9,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 
 #include "test_graphs.h"
 
@@ -24,7 +26,8 @@ GraphNetwork MakeModel() {
   normalizer.node_inputs[0] = {false, 0.123456789012345, 3.3};
   normalizer.node_output_norms.setLinSpaced(6, 1e-4, 3e-2);
   normalizer.edge_output_norms.setLinSpaced(6, 1e-7, 1e-3);
-  network.SetNormalizer(normalizer);
+  std::string error;
+  EXPECT_TRUE(network.SetNormalizer(normalizer, &error)) << error;
   *network.mutable_metadata() = {
       {"data", "bending rods, 256 samples"}, {"command", "rodsim train --seed 7"}, {"seed", 7}};
   return network;
@@ -38,28 +41,48 @@ Graph MakeModelGraph() {
   return graph;
 }
 
-std::string ErrorOf(const json& model) {
-  try {
-    ModelFromJson(model, "test.json");
-  } catch (const ModelFileError& e) {
-    return e.what();
-  }
-  return "";
+// What a failed load must leave in its output: a different, recognisable network.
+GraphNetwork MakeOtherModel() {
+  GraphNetwork network = GraphNetwork::CreateRandom(GraphNetworkConfig::Paper(3, 2, 1, 1), 7);
+  *network.mutable_metadata() = {{"previous", true}};
+  return network;
 }
 
+// Same architecture, normaliser, metadata and weights.
+void ExpectSameNetwork(const GraphNetwork& actual, const GraphNetwork& expected) {
+  EXPECT_EQ(actual.config(), expected.config());
+  EXPECT_EQ(actual.normalizer(), expected.normalizer());
+  EXPECT_EQ(actual.metadata(), expected.metadata());
+  Eigen::VectorXd actual_weights, expected_weights;
+  actual.parameters().ToFlat(&actual_weights);
+  expected.parameters().ToFlat(&expected_weights);
+  EXPECT_EQ(actual_weights, expected_weights);
+}
+
+// ModelFromJson must reject `model` with a message containing `expected` and leave the network
+// it was given in place.
 void ExpectErrorContains(const json& model, const std::string& expected) {
-  const std::string error = ErrorOf(model);
+  const GraphNetwork previous = MakeOtherModel();
+  std::optional<GraphNetwork> network = previous;
+  std::string error;
+  EXPECT_FALSE(ModelFromJson(model, "test.json", &network, &error));
   EXPECT_NE(error.find(expected), std::string::npos)
       << "error \"" << error << "\" does not contain \"" << expected << "\"";
+  ASSERT_TRUE(network.has_value());
+  ExpectSameNetwork(*network, previous);
 }
 
 TEST(ModelFileTest, SaveAndLoadGiveBitIdenticalPredictions) {
   const GraphNetwork network = MakeModel();
   const std::string path =
       (std::filesystem::temp_directory_path() / "gnn_model_file_test.json").string();
-  SaveModel(network, path);
-  const GraphNetwork loaded = LoadModel(path);
+  std::string error;
+  ASSERT_TRUE(SaveModel(network, path, &error)) << error;
+  std::optional<GraphNetwork> loaded_network = MakeOtherModel();
+  ASSERT_TRUE(LoadModel(path, &loaded_network, &error)) << error;
   std::filesystem::remove(path);
+  ASSERT_TRUE(loaded_network.has_value());
+  const GraphNetwork& loaded = *loaded_network;
   EXPECT_EQ(loaded.config(), network.config());
   EXPECT_EQ(loaded.normalizer(), network.normalizer());
   EXPECT_EQ(loaded.metadata(), network.metadata());
@@ -148,13 +171,36 @@ TEST(ModelFileTest, NanAndOverflowingWeightsAreRejected) {
 
 TEST(ModelFileTest, TruncatedFileIsReportedAsInvalidJson) {
   const std::string text = ModelToJson(MakeModel()).dump();
-  try {
-    ParseModel(text.substr(0, text.size() / 2), "cut.json");
-    FAIL() << "expected ModelFileError";
-  } catch (const ModelFileError& e) {
-    EXPECT_NE(std::string(e.what()).find("cut.json: not valid JSON"), std::string::npos)
-        << e.what();
-  }
+  const GraphNetwork previous = MakeOtherModel();
+  std::optional<GraphNetwork> network = previous;
+  std::string error;
+  EXPECT_FALSE(ParseModel(text.substr(0, text.size() / 2), "cut.json", &network, &error));
+  // The parser's own message (position and what it expected) follows the source.
+  EXPECT_NE(error.find("cut.json: not valid JSON (truncated or corrupted file?): "
+                       "[json.exception.parse_error.101] parse error at line 1, column "),
+            std::string::npos)
+      << error;
+  ASSERT_TRUE(network.has_value());
+  ExpectSameNetwork(*network, previous);
+  EXPECT_FALSE(ParseModel(text + " trailing", "long.json", &network, &error));
+  EXPECT_NE(error.find("long.json: not valid JSON"), std::string::npos) << error;
+  EXPECT_NE(error.find("expected end of input"), std::string::npos) << error;
+  ExpectSameNetwork(*network, previous);
+}
+
+TEST(ModelFileTest, NumberBeyondTheDoubleRangeIsReportedAsInvalidJson) {
+  // nlohmann-json reports this one as out_of_range, not as a parse error.
+  std::string text = ModelToJson(MakeModel()).dump();
+  text.replace(text.find("\"std\":") + 6, 0, "1e999,\"_\":");
+  const GraphNetwork previous = MakeOtherModel();
+  std::optional<GraphNetwork> network = previous;
+  std::string error;
+  EXPECT_FALSE(ParseModel(text, "big.json", &network, &error));
+  EXPECT_NE(error.find("big.json: not valid JSON (truncated or corrupted file?): "
+                       "[json.exception.out_of_range.406] number overflow parsing '1e999'"),
+            std::string::npos)
+      << error;
+  ExpectSameNetwork(*network, previous);
 }
 
 TEST(ModelFileTest, WrongFormatVersionAndNamesAreRejected) {
@@ -176,18 +222,58 @@ TEST(ModelFileTest, WrongFormatVersionAndNamesAreRejected) {
   ExpectErrorContains(json::array(), "<root>: expected a JSON object");
 }
 
-TEST(ModelFileTest, MissingFileIsReportedAndTryLoadDoesNotThrow) {
+TEST(ModelFileTest, MissingFileIsReportedAndTheOutputIsUntouched) {
   std::optional<GraphNetwork> network;
   std::string error;
-  EXPECT_FALSE(TryLoadModel("/nonexistent/model.json", &network, &error));
+  EXPECT_FALSE(LoadModel("/nonexistent/model.json", &network, &error));
   EXPECT_FALSE(network.has_value());
-  EXPECT_NE(error.find("/nonexistent/model.json: cannot open"), std::string::npos) << error;
+  EXPECT_NE(error.find("/nonexistent/model.json: cannot open the file for reading"),
+            std::string::npos)
+      << error;
+  const GraphNetwork previous = MakeOtherModel();
+  network = previous;
+  EXPECT_FALSE(LoadModel("/nonexistent/model.json", &network, &error));
+  ASSERT_TRUE(network.has_value());
+  ExpectSameNetwork(*network, previous);
+}
+
+TEST(ModelFileTest, UnwritableFileIsReported) {
+  std::string error;
+  EXPECT_FALSE(SaveModel(MakeModel(), "/nonexistent/model.json", &error));
+  EXPECT_NE(error.find("/nonexistent/model.json: cannot open the file for writing"),
+            std::string::npos)
+      << error;
+}
+
+TEST(ModelFileTest, MetadataTheLoaderWouldRejectIsNotWrittenAndTheFileIsKept) {
+  const std::string path =
+      (std::filesystem::temp_directory_path() / "gnn_model_file_test_metadata.json").string();
+  const GraphNetwork saved = MakeModel();
+  std::string error;
+  ASSERT_TRUE(SaveModel(saved, path, &error)) << error;
+  GraphNetwork network = MakeModel();
+  (*network.mutable_metadata())["command"] = "rodsim train --out \xff.json";  // not UTF-8
+  EXPECT_FALSE(SaveModel(network, path, &error));
+  EXPECT_NE(error.find(path + ": metadata: "), std::string::npos) << error;
+  EXPECT_NE(error.find("invalid UTF-8"), std::string::npos) << error;
+  *network.mutable_metadata() = json::array({1, 2});
+  EXPECT_FALSE(SaveModel(network, path, &error));
+  EXPECT_NE(error.find(path + ": metadata: expected an object, found an array of 2 entries"),
+            std::string::npos)
+      << error;
+  // The file still holds the model saved first.
+  std::optional<GraphNetwork> loaded;
+  ASSERT_TRUE(LoadModel(path, &loaded, &error)) << error;
+  std::filesystem::remove(path);
+  ExpectSameNetwork(*loaded, saved);
 }
 
 TEST(ModelFileTest, LoadedModelRejectsAGraphItDoesNotMatch) {
-  const GraphNetwork network = ParseModel(ModelToJson(MakeModel()).dump());
-  Graph graph = MakeModelGraph();
+  std::optional<GraphNetwork> parsed;
   std::string error;
+  ASSERT_TRUE(ParseModel(ModelToJson(MakeModel()).dump(), "model", &parsed, &error)) << error;
+  const GraphNetwork& network = *parsed;
+  Graph graph = MakeModelGraph();
   EXPECT_TRUE(ValidateGraph(network, graph, &error)) << error;
   graph.edge_features.conservativeResize(4, Eigen::NoChange);
   EXPECT_FALSE(ValidateGraph(network, graph, &error));

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <limits>
+#include <optional>
 
 #include "gnn/model_file.h"
 #include "test_graphs.h"
@@ -230,10 +231,37 @@ TEST(TrainerTest, CheckpointsAreLoadableModelFiles) {
   const TrainingSummary summary = Trainer(options).Train(training, nullptr, MseLoss(), &network);
   EXPECT_EQ(summary.termination, TrainingTermination::kMaxEpochs) << summary.BriefReport();
   EXPECT_EQ(reported_epochs, (std::vector<int>{1, 2, 3, 4}));
-  const GraphNetwork checkpoint = LoadModel(path);
-  EXPECT_EQ(checkpoint.metadata().at("checkpoint_epoch").get<int>(), 4);
-  EXPECT_EQ(checkpoint.normalizer(), network.normalizer());
+  std::optional<GraphNetwork> checkpoint;
+  std::string error;
+  ASSERT_TRUE(LoadModel(path, &checkpoint, &error)) << error;
+  EXPECT_EQ(checkpoint->metadata().at("checkpoint_epoch").get<int>(), 4);
+  EXPECT_EQ(checkpoint->normalizer(), network.normalizer());
   std::filesystem::remove(path);
+}
+
+TEST(TrainerTest, CheckpointThatCannotBeWrittenIsReportedInTheSummary) {
+  const Dataset training = MakeNeighbourSumDataset(8, 82);
+  GraphNetwork network = GraphNetwork::CreateRandom(NeighbourSumConfig(), 83);
+  TrainerOptions options;
+  options.max_num_epochs = 3;
+  options.checkpoint_path = "/nonexistent/checkpoint.json";
+  options.checkpoint_interval = 1;
+  TrainingSummary summary = Trainer(options).Train(training, nullptr, MseLoss(), &network);
+  EXPECT_EQ(summary.termination, TrainingTermination::kCheckpointFailed) << summary.BriefReport();
+  EXPECT_NE(summary.message.find("/nonexistent/checkpoint.json: cannot open the file for writing"),
+            std::string::npos)
+      << summary.message;
+  EXPECT_EQ(summary.num_epochs, 1);
+  // Metadata the model file cannot hold stops the run the same way, without an exception.
+  const std::string path =
+      (std::filesystem::temp_directory_path() / "gnn_trainer_test_bad_metadata.json").string();
+  options.checkpoint_path = path;
+  *network.mutable_metadata() = nlohmann::json::array();
+  summary = Trainer(options).Train(training, nullptr, MseLoss(), &network);
+  EXPECT_EQ(summary.termination, TrainingTermination::kCheckpointFailed) << summary.BriefReport();
+  EXPECT_NE(summary.message.find(path + ": metadata: expected an object"), std::string::npos)
+      << summary.message;
+  EXPECT_FALSE(std::filesystem::exists(path));
 }
 
 TEST(TrainerTest, InvalidSamplesAndOptionsAreReportedWithoutTraining) {

@@ -217,7 +217,7 @@ TEST(RodDatasetTest, ATinyModelTrainedOnItsScenesBeatsTheZeroGuessThere) {
       RodGraph::kEdgeOutputSize);
   config.hidden_width = config.latent_size = 16;
   gnn::GraphNetwork network = gnn::GraphNetwork::CreateRandom(config, 3);
-  network.SetNormalizer(RodNormalizerLayout());
+  ASSERT_TRUE(network.SetNormalizer(RodNormalizerLayout(), &error)) << error;
   gnn::TrainerOptions trainer_options;
   trainer_options.max_num_epochs = 1000;
   trainer_options.batch_size = 8;

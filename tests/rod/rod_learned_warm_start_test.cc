@@ -92,9 +92,10 @@ TEST(RodLearnedWarmStartTest, WithoutARodContextTheGuessIsZeroAndCounted) {
 
 TEST(RodLearnedWarmStartTest, ModelForAnotherEncodingIsRejectedWithTheField) {
   const std::string path = ::testing::TempDir() + "/not_a_rod_model.json";
-  gnn::SaveModel(gnn::GraphNetwork::CreateRandom(gnn::GraphNetworkConfig::Paper(12, 1, 6, 0), 1),
-                 path);
   std::string error;
+  ASSERT_TRUE(gnn::SaveModel(
+      gnn::GraphNetwork::CreateRandom(gnn::GraphNetworkConfig::Paper(12, 1, 6, 0), 1), path, &error))
+      << error;
   EXPECT_EQ(bridge::LoadNetworkFor(path, kRodEncodingShape, &error), nullptr);
   EXPECT_NE(error.find("node_input_size is 12, the encoding needs 14"), std::string::npos)
       << error;
@@ -155,17 +156,17 @@ TEST(RodLearnedWarmStartTest, ModelWhoseEncodingDoesNotFitItsNetworkIsRejected) 
                                      RodGraph::kNodeOutputSize, RodGraph::kEdgeOutputSize),
       2);
   (*network.mutable_metadata())["rod_encoding"] = RodEncoding::Correction().ToJson();
-  gnn::SaveModel(network, path);
   std::string error;
+  ASSERT_TRUE(gnn::SaveModel(network, path, &error)) << error;
   EXPECT_EQ(LoadRodNetwork(path, &error).network, nullptr);
   EXPECT_NE(error.find(path), std::string::npos) << error;
   EXPECT_NE(error.find("correction_to_previous"), std::string::npos) << error;
   (*network.mutable_metadata())["rod_encoding"] = {{"target", "psychic"}};
-  gnn::SaveModel(network, path);
+  ASSERT_TRUE(gnn::SaveModel(network, path, &error)) << error;
   EXPECT_EQ(LoadRodNetwork(path, &error).network, nullptr);
   EXPECT_NE(error.find("metadata.rod_encoding.target"), std::string::npos) << error;
   (*network.mutable_metadata()).erase("rod_encoding");
-  gnn::SaveModel(network, path);
+  ASSERT_TRUE(gnn::SaveModel(network, path, &error)) << error;
   const RodNetwork loaded = LoadRodNetwork(path, &error);
   ASSERT_NE(loaded.network, nullptr) << error;
   EXPECT_EQ(loaded.encoding, RodEncoding::Paper());
@@ -218,7 +219,7 @@ void ExpectZeroCorrectionReproduces(const RodEncoding& encoding, warmstart::Warm
   gnn::GraphNetworkParameters<float> parameters = network.parameters();
   parameters.edge_decoder.weights.back().setZero();
   parameters.edge_decoder.biases.back().setZero();
-  network.SetParameters(parameters);
+  ASSERT_TRUE(network.SetParameters(parameters, &error)) << error;
   auto learned = LearnedFirstIteration(
       std::make_shared<const gnn::GraphNetwork>(std::move(network)), encoding, base);
   warmstart::ClassicalWarmStartOptions classical_options;

@@ -22,8 +22,12 @@
 // Aggregation is a scatter-add over receivers in edge order (deterministic).
 // Memory: all buffers live in an InferenceWorkspace that grows to the largest graph seen and is
 // never shrunk, so after the first call of a given size Predict does no heap allocation.
-// Errors: shapes and values are checked at the boundary (LoadModel, ValidateGraph, TryPredict);
-// Predict on a validated graph is noexcept and never throws.
+// Errors: nothing in gnn throws. Input (architectures, weights, normalisers, model files, graphs)
+// is checked at the boundary (Create, SetParameters, SetNormalizer, LoadModel, ValidateGraph,
+// TryPredict), which returns false with what is wrong and where (key, expected, found) and leaves
+// its outputs untouched. A broken precondition is a bug: an always-on check aborts with file, line
+// and message (CreateRandom on an invalid config), or a debug-only assert in the hot path
+// (Predict on a graph that ValidateGraph rejects). Predict on a validated graph is noexcept.
 // Training runs in double through a separate pass that stores activations
 // (backpropagation.h); the tests check both passes agree.
 #ifndef GNN_GRAPH_NETWORK_H_
@@ -32,6 +36,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 
 #include "gnn/graph.h"
@@ -78,13 +83,17 @@ class InferenceWorkspace {
 /// metadata (what data, which command and seed produced it).
 class GraphNetwork {
  public:
-  /// Checks that the pieces fit together (shapes, finite values); throws std::invalid_argument
-  /// naming the first mismatch (key, expected, found) otherwise.
-  GraphNetwork(const GraphNetworkConfig& config, const GraphNetworkParameters<float>& parameters,
-               const Normalizer& normalizer, nlohmann::json metadata = nlohmann::json::object());
+  /// Builds a network from its pieces (empty metadata) if they fit together (CheckConsistency:
+  /// shapes, finite values, positive norms). Returns true and sets *network; otherwise returns
+  /// false with the first mismatch in *error, e.g. "GraphNetwork: weights.blocks[1].node_mlp[0].
+  /// weight: expected shape 32x64, found 32x63", and leaves *network untouched.
+  static bool Create(const GraphNetworkConfig& config,
+                     const GraphNetworkParameters<float>& parameters, const Normalizer& normalizer,
+                     std::optional<GraphNetwork>* network, std::string* error);
 
-  /// Glorot-initialised weights from `seed` and the identity normaliser. `config` must be valid
-  /// (throws std::invalid_argument otherwise).
+  /// Glorot-initialised weights from `seed` and the identity normaliser, for an architecture the
+  /// code chose. Precondition: config.IsValid() (an always-on check aborts with its message
+  /// otherwise); check a config that comes from user input with IsValid first.
   static GraphNetwork CreateRandom(const GraphNetworkConfig& config, uint64_t seed);
 
   /// Returns false with the first mismatch in *error unless parameters and normalizer fit config.
@@ -98,9 +107,11 @@ class GraphNetwork {
   const nlohmann::json& metadata() const { return metadata_; }
   nlohmann::json* mutable_metadata() { return &metadata_; }
 
-  /// Replaces the weights / normaliser (same checks as the constructor, throws on mismatch).
-  void SetParameters(const GraphNetworkParameters<float>& parameters);
-  void SetNormalizer(const Normalizer& normalizer);
+  /// Replaces the weights / normaliser if they fit the config (the checks of Create). Otherwise
+  /// returns false with "GraphNetwork::SetParameters: <key>: <problem>" (or SetNormalizer) in
+  /// *error and leaves the network unchanged.
+  bool SetParameters(const GraphNetworkParameters<float>& parameters, std::string* error);
+  bool SetNormalizer(const Normalizer& normalizer, std::string* error);
 
   /// Runs the network on `graph` (one graph or a batch). Precondition: ValidateGraph(*this, graph)
   /// holds (checked only in debug builds). Resizes outputs->node to d_v_out x n and outputs->edge
@@ -117,6 +128,9 @@ class GraphNetwork {
                   std::string* error) const;
 
  private:
+  // Takes pieces that passed CheckConsistency.
+  GraphNetwork(const GraphNetworkConfig& config, const GraphNetworkParameters<float>& parameters,
+               const Normalizer& normalizer);
   void UpdateDerivedData();
 
   GraphNetworkConfig config_;

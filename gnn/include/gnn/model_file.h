@@ -6,7 +6,6 @@
 
 #include <nlohmann/json.hpp>
 #include <optional>
-#include <stdexcept>
 #include <string>
 
 #include "gnn/graph_network.h"
@@ -18,31 +17,28 @@ inline constexpr const char* kModelFormatName = "warmstart-gnn-model";
 /// The value of the "format_version" key this code writes and reads.
 inline constexpr int kModelFormatVersion = 1;
 
-/// A model file that cannot be read, parsed or validated. what() reads
-/// "<source>: <key>: <problem>", e.g. "m.json: weights.blocks[0].edge_mlp[0].weight: expected
-/// shape 32x96, found 32x64".
-class ModelFileError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+// Every function that reads or writes returns false with "<source>: <key>: <problem>" in *error,
+// e.g. "m.json: weights.blocks[0].edge_mlp[0].weight: expected shape 32x96, found 32x64", and
+// then leaves its output (the network, or the file when the model cannot be serialised or the
+// file cannot be opened) untouched. Nothing here throws.
 
 /// The JSON document of `network` (see docs/gnn.md for every key).
 nlohmann::json ModelToJson(const GraphNetwork& network);
-/// Builds a network from a JSON document; throws ModelFileError naming the key, the expected and
-/// the found shape or value. `source` names the document in messages.
-GraphNetwork ModelFromJson(const nlohmann::json& model, const std::string& source = "model");
-/// Parses JSON text (truncated or malformed text throws ModelFileError) and calls ModelFromJson.
-GraphNetwork ParseModel(const std::string& text, const std::string& source = "model");
-/// Reads and parses the file at `path`; throws ModelFileError.
-GraphNetwork LoadModel(const std::string& path);
-/// Writes `network` to `path`; throws ModelFileError if the file cannot be written.
-void SaveModel(const GraphNetwork& network, const std::string& path);
-
-/// Non-throwing LoadModel: false with the message in *error, *network untouched.
-bool TryLoadModel(const std::string& path, std::optional<GraphNetwork>* network,
-                  std::string* error);
-/// Non-throwing SaveModel.
-bool TrySaveModel(const GraphNetwork& network, const std::string& path, std::string* error);
+/// Builds a network from a JSON document into *network; false if a key is missing or a type,
+/// shape or value is wrong (the message names the key, the expected and the found shape or value).
+/// `source` names the document in messages.
+bool ModelFromJson(const nlohmann::json& model, const std::string& source,
+                   std::optional<GraphNetwork>* network, std::string* error);
+/// Parses JSON text (truncated or malformed text is "<source>: not valid JSON ...") and calls
+/// ModelFromJson.
+bool ParseModel(const std::string& text, const std::string& source,
+                std::optional<GraphNetwork>* network, std::string* error);
+/// Reads the file at `path` and calls ParseModel with the path as source.
+bool LoadModel(const std::string& path, std::optional<GraphNetwork>* network, std::string* error);
+/// Writes `network` to `path`. False if the metadata is not a JSON object or holds a string that
+/// is not UTF-8 (the file is then not opened), or if the file cannot be opened or written (a
+/// failed write may leave a partial file).
+bool SaveModel(const GraphNetwork& network, const std::string& path, std::string* error);
 
 }  // namespace gnn
 

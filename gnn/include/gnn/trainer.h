@@ -62,9 +62,10 @@ struct TrainerOptions {
 enum class TrainingTermination {
   kMaxEpochs,         ///< Ran max_num_epochs.
   kEarlyStopping,     ///< No improvement for early_stopping_patience epochs.
-  kNonFiniteLoss,     ///< A mini-batch loss or gradient was NaN or infinite.
+  kNonFiniteLoss,     ///< A mini-batch loss or gradient was NaN or infinite, or the trained
+                      ///< weights overflow float32 (the network then keeps its old weights).
   kCheckpointFailed,  ///< A checkpoint could not be written.
-  kInvalidInput,      ///< Options or samples invalid; nothing was trained.
+  kInvalidInput,      ///< Options, samples or the fitted normaliser invalid; nothing was trained.
 };
 std::string_view TrainingTerminationName(TrainingTermination termination);
 

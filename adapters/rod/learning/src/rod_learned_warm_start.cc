@@ -121,7 +121,7 @@ bool RodCorrectionNetwork::Predict(const RodModel& model, const RodState& state,
 RodNetwork LoadRodNetwork(const std::string& path, std::string* error) {
   RodNetwork model;
   std::optional<gnn::GraphNetwork> network;
-  if (!gnn::TryLoadModel(path, &network, error)) return model;
+  if (!gnn::LoadModel(path, &network, error)) return model;
   const nlohmann::json& metadata = network->metadata();
   RodEncoding encoding;
   std::string encoding_error;

@@ -2,9 +2,11 @@
 #include "gnn/model_file.h"
 
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <limits>
 #include <sstream>
+#include <string>
 #include <utility>
 
 #include "internal/check.h"
@@ -58,6 +60,69 @@ json NormsToJson(const Eigen::VectorXd& norms) {
 bool Fail(std::string* error, const std::string& message) {
   if (error != nullptr) *error = message;
   return false;
+}
+
+// True if `text` is well-formed UTF-8 (RFC 3629: shortest forms only, no surrogates, at most
+// U+10FFFF), the strings JSON text may hold.
+bool IsValidUtf8(const std::string& text) {
+  const auto* bytes = reinterpret_cast<const unsigned char*>(text.data());
+  const std::size_t size = text.size();
+  for (std::size_t i = 0; i < size;) {
+    const unsigned char lead = bytes[i];
+    int num_continuation = 0;
+    unsigned char min_second = 0x80, max_second = 0xBF;  // the allowed range of the second byte
+    if (lead < 0x80) {
+      ++i;
+      continue;
+    } else if (lead >= 0xC2 && lead <= 0xDF) {
+      num_continuation = 1;
+    } else if (lead >= 0xE0 && lead <= 0xEF) {
+      num_continuation = 2;
+      if (lead == 0xE0) min_second = 0xA0;  // no overlong forms
+      if (lead == 0xED) max_second = 0x9F;  // no surrogates
+    } else if (lead >= 0xF0 && lead <= 0xF4) {
+      num_continuation = 3;
+      if (lead == 0xF0) min_second = 0x90;  // no overlong forms
+      if (lead == 0xF4) max_second = 0x8F;  // nothing above U+10FFFF
+    } else {
+      return false;
+    }
+    if (size - i <= static_cast<std::size_t>(num_continuation)) return false;
+    if (bytes[i + 1] < min_second || bytes[i + 1] > max_second) return false;
+    for (int k = 2; k <= num_continuation; ++k) {
+      if (bytes[i + k] < 0x80 || bytes[i + k] > 0xBF) return false;
+    }
+    i += num_continuation + 1;
+  }
+  return true;
+}
+
+// Finds the first string or key in `value` that is not UTF-8 (JSON text must be UTF-8, and a
+// document built in code may hold any bytes). Sets *key to its path and *problem to what is
+// wrong, and returns false; true if every string is UTF-8.
+bool CheckUtf8(const json& value, const std::string& path, std::string* key,
+               std::string* problem) {
+  if (value.is_string()) {
+    if (IsValidUtf8(value.get_ref<const std::string&>())) return true;
+    *key = path;
+    *problem = "invalid UTF-8 in a string (JSON text must be UTF-8)";
+    return false;
+  }
+  if (value.is_object()) {
+    for (const auto& [name, item] : value.items()) {
+      if (!IsValidUtf8(name)) {
+        *key = path;
+        *problem = "invalid UTF-8 in a key (JSON text must be UTF-8)";
+        return false;
+      }
+      if (!CheckUtf8(item, path + "." + name, key, problem)) return false;
+    }
+  } else if (value.is_array()) {
+    for (std::size_t i = 0; i < value.size(); ++i) {
+      if (!CheckUtf8(value[i], path + "[" + std::to_string(i) + "]", key, problem)) return false;
+    }
+  }
+  return true;
 }
 
 // Collects the message of the first syntax error, for text that json::parse(text, nullptr,
@@ -506,14 +571,15 @@ bool SaveModel(const GraphNetwork& network, const std::string& path, std::string
     return Fail(error, path + ": metadata: expected an object, found " +
                            Reader::Show(network.metadata()));
   }
-  // Serialise before opening, so that a model that cannot be written leaves the file as it was.
-  // dump is the one call here that throws: on metadata strings that are not UTF-8.
-  std::string text;
-  try {
-    text = ModelToJson(network).dump(1);
-  } catch (const json::type_error& exception) {
-    return Fail(error, path + ": metadata: " + exception.what());
+  // Metadata is the one part of the document that code fills with arbitrary strings; the strict
+  // dump would throw on bytes that are not UTF-8. Check before opening, so that a model that
+  // cannot be written leaves the file as it was.
+  std::string key, problem;
+  if (!CheckUtf8(network.metadata(), "metadata", &key, &problem)) {
+    return Fail(error, path + ": " + key + ": " + problem);
   }
+  // Every string is UTF-8 now, so `replace` changes nothing; it only makes dump unable to throw.
+  const std::string text = ModelToJson(network).dump(1, ' ', false, json::error_handler_t::replace);
   std::ofstream file(path, std::ios::binary | std::ios::trunc);
   if (!file) return Fail(error, path + ": cannot open the file for writing");
   file << text << "\n";

@@ -29,7 +29,8 @@ GraphNetwork MakeModel() {
   std::string error;
   EXPECT_TRUE(network.SetNormalizer(normalizer, &error)) << error;
   *network.mutable_metadata() = {
-      {"data", "bending rods, 256 samples"}, {"command", "rodsim train --seed 7"}, {"seed", 7}};
+      {"data", "bending rods, 256 samples"}, {"command", "rodsim train --seed 7"}, {"seed", 7},
+      {"note", "E in N/m\xc2\xb2 \xf0\x9f\x98\x80"}};  // UTF-8 with 2- and 4-byte characters
   return network;
 }
 
@@ -254,8 +255,15 @@ TEST(ModelFileTest, MetadataTheLoaderWouldRejectIsNotWrittenAndTheFileIsKept) {
   GraphNetwork network = MakeModel();
   (*network.mutable_metadata())["command"] = "rodsim train --out \xff.json";  // not UTF-8
   EXPECT_FALSE(SaveModel(network, path, &error));
-  EXPECT_NE(error.find(path + ": metadata: "), std::string::npos) << error;
-  EXPECT_NE(error.find("invalid UTF-8"), std::string::npos) << error;
+  EXPECT_NE(error.find(path + ": metadata.command: invalid UTF-8 in a string"), std::string::npos)
+      << error;
+  *network.mutable_metadata() = {{"runs", {"ok", "\xe2\x82"}}};  // a truncated 3-byte sequence
+  EXPECT_FALSE(SaveModel(network, path, &error));
+  EXPECT_NE(error.find(path + ": metadata.runs[1]: invalid UTF-8 in a string"), std::string::npos)
+      << error;
+  *network.mutable_metadata() = {{"\xed\xa0\x80", 1}};  // an encoded surrogate as a key
+  EXPECT_FALSE(SaveModel(network, path, &error));
+  EXPECT_NE(error.find(path + ": metadata: invalid UTF-8 in a key"), std::string::npos) << error;
   *network.mutable_metadata() = json::array({1, 2});
   EXPECT_FALSE(SaveModel(network, path, &error));
   EXPECT_NE(error.find(path + ": metadata: expected an object, found an array of 2 entries"),

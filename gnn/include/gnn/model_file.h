@@ -35,9 +35,10 @@ bool ParseModel(const std::string& text, const std::string& source,
                 std::optional<GraphNetwork>* network, std::string* error);
 /// Reads the file at `path` and calls ParseModel with the path as source.
 bool LoadModel(const std::string& path, std::optional<GraphNetwork>* network, std::string* error);
-/// Writes `network` to `path`. False if the metadata is not a JSON object or holds a string that
-/// is not UTF-8 (the file is then not opened), or if the file cannot be opened or written (a
-/// failed write may leave a partial file).
+/// Writes `network` to `path`. False if the metadata is not a JSON object or holds a string or key
+/// that is not UTF-8 (the message names it, e.g. "m.json: metadata.command: invalid UTF-8 in a
+/// string ..."; the file is then not opened), or if the file cannot be opened or written (a failed
+/// write may leave a partial file).
 bool SaveModel(const GraphNetwork& network, const std::string& path, std::string* error);
 
 }  // namespace gnn

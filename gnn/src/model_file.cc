@@ -174,8 +174,13 @@ class Reader {
     if (!value->is_number_integer()) {
       return Fail(Path(parent, key), "expected an integer, found " + Show(*value));
     }
-    const int64_t number = value->get<int64_t>();
-    if (number < std::numeric_limits<int>::min() || number > std::numeric_limits<int>::max()) {
+    // An integer above the int64 range is stored unsigned; get<int64_t> would wrap it.
+    const bool too_large = value->is_number_unsigned() &&
+                           value->get<uint64_t>() > static_cast<uint64_t>(
+                                                        std::numeric_limits<int>::max());
+    const int64_t number = too_large ? 0 : value->get<int64_t>();
+    if (too_large || number < std::numeric_limits<int>::min() ||
+        number > std::numeric_limits<int>::max()) {
       return Fail(Path(parent, key), "integer out of range: " + value->dump());
     }
     *result = static_cast<int>(number);

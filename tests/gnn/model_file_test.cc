@@ -6,9 +6,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <optional>
 
 #include "test_graphs.h"
@@ -149,6 +151,11 @@ TEST(ModelFileTest, ArchitectureAndWeightsMustAgree) {
   model = ModelToJson(MakeModel());
   model["architecture"]["latent_size"] = 0;
   ExpectErrorContains(model, "architecture.latent_size = 0 outside the allowed range");
+  // Beyond int64 nlohmann-json stores the number unsigned; it must not wrap to -1.
+  model = ModelToJson(MakeModel());
+  model["architecture"]["num_blocks"] = std::numeric_limits<uint64_t>::max();
+  ExpectErrorContains(model,
+                      "architecture.num_blocks: integer out of range: 18446744073709551615");
 }
 
 TEST(ModelFileTest, NanAndOverflowingWeightsAreRejected) {

@@ -65,6 +65,13 @@ if(TARGET rodsim)
                         --model "node_input_size is 12, the encoding needs 14")
   rodsim_bad_flags_test(missing_model "--model|${data}/no_such_model.json"
                         --model no_such_model.json)
+  # A broken model file is printed with the file, the key and expected/found (gnn reports it by
+  # status; rodsim's main prints it and exits non-zero).
+  rodsim_bad_flags_test(model_with_wrong_shape "--model|${data}/model_with_wrong_shape.json"
+                        "--model: " model_with_wrong_shape.json
+                        "weights.blocks[0].edge_mlp[0].weight: expected shape 4x12, found 4x11")
+  rodsim_bad_flags_test(malformed_model "--model|${data}/malformed.json"
+                        "--model: " malformed.json "not valid JSON")
   # Every shipped model loads, fits the encoding and drives a finite, converging simulation
   # (CI never retrains; scripts/train_models.sh does).
   file(GLOB shipped_models ${PROJECT_SOURCE_DIR}/models/*.json)

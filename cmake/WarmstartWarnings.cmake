@@ -1,7 +1,7 @@
 # Warning and code-generation flags shared by every target of the project.
 # WARMSTART_NATIVE compiles for the build machine's vector units (AVX2/AVX-512, FMA): the graph
-# network inference is 2.8-3x slower with the SSE2 baseline (docs/performance.md). Turn it off to
-# build binaries that run on other x86-64 machines.
+# network is 2.6-3.1x slower with the SSE2 baseline, the rod step about 1.2x (docs/architecture.md,
+# "Why native stays the default"). Turn it off to build binaries that run on other x86-64 machines.
 option(WARMSTART_NATIVE "Compile with -march=native" ON)
 option(WARMSTART_WERROR "Treat warnings as errors" OFF)
 

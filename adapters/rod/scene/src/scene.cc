@@ -313,7 +313,7 @@ bool ParseScene(const Json& json, const std::string& source, Scene* scene, std::
 }
 
 // Builds the DOM like nlohmann's own parser but records the parse error's message instead of
-// throwing (library code does not throw; docs/STYLE: only main catches).
+// throwing (library code reports errors as a status; only the apps' main catches).
 class ErrorRecordingSax {
  public:
   explicit ErrorRecordingSax(Json* result) : dom_(*result, /*allow_exceptions=*/false) {}

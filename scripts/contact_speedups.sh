@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 6's measurement: the two contact scenes of the paper with the zero, previous and
+# The contact-scene measurement: the two contact scenes of the paper with the zero, previous and
 # projection guesses and the shipped learned model in the first outer iteration (later ones: the
 # scene's zero guess, or projection with --guess projection);
 # CG iterations, projection time (guess + solve) and total time per step, and the speed-up of the

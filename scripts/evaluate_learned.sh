@@ -24,7 +24,7 @@ $rodsim evaluate --study stability --models models/bending.json --csv $out/stabi
 bash scripts/architecture_study.sh > $out/architecture.md
 bash scripts/contact_speedups.sh > $out/contacts.md
 
-# Issue 7's start (c): the Ceres step on the bending rod from p*, from p* + the previous step's
+# The Ceres step's starts: the Ceres step on the bending rod from p*, from p* + the previous step's
 # correction, and from p* + a network's dp (50 steps).
 {
   printf "| Ceres start | model | LM iterations / step | guess ms / step | step ms / step |\n|---|---|---:|---:|---:|\n"

@@ -200,10 +200,11 @@ int FirstOuterIterations(const RodDescription& description, int steps,
   return iterations;
 }
 
-// The test of the whole pipeline: a small network trained here, with the energy loss, on
-// two short trajectories must start CG closer to the solution than zero does on those same scenes,
-// so the first outer iterations need fewer CG iterations. It fails if the data, the loss, the
-// encoding or the decoding is wrong (a wrong-signed or mis-ordered guess costs iterations).
+// The end-to-end test of the learning pipeline: a small network trained here, with the energy
+// loss, on two short trajectories must start CG closer to the solution than zero does on those
+// same scenes, so the first outer iterations need fewer CG iterations. It fails if the data, the
+// loss, the encoding or the decoding is wrong (a wrong-signed or mis-ordered guess costs
+// iterations).
 TEST(RodDatasetTest, ATinyModelTrainedOnItsScenesBeatsTheZeroGuessThere) {
   DatasetOptions options = SmallBendingRods(2, 20, 2);
   options.record_system_blocks = true;

@@ -197,8 +197,8 @@ double MaxRelativeLengthChange(const SimulatorOptions& options, double young_mod
 }
 
 TEST(RodSimulatorTest, SoftHangingRodKeepsItsLengthOver1000Steps) {
-  // The paper's Figure 7 (a) asks for an approximately constant length; 1e-3 is the bar,
-  // the direct solver reaches far better.
+  // The paper's Figure 7 (a) asks for an approximately constant length; 1e-3 (0.1%) is taken as
+  // that bar here, and the direct solver reaches far better.
   constexpr double kLengthTolerance = 1e-3;
   for (double young_modulus : {1e4, 1e5, 1e6}) {
     const double change = MaxRelativeLengthChange(DirectOptions(0.02), young_modulus, 1000);

@@ -1,4 +1,4 @@
-// One time step of the Cosserat rod posed as nonlinear least squares and solved by Ceres (issue 7):
+// One time step of the Cosserat rod posed as nonlinear least squares and solved by Ceres:
 // the variational form of the implicit step, warm-started by the same interface as the linear
 // solvers. The only rod header that sees Ceres (target rod_ceres).
 //
@@ -81,9 +81,10 @@ class RodCeresStepper final : public Stepper {
   /// rad) used by the next step when start == kPredictedCorrection, then forgotten. Wrong sizes
   /// or non-finite values are ignored (the step starts from p*).
   void set_predicted_correction(const std::vector<Vector6>& correction);
-  /// Start (c) of issue 7 driven by a predictor (e.g. the network's dp, RodCorrectionNetwork):
-  /// called in every step with start == kPredictedCorrection on the inertial prediction p*; a
-  /// false return or a bad correction starts from p*. Its time counts as the guess's.
+  /// The predicted_correction start driven by a predictor (e.g. the network's dp,
+  /// RodCorrectionNetwork): called in every step with start == kPredictedCorrection on the
+  /// inertial prediction p*; a false return or a bad correction starts from p*. Its time counts
+  /// as the guess's.
   using CorrectionPredictor =
       std::function<bool(const RodModel&, const RodState& predicted, std::vector<Vector6>*)>;
   void set_correction_predictor(CorrectionPredictor predictor) {

@@ -53,7 +53,7 @@
 //   (x - x_old) / h of a resolved contact is about 0). ApplyRestitution, called after the
 //   velocity update, sets the normal velocity of active ground contacts to -e v_n(start of step)
 //   when they approached faster than 2 |g| h (slower contacts are resting ones: no bounce, no
-//   jitter). Rod-rod contacts are inelastic (the issue has no restitution key for them).
+//   jitter). Rod-rod contacts are inelastic (scenes have no restitution key for them).
 #pragma once
 
 #include <cstdint>

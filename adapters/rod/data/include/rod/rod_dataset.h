@@ -1,4 +1,4 @@
-// Training data for the rod's learned warm start (issue 5): trajectories of the paper's two
+// Training data for the rod's learned warm start: trajectories of the paper's two
 // scenarios (Table 1) simulated with the direct solver, recorded as (input graph, converged
 // projection result) samples, and a compact binary file format for them.
 //

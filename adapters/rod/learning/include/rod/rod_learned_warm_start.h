@@ -99,7 +99,7 @@ class RodGraphEncoding final : public bridge::GraphEncoding {
 };
 
 /// The network's node outputs as segment corrections dp (dx, world rotation vector) for a state:
-/// the guess of solvers over positions (the Ceres step's start (c)) and of the end-to-end mode.
+/// the guess of solvers over positions (the Ceres step's predicted_correction start) and of the end-to-end mode.
 /// Inputs that need a solve (previous multipliers, b) are encoded as zeros, as on a first step.
 class RodCorrectionNetwork {
  public:

@@ -7,8 +7,9 @@
 // the network's graph; the edge outputs go back into the unknown by key, edge j into the block of
 // joint j (other rows, e.g. contacts, get zero). The paper predicts for every outer iteration, but
 // the network does not know which one it is in: by the second outer iteration the correction is
-// orders of magnitude smaller than the first (performance_notes.md), so the network serves the
-// first outer iteration and classical guesses the later ones, composed by
+// orders of magnitude smaller than the first (the prototype measured 4e-8 and 6e-14 of the
+// step's total for outer iterations 2 and 3 of a 40-segment rod), so the network serves the first
+// outer iteration and classical guesses the later ones, composed by
 // warmstart::OuterIterationWarmStart (MakeLearnedWarmStart). Every guess passes the safeguard of
 // WarmStart::PredictGuess like any other.
 #pragma once

@@ -11,9 +11,10 @@
 // and the diagonal block D_i = sum_s J_i,s W_s J_i,s^T + alpha_tilde_i. SetStructure takes the
 // blocks, finds the couplings and lays out the CSR pattern (it allocates, so it runs only when
 // rows appear or vanish); Assemble fills the values in place (no allocation) through precomputed
-// offsets. Sparse-sparse products and setFromTriplets are never used in the step: they cost
-// 10-70x the block computation (performance_notes.md). Blocks are stored padded to 6x6, the
-// rows beyond a block's size zero, so that every kernel is a fixed-size 6x6 product.
+// offsets. Sparse-sparse products and setFromTriplets are never used in the step: at N = 1000
+// the prototype measured 669 us for setFromTriplets and 1966 us for Eigen's J M^-1 J^T against
+// 29 us for writing the blocks into a known pattern. Blocks are stored padded to 6x6, the rows
+// beyond a block's size zero, so that every kernel is a fixed-size 6x6 product.
 //
 // The joints of the model, in joint order, are the chain special case: only consecutive joints
 // share a segment, S is block tridiagonal (IsBlockTridiagonal) and diagonal_blocks() /

@@ -97,9 +97,9 @@ struct SpringSimulatorOptions {
   /// The classical guess of every Newton iteration's solve, one history per iteration
   /// (warmstart::OuterIterationWarmStart with max_num_outer_iterations slots).
   warmstart::ClassicalWarmStartOptions warm_start;
-  /// False with "<key>: value <v> is out of range (<range>)" for this adapter's own fields, and
-  /// "<key path>.<the library's message>" (e.g. "solver.outer.max_num_outer_iterations = 0 must
-  /// be in [1, 1000]") for the library's option structs.
+  /// False with "<key>: value <v> is out of range (<range>)", for this adapter's own fields and
+  /// for the library's option structs, whose schema keys are prefixed with where they sit (e.g.
+  /// "solver.outer_iterations: value 0 is out of range ([1, 1000], an integer)").
   bool IsValid(std::string* error) const;
 };
 

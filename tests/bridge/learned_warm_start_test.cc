@@ -98,13 +98,16 @@ TEST(LearnedWarmStartTest, EncodingFailureFallsBackToZeroAndIsCounted) {
   warmstart::Vector guess;
   warm_start.PredictGuess(op, warmstart::Vector::Ones(30), &guess);
   EXPECT_EQ(warm_start.statistics().num_inferences, 1);
-  EXPECT_GE(warm_start.statistics().inference_seconds, 0.0);
   EXPECT_FALSE(guess.isZero(0.0));
+  const double inference_seconds = warm_start.statistics().inference_seconds;
   encoding->fail_next = true;
   warm_start.PredictGuess(op, warmstart::Vector::Ones(30), &guess);
   EXPECT_TRUE(guess.isZero(0.0));
   EXPECT_EQ(warm_start.statistics().num_encoding_failures, 1);
   EXPECT_EQ(warm_start.statistics().last_error, "told to fail");
+  // A failed encoding never reaches the network.
+  EXPECT_EQ(warm_start.statistics().num_inferences, 1);
+  EXPECT_EQ(warm_start.statistics().inference_seconds, inference_seconds);
 }
 
 TEST(LearnedWarmStartTest, NonFiniteStateIsRejectedBeforeInference) {

@@ -28,6 +28,11 @@ option(WARMSTART_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(WARMSTART_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 # Folder names (e.g. "gnn;rod") left out of the build, for working on one box at a time.
 set(WARMSTART_SKIP_DIRS "" CACHE STRING "Sub-folders to leave out of the build")
+# Before any add_subdirectory: examples/ registers a test too (IntegratingExampleRuns), and
+# add_test before enable_testing() is silently dropped.
+if(WARMSTART_BUILD_TESTS)
+  enable_testing()
+endif()
 
 # Layer order: warmstart -> gnn -> bridge/adapters -> viewer (the page script) -> apps, bench, tests.
 add_subdirectory(warmstart)
@@ -44,7 +49,6 @@ add_subdirectory(examples)
 
 if(WARMSTART_BUILD_TESTS)
   find_package(GTest REQUIRED)
-  enable_testing()
   include(WarmstartTesting)
   add_subdirectory(tests)
 endif()

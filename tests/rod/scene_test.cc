@@ -238,9 +238,9 @@ TEST(SceneTest, DocsListEveryDeclaredKeyAndNoOther) {
   EXPECT_EQ(DocumentedKeys("`ground`"), DeclaredKeys(GroundSchema()));
   EXPECT_EQ(DocumentedKeys("`rod_contacts`"), DeclaredKeys(RodContactSchema()));
   EXPECT_EQ(DocumentedKeys("Top level"),
-            std::set<std::string>({"description", "time_step", "steps", "gravity", "damping",
-                                   "external_forces", "solver", "warm_start", "rods", "ground",
-                                   "rod_contacts"}));
+            std::set<std::string>({"description", "time_step", "steps", "substeps", "strict",
+                                   "gravity", "damping", "external_forces", "solver",
+                                   "warm_start", "rods", "ground", "rod_contacts"}));
 }
 
 TEST(SceneTest, CommandLineOptionsUseTheSchemasChecks) {

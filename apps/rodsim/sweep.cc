@@ -2,7 +2,9 @@
 // constraint violation and deviation from the direct solver's trajectory.
 #include "sweep.h"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -17,7 +19,10 @@ namespace rodsim {
 const char* const kSweepUsage = R"(usage: rodsim sweep [options]
 Runs the paper's bending rod (L = 4 m, r = 0.05 m, E = 1e5 Pa, phi0 = 0, gravity, h = 0.02 s,
 4 outer iterations) and prints Markdown tables; the direct solver is the reference trajectory.
-  --table NAME        scaling | accuracy | all (default all)
+  --table NAME        scaling | accuracy | convergence | all (default all: scaling and accuracy)
+                      convergence: the hard-case grid (E, N, h) under the paper's fixed K = 4
+                      against the default tolerance 1e-5 with a cap of 25 (direct solver), and
+                      what each constraint tolerance costs in time
   --segments LIST     N values of the scaling table (default 10,30,100,300,1000)
   --accuracy-segments LIST  N values of the accuracy table (default 30,100)
   --steps N           time steps per run (default 50)
@@ -195,6 +200,108 @@ void AccuracyTable(const std::vector<int>& segments, double young_modulus, int n
   }
 }
 
+// One run of the outer-loop study: the direct solver (exact inner solves), so that only the outer
+// loop decides the accuracy.
+struct ConvergenceResult {
+  double max_length_change = 0;  // relative, polyline through the joint points, over all steps
+  int unconverged_steps = 0;
+  double mean_outer = 0;
+  int max_outer = 0;
+  double milliseconds_per_step = 0;
+  bool finite = true;
+};
+
+ConvergenceResult RunConvergence(double young_modulus, int num_segments, double time_step,
+                                 const warmstart::OuterLoopOptions& outer, int num_steps) {
+  rod::RodDescription description = rod::PaperBendingRod();
+  description.num_segments = num_segments;
+  description.young_modulus = young_modulus;
+  description.torsion_modulus = -1;
+  rod::SceneEffects effects;
+  effects.gravity = rod::Vector3(0, -9.81, 0);
+  rod::RodModel model;
+  std::string error;
+  if (!rod::RodModel::Build({description}, effects, &model, &error)) throw UsageError(error);
+  rod::SimulatorOptions options;
+  options.time_step_in_seconds = time_step;
+  options.solver.type = rod::ProjectionSolverType::kDirect;
+  options.solver.outer = outer;
+  auto simulator = rod::RodSimulator::Create(model, options, &error);
+  if (simulator == nullptr) throw UsageError(error);
+  rod::RodState state = rod::MakeInitialState(model);
+  const double rest_length = rod::PolylineLength(rod::RodPolyline(model, state, 0));
+  ConvergenceResult result;
+  double seconds = 0;
+  for (int step = 0; step < num_steps && result.finite; ++step) {
+    const Clock::time_point start = Clock::now();
+    const rod::StepSummary summary = simulator->Step(&state);
+    seconds += std::chrono::duration<double>(Clock::now() - start).count();
+    result.finite = summary.finite;
+    result.unconverged_steps += summary.has_tolerance && !summary.converged;
+    result.mean_outer += summary.num_outer_iterations;
+    result.max_outer = std::max(result.max_outer, summary.num_outer_iterations);
+    const double length = rod::PolylineLength(rod::RodPolyline(model, state, 0));
+    result.max_length_change =
+        std::max(result.max_length_change, std::abs(length / rest_length - 1));
+  }
+  result.mean_outer /= num_steps;
+  result.milliseconds_per_step = 1e3 * seconds / num_steps;
+  return result;
+}
+
+void ConvergenceTables(int num_steps) {
+  const warmstart::OuterLoopOptions fixed = rod::FixedOuterIterations(4);
+  const warmstart::OuterLoopOptions converged = rod::RodOuterLoopDefaults();
+  std::printf("\n### Hard cases: fixed K = 4 against tolerance %g (cap %d), direct solver, %d steps"
+              " (paper bending rod, L = 4 m, gravity)\n\n",
+              converged.violation_tolerance, converged.max_num_outer_iterations, num_steps);
+  std::printf("| E (Pa) | N | h (s) | K = 4: max length change | tolerance: max length change | "
+              "unconverged steps | outer it. mean / max | ms / step (K = 4, tolerance) |\n");
+  std::printf("|---|---|---|---|---|---|---|---|\n");
+  int silent_failures = 0, reported = 0, cases = 0;
+  double worst_converged = 0;
+  for (double young_modulus : {1e4, 1e6, 1e8, 1e10}) {
+    for (int num_segments : {2, 30, 300, 2000}) {
+      for (double time_step : {1e-4, 1e-3, 0.02, 0.05}) {
+        const ConvergenceResult a =
+            RunConvergence(young_modulus, num_segments, time_step, fixed, num_steps);
+        const ConvergenceResult b =
+            RunConvergence(young_modulus, num_segments, time_step, converged, num_steps);
+        ++cases;
+        silent_failures += a.max_length_change > 1e-3;
+        reported += b.unconverged_steps > 0;
+        if (b.unconverged_steps == 0) {
+          worst_converged = std::max(worst_converged, b.max_length_change);
+        }
+        std::printf("| %g | %d | %g | %.2e%s | %.2e%s | %d | %.2f / %d | %.3f, %.3f |\n",
+                    young_modulus, num_segments, time_step, a.max_length_change,
+                    a.finite ? "" : " (not finite)", b.max_length_change,
+                    b.finite ? "" : " (not finite)", b.unconverged_steps, b.mean_outer,
+                    b.max_outer, a.milliseconds_per_step, b.milliseconds_per_step);
+      }
+    }
+  }
+  std::printf("\n%d cases: K = 4 changes the length by more than 1e-3 in %d (silently); with the "
+              "tolerance %d report unconverged steps, and the converged ones change it by at "
+              "most %.2e.\n",
+              cases, silent_failures, reported, worst_converged);
+
+  std::printf("\n### What the constraint tolerance costs (direct solver, E = 1e5 Pa, h = 0.02 s,"
+              " cap 25, %d steps)\n\n", num_steps);
+  std::printf("| N | tolerance | outer it. mean / max | ms / step | max length change | "
+              "unconverged steps |\n|---|---|---|---|---|---|\n");
+  for (int num_segments : {30, 300}) {
+    for (double tolerance : {1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-8, 1e-10}) {
+      warmstart::OuterLoopOptions outer = converged;
+      outer.violation_tolerance = tolerance;
+      const ConvergenceResult r = RunConvergence(1e5, num_segments, 0.02, outer, num_steps);
+      std::printf("| %d | %g | %.2f / %d | %.3f | %.2e | %d |\n", num_segments, tolerance,
+                  r.mean_outer, r.max_outer, r.milliseconds_per_step, r.max_length_change,
+                  r.unconverged_steps);
+    }
+  }
+}
+
 }  // namespace
 
 int Sweep(int argc, char** argv) {
@@ -205,8 +312,8 @@ int Sweep(int argc, char** argv) {
     return it == flags.end() ? fallback : it->second;
   };
   const std::string table = value("--table", "all");
-  if (table != "all" && table != "scaling" && table != "accuracy") {
-    throw UsageError("--table: '" + table + "' is not one of scaling, accuracy, all");
+  if (table != "all" && table != "scaling" && table != "accuracy" && table != "convergence") {
+    throw UsageError("--table: '" + table + "' is not one of scaling, accuracy, convergence, all");
   }
   const std::vector<int> segments = ParseList("--segments", value("--segments", "10,30,100,300,1000"));
   const std::vector<int> accuracy_segments =
@@ -215,6 +322,7 @@ int Sweep(int argc, char** argv) {
   const double young_modulus = ParseDouble("--young", value("--young", "1e5"), 1e-300, 1e300);
   if (table == "all" || table == "scaling") ScalingTable(segments, young_modulus, num_steps);
   if (table == "all" || table == "accuracy") AccuracyTable(accuracy_segments, young_modulus, num_steps);
+  if (table == "convergence") ConvergenceTables(num_steps);
   return 0;
 }
 

@@ -92,6 +92,12 @@ if(TARGET rodsim)
                    -DSCENE=${PROJECT_SOURCE_DIR}/scenes/soft_rod_length.json
                    -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/convergence
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/rodsim_convergence_test.cmake)
+  # The convergence study runs end to end (2 steps per case: a smoke test, the numbers in
+  # docs/rod_simulator.md come from the default 50 or more).
+  add_test(NAME RodsimSweepConvergenceTablesRun
+           COMMAND rodsim sweep --table convergence --steps 2)
+  set_tests_properties(RodsimSweepConvergenceTablesRun PROPERTIES
+                       PASS_REGULAR_EXPRESSION "64 cases: K = 4 changes the length")
   rodsim_bad_flags_test(combine_without_model "--combine-with|projection"
                         "--combine-with needs --model")
   # A bad model falls back to the scene's guess only when asked, with the reason on stderr.

@@ -210,6 +210,32 @@ TEST(RodSimulatorTest, SoftHangingRodKeepsItsLengthOver1000Steps) {
   EXPECT_LT(change, kLengthTolerance);
 }
 
+TEST(RodSimulatorTest, SoftRodAtALargeStepKeepsItsLengthUnderTheDefaultTolerance) {
+  // E = 1e4 Pa, h = 0.05 s: the paper's fixed K = 4 leaves the Newton iteration far from
+  // converged and the rod stretches to more than twice its length (measured 1.19 relative
+  // change in 100 steps), with nothing reported. The default tolerance (1e-5 scaled, cap 25)
+  // needs up to 11 outer iterations there (rodsim sweep --table convergence) and every step
+  // converges; the length then stays within 1e-5 of the elastic one (measured 1.8e-6 change).
+  constexpr double kLengthTolerance = 1e-4;  // 10x the constraint tolerance: elastic stretch
+  constexpr int kSteps = 100;
+  SimulatorOptions fixed = DirectOptions(0.05);
+  fixed.solver.outer = FixedOuterIterations(4);
+  EXPECT_GT(MaxRelativeLengthChange(fixed, 1e4, kSteps), 0.1);
+  auto simulation = MakeSimulation({BendingRod(30, 1e4)}, Gravity(), DirectOptions(0.05));
+  const double rest_length = PolylineLength(RodPolyline(simulation->model, simulation->state, 0));
+  int max_outer = 0;
+  for (int step = 0; step < kSteps; ++step) {
+    const StepSummary summary = simulation->simulator->Step(&simulation->state);
+    ASSERT_TRUE(summary.finite);
+    EXPECT_TRUE(summary.converged) << step;
+    EXPECT_LT(summary.violation, kDefaultConstraintTolerance) << step;
+    max_outer = std::max(max_outer, summary.num_outer_iterations);
+    const double length = PolylineLength(RodPolyline(simulation->model, simulation->state, 0));
+    EXPECT_LT(std::abs(length / rest_length - 1), kLengthTolerance) << step;
+  }
+  EXPECT_GT(max_outer, 4) << "the case needs more than the paper's K to converge";
+}
+
 // A straight rod along x twisted about its tangent, fixed at the first segment, no gravity.
 struct TwistedRod {
   static RodDescription Rod() {

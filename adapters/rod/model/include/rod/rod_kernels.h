@@ -50,9 +50,9 @@ void ConstraintResidual(const RodModel& model, const RodState& state, double tim
 /// The weights that make the residual of each joint row dimensionless, the units of the outer
 /// tolerance (solver.constraint_tolerance): 1 / lbar on the stretch rows (a gap relative to the
 /// segment length, a strain) and lbar on the bend-twist rows (a curvature error times the
-/// length it acts over, an angle in rad). A rod whose joints all satisfy |w r| <= tol changes its
-/// length (polyline through the joint points) by at most tol relative, whatever its length and
-/// segment count. 6 per joint.
+/// length it acts over, an angle in rad). A rod whose joints all satisfy |w r| <= tol has a length
+/// (polyline through the joint points) within tol relative of the length its stretch rows' elastic
+/// term alpha_tilde lambda allows, whatever its length and segment count. 6 per joint.
 Eigen::VectorXd ConstraintRowScales(const RodModel& model);
 
 // The two stages RodSimulator and RodCeresStepper share. Inline on purpose: compiled into each

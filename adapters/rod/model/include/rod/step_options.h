@@ -74,11 +74,11 @@ struct RodCeresSolverOptions {
 const std::vector<std::string>& RodCeresTrustRegionNames();
 const std::vector<std::string>& RodCeresLinearSolverNames();
 
-/// The rods' outer-loop defaults. A relative tolerance of 1e-5 bounds every rod's length error
-/// by 1e-5 of its length at the end of a converged step; in the grid of hard cases (E 1e4..1e10
-/// Pa, N 2..2000, h 1e-4..0.05 s; rodsim sweep --study convergence) the worst step needed 12
-/// outer iterations, so a cap of 25 leaves room and still bounds the cost of a step that
-/// cannot converge (it is reported). The line search is off: Newton with exact or tight solves
+/// The rods' outer-loop defaults. A scaled tolerance of 1e-5 keeps every rod's length within
+/// 1e-5 of its length under the elastic stretch of its stretch compliance at the end of a
+/// converged step; in the grid of hard cases (E 1e4..1e10 Pa, N 2..2000, h 1e-4..0.05 s;
+/// `rodsim sweep --table convergence`) the worst step needed 11 outer iterations, so a cap of 25
+/// leaves room and still bounds the cost of a step that cannot converge (it is reported). The line search is off: Newton with exact or tight solves
 /// converged on the whole grid without it, and backtracking on the residual slowed it
 /// (docs/rod_simulator.md, "Convergence").
 constexpr double kDefaultConstraintTolerance = 1e-5;

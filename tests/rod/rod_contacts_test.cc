@@ -606,6 +606,27 @@ TEST(RodContactSimulationTest, ContactStepsBelowTheirToleranceSayConvergedAndThe
   }
 }
 
+TEST(RodContactSimulationTest, SingleSegmentRodsComeToRestOnTheGround) {
+  // No joints, so no linear system: the contact passes alone must stop each segment at the
+  // ground (dropped from 0.5 m it hits at 3.1 m/s) and the steps must converge once it rests.
+  constexpr double kRoundOff = 1e-12;  // m, the depth a pass leaves
+  auto simulation = MakeContactSimulation(
+      {StraightRod(1, 0.3, Vector3(0, 0.5, 0), Vector3::UnitX()),
+       StraightRod(1, 0.3, Vector3(1, 0.8, 0), Vector3::UnitZ())},
+      Ground(0.5), std::nullopt, 0.01, true, RodOuterLoopDefaults());
+  ASSERT_EQ(simulation->model->num_joints(), 0);
+  StepSummary summary;
+  for (int step = 0; step < 200; ++step) {
+    summary = simulation->Step();
+    ASSERT_TRUE(summary.finite);
+    EXPECT_GT(MinGroundGapOfAll(*simulation->model, simulation->state, Vector3::UnitY()),
+              -kRoundOff) << step;
+  }
+  EXPECT_TRUE(summary.converged);
+  for (const Vector3& v : simulation->state.velocities) EXPECT_LT(v.norm(), 1e-6);
+  EXPECT_NEAR(simulation->state.positions[0].y(), kRadius, 1e-9);
+}
+
 TEST(RodContactSimulationTest, EnergyDoesNotGrowInAContactScene) {
   // A tilted rod dropped onto a rod fixed at both ends and onto the ground, with friction and
   // restitution: gravity is the only force and it is conservative, so the energy may never

@@ -88,6 +88,19 @@ class UphillProblem final : public ScalarProblem {
   double DF(double, int) const override { return 1.0; }
 };
 
+// F(x) = x with a quasi-Newton Jacobian that changes per outer iteration (2, then 0.5 / 1.3, then
+// 1): the full steps take |F| from 1 to 0.5, up to 0.8 (still below the first), then to 0 —
+// a residual that is not monotone but converges, as the rods' lagged-Jacobian iteration does.
+class NonMonotoneProblem final : public ScalarProblem {
+ public:
+  NonMonotoneProblem() : ScalarProblem(Vector::Constant(1, 1.0)) {}
+  double F(double x, int) const override { return x; }
+  double DF(double, int) const override {
+    const int j = linearized_.back();
+    return j == 0 ? 2.0 : j == 1 ? 0.5 / 1.3 : 1.0;
+  }
+};
+
 TEST(OuterLoopTest, NewtonConvergesQuadraticallyAndStopsAtTheTolerance) {
   CubicProblem problem(Vector::LinSpaced(5, 1.0, 10.0));
   ConjugateGradientSolver solver;
@@ -193,6 +206,39 @@ TEST(OuterLoopTest, LineSearchHalvesTheStepsThatWouldDivergeAndNewtonConverges) 
   for (size_t j = 1; j < summary.violations.size(); ++j) {
     EXPECT_LT(summary.violations[j], summary.violations[j - 1]) << "the merit decreases: " << j;
   }
+}
+
+TEST(OuterLoopTest, ALineSearchWithMemoryLetsANonMonotoneIterationGoAndStillStopsDivergence) {
+  OuterLoopOptions options;
+  options.max_num_outer_iterations = 10;
+  options.violation_tolerance = 1e-12;
+  options.line_search = true;
+  ConjugateGradientSolver solver;
+  PerSystemStopping stopping(1e-14, 10);
+  ZeroWarmStart zero;
+  OuterLoop loop;
+  // Memory 1 (monotone Armijo) halves the second correction, whose residual 0.8 exceeds 0.5.
+  NonMonotoneProblem monotone;
+  const OuterLoopSummary halved = loop.Run(monotone, solver, zero, stopping, options);
+  EXPECT_GT(halved.num_line_search_halvings, 0);
+  // Memory 3 compares 0.8 with max(1, 0.5): accepted, and the third step lands on 0.
+  options.line_search_memory = 3;
+  NonMonotoneProblem non_monotone;
+  const OuterLoopSummary full = loop.Run(non_monotone, solver, zero, stopping, options);
+  EXPECT_EQ(full.num_line_search_halvings, 0);
+  ASSERT_EQ(full.violations.size(), 4u);
+  EXPECT_NEAR(full.violations[1], 0.5, 1e-12);
+  EXPECT_NEAR(full.violations[2], 0.8, 1e-12);
+  EXPECT_TRUE(full.reached_violation_tolerance);
+  // A correction that overshoots past every recent residual is still damped: Newton on atan
+  // from 3 converges with memory 10 as with memory 1.
+  options.line_search_memory = 10;
+  options.max_num_outer_iterations = 30;
+  ArctanProblem arctan(3.0);
+  const OuterLoopSummary damped = loop.Run(arctan, solver, zero, stopping, options);
+  EXPECT_TRUE(damped.reached_violation_tolerance);
+  EXPECT_GT(damped.num_line_search_halvings, 0);
+  EXPECT_LT(std::abs(arctan.x()[0]), 1e-12);
 }
 
 TEST(OuterLoopTest, ALineSearchThatFindsNoDecreaseIsCountedAndKeepsTheBestTrial) {

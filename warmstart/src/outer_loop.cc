@@ -26,6 +26,10 @@ const OptionSchema<OuterLoopOptions>& OuterLoopSchema() {
               [](Options& o) -> int& { return o.max_num_halvings; },
               "halvings of one correction, at most")
         .When([](const Options& o) { return o.line_search; });
+    s.Integer("line_search_memory", 1, 100,
+              [](Options& o) -> int& { return o.line_search_memory; },
+              "iterates whose largest merit a trial must decrease (1: monotone)")
+        .When([](const Options& o) { return o.line_search; });
     return s;
   }();
   return schema;
@@ -39,7 +43,11 @@ void OuterLoop::ApplyWithLineSearch(LinearizedProblem& problem, int outer_iterat
                                     const OuterLoopOptions& options, OuterLoopSummary* summary) {
   // Eisenstat and Walker's sufficient-decrease constant.
   constexpr double kSufficientDecrease = 1e-4;
-  const double merit = problem.Merit();
+  const size_t memory = static_cast<size_t>(options.line_search_memory);
+  const size_t first = recent_merits_.size() > memory ? recent_merits_.size() - memory : 0;
+  const double merit =
+      *std::max_element(recent_merits_.begin() + static_cast<std::ptrdiff_t>(first),
+                        recent_merits_.end());
   const double decrease = kSufficientDecrease * (1.0 - std::min(std::max(eta, 0.0), 1.0));
   problem.SaveIterate();
   double step = 1.0, best_step = 1.0, best_merit = std::numeric_limits<double>::infinity();
@@ -83,6 +91,8 @@ OuterLoopSummary OuterLoop::Run(LinearizedProblem& problem, LinearSolver& solver
   problem.Evaluate(0);
   summary.linearize_seconds += evaluate.ElapsedSeconds();
   summary.violations.push_back(problem.Violation());
+  recent_merits_.clear();
+  if (line_search) recent_merits_.push_back(problem.Merit());
   for (int j = 0;; ++j) {
     if (check_violation && summary.violations.back() < tolerance) {
       summary.reached_violation_tolerance = true;
@@ -130,6 +140,7 @@ OuterLoopSummary OuterLoop::Run(LinearizedProblem& problem, LinearSolver& solver
       summary.linearize_seconds += again.ElapsedSeconds();
     }
     summary.violations.push_back(problem.Violation());
+    if (line_search) recent_merits_.push_back(problem.Merit());
   }
   summary.initial_violation = summary.violations.front();
   summary.final_violation = summary.violations.back();

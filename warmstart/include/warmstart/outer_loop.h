@@ -101,13 +101,18 @@ struct OuterLoopOptions {
   /// Backtrack on the merit (see the design note); only for problems that support it.
   bool line_search = false;
   int max_num_halvings = 8;  ///< in [1, 30]: s >= 2^-max_num_halvings.
+  /// in [1, 100]: a trial is accepted when its merit is sufficiently below the largest merit of
+  /// the last `line_search_memory` iterates (Grippo, Lampariello and Lucidi 1986). 1 is the
+  /// monotone Armijo rule; more lets a (quasi-)Newton iteration whose residual is not monotone go
+  /// its way and still damps a correction that makes the residual grow past its recent values.
+  int line_search_memory = 1;
   /// OuterLoopSchema().Validate with no key prefix.
   bool IsValid(std::string* error) const;
 };
 
 /// The declared fields: "outer_iterations", "constraint_tolerance" (the names scenes use; the
 /// tolerance is on the nonlinear residual, the constraint violation of a projection),
-/// "line_search", "line_search_halvings".
+/// "line_search", "line_search_halvings", "line_search_memory".
 const OptionSchema<OuterLoopOptions>& OuterLoopSchema();
 
 struct OuterLoopSummary {
@@ -149,6 +154,7 @@ class OuterLoop {
   void ApplyWithLineSearch(LinearizedProblem& problem, int outer_iteration, double eta,
                            const OuterLoopOptions& options, OuterLoopSummary* summary);
   Vector correction_, scaled_;
+  std::vector<double> recent_merits_;  // of the accepted iterates, for line_search_memory
 };
 
 }  // namespace warmstart

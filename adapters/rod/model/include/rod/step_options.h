@@ -78,17 +78,22 @@ const std::vector<std::string>& RodCeresLinearSolverNames();
 /// 1e-5 of its length under the elastic stretch of its stretch compliance at the end of a
 /// converged step; in the grid of hard cases (E 1e4..1e10 Pa, N 2..2000, h 1e-4..0.05 s;
 /// `rodsim sweep --table convergence`) the worst step needed 11 outer iterations, so a cap of 25
-/// leaves room and still bounds the cost of a step that cannot converge (it is reported). The line search is off: Newton with exact or tight solves
-/// converged on the whole grid without it, and backtracking on the residual slowed it
-/// (docs/rod_simulator.md, "Convergence").
+/// leaves room and still bounds the cost of a step that cannot converge (it is reported). The
+/// line search damps a correction that makes the scaled residual grow past the largest of the
+/// last 10 iterates' (non-monotone): the rods' iteration is not monotone in the residual, so the
+/// monotone rule (memory 1) halved 15823 times on the soft rod at h = 0.5 s and cost 18% more
+/// iterations, while memory 10 halved 4 times and cost none (docs/rod_simulator.md,
+/// "Convergence of a step"). Steps with contacts skip it (LinearizedProjection).
 constexpr double kDefaultConstraintTolerance = 1e-5;
 constexpr int kMaxNumSubsteps = 1000;
 constexpr int kDefaultMaxOuterIterations = 25;
+constexpr int kDefaultLineSearchMemory = 10;
 inline warmstart::OuterLoopOptions RodOuterLoopDefaults() {
   warmstart::OuterLoopOptions outer;
   outer.max_num_outer_iterations = kDefaultMaxOuterIterations;
   outer.violation_tolerance = kDefaultConstraintTolerance;
-  outer.line_search = false;
+  outer.line_search = true;
+  outer.line_search_memory = kDefaultLineSearchMemory;
   return outer;
 }
 /// The paper's Algorithm 1: exactly K outer iterations whatever the residual (violation

@@ -74,7 +74,10 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   double Merit() const override { return merit_; }
   double InnerToleranceCap(double violation_tolerance) const override;
   void ApplyCorrection(const warmstart::Vector& delta_lambda) override;
-  bool SupportsLineSearch() const override { return true; }
+  // Not with contacts: a trial is evaluated before the contact pass that follows the accepted
+  // correction, so its merit would charge the joint correction with penetrations that pass
+  // removes (and the handler's impulses are not part of the saved iterate).
+  bool SupportsLineSearch() const override { return contacts_ == nullptr; }
   void SaveIterate() override;
   void RestoreIterate() override;
   bool AfterCorrection(int outer_iteration) override;

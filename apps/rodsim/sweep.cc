@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "cli.h"
@@ -212,7 +213,8 @@ struct ConvergenceResult {
 };
 
 ConvergenceResult RunConvergence(double young_modulus, int num_segments, double time_step,
-                                 const warmstart::OuterLoopOptions& outer, int num_steps) {
+                                 const warmstart::OuterLoopOptions& outer, int num_steps,
+                                 int num_substeps = 1) {
   rod::RodDescription description = rod::PaperBendingRod();
   description.num_segments = num_segments;
   description.young_modulus = young_modulus;
@@ -226,6 +228,7 @@ ConvergenceResult RunConvergence(double young_modulus, int num_segments, double 
   options.time_step_in_seconds = time_step;
   options.solver.type = rod::ProjectionSolverType::kDirect;
   options.solver.outer = outer;
+  options.num_substeps = num_substeps;
   auto simulator = rod::RodSimulator::Create(model, options, &error);
   if (simulator == nullptr) throw UsageError(error);
   rod::RodState state = rod::MakeInitialState(model);
@@ -298,6 +301,26 @@ void ConvergenceTables(int num_steps) {
       std::printf("| %d | %g | %.2f / %d | %.3f | %.2e | %d |\n", num_segments, tolerance,
                   r.mean_outer, r.max_outer, r.milliseconds_per_step, r.max_length_change,
                   r.unconverged_steps);
+    }
+  }
+
+  std::printf("\n### Substeps against outer iterations (direct solver, N = 30, %d steps; outer "
+              "iterations summed over a step's substeps)\n\n", num_steps);
+  std::printf("| E (Pa) | h (s) | substeps | outer loop | outer it. per step mean / max | ms / step "
+              "| max length change | unconverged steps |\n|---|---|---|---|---|---|---|---|\n");
+  for (const auto& [young_modulus, time_step] : {std::pair{1e4, 0.05}, std::pair{1e5, 0.02}}) {
+    for (int substeps : {1, 2, 4, 8}) {
+      for (int k : {1, 2, 4, 0}) {
+        const warmstart::OuterLoopOptions outer = k > 0 ? rod::FixedOuterIterations(k) : converged;
+        const ConvergenceResult r =
+            RunConvergence(young_modulus, 30, time_step, outer, num_steps, substeps);
+        std::printf("| %g | %g | %d | %s | %.2f / %d | %.3f | %.2e%s | %s |\n", young_modulus,
+                    time_step, substeps,
+                    k > 0 ? ("K = " + std::to_string(k)).c_str() : "tolerance 1e-5, cap 25",
+                    r.mean_outer, r.max_outer, r.milliseconds_per_step, r.max_length_change,
+                    r.finite ? "" : " (not finite)",
+                    k > 0 ? "-" : std::to_string(r.unconverged_steps).c_str());
+      }
     }
   }
 }

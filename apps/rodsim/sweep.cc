@@ -45,9 +45,8 @@ struct RunResult {
   std::vector<std::vector<rod::Vector3>> trajectory;
 };
 
-RunResult Run(int num_segments, double young_modulus, int num_steps,
-              const rod::SimulatorOptions& options,
-              const std::vector<std::vector<rod::Vector3>>* reference) {
+// The paper's bending rod with N segments and modulus E under gravity.
+rod::RodModel BendingRodModel(int num_segments, double young_modulus) {
   rod::RodDescription description = rod::PaperBendingRod();
   description.num_segments = num_segments;
   description.young_modulus = young_modulus;
@@ -57,6 +56,14 @@ RunResult Run(int num_segments, double young_modulus, int num_steps,
   rod::RodModel model;
   std::string error;
   if (!rod::RodModel::Build({description}, effects, &model, &error)) throw UsageError(error);
+  return model;
+}
+
+RunResult Run(int num_segments, double young_modulus, int num_steps,
+              const rod::SimulatorOptions& options,
+              const std::vector<std::vector<rod::Vector3>>* reference) {
+  const rod::RodModel model = BendingRodModel(num_segments, young_modulus);
+  std::string error;
   auto simulator = rod::RodSimulator::Create(model, options, &error);
   if (simulator == nullptr) throw UsageError(error);
   rod::RodState state = rod::MakeInitialState(model);
@@ -215,15 +222,8 @@ struct ConvergenceResult {
 ConvergenceResult RunConvergence(double young_modulus, int num_segments, double time_step,
                                  const warmstart::OuterLoopOptions& outer, int num_steps,
                                  int num_substeps = 1) {
-  rod::RodDescription description = rod::PaperBendingRod();
-  description.num_segments = num_segments;
-  description.young_modulus = young_modulus;
-  description.torsion_modulus = -1;
-  rod::SceneEffects effects;
-  effects.gravity = rod::Vector3(0, -9.81, 0);
-  rod::RodModel model;
+  const rod::RodModel model = BendingRodModel(num_segments, young_modulus);
   std::string error;
-  if (!rod::RodModel::Build({description}, effects, &model, &error)) throw UsageError(error);
   rod::SimulatorOptions options;
   options.time_step_in_seconds = time_step;
   options.solver.type = rod::ProjectionSolverType::kDirect;

@@ -52,6 +52,8 @@ constexpr SceneFlag kSceneFlags[] = {
     {"--substeps", "K", "substeps", "substeps per step"},
     {"--stopping", "POLICY", "solver.stopping", "inner stopping policy"},
     {"--operator", "FORM", "solver.operator", "how S applies itself"},
+    {"--contact-projection", "MODE", "solver.contact_projection",
+     "ground contacts as a pass or as rows of S"},
     {"--guess", "TYPE", "warm_start.type", "warm start"},
 };
 

@@ -373,6 +373,30 @@ std::unique_ptr<ContactSimulation> MakeContactSimulation(
   return simulation;
 }
 
+// The same simulation with the coupled contact projection (ground rows inside S) under the
+// default tolerance, by default with CHOLMOD.
+std::unique_ptr<ContactSimulation> MakeCoupledSimulation(
+    const std::vector<RodDescription>& rods, std::optional<GroundOptions> ground,
+    std::optional<RodContactOptions> rod_contacts, double time_step,
+    ProjectionSolverType type = ProjectionSolverType::kCholmod) {
+  auto simulation = std::make_unique<ContactSimulation>();
+  simulation->model = std::make_unique<RodModel>(BuildModel(rods, true));
+  SimulatorOptions options;
+  options.time_step_in_seconds = time_step;
+  options.solver.type = type;
+  options.solver.contact_projection = ContactProjection::kCoupled;
+  options.solver.outer = RodOuterLoopDefaults();
+  std::string error;
+  simulation->simulator = RodSimulator::Create(*simulation->model, options, &error);
+  EXPECT_NE(simulation->simulator, nullptr) << error;
+  simulation->handler = MakeHandler(ground, rod_contacts);
+  simulation->simulator->set_contact_handler(simulation->handler.get());
+  EXPECT_TRUE(simulation->handler->coupled_ground());
+  simulation->state = MakeInitialState(*simulation->model);
+  simulation->time_step = time_step;
+  return simulation;
+}
+
 double MinGroundGapOfAll(const RodModel& model, const RodState& state, const Vector3& normal) {
   double gap = std::numeric_limits<double>::infinity();
   for (int s = 0; s < model.num_segments(); ++s) {
@@ -564,6 +588,168 @@ TEST(RodContactSimulationTest, RodOnInclinedGroundSticksBelowTanThetaEqualsMuAnd
   const double expected =
       0.5 * kGravity * (std::sin(theta) - kMu * std::cos(theta)) * 0.01 * 0.01 * 100 * 101;
   EXPECT_NEAR(SlideOnInclinedGround(theta, kMu), expected, kSlideRelativeTolerance * expected);
+}
+
+// ---- The coupled projection: ground rows inside S (solver.contact_projection "coupled"). ----
+
+TEST(CoupledContactTest, RodRestingOnTheGroundStaysAtRestAndEveryStepConverges) {
+  // Each step the coupled solve pushes the h^2 g sink of every segment back in one outer
+  // iteration (the rows are linear in x); what is left is round-off.
+  constexpr double kCreepTolerance = 1e-9;     // m, total drift over 1000 steps
+  constexpr double kVelocityTolerance = 1e-8;  // m/s, no jitter
+  auto simulation = MakeCoupledSimulation(
+      {StraightRod(10, 1.0, Vector3(0, kRadius, 0), Vector3::UnitX())}, Ground(0.5),
+      std::nullopt, 0.01);
+  const RodState initial = simulation->state;
+  double max_speed = 0;
+  int num_unconverged = 0, max_outer = 0;
+  for (int step = 0; step < 1000; ++step) {
+    const StepSummary summary = simulation->Step();
+    ASSERT_TRUE(summary.finite);
+    ASSERT_TRUE(summary.has_tolerance);
+    num_unconverged += !summary.converged;
+    max_outer = std::max(max_outer, summary.num_outer_iterations);
+    for (const Vector3& v : simulation->state.velocities) max_speed = std::max(max_speed, v.norm());
+  }
+  double drift = 0;
+  for (int s = 0; s < simulation->model->num_segments(); ++s) {
+    drift = std::max(drift, (simulation->state.positions[s] - initial.positions[s]).norm());
+  }
+  EXPECT_EQ(num_unconverged, 0);
+  EXPECT_LE(max_outer, 2);  // one solve, at most one more after an active-set change
+  EXPECT_LT(drift, kCreepTolerance);
+  EXPECT_LT(max_speed, kVelocityTolerance);
+  EXPECT_EQ(simulation->handler->statistics().num_active_ground_contacts, 20);
+  EXPECT_EQ(simulation->simulator->SolverName().find("block_tridiagonal"), std::string::npos);
+}
+
+// SlideOnInclinedGround with the coupled projection; also counts unconverged steps.
+double CoupledSlideOnInclinedGround(double theta, double mu, int* num_unconverged) {
+  const Vector3 normal(-std::sin(theta), std::cos(theta), 0);
+  RodDescription rod = StraightRod(10, 1.0, kRadius * normal, Vector3::UnitX());
+  rod.angle_deg = theta * 180.0 / std::numbers::pi;
+  auto simulation = MakeCoupledSimulation({rod}, Ground(mu, normal), std::nullopt, 0.01);
+  const Vector3 start = simulation->state.positions[5];
+  *num_unconverged = 0;
+  for (int step = 0; step < 100; ++step) {
+    const StepSummary summary = simulation->Step();
+    EXPECT_TRUE(summary.finite);
+    *num_unconverged += !summary.converged;
+  }
+  EXPECT_GT(MinGroundGapOfAll(*simulation->model, simulation->state, normal), -1e-9);
+  return (simulation->state.positions[5] - start).norm();
+}
+
+TEST(CoupledContactTest, RodOnInclinedGroundSticksBelowTanThetaEqualsMuAndSlidesAbove) {
+  constexpr double kMu = 0.5;
+  constexpr double kStickTolerance = 1e-9;  // m over 1 s: no creep while sticking
+  // As in the alternating test: symplectic Euler's 1/2 g (sin - mu cos) h^2 n (n + 1).
+  constexpr double kSlideRelativeTolerance = 0.02;
+  const double critical = std::atan(kMu);
+  int unconverged_sticking = -1, unconverged_sliding = -1;
+  EXPECT_LT(CoupledSlideOnInclinedGround(critical - 0.05, kMu, &unconverged_sticking),
+            kStickTolerance);
+  const double theta = critical + 0.1;
+  const double expected =
+      0.5 * kGravity * (std::sin(theta) - kMu * std::cos(theta)) * 0.01 * 0.01 * 100 * 101;
+  EXPECT_NEAR(CoupledSlideOnInclinedGround(theta, kMu, &unconverged_sliding), expected,
+              kSlideRelativeTolerance * expected);
+  EXPECT_EQ(unconverged_sticking, 0);
+  EXPECT_EQ(unconverged_sliding, 0);
+}
+
+TEST(CoupledContactTest, StepViolationIsTheJointAndContactComplementarityResidual) {
+  // The step's violation must agree with an independent measurement of the end state: the scaled
+  // joint residual and, per candidate end, |C| / l while it pushes, max(0, -C) / l otherwise. The
+  // converged flag must agree with the tolerance.
+  constexpr double kMu = 0.5;
+  constexpr double kAgreement = 1e-12;  // the same quantity computed twice: round-off only
+  const double theta = std::atan(kMu) - 0.05;
+  const Vector3 normal(-std::sin(theta), std::cos(theta), 0);
+  RodDescription rod = StraightRod(10, 1.0, kRadius * normal, Vector3::UnitX());
+  rod.angle_deg = theta * 180.0 / std::numbers::pi;
+  auto simulation = MakeCoupledSimulation({rod}, Ground(kMu, normal), std::nullopt, 0.01);
+  const RodModel& model = *simulation->model;
+  const Eigen::VectorXd scales = ConstraintRowScales(model);
+  for (int step = 0; step < 50; ++step) {
+    const StepSummary summary = simulation->Step();
+    ASSERT_TRUE(summary.finite);
+    Eigen::VectorXd residual;
+    ConstraintResidual(model, simulation->state, 0.01, &residual);
+    double measured = residual.cwiseProduct(scales).lpNorm<Eigen::Infinity>();
+    std::vector<CoupledContactRow> rows;
+    simulation->handler->EvaluateCoupledRows(model, simulation->state, &rows);
+    ASSERT_EQ(rows.size(), 20u);
+    for (const CoupledContactRow& row : rows) {
+      EXPECT_GE(row.multiplier, 0.0);
+      const double contact = row.multiplier > 0 ? std::abs(row.value) : -row.value;
+      measured = std::max(measured, contact * row.scale);
+    }
+    EXPECT_NEAR(summary.violation, measured, kAgreement) << step;
+    EXPECT_EQ(summary.converged, measured < kDefaultConstraintTolerance) << step;
+  }
+}
+
+TEST(CoupledContactTest, GroundRowJacobianMatchesFiniteDifferences) {
+  // C(x + dx, q + G(q) dphi) - C = J (dx, dphi) + O(|dp|^2): checks the angular convention.
+  constexpr double kStep = 1e-6;
+  // One-sided differences: error about kStep times the second derivative (of order the arm,
+  // 0.2 m, per rad^2), far below the entries (of order 0.1 to 1).
+  constexpr double kTolerance = 1e-5;
+  const Vector3 normal = Vector3(0.3, 1.0, -0.2).normalized();
+  RodModel model = BuildModel({StraightRod(1, 0.4, Vector3(0, 0.1, 0), Vector3(1, 0.3, 0.5).normalized())});
+  GroundOptions ground = Ground(0.0, normal);
+  ground.thickness_margin = 10.0;  // make the segment a candidate
+  auto handler = MakeHandler(ground, std::nullopt);
+  ASSERT_TRUE(handler->SetCoupledGround(true));
+  RodState state = MakeInitialState(model);
+  state.orientations[0] = Quaternion(Eigen::AngleAxisd(0.7, Vector3(0.2, 0.5, 1).normalized())) *
+                          state.orientations[0];
+  handler->GenerateCandidates(model, state, state);
+  std::vector<CoupledContactRow> rows;
+  handler->EvaluateCoupledRows(model, state, &rows);
+  ASSERT_EQ(rows.size(), 2u);
+  for (int coordinate = 0; coordinate < 6; ++coordinate) {
+    RodState moved = state;
+    Vector6 dp = Vector6::Zero();
+    dp[coordinate] = kStep;
+    moved.positions[0] += dp.head<3>();
+    ApplyRotation(dp.tail<3>(), &moved.orientations[0]);
+    std::vector<CoupledContactRow> moved_rows;
+    handler->EvaluateCoupledRows(model, moved, &moved_rows);
+    for (int r = 0; r < 2; ++r) {
+      EXPECT_NEAR((moved_rows[r].value - rows[r].value) / kStep, rows[r].jacobian[coordinate],
+                  kTolerance)
+          << "row " << r << " coordinate " << coordinate;
+    }
+  }
+}
+
+TEST(CoupledContactTest, DirectUsesCholmodForSystemsWithContactRowsAndSaysSo) {
+  auto simulation = MakeCoupledSimulation(
+      {StraightRod(10, 1.0, Vector3(0, kRadius, 0), Vector3::UnitX())}, Ground(0.5),
+      std::nullopt, 0.01, ProjectionSolverType::kDirect);
+  EXPECT_NE(simulation->simulator->SolverName().find("cholmod"), std::string::npos)
+      << simulation->simulator->SolverName();
+  for (int step = 0; step < 20; ++step) {
+    const StepSummary summary = simulation->Step();
+    ASSERT_TRUE(summary.finite);
+    EXPECT_TRUE(summary.converged) << step;
+  }
+  EXPECT_FALSE(simulation->simulator->system()->IsBlockTridiagonal());
+  EXPECT_GT(simulation->simulator->system()->rows(), 6 * simulation->model->num_joints());
+}
+
+TEST(CoupledContactTest, CoupledWithASolverThatFormsNoSystemIsRefusedWithTheKeyNamed) {
+  RodModel model = BuildModel({StraightRod(4, 1.0, Vector3::Zero(), Vector3::UnitX())});
+  SimulatorOptions options;
+  options.solver.type = ProjectionSolverType::kXpbdGaussSeidel;
+  options.solver.contact_projection = ContactProjection::kCoupled;
+  std::string error;
+  EXPECT_EQ(RodSimulator::Create(model, options, &error), nullptr);
+  EXPECT_NE(error.find("solver.contact_projection"), std::string::npos) << error;
+  options.solver.contact_projection = ContactProjection::kAlternating;
+  EXPECT_NE(RodSimulator::Create(model, options, &error), nullptr) << error;
 }
 
 TEST(RodContactSimulationTest, ContactStepsBelowTheirToleranceSayConvergedAndTheOthersDoNot) {

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 
 #include "rod/rod_kernels.h"
 
@@ -147,6 +148,12 @@ double EndCoordinate(const Segment& segment, int k) {
 bool SizesMatch(const RodModel& model, const RodState& state) {
   return static_cast<int>(state.positions.size()) == model.num_segments() &&
          static_cast<int>(state.orientations.size()) == model.num_segments();
+}
+
+// n . (x + R local) - height - radius: the gap of a body point to the ground plane (m).
+double GroundGap(const Body& body, const Vector3& local, double radius, const Vector3& normal,
+                 double height) {
+  return normal.dot(body.x + body.rotation * local) - height - radius;
 }
 
 // Keeps the accumulated friction impulse inside the cone |t| <= mu n (Coulomb).
@@ -410,79 +417,245 @@ void RodContactHandler::Project(const RodModel& model, double /*time_step_in_sec
   stats.total_projection_seconds += seconds;
 }
 
+bool RodContactHandler::SetCoupledGround(bool coupled) {
+  coupled_ground_ = coupled;
+  return true;
+}
+
+void RodContactHandler::EvaluateCoupledRows(const RodModel& model, const RodState& state,
+                                            std::vector<CoupledContactRow>* rows) const {
+  rows->clear();
+  if (!ground_ || !coupled_ground_ || !valid_step_ || !SizesMatch(model, state)) return;
+  const Vector3& n = ground_normal_;
+  for (const GroundContact& contact : ground_contacts_) {
+    const int s = contact.segment;
+    const Segment& segment = model.segments()[s];
+    const Body body = MakeBody(segment, state.positions[s], state.orientations[s]);
+    for (int k = 0; k < 2; ++k) {
+      CoupledContactRow row;
+      row.segment = s;
+      row.feature = static_cast<std::uint8_t>(k);
+      const Vector3 local(0, 0, EndCoordinate(segment, k));
+      row.value = GroundGap(body, local, segment.radius, n, ground_->height);
+      // d(n . (x + R p)) = n . dx + n . (dphi x rho) = n . dx + (rho x n) . dphi.
+      row.jacobian.head<3>() = n;
+      row.jacobian.tail<3>() = (body.rotation * local).cross(n);
+      row.multiplier = contact.normal_impulse[k];
+      row.scale = 1.0 / segment.length;
+      rows->push_back(row);
+    }
+  }
+}
+
+void RodContactHandler::AddToCoupledMultiplier(int row, double delta) {
+  ground_contacts_[row / 2].normal_impulse[row % 2] += delta;
+}
+
 void RodContactHandler::ProjectGround(const RodModel& model, RodState* state) {
+  const double mu = ground_->friction;
+  for (GroundContact& contact : ground_contacts_) {
+    const Segment& segment = model.segments()[contact.segment];
+    if (!MakeBody(segment, state->positions[contact.segment],
+                  state->orientations[contact.segment]).movable) {
+      continue;
+    }
+    // Coupled: the normal rows were solved with the joints; only friction is a pass.
+    if (!coupled_ground_) ProjectGroundNormal(model, &contact, state);
+    if (mu <= 0) continue;
+    if (coupled_ground_) ReleaseFrictionOutsideCone(model, &contact, state);
+    if (contact.normal_impulse[0] <= 0 && contact.normal_impulse[1] <= 0) continue;
+    if (coupled_ground_) {
+      ProjectGroundFrictionInThePlane(model, &contact, state);
+    } else {
+      ProjectGroundFriction(model, &contact, state);
+    }
+  }
+}
+
+void RodContactHandler::ProjectGroundFrictionInThePlane(const RodModel& model,
+                                                        GroundContact* contact_in,
+                                                        RodState* state) const {
+  // Up to four rows, two tangent directions per touching end, solved together: the whole
+  // tangential slip of both ends is removed (inside the cone), not only its component along
+  // each end's slip direction. The one-direction rows leave the part of a yaw that the coupling
+  // of the two ends creates across those directions (about -2 times the yaw, a rod along its
+  // slip direction): with one friction pass per outer iteration and a coupled solve that
+  // converges in one, that yaw grew by 1.65 per step on a rod sticking to an incline.
+  GroundContact& contact = *contact_in;
+  const Vector3& n = ground_normal_;
+  const int s = contact.segment;
+  const Segment& segment = model.segments()[s];
+  Vector3& x = state->positions[s];
+  Quaternion& q = state->orientations[s];
+  const Body body = MakeBody(segment, x, q);
+  const Matrix3 old_rotation = old_orientations_[s].toRotationMatrix();
+  const Vector3 tangent_1 = n.unitOrthogonal();
+  const Vector3 tangent_2 = n.cross(tangent_1);
+  Vector3 rho[2];
+  Vector3 direction[4];
+  int end_of_row[4];
+  Eigen::Vector4d slip = Eigen::Vector4d::Zero();
+  int num_rows = 0;
+  bool any_slip = false;
+  for (int k = 0; k < 2; ++k) {
+    const Vector3 local(0, 0, EndCoordinate(segment, k));
+    rho[k] = body.rotation * local;
+    const double gap_now = n.dot(x + rho[k]) - ground_->height - segment.radius;
+    if (contact.normal_impulse[k] <= 0 || gap_now > kFrictionGapFraction * segment.radius) {
+      continue;
+    }
+    const Vector3 displacement = (x + rho[k]) - (old_positions_[s] + old_rotation * local);
+    for (const Vector3& tangent : {tangent_1, tangent_2}) {
+      direction[num_rows] = tangent;
+      end_of_row[num_rows] = k;
+      slip[num_rows] = displacement.dot(tangent);
+      any_slip = any_slip || std::abs(slip[num_rows]) > kTinyDistance;
+      ++num_rows;
+    }
+  }
+  if (!any_slip) return;
+  // A lambda = slip over the used rows (unused ones: identity, zero right-hand side). A is
+  // singular for a segment (the along-axis slips of its two ends move together): the
+  // minimum-norm solution shares the work between the dependent rows, as SolveTwoRows does.
+  Eigen::Matrix4d a = Eigen::Matrix4d::Identity();
+  for (int i = 0; i < num_rows; ++i) {
+    for (int j = 0; j < num_rows; ++j) {
+      a(i, j) = Coupling(body, rho[end_of_row[i]], direction[i], rho[end_of_row[j]],
+                         direction[j]);
+    }
+  }
+  alignas(64) const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eigen(a);
+  if (eigen.info() != Eigen::Success) return;
+  const Eigen::Vector4d values = eigen.eigenvalues();
+  const double largest = values.cwiseAbs().maxCoeff();
+  Eigen::Vector4d projected = eigen.eigenvectors().transpose() * slip;
+  for (int i = 0; i < 4; ++i) {
+    projected[i] = values[i] > kSingularRatio * largest ? projected[i] / values[i] : 0.0;
+  }
+  const Eigen::Vector4d lambda = eigen.eigenvectors() * projected;
+  Vector3 wanted[2] = {contact.tangent_impulse[0], contact.tangent_impulse[1]};
+  for (int i = 0; i < num_rows; ++i) wanted[end_of_row[i]] -= lambda[i] * direction[i];
+  Vector3 linear = Vector3::Zero();
+  Vector3 angular = Vector3::Zero();
+  for (int k = 0; k < 2; ++k) {
+    const Vector3 allowed = ClampToCone(wanted[k], ground_->friction, contact.normal_impulse[k]);
+    const Vector3 impulse = allowed - contact.tangent_impulse[k];
+    contact.tangent_impulse[k] = allowed;
+    linear += impulse;
+    angular += rho[k].cross(impulse);
+  }
+  if (linear.squaredNorm() > 0 || angular.squaredNorm() > 0) {
+    ApplyImpulse(body, linear, angular, &x, &q);
+  }
+}
+
+void RodContactHandler::ProjectGroundNormal(const RodModel& model, GroundContact* contact,
+                                            RodState* state) const {
+  const Vector3& n = ground_normal_;
+  const double height = ground_->height;
+  const int s = contact->segment;
+  const Segment& segment = model.segments()[s];
+  Vector3& x = state->positions[s];
+  Quaternion& q = state->orientations[s];
+  const Body body = MakeBody(segment, x, q);
+  Vector3 rho[2];
+  double gap[2];
+  for (int k = 0; k < 2; ++k) {
+    rho[k] = body.rotation * Vector3(0, 0, EndCoordinate(segment, k));
+    gap[k] = n.dot(x + rho[k]) - height - segment.radius;
+  }
+  // Normal rows: C_k = gap_k >= 0, both ends at once (a 2x2 complementarity problem).
+  if (gap[0] < 0 || gap[1] < 0) {
+    const double violation[2] = {-gap[0], -gap[1]};
+    double lambda[2];
+    SolveTwoRowComplementarity(InverseMassAlong(body, rho[0], n),
+                               Coupling(body, rho[0], n, rho[1], n),
+                               InverseMassAlong(body, rho[1], n), violation, lambda);
+    if (lambda[0] > 0 || lambda[1] > 0) {
+      const Vector3 linear = (lambda[0] + lambda[1]) * n;
+      const Vector3 angular = rho[0].cross(n) * lambda[0] + rho[1].cross(n) * lambda[1];
+      ApplyImpulse(body, linear, angular, &x, &q);
+      contact->normal_impulse[0] += lambda[0];
+      contact->normal_impulse[1] += lambda[1];
+    }
+  }
+}
+
+void RodContactHandler::ReleaseFrictionOutsideCone(const RodModel& model, GroundContact* contact,
+                                                   RodState* state) const {
+  // The coupled solve may lower an accumulated normal lambda (down to 0: the contact lifts off);
+  // the friction impulse accumulated under the larger one must then shrink into the new cone.
+  const int s = contact->segment;
+  const Segment& segment = model.segments()[s];
+  Vector3& x = state->positions[s];
+  Quaternion& q = state->orientations[s];
+  const Body body = MakeBody(segment, x, q);
+  Vector3 linear = Vector3::Zero();
+  Vector3 angular = Vector3::Zero();
+  for (int k = 0; k < 2; ++k) {
+    const Vector3 allowed = ClampToCone(contact->tangent_impulse[k], ground_->friction,
+                                        std::max(0.0, contact->normal_impulse[k]));
+    const Vector3 impulse = allowed - contact->tangent_impulse[k];
+    if (impulse.squaredNorm() == 0) continue;
+    contact->tangent_impulse[k] = allowed;
+    linear += impulse;
+    angular += (body.rotation * Vector3(0, 0, EndCoordinate(segment, k))).cross(impulse);
+  }
+  if (linear.squaredNorm() > 0 || angular.squaredNorm() > 0) {
+    ApplyImpulse(body, linear, angular, &x, &q);
+  }
+}
+
+void RodContactHandler::ProjectGroundFriction(const RodModel& model, GroundContact* contact_in,
+                                              RodState* state) const {
+  GroundContact& contact = *contact_in;
   const Vector3& n = ground_normal_;
   const double height = ground_->height;
   const double mu = ground_->friction;
-  for (GroundContact& contact : ground_contacts_) {
-    const int s = contact.segment;
-    const Segment& segment = model.segments()[s];
-    Vector3& x = state->positions[s];
-    Quaternion& q = state->orientations[s];
-    Body body = MakeBody(segment, x, q);
-    if (!body.movable) continue;
-    Vector3 rho[2];
-    double gap[2];
-    for (int k = 0; k < 2; ++k) {
-      rho[k] = body.rotation * Vector3(0, 0, EndCoordinate(segment, k));
-      gap[k] = n.dot(x + rho[k]) - height - segment.radius;
+  const int s = contact.segment;
+  const Segment& segment = model.segments()[s];
+  Vector3& x = state->positions[s];
+  Quaternion& q = state->orientations[s];
+  Vector3 rho[2];
+  // Friction rows along the tangential displacement since the start of the step.
+  const Body body = MakeBody(segment, x, q);
+  const Matrix3 old_rotation = old_orientations_[s].toRotationMatrix();
+  Vector3 direction[2] = {Vector3::Zero(), Vector3::Zero()};
+  double slip[2] = {0, 0};
+  bool has_slip[2] = {false, false};
+  for (int k = 0; k < 2; ++k) {
+    const Vector3 local(0, 0, EndCoordinate(segment, k));
+    rho[k] = body.rotation * local;
+    const double gap_now = n.dot(x + rho[k]) - height - segment.radius;
+    if (contact.normal_impulse[k] <= 0 || gap_now > kFrictionGapFraction * segment.radius) {
+      continue;
     }
-    // Normal rows: C_k = gap_k >= 0, both ends at once (a 2x2 complementarity problem).
-    if (gap[0] < 0 || gap[1] < 0) {
-      const double violation[2] = {-gap[0], -gap[1]};
-      double lambda[2];
-      SolveTwoRowComplementarity(InverseMassAlong(body, rho[0], n),
-                                 Coupling(body, rho[0], n, rho[1], n),
-                                 InverseMassAlong(body, rho[1], n), violation, lambda);
-      if (lambda[0] > 0 || lambda[1] > 0) {
-        const Vector3 linear = (lambda[0] + lambda[1]) * n;
-        const Vector3 angular = rho[0].cross(n) * lambda[0] + rho[1].cross(n) * lambda[1];
-        ApplyImpulse(body, linear, angular, &x, &q);
-        contact.normal_impulse[0] += lambda[0];
-        contact.normal_impulse[1] += lambda[1];
-      }
-    }
-    // Friction rows along the tangential displacement since the start of the step.
-    if (mu <= 0 || (contact.normal_impulse[0] <= 0 && contact.normal_impulse[1] <= 0)) continue;
-    body = MakeBody(segment, x, q);
-    const Matrix3 old_rotation = old_orientations_[s].toRotationMatrix();
-    Vector3 direction[2] = {Vector3::Zero(), Vector3::Zero()};
-    double slip[2] = {0, 0};
-    bool has_slip[2] = {false, false};
-    for (int k = 0; k < 2; ++k) {
-      const Vector3 local(0, 0, EndCoordinate(segment, k));
-      rho[k] = body.rotation * local;
-      const double gap_now = n.dot(x + rho[k]) - height - segment.radius;
-      if (contact.normal_impulse[k] <= 0 || gap_now > kFrictionGapFraction * segment.radius) {
-        continue;
-      }
-      const Vector3 displacement = (x + rho[k]) - (old_positions_[s] + old_rotation * local);
-      const Vector3 tangential = displacement - displacement.dot(n) * n;
-      slip[k] = tangential.norm();
-      if (slip[k] <= kTinyDistance) continue;
-      direction[k] = tangential / slip[k];
-      has_slip[k] = true;
-    }
-    if (!has_slip[0] && !has_slip[1]) continue;
-    double lambda[2];
-    const double a00 = InverseMassAlong(body, rho[0], direction[0]);
-    const double a11 = InverseMassAlong(body, rho[1], direction[1]);
-    const double a01 = Coupling(body, rho[0], direction[0], rho[1], direction[1]);
-    SolveTwoRows(a00, a01, a11, slip, has_slip, lambda);
-    Vector3 linear = Vector3::Zero();
-    Vector3 angular = Vector3::Zero();
-    for (int k = 0; k < 2; ++k) {
-      if (contact.normal_impulse[k] <= 0 || lambda[k] == 0) continue;
-      const Vector3 wanted = contact.tangent_impulse[k] - lambda[k] * direction[k];
-      const Vector3 allowed = ClampToCone(wanted, mu, contact.normal_impulse[k]);
-      const Vector3 impulse = allowed - contact.tangent_impulse[k];
-      contact.tangent_impulse[k] = allowed;
-      linear += impulse;
-      angular += rho[k].cross(impulse);
-    }
-    if (linear.squaredNorm() > 0 || angular.squaredNorm() > 0) {
-      ApplyImpulse(body, linear, angular, &x, &q);
-    }
+    const Vector3 displacement = (x + rho[k]) - (old_positions_[s] + old_rotation * local);
+    const Vector3 tangential = displacement - displacement.dot(n) * n;
+    slip[k] = tangential.norm();
+    if (slip[k] <= kTinyDistance) continue;
+    direction[k] = tangential / slip[k];
+    has_slip[k] = true;
+  }
+  if (!has_slip[0] && !has_slip[1]) return;
+  double lambda[2];
+  const double a00 = InverseMassAlong(body, rho[0], direction[0]);
+  const double a11 = InverseMassAlong(body, rho[1], direction[1]);
+  const double a01 = Coupling(body, rho[0], direction[0], rho[1], direction[1]);
+  SolveTwoRows(a00, a01, a11, slip, has_slip, lambda);
+  Vector3 linear = Vector3::Zero();
+  Vector3 angular = Vector3::Zero();
+  for (int k = 0; k < 2; ++k) {
+    if (contact.normal_impulse[k] <= 0 || lambda[k] == 0) continue;
+    const Vector3 wanted = contact.tangent_impulse[k] - lambda[k] * direction[k];
+    const Vector3 allowed = ClampToCone(wanted, mu, contact.normal_impulse[k]);
+    const Vector3 impulse = allowed - contact.tangent_impulse[k];
+    contact.tangent_impulse[k] = allowed;
+    linear += impulse;
+    angular += rho[k].cross(impulse);
+  }
+  if (linear.squaredNorm() > 0 || angular.squaredNorm() > 0) {
+    ApplyImpulse(body, linear, angular, &x, &q);
   }
 }
 
@@ -508,7 +681,9 @@ void RodContactHandler::ProjectContactJoints(const RodModel& model, RodState* st
   const int num_segments = model.num_segments();
   contact_segment_flags_.assign(num_segments, 0);
   bool any = false;
+  // Coupled ground rows are solved with the joints, so their segments need no closing here.
   for (const GroundContact& contact : ground_contacts_) {
+    if (coupled_ground_) break;
     if (contact.normal_impulse[0] > 0 || contact.normal_impulse[1] > 0) {
       contact_segment_flags_[contact.segment] = 1;
       any = true;
@@ -591,7 +766,22 @@ bool RodContactHandler::PairSeparation(const RodModel& model, const RodState& st
 double RodContactHandler::Violation(const RodModel& model, const RodState& state) const {
   if (!valid_step_ || !SizesMatch(model, state)) return 0.0;
   double violation = 0.0;
-  if (ground_) {
+  if (ground_ && coupled_ground_) {
+    // The complementarity residual of each row: a pushing row (lambda > 0) must touch, |C|; a
+    // free one must not penetrate, max(0, -C).
+    for (const GroundContact& contact : ground_contacts_) {
+      const Segment& segment = model.segments()[contact.segment];
+      const Body body = MakeBody(segment, state.positions[contact.segment],
+                                 state.orientations[contact.segment]);
+      for (int k = 0; k < 2; ++k) {
+        const double gap =
+            GroundGap(body, Vector3(0, 0, EndCoordinate(segment, k)), segment.radius,
+                      ground_normal_, ground_->height);
+        const double residual = contact.normal_impulse[k] > 0 ? std::abs(gap) : -gap;
+        violation = std::max(violation, residual / segment.length);
+      }
+    }
+  } else if (ground_) {
     for (const GroundContact& contact : ground_contacts_) {
       const Segment& segment = model.segments()[contact.segment];
       Vector3 start, end;

@@ -31,6 +31,20 @@ bool ParseOperatorForm(const std::string& name, OperatorForm* form) {
       OperatorFormToString, form);
 }
 
+const char* ContactProjectionToString(ContactProjection projection) {
+  switch (projection) {
+    case ContactProjection::kAlternating: return "alternating";
+    case ContactProjection::kCoupled: return "coupled";
+  }
+  return "unknown";
+}
+
+const std::vector<ContactProjection>& AllContactProjections() {
+  static const std::vector<ContactProjection> projections = {ContactProjection::kAlternating,
+                                                             ContactProjection::kCoupled};
+  return projections;
+}
+
 const std::vector<std::string>& RodCeresTrustRegionNames() {
   static const std::vector<std::string> names = {"levenberg_marquardt", "dogleg"};
   return names;
@@ -137,6 +151,11 @@ const warmstart::OptionSchema<ProjectionSolverOptions>& ProjectionSolverSchema()
     s.Choice<OperatorForm>("operator", AllOperatorForms(), OperatorFormToString,
                            [](Options& o) -> OperatorForm& { return o.operator_form; },
                            "how S applies itself: 6x6 blocks, CSR, or matrix-free")
+        .When(IsLinear, "a linear projection solver");
+    s.Choice<ContactProjection>(
+         "contact_projection", AllContactProjections(), ContactProjectionToString,
+         [](Options& o) -> ContactProjection& { return o.contact_projection; },
+         "ground contacts as a separate pass after each outer iteration, or as rows of S")
         .When(IsLinear, "a linear projection solver");
     s.Include(warmstart::InnerStoppingSchema(),
               [](Options& o) -> warmstart::InnerStoppingOptions& { return o.inner; }, IsLinear);

@@ -47,6 +47,19 @@ LinearizedProjection::LinearizedProjection(const RodModel& model,
   rhs_ = warmstart::Vector::Zero(system_.rows());
   row_scales_ = ConstraintRowScales(model);
   max_row_scale_ = row_scales_.size() > 0 ? row_scales_.maxCoeff() : 0.0;
+  max_joint_row_scale_ = max_row_scale_;
+}
+
+void LinearizedProjection::set_coupled_contacts(bool coupled) {
+  coupled_ = coupled;
+  // A contact row's weight is 1 / (its segment's length); the inner tolerance cap must cover it.
+  max_row_scale_ = max_joint_row_scale_;
+  if (coupled_) {
+    joint_blocks_ = JointBlocks(model_);
+    for (const Segment& segment : model_.segments()) {
+      if (!segment.fixed) max_row_scale_ = std::max(max_row_scale_, 1.0 / segment.length);
+    }
+  }
 }
 
 std::string LinearizedProjection::WarmStartName() const {
@@ -60,7 +73,7 @@ void LinearizedProjection::Project(const RodStepContext& context, RodState* stat
   context_.state = state;
   state_ = state;
   summary_ = summary;
-  if (system_.rows() == 0) {
+  if (system_.rows() == 0 && !coupled_contacts()) {
     // Nothing to solve (single-segment rods); the contact passes still run, under the same
     // tolerance and cap as the outer iterations.
     const double tolerance = outer_.violation_tolerance;
@@ -115,6 +128,9 @@ void LinearizedProjection::Evaluate(int) {
     violation = std::max(violation, scaled.lpNorm<Eigen::Infinity>());
     merit += scaled.squaredNorm();
   }
+  // Coupled: the candidate rows at this iterate, for Linearize (active set, b = -C) and
+  // ApplyCorrection (the accumulated lambda that bounds dlambda).
+  if (coupled_contacts()) contacts_->EvaluateCoupledRows(model_, state, &contact_rows_);
   const double contact_violation = ContactViolation(context_, state);
   violation_ = std::max(violation, contact_violation);
   merit_ = std::sqrt(merit + contact_violation * contact_violation);
@@ -134,7 +150,51 @@ void LinearizedProjection::Linearize(int outer_iteration) {
                   state.positions[joint.b], state.orientations[joint.b], &value,
                   &jacobians_a_[j], &jacobians_b_[j]);
   }
+  if (coupled_contacts()) LinearizeContacts();
   system_.Assemble(jacobians_a_, jacobians_b_, inverse_masses_, context_.time_step_in_seconds);
+}
+
+void LinearizedProjection::LinearizeContacts() {
+  // The active set at this iterate: penetrating rows and rows that push.
+  active_rows_.clear();
+  active_keys_.clear();
+  for (int r = 0; r < static_cast<int>(contact_rows_.size()); ++r) {
+    const CoupledContactRow& row = contact_rows_[r];
+    if (!(row.value < 0 || row.multiplier > 0)) continue;
+    ConstraintKey key;
+    key.kind = ConstraintKind::kGroundContact;
+    key.first = static_cast<std::uint32_t>(row.segment);
+    key.feature = row.feature;
+    active_rows_.push_back(r);
+    active_keys_.push_back(key.Pack());
+  }
+  const int num_joints = model_.num_joints();
+  const int num_active = static_cast<int>(active_rows_.size());
+  if (active_keys_ != structure_keys_) {
+    // Rows appeared or vanished: a new pattern (allocates; the chain solver cannot take it).
+    blocks_ = joint_blocks_;
+    for (int i = 0; i < num_active; ++i) {
+      ConstraintBlock block;
+      block.size = 1;
+      block.segment_a = contact_rows_[active_rows_[i]].segment;
+      block.segment_b = -1;
+      block.key = ConstraintKey::Unpack(active_keys_[i]);
+      block.lower[0] = 0.0;
+      blocks_.push_back(block);
+    }
+    system_.SetStructure(blocks_, model_, system_.form());
+    structure_keys_ = active_keys_;
+  }
+  jacobians_a_.resize(num_joints + num_active);
+  jacobians_b_.resize(num_joints + num_active);
+  rhs_.conservativeResize(6 * num_joints + num_active);
+  for (int i = 0; i < num_active; ++i) {
+    const CoupledContactRow& row = contact_rows_[active_rows_[i]];
+    jacobians_a_[num_joints + i].setZero();
+    jacobians_a_[num_joints + i].row(0) = row.jacobian.transpose();
+    jacobians_b_[num_joints + i].setZero();
+    rhs_[6 * num_joints + i] = -row.value;  // compliance 0: no alpha_tilde lambda term
+  }
 }
 
 double LinearizedProjection::InnerToleranceCap(double violation_tolerance) const {
@@ -159,8 +219,26 @@ void LinearizedProjection::RestoreIterate() {
 
 void LinearizedProjection::ApplyCorrection(const warmstart::Vector& delta_lambda) {
   RodState* state = state_;
-  state->multipliers += delta_lambda;
+  const bool coupled = coupled_contacts();
+  if (coupled) {
+    state->multipliers += delta_lambda.head(6 * model_.num_joints());
+  } else {
+    state->multipliers += delta_lambda;
+  }
   for (Vector6& correction : segment_corrections_) correction.setZero();
+  if (coupled) {
+    // Contact rows: lambda + dlambda >= 0. A clamped row pushes less than the solve asked; the
+    // next outer iteration sees its C and its lambda = 0 and re-decides it.
+    const int first = 6 * model_.num_joints();
+    for (int i = 0; i < static_cast<int>(active_rows_.size()); ++i) {
+      CoupledContactRow& row = contact_rows_[active_rows_[i]];
+      const double delta = std::max(delta_lambda[first + i], -row.multiplier);
+      if (delta == 0) continue;
+      contacts_->AddToCoupledMultiplier(active_rows_[i], delta);
+      row.multiplier += delta;
+      segment_corrections_[row.segment] += row.jacobian * delta;
+    }
+  }
   for (int j = 0; j < model_.num_joints(); ++j) {
     const Joint& joint = model_.joints()[j];
     segment_corrections_[joint.a].noalias() +=

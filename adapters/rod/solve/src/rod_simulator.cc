@@ -61,6 +61,42 @@ class GuessOnlySolver final : public warmstart::LinearSolver {
   warmstart::Vector residual_;
 };
 
+// "direct" with coupled contacts: the chain solver while S is block tridiagonal (no active
+// contact row), CHOLMOD when contact rows make it a general sparse SPD matrix. Both are exact, so
+// the choice changes the cost of a step, not its result beyond round-off.
+class StructureDispatchSolver final : public warmstart::LinearSolver {
+ public:
+  StructureDispatchSolver() {
+    warmstart::CholmodOptions cholmod;
+    cholmod.factorization = warmstart::CholmodFactorization::kSimplicial;
+    general_ = std::make_unique<warmstart::CholmodSolver>(cholmod);
+  }
+  std::string Name() const override {
+    return "direct(" + chain_.Name() + ", " + general_->Name() + " with contact rows)";
+  }
+  warmstart::SolverRequirements requirements() const override {
+    warmstart::SolverRequirements requirements;
+    requirements.needs_matrix_entries = true;
+    requirements.uses_initial_guess = false;
+    return requirements;
+  }
+
+ protected:
+  void DoSolve(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
+               const warmstart::StoppingCriteria& criteria, const warmstart::Bounds* bounds,
+               warmstart::Vector* x, warmstart::SolveSummary* summary) override {
+    const auto* system = dynamic_cast<const ProjectionSystem*>(&op);
+    warmstart::LinearSolver& solver =
+        system != nullptr && system->IsBlockTridiagonal() ? static_cast<warmstart::LinearSolver&>(chain_)
+                                                          : *general_;
+    *summary = solver.Solve(op, rhs, criteria, x, bounds);
+  }
+
+ private:
+  BlockTridiagonalSolver chain_;
+  std::unique_ptr<warmstart::CholmodSolver> general_;
+};
+
 }  // namespace
 
 std::unique_ptr<warmstart::LinearSolver> CreateProjectionSolver(
@@ -83,6 +119,9 @@ std::unique_ptr<warmstart::LinearSolver> CreateProjectionSolver(
       return std::make_unique<warmstart::CholmodSolver>(cholmod);
     }
     case ProjectionSolverType::kDirect:
+      if (options.contact_projection == ContactProjection::kCoupled) {
+        return std::make_unique<StructureDispatchSolver>();
+      }
       return std::make_unique<BlockTridiagonalSolver>();
     case ProjectionSolverType::kGuessOnly:
       return std::make_unique<GuessOnlySolver>();
@@ -96,6 +135,14 @@ std::unique_ptr<warmstart::LinearSolver> CreateProjectionSolver(
 bool CheckSimulatorOptions(const SimulatorOptions& options, std::string* error) {
   if (!options.IsValid(error)) return false;
   const ProjectionSolverOptions& solver = options.solver;
+  if (solver.contact_projection == ContactProjection::kCoupled &&
+      (solver.type == ProjectionSolverType::kXpbdGaussSeidel ||
+       solver.type == ProjectionSolverType::kCeres)) {
+    return Fail(error, std::string("solver.contact_projection: value \"coupled\" is not allowed "
+                                   "with ") +
+                           ProjectionSolverTypeToString(solver.type) +
+                           ", which forms no projection system (allowed: alternating)");
+  }
   if (const auto linear = CreateProjectionSolver(solver); linear != nullptr) {
     if (solver.operator_form == OperatorForm::kMatrixFree &&
         linear->requirements().needs_matrix_entries) {
@@ -165,6 +212,11 @@ std::string RodSimulator::WarmStartName() const { return projection_->WarmStartN
 void RodSimulator::set_contact_handler(ContactHandler* handler) {
   contact_handler_ = handler;
   projection_->set_contact_handler(handler);
+  if (linearized_ != nullptr && handler != nullptr &&
+      options_.solver.contact_projection == ContactProjection::kCoupled) {
+    // A handler that cannot hand out rows keeps its alternating pass.
+    linearized_->set_coupled_contacts(handler->SetCoupledGround(true));
+  }
 }
 
 void RodSimulator::set_warm_start(warmstart::WarmStart* warm_start) {

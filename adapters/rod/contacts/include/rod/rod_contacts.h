@@ -150,6 +150,18 @@ class RodContactHandler : public ContactHandler {
     ApplyRestitution(model, old_state, time_step_in_seconds, state);
   }
 
+  /// Coupled ground (solver.contact_projection "coupled"): the two end rows of every ground
+  /// candidate (row 2 i + k: candidate i, end k) go to the projection system; Project keeps
+  /// the friction pass (cone: the accumulated normal lambda of the coupled solve, and friction
+  /// impulses shrink back into the cone when that lambda falls) and the rod-rod pass; Violation
+  /// measures a ground row by |C| while its lambda > 0 and by max(0, -C) otherwise. Always
+  /// supported (true).
+  bool SetCoupledGround(bool coupled) override;
+  void EvaluateCoupledRows(const RodModel& model, const RodState& state,
+                           std::vector<CoupledContactRow>* rows) const override;
+  void AddToCoupledMultiplier(int row, double delta) override;
+  bool coupled_ground() const { return coupled_ground_; }
+
   /// "ground_contacts" and/or "rod_contacts".
   std::vector<std::string> EffectNames() const override;
   const ContactStatistics& statistics() const { return statistics_; }
@@ -179,6 +191,16 @@ class RodContactHandler : public ContactHandler {
     Vector3 tangent_impulse = Vector3::Zero();  // on a, kg m
   };
   void ProjectGround(const RodModel& model, RodState* state);
+  // The parts of ProjectGround for one candidate: the 2x2 normal complementarity (alternating
+  // only), the friction rows, and (coupled only) shrinking friction impulses into the cone.
+  void ProjectGroundNormal(const RodModel& model, GroundContact* contact, RodState* state) const;
+  void ProjectGroundFriction(const RodModel& model, GroundContact* contact,
+                             RodState* state) const;
+  // Coupled only: the friction rows of both ends in both tangent directions at once.
+  void ProjectGroundFrictionInThePlane(const RodModel& model, GroundContact* contact,
+                                       RodState* state) const;
+  void ReleaseFrictionOutsideCone(const RodModel& model, GroundContact* contact,
+                                  RodState* state) const;
   void ProjectRodPairs(const RodModel& model, RodState* state);
   void ProjectContactJoints(const RodModel& model, RodState* state);
   // The closest axis points of a candidate pair, the normal from b to a and the signed axis
@@ -199,6 +221,7 @@ class RodContactHandler : public ContactHandler {
   std::vector<std::uint8_t> contact_segment_flags_;
   std::vector<std::uint8_t> ground_candidate_flags_;
   bool valid_step_ = false;  // GenerateCandidates saw consistent sizes
+  bool coupled_ground_ = false;  // SetCoupledGround
   BroadPhaseInput broad_phase_input_;
   std::vector<CandidatePair> pairs_;
   SpatialHash spatial_hash_;

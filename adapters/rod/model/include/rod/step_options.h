@@ -45,6 +45,20 @@ bool ParseProjectionSolverType(const std::string& name, ProjectionSolverType* ty
 /// The types scenes and --solver accept, in documentation order.
 const std::vector<ProjectionSolverType>& SelectableProjectionSolverTypes();
 
+/// How the contact constraints of a step meet the joints (solver key "contact_projection").
+enum class ContactProjection {
+  /// "alternating": a separate contact pass after every outer iteration (ContactHandler::Project),
+  /// alternating with the joint solve.
+  kAlternating,
+  /// "coupled": the active ground-contact normal rows are rows of the projection system itself,
+  /// solved with the joints in each outer iteration (active set between outer iterations,
+  /// accumulated lambda >= 0); friction and rod-rod contacts keep their pass after each solve.
+  /// Linear projection solvers only; `direct` then uses CHOLMOD for the systems with contact rows.
+  kCoupled,
+};
+const char* ContactProjectionToString(ContactProjection projection);
+const std::vector<ContactProjection>& AllContactProjections();
+
 /// Where each Ceres solve of the "ceres" step starts (RodCeresStepper, rod_ceres_step.h).
 enum class RodCeresStart {
   kInertialPrediction,  ///< "inertial": p* (the cold start).
@@ -111,6 +125,8 @@ struct ProjectionSolverOptions {
   /// Linear solvers only. kBlocks: the 6x6 block SpMV is 3.7x faster than CSR at N = 1000
   /// (bench/rod) and the CSR matrix is still there for solvers that need entries.
   OperatorForm operator_form = OperatorForm::kBlocks;
+  /// Linear solvers only: alternating contact pass or contact rows inside S.
+  ContactProjection contact_projection = ContactProjection::kAlternating;
   /// The inner (linear) solves: stopping policy, rtol, iteration budget per solve.
   warmstart::InnerStoppingOptions inner;
   /// The outer loop: by default it runs until the scaled residual (ConstraintRowScales) is
@@ -125,8 +141,8 @@ struct ProjectionSolverOptions {
   bool IsValid(std::string* error) const;
 };
 
-/// The keys of a scene's "solver" object: "type", "preconditioner" (cg), "operator" (linear
-/// solvers), the inner stopping fields (linear solvers: "stopping", "relative_tolerance",
+/// The keys of a scene's "solver" object: "type", "preconditioner" (cg), "operator" and
+/// "contact_projection" (linear solvers), the inner stopping fields (linear solvers: "stopping", "relative_tolerance",
 /// "max_iterations", the Eisenstat-Walker ones), the outer fields ("outer_iterations",
 /// "constraint_tolerance"; not for ceres) and "start" (ceres); each checked only when it applies.
 const warmstart::OptionSchema<ProjectionSolverOptions>& ProjectionSolverSchema();

@@ -60,6 +60,16 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
 
   /// Not owned; nullptr restores the own warm start.
   void set_warm_start(warmstart::WarmStart* warm_start) { external_warm_start_ = warm_start; }
+  /// The coupled contact projection (solver.contact_projection "coupled"): the handler's ground
+  /// rows (ContactHandler::EvaluateCoupledRows) join the joints in S. Before each solve a row is
+  /// active if C < 0 at the iterate or its accumulated lambda > 0 (a 1-row block on its segment,
+  /// J = [n^T, (rho x n)^T], compliance 0, b = -C); after it, dlambda is clamped to >= -lambda so
+  /// that lambda stays >= 0, and a clamped row drops out at the next outer iteration's active
+  /// set. The contact residual (the handler's Violation) is part of the step's violation, so the
+  /// loop stops only when joints and contacts are both below the tolerance. No line search (the
+  /// handler's multipliers are not saved). Only with a handler that accepts it (SetCoupledGround).
+  void set_coupled_contacts(bool coupled);
+  bool coupled_contacts() const { return coupled_ && contacts_ != nullptr; }
   const ProjectionSystem& projection_system() const { return system_; }
   const warmstart::SolveSummary& last_solve_summary() const { return last_solve_; }
 
@@ -74,10 +84,12 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   double Merit() const override { return merit_; }
   double InnerToleranceCap(double violation_tolerance) const override;
   void ApplyCorrection(const warmstart::Vector& delta_lambda) override;
-  bool SupportsLineSearch() const override { return true; }
+  bool SupportsLineSearch() const override { return !coupled_contacts(); }
   void SaveIterate() override;
   void RestoreIterate() override;
   bool AfterCorrection(int outer_iteration) override;
+  // Coupled: the active set, the structure if it changed, the contact Jacobians and b.
+  void LinearizeContacts();
 
   const RodModel& model_;
   std::unique_ptr<warmstart::LinearSolver> solver_;
@@ -99,6 +111,14 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   Eigen::VectorXd row_scales_;
   double max_row_scale_ = 0;
   double violation_ = 0, merit_ = 0;
+  // Coupled contacts: every candidate row at the last Evaluate, the active ones in system order
+  // (indices into contact_rows_) and the (segment, feature) keys of the structure last set.
+  bool coupled_ = false;
+  double max_joint_row_scale_ = 0;
+  std::vector<ConstraintBlock> joint_blocks_, blocks_;
+  std::vector<CoupledContactRow> contact_rows_;
+  std::vector<int> active_rows_;
+  std::vector<std::uint64_t> structure_keys_, active_keys_;
   // The iterate saved for the line search.
   std::vector<Vector3> saved_positions_;
   std::vector<Quaternion> saved_orientations_;

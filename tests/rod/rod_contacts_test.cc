@@ -725,6 +725,64 @@ TEST(CoupledContactTest, GroundRowJacobianMatchesFiniteDifferences) {
   }
 }
 
+// The paper's helix (N = 50) dropped on the ground, h = 0.01 s, under the default tolerance with
+// the coupled projection; returns the number of unconverged steps of 150 and the lowest gap.
+int CoupledFallingHelix(double ground_friction, bool rod_contacts, double* min_gap,
+                        int* num_active_ground) {
+  RodDescription helix;
+  helix.shape = RodShape::kHelix;
+  helix.num_segments = 50;
+  helix.helix_radius = 0.5;
+  helix.helix_height = 0.5;
+  helix.windings = 2.5;
+  helix.torsion_modulus = 1e6;
+  helix.young_modulus = 2.6e6;
+  helix.direction = Vector3::UnitY();
+  helix.origin = Vector3(0, 0.3, 0);
+  helix.fixed = FixedEnds::kNone;
+  std::optional<RodContactOptions> rods;
+  if (rod_contacts) {
+    rods.emplace();
+    rods->thickness_margin = 0.01;
+  }
+  auto simulation = MakeCoupledSimulation({helix}, Ground(ground_friction), rods, 0.01);
+  *min_gap = std::numeric_limits<double>::infinity();
+  int num_unconverged = 0;
+  for (int step = 0; step < 150; ++step) {
+    const StepSummary summary = simulation->Step();
+    EXPECT_TRUE(summary.finite);
+    num_unconverged += !summary.converged;
+    *min_gap = std::min(*min_gap, MinGroundGapOfAll(*simulation->model, simulation->state,
+                                                    Vector3::UnitY()));
+  }
+  *num_active_ground = static_cast<int>(simulation->handler->statistics().total_active_ground_contacts);
+  return num_unconverged;
+}
+
+TEST(CoupledContactTest, FallingHelixNeverEndsBelowTheGround) {
+  // With friction and rod-rod contacts, which stay passes: the ground normal pass after them
+  // keeps the depth at round-off even in the steps that do not converge (measured: 128 of 150
+  // with mu = 0.3, 89 with mu = 0; docs/contacts.md, "Coupled ground contacts").
+  constexpr double kPenetrationTolerance = 2e-6;  // m, 1e-5 of the 0.157 m segments, with margin
+  double min_gap = 0;
+  int num_active = 0;
+  const int num_unconverged = CoupledFallingHelix(0.3, true, &min_gap, &num_active);
+  RecordProperty("unconverged_steps", num_unconverged);
+  EXPECT_GT(min_gap, -kPenetrationTolerance);
+  EXPECT_GT(num_active, 0);
+}
+
+TEST(CoupledContactTest, FallingHelixOnAFrictionlessGroundConvergesEveryStep) {
+  // Ground normal rows alone (no friction pass, no rod-rod pass): Newton with the active set
+  // converges every step, the impacts included (2 to 3 outer iterations).
+  constexpr double kPenetrationTolerance = 2e-6;  // m: tolerance 1e-5 x segment length 0.157 m
+  double min_gap = 0;
+  int num_active = 0;
+  EXPECT_EQ(CoupledFallingHelix(0.0, false, &min_gap, &num_active), 0);
+  EXPECT_GT(min_gap, -kPenetrationTolerance);
+  EXPECT_GT(num_active, 0);
+}
+
 TEST(CoupledContactTest, DirectUsesCholmodForSystemsWithContactRowsAndSaysSo) {
   auto simulation = MakeCoupledSimulation(
       {StraightRod(10, 1.0, Vector3(0, kRadius, 0), Vector3::UnitX())}, Ground(0.5),

@@ -399,6 +399,21 @@ void RodContactHandler::Project(const RodModel& model, double /*time_step_in_sec
       if (rod_contacts_) ProjectRodPairs(model, state);
       if (ground_) ProjectGround(model, state);
     }
+    if (ground_ && coupled_ground_) {
+      // The friction and rod-rod passes above can push segments back into the ground; while
+      // they alternate with the coupled solve (they are passes, not rows of S) a step that
+      // runs out of outer iterations would end below it. The normal pass last keeps the ground
+      // holding at the end of every outer iteration, as in the alternating scheme; at a
+      // converged iterate it finds no penetration and changes nothing.
+      for (GroundContact& contact : ground_contacts_) {
+        const Segment& segment = model.segments()[contact.segment];
+        if (!MakeBody(segment, state->positions[contact.segment],
+                      state->orientations[contact.segment]).movable) {
+          continue;
+        }
+        ProjectGroundNormal(model, &contact, state);
+      }
+    }
   }
   ContactStatistics& stats = statistics_;
   int active_ground = 0;

@@ -7,15 +7,6 @@
 #include "warmstart/enum_names.h"
 
 namespace rod {
-namespace {
-
-bool Fail(std::string* error, const std::string& message) {
-  if (error != nullptr) *error = message;
-  return false;
-}
-
-}  // namespace
-
 const char* OperatorFormToString(OperatorForm form) {
   switch (form) {
     case OperatorForm::kAssembled: return "assembled";

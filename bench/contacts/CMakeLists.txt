@@ -6,3 +6,8 @@ if(NOT TARGET rod_contacts)
 endif()
 add_executable(contacts_bench contacts_bench.cc)
 target_link_libraries(contacts_bench PRIVATE rod_contacts benchmark::benchmark warmstart_flags)
+# Randomised fast rod-rod impacts: pass-through counts per time step and radius.
+if(TARGET rod_solve)
+  add_executable(impact_trials impact_trials.cc)
+  target_link_libraries(impact_trials PRIVATE rod_contacts rod_solve warmstart_flags)
+endif()

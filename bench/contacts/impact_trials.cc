@@ -5,10 +5,11 @@
 // plane at 5 to 90 degrees, B 0.3 m above A, approaching along y at 1 to 30 m/s with both moving
 // (a random share of the speed each, plus a lateral drift of B up to 1 m/s), rod-rod contacts
 // with the default options, the default outer loop (tolerance 1e-5, cap 25), no gravity.
-// Passing through: B's height over A where their projections along y cross turns negative from
-// one step to the next at (within 0.2 m) the same place on both rods, judged until a few steps
-// after the first contact (later the rods tumble together and that crossing no longer is where
-// they touch).
+// Passing through: the crossing of the two rods' projections along y, followed from step to step
+// (the nearest crossing within 0.2 m along both rods), has B's height over A change from positive
+// to negative; judged until a few steps after the first contact (later the rods tumble and wrap
+// together, and a crossing of their projections is no longer where they touch). The table's
+// "collided" counts trials in which a rod-rod contact pushed while they were judged.
 //
 // Usage: impact_trials [trials per time step, default 1000] [seed, default 20261215]
 #include <algorithm>
@@ -32,9 +33,10 @@ struct Crossing {
   double height = 0, along_a = 0, along_b = 0;
 };
 
-// Where B's and A's polylines cross in the x-z plane: B's height over A there and the arc-length
-// positions of the crossing along A and B (m); nullopt if the projections do not cross.
-std::optional<Crossing> CrossingInXz(const std::vector<Vector3>& a, const std::vector<Vector3>& b) {
+// Every place where B's and A's polylines cross in the x-z plane: B's height over A there and
+// the arc-length positions of the crossing along A and B (m).
+std::vector<Crossing> CrossingsInXz(const std::vector<Vector3>& a, const std::vector<Vector3>& b) {
+  std::vector<Crossing> crossings;
   double arc_a = 0;
   for (std::size_t i = 0; i + 1 < a.size(); ++i) {
     const Eigen::Vector2d p(a[i].x(), a[i].z());
@@ -53,13 +55,26 @@ std::optional<Crossing> CrossingInXz(const std::vector<Vector3>& a, const std::v
                           (a[i].y() + s * (a[i + 1].y() - a[i].y()));
         crossing.along_a = arc_a + s * (a[i + 1] - a[i]).norm();
         crossing.along_b = arc_b + t * (b[k + 1] - b[k]).norm();
-        return crossing;
+        crossings.push_back(crossing);
       }
       arc_b += (b[k + 1] - b[k]).norm();
     }
     arc_a += (a[i + 1] - a[i]).norm();
   }
-  return std::nullopt;
+  return crossings;
+}
+
+// The crossing that continues `previous`: the nearest along both rods, if within `reach` (m).
+std::optional<Crossing> Track(const std::vector<Crossing>& crossings, const Crossing& previous,
+                              double reach) {
+  std::optional<Crossing> best;
+  double best_distance = reach;
+  for (const Crossing& crossing : crossings) {
+    const double distance = std::max(std::abs(crossing.along_a - previous.along_a),
+                                     std::abs(crossing.along_b - previous.along_b));
+    if (distance < best_distance) best = crossing, best_distance = distance;
+  }
+  return best;
 }
 
 rod::RodDescription Rod(const Vector3& origin, const Vector3& direction, double radius,
@@ -113,12 +128,16 @@ Outcome Trial(std::mt19937& random, double time_step, double radius) {
   rod::RodState state = rod::MakeInitialState(model);
   const int num_steps = static_cast<int>(std::ceil(0.3 / time_step));
   const int window = std::max(3, static_cast<int>(std::ceil(0.02 / time_step)));
-  constexpr double kSameCrossing = 0.2;  // m
+  constexpr double kSameCrossing = 0.2;  // m: how far a crossing may move along a rod per step
   Outcome outcome;
-  std::optional<Crossing> before =
-      CrossingInXz(rod::RodPolyline(model, state, 0), rod::RodPolyline(model, state, 1));
+  // The crossing of the two rods' projections at the start (the trials are built to cross once),
+  // followed from step to step; passing through is its height changing sign.
+  const std::vector<Crossing> initial =
+      CrossingsInXz(rod::RodPolyline(model, state, 0), rod::RodPolyline(model, state, 1));
+  std::optional<Crossing> tracked;
+  if (initial.size() == 1) tracked = initial[0];
   int first_contact = -1;
-  for (int step = 0; step < num_steps && !outcome.passed; ++step) {
+  for (int step = 0; step < num_steps && !outcome.passed && tracked; ++step) {
     if (!simulator->Step(&state).finite) {
       outcome.finite = false;
       break;
@@ -128,12 +147,11 @@ Outcome Trial(std::mt19937& random, double time_step, double radius) {
       if (first_contact < 0) first_contact = step;
     }
     if (first_contact >= 0 && step > first_contact + window) break;
-    const std::optional<Crossing> after =
-        CrossingInXz(rod::RodPolyline(model, state, 0), rod::RodPolyline(model, state, 1));
-    outcome.passed = before && after && before->height > 0 && after->height < 0 &&
-                     std::abs(after->along_a - before->along_a) < kSameCrossing &&
-                     std::abs(after->along_b - before->along_b) < kSameCrossing;
-    before = after;
+    const std::optional<Crossing> next = Track(
+        CrossingsInXz(rod::RodPolyline(model, state, 0), rod::RodPolyline(model, state, 1)),
+        *tracked, kSameCrossing);
+    outcome.passed = next && tracked->height > 0 && next->height < 0;
+    tracked = next;
   }
   return outcome;
 }

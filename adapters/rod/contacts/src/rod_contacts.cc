@@ -157,6 +157,38 @@ double GroundGap(const Body& body, const Vector3& local, double radius, const Ve
 }
 
 // Keeps the accumulated friction impulse inside the cone |t| <= mu n (Coulomb).
+// Adds to `pairs` (sorted, unique) each pair's neighbours along either rod: (a +- 1, b) and
+// (a, b +- 1), for pairs of different rods that are not both fixed. The
+// broad phase sweeps each segment from its old pose to its prediction, but the projection moves
+// segments off those paths, and a crossing that slides onto the next segment of a rod during
+// the projection had no candidate: thin fast rods passed through (bench/contacts/impact_trials).
+void AddNeighbourPairs(const RodModel& model, std::vector<CandidatePair>* pairs) {
+  const std::vector<Segment>& segments = model.segments();
+  const int n = static_cast<int>(segments.size());
+  const std::size_t num_found = pairs->size();
+  auto add = [&](int x, int y) {
+    if (x < 0 || y < 0 || x >= n || y >= n || x == y) return;
+    if (segments[x].fixed && segments[y].fixed) return;
+    // Self-contact pairs keep what the broad phase found: a rod's neighbours of a candidate
+    // include segments that touch it at rest.
+    if (segments[x].rod == segments[y].rod) return;
+    CandidatePair pair;
+    pair.first = std::min(x, y);
+    pair.second = std::max(x, y);
+    pairs->push_back(pair);
+  };
+  auto same_rod = [&](int s, int t) { return t >= 0 && t < n && segments[t].rod == segments[s].rod; };
+  for (std::size_t i = 0; i < num_found; ++i) {
+    const int a = (*pairs)[i].first, b = (*pairs)[i].second;
+    for (int step : {-1, 1}) {
+      if (same_rod(a, a + step)) add(a + step, b);
+      if (same_rod(b, b + step)) add(a, b + step);
+    }
+  }
+  std::sort(pairs->begin(), pairs->end());
+  pairs->erase(std::unique(pairs->begin(), pairs->end()), pairs->end());
+}
+
 Vector3 ClampToCone(const Vector3& tangent_impulse, double mu, double normal_impulse) {
   const double limit = mu * normal_impulse;
   const double norm = tangent_impulse.norm();
@@ -334,6 +366,7 @@ void RodContactHandler::GenerateCandidates(const RodModel& model, const RodState
       broad_phase_input_.fixed[s] = segment.fixed ? 1 : 0;
     }
     spatial_hash_.FindCandidatePairs(broad_phase_input_, &pairs_);
+    AddNeighbourPairs(model, &pairs_);
     const RestPose& rest = model.rest_pose();
     const bool have_rest = static_cast<int>(rest.positions.size()) == n &&
                            static_cast<int>(rest.orientations.size()) == n;

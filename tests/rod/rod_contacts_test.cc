@@ -7,6 +7,8 @@
 
 #include <cmath>
 #include <numbers>
+#include <set>
+#include <utility>
 
 #include <gtest/gtest.h>
 
@@ -227,6 +229,28 @@ TEST(RodContactHandlerTest, FixedSegmentsAreNeverMoved) {
   }
   EXPECT_GT(handler->statistics().num_active_ground_contacts, 0);
   EXPECT_GT(handler->statistics().num_active_rod_contacts, 0);
+}
+
+TEST(RodContactHandlerTest, TheNeighboursOfACandidatePairAlongTheOtherRodAreCandidatesToo) {
+  // Rod B (5 segments of 0.2 m) falls 0.2 m onto rod A right under its middle segment 7: the
+  // swept boxes pair A's segment 2 with B's 7 only (B's 6 and 8 stay 0.15 m to the side). The
+  // projection can slide the crossing onto 6 or 8 (impact_trials: thin fast rods passed through
+  // there), so (2, 6) and (2, 8) are candidates too, and (1, 7), (3, 7) along A; nothing else.
+  RodDescription a = StraightRod(5, 1.0, Vector3(-0.5, 0, 0), Vector3::UnitX());
+  RodDescription b = StraightRod(5, 1.0, Vector3(0, 0.2, -0.5), Vector3::UnitZ());
+  a.radius = b.radius = 0.01;  // thin: the boxes of B's 6 and 8 miss A's 2 by 0.08 m
+  const RodModel model = BuildModel({a, b});
+  auto handler = MakeHandler(std::nullopt, RodContactOptions());
+  const RodState old_state = MakeInitialState(model);
+  RodState state = old_state;
+  for (int s = 5; s < 10; ++s) state.positions[s].y() -= 0.2;
+  handler->GenerateCandidates(model, old_state, state);
+  std::set<std::pair<int, int>> candidates;
+  for (const CandidatePair& pair : handler->RodCandidates()) {
+    candidates.insert({pair.first, pair.second});
+  }
+  EXPECT_EQ(candidates,
+            (std::set<std::pair<int, int>>{{1, 7}, {2, 6}, {2, 7}, {2, 8}, {3, 7}}));
 }
 
 TEST(RodContactHandlerTest, SegmentsOfOneRodThatOverlapAtRestAreNoCandidates) {

@@ -60,6 +60,13 @@ if(TARGET rodsim)
   rodsim_bad_input_test(zero_time_step ${data}/zero_time_step.json time_step "> 0")
   rodsim_bad_input_test(wrong_type ${data}/wrong_type.json steps integer)
   rodsim_bad_input_test(unknown_key ${data}/unknown_key.json "rods[0].raduis" radius)
+  # Bad contact options: the key and the allowed values are named, nothing is written.
+  rodsim_bad_input_test(negative_ground_friction ${data}/negative_ground_friction.json
+                        ground.friction ">= 0")
+  rodsim_bad_input_test(zero_contact_sweeps ${data}/zero_contact_sweeps.json
+                        rod_contacts.sweeps "[1, 100]")
+  rodsim_bad_input_test(unknown_contact_projection ${data}/unknown_contact_projection.json
+                        solver.contact_projection together alternating coupled)
   # A model that does not fit the rod encoding (or does not load) is an error, not a silent zero.
   rodsim_bad_flags_test(mismatched_model "--model|${data}/not_a_rod_model.json"
                         --model "node_input_size is 12, the encoding needs 14")

@@ -235,7 +235,8 @@ ConvergenceResult RunConvergence(double young_modulus, int num_segments, double 
   const double rest_length = rod::PolylineLength(rod::RodPolyline(model, state, 0));
   ConvergenceResult result;
   double seconds = 0;
-  for (int step = 0; step < num_steps && result.finite; ++step) {
+  int steps_run = 0;
+  for (int step = 0; step < num_steps && result.finite; ++step, ++steps_run) {
     const Clock::time_point start = Clock::now();
     const rod::StepSummary summary = simulator->Step(&state);
     seconds += std::chrono::duration<double>(Clock::now() - start).count();
@@ -247,8 +248,9 @@ ConvergenceResult RunConvergence(double young_modulus, int num_segments, double 
     result.max_length_change =
         std::max(result.max_length_change, std::abs(length / rest_length - 1));
   }
-  result.mean_outer /= num_steps;
-  result.milliseconds_per_step = 1e3 * seconds / num_steps;
+  // Per step run: a run that became non-finite stops early (and says so in the table).
+  result.mean_outer /= std::max(1, steps_run);
+  result.milliseconds_per_step = 1e3 * seconds / std::max(1, steps_run);
   return result;
 }
 

@@ -67,9 +67,13 @@ void OuterLoop::ApplyWithLineSearch(LinearizedProblem& problem, int outer_iterat
     step *= 0.5;
     ++summary->num_line_search_halvings;
   }
-  // No trial passed: keep the best one (the last trial is the current iterate otherwise).
+  // No trial passed: keep the best one (the last trial is the current iterate otherwise); if no
+  // trial was even finite, keep the iterate as it was before the correction.
   ++summary->num_failed_line_searches;
-  if (best_step != step) {
+  if (!std::isfinite(best_merit)) {
+    problem.RestoreIterate();
+    problem.Evaluate(outer_iteration + 1);
+  } else if (best_step != step) {
     problem.RestoreIterate();
     scaled_ = best_step * correction_;
     problem.ApplyCorrection(scaled_);
@@ -84,7 +88,8 @@ OuterLoopSummary OuterLoop::Run(LinearizedProblem& problem, LinearSolver& solver
   stopping.Begin();
   const double tolerance = options.violation_tolerance;
   const bool check_violation = tolerance > 0;
-  const bool line_search = options.line_search && problem.SupportsLineSearch();
+  // A fixed count (no tolerance) is the plain iteration: nothing to damp towards.
+  const bool line_search = options.line_search && check_violation && problem.SupportsLineSearch();
   const double inner_cap =
       check_violation ? problem.InnerToleranceCap(tolerance) : std::numeric_limits<double>::infinity();
   internal::Stopwatch evaluate;
@@ -98,6 +103,8 @@ OuterLoopSummary OuterLoop::Run(LinearizedProblem& problem, LinearSolver& solver
       summary.reached_violation_tolerance = true;
       break;
     }
+    // A non-finite residual cannot be iterated away: stop and let the caller report it.
+    if (!std::isfinite(summary.violations.back())) break;
     if (j == options.max_num_outer_iterations) break;
     internal::Stopwatch linearize;
     problem.Linearize(j);

@@ -156,7 +156,6 @@ double GroundGap(const Body& body, const Vector3& local, double radius, const Ve
   return normal.dot(body.x + body.rotation * local) - height - radius;
 }
 
-// Keeps the accumulated friction impulse inside the cone |t| <= mu n (Coulomb).
 // Adds to `pairs` (sorted, unique) each pair's neighbours along either rod: (a +- 1, b) and
 // (a, b +- 1), for pairs of different rods that are not both fixed. The
 // broad phase sweeps each segment from its old pose to its prediction, but the projection moves
@@ -189,6 +188,7 @@ void AddNeighbourPairs(const RodModel& model, std::vector<CandidatePair>* pairs)
   pairs->erase(std::unique(pairs->begin(), pairs->end()), pairs->end());
 }
 
+// Keeps the accumulated friction impulse inside the cone |t| <= mu n (Coulomb).
 Vector3 ClampToCone(const Vector3& tangent_impulse, double mu, double normal_impulse) {
   const double limit = mu * normal_impulse;
   const double norm = tangent_impulse.norm();
@@ -466,6 +466,8 @@ void RodContactHandler::Project(const RodModel& model, double /*time_step_in_sec
 }
 
 bool RodContactHandler::SetCoupledGround(bool coupled) {
+  // Only ground rows are coupled so far: without a ground there is nothing to hand over.
+  if (coupled && !ground_) return false;
   coupled_ground_ = coupled;
   return true;
 }

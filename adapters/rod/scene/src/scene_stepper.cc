@@ -88,6 +88,12 @@ std::unique_ptr<SceneStepper> CreateStepper(const Scene& scene, const RodModel& 
 
   std::unique_ptr<RodSimulator> simulator = RodSimulator::Create(model, options, error);
   if (simulator == nullptr) return nullptr;
+  if (solver.contact_projection == ContactProjection::kCoupled && !scene.ground) {
+    Fail(error, "solver.contact_projection: value \"coupled\" needs a \"ground\" (only ground "
+                "contacts are coupled so far; rod-rod contacts alternate; allowed here: "
+                "alternating)");
+    return nullptr;
+  }
   // Contacts run only when the scene asks for them: no handler, no collision work.
   if (scene.HasContacts()) {
     stepper->contacts_ = RodContactHandler::Create(scene.ground, scene.rod_contacts, error);

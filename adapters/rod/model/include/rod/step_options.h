@@ -135,9 +135,9 @@ struct ProjectionSolverOptions {
   /// The inner (linear) solves: stopping policy, rtol, iteration budget per solve.
   warmstart::InnerStoppingOptions inner;
   /// The outer loop: by default it runs until the scaled residual (ConstraintRowScales) is
-  /// below kDefaultConstraintTolerance, at most kDefaultMaxOuterIterations times, without line
-  /// search (RodOuterLoopDefaults). A fixed count K, as in the paper's Algorithm 1, is the
-  /// explicit choice violation_tolerance = 0.
+  /// below kDefaultConstraintTolerance, at most kDefaultMaxOuterIterations times, with the
+  /// non-monotone line search (RodOuterLoopDefaults). A fixed count K, as in the paper's
+  /// Algorithm 1, is the explicit choice violation_tolerance = 0 (no line search then).
   warmstart::OuterLoopOptions outer = RodOuterLoopDefaults();
   /// ceres only.
   RodCeresSolverOptions ceres;

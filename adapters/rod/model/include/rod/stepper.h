@@ -42,7 +42,9 @@ struct StepSummary {
   int num_failed_local_solves = 0;
   /// The scaled nonlinear residual max_rows |w (C + alpha_tilde lambda)| (ConstraintRowScales:
   /// dimensionless, the units of solver.constraint_tolerance) at each iterate of the projection:
-  /// violations[0] at the prediction, the last entry at the end of the step (`violation`).
+  /// violations[0] at the prediction, then one per correction; with substeps the substeps'
+  /// entries one after the other. `violation`: the step's final one, with substeps the largest
+  /// final one over its substeps (converged: every substep converged).
   std::vector<double> violations;
   double violation = 0;
   /// The step ended below solver.constraint_tolerance. Without a tolerance (a fixed count of

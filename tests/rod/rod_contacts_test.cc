@@ -725,10 +725,11 @@ TEST(CoupledContactTest, GroundRowJacobianMatchesFiniteDifferences) {
   }
 }
 
-// The paper's helix (N = 50) dropped on the ground, h = 0.01 s, under the default tolerance with
-// the coupled projection; returns the number of unconverged steps of 150 and the lowest gap.
+// The paper's helix (N = 50) dropped on the ground (by default h = 0.01 s from 0.3 m), under the
+// default tolerance with the coupled projection; returns the number of unconverged steps of 150
+// and the lowest gap.
 int CoupledFallingHelix(double ground_friction, bool rod_contacts, double* min_gap,
-                        int* num_active_ground) {
+                        int* num_active_ground, double time_step = 0.01, double height = 0.3) {
   RodDescription helix;
   helix.shape = RodShape::kHelix;
   helix.num_segments = 50;
@@ -738,14 +739,14 @@ int CoupledFallingHelix(double ground_friction, bool rod_contacts, double* min_g
   helix.torsion_modulus = 1e6;
   helix.young_modulus = 2.6e6;
   helix.direction = Vector3::UnitY();
-  helix.origin = Vector3(0, 0.3, 0);
+  helix.origin = Vector3(0, height, 0);
   helix.fixed = FixedEnds::kNone;
   std::optional<RodContactOptions> rods;
   if (rod_contacts) {
     rods.emplace();
     rods->thickness_margin = 0.01;
   }
-  auto simulation = MakeCoupledSimulation({helix}, Ground(ground_friction), rods, 0.01);
+  auto simulation = MakeCoupledSimulation({helix}, Ground(ground_friction), rods, time_step);
   *min_gap = std::numeric_limits<double>::infinity();
   int num_unconverged = 0;
   for (int step = 0; step < 150; ++step) {
@@ -779,6 +780,24 @@ TEST(CoupledContactTest, FallingHelixOnAFrictionlessGroundConvergesEveryStep) {
   double min_gap = 0;
   int num_active = 0;
   EXPECT_EQ(CoupledFallingHelix(0.0, false, &min_gap, &num_active), 0);
+  EXPECT_GT(min_gap, -kPenetrationTolerance);
+  EXPECT_GT(num_active, 0);
+}
+
+TEST(CoupledContactTest, FallingHelixOnAFrictionlessGroundConvergesAtTheScenesTimeStep) {
+  // scenes/helix_on_ground.json without rod contacts and friction (h = 0.02 s, from 0.5 m): the
+  // active set used to cycle with period 2 (a row clamped to lambda = 0 penetrated again at the
+  // next iteration; 120 of 150 steps unconverged). The active-set loop inside each outer
+  // iteration solves the linearised complementarity problem, so the set settles with Newton's
+  // iterate. Measured: 0 of 150 unconverged; up to 2 are allowed for an impact step that needs
+  // more than the 25 outer iterations on another machine's rounding.
+  constexpr int kMaxUnconvergedSteps = 2;
+  constexpr double kPenetrationTolerance = 2e-6;  // m: tolerance 1e-5 x segment length 0.157 m
+  double min_gap = 0;
+  int num_active = 0;
+  const int num_unconverged = CoupledFallingHelix(0.0, false, &min_gap, &num_active, 0.02, 0.5);
+  RecordProperty("unconverged_steps", num_unconverged);
+  EXPECT_LE(num_unconverged, kMaxUnconvergedSteps);
   EXPECT_GT(min_gap, -kPenetrationTolerance);
   EXPECT_GT(num_active, 0);
 }

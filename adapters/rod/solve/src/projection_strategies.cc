@@ -92,6 +92,7 @@ void LinearizedProjection::Project(const RodStepContext& context, RodState* stat
   }
   warmstart::WarmStart& warm_start =
       external_warm_start_ != nullptr ? *external_warm_start_ : *warm_start_;
+  in_final_set_.clear();  // the hysteresis is per step
   const warmstart::OuterLoopSummary loop =
       loop_.Run(*this, *solver_, warm_start, *stopping_, outer_);
   last_solve_ = loop.last_solve;
@@ -155,21 +156,39 @@ void LinearizedProjection::Linearize(int outer_iteration) {
 }
 
 void LinearizedProjection::LinearizeContacts() {
-  // The active set at this iterate: penetrating rows and rows that push.
+  // The first guess of the active set at this iterate: penetrating rows, rows that push, and
+  // (hysteresis) rows of the last solve's final set that are not yet separated by more than the
+  // margin. ApplyCorrection then solves the complementarity problem of the linearised rows
+  // exactly (a primal-dual active-set loop), so this is only where that loop starts.
+  const int num_rows = static_cast<int>(contact_rows_.size());
+  if (static_cast<int>(in_final_set_.size()) != num_rows) in_final_set_.resize(num_rows, 0);
   active_rows_.clear();
-  active_keys_.clear();
-  for (int r = 0; r < static_cast<int>(contact_rows_.size()); ++r) {
+  for (int r = 0; r < num_rows; ++r) {
     const CoupledContactRow& row = contact_rows_[r];
-    if (!(row.value < 0 || row.multiplier > 0)) continue;
-    ConstraintKey key;
-    key.kind = ConstraintKind::kGroundContact;
-    key.first = static_cast<std::uint32_t>(row.segment);
-    key.feature = row.feature;
-    active_rows_.push_back(r);
-    active_keys_.push_back(key.Pack());
+    const double margin = HysteresisMargin(row);
+    if (row.value < 0 || row.multiplier > 0 || (in_final_set_[r] && row.value <= margin)) {
+      active_rows_.push_back(r);
+    }
   }
+  SetContactRows();
+}
+
+double LinearizedProjection::HysteresisMargin(const CoupledContactRow& row) const {
+  // The violation tolerance in the row's units (Violation scales C by 1 / length).
+  return outer_.violation_tolerance / row.scale;
+}
+
+void LinearizedProjection::SetContactRows() {
   const int num_joints = model_.num_joints();
   const int num_active = static_cast<int>(active_rows_.size());
+  active_keys_.clear();
+  for (int r : active_rows_) {
+    ConstraintKey key;
+    key.kind = ConstraintKind::kGroundContact;
+    key.first = static_cast<std::uint32_t>(contact_rows_[r].segment);
+    key.feature = contact_rows_[r].feature;
+    active_keys_.push_back(key.Pack());
+  }
   if (active_keys_ != structure_keys_) {
     // Rows appeared or vanished: a new pattern (allocates; the chain solver cannot take it).
     blocks_ = joint_blocks_;
@@ -197,6 +216,94 @@ void LinearizedProjection::LinearizeContacts() {
   }
 }
 
+bool LinearizedProjection::UpdateActiveSet(const warmstart::Vector& delta_lambda) {
+  // One primal-dual active-set update for the linearised rows: drop the active row whose lambda
+  // would be the most negative (one at a time: dropping all of them at once over-corrects when
+  // neighbouring rows share the load); otherwise add every free row that the correction would
+  // push into the ground by more than a small fraction of the tolerance. Returns whether the set
+  // changed (then the system must be solved again).
+  const int num_joints = model_.num_joints();
+  const int first = 6 * num_joints;
+  const int num_active = static_cast<int>(active_rows_.size());
+  int most_negative = -1;
+  double lowest = 0, largest = 0;
+  for (int i = 0; i < num_active; ++i) {
+    const double lambda = contact_rows_[active_rows_[i]].multiplier + delta_lambda[first + i];
+    largest = std::max(largest, std::abs(lambda));
+    if (lambda < lowest) lowest = lambda, most_negative = i;
+  }
+  if (most_negative >= 0 && lowest < -1e-12 * largest) {
+    active_rows_.erase(active_rows_.begin() + most_negative);
+    return true;
+  }
+  // The correction's motion of each segment, dp = M^-1 J^T dlambda, for the free rows' gaps.
+  for (Vector6& correction : segment_corrections_) correction.setZero();
+  for (int i = 0; i < num_active; ++i) {
+    const CoupledContactRow& row = contact_rows_[active_rows_[i]];
+    segment_corrections_[row.segment] += row.jacobian * delta_lambda[first + i];
+  }
+  for (int j = 0; j < num_joints; ++j) {
+    const Joint& joint = model_.joints()[j];
+    segment_corrections_[joint.a].noalias() +=
+        jacobians_a_[j].transpose() * delta_lambda.segment<6>(6 * j);
+    segment_corrections_[joint.b].noalias() +=
+        jacobians_b_[j].transpose() * delta_lambda.segment<6>(6 * j);
+  }
+  std::vector<char> is_active(contact_rows_.size(), 0);
+  for (int r : active_rows_) is_active[r] = 1;
+  bool added = false;
+  for (int r = 0; r < static_cast<int>(contact_rows_.size()); ++r) {
+    if (is_active[r]) continue;
+    const CoupledContactRow& row = contact_rows_[r];
+    if (model_.segments()[row.segment].fixed) continue;
+    const double gap =
+        row.value + row.jacobian.dot(inverse_masses_[row.segment] * segment_corrections_[row.segment]);
+    if (gap < -0.01 * HysteresisMargin(row)) {
+      active_rows_.push_back(r);
+      added = true;
+    }
+  }
+  if (added) std::sort(active_rows_.begin(), active_rows_.end());
+  return added;
+}
+
+void LinearizedProjection::SolveContactComplementarity(warmstart::Vector* delta_lambda) {
+  // Re-solve S dlambda = b with the updated set until no active row pulls and no free row
+  // penetrates (at the linearisation): the exact solution of the linearised LCP when the loop
+  // ends before its cap. Direct solvers make each re-solve exact; iterative ones restart from the
+  // previous correction (restricted to the rows still active).
+  const int num_joints = model_.num_joints();
+  const int first = 6 * num_joints;
+  const int max_updates = 4 * static_cast<int>(contact_rows_.size()) + 4;
+  for (int update = 0; update < max_updates; ++update) {
+    std::vector<int> previous = active_rows_;
+    if (!UpdateActiveSet(*delta_lambda)) break;
+    // The guess: the joint part and the rows that stay.
+    guess_.setZero(first + static_cast<int>(active_rows_.size()));
+    guess_.head(first) = delta_lambda->head(first);
+    for (int i = 0, k = 0; i < static_cast<int>(active_rows_.size()); ++i) {
+      while (k < static_cast<int>(previous.size()) && previous[k] < active_rows_[i]) ++k;
+      if (k < static_cast<int>(previous.size()) && previous[k] == active_rows_[i]) {
+        guess_[first + i] = (*delta_lambda)[first + k];
+      }
+    }
+    SetContactRows();
+    system_.Assemble(jacobians_a_, jacobians_b_, inverse_masses_, context_.time_step_in_seconds);
+    warmstart::StoppingCriteria criteria;
+    criteria.max_num_iterations = 100000;
+    criteria.relative_tolerance = 1e-10;
+    criteria.absolute_tolerance =
+        outer_.violation_tolerance > 0 ? 0.1 * InnerToleranceCap(outer_.violation_tolerance) : 0.0;
+    const warmstart::SolveSummary solve = solver_->Solve(system_, rhs_, criteria, &guess_);
+    ++num_active_set_solves_;
+    if (solve.termination_type == warmstart::TerminationType::kInvalidInput ||
+        !guess_.allFinite() || guess_.size() != rhs_.size()) {
+      break;
+    }
+    *delta_lambda = guess_;
+  }
+}
+
 double LinearizedProjection::InnerToleranceCap(double violation_tolerance) const {
   // |w_i r_i| <= max(w) ||r||_2: a linear residual below tol / (2 max w) leaves at most half the
   // tolerance to the linearisation, so a solve that stops there has done what the outer
@@ -217,9 +324,19 @@ void LinearizedProjection::RestoreIterate() {
   state_->multipliers = saved_multipliers_;
 }
 
-void LinearizedProjection::ApplyCorrection(const warmstart::Vector& delta_lambda) {
+void LinearizedProjection::ApplyCorrection(const warmstart::Vector& correction) {
   RodState* state = state_;
   const bool coupled = coupled_contacts();
+  const warmstart::Vector* corrected = &correction;
+  if (coupled && !contact_rows_.empty()) {
+    complementary_correction_ = correction;
+    SolveContactComplementarity(&complementary_correction_);
+    corrected = &complementary_correction_;
+    // Hysteresis: the final set is where the next outer iteration's set starts.
+    std::fill(in_final_set_.begin(), in_final_set_.end(), 0);
+    for (int r : active_rows_) in_final_set_[r] = 1;
+  }
+  const warmstart::Vector& delta_lambda = *corrected;
   if (coupled) {
     state->multipliers += delta_lambda.head(6 * model_.num_joints());
   } else {

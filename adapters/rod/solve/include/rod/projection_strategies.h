@@ -61,11 +61,14 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   /// Not owned; nullptr restores the own warm start.
   void set_warm_start(warmstart::WarmStart* warm_start) { external_warm_start_ = warm_start; }
   /// The coupled contact projection (solver.contact_projection "coupled"): the handler's ground
-  /// rows (ContactHandler::EvaluateCoupledRows) join the joints in S. Before each solve a row is
-  /// active if C < 0 at the iterate or its accumulated lambda > 0 (a 1-row block on its segment,
-  /// J = [n^T, (rho x n)^T], compliance 0, b = -C); after it, dlambda is clamped to >= -lambda so
-  /// that lambda stays >= 0, and a clamped row drops out at the next outer iteration's active
-  /// set. The contact residual (the handler's Violation) is part of the step's violation, so the
+  /// rows (ContactHandler::EvaluateCoupledRows) join the joints in S (a 1-row block on its
+  /// segment, J = [n^T, (rho x n)^T], compliance 0, b = -C). Each outer iteration solves the
+  /// linearised complementarity problem of the rows with a primal-dual active-set loop: it starts
+  /// from the rows with C < 0, lambda > 0 or in the last final set with C <= tol * length
+  /// (hysteresis), and after each solve drops the row with the most negative lambda or else adds
+  /// the free rows the correction would push below the ground, and solves again, until neither
+  /// happens (lambda >= 0 on the set, linearised C >= 0 off it). dlambda >= -lambda is still
+  /// clamped (only a loop that hit its cap can need it). The contact residual (the handler's Violation) is part of the step's violation, so the
   /// loop stops only when joints and contacts are both below the tolerance. No line search (the
   /// handler's multipliers are not saved). Only with a handler that accepts it (SetCoupledGround).
   void set_coupled_contacts(bool coupled);
@@ -91,8 +94,16 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   void SaveIterate() override;
   void RestoreIterate() override;
   bool AfterCorrection(int outer_iteration) override;
-  // Coupled: the active set, the structure if it changed, the contact Jacobians and b.
+  // Coupled: the first active set, the structure if it changed, the contact Jacobians and b.
   void LinearizeContacts();
+  // The structure (if the active set changed), Jacobians and b of the active rows.
+  void SetContactRows();
+  // C above which a row of the last final set leaves the starting set (m).
+  double HysteresisMargin(const CoupledContactRow& row) const;
+  // One active-set update from a correction; true if the set changed.
+  bool UpdateActiveSet(const warmstart::Vector& delta_lambda);
+  // The primal-dual active-set loop: re-solves until the linearised rows are complementary.
+  void SolveContactComplementarity(warmstart::Vector* delta_lambda);
 
   const RodModel& model_;
   std::unique_ptr<warmstart::LinearSolver> solver_;
@@ -122,6 +133,10 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   std::vector<CoupledContactRow> contact_rows_;
   std::vector<int> active_rows_;
   std::vector<std::uint64_t> structure_keys_, active_keys_;
+  // Per candidate row: in the final set of the last solve of this step (the hysteresis).
+  std::vector<char> in_final_set_;
+  warmstart::Vector complementary_correction_, guess_;
+  long long num_active_set_solves_ = 0;  // re-solves of the active-set loop, all steps
   // The iterate saved for the line search.
   std::vector<Vector3> saved_positions_;
   std::vector<Quaternion> saved_orientations_;

@@ -275,9 +275,21 @@ void LinearizedProjection::SolveContactComplementarity(warmstart::Vector* delta_
   const int num_joints = model_.num_joints();
   const int first = 6 * num_joints;
   const int max_updates = 4 * static_cast<int>(contact_rows_.size()) + 4;
+  seen_sets_.clear();
+  seen_sets_.push_back(active_rows_);
   for (int update = 0; update < max_updates; ++update) {
     std::vector<int> previous = active_rows_;
     if (!UpdateActiveSet(*delta_lambda)) break;
+    // A set seen before in this loop: the updates cycle (possible, S is not an M-matrix: the
+    // rod couples rows with both signs). Keep the last solution; ApplyCorrection clamps it
+    // and the next outer iteration starts again from its iterate.
+    if (std::find(seen_sets_.begin(), seen_sets_.end(), active_rows_) != seen_sets_.end()) {
+      active_rows_ = previous;
+      SetContactRows();
+      ++num_active_set_cycles_;
+      break;
+    }
+    seen_sets_.push_back(active_rows_);
     // The guess: the joint part and the rows that stay.
     guess_.setZero(first + static_cast<int>(active_rows_.size()));
     guess_.head(first) = delta_lambda->head(first);

@@ -75,6 +75,10 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   bool coupled_contacts() const { return coupled_ && contacts_ != nullptr; }
   const ProjectionSystem& projection_system() const { return system_; }
   const warmstart::SolveSummary& last_solve_summary() const { return last_solve_; }
+  /// Coupled: the active-set loop's extra solves, and the loops it stopped at a repeated set
+  /// (counted over all steps).
+  long long num_active_set_solves() const { return num_active_set_solves_; }
+  long long num_active_set_cycles() const { return num_active_set_cycles_; }
 
  private:
   // warmstart::LinearizedProblem. Violation and Merit are the inf- and 2-norm of the scaled
@@ -137,6 +141,8 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   std::vector<char> in_final_set_;
   warmstart::Vector complementary_correction_, guess_;
   long long num_active_set_solves_ = 0;  // re-solves of the active-set loop, all steps
+  long long num_active_set_cycles_ = 0;  // loops stopped at a set seen before
+  std::vector<std::vector<int>> seen_sets_;  // the sets of the current loop
   // The iterate saved for the line search.
   std::vector<Vector3> saved_positions_;
   std::vector<Quaternion> saved_orientations_;

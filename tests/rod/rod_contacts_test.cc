@@ -371,20 +371,15 @@ struct ContactSimulation {
   StepSummary Step() { return simulator->Step(&state); }
 };
 
-std::unique_ptr<ContactSimulation> MakeContactSimulation(
-    const std::vector<RodDescription>& rods, std::optional<GroundOptions> ground,
-    std::optional<RodContactOptions> rod_contacts, double time_step, bool gravity = true,
-    std::optional<warmstart::OuterLoopOptions> outer = std::nullopt) {
+// The rods, the contact handler of `ground` / `rod_contacts` (none if both are absent) and a
+// simulator with `options`.
+std::unique_ptr<ContactSimulation> MakeSimulationWith(const std::vector<RodDescription>& rods,
+                                                      std::optional<GroundOptions> ground,
+                                                      std::optional<RodContactOptions> rod_contacts,
+                                                      bool gravity,
+                                                      const SimulatorOptions& options) {
   auto simulation = std::make_unique<ContactSimulation>();
   simulation->model = std::make_unique<RodModel>(BuildModel(rods, gravity));
-  SimulatorOptions options;
-  options.time_step_in_seconds = time_step;
-  options.solver.type = ProjectionSolverType::kDirect;
-  // The paper's fixed K = 4 with the alternating contact pass. Under a tolerance the alternation
-  // of joint solve and contact pass converges slowly on a rod sticking to an incline (scaled
-  // residual 2.4e-4, 1.5e-4, 1.3e-4, 1.2e-4 over 4 iterations at step 60, from 1e-15 at step 0),
-  // and the step then reports itself unconverged; ContactStepsBelowTheirTolerance... checks that.
-  options.solver.outer = outer.value_or(FixedOuterIterations(4));
   std::string error;
   simulation->simulator = RodSimulator::Create(*simulation->model, options, &error);
   EXPECT_NE(simulation->simulator, nullptr) << error;
@@ -393,31 +388,37 @@ std::unique_ptr<ContactSimulation> MakeContactSimulation(
     simulation->simulator->set_contact_handler(simulation->handler.get());
   }
   simulation->state = MakeInitialState(*simulation->model);
-  simulation->time_step = time_step;
+  simulation->time_step = options.time_step_in_seconds;
   return simulation;
 }
 
-// The same simulation with the coupled contact projection (ground rows inside S) under the
-// default tolerance, by default with CHOLMOD.
+std::unique_ptr<ContactSimulation> MakeContactSimulation(
+    const std::vector<RodDescription>& rods, std::optional<GroundOptions> ground,
+    std::optional<RodContactOptions> rod_contacts, double time_step, bool gravity = true,
+    std::optional<warmstart::OuterLoopOptions> outer = std::nullopt) {
+  SimulatorOptions options;
+  options.time_step_in_seconds = time_step;
+  options.solver.type = ProjectionSolverType::kDirect;
+  // The paper's fixed K = 4 with the alternating contact pass. Under a tolerance the alternation
+  // of joint solve and contact pass converges slowly on a rod sticking to an incline (scaled
+  // residual 2.4e-4, 1.5e-4, 1.3e-4, 1.2e-4 over 4 iterations at step 60, from 1e-15 at step 0),
+  // and the step then reports itself unconverged; ContactStepsBelowTheirTolerance... checks that.
+  options.solver.outer = outer.value_or(FixedOuterIterations(4));
+  return MakeSimulationWith(rods, ground, rod_contacts, gravity, options);
+}
+
+// The same with coupled ground rows, the default outer loop and gravity.
 std::unique_ptr<ContactSimulation> MakeCoupledSimulation(
     const std::vector<RodDescription>& rods, std::optional<GroundOptions> ground,
     std::optional<RodContactOptions> rod_contacts, double time_step,
     ProjectionSolverType type = ProjectionSolverType::kCholmod) {
-  auto simulation = std::make_unique<ContactSimulation>();
-  simulation->model = std::make_unique<RodModel>(BuildModel(rods, true));
   SimulatorOptions options;
   options.time_step_in_seconds = time_step;
   options.solver.type = type;
   options.solver.contact_projection = ContactProjection::kCoupled;
   options.solver.outer = RodOuterLoopDefaults();
-  std::string error;
-  simulation->simulator = RodSimulator::Create(*simulation->model, options, &error);
-  EXPECT_NE(simulation->simulator, nullptr) << error;
-  simulation->handler = MakeHandler(ground, rod_contacts);
-  simulation->simulator->set_contact_handler(simulation->handler.get());
+  auto simulation = MakeSimulationWith(rods, ground, rod_contacts, true, options);
   EXPECT_TRUE(simulation->handler->coupled_ground());
-  simulation->state = MakeInitialState(*simulation->model);
-  simulation->time_step = time_step;
   return simulation;
 }
 

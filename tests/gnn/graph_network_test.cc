@@ -9,11 +9,14 @@
 #include <optional>
 
 #include "gnn/backpropagation.h"
+#include "expect_same_network.h"
 #include "test_graphs.h"
 
 namespace gnn {
 namespace {
 
+using testing::ExpectBitIdentical;
+using testing::ExpectSameNetwork;
 using testing::MakeChainGraph;
 using testing::MakeRandomGraph;
 using testing::MakeTinyConfig;
@@ -41,33 +44,6 @@ GraphNetwork MakeNetworkWithNorms(const GraphNetworkConfig& config, uint64_t see
   std::string error;
   EXPECT_TRUE(network.SetNormalizer(normalizer, &error)) << error;
   return network;
-}
-
-void ExpectBitIdentical(const GraphOutputs& a, const GraphOutputs& b) {
-  ASSERT_EQ(a.node.rows(), b.node.rows());
-  ASSERT_EQ(a.node.cols(), b.node.cols());
-  ASSERT_EQ(a.edge.rows(), b.edge.rows());
-  ASSERT_EQ(a.edge.cols(), b.edge.cols());
-  EXPECT_EQ(0, std::memcmp(a.node.data(), b.node.data(), sizeof(float) * a.node.size()));
-  EXPECT_EQ(0, std::memcmp(a.edge.data(), b.edge.data(), sizeof(float) * a.edge.size()));
-}
-
-// Same architecture, normaliser, metadata and weights, and bit-identical predictions.
-void ExpectSameNetwork(const GraphNetwork& actual, const GraphNetwork& expected) {
-  ASSERT_EQ(actual.config(), expected.config());
-  EXPECT_EQ(actual.normalizer(), expected.normalizer());
-  EXPECT_EQ(actual.metadata(), expected.metadata());
-  Eigen::VectorXd actual_weights, expected_weights;
-  actual.parameters().ToFlat(&actual_weights);
-  expected.parameters().ToFlat(&expected_weights);
-  EXPECT_EQ(actual_weights, expected_weights);
-  const GraphNetworkConfig& config = expected.config();
-  const Graph graph = MakeChainGraph(20, config.node_input_size, config.edge_input_size, 6);
-  InferenceWorkspace workspace;
-  GraphOutputs actual_outputs, expected_outputs;
-  actual.Predict(graph, &workspace, &actual_outputs);
-  expected.Predict(graph, &workspace, &expected_outputs);
-  ExpectBitIdentical(actual_outputs, expected_outputs);
 }
 
 TEST(GraphNetworkTest, PaperConfigHasThreeBlocksTwoLayersWidth32) {

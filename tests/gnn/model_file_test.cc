@@ -13,12 +13,14 @@
 #include <limits>
 #include <optional>
 
+#include "expect_same_network.h"
 #include "test_graphs.h"
 
 namespace gnn {
 namespace {
 
 using nlohmann::json;
+using testing::ExpectSameNetwork;
 using testing::MakeChainGraph;
 
 GraphNetwork MakeModel() {
@@ -49,17 +51,6 @@ GraphNetwork MakeOtherModel() {
   GraphNetwork network = GraphNetwork::CreateRandom(GraphNetworkConfig::Paper(3, 2, 1, 1), 7);
   *network.mutable_metadata() = {{"previous", true}};
   return network;
-}
-
-// Same architecture, normaliser, metadata and weights.
-void ExpectSameNetwork(const GraphNetwork& actual, const GraphNetwork& expected) {
-  EXPECT_EQ(actual.config(), expected.config());
-  EXPECT_EQ(actual.normalizer(), expected.normalizer());
-  EXPECT_EQ(actual.metadata(), expected.metadata());
-  Eigen::VectorXd actual_weights, expected_weights;
-  actual.parameters().ToFlat(&actual_weights);
-  expected.parameters().ToFlat(&expected_weights);
-  EXPECT_EQ(actual_weights, expected_weights);
 }
 
 // ModelFromJson must reject `model` with a message containing `expected` and leave the network

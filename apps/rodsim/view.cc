@@ -55,9 +55,13 @@ constexpr double kTimeTolerance = 1e-6;
 constexpr double kSameInitialStateTolerance = 1e-9;
 // Radii, lengths and ground values of one scene agree to rounding (relative).
 constexpr double kSameSceneRelativeTolerance = 1e-12;
-// Raw bytes per base64 <script> chunk: a multiple of 3 (no padding inside a blob) and small
-// enough that no browser string limit is near.
-constexpr size_t kChunkBytes = 3 * (8u << 20);
+// Raw bytes of frames per base64 <script> chunk, at most: small enough that decoding one chunk
+// when playback reaches it takes milliseconds and that the page shows its first frames long
+// before a large page is parsed; a frame larger than this is a chunk of its own.
+constexpr size_t kChunkBytes = 1u << 20;
+// Frames per chunk, at most, so that even small pages have several chunks and the chunked
+// decoding is exercised by the tests' pages.
+constexpr size_t kMaxFramesPerChunk = 16;
 
 struct RodInfo {
   int segments = 0;
@@ -414,6 +418,13 @@ void PutLittleEndian(std::string* out, uint32_t value, int bytes) {
   for (int b = 0; b < bytes; ++b) out->push_back(static_cast<char>((value >> (8 * b)) & 0xFF));
 }
 
+void PutFloat32(std::string* out, double value) {
+  const float single = static_cast<float>(value);
+  uint32_t bits;
+  std::memcpy(&bits, &single, 4);
+  PutLittleEndian(out, bits, 4);
+}
+
 // "Smallest three": the largest component's index in 2 bits (the sign flipped to make it
 // positive), the other three in [-1/sqrt 2, 1/sqrt 2] with 10 bits each (error <= 7e-4).
 uint32_t PackQuaternion(const double* q) {
@@ -586,7 +597,7 @@ size_t WriteViewPage(const std::vector<ViewRun>& runs, const ViewOptions& option
   const bool quantised = options.precision == ViewPrecision::kQuantised;
 
   Json meta;
-  meta["format"] = 1;
+  meta["format"] = 2;
   std::string title = options.title;
   if (title.empty()) {
     const Json& summary = checked[0].summary;
@@ -613,50 +624,47 @@ size_t WriteViewPage(const std::vector<ViewRun>& runs, const ViewOptions& option
   meta["position_box"] = {{"min", box_min}, {"step", box_step}};
   meta["position_error"] = quantised ? position_error : 0.0;
 
-  // Binary blobs: each run's positions and orientations, frame-major, split into chunks.
-  std::vector<std::pair<std::string, std::string>> blobs;  // element id, bytes
+  // Binary chunks: each run's frames in groups, a group's orientations then its positions (so
+  // that both start 4-byte aligned for typed-array views), written in frame order with the runs
+  // interleaved, after the viewer's script: the page shows the first frames while the browser
+  // is still parsing the rest.
+  const size_t bytes_per_frame = num_segments * (quantised ? 10 : 28);
+  const size_t frames_per_chunk =
+      std::clamp<size_t>(kChunkBytes / std::max<size_t>(bytes_per_frame, 1), 1, kMaxFramesPerChunk);
+  meta["frames_per_chunk"] = frames_per_chunk;
+  std::vector<std::vector<std::string>> run_chunks(checked.size());  // [run][chunk] bytes
   Json run_list = Json::array();
   for (size_t k = 0; k < checked.size(); ++k) {
     const CheckedRun& run = checked[k];
-    const size_t num_values = run.times.size() * num_segments;
-    std::string positions, orientations;
-    positions.reserve(num_values * (quantised ? 6 : 12));
-    orientations.reserve(num_values * (quantised ? 4 : 16));
-    for (size_t i = 0; i < num_values; ++i) {
-      for (int a = 0; a < 3; ++a) {
-        const double p = run.positions[3 * i + a];
+    const size_t num_frames = run.times.size();
+    Json chunk_list = Json::array();
+    for (size_t first = 0; first < num_frames; first += frames_per_chunk) {
+      const size_t end = std::min(num_frames, first + frames_per_chunk);
+      std::string bytes;
+      bytes.reserve((end - first) * bytes_per_frame);
+      for (size_t i = first * num_segments; i < end * num_segments; ++i) {
         if (quantised) {
-          const long code = std::clamp(std::lround((p - box_min[a]) / box_step[a]), 0L, 65535L);
-          PutLittleEndian(&positions, static_cast<uint32_t>(code), 2);
+          PutLittleEndian(&bytes, PackQuaternion(&run.orientations[4 * i]), 4);
         } else {
-          uint32_t bits;
-          const float value = static_cast<float>(p);
-          std::memcpy(&bits, &value, 4);
-          PutLittleEndian(&positions, bits, 4);
+          for (int c = 0; c < 4; ++c) PutFloat32(&bytes, run.orientations[4 * i + c]);
         }
       }
-      if (quantised) {
-        PutLittleEndian(&orientations, PackQuaternion(&run.orientations[4 * i]), 4);
-      } else {
-        for (int c = 0; c < 4; ++c) {
-          uint32_t bits;
-          const float value = static_cast<float>(run.orientations[4 * i + c]);
-          std::memcpy(&bits, &value, 4);
-          PutLittleEndian(&orientations, bits, 4);
+      for (size_t i = first * num_segments; i < end * num_segments; ++i) {
+        for (int a = 0; a < 3; ++a) {
+          const double p = run.positions[3 * i + a];
+          if (quantised) {
+            const long code = std::clamp(std::lround((p - box_min[a]) / box_step[a]), 0L, 65535L);
+            PutLittleEndian(&bytes, static_cast<uint32_t>(code), 2);
+          } else {
+            PutFloat32(&bytes, p);
+          }
         }
       }
+      const std::string id = "ws-chunk-" + std::to_string(k) + "-" + std::to_string(run_chunks[k].size());
+      chunk_list.push_back({{"id", id}, {"first_frame", first}, {"num_frames", end - first},
+                            {"bytes", bytes.size()}});
+      run_chunks[k].push_back(std::move(bytes));
     }
-    auto add_blob = [&](const std::string& name, const std::string& bytes) {
-      Json chunks = Json::array();
-      size_t begin = 0, chunk = 0;
-      do {
-        const std::string id = "ws-blob-" + std::to_string(k) + "-" + name + "-" + std::to_string(chunk++);
-        chunks.push_back(id);
-        blobs.emplace_back(id, bytes.substr(begin, kChunkBytes));
-        begin += kChunkBytes;
-      } while (begin < bytes.size());
-      return Json{{"chunks", chunks}, {"bytes", bytes.size()}};
-    };
     Json entry;
     entry["label"] = run.label;
     entry["trajectory"] = run.source;
@@ -665,8 +673,7 @@ size_t WriteViewPage(const std::vector<ViewRun>& runs, const ViewOptions& option
     entry["num_frames"] = run.times.size();
     entry["non_finite_from"] = run.non_finite_from >= 0 ? Json(run.non_finite_from) : Json(nullptr);
     entry["contacts"] = run.has_contacts ? Json(run.contacts) : Json(nullptr);
-    entry["positions"] = add_blob("p", positions);
-    entry["orientations"] = add_blob("q", orientations);
+    entry["chunks"] = chunk_list;
     if (k > 0) {
       // Per frame: the largest and the root-mean-square distance of a segment centre from the
       // first run's (m), from the unquantised positions.
@@ -703,12 +710,20 @@ size_t WriteViewPage(const std::vector<ViewRun>& runs, const ViewOptions& option
         << "<title>" << EscapeHtml(title) << " - rodsim view</title>\n</head>\n<body>\n"
         << "<noscript>This page plays a rod simulation with JavaScript and WebGL.</noscript>\n"
         << "<script type=\"application/json\" id=\"ws-meta\">" << JsonForScript(meta)
-        << "</script>\n";
-    for (const auto& [id, bytes] : blobs) {
-      out << "<script type=\"application/octet-stream\" id=\"" << id << "\">"
-          << Base64(bytes, 0, bytes.size()) << "</script>\n";
+        << "</script>\n<script>" << script << "</script>\n";
+    for (size_t c = 0;; ++c) {
+      bool any = false;
+      for (size_t k = 0; k < run_chunks.size(); ++k) {
+        if (c >= run_chunks[k].size()) continue;
+        any = true;
+        const std::string& bytes = run_chunks[k][c];
+        out << "<script type=\"application/octet-stream\" id=\"ws-chunk-" << k << "-" << c << "\">"
+            << Base64(bytes, 0, bytes.size()) << "</script>\n";
+      }
+      if (!any) break;
     }
-    out << "<script>" << script << "</script>\n</body>\n</html>\n";
+    // The viewer takes a chunk as complete once an element follows it.
+    out << "<div id=\"ws-end\" hidden></div>\n</body>\n</html>\n";
     out.close();
     if (!out) {
       std::filesystem::remove(temporary);

@@ -7,8 +7,12 @@
 // the differences between runs) and the positions and orientations as base64 binary, frame by
 // frame, either float32 or quantised (positions to 16 bits per axis over the trajectories'
 // bounding box, orientations to 32 bits, "smallest three" quaternions), so that large runs stay
-// a few bytes per segment and frame. Differences between side-by-side runs are computed here in
-// double precision, before any quantisation.
+// a few bytes per segment and frame. The header and the script come first and the frames follow
+// in chunks of a few frames, in frame order: the browser runs the viewer as soon as it has parsed
+// the script and shows the first frame while it is still parsing a large page (parsing the base64
+// text, about 30 MB/s, is what a large page's load time is made of); a chunk is decoded when a
+// frame in it is first shown. Differences between side-by-side runs are computed here in double
+// precision, before any quantisation.
 #pragma once
 
 #include <string>

@@ -1,6 +1,7 @@
-// The page's data: the JSON header written by `rodsim view` and the base64 blobs of positions
-// and orientations (float32 or quantised), decoded once into typed arrays and read one frame at
-// a time, plus the per-segment fields the rods can be coloured by.
+// The page's data: the JSON header written by `rodsim view` and the frames in base64 chunks of a
+// few frames each (float32 or quantised), which the page reads while the browser is still parsing
+// the rest: a chunk is decoded into typed-array views the first time one of its frames is shown.
+// Also the per-segment fields the rods can be coloured by.
 
 export function readMeta() {
   return JSON.parse(document.getElementById('ws-meta').textContent);
@@ -14,25 +15,15 @@ function decodeBase64(text) {
   return bytes;
 }
 
-// One blob from its <script> chunks; the chunks' text is dropped afterwards to free memory.
-function readBlob(blob) {
-  const bytes = new Uint8Array(blob.bytes);
-  let offset = 0;
-  for (const id of blob.chunks) {
-    const element = document.getElementById(id);
-    const part = decodeBase64(element.textContent);
-    bytes.set(part, offset);
-    offset += part.length;
-    element.textContent = '';
-  }
-  if (offset !== blob.bytes) {
-    throw new Error(`${blob.chunks[0]}: ${offset} bytes decoded, the header says ${blob.bytes}`);
-  }
-  return bytes.buffer;
+// Whether the parser is done with `element`: something follows it (view.cc ends the page with
+// an element after the last chunk), or the whole document is parsed.
+function parsed(element) {
+  return element !== null && (element.nextSibling !== null || document.readyState !== 'loading');
 }
 
 // One run's frames. positions(f) and orientations(f) fill reusable arrays: centres (x, y, z) and
-// quaternions in three.js order (x, y, z, w), one per segment.
+// quaternions in three.js order (x, y, z, w), one per segment. numLoaded() counts the frames
+// whose chunks the browser has parsed so far, from the first on.
 export class RunData {
   constructor(meta, run) {
     this.numSegments = meta.num_segments;
@@ -41,14 +32,49 @@ export class RunData {
     this.quantised = meta.precision === 'quantised';
     this.boxMin = meta.position_box.min;
     this.boxStep = meta.position_box.step;
-    const positions = readBlob(run.positions), orientations = readBlob(run.orientations);
-    this.rawPositions = this.quantised ? new Uint16Array(positions) : new Float32Array(positions);
-    this.rawOrientations = this.quantised ? new Uint32Array(orientations) : new Float32Array(orientations);
+    this.framesPerChunk = meta.frames_per_chunk;
+    this.chunks = run.chunks.map((chunk) => ({ ...chunk, positions: null, orientations: null }));
+    this.numParsedChunks = 0;
     this.contacts = run.contacts;  // per frame: [a0, b0, a1, b1, ...], or null
   }
 
+  numLoaded() {
+    while (this.numParsedChunks < this.chunks.length &&
+           parsed(document.getElementById(this.chunks[this.numParsedChunks].id))) {
+      ++this.numParsedChunks;
+    }
+    if (this.numParsedChunks === this.chunks.length) return this.numFrames;
+    const next = this.chunks[this.numParsedChunks];
+    return next.first_frame;
+  }
+
+  // The chunk of `frame`, decoded on first use: views onto the decoded bytes, no copies. The
+  // element's text is dropped then, to free the memory.
+  chunk(frame) {
+    const chunk = this.chunks[Math.floor(frame / this.framesPerChunk)];
+    if (!chunk.positions) {
+      const element = document.getElementById(chunk.id);
+      if (!parsed(element)) throw new Error(`${chunk.id}: frame ${frame} is not loaded yet`);
+      const bytes = decodeBase64(element.textContent);
+      if (bytes.length !== chunk.bytes) {
+        throw new Error(`${chunk.id}: ${bytes.length} bytes decoded, the header says ${chunk.bytes}`);
+      }
+      element.textContent = '';
+      const values = chunk.num_frames * this.numSegments;
+      if (this.quantised) {
+        chunk.orientations = new Uint32Array(bytes.buffer, bytes.byteOffset, values);
+        chunk.positions = new Uint16Array(bytes.buffer, bytes.byteOffset + 4 * values, 3 * values);
+      } else {
+        chunk.orientations = new Float32Array(bytes.buffer, bytes.byteOffset, 4 * values);
+        chunk.positions = new Float32Array(bytes.buffer, bytes.byteOffset + 16 * values, 3 * values);
+      }
+    }
+    return chunk;
+  }
+
   positions(frame, out = new Float32Array(3 * this.numSegments)) {
-    const n = 3 * this.numSegments, base = frame * n, raw = this.rawPositions;
+    const chunk = this.chunk(frame), raw = chunk.positions;
+    const n = 3 * this.numSegments, base = (frame - chunk.first_frame) * n;
     if (!this.quantised) {
       out.set(raw.subarray(base, base + n));
       return out;
@@ -63,10 +89,11 @@ export class RunData {
   }
 
   orientations(frame, out = new Float32Array(4 * this.numSegments)) {
-    const n = this.numSegments, raw = this.rawOrientations;
+    const chunk = this.chunk(frame), raw = chunk.orientations;
+    const n = this.numSegments, base = (frame - chunk.first_frame) * n;
     if (!this.quantised) {
       // Stored w, x, y, z.
-      for (let s = 0, i = 4 * frame * n; s < n; ++s, i += 4) {
+      for (let s = 0, i = 4 * base; s < n; ++s, i += 4) {
         out[4 * s] = raw[i + 1]; out[4 * s + 1] = raw[i + 2];
         out[4 * s + 2] = raw[i + 3]; out[4 * s + 3] = raw[i];
       }
@@ -76,7 +103,7 @@ export class RunData {
     // three in 10 bits each over [-1/sqrt 2, 1/sqrt 2].
     const q = [0, 0, 0, 0];
     for (let s = 0; s < n; ++s) {
-      const packed = raw[frame * n + s];
+      const packed = raw[base + s];
       const largest = packed >>> 30;
       let sum = 0;
       for (let c = 0, shift = 20; c < 4; ++c) {

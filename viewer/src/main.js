@@ -1,5 +1,9 @@
 // The rodsim viewer: reads the data `rodsim view` embedded in the page, shows every run in its
 // own viewport with one shared camera and clock, and drives playback, colouring and the charts.
+// The script comes before the frames in the page: it starts with the header alone, draws the
+// first frame as soon as the browser has parsed its chunk and lets the slider and playback reach
+// further as more chunks are parsed; the hash parameters, the self-test and the report wait for
+// the whole page.
 // URL hash parameters (for links, reproducible pictures and the tests): frame=N|last, field=NAME,
 // canvas=WxH (a fixed size of each viewport in CSS px), camera=x,y,z,tx,ty,tz (position and
 // target), selftest=1, measure=1 (time ten frames of playback into the report).
@@ -40,7 +44,7 @@ export class Viewer {
     this.times = meta.frame_times;
     this.numFrames = this.times.length;
     this.runs = meta.runs.map((run) => new RunData(meta, run));
-    timing.decoded = performance.now();
+    this.numLoaded = 0;  // frames whose chunks the browser has parsed, from the first on
     this.frame = 0;
     this.playing = false;
     this.speed = 1;
@@ -103,6 +107,7 @@ export class Viewer {
     this.slider = html('input', { id: 'ws-slider', type: 'range', min: 0, max: this.numFrames - 1, step: 1, value: 0 });
     this.slider.addEventListener('input', () => this.setFrame(Number(this.slider.value)));
     this.timeLabel = html('span', { id: 'ws-time' });
+    this.loadingLabel = html('span', { id: 'ws-loading', class: 'ws-sub' });
     this.speedSelect = html('select', { id: 'ws-speed', title: 'playback speed (simulated s per s)' },
       ...SPEEDS.map((s) => html('option', { value: s, text: `${s}x` })));
     this.speedSelect.value = '1';
@@ -110,7 +115,7 @@ export class Viewer {
     const reset = html('button', { id: 'ws-reset', text: 'Reset view' });
     reset.addEventListener('click', () => this.resetView());
     sidebar.append(html('div', { class: 'ws-row' }, this.playButton, this.slider),
-      html('div', { class: 'ws-row' }, this.timeLabel),
+      html('div', { class: 'ws-row' }, this.timeLabel, this.loadingLabel),
       html('div', { class: 'ws-row' }, 'speed', this.speedSelect, reset));
 
     // Colouring, contacts, scale.
@@ -212,8 +217,22 @@ export class Viewer {
     });
   }
 
+  // Counts the frames every run has (or has no more of) so far; true when that number grew.
+  updateLoaded() {
+    const loaded = Math.min(...this.runs.map((data) => {
+      const n = data.numLoaded();
+      return n === data.numFrames ? this.numFrames : n;
+    }));
+    if (loaded === this.numLoaded) return false;
+    this.numLoaded = loaded;
+    this.slider.max = Math.max(0, loaded - 1);
+    this.loadingLabel.textContent = loaded < this.numFrames ? `loading: ${loaded} of ${this.numFrames} frames` : '';
+    return true;
+  }
+
   setFrame(frame) {
-    this.frame = Math.min(Math.max(0, Math.round(frame)), this.numFrames - 1);
+    if (this.numLoaded === 0) return;
+    this.frame = Math.min(Math.max(0, Math.round(frame)), this.numLoaded - 1);
     this.scenes.forEach((scene) => scene.setFrame(this.frame));
     if (this.field !== 'rod') this.applyColours();
     this.slider.value = this.frame;
@@ -227,17 +246,18 @@ export class Viewer {
     this.dirty = true;
   }
 
-  // The value range of a field over every frame of every run, so that colours compare in time.
+  // The value range of a field over every frame of every run, so that colours compare in time
+  // (over the frames loaded so far while the page is loading).
   range(field) {
-    if (!this.fieldRange[field]) {
+    if (!this.fieldRange[field] || this.fieldRange[field].numLoaded < this.numLoaded) {
       let lo = Infinity, hi = -Infinity;
       this.runs.forEach((data) => {
-        for (let f = 0; f < data.numFrames; ++f) {
+        for (let f = 0; f < Math.min(data.numFrames, this.numLoaded); ++f) {
           const v = fieldValues(field, this.meta, data, f, this.values, this.scratch);
           for (let s = 0; s < v.length; ++s) { lo = Math.min(lo, v[s]); hi = Math.max(hi, v[s]); }
         }
       });
-      this.fieldRange[field] = hi > lo ? [lo, hi] : [lo, lo + 1e-12];
+      this.fieldRange[field] = Object.assign(hi > lo ? [lo, hi] : [lo, lo + 1e-12], { numLoaded: this.numLoaded });
     }
     return this.fieldRange[field];
   }
@@ -279,7 +299,7 @@ export class Viewer {
   }
 
   play() {
-    if (this.frame >= this.numFrames - 1) this.setFrame(0);
+    if (this.numLoaded === this.numFrames && this.frame >= this.numFrames - 1) this.setFrame(0);
     this.playing = true;
     this.clock = this.times[this.frame];
     this.lastTick = null;
@@ -291,14 +311,16 @@ export class Viewer {
     this.playButton.textContent = 'Play';
   }
 
-  // Moves the clock by `seconds` of wall time at the playback speed; loops at the end.
+  // Moves the clock by `seconds` of wall time at the playback speed; loops at the end, and waits
+  // at the last loaded frame while the page is still loading.
   advance(seconds) {
-    const end = this.times[this.numFrames - 1];
+    if (this.numLoaded === 0) return;
+    const end = this.times[this.numLoaded - 1];
     this.clock += seconds * this.speed;
-    if (this.clock > end) this.clock = this.times[0];
+    if (this.clock > end) this.clock = this.numLoaded < this.numFrames ? end : this.times[0];
     let f = this.frame;
     if (this.times[f] > this.clock) f = 0;
-    while (f + 1 < this.numFrames && this.times[f + 1] <= this.clock) ++f;
+    while (f + 1 < this.numLoaded && this.times[f + 1] <= this.clock) ++f;
     if (f !== this.frame) this.setFrame(f);
   }
 
@@ -335,6 +357,18 @@ export class Viewer {
   }
 }
 
+// Draws and reads back one pixel: reading waits until the GPU has finished the frame.
+function drawAndWait(viewer) {
+  viewer.render();
+  const gl = viewer.renderer.getContext();
+  gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, new Uint8Array(4));
+}
+
+function fail(error) {
+  console.error(error);
+  document.body.append(html('div', { class: 'ws-error', text: `The viewer could not start: ${error.message}` }));
+}
+
 function start() {
   const hash = new URLSearchParams(location.hash.slice(1));
   let viewer = null;
@@ -343,34 +377,61 @@ function start() {
     viewer = new Viewer(readMeta(), size ? { width: Number(size[1]), height: Number(size[2]) } : null);
     const camera = (hash.get('camera') || '').split(',').map(Number);
     if (camera.length === 6 && camera.every(Number.isFinite)) viewer.setCamera(camera.slice(0, 3), camera.slice(3));
+  } catch (error) {
+    fail(error);
+    writeReport(null, timing, problems);
+    return;
+  }
+  const frame = hash.get('frame');
+  let failed = false;
+  // Each time the parser has added elements: the frames now loaded, and the first one drawn as
+  // soon as it is there (playing on unless the hash asks for a frame).
+  const onParsed = () => {
+    if (failed || !viewer.updateLoaded() || timing.firstFrame !== undefined) return;
+    viewer.setField('rod');
+    viewer.setFrame(0);
+    drawAndWait(viewer);
+    timing.firstFrame = performance.now();
+    timing.framesAtFirstFrame = viewer.numLoaded;
+    if (frame === null && !hash.get('selftest') && !hash.get('measure')) viewer.play();
+  };
+  const guarded = (f) => () => {
+    try {
+      f();
+    } catch (error) {
+      failed = true;
+      fail(error);
+      writeReport(viewer, timing, problems);
+    }
+  };
+  const observer = new MutationObserver(guarded(onParsed));
+  observer.observe(document.body, { childList: true });
+  document.addEventListener('DOMContentLoaded', guarded(() => {
+    observer.disconnect();
+    onParsed();
+    if (failed) return;
+    viewer.updateLoaded();
+    timing.loaded = performance.now();
     const field = hash.get('field');
     viewer.setField(field && FIELDS[field] ? field : 'rod');
-    const frame = hash.get('frame');
-    viewer.setFrame(frame === 'last' ? viewer.numFrames - 1 : Number(frame) || 0);
+    if (frame !== null) viewer.setFrame(frame === 'last' ? viewer.numFrames - 1 : Number(frame) || 0);
     timing.framed = performance.now();
-    viewer.render();
-    // Time to the first drawn frame: reading one pixel waits until the GPU has finished it.
-    const gl = viewer.renderer.getContext();
-    gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, new Uint8Array(4));
-    timing.firstFrame = performance.now();
+    drawAndWait(viewer);
+    timing.drawn = performance.now();
     if (hash.get('measure')) {
       // Playback cost: place, colour and draw ten frames, each read back (ms per frame).
       const begin = performance.now();
       for (let k = 1; k <= 10; ++k) {
         viewer.setFrame((viewer.frame + 1) % viewer.numFrames);
-        viewer.render();
-        gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, new Uint8Array(4));
+        drawAndWait(viewer);
       }
       timing.msPerFrame = (performance.now() - begin) / 10;
     }
     if (hash.get('selftest')) runSelfTest(viewer);
-    if (frame === null && !hash.get('selftest')) viewer.play();
-    requestAnimationFrame((t) => viewer.loop(t));
-  } catch (error) {
-    console.error(error);
-    document.body.append(html('div', { class: 'ws-error', text: `The viewer could not start: ${error.message}` }));
-  }
-  writeReport(viewer, timing, problems);
+    writeReport(viewer, timing, problems);
+  }));
+  requestAnimationFrame((t) => viewer.loop(t));
+  onParsed();
 }
 
 start();

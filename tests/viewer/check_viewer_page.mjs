@@ -272,6 +272,12 @@ function main() {
   run(rodsim, ['view', '--trajectory', trajectories.join(','), '--summary', summaries.join(','), '--out', page]);
   const html = readFileSync(page, 'utf8');
   expect(!/<(script|link|img|iframe)\b[^>]*\b(src|href)=/i.test(html), 'the page loads no external script, style or image');
+  // The frames come in chunks after the script; the pixel checks at the first and the last frame
+  // then read different chunks, which is what makes them test the chunked decoding.
+  const meta = JSON.parse(/<script type="application\/json" id="ws-meta">([^<]*)<\/script>/.exec(html)[1]);
+  const chunks = meta.runs.map((r) => r.chunks.length);
+  expect(chunks.every((n) => n > 1) && html.indexOf('id="ws-chunk-0-0"') > html.indexOf('<script>'),
+         `the frames come in several chunks (${chunks.join(', ')}) after the viewer's script`);
   const trajectory = trajectories.map((t) => JSON.parse(readFileSync(t, 'utf8')));
   const summary = summaries.map((s) => JSON.parse(readFileSync(s, 'utf8')));
   const last = trajectory[0].frames.length - 1, h = trajectory[0].time_step;

@@ -68,7 +68,7 @@ export class Viewer {
     this.scratch = { a: new Float32Array(3 * meta.num_segments), b: new Float32Array(3 * meta.num_segments) };
     this.resize();
     this.resetView();
-    new ResizeObserver(() => { this.resize(); this.render(); }).observe(this.holder);
+    new ResizeObserver(() => { this.resize(); if (this.numLoaded > 0) this.render(); }).observe(this.holder);
     window.addEventListener('keydown', (event) => this.onKey(event));
   }
 
@@ -352,7 +352,8 @@ export class Viewer {
       if (this.lastTick !== null) this.advance((now - this.lastTick) / 1000);
       this.lastTick = now;
     }
-    if (this.dirty) this.render();
+    // Nothing to draw before the first frame is loaded.
+    if (this.dirty && this.numLoaded > 0) this.render();
     requestAnimationFrame((t) => this.loop(t));
   }
 }
@@ -388,6 +389,7 @@ function start() {
   // soon as it is there (playing on unless the hash asks for a frame).
   const onParsed = () => {
     if (failed || !viewer.updateLoaded() || timing.firstFrame !== undefined) return;
+    timing.firstChunk = performance.now();
     viewer.setField('rod');
     viewer.setFrame(0);
     drawAndWait(viewer);
@@ -426,6 +428,10 @@ function start() {
         drawAndWait(viewer);
       }
       timing.msPerFrame = (performance.now() - begin) / 10;
+      // Of which placing the segments (decoding, matrices, colours) without drawing.
+      const placing = performance.now();
+      for (let k = 1; k <= 10; ++k) viewer.setFrame((viewer.frame + 1) % viewer.numFrames);
+      timing.msPerFramePlacing = (performance.now() - placing) / 10;
     }
     if (hash.get('selftest')) runSelfTest(viewer);
     writeReport(viewer, timing, problems);

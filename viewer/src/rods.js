@@ -13,11 +13,41 @@ const FIXED_COLOUR = '#303030';
 const STRIPE_BRIGHTNESS = 0.3;  // the stripe's colour relative to the rod's
 const STRIPE_HALF_WIDTH = Math.PI / 9;  // rad, around the local +x and -x axes
 
-// A capsule along z of the given radius and cylinder length, non-indexed so that each triangle
-// can carry its own colour: dark where it faces the local +x or -x axis (the stripes).
-function stripedCapsule(radius, length, detail) {
-  const geometry = new THREE.CapsuleGeometry(radius, length, detail.cap, detail.radial)
-    .rotateX(Math.PI / 2).toNonIndexed();
+// Above this many segments, a segment is a few pixels on screen: each is drawn as an open
+// hexagonal prism (24 vertices) with cheaper lighting instead of a capsule (about 1,000), since
+// drawing is what playback of a large scene costs.
+const MANY_SEGMENTS = 5000;
+
+// An open hexagonal prism along z of the given radius and length: a face centred on +x and one
+// on -x drawn dark (the stripes), normals pointing away from the axis so that it shades round.
+function stripedPrism(radius, length) {
+  const positions = [], normals = [], colours = [], indices = [];
+  for (let face = 0; face < 6; ++face) {
+    const centre = (face * Math.PI) / 3, brightness = face % 3 === 0 ? STRIPE_BRIGHTNESS : 1;
+    const base = positions.length / 3;
+    for (const a of [centre - Math.PI / 6, centre + Math.PI / 6]) {
+      for (const z of [-length / 2, length / 2]) {
+        positions.push(radius * Math.cos(a), radius * Math.sin(a), z);
+        normals.push(Math.cos(a), Math.sin(a), 0);
+        colours.push(brightness, brightness, brightness);
+      }
+    }
+    indices.push(base, base + 2, base + 1, base + 1, base + 2, base + 3);
+  }
+  const geometry = new THREE.BufferGeometry();
+  geometry.setAttribute('position', new THREE.Float32BufferAttribute(positions, 3));
+  geometry.setAttribute('normal', new THREE.Float32BufferAttribute(normals, 3));
+  geometry.setAttribute('color', new THREE.Float32BufferAttribute(colours, 3));
+  geometry.setIndex(indices);
+  return geometry;
+}
+
+// A segment's shape along z, of the given radius and length. Few segments: a capsule,
+// non-indexed so that each triangle can carry its own colour, dark where it faces the local +x
+// or -x axis (the stripes); many: stripedPrism.
+function stripedSegment(radius, length, many) {
+  if (many) return stripedPrism(radius, length);
+  const geometry = new THREE.CapsuleGeometry(radius, length, 3, 16).rotateX(Math.PI / 2).toNonIndexed();
   const position = geometry.getAttribute('position');
   const colours = new Float32Array(position.count * 3);
   for (let t = 0; t < position.count; t += 3) {
@@ -78,18 +108,25 @@ export class RodScene {
     sun.position.copy(upDirection(meta)).multiplyScalar(3).add(new THREE.Vector3(1.5, 0, 2));
     this.scene.add(sun);
 
-    // Fewer triangles per capsule when there are many segments.
-    const many = meta.num_segments > 5000;
-    const detail = many ? { cap: 1, radial: 8 } : { cap: 3, radial: 16 };
-    const material = new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.55, metalness: 0 });
-    this.rodMeshes = meta.rods.map((rod) => {
-      const mesh = new THREE.InstancedMesh(stripedCapsule(rod.radius, rod.length / rod.segments, detail),
-                                           material, rod.segments);
+    const many = meta.num_segments > MANY_SEGMENTS;
+    const material = many ? new THREE.MeshLambertMaterial({ vertexColors: true, side: THREE.DoubleSide })
+                          : new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.55, metalness: 0 });
+    // One instanced mesh, so one draw call, per shape: the segments of all rods of one radius and
+    // segment length; segments[i] is the segment of instance i.
+    const shapes = new Map();
+    meta.rods.forEach((rod) => {
+      const key = `${rod.radius} ${rod.length / rod.segments}`;
+      if (!shapes.has(key)) shapes.set(key, { rod, segments: [] });
+      for (let i = 0; i < rod.segments; ++i) shapes.get(key).segments.push(rod.first_segment + i);
+    });
+    this.segmentMeshes = [...shapes.values()].map(({ rod, segments }) => {
+      const mesh = new THREE.InstancedMesh(stripedSegment(rod.radius, rod.length / rod.segments, many),
+                                           material, segments.length);
       mesh.frustumCulled = false;  // instances move every frame; their bounds are not tracked
       mesh.instanceMatrix.setUsage(THREE.DynamicDrawUsage);
       mesh.setColorAt(0, new THREE.Color());  // creates the per-instance colour buffer
       this.scene.add(mesh);
-      return mesh;
+      return { mesh, segments: Int32Array.from(segments) };
     });
 
     // Fixed segments: a dark box around each.
@@ -160,11 +197,11 @@ export class RodScene {
     this.frame = frame;
     const p = this.data.positions(frame, this.positions), q = this.data.orientations(frame, this.orientations);
     const matrix = new THREE.Matrix4(), quaternion = new THREE.Quaternion(), position = new THREE.Vector3();
-    this.meta.rods.forEach((rod, r) => {
-      const array = this.rodMeshes[r].instanceMatrix.array;
-      for (let i = 0; i < rod.segments; ++i) writeRigidMatrix(array, 16 * i, p, q, rod.first_segment + i);
-      this.rodMeshes[r].instanceMatrix.needsUpdate = true;
-    });
+    for (const { mesh, segments } of this.segmentMeshes) {
+      const array = mesh.instanceMatrix.array;
+      for (let i = 0; i < segments.length; ++i) writeRigidMatrix(array, 16 * i, p, q, segments[i]);
+      mesh.instanceMatrix.needsUpdate = true;
+    }
     this.fixed.forEach(({ rod, segment }, k) => {
       const r = this.meta.rods[rod], l = r.length / r.segments;
       quaternion.set(q[4 * segment], q[4 * segment + 1], q[4 * segment + 2], q[4 * segment + 3]);
@@ -203,11 +240,14 @@ export class RodScene {
 
   // Per-segment colours: `colours` holds r, g, b (linear) per segment.
   setColours(colours) {
-    this.meta.rods.forEach((rod, r) => {
-      const mesh = this.rodMeshes[r];
-      mesh.instanceColor.array.set(colours.subarray(3 * rod.first_segment, 3 * (rod.first_segment + rod.segments)));
+    for (const { mesh, segments } of this.segmentMeshes) {
+      const array = mesh.instanceColor.array;
+      for (let i = 0; i < segments.length; ++i) {
+        const s = segments[i];
+        array[3 * i] = colours[3 * s]; array[3 * i + 1] = colours[3 * s + 1]; array[3 * i + 2] = colours[3 * s + 2];
+      }
       mesh.instanceColor.needsUpdate = true;
-    });
+    }
   }
 
   activeContacts() {

@@ -36,7 +36,7 @@ export function writeReport(viewer, timing, problems) {
 }
 
 function matrices(viewer) {
-  return Array.from(viewer.scenes[0].rodMeshes[0].instanceMatrix.array);
+  return Array.from(viewer.scenes[0].segmentMeshes[0].mesh.instanceMatrix.array);
 }
 
 function same(a, b) {
@@ -96,7 +96,7 @@ export function runSelfTest(viewer) {
   for (const field of Object.keys(FIELDS)) {
     viewer.fieldSelect.value = field;
     viewer.fieldSelect.dispatchEvent(new Event('change'));
-    const colours = Array.from(viewer.scenes[0].rodMeshes[0].instanceColor.array);
+    const colours = Array.from(viewer.scenes[0].segmentMeshes[0].mesh.instanceColor.array);
     check(`colouring by ${field} gives colours`, viewer.field === field && colours.every((c) => Number.isFinite(c) && c >= 0 && c <= 1));
     if (!FIELDS[field].categorical) ranges[field] = viewer.range(field);
   }

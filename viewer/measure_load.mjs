@@ -1,7 +1,11 @@
 // Page sizes and load times of the viewer (the table of docs/viewer.md): a single rod, a contact
 // scene and 200 cantilevers of 100 segments (20,000 segments) for 500 steps, at every frame and at
 // every 5th, each page loaded REPEATS times in headless Chromium (software WebGL, SwiftShader).
-// Prints a Markdown table of medians. Usage (after a build, with chromium installed):
+// Prints a Markdown table of medians of the page's own clock (performance.now() from navigation
+// start): when the viewer's script starts, when the first frame is drawn (and how many frames
+// had been parsed then: the rest is still being parsed), when the whole page is parsed and every
+// frame can be shown, and the cost of one frame of playback (placing, colouring and drawing ten
+// frames, each read back) and of its placing alone. Usage (after a build, with chromium installed):
 //   node viewer/measure_load.mjs [REPEATS]        writes its pages into out/viewer_measure/
 import { execFileSync, spawnSync } from 'node:child_process';
 import { mkdirSync, mkdtempSync, rmSync, statSync, writeFileSync } from 'node:fs';
@@ -33,8 +37,8 @@ const pages = [
   ['200 rods, every 5th frame', join(out, 'many_rods.json'), 5],
 ];
 const median = (values) => values.slice().sort((a, b) => a - b)[Math.floor(values.length / 2)];
-console.log('| page | segments | frames | page MB | HTML parsed (ms) | decoded (ms) | first frame drawn (ms) | ms per frame of playback |');
-console.log('|---|---:|---:|---:|---:|---:|---:|---:|');
+console.log('| page | segments | frames | page MB | script starts (ms) | first frame drawn (ms) | frames parsed then | all frames parsed (ms) | ms per frame of playback | of which placing |');
+console.log('|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|');
 pages.forEach(([name, scene, every], k) => {
   const page = join(out, `page_${k}.html`);
   execFileSync(rodsim, ['simulate', '--scene', resolve(root, scene), '--frame-every', String(every), '--quiet',
@@ -52,11 +56,11 @@ pages.forEach(([name, scene, every], k) => {
     if (report.problems.length) throw new Error(`${name}: ${JSON.stringify(report.problems)}`);
     runs.push(report);
   }
-  const t = (key) => median(runs.map((r) => r.timing[key])).toFixed(0);
+  const t = (key, digits = 0) => median(runs.map((r) => r.timing[key])).toFixed(digits);
   const meta = JSON.parse(execFileSync('node', ['-e', `
     const html = require('fs').readFileSync(${JSON.stringify(page)}, 'latin1');
     const m = /id="ws-meta">([^<]*)</.exec(html); const j = JSON.parse(m[1]);
     console.log(JSON.stringify({ segments: j.num_segments, frames: j.frame_times.length }));`], { encoding: 'utf8' }));
   console.log(`| ${name} | ${meta.segments} | ${meta.frames} | ${(statSync(page).size / 1e6).toFixed(1)} | ${t('scriptStart')} | ` +
-              `${t('decoded')} | ${t('firstFrame')} | ${median(runs.map((r) => r.timing.msPerFrame)).toFixed(0)} |`);
+              `${t('firstFrame')} | ${t('framesAtFirstFrame')} | ${t('loaded')} | ${t('msPerFrame')} | ${t('msPerFramePlacing', 1)} |`);
 });

@@ -176,7 +176,7 @@ Picture Layout(const std::vector<PlotFrame>& frames, const SideViewOptions& opti
     picture.ground_text = "ground (" + std::string(1, names[std::abs(n[b]) >= std::abs(n[a]) ? b : a]) +
                           " = " + Number(options.ground_height) + " m)";
   } else if (options.has_ground) {
-    picture.ground_text = "the ground plane faces the viewer";
+    picture.ground_text = "ground: faces the viewer";
   }
 
   for (size_t f = 0; f < frames.size(); ++f) {

@@ -86,3 +86,29 @@ rodsim_view_test(RodsimViewRefuses.FewerSummariesThanTrajectories
 rodsim_view_test(RodsimSimulateRefuses.AnUnknownPlotPlane
                  "simulate|--scene|${PROJECT_SOURCE_DIR}/scenes/bending_rod.json|--plot-plane|ab|--summary|@OUT@"
                  REFUSED EXPECT "--plot-plane: 'ab' is not one of xy, xz, yz")
+
+# Side views that explain themselves (side_view_test.cmake): EXPECT and ABSENT are "|"-separated.
+function(side_view_test name args)
+  cmake_parse_arguments(ARG "" "" "EXPECT;ABSENT" ${ARGN})
+  string(REPLACE ";" "|" expect "${ARG_EXPECT}")
+  string(REPLACE ";" "|" absent "${ARG_ABSENT}")
+  string(REPLACE "." "_" folder "${name}")
+  add_test(NAME ${name}
+           COMMAND ${CMAKE_COMMAND} -DRODSIM=$<TARGET_FILE:rodsim> "-DARGS=${args}"
+                   -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/${folder} "-DEXPECT=${expect}"
+                   "-DABSENT=${absent}" -P ${CMAKE_CURRENT_SOURCE_DIR}/side_view_test.cmake)
+endfunction()
+set(helix ${PROJECT_SOURCE_DIR}/scenes/helix_on_ground.json)
+side_view_test(RodsimSideViewShows.AxesInMetresTheGroundLineATimeBarAndALegend
+               "simulate|--scene|${helix}|--steps|20|--quiet|--plot|@OUT@"
+               EXPECT "helix_on_ground.json: rods over time, x-y plane" "x (m)" "y (m)" "time (s)"
+                      "rod centre line" "last instant" "ground (y = 0 m)"
+               ABSENT "faces the viewer")
+side_view_test(RodsimSideViewShows.TheChosenPlane
+               "simulate|--scene|${helix}|--steps|20|--quiet|--plot-plane|xz|--plot|@OUT@"
+               EXPECT "x-z plane" "x (m)" "z (m)" "time (s)" "ground: faces the viewer"
+               ABSENT "y (m)" "ground (y = 0 m)")
+side_view_test(RodsimSideViewShows.NoGroundWhereTheSceneHasNone
+               "simulate|--scene|${PROJECT_SOURCE_DIR}/scenes/bending_rod.json|--steps|10|--quiet|--plot-plane|yz|--plot|@OUT@"
+               EXPECT "y-z plane" "y (m)" "z (m)" "time (s)" "rod centre line"
+               ABSENT "ground")

@@ -8,7 +8,8 @@ get_property(viewer_reason GLOBAL PROPERTY WARMSTART_VIEWER_MISSING_REASON)
 set(data ${CMAKE_CURRENT_SOURCE_DIR}/data)
 
 # In the browser: one test per kind of page, never two Chromiums at once.
-foreach(pair "ASingleRod;single" "AContactScene;contact" "TwoRunsSideBySide;side_by_side")
+foreach(pair "ASingleRod;single" "AContactScene;contact" "TwoRunsSideBySide;side_by_side"
+             "FiveThousandSegmentsAsPrisms;many")
   list(GET pair 0 name)
   list(GET pair 1 case)
   set(test ViewerInChromiumShows.${name})

@@ -4,7 +4,7 @@
 // the slider, play and colouring working (the page's #selftest), the overlay showing the
 // summary's numbers, contacts and side-by-side differences matching what this script computes
 // from the trajectory files itself.
-// Usage: node check_viewer_page.mjs --case single|contact|side_by_side --rodsim BIN
+// Usage: node check_viewer_page.mjs --case single|contact|side_by_side|many --rodsim BIN
 //        --source-dir DIR --out DIR          (exit 0: pass, 1: fail, 77: skipped, no Chromium)
 import { execFileSync, spawnSync } from 'node:child_process';
 import { existsSync, mkdirSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
@@ -31,7 +31,7 @@ const kMinClearPoints = 5;
 const kDisplayedRelativeTolerance = 5e-3;
 // Chromium's own WebGL performance notes (SwiftShader reading pixels back) are not page errors.
 const kAllowedConsole = /GL Driver Message \(OpenGL, Performance/;
-const kCanvas = { single: [800, 500], contact: [800, 500], side_by_side: [430, 500] };
+const kCanvas = { single: [800, 500], contact: [800, 500], side_by_side: [430, 500], many: [800, 500] };
 const kWindowSize = '1200,700';
 
 const args = Object.fromEntries(process.argv.slice(2).reduce((pairs, a, i, all) => {
@@ -254,12 +254,14 @@ function main() {
   const out = args.out, source = args['source-dir'], rodsim = args.rodsim, name = args.case;
   rmSync(out, { recursive: true, force: true });
   mkdirSync(out, { recursive: true });
-  const scene = (file) => join(source, 'scenes', file);
+  const scene = (file) => (file.startsWith('/') ? file : join(source, 'scenes', file));
   const runs = {
     single: [['bending_rod.json', ['--steps', '40']]],
     contact: [['helix_on_ground.json', ['--steps', '60']]],
     side_by_side: [['bending_rod.json', ['--steps', '40']],
                    ['bending_rod.json', ['--steps', '40', '--model', join(source, 'models', 'bending.json')]]],
+    // Above 5,000 segments the viewer draws prisms instead of capsules (viewer/src/rods.js).
+    many: [[join(source, 'tests', 'viewer', 'data', 'many_segments.json'), ['--steps', '20']]],
   }[name];
   const trajectories = [], summaries = [];
   runs.forEach(([file, extra], k) => {
@@ -288,6 +290,8 @@ function main() {
   const firstOk = checkPage('first frame', first), finalOk = checkPage('last frame', final);
   if (!firstOk || !finalOk) return;
   expect(first.report.frame === 0 && final.report.frame === last, `the hash selects the frame (0 and ${last})`);
+  const shape = name === 'many' ? 'prism' : 'capsule';
+  expect(final.report.segmentShape === shape, `segments are drawn as ${final.report.segmentShape}s (${shape}s expected)`);
   for (const c of first.selftest ? first.selftest.checks : [{ name: 'the self-test ran', ok: false }]) {
     expect(c.ok, `self-test: ${c.name}${c.detail ? ` (${c.detail})` : ''}`);
   }

@@ -109,6 +109,7 @@ export class RodScene {
     this.scene.add(sun);
 
     const many = meta.num_segments > MANY_SEGMENTS;
+    this.segmentShape = many ? 'prism' : 'capsule';
     const material = many ? new THREE.MeshLambertMaterial({ vertexColors: true, side: THREE.DoubleSide })
                           : new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.55, metalness: 0 });
     // One instanced mesh, so one draw call, per shape: the segments of all rods of one radius and

@@ -30,6 +30,7 @@ export function writeReport(viewer, timing, problems) {
                       up: c.up.toArray(), fov: c.fov, near: c.near, far: c.far, aspect: c.aspect };
     report.activeContacts = viewer.scenes.map((s) => s.activeContacts());
     report.gridStep = viewer.scenes[0].gridStep;
+    report.segmentShape = viewer.scenes[0].segmentShape;
     report.groundHeight = viewer.scenes[0].groundHeight;
   }
   writeJson('ws-report', report);

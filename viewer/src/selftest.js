@@ -30,13 +30,14 @@ export function writeReport(viewer, timing, problems) {
                       up: c.up.toArray(), fov: c.fov, near: c.near, far: c.far, aspect: c.aspect };
     report.activeContacts = viewer.scenes.map((s) => s.activeContacts());
     report.gridStep = viewer.scenes[0].gridStep;
+    report.segmentShape = viewer.scenes[0].segmentShape;
     report.groundHeight = viewer.scenes[0].groundHeight;
   }
   writeJson('ws-report', report);
 }
 
 function matrices(viewer) {
-  return Array.from(viewer.scenes[0].rodMeshes[0].instanceMatrix.array);
+  return Array.from(viewer.scenes[0].segmentMeshes[0].mesh.instanceMatrix.array);
 }
 
 function same(a, b) {
@@ -96,7 +97,7 @@ export function runSelfTest(viewer) {
   for (const field of Object.keys(FIELDS)) {
     viewer.fieldSelect.value = field;
     viewer.fieldSelect.dispatchEvent(new Event('change'));
-    const colours = Array.from(viewer.scenes[0].rodMeshes[0].instanceColor.array);
+    const colours = Array.from(viewer.scenes[0].segmentMeshes[0].mesh.instanceColor.array);
     check(`colouring by ${field} gives colours`, viewer.field === field && colours.every((c) => Number.isFinite(c) && c >= 0 && c <= 1));
     if (!FIELDS[field].categorical) ranges[field] = viewer.range(field);
   }

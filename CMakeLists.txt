@@ -11,6 +11,15 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+# The static libraries go into the Python module (a shared object) too: position-independent
+# always, so that the module and the programs link the same archives (docs/python.md). Without
+# -fno-semantic-interposition, -fPIC stops GCC from inlining a file's own global functions, which
+# changes where it contracts a*b+c into FMAs and so the rounding (helix.json took 25875 instead of
+# 25878 inner iterations); nothing interposes symbols of static archives, so the flag is safe.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-fno-semantic-interposition>)
+endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(WarmstartWarnings)

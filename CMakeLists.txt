@@ -54,6 +54,9 @@ add_subdirectory(adapters)
 warmstart_install_package()
 add_subdirectory(viewer)
 add_subdirectory(apps)
+# The Python module (docs/python.md): above the libraries, like the apps; skipped with the reason
+# when pybind11 or Debian's Python is missing.
+add_subdirectory(python)
 add_subdirectory(examples)
 
 if(WARMSTART_BUILD_TESTS)

@@ -1,0 +1,314 @@
+"""The graph network of gnn/ as a PyTorch module, with the project's JSON model format both ways:
+a model trained in PyTorch runs in `rodsim simulate --model` and in the C++ warm starts, and a
+C++-trained model can be fine-tuned in PyTorch. Needs torch (Debian: python3-torch).
+
+The architecture is exactly gnn/'s encode-process-decode (docs/gnn.md, "Architecture"):
+
+    standardise   x' = ((log10 x if flagged else x) - mean) / std   per input feature
+    encode        V = MLP_node_enc(x'_v), E = MLP_edge_enc(x'_e)
+    M blocks      E' = MLP_edge([E; V_sender; V_receiver]); A_i = sum (or mean) of E'_j, j -> i
+                  V' = MLP_node([V; A]);  E += E', V += V' (residual) or E = E', V = V'
+    decode        y_v = act_out(MLP_node_dec(V)) * node_norms, y_e likewise with the edges
+
+Every MLP is num_mlp_layers Linear layers (input -> hidden_width -> ... -> output), the hidden
+activation after each hidden layer, the latent activation after the last layer of encoders and
+blocks, the output activation after the decoders'. Features are one row per node or edge
+(PyTorch's convention; the C++ library stores columns). The normaliser is a set of buffers, not
+parameters: training changes the weights only, as gnn's trainer does after fitting it.
+
+    from warmstart import pytorch
+    net = pytorch.load("models/bending.json")          # a torch.nn.Module
+    node_out, edge_out = net(nodes, edges, senders, receivers)
+    pytorch.save(net, "fine_tuned.json", metadata={"command": "..."})
+"""
+import json
+import math
+
+import torch
+
+FORMAT = "warmstart-gnn-model"
+FORMAT_VERSION = 1
+ACTIVATIONS = {
+    "identity": lambda x: x,
+    "relu": torch.relu,
+    "tanh": torch.tanh,
+    "sigmoid": torch.sigmoid,
+}
+AGGREGATIONS = ("sum", "mean")
+CONFIG_KEYS = ("node_input_size", "edge_input_size", "node_output_size", "edge_output_size",
+               "latent_size", "hidden_width", "num_mlp_layers", "num_blocks", "hidden_activation",
+               "latent_activation", "output_activation", "aggregation", "residual")
+
+
+class UnsupportedArchitecture(ValueError):
+    """The module or configuration has something gnn/ cannot run (the message says what)."""
+
+
+def paper_config(node_input_size, edge_input_size, node_output_size, edge_output_size):
+    """The paper's best trade-off, as GraphNetworkConfig::Paper: 3 blocks, 2 layers, width 32."""
+    return {"node_input_size": node_input_size, "edge_input_size": edge_input_size,
+            "node_output_size": node_output_size, "edge_output_size": edge_output_size,
+            "latent_size": 32, "hidden_width": 32, "num_mlp_layers": 2, "num_blocks": 3,
+            "hidden_activation": "relu", "latent_activation": "identity",
+            "output_activation": "tanh", "aggregation": "sum", "residual": True}
+
+
+def check_config(config):
+    """Raises UnsupportedArchitecture naming the key unless gnn/ supports `config`."""
+    missing = [key for key in CONFIG_KEYS if key not in config]
+    if missing:
+        raise UnsupportedArchitecture(f"architecture: missing {', '.join(missing)}")
+    unknown = sorted(set(config) - set(CONFIG_KEYS))
+    if unknown:
+        raise UnsupportedArchitecture(
+            f"architecture: gnn/ has no {', '.join(unknown)} (it supports {', '.join(CONFIG_KEYS)})")
+    minimum = {"node_input_size": 1, "edge_input_size": 1, "node_output_size": 0,
+               "edge_output_size": 0, "latent_size": 1, "hidden_width": 1, "num_mlp_layers": 1,
+               "num_blocks": 0}
+    for key, low in minimum.items():
+        value = config[key]
+        if not isinstance(value, int) or isinstance(value, bool) or value < low:
+            raise UnsupportedArchitecture(f"architecture.{key}: {value!r} must be an integer >= {low}")
+    for key in ("hidden_activation", "latent_activation", "output_activation"):
+        if config[key] not in ACTIVATIONS:
+            raise UnsupportedArchitecture(
+                f"architecture.{key}: \"{config[key]}\" is not supported by gnn/ "
+                f"(allowed: {', '.join(ACTIVATIONS)})")
+    if config["aggregation"] not in AGGREGATIONS:
+        raise UnsupportedArchitecture(
+            f"architecture.aggregation: \"{config['aggregation']}\" is not supported by gnn/ "
+            f"(allowed: {', '.join(AGGREGATIONS)})")
+    if not isinstance(config["residual"], bool):
+        raise UnsupportedArchitecture("architecture.residual: must be true or false")
+
+
+class Mlp(torch.nn.Module):
+    """num_layers Linear layers, `hidden` after each but the last, `last` after the last."""
+
+    def __init__(self, sizes, hidden, last):
+        super().__init__()
+        self.layers = torch.nn.ModuleList(
+            torch.nn.Linear(a, b) for a, b in zip(sizes[:-1], sizes[1:]))
+        self.hidden, self.last = hidden, last
+
+    def forward(self, x):
+        for i, layer in enumerate(self.layers):
+            x = layer(x)
+            x = ACTIVATIONS[self.last if i == len(self.layers) - 1 else self.hidden](x)
+        return x
+
+
+class GraphNetwork(torch.nn.Module):
+    """gnn/'s GraphNetwork in PyTorch (float32 by default; .double() for training in double)."""
+
+    def __init__(self, config, seed=None):
+        super().__init__()
+        check_config(config)
+        self.config = dict(config)
+        c = self.config
+        l, width, layers = c["latent_size"], c["hidden_width"], c["num_mlp_layers"]
+        sizes = lambda first, last: [first] + [width] * (layers - 1) + [last]
+        hidden, latent, out = c["hidden_activation"], c["latent_activation"], c["output_activation"]
+        if seed is not None:
+            torch.manual_seed(seed)
+        self.node_encoder = Mlp(sizes(c["node_input_size"], l), hidden, latent)
+        self.edge_encoder = Mlp(sizes(c["edge_input_size"], l), hidden, latent)
+        self.blocks = torch.nn.ModuleList()
+        for _ in range(c["num_blocks"]):
+            block = torch.nn.Module()
+            block.edge_mlp = Mlp(sizes(3 * l, l), hidden, latent)
+            block.node_mlp = Mlp(sizes(2 * l, l), hidden, latent)
+            self.blocks.append(block)
+        self.node_decoder = (Mlp(sizes(l, c["node_output_size"]), hidden, out)
+                             if c["node_output_size"] > 0 else None)
+        self.edge_decoder = (Mlp(sizes(l, c["edge_output_size"]), hidden, out)
+                             if c["edge_output_size"] > 0 else None)
+        # The identity normaliser, as GraphNetwork::CreateRandom. In double, as the model file
+        # and the C++ normaliser keep it (forward rounds it as the C++ inference does); avoid
+        # .float() on the module, which would round these buffers too.
+        for kind in ("node", "edge"):
+            d = c[f"{kind}_input_size"]
+            self.register_buffer(f"{kind}_input_log10", torch.zeros(d, dtype=torch.bool))
+            self.register_buffer(f"{kind}_input_mean", torch.zeros(d, dtype=torch.float64))
+            self.register_buffer(f"{kind}_input_std", torch.ones(d, dtype=torch.float64))
+            self.register_buffer(f"{kind}_output_norms",
+                                 torch.ones(c[f"{kind}_output_size"], dtype=torch.float64))
+        self.metadata = {}
+
+    def _standardise(self, x, kind):
+        log10 = getattr(self, f"{kind}_input_log10")
+        if bool(log10.any()):
+            x = torch.where(log10, torch.log10(torch.where(log10, x, torch.ones_like(x))), x)
+        # As Normalizer::StandardiseInputs: float(mean), float(1 / std) with 1 / std in double.
+        mean = getattr(self, f"{kind}_input_mean").to(x.dtype)
+        inverse_std = (1.0 / getattr(self, f"{kind}_input_std")).to(x.dtype)
+        return (x - mean) * inverse_std
+
+    def forward(self, node_features, edge_features, senders, receivers):
+        """node_features (n, d_v), edge_features (m, d_e), senders and receivers (m,) int64.
+        Returns (node_outputs (n, d_v_out), edge_outputs (m, d_e_out)) in physical units."""
+        c = self.config
+        dtype = self.node_encoder.layers[0].weight.dtype
+        x_v = self._standardise(node_features.to(dtype), "node")
+        x_e = self._standardise(edge_features.to(dtype), "edge")
+        senders = torch.as_tensor(senders, dtype=torch.long)
+        receivers = torch.as_tensor(receivers, dtype=torch.long)
+        n = x_v.shape[0]
+        V = self.node_encoder(x_v)
+        E = self.edge_encoder(x_e)
+        if c["aggregation"] == "mean" and self.blocks:
+            degree = torch.zeros(n, dtype=V.dtype).index_add_(
+                0, receivers, torch.ones(receivers.shape[0], dtype=V.dtype))
+            inverse_degree = torch.where(degree > 0, 1.0 / degree.clamp(min=1), torch.zeros_like(degree))
+        for block in self.blocks:
+            updated_edges = block.edge_mlp(torch.cat([E, V[senders], V[receivers]], dim=1))
+            aggregated = torch.zeros_like(V).index_add_(0, receivers, updated_edges)
+            if c["aggregation"] == "mean":
+                aggregated = aggregated * inverse_degree[:, None]
+            updated_nodes = block.node_mlp(torch.cat([V, aggregated], dim=1))
+            if c["residual"]:
+                E, V = E + updated_edges, V + updated_nodes
+            else:
+                E, V = updated_edges, updated_nodes
+        node_out = (self.node_decoder(V) * self.node_output_norms.to(dtype)
+                    if self.node_decoder is not None else V.new_zeros((n, 0)))
+        edge_out = (self.edge_decoder(E) * self.edge_output_norms.to(dtype)
+                    if self.edge_decoder is not None else E.new_zeros((E.shape[0], 0)))
+        return node_out, edge_out
+
+
+def _mlp_to_json(mlp):
+    if mlp is None:
+        return []
+    return [{"weight": [[float(v) for v in row] for row in layer.weight.detach().float().tolist()],
+             "bias": [float(v) for v in layer.bias.detach().float().tolist()]}
+            for layer in mlp.layers]
+
+
+def _check_module(net):
+    """Raises UnsupportedArchitecture unless `net` is a GraphNetwork whose layers are what its
+    config says (a module changed after construction cannot be exported)."""
+    if not isinstance(net, GraphNetwork):
+        raise UnsupportedArchitecture(
+            f"only warmstart.pytorch.GraphNetwork modules can be exported, got {type(net).__name__}")
+    check_config(net.config)
+    reference = GraphNetwork(net.config)
+    ours = {k: tuple(v.shape) for k, v in net.state_dict().items()}
+    expected = {k: tuple(v.shape) for k, v in reference.state_dict().items()}
+    if ours != expected:
+        extra = sorted(set(ours) - set(expected))
+        differing = sorted(k for k in set(ours) & set(expected) if ours[k] != expected[k])
+        missing = sorted(set(expected) - set(ours))
+        raise UnsupportedArchitecture(
+            "the module's layers are not gnn/'s architecture for its config: "
+            + "; ".join(filter(None, [
+                f"extra {', '.join(extra)}" if extra else "",
+                f"missing {', '.join(missing)}" if missing else "",
+                ", ".join(f"{k} is {ours[k]}, expected {expected[k]}" for k in differing)])))
+    for kind in ("node", "edge"):
+        std = getattr(net, f"{kind}_input_std")
+        norms = getattr(net, f"{kind}_output_norms")
+        if not bool((std > 0).all()) or not bool((norms > 0).all()):
+            raise UnsupportedArchitecture(f"normalizer: {kind} std and output norms must be > 0")
+    for name, value in net.state_dict().items():
+        if value.is_floating_point() and not bool(torch.isfinite(value).all()):
+            raise UnsupportedArchitecture(f"{name}: not finite (the model file cannot hold NaN/inf)")
+        if value.is_floating_point() and bool(
+                (value.abs() > torch.finfo(torch.float32).max).any()):
+            raise UnsupportedArchitecture(f"{name}: beyond float32 (gnn/ stores float32 weights)")
+
+
+def to_json(net, metadata=None):
+    """The model file (format version 1) of `net` as a dict. The weights are rounded to float32, as
+    gnn/ stores them; UnsupportedArchitecture if gnn/ cannot run it."""
+    _check_module(net)
+    transforms = lambda kind: [
+        {"log10": bool(a), "mean": float(b), "std": float(s)}
+        for a, b, s in zip(getattr(net, f"{kind}_input_log10").tolist(),
+                           getattr(net, f"{kind}_input_mean").double().tolist(),
+                           getattr(net, f"{kind}_input_std").double().tolist())]
+    return {
+        "format": FORMAT,
+        "format_version": FORMAT_VERSION,
+        "architecture": dict(net.config),
+        "normalizer": {
+            "node_inputs": transforms("node"),
+            "edge_inputs": transforms("edge"),
+            "node_output_norms": net.node_output_norms.double().tolist(),
+            "edge_output_norms": net.edge_output_norms.double().tolist(),
+        },
+        "weights": {
+            "node_encoder": _mlp_to_json(net.node_encoder),
+            "edge_encoder": _mlp_to_json(net.edge_encoder),
+            "blocks": [{"edge_mlp": _mlp_to_json(b.edge_mlp), "node_mlp": _mlp_to_json(b.node_mlp)}
+                       for b in net.blocks],
+            "node_decoder": _mlp_to_json(net.node_decoder),
+            "edge_decoder": _mlp_to_json(net.edge_decoder),
+        },
+        "metadata": dict(net.metadata if metadata is None else metadata),
+    }
+
+
+def save(net, path, metadata=None):
+    """Writes `net` as a model file that rodsim --model, warmstart.GraphNetwork.load and the C++
+    warm starts read."""
+    model = to_json(net, metadata)
+    with open(path, "w") as out:
+        json.dump(model, out, allow_nan=False)
+
+
+def _load_mlp(mlp, layers, key):
+    if mlp is None:
+        if layers:
+            raise ValueError(f"{key}: expected no layers (output size 0)")
+        return
+    if len(layers) != len(mlp.layers):
+        raise ValueError(f"{key}: expected {len(mlp.layers)} layers, found {len(layers)}")
+    with torch.no_grad():
+        for i, (layer, values) in enumerate(zip(mlp.layers, layers)):
+            weight = torch.tensor(values["weight"], dtype=torch.float64)
+            bias = torch.tensor(values["bias"], dtype=torch.float64)
+            if tuple(weight.shape) != tuple(layer.weight.shape) or tuple(bias.shape) != tuple(layer.bias.shape):
+                raise ValueError(f"{key}[{i}]: expected weight {tuple(layer.weight.shape)} and bias "
+                                 f"{tuple(layer.bias.shape)}, found {tuple(weight.shape)} and "
+                                 f"{tuple(bias.shape)}")
+            layer.weight.copy_(weight)
+            layer.bias.copy_(bias)
+
+
+def from_json(model, source="<dict>"):
+    """The GraphNetwork of a model file's dict (the C++ loader is the full check: load the file
+    with warmstart.GraphNetwork.load to see its messages)."""
+    if model.get("format") != FORMAT or model.get("format_version") != FORMAT_VERSION:
+        raise ValueError(f"{source}: not a {FORMAT} file of version {FORMAT_VERSION}")
+    try:
+        net = GraphNetwork(model["architecture"])
+    except UnsupportedArchitecture as error:
+        raise ValueError(f"{source}: {error}") from None
+    normalizer = model["normalizer"]
+    with torch.no_grad():
+        for kind in ("node", "edge"):
+            transforms = normalizer[f"{kind}_inputs"]
+            getattr(net, f"{kind}_input_log10").copy_(torch.tensor([t["log10"] for t in transforms], dtype=torch.bool))
+            getattr(net, f"{kind}_input_mean").copy_(torch.tensor([t["mean"] for t in transforms], dtype=torch.float64))
+            getattr(net, f"{kind}_input_std").copy_(torch.tensor([t["std"] for t in transforms], dtype=torch.float64))
+            getattr(net, f"{kind}_output_norms").copy_(
+                torch.tensor(normalizer[f"{kind}_output_norms"], dtype=torch.float64))
+    weights = model["weights"]
+    _load_mlp(net.node_encoder, weights["node_encoder"], f"{source}: weights.node_encoder")
+    _load_mlp(net.edge_encoder, weights["edge_encoder"], f"{source}: weights.edge_encoder")
+    if len(weights["blocks"]) != len(net.blocks):
+        raise ValueError(f"{source}: weights.blocks: expected {len(net.blocks)}, found {len(weights['blocks'])}")
+    for k, (block, values) in enumerate(zip(net.blocks, weights["blocks"])):
+        _load_mlp(block.edge_mlp, values["edge_mlp"], f"{source}: weights.blocks[{k}].edge_mlp")
+        _load_mlp(block.node_mlp, values["node_mlp"], f"{source}: weights.blocks[{k}].node_mlp")
+    _load_mlp(net.node_decoder, weights["node_decoder"], f"{source}: weights.node_decoder")
+    _load_mlp(net.edge_decoder, weights["edge_decoder"], f"{source}: weights.edge_decoder")
+    net.metadata = dict(model.get("metadata", {}))
+    return net
+
+
+def load(path):
+    """The GraphNetwork of a model file (C++-trained or saved by `save`), ready to fine-tune."""
+    with open(path) as source:
+        return from_json(json.load(source), str(path))

@@ -2,14 +2,19 @@
 # Installs what the project builds with, only what is missing: the Debian packages, Node.js and
 # npm (Debian's, when the machine has no node) and the viewer's npm packages exactly as
 # viewer/package-lock.json pins them (npm ci: three.js, esbuild). With --test also Debian's
-# chromium, in which the viewer tests load pages. Idempotent and silent when everything is
-# present; needs root (or sudo) to install.
+# chromium, in which the viewer tests load pages, and what the Python module and its tests need
+# (docs/python.md): Debian's Python headers, pybind11, numpy, scipy, pytest and torch (the
+# PyTorch interop; 165 packages, about 3.5 minutes of apt on the project's machine). Idempotent
+# and silent when everything is present; needs root (or sudo) to install.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 packages=(build-essential cmake libeigen3-dev libsuitesparse-dev libceres-dev nlohmann-json3-dev
           libgtest-dev libbenchmark-dev)
 if ! command -v node >/dev/null || ! command -v npm >/dev/null; then packages+=(nodejs npm); fi
-if [ "${1:-}" = "--test" ]; then packages+=(chromium); fi
+if [ "${1:-}" = "--test" ]; then
+  packages+=(chromium python3-dev pybind11-dev python3-numpy python3-scipy python3-pytest
+             python3-torch)
+fi
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -2,6 +2,8 @@
 same systems bit for bit, converges to scipy's direct solution, and rejects bad input with a clear
 exception that changes nothing."""
 import subprocess
+import threading
+import time
 
 import numpy as np
 import pytest
@@ -222,3 +224,42 @@ def test_an_indefinite_matrix_is_a_numerical_failure_not_an_exception():
     b = np.ones(3)
     x, summary = ws.Cholmod().solve(A, b)
     assert summary.termination == "numerical_failure" and np.all(np.isfinite(x))
+
+
+def test_the_function_form_solves_with_conjugate_gradient_by_default(systems):
+    A, b = systems[0]
+    x, summary = ws.solve(A, b, relative_tolerance=1e-10)
+    assert summary.solver == "conjugate_gradient(jacobi)" and summary.converged
+    x_gs, summary_gs = ws.solve(A, b, solver=ws.GaussSeidel(), relative_tolerance=1e-10)
+    assert summary_gs.solver.startswith("gauss_seidel") and np.allclose(x, x_gs, rtol=1e-6)
+
+
+def test_a_long_solve_releases_the_gil():
+    side = 200
+    one_d = sp.diags([-1.0, 2.0, -1.0], [-1, 0, 1], shape=(side, side))
+    A = (sp.kron(one_d, sp.identity(side)) + sp.kron(sp.identity(side), one_d)).tocsr()
+    b = np.ones(side * side)
+    matrix = ws.Matrix(A)
+    solver = ws.ConjugateGradient(preconditioner="none")
+    result = {}
+
+    def solve():
+        result["start"] = time.perf_counter()
+        result["summary"] = solver.solve(matrix, b, relative_tolerance=1e-13,
+                                         max_num_iterations=3000)[1]
+        result["end"] = time.perf_counter()
+
+    thread = threading.Thread(target=solve)
+    stamps = []
+    thread.start()
+    while thread.is_alive():
+        stamps.append(time.perf_counter())
+        time.sleep(0.001)
+    thread.join()
+    inside = [t for t in stamps if result["start"] <= t <= result["end"]]
+    duration = result["end"] - result["start"]
+    # Held, the GIL would stop this thread for the whole solve; released, it runs every ~1 ms
+    # (a loaded machine may deschedule it for a while, hence the generous bound).
+    assert duration > 0.05, "the solve is too short to tell"
+    gaps = np.diff([result["start"], *inside, result["end"]])
+    assert gaps.max() < 0.5 * duration

@@ -22,11 +22,15 @@ if(NOT python_reason)
   endif()
   find_package(Python3 COMPONENTS Interpreter Development.Module QUIET)
   if(NOT Python3_Development.Module_FOUND)
-    set(python_reason "the headers of ${Python3_EXECUTABLE} were not found (Debian: python3-dev)")
+    set(python_reason "the headers of ${Python3_EXECUTABLE} were not found "
+                      "(Debian: python3-dev; scripts/install_deps.sh --test installs it)")
+    string(CONCAT python_reason ${python_reason})
   else()
     find_package(pybind11 CONFIG QUIET)
     if(NOT pybind11_FOUND)
-      set(python_reason "pybind11 was not found (Debian: pybind11-dev)")
+      set(python_reason "pybind11 was not found "
+                        "(Debian: pybind11-dev; scripts/install_deps.sh --test installs it)")
+      string(CONCAT python_reason ${python_reason})
     endif()
   endif()
 endif()
@@ -37,8 +41,7 @@ if(python_reason)
   if(EXISTS /var/lib/dpkg/status)
     set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS /var/lib/dpkg/status)
   endif()
-  message(WARNING "python: the module is not built: ${python_reason}; scripts/install_deps.sh "
-                  "--test installs what it needs. Its tests are skipped.")
+  message(WARNING "python: the module is not built: ${python_reason}. Its tests are skipped.")
   return()
 endif()
 message(STATUS "python: building the module for ${Python3_EXECUTABLE} (${Python3_VERSION})")
@@ -47,9 +50,10 @@ set(WARMSTART_PYTHON_EXECUTABLE ${Python3_EXECUTABLE} CACHE INTERNAL "")
 execute_process(COMMAND ${Python3_EXECUTABLE} -c "import numpy, scipy.sparse, pytest"
                 RESULT_VARIABLE missing OUTPUT_QUIET ERROR_QUIET)
 if(missing)
-  set_property(GLOBAL PROPERTY WARMSTART_PYTHON_TESTS_MISSING_REASON
-    "${Python3_EXECUTABLE} cannot import numpy, scipy and pytest (Debian: python3-numpy "
-    "python3-scipy python3-pytest; scripts/install_deps.sh --test installs them)")
+  string(CONCAT tests_reason "${Python3_EXECUTABLE} cannot import numpy, scipy and pytest "
+         "(Debian: python3-numpy python3-scipy python3-pytest; scripts/install_deps.sh --test "
+         "installs them)")
+  set_property(GLOBAL PROPERTY WARMSTART_PYTHON_TESTS_MISSING_REASON "${tests_reason}")
   if(EXISTS /var/lib/dpkg/status)  # configure again once they are installed
     set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS /var/lib/dpkg/status)
   endif()

@@ -268,7 +268,8 @@ def _load_mlp(mlp, layers, key):
         for i, (layer, values) in enumerate(zip(mlp.layers, layers)):
             weight = torch.tensor(values["weight"], dtype=torch.float64)
             bias = torch.tensor(values["bias"], dtype=torch.float64)
-            if tuple(weight.shape) != tuple(layer.weight.shape) or tuple(bias.shape) != tuple(layer.bias.shape):
+            if (tuple(weight.shape) != tuple(layer.weight.shape)
+                    or tuple(bias.shape) != tuple(layer.bias.shape)):
                 raise ValueError(f"{key}[{i}]: expected weight {tuple(layer.weight.shape)} and bias "
                                  f"{tuple(layer.bias.shape)}, found {tuple(weight.shape)} and "
                                  f"{tuple(bias.shape)}")
@@ -277,8 +278,8 @@ def _load_mlp(mlp, layers, key):
 
 
 def from_json(model, source="<dict>"):
-    """The GraphNetwork of a model file's dict (the C++ loader is the full check: load the file
-    with warmstart.GraphNetwork.load to see its messages)."""
+    """The GraphNetwork of a model file's dict, assumed valid (load() checks a file with the C++
+    loader first)."""
     if model.get("format") != FORMAT or model.get("format_version") != FORMAT_VERSION:
         raise ValueError(f"{source}: not a {FORMAT} file of version {FORMAT_VERSION}")
     try:
@@ -289,16 +290,18 @@ def from_json(model, source="<dict>"):
     with torch.no_grad():
         for kind in ("node", "edge"):
             transforms = normalizer[f"{kind}_inputs"]
-            getattr(net, f"{kind}_input_log10").copy_(torch.tensor([t["log10"] for t in transforms], dtype=torch.bool))
-            getattr(net, f"{kind}_input_mean").copy_(torch.tensor([t["mean"] for t in transforms], dtype=torch.float64))
-            getattr(net, f"{kind}_input_std").copy_(torch.tensor([t["std"] for t in transforms], dtype=torch.float64))
+            column = lambda key, dtype: torch.tensor([t[key] for t in transforms], dtype=dtype)
+            getattr(net, f"{kind}_input_log10").copy_(column("log10", torch.bool))
+            getattr(net, f"{kind}_input_mean").copy_(column("mean", torch.float64))
+            getattr(net, f"{kind}_input_std").copy_(column("std", torch.float64))
             getattr(net, f"{kind}_output_norms").copy_(
                 torch.tensor(normalizer[f"{kind}_output_norms"], dtype=torch.float64))
     weights = model["weights"]
     _load_mlp(net.node_encoder, weights["node_encoder"], f"{source}: weights.node_encoder")
     _load_mlp(net.edge_encoder, weights["edge_encoder"], f"{source}: weights.edge_encoder")
     if len(weights["blocks"]) != len(net.blocks):
-        raise ValueError(f"{source}: weights.blocks: expected {len(net.blocks)}, found {len(weights['blocks'])}")
+        raise ValueError(f"{source}: weights.blocks: expected {len(net.blocks)}, "
+                         f"found {len(weights['blocks'])}")
     for k, (block, values) in enumerate(zip(net.blocks, weights["blocks"])):
         _load_mlp(block.edge_mlp, values["edge_mlp"], f"{source}: weights.blocks[{k}].edge_mlp")
         _load_mlp(block.node_mlp, values["node_mlp"], f"{source}: weights.blocks[{k}].node_mlp")
@@ -309,6 +312,10 @@ def from_json(model, source="<dict>"):
 
 
 def load(path):
-    """The GraphNetwork of a model file (C++-trained or saved by `save`), ready to fine-tune."""
+    """The GraphNetwork of a model file (C++-trained or saved by `save`), ready to fine-tune. The
+    file is checked by the C++ loader first: ValueError with its message (file, key, expected,
+    found) if gnn/ would refuse it."""
+    from . import _core
+    _core.GraphNetwork.load(str(path))
     with open(path) as source:
         return from_json(json.load(source), str(path))

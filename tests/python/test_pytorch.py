@@ -150,3 +150,12 @@ def test_architectures_gnn_cannot_run_are_refused_with_the_reason(tmp_path):
     with pytest.raises(pytorch.UnsupportedArchitecture, match="not finite"):
         pytorch.save(net, tmp_path / "x.json")
     assert not (tmp_path / "x.json").exists()
+
+
+def test_a_file_gnn_refuses_is_refused_with_the_cpp_message(tmp_path):
+    model = json.loads(MODEL.read_text())
+    model["weights"]["blocks"][0]["edge_mlp"][0]["weight"][0].pop()
+    path = tmp_path / "cut.json"
+    path.write_text(json.dumps(model))
+    with pytest.raises(ValueError, match=r"cut.json: weights.blocks\[0\].edge_mlp\[0\].weight"):
+        pytorch.load(path)

@@ -1,5 +1,6 @@
 // Checks the closest points between segments against dense sampling of both parameters for
-// random, parallel, crossing, near-parallel and degenerate segments, and the capsule boxes.
+// random, parallel, crossing, near-parallel and degenerate segments, the capsule boxes, and the
+// continuous collision times against analytic crossing times and against sampling in time.
 #include "rod/contact_geometry.h"
 
 #include <algorithm>
@@ -206,6 +207,248 @@ TEST(SegmentEndPointsTest, EndsLieAlongTheLocalZAxis) {
   SegmentEndPoints(segment, Vector3(1, 2, 3), quarter_turn_about_y, &start, &end);
   EXPECT_LT((start - Vector3(0, 2, 3)).norm(), kRoundOff);
   EXPECT_LT((end - Vector3(2, 2, 3)).norm(), kRoundOff);
+}
+
+
+// A segment from p0 to p1 that translates by `motion` over the step.
+SweptSegment Translating(const Vector3& p0, const Vector3& p1, const Vector3& motion) {
+  SweptSegment swept;
+  swept.begin[0] = p0, swept.begin[1] = p1;
+  swept.end[0] = p0 + motion, swept.end[1] = p1 + motion;
+  return swept;
+}
+
+// Times from the closed forms below are exact up to a few ulps.
+constexpr double kTimeRoundOff = 1e-12;
+// SegmentTimeOfImpact stops within its distance tolerance of the contact distance; at the
+// approach speeds of these tests (>= 0.5 m per step) that is at most 2x this in tau.
+constexpr double kAdvancementTolerance = 1e-9;
+
+TimeOfImpactOptions TightOptions() {
+  TimeOfImpactOptions options;
+  options.distance_tolerance = kAdvancementTolerance;
+  options.max_num_iterations = 1000;
+  return options;
+}
+
+TEST(SegmentTimeOfImpactTest, PerpendicularSegmentsApproachingAtConstantSpeedTouchOnTime) {
+  // b (along z) 1 m above a (along x), moving 2 m down over the step: the axes are 1 - 2 tau
+  // apart, the capsules (0.2 m together) touch at tau = 0.4, in one advancement step.
+  const SweptSegment a = Translating(Vector3(-1, 0, 0), Vector3(1, 0, 0), Vector3::Zero());
+  const SweptSegment b = Translating(Vector3(0, 1, -1), Vector3(0, 1, 1), Vector3(0, -2, 0));
+  const TimeOfImpact toi = SegmentTimeOfImpact(a, b, 0.2, TightOptions());
+  ASSERT_TRUE(toi.hit);
+  EXPECT_TRUE(toi.converged);
+  EXPECT_NEAR(toi.time, 0.4, kTimeRoundOff);
+  EXPECT_LE(toi.num_iterations, 2);
+  EXPECT_LT((toi.normal - Vector3(0, -1, 0)).norm(), kTimeRoundOff);
+  EXPECT_NEAR(std::sqrt(toi.closest.distance_squared), 0.2, kTimeRoundOff);
+}
+
+TEST(SegmentTimeOfImpactTest, BothSegmentsMovingTouchAtTheRelativeTime) {
+  // a rises 0.5 m while b falls 1.5 m: the gap 1 - 2 tau reaches 0.1 at tau = 0.45. b also
+  // slides along its axis, so the bound on the speed is not attained: several steps.
+  const SweptSegment a = Translating(Vector3(-1, 0, 0), Vector3(1, 0, 0), Vector3(0.3, 0.5, 0));
+  const SweptSegment b =
+      Translating(Vector3(0, 1, -1), Vector3(0, 1, 1), Vector3(0.3, -1.5, 0.2));
+  const TimeOfImpact toi = SegmentTimeOfImpact(a, b, 0.1, TightOptions());
+  ASSERT_TRUE(toi.hit);
+  EXPECT_LE(toi.time, 0.45 + kTimeRoundOff);
+  EXPECT_NEAR(toi.time, 0.45, kAdvancementTolerance);
+}
+
+TEST(SegmentTimeOfImpactTest, ParallelSegmentsApproachingTouchOnTime) {
+  const SweptSegment a = Translating(Vector3(0, 0, 0), Vector3(1, 0, 0), Vector3::Zero());
+  const SweptSegment b = Translating(Vector3(0.5, 1, 0), Vector3(1.5, 1, 0), Vector3(0, -2, 0));
+  const TimeOfImpact toi = SegmentTimeOfImpact(a, b, 0.01, TightOptions());
+  ASSERT_TRUE(toi.hit);
+  EXPECT_NEAR(toi.time, 0.495, kTimeRoundOff);
+  // The middle of the overlap [0.5, 1] of the two axes.
+  EXPECT_NEAR(toi.closest.point_a.x(), 0.75, kTimeRoundOff);
+}
+
+TEST(SegmentTimeOfImpactTest, GrazingPassAtCornerTouchesAtTheAnalyticTime) {
+  // b (along z) sweeps along -x from x = 3 to x = -3 at height c = 0.05 over a = [-1, 1] on x:
+  // its axis distance is sqrt((x - 1)^2 + c^2) before it is over a, so capsules of 0.1 m touch
+  // at x = 1 + sqrt(0.1^2 - c^2), i.e. tau = (3 - x) / 6.
+  const double c = 0.05;
+  const SweptSegment a = Translating(Vector3(-1, 0, 0), Vector3(1, 0, 0), Vector3::Zero());
+  const SweptSegment b = Translating(Vector3(3, c, -0.5), Vector3(3, c, 0.5), Vector3(-6, 0, 0));
+  const TimeOfImpact toi = SegmentTimeOfImpact(a, b, 0.1, TightOptions());
+  ASSERT_TRUE(toi.hit);
+  EXPECT_TRUE(toi.converged);
+  const double expected = (3 - (1 + std::sqrt(0.1 * 0.1 - c * c))) / 6;
+  EXPECT_LE(toi.time, expected + kTimeRoundOff) << "never later than the contact";
+  EXPECT_NEAR(toi.time, expected, 2 * kAdvancementTolerance);
+  // The axes never meet: b passes 5 cm above a.
+  EXPECT_FALSE(SegmentAxesCrossingTime(a, b).hit);
+}
+
+TEST(SegmentTimeOfImpactTest, GrazingPassFartherThanTheContactDistanceIsNoContact) {
+  const SweptSegment a = Translating(Vector3(-1, 0, 0), Vector3(1, 0, 0), Vector3::Zero());
+  const SweptSegment b =
+      Translating(Vector3(3, 0.15, -0.5), Vector3(3, 0.15, 0.5), Vector3(-6, 0, 0));
+  const TimeOfImpact toi = SegmentTimeOfImpact(a, b, 0.1, TightOptions());
+  EXPECT_FALSE(toi.hit);
+  EXPECT_EQ(toi.time, 1.0);
+}
+
+TEST(SegmentTimeOfImpactTest, ApproachThatStopsShortIsNoContactWithinTheStep) {
+  const SweptSegment a = Translating(Vector3(-1, 0, 0), Vector3(1, 0, 0), Vector3::Zero());
+  const SweptSegment b = Translating(Vector3(0, 1, -1), Vector3(0, 1, 1), Vector3(0, -0.5, 0));
+  EXPECT_FALSE(SegmentTimeOfImpact(a, b, 0.2, TightOptions()).hit);
+  EXPECT_FALSE(SegmentAxesCrossingTime(a, b).hit);
+}
+
+TEST(SegmentTimeOfImpactTest, AlreadyTouchingAtTheStartIsAContactAtTimeZero) {
+  const SweptSegment a = Translating(Vector3(-1, 0, 0), Vector3(1, 0, 0), Vector3::Zero());
+  const SweptSegment b = Translating(Vector3(0, 0.1, -1), Vector3(0, 0.1, 1), Vector3(0, 1, 0));
+  const TimeOfImpact toi = SegmentTimeOfImpact(a, b, 0.2, TightOptions());
+  ASSERT_TRUE(toi.hit);
+  EXPECT_EQ(toi.time, 0.0);
+  EXPECT_EQ(toi.num_iterations, 0);
+}
+
+TEST(SegmentTimeOfImpactTest, ZeroRelativeMotionTouchesOnlyIfTouchingAtTheStart) {
+  const Vector3 motion(0.7, -3, 1);
+  const SweptSegment a = Translating(Vector3(-1, 0, 0), Vector3(1, 0, 0), motion);
+  const SweptSegment apart = Translating(Vector3(0, 1, -1), Vector3(0, 1, 1), motion);
+  const SweptSegment near = Translating(Vector3(0, 0.1, -1), Vector3(0, 0.1, 1), motion);
+  EXPECT_FALSE(SegmentTimeOfImpact(a, apart, 0.2, TightOptions()).hit);
+  EXPECT_FALSE(SegmentAxesCrossingTime(a, apart).hit);
+  const TimeOfImpact toi = SegmentTimeOfImpact(a, near, 0.2, TightOptions());
+  ASSERT_TRUE(toi.hit);
+  EXPECT_EQ(toi.time, 0.0);
+}
+
+TEST(SegmentTimeOfImpactTest, IterationCapReturnsAnEarlySafeTimeFlaggedUnconverged) {
+  const double c = 0.05;
+  const SweptSegment a = Translating(Vector3(-1, 0, 0), Vector3(1, 0, 0), Vector3::Zero());
+  const SweptSegment b = Translating(Vector3(3, c, -0.5), Vector3(3, c, 0.5), Vector3(-6, 0, 0));
+  TimeOfImpactOptions options = TightOptions();
+  options.max_num_iterations = 1;
+  const TimeOfImpact toi = SegmentTimeOfImpact(a, b, 0.1, options);
+  ASSERT_TRUE(toi.hit);
+  EXPECT_FALSE(toi.converged);
+  EXPECT_LT(toi.time, (3 - (1 + std::sqrt(0.1 * 0.1 - c * c))) / 6);
+  EXPECT_GT(std::sqrt(toi.closest.distance_squared), 0.1);
+}
+
+// Random rotating and translating pairs against sampling in time: the reported time is never
+// after the first sampled contact, no sample before it is in contact, and the distance there
+// is the contact distance (within the tolerance) when converged.
+TEST(SegmentTimeOfImpactTest, RandomSweepsAreNeverLateAgainstSamplingInTime) {
+  std::mt19937 random(7);
+  constexpr int kTimeSamples = 2000;
+  constexpr double kContactDistance = 0.1;
+  int num_hits = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    SweptSegment a, b;
+    for (int k = 0; k < 2; ++k) {
+      a.begin[k] = RandomPoint(&random, 0.5);
+      a.end[k] = a.begin[k] + RandomPoint(&random, 0.5);
+      b.begin[k] = RandomPoint(&random, 0.5) + Vector3(0, 0.6, 0);
+      b.end[k] = b.begin[k] + RandomPoint(&random, 0.5) - Vector3(0, 0.6, 0);
+    }
+    const TimeOfImpact toi = SegmentTimeOfImpact(a, b, kContactDistance, TightOptions());
+    double first_sampled = 2.0;
+    for (int i = 0; i <= kTimeSamples; ++i) {
+      const double tau = static_cast<double>(i) / kTimeSamples;
+      const SegmentClosestPoints closest = ClosestPointsBetweenSegments(
+          a.At(0, tau), a.At(1, tau), b.At(0, tau), b.At(1, tau));
+      if (std::sqrt(closest.distance_squared) <= kContactDistance) {
+        first_sampled = tau;
+        break;
+      }
+    }
+    if (first_sampled <= 1.0) {
+      ASSERT_TRUE(toi.hit) << "trial " << trial << ": sampled contact at " << first_sampled;
+    }
+    if (!toi.hit) continue;
+    ++num_hits;
+    EXPECT_LE(toi.time, first_sampled + kTimeRoundOff) << "trial " << trial;
+    if (toi.converged) {
+      EXPECT_LE(std::sqrt(toi.closest.distance_squared),
+                kContactDistance + kAdvancementTolerance + kRoundOff);
+    }
+  }
+  EXPECT_GT(num_hits, 50);  // the sweeps are built to collide often
+}
+
+TEST(SegmentAxesCrossingTimeTest, PerpendicularAxesCrossAtTheAnalyticTimeWithTheStartingSide) {
+  const SweptSegment a = Translating(Vector3(-1, 0, 0), Vector3(1, 0, 0), Vector3(0, 0.5, 0));
+  const SweptSegment b = Translating(Vector3(0, 1, -1), Vector3(0, 1, 1), Vector3(0, -1.5, 0));
+  const TimeOfImpact crossing = SegmentAxesCrossingTime(a, b);
+  ASSERT_TRUE(crossing.hit);
+  EXPECT_NEAR(crossing.time, 0.5, kTimeRoundOff);
+  // a started below b: the push from b to a points down.
+  EXPECT_LT((crossing.normal - Vector3(0, -1, 0)).norm(), kTimeRoundOff);
+}
+
+TEST(SegmentAxesCrossingTimeTest, ARotatingSegmentSweepsThroughAFixedOneAtTheAnalyticTime) {
+  // a's far end moves from (1, 0, 0) to (0, 1, 0): its line passes through (0.3, 0.3) when
+  // (1 - tau) = tau. Before that b's axis (along z at x = y = 0.3) is on a's +y side.
+  SweptSegment a;
+  a.begin[0] = a.end[0] = Vector3::Zero();
+  a.begin[1] = Vector3(1, 0, 0);
+  a.end[1] = Vector3(0, 1, 0);
+  const SweptSegment b =
+      Translating(Vector3(0.3, 0.3, -1), Vector3(0.3, 0.3, 1), Vector3::Zero());
+  const TimeOfImpact crossing = SegmentAxesCrossingTime(a, b);
+  ASSERT_TRUE(crossing.hit);
+  EXPECT_NEAR(crossing.time, 0.5, kTimeRoundOff);
+  EXPECT_LT((crossing.normal - Vector3(1, -1, 0).normalized()).norm(), kTimeRoundOff);
+  EXPECT_LT(crossing.closest.distance_squared, kRoundOff * kRoundOff);
+}
+
+TEST(SegmentAxesCrossingTimeTest, LinesThatMeetBeyondTheSegmentsAreNoCrossing) {
+  // b passes through a's line at x = 2, beyond a = [-1, 1].
+  const SweptSegment a = Translating(Vector3(-1, 0, 0), Vector3(1, 0, 0), Vector3::Zero());
+  const SweptSegment b = Translating(Vector3(2, 1, -1), Vector3(2, 1, 1), Vector3(0, -2, 0));
+  EXPECT_FALSE(SegmentAxesCrossingTime(a, b).hit);
+}
+
+TEST(SegmentAxesCrossingTimeTest, CoplanarSegmentsCrossingInTheirPlaneAreFound) {
+  // Both in the plane z = 0 for the whole step: the cubic vanishes; b slides through a.
+  const SweptSegment a = Translating(Vector3(-1, 0, 0), Vector3(1, 0, 0), Vector3::Zero());
+  const SweptSegment b = Translating(Vector3(0, 1, 0), Vector3(0, 2, 0), Vector3(0, -3, 0));
+  const TimeOfImpact crossing = SegmentAxesCrossingTime(a, b);
+  ASSERT_TRUE(crossing.hit);
+  EXPECT_NEAR(crossing.time, 1.0 / 3.0, 1e-9);
+}
+
+TEST(SegmentPlaneTimeOfImpactTest, TheLowerEndReachesThePlaneFirst) {
+  // Ends at heights 1 and 2 fall by 2 m; r = 0.1: end 0 touches at tau = 0.9 / 2.
+  SweptSegment a = Translating(Vector3(0, 1, 0), Vector3(1, 2, 0), Vector3(0, -2, 0));
+  TimeOfImpact toi = SegmentPlaneTimeOfImpact(a, 0.1, Vector3::UnitY(), 0.0);
+  ASSERT_TRUE(toi.hit);
+  EXPECT_NEAR(toi.time, 0.45, kTimeRoundOff);
+  EXPECT_EQ(toi.closest.s, 0.0);
+  EXPECT_NEAR(toi.closest.point_a.y(), 0.1, kTimeRoundOff);
+  EXPECT_NEAR(toi.closest.point_b.y(), 0.0, kTimeRoundOff);
+  // Flat: both ends at once, the contact is the middle.
+  a = Translating(Vector3(0, 1, 0), Vector3(1, 1, 0), Vector3(0, -2, 0));
+  toi = SegmentPlaneTimeOfImpact(a, 0.1, Vector3::UnitY(), 0.0);
+  ASSERT_TRUE(toi.hit);
+  EXPECT_NEAR(toi.time, 0.45, kTimeRoundOff);
+  EXPECT_EQ(toi.closest.s, 0.5);
+}
+
+TEST(SegmentPlaneTimeOfImpactTest, InclinedPlaneStartBelowAndMovingAway) {
+  const Vector3 normal = Vector3(1, 1, 0).normalized();
+  // Already below: time 0.
+  SweptSegment a = Translating(Vector3(0, 0, 0), Vector3(0, 0, 1), Vector3(1, 1, 0));
+  TimeOfImpact toi = SegmentPlaneTimeOfImpact(a, 0.1, normal, 0.0);
+  ASSERT_TRUE(toi.hit);
+  EXPECT_EQ(toi.time, 0.0);
+  // Above and moving away: no contact.
+  a = Translating(Vector3(1, 1, 0), Vector3(1, 1, 1), Vector3(1, 1, 0));
+  EXPECT_FALSE(SegmentPlaneTimeOfImpact(a, 0.1, normal, 0.0).hit);
+  // Towards it along its normal: gap sqrt(2) - 0.1 closes at speed 2 sqrt(2).
+  a = Translating(Vector3(1, 1, 0), Vector3(1, 1, 1), Vector3(-2, -2, 0));
+  toi = SegmentPlaneTimeOfImpact(a, 0.1, normal, 0.0);
+  ASSERT_TRUE(toi.hit);
+  EXPECT_NEAR(toi.time, (std::sqrt(2.0) - 0.1) / (2 * std::sqrt(2.0)), kTimeRoundOff);
 }
 
 }  // namespace

@@ -1,4 +1,5 @@
-// Closest points between segments and capsule boxes (contact_geometry.h).
+// Closest points between segments, capsule boxes and continuous collision times
+// (contact_geometry.h).
 #include "rod/contact_geometry.h"
 
 #include <algorithm>
@@ -14,7 +15,61 @@ constexpr double kDegenerateLengthSquared = 1e-20;
 // equations lose about half of the digits and the closest points are (nearly) not unique.
 constexpr double kParallelSineSquared = 1e-12;
 
+// Coordinates are known to about this relative precision after the arithmetic of a sweep; the
+// axes "meet" when their distance is below this times the size of the problem (segment lengths
+// plus motion), and a cubic whose coefficients are all below it (relative) vanishes: the pair
+// stays coplanar over the step.
+constexpr double kRelativeRoundOff = 1e-10;
+// Bisection steps of a root of the coplanarity cubic: 2^-60 of the step is below double
+// precision of tau.
+constexpr int kNumBisections = 60;
+
 double Clamp01(double value) { return std::clamp(value, 0.0, 1.0); }
+
+int Sign(double value) { return (value > 0) - (value < 0); }
+
+SegmentClosestPoints ClosestAt(const SweptSegment& a, const SweptSegment& b, double tau) {
+  return ClosestPointsBetweenSegments(a.At(0, tau), a.At(1, tau), b.At(0, tau), b.At(1, tau));
+}
+
+// Fills the hit fields of `result` at `tau` from the closest points there (normal b -> a, or
+// zero when the axes touch).
+void SetContact(const SweptSegment& a, const SweptSegment& b, double tau, TimeOfImpact* result) {
+  result->hit = true;
+  result->time = tau;
+  result->closest = ClosestAt(a, b, tau);
+  const Vector3 difference = result->closest.point_a - result->closest.point_b;
+  const double distance = difference.norm();
+  result->normal = distance > 0 ? Vector3(difference / distance) : Vector3::Zero();
+}
+
+// c0 + c1 tau + c2 tau^2 + c3 tau^3.
+double Cubic(const double c[4], double tau) { return c[0] + tau * (c[1] + tau * (c[2] + tau * c[3])); }
+
+// The roots in (0, 1) of the derivative c1 + 2 c2 tau + 3 c3 tau^2, sorted, appended to
+// `points` (which holds 0); then 1 is appended. Between consecutive points the cubic is monotone.
+void MonotoneBreakpoints(const double c[4], double points[4], int* count) {
+  const double qa = 3 * c[3], qb = 2 * c[2], qc = c[1];
+  double roots[2];
+  int num_roots = 0;
+  if (qa != 0) {
+    const double discriminant = qb * qb - 4 * qa * qc;
+    if (discriminant >= 0) {
+      // The stable form of the quadratic formula (no cancellation in q).
+      const double q = -0.5 * (qb + (qb >= 0 ? 1 : -1) * std::sqrt(discriminant));
+      roots[num_roots++] = q / qa;
+      if (q != 0) roots[num_roots++] = qc / q;
+    }
+  } else if (qb != 0) {
+    roots[num_roots++] = -qc / qb;
+  }
+  std::sort(roots, roots + num_roots);
+  *count = 1;
+  for (int i = 0; i < num_roots; ++i) {
+    if (roots[i] > 0 && roots[i] < 1) points[(*count)++] = roots[i];
+  }
+  points[(*count)++] = 1.0;
+}
 
 }  // namespace
 
@@ -85,6 +140,165 @@ Aabb SweptCapsuleAabb(const Vector3& a0, const Vector3& b0, const Vector3& a1, c
   box.ExtendBall(a1, radius);
   box.ExtendBall(b1, radius);
   return box;
+}
+
+TimeOfImpact SegmentTimeOfImpact(const SweptSegment& a, const SweptSegment& b,
+                                 double contact_distance, const TimeOfImpactOptions& options) {
+  // The Lipschitz bound of d(tau): the relative displacement of any pair of axis points is a
+  // convex combination of the relative displacements of the end points.
+  double bound = 0;
+  for (int i = 0; i < 2; ++i) {
+    for (int j = 0; j < 2; ++j) {
+      bound = std::max(bound, ((a.end[i] - a.begin[i]) - (b.end[j] - b.begin[j])).norm());
+    }
+  }
+  TimeOfImpact result;
+  double tau = 0;
+  for (int iteration = 0;; ++iteration) {
+    result.num_iterations = iteration;
+    const SegmentClosestPoints closest = ClosestAt(a, b, tau);
+    const double gap = std::sqrt(closest.distance_squared) - contact_distance;
+    if (gap <= options.distance_tolerance) {
+      SetContact(a, b, tau, &result);
+      return result;
+    }
+    if (iteration >= options.max_num_iterations) {
+      // Still apart at tau, and every earlier time was too: a safe early estimate.
+      SetContact(a, b, tau, &result);
+      result.converged = false;
+      return result;
+    }
+    const double next = bound > 0 ? tau + gap / bound : 2.0;
+    if (!(next <= 1.0)) {
+      result.closest = ClosestAt(a, b, 1.0);
+      result.num_iterations = iteration + 1;
+      return result;  // d cannot fall to the contact distance before the step ends
+    }
+    tau = next;
+  }
+}
+
+TimeOfImpact SegmentAxesCrossingTime(const SweptSegment& a, const SweptSegment& b) {
+  // det[d_a, d_b, w] with d_a = a1 - a0, d_b = b1 - b0, w = b0 - a0, each X(tau) = X0 + tau X1:
+  // (d_a x d_b) . w expanded in powers of tau.
+  const Vector3 da0 = a.begin[1] - a.begin[0], da1 = (a.end[1] - a.end[0]) - da0;
+  const Vector3 db0 = b.begin[1] - b.begin[0], db1 = (b.end[1] - b.end[0]) - db0;
+  const Vector3 w0 = b.begin[0] - a.begin[0], w1 = (b.end[0] - a.end[0]) - w0;
+  const Vector3 cross0 = da0.cross(db0);
+  const Vector3 cross1 = da0.cross(db1) + da1.cross(db0);
+  const Vector3 cross2 = da1.cross(db1);
+  const double c[4] = {cross0.dot(w0), cross0.dot(w1) + cross1.dot(w0),
+                       cross1.dot(w1) + cross2.dot(w0), cross2.dot(w1)};
+  const double length_scale = da0.norm() + da1.norm() + db0.norm() + db1.norm() + w0.norm() +
+                              w1.norm();
+  const double tolerance = kRelativeRoundOff * length_scale;
+  TimeOfImpact result;
+  const double cubic_scale = (da0.norm() + da1.norm()) * (db0.norm() + db1.norm()) * length_scale;
+  if (std::abs(c[0]) + std::abs(c[1]) + std::abs(c[2]) + std::abs(c[3]) <=
+      kRelativeRoundOff * cubic_scale) {
+    // Coplanar over the whole step (or a point-like segment): the cubic says nothing.
+    TimeOfImpactOptions options;
+    options.distance_tolerance = tolerance;
+    result = SegmentTimeOfImpact(a, b, 0.0, options);
+    return result;
+  }
+  double points[4] = {0, 0, 0, 0};
+  int num_points = 0;
+  MonotoneBreakpoints(c, points, &num_points);
+  // The sign of the cubic on the side a root is approached from: the value at the start of its
+  // monotone piece (or of an earlier piece if that start is itself a root).
+  int sign_before = 0;
+  double value_low = Cubic(c, points[0]);
+  for (int piece = 0; piece + 1 < num_points; ++piece) {
+    double low = points[piece], high = points[piece + 1];
+    const double value_high = Cubic(c, high);
+    double root = -1;
+    if (value_low == 0) {
+      root = low;
+    } else if (Sign(value_low) != Sign(value_high)) {
+      sign_before = Sign(value_low);
+      double f_low = value_low;
+      for (int k = 0; k < kNumBisections && high - low > 0; ++k) {
+        ++result.num_iterations;
+        const double middle = 0.5 * (low + high);
+        const double f_middle = Cubic(c, middle);
+        if (f_middle == 0) {
+          low = high = middle;
+        } else if (Sign(f_middle) == Sign(f_low)) {
+          low = middle, f_low = f_middle;
+        } else {
+          high = middle;
+        }
+      }
+      root = 0.5 * (low + high);
+    }
+    if (value_low != 0) sign_before = Sign(value_low);
+    if (root >= 0) {
+      const SegmentClosestPoints closest = ClosestAt(a, b, root);
+      if (closest.distance_squared <= tolerance * tolerance) {
+        result.hit = true;
+        result.time = root;
+        result.closest = closest;
+        const Vector3 axis_a = a.At(1, root) - a.At(0, root);
+        const Vector3 axis_b = b.At(1, root) - b.At(0, root);
+        const Vector3 common = axis_a.cross(axis_b);
+        // D = (d_a x d_b) . (b0 - a0) = -|d_a x d_b| (signed distance from b to a along the
+        // common normal): a over b before the crossing means D < 0 there.
+        int side = -sign_before;
+        if (side == 0) side = -Sign(Cubic(c, points[piece + 1]));  // crossing at tau = 0
+        const double norm = common.norm();
+        result.normal = norm > 0 && side != 0 ? Vector3(side * common / norm) : Vector3::Zero();
+        return result;
+      }
+    }
+    value_low = value_high;
+  }
+  // The end of the step may itself be a root.
+  if (value_low == 0) {
+    const SegmentClosestPoints closest = ClosestAt(a, b, 1.0);
+    if (closest.distance_squared <= tolerance * tolerance) {
+      SetContact(a, b, 1.0, &result);
+      const Vector3 common = (a.end[1] - a.end[0]).cross(b.end[1] - b.end[0]);
+      const double norm = common.norm();
+      result.normal = norm > 0 && sign_before != 0 ? Vector3(-sign_before * common / norm)
+                                                   : Vector3::Zero();
+      return result;
+    }
+  }
+  result.closest = ClosestAt(a, b, 1.0);
+  return result;
+}
+
+TimeOfImpact SegmentPlaneTimeOfImpact(const SweptSegment& a, double radius, const Vector3& normal,
+                                      double height) {
+  // Each end point's gap is linear in tau; the capsule's lowest point is at an end (or along
+  // the whole axis when it is parallel to the plane), so the earliest end decides.
+  constexpr double kNever = 2.0;
+  double times[2] = {kNever, kNever};
+  for (int k = 0; k < 2; ++k) {
+    const double gap_begin = normal.dot(a.begin[k]) - height - radius;
+    const double gap_end = normal.dot(a.end[k]) - height - radius;
+    if (gap_begin <= 0) {
+      times[k] = 0;
+    } else if (gap_end <= 0) {
+      times[k] = gap_begin / (gap_begin - gap_end);
+    }
+  }
+  TimeOfImpact result;
+  result.normal = normal;
+  const double first = std::min(times[0], times[1]);
+  const double tau = first <= 1.0 ? first : 1.0;
+  // Both ends at once (the axis parallel to the plane): the contact is the middle.
+  double s = times[0] <= times[1] ? 0.0 : 1.0;
+  if (first <= 1.0 && std::abs(times[0] - times[1]) <= kRelativeRoundOff) s = 0.5;
+  result.hit = first <= 1.0;
+  result.time = tau;
+  result.closest.s = s;
+  result.closest.point_a = (1 - s) * a.At(0, tau) + s * a.At(1, tau);
+  const double distance = normal.dot(result.closest.point_a) - height;
+  result.closest.point_b = result.closest.point_a - distance * normal;
+  result.closest.distance_squared = distance * distance;
+  return result;
 }
 
 void SegmentEndPoints(const Segment& segment, const Vector3& position,

@@ -380,6 +380,7 @@ TEST(SegmentAxesCrossingTimeTest, PerpendicularAxesCrossAtTheAnalyticTimeWithThe
   const SweptSegment b = Translating(Vector3(0, 1, -1), Vector3(0, 1, 1), Vector3(0, -1.5, 0));
   const TimeOfImpact crossing = SegmentAxesCrossingTime(a, b);
   ASSERT_TRUE(crossing.hit);
+  EXPECT_EQ(crossing.num_crossings, 1);
   EXPECT_NEAR(crossing.time, 0.5, kTimeRoundOff);
   // a started below b: the push from b to a points down.
   EXPECT_LT((crossing.normal - Vector3(0, -1, 0)).norm(), kTimeRoundOff);

@@ -36,6 +36,7 @@ SegmentClosestPoints ClosestAt(const SweptSegment& a, const SweptSegment& b, dou
 // zero when the axes touch).
 void SetContact(const SweptSegment& a, const SweptSegment& b, double tau, TimeOfImpact* result) {
   result->hit = true;
+  result->num_crossings = 1;
   result->time = tau;
   result->closest = ClosestAt(a, b, tau);
   const Vector3 difference = result->closest.point_a - result->closest.point_b;
@@ -200,23 +201,26 @@ TimeOfImpact SegmentAxesCrossingTime(const SweptSegment& a, const SweptSegment& 
     TimeOfImpactOptions options;
     options.distance_tolerance = tolerance;
     result = SegmentTimeOfImpact(a, b, 0.0, options);
+    result.num_crossings = result.hit ? 1 : 0;
     return result;
   }
   double points[4] = {0, 0, 0, 0};
   int num_points = 0;
   MonotoneBreakpoints(c, points, &num_points);
-  // The sign of the cubic on the side a root is approached from: the value at the start of its
-  // monotone piece (or of an earlier piece if that start is itself a root).
+  // Each monotone piece holds at most one root. The side a root is approached from is the sign
+  // of the cubic at the start of its piece (or of an earlier piece if that start is the root).
   int sign_before = 0;
   double value_low = Cubic(c, points[0]);
+  double last_root = -1;
   for (int piece = 0; piece + 1 < num_points; ++piece) {
     double low = points[piece], high = points[piece + 1];
     const double value_high = Cubic(c, high);
     double root = -1;
+    int side_sign = sign_before;  // the cubic's sign just before `root`
     if (value_low == 0) {
       root = low;
     } else if (Sign(value_low) != Sign(value_high)) {
-      sign_before = Sign(value_low);
+      side_sign = Sign(value_low);
       double f_low = value_low;
       for (int k = 0; k < kNumBisections && high - low > 0; ++k) {
         ++result.num_iterations;
@@ -233,39 +237,31 @@ TimeOfImpact SegmentAxesCrossingTime(const SweptSegment& a, const SweptSegment& 
       root = 0.5 * (low + high);
     }
     if (value_low != 0) sign_before = Sign(value_low);
-    if (root >= 0) {
+    if (value_high != 0) sign_before = Sign(value_high);
+    // A root at the shared end of two pieces is seen by both: count it once.
+    if (root >= 0 && root != last_root) {
+      last_root = root;
       const SegmentClosestPoints closest = ClosestAt(a, b, root);
       if (closest.distance_squared <= tolerance * tolerance) {
-        result.hit = true;
-        result.time = root;
-        result.closest = closest;
-        const Vector3 axis_a = a.At(1, root) - a.At(0, root);
-        const Vector3 axis_b = b.At(1, root) - b.At(0, root);
-        const Vector3 common = axis_a.cross(axis_b);
-        // D = (d_a x d_b) . (b0 - a0) = -|d_a x d_b| (signed distance from b to a along the
-        // common normal): a over b before the crossing means D < 0 there.
-        int side = -sign_before;
-        if (side == 0) side = -Sign(Cubic(c, points[piece + 1]));  // crossing at tau = 0
-        const double norm = common.norm();
-        result.normal = norm > 0 && side != 0 ? Vector3(side * common / norm) : Vector3::Zero();
-        return result;
+        ++result.num_crossings;
+        if (!result.hit) {
+          result.hit = true;
+          result.time = root;
+          result.closest = closest;
+          const Vector3 common = (a.At(1, root) - a.At(0, root)).cross(b.At(1, root) - b.At(0, root));
+          // D = (d_a x d_b) . (b0 - a0) = -|d_a x d_b| x (the signed distance from b to a along
+          // the common normal): a on the +common side of b before the crossing means D < 0.
+          int side = -side_sign;
+          if (side == 0) side = -Sign(value_high);  // crossing at tau = 0: the side after
+          const double norm = common.norm();
+          result.normal =
+              norm > 0 && side != 0 ? Vector3(side * common / norm) : Vector3::Zero();
+        }
       }
     }
     value_low = value_high;
   }
-  // The end of the step may itself be a root.
-  if (value_low == 0) {
-    const SegmentClosestPoints closest = ClosestAt(a, b, 1.0);
-    if (closest.distance_squared <= tolerance * tolerance) {
-      SetContact(a, b, 1.0, &result);
-      const Vector3 common = (a.end[1] - a.end[0]).cross(b.end[1] - b.end[0]);
-      const double norm = common.norm();
-      result.normal = norm > 0 && sign_before != 0 ? Vector3(-sign_before * common / norm)
-                                                   : Vector3::Zero();
-      return result;
-    }
-  }
-  result.closest = ClosestAt(a, b, 1.0);
+  if (!result.hit) result.closest = ClosestAt(a, b, 1.0);
   return result;
 }
 

@@ -109,6 +109,9 @@ struct TimeOfImpact {
   /// pair apart. Zero when the axes coincide there and no direction is defined.
   Vector3 normal = Vector3::Zero();
   int num_iterations = 0;  ///< Conservative-advancement steps or bisection steps taken.
+  /// SegmentAxesCrossingTime only: how often the axes meet within the step (odd: the pair ends
+  /// on the other side of where it started; coplanar pairs: at most 1). Otherwise hit ? 1 : 0.
+  int num_crossings = 0;
   /// False only if SegmentTimeOfImpact ran out of iterations: then `time` is the last time at
   /// which the pair was certainly still apart (a safe, early estimate) and hit is true.
   bool converged = true;
@@ -134,7 +137,8 @@ TimeOfImpact SegmentTimeOfImpact(const SweptSegment& a, const SweptSegment& b,
 /// round-off of the coordinates): the time at which one passes through the other. `normal` is
 /// the common normal of the two axes there, normalize(d_a x d_b), signed so that it points from b
 /// to a just before the crossing (the side the pair came from); zero if the axes are parallel
-/// there. Pairs that stay coplanar over the whole step (the cubic vanishes) are tested by
+/// there. `num_crossings` counts every meeting within the step (the cubic has at most three
+/// roots). Pairs that stay coplanar over the whole step (the cubic vanishes) are tested by
 /// conservative advancement to a distance of round-off. Inputs must be finite.
 TimeOfImpact SegmentAxesCrossingTime(const SweptSegment& a, const SweptSegment& b);
 

@@ -1,17 +1,37 @@
-// Randomised fast impacts between two free rods: how often one passes through the other.
-// Prints a Markdown table per time step and radius (docs/contacts.md, "Fast impacts").
+// Randomised fast impacts between two free rods: how often one passes through the other and how
+// deep they overlap. Prints a Markdown table per time step and radius (docs/contacts.md, "Fast
+// impacts").
 //
 // Each trial: rods A and B (N = 10, L = 1 m, E = 1e6 Pa, r = 5 mm or 20 mm) crossing in the x-z
 // plane at 5 to 90 degrees, B 0.3 m above A, approaching along y at 1 to 30 m/s with both moving
 // (a random share of the speed each, plus a lateral drift of B up to 1 m/s), rod-rod contacts
 // with the default options, the default outer loop (tolerance 1e-5, cap 25), no gravity.
-// Passing through: the crossing of the two rods' projections along y, followed from step to step
-// (the nearest crossing within 0.2 m along both rods), has B's height over A change from positive
-// to negative; judged until a few steps after the first contact (later the rods tumble and wrap
-// together, and a crossing of their projections is no longer where they touch). The table's
-// "collided" counts trials in which a rod-rod contact pushed while they were judged.
+// Each trial runs 0.3 s.
+//
+// Passing through, two measures:
+//   - "axes crossed" (the measure): from each step's start to its end, with every point moving
+//     on a straight line, an axis of a segment of A meets an axis of a segment of B, or an edge
+//     of A's polyline (through its joint points, closed even where a joint opens) meets one of
+//     B's (rod::SegmentAxesCrossingTime, exact). A rod cannot get to the other side of the other
+//     without that; wrapping around it or sliding past an end does not trigger it. Judged over
+//     the whole run.
+//   - "projection flipped" (the first measure, kept for comparison): the crossing of the two
+//     rods' projections along y, followed from step to step (the nearest crossing within 0.2 m
+//     along both rods), has B's height over A change from positive to negative; judged until a
+//     few steps after the first contact. It also fires when a soft rod wraps around the other
+//     (a segment turning through the vertical moves the projected crossing onto the far side
+//     without any pass-through), so it over-counts at large steps; see docs/contacts.md.
+// Penetration: r_a + r_b minus the smallest axis distance of a segment of A and one of B, at the
+// end of each step, over the run; the table gives its peak over the trials and how many trials
+// exceed 10% of the radius (the issue's bound at an impact's peak). "collided" counts trials in
+// which a rod-rod contact pushed within the first measure's window.
 //
 // Usage: impact_trials [trials per time step, default 1000] [seed, default 20261215]
+//                      [--outer-iterations K] (the cap of the outer loop, default 25)
+//                      [--substeps S] (substeps per step, default 1)
+//                      [--sweeps W] (rod_contacts.sweeps, default 4)
+//                      [--trace TRIAL H R] (logs trial TRIAL at h = H s, r = R m, step by step
+//                      and outer iteration by outer iteration, and prints no table)
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -22,12 +42,17 @@
 #include <string>
 #include <vector>
 
+#include "rod/contact_geometry.h"
 #include "rod/rod_contacts.h"
 #include "rod/rod_simulator.h"
 
 namespace {
 
 using rod::Vector3;
+
+constexpr int kNumSegmentsPerRod = 10;
+// The issue's bound on the penetration at an impact's peak, as a fraction of the radius.
+constexpr double kPenetrationBound = 0.1;
 
 struct Crossing {
   double height = 0, along_a = 0, along_b = 0;
@@ -77,10 +102,161 @@ std::optional<Crossing> Track(const std::vector<Crossing>& crossings, const Cros
   return best;
 }
 
+// The axis end points of every segment, in model order.
+std::vector<std::pair<Vector3, Vector3>> SegmentAxes(const rod::RodModel& model,
+                                                     const rod::RodState& state) {
+  std::vector<std::pair<Vector3, Vector3>> axes(model.num_segments());
+  for (int s = 0; s < model.num_segments(); ++s) {
+    rod::SegmentEndPoints(model.segments()[s], state.positions[s], state.orientations[s],
+                          &axes[s].first, &axes[s].second);
+  }
+  return axes;
+}
+
+rod::SweptSegment Sweep(const Vector3& p0, const Vector3& p1, const Vector3& q0,
+                        const Vector3& q1) {
+  rod::SweptSegment swept;
+  swept.begin[0] = p0, swept.begin[1] = p1, swept.end[0] = q0, swept.end[1] = q1;
+  return swept;
+}
+
+// True if, with every point moving on a straight line from `before` to `after`, a segment axis
+// of rod 0 meets one of rod 1, or an edge of rod 0's polyline meets one of rod 1's.
+bool AxesCrossed(const rod::RodModel& model, const rod::RodState& before,
+                 const rod::RodState& after, bool trace = false) {
+  const auto axes_before = SegmentAxes(model, before);
+  const auto axes_after = SegmentAxes(model, after);
+  std::vector<rod::SweptSegment> sweeps[2];
+  for (int s = 0; s < model.num_segments(); ++s) {
+    sweeps[model.segments()[s].rod].push_back(Sweep(axes_before[s].first, axes_before[s].second,
+                                                    axes_after[s].first, axes_after[s].second));
+  }
+  std::vector<rod::SweptSegment> edges[2];
+  for (int rod = 0; rod < 2; ++rod) {
+    const std::vector<Vector3> p = rod::RodPolyline(model, before, rod);
+    const std::vector<Vector3> q = rod::RodPolyline(model, after, rod);
+    for (std::size_t i = 0; i + 1 < p.size(); ++i) {
+      edges[rod].push_back(Sweep(p[i], p[i + 1], q[i], q[i + 1]));
+    }
+  }
+  for (const auto* family : {sweeps, edges}) {
+    for (std::size_t i = 0; i < family[0].size(); ++i) {
+      const rod::SweptSegment& a = family[0][i];
+      const rod::Aabb box_a = rod::SweptCapsuleAabb(a.begin[0], a.begin[1], a.end[0], a.end[1], 0);
+      for (std::size_t k = 0; k < family[1].size(); ++k) {
+        const rod::SweptSegment& b = family[1][k];
+        if (!box_a.Overlaps(
+                rod::SweptCapsuleAabb(b.begin[0], b.begin[1], b.end[0], b.end[1], 0))) {
+          continue;
+        }
+        const rod::TimeOfImpact crossing = rod::SegmentAxesCrossingTime(a, b);
+        if (!crossing.hit) continue;
+        if (trace) {
+          std::printf("  axes crossed: %s %zu of A and %zu of B at tau = %.3f\n",
+                      family == sweeps ? "segment" : "polyline edge", i, k, crossing.time);
+        }
+        return true;
+      }
+    }
+  }
+  return false;
+}
+
+// r_a + r_b minus the smallest axis distance between a segment of rod 0 and one of rod 1 (m;
+// negative when apart), and that pair.
+double Penetration(const rod::RodModel& model, const rod::RodState& state, int* pair_a = nullptr,
+                   int* pair_b = nullptr) {
+  const auto axes = SegmentAxes(model, state);
+  double deepest = -std::numeric_limits<double>::infinity();
+  const auto& segments = model.segments();
+  for (int i = 0; i < model.num_segments(); ++i) {
+    for (int k = 0; k < model.num_segments(); ++k) {
+      if (segments[i].rod != 0 || segments[k].rod != 1) continue;
+      const rod::SegmentClosestPoints closest = rod::ClosestPointsBetweenSegments(
+          axes[i].first, axes[i].second, axes[k].first, axes[k].second);
+      const double depth =
+          segments[i].radius + segments[k].radius - std::sqrt(closest.distance_squared);
+      if (depth > deepest) {
+        deepest = depth;
+        if (pair_a != nullptr) *pair_a = i, *pair_b = k;
+      }
+    }
+  }
+  return deepest;
+}
+
+// The largest joint gap |x_a + R_a c_a - x_b - R_b c_b| of the model, m.
+double MaxJointGap(const rod::RodModel& model, const rod::RodState& state) {
+  double gap = 0;
+  for (const rod::Joint& joint : model.joints()) {
+    const Vector3 point_a =
+        state.positions[joint.a] + state.orientations[joint.a] * joint.joint_point_a;
+    const Vector3 point_b =
+        state.positions[joint.b] + state.orientations[joint.b] * joint.joint_point_b;
+    gap = std::max(gap, (point_a - point_b).norm());
+  }
+  return gap;
+}
+
+// One line about a state: B's height over A at each crossing of the projections, the deepest
+// pair and its depth, the largest joint gap.
+std::string Describe(const rod::RodModel& model, const rod::RodState& state) {
+  std::string text;
+  char buffer[160];
+  for (const Crossing& crossing :
+       CrossingsInXz(rod::RodPolyline(model, state, 0), rod::RodPolyline(model, state, 1))) {
+    std::snprintf(buffer, sizeof buffer, " height %+.4f at (%.3f, %.3f)", crossing.height,
+                  crossing.along_a, crossing.along_b);
+    text += buffer;
+  }
+  int a = -1, b = -1;
+  const double depth = Penetration(model, state, &a, &b);
+  std::snprintf(buffer, sizeof buffer, "; deepest %d-%d depth %.4f; joint gap %.4f", a, b, depth,
+                MaxJointGap(model, state));
+  return text + buffer;
+}
+
+// A contact handler that forwards to the real one and logs each stage of the step (--trace).
+class TracingHandler : public rod::ContactHandler {
+ public:
+  explicit TracingHandler(rod::RodContactHandler* handler) : handler_(handler) {}
+  void GenerateCandidates(const rod::RodModel& model, const rod::RodState& old_state,
+                          const rod::RodState& predicted_state) override {
+    handler_->GenerateCandidates(model, old_state, predicted_state);
+    std::printf("  start     :%s\n  prediction:%s\n  candidates:",
+                Describe(model, old_state).c_str(), Describe(model, predicted_state).c_str());
+    for (const rod::CandidatePair& pair : handler_->RodCandidates()) {
+      std::printf(" %d-%d", pair.first, pair.second);
+    }
+    std::printf("\n");
+    num_projections_ = 0;
+  }
+  void Project(const rod::RodModel& model, double h, rod::RodState* state) override {
+    std::printf("  rod solve %2d:%s\n", num_projections_, Describe(model, *state).c_str());
+    handler_->Project(model, h, state);
+    std::printf("  contacts  %2d:%s; active", num_projections_, Describe(model, *state).c_str());
+    for (const auto& [a, b] : handler_->ActiveContacts()) std::printf(" %d-%d", a, b);
+    std::printf("\n");
+    ++num_projections_;
+  }
+  double Violation(const rod::RodModel& model, const rod::RodState& state) const override {
+    return handler_->Violation(model, state);
+  }
+  void AfterVelocityUpdate(const rod::RodModel& model, const rod::RodState& old_state, double h,
+                           rod::RodState* state) override {
+    handler_->AfterVelocityUpdate(model, old_state, h, state);
+  }
+  std::vector<std::string> EffectNames() const override { return handler_->EffectNames(); }
+
+ private:
+  rod::RodContactHandler* handler_;
+  int num_projections_ = 0;
+};
+
 rod::RodDescription Rod(const Vector3& origin, const Vector3& direction, double radius,
                         const Vector3& velocity) {
   rod::RodDescription rod;
-  rod.num_segments = 10;
+  rod.num_segments = kNumSegmentsPerRod;
   rod.length = 1.0;
   rod.radius = radius;
   rod.young_modulus = 1e6;
@@ -93,11 +269,24 @@ rod::RodDescription Rod(const Vector3& origin, const Vector3& direction, double 
 
 struct Outcome {
   bool collided = false;
-  bool passed = false;
+  bool projection_flipped = false;  // the first measure
+  bool axes_crossed = false;        // the measure
+  double peak_penetration = 0;      // m, >= 0
   bool finite = true;
 };
 
-Outcome Trial(std::mt19937& random, double time_step, double radius) {
+struct TrialOptions {
+  double time_step = 0.01;  // s
+  double radius = 0.005;    // m
+  int max_num_outer_iterations = rod::kDefaultMaxOuterIterations;
+  int num_substeps = 1;
+  int num_sweeps = rod::RodContactOptions().num_sweeps;
+  bool trace = false;
+};
+
+Outcome Trial(std::mt19937& random, const TrialOptions& trial) {
+  const double time_step = trial.time_step;
+  const double radius = trial.radius;
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   const double angle = (5.0 + 85.0 * unit(random)) * std::numbers::pi / 180.0;
   const double speed = 1.0 + 29.0 * unit(random);
@@ -114,7 +303,11 @@ Outcome Trial(std::mt19937& random, double time_step, double radius) {
   rod::SimulatorOptions options;
   options.time_step_in_seconds = time_step;
   options.solver.type = rod::ProjectionSolverType::kDirect;
-  auto handler = rod::RodContactHandler::Create(std::nullopt, rod::RodContactOptions(), &error);
+  options.solver.outer.max_num_outer_iterations = trial.max_num_outer_iterations;
+  options.num_substeps = trial.num_substeps;
+  rod::RodContactOptions contact_options;
+  contact_options.num_sweeps = trial.num_sweeps;
+  auto handler = rod::RodContactHandler::Create(std::nullopt, contact_options, &error);
   if (!rod::RodModel::Build(rods, rod::SceneEffects(), &model, &error) || handler == nullptr) {
     std::fprintf(stderr, "impact_trials: %s\n", error.c_str());
     std::exit(1);
@@ -124,7 +317,12 @@ Outcome Trial(std::mt19937& random, double time_step, double radius) {
     std::fprintf(stderr, "impact_trials: %s\n", error.c_str());
     std::exit(1);
   }
-  simulator->set_contact_handler(handler.get());
+  TracingHandler tracing(handler.get());
+  if (trial.trace) {
+    simulator->set_contact_handler(&tracing);
+  } else {
+    simulator->set_contact_handler(handler.get());
+  }
   rod::RodState state = rod::MakeInitialState(model);
   const int num_steps = static_cast<int>(std::ceil(0.3 / time_step));
   const int window = std::max(3, static_cast<int>(std::ceil(0.02 / time_step)));
@@ -137,21 +335,42 @@ Outcome Trial(std::mt19937& random, double time_step, double radius) {
   std::optional<Crossing> tracked;
   if (initial.size() == 1) tracked = initial[0];
   int first_contact = -1;
-  for (int step = 0; step < num_steps && !outcome.passed && tracked; ++step) {
-    if (!simulator->Step(&state).finite) {
+  bool judging_projection = tracked.has_value();
+  for (int step = 0; step < num_steps; ++step) {
+    const rod::RodState before = state;
+    if (trial.trace) std::printf("step %d\n", step);
+    const rod::StepSummary summary = simulator->Step(&state);
+    if (trial.trace) {
+      std::printf("  end: %d outer iterations, converged %d, violation %.3g, stretch %.3g m\n",
+                  summary.num_outer_iterations, summary.converged, summary.violation,
+                  summary.max_stretch_violation);
+    }
+    if (!summary.finite) {
       outcome.finite = false;
       break;
     }
+    if (!outcome.axes_crossed && AxesCrossed(model, before, state, trial.trace)) {
+      outcome.axes_crossed = true;
+    }
+    outcome.peak_penetration = std::max(outcome.peak_penetration, Penetration(model, state));
+    if (!judging_projection) continue;
     if (handler->statistics().num_active_rod_contacts > 0) {
       outcome.collided = true;
       if (first_contact < 0) first_contact = step;
     }
-    if (first_contact >= 0 && step > first_contact + window) break;
+    if (first_contact >= 0 && step > first_contact + window) {
+      judging_projection = false;
+      continue;
+    }
     const std::optional<Crossing> next = Track(
         CrossingsInXz(rod::RodPolyline(model, state, 0), rod::RodPolyline(model, state, 1)),
         *tracked, kSameCrossing);
-    outcome.passed = next && tracked->height > 0 && next->height < 0;
+    if (next && tracked->height > 0 && next->height < 0) {
+      outcome.projection_flipped = true;
+      if (trial.trace) std::printf("  projection flipped in this step\n");
+    }
     tracked = next;
+    judging_projection = !outcome.projection_flipped && tracked.has_value();
   }
   return outcome;
 }
@@ -159,26 +378,79 @@ Outcome Trial(std::mt19937& random, double time_step, double radius) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const int trials = argc > 1 ? std::atoi(argv[1]) : 1000;
-  const unsigned seed = argc > 2 ? static_cast<unsigned>(std::atoll(argv[2])) : 20261215u;
-  if (trials < 1) {
-    std::fprintf(stderr, "impact_trials: trials must be >= 1, got '%s'\n", argv[1]);
+  std::vector<std::string> positional;
+  TrialOptions base;
+  int trace_trial = -1;
+  for (int i = 1; i < argc; ++i) {
+    const std::string argument = argv[i];
+    if (argument == "--outer-iterations" && i + 1 < argc) {
+      base.max_num_outer_iterations = std::atoi(argv[++i]);
+    } else if (argument == "--substeps" && i + 1 < argc) {
+      base.num_substeps = std::atoi(argv[++i]);
+    } else if (argument == "--sweeps" && i + 1 < argc) {
+      base.num_sweeps = std::atoi(argv[++i]);
+    } else if (argument == "--trace" && i + 3 < argc) {
+      trace_trial = std::atoi(argv[++i]);
+      base.time_step = std::atof(argv[++i]);
+      base.radius = std::atof(argv[++i]);
+    } else {
+      positional.push_back(argument);
+    }
+  }
+  const int trials = positional.size() > 0 ? std::atoi(positional[0].c_str()) : 1000;
+  const unsigned seed =
+      positional.size() > 1 ? static_cast<unsigned>(std::atoll(positional[1].c_str())) : 20261215u;
+  if (trials < 1 || base.max_num_outer_iterations < 1 || base.num_substeps < 1 ||
+      base.num_sweeps < 1 ||
+      (trace_trial >= 0 && !(base.time_step > 0 && base.radius > 0))) {
+    std::fprintf(stderr,
+                 "impact_trials: usage: impact_trials [trials >= 1] [seed] "
+                 "[--outer-iterations K >= 1] [--substeps S >= 1] [--sweeps W >= 1] "
+                 "[--trace TRIAL H R]\n");
     return 1;
   }
-  std::printf("| h (s) | r (mm) | trials | collided | passed through | not finite |\n");
-  std::printf("|---|---|---|---|---|---|\n");
+  if (trace_trial >= 0) {
+    // The same random stream as the table's run at this h and r: skip the earlier trials.
+    std::mt19937 random(seed);
+    TrialOptions quiet = base;
+    for (int t = 0; t < trace_trial; ++t) Trial(random, quiet);
+    TrialOptions trace = base;
+    trace.trace = true;
+    const Outcome outcome = Trial(random, trace);
+    std::printf("trial %d: axes crossed %d, projection flipped %d, peak penetration %.4f m\n",
+                trace_trial, outcome.axes_crossed, outcome.projection_flipped,
+                outcome.peak_penetration);
+    return 0;
+  }
+  std::printf(
+      "| h (s) | r (mm) | trials | collided | passed through (axes crossed) | projection flipped "
+      "| peak penetration / r | trials above 10%% r | not finite |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|\n");
   for (double time_step : {0.005, 0.01, 0.02}) {
     for (double radius : {0.005, 0.02}) {
       std::mt19937 random(seed);
-      int collided = 0, passed = 0, not_finite = 0;
+      TrialOptions options = base;
+      options.time_step = time_step;
+      options.radius = radius;
+      int collided = 0, crossed = 0, flipped = 0, deep = 0, not_finite = 0;
+      double peak = 0;
+      std::string first_failures;
       for (int t = 0; t < trials; ++t) {
-        const Outcome outcome = Trial(random, time_step, radius);
+        const Outcome outcome = Trial(random, options);
         collided += outcome.collided;
-        passed += outcome.passed;
+        crossed += outcome.axes_crossed;
+        flipped += outcome.projection_flipped;
         not_finite += !outcome.finite;
+        peak = std::max(peak, outcome.peak_penetration / radius);
+        deep += outcome.peak_penetration > kPenetrationBound * radius;
+        if (outcome.axes_crossed && crossed <= 5) first_failures += " " + std::to_string(t);
       }
-      std::printf("| %g | %g | %d | %d | %d | %d |\n", time_step, 1e3 * radius, trials, collided,
-                  passed, not_finite);
+      std::printf("| %g | %g | %d | %d | %d | %d | %.3f | %d | %d |\n", time_step, 1e3 * radius,
+                  trials, collided, crossed, flipped, peak, deep, not_finite);
+      if (!first_failures.empty()) {
+        std::fprintf(stderr, "h = %g s, r = %g m: axes crossed in trials%s (--trace)\n",
+                     time_step, radius, first_failures.c_str());
+      }
     }
   }
   return 0;

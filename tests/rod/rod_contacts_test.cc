@@ -588,6 +588,78 @@ TEST(RodContactSimulationTest, RodDroppedAt30MetresPerSecondOnAStaticBarDoesNotP
   EXPECT_FALSE(DropRodOnBar(false, true, 30.0, 0.005, 60).held);
 }
 
+// True if, with every end point moving on a straight line from `before` to `after`, an axis of a
+// segment of rod 0 meets an axis of a segment of rod 1 (SegmentAxesCrossingTime, exact): one
+// rod went through the other during the step.
+bool AxesCrossedDuringStep(const RodModel& model, const RodState& before, const RodState& after) {
+  const std::vector<Segment>& segments = model.segments();
+  auto sweep = [&](int s) {
+    SweptSegment swept;
+    SegmentEndPoints(segments[s], before.positions[s], before.orientations[s], &swept.begin[0],
+                     &swept.begin[1]);
+    SegmentEndPoints(segments[s], after.positions[s], after.orientations[s], &swept.end[0],
+                     &swept.end[1]);
+    return swept;
+  };
+  for (int a = 0; a < model.num_segments(); ++a) {
+    for (int b = 0; b < model.num_segments(); ++b) {
+      if (segments[a].rod != 0 || segments[b].rod != 1) continue;
+      if (SegmentAxesCrossingTime(sweep(a), sweep(b)).hit) return true;
+    }
+  }
+  return false;
+}
+
+// A thin (r = 5 mm), stiff free rod thrown at 30 m/s, with a lateral drift, across a fixed rod
+// at a grazing 10 degrees, at h = 0.02 s: 0.6 m per step, 60 contact distances, so an end-pose
+// test sees the rods apart before and after the crossing step. Stiff, so that the rod does not
+// have to fold around the other in one step (the solver's limit for soft rods, see
+// docs/contacts.md "Fast impacts"): what is checked is the detection and the side of the pair.
+struct ThinFastImpact {
+  bool crossed = false;          // the axes met during some step
+  double min_axis_distance = 1;  // m, over all pairs and steps
+};
+
+ThinFastImpact ThrowThinRodAcrossAFixedRod(bool with_contacts) {
+  constexpr double kThinRadius = 0.005;  // m
+  constexpr double kAngle = 10.0 * std::numbers::pi / 180.0;
+  RodDescription bar = StraightRod(4, 1.0, Vector3(-0.5, 0, 0), Vector3::UnitX(), FixedEnds::kBoth);
+  bar.radius = kThinRadius;
+  const Vector3 direction(std::cos(kAngle), 0, std::sin(kAngle));
+  RodDescription thrown = StraightRod(4, 0.4, Vector3(0, 0.3, 0) - 0.2 * direction, direction);
+  thrown.radius = kThinRadius;
+  thrown.young_modulus = 1e10;
+  thrown.velocity = Vector3(1.0, -30.0, 0.5);
+  std::optional<RodContactOptions> rods;
+  if (with_contacts) rods = RodContactOptions();
+  auto simulation = MakeContactSimulation({bar, thrown}, std::nullopt, rods, 0.02, false,
+                                          RodOuterLoopDefaults());
+  const RodModel& model = *simulation->model;
+  ThinFastImpact result;
+  for (int step = 0; step < 20; ++step) {
+    const RodState before = simulation->state;
+    EXPECT_TRUE(simulation->Step().finite);
+    result.crossed = result.crossed || AxesCrossedDuringStep(model, before, simulation->state);
+    for (int a = 0; a < 4; ++a) {
+      for (int b = 4; b < 8; ++b) {
+        result.min_axis_distance =
+            std::min(result.min_axis_distance, AxisDistance(model, simulation->state, a, b));
+      }
+    }
+  }
+  return result;
+}
+
+TEST(RodContactSimulationTest, ThinRodAt30MetresPerSecondAtALargeStepDoesNotPassThroughAFixedRod) {
+  constexpr double kThinRadius = 0.005;                      // m, of both rods
+  constexpr double kPenetrationBound = 0.1 * kThinRadius;   // m, the bound at the peak
+  const ThinFastImpact result = ThrowThinRodAcrossAFixedRod(true);
+  EXPECT_FALSE(result.crossed);
+  EXPECT_GT(result.min_axis_distance, 2 * kThinRadius - kPenetrationBound);
+  // Without contacts it does go through (the test can fail).
+  EXPECT_TRUE(ThrowThinRodAcrossAFixedRod(false).crossed);
+}
+
 // A free rod (N = 10, L = 1 m) lying along the slope of a ground inclined by theta, released at
 // rest; returns how far its centre moved in 1 s.
 double SlideOnInclinedGround(double theta, double mu) {

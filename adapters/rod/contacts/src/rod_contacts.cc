@@ -324,6 +324,12 @@ void RodContactHandler::GenerateCandidates(const RodModel& model, const RodState
   }
   old_positions_ = old_state.positions;
   old_orientations_ = old_state.orientations;
+  joint_at_start_.assign(model.num_segments(), -1);
+  joint_at_end_.assign(model.num_segments(), -1);
+  for (int j = 0; j < model.num_joints(); ++j) {
+    joint_at_end_[model.joints()[j].a] = j;
+    joint_at_start_[model.joints()[j].b] = j;
+  }
   const int n = model.num_segments();
   const std::vector<Segment>& segments = model.segments();
 
@@ -403,6 +409,19 @@ void RodContactHandler::GenerateCandidates(const RodModel& model, const RodState
         const Vector3 cross = (a1 - a0).cross(b1 - b0);
         if (cross.norm() > kTinyDistance) contact.old_normal = cross.normalized();
       }
+      // The normal at the time of impact on the sweep to the prediction (the start of the step
+      // for pairs already touching): the contact's direction for the whole step.
+      contact.normal = contact.old_normal;
+      SweptSegment sweep_a, sweep_b;
+      sweep_a.begin[0] = a0, sweep_a.begin[1] = a1, sweep_b.begin[0] = b0, sweep_b.begin[1] = b1;
+      SegmentEndPoints(segment_a, predicted_state.positions[pair.first],
+                       predicted_state.orientations[pair.first], &sweep_a.end[0],
+                       &sweep_a.end[1]);
+      SegmentEndPoints(segment_b, predicted_state.positions[pair.second],
+                       predicted_state.orientations[pair.second], &sweep_b.end[0],
+                       &sweep_b.end[1]);
+      const TimeOfImpact impact = SegmentTimeOfImpact(sweep_a, sweep_b, contact_distance);
+      if (impact.hit && impact.normal.squaredNorm() > 0) contact.normal = impact.normal;
       rod_pairs_.push_back(contact);
     }
   }
@@ -786,7 +805,7 @@ void RodContactHandler::ProjectContactJoints(const RodModel& model, RodState* st
 bool RodContactHandler::PairSeparation(const RodModel& model, const RodState& state,
                                        const RodPairContact& contact,
                                        SegmentClosestPoints* closest, Vector3* normal,
-                                       double* signed_distance) {
+                                       double* signed_distance) const {
   const Segment& segment_a = model.segments()[contact.a];
   const Segment& segment_b = model.segments()[contact.b];
   Vector3 a0, a1, b0, b1;
@@ -797,20 +816,60 @@ bool RodContactHandler::PairSeparation(const RodModel& model, const RodState& st
   *closest = ClosestPointsBetweenSegments(a0, a1, b0, b1);
   const Vector3 difference = closest->point_a - closest->point_b;
   const double distance = difference.norm();
+  // The side: did the closed axes pass through each other on the straight sweep from the start
+  // of the step? Closed, so that a rod slipping through an opened joint counts as crossing.
+  SweptSegment sweep_a, sweep_b;
+  ClosedAxis(model, old_positions_, old_orientations_, contact.a, &sweep_a.begin[0],
+             &sweep_a.begin[1]);
+  ClosedAxis(model, old_positions_, old_orientations_, contact.b, &sweep_b.begin[0],
+             &sweep_b.begin[1]);
+  ClosedAxis(model, state.positions, state.orientations, contact.a, &sweep_a.end[0],
+             &sweep_a.end[1]);
+  ClosedAxis(model, state.positions, state.orientations, contact.b, &sweep_b.end[0],
+             &sweep_b.end[1]);
+  // Axes whose swept boxes are apart cannot have met (the common case of resting contacts:
+  // touching capsules have axes r_a + r_b apart).
+  bool crossed = false;
+  Vector3 crossing_normal = Vector3::Zero();
+  if (SweptCapsuleAabb(sweep_a.begin[0], sweep_a.begin[1], sweep_a.end[0], sweep_a.end[1], 0.0)
+          .Overlaps(SweptCapsuleAabb(sweep_b.begin[0], sweep_b.begin[1], sweep_b.end[0],
+                                     sweep_b.end[1], 0.0))) {
+    const TimeOfImpact crossing = SegmentAxesCrossingTime(sweep_a, sweep_b);
+    crossed = crossing.num_crossings % 2 == 1;
+    crossing_normal = crossing.normal;
+  }
   const Vector3& old_normal = contact.old_normal;
-  const bool have_old = old_normal.squaredNorm() > 0;
-  if (distance > kTinyDistance && (!have_old || difference.dot(old_normal) > 0)) {
+  const Vector3& impact_normal = contact.normal;
+  if (!crossed && impact_normal.squaredNorm() > 0) {
+    *normal = impact_normal;
+    *signed_distance = difference.dot(impact_normal);
+    return true;
+  }
+  if (!crossed && distance > kTinyDistance) {
     *normal = difference / distance;
     *signed_distance = distance;
     return true;
   }
-  if (have_old) {
-    // Passed through each other (or touching axes): push back to the starting side.
-    *normal = old_normal;
-    *signed_distance = difference.dot(old_normal);
-    return true;
+  // Crossed (or touching axes): push back to the side the pair started on.
+  const Vector3& back = crossing_normal.squaredNorm() > 0 ? crossing_normal : old_normal;
+  if (back.squaredNorm() == 0) return false;  // coincident axes with no history
+  *normal = back;
+  *signed_distance = difference.dot(back);
+  return true;
+}
+
+void RodContactHandler::ClosedAxis(const RodModel& model, const std::vector<Vector3>& positions,
+                                   const std::vector<Quaternion>& orientations, int s,
+                                   Vector3* start, Vector3* end) const {
+  SegmentEndPoints(model.segments()[s], positions[s], orientations[s], start, end);
+  if (const int j = joint_at_start_[s]; j >= 0) {
+    const Joint& joint = model.joints()[j];
+    *start = 0.5 * (*start + positions[joint.a] + orientations[joint.a] * joint.joint_point_a);
   }
-  return false;  // coincident axes with no history: no direction to push along
+  if (const int j = joint_at_end_[s]; j >= 0) {
+    const Joint& joint = model.joints()[j];
+    *end = 0.5 * (*end + positions[joint.b] + orientations[joint.b] * joint.joint_point_b);
+  }
 }
 
 double RodContactHandler::Violation(const RodModel& model, const RodState& state) const {

@@ -30,15 +30,22 @@
 //   constraints x_a + R_a c_a = x_b + R_b c_b (3x3 generalised inverse mass) on those joints keep
 //   the rod closed inside the contact pass; bend-twist rows and the multipliers stay with the rod
 //   solver (the stretch rows are inextensible, compliance about 0).
-//   No tunnelling: the broad phase is swept, and the normal of a rod pair is taken from the start
-//   of the step: with n_old the direction between the closest points in the old state, the
-//   current normal is used while (p_a - p_b) . n_old > 0; once the axes have passed each other
-//   the signed distance (p_a - p_b) . n_old < 0 is used with n_old, so the correction pushes back
-//   to the side where the step started, whatever the impact speed. The ground is a half-space and
-//   cannot be tunnelled. The limit is the solver, not the detection: when a soft rod must fold
-//   around another one within one step (30 m/s at h = 0.02 s in the tests), 4 outer iterations
-//   leave its joints open and the other rod slips through; smaller steps fix it (h = 0.005 s
-//   holds at 30 m/s), see docs/contacts.md.
+//   No tunnelling: the broad phase is swept, and the side of a rod pair is decided by continuous
+//   collision detection: each time a pair is projected, the straight sweep of both axes from
+//   their poses at the start of the step to the current iterate is tested for the axes passing
+//   through each other (SegmentAxesCrossingTime, exact, the coplanarity cubic). A pair that
+//   crossed (an odd number of times) is pushed back along the common normal at its crossing, to
+//   the side it started on, by its axis distance plus r_a + r_b; any other pair uses its current
+//   closest points, whatever its old direction. The earlier test (the current direction against
+//   the old one, (p_a - p_b) . n_old < 0) took pairs that slid past each other beside a joint
+//   for crossed ones and let pairs that crossed while turning keep the wrong side (seen in
+//   bench/contacts/impact_trials, docs/contacts.md "Fast impacts"). n_old, the direction between
+//   the closest points in the old state, remains the fallback when no direction is defined. The
+//   ground is a half-space and cannot be tunnelled. The limit is the solver, not the detection:
+//   in a sustained contact of thin soft rods the alternation of rod and contact projections does
+//   not converge within the default 25 outer iterations, the contact pass leaves the joints next
+//   to the contact open by up to the rod's diameter, and the other rod slips through the open
+//   joint (docs/contacts.md, "Fast impacts"); smaller steps or substeps fix it.
 //   Friction (Macklin et al. 2014, "Unified particle physics", at position level): u_t is the
 //   tangential displacement of the contact point (a material point of each axis) since the start of
 //   the step, relative between the bodies. The tangential impulse that removes u_t is accumulated
@@ -187,6 +194,7 @@ class RodContactHandler : public ContactHandler {
     int a = 0;
     int b = 0;
     Vector3 old_normal = Vector3::Zero();  // from b to a at the start of the step; 0 if unknown
+    Vector3 normal = Vector3::Zero();      // from b to a at the time of impact; 0 if unknown
     double normal_impulse = 0;             // kg m
     Vector3 tangent_impulse = Vector3::Zero();  // on a, kg m
   };
@@ -203,12 +211,22 @@ class RodContactHandler : public ContactHandler {
                                   RodState* state) const;
   void ProjectRodPairs(const RodModel& model, RodState* state);
   void ProjectContactJoints(const RodModel& model, RodState* state);
-  // The closest axis points of a candidate pair, the normal from b to a and the signed axis
-  // distance (negative once the axes passed through each other); false when the axes coincide
-  // and the pair has no normal from the start of the step.
-  static bool PairSeparation(const RodModel& model, const RodState& state,
-                             const RodPairContact& contact, SegmentClosestPoints* closest,
-                             Vector3* normal, double* signed_distance);
+  // The closest axis points of a candidate pair at `state`, the normal from b to a and the signed
+  // axis distance. If the closed axes (ClosedAxis) passed through each other since the start of
+  // the step (an odd number of crossings on the straight sweep from the old poses to `state`,
+  // SegmentAxesCrossingTime) the normal is the common normal at the crossing, towards the side
+  // the pair started on, and the distance is minus the axis distance; otherwise the current
+  // closest-point direction and distance. False when the axes coincide and no direction is known.
+  bool PairSeparation(const RodModel& model, const RodState& state,
+                      const RodPairContact& contact, SegmentClosestPoints* closest,
+                      Vector3* normal, double* signed_distance) const;
+  // The axis of `segment` with each end moved to the middle of its joint, i.e. halfway to the
+  // neighbour's joint point (the axis itself at a free end). Consecutive closed axes share their
+  // end points, so a rod's closed axes form a chain without gaps even where the solver left a
+  // joint open: the other rod cannot slip through the opening without crossing one of them.
+  void ClosedAxis(const RodModel& model, const std::vector<Vector3>& positions,
+                  const std::vector<Quaternion>& orientations, int segment, Vector3* start,
+                  Vector3* end) const;
   void AddGroundCandidateIfNear(const RodModel& model, const RodState& state, int segment);
 
   std::optional<GroundOptions> ground_;
@@ -218,6 +236,8 @@ class RodContactHandler : public ContactHandler {
   std::vector<RodPairContact> rod_pairs_;
   std::vector<Vector3> old_positions_;
   std::vector<Quaternion> old_orientations_;
+  // Per segment: the joint at its start (where it is joint.b) and at its end (joint.a), or -1.
+  std::vector<int> joint_at_start_, joint_at_end_;
   std::vector<std::uint8_t> contact_segment_flags_;
   std::vector<std::uint8_t> ground_candidate_flags_;
   bool valid_step_ = false;  // GenerateCandidates saw consistent sizes

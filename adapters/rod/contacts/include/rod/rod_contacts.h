@@ -30,22 +30,25 @@
 //   constraints x_a + R_a c_a = x_b + R_b c_b (3x3 generalised inverse mass) on those joints keep
 //   the rod closed inside the contact pass; bend-twist rows and the multipliers stay with the rod
 //   solver (the stretch rows are inextensible, compliance about 0).
-//   No tunnelling: the broad phase is swept, and the side of a rod pair is decided by continuous
-//   collision detection: each time a pair is projected, the straight sweep of both axes from
-//   their poses at the start of the step to the current iterate is tested for the axes passing
-//   through each other (SegmentAxesCrossingTime, exact, the coplanarity cubic). A pair that
-//   crossed (an odd number of times) is pushed back along the common normal at its crossing, to
-//   the side it started on, by its axis distance plus r_a + r_b; any other pair uses its current
-//   closest points, whatever its old direction. The earlier test (the current direction against
-//   the old one, (p_a - p_b) . n_old < 0) took pairs that slid past each other beside a joint
-//   for crossed ones and let pairs that crossed while turning keep the wrong side (seen in
-//   bench/contacts/impact_trials, docs/contacts.md "Fast impacts"). n_old, the direction between
-//   the closest points in the old state, remains the fallback when no direction is defined. The
-//   ground is a half-space and cannot be tunnelled. The limit is the solver, not the detection:
-//   in a sustained contact of thin soft rods the alternation of rod and contact projections does
-//   not converge within the default 25 outer iterations, the contact pass leaves the joints next
-//   to the contact open by up to the rod's diameter, and the other rod slips through the open
-//   joint (docs/contacts.md, "Fast impacts"); smaller steps or substeps fix it.
+//   No tunnelling: the broad phase is swept, and each rod pair gets its normal and side from
+//   continuous collision detection. Normal: at GenerateCandidates, the direction between the
+//   closest points at the pair's time of impact on the straight sweep from the old poses to the
+//   prediction (SegmentTimeOfImpact, conservative advancement to r_a + r_b; the start of the step
+//   for pairs already touching, n_old), kept for the whole step: the pair is a half-space
+//   (p_a - p_b) . n >= r_a + r_b at its current closest points, so its direction no longer turns
+//   with the iterate and a pair that went through is pushed back. Side: each time a pair is
+//   projected, the straight sweep of its closed axes (ends at the middles of their joints) from
+//   the start of the step to the current iterate is tested for the axes passing through each
+//   other (SegmentAxesCrossingTime, exact); a pair that crossed an odd number of times is pushed
+//   back along the common normal at the crossing, towards the side it started on. Closed axes
+//   so that a rod slipping through a joint the solver left open counts as crossing. Pairs with
+//   no direction at all (axes touching, no history) fall back to the current closest points.
+//   The ground is a half-space and cannot be tunnelled. The limit is the solver, not the
+//   detection: in a sustained contact of thin soft rods the alternation of rod and contact
+//   projections does not converge within the default 25 outer iterations, the contact pass
+//   leaves the joints next to the contact open by up to the rod's diameter, and the other rod
+//   slips through the open joint (docs/contacts.md, "Fast impacts"); more contact sweeps, more
+//   outer iterations or smaller steps fix it.
 //   Friction (Macklin et al. 2014, "Unified particle physics", at position level): u_t is the
 //   tangential displacement of the contact point (a material point of each axis) since the start of
 //   the step, relative between the bodies. The tangential impulse that removes u_t is accumulated
@@ -194,7 +197,9 @@ class RodContactHandler : public ContactHandler {
     int a = 0;
     int b = 0;
     Vector3 old_normal = Vector3::Zero();  // from b to a at the start of the step; 0 if unknown
-    Vector3 normal = Vector3::Zero();      // from b to a at the time of impact; 0 if unknown
+    // From b to a at the time of impact on the sweep to the prediction (old_normal if the pair
+    // touches at the start or never on that sweep); 0 if unknown.
+    Vector3 normal = Vector3::Zero();
     double normal_impulse = 0;             // kg m
     Vector3 tangent_impulse = Vector3::Zero();  // on a, kg m
   };
@@ -211,12 +216,13 @@ class RodContactHandler : public ContactHandler {
                                   RodState* state) const;
   void ProjectRodPairs(const RodModel& model, RodState* state);
   void ProjectContactJoints(const RodModel& model, RodState* state);
-  // The closest axis points of a candidate pair at `state`, the normal from b to a and the signed
-  // axis distance. If the closed axes (ClosedAxis) passed through each other since the start of
-  // the step (an odd number of crossings on the straight sweep from the old poses to `state`,
-  // SegmentAxesCrossingTime) the normal is the common normal at the crossing, towards the side
-  // the pair started on, and the distance is minus the axis distance; otherwise the current
-  // closest-point direction and distance. False when the axes coincide and no direction is known.
+  // The closest axis points of a candidate pair at `state`, the normal from b to a and the
+  // pair's separation along it (negative once the axes passed through each other). If the closed
+  // axes (ClosedAxis) passed through each other since the start of the step (an odd number of
+  // crossings on the straight sweep from the old poses to `state`, SegmentAxesCrossingTime) the
+  // normal is the common normal at the crossing, towards the side the pair started on; otherwise
+  // the normal of its time of impact (contact.normal). False when no direction is known
+  // (touching axes without history).
   bool PairSeparation(const RodModel& model, const RodState& state,
                       const RodPairContact& contact, SegmentClosestPoints* closest,
                       Vector3* normal, double* signed_distance) const;

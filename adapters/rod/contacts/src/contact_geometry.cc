@@ -180,6 +180,30 @@ TimeOfImpact SegmentTimeOfImpact(const SweptSegment& a, const SweptSegment& b,
 }
 
 TimeOfImpact SegmentAxesCrossingTime(const SweptSegment& a, const SweptSegment& b) {
+  // A quick exit for pairs that stay apart: d(tau) >= d(0) - L tau and d(tau) >= d(1) - L (1 - tau)
+  // with L the Lipschitz bound of SegmentTimeOfImpact, so the axes can only meet if
+  // d(0) + d(1) <= L. Resting and sliding contacts (axes r_a + r_b apart, small motion) stop here.
+  {
+    double bound = 0;
+    for (int i = 0; i < 2; ++i) {
+      for (int j = 0; j < 2; ++j) {
+        bound = std::max(bound, ((a.end[i] - a.begin[i]) - (b.end[j] - b.begin[j])).norm());
+      }
+    }
+    const SegmentClosestPoints at_end = ClosestAt(a, b, 1.0);
+    const double d_end = std::sqrt(at_end.distance_squared);
+    if (d_end > bound * (1 + kRelativeRoundOff)) {
+      TimeOfImpact apart;
+      apart.closest = at_end;
+      return apart;
+    }
+    const double d_begin = std::sqrt(ClosestAt(a, b, 0.0).distance_squared);
+    if (d_begin + d_end > bound * (1 + kRelativeRoundOff)) {
+      TimeOfImpact apart;
+      apart.closest = at_end;
+      return apart;
+    }
+  }
   // det[d_a, d_b, w] with d_a = a1 - a0, d_b = b1 - b0, w = b0 - a0, each X(tau) = X0 + tau X1:
   // (d_a x d_b) . w expanded in powers of tau.
   const Vector3 da0 = a.begin[1] - a.begin[0], da1 = (a.end[1] - a.end[0]) - da0;

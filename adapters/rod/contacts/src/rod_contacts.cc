@@ -332,6 +332,17 @@ void RodContactHandler::GenerateCandidates(const RodModel& model, const RodState
   }
   const int n = model.num_segments();
   const std::vector<Segment>& segments = model.segments();
+  // The closed axes at the start of the step, for the side test of PairSeparation.
+  old_closed_starts_.resize(n);
+  old_closed_ends_.resize(n);
+  if (rod_contacts_) {
+    for (int s = 0; s < n; ++s) {
+      SegmentEndPoints(segments[s], old_state.positions[s], old_state.orientations[s],
+                       &old_closed_starts_[s], &old_closed_ends_[s]);
+      CloseAxis(model, old_state.positions, old_state.orientations, s, &old_closed_starts_[s],
+                &old_closed_ends_[s]);
+    }
+  }
 
   if (ground_) {
     for (int s = 0; s < n; ++s) {
@@ -819,14 +830,13 @@ bool RodContactHandler::PairSeparation(const RodModel& model, const RodState& st
   // The side: did the closed axes pass through each other on the straight sweep from the start
   // of the step? Closed, so that a rod slipping through an opened joint counts as crossing.
   SweptSegment sweep_a, sweep_b;
-  ClosedAxis(model, old_positions_, old_orientations_, contact.a, &sweep_a.begin[0],
-             &sweep_a.begin[1]);
-  ClosedAxis(model, old_positions_, old_orientations_, contact.b, &sweep_b.begin[0],
-             &sweep_b.begin[1]);
-  ClosedAxis(model, state.positions, state.orientations, contact.a, &sweep_a.end[0],
-             &sweep_a.end[1]);
-  ClosedAxis(model, state.positions, state.orientations, contact.b, &sweep_b.end[0],
-             &sweep_b.end[1]);
+  sweep_a.begin[0] = old_closed_starts_[contact.a], sweep_a.begin[1] = old_closed_ends_[contact.a];
+  sweep_b.begin[0] = old_closed_starts_[contact.b], sweep_b.begin[1] = old_closed_ends_[contact.b];
+  sweep_a.end[0] = a0, sweep_a.end[1] = a1, sweep_b.end[0] = b0, sweep_b.end[1] = b1;
+  CloseAxis(model, state.positions, state.orientations, contact.a, &sweep_a.end[0],
+            &sweep_a.end[1]);
+  CloseAxis(model, state.positions, state.orientations, contact.b, &sweep_b.end[0],
+            &sweep_b.end[1]);
   // Axes whose swept boxes are apart cannot have met (the common case of resting contacts:
   // touching capsules have axes r_a + r_b apart).
   bool crossed = false;
@@ -858,10 +868,9 @@ bool RodContactHandler::PairSeparation(const RodModel& model, const RodState& st
   return true;
 }
 
-void RodContactHandler::ClosedAxis(const RodModel& model, const std::vector<Vector3>& positions,
-                                   const std::vector<Quaternion>& orientations, int s,
-                                   Vector3* start, Vector3* end) const {
-  SegmentEndPoints(model.segments()[s], positions[s], orientations[s], start, end);
+void RodContactHandler::CloseAxis(const RodModel& model, const std::vector<Vector3>& positions,
+                                  const std::vector<Quaternion>& orientations, int s,
+                                  Vector3* start, Vector3* end) const {
   if (const int j = joint_at_start_[s]; j >= 0) {
     const Joint& joint = model.joints()[j];
     *start = 0.5 * (*start + positions[joint.a] + orientations[joint.a] * joint.joint_point_a);

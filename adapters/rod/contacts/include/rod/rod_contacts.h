@@ -218,7 +218,7 @@ class RodContactHandler : public ContactHandler {
   void ProjectContactJoints(const RodModel& model, RodState* state);
   // The closest axis points of a candidate pair at `state`, the normal from b to a and the
   // pair's separation along it (negative once the axes passed through each other). If the closed
-  // axes (ClosedAxis) passed through each other since the start of the step (an odd number of
+  // axes (CloseAxis) passed through each other since the start of the step (an odd number of
   // crossings on the straight sweep from the old poses to `state`, SegmentAxesCrossingTime) the
   // normal is the common normal at the crossing, towards the side the pair started on; otherwise
   // the normal of its time of impact (contact.normal). False when no direction is known
@@ -226,13 +226,14 @@ class RodContactHandler : public ContactHandler {
   bool PairSeparation(const RodModel& model, const RodState& state,
                       const RodPairContact& contact, SegmentClosestPoints* closest,
                       Vector3* normal, double* signed_distance) const;
-  // The axis of `segment` with each end moved to the middle of its joint, i.e. halfway to the
-  // neighbour's joint point (the axis itself at a free end). Consecutive closed axes share their
-  // end points, so a rod's closed axes form a chain without gaps even where the solver left a
-  // joint open: the other rod cannot slip through the opening without crossing one of them.
-  void ClosedAxis(const RodModel& model, const std::vector<Vector3>& positions,
-                  const std::vector<Quaternion>& orientations, int segment, Vector3* start,
-                  Vector3* end) const;
+  // Moves the axis end points `start`, `end` of `segment` (at `positions`, `orientations`) to the
+  // middles of its joints, i.e. halfway to the neighbour's joint point (unchanged at a free end).
+  // Consecutive closed axes share their end points, so a rod's closed axes form a chain without
+  // gaps even where the solver left a joint open: the other rod cannot slip through the opening
+  // without crossing one of them.
+  void CloseAxis(const RodModel& model, const std::vector<Vector3>& positions,
+                 const std::vector<Quaternion>& orientations, int segment, Vector3* start,
+                 Vector3* end) const;
   void AddGroundCandidateIfNear(const RodModel& model, const RodState& state, int segment);
 
   std::optional<GroundOptions> ground_;
@@ -244,6 +245,8 @@ class RodContactHandler : public ContactHandler {
   std::vector<Quaternion> old_orientations_;
   // Per segment: the joint at its start (where it is joint.b) and at its end (joint.a), or -1.
   std::vector<int> joint_at_start_, joint_at_end_;
+  // Per segment: its closed axis (CloseAxis) at the start of the step.
+  std::vector<Vector3> old_closed_starts_, old_closed_ends_;
   std::vector<std::uint8_t> contact_segment_flags_;
   std::vector<std::uint8_t> ground_candidate_flags_;
   bool valid_step_ = false;  // GenerateCandidates saw consistent sizes

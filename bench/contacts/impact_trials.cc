@@ -14,7 +14,8 @@
 //     of A's polyline (through its joint points, closed even where a joint opens) meets one of
 //     B's (rod::SegmentAxesCrossingTime, exact). A rod cannot get to the other side of the other
 //     without that; wrapping around it or sliding past an end does not trigger it. Judged over
-//     the whole run.
+//     the whole run. With --substeps it sees only the step ends, not the states between the
+//     substeps, and over-counts.
 //   - "projection flipped" (the first measure, kept for comparison): the crossing of the two
 //     rods' projections along y, followed from step to step (the nearest crossing within 0.2 m
 //     along both rods), has B's height over A change from positive to negative; judged until a

@@ -30,15 +30,25 @@
 //   constraints x_a + R_a c_a = x_b + R_b c_b (3x3 generalised inverse mass) on those joints keep
 //   the rod closed inside the contact pass; bend-twist rows and the multipliers stay with the rod
 //   solver (the stretch rows are inextensible, compliance about 0).
-//   No tunnelling: the broad phase is swept, and the normal of a rod pair is taken from the start
-//   of the step: with n_old the direction between the closest points in the old state, the
-//   current normal is used while (p_a - p_b) . n_old > 0; once the axes have passed each other
-//   the signed distance (p_a - p_b) . n_old < 0 is used with n_old, so the correction pushes back
-//   to the side where the step started, whatever the impact speed. The ground is a half-space and
-//   cannot be tunnelled. The limit is the solver, not the detection: when a soft rod must fold
-//   around another one within one step (30 m/s at h = 0.02 s in the tests), 4 outer iterations
-//   leave its joints open and the other rod slips through; smaller steps fix it (h = 0.005 s
-//   holds at 30 m/s), see docs/contacts.md.
+//   No tunnelling: the broad phase is swept, and each rod pair gets its normal and side from
+//   continuous collision detection. Normal: at GenerateCandidates, the direction between the
+//   closest points at the pair's time of impact on the straight sweep from the old poses to the
+//   prediction (SegmentTimeOfImpact, conservative advancement to r_a + r_b; the start of the step
+//   for pairs already touching, n_old), kept for the whole step: the pair is a half-space
+//   (p_a - p_b) . n >= r_a + r_b at its current closest points, so its direction no longer turns
+//   with the iterate and a pair that went through is pushed back. Side: each time a pair is
+//   projected, the straight sweep of its closed axes (ends at the middles of their joints) from
+//   the start of the step to the current iterate is tested for the axes passing through each
+//   other (SegmentAxesCrossingTime, exact); a pair that crossed an odd number of times is pushed
+//   back along the common normal at the crossing, towards the side it started on. Closed axes
+//   so that a rod slipping through a joint the solver left open counts as crossing. Pairs with
+//   no direction at all (axes touching, no history) fall back to the current closest points.
+//   The ground is a half-space and cannot be tunnelled. The limit is the solver, not the
+//   detection: in a sustained contact of thin soft rods the alternation of rod and contact
+//   projections does not converge within the default 25 outer iterations, the contact pass
+//   leaves the joints next to the contact open by up to the rod's diameter, and the other rod
+//   slips through the open joint (docs/contacts.md, "Fast impacts"); more contact sweeps, more
+//   outer iterations or smaller steps fix it.
 //   Friction (Macklin et al. 2014, "Unified particle physics", at position level): u_t is the
 //   tangential displacement of the contact point (a material point of each axis) since the start of
 //   the step, relative between the bodies. The tangential impulse that removes u_t is accumulated
@@ -187,6 +197,9 @@ class RodContactHandler : public ContactHandler {
     int a = 0;
     int b = 0;
     Vector3 old_normal = Vector3::Zero();  // from b to a at the start of the step; 0 if unknown
+    // From b to a at the time of impact on the sweep to the prediction (old_normal if the pair
+    // touches at the start or never on that sweep); 0 if unknown.
+    Vector3 normal = Vector3::Zero();
     double normal_impulse = 0;             // kg m
     Vector3 tangent_impulse = Vector3::Zero();  // on a, kg m
   };
@@ -203,12 +216,24 @@ class RodContactHandler : public ContactHandler {
                                   RodState* state) const;
   void ProjectRodPairs(const RodModel& model, RodState* state);
   void ProjectContactJoints(const RodModel& model, RodState* state);
-  // The closest axis points of a candidate pair, the normal from b to a and the signed axis
-  // distance (negative once the axes passed through each other); false when the axes coincide
-  // and the pair has no normal from the start of the step.
-  static bool PairSeparation(const RodModel& model, const RodState& state,
-                             const RodPairContact& contact, SegmentClosestPoints* closest,
-                             Vector3* normal, double* signed_distance);
+  // The closest axis points of a candidate pair at `state`, the normal from b to a and the
+  // pair's separation along it (negative once the axes passed through each other). If the closed
+  // axes (CloseAxis) passed through each other since the start of the step (an odd number of
+  // crossings on the straight sweep from the old poses to `state`, SegmentAxesCrossingTime) the
+  // normal is the common normal at the crossing, towards the side the pair started on; otherwise
+  // the normal of its time of impact (contact.normal). False when no direction is known
+  // (touching axes without history).
+  bool PairSeparation(const RodModel& model, const RodState& state,
+                      const RodPairContact& contact, SegmentClosestPoints* closest,
+                      Vector3* normal, double* signed_distance) const;
+  // Moves the axis end points `start`, `end` of `segment` (at `positions`, `orientations`) to the
+  // middles of its joints, i.e. halfway to the neighbour's joint point (unchanged at a free end).
+  // Consecutive closed axes share their end points, so a rod's closed axes form a chain without
+  // gaps even where the solver left a joint open: the other rod cannot slip through the opening
+  // without crossing one of them.
+  void CloseAxis(const RodModel& model, const std::vector<Vector3>& positions,
+                 const std::vector<Quaternion>& orientations, int segment, Vector3* start,
+                 Vector3* end) const;
   void AddGroundCandidateIfNear(const RodModel& model, const RodState& state, int segment);
 
   std::optional<GroundOptions> ground_;
@@ -218,6 +243,10 @@ class RodContactHandler : public ContactHandler {
   std::vector<RodPairContact> rod_pairs_;
   std::vector<Vector3> old_positions_;
   std::vector<Quaternion> old_orientations_;
+  // Per segment: the joint at its start (where it is joint.b) and at its end (joint.a), or -1.
+  std::vector<int> joint_at_start_, joint_at_end_;
+  // Per segment: its closed axis (CloseAxis) at the start of the step.
+  std::vector<Vector3> old_closed_starts_, old_closed_ends_;
   std::vector<std::uint8_t> contact_segment_flags_;
   std::vector<std::uint8_t> ground_candidate_flags_;
   bool valid_step_ = false;  // GenerateCandidates saw consistent sizes

@@ -23,6 +23,19 @@ namespace {
 using warmstart::LinearOperator;
 using warmstart::Vector;
 
+// A guess returned by Python into *guess: anything numpy turns into a vector; otherwise an
+// empty guess, the safeguard's wrong size (replaced by zero). Needs the GIL.
+void CopyGuess(const py::object& result, Vector* guess) {
+  const auto array = py::array_t<double, py::array::forcecast>::ensure(result);
+  if (!array || array.ndim() != 1) {
+    PyErr_Clear();
+    guess->resize(0);
+    return;
+  }
+  guess->resize(array.size());
+  for (py::ssize_t i = 0; i < array.size(); ++i) (*guess)[i] = array.data()[i];
+}
+
 // A guess from Python: predict(A, b) returns the guess (anything numpy turns into a vector; None
 // or a failed conversion is a wrong-size guess, which the safeguard replaces by zero). An
 // exception is captured and raised after the solve.
@@ -50,14 +63,7 @@ class CallableWarmStart final : public warmstart::WarmStart {
         guess->resize(0);
         return;
       }
-      const auto array = py::array_t<double, py::array::forcecast>::ensure(result);
-      if (!array || array.ndim() != 1) {
-        PyErr_Clear();
-        guess->resize(0);
-        return;
-      }
-      guess->resize(array.size());
-      for (py::ssize_t i = 0; i < array.size(); ++i) (*guess)[i] = array.data()[i];
+      CopyGuess(result, guess);
     } catch (...) {
       pending_->Capture();
       guess->resize(0);
@@ -137,14 +143,7 @@ class PythonEncoding final : public bridge::GraphEncoding {
       }
       const py::object result = decode_(OutputArray(outputs.node), OutputArray(outputs.edge),
                                         PythonMatrixOf(op), ArrayFromVector(rhs));
-      const auto array = py::array_t<double, py::array::forcecast>::ensure(result);
-      if (!array || array.ndim() != 1) {
-        PyErr_Clear();
-        guess->resize(0);  // the safeguard's wrong size: zero
-        return;
-      }
-      guess->resize(array.size());
-      for (py::ssize_t i = 0; i < array.size(); ++i) (*guess)[i] = array.data()[i];
+      CopyGuess(result, guess);
     } catch (...) {
       pending_->Capture();
       guess->resize(0);

@@ -16,6 +16,8 @@ add_library(warmstart
   src/outer_loop.cc
   src/option_schema.cc
   src/eigen_style.cc
+  src/internal/conjugate_gradient_kernel.cc
+  src/internal/recycled_space.cc
   src/internal/solve_checks.cc)
 # warmstart/config.h is generated (cmake/WarmstartAbi.cmake).
 target_include_directories(warmstart PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

@@ -17,6 +17,10 @@
 #include "warmstart/linear_solver.h"
 #include "warmstart/preconditioner.h"
 
+namespace warmstart::internal {
+struct ConjugateGradientWorkspace;
+}  // namespace warmstart::internal
+
 namespace warmstart {
 
 /// The solver's configuration; the stopping rule is the StoppingCriteria of each Solve.
@@ -45,7 +49,7 @@ class ConjugateGradientSolver final : public LinearSolver {
  private:
   ConjugateGradientOptions options_;
   std::unique_ptr<Preconditioner> preconditioner_;
-  Vector r_, z_, p_, q_, x_start_;
+  std::unique_ptr<internal::ConjugateGradientWorkspace> work_;
 };
 
 /// Function form of the solver above (allocates its workspace on each call).

@@ -42,6 +42,7 @@ class IdentityPreconditioner final : public Preconditioner {
  public:
   bool Compute(const LinearOperator&, std::string*) override { return true; }
   void Apply(const Vector& r, Vector* z) const override { *z = r; }
+  void Multiply(const Vector& x, Vector* y) const override { *y = x; }
 };
 
 class JacobiPreconditioner final : public Preconditioner {
@@ -71,6 +72,9 @@ class JacobiPreconditioner final : public Preconditioner {
   void Apply(const Vector& r, Vector* z) const override {
     z->array() = inverse_diagonal_.array() * r.array();
   }
+  void Multiply(const Vector& x, Vector* y) const override {
+    y->array() = x.array() / inverse_diagonal_.array();
+  }
 
  private:
   Vector inverse_diagonal_;
@@ -88,6 +92,7 @@ class BlockJacobiPreconditioner final : public Preconditioner {
       *error = "block_jacobi preconditioner: " + *error;
       return false;
     }
+    blocks_ = inverse_blocks_;
     for (size_t b = 0; b < inverse_blocks_.size(); ++b) {
       if (!internal::InvertSpdBlockInPlace(&inverse_blocks_[b], &llt_)) {
         *error = "block_jacobi preconditioner: diagonal block " + std::to_string(b) +
@@ -105,10 +110,20 @@ class BlockJacobiPreconditioner final : public Preconditioner {
       begin += size;
     }
   }
+  void Multiply(const Vector& x, Vector* y) const override {
+    y->resize(x.size());
+    int begin = 0;
+    for (const Matrix& block : blocks_) {
+      const int size = static_cast<int>(block.rows());
+      y->segment(begin, size).noalias() = block * x.segment(begin, size);
+      begin += size;
+    }
+  }
 
  private:
   int block_size_;
   std::vector<Matrix> inverse_blocks_;
+  std::vector<Matrix> blocks_;  // the blocks themselves, for Multiply
   Eigen::LLT<Matrix> llt_;  // reused: no allocation while block sizes repeat
 };
 
@@ -154,6 +169,17 @@ class IncompleteCholeskyPreconditioner final : public Preconditioner {
     } else {
       *z = work_;
     }
+  }
+  // y = P^-1 S^-1 L L^T S^-1 P x, the inverse of Apply's steps in reverse order.
+  void Multiply(const Vector& x, Vector* y) const override {
+    const auto& permutation = factor_.permutationP();
+    const bool permuted = permutation.size() == x.size();
+    Vector work = permuted ? Vector(permutation * x) : x;
+    work.array() /= factor_.scalingS().array();
+    work = (factor_.matrixL().adjoint().template triangularView<Eigen::Upper>() * work).eval();
+    work = (factor_.matrixL().template triangularView<Eigen::Lower>() * work).eval();
+    work.array() /= factor_.scalingS().array();
+    *y = permuted ? Vector(permutation.inverse() * work) : work;
   }
 
  private:

@@ -27,6 +27,9 @@ class Preconditioner {
   virtual bool Compute(const LinearOperator& op, std::string* error) = 0;
   /// z = M^-1 r. Must not allocate; `z` must not alias `r`.
   virtual void Apply(const Vector& r, Vector* z) const = 0;
+  /// y = M x, the preconditioner itself (not its inverse), after Compute; `y` must not alias
+  /// `x`. Used by the recycled space's Rayleigh-Ritz step (once per solve, may allocate).
+  virtual void Multiply(const Vector& x, Vector* y) const = 0;
 };
 
 /// Creates the preconditioner of the given type (block_size is used by kBlockJacobi only).

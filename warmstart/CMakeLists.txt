@@ -6,6 +6,7 @@ add_library(warmstart
   src/linear_solver.cc
   src/preconditioner.cc
   src/conjugate_gradient.cc
+  src/deflated_conjugate_gradient.cc
   src/gauss_seidel.cc
   src/cholmod_solver.cc
   src/warm_start.cc

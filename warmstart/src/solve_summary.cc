@@ -46,6 +46,12 @@ std::string SolveSummary::BriefReport() const {
                   GuessStatusToString(guess_status), guess_time_in_seconds);
     report += buffer;
   }
+  if (recycled_dimension >= 0) {
+    std::snprintf(buffer, sizeof(buffer), "; recycled %d directions, |r0| after them %.3e",
+                  recycled_dimension, deflated_initial_residual_norm);
+    report += buffer;
+    if (!recycled_space_note.empty()) report += " (" + recycled_space_note + ")";
+  }
   if (!message.empty()) report += "; " + message;
   return report;
 }

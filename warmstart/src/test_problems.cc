@@ -204,4 +204,36 @@ void ChainSystemSequence::System(int index, SparseMatrix* matrix, Vector* rhs) c
   *rhs = *matrix * solution;
 }
 
+void DiffusionSystemSequence::System(int index, SparseMatrix* matrix, Vector* rhs) const {
+  const int g = options_.grid;
+  const double h = 1.0 / (g + 1);
+  const double shift = options_.drift * index;
+  // The coefficient at a point; the flux between neighbours uses its value at their midpoint.
+  auto coefficient = [&](double x, double y) {
+    return 1.0 + options_.contrast * (1.0 + std::sin(2 * M_PI * (x + shift))) *
+                     (1.0 + std::cos(2 * M_PI * y)) / 4.0;
+  };
+  std::vector<Eigen::Triplet<double>> triplets;
+  triplets.reserve(static_cast<size_t>(5) * g * g);
+  rhs->resize(g * g);
+  for (int j = 0; j < g; ++j) {
+    for (int i = 0; i < g; ++i) {
+      const int row = j * g + i;
+      const double x = (i + 1) * h, y = (j + 1) * h;
+      const double west = coefficient(x - h / 2, y), east = coefficient(x + h / 2, y);
+      const double south = coefficient(x, y - h / 2), north = coefficient(x, y + h / 2);
+      triplets.emplace_back(row, row, (west + east + south + north) / (h * h));
+      if (i > 0) triplets.emplace_back(row, row - 1, -west / (h * h));
+      if (i + 1 < g) triplets.emplace_back(row, row + 1, -east / (h * h));
+      if (j > 0) triplets.emplace_back(row, row - g, -south / (h * h));
+      if (j + 1 < g) triplets.emplace_back(row, row + g, -north / (h * h));
+      (*rhs)[row] = 1.0 + std::sin(M_PI * x) * std::cos(M_PI * (y + 0.5 * shift)) +
+                    0.5 * std::sin(3 * M_PI * (x + y + shift));
+    }
+  }
+  matrix->resize(g * g, g * g);
+  matrix->setFromTriplets(triplets.begin(), triplets.end());
+  matrix->makeCompressed();
+}
+
 }  // namespace warmstart::testing

@@ -44,6 +44,16 @@ struct SolveSummary {
   /// options; recurrence values for CG, true residuals for Gauss-Seidel.
   std::vector<double> residual_history;
 
+  // Recycled Krylov space (deflated solvers only; -1 and empty for the others).
+  int recycled_dimension = -1;  ///< Directions deflated in this solve (0: the plain iteration).
+  /// ||b - A x0|| after the Galerkin start x0 = x_-1 + W (W'AW)^-1 W' r_-1, where x_-1 is the
+  /// guess whose residual is initial_residual_norm.
+  double deflated_initial_residual_norm = -1;
+  /// What the safeguard or the refresh rule did to the space (why it was dropped or reduced).
+  std::string recycled_space_note;
+  /// Part of time_in_seconds spent on the space: A W, W'AW and its checks, the harvest.
+  double recycled_space_seconds = -1;
+
   // Warm start (SolveWithWarmStart fills these; a plain Solve leaves them as they are).
   std::string warm_start;               ///< Name of the warm start, empty if none.
   GuessStatus guess_status = GuessStatus::kNotUsed;

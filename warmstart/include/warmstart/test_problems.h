@@ -1,7 +1,8 @@
 // Generators of SPD test systems for tests, benchmarks and examples (target warmstart_testing):
 // sparse diagonally dominant matrices with optional bad row scaling, block-tridiagonal systems
 // J M^-1 J^T + C of random rigid-body chains (the shape of a rod's constraint projection), and
-// slowly varying sequences of such systems for warm-start studies.
+// slowly varying sequences of such systems and of 2D diffusion problems for warm-start and
+// recycling studies.
 #pragma once
 
 #include <cstdint>
@@ -60,6 +61,28 @@ class ChainSystemSequence {
   RigidBodyChainOptions options_;
   double time_per_system_;
   Vector solution_base_, solution_frequency_, solution_phase_;
+};
+
+/// A slowly varying sequence of 2D diffusion systems -div(c_t grad u) = f on the unit square,
+/// 5-point finite differences on a grid x grid interior mesh with zero Dirichlet boundary, whose
+/// coefficient c_t(x, y) = 1 + contrast (1 + sin(2 pi (x + drift t))) (1 + cos(2 pi y)) / 4 moves
+/// with t: the low modes change a little from one system to the next, as in a time-stepped
+/// implicit solve. The right-hand sides f_t are smooth and change with t too. SPD, condition
+/// number about grid^2 (times the contrast).
+struct DiffusionSequenceOptions {
+  int grid = 30;           ///< Interior points per side (grid^2 unknowns), >= 1.
+  double contrast = 10.0;  ///< max c / min c - 1, >= 0.
+  double drift = 0.01;     ///< Shift of the coefficient per system, in domain lengths.
+};
+class DiffusionSystemSequence {
+ public:
+  explicit DiffusionSystemSequence(const DiffusionSequenceOptions& options) : options_(options) {}
+  /// The system number `index` of the sequence.
+  void System(int index, SparseMatrix* matrix, Vector* rhs) const;
+  int size() const { return options_.grid * options_.grid; }
+
+ private:
+  DiffusionSequenceOptions options_;
 };
 
 }  // namespace warmstart::testing

@@ -100,11 +100,12 @@ double RunConjugateGradient(const LinearOperator& op, const Vector& rhs,
                                    " is not positive (preconditioner not SPD?)",
                                iteration);
     }
+    const double beta = restart ? 0.0 : rz_new / rz;
     if (restart) {
       p_ = z_;
       restart = false;
     } else {
-      p_ = z_ + (rz_new / rz) * p_;
+      p_ = z_ + beta * p_;
     }
     // p -= W (W'AW)^-1 (AW)' z: the direction A-orthogonal to W (Saad et al. 2000, Algorithm 3.6).
     if (space != nullptr) space->DeflateDirection(z_, &p_);
@@ -117,7 +118,7 @@ double RunConjugateGradient(const LinearOperator& op, const Vector& rhs,
           << ": the operator is not positive definite or not finite";
       return numerical_failure(out.str(), iteration);
     }
-    if (space != nullptr) space->RecordDirection(p_, q_);
+    if (space != nullptr) space->RecordDirection(p_, beta, rz_new, curvature);
     const double alpha = rz / curvature;
     x->noalias() += alpha * p_;
     r_.noalias() -= alpha * q_;

@@ -1,7 +1,7 @@
 // The recycled space's safeguard, projections and harmonic Rayleigh-Ritz refresh (see the header).
 #include "internal/recycled_space.h"
 
-#include <Eigen/Eigenvalues>
+#include <Eigen/Eigenvalues>  // also GeneralizedSelfAdjointEigenSolver
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -10,9 +10,8 @@
 namespace warmstart::internal {
 namespace {
 
-// Directions of [W, P] whose A-norm is below this fraction of the largest (eigenvalues of Z'AZ)
-// are numerically in the span of the others; W'AW of the kept ones then has a condition number
-// of at most 1 / this, far below what the solve's max_condition_number allows.
+// Directions of [W, P] whose M-norm is below this fraction of the largest (eigenvalues of Z'MZ)
+// are numerically in the span of the others and are left out of the Rayleigh-Ritz step.
 constexpr double kHarvestDependence = 1e-12;
 
 }  // namespace
@@ -27,11 +26,14 @@ void RecycledSpace::Drop(const std::string& why, std::string* note) {
 int RecycledSpace::Prepare(const LinearOperator& op, std::string* note) {
   note->clear();
   num_recorded_ = 0;
+  recording_ = true;
   const int n = op.rows();
   const int l = settings_.num_harvested_directions;
   if (recorded_.rows() != n || recorded_.cols() != l) {
     recorded_.resize(n, l);
-    applied_recorded_.resize(n, l);
+    betas_.resize(l);
+    rhos_.resize(l);
+    curvatures_.resize(l);
   }
   if (directions_.cols() == 0) return 0;
   if (directions_.rows() != n) {
@@ -98,8 +100,9 @@ int RecycledSpace::Prepare(const LinearOperator& op, std::string* note) {
     Drop("the Cholesky factorisation of W'AW failed", note);
     return 0;
   }
+  energy_ = gram;
   coefficients_.resize(dimension());
-  projected_.resize(dimension());
+  recorded_coefficients_.resize(dimension(), l);
   return dimension();
 }
 
@@ -118,10 +121,14 @@ void RecycledSpace::DeflateDirection(const Vector& z, Vector* p) {
   p->noalias() -= directions_ * coefficients_;
 }
 
-void RecycledSpace::RecordDirection(const Vector& p, const Vector& applied_p) {
-  if (num_recorded_ >= recorded_.cols()) return;
+void RecycledSpace::RecordDirection(const Vector& p, double beta, double rho, double curvature) {
+  if (beta == 0.0 && num_recorded_ > 0) recording_ = false;  // a restart from the true residual
+  if (!recording_ || num_recorded_ >= recorded_.cols()) return;
   recorded_.col(num_recorded_) = p;
-  applied_recorded_.col(num_recorded_) = applied_p;
+  if (dimension() > 0) recorded_coefficients_.col(num_recorded_) = coefficients_;
+  betas_[num_recorded_] = beta;
+  rhos_[num_recorded_] = rho;
+  curvatures_[num_recorded_] = curvature;
   ++num_recorded_;
 }
 
@@ -134,48 +141,86 @@ void RecycledSpace::Harvest(const Preconditioner& preconditioner, int num_used_d
   const int n = static_cast<int>(recorded_.rows());
   const int m = num_used_directions;
   const int l = num_recorded_;
-  if (l > 0 && m + l > 0) {
-    // Z = [W, P], A Z = [A W, A P]: the projected pencil of the harmonic Ritz values of M^-1 A,
-    // (AZ)' M^-1 (AZ) y = theta Z'AZ y, which needs M^-1 only (the preconditioner's Apply).
+  if (l > 0) {
+    // Z = [W, P]. Deflated PCG keeps p_i' A p_j = 0 (i != j), W' A P = 0, W' r_j = 0 and
+    // z_i' r_j = 0 (i != j), so with zhat_j = z_j - W mu_j = p_j - beta_j p_{j-1}:
+    //   Z'AZ = diag(W'AW, p_j' A p_j),
+    //   Zhat'M Zhat = diag(rho) + Mu' (W'MW) Mu,  W'M Zhat = -(W'MW) Mu,
+    // and P = Zhat U^-1 with U unit upper bidiagonal (-beta_j above the diagonal). Only W'MW
+    // needs vectors of size n: the pencil costs m applies of M and m^2 n flops, not (m + l)^2 n.
     const int c = m + l;
-    Matrix basis(n, c), applied(n, c), preconditioned(n, c);
+    Matrix wmw = Matrix::Zero(m, m);
     if (m > 0) {
-      basis.leftCols(m) = directions_;
-      applied.leftCols(m) = applied_directions_;
+      column_.resize(n);
+      product_.resize(n);
+      multiplied_.resize(n, m);
+      for (int j = 0; j < m; ++j) {
+        column_ = directions_.col(j);
+        preconditioner.Multiply(column_, &product_);
+        multiplied_.col(j) = product_;
+      }
+      wmw.noalias() = directions_.transpose() * multiplied_;
+      wmw = 0.5 * (wmw + wmw.transpose()).eval();
     }
-    basis.rightCols(l) = recorded_.leftCols(l);
-    applied.rightCols(l) = applied_recorded_.leftCols(l);
-    Vector column(n), result(n);
-    for (int j = 0; j < c; ++j) {
-      column = applied.col(j);
-      preconditioner.Apply(column, &result);
-      preconditioned.col(j) = result;
+    Matrix bidiagonal = Matrix::Identity(l, l);
+    for (int j = 1; j < l; ++j) bidiagonal(j - 1, j) = -betas_[j];
+    Matrix zmz = rhos_.head(l).asDiagonal();
+    Matrix wmz = Matrix::Zero(m, l);
+    if (m > 0) {
+      const auto mu = recorded_coefficients_.leftCols(l);
+      zmz += mu.transpose() * wmw * mu;
+      wmz = -wmw * mu;
     }
-    Matrix energy = basis.transpose() * applied;  // Z'AZ
-    energy = 0.5 * (energy + energy.transpose()).eval();
-    Matrix harmonic = applied.transpose() * preconditioned;  // (AZ)' M^-1 (AZ)
-    harmonic = 0.5 * (harmonic + harmonic.transpose()).eval();
-    const Eigen::SelfAdjointEigenSolver<Matrix> energy_eigen(energy);
-    bool harvested = false;
-    if (energy_eigen.info() == Eigen::Success && energy_eigen.eigenvalues().allFinite() &&
-        energy_eigen.eigenvalues()[c - 1] > 0.0) {
-      const Vector& values = energy_eigen.eigenvalues();
-      int first = 0;
-      while (first < c && !(values[first] > kHarvestDependence * values[c - 1])) ++first;
-      const int rank = c - first;
-      // C = Q Lambda^-1/2 over the independent part: C' Z'AZ C = I.
-      const Matrix whiten = energy_eigen.eigenvectors().rightCols(rank) *
-                            values.tail(rank).cwiseSqrt().cwiseInverse().asDiagonal();
-      const Matrix reduced = whiten.transpose() * harmonic * whiten;
-      const Eigen::SelfAdjointEigenSolver<Matrix> ritz(0.5 * (reduced + reduced.transpose()));
-      if (ritz.info() == Eigen::Success) {
-        const int k = std::min(settings_.max_dimension, rank);
-        // Ascending harmonic Ritz values: the first k are the low end of M^-1 A's spectrum.
-        const Matrix next = basis * (whiten * ritz.eigenvectors().leftCols(k));
-        if (next.allFinite()) {
-          directions_ = next;
-          harvested = true;
+    // P'MP = U^-T (Zhat'M Zhat) U^-1 and W'MP = (W'M Zhat) U^-1, by triangular solves with U'.
+    const Matrix lower = bidiagonal.transpose();
+    const auto lower_view = lower.triangularView<Eigen::Lower>();
+    const Matrix left = lower_view.solve(zmz);                                  // U^-T ZMZ
+    const Matrix pmp = lower_view.solve(Matrix(left.transpose())).transpose();  // ... U^-1
+    const Matrix wmp = lower_view.solve(Matrix(wmz.transpose())).transpose();
+    Matrix gram(c, c);
+    gram.topLeftCorner(m, m) = wmw;
+    gram.topRightCorner(m, l) = wmp;
+    gram.bottomLeftCorner(l, m) = wmp.transpose();
+    gram.bottomRightCorner(l, l) = 0.5 * (pmp + pmp.transpose());
+    Matrix energy = Matrix::Zero(c, c);
+    if (m > 0) energy.topLeftCorner(m, m) = energy_;
+    energy.bottomRightCorner(l, l) = curvatures_.head(l).asDiagonal();
+    // The k lowest Ritz pairs of energy y = theta gram y. Usually gram is well conditioned and one
+    // Cholesky-based generalized solve does it; when directions are nearly dependent (gram close
+    // to singular) its independent part is whitened by an eigen-decomposition instead.
+    Matrix transform;
+    const int k_wanted = settings_.max_dimension;
+    const Eigen::GeneralizedSelfAdjointEigenSolver<Matrix> pencil(energy, gram);
+    if (pencil.info() == Eigen::Success && pencil.eigenvalues().allFinite() &&
+        pencil.eigenvalues()[0] > 0.0 &&
+        pencil.eigenvalues()[c - 1] < 1.0 / kHarvestDependence * pencil.eigenvalues()[0]) {
+      transform = pencil.eigenvectors().leftCols(std::min(k_wanted, c));
+    } else {
+      const Eigen::SelfAdjointEigenSolver<Matrix> gram_eigen(gram);
+      if (gram_eigen.info() == Eigen::Success && gram_eigen.eigenvalues().allFinite() &&
+          gram_eigen.eigenvalues()[c - 1] > 0.0) {
+        const Vector& values = gram_eigen.eigenvalues();
+        int first = 0;
+        while (first < c && !(values[first] > kHarvestDependence * values[c - 1])) ++first;
+        const int rank = c - first;
+        // C = Q Lambda^-1/2 over the independent part: C' Z'MZ C = I.
+        const Matrix whiten = gram_eigen.eigenvectors().rightCols(rank) *
+                              values.tail(rank).cwiseSqrt().cwiseInverse().asDiagonal();
+        const Matrix reduced = whiten.transpose() * energy * whiten;
+        const Eigen::SelfAdjointEigenSolver<Matrix> ritz(0.5 * (reduced + reduced.transpose()));
+        if (ritz.info() == Eigen::Success) {
+          transform = whiten * ritz.eigenvectors().leftCols(std::min(k_wanted, rank));
         }
+      }
+    }
+    bool harvested = false;
+    if (transform.cols() > 0 && transform.allFinite()) {
+      // Ascending Ritz values: the first k vectors are the low end of M^-1 A's spectrum.
+      next_.noalias() = recorded_.leftCols(l) * transform.bottomRows(l);
+      if (m > 0) next_.noalias() += directions_ * transform.topRows(m);
+      if (next_.allFinite()) {
+        directions_.swap(next_);
+        harvested = true;
       }
     }
     if (!harvested) {
@@ -208,6 +253,7 @@ void RecycledSpace::Clear() {
   directions_.resize(0, 0);
   applied_directions_.resize(0, 0);
   num_recorded_ = 0;
+  recording_ = true;
   reference_rate_ = -1;
 }
 

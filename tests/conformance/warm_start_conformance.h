@@ -2,6 +2,13 @@
 // Instantiate it with a traits type providing:
 //   static std::unique_ptr<warmstart::WarmStart> Make();
 //   static constexpr bool kBeatsZeroOnSmoothSequences;  // assert fewer iterations than zero
+// and optionally
+//   static std::unique_ptr<warmstart::LinearSolver> MakeSolver();
+// the solver the warm start is paired with (default Jacobi-CG), for pairings such as a guess with
+// deflated CG's recycled space; the savings are then measured against zero with plain CG, and
+//   static constexpr bool kCarriesHistoryByKey;  // default kBeatsZeroOnSmoothSequences
+// false for a pairing whose savings do not come from solutions carried over by key (a recycled
+// space describes the operator and is dropped when the rows change).
 #pragma once
 
 #include <gtest/gtest.h>
@@ -116,6 +123,25 @@ inline KeyedSystem MakeKeyedSystem(const std::vector<std::uint64_t>& keys) {
   return system;
 }
 
+/// The traits' solver, or Jacobi-CG.
+template <typename Traits>
+std::unique_ptr<LinearSolver> MakePairedSolver() {
+  if constexpr (requires { Traits::MakeSolver(); }) {
+    return Traits::MakeSolver();
+  } else {
+    return std::make_unique<ConjugateGradientSolver>();
+  }
+}
+
+template <typename Traits>
+constexpr bool CarriesHistoryByKey() {
+  if constexpr (requires { Traits::kCarriesHistoryByKey; }) {
+    return Traits::kCarriesHistoryByKey;
+  } else {
+    return Traits::kBeatsZeroOnSmoothSequences;
+  }
+}
+
 template <typename Traits>
 class WarmStartConformanceTest : public ::testing::Test {};
 TYPED_TEST_SUITE_P(WarmStartConformanceTest);
@@ -162,7 +188,8 @@ TYPED_TEST_P(WarmStartConformanceTest, NeverMakesTheSolveFail) {
   // which may cost iterations but never convergence.
   ConjugateGradientSolver cg;
   GaussSeidelSolver gs;
-  for (LinearSolver* solver : std::vector<LinearSolver*>{&cg, &gs}) {
+  const auto paired = MakePairedSolver<TypeParam>();
+  for (LinearSolver* solver : std::vector<LinearSolver*>{&cg, &gs, paired.get()}) {
     auto warm_start = TypeParam::Make();
     const auto system = testing::MakeRandomSpdSystem({.size = 60, .scale_spread = 10, .seed = 4});
     SparseMatrixOperator op(system.matrix);
@@ -196,10 +223,10 @@ TYPED_TEST_P(WarmStartConformanceTest, ResetGivesTheGuessOfAFreshInstance) {
 TYPED_TEST_P(WarmStartConformanceTest, SameHistoryGivesBitIdenticalGuesses) {
   auto a = TypeParam::Make();
   auto b = TypeParam::Make();
-  ConjugateGradientSolver cg_a, cg_b;
+  const auto solver_a = MakePairedSolver<TypeParam>(), solver_b = MakePairedSolver<TypeParam>();
   std::vector<SolveSummary> summaries_a, summaries_b;
-  TotalIterations(cg_a, SuiteCriteria(), *a, 6, &summaries_a);
-  TotalIterations(cg_b, SuiteCriteria(), *b, 6, &summaries_b);
+  TotalIterations(*solver_a, SuiteCriteria(), *a, 6, &summaries_a);
+  TotalIterations(*solver_b, SuiteCriteria(), *b, 6, &summaries_b);
   for (size_t k = 0; k < summaries_a.size(); ++k) {
     EXPECT_EQ(summaries_a[k].num_iterations, summaries_b[k].num_iterations);
     EXPECT_EQ(summaries_a[k].initial_residual_norm, summaries_b[k].initial_residual_norm);
@@ -209,12 +236,13 @@ TYPED_TEST_P(WarmStartConformanceTest, SameHistoryGivesBitIdenticalGuesses) {
 TYPED_TEST_P(WarmStartConformanceTest, SavesIterationsOnASlowlyVaryingSequence) {
   if (!TypeParam::kBeatsZeroOnSmoothSequences) GTEST_SKIP() << "the baseline itself";
   constexpr int kNumSystems = 40;
-  ConjugateGradientSolver solver_zero, solver_warm;
+  ConjugateGradientSolver solver_zero;
+  const auto solver_warm = MakePairedSolver<TypeParam>();
   ZeroWarmStart zero;
   auto warm_start = TypeParam::Make();
   const int zero_iterations = TotalIterations(solver_zero, SuiteCriteria(1e-8), zero, kNumSystems);
   const int warm_iterations =
-      TotalIterations(solver_warm, SuiteCriteria(1e-8), *warm_start, kNumSystems);
+      TotalIterations(*solver_warm, SuiteCriteria(1e-8), *warm_start, kNumSystems);
   this->RecordProperty("zero_iterations", zero_iterations);
   this->RecordProperty("warm_iterations", warm_iterations);
   EXPECT_LE(warm_iterations, (1.0 - kMinimumIterationSaving) * zero_iterations)
@@ -231,12 +259,12 @@ TYPED_TEST_P(WarmStartConformanceTest, KeyedRowsThatAppearVanishAndMoveGiveUsabl
       {30, 31, 10, 11, 12, 14, 16, 17},  // 31 new
       {40, 41}};                         // nothing in common
   auto warm_start = TypeParam::Make();
-  ConjugateGradientSolver cg;
+  const auto solver = MakePairedSolver<TypeParam>();
   for (size_t k = 0; k < sequence.size(); ++k) {
     const KeyedSystem system = MakeKeyedSystem(sequence[k]);
     Vector x;
     const SolveSummary summary =
-        SolveWithWarmStart(cg, *warm_start, *system.op, system.rhs, SuiteCriteria(1e-10), &x);
+        SolveWithWarmStart(*solver, *warm_start, *system.op, system.rhs, SuiteCriteria(1e-10), &x);
     ASSERT_EQ(x.size(), system.rhs.size()) << "system " << k;
     EXPECT_TRUE(summary.IsConverged()) << "system " << k << ": " << summary.BriefReport();
     EXPECT_FALSE(IsRejected(summary.guess_status)) << "system " << k << ": " << summary.BriefReport();
@@ -261,7 +289,7 @@ TYPED_TEST_P(WarmStartConformanceTest, GarbageGuessesForKeyedRowsAreCaughtByTheS
 }
 
 TYPED_TEST_P(WarmStartConformanceTest, KeyedHistorySavesIterationsWhenRowsMove) {
-  if (!TypeParam::kBeatsZeroOnSmoothSequences) GTEST_SKIP() << "the baseline itself";
+  if (!CarriesHistoryByKey<TypeParam>()) GTEST_SKIP() << "keeps no solutions by key";
   // The same blocks in a new order with one new block: the blocks that moved keep their solution,
   // so a history-based guess carried over by key must beat the zero guess.
   const KeyedSystem before = MakeKeyedSystem({20, 21, 22, 23, 24, 25, 26, 27, 28, 29});

@@ -2,6 +2,8 @@
 // energy-optimal scaling of the safeguard.
 #include "warm_start_conformance.h"
 
+#include "warmstart/deflated_conjugate_gradient.h"
+
 namespace warmstart::conformance {
 namespace {
 
@@ -32,6 +34,22 @@ using WarmStarts = ::testing::Types<
     ClassicalTraits<WarmStartType::kProjection, 4, false>,
     ClassicalTraits<WarmStartType::kProjection, 8, true>>;
 INSTANTIATE_TYPED_TEST_SUITE_P(Classical, WarmStartConformanceTest, WarmStarts);
+
+// A guess paired with deflated CG's recycled space (the space is the solver's; the pairing must
+// pass every property of a warm start, and zero + recycled(8) must beat zero with plain CG).
+template <WarmStartType kType>
+struct RecycledTraits {
+  static constexpr bool kBeatsZeroOnSmoothSequences = true;
+  static constexpr bool kCarriesHistoryByKey = kType != WarmStartType::kZero;
+  static std::unique_ptr<WarmStart> Make() { return ClassicalTraits<kType, 4, false>::Make(); }
+  static std::unique_ptr<LinearSolver> MakeSolver() {
+    return std::make_unique<DeflatedConjugateGradientSolver>();
+  }
+};
+
+using RecycledPairings =
+    ::testing::Types<RecycledTraits<WarmStartType::kZero>, RecycledTraits<WarmStartType::kProjection>>;
+INSTANTIATE_TYPED_TEST_SUITE_P(Recycled, WarmStartConformanceTest, RecycledPairings);
 
 }  // namespace
 }  // namespace warmstart::conformance

@@ -11,17 +11,17 @@
 // whatever guess arrived (zero, projection, a learned guess), which minimises the A-norm error over
 // x_-1 + span W; (3) PCG whose directions are made A-orthogonal to W,
 // p = z + beta p - W E^-1 (AW)' z, so the iteration works on the spectrum without the deflated
-// modes; (4) the harvest: the first harvest_num_directions search directions P and A P are kept
-// (copies of vectors the iteration computes anyway), and W becomes the k smallest harmonic Ritz
-// vectors of M^-1 A over span[W, P], from the pencil (AZ)' M^-1 (AZ) y = theta Z'AZ y with
-// Z = [W, P]: an exact projection of this solve's operator (no reliance on the Lanczos relation,
-// which deflation and rounding break) that needs only the preconditioner's M^-1 and no extra
-// operator applies. W is then A-normalised (W'AW = I for this A), so E of the next, slightly
-// different A is close to I. (5) The refresh rule: a deflated solve that needs more iterations per
+// modes; (4) the harvest: the first harvest_num_directions search directions P are kept, and W
+// becomes the k lowest Ritz vectors of the pencil (A, M) over span[W, P], M-normalised (W'MW = I).
+// The projected matrices come from CG's own scalars (the idea of eigCG): in deflated PCG
+// Z'AZ = diag(W'AW, p_j'Ap_j) and Z'MZ follows from r_j'z_j, beta_j, the deflation coefficients
+// and W'MW, so the harvest needs no extra operator applies and O(n) work only for W'MW and the
+// new W (docs/warmstart.md derives it). (5) The refresh rule: a deflated solve that needs more iterations per
 // decade of residual reduction than max_rate_ratio times the last plain solve drops the space,
 // and the next solve harvests a fresh one. Cost per solve: k operator applies (A W), k dot
-// products and k axpys per iteration, and the harvest's O((k + l)^2 n) dense work; all of it is
-// inside the summary's time_in_seconds (recycled_space_seconds says how much).
+// products and k axpys per iteration, and the harvest (k applies of M, O(k^2 n + (k + l) k n)
+// and two dense eigensolves of size k + l); all of it is inside the summary's time_in_seconds
+// (recycled_space_seconds says how much).
 //
 // Why a solver and not a warm start: the deflated directions change every iteration and the
 // harvest needs the search directions, neither of which a guess can do or see; and because the

@@ -54,8 +54,11 @@ class ScalarProblem : public LinearizedProblem {
   std::vector<int> evaluated_, linearized_, after_;
   bool cap_ = true;
 
+ protected:
+  Vector x_;
+
  private:
-  Vector x_, saved_, rhs_;
+  Vector saved_, rhs_;
   SparseMatrix jacobian_;
   std::unique_ptr<SparseMatrixOperator> op_;
 };
@@ -100,6 +103,53 @@ class NonMonotoneProblem final : public ScalarProblem {
     return j == 0 ? 2.0 : j == 1 ? 0.5 / 1.3 : 1.0;
   }
 };
+
+// ArctanProblem whose PrepareCorrection replaces the solve's correction by a longer vector (the
+// correction, then a marker 1), as a contact problem replaces it by its complementary one: the
+// loop must apply that, scaled as a whole by the line search.
+class PreparedArctanProblem final : public ScalarProblem {
+ public:
+  explicit PreparedArctanProblem(double x0) : ScalarProblem(Vector::Constant(1, x0)) {}
+  double F(double x, int) const override { return std::atan(x); }
+  double DF(double x, int) const override { return 1.0 / (1.0 + x * x); }
+  void PrepareCorrection(Vector* correction) override {
+    ++num_prepared_;
+    Vector prepared(correction->size() + 1);
+    prepared << *correction, 1.0;
+    *correction = prepared;
+  }
+  void ApplyCorrection(const Vector& correction) override {
+    ASSERT_EQ(correction.size(), x_.size() + 1);
+    steps_.push_back(correction[x_.size()]);  // the line search's step length
+    x_ += correction.head(x_.size());
+  }
+  int num_prepared_ = 0;
+  std::vector<double> steps_;
+};
+
+TEST(OuterLoopTest, APreparedCorrectionIsWhatTheLineSearchScalesAndApplies) {
+  OuterLoopOptions options;
+  options.max_num_outer_iterations = 30;
+  options.violation_tolerance = 1e-12;
+  options.line_search = true;
+  ConjugateGradientSolver solver;
+  PerSystemStopping stopping(1e-14, 10);
+  ZeroWarmStart zero;
+  OuterLoop loop;
+  PreparedArctanProblem problem(3.0);  // plain Newton diverges from here (see below)
+  const OuterLoopSummary summary = loop.Run(problem, solver, zero, stopping, options);
+  EXPECT_TRUE(summary.reached_violation_tolerance);
+  EXPECT_LT(std::abs(problem.x()[0]), 1e-12);
+  EXPECT_EQ(problem.num_prepared_, summary.num_outer_iterations) << "once per outer iteration";
+  EXPECT_EQ(static_cast<int>(problem.steps_.size()),
+            summary.num_outer_iterations + summary.num_line_search_halvings);
+  EXPECT_GT(summary.num_line_search_halvings, 0);
+  for (double step : problem.steps_) {
+    // 1, 1/2, 1/4, ...: the prepared vector scaled whole, marker included.
+    EXPECT_EQ(step, std::exp2(std::round(std::log2(step))));
+    EXPECT_LE(step, 1.0);
+  }
+}
 
 TEST(OuterLoopTest, NewtonConvergesQuadraticallyAndStopsAtTheTolerance) {
   CubicProblem problem(Vector::LinSpaced(5, 1.0, 10.0));

@@ -128,8 +128,12 @@ OuterLoopSummary OuterLoop::Run(LinearizedProblem& problem, LinearSolver& solver
     ++summary.num_outer_iterations;
     if (!summary.last_solve.IsConverged()) ++summary.num_unconverged_solves;
     internal::Stopwatch apply;
-    const bool usable = summary.last_solve.termination_type != TerminationType::kInvalidInput &&
-                        correction_.size() == rhs.size() && correction_.allFinite();
+    bool usable = summary.last_solve.termination_type != TerminationType::kInvalidInput &&
+                  correction_.size() == rhs.size() && correction_.allFinite();
+    if (usable) {
+      problem.PrepareCorrection(&correction_);
+      usable = correction_.allFinite();
+    }
     bool evaluated = false;
     if (!usable) {
       ++summary.num_failed_solves;

@@ -74,8 +74,14 @@ class LinearizedProblem {
     (void)violation_tolerance;
     return std::numeric_limits<double>::infinity();
   }
-  /// Applies `correction` (the solution of the last system, possibly scaled by the line search)
-  /// to the iterate.
+  /// Called once per outer iteration with the solution of the last system, before it is applied
+  /// (and before any trial of the line search). A problem whose unknowns obey conditions the
+  /// linear system does not state (contact multipliers that must stay >= 0, decided by an active
+  /// set) may replace it by its own representation of the correction, of any size; the line
+  /// search then scales that, so ApplyCorrection must be linear in it. Default: unchanged.
+  virtual void PrepareCorrection(Vector* correction) { (void)correction; }
+  /// Applies `correction` (the prepared correction, possibly scaled by the line search) to the
+  /// iterate.
   virtual void ApplyCorrection(const Vector& correction) = 0;
   /// Bounds on the correction (e.g. contact multipliers that must stay >= 0), or nullptr.
   virtual const Bounds* CorrectionBounds() const { return nullptr; }

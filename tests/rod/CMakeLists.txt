@@ -67,8 +67,8 @@ if(TARGET rodsim)
                         rod_contacts.sweeps "[1, 100]")
   rodsim_bad_input_test(unknown_contact_projection ${data}/unknown_contact_projection.json
                         solver.contact_projection together alternating coupled)
-  rodsim_bad_input_test(coupled_without_ground ${data}/coupled_without_ground.json
-                        solver.contact_projection "needs a \"ground\"")
+  rodsim_bad_input_test(coupled_without_contacts ${data}/coupled_without_contacts.json
+                        solver.contact_projection "needs contacts")
   # A model that does not fit the rod encoding (or does not load) is an error, not a silent zero.
   rodsim_bad_flags_test(mismatched_model "--model|${data}/not_a_rod_model.json"
                         --model "node_input_size is 12, the encoding needs 14")

@@ -411,14 +411,16 @@ std::unique_ptr<ContactSimulation> MakeContactSimulation(
 std::unique_ptr<ContactSimulation> MakeCoupledSimulation(
     const std::vector<RodDescription>& rods, std::optional<GroundOptions> ground,
     std::optional<RodContactOptions> rod_contacts, double time_step,
-    ProjectionSolverType type = ProjectionSolverType::kCholmod) {
+    ProjectionSolverType type = ProjectionSolverType::kCholmod,
+    double constraint_tolerance = kDefaultConstraintTolerance) {
   SimulatorOptions options;
   options.time_step_in_seconds = time_step;
   options.solver.type = type;
   options.solver.contact_projection = ContactProjection::kCoupled;
   options.solver.outer = RodOuterLoopDefaults();
+  options.solver.outer.violation_tolerance = constraint_tolerance;
   auto simulation = MakeSimulationWith(rods, ground, rod_contacts, true, options);
-  EXPECT_TRUE(simulation->handler->coupled_ground());
+  EXPECT_TRUE(simulation->handler->coupled());
   return simulation;
 }
 
@@ -689,15 +691,24 @@ TEST(RodContactSimulationTest, RodOnInclinedGroundSticksBelowTanThetaEqualsMuAnd
 
 // ---- The coupled projection: ground rows inside S (solver.contact_projection "coupled"). ----
 
+// The contact rows' relative regularisation (LinearizedProjection::kContactRegularization): a
+// pushing row ends at C = -eps (J M^-1 J^T) lambda, for a segment resting on its two ends
+// eps x (1/m + (l/2)^2 / I) x (m g h^2 / 2) = eps x 2 g h^2 below the ground.
+constexpr double kContactRegularization = 1e-6;
+
 TEST(CoupledContactTest, RodRestingOnTheGroundStaysAtRestAndEveryStepConverges) {
   // Each step the coupled solve pushes the h^2 g sink of every segment back in one outer
-  // iteration (the rows are linear in x); what is left is round-off.
-  constexpr double kCreepTolerance = 1e-9;     // m, total drift over 1000 steps
-  constexpr double kVelocityTolerance = 1e-8;  // m/s, no jitter
+  // iteration (the rows are linear in x); what is left is the regularisation's sink, once, in
+  // the first step (2 eps g h^2 = 2e-9 m; measured 1.3e-9), and round-off after it.
+  constexpr double kTimeStep = 0.01;
+  const double kSinkTolerance = 2 * kContactRegularization * kGravity * kTimeStep * kTimeStep;
+  constexpr double kCreepTolerance = 1e-12;    // m, drift after the first step, over 1000 steps
+  constexpr double kVelocityTolerance = 1e-8;  // m/s after the first step: no jitter
   auto simulation = MakeCoupledSimulation(
       {StraightRod(10, 1.0, Vector3(0, kRadius, 0), Vector3::UnitX())}, Ground(0.5),
       std::nullopt, 0.01);
   const RodState initial = simulation->state;
+  RodState after_first_step;
   double max_speed = 0;
   int num_unconverged = 0, max_outer = 0;
   for (int step = 0; step < 1000; ++step) {
@@ -706,14 +717,20 @@ TEST(CoupledContactTest, RodRestingOnTheGroundStaysAtRestAndEveryStepConverges) 
     ASSERT_TRUE(summary.has_tolerance);
     num_unconverged += !summary.converged;
     max_outer = std::max(max_outer, summary.num_outer_iterations);
+    if (step == 0) {
+      after_first_step = simulation->state;
+      continue;
+    }
     for (const Vector3& v : simulation->state.velocities) max_speed = std::max(max_speed, v.norm());
   }
-  double drift = 0;
+  double sink = 0, drift = 0;
   for (int s = 0; s < simulation->model->num_segments(); ++s) {
-    drift = std::max(drift, (simulation->state.positions[s] - initial.positions[s]).norm());
+    sink = std::max(sink, (after_first_step.positions[s] - initial.positions[s]).norm());
+    drift = std::max(drift, (simulation->state.positions[s] - after_first_step.positions[s]).norm());
   }
   EXPECT_EQ(num_unconverged, 0);
   EXPECT_LE(max_outer, 2);  // one solve, at most one more after an active-set change
+  EXPECT_LT(sink, kSinkTolerance);
   EXPECT_LT(drift, kCreepTolerance);
   EXPECT_LT(max_speed, kVelocityTolerance);
   EXPECT_EQ(simulation->handler->statistics().num_active_ground_contacts, 20);
@@ -721,11 +738,13 @@ TEST(CoupledContactTest, RodRestingOnTheGroundStaysAtRestAndEveryStepConverges) 
 }
 
 // SlideOnInclinedGround with the coupled projection; also counts unconverged steps.
-double CoupledSlideOnInclinedGround(double theta, double mu, int* num_unconverged) {
+double CoupledSlideOnInclinedGround(double theta, double mu, int* num_unconverged,
+                                   double constraint_tolerance = kDefaultConstraintTolerance) {
   const Vector3 normal(-std::sin(theta), std::cos(theta), 0);
   RodDescription rod = StraightRod(10, 1.0, kRadius * normal, Vector3::UnitX());
   rod.angle_deg = theta * 180.0 / std::numbers::pi;
-  auto simulation = MakeCoupledSimulation({rod}, Ground(mu, normal), std::nullopt, 0.01);
+  auto simulation = MakeCoupledSimulation({rod}, Ground(mu, normal), std::nullopt, 0.01,
+                                          ProjectionSolverType::kCholmod, constraint_tolerance);
   const Vector3 start = simulation->state.positions[5];
   *num_unconverged = 0;
   for (int step = 0; step < 100; ++step) {
@@ -733,19 +752,34 @@ double CoupledSlideOnInclinedGround(double theta, double mu, int* num_unconverge
     EXPECT_TRUE(summary.finite);
     *num_unconverged += !summary.converged;
   }
-  EXPECT_GT(MinGroundGapOfAll(*simulation->model, simulation->state, normal), -1e-9);
+  // The regularisation's sink (see RodRestingOnTheGround...), 2 eps g h^2.
+  EXPECT_GT(MinGroundGapOfAll(*simulation->model, simulation->state, normal),
+            -2 * kContactRegularization * kGravity * 0.01 * 0.01);
   return (simulation->state.positions[5] - start).norm();
 }
 
 TEST(CoupledContactTest, RodOnInclinedGroundSticksBelowTanThetaEqualsMuAndSlidesAbove) {
   constexpr double kMu = 0.5;
-  constexpr double kStickTolerance = 1e-9;  // m over 1 s: no creep while sticking
+  // Sticking: the friction rows are part of the step's violation, so a step moves its contact
+  // points along the ground by at most tolerance x segment length (0.1 m); over 100 steps the
+  // rod creeps at most 100 times that, 1e-4 m, against the 0.55 m it slides above tan = mu
+  // (measured: 2e-10 m per step, the residual the contact rows' regularisation leaves after one
+  // outer iteration). With a tolerance of 1e-7 (above the normal rows' floor, the 1.3e-8 of
+  // the regularisation's sink, scaled) the bound shrinks with the tolerance.
+  constexpr double kSegmentLength = 0.1;
+  constexpr double kStickTolerance = 100 * kDefaultConstraintTolerance * kSegmentLength;
+  constexpr double kTightTolerance = 1e-7;
+  constexpr double kTightStickTolerance = 100 * kTightTolerance * kSegmentLength;
   // As in the alternating test: symplectic Euler's 1/2 g (sin - mu cos) h^2 n (n + 1).
   constexpr double kSlideRelativeTolerance = 0.02;
   const double critical = std::atan(kMu);
-  int unconverged_sticking = -1, unconverged_sliding = -1;
+  int unconverged_sticking = -1, unconverged_sliding = -1, unconverged_tight = -1;
   EXPECT_LT(CoupledSlideOnInclinedGround(critical - 0.05, kMu, &unconverged_sticking),
             kStickTolerance);
+  EXPECT_LT(CoupledSlideOnInclinedGround(critical - 0.05, kMu, &unconverged_tight,
+                                         kTightTolerance),
+            kTightStickTolerance);
+  EXPECT_EQ(unconverged_tight, 0);
   const double theta = critical + 0.1;
   const double expected =
       0.5 * kGravity * (std::sin(theta) - kMu * std::cos(theta)) * 0.01 * 0.01 * 100 * 101;
@@ -776,8 +810,16 @@ TEST(CoupledContactTest, StepViolationIsTheJointAndContactComplementarityResidua
     double measured = residual.cwiseProduct(scales).lpNorm<Eigen::Infinity>();
     std::vector<CoupledContactRow> rows;
     simulation->handler->EvaluateCoupledRows(model, simulation->state, &rows);
-    ASSERT_EQ(rows.size(), 20u);
+    ASSERT_EQ(rows.size(), 60u);  // 10 segments x 2 ends x (normal + 2 friction rows)
     for (const CoupledContactRow& row : rows) {
+      if (row.tangent) {
+        // Below tan(theta) = mu every contact sticks: a pushing contact's friction rows are part
+        // of the violation, |C_t| / l (the displacement along the ground in this step).
+        if (rows[row.normal_row].multiplier > 0) {
+          measured = std::max(measured, std::abs(row.value) * row.scale);
+        }
+        continue;
+      }
       EXPECT_GE(row.multiplier, 0.0);
       const double contact = row.multiplier > 0 ? std::abs(row.value) : -row.value;
       measured = std::max(measured, contact * row.scale);
@@ -787,7 +829,7 @@ TEST(CoupledContactTest, StepViolationIsTheJointAndContactComplementarityResidua
   }
 }
 
-TEST(CoupledContactTest, GroundRowJacobianMatchesFiniteDifferences) {
+TEST(CoupledContactTest, GroundRowJacobiansMatchFiniteDifferences) {
   // C(x + dx, q + G(q) dphi) - C = J (dx, dphi) + O(|dp|^2): checks the angular convention.
   constexpr double kStep = 1e-6;
   // One-sided differences: error about kStep times the second derivative (of order the arm,
@@ -798,14 +840,17 @@ TEST(CoupledContactTest, GroundRowJacobianMatchesFiniteDifferences) {
   GroundOptions ground = Ground(0.0, normal);
   ground.thickness_margin = 10.0;  // make the segment a candidate
   auto handler = MakeHandler(ground, std::nullopt);
-  ASSERT_TRUE(handler->SetCoupledGround(true));
+  ASSERT_TRUE(handler->SetCoupledContacts(true));
   RodState state = MakeInitialState(model);
   state.orientations[0] = Quaternion(Eigen::AngleAxisd(0.7, Vector3(0.2, 0.5, 1).normalized())) *
                           state.orientations[0];
   handler->GenerateCandidates(model, state, state);
   std::vector<CoupledContactRow> rows;
   handler->EvaluateCoupledRows(model, state, &rows);
-  ASSERT_EQ(rows.size(), 2u);
+  ASSERT_EQ(rows.size(), 6u);  // per end: the normal row and two friction rows
+  Vector3 ends[2];
+  SegmentEndPoints(model.segments()[0], state.positions[0], state.orientations[0], &ends[0],
+                   &ends[1]);
   for (int coordinate = 0; coordinate < 6; ++coordinate) {
     RodState moved = state;
     Vector6 dp = Vector6::Zero();
@@ -814,9 +859,18 @@ TEST(CoupledContactTest, GroundRowJacobianMatchesFiniteDifferences) {
     ApplyRotation(dp.tail<3>(), &moved.orientations[0]);
     std::vector<CoupledContactRow> moved_rows;
     handler->EvaluateCoupledRows(model, moved, &moved_rows);
-    for (int r = 0; r < 2; ++r) {
-      EXPECT_NEAR((moved_rows[r].value - rows[r].value) / kStep, rows[r].jacobian[coordinate],
-                  kTolerance)
+    Vector3 moved_ends[2];
+    SegmentEndPoints(model.segments()[0], moved.positions[0], moved.orientations[0],
+                     &moved_ends[0], &moved_ends[1]);
+    for (int r = 0; r < 6; ++r) {
+      // Normal rows: the change of the gap. Friction rows: the end point's displacement since
+      // the start of the step (here `state`) along the row's tangent at `state` (the tangents
+      // of a row follow the slip, so the moved row's own value is along another direction).
+      const int end = r / 3;
+      const double change =
+          rows[r].tangent ? rows[r].direction.dot(moved_ends[end] - ends[end])
+                          : moved_rows[r].value - rows[r].value;
+      EXPECT_NEAR(change / kStep, rows[r].jacobian[coordinate], kTolerance)
           << "row " << r << " coordinate " << coordinate;
     }
   }

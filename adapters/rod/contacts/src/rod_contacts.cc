@@ -456,26 +456,19 @@ void RodContactHandler::Project(const RodModel& model, double /*time_step_in_sec
     // this step; see the design note), then the rod pairs, then the ground, last: it is the
     // constraint that must hold at the end (a pile of rods pressed into the ground by rod-rod
     // corrections would otherwise stay below it).
-    const int num_sweeps = rod_contacts_ ? rod_contacts_->num_sweeps : 1;
+    // Coupled: the normal and friction rows are solved with the joints; what stays a pass is
+    // adding the segments that came near the ground as candidates (ProjectContactJoints). No
+    // ground pass after it: an iterate within the tolerance may penetrate by up to tolerance x
+    // length, and making that exact moved the segments off their joints and rod contacts by as
+    // much again, so the pile's steps never got below the tolerance (measured: every step of
+    // rod_pile from the 29th at 25 outer iterations, 1.24e-5 after the pass against 9.8e-6
+    // before it).
+    const int num_sweeps = coupled_ ? 0 : rod_contacts_ ? rod_contacts_->num_sweeps : 1;
+    if (coupled_) ProjectContactJoints(model, state);
     for (int sweep = 0; sweep < num_sweeps; ++sweep) {
       ProjectContactJoints(model, state);
       if (rod_contacts_) ProjectRodPairs(model, state);
       if (ground_) ProjectGround(model, state);
-    }
-    if (ground_ && coupled_ground_) {
-      // The friction and rod-rod passes above can push segments back into the ground; while
-      // they alternate with the coupled solve (they are passes, not rows of S) a step that
-      // runs out of outer iterations would end below it. The normal pass last keeps the ground
-      // holding at the end of every outer iteration, as in the alternating scheme; at a
-      // converged iterate it finds no penetration and changes nothing.
-      for (GroundContact& contact : ground_contacts_) {
-        const Segment& segment = model.segments()[contact.segment];
-        if (!MakeBody(segment, state->positions[contact.segment],
-                      state->orientations[contact.segment]).movable) {
-          continue;
-        }
-        ProjectGroundNormal(model, &contact, state);
-      }
     }
   }
   ContactStatistics& stats = statistics_;
@@ -495,17 +488,94 @@ void RodContactHandler::Project(const RodModel& model, double /*time_step_in_sec
   stats.total_projection_seconds += seconds;
 }
 
-bool RodContactHandler::SetCoupledGround(bool coupled) {
-  // Only ground rows are coupled so far: without a ground there is nothing to hand over.
-  if (coupled && !ground_) return false;
-  coupled_ground_ = coupled;
+bool RodContactHandler::SetCoupledContacts(bool coupled) {
+  coupled_ = coupled;
   return true;
 }
+
+namespace {
+
+// Appends the two friction rows of the normal row `normal` (index normal_index): C = t . u with
+// u the relative displacement of the contact's material points since the start of the step,
+// along t1 = the direction of u's tangential part (any unit vector normal to n when there is
+// none) and t2 = n x t1; multipliers the projections of the accumulated tangential impulse (on
+// a).
+void AppendFrictionRows(const CoupledContactRow& normal, int normal_index,
+                        const Vector3& displacement, const Vector3& rho_a, const Vector3& rho_b,
+                        const Vector3& tangent_impulse, std::vector<CoupledContactRow>* rows) {
+  const Vector3& n = normal.direction;
+  const Vector3 slip = displacement - displacement.dot(n) * n;
+  const double slip_length = slip.norm();
+  const Vector3 t1 = slip_length > kTinyDistance ? Vector3(slip / slip_length)
+                                                 : Vector3(n.unitOrthogonal());
+  const Vector3 tangents[2] = {t1, n.cross(t1)};
+  for (int k = 0; k < 2; ++k) {
+    CoupledContactRow row = normal;
+    row.tangent = true;
+    row.normal_row = normal_index;
+    row.feature = static_cast<std::uint8_t>(normal.feature + 1 + k);
+    const Vector3& t = tangents[k];
+    row.direction = t;
+    row.value = std::isfinite(normal.value) ? t.dot(displacement) : 0.0;
+    row.jacobian.head<3>() = t;
+    row.jacobian.tail<3>() = rho_a.cross(t);
+    if (normal.segment_b >= 0) {
+      row.jacobian_b.head<3>() = -t;
+      row.jacobian_b.tail<3>() = -rho_b.cross(t);
+    }
+    row.multiplier = t.dot(tangent_impulse);
+    rows->push_back(row);
+  }
+}
+
+}  // namespace
 
 void RodContactHandler::EvaluateCoupledRows(const RodModel& model, const RodState& state,
                                             std::vector<CoupledContactRow>* rows) const {
   rows->clear();
-  if (!ground_ || !coupled_ground_ || !valid_step_ || !SizesMatch(model, state)) return;
+  if (!coupled_ || !valid_step_ || !SizesMatch(model, state)) return;
+  for (const RodPairContact& contact : rod_pairs_) {
+    CoupledContactRow row;
+    row.segment = contact.a;
+    row.segment_b = contact.b;
+    row.multiplier = contact.normal_impulse;
+    const Segment& segment_a = model.segments()[contact.a];
+    const Segment& segment_b = model.segments()[contact.b];
+    row.scale = 1.0 / std::min(segment_a.length, segment_b.length);
+    SegmentClosestPoints closest;
+    Vector3 n;
+    double signed_distance;
+    Vector3 local_a = Vector3::Zero(), local_b = Vector3::Zero();
+    Vector3 rho_a = Vector3::Zero(), rho_b = Vector3::Zero();
+    row.friction = rod_contacts_ ? rod_contacts_->friction : 0.0;
+    row.normal_row = static_cast<int>(rows->size());
+    if (!PairSeparation(model, state, contact, &closest, &n, &signed_distance)) {
+      row.value = std::numeric_limits<double>::infinity();  // no direction: never active
+      row.direction = Vector3::UnitZ();
+    } else {
+      row.direction = n;
+      // C = (p_a - p_b) . n - (r_a + r_b) at the closest axis points, material points of the
+      // axes for the linearisation: dC = n . (dx_a + dphi_a x rho_a - dx_b - dphi_b x rho_b).
+      row.value = signed_distance - segment_a.radius - segment_b.radius;
+      local_a = Vector3(0, 0, (closest.s - 0.5) * segment_a.length);
+      local_b = Vector3(0, 0, (closest.t - 0.5) * segment_b.length);
+      rho_a = state.orientations[contact.a] * local_a;
+      rho_b = state.orientations[contact.b] * local_b;
+      row.jacobian.head<3>() = n;
+      row.jacobian.tail<3>() = rho_a.cross(n);
+      row.jacobian_b.head<3>() = -n;
+      row.jacobian_b.tail<3>() = -rho_b.cross(n);
+    }
+    const Vector3 displacement =
+        (state.positions[contact.a] + rho_a -
+         (old_positions_[contact.a] + old_orientations_[contact.a] * local_a)) -
+        (state.positions[contact.b] + rho_b -
+         (old_positions_[contact.b] + old_orientations_[contact.b] * local_b));
+    rows->push_back(row);
+    AppendFrictionRows(row, row.normal_row, displacement, rho_a, rho_b, contact.tangent_impulse,
+                       rows);
+  }
+  if (!ground_) return;
   const Vector3& n = ground_normal_;
   for (const GroundContact& contact : ground_contacts_) {
     const int s = contact.segment;
@@ -514,21 +584,58 @@ void RodContactHandler::EvaluateCoupledRows(const RodModel& model, const RodStat
     for (int k = 0; k < 2; ++k) {
       CoupledContactRow row;
       row.segment = s;
-      row.feature = static_cast<std::uint8_t>(k);
+      row.feature = static_cast<std::uint8_t>(3 * k);
+      row.friction = ground_->friction;
+      row.normal_row = static_cast<int>(rows->size());
       const Vector3 local(0, 0, EndCoordinate(segment, k));
+      const Vector3 rho = body.rotation * local;
       row.value = GroundGap(body, local, segment.radius, n, ground_->height);
+      row.direction = n;
       // d(n . (x + R p)) = n . dx + n . (dphi x rho) = n . dx + (rho x n) . dphi.
       row.jacobian.head<3>() = n;
-      row.jacobian.tail<3>() = (body.rotation * local).cross(n);
+      row.jacobian.tail<3>() = rho.cross(n);
       row.multiplier = contact.normal_impulse[k];
       row.scale = 1.0 / segment.length;
+      const Vector3 displacement =
+          state.positions[s] + rho - (old_positions_[s] + old_orientations_[s] * local);
       rows->push_back(row);
+      AppendFrictionRows(row, row.normal_row, displacement, rho, Vector3::Zero(),
+                         contact.tangent_impulse[k], rows);
     }
   }
 }
 
-void RodContactHandler::AddToCoupledMultiplier(int row, double delta) {
-  ground_contacts_[row / 2].normal_impulse[row % 2] += delta;
+void RodContactHandler::AddToCoupledMultiplier(int row, const CoupledContactRow& evaluated,
+                                               double delta) {
+  // Three rows per contact point (normal, two tangents): rod pairs first, then ground ends.
+  const int num_pair_rows = 3 * static_cast<int>(rod_pairs_.size());
+  if (row < num_pair_rows) {
+    RodPairContact& contact = rod_pairs_[row / 3];
+    if (evaluated.tangent) {
+      contact.tangent_impulse += delta * evaluated.direction;
+    } else {
+      contact.normal_impulse += delta;
+    }
+    return;
+  }
+  row -= num_pair_rows;
+  GroundContact& contact = ground_contacts_[row / 6];
+  const int end = (row % 6) / 3;
+  if (evaluated.tangent) {
+    contact.tangent_impulse[end] += delta * evaluated.direction;
+  } else {
+    contact.normal_impulse[end] += delta;
+  }
+}
+
+void RodContactHandler::SaveCoupledMultipliers() {
+  saved_ground_contacts_ = ground_contacts_;
+  saved_rod_pairs_ = rod_pairs_;
+}
+
+void RodContactHandler::RestoreCoupledMultipliers() {
+  ground_contacts_ = saved_ground_contacts_;
+  rod_pairs_ = saved_rod_pairs_;
 }
 
 void RodContactHandler::ProjectGround(const RodModel& model, RodState* state) {
@@ -539,93 +646,10 @@ void RodContactHandler::ProjectGround(const RodModel& model, RodState* state) {
                   state->orientations[contact.segment]).movable) {
       continue;
     }
-    // Coupled: the normal rows were solved with the joints; only friction is a pass.
-    if (!coupled_ground_) ProjectGroundNormal(model, &contact, state);
+    ProjectGroundNormal(model, &contact, state);
     if (mu <= 0) continue;
-    if (coupled_ground_) ReleaseFrictionOutsideCone(model, &contact, state);
     if (contact.normal_impulse[0] <= 0 && contact.normal_impulse[1] <= 0) continue;
-    if (coupled_ground_) {
-      ProjectGroundFrictionInThePlane(model, &contact, state);
-    } else {
-      ProjectGroundFriction(model, &contact, state);
-    }
-  }
-}
-
-void RodContactHandler::ProjectGroundFrictionInThePlane(const RodModel& model,
-                                                        GroundContact* contact_in,
-                                                        RodState* state) const {
-  // Up to four rows, two tangent directions per touching end, solved together: the whole
-  // tangential slip of both ends is removed (inside the cone), not only its component along
-  // each end's slip direction. The one-direction rows leave the part of a yaw that the coupling
-  // of the two ends creates across those directions (about -2 times the yaw, a rod along its
-  // slip direction): with one friction pass per outer iteration and a coupled solve that
-  // converges in one, that yaw grew by 1.65 per step on a rod sticking to an incline.
-  GroundContact& contact = *contact_in;
-  const Vector3& n = ground_normal_;
-  const int s = contact.segment;
-  const Segment& segment = model.segments()[s];
-  Vector3& x = state->positions[s];
-  Quaternion& q = state->orientations[s];
-  const Body body = MakeBody(segment, x, q);
-  const Matrix3 old_rotation = old_orientations_[s].toRotationMatrix();
-  const Vector3 tangent_1 = n.unitOrthogonal();
-  const Vector3 tangent_2 = n.cross(tangent_1);
-  Vector3 rho[2];
-  Vector3 direction[4];
-  int end_of_row[4];
-  Eigen::Vector4d slip = Eigen::Vector4d::Zero();
-  int num_rows = 0;
-  bool any_slip = false;
-  for (int k = 0; k < 2; ++k) {
-    const Vector3 local(0, 0, EndCoordinate(segment, k));
-    rho[k] = body.rotation * local;
-    const double gap_now = n.dot(x + rho[k]) - ground_->height - segment.radius;
-    if (contact.normal_impulse[k] <= 0 || gap_now > kFrictionGapFraction * segment.radius) {
-      continue;
-    }
-    const Vector3 displacement = (x + rho[k]) - (old_positions_[s] + old_rotation * local);
-    for (const Vector3& tangent : {tangent_1, tangent_2}) {
-      direction[num_rows] = tangent;
-      end_of_row[num_rows] = k;
-      slip[num_rows] = displacement.dot(tangent);
-      any_slip = any_slip || std::abs(slip[num_rows]) > kTinyDistance;
-      ++num_rows;
-    }
-  }
-  if (!any_slip) return;
-  // A lambda = slip over the used rows (unused ones: identity, zero right-hand side). A is
-  // singular for a segment (the along-axis slips of its two ends move together): the
-  // minimum-norm solution shares the work between the dependent rows, as SolveTwoRows does.
-  Eigen::Matrix4d a = Eigen::Matrix4d::Identity();
-  for (int i = 0; i < num_rows; ++i) {
-    for (int j = 0; j < num_rows; ++j) {
-      a(i, j) = Coupling(body, rho[end_of_row[i]], direction[i], rho[end_of_row[j]],
-                         direction[j]);
-    }
-  }
-  alignas(64) const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eigen(a);
-  if (eigen.info() != Eigen::Success) return;
-  const Eigen::Vector4d values = eigen.eigenvalues();
-  const double largest = values.cwiseAbs().maxCoeff();
-  Eigen::Vector4d projected = eigen.eigenvectors().transpose() * slip;
-  for (int i = 0; i < 4; ++i) {
-    projected[i] = values[i] > kSingularRatio * largest ? projected[i] / values[i] : 0.0;
-  }
-  const Eigen::Vector4d lambda = eigen.eigenvectors() * projected;
-  Vector3 wanted[2] = {contact.tangent_impulse[0], contact.tangent_impulse[1]};
-  for (int i = 0; i < num_rows; ++i) wanted[end_of_row[i]] -= lambda[i] * direction[i];
-  Vector3 linear = Vector3::Zero();
-  Vector3 angular = Vector3::Zero();
-  for (int k = 0; k < 2; ++k) {
-    const Vector3 allowed = ClampToCone(wanted[k], ground_->friction, contact.normal_impulse[k]);
-    const Vector3 impulse = allowed - contact.tangent_impulse[k];
-    contact.tangent_impulse[k] = allowed;
-    linear += impulse;
-    angular += rho[k].cross(impulse);
-  }
-  if (linear.squaredNorm() > 0 || angular.squaredNorm() > 0) {
-    ApplyImpulse(body, linear, angular, &x, &q);
+    ProjectGroundFriction(model, &contact, state);
   }
 }
 
@@ -658,31 +682,6 @@ void RodContactHandler::ProjectGroundNormal(const RodModel& model, GroundContact
       contact->normal_impulse[0] += lambda[0];
       contact->normal_impulse[1] += lambda[1];
     }
-  }
-}
-
-void RodContactHandler::ReleaseFrictionOutsideCone(const RodModel& model, GroundContact* contact,
-                                                   RodState* state) const {
-  // The coupled solve may lower an accumulated normal lambda (down to 0: the contact lifts off);
-  // the friction impulse accumulated under the larger one must then shrink into the new cone.
-  const int s = contact->segment;
-  const Segment& segment = model.segments()[s];
-  Vector3& x = state->positions[s];
-  Quaternion& q = state->orientations[s];
-  const Body body = MakeBody(segment, x, q);
-  Vector3 linear = Vector3::Zero();
-  Vector3 angular = Vector3::Zero();
-  for (int k = 0; k < 2; ++k) {
-    const Vector3 allowed = ClampToCone(contact->tangent_impulse[k], ground_->friction,
-                                        std::max(0.0, contact->normal_impulse[k]));
-    const Vector3 impulse = allowed - contact->tangent_impulse[k];
-    if (impulse.squaredNorm() == 0) continue;
-    contact->tangent_impulse[k] = allowed;
-    linear += impulse;
-    angular += (body.rotation * Vector3(0, 0, EndCoordinate(segment, k))).cross(impulse);
-  }
-  if (linear.squaredNorm() > 0 || angular.squaredNorm() > 0) {
-    ApplyImpulse(body, linear, angular, &x, &q);
   }
 }
 
@@ -761,9 +760,17 @@ void RodContactHandler::ProjectContactJoints(const RodModel& model, RodState* st
   const int num_segments = model.num_segments();
   contact_segment_flags_.assign(num_segments, 0);
   bool any = false;
-  // Coupled ground rows are solved with the joints, so their segments need no closing here.
+  if (coupled_) {
+    // Coupled rows are solved with the joints, so their segments need no closing here. But any
+    // segment may have been carried towards the ground during the step (pressed by a rod pair,
+    // pulled by its joints after a neighbour's impact) without being a candidate at detection:
+    // every segment within the margin now becomes one, so that the next outer iteration has its
+    // rows and Violation sees it (a helix converged with a segment 1.3 cm below the ground
+    // before). O(N) per outer iteration, only in scenes with a ground.
+    for (int s = 0; s < num_segments; ++s) AddGroundCandidateIfNear(model, *state, s);
+    return;
+  }
   for (const GroundContact& contact : ground_contacts_) {
-    if (coupled_ground_) break;
     if (contact.normal_impulse[0] > 0 || contact.normal_impulse[1] > 0) {
       contact_segment_flags_[contact.segment] = 1;
       any = true;
@@ -850,7 +857,14 @@ bool RodContactHandler::PairSeparation(const RodModel& model, const RodState& st
   }
   const Vector3& old_normal = contact.old_normal;
   const Vector3& impact_normal = contact.normal;
-  if (!crossed && impact_normal.squaredNorm() > 0) {
+  // Coupled: the normal of the closest points at this iterate, so that the row's Jacobian is the
+  // derivative of C (with the normal kept from the time of impact, the closest points slide
+  // along the axes and dC/dx gains terms the row lacks: Newton turned linear, ratio 0.6 per
+  // outer iteration, and the helix on the ground diverged at its 22nd step). The side test
+  // above still catches a pass-through. Alternating: the time-of-impact normal, kept for the
+  // step (a pass sees the pair once per sweep and must not turn it around).
+  const bool current_normal = coupled_ && distance > kTinyDistance;
+  if (!crossed && impact_normal.squaredNorm() > 0 && !current_normal) {
     *normal = impact_normal;
     *signed_distance = difference.dot(impact_normal);
     return true;
@@ -884,7 +898,7 @@ void RodContactHandler::CloseAxis(const RodModel& model, const std::vector<Vecto
 double RodContactHandler::Violation(const RodModel& model, const RodState& state) const {
   if (!valid_step_ || !SizesMatch(model, state)) return 0.0;
   double violation = 0.0;
-  if (ground_ && coupled_ground_) {
+  if (ground_ && coupled_) {
     // The complementarity residual of each row: a pushing row (lambda > 0) must touch, |C|; a
     // free one must not penetrate, max(0, -C).
     for (const GroundContact& contact : ground_contacts_) {
@@ -918,7 +932,9 @@ double RodContactHandler::Violation(const RodModel& model, const RodState& state
     const Segment& segment_a = model.segments()[contact.a];
     const Segment& segment_b = model.segments()[contact.b];
     const double depth = segment_a.radius + segment_b.radius - signed_distance;
-    violation = std::max(violation, depth / std::min(segment_a.length, segment_b.length));
+    // Coupled: a pushing pair must touch (|C|), a free one must not penetrate.
+    const double residual = coupled_ && contact.normal_impulse > 0 ? std::abs(depth) : depth;
+    violation = std::max(violation, residual / std::min(segment_a.length, segment_b.length));
   }
   return violation;
 }

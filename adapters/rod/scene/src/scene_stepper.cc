@@ -88,10 +88,9 @@ std::unique_ptr<SceneStepper> CreateStepper(const Scene& scene, const RodModel& 
 
   std::unique_ptr<RodSimulator> simulator = RodSimulator::Create(model, options, error);
   if (simulator == nullptr) return nullptr;
-  if (solver.contact_projection == ContactProjection::kCoupled && !scene.ground) {
-    Fail(error, "solver.contact_projection: value \"coupled\" needs a \"ground\" (only ground "
-                "contacts are coupled so far; rod-rod contacts alternate; allowed here: "
-                "alternating)");
+  if (solver.contact_projection == ContactProjection::kCoupled && !scene.HasContacts()) {
+    Fail(error, "solver.contact_projection: value \"coupled\" needs contacts (a \"ground\" or "
+                "\"rod_contacts\"; allowed without them: alternating)");
     return nullptr;
   }
   // Contacts run only when the scene asks for them: no handler, no collision work.

@@ -44,6 +44,7 @@ LinearizedProjection::LinearizedProjection(const RodModel& model,
   jacobians_b_.assign(num_joints, Matrix6::Zero());
   inverse_masses_.assign(num_segments, Matrix6::Zero());
   segment_corrections_.assign(num_segments, Vector6::Zero());
+  prescribed_motion_.assign(num_segments, Vector6::Zero());
   rhs_ = warmstart::Vector::Zero(system_.rows());
   row_scales_ = ConstraintRowScales(model);
   max_row_scale_ = row_scales_.size() > 0 ? row_scales_.maxCoeff() : 0.0;
@@ -92,7 +93,8 @@ void LinearizedProjection::Project(const RodStepContext& context, RodState* stat
   }
   warmstart::WarmStart& warm_start =
       external_warm_start_ != nullptr ? *external_warm_start_ : *warm_start_;
-  in_final_set_.clear();  // the hysteresis is per step
+  in_final_set_.clear();  // the hysteresis and the slipping contacts are per step
+  slipping_.clear();
   const warmstart::OuterLoopSummary loop =
       loop_.Run(*this, *solver_, warm_start, *stopping_, outer_);
   last_solve_ = loop.last_solve;
@@ -132,9 +134,25 @@ void LinearizedProjection::Evaluate(int) {
   // Coupled: the candidate rows at this iterate, for Linearize (active set, b = -C) and
   // ApplyCorrection (the accumulated lambda that bounds dlambda).
   if (coupled_contacts()) contacts_->EvaluateCoupledRows(model_, state, &contact_rows_);
-  const double contact_violation = ContactViolation(context_, state);
+  double contact_violation = ContactViolation(context_, state);
+  contact_violation = std::max(contact_violation, StickingViolation());
   violation_ = std::max(violation, contact_violation);
+
   merit_ = std::sqrt(merit + contact_violation * contact_violation);
+}
+
+double LinearizedProjection::StickingViolation() const {
+  // A sticking contact (pushing, not slipped in this step) must not have moved along the ground
+  // or the other rod: |C_t| / l of its friction rows.
+  double violation = 0.0;
+  for (const CoupledContactRow& row : contact_rows_) {
+    if (!row.tangent || row.friction <= 0) continue;
+    const int n = row.normal_row;
+    if (contact_rows_[n].multiplier <= 0 || !std::isfinite(contact_rows_[n].value)) continue;
+    if (n < static_cast<int>(slipping_.size()) && slipping_[n]) continue;
+    violation = std::max(violation, std::abs(row.value) * row.scale);
+  }
+  return violation;
 }
 
 void LinearizedProjection::Linearize(int outer_iteration) {
@@ -156,21 +174,43 @@ void LinearizedProjection::Linearize(int outer_iteration) {
 }
 
 void LinearizedProjection::LinearizeContacts() {
-  // The first guess of the active set at this iterate: penetrating rows, rows that push, and
-  // (hysteresis) rows of the last solve's final set that are not yet separated by more than the
-  // margin. ApplyCorrection then solves the complementarity problem of the linearised rows
-  // exactly (a primal-dual active-set loop), so this is only where that loop starts.
+  // The first guess of the sets at this iterate. Normal rows: in S when they penetrate, push, or
+  // (the hysteresis) were in the last solve's final set and are not yet separated by more than
+  // the margin; the others at lambda = 0. Friction rows: in S (sticking, C = 0) with their
+  // normal row unless the contact slipped earlier in this step; otherwise at lambda = 0.
+  // ApplyCorrection then solves the complementarity problem of the linearised rows exactly (a
+  // primal-dual active-set loop), so this is only where that loop starts.
   const int num_rows = static_cast<int>(contact_rows_.size());
   if (static_cast<int>(in_final_set_.size()) != num_rows) in_final_set_.resize(num_rows, 0);
-  active_rows_.clear();
+  if (static_cast<int>(slipping_.size()) != num_rows) slipping_.resize(num_rows, 0);
+  row_state_.assign(num_rows, RowState::kAtLower);
+  joint_rhs_ = rhs_.head(6 * model_.num_joints());
+  friction_targets_.assign(num_rows, 0.0);
   for (int r = 0; r < num_rows; ++r) {
     const CoupledContactRow& row = contact_rows_[r];
+    if (row.tangent || !std::isfinite(row.value)) continue;
     const double margin = HysteresisMargin(row);
     if (row.value < 0 || row.multiplier > 0 || (in_final_set_[r] && row.value <= margin)) {
-      active_rows_.push_back(r);
+      SetNormalRowState(r, RowState::kActive);
     }
   }
+  // Kinetic friction of the contacts that slipped earlier in this step, from their lambda_n now.
+  for (int r = 0; r < num_rows; ++r) {
+    if (!contact_rows_[r].tangent && slipping_[r]) SetKineticFriction(r, contact_rows_[r].multiplier);
+  }
   SetContactRows();
+}
+
+void LinearizedProjection::SetNormalRowState(int normal_row, RowState state) {
+  // A normal row and its friction rows: these stick with it unless the contact slipped.
+  row_state_[normal_row] = state;
+  const bool sticks = state == RowState::kActive &&
+                      contact_rows_[normal_row].friction > 0 && !slipping_[normal_row];
+  for (int k = 1; k <= 2; ++k) {
+    row_state_[normal_row + k] = sticks ? RowState::kActive : RowState::kAtLower;
+    // Released: no friction either (a slipping contact's target is set by its caller).
+    if (state == RowState::kAtLower) friction_targets_[normal_row + k] = 0.0;
+  }
 }
 
 double LinearizedProjection::HysteresisMargin(const CoupledContactRow& row) const {
@@ -178,69 +218,221 @@ double LinearizedProjection::HysteresisMargin(const CoupledContactRow& row) cons
   return outer_.violation_tolerance / row.scale;
 }
 
+void LinearizedProjection::AddRowImpulse(const CoupledContactRow& row, double delta,
+                                         std::vector<Vector6>* impulses) {
+  (*impulses)[row.segment] += row.jacobian * delta;
+  if (row.segment_b >= 0) (*impulses)[row.segment_b] += row.jacobian_b * delta;
+}
+
 void LinearizedProjection::SetContactRows() {
   const int num_joints = model_.num_joints();
+  active_rows_.clear();
+  for (int r = 0; r < static_cast<int>(contact_rows_.size()); ++r) {
+    if (row_state_[r] == RowState::kActive) active_rows_.push_back(r);
+  }
   const int num_active = static_cast<int>(active_rows_.size());
   active_keys_.clear();
   for (int r : active_rows_) {
+    const CoupledContactRow& row = contact_rows_[r];
     ConstraintKey key;
-    key.kind = ConstraintKind::kGroundContact;
-    key.first = static_cast<std::uint32_t>(contact_rows_[r].segment);
-    key.feature = contact_rows_[r].feature;
+    key.first = static_cast<std::uint32_t>(row.segment);
+    key.feature = row.feature;
+    if (row.segment_b >= 0) {
+      key.kind = ConstraintKind::kRodContact;
+      key.second = static_cast<std::uint32_t>(row.segment_b);
+    } else {
+      key.kind = ConstraintKind::kGroundContact;
+    }
     active_keys_.push_back(key.Pack());
   }
   if (active_keys_ != structure_keys_) {
     // Rows appeared or vanished: a new pattern (allocates; the chain solver cannot take it).
     blocks_ = joint_blocks_;
     for (int i = 0; i < num_active; ++i) {
+      const CoupledContactRow& row = contact_rows_[active_rows_[i]];
       ConstraintBlock block;
       block.size = 1;
-      block.segment_a = contact_rows_[active_rows_[i]].segment;
-      block.segment_b = -1;
+      block.segment_a = row.segment;
+      block.segment_b = row.segment_b;
       block.key = ConstraintKey::Unpack(active_keys_[i]);
-      block.lower[0] = 0.0;
+      if (!row.tangent) block.lower[0] = 0.0;
+      // A relative regularisation, alpha_tilde = kContactRegularization * (J M^-1 J^T)_ii:
+      // contact rows are often dependent (a crossing touches two segments of each rod at
+      // their shared joint, a segment lies on the ground at both ends next to its neighbour's),
+      // which makes S singular with compliance 0. It leaves C = -alpha_tilde lambda at
+      // convergence: the regularisation times the displacement the contact's impulse causes.
+      double inverse_mass = row.jacobian.dot(inverse_masses_[row.segment] * row.jacobian);
+      if (row.segment_b >= 0) {
+        inverse_mass += row.jacobian_b.dot(inverse_masses_[row.segment_b] * row.jacobian_b);
+      }
+      const double h = context_.time_step_in_seconds;
+      block.compliance[0] = kContactRegularization * inverse_mass * h * h;
       blocks_.push_back(block);
     }
     system_.SetStructure(blocks_, model_, system_.form());
     structure_keys_ = active_keys_;
   }
+  const double inverse_h2 = 1.0 / (context_.time_step_in_seconds * context_.time_step_in_seconds);
   jacobians_a_.resize(num_joints + num_active);
   jacobians_b_.resize(num_joints + num_active);
   rhs_.conservativeResize(6 * num_joints + num_active);
+  // b = -C - alpha_tilde lambda of the rows in the system, less what the rows out of it (with
+  // dlambda = -lambda: a released contact gives its lambda back) already do to them:
+  // b_i -= J_i M^-1 sum_f J_f^T dlambda_f.
+  rhs_.head(6 * num_joints) = joint_rhs_;
   for (int i = 0; i < num_active; ++i) {
     const CoupledContactRow& row = contact_rows_[active_rows_[i]];
     jacobians_a_[num_joints + i].setZero();
     jacobians_a_[num_joints + i].row(0) = row.jacobian.transpose();
     jacobians_b_[num_joints + i].setZero();
-    rhs_[6 * num_joints + i] = -row.value;  // compliance 0: no alpha_tilde lambda term
+    if (row.segment_b >= 0) jacobians_b_[num_joints + i].row(0) = row.jacobian_b.transpose();
+    // The regularisation's -alpha_tilde lambda only on normal rows: it keeps the split of lambda
+    // between dependent rows bounded (without it the helix on the ground diverged). A friction
+    // row is solved for C_t = 0: its alpha_tilde only slows the outer iterations, it leaves no
+    // bias (with -alpha_tilde lambda a sticking rod crept 2e-10 m per step whatever the
+    // tolerance).
+    rhs_[6 * num_joints + i] =
+        row.tangent ? -row.value
+                    : -row.value - blocks_[num_joints + i].compliance[0] * inverse_h2 * row.multiplier;
+  }
+  for (Vector6& motion : prescribed_motion_) motion.setZero();
+  bool any_prescribed = false;
+  for (int r = 0; r < static_cast<int>(contact_rows_.size()); ++r) {
+    const double delta = PrescribedDelta(r);
+    if (delta == 0) continue;
+    AddRowImpulse(contact_rows_[r], delta, &prescribed_motion_);
+    any_prescribed = true;
+  }
+  if (!any_prescribed) return;
+  for (int s = 0; s < model_.num_segments(); ++s) {
+    prescribed_motion_[s] = inverse_masses_[s] * prescribed_motion_[s];
+  }
+  for (int j = 0; j < num_joints; ++j) {
+    const Joint& joint = model_.joints()[j];
+    rhs_.segment<6>(6 * j).noalias() -= jacobians_a_[j] * prescribed_motion_[joint.a];
+    rhs_.segment<6>(6 * j).noalias() -= jacobians_b_[j] * prescribed_motion_[joint.b];
+  }
+  for (int i = 0; i < num_active; ++i) {
+    const CoupledContactRow& row = contact_rows_[active_rows_[i]];
+    double change = row.jacobian.dot(prescribed_motion_[row.segment]);
+    if (row.segment_b >= 0) change += row.jacobian_b.dot(prescribed_motion_[row.segment_b]);
+    rhs_[6 * num_joints + i] -= change;
   }
 }
 
+double LinearizedProjection::PrescribedDelta(int row) const {
+  // A row out of S is at its bound: lambda = 0 (a contact released during this step gives its
+  // accumulated lambda back), or for the first friction row of a slipping contact the kinetic
+  // friction -mu lambda_n along its slip (friction_targets_).
+  if (row_state_[row] == RowState::kActive) return 0.0;
+  return friction_targets_[row] - contact_rows_[row].multiplier;
+}
+
+bool LinearizedProjection::SetKineticFriction(int normal_row, double normal_multiplier) {
+  // Coulomb's kinetic friction at position level (Macklin et al. 2014, min(1, mu d_n / |d_t|)
+  // of the slip removed): the tangential impulse that would stop this iterate's slip u
+  // (lambda_t - u / w along t1, w = J M^-1 J^T of the row, t1 along u), projected onto the disc
+  // of radius mu lambda_n. Continuous in u, so a slip that comes to rest keeps the impulse that
+  // holds it instead of flipping t1 between outer iterations. Returns whether a target moved by
+  // more than kFrictionTargetTolerance (relative).
+  const CoupledContactRow& row = contact_rows_[normal_row];
+  double targets[2] = {0.0, 0.0};
+  if (row.friction > 0 && slipping_[normal_row] && row_state_[normal_row] == RowState::kActive) {
+    const CoupledContactRow& t1 = contact_rows_[normal_row + 1];
+    const CoupledContactRow& t2 = contact_rows_[normal_row + 2];
+    double w = t1.jacobian.dot(inverse_masses_[t1.segment] * t1.jacobian);
+    if (t1.segment_b >= 0) w += t1.jacobian_b.dot(inverse_masses_[t1.segment_b] * t1.jacobian_b);
+    targets[0] = t1.multiplier - (w > 0 ? std::max(0.0, t1.value) / w : 0.0);
+    targets[1] = t2.multiplier;
+    const double limit = row.friction * std::max(0.0, normal_multiplier);
+    const double length = std::hypot(targets[0], targets[1]);
+    if (length > limit) {
+      const double shrink = limit > 0 ? limit / length : 0.0;
+      targets[0] *= shrink;
+      targets[1] *= shrink;
+    }
+  }
+  bool moved = false;
+  for (int k = 0; k < 2; ++k) {
+    double& target = friction_targets_[normal_row + 1 + k];
+    if (std::abs(targets[k] - target) >
+        kFrictionTargetTolerance * std::max(std::hypot(targets[0], targets[1]), 1e-300)) {
+      moved = true;
+    }
+    target = targets[k];
+  }
+  return moved;
+}
+
 bool LinearizedProjection::UpdateActiveSet(const warmstart::Vector& delta_lambda) {
-  // One primal-dual active-set update for the linearised rows: drop the active row whose lambda
-  // would be the most negative (one at a time: dropping all of them at once over-corrects when
-  // neighbouring rows share the load); otherwise add every free row that the correction would
-  // push into the ground by more than a small fraction of the tolerance. Returns whether the set
-  // changed (then the system must be solved again).
+  // One primal-dual active-set update of the rows from a solve, all rows at once: (0) below;
+  // else (1) every normal row in S whose lambda + dlambda would pull (< 0) leaves S and goes to its bound lambda = 0 (its
+  // accumulated lambda given back: prescribed dlambda = -lambda); else (2) every normal row
+  // out of S that the correction would push into contact (linearised C below a small fraction of
+  // the tolerance) joins S. Returns whether anything changed (then S is solved again).
   const int num_joints = model_.num_joints();
   const int first = 6 * num_joints;
+  const int num_rows = static_cast<int>(contact_rows_.size());
   const int num_active = static_cast<int>(active_rows_.size());
-  int most_negative = -1;
-  double lowest = 0, largest = 0;
+  double largest = 0;
   for (int i = 0; i < num_active; ++i) {
-    const double lambda = contact_rows_[active_rows_[i]].multiplier + delta_lambda[first + i];
-    largest = std::max(largest, std::abs(lambda));
-    if (lambda < lowest) lowest = lambda, most_negative = i;
+    if (contact_rows_[active_rows_[i]].tangent) continue;
+    largest = std::max(largest, std::abs(contact_rows_[active_rows_[i]].multiplier +
+                                         delta_lambda[first + i]));
   }
-  if (most_negative >= 0 && lowest < -1e-12 * largest) {
-    active_rows_.erase(active_rows_.begin() + most_negative);
-    return true;
+  // (0) Coulomb's cone: a sticking contact whose friction impulse would leave it,
+  // |lambda_t| > mu lambda_n, slips for the rest of the step (its friction rows leave S, their
+  // lambda given back; the velocity pass applies dynamic friction). Slipping is never undone
+  // within a step, so this cannot cycle.
+  new_multipliers_.resize(num_rows);
+  for (int r = 0; r < num_rows; ++r) new_multipliers_[r] = contact_rows_[r].multiplier;
+  for (int i = 0; i < num_active; ++i) new_multipliers_[active_rows_[i]] += delta_lambda[first + i];
+  bool changed = false;
+  for (int r = 0; r < num_rows; ++r) {
+    const CoupledContactRow& row = contact_rows_[r];
+    if (row.tangent || row_state_[r] != RowState::kActive ||
+        row_state_[r + 1] != RowState::kActive) {
+      continue;
+    }
+    const Vector3 tangential = new_multipliers_[r + 1] * contact_rows_[r + 1].direction +
+                               new_multipliers_[r + 2] * contact_rows_[r + 2].direction;
+    if (tangential.norm() > row.friction * std::max(0.0, new_multipliers_[r]) * (1.0 + 1e-9)) {
+      slipping_[r] = 1;
+      SetNormalRowState(r, RowState::kActive);
+      SetKineticFriction(r, new_multipliers_[r]);
+      changed = true;
+    }
   }
-  // The correction's motion of each segment, dp = M^-1 J^T dlambda, for the free rows' gaps.
+  if (changed) return true;
+  // (1) Normal rows that would pull.
+  for (int i = 0; i < num_active; ++i) {
+    const int r = active_rows_[i];
+    if (contact_rows_[r].tangent) continue;
+    if (new_multipliers_[r] < -1e-12 * largest) {
+      SetNormalRowState(r, RowState::kAtLower);
+      changed = true;
+    }
+  }
+  if (changed) return true;  // the gaps below assume the rows in S stay
+  // (1b) Kinetic friction follows the new lambda_n of its contact (a fixed point: re-solved
+  // until the targets move by less than a relative 1e-6).
+  for (int r = 0; r < num_rows; ++r) {
+    if (contact_rows_[r].tangent || !slipping_[r]) continue;
+    if (SetKineticFriction(r, new_multipliers_[r])) {
+      changed = true;
+      targets_changed_ = true;
+    }
+  }
+  if (changed) return true;
+  // The correction's motion of each segment, dp = M^-1 J^T dlambda, for the linearised gaps of
+  // the rows out of S.
   for (Vector6& correction : segment_corrections_) correction.setZero();
   for (int i = 0; i < num_active; ++i) {
-    const CoupledContactRow& row = contact_rows_[active_rows_[i]];
-    segment_corrections_[row.segment] += row.jacobian * delta_lambda[first + i];
+    AddRowImpulse(contact_rows_[active_rows_[i]], delta_lambda[first + i], &segment_corrections_);
+  }
+  for (int r = 0; r < num_rows; ++r) {
+    const double delta = PrescribedDelta(r);
+    if (delta != 0) AddRowImpulse(contact_rows_[r], delta, &segment_corrections_);
   }
   for (int j = 0; j < num_joints; ++j) {
     const Joint& joint = model_.joints()[j];
@@ -249,47 +441,52 @@ bool LinearizedProjection::UpdateActiveSet(const warmstart::Vector& delta_lambda
     segment_corrections_[joint.b].noalias() +=
         jacobians_b_[j].transpose() * delta_lambda.segment<6>(6 * j);
   }
-  std::vector<char> is_active(contact_rows_.size(), 0);
-  for (int r : active_rows_) is_active[r] = 1;
-  bool added = false;
-  for (int r = 0; r < static_cast<int>(contact_rows_.size()); ++r) {
-    if (is_active[r]) continue;
+  for (int r = 0; r < num_rows; ++r) {
     const CoupledContactRow& row = contact_rows_[r];
-    if (model_.segments()[row.segment].fixed) continue;
-    const double gap =
-        row.value + row.jacobian.dot(inverse_masses_[row.segment] * segment_corrections_[row.segment]);
+    if (row.tangent || row_state_[r] == RowState::kActive || !std::isfinite(row.value)) continue;
+    // Fixed segments have a zero inverse mass: their part of the change vanishes.
+    double gap = row.value + row.jacobian.dot(inverse_masses_[row.segment] *
+                                              segment_corrections_[row.segment]);
+    if (row.segment_b >= 0) {
+      gap += row.jacobian_b.dot(inverse_masses_[row.segment_b] *
+                                segment_corrections_[row.segment_b]);
+    }
     if (gap < -0.01 * HysteresisMargin(row)) {
-      active_rows_.push_back(r);
-      added = true;
+      SetNormalRowState(r, RowState::kActive);
+      changed = true;
     }
   }
-  if (added) std::sort(active_rows_.begin(), active_rows_.end());
-  return added;
+  return changed;
 }
 
 void LinearizedProjection::SolveContactComplementarity(warmstart::Vector* delta_lambda) {
-  // Re-solve S dlambda = b with the updated set until no active row pulls and no free row
-  // penetrates (at the linearisation): the exact solution of the linearised LCP when the loop
-  // ends before its cap. Direct solvers make each re-solve exact; iterative ones restart from the
-  // previous correction (restricted to the rows still active).
+  // Re-solve S dlambda = b with the updated sets until no normal row pulls, no free row
+  // penetrates and every sticking contact is inside its cone (at the linearisation): the exact
+  // solution of the linearised problem when the loop ends before its cap. Direct solvers make
+  // each re-solve exact; iterative ones restart from the previous correction (restricted to the
+  // rows still in S).
   const int num_joints = model_.num_joints();
   const int first = 6 * num_joints;
-  const int max_updates = 4 * static_cast<int>(contact_rows_.size()) + 4;
-  seen_sets_.clear();
-  seen_sets_.push_back(active_rows_);
-  for (int update = 0; update < max_updates; ++update) {
-    std::vector<int> previous = active_rows_;
+  seen_states_.clear();
+  seen_states_.push_back(row_state_);
+  for (int update = 0; update < kMaxActiveSetUpdates; ++update) {
+    const std::vector<int> previous = active_rows_;
+    const std::vector<RowState> previous_state = row_state_;
+    targets_changed_ = false;
     if (!UpdateActiveSet(*delta_lambda)) break;
-    // A set seen before in this loop: the updates cycle (possible, S is not an M-matrix: the
-    // rod couples rows with both signs). Keep the last solution; ApplyCorrection clamps it
-    // and the next outer iteration starts again from its iterate.
-    if (std::find(seen_sets_.begin(), seen_sets_.end(), active_rows_) != seen_sets_.end()) {
-      active_rows_ = previous;
+    // Sets seen before in this loop: the updates cycle (possible, S is not an M-matrix: the rod
+    // couples rows with both signs). Keep the last solution; ApplyCorrection clamps it and the
+    // next outer iteration starts again from its iterate. (A kinetic friction update keeps the
+    // sets and is not a cycle.)
+    if (!targets_changed_ &&
+        std::find(seen_states_.begin(), seen_states_.end(), row_state_) != seen_states_.end()) {
+      row_state_ = previous_state;
       SetContactRows();
       ++num_active_set_cycles_;
       break;
     }
-    seen_sets_.push_back(active_rows_);
+    seen_states_.push_back(row_state_);
+    SetContactRows();
     // The guess: the joint part and the rows that stay.
     guess_.setZero(first + static_cast<int>(active_rows_.size()));
     guess_.head(first) = delta_lambda->head(first);
@@ -299,10 +496,9 @@ void LinearizedProjection::SolveContactComplementarity(warmstart::Vector* delta_
         guess_[first + i] = (*delta_lambda)[first + k];
       }
     }
-    SetContactRows();
     system_.Assemble(jacobians_a_, jacobians_b_, inverse_masses_, context_.time_step_in_seconds);
     warmstart::StoppingCriteria criteria;
-    criteria.max_num_iterations = 100000;
+    criteria.max_num_iterations = 10 * static_cast<int>(rhs_.size()) + 100;
     criteria.relative_tolerance = 1e-10;
     criteria.absolute_tolerance =
         outer_.violation_tolerance > 0 ? 0.1 * InnerToleranceCap(outer_.violation_tolerance) : 0.0;
@@ -328,52 +524,72 @@ void LinearizedProjection::SaveIterate() {
   saved_positions_ = state_->positions;
   saved_orientations_ = state_->orientations;
   saved_multipliers_ = state_->multipliers;
+  if (coupled_contacts()) contacts_->SaveCoupledMultipliers();
 }
 
 void LinearizedProjection::RestoreIterate() {
   state_->positions = saved_positions_;
   state_->orientations = saved_orientations_;
   state_->multipliers = saved_multipliers_;
+  if (coupled_contacts()) contacts_->RestoreCoupledMultipliers();
+}
+
+void LinearizedProjection::PrepareCorrection(warmstart::Vector* correction) {
+  if (!coupled_contacts()) return;
+  // The complementarity problem of the linearised contact rows, solved once per outer
+  // iteration; the line search then scales its result, which stays feasible: lambda + s dlambda
+  // >= 0 and inside the friction disc for s in [0, 1] when it holds at s = 0 and s = 1.
+  const int first = 6 * model_.num_joints();
+  const int num_rows = static_cast<int>(contact_rows_.size());
+  if (num_rows > 0) {
+    SolveContactComplementarity(correction);
+    // Hysteresis: the final set is where the next outer iteration's set starts.
+    std::fill(in_final_set_.begin(), in_final_set_.end(), 0);
+    for (int r : active_rows_) in_final_set_[r] = contact_rows_[r].tangent ? 0 : 1;
+  }
+  // The prepared correction: the joints' dlambda, then one dlambda per candidate row (rows in
+  // S: the solve's, a normal row clamped to lambda + dlambda >= 0, which only a loop stopped at
+  // its cap can need; rows out of S: to their target, 0 or kinetic friction).
+  prepared_.resize(first + num_rows);
+  prepared_.head(first) = correction->head(first);
+  for (int r = 0; r < num_rows; ++r) prepared_[first + r] = PrescribedDelta(r);
+  for (int i = 0; i < static_cast<int>(active_rows_.size()); ++i) {
+    const int r = active_rows_[i];
+    const double delta = (*correction)[first + i];
+    prepared_[first + r] =
+        contact_rows_[r].tangent ? delta : std::max(delta, -contact_rows_[r].multiplier);
+  }
+  correction->swap(prepared_);
+  // The rows of this linearisation: ApplyCorrection uses their Jacobians for every trial of the
+  // line search (Evaluate replaces contact_rows_ at each trial).
+  linearized_rows_ = contact_rows_;
 }
 
 void LinearizedProjection::ApplyCorrection(const warmstart::Vector& correction) {
+  // Coupled: `correction` is PrepareCorrection's (joints, then every candidate row).
   RodState* state = state_;
   const bool coupled = coupled_contacts();
-  const warmstart::Vector* corrected = &correction;
-  if (coupled && !contact_rows_.empty()) {
-    complementary_correction_ = correction;
-    SolveContactComplementarity(&complementary_correction_);
-    corrected = &complementary_correction_;
-    // Hysteresis: the final set is where the next outer iteration's set starts.
-    std::fill(in_final_set_.begin(), in_final_set_.end(), 0);
-    for (int r : active_rows_) in_final_set_[r] = 1;
-  }
-  const warmstart::Vector& delta_lambda = *corrected;
+  const int first = 6 * model_.num_joints();
   if (coupled) {
-    state->multipliers += delta_lambda.head(6 * model_.num_joints());
+    state->multipliers += correction.head(first);
   } else {
-    state->multipliers += delta_lambda;
+    state->multipliers += correction;
   }
-  for (Vector6& correction : segment_corrections_) correction.setZero();
+  for (Vector6& segment_correction : segment_corrections_) segment_correction.setZero();
   if (coupled) {
-    // Contact rows: lambda + dlambda >= 0. A clamped row pushes less than the solve asked; the
-    // next outer iteration sees its C and its lambda = 0 and re-decides it.
-    const int first = 6 * model_.num_joints();
-    for (int i = 0; i < static_cast<int>(active_rows_.size()); ++i) {
-      CoupledContactRow& row = contact_rows_[active_rows_[i]];
-      const double delta = std::max(delta_lambda[first + i], -row.multiplier);
+    for (int r = 0; r < static_cast<int>(linearized_rows_.size()); ++r) {
+      const double delta = correction[first + r];
       if (delta == 0) continue;
-      contacts_->AddToCoupledMultiplier(active_rows_[i], delta);
-      row.multiplier += delta;
-      segment_corrections_[row.segment] += row.jacobian * delta;
+      contacts_->AddToCoupledMultiplier(r, linearized_rows_[r], delta);
+      AddRowImpulse(linearized_rows_[r], delta, &segment_corrections_);
     }
   }
   for (int j = 0; j < model_.num_joints(); ++j) {
     const Joint& joint = model_.joints()[j];
     segment_corrections_[joint.a].noalias() +=
-        jacobians_a_[j].transpose() * delta_lambda.segment<6>(6 * j);
+        jacobians_a_[j].transpose() * correction.segment<6>(6 * j);
     segment_corrections_[joint.b].noalias() +=
-        jacobians_b_[j].transpose() * delta_lambda.segment<6>(6 * j);
+        jacobians_b_[j].transpose() * correction.segment<6>(6 * j);
   }
   for (int s = 0; s < model_.num_segments(); ++s) {
     if (model_.segments()[s].fixed) continue;

@@ -215,7 +215,7 @@ void RodSimulator::set_contact_handler(ContactHandler* handler) {
   if (linearized_ != nullptr && handler != nullptr &&
       options_.solver.contact_projection == ContactProjection::kCoupled) {
     // A handler that cannot hand out rows keeps its alternating pass.
-    linearized_->set_coupled_contacts(handler->SetCoupledGround(true));
+    linearized_->set_coupled_contacts(handler->SetCoupledContacts(true));
   }
 }
 

@@ -160,17 +160,21 @@ class RodContactHandler : public ContactHandler {
     ApplyRestitution(model, old_state, time_step_in_seconds, state);
   }
 
-  /// Coupled ground (solver.contact_projection "coupled"): the two end rows of every ground
-  /// candidate (row 2 i + k: candidate i, end k) go to the projection system; Project keeps
-  /// the friction pass (cone: the accumulated normal lambda of the coupled solve, and friction
-  /// impulses shrink back into the cone when that lambda falls) and the rod-rod pass; Violation
-  /// measures a ground row by |C| while its lambda > 0 and by max(0, -C) otherwise. Always
-  /// supported (true).
-  bool SetCoupledGround(bool coupled) override;
+  /// Coupled contacts (solver.contact_projection "coupled"): the contact rows go to the
+  /// projection system, three per contact point (normal, then two friction rows along the slip
+  /// and across it): rod pairs first (rows 3p..3p+2: candidate pair p, between the closest axis
+  /// points), then both ends of every ground candidate (rows 3P + 6i + 3k..: candidate i, end k;
+  /// ground candidates added during the step come last). Project only adds the segments that
+  /// came near the ground as candidates and runs a last ground normal pass (a no-op at a
+  /// converged iterate). Violation measures a normal row by |C| while its lambda > 0 and by
+  /// max(0, -C) otherwise. Always supported (true).
+  bool SetCoupledContacts(bool coupled) override;
   void EvaluateCoupledRows(const RodModel& model, const RodState& state,
                            std::vector<CoupledContactRow>* rows) const override;
-  void AddToCoupledMultiplier(int row, double delta) override;
-  bool coupled_ground() const { return coupled_ground_; }
+  void AddToCoupledMultiplier(int row, const CoupledContactRow& evaluated, double delta) override;
+  void SaveCoupledMultipliers() override;
+  void RestoreCoupledMultipliers() override;
+  bool coupled() const { return coupled_; }
 
   /// "ground_contacts" and/or "rod_contacts".
   std::vector<std::string> EffectNames() const override;
@@ -204,16 +208,11 @@ class RodContactHandler : public ContactHandler {
     Vector3 tangent_impulse = Vector3::Zero();  // on a, kg m
   };
   void ProjectGround(const RodModel& model, RodState* state);
-  // The parts of ProjectGround for one candidate: the 2x2 normal complementarity (alternating
-  // only), the friction rows, and (coupled only) shrinking friction impulses into the cone.
+  // The parts of ProjectGround for one candidate: the 2x2 normal complementarity and the
+  // friction rows (alternating only).
   void ProjectGroundNormal(const RodModel& model, GroundContact* contact, RodState* state) const;
   void ProjectGroundFriction(const RodModel& model, GroundContact* contact,
                              RodState* state) const;
-  // Coupled only: the friction rows of both ends in both tangent directions at once.
-  void ProjectGroundFrictionInThePlane(const RodModel& model, GroundContact* contact,
-                                       RodState* state) const;
-  void ReleaseFrictionOutsideCone(const RodModel& model, GroundContact* contact,
-                                  RodState* state) const;
   void ProjectRodPairs(const RodModel& model, RodState* state);
   void ProjectContactJoints(const RodModel& model, RodState* state);
   // The closest axis points of a candidate pair at `state`, the normal from b to a and the
@@ -241,6 +240,9 @@ class RodContactHandler : public ContactHandler {
   Vector3 ground_normal_ = Vector3::UnitY();
   std::vector<GroundContact> ground_contacts_;
   std::vector<RodPairContact> rod_pairs_;
+  // SaveCoupledMultipliers' copies (the candidates do not change between save and restore).
+  std::vector<GroundContact> saved_ground_contacts_;
+  std::vector<RodPairContact> saved_rod_pairs_;
   std::vector<Vector3> old_positions_;
   std::vector<Quaternion> old_orientations_;
   // Per segment: the joint at its start (where it is joint.b) and at its end (joint.a), or -1.
@@ -250,7 +252,7 @@ class RodContactHandler : public ContactHandler {
   std::vector<std::uint8_t> contact_segment_flags_;
   std::vector<std::uint8_t> ground_candidate_flags_;
   bool valid_step_ = false;  // GenerateCandidates saw consistent sizes
-  bool coupled_ground_ = false;  // SetCoupledGround
+  bool coupled_ = false;  // SetCoupledContacts
   BroadPhaseInput broad_phase_input_;
   std::vector<CandidatePair> pairs_;
   SpatialHash spatial_hash_;

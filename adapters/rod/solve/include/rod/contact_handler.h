@@ -11,17 +11,32 @@
 
 namespace rod {
 
-/// One unilateral ground-contact row of the coupled projection, C(p) >= 0 on one segment (the
-/// other side is the world), evaluated at an iterate.
+/// One row of the coupled contact projection, evaluated at an iterate: a ground row acts on one
+/// segment (the other side is the world), a rod-rod row on two. A normal row is unilateral,
+/// C(p) >= 0 with lambda >= 0. Each is followed by two friction rows of the same contact point:
+/// the relative tangential displacement of the contact's material points since the start of
+/// the step along one tangent (C = 0 while the contact sticks).
 struct CoupledContactRow {
   int segment = 0;
-  std::uint8_t feature = 0;  ///< Which point of the segment (for a ground contact: end 0 or 1).
-  double value = 0;          ///< C, m: the gap n . (x + R p) - height - r.
+  int segment_b = -1;        ///< The second segment of a rod-rod row; -1 for the ground.
+  std::uint8_t feature = 0;  ///< Which row of the contact (ground: 3 x end + 0 normal, 1, 2).
+  bool tangent = false;      ///< A friction row (false: a normal row).
+  int normal_row = -1;       ///< The index of the contact's normal row (its own for one).
+  double friction = 0;       ///< mu of the contact (0: its friction rows are never used).
+  /// C, m: the ground gap n . (x + R p) - height - r, or the signed axis distance of a rod pair
+  /// minus r_a + r_b; friction rows: the tangential displacement along `direction`.
+  double value = 0;
+  /// The world direction of the row's impulse on segment (a): the normal n (from b to a for a
+  /// rod pair) or a tangent.
+  Vector3 direction = Vector3::Zero();
   /// dC/d(dx, dphi) in the segment's generalised coordinates (dphi a world rotation vector):
-  /// [n^T, (rho x n)^T] with rho = R p.
+  /// [d^T, (rho x d)^T] with rho = R p the contact point's arm and d = direction.
   Vector6 jacobian = Vector6::Zero();
-  double multiplier = 0;  ///< The accumulated normal lambda of this step, kg m (>= 0).
-  double scale = 1;       ///< 1 / segment length (1/m): C times it is the scaled violation.
+  /// The same for segment_b (rod-rod rows): [-d^T, -(rho_b x d)^T].
+  Vector6 jacobian_b = Vector6::Zero();
+  /// The accumulated lambda of this step along `direction`, kg m (normal rows: >= 0).
+  double multiplier = 0;
+  double scale = 1;  ///< 1 / segment length (1/m): C times it is the scaled violation.
 };
 
 class ContactHandler {
@@ -46,21 +61,30 @@ class ContactHandler {
                                    double time_step_in_seconds, RodState* state) {
     (void)model, (void)old_state, (void)time_step_in_seconds, (void)state;
   }
-  /// The coupled projection (solver.contact_projection "coupled"). SetCoupledGround(true) asks
-  /// the handler to hand its ground normal rows to the projection system instead of projecting
-  /// them itself; false if it cannot (the default), and then nothing changes. While coupled:
-  /// Project runs what stays a pass (friction with the accumulated normal lambda as cone, other
-  /// contacts); Violation measures the ground rows by their complementarity residual.
-  virtual bool SetCoupledGround(bool coupled) { return !coupled; }
-  /// Every ground row of this step's candidates at `state` (row i keeps its index for the whole
-  /// step; candidates may be added, never removed). Coupled only.
+  /// The coupled projection (solver.contact_projection "coupled"). SetCoupledContacts(true) asks
+  /// the handler to hand its contact rows (ground and rod-rod, normal and friction) to the
+  /// projection system instead of projecting them itself; false if it cannot (the default), and
+  /// then nothing changes. While coupled, Violation measures the normal rows by their
+  /// complementarity residual.
+  virtual bool SetCoupledContacts(bool coupled) { return !coupled; }
+  /// Every row of this step's candidates at `state`: per contact point its normal row and its
+  /// two friction rows (row i keeps its index for the whole step; candidates may be added, never
+  /// removed, and added rows come last). A normal row that cannot be evaluated at `state` (no
+  /// direction to push along) has value +inf. Coupled only.
   virtual void EvaluateCoupledRows(const RodModel& model, const RodState& state,
                                    std::vector<CoupledContactRow>* rows) const {
     (void)model, (void)state;
     rows->clear();
   }
-  /// Adds `delta` (kg m) to the accumulated lambda of row `row` of EvaluateCoupledRows.
-  virtual void AddToCoupledMultiplier(int row, double delta) { (void)row, (void)delta; }
+  /// Adds `delta` (kg m) to the accumulated lambda of row `row` of EvaluateCoupledRows, which
+  /// evaluated it as `evaluated` (a friction row's impulse acts along evaluated.direction).
+  virtual void AddToCoupledMultiplier(int row, const CoupledContactRow& evaluated, double delta) {
+    (void)row, (void)evaluated, (void)delta;
+  }
+  /// The line search of the coupled projection: remember the accumulated multipliers of every
+  /// candidate, and return to them (a rejected trial's AddToCoupledMultiplier calls undone).
+  virtual void SaveCoupledMultipliers() {}
+  virtual void RestoreCoupledMultipliers() {}
   /// The effect names the simulator summary lists for this handler.
   virtual std::vector<std::string> EffectNames() const { return {"contacts"}; }
 };

@@ -60,17 +60,19 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
 
   /// Not owned; nullptr restores the own warm start.
   void set_warm_start(warmstart::WarmStart* warm_start) { external_warm_start_ = warm_start; }
-  /// The coupled contact projection (solver.contact_projection "coupled"): the handler's ground
-  /// rows (ContactHandler::EvaluateCoupledRows) join the joints in S (a 1-row block on its
-  /// segment, J = [n^T, (rho x n)^T], compliance 0, b = -C). Each outer iteration solves the
-  /// linearised complementarity problem of the rows with a primal-dual active-set loop: it starts
-  /// from the rows with C < 0, lambda > 0 or in the last final set with C <= tol * length
-  /// (hysteresis), and after each solve drops the row with the most negative lambda or else adds
-  /// the free rows the correction would push below the ground, and solves again, until neither
-  /// happens (lambda >= 0 on the set, linearised C >= 0 off it). dlambda >= -lambda is still
-  /// clamped (only a loop that hit its cap can need it). The contact residual (the handler's Violation) is part of the step's violation, so the
-  /// loop stops only when joints and contacts are both below the tolerance. No line search (the
-  /// handler's multipliers are not saved). Only with a handler that accepts it (SetCoupledGround).
+  /// The coupled contact projection (solver.contact_projection "coupled"): the handler's normal
+  /// contact rows (ContactHandler::EvaluateCoupledRows: ground rows, a 1-row block on their
+  /// segment, J = [n^T, (rho x n)^T]; rod-rod rows, a 1-row block on both segments) join the
+  /// joints in S with compliance 0 and b = -C. Each outer iteration solves the linearised
+  /// complementarity problem of the rows with a primal-dual active-set loop: it starts from the
+  /// rows with C < 0, lambda > 0 or in the last final set with C <= tol * length (hysteresis),
+  /// and after each solve drops the row with the most negative lambda or else adds the free rows
+  /// the correction would push into contact, and solves again, until neither happens (lambda >= 0
+  /// on the set, linearised C >= 0 off it). dlambda >= -lambda is still clamped (only a loop that
+  /// hit its cap can need it). The contact residual (the handler's Violation) is part of the
+  /// step's violation, so the loop stops only when joints and contacts are both below the
+  /// tolerance. No line search (the handler's multipliers are not saved). Only with a handler
+  /// that accepts it (SetCoupledContacts).
   void set_coupled_contacts(bool coupled);
   bool coupled_contacts() const { return coupled_ && contacts_ != nullptr; }
   const ProjectionSystem& projection_system() const { return system_; }
@@ -90,21 +92,38 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   double Violation() const override { return violation_; }
   double Merit() const override { return merit_; }
   double InnerToleranceCap(double violation_tolerance) const override;
-  void ApplyCorrection(const warmstart::Vector& delta_lambda) override;
-  // Not with contacts: a trial is evaluated before the contact pass that follows the accepted
-  // correction, so its merit would charge the joint correction with penetrations that pass
-  // removes (and the handler's impulses, coupled rows' included, are not in the saved iterate).
-  bool SupportsLineSearch() const override { return contacts_ == nullptr; }
+  // Coupled: solves the contact rows' complementarity problem and returns the joints' dlambda
+  // followed by one dlambda per candidate contact row.
+  void PrepareCorrection(warmstart::Vector* correction) override;
+  void ApplyCorrection(const warmstart::Vector& correction) override;
+  // Not with alternating contacts: a trial is evaluated before the contact pass that follows
+  // the accepted correction, so its merit would charge the joint correction with penetrations
+  // that pass removes. Coupled: the contact rows are part of the correction and the handler's
+  // multipliers part of the saved iterate.
+  bool SupportsLineSearch() const override { return contacts_ == nullptr || coupled_contacts(); }
   void SaveIterate() override;
   void RestoreIterate() override;
   bool AfterCorrection(int outer_iteration) override;
-  // Coupled: the first active set, the structure if it changed, the contact Jacobians and b.
+  // A coupled contact row: in S, or out of it at lambda = 0 (dlambda = -lambda prescribed).
+  enum class RowState : std::uint8_t { kActive, kAtLower };
+  // Coupled: the first sets, the structure if it changed, the contact Jacobians and b.
   void LinearizeContacts();
-  // The structure (if the active set changed), Jacobians and b of the active rows.
+  // The structure (if the rows in S changed), Jacobians and b of the rows in S, b less the
+  // effect of the prescribed rows.
   void SetContactRows();
+  // A normal row in or out of S, and its friction rows with it (in S only while sticking).
+  void SetNormalRowState(int normal_row, RowState state);
+  // dlambda of a row out of S (its target less lambda); 0 for a row in S.
+  double PrescribedDelta(int row) const;
+  // The kinetic friction targets of a slipping contact's friction rows (true if they moved).
+  bool SetKineticFriction(int normal_row, double normal_multiplier);
   // C above which a row of the last final set leaves the starting set (m).
+  double StickingViolation() const;
   double HysteresisMargin(const CoupledContactRow& row) const;
-  // One active-set update from a correction; true if the set changed.
+  // J^T delta of a contact row added to the per-segment generalised impulses.
+  static void AddRowImpulse(const CoupledContactRow& row, double delta,
+                            std::vector<Vector6>* impulses);
+  // One update of the sets from a correction; true if they changed.
   bool UpdateActiveSet(const warmstart::Vector& delta_lambda);
   // The primal-dual active-set loop: re-solves until the linearised rows are complementary.
   void SolveContactComplementarity(warmstart::Vector* delta_lambda);
@@ -129,20 +148,34 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   Eigen::VectorXd row_scales_;
   double max_row_scale_ = 0;
   double violation_ = 0, merit_ = 0;
-  // Coupled contacts: every candidate row at the last Evaluate, the active ones in system order
-  // (indices into contact_rows_) and the (segment, feature) keys of the structure last set.
+  // Coupled contacts: every candidate row at the last Evaluate, the state of each (in S, or out
+  // of it at lambda = 0, with dlambda = -lambda prescribed), the rows in S in system order
+  // (indices into contact_rows_) and the keys of the structure last set.
+  static constexpr int kMaxActiveSetUpdates = 50;  // re-solves per outer iteration
+  static constexpr double kContactRegularization = 1e-6;  // see SetContactRows
   bool coupled_ = false;
   double max_joint_row_scale_ = 0;
   std::vector<ConstraintBlock> joint_blocks_, blocks_;
   std::vector<CoupledContactRow> contact_rows_;
+  std::vector<RowState> row_state_;
+  std::vector<char> slipping_;          // per normal row: its contact slipped in this step
+  // Per row out of S: the lambda it is held at (0, or kinetic friction for a slipping contact's
+  // first friction row).
+  std::vector<double> friction_targets_;
+  bool targets_changed_ = false;  // the last UpdateActiveSet moved only kinetic targets
+  static constexpr double kFrictionTargetTolerance = 1e-6;
+  std::vector<double> new_multipliers_;  // lambda + dlambda of the last solve
+  std::vector<Vector6> prescribed_motion_;  // per segment: M^-1 J^T dlambda of rows at a bound
+  warmstart::Vector joint_rhs_;             // the joints' b at this iterate
   std::vector<int> active_rows_;
   std::vector<std::uint64_t> structure_keys_, active_keys_;
   // Per candidate row: in the final set of the last solve of this step (the hysteresis).
   std::vector<char> in_final_set_;
-  warmstart::Vector complementary_correction_, guess_;
+  warmstart::Vector prepared_, guess_;
+  std::vector<CoupledContactRow> linearized_rows_;  // contact_rows_ at the last Linearize
   long long num_active_set_solves_ = 0;  // re-solves of the active-set loop, all steps
-  long long num_active_set_cycles_ = 0;  // loops stopped at a set seen before
-  std::vector<std::vector<int>> seen_sets_;  // the sets of the current loop
+  long long num_active_set_cycles_ = 0;  // loops stopped at a state seen before
+  std::vector<std::vector<RowState>> seen_states_;  // the states of the current loop
   // The iterate saved for the line search.
   std::vector<Vector3> saved_positions_;
   std::vector<Quaternion> saved_orientations_;

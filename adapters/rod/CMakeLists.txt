@@ -30,6 +30,7 @@ rod_add_library(rod_model DIR model
 rod_add_library(rod_solve DIR solve
   SOURCES solve/src/block_tridiagonal_solver.cc solve/src/projection_strategies.cc
           solve/src/projection_system.cc solve/src/rod_simulator.cc
+          solve/src/tree_ldlt_solver.cc
   PUBLIC rod_model warmstart)
 rod_add_library(rod_contacts DIR contacts
   SOURCES contacts/src/contact_geometry.cc contacts/src/rod_contacts.cc contacts/src/spatial_hash.cc

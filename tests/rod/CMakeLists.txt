@@ -16,6 +16,7 @@ if(TARGET block_tridiagonal_conformance_test)
                              PRIVATE ${PROJECT_SOURCE_DIR}/tests/conformance)
 endif()
 warmstart_add_test(NAME rod_simulator_test SOURCES rod_simulator_test.cc LIBRARIES rod_solve)
+warmstart_add_test(NAME assembly_test SOURCES assembly_test.cc LIBRARIES rod_solve)
 warmstart_add_test(NAME contact_geometry_test SOURCES contact_geometry_test.cc
                    LIBRARIES rod_contacts)
 warmstart_add_test(NAME spatial_hash_test SOURCES spatial_hash_test.cc LIBRARIES rod_contacts)

@@ -51,7 +51,119 @@ std::vector<Vector3> Centreline(const RodDescription& rod) {
   return points;
 }
 
+// The rest relative rotation (w >= 0) and Darboux vector of a joint between segments a and b.
+void SetRestRotation(const RestPose& pose, Joint* joint) {
+  const Quaternion& qa = pose.orientations[joint->a];
+  const Quaternion& qb = pose.orientations[joint->b];
+  joint->rest_relative_rotation = (qa.conjugate() * qb).normalized();
+  if (joint->rest_relative_rotation.w() < 0) joint->rest_relative_rotation.coeffs() *= -1.0;
+  joint->rest_darboux = (2.0 / joint->average_length) * joint->rest_relative_rotation.vec();
+}
+
+// Bend-twist compliances 1 / (K lbar), K = (E I, E I, G J) with I of the average radius.
+void SetBendTwistCompliance(double young_modulus, double torsion_modulus, double average_radius,
+                            Joint* joint) {
+  const double area_moment = std::numbers::pi * std::pow(average_radius, 4) / 4.0;
+  const double bending = young_modulus * area_moment;
+  const double twisting = torsion_modulus * 2.0 * area_moment;
+  joint->compliance[3] = 1.0 / (bending * joint->average_length);
+  joint->compliance[4] = 1.0 / (bending * joint->average_length);
+  joint->compliance[5] = 1.0 / (twisting * joint->average_length);
+  joint->young_modulus = young_modulus;
+  joint->torsion_modulus = torsion_modulus;
+}
+
+double TorsionModulusOr(double torsion_modulus, double young_modulus) {
+  return torsion_modulus > 0 ? torsion_modulus
+                             : young_modulus / (2.0 * (1.0 + kDefaultPoissonRatio));
+}
+
+// The segment index of a junction side inside the model arrays.
+int SegmentOf(const std::vector<RodRange>& ranges, const JunctionSide& side) {
+  const RodRange& range = ranges[side.rod];
+  const int local = side.segment < 0 ? side.segment + range.num_segments : side.segment;
+  return range.first_segment + local;
+}
+
 }  // namespace
+
+const char* SegmentEndToString(SegmentEnd end) {
+  return end == SegmentEnd::kStart ? "start" : "end";
+}
+
+const char* JunctionTypeToString(JunctionType type) {
+  return type == JunctionType::kRigid ? "rigid" : "elastic";
+}
+
+const std::vector<SegmentEnd>& AllSegmentEnds() {
+  static const std::vector<SegmentEnd> ends = {SegmentEnd::kStart, SegmentEnd::kEnd};
+  return ends;
+}
+
+const std::vector<JunctionType>& AllJunctionTypes() {
+  static const std::vector<JunctionType> types = {JunctionType::kRigid, JunctionType::kElastic};
+  return types;
+}
+
+const warmstart::OptionSchema<JunctionDescription>& JunctionSchema() {
+  using warmstart::NumberRange;
+  using Junction = JunctionDescription;
+  static const warmstart::OptionSchema<Junction> schema = [] {
+    auto elastic = [](const Junction& j) { return j.type == JunctionType::kElastic; };
+    warmstart::OptionSchema<Junction> s;
+    s.Choice<JunctionType>("type", AllJunctionTypes(), JunctionTypeToString,
+                           [](Junction& j) -> JunctionType& { return j.type; },
+                           "rigid (the rest relative orientation held exactly) or elastic");
+    s.Number("young_modulus", NumberRange::Positive(), "Pa",
+             [](Junction& j) -> double& { return j.young_modulus; },
+             "bending stiffness E I of the junction")
+        .When(elastic, "type elastic");
+    s.Number("torsion_modulus", NumberRange::Positive(), "Pa",
+             [](Junction& j) -> double& { return j.torsion_modulus; },
+             "twisting stiffness G J (default E / (2 (1 + 0.3)))")
+        .When([](const Junction& j) { return j.type == JunctionType::kElastic &&
+                                             j.torsion_modulus != -1; },
+              "type elastic and a given torsion modulus");
+    return s;
+  }();
+  return schema;
+}
+
+bool ValidateJunctions(const std::vector<RodDescription>& rods,
+                       const std::vector<JunctionDescription>& junctions, std::string* error) {
+  for (size_t j = 0; j < junctions.size(); ++j) {
+    const JunctionDescription& junction = junctions[j];
+    const std::string where = "connections[" + std::to_string(j) + "]";
+    for (const auto& [name, side] : {std::pair<const char*, const JunctionSide&>("a", junction.a),
+                                     std::pair<const char*, const JunctionSide&>("b", junction.b)}) {
+      const std::string key = where + "." + name;
+      if (side.rod < 0 || side.rod >= static_cast<int>(rods.size())) {
+        return Fail(error, warmstart::OutOfRangeMessage(
+                               key + ".rod", std::to_string(side.rod),
+                               "[0, " + std::to_string(rods.size()) + "), a rod index"));
+      }
+      const int n = rods[side.rod].num_segments;
+      if (side.segment < -n || side.segment >= n) {
+        return Fail(error, warmstart::OutOfRangeMessage(
+                               key + ".segment", std::to_string(side.segment),
+                               "[-" + std::to_string(n) + ", " + std::to_string(n) +
+                                   "), a segment of rod " + std::to_string(side.rod)));
+      }
+    }
+    auto local = [&](const JunctionSide& side) {
+      const int n = rods[side.rod].num_segments;
+      return side.segment < 0 ? side.segment + n : side.segment;
+    };
+    if (junction.a.rod == junction.b.rod && local(junction.a) == local(junction.b)) {
+      return Fail(error, warmstart::OutOfRangeMessage(
+                             where + ".b.segment", std::to_string(junction.b.segment),
+                             "a segment other than " + where + ".a's (a junction joins two "
+                             "segments)"));
+    }
+    if (!JunctionSchema().Validate(junction, where + ".", error)) return false;
+  }
+  return true;
+}
 
 const char* RodShapeToString(RodShape shape) {
   return shape == RodShape::kStraight ? "straight" : "helix";
@@ -213,14 +325,22 @@ bool SceneEffects::IsValid(const std::vector<RodDescription>& rods, std::string*
 
 bool RodModel::Build(const std::vector<RodDescription>& rods, const SceneEffects& effects,
                      RodModel* model, std::string* error) {
+  return Build(rods, {}, effects, model, error);
+}
+
+bool RodModel::Build(const std::vector<RodDescription>& rods,
+                     const std::vector<JunctionDescription>& junctions, const SceneEffects& effects,
+                     RodModel* model, std::string* error) {
   for (size_t r = 0; r < rods.size(); ++r) {
     std::string message;
     if (!rods[r].IsValid(&message)) return Fail(error, "rods[" + std::to_string(r) + "]." + message);
   }
   if (!effects.IsValid(rods, error)) return false;
+  if (!ValidateJunctions(rods, junctions, error)) return false;
 
   RodModel built;
   built.descriptions_ = rods;
+  built.junctions_ = junctions;
   built.effects_ = effects;
   for (size_t r = 0; r < rods.size(); ++r) {
     const RodDescription& rod = rods[r];
@@ -231,9 +351,7 @@ bool RodModel::Build(const std::vector<RodDescription>& rods, const SceneEffects
     range.num_segments = n;
     range.first_joint = built.num_joints();
     range.radius = rod.radius;
-    const double torsion_modulus = rod.torsion_modulus > 0
-                                       ? rod.torsion_modulus
-                                       : rod.young_modulus / (2.0 * (1.0 + kDefaultPoissonRatio));
+    const double torsion_modulus = TorsionModulusOr(rod.torsion_modulus, rod.young_modulus);
     Quaternion previous_orientation = Quaternion::Identity();
     Vector3 previous_tangent = Vector3::UnitZ();
     for (int i = 0; i < n; ++i) {
@@ -281,27 +399,47 @@ bool RodModel::Build(const std::vector<RodDescription>& rods, const SceneEffects
       joint.joint_point_a = Vector3(0, 0, 0.5 * sa.length);
       joint.joint_point_b = Vector3(0, 0, -0.5 * sb.length);
       joint.average_length = 0.5 * (sa.length + sb.length) * (joint.clamp ? 0.5 : 1.0);
-      const Quaternion& qa = built.rest_pose_.orientations[a];
-      const Quaternion& qb = built.rest_pose_.orientations[b];
-      joint.rest_relative_rotation = (qa.conjugate() * qb).normalized();
-      if (joint.rest_relative_rotation.w() < 0) {
-        joint.rest_relative_rotation.coeffs() *= -1.0;
-      }
-      joint.rest_darboux = (2.0 / joint.average_length) * joint.rest_relative_rotation.vec();
-      const double average_radius = 0.5 * (sa.radius + sb.radius);
-      const double area_moment = std::numbers::pi * std::pow(average_radius, 4) / 4.0;
-      const double bending = rod.young_modulus * area_moment;
-      const double twisting = torsion_modulus * 2.0 * area_moment;
+      SetRestRotation(built.rest_pose_, &joint);
       joint.compliance.head<3>().setConstant(rod.stretch_compliance);
-      joint.compliance[3] = 1.0 / (bending * joint.average_length);
-      joint.compliance[4] = 1.0 / (bending * joint.average_length);
-      joint.compliance[5] = 1.0 / (twisting * joint.average_length);
-      joint.young_modulus = rod.young_modulus;
-      joint.torsion_modulus = torsion_modulus;
+      SetBendTwistCompliance(rod.young_modulus, torsion_modulus, 0.5 * (sa.radius + sb.radius),
+                             &joint);
       built.joints_.push_back(joint);
     }
     range.num_joints = built.num_joints() - range.first_joint;
     built.rods_.push_back(range);
+  }
+  // Junctions: the joint point is the midpoint of the two chosen ends at rest, expressed in each
+  // body frame, so that C_s = 0 and C_bt = 0 at rest whatever the geometry.
+  for (size_t j = 0; j < junctions.size(); ++j) {
+    const JunctionDescription& junction = junctions[j];
+    Joint joint;
+    joint.a = SegmentOf(built.rods_, junction.a);
+    joint.b = SegmentOf(built.rods_, junction.b);
+    const Segment& sa = built.segments_[joint.a];
+    const Segment& sb = built.segments_[joint.b];
+    if (sa.fixed && sb.fixed) continue;
+    joint.rod = junction.a.rod;
+    joint.junction = static_cast<int>(j);
+    joint.clamp = sa.fixed || sb.fixed;
+    const RestPose& pose = built.rest_pose_;
+    auto end_point = [&](int s, const Segment& segment, SegmentEnd end) {
+      const double sign = end == SegmentEnd::kEnd ? 0.5 : -0.5;
+      return Vector3(pose.positions[s] + pose.orientations[s] * Vector3(0, 0, sign * segment.length));
+    };
+    const Vector3 point = 0.5 * (end_point(joint.a, sa, junction.a.end) +
+                                 end_point(joint.b, sb, junction.b.end));
+    joint.joint_point_a = pose.orientations[joint.a].conjugate() * (point - pose.positions[joint.a]);
+    joint.joint_point_b = pose.orientations[joint.b].conjugate() * (point - pose.positions[joint.b]);
+    joint.average_length = 0.5 * (sa.length + sb.length) * (joint.clamp ? 0.5 : 1.0);
+    SetRestRotation(pose, &joint);
+    joint.compliance.head<3>().setConstant(rods[junction.a.rod].stretch_compliance);
+    if (junction.type == JunctionType::kElastic) {
+      SetBendTwistCompliance(junction.young_modulus,
+                             TorsionModulusOr(junction.torsion_modulus, junction.young_modulus),
+                             0.5 * (sa.radius + sb.radius), &joint);
+    }
+    built.joints_.push_back(joint);
+    ++built.num_junction_joints_;
   }
   *model = std::move(built);
   return true;

@@ -114,6 +114,12 @@ void ProjectionSystem::SetStructure(const std::vector<ConstraintBlock>& blocks,
       blocks_of_segment[block.segment_b].push_back({i, true});
     }
   }
+  shared_segment_blocks_.clear();
+  for (const auto& on_segment : blocks_of_segment) {
+    if (on_segment.size() < 2) continue;
+    std::vector<int>& group = shared_segment_blocks_.emplace_back();
+    for (const auto& [block, side] : on_segment) group.push_back(block);
+  }
   couplings_.clear();
   upper_couplings_.assign(num_blocks, {});
   lower_couplings_.assign(num_blocks, {});

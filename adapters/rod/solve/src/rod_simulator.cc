@@ -10,6 +10,7 @@
 #include "rod/block_tridiagonal_solver.h"
 #include "rod/projection_strategies.h"
 #include "rod/rod_kernels.h"
+#include "rod/tree_ldlt_solver.h"
 #include "warmstart/cholmod_solver.h"
 #include "warmstart/conjugate_gradient.h"
 #include "warmstart/enum_names.h"
@@ -62,17 +63,20 @@ class GuessOnlySolver final : public warmstart::LinearSolver {
 };
 
 // "direct" with coupled contacts: the chain solver while S is block tridiagonal (no active
-// contact row), CHOLMOD when contact rows make it a general sparse SPD matrix. Both are exact, so
-// the choice changes the cost of a step, not its result beyond round-off.
+// contact row), the tree solver while it is a loop-free structure of joints (an assembly without
+// loops and without contact rows), CHOLMOD otherwise (contact rows make S a general sparse SPD
+// matrix). All are exact, so the choice changes the cost of a step, not its result beyond
+// round-off.
 class StructureDispatchSolver final : public warmstart::LinearSolver {
  public:
-  StructureDispatchSolver() {
+  explicit StructureDispatchSolver(bool with_tree) : with_tree_(with_tree) {
     warmstart::CholmodOptions cholmod;
     cholmod.factorization = warmstart::CholmodFactorization::kSimplicial;
     general_ = std::make_unique<warmstart::CholmodSolver>(cholmod);
   }
   std::string Name() const override {
-    return "direct(" + chain_.Name() + ", " + general_->Name() + " with contact rows)";
+    return "direct(" + (with_tree_ ? tree_.Name() : chain_.Name()) + ", " + general_->Name() +
+           " with contact rows)";
   }
   warmstart::SolverRequirements requirements() const override {
     warmstart::SolverRequirements requirements;
@@ -86,16 +90,35 @@ class StructureDispatchSolver final : public warmstart::LinearSolver {
                const warmstart::StoppingCriteria& criteria, const warmstart::Bounds* bounds,
                warmstart::Vector* x, warmstart::SolveSummary* summary) override {
     const auto* system = dynamic_cast<const ProjectionSystem*>(&op);
-    warmstart::LinearSolver& solver =
-        system != nullptr && system->IsBlockTridiagonal() ? static_cast<warmstart::LinearSolver&>(chain_)
-                                                          : *general_;
-    *summary = solver.Solve(op, rhs, criteria, x, bounds);
+    warmstart::LinearSolver* solver = general_.get();
+    if (system != nullptr && system->IsBlockTridiagonal()) {
+      solver = &chain_;
+    } else if (with_tree_ && system != nullptr) {
+      if (system->pattern_version() != checked_version_ || system != checked_system_) {
+        checked_system_ = system;
+        checked_version_ = system->pattern_version();
+        loop_free_ = TreeLdltSolver::IsLoopFree(*system);
+      }
+      if (loop_free_) solver = &tree_;
+    }
+    *summary = solver->Solve(op, rhs, criteria, x, bounds);
   }
 
  private:
+  bool with_tree_ = false;
   BlockTridiagonalSolver chain_;
+  TreeLdltSolver tree_;
   std::unique_ptr<warmstart::CholmodSolver> general_;
+  const ProjectionSystem* checked_system_ = nullptr;
+  int checked_version_ = -1;
+  bool loop_free_ = false;
 };
+
+warmstart::CholmodOptions SimplicialCholmod() {
+  warmstart::CholmodOptions cholmod;
+  cholmod.factorization = warmstart::CholmodFactorization::kSimplicial;
+  return cholmod;
+}
 
 }  // namespace
 
@@ -120,7 +143,7 @@ std::unique_ptr<warmstart::LinearSolver> CreateProjectionSolver(
     }
     case ProjectionSolverType::kDirect:
       if (options.contact_projection == ContactProjection::kCoupled) {
-        return std::make_unique<StructureDispatchSolver>();
+        return std::make_unique<StructureDispatchSolver>(/*with_tree=*/false);
       }
       return std::make_unique<BlockTridiagonalSolver>();
     case ProjectionSolverType::kGuessOnly:
@@ -130,6 +153,22 @@ std::unique_ptr<warmstart::LinearSolver> CreateProjectionSolver(
       return nullptr;
   }
   return nullptr;
+}
+
+std::unique_ptr<warmstart::LinearSolver> CreateProjectionSolver(
+    const ProjectionSolverOptions& options, const RodModel& model) {
+  if (options.type != ProjectionSolverType::kDirect || model.num_junction_joints() == 0) {
+    return CreateProjectionSolver(options);
+  }
+  if (options.contact_projection == ContactProjection::kCoupled) {
+    return std::make_unique<StructureDispatchSolver>(/*with_tree=*/true);
+  }
+  // The structure of the joints' system decides (SetStructure is cheap next to a step).
+  ProjectionSystem system;
+  system.Initialize(model, OperatorForm::kBlocks);
+  if (system.IsBlockTridiagonal()) return std::make_unique<BlockTridiagonalSolver>();
+  if (TreeLdltSolver::IsLoopFree(system)) return std::make_unique<TreeLdltSolver>();
+  return std::make_unique<warmstart::CholmodSolver>(SimplicialCholmod());
 }
 
 bool CheckSimulatorOptions(const SimulatorOptions& options, std::string* error) {
@@ -188,7 +227,7 @@ std::unique_ptr<RodSimulator> RodSimulator::Create(const RodModel& model,
       return nullptr;
     }
     auto linearized = std::make_unique<LinearizedProjection>(
-        model, CreateProjectionSolver(solver), std::move(stopping), std::move(warm_start),
+        model, CreateProjectionSolver(solver, model), std::move(stopping), std::move(warm_start),
         solver.outer, solver.operator_form);
     simulator->linearized_ = linearized.get();
     simulator->projection_ = std::move(linearized);

@@ -10,7 +10,10 @@
 // and rotate body to world. A joint between a fixed segment and a free one is a clamp: it gets
 // half the usual lbar, which places the wall at the joint point and gives second-order
 // convergence of static deflections (docs/rod_simulator.md). Joints between two fixed segments do
-// nothing and are omitted.
+// nothing and are omitted. Junctions (docs/assemblies.md) join segments of different rods (or
+// non-consecutive ones of the same rod) with the same 6-row joint; their joints come after all
+// rod joints, so a scene without junctions keeps the chain layout, and one with them makes S a
+// general block-sparse matrix (a tree or a graph with loops).
 #pragma once
 
 #include <string>
@@ -74,6 +77,45 @@ struct RodDescription {
 /// E / (2 (1 + 0.3))).
 const warmstart::OptionSchema<RodDescription>& RodDescriptionSchema();
 
+/// Which end of a segment a junction sits at (segment i runs from centreline point P_i, its
+/// start, to P_i+1, its end).
+enum class SegmentEnd { kStart, kEnd };
+/// A rigid junction keeps the rest relative orientation exactly (bend-twist compliance 0); an
+/// elastic one resists bending and twisting with its own moduli.
+enum class JunctionType { kRigid, kElastic };
+
+const char* SegmentEndToString(SegmentEnd end);
+const char* JunctionTypeToString(JunctionType type);
+const std::vector<SegmentEnd>& AllSegmentEnds();
+const std::vector<JunctionType>& AllJunctionTypes();
+
+/// One side of a junction: a segment of a rod and the end of it where the junction sits.
+struct JunctionSide {
+  int rod = 0;
+  int segment = 0;  ///< Inside the rod; negative counts from the end (-1 is the last).
+  SegmentEnd end = SegmentEnd::kEnd;
+};
+
+/// A Cosserat joint between two segments of any rods (a scene's "connections" entry, or made by
+/// the tree and net generators). The joint point is the midpoint of the two chosen segment ends
+/// at rest, the rest relative orientation and Darboux vector come from the rest pose, so a
+/// junction is at rest where the rods are built.
+struct JunctionDescription {
+  JunctionSide a;
+  JunctionSide b;
+  JunctionType type = JunctionType::kRigid;
+  double young_modulus = 1e5;    ///< Pa, > 0, elastic only: bending stiffness E I (I of rbar).
+  double torsion_modulus = -1;   ///< Pa, > 0, elastic only; -1 means E / (2 (1 + 0.3)).
+};
+
+/// The fields of a junction other than its sides ("type", "young_modulus", "torsion_modulus").
+const warmstart::OptionSchema<JunctionDescription>& JunctionSchema();
+
+/// The junctions against `rods`: rod and segment indices that exist, two different segments,
+/// the schema's fields; messages name "connections[i].a.rod", ... .
+bool ValidateJunctions(const std::vector<RodDescription>& rods,
+                       const std::vector<JunctionDescription>& junctions, std::string* error);
+
 /// A point force on one segment (external force effect).
 struct ExternalForce {
   int rod = 0;       ///< Index into the rods.
@@ -128,8 +170,10 @@ struct Joint {
   /// Compliance alpha per row before time scaling: stretch rows m/N, bend-twist rows
   /// 1/(K lbar) in 1/(N m^3), K = (E I, E I, G J) in N m^2, matching Omega in 1/m.
   Vector6 compliance = Vector6::Zero();
-  double young_modulus = 0;    ///< Pa (kept for graph encodings).
+  double young_modulus = 0;    ///< Pa (kept for graph encodings; 0 for a rigid junction).
   double torsion_modulus = 0;  ///< Pa.
+  /// Index of the junction description this joint comes from, -1 for a joint inside a rod.
+  int junction = -1;
 };
 
 /// The segments and joints of one rod inside the model arrays.
@@ -155,6 +199,12 @@ class RodModel {
   /// invalid; `model` is then untouched.
   static bool Build(const std::vector<RodDescription>& rods, const SceneEffects& effects,
                     RodModel* model, std::string* error);
+  /// The same with junctions between rods: their joints follow the rods' joints in joints()
+  /// (rod after rod, then the junctions in order; a junction between two fixed segments is
+  /// omitted). Junction errors name "connections[i]...".
+  static bool Build(const std::vector<RodDescription>& rods,
+                    const std::vector<JunctionDescription>& junctions, const SceneEffects& effects,
+                    RodModel* model, std::string* error);
 
   int num_segments() const { return static_cast<int>(segments_.size()); }
   int num_joints() const { return static_cast<int>(joints_.size()); }
@@ -166,6 +216,9 @@ class RodModel {
   const std::vector<Joint>& joints() const { return joints_; }
   const std::vector<RodRange>& rods() const { return rods_; }
   const std::vector<RodDescription>& descriptions() const { return descriptions_; }
+  const std::vector<JunctionDescription>& junctions() const { return junctions_; }
+  /// Joints that come from junctions (the last ones of joints()).
+  int num_junction_joints() const { return num_junction_joints_; }
   const SceneEffects& effects() const { return effects_; }
   const RestPose& rest_pose() const { return rest_pose_; }
 
@@ -177,6 +230,8 @@ class RodModel {
   std::vector<Joint> joints_;
   std::vector<RodRange> rods_;
   std::vector<RodDescription> descriptions_;
+  std::vector<JunctionDescription> junctions_;
+  int num_junction_joints_ = 0;
   SceneEffects effects_;
   RestPose rest_pose_;
 };

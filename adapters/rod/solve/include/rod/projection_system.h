@@ -122,6 +122,17 @@ class ProjectionSystem final : public warmstart::LinearOperator {
   /// Block tridiagonal only: U_i = S_{i,i+1} (num_blocks - 1 of them; zero where blocks i and
   /// i+1 do not couple).
   const std::vector<Matrix6>& upper_blocks() const { return upper_blocks_; }
+  /// The couplings S_ik, i < k: blocks i and k share a movable segment (any structure).
+  int num_couplings() const { return static_cast<int>(couplings_.size()); }
+  int coupling_first(int c) const { return couplings_[c].i; }
+  int coupling_second(int c) const { return couplings_[c].k; }
+  /// The values S_ik of every coupling (padded to 6x6), filled by Assemble.
+  const std::vector<Matrix6>& coupling_blocks() const { return coupling_blocks_; }
+  /// Per movable segment that two or more blocks act on, those blocks (ascending): the cliques
+  /// of the block graph, from which a solver can tell a tree structure from one with loops.
+  const std::vector<std::vector<int>>& shared_segment_blocks() const {
+    return shared_segment_blocks_;
+  }
   /// alpha_tilde per row.
   const Eigen::VectorXd& scaled_compliance() const { return scaled_compliance_; }
 
@@ -151,6 +162,7 @@ class ProjectionSystem final : public warmstart::LinearOperator {
   bool block_tridiagonal_ = true;
   bool has_bounds_ = false;
   std::vector<Coupling> couplings_;
+  std::vector<std::vector<int>> shared_segment_blocks_;
   // Per block: couplings with a later block (ascending k) and with an earlier one (ascending i).
   std::vector<std::vector<int>> upper_couplings_, lower_couplings_;
   std::vector<Matrix6> diagonal_blocks_, coupling_blocks_, upper_blocks_;

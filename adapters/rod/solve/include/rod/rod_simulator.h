@@ -45,6 +45,12 @@ namespace rod {
 /// guess_only); nullptr for xpbd_gauss_seidel and ceres.
 std::unique_ptr<warmstart::LinearSolver> CreateProjectionSolver(
     const ProjectionSolverOptions& options);
+/// The same for the systems of `model`: "direct" picks the exact solver for the model's
+/// structure (docs/assemblies.md): the chain solver for chains, TreeLdltSolver for loop-free
+/// assemblies, CHOLMOD (simplicial, symbolic analysis once per structure) for assemblies with
+/// loops; with coupled contacts a dispatch among them per system. The other types as above.
+std::unique_ptr<warmstart::LinearSolver> CreateProjectionSolver(
+    const ProjectionSolverOptions& options, const RodModel& model);
 
 /// SimulatorOptions::IsValid and what only a solver knows: a matrix-free operator for a solver
 /// that needs the entries of S is refused, the solver named. False with the key named in *error.

@@ -45,5 +45,5 @@ rod_add_library(rod_ceres DIR ceres REQUIRES warmstart_ceres
   SOURCES ceres/src/rod_ceres_step.cc
   PUBLIC rod_model warmstart_ceres)
 rod_add_library(rod DIR scene REQUIRES rod_learning rod_ceres
-  SOURCES scene/src/scene.cc scene/src/scene_run.cc scene/src/scene_stepper.cc
+  SOURCES scene/src/assembly_generators.cc scene/src/scene.cc scene/src/scene_run.cc scene/src/scene_stepper.cc
   PUBLIC rod_solve rod_contacts rod_learning rod_ceres nlohmann_json::nlohmann_json)

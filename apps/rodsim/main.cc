@@ -166,7 +166,7 @@ int Simulate(int argc, char** argv) {
   }
 
   rod::RodModel model;
-  if (!rod::RodModel::Build(scene.rods, scene.effects, &model, &error)) {
+  if (!rod::BuildSceneModel(scene, &model, &error)) {
     throw UsageError(scene.source + ": " + error);
   }
   // The learned guess: only with an explicit model, which must load and fit; falling back to the

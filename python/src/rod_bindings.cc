@@ -80,7 +80,7 @@ std::shared_ptr<SimulatorHandle> MakeSimulator(const py::object& scene, const py
   if (!rod::CheckSimulatorOptions(sim->scene.simulator, &error)) {
     throw py::value_error(sim->scene.source + ": " + error);
   }
-  if (!rod::RodModel::Build(sim->scene.rods, sim->scene.effects, &sim->model, &error)) {
+  if (!rod::BuildSceneModel(sim->scene, &sim->model, &error)) {
     throw py::value_error(sim->scene.source + ": " + error);
   }
   if (!model.is_none()) {

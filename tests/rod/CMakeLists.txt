@@ -128,6 +128,21 @@ if(TARGET rodsim)
                        PASS_REGULAR_EXPRESSION "--study: .figure9. is not one of heldout")
   rodsim_bad_input_test(ceres_with_contacts ${data}/ceres_with_contacts.json
                         ceres_with_contacts.json "does not support contacts")
+  # Assemblies: a connection naming a rod that does not exist; the shipped tree and net run a
+  # few strict steps with the exact solver of their structure (named in the output line).
+  rodsim_bad_input_test(bad_connection ${data}/bad_connection.json bad_connection.json
+                        "connections[0].b.rod" "[0, 2)")
+  add_test(NAME RodsimRunsTheShippedTree
+           COMMAND rodsim simulate --scene ${PROJECT_SOURCE_DIR}/scenes/tree.json --steps 5
+                   --strict)
+  set_tests_properties(RodsimRunsTheShippedTree PROPERTIES PASS_REGULAR_EXPRESSION "tree_ldlt")
+  # net.json at 3,040 segments takes about 70 ms per step; net_large.json (20,400 segments,
+  # 0.8 s per step) is left to docs/assemblies.md's measurements, its model is built by
+  # SceneTest.EveryShippedSceneLoadsAndBuildsAModel.
+  add_test(NAME RodsimRunsTheShippedNet
+           COMMAND rodsim simulate --scene ${PROJECT_SOURCE_DIR}/scenes/net.json --steps 3
+                   --strict)
+  set_tests_properties(RodsimRunsTheShippedNet PROPERTIES PASS_REGULAR_EXPRESSION "cholmod")
   add_test(NAME RodsimRunsTheCeresStep
            COMMAND rodsim simulate --scene ${PROJECT_SOURCE_DIR}/scenes/bending_rod_ceres.json
                    --steps 10 --quiet

@@ -2,6 +2,9 @@
 // names the file, the key and the allowed range without touching the output.
 #include "rod/scene.h"
 
+#include "rod/assembly_generators.h"
+#include "rod/rod_kernels.h"
+
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -68,7 +71,7 @@ TEST(SceneTest, EveryShippedSceneLoadsAndBuildsAModel) {
     std::string error;
     ASSERT_TRUE(LoadSceneFile(entry.path().string(), &scene, &error)) << error;
     RodModel model;
-    EXPECT_TRUE(RodModel::Build(scene.rods, scene.effects, &model, &error)) << error;
+    EXPECT_TRUE(BuildSceneModel(scene, &model, &error)) << error;
     ++num_scenes;
   }
   EXPECT_GE(num_scenes, 5);
@@ -237,10 +240,131 @@ TEST(SceneTest, DocsListEveryDeclaredKeyAndNoOther) {
   EXPECT_EQ(DocumentedKeys("`rods` (each entry)"), DeclaredKeys(RodDescriptionSchema()));
   EXPECT_EQ(DocumentedKeys("`ground`"), DeclaredKeys(GroundSchema()));
   EXPECT_EQ(DocumentedKeys("`rod_contacts`"), DeclaredKeys(RodContactSchema()));
+  EXPECT_EQ(DocumentedKeys("`connections` (each entry)"), DeclaredKeys(JunctionSchema()));
+  EXPECT_EQ(DocumentedKeys("`tree`"), DeclaredKeys(TreeSchema()));
+  EXPECT_EQ(DocumentedKeys("`net`"), DeclaredKeys(NetSchema()));
   EXPECT_EQ(DocumentedKeys("Top level"),
             std::set<std::string>({"description", "time_step", "steps", "substeps", "strict",
                                    "gravity", "damping", "external_forces", "solver",
-                                   "warm_start", "rods", "ground", "rod_contacts"}));
+                                   "warm_start", "rods", "ground", "rod_contacts",
+                                   "connections", "tree", "net"}));
+}
+
+// Parses `text` as a scene; false with the message.
+bool Parses(const std::string& text, Scene* scene, std::string* error) {
+  return ParseScene(nlohmann::json::parse(text), "<test>", scene, error);
+}
+
+TEST(SceneTest, ConnectionsJoinTheNamedSegments) {
+  Scene scene;
+  std::string error;
+  ASSERT_TRUE(Parses(R"({"rods": [{"segments": 4, "length": 1}, {"segments": 3, "length": 1,
+      "origin": [1, 0, 0], "fixed": "none"}],
+      "connections": [{"a": {"rod": 0, "segment": "end"}, "b": {"rod": 1, "segment": 0,
+                       "at": "start"}, "type": "elastic", "young_modulus": 2e5}]})",
+                     &scene, &error)) << error;
+  ASSERT_EQ(scene.junctions.size(), 1u);
+  EXPECT_EQ(scene.junctions[0].a.segment, -1);
+  EXPECT_EQ(scene.junctions[0].a.end, SegmentEnd::kEnd);
+  EXPECT_EQ(scene.junctions[0].b.end, SegmentEnd::kStart);
+  EXPECT_EQ(scene.junctions[0].type, JunctionType::kElastic);
+  RodModel model;
+  ASSERT_TRUE(BuildSceneModel(scene, &model, &error)) << error;
+  ASSERT_EQ(model.num_junction_joints(), 1);
+  const Joint& junction = model.joints().back();
+  EXPECT_EQ(junction.a, 3);
+  EXPECT_EQ(junction.b, 4);
+  EXPECT_EQ(junction.young_modulus, 2e5);
+  // Round trip: the connection is written with integer segments and read back the same.
+  Scene again;
+  ASSERT_TRUE(ParseScene(SceneToJson(scene), "<again>", &again, &error)) << error;
+  ASSERT_EQ(again.junctions.size(), 1u);
+  EXPECT_EQ(again.junctions[0].a.segment, -1);
+  EXPECT_EQ(again.junctions[0].b.end, SegmentEnd::kStart);
+  EXPECT_EQ(again.junctions[0].young_modulus, 2e5);
+}
+
+TEST(SceneTest, TreeAndNetGeneratorsMakeTheirStructures) {
+  Scene scene;
+  std::string error;
+  ASSERT_TRUE(Parses(R"({"tree": {"depth": 2, "branching": 3, "segments": 5,
+                                  "radius_ratio": 0.5}})", &scene, &error)) << error;
+  ASSERT_EQ(scene.rods.size(), 13u);       // 1 + 3 + 9
+  EXPECT_EQ(scene.junctions.size(), 12u);  // one per child
+  EXPECT_EQ(scene.rods[0].fixed, FixedEnds::kFirst);
+  EXPECT_EQ(scene.rods[12].fixed, FixedEnds::kNone);
+  EXPECT_DOUBLE_EQ(scene.rods[12].radius, 0.05 * 0.25);  // tapers per level
+  Scene net;
+  ASSERT_TRUE(Parses(R"({"net": {"rows": 3, "columns": 4, "segments_per_cell": 2}})", &net,
+                     &error)) << error;
+  ASSERT_EQ(net.rods.size(), 7u);
+  EXPECT_EQ(net.junctions.size(), 12u);
+  EXPECT_EQ(net.rods[0].num_segments, 6);  // 3 cells of 2
+  EXPECT_EQ(net.rods[3].num_segments, 4);  // a column: 2 cells of 2
+  // Every junction sits where both rods pass at rest: C = 0 there.
+  RodModel model;
+  ASSERT_TRUE(BuildSceneModel(net, &model, &error)) << error;
+  const RestPose& pose = model.rest_pose();
+  for (const Joint& joint : model.joints()) {
+    Vector6 value;
+    EvaluateJoint(joint, pose.positions[joint.a], pose.orientations[joint.a],
+                  pose.positions[joint.b], pose.orientations[joint.b], &value, nullptr, nullptr);
+    EXPECT_LT(value.lpNorm<Eigen::Infinity>(), 1e-12);
+    if (joint.junction >= 0) EXPECT_LT(joint.joint_point_a.norm(), 0.5 * 0.1 / 2 + 1e-12);
+  }
+}
+
+TEST(SceneTest, BadAssemblyKeysAreRefusedWithTheKeyNamed) {
+  const std::string rods = R"("rods": [{"segments": 4}, {"segments": 4, "fixed": "none"}])";
+  struct Case {
+    std::string body;
+    std::vector<std::string> expected;  // substrings of the message
+  };
+  const std::vector<Case> cases = {
+      {R"("connections": [{"a": {"rod": 2, "segment": 0}, "b": {"rod": 1, "segment": 0}}])",
+       {"connections[0].a.rod", "2", "[0, 2)"}},
+      {R"("connections": [{"a": {"rod": 0, "segment": 4}, "b": {"rod": 1, "segment": 0}}])",
+       {"connections[0].a.segment", "[-4, 4)"}},
+      {R"("connections": [{"a": {"rod": 0, "segment": "middle"}, "b": {"rod": 1, "segment": 0}}])",
+       {"connections[0].a.segment", "middle", "start, end"}},
+      {R"("connections": [{"a": {"rod": 0, "segment": "end", "at": "start"},
+                           "b": {"rod": 1, "segment": 0}}])",
+       {"connections[0].a.at", "integer segment"}},
+      {R"("connections": [{"a": {"rod": 0, "segment": 1}, "b": {"rod": 1, "segment": 0, "at": "top"}}])",
+       {"connections[0].b.at", "top"}},
+      {R"("connections": [{"a": {"rod": 0, "segment": 1}}])", {"connections[0].b"}},
+      {R"("connections": [{"a": {"rod": 0, "segment": 1}, "b": {"rod": 0, "segment": -3}}])",
+       {"connections[0].b.segment", "-3"}},
+      {R"("connections": [{"a": {"rod": 0, "segment": 1}, "b": {"rod": 1, "segment": 0},
+                           "type": "glued"}])",
+       {"connections[0].type", "glued", "rigid, elastic"}},
+      {R"("connections": [{"a": {"rod": 0, "segment": 1}, "b": {"rod": 1, "segment": 0},
+                           "young_modulus": 1e6}])",
+       {"connections[0].young_modulus", "type elastic"}},
+      {R"("connections": [{"a": {"rod": 0, "segment": 1}, "b": {"rod": 1, "segment": 0},
+                           "type": "elastic", "young_modulus": -5}])",
+       {"connections[0].young_modulus", "-5", "> 0"}},
+      {R"("connections": [{"a": {"rod": 0, "segment": 1.5}, "b": {"rod": 1, "segment": 0}}])",
+       {"connections[0].a.segment", "1.5"}},
+      {R"("tree": {"depth": 13})", {"tree.depth", "13", "[0, 12]"}},
+      {R"("tree": {"branching": 2.5})", {"tree.branching", "integer"}},
+      {R"("tree": {"length_ratio": 0})", {"tree.length_ratio", "(0, 1]"}},
+      {R"("tree": {"direction": [0, 0, 0]})", {"tree.direction", "non-zero"}},
+      {R"("tree": {"leaves": 3})", {"tree.leaves", "unknown"}},
+      {R"("net": {"rows": 1})", {"net.rows", "1", "[2, 1000]"}},
+      {R"("net": {"pinned": "top"})", {"net.pinned", "top", "corners, edges, none"}},
+      {R"("net": {"spacing": -0.1})", {"net.spacing", "> 0"}},
+  };
+  for (const Case& c : cases) {
+    Scene scene;
+    scene.num_steps = 12345;
+    std::string error;
+    EXPECT_FALSE(Parses("{" + rods + ", " + c.body + "}", &scene, &error)) << c.body;
+    for (const std::string& expected : c.expected) {
+      EXPECT_NE(error.find(expected), std::string::npos) << c.body << "\n" << error;
+    }
+    EXPECT_EQ(scene.num_steps, 12345) << "the scene must stay untouched";
+  }
 }
 
 TEST(SceneTest, CommandLineOptionsUseTheSchemasChecks) {

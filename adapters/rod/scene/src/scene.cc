@@ -4,10 +4,12 @@
 // file, the key path (e.g. rods[1].radius), the value and what is allowed.
 #include "rod/scene.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <set>
 
+#include "rod/assembly_generators.h"
 #include "rod/rod_simulator.h"
 
 namespace rod {
@@ -159,7 +161,8 @@ const warmstart::OptionSchema<Scene>& SceneSchema() {
 const std::vector<std::string>& SceneObjectKeys() {
   static const std::vector<std::string> keys = {"description", "gravity", "damping",
                                                 "external_forces", "solver", "warm_start",
-                                                "rods", "ground", "rod_contacts"};
+                                                "rods", "ground", "rod_contacts",
+                                                "connections", "tree", "net"};
   return keys;
 }
 
@@ -235,7 +238,101 @@ bool ParseExternalForces(const Json& json, const std::vector<RodDescription>& ro
   return effects.IsValid(rods, error);
 }
 
+// One side of a connection: {"rod": i, "segment": j or "start" or "end", "at": "start" or
+// "end"} ("at" only with an integer segment; default "end").
+bool ParseJunctionSide(const Json& json, const std::string& path, JunctionSide* side,
+                       std::string* error) {
+  if (!json.is_object()) {
+    *error = path + ": expected an object, got " + TypeName(json);
+    return false;
+  }
+  static const std::vector<std::string> kKeys = {"rod", "segment", "at"};
+  for (auto it = json.begin(); it != json.end(); ++it) {
+    if (std::find(kKeys.begin(), kKeys.end(), it.key()) == kKeys.end()) {
+      *error = "key \"" + Join(path, it.key()) + "\" is unknown (allowed keys: " +
+               warmstart::JoinChoices(kKeys) + ")";
+      return false;
+    }
+  }
+  JunctionSide parsed;
+  if (!json.contains("rod") || !json.at("rod").is_number_integer()) {
+    *error = path + ".rod: expected an integer (a rod index), got " +
+             (json.contains("rod") ? json.at("rod").dump() : std::string("nothing"));
+    return false;
+  }
+  parsed.rod = json.at("rod").get<int>();
+  if (!json.contains("segment")) {
+    *error = path + ".segment: expected an integer or \"start\" or \"end\", got nothing";
+    return false;
+  }
+  const Json& segment = json.at("segment");
+  if (segment.is_string()) {
+    const std::string name = segment.get<std::string>();
+    if (name != "start" && name != "end") {
+      *error = warmstart::NotAllowedMessage(path + ".segment", name, {"start", "end", "an integer"});
+      return false;
+    }
+    if (json.contains("at")) {
+      *error = "key \"" + path + ".at\" applies only with an integer segment";
+      return false;
+    }
+    parsed.segment = name == "start" ? 0 : -1;
+    parsed.end = name == "start" ? SegmentEnd::kStart : SegmentEnd::kEnd;
+  } else if (segment.is_number_integer()) {
+    parsed.segment = segment.get<int>();
+    if (json.contains("at")) {
+      const Json& at = json.at("at");
+      if (!at.is_string() || (at.get<std::string>() != "start" && at.get<std::string>() != "end")) {
+        *error = warmstart::NotAllowedMessage(path + ".at", at.is_string() ? at.get<std::string>()
+                                                                           : at.dump(),
+                                              {"start", "end"});
+        return false;
+      }
+      parsed.end = at.get<std::string>() == "start" ? SegmentEnd::kStart : SegmentEnd::kEnd;
+    }
+  } else {
+    *error = path + ".segment: expected an integer or \"start\" or \"end\", got " +
+             TypeName(segment) + " " + segment.dump();
+    return false;
+  }
+  *side = parsed;
+  return true;
+}
+
+bool ParseConnections(const Json& json, std::vector<JunctionDescription>* junctions,
+                      std::string* error) {
+  if (!json.is_array()) {
+    *error = "connections: expected an array, got " + TypeName(json);
+    return false;
+  }
+  for (size_t j = 0; j < json.size(); ++j) {
+    const std::string path = "connections[" + std::to_string(j) + "]";
+    const Json& entry = json[j];
+    JunctionDescription junction;
+    if (!ReadFields(entry, JunctionSchema(), path, {"a", "b"}, /*reject_inapplicable=*/true,
+                    &junction, error)) {
+      return false;
+    }
+    for (const char* key : {"a", "b"}) {
+      if (!entry.contains(key)) {
+        *error = "key \"" + path + "." + key + "\": both sides of a connection are required";
+        return false;
+      }
+      if (!ParseJunctionSide(entry.at(key), path + "." + key,
+                             std::string(key) == "a" ? &junction.a : &junction.b, error)) {
+        return false;
+      }
+    }
+    junctions->push_back(junction);
+  }
+  return true;
+}
+
 }  // namespace
+
+bool BuildSceneModel(const Scene& scene, RodModel* model, std::string* error) {
+  return RodModel::Build(scene.rods, scene.junctions, scene.effects, model, error);
+}
 
 bool ParseScene(const Json& json, const std::string& source, Scene* scene, std::string* error) {
   std::string message;
@@ -290,18 +387,43 @@ bool ParseScene(const Json& json, const std::string& source, Scene* scene, std::
   }
   if (parsed.ground && !parsed.ground->IsValid(&message)) return fail();
   if (parsed.rod_contacts && !parsed.rod_contacts->IsValid(&message)) return fail();
-  if (!json.contains("rods") || !json.at("rods").is_array() || json.at("rods").empty()) {
-    message = json.contains("rods") && !json.at("rods").is_array()
-                  ? "rods: expected an array, got " + TypeName(json.at("rods"))
-                  : "key \"rods\": at least one rod is required";
+  const bool generated = json.contains("tree") || json.contains("net");
+  if (json.contains("rods") && !json.at("rods").is_array()) {
+    message = "rods: expected an array, got " + TypeName(json.at("rods"));
     return fail();
   }
-  const Json& rods = json.at("rods");
+  if (!generated && (!json.contains("rods") || json.at("rods").empty())) {
+    message = "key \"rods\": at least one rod is required (or a \"tree\" or \"net\")";
+    return fail();
+  }
+  const Json rods = json.contains("rods") ? json.at("rods") : Json::array();
   for (size_t r = 0; r < rods.size(); ++r) {
     RodDescription rod;
     if (!ParseRod(rods[r], "rods[" + std::to_string(r) + "]", &rod, &message)) return fail();
     parsed.rods.push_back(rod);
   }
+  // Connections name the rods of "rods" and of the generators, in that order.
+  if (json.contains("connections") &&
+      !ParseConnections(json.at("connections"), &parsed.junctions, &message)) {
+    return fail();
+  }
+  if (json.contains("tree")) {
+    TreeOptions tree;
+    if (!ReadFields(json.at("tree"), TreeSchema(), "tree", {}, false, &tree, &message) ||
+        !tree.IsValid(&message)) {
+      return fail();
+    }
+    GenerateTree(tree, &parsed.rods, &parsed.junctions);
+  }
+  if (json.contains("net")) {
+    NetOptions net;
+    if (!ReadFields(json.at("net"), NetSchema(), "net", {}, false, &net, &message) ||
+        !net.IsValid(&message)) {
+      return fail();
+    }
+    GenerateNet(net, &parsed.rods, &parsed.junctions);
+  }
+  if (!ValidateJunctions(parsed.rods, parsed.junctions, &message)) return fail();
   if (json.contains("external_forces") &&
       !ParseExternalForces(json.at("external_forces"), parsed.rods,
                            &parsed.effects.external_forces, &message)) {
@@ -381,6 +503,19 @@ Json SceneToJson(const Scene& scene) {
     Json entry = Json::object();
     WriteFields(RodDescriptionSchema(), rod, &entry);
     json["rods"].push_back(entry);
+  }
+  if (!scene.junctions.empty()) {
+    json["connections"] = Json::array();
+    for (const JunctionDescription& junction : scene.junctions) {
+      Json entry = Json::object();
+      WriteFields(JunctionSchema(), junction, &entry);
+      for (const auto& [key, side] : {std::pair<const char*, const JunctionSide&>("a", junction.a),
+                                      std::pair<const char*, const JunctionSide&>("b", junction.b)}) {
+        entry[key] = {{"rod", side.rod}, {"segment", side.segment},
+                      {"at", SegmentEndToString(side.end)}};
+      }
+      json["connections"].push_back(entry);
+    }
   }
   if (scene.ground) {
     Json ground = Json::object();

@@ -31,13 +31,19 @@ struct Scene {
   bool strict = false;
   SimulatorOptions simulator;
   SceneEffects effects;
+  /// The rods of "rods", then those of the "tree" and "net" generators.
   std::vector<RodDescription> rods;
+  /// The junctions of "connections" (rod indices into `rods`), then the generators' ones.
+  std::vector<JunctionDescription> junctions;
   /// "ground": contacts with a half-space (absent: no ground, no collision work).
   std::optional<GroundOptions> ground;
   /// "rod_contacts": contacts between segments (absent: none).
   std::optional<RodContactOptions> rod_contacts;
   bool HasContacts() const { return ground.has_value() || rod_contacts.has_value(); }
 };
+
+/// RodModel::Build over the scene's rods, junctions and effects.
+bool BuildSceneModel(const Scene& scene, RodModel* model, std::string* error);
 
 /// Parses a scene from JSON. On failure returns false with "<source>: <message>" in `error` and
 /// leaves `scene` untouched.

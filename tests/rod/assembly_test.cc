@@ -241,6 +241,19 @@ TEST(AssemblyTest, LoopsAreNotLoopFreeAndDirectPicksCholmod) {
   for (int step = 0; step < 20; ++step) {
     ASSERT_TRUE(square->simulator->Step(&square->state).converged) << "step " << step;
   }
+  // The fill and the factorisations are reported; the structure is analysed once.
+  FactorizationStatistics statistics;
+  ASSERT_TRUE(square->simulator->Factorization(&statistics));
+  EXPECT_EQ(statistics.num_symbolic_analyses, 1);
+  EXPECT_GE(statistics.num_factorizations, 20);
+  EXPECT_GE(statistics.factor_nonzeros, 6.0 * 6.0 * square->model.num_joints() / 2);
+  EXPECT_GT(statistics.factorization_seconds, 0.0);
+  // The tree solver reports none (it is not CHOLMOD).
+  std::vector<RodDescription> rods_y = SymmetricY();
+  auto y = MakeSimulation(rods_y, YJunctions(JunctionType::kRigid),
+                          Options(ProjectionSolverType::kDirect));
+  y->simulator->Step(&y->state);
+  EXPECT_FALSE(y->simulator->Factorization(&statistics));
 }
 
 TEST(AssemblyTest, RigidJunctionAnglesHoldOverAThousandSteps) {

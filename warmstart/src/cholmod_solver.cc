@@ -5,6 +5,7 @@
 #include <cholmod.h>
 
 #include <algorithm>
+#include <chrono>
 #include <sstream>
 #include <vector>
 
@@ -27,6 +28,8 @@ struct CholmodSolver::Impl {
   internal::SparsityPattern pattern;
   int num_symbolic_analyses = 0;
   int num_numeric_factorizations = 0;
+  double factor_nonzeros = -1;
+  double factorization_seconds = 0;
   Vector residual, correction;
 
   Impl() {
@@ -86,6 +89,10 @@ int CholmodSolver::num_numeric_factorizations() const {
   return impl_->num_numeric_factorizations;
 }
 
+double CholmodSolver::factor_nonzeros() const { return impl_->factor_nonzeros; }
+
+double CholmodSolver::factorization_seconds() const { return impl_->factorization_seconds; }
+
 void CholmodSolver::DoSolve(const LinearOperator& op, const Vector& rhs, const StoppingCriteria&,
                             const Bounds*, Vector* x, SolveSummary* summary_out) {
   SolveSummary& summary = *summary_out;
@@ -125,8 +132,12 @@ void CholmodSolver::DoSolve(const LinearOperator& op, const Vector& rhs, const S
     }
     impl_->pattern.Store(*matrix);
     ++impl_->num_symbolic_analyses;
+    impl_->factor_nonzeros = common.lnz;
   }
+  const auto factorize_start = std::chrono::steady_clock::now();
   cholmod_factorize(&view, impl_->factor, &common);
+  impl_->factorization_seconds +=
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - factorize_start).count();
   ++impl_->num_numeric_factorizations;
   // A simplicial LDL' factorisation succeeds on indefinite matrices (D has negative entries);
   // an SPD solver must refuse them, so D is checked here (the first entry of each column of L).

@@ -44,6 +44,11 @@ class CholmodSolver final : public LinearSolver {
   int num_symbolic_analyses() const;
   /// How many numeric factorisations were run.
   int num_numeric_factorizations() const;
+  /// Entries of the factor L of the last symbolic analysis (its fill under the fill-reducing
+  /// ordering), -1 before the first.
+  double factor_nonzeros() const;
+  /// Wall time of all numeric factorisations so far, s (the analyses not included).
+  double factorization_seconds() const;
 
  protected:
   void DoSolve(const LinearOperator& op, const Vector& rhs, const StoppingCriteria& criteria,

@@ -127,6 +127,20 @@ SceneRun RunScene(SceneStepper& stepper, RodState* state, const SceneRunOptions&
   return run;
 }
 
+namespace {
+
+// The sparse factorisation's fill and time (CHOLMOD only; null for the other solvers).
+Json FactorizationJson(SceneStepper& stepper) {
+  FactorizationStatistics statistics;
+  if (stepper.xpbd() == nullptr || !stepper.xpbd()->Factorization(&statistics)) return nullptr;
+  return {{"factor_nonzeros", statistics.factor_nonzeros},
+          {"symbolic_analyses", statistics.num_symbolic_analyses},
+          {"factorizations", statistics.num_factorizations},
+          {"seconds", statistics.factorization_seconds}};
+}
+
+}  // namespace
+
 Json SceneRunSummaryJson(const Scene& scene, SceneStepper& stepper, const SceneRun& run,
                          const std::string& model_fallback) {
   const RodModel& model = stepper.model();
@@ -179,6 +193,7 @@ Json SceneRunSummaryJson(const Scene& scene, SceneStepper& stepper, const SceneR
         // Per step, the scaled residual of each iterate: the start, then after every correction.
         {"residual_per_iterate", run.residuals}}},
       {"seconds", seconds},
+      {"factorization", FactorizationJson(stepper)},
       {"contacts", ContactsJson(stepper.contacts())},
       {"max_constraint_violation", run.max_constraint_violation},
       {"max_stretch_violation", run.max_stretch_violation},

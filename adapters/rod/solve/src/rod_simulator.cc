@@ -104,6 +104,9 @@ class StructureDispatchSolver final : public warmstart::LinearSolver {
     *summary = solver->Solve(op, rhs, criteria, x, bounds);
   }
 
+ public:
+  const warmstart::CholmodSolver& general() const { return *general_; }
+
  private:
   bool with_tree_ = false;
   BlockTridiagonalSolver chain_;
@@ -226,9 +229,11 @@ std::unique_ptr<RodSimulator> RodSimulator::Create(const RodModel& model,
       Fail(error, message);
       return nullptr;
     }
+    auto linear = CreateProjectionSolver(solver, model);
+    simulator->linear_solver_ = linear.get();
     auto linearized = std::make_unique<LinearizedProjection>(
-        model, CreateProjectionSolver(solver, model), std::move(stopping), std::move(warm_start),
-        solver.outer, solver.operator_form);
+        model, std::move(linear), std::move(stopping), std::move(warm_start), solver.outer,
+        solver.operator_form);
     simulator->linearized_ = linearized.get();
     simulator->projection_ = std::move(linearized);
   }
@@ -269,6 +274,20 @@ const ProjectionSystem* RodSimulator::system() const {
 const warmstart::SolveSummary& RodSimulator::last_solve_summary() const {
   static const warmstart::SolveSummary kNone;
   return linearized_ != nullptr ? linearized_->last_solve_summary() : kNone;
+}
+
+bool RodSimulator::Factorization(FactorizationStatistics* statistics) const {
+  const warmstart::CholmodSolver* cholmod =
+      dynamic_cast<const warmstart::CholmodSolver*>(linear_solver_);
+  if (const auto* dispatch = dynamic_cast<const StructureDispatchSolver*>(linear_solver_)) {
+    cholmod = &dispatch->general();
+  }
+  if (cholmod == nullptr || cholmod->num_numeric_factorizations() == 0) return false;
+  statistics->factor_nonzeros = cholmod->factor_nonzeros();
+  statistics->num_symbolic_analyses = cholmod->num_symbolic_analyses();
+  statistics->num_factorizations = cholmod->num_numeric_factorizations();
+  statistics->factorization_seconds = cholmod->factorization_seconds();
+  return true;
 }
 
 void RodSimulator::UpdateVelocities(double h, RodState* state) const {

@@ -63,6 +63,16 @@ const RodStepContext* RodContextOf(const warmstart::LinearOperator& op);
 class ProjectionStrategy;
 class LinearizedProjection;
 
+/// What a sparse factorisation of the projection systems cost (CHOLMOD: the assemblies with
+/// loops, or the coupled contact rows): the fill of L under its fill-reducing ordering and the
+/// numeric factorisations' time. Symbolic analyses run once per structure.
+struct FactorizationStatistics {
+  double factor_nonzeros = -1;      ///< nnz(L) of the last analysis.
+  int num_symbolic_analyses = 0;
+  int num_factorizations = 0;
+  double factorization_seconds = 0;  ///< s, all numeric factorisations.
+};
+
 class RodSimulator final : public Stepper {
  public:
   /// Keeps a reference to `model` (must outlive the simulator). nullptr with `error` naming the
@@ -91,6 +101,9 @@ class RodSimulator final : public Stepper {
   const ProjectionSystem* system() const;
   /// The last linear solve (empty for the nonlinear Gauss-Seidel strategy).
   const warmstart::SolveSummary& last_solve_summary() const;
+  /// The sparse factorisation's statistics when the projection solver is (or dispatched to)
+  /// CHOLMOD and has factorised at least once; false otherwise.
+  bool Factorization(FactorizationStatistics* statistics) const;
 
  private:
   RodSimulator(const RodModel& model, const SimulatorOptions& options);
@@ -103,6 +116,7 @@ class RodSimulator final : public Stepper {
   SimulatorOptions options_;
   std::unique_ptr<ProjectionStrategy> projection_;
   LinearizedProjection* linearized_ = nullptr;  // projection_, when it is the linearised one
+  const warmstart::LinearSolver* linear_solver_ = nullptr;  // owned by linearized_
   ContactHandler* contact_handler_ = nullptr;
   RodState old_state_;
   std::vector<Vector3> segment_forces_, segment_torques_;  // external force effect, world

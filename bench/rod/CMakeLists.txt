@@ -5,3 +5,8 @@ if(NOT TARGET rod_solve)
 endif()
 add_executable(rod_benchmark rod_benchmark.cc)
 target_link_libraries(rod_benchmark PRIVATE rod_solve benchmark::benchmark warmstart_flags)
+# Rod assemblies against size (docs/assemblies.md): a plain program printing Markdown tables.
+if(TARGET rod)
+  add_executable(assembly_bench assembly_bench.cc)
+  target_link_libraries(assembly_bench PRIVATE rod warmstart_flags)
+endif()

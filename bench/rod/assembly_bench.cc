@@ -1,0 +1,258 @@
+// Rod assemblies against size (docs/assemblies.md): per outer iteration, the cost of assembling
+// S and solving it exactly (chain solver, tree LDL^T, CHOLMOD simplicial and supernodal) or with
+// Jacobi-CG from the zero guess, on chains, trees and nets; then whole steps of RodSimulator with
+// the default exact solver and with CG and its warm starts. Prints two Markdown tables.
+//
+// Usage: assembly_bench [--quick]   (--quick: the small sizes only)
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "rod/assembly_generators.h"
+#include "rod/block_tridiagonal_solver.h"
+#include "rod/rod_kernels.h"
+#include "rod/rod_simulator.h"
+#include "rod/tree_ldlt_solver.h"
+#include "warmstart/cholmod_solver.h"
+#include "warmstart/conjugate_gradient.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double SecondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+struct Structure {
+  std::string name;
+  std::vector<rod::RodDescription> rods;
+  std::vector<rod::JunctionDescription> junctions;
+  bool chain = false;
+  bool loop_free = true;
+};
+
+Structure Chain(int num_segments) {
+  rod::RodDescription rod;  // the paper's bending rod, N segments
+  rod.num_segments = num_segments;
+  return {"chain", {rod}, {}, true, true};
+}
+
+Structure Tree(int depth, int segments) {
+  rod::TreeOptions options;
+  options.depth = depth;
+  options.branching = 2;
+  options.branch_angle_deg = 35;
+  options.length_ratio = 0.75;
+  options.segments = segments;
+  options.young_modulus = 2e7;
+  Structure structure{"tree(depth " + std::to_string(depth) + ")", {}, {}, false, true};
+  rod::GenerateTree(options, &structure.rods, &structure.junctions);
+  return structure;
+}
+
+Structure Net(int size) {
+  rod::NetOptions options;
+  options.rows = options.columns = size;
+  options.stretch_compliance = 1e-4;
+  Structure structure{"net(" + std::to_string(size) + "x" + std::to_string(size) + ")", {}, {},
+                      false, false};
+  rod::GenerateNet(options, &structure.rods, &structure.junctions);
+  return structure;
+}
+
+// A model stepped a few times with the exact solver (a bent, moving state) and its linearised
+// system at that state, assembled like the step does (blocks form, CSR kept).
+struct Linearized {
+  rod::RodModel model;
+  rod::RodState state;
+  std::vector<rod::Matrix6> jacobians_a, jacobians_b, inverse_masses;
+  rod::ProjectionSystem system;
+  warmstart::Vector rhs;
+
+  void Assemble() {
+    for (int j = 0; j < model.num_joints(); ++j) {
+      const rod::Joint& joint = model.joints()[j];
+      rod::Vector6 value;
+      rod::EvaluateJoint(joint, state.positions[joint.a], state.orientations[joint.a],
+                         state.positions[joint.b], state.orientations[joint.b], &value,
+                         &jacobians_a[j], &jacobians_b[j]);
+      rhs.segment<6>(6 * j) = -value;
+      rhs.segment<3>(6 * j) += rod::Vector3(0, 1e-4, 0);  // a first-iteration-like gap
+    }
+    for (int s = 0; s < model.num_segments(); ++s) {
+      inverse_masses[s] = rod::InverseMassMatrix(model.segments()[s], state.orientations[s]);
+    }
+    system.Assemble(jacobians_a, jacobians_b, inverse_masses, 0.02);
+  }
+};
+
+std::unique_ptr<Linearized> Linearize(const Structure& structure) {
+  auto result = std::make_unique<Linearized>();
+  rod::SceneEffects effects;
+  effects.gravity = rod::Vector3(0, -9.81, 0);
+  std::string error;
+  if (!rod::RodModel::Build(structure.rods, structure.junctions, effects, &result->model,
+                            &error)) {
+    std::fprintf(stderr, "model: %s\n", error.c_str());
+    std::exit(1);
+  }
+  rod::SimulatorOptions options;
+  options.solver.type = rod::ProjectionSolverType::kDirect;
+  auto simulator = rod::RodSimulator::Create(result->model, options, &error);
+  result->state = rod::MakeInitialState(result->model);
+  for (int step = 0; step < 3; ++step) simulator->Step(&result->state);
+  const int m = result->model.num_joints();
+  result->jacobians_a.assign(m, rod::Matrix6::Zero());
+  result->jacobians_b.assign(m, rod::Matrix6::Zero());
+  result->inverse_masses.assign(result->model.num_segments(), rod::Matrix6::Zero());
+  result->rhs.resize(6 * m);
+  result->system.Initialize(result->model, rod::OperatorForm::kBlocks);
+  result->Assemble();
+  return result;
+}
+
+// Median wall time of `run` over `repetitions` calls (after one warm-up call), s.
+double Median(int repetitions, const std::function<void()>& run) {
+  run();
+  std::vector<double> times;
+  for (int r = 0; r < repetitions; ++r) {
+    const Clock::time_point start = Clock::now();
+    run();
+    times.push_back(SecondsSince(start));
+  }
+  std::sort(times.begin(), times.end());
+  return times[times.size() / 2];
+}
+
+void PerOuterIterationTable(const std::vector<Structure>& structures) {
+  std::printf("| structure | segments | joints | solver | assemble (us) | solve (us) | "
+              "us / segment (assemble + solve) | iterations | nnz(L) |\n");
+  std::printf("|---|---:|---:|---|---:|---:|---:|---:|---:|\n");
+  const warmstart::StoppingCriteria exact{0, 1e-8, 0.0};
+  const warmstart::StoppingCriteria cg_criteria{20000, 1e-6, 0.0};
+  for (const Structure& structure : structures) {
+    auto linearized = Linearize(structure);
+    const int n = linearized->model.num_segments();
+    const int repetitions = n <= 5000 ? 21 : n <= 30000 ? 5 : 3;
+    const double assemble = Median(repetitions, [&] { linearized->Assemble(); });
+    struct Entry {
+      std::string name;
+      std::unique_ptr<warmstart::LinearSolver> solver;
+      warmstart::StoppingCriteria criteria;
+    };
+    std::vector<Entry> entries;
+    if (structure.chain) {
+      entries.push_back({"chain (block_tridiagonal_ldlt)",
+                         std::make_unique<rod::BlockTridiagonalSolver>(), exact});
+    }
+    if (structure.loop_free) {
+      entries.push_back({"tree_ldlt", std::make_unique<rod::TreeLdltSolver>(), exact});
+    }
+    warmstart::CholmodOptions simplicial, supernodal;
+    simplicial.factorization = warmstart::CholmodFactorization::kSimplicial;
+    supernodal.factorization = warmstart::CholmodFactorization::kSupernodal;
+    entries.push_back({"cholmod(simplicial)", std::make_unique<warmstart::CholmodSolver>(simplicial),
+                       exact});
+    entries.push_back({"cholmod(supernodal)", std::make_unique<warmstart::CholmodSolver>(supernodal),
+                       exact});
+    if (n <= 30000) {
+      entries.push_back({"cg(jacobi) 1e-6, zero guess",
+                         std::make_unique<warmstart::ConjugateGradientSolver>(), cg_criteria});
+    }
+    for (Entry& entry : entries) {
+      warmstart::Vector x = warmstart::Vector::Zero(linearized->rhs.size());
+      warmstart::SolveSummary summary;
+      const bool iterative = entry.name.rfind("cg", 0) == 0;
+      const double solve = Median(iterative && n > 5000 ? 1 : repetitions, [&] {
+        x.setZero();
+        summary = entry.solver->Solve(linearized->system, linearized->rhs, entry.criteria, &x);
+      });
+      std::string fill = "";
+      if (const auto* cholmod = dynamic_cast<const warmstart::CholmodSolver*>(entry.solver.get())) {
+        fill = std::to_string(static_cast<long long>(cholmod->factor_nonzeros()));
+      }
+      std::printf("| %s | %d | %d | %s | %.0f | %.0f | %.3f | %s | %s |\n", structure.name.c_str(), n,
+                  linearized->model.num_joints(), entry.name.c_str(), 1e6 * assemble, 1e6 * solve,
+                  1e6 * (assemble + solve) / n,
+                  iterative ? std::to_string(summary.num_iterations).c_str() : "-",
+                  fill.c_str());
+      if (!summary.IsConverged()) {
+        std::printf("|  |  |  | (%s did not converge: %s) |  |  |  |  |  |\n", entry.name.c_str(),
+                    summary.message.c_str());
+      }
+    }
+    std::fflush(stdout);
+  }
+}
+
+void StepTable(const std::vector<Structure>& structures, int num_steps) {
+  std::printf("\n| structure | segments | solver | warm start | ms / step | outer / step | "
+              "inner / step |\n");
+  std::printf("|---|---:|---|---|---:|---:|---:|\n");
+  for (const Structure& structure : structures) {
+    rod::SceneEffects effects;
+    effects.gravity = rod::Vector3(0, -9.81, 0);
+    rod::RodModel model;
+    std::string error;
+    rod::RodModel::Build(structure.rods, structure.junctions, effects, &model, &error);
+    struct Case {
+      rod::ProjectionSolverType type;
+      warmstart::WarmStartType warm_start;
+    };
+    std::vector<Case> cases = {{rod::ProjectionSolverType::kDirect, warmstart::WarmStartType::kZero}};
+    if (model.num_segments() <= 5000) {
+      for (warmstart::WarmStartType w : {warmstart::WarmStartType::kZero,
+                                         warmstart::WarmStartType::kPrevious,
+                                         warmstart::WarmStartType::kProjection}) {
+        cases.push_back({rod::ProjectionSolverType::kConjugateGradient, w});
+      }
+    }
+    for (const Case& c : cases) {
+      rod::SimulatorOptions options;
+      options.solver.type = c.type;
+      options.warm_start.type = c.warm_start;
+      options.solver.inner.max_num_iterations = 20000;
+      auto simulator = rod::RodSimulator::Create(model, options, &error);
+      rod::RodState state = rod::MakeInitialState(model);
+      long long outer = 0, inner = 0;
+      int unconverged = 0;
+      const Clock::time_point start = Clock::now();
+      for (int step = 0; step < num_steps; ++step) {
+        const rod::StepSummary summary = simulator->Step(&state);
+        outer += summary.num_outer_iterations;
+        inner += summary.num_inner_iterations;
+        if (!summary.converged) ++unconverged;
+      }
+      const double seconds = SecondsSince(start);
+      std::printf("| %s | %d | %s | %s | %.2f | %.1f | %.0f |%s\n", structure.name.c_str(),
+                  model.num_segments(), simulator->SolverName().c_str(),
+                  simulator->WarmStartName().c_str(), 1e3 * seconds / num_steps,
+                  static_cast<double>(outer) / num_steps, static_cast<double>(inner) / num_steps,
+                  unconverged > 0 ? (" " + std::to_string(unconverged) + " unconverged").c_str()
+                                  : "");
+      std::fflush(stdout);
+    }
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const bool quick = argc > 1 && std::strcmp(argv[1], "--quick") == 0;
+  std::vector<Structure> structures = {Chain(1000), Tree(5, 16), Net(20)};
+  if (!quick) {
+    structures = {Chain(1000), Chain(10000), Chain(100000), Tree(5, 16), Tree(9, 10),
+                  Tree(12, 12), Net(10), Net(20), Net(51), Net(113)};
+  }
+  PerOuterIterationTable(structures);
+  std::vector<Structure> stepped = {Chain(1000), Tree(5, 16), Net(20)};
+  if (!quick) stepped = {Chain(1000), Tree(5, 16), Tree(9, 10), Net(10), Net(20), Net(51)};
+  StepTable(stepped, quick ? 5 : 20);
+  return 0;
+}

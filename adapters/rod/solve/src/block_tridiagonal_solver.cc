@@ -2,9 +2,9 @@
 #include "rod/block_tridiagonal_solver.h"
 
 #include <cmath>
-#include <sstream>
 
 #include "rod/projection_system.h"
+#include "refined_direct_solve.h"
 
 namespace rod {
 namespace {
@@ -122,38 +122,10 @@ void BlockTridiagonalSolver::DoSolve(const warmstart::LinearOperator& op,
     return summary->SetTermination(TerminationType::kNumericalFailure,
                                    "a pivot block is not positive definite", 0);
   }
-  residual_.resize(rhs.size());
-  SolveFactorized(rhs, x);
-  op.Apply(*x, residual_);
-  residual_ = rhs - residual_;
-  double residual_norm = residual_.norm();
-  int num_refinements = 0;
-  while (residual_norm > summary->tolerance && num_refinements < options_.max_num_refinements &&
-         std::isfinite(residual_norm)) {
-    SolveFactorized(residual_, &correction_);
-    *x += correction_;
-    op.Apply(*x, residual_);
-    residual_ = rhs - residual_;
-    residual_norm = residual_.norm();
-    ++num_refinements;
-  }
-  summary->final_residual_norm = residual_norm;
-  std::ostringstream message;
-  TerminationType outcome;
-  if (!x->allFinite() || !std::isfinite(residual_norm)) {
-    x->setZero();
-    outcome = TerminationType::kNumericalFailure;
-    message << "the solution is not finite; x set to zero";
-  } else if (residual_norm <= summary->tolerance) {
-    outcome = TerminationType::kConverged;
-    message << "block LDL^T solve";
-  } else {
-    outcome = TerminationType::kNumericalFailure;
-    message << "residual " << residual_norm << " above the tolerance " << summary->tolerance
-            << " (ill-conditioned); the finite solution is kept";
-  }
-  if (num_refinements > 0) message << ", " << num_refinements << " refinement step(s)";
-  summary->SetTermination(outcome, message.str(), 0);
+  internal::SolveRefineAndReport(
+      op, rhs, options_.max_num_refinements, "block LDL^T solve",
+      [this](const warmstart::Vector& b, warmstart::Vector* solution) { SolveFactorized(b, solution); },
+      x, &residual_, &correction_, summary);
 }
 
 }  // namespace rod

@@ -4,10 +4,10 @@
 #include <cmath>
 #include <cstdint>
 #include <numeric>
-#include <sstream>
 #include <unordered_map>
 
 #include "rod/projection_system.h"
+#include "refined_direct_solve.h"
 
 namespace rod {
 namespace {
@@ -37,15 +37,6 @@ bool BipartiteGraphIsForest(int num_blocks, const std::vector<std::vector<int>>&
 }
 
 }  // namespace
-
-bool TreeLdltOptions::IsValid(std::string* error) const {
-  if (max_num_refinements < 0) {
-    if (error) *error = "max_num_refinements = " + std::to_string(max_num_refinements) +
-                        " must be >= 0";
-    return false;
-  }
-  return true;
-}
 
 TreeLdltSolver::TreeLdltSolver(const TreeLdltOptions& options) : options_(options) {}
 
@@ -220,38 +211,10 @@ void TreeLdltSolver::DoSolve(const warmstart::LinearOperator& op, const warmstar
     return summary->SetTermination(TerminationType::kNumericalFailure,
                                    "a pivot block is not positive definite", 0);
   }
-  residual_.resize(rhs.size());
-  SolveFactorized(rhs, x);
-  op.Apply(*x, residual_);
-  residual_ = rhs - residual_;
-  double residual_norm = residual_.norm();
-  int num_refinements = 0;
-  while (residual_norm > summary->tolerance && num_refinements < options_.max_num_refinements &&
-         std::isfinite(residual_norm)) {
-    SolveFactorized(residual_, &correction_);
-    *x += correction_;
-    op.Apply(*x, residual_);
-    residual_ = rhs - residual_;
-    residual_norm = residual_.norm();
-    ++num_refinements;
-  }
-  summary->final_residual_norm = residual_norm;
-  std::ostringstream message;
-  TerminationType outcome;
-  if (!x->allFinite() || !std::isfinite(residual_norm)) {
-    x->setZero();
-    outcome = TerminationType::kNumericalFailure;
-    message << "the solution is not finite; x set to zero";
-  } else if (residual_norm <= summary->tolerance) {
-    outcome = TerminationType::kConverged;
-    message << "tree block LDL^T solve";
-  } else {
-    outcome = TerminationType::kNumericalFailure;
-    message << "residual " << residual_norm << " above the tolerance " << summary->tolerance
-            << " (ill-conditioned); the finite solution is kept";
-  }
-  if (num_refinements > 0) message << ", " << num_refinements << " refinement step(s)";
-  summary->SetTermination(outcome, message.str(), 0);
+  internal::SolveRefineAndReport(
+      op, rhs, options_.max_num_refinements, "tree block LDL^T solve",
+      [this](const warmstart::Vector& b, warmstart::Vector* solution) { SolveFactorized(b, solution); },
+      x, &residual_, &correction_, summary);
 }
 
 }  // namespace rod

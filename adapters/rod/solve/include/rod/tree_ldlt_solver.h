@@ -23,6 +23,7 @@
 
 #include <Eigen/Cholesky>
 
+#include "rod/block_tridiagonal_solver.h"
 #include "rod/rod_model.h"
 #include "warmstart/linear_solver.h"
 
@@ -30,10 +31,8 @@ namespace rod {
 
 class ProjectionSystem;
 
-struct TreeLdltOptions {
-  int max_num_refinements = 2;  ///< >= 0.
-  bool IsValid(std::string* error) const;
-};
+/// The chain solver's options (max_num_refinements).
+using TreeLdltOptions = BlockTridiagonalOptions;
 
 class TreeLdltSolver final : public warmstart::LinearSolver {
  public:

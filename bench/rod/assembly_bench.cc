@@ -161,6 +161,13 @@ void PerOuterIterationTable(const std::vector<Structure>& structures) {
                        exact});
     entries.push_back({"cholmod(supernodal)", std::make_unique<warmstart::CholmodSolver>(supernodal),
                        exact});
+    if (!structure.loop_free) {
+      simplicial.ordering = supernodal.ordering = warmstart::CholmodOrdering::kMetis;
+      entries.push_back({"cholmod(simplicial, metis)",
+                         std::make_unique<warmstart::CholmodSolver>(simplicial), exact});
+      entries.push_back({"cholmod(supernodal, metis)",
+                         std::make_unique<warmstart::CholmodSolver>(supernodal), exact});
+    }
     if (n <= 30000) {
       entries.push_back({"cg(jacobi) 1e-6, zero guess",
                          std::make_unique<warmstart::ConjugateGradientSolver>(), cg_criteria});
@@ -245,6 +252,10 @@ void StepTable(const std::vector<Structure>& structures, int num_steps) {
 
 int main(int argc, char** argv) {
   const bool quick = argc > 1 && std::strcmp(argv[1], "--quick") == 0;
+  if (argc > 1 && std::strcmp(argv[1], "--nets") == 0) {
+    PerOuterIterationTable({Net(20), Net(51)});
+    return 0;
+  }
   std::vector<Structure> structures = {Chain(1000), Tree(5, 16), Net(20)};
   if (!quick) {
     structures = {Chain(1000), Chain(10000), Chain(100000), Tree(5, 16), Tree(9, 10),

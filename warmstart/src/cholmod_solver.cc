@@ -69,10 +69,13 @@ CholmodSolver::CholmodSolver(const CholmodOptions& options)
 CholmodSolver::~CholmodSolver() = default;
 
 std::string CholmodSolver::Name() const {
-  switch (options_.factorization) {
-    case CholmodFactorization::kAutomatic: return "cholmod(automatic)";
-    case CholmodFactorization::kSimplicial: return "cholmod(simplicial)";
-    case CholmodFactorization::kSupernodal: return "cholmod(supernodal)";
+  std::string factorization = "automatic";
+  if (options_.factorization == CholmodFactorization::kSimplicial) factorization = "simplicial";
+  if (options_.factorization == CholmodFactorization::kSupernodal) factorization = "supernodal";
+  switch (options_.ordering) {
+    case CholmodOrdering::kDefault: return "cholmod(" + factorization + ")";
+    case CholmodOrdering::kMetis: return "cholmod(" + factorization + ", metis)";
+    case CholmodOrdering::kNestedDissection: return "cholmod(" + factorization + ", nesdis)";
   }
   return "cholmod";
 }
@@ -123,6 +126,13 @@ void CholmodSolver::DoSolve(const LinearOperator& op, const Vector& rhs, const S
                       : options_.factorization == CholmodFactorization::kSupernodal
                           ? CHOLMOD_SUPERNODAL
                           : CHOLMOD_AUTO;
+  if (options_.ordering == CholmodOrdering::kDefault) {
+    common.nmethods = 0;
+  } else {
+    common.nmethods = 1;
+    common.method[0].ordering =
+        options_.ordering == CholmodOrdering::kMetis ? CHOLMOD_METIS : CHOLMOD_NESDIS;
+  }
   if (!options_.reuse_symbolic_analysis || impl_->factor == nullptr ||
       !impl_->pattern.Matches(*matrix)) {
     if (impl_->factor != nullptr) cholmod_free_factor(&impl_->factor, &common);

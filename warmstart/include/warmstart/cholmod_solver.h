@@ -24,8 +24,16 @@ enum class CholmodFactorization {
   kSupernodal,  ///< BLAS-based supernodal LL'; for denser, 2D/3D-like patterns.
 };
 
+/// The fill-reducing ordering of the symbolic analysis.
+enum class CholmodOrdering {
+  kDefault,           ///< CHOLMOD's: AMD, and METIS too when AMD's fill is poor.
+  kMetis,             ///< METIS nested dissection (meshes with loops: less fill than AMD).
+  kNestedDissection,  ///< CHOLMOD's own nested dissection over METIS (NESDIS).
+};
+
 struct CholmodOptions {
   CholmodFactorization factorization = CholmodFactorization::kSimplicial;
+  CholmodOrdering ordering = CholmodOrdering::kDefault;
   bool reuse_symbolic_analysis = true;  ///< Keep the analysis while the pattern is unchanged.
 };
 

@@ -36,6 +36,31 @@ TEST(CholmodSolverTest, SymbolicAnalysisIsReusedWhileThePatternRepeats) {
   EXPECT_EQ(solver.num_symbolic_analyses(), 2);
 }
 
+TEST(CholmodSolverTest, EveryOrderingSolvesAndReportsItsFillAndTime) {
+  const auto problem = testing::MakeRandomSpdSystem({.size = 60, .seed = 3});
+  SparseMatrixOperator op(problem.matrix);
+  Vector reference;
+  for (CholmodOrdering ordering : {CholmodOrdering::kDefault, CholmodOrdering::kMetis,
+                                   CholmodOrdering::kNestedDissection}) {
+    CholmodOptions options;
+    options.ordering = ordering;
+    CholmodSolver solver(options);
+    EXPECT_EQ(solver.factor_nonzeros(), -1);
+    Vector x;
+    ASSERT_TRUE(solver.Solve(op, Vector::Ones(60), kDirect, &x).IsConverged()) << solver.Name();
+    // L holds at least the lower triangle of the matrix, at most a dense one.
+    EXPECT_GE(solver.factor_nonzeros(), (problem.matrix.nonZeros() + 60) / 2.0);
+    EXPECT_LE(solver.factor_nonzeros(), 60.0 * 61.0 / 2.0);
+    EXPECT_GT(solver.factorization_seconds(), 0.0);
+    if (reference.size() == 0) reference = x;
+    EXPECT_LE((x - reference).norm(), kFactorizationAgreement * reference.norm()) << solver.Name();
+  }
+  CholmodOptions metis;
+  metis.ordering = CholmodOrdering::kMetis;
+  EXPECT_EQ(CholmodSolver(metis).Name(), "cholmod(simplicial, metis)");
+  EXPECT_EQ(CholmodSolver().Name(), "cholmod(simplicial)");
+}
+
 TEST(CholmodSolverTest, SameSizeWithAnotherPatternGetsANewAnalysis) {
   const auto a = testing::MakeRandomSpdSystem({.size = 50, .seed = 1});
   const auto b = testing::MakeRandomSpdSystem({.size = 50, .seed = 2});

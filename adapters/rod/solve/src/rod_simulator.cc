@@ -171,7 +171,14 @@ std::unique_ptr<warmstart::LinearSolver> CreateProjectionSolver(
   system.Initialize(model, OperatorForm::kBlocks);
   if (system.IsBlockTridiagonal()) return std::make_unique<BlockTridiagonalSolver>();
   if (TreeLdltSolver::IsLoopFree(system)) return std::make_unique<TreeLdltSolver>();
-  return std::make_unique<warmstart::CholmodSolver>(SimplicialCholmod());
+  // Loops: simplicial and supernodal CHOLMOD tie at 137,000 rows (a net of 20,400 segments) and
+  // supernodal is 1.5x faster at 683,000 (docs/assemblies.md, assembly_bench).
+  constexpr int kSupernodalFromRows = 300'000;
+  warmstart::CholmodOptions cholmod = SimplicialCholmod();
+  if (system.rows() >= kSupernodalFromRows) {
+    cholmod.factorization = warmstart::CholmodFactorization::kSupernodal;
+  }
+  return std::make_unique<warmstart::CholmodSolver>(cholmod);
 }
 
 bool CheckSimulatorOptions(const SimulatorOptions& options, std::string* error) {

@@ -29,7 +29,9 @@ enum class ProjectionSolverType {
   kConjugateGradient,  ///< "cg"
   kGaussSeidel,        ///< "gauss_seidel" (block 6x6, forward sweeps)
   kCholmod,            ///< "cholmod" (simplicial)
-  kDirect,             ///< "direct": BlockTridiagonalSolver
+  /// "direct": the exact solver of the structure: BlockTridiagonalSolver for chains,
+  /// TreeLdltSolver for loop-free assemblies, CHOLMOD for loops (CreateProjectionSolver).
+  kDirect,
   kXpbdGaussSeidel,    ///< "xpbd_gauss_seidel": per-joint nonlinear Gauss-Seidel, no S
   /// "ceres": the whole step as nonlinear least squares (RodCeresStepper, target rod_ceres);
   /// RodSimulator rejects it, CreateStepper builds the Ceres stepper instead.

@@ -241,6 +241,15 @@ TEST(AssemblyTest, LoopsAreNotLoopFreeAndDirectPicksCholmod) {
   for (int step = 0; step < 20; ++step) {
     ASSERT_TRUE(square->simulator->Step(&square->state).converged) << "step " << step;
   }
+  // The tree solver refuses the loop instead of factorising it with fill.
+  const ProjectionSystem* system = square->simulator->system();
+  ASSERT_NE(system, nullptr);
+  EXPECT_FALSE(TreeLdltSolver::IsLoopFree(*system));
+  TreeLdltSolver tree;
+  warmstart::Vector x = warmstart::Vector::Zero(system->rows());
+  const warmstart::SolveSummary refused =
+      tree.Solve(*system, warmstart::Vector::Ones(system->rows()), warmstart::StoppingCriteria(), &x);
+  EXPECT_EQ(refused.termination_type, warmstart::TerminationType::kInvalidInput) << refused.message;
   // The fill and the factorisations are reported; the structure is analysed once.
   FactorizationStatistics statistics;
   ASSERT_TRUE(square->simulator->Factorization(&statistics));

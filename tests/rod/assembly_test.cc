@@ -294,15 +294,23 @@ TEST(AssemblyTest, IterativeSolversAndEveryWarmStartMatchTheDirectTree) {
   struct Case {
     ProjectionSolverType type;
     warmstart::WarmStartType warm_start;
+    warmstart::PreconditionerType preconditioner = warmstart::PreconditionerType::kJacobi;
   };
   std::vector<Case> cases;
   for (warmstart::WarmStartType warm_start : warmstart::AllWarmStartTypes()) {
     cases.push_back({ProjectionSolverType::kConjugateGradient, warm_start});
     cases.push_back({ProjectionSolverType::kGaussSeidel, warm_start});
   }
+  for (warmstart::PreconditionerType preconditioner :
+       {warmstart::PreconditionerType::kBlockJacobi,
+        warmstart::PreconditionerType::kIncompleteCholesky}) {
+    cases.push_back({ProjectionSolverType::kConjugateGradient, warmstart::WarmStartType::kPrevious,
+                     preconditioner});
+  }
   for (const Case& c : cases) {
     SimulatorOptions options = Options(c.type);
     options.warm_start.type = c.warm_start;
+    options.solver.preconditioner = c.preconditioner;
     options.solver.outer.max_num_outer_iterations = 200;
     auto simulation = MakeSimulation(rods, junctions, options);
     for (int step = 0; step < 10; ++step) {

@@ -167,6 +167,11 @@ void PerOuterIterationTable(const std::vector<Structure>& structures) {
                          std::make_unique<warmstart::CholmodSolver>(simplicial), exact});
       entries.push_back({"cholmod(supernodal, metis)",
                          std::make_unique<warmstart::CholmodSolver>(supernodal), exact});
+      simplicial.ordering = supernodal.ordering = warmstart::CholmodOrdering::kNestedDissection;
+      entries.push_back({"cholmod(simplicial, nesdis)",
+                         std::make_unique<warmstart::CholmodSolver>(simplicial), exact});
+      entries.push_back({"cholmod(supernodal, nesdis)",
+                         std::make_unique<warmstart::CholmodSolver>(supernodal), exact});
     }
     if (n <= 30000) {
       entries.push_back({"cg(jacobi) 1e-6, zero guess",

@@ -30,6 +30,7 @@ rod_add_library(rod_model DIR model
 rod_add_library(rod_solve DIR solve
   SOURCES solve/src/block_tridiagonal_solver.cc solve/src/projection_strategies.cc
           solve/src/projection_system.cc solve/src/rod_simulator.cc
+          solve/src/tree_ldlt_solver.cc
   PUBLIC rod_model warmstart)
 rod_add_library(rod_contacts DIR contacts
   SOURCES contacts/src/contact_geometry.cc contacts/src/rod_contacts.cc contacts/src/spatial_hash.cc
@@ -44,5 +45,5 @@ rod_add_library(rod_ceres DIR ceres REQUIRES warmstart_ceres
   SOURCES ceres/src/rod_ceres_step.cc
   PUBLIC rod_model warmstart_ceres)
 rod_add_library(rod DIR scene REQUIRES rod_learning rod_ceres
-  SOURCES scene/src/scene.cc scene/src/scene_run.cc scene/src/scene_stepper.cc
+  SOURCES scene/src/assembly_generators.cc scene/src/scene.cc scene/src/scene_run.cc scene/src/scene_stepper.cc
   PUBLIC rod_solve rod_contacts rod_learning rod_ceres nlohmann_json::nlohmann_json)

@@ -5,6 +5,7 @@
 #include <cholmod.h>
 
 #include <algorithm>
+#include <chrono>
 #include <sstream>
 #include <vector>
 
@@ -27,6 +28,8 @@ struct CholmodSolver::Impl {
   internal::SparsityPattern pattern;
   int num_symbolic_analyses = 0;
   int num_numeric_factorizations = 0;
+  double factor_nonzeros = -1;
+  double factorization_seconds = 0;
   Vector residual, correction;
 
   Impl() {
@@ -66,10 +69,13 @@ CholmodSolver::CholmodSolver(const CholmodOptions& options)
 CholmodSolver::~CholmodSolver() = default;
 
 std::string CholmodSolver::Name() const {
-  switch (options_.factorization) {
-    case CholmodFactorization::kAutomatic: return "cholmod(automatic)";
-    case CholmodFactorization::kSimplicial: return "cholmod(simplicial)";
-    case CholmodFactorization::kSupernodal: return "cholmod(supernodal)";
+  std::string factorization = "automatic";
+  if (options_.factorization == CholmodFactorization::kSimplicial) factorization = "simplicial";
+  if (options_.factorization == CholmodFactorization::kSupernodal) factorization = "supernodal";
+  switch (options_.ordering) {
+    case CholmodOrdering::kDefault: return "cholmod(" + factorization + ")";
+    case CholmodOrdering::kMetis: return "cholmod(" + factorization + ", metis)";
+    case CholmodOrdering::kNestedDissection: return "cholmod(" + factorization + ", nesdis)";
   }
   return "cholmod";
 }
@@ -85,6 +91,10 @@ int CholmodSolver::num_symbolic_analyses() const { return impl_->num_symbolic_an
 int CholmodSolver::num_numeric_factorizations() const {
   return impl_->num_numeric_factorizations;
 }
+
+double CholmodSolver::factor_nonzeros() const { return impl_->factor_nonzeros; }
+
+double CholmodSolver::factorization_seconds() const { return impl_->factorization_seconds; }
 
 void CholmodSolver::DoSolve(const LinearOperator& op, const Vector& rhs, const StoppingCriteria&,
                             const Bounds*, Vector* x, SolveSummary* summary_out) {
@@ -116,6 +126,13 @@ void CholmodSolver::DoSolve(const LinearOperator& op, const Vector& rhs, const S
                       : options_.factorization == CholmodFactorization::kSupernodal
                           ? CHOLMOD_SUPERNODAL
                           : CHOLMOD_AUTO;
+  if (options_.ordering == CholmodOrdering::kDefault) {
+    common.nmethods = 0;
+  } else {
+    common.nmethods = 1;
+    common.method[0].ordering =
+        options_.ordering == CholmodOrdering::kMetis ? CHOLMOD_METIS : CHOLMOD_NESDIS;
+  }
   if (!options_.reuse_symbolic_analysis || impl_->factor == nullptr ||
       !impl_->pattern.Matches(*matrix)) {
     if (impl_->factor != nullptr) cholmod_free_factor(&impl_->factor, &common);
@@ -125,8 +142,12 @@ void CholmodSolver::DoSolve(const LinearOperator& op, const Vector& rhs, const S
     }
     impl_->pattern.Store(*matrix);
     ++impl_->num_symbolic_analyses;
+    impl_->factor_nonzeros = common.lnz;
   }
+  const auto factorize_start = std::chrono::steady_clock::now();
   cholmod_factorize(&view, impl_->factor, &common);
+  impl_->factorization_seconds +=
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - factorize_start).count();
   ++impl_->num_numeric_factorizations;
   // A simplicial LDL' factorisation succeeds on indefinite matrices (D has negative entries);
   // an SPD solver must refuse them, so D is checked here (the first entry of each column of L).

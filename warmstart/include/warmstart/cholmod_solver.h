@@ -24,8 +24,16 @@ enum class CholmodFactorization {
   kSupernodal,  ///< BLAS-based supernodal LL'; for denser, 2D/3D-like patterns.
 };
 
+/// The fill-reducing ordering of the symbolic analysis.
+enum class CholmodOrdering {
+  kDefault,           ///< CHOLMOD's: AMD, and METIS too when AMD's fill is poor.
+  kMetis,             ///< METIS nested dissection (meshes with loops: less fill than AMD).
+  kNestedDissection,  ///< CHOLMOD's own nested dissection over METIS (NESDIS).
+};
+
 struct CholmodOptions {
   CholmodFactorization factorization = CholmodFactorization::kSimplicial;
+  CholmodOrdering ordering = CholmodOrdering::kDefault;
   bool reuse_symbolic_analysis = true;  ///< Keep the analysis while the pattern is unchanged.
 };
 
@@ -44,6 +52,11 @@ class CholmodSolver final : public LinearSolver {
   int num_symbolic_analyses() const;
   /// How many numeric factorisations were run.
   int num_numeric_factorizations() const;
+  /// Entries of the factor L of the last symbolic analysis (its fill under the fill-reducing
+  /// ordering), -1 before the first.
+  double factor_nonzeros() const;
+  /// Wall time of all numeric factorisations so far, s (the analyses not included).
+  double factorization_seconds() const;
 
  protected:
   void DoSolve(const LinearOperator& op, const Vector& rhs, const StoppingCriteria& criteria,

@@ -310,7 +310,9 @@ TEST(SceneTest, TreeAndNetGeneratorsMakeTheirStructures) {
     EvaluateJoint(joint, pose.positions[joint.a], pose.orientations[joint.a],
                   pose.positions[joint.b], pose.orientations[joint.b], &value, nullptr, nullptr);
     EXPECT_LT(value.lpNorm<Eigen::Infinity>(), 1e-12);
-    if (joint.junction >= 0) EXPECT_LT(joint.joint_point_a.norm(), 0.5 * 0.1 / 2 + 1e-12);
+    if (joint.junction >= 0) {
+      EXPECT_LT(joint.joint_point_a.norm(), 0.5 * 0.1 / 2 + 1e-12);
+    }
   }
 }
 

@@ -218,6 +218,21 @@ double LinearizedProjection::HysteresisMargin(const CoupledContactRow& row) cons
   return outer_.violation_tolerance / row.scale;
 }
 
+double LinearizedProjection::RowInverseMass(const CoupledContactRow& row) const {
+  double w = row.jacobian.dot(inverse_masses_[row.segment] * row.jacobian);
+  if (row.segment_b >= 0) w += row.jacobian_b.dot(inverse_masses_[row.segment_b] * row.jacobian_b);
+  return w;
+}
+
+void LinearizedProjection::AddJointImpulses(const warmstart::Vector& delta_lambda,
+                                            std::vector<Vector6>* impulses) const {
+  for (int j = 0; j < model_.num_joints(); ++j) {
+    const Joint& joint = model_.joints()[j];
+    (*impulses)[joint.a].noalias() += jacobians_a_[j].transpose() * delta_lambda.segment<6>(6 * j);
+    (*impulses)[joint.b].noalias() += jacobians_b_[j].transpose() * delta_lambda.segment<6>(6 * j);
+  }
+}
+
 void LinearizedProjection::AddRowImpulse(const CoupledContactRow& row, double delta,
                                          std::vector<Vector6>* impulses) {
   (*impulses)[row.segment] += row.jacobian * delta;
@@ -259,14 +274,11 @@ void LinearizedProjection::SetContactRows() {
       // A relative regularisation, alpha_tilde = kContactRegularization * (J M^-1 J^T)_ii:
       // contact rows are often dependent (a crossing touches two segments of each rod at
       // their shared joint, a segment lies on the ground at both ends next to its neighbour's),
-      // which makes S singular with compliance 0. It leaves C = -alpha_tilde lambda at
-      // convergence: the regularisation times the displacement the contact's impulse causes.
-      double inverse_mass = row.jacobian.dot(inverse_masses_[row.segment] * row.jacobian);
-      if (row.segment_b >= 0) {
-        inverse_mass += row.jacobian_b.dot(inverse_masses_[row.segment_b] * row.jacobian_b);
-      }
+      // which makes S singular with compliance 0. On normal rows it leaves C = -alpha_tilde
+      // lambda at convergence: the regularisation times the displacement the contact's impulse
+      // causes (friction rows: see b below).
       const double h = context_.time_step_in_seconds;
-      block.compliance[0] = kContactRegularization * inverse_mass * h * h;
+      block.compliance[0] = kContactRegularization * RowInverseMass(row) * h * h;
       blocks_.push_back(block);
     }
     system_.SetStructure(blocks_, model_, system_.form());
@@ -321,9 +333,9 @@ void LinearizedProjection::SetContactRows() {
 }
 
 double LinearizedProjection::PrescribedDelta(int row) const {
-  // A row out of S is at its bound: lambda = 0 (a contact released during this step gives its
-  // accumulated lambda back), or for the first friction row of a slipping contact the kinetic
-  // friction -mu lambda_n along its slip (friction_targets_).
+  // A row out of S is held at its target: lambda = 0 (a contact released during this step gives
+  // its accumulated lambda back), or for the friction rows of a slipping contact the kinetic
+  // friction of SetKineticFriction (friction_targets_).
   if (row_state_[row] == RowState::kActive) return 0.0;
   return friction_targets_[row] - contact_rows_[row].multiplier;
 }
@@ -340,8 +352,7 @@ bool LinearizedProjection::SetKineticFriction(int normal_row, double normal_mult
   if (row.friction > 0 && slipping_[normal_row] && row_state_[normal_row] == RowState::kActive) {
     const CoupledContactRow& t1 = contact_rows_[normal_row + 1];
     const CoupledContactRow& t2 = contact_rows_[normal_row + 2];
-    double w = t1.jacobian.dot(inverse_masses_[t1.segment] * t1.jacobian);
-    if (t1.segment_b >= 0) w += t1.jacobian_b.dot(inverse_masses_[t1.segment_b] * t1.jacobian_b);
+    const double w = RowInverseMass(t1);
     targets[0] = t1.multiplier - (w > 0 ? std::max(0.0, t1.value) / w : 0.0);
     targets[1] = t2.multiplier;
     const double limit = row.friction * std::max(0.0, normal_multiplier);
@@ -381,9 +392,9 @@ bool LinearizedProjection::UpdateActiveSet(const warmstart::Vector& delta_lambda
                                          delta_lambda[first + i]));
   }
   // (0) Coulomb's cone: a sticking contact whose friction impulse would leave it,
-  // |lambda_t| > mu lambda_n, slips for the rest of the step (its friction rows leave S, their
-  // lambda given back; the velocity pass applies dynamic friction). Slipping is never undone
-  // within a step, so this cannot cycle.
+  // |lambda_t| > mu lambda_n, slips for the rest of the step (its friction rows leave S and are
+  // held at the kinetic friction target, SetKineticFriction). Slipping is never undone within a
+  // step, so this cannot cycle.
   new_multipliers_.resize(num_rows);
   for (int r = 0; r < num_rows; ++r) new_multipliers_[r] = contact_rows_[r].multiplier;
   for (int i = 0; i < num_active; ++i) new_multipliers_[active_rows_[i]] += delta_lambda[first + i];
@@ -434,13 +445,7 @@ bool LinearizedProjection::UpdateActiveSet(const warmstart::Vector& delta_lambda
     const double delta = PrescribedDelta(r);
     if (delta != 0) AddRowImpulse(contact_rows_[r], delta, &segment_corrections_);
   }
-  for (int j = 0; j < num_joints; ++j) {
-    const Joint& joint = model_.joints()[j];
-    segment_corrections_[joint.a].noalias() +=
-        jacobians_a_[j].transpose() * delta_lambda.segment<6>(6 * j);
-    segment_corrections_[joint.b].noalias() +=
-        jacobians_b_[j].transpose() * delta_lambda.segment<6>(6 * j);
-  }
+  AddJointImpulses(delta_lambda, &segment_corrections_);
   for (int r = 0; r < num_rows; ++r) {
     const CoupledContactRow& row = contact_rows_[r];
     if (row.tangent || row_state_[r] == RowState::kActive || !std::isfinite(row.value)) continue;
@@ -584,13 +589,7 @@ void LinearizedProjection::ApplyCorrection(const warmstart::Vector& correction) 
       AddRowImpulse(linearized_rows_[r], delta, &segment_corrections_);
     }
   }
-  for (int j = 0; j < model_.num_joints(); ++j) {
-    const Joint& joint = model_.joints()[j];
-    segment_corrections_[joint.a].noalias() +=
-        jacobians_a_[j].transpose() * correction.segment<6>(6 * j);
-    segment_corrections_[joint.b].noalias() +=
-        jacobians_b_[j].transpose() * correction.segment<6>(6 * j);
-  }
+  AddJointImpulses(correction, &segment_corrections_);
   for (int s = 0; s < model_.num_segments(); ++s) {
     if (model_.segments()[s].fixed) continue;
     const Vector6 dp = inverse_masses_[s] * segment_corrections_[s];

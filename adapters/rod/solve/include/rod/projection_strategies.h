@@ -60,19 +60,17 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
 
   /// Not owned; nullptr restores the own warm start.
   void set_warm_start(warmstart::WarmStart* warm_start) { external_warm_start_ = warm_start; }
-  /// The coupled contact projection (solver.contact_projection "coupled"): the handler's normal
-  /// contact rows (ContactHandler::EvaluateCoupledRows: ground rows, a 1-row block on their
-  /// segment, J = [n^T, (rho x n)^T]; rod-rod rows, a 1-row block on both segments) join the
-  /// joints in S with compliance 0 and b = -C. Each outer iteration solves the linearised
-  /// complementarity problem of the rows with a primal-dual active-set loop: it starts from the
-  /// rows with C < 0, lambda > 0 or in the last final set with C <= tol * length (hysteresis),
-  /// and after each solve drops the row with the most negative lambda or else adds the free rows
-  /// the correction would push into contact, and solves again, until neither happens (lambda >= 0
-  /// on the set, linearised C >= 0 off it). dlambda >= -lambda is still clamped (only a loop that
-  /// hit its cap can need it). The contact residual (the handler's Violation) is part of the
-  /// step's violation, so the loop stops only when joints and contacts are both below the
-  /// tolerance. No line search (the handler's multipliers are not saved). Only with a handler
-  /// that accepts it (SetCoupledContacts).
+  /// The coupled contact projection (solver.contact_projection "coupled"): the handler's contact
+  /// rows (ContactHandler::EvaluateCoupledRows: per contact point a normal row and two friction
+  /// rows, 1-row blocks on the ground segment or on both segments of a rod pair) join the joints
+  /// in S. Each outer iteration solves the linearised complementarity problem of the rows with a
+  /// primal-dual active-set loop (SolveContactComplementarity): normal rows keep lambda >= 0,
+  /// sticking contacts stay in Coulomb's cone or start to slip, slipping contacts are held at
+  /// their kinetic friction target. PrepareCorrection turns the result into one dlambda per
+  /// candidate row, so the outer loop's line search scales it; the handler's multipliers are
+  /// part of the saved iterate. The contact residual (the handler's Violation and the sticking
+  /// friction rows) is part of the step's violation. Only with a handler that accepts it
+  /// (SetCoupledContacts). docs/contacts.md, "Coupled contacts".
   void set_coupled_contacts(bool coupled);
   bool coupled_contacts() const { return coupled_ && contacts_ != nullptr; }
   const ProjectionSystem& projection_system() const { return system_; }
@@ -120,6 +118,11 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   // C above which a row of the last final set leaves the starting set (m).
   double StickingViolation() const;
   double HysteresisMargin(const CoupledContactRow& row) const;
+  // J M^-1 J^T of a contact row at this linearisation.
+  double RowInverseMass(const CoupledContactRow& row) const;
+  // J^T delta_lambda of the joint rows added to the per-segment generalised impulses.
+  void AddJointImpulses(const warmstart::Vector& delta_lambda,
+                        std::vector<Vector6>* impulses) const;
   // J^T delta of a contact row added to the per-segment generalised impulses.
   static void AddRowImpulse(const CoupledContactRow& row, double delta,
                             std::vector<Vector6>* impulses);

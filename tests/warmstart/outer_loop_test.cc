@@ -76,7 +76,7 @@ class CubicProblem final : public ScalarProblem {
 
 // F(x) = atan(x): Newton's textbook failure. From |x_0| > 1.39 the full steps overshoot and
 // |x| grows without bound; halving them converges.
-class ArctanProblem final : public ScalarProblem {
+class ArctanProblem : public ScalarProblem {
  public:
   explicit ArctanProblem(double x0) : ScalarProblem(Vector::Constant(1, x0)) {}
   double F(double x, int) const override { return std::atan(x); }
@@ -107,11 +107,9 @@ class NonMonotoneProblem final : public ScalarProblem {
 // ArctanProblem whose PrepareCorrection replaces the solve's correction by a longer vector (the
 // correction, then a marker 1), as a contact problem replaces it by its complementary one: the
 // loop must apply that, scaled as a whole by the line search.
-class PreparedArctanProblem final : public ScalarProblem {
+class PreparedArctanProblem final : public ArctanProblem {
  public:
-  explicit PreparedArctanProblem(double x0) : ScalarProblem(Vector::Constant(1, x0)) {}
-  double F(double x, int) const override { return std::atan(x); }
-  double DF(double x, int) const override { return 1.0 / (1.0 + x * x); }
+  explicit PreparedArctanProblem(double x0) : ArctanProblem(x0) {}
   void PrepareCorrection(Vector* correction) override {
     ++num_prepared_;
     Vector prepared(correction->size() + 1);

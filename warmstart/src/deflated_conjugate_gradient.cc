@@ -37,18 +37,10 @@ double IterationsPerDecade(int iterations, double start_norm, double final_norm)
 
 }  // namespace
 
-const OptionSchema<DeflatedConjugateGradientOptions>& DeflatedConjugateGradientSchema() {
+const OptionSchema<DeflatedConjugateGradientOptions>& RecycledSpaceSchema() {
   using Options = DeflatedConjugateGradientOptions;
   static const OptionSchema<Options> schema = [] {
     OptionSchema<Options> s;
-    s.Choice<PreconditionerType>("preconditioner", AllPreconditionerTypes(),
-                                 PreconditionerTypeToString,
-                                 [](Options& o) -> PreconditionerType& { return o.preconditioner; },
-                                 "M in the deflated PCG iteration");
-    s.Integer("block_size", 1, 1000, [](Options& o) -> int& { return o.block_size; },
-              "rows per block of the block-Jacobi preconditioner")
-        .When([](const Options& o) { return o.preconditioner == PreconditionerType::kBlockJacobi; },
-              "preconditioner block_jacobi");
     s.Integer("recycled_dimension", 1, 256, [](Options& o) -> int& { return o.recycled_dimension; },
               "k, the approximate low eigenvectors kept across solves");
     s.Integer("harvest_num_directions", 1, 512,
@@ -62,6 +54,24 @@ const OptionSchema<DeflatedConjugateGradientOptions>& DeflatedConjugateGradientS
              [](Options& o) -> double& { return o.max_rate_ratio; },
              "drop the space when a deflated solve converges slower per decade than this times "
              "the plain iteration");
+    return s;
+  }();
+  return schema;
+}
+
+const OptionSchema<DeflatedConjugateGradientOptions>& DeflatedConjugateGradientSchema() {
+  using Options = DeflatedConjugateGradientOptions;
+  static const OptionSchema<Options> schema = [] {
+    OptionSchema<Options> s;
+    s.Choice<PreconditionerType>("preconditioner", AllPreconditionerTypes(),
+                                 PreconditionerTypeToString,
+                                 [](Options& o) -> PreconditionerType& { return o.preconditioner; },
+                                 "M in the deflated PCG iteration");
+    s.Integer("block_size", 1, 1000, [](Options& o) -> int& { return o.block_size; },
+              "rows per block of the block-Jacobi preconditioner")
+        .When([](const Options& o) { return o.preconditioner == PreconditionerType::kBlockJacobi; },
+              "preconditioner block_jacobi");
+    s.Include(RecycledSpaceSchema(), [](Options& o) -> Options& { return o; });
     s.Boolean("record_residual_history",
               [](Options& o) -> bool& { return o.record_residual_history; },
               "keep ||r|| per iteration in the summary");

@@ -65,6 +65,11 @@ struct DeflatedConjugateGradientOptions {
 
 /// The declared fields (keys above; block_size only for block_jacobi).
 const OptionSchema<DeflatedConjugateGradientOptions>& DeflatedConjugateGradientSchema();
+/// The recycled space's fields alone ("recycled_dimension", "harvest_num_directions",
+/// "max_condition_number", "max_rate_ratio"; DeflatedConjugateGradientSchema includes them), for
+/// callers that choose the preconditioner and its block size themselves, as the adapters' solver
+/// options do with the preconditioner key they share with plain CG.
+const OptionSchema<DeflatedConjugateGradientOptions>& RecycledSpaceSchema();
 
 class DeflatedConjugateGradientSolver final : public LinearSolver {
  public:

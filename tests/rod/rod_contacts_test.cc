@@ -6,6 +6,7 @@
 #include "rod/rod_simulator.h"
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <set>
 #include <utility>
@@ -951,6 +952,64 @@ TEST(CoupledContactTest, FallingHelixOnAFrictionlessGroundConvergesAtTheScenesTi
   EXPECT_LE(num_unconverged, kMaxUnconvergedSteps);
   EXPECT_GT(min_gap, -kPenetrationTolerance);
   EXPECT_GT(num_active, 0);
+}
+
+TEST(CoupledContactTest, DeflatedConjugateGradientSurvivesContactRowsJoiningAndLeaving) {
+  // The frictionless falling helix of the test above with deflated CG: ground rows join at the
+  // impact and leave when segments lift off, so the systems change size between solves (the
+  // recycled space of the old size must be dropped, never applied) and back. Every step must
+  // still converge as with CHOLMOD, with no failed solve and no penetration.
+  constexpr double kPenetrationTolerance = 2e-6;  // m: tolerance 1e-5 x segment length 0.157 m
+  RodDescription helix;
+  helix.shape = RodShape::kHelix;
+  helix.num_segments = 50;
+  helix.helix_radius = 0.5;
+  helix.helix_height = 0.5;
+  helix.windings = 2.5;
+  helix.torsion_modulus = 1e6;
+  helix.young_modulus = 2.6e6;
+  helix.direction = Vector3::UnitY();
+  helix.origin = Vector3(0, 0.3, 0);
+  helix.fixed = FixedEnds::kNone;
+  auto deflated = MakeCoupledSimulation({helix}, Ground(0.0), std::nullopt, 0.01,
+                                        ProjectionSolverType::kDeflatedConjugateGradient);
+  auto cholmod = MakeCoupledSimulation({helix}, Ground(0.0), std::nullopt, 0.01);
+  EXPECT_EQ(deflated->simulator->SolverName(), "deflated_conjugate_gradient(jacobi,8)");
+  const int joint_rows = 6 * deflated->model->num_joints();
+  std::set<int> sizes;
+  int num_deflated_steps = 0;
+  double min_gap = std::numeric_limits<double>::infinity(), deviation = 0;
+  for (int step = 0; step < 150; ++step) {
+    const StepSummary summary = deflated->Step();
+    cholmod->Step();
+    ASSERT_TRUE(summary.finite) << step;
+    EXPECT_TRUE(summary.converged) << step;
+    EXPECT_EQ(summary.num_failed_solves, 0) << step;
+    sizes.insert(deflated->simulator->system()->rows());
+    num_deflated_steps += deflated->simulator->last_solve_summary().recycled_dimension > 0;
+    min_gap = std::min(min_gap, MinGroundGapOfAll(*deflated->model, deflated->state,
+                                                  Vector3::UnitY()));
+    for (int s = 0; s < deflated->model->num_segments(); ++s) {
+      deviation = std::max(deviation,
+                           (deflated->state.positions[s] - cholmod->state.positions[s]).norm());
+    }
+  }
+  RecordProperty("deflated_steps", num_deflated_steps);
+  char deviation_text[32];
+  std::snprintf(deviation_text, sizeof(deviation_text), "%.3g", deviation);
+  RecordProperty("max_deviation_from_cholmod_m", deviation_text);
+  EXPECT_GT(min_gap, -kPenetrationTolerance);
+  // The coupled systems are solved to rtol 1e-10 by both solvers, so the paths agree far below
+  // the outer tolerance: measured 6.9e-9 m after 150 steps with impacts; 1e-6 m (as for the
+  // solvers without contacts, RodSimulatorTest.AllLinearSolversGiveTheDirectTrajectory) leaves
+  // room for another machine's rounding to grow through the impacts.
+  constexpr double kTrajectoryTolerance = 1e-6;  // m
+  EXPECT_LT(deviation, kTrajectoryTolerance);
+  // Systems without and with contact rows, of more than one size with rows.
+  EXPECT_EQ(*sizes.begin(), joint_rows);
+  EXPECT_GE(sizes.size(), 3u);
+  // The space is still used where the size repeats.
+  EXPECT_GT(num_deflated_steps, 0);
 }
 
 TEST(CoupledContactTest, DirectUsesCholmodForSystemsWithContactRowsAndSaysSo) {

@@ -9,7 +9,9 @@
 
 #include <gtest/gtest.h>
 
+#include "rod/block_tridiagonal_solver.h"
 #include "rod/rod_kernels.h"
+#include "warmstart/deflated_conjugate_gradient.h"
 
 namespace rod {
 namespace {
@@ -369,6 +371,17 @@ TEST(RodSimulatorTest, AllLinearSolversGiveTheDirectTrajectory) {
        OperatorForm::kAssembled},
       {"cholmod", ProjectionSolverType::kCholmod, warmstart::PreconditionerType::kNone,
        OperatorForm::kAssembled},
+      // The recycled space changes the path of each solve, not the target it must meet.
+      {"deflated_cg(jacobi), blocks", ProjectionSolverType::kDeflatedConjugateGradient,
+       warmstart::PreconditionerType::kJacobi, OperatorForm::kBlocks},
+      {"deflated_cg(jacobi), matrix-free", ProjectionSolverType::kDeflatedConjugateGradient,
+       warmstart::PreconditionerType::kJacobi, OperatorForm::kMatrixFree},
+      {"deflated_cg(none)", ProjectionSolverType::kDeflatedConjugateGradient,
+       warmstart::PreconditionerType::kNone, OperatorForm::kAssembled},
+      {"deflated_cg(block_jacobi)", ProjectionSolverType::kDeflatedConjugateGradient,
+       warmstart::PreconditionerType::kBlockJacobi, OperatorForm::kAssembled},
+      {"deflated_cg(incomplete_cholesky)", ProjectionSolverType::kDeflatedConjugateGradient,
+       warmstart::PreconditionerType::kIncompleteCholesky, OperatorForm::kAssembled},
   };
   for (const SolverCase& solver_case : cases) {
     SimulatorOptions options = DirectOptions(0.02);
@@ -381,6 +394,143 @@ TEST(RodSimulatorTest, AllLinearSolversGiveTheDirectTrajectory) {
     const double deviation = MaxDeviation(BendingRodPositions(options, kNumSteps), reference);
     EXPECT_LT(deviation, kTrajectoryTolerance) << solver_case.name;
   }
+}
+
+SimulatorOptions DeflatedOptions() {
+  SimulatorOptions options;
+  options.solver.type = ProjectionSolverType::kDeflatedConjugateGradient;
+  options.solver.inner.relative_tolerance = 1e-10;
+  options.solver.inner.max_num_iterations = 100000;
+  options.solver.inner.policy = warmstart::StoppingPolicy::kPerSystem;
+  return options;
+}
+
+TEST(RodSimulatorTest, DeflatedConjugateGradientKeepsItsSpaceAcrossOuterIterationsAndSteps) {
+  // One solve per step (K = 1): a deflated solve in step s > 0 can only use a space harvested in
+  // an earlier step, so the solver object, and its space, must live for the run.
+  SimulatorOptions options = DeflatedOptions();
+  options.solver.outer = FixedOuterIterations(1);
+  auto simulation = MakeSimulation({BendingRod(20)}, Gravity(), options);
+  EXPECT_EQ(simulation->simulator->SolverName(), "deflated_conjugate_gradient(jacobi,8)");
+  int deflated_steps = 0;
+  constexpr int kNumSteps = 20;
+  for (int step = 0; step < kNumSteps; ++step) {
+    const StepSummary summary = simulation->simulator->Step(&simulation->state);
+    ASSERT_TRUE(summary.finite);
+    const warmstart::SolveSummary& solve = simulation->simulator->last_solve_summary();
+    EXPECT_TRUE(solve.IsConverged()) << step << ": " << solve.BriefReport();
+    if (step == 0) {
+      EXPECT_EQ(solve.recycled_dimension, 0) << "nothing to recycle before the first solve";
+    }
+    deflated_steps += solve.recycled_dimension == options.solver.deflated.recycled_dimension;
+  }
+  // The refresh rule may drop a space that stopped helping (the next solve is then plain and
+  // harvests again), so not every step need be deflated; most must be.
+  EXPECT_GE(deflated_steps, kNumSteps / 2);
+  // Several outer iterations: the space harvested in one serves the next.
+  options.solver.outer = FixedOuterIterations(4);
+  auto outer = MakeSimulation({BendingRod(20)}, Gravity(), options);
+  const StepSummary summary = outer->simulator->Step(&outer->state);
+  EXPECT_EQ(summary.num_outer_iterations, 4);
+  EXPECT_EQ(outer->simulator->last_solve_summary().recycled_dimension,
+            options.solver.deflated.recycled_dimension)
+      << outer->simulator->last_solve_summary().recycled_space_note;
+}
+
+TEST(RodSimulatorTest, DeflatedConjugateGradientSavesIterationsOverConjugateGradient) {
+  // The same run, the same stopping rule: deflating the lowest modes of S must cost fewer CG
+  // iterations than plain Jacobi-CG (measured: 1417 against 2427; the scenes' numbers are in
+  // docs/warmstart.md, "Recycled Krylov spaces in the simulators").
+  constexpr int kNumSteps = 30;
+  SimulatorOptions cg = DeflatedOptions();
+  cg.solver.type = ProjectionSolverType::kConjugateGradient;
+  int cg_iterations = 0, deflated_iterations = 0;
+  BendingRodPositions(cg, kNumSteps, &cg_iterations);
+  BendingRodPositions(DeflatedOptions(), kNumSteps, &deflated_iterations);
+  RecordProperty("cg_iterations", cg_iterations);
+  RecordProperty("deflated_iterations", deflated_iterations);
+  EXPECT_LT(deflated_iterations, cg_iterations);
+}
+
+TEST(RodSimulatorTest, DeflatedConjugateGradientDropsASpaceOfAnotherSizeAndStillSolves) {
+  // Two rods' projection systems (19 and 9 joints: 114 and 54 rows) fed in turn to one solver,
+  // as coupled contact rows make the system grow and shrink: each change of size must drop the
+  // space (and say so), and every solve must still meet its own criteria, checked here by the
+  // residual recomputed from x, and agree with the exact block-tridiagonal solution.
+  auto large = MakeSimulation({BendingRod(20)}, Gravity(), DirectOptions(0.02));
+  auto small = MakeSimulation({BendingRod(10)}, Gravity(), DirectOptions(0.02));
+  large->simulator->Step(&large->state);
+  small->simulator->Step(&small->state);
+  const ProjectionSystem& large_system = *large->simulator->system();
+  const ProjectionSystem& small_system = *small->simulator->system();
+  ASSERT_EQ(large_system.rows(), 114);
+  ASSERT_EQ(small_system.rows(), 54);
+  ProjectionSolverOptions options = DeflatedOptions().solver;
+  std::unique_ptr<warmstart::LinearSolver> solver = CreateProjectionSolver(options);
+  const auto& deflated = dynamic_cast<const warmstart::DeflatedConjugateGradientSolver&>(*solver);
+  BlockTridiagonalSolver direct;
+  warmstart::StoppingCriteria criteria;
+  criteria.relative_tolerance = 1e-10;
+  criteria.max_num_iterations = 100000;
+  // The residual is recomputed here in another order of summation than the solver's own check:
+  // allow rounding of a few ulps of ||S|| ||x|| on top of the tolerance.
+  constexpr double kResidualRoundingFactor = 1.01;
+  // ||x - x*|| <= cond(S) ||r|| / ||b|| ||x*||; these stiff rods have cond(S) up to ~1e5
+  // (E = 1e5 Pa, bend and stretch rows), so rtol 1e-10 bounds the error by ~1e-5 of ||x*||.
+  constexpr double kSolutionTolerance = 1e-5;
+  const std::vector<const ProjectionSystem*> sequence = {&large_system, &large_system,
+                                                         &small_system, &small_system,
+                                                         &large_system, &small_system};
+  for (size_t k = 0; k < sequence.size(); ++k) {
+    const ProjectionSystem& system = *sequence[k];
+    warmstart::Vector rhs(system.rows());
+    for (int i = 0; i < rhs.size(); ++i) rhs[i] = std::sin(0.7 * i + 0.3 * k) * 1e-3;
+    warmstart::Vector x;
+    const warmstart::SolveSummary summary = solver->Solve(system, rhs, criteria, &x);
+    ASSERT_TRUE(summary.IsConverged()) << k << ": " << summary.BriefReport();
+    ASSERT_EQ(x.size(), system.rows());
+    warmstart::Vector product(system.rows());
+    system.Apply(x, product);
+    EXPECT_LE((rhs - product).norm(), kResidualRoundingFactor * 1e-10 * rhs.norm()) << k;
+    warmstart::Vector exact;
+    ASSERT_TRUE(direct.Solve(system, rhs, criteria, &exact).IsConverged());
+    EXPECT_LE((x - exact).norm(), kSolutionTolerance * exact.norm()) << k;
+    const bool size_changed = k > 0 && sequence[k - 1]->rows() != system.rows();
+    if (size_changed) {
+      EXPECT_EQ(summary.recycled_dimension, 0) << k;
+      EXPECT_NE(summary.recycled_space_note.find("recycled space dropped: it has"),
+                std::string::npos)
+          << k << ": " << summary.recycled_space_note;
+    } else if (k > 0) {
+      EXPECT_GT(summary.recycled_dimension, 0) << k << ": " << summary.recycled_space_note;
+    }
+    // After every solve a fresh space of the new size is kept.
+    EXPECT_EQ(deflated.recycled_space().rows(), system.rows()) << k;
+  }
+}
+
+TEST(RodSimulatorTest, RejectsInvalidRecycledSpaceOptionsWithTheKeyNamed) {
+  SimulatorOptions options = DeflatedOptions();
+  std::string error;
+  EXPECT_TRUE(CheckSimulatorOptions(options, &error)) << error;
+  options.solver.deflated.recycled_dimension = 0;
+  EXPECT_FALSE(CheckSimulatorOptions(options, &error));
+  EXPECT_EQ(error, "solver.recycled_dimension: value 0 is out of range ([1, 256], an integer)");
+  EXPECT_EQ(RodSimulator::Create(RodModel(), options, &error), nullptr);
+  options.solver.deflated.recycled_dimension = 8;
+  options.solver.deflated.max_rate_ratio = -1;
+  EXPECT_FALSE(CheckSimulatorOptions(options, &error));
+  EXPECT_EQ(error, "solver.max_rate_ratio: value -1 is out of range (> 0)");
+  // The space's fields are not read by cg, so they are not validated there.
+  options.solver.type = ProjectionSolverType::kConjugateGradient;
+  EXPECT_TRUE(CheckSimulatorOptions(options, &error)) << error;
+  // incomplete_cholesky needs the entries of S, as for cg.
+  options = DeflatedOptions();
+  options.solver.preconditioner = warmstart::PreconditionerType::kIncompleteCholesky;
+  options.solver.operator_form = OperatorForm::kMatrixFree;
+  EXPECT_FALSE(CheckSimulatorOptions(options, &error));
+  EXPECT_NE(error.find("deflated_conjugate_gradient(incomplete_cholesky,8)"), std::string::npos)
+      << error;
 }
 
 TEST(RodSimulatorTest, NonlinearGaussSeidelConvergesToTheDirectTrajectory) {

@@ -9,6 +9,8 @@
 #include <filesystem>
 #include <fstream>
 #include <set>
+#include <tuple>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -170,6 +172,63 @@ TEST(SceneTest, CeresOptionsAreParsedValidatedAndRoundTripped) {
                       {"solver.ceres.max_iterations"});
   ExpectErrorMentions(R"({"rods": [{}], "solver": {"ceres": {"thread_count": 2}}})",
                       {"solver.ceres.thread_count"});
+}
+
+TEST(SceneTest, DeflatedConjugateGradientOptionsAreParsedValidatedAndRoundTripped) {
+  Scene scene;
+  std::string error;
+  ASSERT_TRUE(ParseScene(nlohmann::json::parse(R"({"rods": [{}], "solver": {"type": "deflated_cg",
+      "preconditioner": "block_jacobi", "recycled_dimension": 12, "harvest_num_directions": 40,
+      "max_condition_number": 1e6, "max_rate_ratio": 1.5}})"),
+                         "s", &scene, &error))
+      << error;
+  const ProjectionSolverOptions& solver = scene.simulator.solver;
+  EXPECT_EQ(solver.type, ProjectionSolverType::kDeflatedConjugateGradient);
+  EXPECT_EQ(solver.preconditioner, warmstart::PreconditionerType::kBlockJacobi);
+  EXPECT_EQ(solver.deflated.recycled_dimension, 12);
+  EXPECT_EQ(solver.deflated.harvest_num_directions, 40);
+  EXPECT_EQ(solver.deflated.max_condition_number, 1e6);
+  EXPECT_EQ(solver.deflated.max_rate_ratio, 1.5);
+  Scene again;
+  ASSERT_TRUE(ParseScene(SceneToJson(scene), "again", &again, &error)) << error;
+  EXPECT_EQ(again.simulator.solver.type, ProjectionSolverType::kDeflatedConjugateGradient);
+  EXPECT_EQ(again.simulator.solver.deflated.recycled_dimension, 12);
+  EXPECT_EQ(again.simulator.solver.deflated.max_rate_ratio, 1.5);
+  // The space's keys are written only for deflated_cg, as the Ceres keys only for ceres.
+  EXPECT_FALSE(SceneToJson(Scene{}).at("solver").contains("recycled_dimension"));
+  // Each bad value names the key, the value and the range (the library's schema declares them).
+  for (const auto& [text, key, value, range] :
+       std::vector<std::tuple<std::string, std::string, std::string, std::string>>{
+           {R"("recycled_dimension": 0)", "solver.recycled_dimension", "0", "[1, 256], an integer"},
+           {R"("recycled_dimension": 300)", "solver.recycled_dimension", "300",
+            "[1, 256], an integer"},
+           {R"("harvest_num_directions": 0)", "solver.harvest_num_directions", "0",
+            "[1, 512], an integer"},
+           {R"("max_condition_number": 1)", "solver.max_condition_number", "1", "> 1"},
+           {R"("max_rate_ratio": 0)", "solver.max_rate_ratio", "0", "> 0"}}) {
+    const std::string message =
+        ParseError(R"({"rods": [{}], "solver": {"type": "deflated_cg", )" + text + "}}");
+    EXPECT_NE(message.find(key + ": value " + value + " is out of range (" + range + ")"),
+              std::string::npos)
+        << message;
+  }
+  // With another type the space's values are not used, so they are not validated (integers
+  // excepted: the reader checks every integer's range before converting it).
+  Scene cg;
+  EXPECT_TRUE(ParseScene(nlohmann::json::parse(
+                             R"({"rods": [{}], "solver": {"type": "cg", "max_rate_ratio": 0}})"),
+                         "cg", &cg, &error))
+      << error;
+  // The command line goes through the same declaration.
+  EXPECT_TRUE(SetSceneOption("solver.type", "deflated_cg", "--solver", &scene, &error)) << error;
+  EXPECT_TRUE(SetSceneOption("solver.recycled_dimension", "16", "--recycled-dimension", &scene,
+                             &error))
+      << error;
+  EXPECT_EQ(scene.simulator.solver.deflated.recycled_dimension, 16);
+  EXPECT_FALSE(SetSceneOption("solver.recycled_dimension", "0", "--recycled-dimension", &scene,
+                              &error));
+  EXPECT_EQ(error, "--recycled-dimension: value '0' is out of range ([1, 256], an integer)");
+  EXPECT_EQ(scene.simulator.solver.deflated.recycled_dimension, 16);  // unchanged
 }
 
 TEST(SceneTest, MissingAndMalformedFilesAreErrorsNamingTheFile) {
@@ -379,7 +438,7 @@ TEST(SceneTest, CommandLineOptionsUseTheSchemasChecks) {
   EXPECT_EQ(error, "--tolerance: value '2' is out of range ([0, 1))");
   EXPECT_EQ(scene.simulator.solver.inner.relative_tolerance, 1e-3);  // unchanged
   EXPECT_FALSE(SetSceneOption("solver.type", "magic", "--solver", &scene, &error));
-  EXPECT_NE(error.find("allowed: cg, gauss_seidel"), std::string::npos) << error;
+  EXPECT_NE(error.find("allowed: cg, deflated_cg, gauss_seidel"), std::string::npos) << error;
   EXPECT_FALSE(SetSceneOption("solver.type", "guess_only", "--solver", &scene, &error))
       << "the end-to-end mode is not a way to simulate";
   EXPECT_FALSE(SetSceneOption("steps", "2.5", "--steps", &scene, &error));

@@ -57,15 +57,17 @@ const char* ProjectionSolverTypeToString(ProjectionSolverType type) {
     case ProjectionSolverType::kXpbdGaussSeidel: return "xpbd_gauss_seidel";
     case ProjectionSolverType::kCeres: return "ceres";
     case ProjectionSolverType::kGuessOnly: return "guess_only";
+    case ProjectionSolverType::kDeflatedConjugateGradient: return "deflated_cg";
   }
   return "unknown";
 }
 
 const std::vector<ProjectionSolverType>& SelectableProjectionSolverTypes() {
   static const std::vector<ProjectionSolverType> types = {
-      ProjectionSolverType::kConjugateGradient, ProjectionSolverType::kGaussSeidel,
-      ProjectionSolverType::kCholmod,           ProjectionSolverType::kDirect,
-      ProjectionSolverType::kXpbdGaussSeidel,   ProjectionSolverType::kCeres};
+      ProjectionSolverType::kConjugateGradient, ProjectionSolverType::kDeflatedConjugateGradient,
+      ProjectionSolverType::kGaussSeidel,       ProjectionSolverType::kCholmod,
+      ProjectionSolverType::kDirect,            ProjectionSolverType::kXpbdGaussSeidel,
+      ProjectionSolverType::kCeres};
   return types;
 }
 
@@ -121,6 +123,10 @@ bool IsLinear(const ProjectionSolverOptions& o) {
          o.type != ProjectionSolverType::kCeres;
 }
 
+bool IsDeflated(const ProjectionSolverOptions& o) {
+  return o.type == ProjectionSolverType::kDeflatedConjugateGradient;
+}
+
 }  // namespace
 
 const warmstart::OptionSchema<ProjectionSolverOptions>& ProjectionSolverSchema() {
@@ -137,8 +143,13 @@ const warmstart::OptionSchema<ProjectionSolverOptions>& ProjectionSolverSchema()
          warmstart::PreconditionerTypeToString,
          [](Options& o) -> warmstart::PreconditionerType& { return o.preconditioner; },
          "of the conjugate gradient")
-        .When([](const Options& o) { return o.type == ProjectionSolverType::kConjugateGradient; },
-              "type cg");
+        .When([](const Options& o) {
+                return o.type == ProjectionSolverType::kConjugateGradient || IsDeflated(o);
+              },
+              "type cg or deflated_cg");
+    s.Include(warmstart::RecycledSpaceSchema(),
+              [](Options& o) -> warmstart::DeflatedConjugateGradientOptions& { return o.deflated; },
+              IsDeflated);
     s.Choice<OperatorForm>("operator", AllOperatorForms(), OperatorFormToString,
                            [](Options& o) -> OperatorForm& { return o.operator_form; },
                            "how S applies itself: 6x6 blocks, CSR, or matrix-free")

@@ -13,6 +13,7 @@
 #include "rod/tree_ldlt_solver.h"
 #include "warmstart/cholmod_solver.h"
 #include "warmstart/conjugate_gradient.h"
+#include "warmstart/deflated_conjugate_gradient.h"
 #include "warmstart/enum_names.h"
 #include "warmstart/gauss_seidel.h"
 #include "warmstart/scoped_timer.h"
@@ -133,6 +134,16 @@ std::unique_ptr<warmstart::LinearSolver> CreateProjectionSolver(
       cg.preconditioner = options.preconditioner;
       cg.block_size = 6;
       return std::make_unique<warmstart::ConjugateGradientSolver>(cg);
+    }
+    case ProjectionSolverType::kDeflatedConjugateGradient: {
+      // The recycled space's fields from the options, the preconditioner as for cg. The solver
+      // object lives as long as the simulator, so its space carries over outer iterations and
+      // steps; its safeguard drops a space of another size (coupled contact rows).
+      warmstart::DeflatedConjugateGradientOptions deflated = options.deflated;
+      deflated.preconditioner = options.preconditioner;
+      deflated.block_size = 6;
+      deflated.record_residual_history = false;
+      return std::make_unique<warmstart::DeflatedConjugateGradientSolver>(deflated);
     }
     case ProjectionSolverType::kGaussSeidel: {
       warmstart::GaussSeidelOptions gs;

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "warmstart/classical_warm_starts.h"
+#include "warmstart/deflated_conjugate_gradient.h"
 #include "warmstart/inner_stopping.h"
 #include "warmstart/option_schema.h"
 #include "warmstart/outer_loop.h"
@@ -41,6 +42,11 @@ enum class ProjectionSolverType {
   /// evaluate --study stability), where a network replaces the solver; never a way to simulate,
   /// so scenes and --solver cannot select it (ParseProjectionSolverType does not accept it).
   kGuessOnly,
+  /// "deflated_cg": deflated preconditioned CG with a recycled Krylov space
+  /// (warmstart::DeflatedConjugateGradientSolver). One solver object serves the whole run, so
+  /// the space harvested in one solve deflates the next, across outer iterations and steps; a
+  /// system of another size (coupled contact rows joining or leaving) drops it.
+  kDeflatedConjugateGradient,
 };
 const char* ProjectionSolverTypeToString(ProjectionSolverType type);
 bool ParseProjectionSolverType(const std::string& name, ProjectionSolverType* type);
@@ -127,8 +133,13 @@ inline warmstart::OuterLoopOptions FixedOuterIterations(int k) {
 /// that type is selected (IsValid).
 struct ProjectionSolverOptions {
   ProjectionSolverType type = ProjectionSolverType::kConjugateGradient;
-  /// cg only.
+  /// cg and deflated_cg (block_jacobi: the joints' 6x6 blocks).
   warmstart::PreconditionerType preconditioner = warmstart::PreconditionerType::kJacobi;
+  /// deflated_cg only: the recycled space's fields (keys of warmstart::RecycledSpaceSchema():
+  /// "recycled_dimension", "harvest_num_directions", "max_condition_number", "max_rate_ratio").
+  /// Its preconditioner, block size and residual history are not read: CreateProjectionSolver
+  /// takes `preconditioner` above, block size 6 and no history, as for cg.
+  warmstart::DeflatedConjugateGradientOptions deflated;
   /// Linear solvers only. kBlocks: the 6x6 block SpMV is 3.7x faster than CSR at N = 1000
   /// (bench/rod) and the CSR matrix is still there for solvers that need entries.
   OperatorForm operator_form = OperatorForm::kBlocks;
@@ -148,7 +159,8 @@ struct ProjectionSolverOptions {
   bool IsValid(std::string* error) const;
 };
 
-/// The keys of a scene's "solver" object: "type", "preconditioner" (cg), "operator" and
+/// The keys of a scene's "solver" object: "type", "preconditioner" (cg, deflated_cg), the recycled
+/// space's keys (deflated_cg: "recycled_dimension", ...), "operator" and
 /// "contact_projection" (linear solvers), the inner stopping fields (linear solvers: "stopping", "relative_tolerance",
 /// "max_iterations", the Eisenstat-Walker ones), the outer fields ("outer_iterations",
 /// "constraint_tolerance"; not for ceres) and "start" (ceres); each checked only when it applies.

@@ -41,8 +41,9 @@
 
 namespace rod {
 
-/// The linear solver of a linear projection type (cg, gauss_seidel, cholmod, direct,
-/// guess_only); nullptr for xpbd_gauss_seidel and ceres.
+/// The linear solver of a linear projection type (cg, deflated_cg, gauss_seidel, cholmod, direct,
+/// guess_only); nullptr for xpbd_gauss_seidel and ceres. Options that fail IsValid give a
+/// solver whose solves report kInvalidInput (check them first: CheckSimulatorOptions).
 std::unique_ptr<warmstart::LinearSolver> CreateProjectionSolver(
     const ProjectionSolverOptions& options);
 /// The same for the systems of `model`: "direct" picks the exact solver for the model's

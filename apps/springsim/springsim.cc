@@ -27,7 +27,8 @@ commands:
              --shape cloth|chain                                         [cloth]
              --size N          particles per side (cloth) or in total    [20]
              --steps N                                                   [100]
-             --solver cg|gauss_seidel|cholmod                            [cg]
+             --solver cg|gauss_seidel|cholmod|deflated_cg                [cg]
+             --recycled-dimension K  deflated_cg: directions kept, [1, 256]   [8]
              --warm-start zero|previous|extrapolation|projection         [zero]
 common options:
   --time-step S     h in s                                               [0.01]
@@ -217,11 +218,25 @@ int Table(int argc, char** argv) {
 int Simulate(int argc, char** argv) {
   const auto flags = ParseFlags(argc, argv,
                                 {"--shape", "--size", "--steps", "--solver", "--warm-start",
-                                 "--time-step", "--tolerance", "--rtol", "--max-newton"});
+                                 "--recycled-dimension", "--time-step", "--tolerance", "--rtol",
+                                 "--max-newton"});
   springs::SpringSimulatorOptions options = CommonOptions(flags);
   const std::string solver = Flag(flags, "--solver", "cg");
   if (!springs::ParseSpringSolverType(solver, &options.solver.type)) {
-    throw UsageError("--solver: '" + solver + "' is not one of cg, gauss_seidel, cholmod");
+    throw UsageError("--solver: '" + solver +
+                     "' is not one of cg, gauss_seidel, cholmod, deflated_cg");
+  }
+  std::string error;
+  if (const auto it = flags.find("--recycled-dimension"); it != flags.end()) {
+    if (options.solver.type != springs::SpringSolverType::kDeflatedConjugateGradient) {
+      throw UsageError("--recycled-dimension needs --solver deflated_cg");
+    }
+    // The library's declaration checks it and names the flag.
+    if (!warmstart::RecycledSpaceSchema().SetFromText("recycled_dimension", it->second,
+                                                      "--recycled-dimension",
+                                                      &options.solver.deflated, &error)) {
+      throw UsageError(error);
+    }
   }
   const std::string guess = Flag(flags, "--warm-start", "zero");
   if (!warmstart::ParseWarmStartType(guess, &options.warm_start.type)) {
@@ -232,7 +247,6 @@ int Simulate(int argc, char** argv) {
   const int num_steps = ParsePositiveInt("--steps", Flag(flags, "--steps", "100"));
   const std::string shape = Flag(flags, "--shape", "cloth");
   springs::SpringModelDescription description;
-  std::string error;
   bool built = false;
   if (shape == "cloth") {
     built = springs::MakeClothDescription(TableCloth(size), &description, &error);

@@ -380,6 +380,13 @@ TEST(SpringSimulatorTest, EverySolverGivesTheCholmodTrajectory) {
     options.solver.gauss_seidel_block_size = block_size;
     variants.push_back(options);
   }
+  for (warmstart::PreconditionerType preconditioner :
+       {warmstart::PreconditionerType::kJacobi, warmstart::PreconditionerType::kBlockJacobi}) {
+    SpringSimulatorOptions options =
+        ComparisonOptions(SpringSolverType::kDeflatedConjugateGradient);
+    options.solver.preconditioner = preconditioner;
+    variants.push_back(options);
+  }
   for (const SpringSimulatorOptions& options : variants) {
     const ComparisonRun run = RunComparison(options);
     const double difference = (run.positions - reference.positions).lpNorm<Eigen::Infinity>();
@@ -414,6 +421,42 @@ TEST(SpringSimulatorTest, EveryClassicalWarmStartPlugsInAndKeepsTheTrajectory) {
         EXPECT_LT(run.num_inner_iterations, zero_iterations) << name;
       }
     }
+  }
+}
+
+TEST(SpringSimulatorTest, DeflatedConjugateGradientKeepsItsSpaceAcrossNewtonIterationsAndSteps) {
+  // The same cloth, the same stopping rule, with and without the recycled space: the space
+  // harvested in one Newton iteration deflates the next and survives into the next step (one
+  // solver object per simulator), which must save CG iterations, with a guess or without.
+  for (warmstart::WarmStartType type :
+       {warmstart::WarmStartType::kZero, warmstart::WarmStartType::kProjection}) {
+    SpringSimulatorOptions cg = ComparisonOptions(SpringSolverType::kConjugateGradient);
+    cg.warm_start.type = type;
+    SpringSimulatorOptions deflated = cg;
+    deflated.solver.type = SpringSolverType::kDeflatedConjugateGradient;
+    const ComparisonRun plain = RunComparison(cg);
+    auto simulation = MakeSimulation(Cloth(ComparisonCloth()), deflated);
+    EXPECT_EQ(simulation->simulator->SolverName(), "deflated_conjugate_gradient(block_jacobi,3,8)");
+    int iterations = 0;
+    for (int step = 0; step < 30; ++step) {
+      const StepSummary summary = simulation->simulator->Step(&simulation->state);
+      ASSERT_TRUE(summary.finite);
+      EXPECT_EQ(summary.num_failed_solves + summary.num_unconverged_solves, 0) << step;
+      iterations += summary.num_inner_iterations;
+      if (step > 0) {
+        // The first solve of this step was deflated by a space from an earlier step (the last
+        // solve's summary is the only one kept; any solve but the very first may be deflated).
+        EXPECT_GT(simulation->simulator->last_solve_summary().recycled_dimension, 0)
+            << step << ": " << simulation->simulator->last_solve_summary().recycled_space_note;
+      }
+    }
+    const std::string name = warmstart::WarmStartTypeToString(type);
+    RecordMeasurement("iterations_cg_" + name, plain.num_inner_iterations);
+    RecordMeasurement("iterations_deflated_" + name, iterations);
+    EXPECT_LT(iterations, plain.num_inner_iterations) << name;
+    const double difference =
+        (simulation->state.positions - plain.positions).lpNorm<Eigen::Infinity>();
+    EXPECT_LT(difference, kTrajectoryTolerance) << name;
   }
 }
 
@@ -579,7 +622,7 @@ TEST(SpringSimulatorTest, BadOptionsAreRejectedWithTheFieldNamed) {
     SpringSimulatorOptions options;
     std::string expected;
   };
-  std::vector<Case> cases(6);
+  std::vector<Case> cases(8);
   cases[0].options.time_step_in_seconds = 0;
   cases[0].expected = "time_step_in_seconds: value 0 is out of range (> 0 s)";
   cases[1].options.solver.type = SpringSolverType::kGaussSeidel;
@@ -594,6 +637,13 @@ TEST(SpringSimulatorTest, BadOptionsAreRejectedWithTheFieldNamed) {
   cases[4].expected = "warm_start.projection_num_vectors";
   cases[5].options.time_step_in_seconds = std::numeric_limits<double>::infinity();
   cases[5].expected = "time_step_in_seconds: value inf";
+  cases[6].options.solver.type = SpringSolverType::kDeflatedConjugateGradient;
+  cases[6].options.solver.deflated.recycled_dimension = 0;
+  cases[6].expected = "solver.recycled_dimension: value 0 is out of range ([1, 256], an integer)";
+  cases[7].options.solver.type = SpringSolverType::kDeflatedConjugateGradient;
+  cases[7].options.solver.deflated.harvest_num_directions = 513;
+  cases[7].expected =
+      "solver.harvest_num_directions: value 513 is out of range ([1, 512], an integer)";
   for (const Case& c : cases) {
     error.clear();
     EXPECT_FALSE(c.options.IsValid(&error));

@@ -11,6 +11,7 @@
 #include "springs/spring_kernels.h"
 #include "warmstart/cholmod_solver.h"
 #include "warmstart/conjugate_gradient.h"
+#include "warmstart/deflated_conjugate_gradient.h"
 #include "warmstart/enum_names.h"
 #include "warmstart/gauss_seidel.h"
 #include "warmstart/scoped_timer.h"
@@ -117,6 +118,7 @@ const char* SpringSolverTypeToString(SpringSolverType type) {
     case SpringSolverType::kConjugateGradient: return "cg";
     case SpringSolverType::kGaussSeidel: return "gauss_seidel";
     case SpringSolverType::kCholmod: return "cholmod";
+    case SpringSolverType::kDeflatedConjugateGradient: return "deflated_cg";
   }
   return "unknown";
 }
@@ -124,7 +126,8 @@ const char* SpringSolverTypeToString(SpringSolverType type) {
 bool ParseSpringSolverType(const std::string& name, SpringSolverType* type) {
   return warmstart::ParseEnumName(name,
                                   {SpringSolverType::kConjugateGradient,
-                                   SpringSolverType::kGaussSeidel, SpringSolverType::kCholmod},
+                                   SpringSolverType::kGaussSeidel, SpringSolverType::kCholmod,
+                                   SpringSolverType::kDeflatedConjugateGradient},
                                   SpringSolverTypeToString, type);
 }
 
@@ -154,6 +157,10 @@ bool SpringSolverOptions::IsValid(std::string* error) const {
       !warmstart::InnerStoppingSchema().Validate(inner, "solver.", error)) {
     return false;
   }
+  if (type == SpringSolverType::kDeflatedConjugateGradient &&
+      !warmstart::RecycledSpaceSchema().Validate(deflated, "solver.", error)) {
+    return false;
+  }
   return true;
 }
 
@@ -177,6 +184,13 @@ std::unique_ptr<warmstart::LinearSolver> CreateSpringSolver(const SpringSolverOp
       cg.preconditioner = options.preconditioner;
       cg.block_size = 3;
       return std::make_unique<warmstart::ConjugateGradientSolver>(cg);
+    }
+    case SpringSolverType::kDeflatedConjugateGradient: {
+      warmstart::DeflatedConjugateGradientOptions deflated = options.deflated;
+      deflated.preconditioner = options.preconditioner;
+      deflated.block_size = 3;
+      deflated.record_residual_history = false;
+      return std::make_unique<warmstart::DeflatedConjugateGradientSolver>(deflated);
     }
     case SpringSolverType::kGaussSeidel: {
       warmstart::GaussSeidelOptions gs;

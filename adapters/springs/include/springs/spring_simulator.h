@@ -54,6 +54,7 @@
 #include "springs/spring_state.h"
 #include "springs/spring_system.h"
 #include "warmstart/classical_warm_starts.h"
+#include "warmstart/deflated_conjugate_gradient.h"
 #include "warmstart/inner_stopping.h"
 #include "warmstart/linear_solver.h"
 #include "warmstart/outer_loop.h"
@@ -66,15 +67,23 @@ enum class SpringSolverType {
   kConjugateGradient,  ///< "cg": preconditioned CG (SpringSolverOptions::preconditioner).
   kGaussSeidel,        ///< "gauss_seidel": forward sweeps, point or 3x3 block.
   kCholmod,            ///< "cholmod": sparse Cholesky (the reference; ignores guesses).
+  /// "deflated_cg": CG deflated by a recycled Krylov space (warmstart::
+  /// DeflatedConjugateGradientSolver, SpringSolverOptions::deflated), kept for every Newton
+  /// iteration and step of the simulator (SetOptions makes a new solver and a new space).
+  kDeflatedConjugateGradient,
 };
 const char* SpringSolverTypeToString(SpringSolverType type);
-/// Parses "cg", "gauss_seidel", "cholmod"; false if unknown (*type untouched).
+/// Parses "cg", "gauss_seidel", "cholmod", "deflated_cg"; false if unknown (*type untouched).
 bool ParseSpringSolverType(const std::string& name, SpringSolverType* type);
 
 struct SpringSolverOptions {
   SpringSolverType type = SpringSolverType::kConjugateGradient;
-  /// cg only; block_jacobi uses the particles' 3x3 blocks.
+  /// cg and deflated_cg; block_jacobi uses the particles' 3x3 blocks.
   warmstart::PreconditionerType preconditioner = warmstart::PreconditionerType::kBlockJacobi;
+  /// deflated_cg only: the recycled space's fields (warmstart::RecycledSpaceSchema(), keys
+  /// "solver.recycled_dimension", ...). Its preconditioner, block size and residual history are
+  /// not read: CreateSpringSolver takes `preconditioner`, block size 3 and no history, as for cg.
+  warmstart::DeflatedConjugateGradientOptions deflated;
   int gauss_seidel_block_size = 3;  ///< gauss_seidel only: 1 (point) or 3 (a particle's block).
   /// Backtrack each Newton correction until the incremental potential decreases (design note).
   bool line_search = true;

@@ -1,4 +1,5 @@
-// The solvers (conjugate gradient with every preconditioner, Gauss-Seidel / SOR, CHOLMOD) and
+// The solvers (conjugate gradient with every preconditioner, deflated CG with its recycled space,
+// Gauss-Seidel / SOR, CHOLMOD) and
 // their summary as Python classes. Options are checked at construction with the library's own
 // IsValid messages; every solve checks its inputs through LinearSolver::Solve's checks before the
 // warm start or the solver is touched, and releases the GIL while it runs.
@@ -14,6 +15,7 @@
 #include "warm_start_handle.h"
 #include "warmstart/cholmod_solver.h"
 #include "warmstart/conjugate_gradient.h"
+#include "warmstart/deflated_conjugate_gradient.h"
 #include "warmstart/gauss_seidel.h"
 #include "warmstart/option_schema.h"
 #include "warmstart/preconditioner.h"
@@ -34,6 +36,11 @@ struct SolverHandle {
   std::mutex mutex;
 };
 struct ConjugateGradientHandle : SolverHandle {};
+struct DeflatedConjugateGradientHandle : SolverHandle {
+  warmstart::DeflatedConjugateGradientSolver& deflated() {
+    return static_cast<warmstart::DeflatedConjugateGradientSolver&>(*solver);
+  }
+};
 struct GaussSeidelHandle : SolverHandle {};
 struct CholmodHandle : SolverHandle {};
 
@@ -192,6 +199,15 @@ void BindSolvers(py::module_& module) {
                              })
       .def_readonly("guess_scale", &SolveSummary::guess_scale)
       .def_readonly("guess_time_in_seconds", &SolveSummary::guess_time_in_seconds)
+      .def_readonly("recycled_dimension", &SolveSummary::recycled_dimension,
+                    "DeflatedConjugateGradient: directions deflated in this solve (0: plain CG); "
+                    "-1 for the other solvers")
+      .def_readonly("deflated_initial_residual_norm", &SolveSummary::deflated_initial_residual_norm,
+                    "DeflatedConjugateGradient: ||b - A x0|| after the Galerkin start")
+      .def_readonly("recycled_space_note", &SolveSummary::recycled_space_note,
+                    "DeflatedConjugateGradient: why the space was reduced or dropped, if it was")
+      .def_readonly("recycled_space_seconds", &SolveSummary::recycled_space_seconds,
+                    "DeflatedConjugateGradient: the part of time_in_seconds the space cost")
       .def("brief_report", &SolveSummary::BriefReport)
       .def("__repr__", [](const SolveSummary& s) { return "<SolveSummary " + s.BriefReport() + ">"; });
 
@@ -225,6 +241,69 @@ void BindSolvers(py::module_& module) {
            }),
            py::kw_only(), py::arg("preconditioner") = "jacobi", py::arg("block_size") = 6,
            py::arg("record_residual_history") = false);
+
+  py::class_<DeflatedConjugateGradientHandle, SolverHandle,
+             std::shared_ptr<DeflatedConjugateGradientHandle>>(
+      module, "DeflatedConjugateGradient",
+      "Deflated preconditioned CG with a recycled Krylov space (SPD): the k approximate low "
+      "eigenvectors harvested from each solve deflate the next, so one object should solve the "
+      "whole sequence. preconditioner and block_size as ConjugateGradient; recycled_dimension k; "
+      "harvest_num_directions, max_condition_number, max_rate_ratio as in docs/warmstart.md "
+      "(\"Recycled Krylov spaces\"). A system of another size drops the space.")
+      .def(py::init([](const std::string& preconditioner, int block_size, int recycled_dimension,
+                       int harvest_num_directions, double max_condition_number,
+                       double max_rate_ratio, bool record_residual_history) {
+             warmstart::DeflatedConjugateGradientOptions options;
+             if (!warmstart::ParsePreconditionerType(preconditioner, &options.preconditioner)) {
+               throw py::value_error(warmstart::NotAllowedMessage(
+                   "preconditioner", preconditioner,
+                   warmstart::EnumNames(warmstart::AllPreconditionerTypes(),
+                                        &warmstart::PreconditionerTypeToString)));
+             }
+             options.block_size = block_size;
+             options.recycled_dimension = recycled_dimension;
+             options.harvest_num_directions = harvest_num_directions;
+             options.max_condition_number = max_condition_number;
+             options.max_rate_ratio = max_rate_ratio;
+             options.record_residual_history = record_residual_history;
+             CheckOptions(options);
+             auto handle = std::make_shared<DeflatedConjugateGradientHandle>();
+             handle->solver = std::make_unique<warmstart::DeflatedConjugateGradientSolver>(options);
+             return handle;
+           }),
+           py::kw_only(), py::arg("preconditioner") = "jacobi", py::arg("block_size") = 6,
+           py::arg("recycled_dimension") = 8, py::arg("harvest_num_directions") = 64,
+           py::arg("max_condition_number") = 1e8, py::arg("max_rate_ratio") = 1.0,
+           py::arg("record_residual_history") = false)
+      .def_property_readonly(
+          "recycled_dimension",
+          [](DeflatedConjugateGradientHandle& s) {
+            std::lock_guard<std::mutex> lock(s.mutex);
+            return s.deflated().recycled_dimension();
+          },
+          "directions kept now (0 before the first solve and after a drop)")
+      .def_property_readonly(
+          "recycled_space",
+          [](DeflatedConjugateGradientHandle& s) {
+            std::lock_guard<std::mutex> lock(s.mutex);
+            const warmstart::Matrix& w = s.deflated().recycled_space();
+            // A copy (n x k, C order): the solver replaces its space at every solve.
+            py::array_t<double> array({static_cast<py::ssize_t>(w.rows()),
+                                       static_cast<py::ssize_t>(w.cols())});
+            auto view = array.mutable_unchecked<2>();
+            for (py::ssize_t i = 0; i < w.rows(); ++i) {
+              for (py::ssize_t j = 0; j < w.cols(); ++j) view(i, j) = w(i, j);
+            }
+            return array;
+          },
+          "a copy of the kept directions W (n x recycled_dimension)")
+      .def(
+          "reset_recycled_space",
+          [](DeflatedConjugateGradientHandle& s) {
+            std::lock_guard<std::mutex> lock(s.mutex);
+            s.deflated().ResetRecycledSpace();
+          },
+          "forgets the space and the plain-iteration reference rate (a new problem)");
 
   py::class_<GaussSeidelHandle, SolverHandle, std::shared_ptr<GaussSeidelHandle>>(
       module, "GaussSeidel",

@@ -14,6 +14,7 @@ from ._core import (
     Cholmod,
     ClassicalWarmStart,
     ConjugateGradient,
+    DeflatedConjugateGradient,
     GalerkinCombination,
     GaussSeidel,
     GraphNetwork,
@@ -29,7 +30,7 @@ from . import rod
 
 __all__ = [
     "CallableWarmStart", "Cholmod", "ClassicalWarmStart", "ConjugateGradient",
-    "GalerkinCombination", "GaussSeidel", "GraphNetwork", "LearnedWarmStart", "Matrix",
+    "DeflatedConjugateGradient", "GalerkinCombination", "GaussSeidel", "GraphNetwork", "LearnedWarmStart", "Matrix",
     "SolveSummary", "Solver", "WarmStart", "preconditioners", "warm_start_types", "rod", "solve",
 ]
 

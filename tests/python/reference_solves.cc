@@ -3,8 +3,9 @@
 // and prints each solve's termination, iterations and solution as exact hexadecimal floats.
 //   reference_solves FILE SOLVER WARM_START
 // FILE: "num_systems n" then per system nnz, indptr (n + 1), indices, data, rhs (%.17g numbers).
-// SOLVER: cg-none, cg-jacobi, cg-block_jacobi, cg-incomplete_cholesky, gauss_seidel, block_gauss_seidel,
-// sor, cholmod. WARM_START: none (x0 = 0 each solve) or a classical type: zero, previous,
+// SOLVER: cg-none, cg-jacobi, cg-block_jacobi, cg-incomplete_cholesky, deflated-jacobi (k = 4,
+// l = 16: one object for the sequence, so later solves are deflated), gauss_seidel,
+// block_gauss_seidel, sor, cholmod. WARM_START: none (x0 = 0 each solve) or a classical type: zero, previous,
 // extrapolation1, extrapolation2, projection.
 #include <cstdio>
 #include <fstream>
@@ -14,6 +15,7 @@
 #include "warmstart/cholmod_solver.h"
 #include "warmstart/classical_warm_starts.h"
 #include "warmstart/conjugate_gradient.h"
+#include "warmstart/deflated_conjugate_gradient.h"
 #include "warmstart/gauss_seidel.h"
 #include "warmstart/solve_with_warm_start.h"
 
@@ -26,6 +28,12 @@ std::unique_ptr<LinearSolver> MakeSolver(const std::string& name) {
     ConjugateGradientOptions options;
     if (!ParsePreconditionerType(name.substr(3), &options.preconditioner)) return nullptr;
     return std::make_unique<ConjugateGradientSolver>(options);
+  }
+  if (name == "deflated-jacobi") {
+    DeflatedConjugateGradientOptions options;
+    options.recycled_dimension = 4;
+    options.harvest_num_directions = 16;
+    return std::make_unique<DeflatedConjugateGradientSolver>(options);
   }
   GaussSeidelOptions options;
   if (name == "gauss_seidel") return std::make_unique<GaussSeidelSolver>(options);
@@ -94,7 +102,8 @@ int main(int argc, char** argv) {
     const SolveSummary summary = warm_start != nullptr
                                      ? SolveWithWarmStart(*solver, *warm_start, op, rhs, criteria, &x)
                                      : solver->Solve(op, rhs, criteria, &x);
-    std::printf("%s %d", TerminationTypeToString(summary.termination_type), summary.num_iterations);
+    std::printf("%s %d %d", TerminationTypeToString(summary.termination_type),
+                summary.num_iterations, summary.recycled_dimension);
     for (int i = 0; i < x.size(); ++i) std::printf(" %a", x[i]);
     std::printf("\n");
   }

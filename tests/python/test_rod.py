@@ -56,6 +56,27 @@ def test_python_stepping_matches_rodsim_bit_for_bit(tmp_path, scene, steps, mode
     assert [s.violation for s in step_summaries] == summary["series"]["residual"]
 
 
+@pytest.mark.parametrize("scene, steps", [("bending_rod.json", 60), ("helix_on_ground.json", 60)])
+def test_the_deflated_solver_steps_bit_for_bit_as_rodsim(tmp_path, scene, steps):
+    # The recycled space lives in the one solver object of the run, in rodsim as in Python; with
+    # contacts too (alternating: the system keeps its size), combined with a classical guess.
+    trajectory, summary = rodsim_run(tmp_path, SCENES / scene, steps, "--solver", "deflated_cg",
+                                     "--recycled-dimension", "6", "--guess", "projection")
+    sim = ws.rod.Simulator(SCENES / scene, {"steps": steps, "solver.type": "deflated_cg",
+                                            "solver.recycled_dimension": 6,
+                                            "warm_start.type": "projection"})
+    assert sim.solver_name == summary["solver"] == "deflated_conjugate_gradient(jacobi,6)"
+    assert sim.warm_start_name == summary["warm_start"]
+    step_summaries = []
+    for frame in trajectory["frames"][1:]:
+        step_summaries.append(sim.step())
+        positions, orientations = frame_arrays(frame)
+        assert np.array_equal(sim.positions, positions)
+        assert np.array_equal(sim.orientations[:, [3, 0, 1, 2]], orientations)
+    assert [s.num_inner_iterations for s in step_summaries] == summary["series"]["inner_iterations"]
+    assert summary["failed_solves"] == 0
+
+
 def test_state_arrays_are_read_only_views_that_follow_the_state():
     sim = ws.rod.Simulator(SCENES / "bending_rod.json")
     positions, multipliers = sim.positions, sim.multipliers
@@ -99,6 +120,9 @@ def test_bad_scenes_and_options_raise_rodsim_messages(tmp_path):
         ws.rod.Simulator(SCENES / "bending_rod.json", {"solver.relative_tolerance": 2.0})
     with pytest.raises(ValueError, match="solver.type"):
         ws.rod.Simulator(SCENES / "bending_rod.json", {"solver.type": "magic"})
+    with pytest.raises(ValueError, match=r"solver.recycled_dimension: value '0' is out of range \(\[1, 256\], an integer\)"):
+        ws.rod.Simulator(SCENES / "bending_rod.json", {"solver.type": "deflated_cg",
+                                                       "solver.recycled_dimension": 0})
     with pytest.raises(ValueError, match="model"):
         ws.rod.Simulator(SCENES / "bending_rod.json", model=str(tmp_path / "none.json"))
     with pytest.raises(ValueError, match="combine_with"):

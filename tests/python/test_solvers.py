@@ -22,6 +22,8 @@ SOLVERS = {
     "cg-jacobi": lambda: ws.ConjugateGradient(preconditioner="jacobi"),
     "cg-block_jacobi": lambda: ws.ConjugateGradient(preconditioner="block_jacobi"),
     "cg-incomplete_cholesky": lambda: ws.ConjugateGradient(preconditioner="incomplete_cholesky"),
+    "deflated-jacobi": lambda: ws.DeflatedConjugateGradient(recycled_dimension=4,
+                                                            harvest_num_directions=16),
     "gauss_seidel": lambda: ws.GaussSeidel(),
     "block_gauss_seidel": lambda: ws.GaussSeidel(block_size=2, sweep="symmetric"),
     "sor": lambda: ws.GaussSeidel(relaxation=1.5),
@@ -65,13 +67,18 @@ def test_agrees_with_the_library_called_from_cpp_bit_for_bit(tmp_path, systems, 
                            check=True, capture_output=True, text=True).stdout.splitlines()
     solver = SOLVERS[solver_name]()
     warm_start = WARM_STARTS[warm_start_name]()
+    deflated_solves = 0
     for (A, b), line in zip(systems, lines, strict=True):
         x, summary = solver.solve(A, b, warm_start=warm_start, relative_tolerance=1e-8,
                                   max_num_iterations=2000)
-        termination, iterations, *values = line.split()
+        termination, iterations, recycled_dimension, *values = line.split()
         assert summary.termination == termination
         assert summary.num_iterations == int(iterations)
+        assert summary.recycled_dimension == int(recycled_dimension)
         assert np.array_equal(x, np.array([float.fromhex(v) for v in values]))
+        deflated_solves += summary.recycled_dimension > 0
+    # The deflated solver's later solves use the space of the earlier ones, in both languages.
+    assert (deflated_solves > 0) == solver_name.startswith("deflated")
 
 
 @pytest.mark.parametrize("solver_name", SOLVERS)
@@ -217,6 +224,44 @@ def test_options_are_validated_with_the_library_messages():
         ws.GaussSeidel(sweep="backward")
     with pytest.raises(ValueError, match='factorization: value "qr" is not allowed'):
         ws.Cholmod(factorization="qr")
+
+
+def test_the_deflated_solver_keeps_its_space_across_solves_and_drops_one_of_another_size():
+    sequence = spd_sequence(num_systems=6, n=200, seed=3)
+    solver = ws.DeflatedConjugateGradient(recycled_dimension=6, harvest_num_directions=24)
+    plain = ws.ConjugateGradient()
+    assert solver.name == "deflated_conjugate_gradient(jacobi,6)" and solver.recycled_dimension == 0
+    deflated_iterations = plain_iterations = 0
+    for k, (A, b) in enumerate(sequence):
+        x, summary = solver.solve(A, b, relative_tolerance=1e-10, max_num_iterations=5000)
+        x_plain, summary_plain = plain.solve(A, b, relative_tolerance=1e-10, max_num_iterations=5000)
+        assert summary.converged, summary.brief_report()
+        assert summary.recycled_dimension == (0 if k == 0 else 6), summary.recycled_space_note
+        assert np.linalg.norm(b - A @ x) <= summary.tolerance * (1 + 1e-6)
+        deflated_iterations += summary.num_iterations
+        plain_iterations += summary_plain.num_iterations
+    assert deflated_iterations < plain_iterations
+    assert solver.recycled_dimension == 6 and solver.recycled_space.shape == (200, 6)
+    # A system of another size: the space is dropped (and said so), the solve still converges.
+    A, b = spd_sequence(num_systems=1, n=150, seed=4)[0]
+    x, summary = solver.solve(A, b, relative_tolerance=1e-10, max_num_iterations=5000)
+    assert summary.converged and summary.recycled_dimension == 0
+    assert "recycled space dropped: it has 200 rows, the system 150" in summary.recycled_space_note
+    assert np.allclose(x, spla.spsolve(A.tocsc(), b), rtol=SOLUTION_TOLERANCE, atol=0)
+    assert solver.recycled_space.shape == (150, 6)
+    solver.reset_recycled_space()
+    assert solver.recycled_dimension == 0
+    # The other solvers leave the recycled fields at -1.
+    assert summary_plain.recycled_dimension == -1 and summary_plain.recycled_space_seconds == -1
+
+
+def test_the_deflated_solver_options_are_validated_with_the_library_messages():
+    with pytest.raises(ValueError, match=r"recycled_dimension: value 0 is out of range \(\[1, 256\], an integer\)"):
+        ws.DeflatedConjugateGradient(recycled_dimension=0)
+    with pytest.raises(ValueError, match=r"max_rate_ratio: value 0 is out of range \(> 0\)"):
+        ws.DeflatedConjugateGradient(max_rate_ratio=0.0)
+    with pytest.raises(ValueError, match='preconditioner: value "ilu" is not allowed'):
+        ws.DeflatedConjugateGradient(preconditioner="ilu")
 
 
 def test_an_indefinite_matrix_is_a_numerical_failure_not_an_exception():

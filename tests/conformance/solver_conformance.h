@@ -2,9 +2,10 @@
 // it with a traits type providing:
 //   static std::unique_ptr<warmstart::LinearSolver> Make();
 //   static constexpr int kMaxIterations;     // budget that suffices for the systems below
-// What a solver needs (entries, SPD, a block-tridiagonal pattern) and whether it starts from the
-// guess is read from its requirements(), which the suite checks against its behaviour: a solver
-// that solves only some patterns must reject the others as invalid input, naming the pattern.
+// What a solver needs (entries, SPD, a block-tridiagonal or loop-free block pattern) and whether
+// it starts from the guess is read from its requirements(), which the suite checks against its
+// behaviour: a solver that solves only some patterns must reject the others as invalid input,
+// naming the pattern, and must solve the patterns it claims (chains, trees of rigid bodies).
 #pragma once
 
 #include <gtest/gtest.h>
@@ -13,8 +14,12 @@
 #include <Eigen/Eigenvalues>
 #include <cmath>
 #include <limits>
+#include <algorithm>
+#include <iterator>
 #include <memory>
+#include <set>
 #include <string>
+#include <vector>
 
 #include "warmstart/cholmod_solver.h"
 #include "warmstart/linear_solver.h"
@@ -55,6 +60,62 @@ inline bool IsBlockTridiagonal6(const SparseMatrix& matrix) {
   return true;
 }
 
+// The graph of 6x6 blocks (block i adjacent to k != i if any entry of block (i, k) is stored).
+inline std::vector<std::set<int>> BlockGraph6(const SparseMatrix& matrix) {
+  std::vector<std::set<int>> adjacent(matrix.rows() / 6);
+  for (Eigen::Index row = 0; row < matrix.outerSize(); ++row) {
+    for (SparseMatrix::InnerIterator it(matrix, row); it; ++it) {
+      const int i = static_cast<int>(row / 6), k = static_cast<int>(it.col() / 6);
+      if (i == k) continue;
+      adjacent[i].insert(k);
+      adjacent[k].insert(i);
+    }
+  }
+  return adjacent;
+}
+
+// True if `matrix` has 6x6 blocks and its block graph is a tree of cliques (a "block graph":
+// every biconnected component is complete), what a loop-free rod structure gives. Checked here
+// independently of any solver through the characterisation chordal and diamond-free: every
+// edge's common neighbours are pairwise adjacent, and repeatedly removing a vertex whose
+// neighbours are pairwise adjacent removes every vertex. Quadratic or worse; for test sizes.
+inline bool IsLoopFreeBlocks6(const SparseMatrix& matrix) {
+  if (matrix.rows() % 6 != 0) return false;
+  std::vector<std::set<int>> adjacent = BlockGraph6(matrix);
+  auto pairwise_adjacent = [&](const std::vector<int>& vertices) {
+    for (size_t m = 0; m < vertices.size(); ++m) {
+      for (size_t n = m + 1; n < vertices.size(); ++n) {
+        if (!adjacent[vertices[m]].count(vertices[n])) return false;
+      }
+    }
+    return true;
+  };
+  const int num_blocks = static_cast<int>(adjacent.size());
+  for (int u = 0; u < num_blocks; ++u) {
+    for (int v : adjacent[u]) {
+      if (v < u) continue;
+      std::vector<int> common;
+      std::set_intersection(adjacent[u].begin(), adjacent[u].end(), adjacent[v].begin(),
+                            adjacent[v].end(), std::back_inserter(common));
+      if (!pairwise_adjacent(common)) return false;  // a diamond
+    }
+  }
+  std::vector<char> removed(num_blocks, 0);
+  for (int num_removed = 0; num_removed < num_blocks; ++num_removed) {
+    int simplicial = -1;
+    for (int u = 0; u < num_blocks && simplicial < 0; ++u) {
+      if (removed[u]) continue;
+      const std::vector<int> neighbours(adjacent[u].begin(), adjacent[u].end());
+      if (pairwise_adjacent(neighbours)) simplicial = u;
+    }
+    if (simplicial < 0) return false;  // a chordless cycle
+    removed[simplicial] = 1;
+    for (int v : adjacent[simplicial]) adjacent[v].erase(simplicial);
+    adjacent[simplicial].clear();
+  }
+  return true;
+}
+
 template <typename Traits>
 class SolverConformanceTest : public ::testing::Test {
  protected:
@@ -66,20 +127,33 @@ class SolverConformanceTest : public ::testing::Test {
   }
   bool Iterative() { return MakeSolver()->requirements().uses_initial_guess; }
 
-  // A solver restricted to block-tridiagonal patterns must reject any other pattern as invalid
-  // input, with a message naming the pattern and x untouched. Returns true (the caller returns)
-  // when the matrix is such a pattern.
+  // True if the solver takes this pattern (it claims every pattern, or it claims this one).
+  bool SupportsPattern(const SparseMatrix& matrix) {
+    const SolverRequirements requirements = MakeSolver()->requirements();
+    if (requirements.needs_block_tridiagonal && !IsBlockTridiagonal6(matrix)) return false;
+    if (requirements.needs_loop_free_blocks && !IsLoopFreeBlocks6(matrix)) return false;
+    return true;
+  }
+  bool PatternRestricted() {
+    const SolverRequirements requirements = MakeSolver()->requirements();
+    return requirements.needs_block_tridiagonal || requirements.needs_loop_free_blocks;
+  }
+
+  // A solver restricted to some patterns (block tridiagonal, loop-free blocks) must reject any
+  // other pattern as invalid input, with a message naming the pattern and x untouched. Returns
+  // true (the caller returns) when the matrix is such a pattern.
   bool RejectsUnsupportedPattern(const SparseMatrix& matrix) {
-    if (!MakeSolver()->requirements().needs_block_tridiagonal || IsBlockTridiagonal6(matrix)) {
-      return false;
-    }
+    if (SupportsPattern(matrix)) return false;
+    const SolverRequirements requirements = MakeSolver()->requirements();
     SparseMatrixOperator op(matrix);
     const Vector rhs = Vector::LinSpaced(matrix.rows(), 1.0, 2.0);
     Vector x = Vector::Constant(matrix.rows(), 0.5);
     const Vector before = x;
     const SolveSummary summary = MakeSolver()->Solve(op, rhs, Criteria(), &x);
     EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput) << summary.BriefReport();
-    EXPECT_NE(summary.message.find("block tridiagonal"), std::string::npos) << summary.message;
+    const std::string pattern =
+        requirements.needs_block_tridiagonal ? "block tridiagonal" : "loop-free";
+    EXPECT_NE(summary.message.find(pattern), std::string::npos) << summary.message;
     EXPECT_EQ(x, before);
     return true;
   }
@@ -174,6 +248,34 @@ TYPED_TEST_P(SolverConformanceTest, AgreesWithReferenceOnRigidBodyChains) {
   }
 }
 
+TYPED_TEST_P(SolverConformanceTest, AgreesWithReferenceOnRigidBodyTreesAndLoops) {
+  // Trees of rigid bodies (the blocks acting on one body form a clique: loop-free, not block
+  // tridiagonal) and the same trees closed by one more joint (a loop), of the rod's conditioning.
+  // Every solver that is not restricted to chains must solve the trees; a solver restricted to
+  // loop-free blocks must reject the loops, naming the pattern.
+  // Sizes whose closing joint makes a loop of the block pattern (see close_loop).
+  for (int branching : {2, 3}) {
+    for (bool close_loop : {false, true}) {
+      for (int num_joints : close_loop ? std::vector<int>{16, 40} : std::vector<int>{2, 16, 40}) {
+        SCOPED_TRACE("branching " + std::to_string(branching) + ", joints " +
+                     std::to_string(num_joints) + (close_loop ? ", closed" : ""));
+        const SparseMatrix matrix = testing::MakeRigidBodyChainSystem(
+            {.num_joints = num_joints, .seed = 40u + num_joints, .branching = branching,
+             .close_loop = close_loop});
+        ASSERT_EQ(IsLoopFreeBlocks6(matrix), !close_loop);
+        ASSERT_FALSE(IsBlockTridiagonal6(matrix) && num_joints > branching);
+        if (this->MakeSolver()->requirements().needs_loop_free_blocks) {
+          ASSERT_EQ(this->SupportsPattern(matrix), !close_loop);
+        }
+        const double min_eigenvalue =
+            Eigen::SelfAdjointEigenSolver<Matrix>(Matrix(matrix)).eigenvalues().minCoeff();
+        ASSERT_GT(min_eigenvalue, 0.0);
+        this->CheckAgainstReference(matrix, min_eigenvalue, num_joints);
+      }
+    }
+  }
+}
+
 TYPED_TEST_P(SolverConformanceTest, InvalidInputLeavesGuessUntouched) {
   const auto system = testing::MakeRandomSpdSystem({.size = 20, .seed = 5});
   SparseMatrixOperator op(system.matrix);
@@ -245,7 +347,7 @@ TYPED_TEST_P(SolverConformanceTest, NonFiniteInputIsReportedNotPropagated) {
     if (this->Iterative()) {
       EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput);
       EXPECT_NE(summary.message.find("guess"), std::string::npos) << summary.message;
-    } else if (!this->MakeSolver()->requirements().needs_block_tridiagonal) {
+    } else if (this->SupportsPattern(system.matrix)) {
       EXPECT_TRUE(summary.IsConverged()) << "a direct solver ignores the guess";
       EXPECT_TRUE(guess.allFinite());
     } else {
@@ -294,7 +396,7 @@ TYPED_TEST_P(SolverConformanceTest, MatrixFreeOperatorGivesTheSameSolutionOrACle
       this->MakeSolver()->Solve(free_op, rhs, this->Criteria(), &x_free);
   ASSERT_TRUE(sparse_summary.IsConverged()) << sparse_summary.BriefReport();
   const SolverRequirements requirements = this->MakeSolver()->requirements();
-  if (!requirements.needs_matrix_entries && !requirements.needs_block_tridiagonal) {
+  if (!requirements.needs_matrix_entries && !this->PatternRestricted()) {
     EXPECT_TRUE(free_summary.IsConverged()) << free_summary.BriefReport();
     EXPECT_EQ(free_summary.num_iterations, sparse_summary.num_iterations);
     EXPECT_LE((x_free - x_sparse).norm(), 1e-10 * x_sparse.norm());
@@ -379,6 +481,7 @@ REGISTER_TYPED_TEST_SUITE_P(SolverConformanceTest, ZeroRhsGivesZeroSolution,
                             AgreesWithReferenceOnWellConditionedSystems,
                             AgreesWithReferenceOnBadlyScaledSystems,
                             AgreesWithReferenceOnRigidBodyChains,
+                            AgreesWithReferenceOnRigidBodyTreesAndLoops,
                             InvalidInputLeavesGuessUntouched, RhsIsNotModified,
                             ExhaustedBudgetReportsMaxIterations,
                             NonFiniteInputIsReportedNotPropagated,

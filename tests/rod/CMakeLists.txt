@@ -15,6 +15,12 @@ if(TARGET block_tridiagonal_conformance_test)
   target_include_directories(block_tridiagonal_conformance_test
                              PRIVATE ${PROJECT_SOURCE_DIR}/tests/conformance)
 endif()
+warmstart_add_test(NAME tree_ldlt_conformance_test SOURCES tree_ldlt_conformance_test.cc
+                   LIBRARIES rod_solve warmstart_testing)
+if(TARGET tree_ldlt_conformance_test)
+  target_include_directories(tree_ldlt_conformance_test
+                             PRIVATE ${PROJECT_SOURCE_DIR}/tests/conformance)
+endif()
 warmstart_add_test(NAME rod_simulator_test SOURCES rod_simulator_test.cc LIBRARIES rod_solve)
 warmstart_add_test(NAME assembly_test SOURCES assembly_test.cc LIBRARIES rod_solve)
 warmstart_add_test(NAME contact_geometry_test SOURCES contact_geometry_test.cc

@@ -4,6 +4,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <random>
+#include <utility>
 #include <vector>
 
 namespace warmstart::testing {
@@ -32,17 +33,28 @@ struct Chain {
 
 using Jacobian = Eigen::Matrix<double, 6, 6>;  // rows: joint; cols: (dx, dphi) of one body
 
+// Joint j joins bodies JointBodies(o, j) = (a, b); the closing joint (j == num_joints) joins the
+// last body to body 1.
+std::pair<int, int> JointBodies(const RigidBodyChainOptions& o, int j) {
+  if (j == o.num_joints) return {o.num_joints, 1};
+  return {j / o.branching, j + 1};
+}
+
 SparseMatrix AssembleChain(const RigidBodyChainOptions& o, const Chain& chain) {
-  const int num_joints = o.num_joints;
-  const int num_bodies = num_joints + 1;
+  const int num_joints = o.num_joints + (o.close_loop ? 1 : 0);
+  const int num_bodies = o.num_joints + 1;
   const double l = o.link_length, r = o.radius;
   const double mass = M_PI * r * r * l * o.density;
   const Vector3 inertia(mass * (3 * r * r + l * l) / 12, mass * (3 * r * r + l * l) / 12,
                         mass * r * r / 2);
   std::vector<Eigen::Matrix<double, 6, 6>> inverse_mass(num_bodies);
+  std::vector<bool> movable(num_bodies, true);
   for (int i = 0; i < num_bodies; ++i) {
     inverse_mass[i].setZero();
-    if (i == 0 && o.fix_first_body) continue;
+    if (i == 0 && o.fix_first_body) {
+      movable[i] = false;
+      continue;
+    }
     const Matrix3 rotation = chain.orientations[i].toRotationMatrix();
     inverse_mass[i].topLeftCorner<3, 3>() = Matrix3::Identity() / mass;
     inverse_mass[i].bottomRightCorner<3, 3>() =
@@ -52,9 +64,14 @@ SparseMatrix AssembleChain(const RigidBodyChainOptions& o, const Chain& chain) {
   const double area_moment = M_PI * std::pow(r, 4) / 4;
   std::vector<Jacobian> ja(num_joints), jb(num_joints);
   std::vector<Eigen::Matrix<double, 6, 1>> compliance(num_joints);
+  // Per body, the joints acting on it and whether as their side b.
+  std::vector<std::vector<std::pair<int, bool>>> joints_of_body(num_bodies);
   for (int j = 0; j < num_joints; ++j) {
-    const Eigen::Quaterniond& qa = chain.orientations[j];
-    const Eigen::Quaterniond& qb = chain.orientations[j + 1];
+    const auto [a, b] = JointBodies(o, j);
+    joints_of_body[a].push_back({j, false});
+    joints_of_body[b].push_back({j, true});
+    const Eigen::Quaterniond& qa = chain.orientations[a];
+    const Eigen::Quaterniond& qb = chain.orientations[b];
     const Vector3 ra = qa * Vector3(0, 0, l / 2), rb = qb * Vector3(0, 0, -l / 2);
     const Eigen::Quaterniond rq = qa.conjugate() * qb;
     const Matrix3 bend = (rq.w() * Matrix3::Identity() - Skew(rq.vec())) *
@@ -67,9 +84,17 @@ SparseMatrix AssembleChain(const RigidBodyChainOptions& o, const Chain& chain) {
     jb[j].topRightCorner<3, 3>() = Skew(rb);
     ja[j].bottomRightCorner<3, 3>() = -bend;
     jb[j].bottomRightCorner<3, 3>() = bend;
-    const double young = std::pow(10.0, chain.log10_moduli[j]);
+    // The closing joint takes the middle of the moduli's range (no draw: the tree's randomness
+    // stays that of the same options without it).
+    const double log10_modulus = j < o.num_joints
+                                     ? chain.log10_moduli[j]
+                                     : (o.min_log10_modulus + o.max_log10_modulus) / 2;
+    const double young = std::pow(10.0, log10_modulus);
     const double shear = young / 2.6;  // Poisson ratio 0.3
-    compliance[j].head<3>().setConstant(1e-10 / h2);
+    // The closing joint is elastic in stretch (1e-4 m/N, as the nets' rods): a loop of rigid
+    // links is redundant, and J M^-1 J^T is singular in its self-stress directions, which only
+    // the compliance keeps away from zero.
+    compliance[j].head<3>().setConstant((j < o.num_joints ? 1e-10 : 1e-4) / h2);
     compliance[j][3] = 1.0 / (young * area_moment * l * h2);
     compliance[j][4] = compliance[j][3];
     compliance[j][5] = 1.0 / (shear * 2 * area_moment * l * h2);
@@ -77,15 +102,30 @@ SparseMatrix AssembleChain(const RigidBodyChainOptions& o, const Chain& chain) {
   std::vector<Eigen::Triplet<double>> triplets;
   triplets.reserve(static_cast<size_t>(num_joints) * 3 * 36);
   for (int j = 0; j < num_joints; ++j) {
-    Eigen::Matrix<double, 6, 6> diagonal = ja[j] * inverse_mass[j] * ja[j].transpose() +
-                                           jb[j] * inverse_mass[j + 1] * jb[j].transpose();
+    const auto [a, b] = JointBodies(o, j);
+    Eigen::Matrix<double, 6, 6> diagonal = ja[j] * inverse_mass[a] * ja[j].transpose() +
+                                           jb[j] * inverse_mass[b] * jb[j].transpose();
     diagonal.diagonal() += compliance[j];
     AddBlock(6 * j, 6 * j, diagonal, &triplets);
-    if (j + 1 < num_joints) {
-      const Eigen::Matrix<double, 6, 6> coupling =
-          jb[j] * inverse_mass[j + 1] * ja[j + 1].transpose();
-      AddBlock(6 * j, 6 * (j + 1), coupling, &triplets);
-      AddBlock(6 * (j + 1), 6 * j, coupling.transpose(), &triplets);
+  }
+  // Two joints couple through each movable body they share (a clique per body).
+  for (int body = 0; body < num_bodies; ++body) {
+    if (!movable[body]) continue;
+    const auto& acting = joints_of_body[body];
+    for (size_t m = 0; m < acting.size(); ++m) {
+      for (size_t n = m + 1; n < acting.size(); ++n) {
+        auto [i, i_is_b] = acting[m];
+        auto [k, k_is_b] = acting[n];
+        if (i > k) {
+          std::swap(i, k);
+          std::swap(i_is_b, k_is_b);
+        }
+        const Jacobian& ji = i_is_b ? jb[i] : ja[i];
+        const Jacobian& jk = k_is_b ? jb[k] : ja[k];
+        const Eigen::Matrix<double, 6, 6> coupling = ji * inverse_mass[body] * jk.transpose();
+        AddBlock(6 * i, 6 * k, coupling, &triplets);
+        AddBlock(6 * k, 6 * i, coupling.transpose(), &triplets);
+      }
     }
   }
   SparseMatrix matrix(6 * num_joints, 6 * num_joints);
@@ -100,8 +140,8 @@ Chain MakeChain(const RigidBodyChainOptions& o, const Vector& bend_angles,
   chain.orientations.resize(o.num_joints + 1);
   chain.orientations[0] = Eigen::Quaterniond::Identity();
   for (int j = 0; j < o.num_joints; ++j) {
-    chain.orientations[j + 1] =
-        chain.orientations[j] * Eigen::Quaterniond(Eigen::AngleAxisd(bend_angles[j], axes[j]));
+    chain.orientations[j + 1] = chain.orientations[JointBodies(o, j).first] *
+                                Eigen::Quaterniond(Eigen::AngleAxisd(bend_angles[j], axes[j]));
   }
   chain.log10_moduli = log10_moduli;
   return chain;
@@ -176,7 +216,7 @@ ChainSystemSequence::ChainSystemSequence(const RigidBodyChainOptions& options,
     : options_(options), time_per_system_(time_per_system) {
   std::mt19937_64 rng(options.seed + 7919);
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
-  const int n = 6 * options.num_joints;
+  const int n = size();
   std::uniform_real_distribution<double> frequency(0.5, 3.0);  // rad per unit time
   solution_base_.resize(n);
   solution_frequency_.resize(n);

@@ -55,6 +55,10 @@ struct SolverRequirements {
   /// Solves only block-tridiagonal matrices with 6x6 blocks (e.g. a rod's chain solver); other
   /// patterns are rejected as invalid input by the solver.
   bool needs_block_tridiagonal = false;
+  /// Solves only matrices of 6x6 blocks whose block graph is loop-free: a tree of cliques, each
+  /// edge in one clique and the graph of blocks and cliques a forest (e.g. a rod tree's solver);
+  /// other patterns are rejected as invalid input by the solver.
+  bool needs_loop_free_blocks = false;
 };
 
 class LinearSolver {

@@ -41,10 +41,19 @@ struct RigidBodyChainOptions {
   double max_bend_angle = 0.3;    ///< rad, random bend between neighbouring links.
   bool fix_first_body = true;     ///< Zero inverse mass for body 0 (a clamped end).
   uint64_t seed = 1;
+  /// Joint j joins body (j / branching) to body j + 1, in breadth-first order: 1 is a chain
+  /// (block tridiagonal); 2 or more a tree, whose blocks sharing a body form a clique of the
+  /// block graph (loop-free, not block tridiagonal). >= 1.
+  int branching = 1;
+  /// Adds one more joint (block num_joints, elastic in stretch: 1e-4 m/N) between the last body
+  /// and body 1, closing a loop through the tree. The loop shows in the block pattern only if
+  /// it avoids the fixed body 0 and is not a triangle of blocks (check the pattern).
+  bool close_loop = false;
 };
 
-/// S = J M^-1 J^T + alpha_tilde for a chain of num_joints + 1 cylindrical links joined by
-/// 6-row joints (3 point-coincidence rows, 3 relative-rotation rows). Block tridiagonal, SPD.
+/// S = J M^-1 J^T + alpha_tilde for num_joints + 1 cylindrical links joined by 6-row joints
+/// (3 point-coincidence rows, 3 relative-rotation rows) as a chain or tree (`branching`), plus
+/// the closing joint if asked: 6 (num_joints + close_loop) rows, SPD.
 SparseMatrix MakeRigidBodyChainSystem(const RigidBodyChainOptions& options);
 
 /// A smooth sequence A(t) = S(chain at time t) with bend angles varying as cos(t + phase), and
@@ -55,7 +64,7 @@ class ChainSystemSequence {
   explicit ChainSystemSequence(const RigidBodyChainOptions& options, double time_per_system = 0.02);
   /// The system number `index` of the sequence.
   void System(int index, SparseMatrix* matrix, Vector* rhs) const;
-  int size() const { return 6 * options_.num_joints; }
+  int size() const { return 6 * (options_.num_joints + (options_.close_loop ? 1 : 0)); }
 
  private:
   RigidBodyChainOptions options_;

@@ -1,8 +1,10 @@
 // Block LDL^T in tree order for loop-free rod assemblies (see the design note in the header).
 #include "rod/tree_ldlt_solver.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <iterator>
 #include <numeric>
 #include <unordered_map>
 
@@ -43,6 +45,7 @@ TreeLdltSolver::TreeLdltSolver(const TreeLdltOptions& options) : options_(option
 warmstart::SolverRequirements TreeLdltSolver::requirements() const {
   warmstart::SolverRequirements requirements;
   requirements.uses_initial_guess = false;
+  requirements.needs_loop_free_blocks = true;
   return requirements;
 }
 
@@ -53,12 +56,14 @@ bool TreeLdltSolver::IsLoopFree(const ProjectionSystem& system) {
   return BipartiteGraphIsForest(system.num_blocks(), system.shared_segment_blocks());
 }
 
-bool TreeLdltSolver::Analyze(const ProjectionSystem& system) {
+bool TreeLdltSolver::Analyze(int num_blocks, const std::vector<std::vector<int>>& groups,
+                             const std::vector<int>& coupling_first,
+                             const std::vector<int>& coupling_second) {
   analyzed_system_ = nullptr;
+  analyzed_version_ = -1;
   ++num_symbolic_analyses_;
-  if (!IsLoopFree(system)) return false;
-  const int num_blocks = system.num_blocks();
-  const std::vector<std::vector<int>>& groups = system.shared_segment_blocks();
+  if (!BipartiteGraphIsForest(num_blocks, groups)) return false;
+  const int num_couplings = static_cast<int>(coupling_first.size());
   std::vector<std::vector<int>> groups_of_block(num_blocks);
   for (size_t g = 0; g < groups.size(); ++g) {
     for (int block : groups[g]) groups_of_block[block].push_back(static_cast<int>(g));
@@ -93,9 +98,11 @@ bool TreeLdltSolver::Analyze(const ProjectionSystem& system) {
   for (int p = 0; p < num_blocks; ++p) position_[order_[p]] = p;
 
   std::unordered_map<std::uint64_t, int> coupling_of;
-  coupling_of.reserve(2 * system.num_couplings());
-  for (int c = 0; c < system.num_couplings(); ++c) {
-    coupling_of[PairKey(system.coupling_first(c), system.coupling_second(c))] = c;
+  coupling_of.reserve(2 * num_couplings);
+  flipped_.resize(num_couplings);
+  for (int c = 0; c < num_couplings; ++c) {
+    coupling_of[PairKey(coupling_first[c], coupling_second[c])] = c;
+    flipped_[c] = position_[coupling_first[c]] > position_[coupling_second[c]];
   }
   first_.assign(num_blocks + 1, 0);
   first_pair_.assign(num_blocks + 1, 0);
@@ -109,7 +116,7 @@ bool TreeLdltSolver::Analyze(const ProjectionSystem& system) {
         if (position_[u] <= p) continue;
         const auto found = coupling_of.find(PairKey(e, u));
         if (found == coupling_of.end()) return false;  // a clique without its coupling: a bug
-        neighbours_.push_back({u, found->second, system.coupling_first(found->second) != e});
+        neighbours_.push_back({u, found->second, coupling_first[found->second] != e});
       }
     }
     const int end = static_cast<int>(neighbours_.size());
@@ -124,25 +131,23 @@ bool TreeLdltSolver::Analyze(const ProjectionSystem& system) {
     first_[p + 1] = end;
     first_pair_[p + 1] = static_cast<int>(pairs_.size());
   }
-  work_.resize(system.num_couplings());
+  work_.resize(num_couplings);
   diagonal_.resize(num_blocks);
   pivots_.resize(num_blocks);
   gains_.resize(neighbours_.size());
-  analyzed_system_ = &system;
-  analyzed_version_ = system.pattern_version();
   return true;
 }
 
-bool TreeLdltSolver::Factorize(const ProjectionSystem& system) {
-  const int num_blocks = system.num_blocks();
-  for (int b = 0; b < num_blocks; ++b) diagonal_[b] = system.diagonal_blocks()[b];
+bool TreeLdltSolver::Factorize(const std::vector<Matrix6>& diagonal,
+                               const std::vector<Matrix6>& couplings) {
+  const int num_blocks = static_cast<int>(order_.size());
+  for (int b = 0; b < num_blocks; ++b) diagonal_[b] = diagonal[b];
   // Working couplings oriented earlier -> later in the elimination order.
-  for (int c = 0; c < system.num_couplings(); ++c) {
-    const bool flip = position_[system.coupling_first(c)] > position_[system.coupling_second(c)];
-    if (flip) {
-      work_[c] = system.coupling_blocks()[c].transpose();
+  for (size_t c = 0; c < couplings.size(); ++c) {
+    if (flipped_[c]) {
+      work_[c] = couplings[c].transpose();
     } else {
-      work_[c] = system.coupling_blocks()[c];
+      work_[c] = couplings[c];
     }
   }
   for (int p = 0; p < num_blocks; ++p) {
@@ -185,6 +190,79 @@ void TreeLdltSolver::SolveFactorized(const warmstart::Vector& rhs, warmstart::Ve
   }
 }
 
+size_t TreeLdltSolver::FactorizationBytes() const {
+  const size_t matrix6 = sizeof(double) * 36;
+  const size_t doubles = matrix6 * (work_.size() + diagonal_.size() + pivots_.size() + gains_.size());
+  const size_t indices =
+      sizeof(int) * (order_.size() + position_.size() + first_.size() + first_pair_.size()) +
+      sizeof(Neighbour) * neighbours_.size() + sizeof(PairUpdate) * pairs_.size() +
+      flipped_.size();
+  return doubles + indices;
+}
+
+bool TreeLdltSolver::ExtractBlocks(const warmstart::SparseMatrix& matrix, std::string* reason) {
+  if (matrix.rows() % 6 != 0) {
+    *reason = std::to_string(matrix.rows()) + " rows is not a multiple of 6";
+    return false;
+  }
+  const int num_blocks = static_cast<int>(matrix.rows()) / 6;
+  extracted_diagonal_.assign(num_blocks, Matrix6::Zero());
+  extracted_couplings_.clear();
+  extracted_first_.clear();
+  extracted_second_.clear();
+  std::unordered_map<std::uint64_t, int> coupling_of;
+  std::vector<std::vector<int>> adjacent(num_blocks);
+  for (int row = 0; row < matrix.outerSize(); ++row) {
+    const int i = row / 6;
+    for (warmstart::SparseMatrix::InnerIterator it(matrix, row); it; ++it) {
+      const int k = static_cast<int>(it.col()) / 6;
+      if (k == i) {
+        extracted_diagonal_[i](row % 6, it.col() % 6) = it.value();
+      } else if (k > i) {
+        auto [found, inserted] =
+            coupling_of.try_emplace(PairKey(i, k), static_cast<int>(extracted_first_.size()));
+        if (inserted) {
+          extracted_first_.push_back(i);
+          extracted_second_.push_back(k);
+          extracted_couplings_.push_back(Matrix6::Zero());
+          adjacent[i].push_back(k);
+          adjacent[k].push_back(i);
+        }
+        extracted_couplings_[found->second](row % 6, it.col() % 6) = it.value();
+      }
+    }
+  }
+  for (std::vector<int>& list : adjacent) std::sort(list.begin(), list.end());
+  // In a tree of cliques an edge's clique is its two ends and their common neighbours; each
+  // clique must be complete and own its edges alone, and the forest test in Analyze rejects
+  // cliques joined in a cycle.
+  extracted_groups_.clear();
+  std::vector<char> assigned(extracted_first_.size(), 0);
+  for (size_t c = 0; c < extracted_first_.size(); ++c) {
+    if (assigned[c]) continue;
+    const int u = extracted_first_[c], v = extracted_second_[c];
+    std::vector<int> clique;
+    std::set_intersection(adjacent[u].begin(), adjacent[u].end(), adjacent[v].begin(),
+                          adjacent[v].end(), std::back_inserter(clique));
+    clique.push_back(u);
+    clique.push_back(v);
+    std::sort(clique.begin(), clique.end());
+    for (size_t m = 0; m < clique.size(); ++m) {
+      for (size_t n = m + 1; n < clique.size(); ++n) {
+        const auto found = coupling_of.find(PairKey(clique[m], clique[n]));
+        if (found == coupling_of.end() || assigned[found->second]) {
+          *reason = "the block graph is not a tree of cliques (blocks " + std::to_string(u) +
+                    " and " + std::to_string(v) + " lie on a loop)";
+          return false;
+        }
+        assigned[found->second] = 1;
+      }
+    }
+    extracted_groups_.push_back(std::move(clique));
+  }
+  return true;
+}
+
 void TreeLdltSolver::DoSolve(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
                              const warmstart::StoppingCriteria&, const warmstart::Bounds*,
                              warmstart::Vector* x, warmstart::SolveSummary* summary) {
@@ -193,21 +271,60 @@ void TreeLdltSolver::DoSolve(const warmstart::LinearOperator& op, const warmstar
   if (!options_.IsValid(&error)) {
     return summary->SetTermination(TerminationType::kInvalidInput, "invalid options: " + error, -1);
   }
+  const std::string refused = "the matrix is not a loop-free structure of 6x6 blocks";
   const auto* system = dynamic_cast<const ProjectionSystem*>(&op);
-  if (system == nullptr) {
-    return summary->SetTermination(TerminationType::kInvalidInput,
-                                   "needs a rod::ProjectionSystem (its blocks and couplings)", -1);
-  }
-  if (analyzed_system_ != system || analyzed_version_ != system->pattern_version() ||
-      static_cast<int>(order_.size()) != system->num_blocks() ||
-      static_cast<int>(work_.size()) != system->num_couplings()) {
-    if (!Analyze(*system)) {
+  const std::vector<Matrix6>* diagonal = nullptr;
+  const std::vector<Matrix6>* couplings = nullptr;
+  if (system != nullptr) {
+    if (analyzed_system_ != system || analyzed_version_ != system->pattern_version() ||
+        static_cast<int>(order_.size()) != system->num_blocks() ||
+        static_cast<int>(work_.size()) != system->num_couplings()) {
+      for (int b = 0; b < system->num_blocks(); ++b) {
+        if (system->blocks()[b].size != 6) {
+          return summary->SetTermination(
+              TerminationType::kInvalidInput,
+              refused + ": block " + std::to_string(b) + " has " +
+                  std::to_string(system->blocks()[b].size) + " rows (use CHOLMOD)",
+              -1);
+        }
+      }
+      std::vector<int> first(system->num_couplings()), second(system->num_couplings());
+      for (int c = 0; c < system->num_couplings(); ++c) {
+        first[c] = system->coupling_first(c);
+        second[c] = system->coupling_second(c);
+      }
+      if (!Analyze(system->num_blocks(), system->shared_segment_blocks(), first, second)) {
+        return summary->SetTermination(
+            TerminationType::kInvalidInput,
+            refused + ": its blocks and shared segments form a loop (use CHOLMOD)", -1);
+      }
+      analyzed_system_ = system;
+      analyzed_version_ = system->pattern_version();
+    }
+    diagonal = &system->diagonal_blocks();
+    couplings = &system->coupling_blocks();
+  } else if (op.sparse_matrix() != nullptr) {
+    std::string reason;
+    if (!ExtractBlocks(*op.sparse_matrix(), &reason)) {
+      return summary->SetTermination(TerminationType::kInvalidInput,
+                                     refused + ": " + reason + " (use CHOLMOD)", -1);
+    }
+    if (!Analyze(static_cast<int>(extracted_diagonal_.size()), extracted_groups_, extracted_first_,
+                 extracted_second_)) {
       return summary->SetTermination(
           TerminationType::kInvalidInput,
-          "the system is not a loop-free structure of 6-row blocks (use CHOLMOD)", -1);
+          refused + ": the block graph's cliques form a loop (use CHOLMOD)", -1);
     }
+    diagonal = &extracted_diagonal_;
+    couplings = &extracted_couplings_;
+  } else {
+    return summary->SetTermination(
+        TerminationType::kInvalidInput,
+        "needs a rod::ProjectionSystem or an operator with a sparse matrix of 6x6 blocks "
+        "(matrix-free operators have neither)",
+        -1);
   }
-  if (!Factorize(*system)) {
+  if (!Factorize(*diagonal, *couplings)) {
     return summary->SetTermination(TerminationType::kNumericalFailure,
                                    "a pivot block is not positive definite", 0);
   }

@@ -16,8 +16,14 @@
 // symbolic phase (order, neighbour lists) runs once per structure (ProjectionSystem's
 // pattern_version); the numeric phase per solve. The guess is ignored, 0 iterations are reported,
 // and up to max_num_refinements steps of iterative refinement are taken as in the chain solver.
+// Any other operator must expose a sparse matrix of 6x6 blocks whose block graph is a tree of
+// cliques (the cliques are recovered from the pattern: the two ends of an edge and their common
+// neighbours, which must be pairwise coupled and own no edge of another clique); its blocks are
+// copied out and analysed at every solve. Other structures (a loop, blocks of other sizes) are
+// rejected as invalid input with the reason, x untouched.
 #pragma once
 
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -39,8 +45,8 @@ class TreeLdltSolver final : public warmstart::LinearSolver {
   explicit TreeLdltSolver(const TreeLdltOptions& options = {});
 
   std::string Name() const override { return "tree_ldlt"; }
-  /// A rod::ProjectionSystem of 6-row blocks whose block structure is loop-free; ignores the
-  /// guess; no bounds.
+  /// A rod::ProjectionSystem of 6-row blocks whose block structure is loop-free, or a sparse
+  /// matrix of 6x6 blocks whose block graph is a tree of cliques; ignores the guess; no bounds.
   warmstart::SolverRequirements requirements() const override;
 
   /// True if the system's blocks all have 6 rows and its structure has no loop (IsLoopFree), so
@@ -49,6 +55,10 @@ class TreeLdltSolver final : public warmstart::LinearSolver {
 
   /// How many symbolic analyses (orderings) were run.
   int num_symbolic_analyses() const { return num_symbolic_analyses_; }
+  /// Bytes of the numeric factorisation held between solves: the pivots' 6x6 Cholesky factors,
+  /// the gains G_eu and the working couplings (8 bytes per double), plus the int index lists of
+  /// the ordering (order, positions, neighbour and pair lists). 0 before the first solve.
+  size_t FactorizationBytes() const;
 
  protected:
   void DoSolve(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
@@ -56,9 +66,15 @@ class TreeLdltSolver final : public warmstart::LinearSolver {
                warmstart::Vector* x, warmstart::SolveSummary* summary) override;
 
  private:
-  // The ordering and the neighbour lists; false if the structure has a loop.
-  bool Analyze(const ProjectionSystem& system);
-  bool Factorize(const ProjectionSystem& system);
+  // The ordering and the neighbour lists of num_blocks blocks with the given cliques and
+  // couplings (first < second); false if the structure has a loop.
+  bool Analyze(int num_blocks, const std::vector<std::vector<int>>& groups,
+               const std::vector<int>& coupling_first, const std::vector<int>& coupling_second);
+  // Numeric factorisation of the analysed structure: per block D_b, per coupling S_{first,second}.
+  bool Factorize(const std::vector<Matrix6>& diagonal, const std::vector<Matrix6>& couplings);
+  // Copies the 6x6 blocks of `matrix` (its upper triangle) and recovers the cliques; false with
+  // the reason if the rows are not 6x6 blocks or the block graph is not a tree of cliques.
+  bool ExtractBlocks(const warmstart::SparseMatrix& matrix, std::string* reason);
   void SolveFactorized(const warmstart::Vector& rhs, warmstart::Vector* x) const;
 
   TreeLdltOptions options_;
@@ -84,6 +100,7 @@ class TreeLdltSolver final : public warmstart::LinearSolver {
   std::vector<int> first_pair_;
   std::vector<PairUpdate> pairs_;
   std::vector<int> position_;  // block -> elimination step
+  std::vector<char> flipped_;  // per coupling: its second block comes first in the order
   // Numeric: per coupling the working block A_c = S_{earlier, later}; per block the pivot; per
   // neighbour entry G_eu.
   std::vector<Matrix6, Eigen::aligned_allocator<Matrix6>> work_;
@@ -91,6 +108,10 @@ class TreeLdltSolver final : public warmstart::LinearSolver {
   std::vector<Eigen::LLT<Matrix6>, Eigen::aligned_allocator<Eigen::LLT<Matrix6>>> pivots_;
   std::vector<Matrix6, Eigen::aligned_allocator<Matrix6>> gains_;
   warmstart::Vector residual_, correction_;
+  // Blocks copied from a sparse matrix (the operators that are not a ProjectionSystem).
+  std::vector<Matrix6> extracted_diagonal_, extracted_couplings_;
+  std::vector<int> extracted_first_, extracted_second_;
+  std::vector<std::vector<int>> extracted_groups_;
 };
 
 }  // namespace rod

@@ -39,6 +39,7 @@ warmstart_add_test(NAME rod_dataset_test SOURCES rod_dataset_test.cc LIBRARIES r
 warmstart_add_test(NAME rod_ceres_step_test SOURCES rod_ceres_step_test.cc
                    LIBRARIES rod_ceres rod_solve)
 warmstart_add_test(NAME scene_test SOURCES scene_test.cc LIBRARIES rod)
+warmstart_add_test(NAME assembly_hard_cases_test SOURCES assembly_hard_cases_test.cc LIBRARIES rod)
 
 # rodsim on bad input: non-zero exit, a message naming file and key, no output file.
 if(TARGET rodsim)

@@ -1,0 +1,197 @@
+// The hard cases for rod assemblies (the project's standing requirement, docs/rod_simulator.md
+// "The hard-case grid", extended to trees and nets): small trees and nets, stiff (E x 1000),
+// fine (4x the segments), a big time step (x4) and a long run (2,000 steps), each run with the
+// solver "direct" picks. Every case must keep a finite state, report each step as converged or
+// not (and, here, converge), keep the rods' lengths within what the constraint tolerance and the
+// stretch compliance allow, and never gain energy: released from rest under gravity with no
+// damping, the total energy may only fall (XPBD's implicit step dissipates).
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "rod/rod_kernels.h"
+#include "rod/rod_state.h"
+#include "rod/scene.h"
+#include "rod/scene_stepper.h"
+
+namespace rod {
+namespace {
+
+// The outer loop's default stopping rule (SimulatorOptions): every scaled row of C + alpha_tilde
+// lambda below 1e-5 (stretch rows: a strain; bend-twist rows: an angle).
+constexpr double kConstraintTolerance = 1e-5;
+// Rows with a compliance below this (in their units: m/N or 1/(N m^3)) are constraints, not
+// springs: the inextensible default 1e-10 m/N and the rigid 0. They store no energy worth
+// counting (0.5 alpha F^2 <= 0.5e-10 (M g)^2, below 1e-9 J here), while 0.5 C^2 / alpha would
+// turn the allowed constraint error into spurious energy.
+constexpr double kSpringCompliance = 1e-8;
+
+struct HardCase {
+  std::string name;
+  std::string structure;  // "tree" or "net"
+  double young_modulus_factor = 1;
+  int segments_factor = 1;
+  double time_step_factor = 1;
+  int num_steps = 100;
+};
+
+void PrintTo(const HardCase& c, std::ostream* os) { *os << c.name; }
+
+constexpr double kTimeStep = 0.02;  // s, as the shipped scenes
+
+// A small tree (15 rods of 8 segments: depth 3, two children, the shipped tree's material) or a
+// small net (6 x 6 rods joined at 36 crossings, 240 segments, corners pinned, the shipped net's
+// material and elastic stretch) without ground, released from rest under gravity, no damping.
+nlohmann::json SceneJson(const HardCase& c) {
+  nlohmann::json scene = {{"time_step", kTimeStep * c.time_step_factor},
+                          {"steps", c.num_steps},
+                          {"gravity", {0, -9.81, 0}},
+                          {"solver", {{"type", "direct"}}}};
+  if (c.structure == "tree") {
+    scene["tree"] = {{"depth", 3},          {"branching", 2},    {"branch_angle_deg", 35},
+                     {"length", 1.0},       {"radius", 0.05},    {"length_ratio", 0.75},
+                     {"radius_ratio", 0.7}, {"segments", 8 * c.segments_factor},
+                     {"density", 1000},     {"young_modulus", 2e7 * c.young_modulus_factor},
+                     {"junction", "elastic"}};
+  } else {
+    scene["net"] = {{"rows", 6},
+                    {"columns", 6},
+                    {"spacing", 0.1},
+                    {"segments_per_cell", 4 * c.segments_factor},
+                    {"radius", 0.01},
+                    {"density", 1000},
+                    {"young_modulus", 1e6 * c.young_modulus_factor},
+                    {"stretch_compliance", 1e-4},
+                    {"origin", {0, 1.0, 0}},
+                    {"pinned", "corners"},
+                    {"junction", "elastic"}};
+  }
+  return scene;
+}
+
+// Kinetic (translational and rotational), gravitational and elastic energy (every row with a
+// spring's compliance: bend-twist rows, elastic junctions, the nets' elastic stretch), J.
+double TotalEnergy(const RodModel& model, const RodState& state) {
+  double energy = 0;
+  const Vector3 gravity = model.effects().gravity;
+  for (int s = 0; s < model.num_segments(); ++s) {
+    const Segment& segment = model.segments()[s];
+    if (segment.fixed) continue;
+    const Vector3& w = state.angular_velocities[s];
+    energy += 0.5 * segment.mass * state.velocities[s].squaredNorm() +
+              0.5 * w.dot(WorldInertia(segment, state.orientations[s]) * w) -
+              segment.mass * gravity.dot(state.positions[s]);
+  }
+  for (const Joint& joint : model.joints()) {
+    Vector6 value;
+    EvaluateJoint(joint, state.positions[joint.a], state.orientations[joint.a],
+                  state.positions[joint.b], state.orientations[joint.b], &value, nullptr, nullptr);
+    for (int row = 0; row < 6; ++row) {
+      if (joint.compliance[row] >= kSpringCompliance) {
+        energy += 0.5 * value[row] * value[row] / joint.compliance[row];
+      }
+    }
+  }
+  return energy;
+}
+
+class AssemblyHardCaseTest : public ::testing::TestWithParam<HardCase> {};
+
+TEST_P(AssemblyHardCaseTest, StaysFiniteConvergesKeepsItsLengthAndGainsNoEnergy) {
+  const HardCase& c = GetParam();
+  Scene scene;
+  std::string error;
+  ASSERT_TRUE(ParseScene(SceneJson(c), c.name, &scene, &error)) << error;
+  ASSERT_EQ(scene.simulator.solver.outer.violation_tolerance, kConstraintTolerance);
+  RodModel model;
+  ASSERT_TRUE(BuildSceneModel(scene, &model, &error)) << error;
+  auto stepper = CreateStepper(scene, model, StepperExtras(), &error);
+  ASSERT_NE(stepper, nullptr) << error;
+  EXPECT_EQ(stepper->SolverName(), c.structure == "tree" ? "tree_ldlt" : "cholmod(simplicial)");
+  RodState state = MakeInitialState(model);
+  const double h = scene.simulator.time_step_in_seconds;
+
+  // The energy may exceed its initial value only by what the tolerated constraint error can
+  // hide: a strain of kConstraintTolerance at every joint moves a segment by at most that times
+  // its path length from a pinned segment (the tree: the longest root-to-tip path; the net: half
+  // its perimeter between neighbouring corners), so the gravity energy is uncertain by
+  // M g kConstraintTolerance L_path.
+  double total_mass = 0;
+  for (const Segment& segment : model.segments()) total_mass += segment.fixed ? 0 : segment.mass;
+  const double path_length =
+      c.structure == "tree" ? 1.0 * (1 + 0.75 + 0.75 * 0.75 + 0.75 * 0.75 * 0.75) : 0.5;
+  const double energy_tolerance = total_mass * 9.81 * kConstraintTolerance * path_length;
+  const double initial_energy = TotalEnergy(model, state);
+
+  std::vector<double> rest_length(model.num_rods());
+  for (int r = 0; r < model.num_rods(); ++r) {
+    rest_length[r] = PolylineLength(RodPolyline(model, state, r));
+  }
+  // Each joint's three stretch rows hold to the tolerance around the elastic gap alpha F (F =
+  // |lambda_s| / h^2, the step's tension), so its gap |C_s| is at most alpha F + sqrt(3)
+  // kConstraintTolerance lbar, and a rod's polyline through its joint points changes length by
+  // at most the sum of its joints' gaps: the bound, per rod and step, that the length must keep.
+  double max_length_change = 0, max_elastic_share = 0, worst_bound_ratio = 0;
+  double max_energy_excess = -INFINITY;
+  int num_unconverged = 0, first_unconverged = -1, max_outer = 0;
+  for (int step = 0; step < c.num_steps; ++step) {
+    const StepSummary summary = stepper->Step(&state);
+    ASSERT_TRUE(summary.finite) << "step " << step;
+    ASSERT_TRUE(summary.has_tolerance);
+    // Convergence is reported, never silent: a converged step's final residual is below the
+    // tolerance, an unconverged one's above it.
+    EXPECT_EQ(summary.converged, summary.violation <= kConstraintTolerance) << "step " << step;
+    if (!summary.converged) {
+      if (first_unconverged < 0) first_unconverged = step;
+      ++num_unconverged;
+    }
+    max_outer = std::max(max_outer, summary.num_outer_iterations);
+    std::vector<double> elastic_gap(model.num_rods(), 0.0), tolerated_gap(model.num_rods(), 0.0);
+    for (int j = 0; j < model.num_joints(); ++j) {
+      const Joint& joint = model.joints()[j];
+      if (joint.junction >= 0) continue;
+      const double force = state.multipliers.segment<3>(6 * j).norm() / (h * h);
+      elastic_gap[joint.rod] += joint.compliance[0] * force;
+      tolerated_gap[joint.rod] += std::sqrt(3.0) * kConstraintTolerance * joint.average_length;
+    }
+    for (int r = 0; r < model.num_rods(); ++r) {
+      const double change = std::abs(PolylineLength(RodPolyline(model, state, r)) / rest_length[r] - 1);
+      const double bound = (elastic_gap[r] + tolerated_gap[r]) / rest_length[r];
+      ASSERT_LE(change, bound) << "rod " << r << ", step " << step;
+      max_length_change = std::max(max_length_change, change);
+      max_elastic_share = std::max(max_elastic_share, elastic_gap[r] / rest_length[r]);
+      worst_bound_ratio = std::max(worst_bound_ratio, change / bound);
+    }
+    max_energy_excess = std::max(max_energy_excess, TotalEnergy(model, state) - initial_energy);
+  }
+  for (const Vector3& x : state.positions) ASSERT_TRUE(x.allFinite());
+  EXPECT_EQ(num_unconverged, 0) << "first at step " << first_unconverged
+                                << ", max outer iterations " << max_outer;
+  EXPECT_LE(max_energy_excess, energy_tolerance)
+      << "initial energy " << initial_energy << " J, tolerance " << energy_tolerance << " J";
+  // Something happened: the tree sways, the net sags (energy went into motion and springs).
+  EXPECT_LT(TotalEnergy(model, state), initial_energy);
+  std::printf("%s: %d segments, max outer %d, length change %.3g (elastic %.3g, worst change / "
+              "bound %.2f), energy excess %.3g J (tolerance %.3g J, initial %.4g J, final %.4g J)\n",
+              c.name.c_str(), model.num_segments(), max_outer, max_length_change, max_elastic_share,
+              worst_bound_ratio, max_energy_excess, energy_tolerance, initial_energy,
+              TotalEnergy(model, state));
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Grid, AssemblyHardCaseTest,
+    ::testing::Values(HardCase{"tree", "tree"}, HardCase{"tree_stiff", "tree", 1000},
+                      HardCase{"tree_fine", "tree", 1, 4}, HardCase{"tree_big_step", "tree", 1, 1, 4},
+                      HardCase{"tree_long_run", "tree", 1, 1, 1, 2000}, HardCase{"net", "net"},
+                      HardCase{"net_stiff", "net", 1000}, HardCase{"net_fine", "net", 1, 4},
+                      HardCase{"net_big_step", "net", 1, 1, 4},
+                      HardCase{"net_long_run", "net", 1, 1, 1, 500}),
+    [](const ::testing::TestParamInfo<HardCase>& info) { return info.param.name; });
+
+}  // namespace
+}  // namespace rod

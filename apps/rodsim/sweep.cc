@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -14,6 +15,7 @@
 #include "cli.h"
 #include "rod/rod_simulator.h"
 #include "rod/scene.h"
+#include "rod/scene_stepper.h"
 
 namespace rodsim {
 
@@ -28,6 +30,12 @@ Runs the paper's bending rod (L = 4 m, r = 0.05 m, E = 1e5 Pa, phi0 = 0, gravity
   --accuracy-segments LIST  N values of the accuracy table (default 30,100)
   --steps N           time steps per run (default 50)
   --young E           Young's modulus in Pa (default 1e5)
+  --table scene --scene FILE [--tolerances LIST]
+                      the accuracy-cost table of a scene (e.g. scenes/net.json): direct, then
+                      cg with each preconditioner and gauss_seidel, each with every classical
+                      warm start (projection: 4 vectors), at each inner relative tolerance
+                      (default 1e-3,1e-5,1e-7), the scene's outer loop; error against the
+                      direct solver with the outer tolerance 1e-8 (cap 100)
 )";
 
 namespace {
@@ -327,18 +335,160 @@ void ConvergenceTables(int num_steps) {
   }
 }
 
+// One run of a scene with its options changed by `configure`: wall time and the projection's
+// time (assemble, guess, solve) per step, inner and outer iterations per step, unconverged steps
+// and solves, and the largest distance of any segment from the reference trajectory.
+struct SceneCaseResult {
+  std::string solver;
+  double milliseconds_per_step = 0;
+  double projection_milliseconds_per_step = 0;
+  double inner_per_step = 0;
+  double outer_per_step = 0;
+  int unconverged_steps = 0;
+  int unconverged_solves = 0;
+  double max_deviation = 0;  // m
+  bool finite = true;
+  std::vector<std::vector<rod::Vector3>> trajectory;
+};
+
+template <typename Configure>
+SceneCaseResult RunSceneCase(const rod::Scene& base, int num_steps, const Configure& configure,
+                             const std::vector<std::vector<rod::Vector3>>* reference) {
+  rod::Scene scene = base;
+  configure(&scene);
+  std::string error;
+  if (!rod::CheckSimulatorOptions(scene.simulator, &error)) throw UsageError(error);
+  rod::RodModel model;
+  if (!rod::BuildSceneModel(scene, &model, &error)) throw UsageError(error);
+  auto stepper = rod::CreateStepper(scene, model, rod::StepperExtras(), &error);
+  if (stepper == nullptr) throw UsageError(error);
+  rod::RodState state = rod::MakeInitialState(model);
+  SceneCaseResult result;
+  result.solver = stepper->SolverName();
+  double seconds = 0, projection_seconds = 0;
+  int steps_run = 0;
+  for (int step = 0; step < num_steps && result.finite; ++step, ++steps_run) {
+    const Clock::time_point start = Clock::now();
+    const rod::StepSummary summary = stepper->Step(&state);
+    seconds += std::chrono::duration<double>(Clock::now() - start).count();
+    projection_seconds += summary.seconds.assemble + summary.seconds.guess + summary.seconds.solve;
+    result.inner_per_step += summary.num_inner_iterations;
+    result.outer_per_step += summary.num_outer_iterations;
+    result.unconverged_steps += summary.has_tolerance && !summary.converged;
+    result.unconverged_solves += summary.num_unconverged_solves + summary.num_failed_solves;
+    result.finite = summary.finite;
+    result.trajectory.push_back(state.positions);
+    if (reference != nullptr && step < static_cast<int>(reference->size())) {
+      for (size_t s = 0; s < state.positions.size(); ++s) {
+        result.max_deviation =
+            std::max(result.max_deviation, (state.positions[s] - (*reference)[step][s]).norm());
+      }
+    }
+  }
+  const double n = std::max(1, steps_run);
+  result.milliseconds_per_step = 1e3 * seconds / n;
+  result.projection_milliseconds_per_step = 1e3 * projection_seconds / n;
+  result.inner_per_step /= n;
+  result.outer_per_step /= n;
+  return result;
+}
+
+void SceneTable(const std::string& path, const std::vector<double>& tolerances, int num_steps) {
+  rod::Scene scene;
+  std::string error;
+  if (!rod::LoadSceneFile(path, &scene, &error)) throw UsageError(error);
+  const warmstart::InnerStoppingOptions& inner = scene.simulator.solver.inner;
+  std::printf("\n### Accuracy against cost: %s, %d steps (outer loop: tolerance %g, cap %d; inner "
+              "stopping %s, at most %d iterations per solve)\n\n",
+              path.c_str(), num_steps, scene.simulator.solver.outer.violation_tolerance,
+              scene.simulator.solver.outer.max_num_outer_iterations,
+              warmstart::StoppingPolicyToString(inner.policy), inner.max_num_iterations);
+  const SceneCaseResult reference = RunSceneCase(
+      scene, num_steps,
+      [](rod::Scene* s) {
+        s->simulator.solver.type = rod::ProjectionSolverType::kDirect;
+        s->simulator.solver.outer.violation_tolerance = 1e-8;
+        s->simulator.solver.outer.max_num_outer_iterations = 100;
+      },
+      nullptr);
+  std::printf("| solver | warm start | rtol | inner it. / step | outer it. / step | projection ms / "
+              "step | ms / step | unconverged steps (solves) | max error (m) |\n");
+  std::printf("|---|---|---:|---:|---:|---:|---:|---:|---:|\n");
+  auto row = [](const std::string& solver, const std::string& warm_start, const std::string& rtol,
+                const SceneCaseResult& r) {
+    std::printf("| %s | %s | %s | %.1f | %.2f | %.2f | %.2f | %d (%d) | %.2e |%s\n", solver.c_str(),
+                warm_start.c_str(), rtol.c_str(), r.inner_per_step, r.outer_per_step,
+                r.projection_milliseconds_per_step, r.milliseconds_per_step, r.unconverged_steps,
+                r.unconverged_solves, r.max_deviation, r.finite ? "" : " NOT FINITE");
+    std::fflush(stdout);
+  };
+  row(reference.solver + ", outer tolerance 1e-8 (reference)", "-", "-", reference);
+  row(reference.solver, "-", "-",
+      RunSceneCase(
+          scene, num_steps,
+          [](rod::Scene* s) { s->simulator.solver.type = rod::ProjectionSolverType::kDirect; },
+          &reference.trajectory));
+  struct Iterative {
+    rod::ProjectionSolverType type;
+    warmstart::PreconditionerType preconditioner;
+  };
+  const std::vector<Iterative> solvers = {
+      {rod::ProjectionSolverType::kConjugateGradient, warmstart::PreconditionerType::kJacobi},
+      {rod::ProjectionSolverType::kConjugateGradient, warmstart::PreconditionerType::kBlockJacobi},
+      {rod::ProjectionSolverType::kConjugateGradient,
+       warmstart::PreconditionerType::kIncompleteCholesky},
+      {rod::ProjectionSolverType::kGaussSeidel, warmstart::PreconditionerType::kNone}};
+  for (const Iterative& solver : solvers) {
+    for (double rtol : tolerances) {
+      for (warmstart::WarmStartType warm_start : warmstart::AllWarmStartTypes()) {
+        const SceneCaseResult result = RunSceneCase(
+            scene, num_steps,
+            [&](rod::Scene* s) {
+              s->simulator.solver.type = solver.type;
+              s->simulator.solver.preconditioner = solver.preconditioner;
+              s->simulator.solver.inner.relative_tolerance = rtol;
+              s->simulator.warm_start.type = warm_start;
+              s->simulator.warm_start.projection_num_vectors = 4;
+            },
+            &reference.trajectory);
+        char rtol_text[16];
+        std::snprintf(rtol_text, sizeof(rtol_text), "%.0e", rtol);
+        std::string warm_start_name = warmstart::WarmStartTypeToString(warm_start);
+        if (warm_start == warmstart::WarmStartType::kProjection) warm_start_name += "(4)";
+        row(result.solver, warm_start_name, rtol_text, result);
+      }
+    }
+  }
+}
+
 }  // namespace
 
 int Sweep(int argc, char** argv) {
   const auto flags = ParseFlags(argc, argv, 2,
-                                {"--table", "--segments", "--accuracy-segments", "--steps", "--young"}, {});
+                                {"--table", "--segments", "--accuracy-segments", "--steps", "--young",
+                                 "--scene", "--tolerances"},
+                                {});
   auto value = [&](const std::string& name, const std::string& fallback) {
     auto it = flags.find(name);
     return it == flags.end() ? fallback : it->second;
   };
   const std::string table = value("--table", "all");
-  if (table != "all" && table != "scaling" && table != "accuracy" && table != "convergence") {
-    throw UsageError("--table: '" + table + "' is not one of scaling, accuracy, convergence, all");
+  if (table != "all" && table != "scaling" && table != "accuracy" && table != "convergence" &&
+      table != "scene") {
+    throw UsageError("--table: '" + table +
+                     "' is not one of scaling, accuracy, convergence, scene, all");
+  }
+  if (table == "scene") {
+    if (flags.find("--scene") == flags.end()) throw UsageError("--table scene needs --scene FILE");
+    std::vector<double> tolerances;
+    std::stringstream stream(value("--tolerances", "1e-3,1e-5,1e-7"));
+    std::string item;
+    while (std::getline(stream, item, ',')) {
+      tolerances.push_back(ParseDouble("--tolerances", item, 0.0, 1.0));
+    }
+    if (tolerances.empty()) throw UsageError("--tolerances: empty list");
+    SceneTable(flags.at("--scene"), tolerances, ParseInt("--steps", value("--steps", "30"), 1, 1000000));
+    return 0;
   }
   const std::vector<int> segments = ParseList("--segments", value("--segments", "10,30,100,300,1000"));
   const std::vector<int> accuracy_segments =

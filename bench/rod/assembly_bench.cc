@@ -4,6 +4,8 @@
 // the default exact solver and with CG and its warm starts. Prints two Markdown tables.
 //
 // Usage: assembly_bench [--quick]   (--quick: the small sizes only)
+//        assembly_bench --memory    (memory of the exact factorisation and time per step against
+//                                    size for trees and nets: direct, CG+Jacobi, CG+block-Jacobi)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -253,10 +255,108 @@ void StepTable(const std::vector<Structure>& structures, int num_steps) {
   }
 }
 
+// Bytes held by the exact factorisation that "direct" picks for the structure, measured on its
+// linearised system: tree_ldlt's own count (6x6 pivots, gains, working couplings and diagonals,
+// index lists); CHOLMOD's simplicial L as nnz(L) values (8 bytes) and row indices (4 bytes,
+// CHOLMOD_INT) plus per column its pointer, count, links, permutation and column count (6 ints).
+struct FactorMemory {
+  std::string solver;
+  double bytes = 0;
+  double factor_nonzeros = -1;
+};
+
+FactorMemory MeasureFactorMemory(const Structure& structure) {
+  auto linearized = Linearize(structure);
+  const rod::ProjectionSystem& system = linearized->system;
+  warmstart::StoppingCriteria criteria;
+  criteria.relative_tolerance = 1e-8;
+  warmstart::Vector x = warmstart::Vector::Zero(system.rows());
+  FactorMemory memory;
+  if (rod::TreeLdltSolver::IsLoopFree(system)) {
+    rod::TreeLdltSolver tree;
+    tree.Solve(system, linearized->rhs, criteria, &x);
+    memory.solver = tree.Name();
+    memory.bytes = static_cast<double>(tree.FactorizationBytes());
+  } else {
+    warmstart::CholmodSolver cholmod;
+    cholmod.Solve(system, linearized->rhs, criteria, &x);
+    memory.solver = cholmod.Name();
+    memory.factor_nonzeros = cholmod.factor_nonzeros();
+    memory.bytes = memory.factor_nonzeros * (8.0 + 4.0) + 6.0 * 4.0 * system.rows();
+  }
+  return memory;
+}
+
+void MemoryAndTimeTable(const std::vector<Structure>& structures, int num_steps) {
+  std::printf("\n| structure | segments | rows of S | solver | factor memory (MB) | bytes / row | "
+              "nnz(L) | ms / step | outer / step | inner / step |\n");
+  std::printf("|---|---:|---:|---|---:|---:|---:|---:|---:|---:|\n");
+  for (const Structure& structure : structures) {
+    rod::SceneEffects effects;
+    effects.gravity = rod::Vector3(0, -9.81, 0);
+    rod::RodModel model;
+    std::string error;
+    rod::RodModel::Build(structure.rods, structure.junctions, effects, &model, &error);
+    const int rows = 6 * model.num_joints();
+    const FactorMemory memory = MeasureFactorMemory(structure);
+    struct Case {
+      rod::ProjectionSolverType type;
+      warmstart::PreconditionerType preconditioner;
+    };
+    const std::vector<Case> cases = {
+        {rod::ProjectionSolverType::kDirect, warmstart::PreconditionerType::kNone},
+        {rod::ProjectionSolverType::kConjugateGradient, warmstart::PreconditionerType::kJacobi},
+        {rod::ProjectionSolverType::kConjugateGradient, warmstart::PreconditionerType::kBlockJacobi}};
+    for (const Case& c : cases) {
+      rod::SimulatorOptions options;
+      options.solver.type = c.type;
+      options.solver.preconditioner = c.preconditioner;
+      options.solver.inner.relative_tolerance = 1e-6;
+      options.solver.inner.max_num_iterations = 20000;
+      auto simulator = rod::RodSimulator::Create(model, options, &error);
+      rod::RodState state = rod::MakeInitialState(model);
+      long long outer = 0, inner = 0;
+      int unconverged = 0;
+      const Clock::time_point start = Clock::now();
+      for (int step = 0; step < num_steps; ++step) {
+        const rod::StepSummary summary = simulator->Step(&state);
+        outer += summary.num_outer_iterations;
+        inner += summary.num_inner_iterations;
+        if (!summary.converged) ++unconverged;
+      }
+      const double seconds = SecondsSince(start);
+      // CG keeps no factorisation: its preconditioner holds the inverse diagonal (Jacobi: one
+      // double per row) or the 6x6 blocks' factors (block-Jacobi: 36 doubles per block).
+      const bool direct = c.type == rod::ProjectionSolverType::kDirect;
+      const double bytes = direct ? memory.bytes
+                           : c.preconditioner == warmstart::PreconditionerType::kJacobi
+                               ? 8.0 * rows
+                               : 8.0 * 36.0 * model.num_joints();
+      char nonzeros[32] = "";
+      if (direct && memory.factor_nonzeros >= 0) {
+        std::snprintf(nonzeros, sizeof(nonzeros), "%.0f", memory.factor_nonzeros);
+      }
+      std::printf("| %s | %d | %d | %s | %.3f | %.0f | %s | %.2f | %.1f | %.0f |%s\n",
+                  structure.name.c_str(), model.num_segments(), rows,
+                  direct ? memory.solver.c_str() : simulator->SolverName().c_str(), bytes / 1e6,
+                  bytes / rows, nonzeros, 1e3 * seconds / num_steps,
+                  static_cast<double>(outer) / num_steps, static_cast<double>(inner) / num_steps,
+                  unconverged > 0 ? (" " + std::to_string(unconverged) + " unconverged").c_str()
+                                  : "");
+      std::fflush(stdout);
+    }
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   const bool quick = argc > 1 && std::strcmp(argv[1], "--quick") == 0;
+  if (argc > 1 && std::strcmp(argv[1], "--memory") == 0) {
+    // Trees of about 100, 1,000 and 10,000 segments, nets of about 500, 3,000 and 20,000.
+    MemoryAndTimeTable({Tree(3, 7), Tree(5, 16), Tree(9, 10), Net(9), Net(20), Net(51)}, 10);
+    return 0;
+  }
   if (argc > 1 && std::strcmp(argv[1], "--nets") == 0) {
     PerOuterIterationTable({Net(20), Net(51)});
     return 0;

@@ -115,6 +115,13 @@ if(TARGET rodsim)
            COMMAND rodsim sweep --table convergence --steps 2)
   set_tests_properties(RodsimSweepConvergenceTablesRun PROPERTIES
                        PASS_REGULAR_EXPRESSION "64 cases: K = 4 changes the length")
+  # The scene accuracy-cost table runs end to end on a 28-segment tree (1 step per case, one
+  # tolerance: a smoke test; docs/assemblies.md's net table comes from 20 steps, three).
+  add_test(NAME RodsimSweepSceneTableRuns
+           COMMAND rodsim sweep --table scene --scene ${data}/small_tree.json --steps 1
+                   --tolerances 1e-3)
+  set_tests_properties(RodsimSweepSceneTableRuns PROPERTIES
+                       PASS_REGULAR_EXPRESSION "tree_ldlt, outer tolerance 1e-8 \\(reference\\).*gauss_seidel[^|]*\\| projection\\(4\\) \\| 1e-03")
   rodsim_bad_flags_test(combine_without_model "--combine-with|projection"
                         "--combine-with needs --model")
   # A bad model falls back to the scene's guess only when asked, with the reason on stderr.

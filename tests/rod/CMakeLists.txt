@@ -15,6 +15,12 @@ if(TARGET block_tridiagonal_conformance_test)
   target_include_directories(block_tridiagonal_conformance_test
                              PRIVATE ${PROJECT_SOURCE_DIR}/tests/conformance)
 endif()
+warmstart_add_test(NAME tree_ldlt_conformance_test SOURCES tree_ldlt_conformance_test.cc
+                   LIBRARIES rod_solve warmstart_testing)
+if(TARGET tree_ldlt_conformance_test)
+  target_include_directories(tree_ldlt_conformance_test
+                             PRIVATE ${PROJECT_SOURCE_DIR}/tests/conformance)
+endif()
 warmstart_add_test(NAME rod_simulator_test SOURCES rod_simulator_test.cc LIBRARIES rod_solve)
 warmstart_add_test(NAME assembly_test SOURCES assembly_test.cc LIBRARIES rod_solve)
 warmstart_add_test(NAME contact_geometry_test SOURCES contact_geometry_test.cc
@@ -33,6 +39,7 @@ warmstart_add_test(NAME rod_dataset_test SOURCES rod_dataset_test.cc LIBRARIES r
 warmstart_add_test(NAME rod_ceres_step_test SOURCES rod_ceres_step_test.cc
                    LIBRARIES rod_ceres rod_solve)
 warmstart_add_test(NAME scene_test SOURCES scene_test.cc LIBRARIES rod)
+warmstart_add_test(NAME assembly_hard_cases_test SOURCES assembly_hard_cases_test.cc LIBRARIES rod)
 
 # rodsim on bad input: non-zero exit, a message naming file and key, no output file.
 if(TARGET rodsim)
@@ -108,6 +115,13 @@ if(TARGET rodsim)
            COMMAND rodsim sweep --table convergence --steps 2)
   set_tests_properties(RodsimSweepConvergenceTablesRun PROPERTIES
                        PASS_REGULAR_EXPRESSION "64 cases: K = 4 changes the length")
+  # The scene accuracy-cost table runs end to end on a 28-segment tree (1 step per case, one
+  # tolerance: a smoke test; docs/assemblies.md's net table comes from 20 steps, three).
+  add_test(NAME RodsimSweepSceneTableRuns
+           COMMAND rodsim sweep --table scene --scene ${data}/small_tree.json --steps 1
+                   --tolerances 1e-3)
+  set_tests_properties(RodsimSweepSceneTableRuns PROPERTIES
+                       PASS_REGULAR_EXPRESSION "tree_ldlt, outer tolerance 1e-8 \\(reference\\).*gauss_seidel[^|]*\\| projection\\(4\\) \\| 1e-03")
   rodsim_bad_flags_test(combine_without_model "--combine-with|projection"
                         "--combine-with needs --model")
   # A bad model falls back to the scene's guess only when asked, with the reason on stderr.

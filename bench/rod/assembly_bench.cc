@@ -205,6 +205,28 @@ void PerOuterIterationTable(const std::vector<Structure>& structures) {
   }
 }
 
+// num_steps steps of `simulator` from the model's initial state: wall seconds, outer and inner
+// iterations and unconverged steps.
+struct RunTotals {
+  double seconds = 0;
+  long long outer = 0, inner = 0;
+  int unconverged = 0;
+};
+
+RunTotals RunSteps(const rod::RodModel& model, rod::RodSimulator* simulator, int num_steps) {
+  RunTotals totals;
+  rod::RodState state = rod::MakeInitialState(model);
+  const Clock::time_point start = Clock::now();
+  for (int step = 0; step < num_steps; ++step) {
+    const rod::StepSummary summary = simulator->Step(&state);
+    totals.outer += summary.num_outer_iterations;
+    totals.inner += summary.num_inner_iterations;
+    if (!summary.converged) ++totals.unconverged;
+  }
+  totals.seconds = SecondsSince(start);
+  return totals;
+}
+
 void StepTable(const std::vector<Structure>& structures, int num_steps) {
   std::printf("\n| structure | segments | solver | warm start | ms / step | outer / step | "
               "inner / step |\n");
@@ -233,17 +255,10 @@ void StepTable(const std::vector<Structure>& structures, int num_steps) {
       options.warm_start.type = c.warm_start;
       options.solver.inner.max_num_iterations = 20000;
       auto simulator = rod::RodSimulator::Create(model, options, &error);
-      rod::RodState state = rod::MakeInitialState(model);
-      long long outer = 0, inner = 0;
-      int unconverged = 0;
-      const Clock::time_point start = Clock::now();
-      for (int step = 0; step < num_steps; ++step) {
-        const rod::StepSummary summary = simulator->Step(&state);
-        outer += summary.num_outer_iterations;
-        inner += summary.num_inner_iterations;
-        if (!summary.converged) ++unconverged;
-      }
-      const double seconds = SecondsSince(start);
+      const RunTotals run = RunSteps(model, simulator.get(), num_steps);
+      const double seconds = run.seconds;
+      const long long outer = run.outer, inner = run.inner;
+      const int unconverged = run.unconverged;
       std::printf("| %s | %d | %s | %s | %.2f | %.1f | %.0f |%s\n", structure.name.c_str(),
                   model.num_segments(), simulator->SolverName().c_str(),
                   simulator->WarmStartName().c_str(), 1e3 * seconds / num_steps,
@@ -314,17 +329,10 @@ void MemoryAndTimeTable(const std::vector<Structure>& structures, int num_steps)
       options.solver.inner.relative_tolerance = 1e-6;
       options.solver.inner.max_num_iterations = 20000;
       auto simulator = rod::RodSimulator::Create(model, options, &error);
-      rod::RodState state = rod::MakeInitialState(model);
-      long long outer = 0, inner = 0;
-      int unconverged = 0;
-      const Clock::time_point start = Clock::now();
-      for (int step = 0; step < num_steps; ++step) {
-        const rod::StepSummary summary = simulator->Step(&state);
-        outer += summary.num_outer_iterations;
-        inner += summary.num_inner_iterations;
-        if (!summary.converged) ++unconverged;
-      }
-      const double seconds = SecondsSince(start);
+      const RunTotals run = RunSteps(model, simulator.get(), num_steps);
+      const double seconds = run.seconds;
+      const long long outer = run.outer, inner = run.inner;
+      const int unconverged = run.unconverged;
       // CG keeps no factorisation: its preconditioner holds the inverse diagonal (Jacobi: one
       // double per row) or the 6x6 blocks' factors (block-Jacobi: 36 doubles per block).
       const bool direct = c.type == rod::ProjectionSolverType::kDirect;

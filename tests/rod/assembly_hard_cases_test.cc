@@ -18,6 +18,7 @@
 #include "rod/rod_state.h"
 #include "rod/scene.h"
 #include "rod/scene_stepper.h"
+#include "rod_energy.h"
 
 namespace rod {
 namespace {
@@ -77,27 +78,9 @@ nlohmann::json SceneJson(const HardCase& c) {
 // Kinetic (translational and rotational), gravitational and elastic energy (every row with a
 // spring's compliance: bend-twist rows, elastic junctions, the nets' elastic stretch), J.
 double TotalEnergy(const RodModel& model, const RodState& state) {
-  double energy = 0;
-  const Vector3 gravity = model.effects().gravity;
-  for (int s = 0; s < model.num_segments(); ++s) {
-    const Segment& segment = model.segments()[s];
-    if (segment.fixed) continue;
-    const Vector3& w = state.angular_velocities[s];
-    energy += 0.5 * segment.mass * state.velocities[s].squaredNorm() +
-              0.5 * w.dot(WorldInertia(segment, state.orientations[s]) * w) -
-              segment.mass * gravity.dot(state.positions[s]);
-  }
-  for (const Joint& joint : model.joints()) {
-    Vector6 value;
-    EvaluateJoint(joint, state.positions[joint.a], state.orientations[joint.a],
-                  state.positions[joint.b], state.orientations[joint.b], &value, nullptr, nullptr);
-    for (int row = 0; row < 6; ++row) {
-      if (joint.compliance[row] >= kSpringCompliance) {
-        energy += 0.5 * value[row] * value[row] / joint.compliance[row];
-      }
-    }
-  }
-  return energy;
+  return RodEnergy(model, state, [](const Joint& joint, int row) {
+    return joint.compliance[row] >= kSpringCompliance;
+  });
 }
 
 class AssemblyHardCaseTest : public ::testing::TestWithParam<HardCase> {};

@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 
 #include "rod/rod_kernels.h"
+#include "rod_energy.h"
 
 namespace rod {
 namespace {
@@ -436,25 +437,7 @@ double MinGroundGapOfAll(const RodModel& model, const RodState& state, const Vec
 // Kinetic (translational and rotational) + gravitational + bend-twist elastic energy, J. The
 // stretch rows are (almost) rigid and store no measurable energy.
 double TotalEnergy(const RodModel& model, const RodState& state) {
-  double energy = 0;
-  const Vector3 gravity = model.effects().gravity;
-  for (int s = 0; s < model.num_segments(); ++s) {
-    const Segment& segment = model.segments()[s];
-    if (segment.fixed) continue;
-    const Vector3& w = state.angular_velocities[s];
-    energy += 0.5 * segment.mass * state.velocities[s].squaredNorm() +
-              0.5 * w.dot(WorldInertia(segment, state.orientations[s]) * w) -
-              segment.mass * gravity.dot(state.positions[s]);
-  }
-  for (const Joint& joint : model.joints()) {
-    Vector6 value;
-    EvaluateJoint(joint, state.positions[joint.a], state.orientations[joint.a],
-                  state.positions[joint.b], state.orientations[joint.b], &value, nullptr, nullptr);
-    for (int row = 3; row < 6; ++row) {
-      energy += 0.5 * value[row] * value[row] / joint.compliance[row];
-    }
-  }
-  return energy;
+  return RodEnergy(model, state, [](const Joint&, int row) { return row >= 3; });
 }
 
 TEST(RodContactSimulationTest, RodRestingOnTheGroundStaysAtRestFor1000Steps) {

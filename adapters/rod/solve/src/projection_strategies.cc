@@ -93,11 +93,8 @@ void LinearizedProjection::Project(const RodStepContext& context, RodState* stat
   }
   warmstart::WarmStart& warm_start =
       external_warm_start_ != nullptr ? *external_warm_start_ : *warm_start_;
-  in_final_set_.clear();  // the hysteresis, the slipping contacts and the slots are per step
+  in_final_set_.clear();  // the hysteresis and the slipping contacts are per step
   slipping_.clear();
-  slot_of_key_.clear();
-  slot_blocks_.clear();
-  structure_stale_ = true;
   const warmstart::OuterLoopSummary loop =
       loop_.Run(*this, *solver_, warm_start, *stopping_, outer_);
   last_solve_ = loop.last_solve;
@@ -189,7 +186,6 @@ void LinearizedProjection::LinearizeContacts() {
   row_state_.assign(num_rows, RowState::kAtLower);
   joint_rhs_ = rhs_.head(6 * model_.num_joints());
   friction_targets_.assign(num_rows, 0.0);
-  restart_slots_ = true;
   for (int r = 0; r < num_rows; ++r) {
     const CoupledContactRow& row = contact_rows_[r];
     if (row.tangent || !std::isfinite(row.value)) continue;
@@ -250,17 +246,9 @@ void LinearizedProjection::SetContactRows() {
     if (row_state_[r] == RowState::kActive) active_rows_.push_back(r);
   }
   const int num_active = static_cast<int>(active_rows_.size());
-  // Within an active-set loop every row that has been in S keeps a slot in the structure: a row
-  // that leaves S stays in the pattern as a decoupled row (zero Jacobian, alpha_tilde = 1,
-  // b = 0, so its dlambda is 0) instead of changing the pattern, so the loop refactorises
-  // numerically and the symbolic analysis runs only when a row joins S for the first time in
-  // the loop. Slots are only appended, so a solution's entries keep their meaning when the
-  // structure grows. Each outer iteration starts from the slots of its first set (kept if they
-  // are the last structure's): slots kept for a whole step made the pile's factor 3.6x denser
-  // and each factorisation 7x slower.
-  active_keys_.resize(num_active);
-  for (int i = 0; i < num_active; ++i) {
-    const CoupledContactRow& row = contact_rows_[active_rows_[i]];
+  active_keys_.clear();
+  for (int r : active_rows_) {
+    const CoupledContactRow& row = contact_rows_[r];
     ConstraintKey key;
     key.first = static_cast<std::uint32_t>(row.segment);
     key.feature = row.feature;
@@ -270,86 +258,54 @@ void LinearizedProjection::SetContactRows() {
     } else {
       key.kind = ConstraintKind::kGroundContact;
     }
-    active_keys_[i] = key.Pack();
+    active_keys_.push_back(key.Pack());
   }
-  if (restart_slots_) {
-    restart_slots_ = false;
-    bool same = active_keys_.size() == slot_blocks_.size();
-    for (int i = 0; same && i < num_active; ++i) same = slot_blocks_[i].key.Pack() == active_keys_[i];
-    if (!same) {
-      slot_of_key_.clear();
-      slot_blocks_.clear();
-      structure_stale_ = true;
-    }
-  }
-  active_slots_.resize(num_active);
-  bool grew = structure_stale_;
-  for (int i = 0; i < num_active; ++i) {
-    const CoupledContactRow& row = contact_rows_[active_rows_[i]];
-    const ConstraintKey key = ConstraintKey::Unpack(active_keys_[i]);
-    const auto [it, inserted] =
-        slot_of_key_.emplace(key.Pack(), static_cast<int>(slot_blocks_.size()));
-    if (inserted) {
+  if (active_keys_ != structure_keys_) {
+    // Rows appeared or vanished: a new pattern (allocates; the chain solver cannot take it).
+    blocks_ = joint_blocks_;
+    for (int i = 0; i < num_active; ++i) {
+      const CoupledContactRow& row = contact_rows_[active_rows_[i]];
       ConstraintBlock block;
       block.size = 1;
       block.segment_a = row.segment;
       block.segment_b = row.segment_b;
-      block.key = key;
+      block.key = ConstraintKey::Unpack(active_keys_[i]);
       if (!row.tangent) block.lower[0] = 0.0;
-      slot_blocks_.push_back(block);
-      grew = true;
+      // A relative regularisation, alpha_tilde = kContactRegularization * (J M^-1 J^T)_ii:
+      // contact rows are often dependent (a crossing touches two segments of each rod at
+      // their shared joint, a segment lies on the ground at both ends next to its neighbour's),
+      // which makes S singular with compliance 0. On normal rows it leaves C = -alpha_tilde
+      // lambda at convergence: the regularisation times the displacement the contact's impulse
+      // causes (friction rows: see b below).
+      const double h = context_.time_step_in_seconds;
+      block.compliance[0] = kContactRegularization * RowInverseMass(row) * h * h;
+      blocks_.push_back(block);
     }
-    active_slots_[i] = it->second;
-  }
-  const int num_slots = static_cast<int>(slot_blocks_.size());
-  if (grew) {
-    blocks_ = joint_blocks_;
-    blocks_.insert(blocks_.end(), slot_blocks_.begin(), slot_blocks_.end());
     system_.SetStructure(blocks_, model_, system_.form());
-    structure_stale_ = false;
-  }
-  // A relative regularisation of the rows in S, alpha_tilde = kContactRegularization *
-  // (J M^-1 J^T)_ii: contact rows are often dependent (a crossing touches two segments of each
-  // rod at their shared joint, a segment lies on the ground at both ends next to its
-  // neighbour's), which makes S singular with compliance 0. On normal rows it leaves
-  // C = -alpha_tilde lambda at convergence: the regularisation times the displacement the
-  // contact's impulse causes (friction rows: see b below). Slots out of S: alpha_tilde = 1.
-  const double h = context_.time_step_in_seconds;
-  slot_compliance_.assign(num_slots, h * h);
-  for (int i = 0; i < num_active; ++i) {
-    slot_compliance_[active_slots_[i]] =
-        kContactRegularization * RowInverseMass(contact_rows_[active_rows_[i]]) * h * h;
-  }
-  for (int k = 0; k < num_slots; ++k) {
-    Vector6 compliance = Vector6::Zero();
-    compliance[0] = slot_compliance_[k];
-    system_.SetCompliance(num_joints + k, compliance);
+    structure_keys_ = active_keys_;
   }
   const double inverse_h2 = 1.0 / (context_.time_step_in_seconds * context_.time_step_in_seconds);
-  jacobians_a_.resize(num_joints + num_slots);
-  jacobians_b_.resize(num_joints + num_slots);
-  rhs_.conservativeResize(6 * num_joints + num_slots);
+  jacobians_a_.resize(num_joints + num_active);
+  jacobians_b_.resize(num_joints + num_active);
+  rhs_.conservativeResize(6 * num_joints + num_active);
   // b = -C - alpha_tilde lambda of the rows in the system, less what the rows out of it (with
   // dlambda = -lambda: a released contact gives its lambda back) already do to them:
   // b_i -= J_i M^-1 sum_f J_f^T dlambda_f.
   rhs_.head(6 * num_joints) = joint_rhs_;
-  for (int k = 0; k < num_slots; ++k) {
-    jacobians_a_[num_joints + k].setZero();
-    jacobians_b_[num_joints + k].setZero();
-    rhs_[6 * num_joints + k] = 0.0;
-  }
   for (int i = 0; i < num_active; ++i) {
     const CoupledContactRow& row = contact_rows_[active_rows_[i]];
-    const int slot = active_slots_[i];
-    jacobians_a_[num_joints + slot].row(0) = row.jacobian.transpose();
-    if (row.segment_b >= 0) jacobians_b_[num_joints + slot].row(0) = row.jacobian_b.transpose();
+    jacobians_a_[num_joints + i].setZero();
+    jacobians_a_[num_joints + i].row(0) = row.jacobian.transpose();
+    jacobians_b_[num_joints + i].setZero();
+    if (row.segment_b >= 0) jacobians_b_[num_joints + i].row(0) = row.jacobian_b.transpose();
     // The regularisation's -alpha_tilde lambda only on normal rows: it keeps the split of lambda
     // between dependent rows bounded (without it the helix on the ground diverged). A friction
     // row is solved for C_t = 0: its alpha_tilde only slows the outer iterations, it leaves no
     // bias (with -alpha_tilde lambda a sticking rod crept 2e-10 m per step whatever the
     // tolerance).
-    rhs_[6 * num_joints + slot] =
-        row.tangent ? -row.value : -row.value - slot_compliance_[slot] * inverse_h2 * row.multiplier;
+    rhs_[6 * num_joints + i] =
+        row.tangent ? -row.value
+                    : -row.value - blocks_[num_joints + i].compliance[0] * inverse_h2 * row.multiplier;
   }
   for (Vector6& motion : prescribed_motion_) motion.setZero();
   bool any_prescribed = false;
@@ -372,7 +328,7 @@ void LinearizedProjection::SetContactRows() {
     const CoupledContactRow& row = contact_rows_[active_rows_[i]];
     double change = row.jacobian.dot(prescribed_motion_[row.segment]);
     if (row.segment_b >= 0) change += row.jacobian_b.dot(prescribed_motion_[row.segment_b]);
-    rhs_[6 * num_joints + active_slots_[i]] -= change;
+    rhs_[6 * num_joints + i] -= change;
   }
 }
 
@@ -421,11 +377,10 @@ bool LinearizedProjection::SetKineticFriction(int normal_row, double normal_mult
 
 bool LinearizedProjection::UpdateActiveSet(const warmstart::Vector& delta_lambda) {
   // One primal-dual active-set update of the rows from a solve, all rows at once: (0) below;
-  // else (1) every normal row in S whose lambda + dlambda would pull (< 0) leaves S and goes to
-  // its bound lambda = 0 (its accumulated lambda given back: prescribed dlambda = -lambda);
-  // else (1b) the kinetic friction targets follow lambda_n; else (2) every normal row out of S
-  // that the correction would push into contact joins S. Returns whether anything changed (then
-  // S is solved again).
+  // else (1) every normal row in S whose lambda + dlambda would pull (< 0) leaves S and goes to its bound lambda = 0 (its
+  // accumulated lambda given back: prescribed dlambda = -lambda); else (2) every normal row
+  // out of S that the correction would push into contact (linearised C below a small fraction of
+  // the tolerance) joins S. Returns whether anything changed (then S is solved again).
   const int num_joints = model_.num_joints();
   const int first = 6 * num_joints;
   const int num_rows = static_cast<int>(contact_rows_.size());
@@ -434,7 +389,7 @@ bool LinearizedProjection::UpdateActiveSet(const warmstart::Vector& delta_lambda
   for (int i = 0; i < num_active; ++i) {
     if (contact_rows_[active_rows_[i]].tangent) continue;
     largest = std::max(largest, std::abs(contact_rows_[active_rows_[i]].multiplier +
-                                         delta_lambda[first + active_slots_[i]]));
+                                         delta_lambda[first + i]));
   }
   // (0) Coulomb's cone: a sticking contact whose friction impulse would leave it,
   // |lambda_t| > mu lambda_n, slips for the rest of the step (its friction rows leave S and are
@@ -442,9 +397,7 @@ bool LinearizedProjection::UpdateActiveSet(const warmstart::Vector& delta_lambda
   // step, so this cannot cycle.
   new_multipliers_.resize(num_rows);
   for (int r = 0; r < num_rows; ++r) new_multipliers_[r] = contact_rows_[r].multiplier;
-  for (int i = 0; i < num_active; ++i) {
-    new_multipliers_[active_rows_[i]] += delta_lambda[first + active_slots_[i]];
-  }
+  for (int i = 0; i < num_active; ++i) new_multipliers_[active_rows_[i]] += delta_lambda[first + i];
   bool changed = false;
   for (int r = 0; r < num_rows; ++r) {
     const CoupledContactRow& row = contact_rows_[r];
@@ -473,30 +426,20 @@ bool LinearizedProjection::UpdateActiveSet(const warmstart::Vector& delta_lambda
   }
   if (changed) return true;  // the gaps below assume the rows in S stay
   // (1b) Kinetic friction follows the new lambda_n of its contact (a fixed point: re-solved
-  // until the targets move by less than a relative 1e-6), at most kMaxKineticFrictionUpdates
-  // times per loop: the fixed point can converge slowly (on rod_pile's first 60 steps it took
-  // 9,049 of the loop's 10,905 re-solves and held 173 loops at their cap of 50). The next outer
-  // iteration sets the targets again from its own lambda_n (LinearizeContacts).
-  if (num_kinetic_friction_updates_ < kMaxKineticFrictionUpdates) {
-    for (int r = 0; r < num_rows; ++r) {
-      if (contact_rows_[r].tangent || !slipping_[r]) continue;
-      if (SetKineticFriction(r, new_multipliers_[r])) {
-        changed = true;
-        targets_changed_ = true;
-      }
-    }
-    if (changed) {
-      ++num_kinetic_friction_updates_;
-      return true;
+  // until the targets move by less than a relative 1e-6).
+  for (int r = 0; r < num_rows; ++r) {
+    if (contact_rows_[r].tangent || !slipping_[r]) continue;
+    if (SetKineticFriction(r, new_multipliers_[r])) {
+      changed = true;
+      targets_changed_ = true;
     }
   }
-  // (2) Normal rows out of S that the correction would push into contact (linearised C below a
-  // small fraction of the hysteresis margin) join S. The correction's motion of each segment,
-  // dp = M^-1 J^T dlambda, for their linearised gaps.
+  if (changed) return true;
+  // The correction's motion of each segment, dp = M^-1 J^T dlambda, for the linearised gaps of
+  // the rows out of S.
   for (Vector6& correction : segment_corrections_) correction.setZero();
   for (int i = 0; i < num_active; ++i) {
-    AddRowImpulse(contact_rows_[active_rows_[i]], delta_lambda[first + active_slots_[i]],
-                  &segment_corrections_);
+    AddRowImpulse(contact_rows_[active_rows_[i]], delta_lambda[first + i], &segment_corrections_);
   }
   for (int r = 0; r < num_rows; ++r) {
     const double delta = PrescribedDelta(r);
@@ -531,8 +474,8 @@ void LinearizedProjection::SolveContactComplementarity(warmstart::Vector* delta_
   const int first = 6 * num_joints;
   seen_states_.clear();
   seen_states_.push_back(row_state_);
-  num_kinetic_friction_updates_ = 0;
   for (int update = 0; update < kMaxActiveSetUpdates; ++update) {
+    const std::vector<int> previous = active_rows_;
     const std::vector<RowState> previous_state = row_state_;
     targets_changed_ = false;
     if (!UpdateActiveSet(*delta_lambda)) break;
@@ -549,12 +492,14 @@ void LinearizedProjection::SolveContactComplementarity(warmstart::Vector* delta_
     }
     seen_states_.push_back(row_state_);
     SetContactRows();
-    // The guess: the last correction on the rows that stay in S (slots keep their place; slots
-    // added by this update and rows that left S start at 0).
-    guess_.setZero(rhs_.size());
+    // The guess: the joint part and the rows that stay.
+    guess_.setZero(first + static_cast<int>(active_rows_.size()));
     guess_.head(first) = delta_lambda->head(first);
-    for (int slot : active_slots_) {
-      if (first + slot < delta_lambda->size()) guess_[first + slot] = (*delta_lambda)[first + slot];
+    for (int i = 0, k = 0; i < static_cast<int>(active_rows_.size()); ++i) {
+      while (k < static_cast<int>(previous.size()) && previous[k] < active_rows_[i]) ++k;
+      if (k < static_cast<int>(previous.size()) && previous[k] == active_rows_[i]) {
+        guess_[first + i] = (*delta_lambda)[first + k];
+      }
     }
     system_.Assemble(jacobians_a_, jacobians_b_, inverse_masses_, context_.time_step_in_seconds);
     warmstart::StoppingCriteria criteria;
@@ -615,7 +560,7 @@ void LinearizedProjection::PrepareCorrection(warmstart::Vector* correction) {
   for (int r = 0; r < num_rows; ++r) prepared_[first + r] = PrescribedDelta(r);
   for (int i = 0; i < static_cast<int>(active_rows_.size()); ++i) {
     const int r = active_rows_[i];
-    const double delta = (*correction)[first + active_slots_[i]];
+    const double delta = (*correction)[first + i];
     prepared_[first + r] =
         contact_rows_[r].tangent ? delta : std::max(delta, -contact_rows_[r].multiplier);
   }

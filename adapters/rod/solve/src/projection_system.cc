@@ -222,10 +222,6 @@ void ProjectionSystem::SetStructure(const std::vector<ConstraintBlock>& blocks,
   matrix_.makeCompressed();
 }
 
-void ProjectionSystem::SetCompliance(int block, const Vector6& compliance) {
-  blocks_[block].compliance = compliance;
-}
-
 void ProjectionSystem::Assemble(const std::vector<Matrix6>& jacobians_a,
                                 const std::vector<Matrix6>& jacobians_b,
                                 const std::vector<Matrix6>& inverse_masses,

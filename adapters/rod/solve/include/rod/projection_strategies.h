@@ -6,7 +6,6 @@
 
 #include <memory>
 #include <string>
-#include <unordered_map>
 #include <vector>
 
 #include "rod/contact_handler.h"
@@ -168,22 +167,11 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   std::vector<double> friction_targets_;
   bool targets_changed_ = false;  // the last UpdateActiveSet moved only kinetic targets
   static constexpr double kFrictionTargetTolerance = 1e-6;
-  static constexpr int kMaxKineticFrictionUpdates = 3;  // per active-set loop, see (1b)
-  int num_kinetic_friction_updates_ = 0;                // in the current loop
   std::vector<double> new_multipliers_;  // lambda + dlambda of the last solve
   std::vector<Vector6> prescribed_motion_;  // per segment: M^-1 J^T dlambda of rows at a bound
   warmstart::Vector joint_rhs_;             // the joints' b at this iterate
   std::vector<int> active_rows_;
-  // The structure's contact slots (SetContactRows): per slot its block, and per key its slot;
-  // per row in S its key and slot; alpha per slot; the structure must be set again (a new
-  // step); the next SetContactRows starts an outer iteration's slots.
-  std::vector<std::uint64_t> active_keys_;
-  bool restart_slots_ = true;
-  std::vector<ConstraintBlock> slot_blocks_;
-  std::unordered_map<std::uint64_t, int> slot_of_key_;
-  std::vector<int> active_slots_;
-  std::vector<double> slot_compliance_;
-  bool structure_stale_ = true;
+  std::vector<std::uint64_t> structure_keys_, active_keys_;
   // Per candidate row: in the final set of the last solve of this step (the hysteresis).
   std::vector<char> in_final_set_;
   warmstart::Vector prepared_, guess_;

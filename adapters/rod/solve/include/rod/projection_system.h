@@ -92,10 +92,6 @@ class ProjectionSystem final : public warmstart::LinearOperator {
   void Assemble(const std::vector<Matrix6>& jacobians_a, const std::vector<Matrix6>& jacobians_b,
                 const std::vector<Matrix6>& inverse_masses, double time_step_in_seconds);
 
-  /// Replaces the compliance of block `block`'s rows (alpha before time scaling), for the next
-  /// Assemble; the pattern stays (a contact row leaving S becomes a decoupled row).
-  void SetCompliance(int block, const Vector6& compliance);
-
   int rows() const override { return num_rows_; }
   int cols() const override { return num_rows_; }
   void Apply(const Eigen::Ref<const warmstart::Vector>& x,

@@ -12,6 +12,7 @@
 #include "rod/rod_simulator.h"
 #include "rod/tree_ldlt_solver.h"
 #include "warmstart/cholmod_solver.h"
+#include "assembly_descriptions.h"
 
 namespace rod {
 namespace {
@@ -43,25 +44,6 @@ SimulatorOptions Options(ProjectionSolverType type) {
   options.time_step_in_seconds = 0.02;
   options.solver.type = type;
   return options;
-}
-
-RodDescription Straight(int num_segments, double length, Vector3 origin, Vector3 direction,
-                        FixedEnds fixed) {
-  RodDescription rod;
-  rod.num_segments = num_segments;
-  rod.length = length;
-  rod.origin = origin;
-  rod.direction = direction;
-  rod.fixed = fixed;
-  return rod;
-}
-
-JunctionDescription EndToStart(int rod_a, int rod_b, JunctionType type) {
-  JunctionDescription junction;
-  junction.a = {rod_a, -1, SegmentEnd::kEnd};
-  junction.b = {rod_b, 0, SegmentEnd::kStart};
-  junction.type = type;
-  return junction;
 }
 
 // A stem along +x fixed at its first segment, two equal branches from its end at +-angle in the

@@ -426,6 +426,23 @@ std::unique_ptr<ContactSimulation> MakeCoupledSimulation(
   return simulation;
 }
 
+// The free helix the falling-helix tests drop on the ground: N = 50, 2.5 windings of radius
+// 0.5 m over 0.5 m, G = 1e6 Pa, E = 2.6e6 Pa, its axis vertical, its base `height` above 0.
+RodDescription FallingHelix(double height) {
+  RodDescription helix;
+  helix.shape = RodShape::kHelix;
+  helix.num_segments = 50;
+  helix.helix_radius = 0.5;
+  helix.helix_height = 0.5;
+  helix.windings = 2.5;
+  helix.torsion_modulus = 1e6;
+  helix.young_modulus = 2.6e6;
+  helix.direction = Vector3::UnitY();
+  helix.origin = Vector3(0, height, 0);
+  helix.fixed = FixedEnds::kNone;
+  return helix;
+}
+
 double MinGroundGapOfAll(const RodModel& model, const RodState& state, const Vector3& normal) {
   double gap = std::numeric_limits<double>::infinity();
   for (int s = 0; s < model.num_segments(); ++s) {
@@ -465,17 +482,7 @@ TEST(RodContactSimulationTest, FallingHelixNeverEndsBelowTheGround) {
   // The contact projection runs last in each outer iteration; what is left is the Gauss-Seidel
   // coupling between neighbouring segments that share a joint (a small fraction of h^2 g).
   constexpr double kPenetrationTolerance = 1e-4;  // m
-  RodDescription helix;
-  helix.shape = RodShape::kHelix;
-  helix.num_segments = 50;
-  helix.helix_radius = 0.5;
-  helix.helix_height = 0.5;
-  helix.windings = 2.5;
-  helix.torsion_modulus = 1e6;
-  helix.young_modulus = 2.6e6;
-  helix.direction = Vector3::UnitY();
-  helix.origin = Vector3(0, 0.3, 0);
-  helix.fixed = FixedEnds::kNone;
+  const RodDescription helix = FallingHelix(0.3);
   RodContactOptions rods;
   rods.thickness_margin = 0.01;
   auto simulation = MakeContactSimulation({helix}, Ground(0.3), rods, 0.01);
@@ -865,17 +872,7 @@ TEST(CoupledContactTest, GroundRowJacobiansMatchFiniteDifferences) {
 // and the lowest gap.
 int CoupledFallingHelix(double ground_friction, bool rod_contacts, double* min_gap,
                         int* num_active_ground, double time_step = 0.01, double height = 0.3) {
-  RodDescription helix;
-  helix.shape = RodShape::kHelix;
-  helix.num_segments = 50;
-  helix.helix_radius = 0.5;
-  helix.helix_height = 0.5;
-  helix.windings = 2.5;
-  helix.torsion_modulus = 1e6;
-  helix.young_modulus = 2.6e6;
-  helix.direction = Vector3::UnitY();
-  helix.origin = Vector3(0, height, 0);
-  helix.fixed = FixedEnds::kNone;
+  const RodDescription helix = FallingHelix(height);
   std::optional<RodContactOptions> rods;
   if (rod_contacts) {
     rods.emplace();
@@ -943,17 +940,7 @@ TEST(CoupledContactTest, DeflatedConjugateGradientSurvivesContactRowsJoiningAndL
   // recycled space of the old size must be dropped, never applied) and back. Every step must
   // still converge as with CHOLMOD, with no failed solve and no penetration.
   constexpr double kPenetrationTolerance = 2e-6;  // m: tolerance 1e-5 x segment length 0.157 m
-  RodDescription helix;
-  helix.shape = RodShape::kHelix;
-  helix.num_segments = 50;
-  helix.helix_radius = 0.5;
-  helix.helix_height = 0.5;
-  helix.windings = 2.5;
-  helix.torsion_modulus = 1e6;
-  helix.young_modulus = 2.6e6;
-  helix.direction = Vector3::UnitY();
-  helix.origin = Vector3(0, 0.3, 0);
-  helix.fixed = FixedEnds::kNone;
+  const RodDescription helix = FallingHelix(0.3);
   auto deflated = MakeCoupledSimulation({helix}, Ground(0.0), std::nullopt, 0.01,
                                         ProjectionSolverType::kDeflatedConjugateGradient);
   auto cholmod = MakeCoupledSimulation({helix}, Ground(0.0), std::nullopt, 0.01);

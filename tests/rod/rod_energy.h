@@ -27,7 +27,9 @@ double RodEnergy(const RodModel& model, const RodState& state, RowPredicate stor
     EvaluateJoint(joint, state.positions[joint.a], state.orientations[joint.a],
                   state.positions[joint.b], state.orientations[joint.b], &value, nullptr, nullptr);
     for (int row = 0; row < 6; ++row) {
-      if (stores_energy(joint, row)) energy += 0.5 * value[row] * value[row] / joint.compliance[row];
+      if (stores_energy(joint, row)) {
+        energy += 0.5 * value[row] * value[row] / joint.compliance[row];
+      }
     }
   }
   return energy;

@@ -10,6 +10,7 @@
 #include "rod/projection_system.h"
 #include "rod/rod_kernels.h"
 #include "rod/tree_ldlt_solver.h"
+#include "assembly_descriptions.h"
 #include "solver_conformance.h"
 
 namespace warmstart::conformance {
@@ -22,31 +23,14 @@ struct TreeLdltTraits {
 
 INSTANTIATE_TYPED_TEST_SUITE_P(RodTree, SolverConformanceTest, TreeLdltTraits);
 
+using rod::EndToStart;
 using rod::FixedEnds;
 using rod::JunctionDescription;
 using rod::JunctionType;
 using rod::ProjectionSystem;
 using rod::RodDescription;
+using rod::Straight;
 using rod::Vector3;
-
-RodDescription Straight(int num_segments, double length, Vector3 origin, Vector3 direction,
-                        FixedEnds fixed) {
-  RodDescription rod;
-  rod.num_segments = num_segments;
-  rod.length = length;
-  rod.origin = origin;
-  rod.direction = direction;
-  rod.fixed = fixed;
-  return rod;
-}
-
-JunctionDescription EndToStart(int rod_a, int rod_b, int segment_b = 0) {
-  JunctionDescription junction;
-  junction.a = {rod_a, -1, rod::SegmentEnd::kEnd};
-  junction.b = {rod_b, segment_b, rod::SegmentEnd::kStart};
-  junction.type = JunctionType::kElastic;
-  return junction;
-}
 
 // A stem with three branches, each with two twigs (10 rods, loop-free), or a square of four
 // rods closed at its corners (one loop).
@@ -57,12 +41,13 @@ void Tree(std::vector<RodDescription>* rods, std::vector<JunctionDescription>* j
     const Vector3 direction(0.6 * std::cos(azimuth), 0.8, 0.6 * std::sin(azimuth));
     const int branch = static_cast<int>(rods->size());
     rods->push_back(Straight(4, 0.6, Vector3(0, 1, 0), direction, FixedEnds::kNone));
-    junctions->push_back(EndToStart(0, branch));
+    junctions->push_back(EndToStart(0, branch, JunctionType::kElastic));
     const Vector3 tip = Vector3(0, 1, 0) + 0.6 * direction.normalized();
     for (int t = 0; t < 2; ++t) {
       rods->push_back(Straight(3, 0.3, tip, direction.normalized() + Vector3(t ? -0.4 : 0.4, 0, 0.3),
                                FixedEnds::kNone));
-      junctions->push_back(EndToStart(branch, static_cast<int>(rods->size()) - 1));
+      junctions->push_back(
+          EndToStart(branch, static_cast<int>(rods->size()) - 1, JunctionType::kElastic));
     }
   }
 }
@@ -72,7 +57,9 @@ void Square(std::vector<RodDescription>* rods, std::vector<JunctionDescription>*
            Straight(4, 1.0, Vector3(1, 0, 1), -Vector3::UnitX(), FixedEnds::kNone),
            Straight(4, 1.0, Vector3(0, 0, 1), -Vector3::UnitZ(), FixedEnds::kNone)};
   // Segment 0 of rod 0 is fixed: the loop closes on its segment 1.
-  *junctions = {EndToStart(0, 1), EndToStart(1, 2), EndToStart(2, 3), EndToStart(3, 0, 1)};
+  const JunctionType elastic = JunctionType::kElastic;
+  *junctions = {EndToStart(0, 1, elastic), EndToStart(1, 2, elastic), EndToStart(2, 3, elastic),
+                EndToStart(3, 0, elastic, 1)};
 }
 
 // The model's projection system in a bent state (so that the couplings are not those of the

@@ -94,16 +94,23 @@ struct Linearized {
   }
 };
 
-std::unique_ptr<Linearized> Linearize(const Structure& structure) {
-  auto result = std::make_unique<Linearized>();
+// The structure's model under gravity (exits with the builder's message on an error).
+rod::RodModel BuildModel(const Structure& structure) {
   rod::SceneEffects effects;
   effects.gravity = rod::Vector3(0, -9.81, 0);
+  rod::RodModel model;
   std::string error;
-  if (!rod::RodModel::Build(structure.rods, structure.junctions, effects, &result->model,
-                            &error)) {
+  if (!rod::RodModel::Build(structure.rods, structure.junctions, effects, &model, &error)) {
     std::fprintf(stderr, "model: %s\n", error.c_str());
     std::exit(1);
   }
+  return model;
+}
+
+std::unique_ptr<Linearized> Linearize(const Structure& structure) {
+  auto result = std::make_unique<Linearized>();
+  result->model = BuildModel(structure);
+  std::string error;
   rod::SimulatorOptions options;
   options.solver.type = rod::ProjectionSolverType::kDirect;
   auto simulator = rod::RodSimulator::Create(result->model, options, &error);
@@ -211,6 +218,10 @@ struct RunTotals {
   double seconds = 0;
   long long outer = 0, inner = 0;
   int unconverged = 0;
+  // " K unconverged" after a table row, or nothing.
+  std::string UnconvergedNote() const {
+    return unconverged > 0 ? " " + std::to_string(unconverged) + " unconverged" : "";
+  }
 };
 
 RunTotals RunSteps(const rod::RodModel& model, rod::RodSimulator* simulator, int num_steps) {
@@ -232,11 +243,8 @@ void StepTable(const std::vector<Structure>& structures, int num_steps) {
               "inner / step |\n");
   std::printf("|---|---:|---|---|---:|---:|---:|\n");
   for (const Structure& structure : structures) {
-    rod::SceneEffects effects;
-    effects.gravity = rod::Vector3(0, -9.81, 0);
-    rod::RodModel model;
+    const rod::RodModel model = BuildModel(structure);
     std::string error;
-    rod::RodModel::Build(structure.rods, structure.junctions, effects, &model, &error);
     struct Case {
       rod::ProjectionSolverType type;
       warmstart::WarmStartType warm_start;
@@ -256,15 +264,11 @@ void StepTable(const std::vector<Structure>& structures, int num_steps) {
       options.solver.inner.max_num_iterations = 20000;
       auto simulator = rod::RodSimulator::Create(model, options, &error);
       const RunTotals run = RunSteps(model, simulator.get(), num_steps);
-      const double seconds = run.seconds;
-      const long long outer = run.outer, inner = run.inner;
-      const int unconverged = run.unconverged;
       std::printf("| %s | %d | %s | %s | %.2f | %.1f | %.0f |%s\n", structure.name.c_str(),
                   model.num_segments(), simulator->SolverName().c_str(),
-                  simulator->WarmStartName().c_str(), 1e3 * seconds / num_steps,
-                  static_cast<double>(outer) / num_steps, static_cast<double>(inner) / num_steps,
-                  unconverged > 0 ? (" " + std::to_string(unconverged) + " unconverged").c_str()
-                                  : "");
+                  simulator->WarmStartName().c_str(), 1e3 * run.seconds / num_steps,
+                  static_cast<double>(run.outer) / num_steps,
+                  static_cast<double>(run.inner) / num_steps, run.UnconvergedNote().c_str());
       std::fflush(stdout);
     }
   }
@@ -307,11 +311,8 @@ void MemoryAndTimeTable(const std::vector<Structure>& structures, int num_steps)
               "nnz(L) | ms / step | outer / step | inner / step |\n");
   std::printf("|---|---:|---:|---|---:|---:|---:|---:|---:|---:|\n");
   for (const Structure& structure : structures) {
-    rod::SceneEffects effects;
-    effects.gravity = rod::Vector3(0, -9.81, 0);
-    rod::RodModel model;
+    const rod::RodModel model = BuildModel(structure);
     std::string error;
-    rod::RodModel::Build(structure.rods, structure.junctions, effects, &model, &error);
     const int rows = 6 * model.num_joints();
     const FactorMemory memory = MeasureFactorMemory(structure);
     struct Case {
@@ -330,9 +331,6 @@ void MemoryAndTimeTable(const std::vector<Structure>& structures, int num_steps)
       options.solver.inner.max_num_iterations = 20000;
       auto simulator = rod::RodSimulator::Create(model, options, &error);
       const RunTotals run = RunSteps(model, simulator.get(), num_steps);
-      const double seconds = run.seconds;
-      const long long outer = run.outer, inner = run.inner;
-      const int unconverged = run.unconverged;
       // CG keeps no factorisation: its preconditioner holds the inverse diagonal (Jacobi: one
       // double per row) or the 6x6 blocks' factors (block-Jacobi: 36 doubles per block).
       const bool direct = c.type == rod::ProjectionSolverType::kDirect;
@@ -347,10 +345,9 @@ void MemoryAndTimeTable(const std::vector<Structure>& structures, int num_steps)
       std::printf("| %s | %d | %d | %s | %.3f | %.0f | %s | %.2f | %.1f | %.0f |%s\n",
                   structure.name.c_str(), model.num_segments(), rows,
                   direct ? memory.solver.c_str() : simulator->SolverName().c_str(), bytes / 1e6,
-                  bytes / rows, nonzeros, 1e3 * seconds / num_steps,
-                  static_cast<double>(outer) / num_steps, static_cast<double>(inner) / num_steps,
-                  unconverged > 0 ? (" " + std::to_string(unconverged) + " unconverged").c_str()
-                                  : "");
+                  bytes / rows, nonzeros, 1e3 * run.seconds / num_steps,
+                  static_cast<double>(run.outer) / num_steps,
+                  static_cast<double>(run.inner) / num_steps, run.UnconvergedNote().c_str());
       std::fflush(stdout);
     }
   }

@@ -72,6 +72,18 @@ void ThrowIfInvalid(const SolveSummary& summary) {
   }
 }
 
+// A preconditioner's name, or ValueError with the allowed names (as the C++ option parsers).
+warmstart::PreconditionerType ParsePreconditioner(const std::string& name) {
+  warmstart::PreconditionerType type;
+  if (!warmstart::ParsePreconditionerType(name, &type)) {
+    throw py::value_error(warmstart::NotAllowedMessage(
+        "preconditioner", name,
+        warmstart::EnumNames(warmstart::AllPreconditionerTypes(),
+                             &warmstart::PreconditionerTypeToString)));
+  }
+  return type;
+}
+
 template <typename Options>
 void CheckOptions(const Options& options) {
   std::string error;
@@ -226,12 +238,7 @@ void BindSolvers(py::module_& module) {
       .def(py::init([](const std::string& preconditioner, int block_size,
                        bool record_residual_history) {
              warmstart::ConjugateGradientOptions options;
-             if (!warmstart::ParsePreconditionerType(preconditioner, &options.preconditioner)) {
-               throw py::value_error(warmstart::NotAllowedMessage(
-                   "preconditioner", preconditioner,
-                   warmstart::EnumNames(warmstart::AllPreconditionerTypes(),
-                                        &warmstart::PreconditionerTypeToString)));
-             }
+             options.preconditioner = ParsePreconditioner(preconditioner);
              options.block_size = block_size;
              options.record_residual_history = record_residual_history;
              CheckOptions(options);
@@ -254,12 +261,7 @@ void BindSolvers(py::module_& module) {
                        int harvest_num_directions, double max_condition_number,
                        double max_rate_ratio, bool record_residual_history) {
              warmstart::DeflatedConjugateGradientOptions options;
-             if (!warmstart::ParsePreconditionerType(preconditioner, &options.preconditioner)) {
-               throw py::value_error(warmstart::NotAllowedMessage(
-                   "preconditioner", preconditioner,
-                   warmstart::EnumNames(warmstart::AllPreconditionerTypes(),
-                                        &warmstart::PreconditionerTypeToString)));
-             }
+             options.preconditioner = ParsePreconditioner(preconditioner);
              options.block_size = block_size;
              options.recycled_dimension = recycled_dimension;
              options.harvest_num_directions = harvest_num_directions;

@@ -363,6 +363,12 @@ void BindSolvers(py::module_& module) {
            py::arg("reuse_symbolic_analysis") = true)
       .def_property_readonly("num_symbolic_analyses", [](CholmodHandle& s) {
         return static_cast<warmstart::CholmodSolver&>(*s.solver).num_symbolic_analyses();
+      })
+      .def_property_readonly("num_numeric_factorizations", [](CholmodHandle& s) {
+        return static_cast<warmstart::CholmodSolver&>(*s.solver).num_numeric_factorizations();
+      })
+      .def_property_readonly("num_reused_factorizations", [](CholmodHandle& s) {
+        return static_cast<warmstart::CholmodSolver&>(*s.solver).num_reused_factorizations();
       });
 
   module.def("preconditioners", [] {

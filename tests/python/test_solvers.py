@@ -264,6 +264,16 @@ def test_the_deflated_solver_options_are_validated_with_the_library_messages():
         ws.DeflatedConjugateGradient(preconditioner="ilu")
 
 
+def test_cholmod_reuses_its_factorization_for_the_same_matrix(systems):
+    A, b = systems[0]
+    cholmod = ws.Cholmod()
+    cholmod.solve(A, b)
+    x, summary = cholmod.solve(A, 2.0 * b)
+    assert summary.converged
+    assert np.linalg.norm(A @ x - 2.0 * b) <= 1e-8 * np.linalg.norm(2.0 * b)
+    assert (cholmod.num_numeric_factorizations, cholmod.num_reused_factorizations) == (1, 1)
+
+
 def test_an_indefinite_matrix_is_a_numerical_failure_not_an_exception():
     A = sp.diags([1.0, -1.0, 1.0], format="csr")
     b = np.ones(3)

@@ -1,4 +1,5 @@
-// Unit tests of the CHOLMOD direct solver: reuse of the symbolic analysis and failure reporting.
+// Unit tests of the CHOLMOD direct solver: reuse of the symbolic analysis and of the numeric
+// factorisation, and failure reporting.
 #include "warmstart/cholmod_solver.h"
 
 #include <gtest/gtest.h>
@@ -81,6 +82,52 @@ TEST(CholmodSolverTest, SameSizeWithAnotherPatternGetsANewAnalysis) {
     ASSERT_TRUE(no_reuse.Solve(op_a, Vector::Ones(50), kDirect, &x).IsConverged());
   }
   EXPECT_EQ(no_reuse.num_symbolic_analyses(), 3);
+}
+
+TEST(CholmodSolverTest, TheSameMatrixAgainReusesItsFactorization) {
+  const auto problem = testing::MakeRandomSpdSystem({.size = 40, .seed = 5});
+  SparseMatrixOperator op(problem.matrix);
+  const Vector b1 = Vector::Ones(40), b2 = Vector::LinSpaced(40, -1, 1);
+  CholmodSolver solver;
+  Vector x;
+  ASSERT_TRUE(solver.Solve(op, b1, kDirect, &x).IsConverged());
+  ASSERT_TRUE(solver.Solve(op, b2, kDirect, &x).IsConverged());
+  EXPECT_EQ(solver.num_numeric_factorizations(), 1);
+  EXPECT_EQ(solver.num_reused_factorizations(), 1);
+  EXPECT_LE((b2 - problem.matrix * x).norm(), 1e-8 * b2.norm());
+
+  // The same pattern with one value changed (the diagonal stays dominant): factorised again, and
+  // the solution is the new matrix's, which the stale factor would not give.
+  SparseMatrix changed = problem.matrix;
+  changed.coeffRef(7, 7) *= 3.0;
+  SparseMatrixOperator changed_op(changed);
+  ASSERT_TRUE(solver.Solve(changed_op, b2, kDirect, &x).IsConverged());
+  EXPECT_EQ(solver.num_numeric_factorizations(), 2);
+  EXPECT_EQ(solver.num_symbolic_analyses(), 1);
+  EXPECT_LE((b2 - changed * x).norm(), 1e-8 * b2.norm());
+
+  CholmodSolver no_reuse({.reuse_factorization = false});
+  for (int k = 0; k < 3; ++k) ASSERT_TRUE(no_reuse.Solve(op, b1, kDirect, &x).IsConverged());
+  EXPECT_EQ(no_reuse.num_numeric_factorizations(), 3);
+  EXPECT_EQ(no_reuse.num_reused_factorizations(), 0);
+}
+
+TEST(CholmodSolverTest, AFailedFactorizationIsNeverReused) {
+  const auto good = testing::MakeRandomSpdSystem({.size = 30, .seed = 4});
+  SparseMatrix indefinite = good.matrix;
+  indefinite.coeffRef(3, 3) = -5.0 * indefinite.coeff(3, 3);
+  SparseMatrixOperator good_op(good.matrix), bad_op(indefinite);
+  CholmodSolver solver;
+  Vector x;
+  ASSERT_TRUE(solver.Solve(good_op, Vector::Ones(30), kDirect, &x).IsConverged());
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_EQ(solver.Solve(bad_op, Vector::Ones(30), kDirect, &x).termination_type,
+              TerminationType::kNumericalFailure);
+  }
+  ASSERT_TRUE(solver.Solve(good_op, Vector::Ones(30), kDirect, &x).IsConverged());
+  EXPECT_EQ(solver.num_reused_factorizations(), 0);
+  EXPECT_EQ(solver.num_numeric_factorizations(), 4);
+  EXPECT_LE((Vector::Ones(30) - good.matrix * x).norm(), 1e-8 * std::sqrt(30.0));
 }
 
 TEST(CholmodSolverTest, IndefiniteMatrixIsANumericalFailureAndLeavesXUntouched) {

@@ -28,8 +28,12 @@ struct CholmodSolver::Impl {
   internal::SparsityPattern pattern;
   int num_symbolic_analyses = 0;
   int num_numeric_factorizations = 0;
+  int num_reused_factorizations = 0;
   double factor_nonzeros = -1;
   double factorization_seconds = 0;
+  double analysis_seconds = 0;
+  // The values of the matrix `factor` holds (empty when it holds none or reuse is off).
+  std::vector<double> factored_values;
   Vector residual, correction;
 
   Impl() {
@@ -43,6 +47,8 @@ struct CholmodSolver::Impl {
     if (workspace_e != nullptr) cholmod_free_dense(&workspace_e, &common);
     cholmod_finish(&common);
   }
+
+  bool Factorize(cholmod_sparse* view, std::string* error);
 
   // Solves L L' y = rhs into `out` with the current factor.
   bool SolveWithFactor(const Vector& rhs, double* out) {
@@ -91,10 +97,52 @@ int CholmodSolver::num_symbolic_analyses() const { return impl_->num_symbolic_an
 int CholmodSolver::num_numeric_factorizations() const {
   return impl_->num_numeric_factorizations;
 }
+int CholmodSolver::num_reused_factorizations() const { return impl_->num_reused_factorizations; }
 
 double CholmodSolver::factor_nonzeros() const { return impl_->factor_nonzeros; }
 
 double CholmodSolver::factorization_seconds() const { return impl_->factorization_seconds; }
+
+double CholmodSolver::analysis_seconds() const { return impl_->analysis_seconds; }
+
+bool CholmodSolver::Impl::Factorize(cholmod_sparse* view, std::string* error) {
+  // The numeric factorisation into `factor` (analysed for this pattern), checked for positive
+  // definiteness; on failure the factor is dropped so the next call analyses afresh.
+  const int n = static_cast<int>(view->nrow);
+  factored_values.clear();  // whatever happens, the factor no longer holds them
+  const auto factorize_start = std::chrono::steady_clock::now();
+  cholmod_factorize(view, factor, &common);
+  factorization_seconds +=
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - factorize_start).count();
+  ++num_numeric_factorizations;
+  // A simplicial LDL' factorisation succeeds on indefinite matrices (D has negative entries);
+  // an SPD solver must refuse them, so D is checked here (the first entry of each column of L).
+  if (common.status >= CHOLMOD_OK && !factor->is_super && !factor->is_ll) {
+    const int* column_start = static_cast<const int*>(factor->p);
+    const double* values = static_cast<const double*>(factor->x);
+    for (int j = 0; j < n; ++j) {
+      if (!(values[column_start[j]] > 0.0)) {
+        factor->minor = j;
+        break;
+      }
+    }
+  }
+  if (common.status == CHOLMOD_NOT_POSDEF || factor->minor < static_cast<size_t>(n)) {
+    std::ostringstream out;
+    out << "matrix is not positive definite (CHOLMOD stopped at column " << factor->minor
+        << " of " << n << "); x = 0";
+    // Drop the failed factor so the next call analyses afresh.
+    cholmod_free_factor(&factor, &common);
+    pattern.Clear();
+    *error = out.str();
+    return false;
+  }
+  if (common.status < CHOLMOD_OK) {
+    *error = "cholmod_factorize failed with status " + std::to_string(common.status);
+    return false;
+  }
+  return true;
+}
 
 void CholmodSolver::DoSolve(const LinearOperator& op, const Vector& rhs, const StoppingCriteria&,
                             const Bounds*, Vector* x, SolveSummary* summary_out) {
@@ -136,7 +184,11 @@ void CholmodSolver::DoSolve(const LinearOperator& op, const Vector& rhs, const S
   if (!options_.reuse_symbolic_analysis || impl_->factor == nullptr ||
       !impl_->pattern.Matches(*matrix)) {
     if (impl_->factor != nullptr) cholmod_free_factor(&impl_->factor, &common);
+    impl_->factored_values.clear();
+    const auto analysis_start = std::chrono::steady_clock::now();
     impl_->factor = cholmod_analyze(&view, &common);
+    impl_->analysis_seconds +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - analysis_start).count();
     if (impl_->factor == nullptr) {
       return finish(TerminationType::kNumericalFailure, "cholmod_analyze failed", 0);
     }
@@ -144,35 +196,20 @@ void CholmodSolver::DoSolve(const LinearOperator& op, const Vector& rhs, const S
     ++impl_->num_symbolic_analyses;
     impl_->factor_nonzeros = common.lnz;
   }
-  const auto factorize_start = std::chrono::steady_clock::now();
-  cholmod_factorize(&view, impl_->factor, &common);
-  impl_->factorization_seconds +=
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - factorize_start).count();
-  ++impl_->num_numeric_factorizations;
-  // A simplicial LDL' factorisation succeeds on indefinite matrices (D has negative entries);
-  // an SPD solver must refuse them, so D is checked here (the first entry of each column of L).
-  if (common.status >= CHOLMOD_OK && !impl_->factor->is_super && !impl_->factor->is_ll) {
-    const int* column_start = static_cast<const int*>(impl_->factor->p);
-    const double* values = static_cast<const double*>(impl_->factor->x);
-    for (int j = 0; j < n; ++j) {
-      if (!(values[column_start[j]] > 0.0)) {
-        impl_->factor->minor = j;
-        break;
-      }
+  // The same pattern with bitwise the same values as the factor's (only the right-hand side
+  // changed): the factor is still exact, and comparing nnz(A) values costs far less than
+  // factorising.
+  const double* values = matrix->valuePtr();
+  const auto num_values = static_cast<std::size_t>(matrix->nonZeros());
+  if (options_.reuse_factorization && impl_->factored_values.size() == num_values &&
+      std::equal(values, values + num_values, impl_->factored_values.begin())) {
+    ++impl_->num_reused_factorizations;
+  } else {
+    std::string error;
+    if (!impl_->Factorize(&view, &error)) {
+      return finish(TerminationType::kNumericalFailure, error, 0);
     }
-  }
-  if (common.status == CHOLMOD_NOT_POSDEF || impl_->factor->minor < static_cast<size_t>(n)) {
-    std::ostringstream out;
-    out << "matrix is not positive definite (CHOLMOD stopped at column " << impl_->factor->minor
-        << " of " << n << "); x = 0";
-    // Drop the failed factor so the next call analyses afresh.
-    cholmod_free_factor(&impl_->factor, &common);
-    impl_->pattern.Clear();
-    return finish(TerminationType::kNumericalFailure, out.str(), 0);
-  }
-  if (common.status < CHOLMOD_OK) {
-    return finish(TerminationType::kNumericalFailure,
-                  "cholmod_factorize failed with status " + std::to_string(common.status), 0);
+    if (options_.reuse_factorization) impl_->factored_values.assign(values, values + num_values);
   }
 
   Vector solution(n);

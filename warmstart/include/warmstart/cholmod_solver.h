@@ -3,7 +3,8 @@
 // Design note. This is what a user would pick instead of an iterative solver, and the ground truth
 // for accuracy. The symbolic analysis (fill-reducing ordering, elimination tree) is kept and reused
 // while the sparsity pattern stays the same, which is the case for every step of a simulation; only
-// the numeric factorisation is redone. The initial guess is ignored. Iterations count the steps of
+// the numeric factorisation is redone, and not even that when the values are bitwise those of the
+// last factorisation (only the right-hand side changed). The initial guess is ignored. Iterations count the steps of
 // iterative refinement (0 unless the first solve missed the residual test); the residual is
 // recomputed from the solution so its accuracy is visible in the summary. The residual test is the
 // stopping rule of the solve's StoppingCriteria: a direct solve whose residual exceeds
@@ -35,6 +36,9 @@ struct CholmodOptions {
   CholmodFactorization factorization = CholmodFactorization::kSimplicial;
   CholmodOrdering ordering = CholmodOrdering::kDefault;
   bool reuse_symbolic_analysis = true;  ///< Keep the analysis while the pattern is unchanged.
+  /// Skip the numeric factorisation when the matrix is bitwise the last factorised one (a
+  /// re-solve with only a new right-hand side, as in an active-set loop whose sets stay).
+  bool reuse_factorization = true;
 };
 
 class CholmodSolver final : public LinearSolver {
@@ -52,11 +56,15 @@ class CholmodSolver final : public LinearSolver {
   int num_symbolic_analyses() const;
   /// How many numeric factorisations were run.
   int num_numeric_factorizations() const;
+  /// How many solves reused the last factorisation (the same matrix again).
+  int num_reused_factorizations() const;
   /// Entries of the factor L of the last symbolic analysis (its fill under the fill-reducing
   /// ordering), -1 before the first.
   double factor_nonzeros() const;
   /// Wall time of all numeric factorisations so far, s (the analyses not included).
   double factorization_seconds() const;
+  /// Wall time of all symbolic analyses so far, s.
+  double analysis_seconds() const;
 
  protected:
   void DoSolve(const LinearOperator& op, const Vector& rhs, const StoppingCriteria& criteria,

@@ -136,7 +136,9 @@ Json FactorizationJson(SceneStepper& stepper) {
   return {{"factor_nonzeros", statistics.factor_nonzeros},
           {"symbolic_analyses", statistics.num_symbolic_analyses},
           {"factorizations", statistics.num_factorizations},
-          {"seconds", statistics.factorization_seconds}};
+          {"reused_factorizations", statistics.num_reused_factorizations},
+          {"seconds", statistics.factorization_seconds},
+          {"analysis_seconds", statistics.analysis_seconds}};
 }
 
 }  // namespace

@@ -501,7 +501,12 @@ void LinearizedProjection::SolveContactComplementarity(warmstart::Vector* delta_
         guess_[first + i] = (*delta_lambda)[first + k];
       }
     }
-    system_.Assemble(jacobians_a_, jacobians_b_, inverse_masses_, context_.time_step_in_seconds);
+    // S depends only on the rows in it (their Jacobians are this linearisation's): when only
+    // kinetic-friction targets moved, b changed and S did not (a direct solver then reuses its
+    // factorisation).
+    if (active_rows_ != previous) {
+      system_.Assemble(jacobians_a_, jacobians_b_, inverse_masses_, context_.time_step_in_seconds);
+    }
     warmstart::StoppingCriteria criteria;
     criteria.max_num_iterations = 10 * static_cast<int>(rhs_.size()) + 100;
     criteria.relative_tolerance = 1e-10;

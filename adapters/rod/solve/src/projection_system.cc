@@ -220,6 +220,7 @@ void ProjectionSystem::SetStructure(const std::vector<ConstraintBlock>& blocks,
                                                       inner.data(),
                                                       std::vector<double>(nnz, 0.0).data());
   matrix_.makeCompressed();
+  entries_finite_ = BlocksFinite();
 }
 
 void ProjectionSystem::Assemble(const std::vector<Matrix6>& jacobians_a,
@@ -274,6 +275,8 @@ void ProjectionSystem::Assemble(const std::vector<Matrix6>& jacobians_a,
       upper_blocks_[couplings_[c].i] = coupling_blocks_[c];
     }
   }
+  // Checked here, once per assembly, rather than by every Solve of the same values.
+  entries_finite_ = BlocksFinite();
   if (form_ == OperatorForm::kMatrixFree) return;
   double* values = matrix_.valuePtr();
   const int* outer = matrix_.outerIndexPtr();
@@ -429,7 +432,9 @@ const warmstart::SparseMatrix* ProjectionSystem::sparse_matrix() const {
   return form_ == OperatorForm::kMatrixFree ? nullptr : &matrix_;
 }
 
-bool ProjectionSystem::AllEntriesFinite() const {
+bool ProjectionSystem::AllEntriesFinite() const { return entries_finite_; }
+
+bool ProjectionSystem::BlocksFinite() const {
   for (const Matrix6& block : diagonal_blocks_) {
     if (!block.allFinite()) return false;
   }

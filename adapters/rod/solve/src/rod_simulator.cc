@@ -304,7 +304,9 @@ bool RodSimulator::Factorization(FactorizationStatistics* statistics) const {
   statistics->factor_nonzeros = cholmod->factor_nonzeros();
   statistics->num_symbolic_analyses = cholmod->num_symbolic_analyses();
   statistics->num_factorizations = cholmod->num_numeric_factorizations();
+  statistics->num_reused_factorizations = cholmod->num_reused_factorizations();
   statistics->factorization_seconds = cholmod->factorization_seconds();
+  statistics->analysis_seconds = cholmod->analysis_seconds();
   return true;
 }
 

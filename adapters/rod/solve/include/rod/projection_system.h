@@ -99,7 +99,8 @@ class ProjectionSystem final : public warmstart::LinearOperator {
   bool Diagonal(warmstart::Vector* diagonal) const override;
   bool BlockDiagonal(int block_size, std::vector<warmstart::Matrix>* blocks) const override;
   const warmstart::SparseMatrix* sparse_matrix() const override;
-  /// The blocks' values (every form keeps them), not only the CSR copy.
+  /// The blocks' values (every form keeps them), not only the CSR copy; checked by each Assemble
+  /// (and SetStructure), so repeated solves of the same values do not scan them again.
   bool AllEntriesFinite() const override;
   const warmstart::UnknownLayout* layout() const override { return &layout_; }
 
@@ -142,6 +143,7 @@ class ProjectionSystem final : public warmstart::LinearOperator {
   const RodStepContext& context() const { return context_; }
 
  private:
+  bool BlocksFinite() const;
   // A coupling S_ik (i < k) through one or two shared segments.
   struct Coupling {
     int i = 0, k = 0;
@@ -167,6 +169,7 @@ class ProjectionSystem final : public warmstart::LinearOperator {
   std::vector<std::vector<int>> upper_couplings_, lower_couplings_;
   std::vector<Matrix6> diagonal_blocks_, coupling_blocks_, upper_blocks_;
   Eigen::VectorXd scaled_compliance_;
+  bool entries_finite_ = true;  // BlocksFinite() of the last Assemble or SetStructure
   std::vector<int> block_of_row_;
   warmstart::SparseMatrix matrix_;
   // Where a block's columns start inside a CSR row, relative to the row's first entry (the same

@@ -71,7 +71,9 @@ struct FactorizationStatistics {
   double factor_nonzeros = -1;      ///< nnz(L) of the last analysis.
   int num_symbolic_analyses = 0;
   int num_factorizations = 0;
+  int num_reused_factorizations = 0;  ///< re-solves with the same matrix (no factorisation)
   double factorization_seconds = 0;  ///< s, all numeric factorisations.
+  double analysis_seconds = 0;       ///< s, all symbolic analyses.
 };
 
 class RodSimulator final : public Stepper {

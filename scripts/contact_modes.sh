@@ -20,9 +20,11 @@ outer = sum(se['outer_iterations']) / len(se['outer_iterations'])
 print('| %s | %s | %d/%d | %.2g | %.1f | %.2g | %s |' % (sys.argv[2].split('/')[-1], sys.argv[3], c['unconverged_steps'], s['steps'], c['worst_residual'], outer, max(s['max_relative_length_change']), sys.argv[4]))
 PY
 }
+# The alternation as the scenes shipped it before they switched to coupled (Jacobi-CG for the
+# paper's two scenes, direct for the pile), with the same cap of 25.
 for sc in scenes/helix_on_ground.json scenes/rod_on_rod.json; do
-  row $sc alternating
+  row $sc alternating --solver cg --contact-projection alternating
   row $sc coupled --solver direct --contact-projection coupled
 done
-row scenes/rod_pile.json alternating --steps 60
+row scenes/rod_pile.json alternating --steps 60 --contact-projection alternating
 row scenes/rod_pile.json coupled --steps 60 --solver direct --contact-projection coupled

@@ -5,11 +5,15 @@
 # CG iterations, projection time (guess + solve) and total time per step, and the speed-up of the
 # total time against zero and previous (the paper reports about 10% for the helix on the ground,
 # 6% for the two rods). One run per row on a shared machine: iterations are exact, times noisy.
+# The paper's setting, which the scenes shipped until they switched to the coupled direct
+# projection: Jacobi-CG at rtol 1e-6, contacts as an alternating pass, 4 outer iterations.
 # Usage: scripts/contact_speedups.sh   (needs a built tree)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 rodsim=./build/bin/rodsim
 summary=$(mktemp)
+paper=(--solver cg --preconditioner jacobi --tolerance 1e-6 --contact-projection alternating
+       --outer-iterations 4)
 printf "| scene | guess | CG it / step | projection ms / step | contacts ms / step | total ms / step | total speed-up vs zero | vs previous |\n"
 printf "|---|---|---:|---:|---:|---:|---:|---:|\n"
 for pair in "scenes/helix_on_ground.json models/helix.json" "scenes/rod_on_rod.json models/bending.json"; do
@@ -22,7 +26,7 @@ for pair in "scenes/helix_on_ground.json models/helix.json" "scenes/rod_on_rod.j
       learned+later-projection) args=(--model "$model" --guess projection) ;;
       *) args=(--guess "$run") ;;
     esac
-    "$rodsim" simulate --scene "$scene" "${args[@]}" --quiet --summary "$summary" >/dev/null
+    "$rodsim" simulate --scene "$scene" "${paper[@]}" "${args[@]}" --quiet --summary "$summary" >/dev/null
     line=$(python3 - "$summary" <<'PY'
 import json, sys
 d = json.load(open(sys.argv[1]))

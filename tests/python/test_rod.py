@@ -59,11 +59,16 @@ def test_python_stepping_matches_rodsim_bit_for_bit(tmp_path, scene, steps, mode
 @pytest.mark.parametrize("scene, steps", [("bending_rod.json", 60), ("helix_on_ground.json", 60)])
 def test_the_deflated_solver_steps_bit_for_bit_as_rodsim(tmp_path, scene, steps):
     # The recycled space lives in the one solver object of the run, in rodsim as in Python; with
-    # contacts too (alternating: the system keeps its size), combined with a classical guess.
+    # contacts too (alternating, 4 outer iterations as in the paper: the system keeps its size),
+    # combined with a classical guess.
     trajectory, summary = rodsim_run(tmp_path, SCENES / scene, steps, "--solver", "deflated_cg",
-                                     "--recycled-dimension", "6", "--guess", "projection")
+                                     "--recycled-dimension", "6", "--guess", "projection",
+                                     "--contact-projection", "alternating",
+                                     "--outer-iterations", "4")
     sim = ws.rod.Simulator(SCENES / scene, {"steps": steps, "solver.type": "deflated_cg",
                                             "solver.recycled_dimension": 6,
+                                            "solver.contact_projection": "alternating",
+                                            "solver.outer_iterations": 4,
                                             "warm_start.type": "projection"})
     assert sim.solver_name == summary["solver"] == "deflated_conjugate_gradient(jacobi,6)"
     assert sim.warm_start_name == summary["warm_start"]

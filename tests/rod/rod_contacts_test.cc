@@ -782,8 +782,9 @@ TEST(CoupledContactTest, RodOnInclinedGroundSticksBelowTanThetaEqualsMuAndSlides
 
 TEST(CoupledContactTest, StepViolationIsTheJointAndContactComplementarityResidual) {
   // The step's violation must agree with an independent measurement of the end state: the scaled
-  // joint residual and, per candidate end, |C| / l while it pushes, max(0, -C) / l otherwise. The
-  // converged flag must agree with the tolerance.
+  // joint residual and, per candidate end, the regularised row's residual
+  // |C + kContactRegularization (J M^-1 J^T) lambda| / l while it pushes, max(0, -C) / l
+  // otherwise. The converged flag must agree with the tolerance.
   constexpr double kMu = 0.5;
   constexpr double kAgreement = 1e-12;  // the same quantity computed twice: round-off only
   const double theta = std::atan(kMu) - 0.05;
@@ -812,12 +813,52 @@ TEST(CoupledContactTest, StepViolationIsTheJointAndContactComplementarityResidua
         continue;
       }
       EXPECT_GE(row.multiplier, 0.0);
-      const double contact = row.multiplier > 0 ? std::abs(row.value) : -row.value;
+      const Segment& segment = model.segments()[row.segment];
+      const double w = row.jacobian.dot(
+          InverseMassMatrix(segment, simulation->state.orientations[row.segment]) * row.jacobian);
+      const double contact =
+          row.multiplier > 0 ? std::abs(row.value + kContactRegularization * w * row.multiplier)
+                             : -row.value;
       measured = std::max(measured, contact * row.scale);
     }
     EXPECT_NEAR(summary.violation, measured, kAgreement) << step;
     EXPECT_EQ(summary.converged, measured < kDefaultConstraintTolerance) << step;
   }
+}
+
+TEST(CoupledContactTest, AnImpactWhoseRegularisedDepthExceedsTheToleranceStillConverges) {
+  // A pushing row solves C + eps (J M^-1 J^T) lambda = 0, so it rests eps w lambda deep: in an
+  // impact lambda ~ m v per end pair and w ~ 1/m, so the depth over a segment is a few
+  // eps v h / l. A rod of 4 mm segments hitting the ground at 20 m/s (h = 0.02 s) rests more
+  // than the tolerance 1e-5 of a segment deep by design. The step must still converge (its
+  // violation measures the regularised residual, not |C|); the check that |C| / l does exceed
+  // the tolerance keeps the case a real test of it.
+  constexpr double kTimeStep = 0.02;
+  constexpr double kSpeed = 20.0;  // m/s, downwards
+  constexpr int kSegments = 50;
+  constexpr double kLength = 0.2;
+  constexpr double kSegmentLength = kLength / kSegments;
+  RodDescription rod =
+      StraightRod(kSegments, kLength, Vector3(0, kRadius + 0.2, 0), Vector3::UnitX());
+  auto simulation = MakeCoupledSimulation({rod}, Ground(0.0), std::nullopt, kTimeStep);
+  for (Vector3& v : simulation->state.velocities) v = Vector3(0, -kSpeed, 0);
+  const RodModel& model = *simulation->model;
+  double deepest_pushing = 0;  // max |C| / l over the pushing rows after a step
+  for (int step = 0; step < 10; ++step) {
+    const StepSummary summary = simulation->Step();
+    ASSERT_TRUE(summary.finite);
+    EXPECT_TRUE(summary.converged) << step << " violation " << summary.violation;
+    std::vector<CoupledContactRow> rows;
+    simulation->handler->EvaluateCoupledRows(model, simulation->state, &rows);
+    for (const CoupledContactRow& row : rows) {
+      if (!row.tangent && row.multiplier > 0) {
+        deepest_pushing = std::max(deepest_pushing, std::abs(row.value) * row.scale);
+      }
+    }
+  }
+  EXPECT_GT(deepest_pushing, kDefaultConstraintTolerance);
+  // And the depth is the regularisation's, a few eps v h / l (bounded here by ten of them).
+  EXPECT_LT(deepest_pushing, 10 * kContactRegularization * kSpeed * kTimeStep / kSegmentLength);
 }
 
 TEST(CoupledContactTest, GroundRowJacobiansMatchFiniteDifferences) {

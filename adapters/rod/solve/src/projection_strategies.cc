@@ -133,18 +133,47 @@ void LinearizedProjection::Evaluate(int) {
   }
   // Coupled: the candidate rows at this iterate, for Linearize (active set, b = -C) and
   // ApplyCorrection (the accumulated lambda that bounds dlambda).
-  if (coupled_contacts()) contacts_->EvaluateCoupledRows(model_, state, &contact_rows_);
-  double contact_violation = ContactViolation(context_, state);
-  contact_violation = std::max(contact_violation, StickingViolation());
+  double contact_violation = 0.0;
+  if (coupled_contacts()) {
+    contacts_->EvaluateCoupledRows(model_, state, &contact_rows_);
+    contact_violation = CoupledRowsViolation(state);
+  } else {
+    contact_violation = ContactViolation(context_, state);
+  }
   violation_ = std::max(violation, contact_violation);
 
   merit_ = std::sqrt(merit + contact_violation * contact_violation);
 }
 
-double LinearizedProjection::StickingViolation() const {
-  // A sticking contact (pushing, not slipped in this step) must not have moved along the ground
-  // or the other rod: |C_t| / l of its friction rows.
+double LinearizedProjection::CoupledRowsViolation(const RodState& state) const {
+  // The complementarity residual of the candidate rows, in the units of Violation (C / l):
+  // - a normal row that pushes (lambda > 0) must satisfy its regularised equation, C + alpha_tilde
+  //   lambda / h^2 = 0 with alpha_tilde / h^2 = kContactRegularization (J M^-1 J^T) (the joints'
+  //   residual is C + alpha_tilde lambda as well): |C + eps w lambda|. Measuring |C| instead asked
+  //   for what the system does not solve: a pile's bottom contact (lambda = 7.3e-3 N s, w = 93)
+  //   rests 6.8e-7 m deep by design, 1.4e-5 > 1e-5 over its 5 cm segment, and its step could
+  //   never converge. (w at this iterate; S holds the w of the linearisation that set the rows,
+  //   which differs by the rotation since, a second-order amount of a 1e-6-relative term.)
+  // - a free normal row must not penetrate: max(0, -C);
+  // - a sticking contact (pushing, not slipped in this step) must not have moved along the ground
+  //   or the other rod: |C_t| of its friction rows.
   double violation = 0.0;
+  for (const CoupledContactRow& row : contact_rows_) {
+    if (row.tangent || !std::isfinite(row.value)) continue;
+    double residual = -row.value;
+    if (row.multiplier > 0) {
+      double w = row.jacobian.dot(
+          InverseMassMatrix(model_.segments()[row.segment], state.orientations[row.segment]) *
+          row.jacobian);
+      if (row.segment_b >= 0) {
+        w += row.jacobian_b.dot(InverseMassMatrix(model_.segments()[row.segment_b],
+                                                  state.orientations[row.segment_b]) *
+                                row.jacobian_b);
+      }
+      residual = std::abs(row.value + kContactRegularization * w * row.multiplier);
+    }
+    violation = std::max(violation, residual * row.scale);
+  }
   for (const CoupledContactRow& row : contact_rows_) {
     if (!row.tangent || row.friction <= 0) continue;
     const int n = row.normal_row;
@@ -375,7 +404,8 @@ bool LinearizedProjection::SetKineticFriction(int normal_row, double normal_mult
   return moved;
 }
 
-bool LinearizedProjection::UpdateActiveSet(const warmstart::Vector& delta_lambda) {
+bool LinearizedProjection::UpdateActiveSet(const warmstart::Vector& delta_lambda,
+                                           bool joins_allowed) {
   // One primal-dual active-set update of the rows from a solve, all rows at once: (0) below;
   // else (1) every normal row in S whose lambda + dlambda would pull (< 0) leaves S and goes to its bound lambda = 0 (its
   // accumulated lambda given back: prescribed dlambda = -lambda); else (2) every normal row
@@ -434,7 +464,7 @@ bool LinearizedProjection::UpdateActiveSet(const warmstart::Vector& delta_lambda
       targets_changed_ = true;
     }
   }
-  if (changed) return true;
+  if (changed || !joins_allowed) return changed;
   // The correction's motion of each segment, dp = M^-1 J^T dlambda, for the linearised gaps of
   // the rows out of S.
   for (Vector6& correction : segment_corrections_) correction.setZero();
@@ -474,21 +504,30 @@ void LinearizedProjection::SolveContactComplementarity(warmstart::Vector* delta_
   const int first = 6 * num_joints;
   seen_states_.clear();
   seen_states_.push_back(row_state_);
+  bool joins_allowed = true;
   for (int update = 0; update < kMaxActiveSetUpdates; ++update) {
     const std::vector<int> previous = active_rows_;
     const std::vector<RowState> previous_state = row_state_;
     targets_changed_ = false;
-    if (!UpdateActiveSet(*delta_lambda)) break;
+    if (!UpdateActiveSet(*delta_lambda, joins_allowed)) break;
     // Sets seen before in this loop: the updates cycle (possible, S is not an M-matrix: the rod
-    // couples rows with both signs). Keep the last solution; ApplyCorrection clamps it and the
-    // next outer iteration starts again from its iterate. (A kinetic friction update keeps the
-    // sets and is not a cycle.)
+    // couples rows with both signs). From then on no row joins S, so the sets only shrink (and
+    // contacts only start to slip) and the loop ends on a solution whose rows all push: a row
+    // left out that penetrates joins at the next outer iteration's Linearize. (Keeping the
+    // cycle's last solution instead, with its pulling rows clamped to lambda = 0, broke the
+    // balance of dependent rows: on rod_pile that correction moved segments by up to 5 cm and
+    // left the step unconverged. A kinetic friction update keeps the sets and is not a cycle.)
     if (!targets_changed_ &&
         std::find(seen_states_.begin(), seen_states_.end(), row_state_) != seen_states_.end()) {
-      row_state_ = previous_state;
-      SetContactRows();
       ++num_active_set_cycles_;
-      break;
+      if (!joins_allowed) {  // not reachable while the sets only shrink; kept as a guard
+        row_state_ = previous_state;
+        SetContactRows();
+        break;
+      }
+      joins_allowed = false;
+      row_state_ = previous_state;
+      if (!UpdateActiveSet(*delta_lambda, joins_allowed)) break;
     }
     seen_states_.push_back(row_state_);
     SetContactRows();

@@ -115,8 +115,9 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   double PrescribedDelta(int row) const;
   // The kinetic friction targets of a slipping contact's friction rows (true if they moved).
   bool SetKineticFriction(int normal_row, double normal_multiplier);
+  // The candidate contact rows' part of Violation (CoupledRowsViolation in the .cc says what).
+  double CoupledRowsViolation(const RodState& state) const;
   // C above which a row of the last final set leaves the starting set (m).
-  double StickingViolation() const;
   double HysteresisMargin(const CoupledContactRow& row) const;
   // J M^-1 J^T of a contact row at this linearisation.
   double RowInverseMass(const CoupledContactRow& row) const;
@@ -127,7 +128,8 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   static void AddRowImpulse(const CoupledContactRow& row, double delta,
                             std::vector<Vector6>* impulses);
   // One update of the sets from a correction; true if they changed.
-  bool UpdateActiveSet(const warmstart::Vector& delta_lambda);
+  /// `joins_allowed` false: no row out of S joins it (after a cycle, so that the loop ends).
+  bool UpdateActiveSet(const warmstart::Vector& delta_lambda, bool joins_allowed);
   // The primal-dual active-set loop: re-solves until the linearised rows are complementary.
   void SolveContactComplementarity(warmstart::Vector* delta_lambda);
 
@@ -177,7 +179,7 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   warmstart::Vector prepared_, guess_;
   std::vector<CoupledContactRow> linearized_rows_;  // contact_rows_ at the last Linearize
   long long num_active_set_solves_ = 0;  // re-solves of the active-set loop, all steps
-  long long num_active_set_cycles_ = 0;  // loops stopped at a state seen before
+  long long num_active_set_cycles_ = 0;  // loops that returned to a state seen before
   std::vector<std::vector<RowState>> seen_states_;  // the states of the current loop
   // The iterate saved for the line search.
   std::vector<Vector3> saved_positions_;

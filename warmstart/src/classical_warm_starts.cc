@@ -9,11 +9,6 @@
 namespace warmstart {
 namespace {
 
-// A stored solution whose A-norm shrinks below this fraction of its original A-norm during
-// Gram-Schmidt is numerically in the span of the newer ones and is dropped: keeping it would
-// divide by a norm that is mostly rounding error.
-constexpr double kDependenceThreshold = 1e-10;
-
 // Pushes the newest solution, reusing the oldest entry's storage once the history is full. A
 // solution without keys cannot be carried over to a system of another size, so the history is
 // dropped when such a solution changes the size.
@@ -143,7 +138,7 @@ int ProjectOntoSpan(const LinearOperator& op, const Vector& rhs,
       }
     }
     const double energy = u.dot(au);
-    if (!(energy > kDependenceThreshold * original_energy)) continue;
+    if (!(energy > kProjectionDependenceThreshold * original_energy)) continue;
     const double inverse_norm = 1.0 / std::sqrt(energy);
     u *= inverse_norm;
     au *= inverse_norm;

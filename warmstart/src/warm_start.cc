@@ -25,17 +25,27 @@ GuessReport ApplySafeguard(const SafeguardOptions& options, const LinearOperator
   op.Apply(*guess, *work);
   const double energy = guess->dot(*work);
   const double projection = guess->dot(rhs);
-  if (energy == 0.0 && guess->isZero(0.0)) return report;  // Zero stays zero; nothing to scale.
-  if (!(energy > 0.0) || !std::isfinite(energy) || !std::isfinite(projection)) {
+  double scale = -1;
+  report.status =
+      DecideEnergyOptimalScale(energy, projection, energy == 0.0 && guess->isZero(0.0), &scale);
+  if (report.status == GuessStatus::kRejectedNonPositiveEnergy) {
     guess->setZero();
-    report.status = GuessStatus::kRejectedNonPositiveEnergy;
-    return report;
+  } else if (report.status == GuessStatus::kScaled) {
+    report.scale = scale;
+    *guess *= scale;
+  }
+  return report;
+}
+
+GuessStatus DecideEnergyOptimalScale(double energy, double projection, bool guess_is_zero,
+                                     double* scale) {
+  if (guess_is_zero) return GuessStatus::kAccepted;  // Zero stays zero; nothing to scale.
+  if (!(energy > 0.0) || !std::isfinite(energy) || !std::isfinite(projection)) {
+    return GuessStatus::kRejectedNonPositiveEnergy;
   }
   // alpha minimises ||alpha x0 - x*||_A^2 = alpha^2 x0'Ax0 - 2 alpha x0'b + const.
-  report.scale = projection / energy;
-  *guess *= report.scale;
-  report.status = GuessStatus::kScaled;
-  return report;
+  *scale = projection / energy;
+  return GuessStatus::kScaled;
 }
 
 GuessReport WarmStart::PredictGuess(const LinearOperator& op, const Vector& rhs, Vector* guess) {

@@ -171,6 +171,12 @@ class OuterIterationWarmStart final : public WarmStart {
   int current_ = 0;
 };
 
+/// A direction whose A-norm shrinks below this fraction of its original A-norm during the
+/// A-orthogonalisation of ProjectOntoSpan is numerically in the span of the others and is dropped:
+/// keeping it would divide by a norm that is mostly rounding error. (Public so that other
+/// implementations of the projection, such as the PETSc plugin's, apply the same rule.)
+inline constexpr double kProjectionDependenceThreshold = 1e-10;
+
 /// Writes into `guess` the A-orthogonal projection of the solution of A x = b onto the span of
 /// `directions` (null or wrongly sized entries skipped), using u' A x* = u' b: modified
 /// Gram-Schmidt in the A inner product, twice, dropping nearly dependent directions. `basis` and

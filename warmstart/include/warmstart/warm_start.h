@@ -30,6 +30,15 @@ struct GuessReport {
   double scale = -1;  ///< alpha when scaling was applied, -1 otherwise.
 };
 
+/// The safeguard's decision for a guess x0 from its energy x0' A x0 and its projection x0' b (any
+/// vector representation: the PETSc plugin computes both with distributed reductions). A zero guess
+/// (`guess_is_zero`) stays zero and is accepted; a non-positive or non-finite energy, or a
+/// non-finite projection, rejects the guess (kRejectedNonPositiveEnergy: use zero); otherwise
+/// kScaled with `*scale` = alpha = projection / energy, the factor that minimises
+/// ||alpha x0 - x*||_A, so that alpha x0 is never worse than zero in the A-norm.
+GuessStatus DecideEnergyOptimalScale(double energy, double projection, bool guess_is_zero,
+                                     double* scale);
+
 /// Checks `guess` for size rows() and finiteness (replacing it by zero if it fails) and applies the
 /// optional energy-optimal scaling. Usable on its own for guesses that do not come from a WarmStart.
 /// `work` is scratch space of rows() entries (resized if needed; reuse it to avoid allocation).

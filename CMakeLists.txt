@@ -50,6 +50,11 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/gnn/CMakeLists.txt AND NOT "gnn" IN_LIST W
   add_subdirectory(bridge)
 endif()
 add_subdirectory(adapters)
+# The PETSc plugin (docs/petsc.md), when PETSc and MPI are found; it says why when not.
+include(WarmstartPetsc)
+if(WARMSTART_HAVE_PETSC)
+  add_subdirectory(petsc)
+endif()
 # Every library exists now: the package cmake --install writes (find_package(warmstart)).
 warmstart_install_package()
 add_subdirectory(viewer)

@@ -6,7 +6,8 @@
 #   inside the rod adapter each stage includes only the stages below it:
 #     model < solve < {contacts, learning < data}, model < ceres, and scene (the top) sees all;
 #     model, solve, contacts and ceres include nothing of gnn or the bridge (learning is above
-#     solve); likewise the springs adapter outside its learning folder.
+#     solve); likewise the springs adapter outside its learning folder;
+#   the PETSc plugin (petsc/) sees warmstart only, and warmstart, gnn and the bridge see no PETSc.
 # Usage: cmake -DSOURCE_DIR=<repo> -P CheckLayering.cmake
 set(violations "")
 
@@ -66,6 +67,17 @@ foreach(f ${plain_warmstart})
 endforeach()
 check_tree("${SOURCE_DIR}/gnn" "warmstart/;bridge/;ceres/;${all_adapter_folders}" ANY)
 check_tree("${SOURCE_DIR}/bridge" "ceres/;${all_adapter_folders}" ANY)
+
+# The PETSc plugin (petsc/) is a box above warmstart: it sees warmstart and PETSc, nothing of the
+# network, Ceres or an adapter; the generic layers below it include neither it nor PETSc.
+if(IS_DIRECTORY "${SOURCE_DIR}/petsc")
+  check_tree("${SOURCE_DIR}/petsc" "gnn/;bridge/;ceres/;${all_adapter_folders}" ANY)
+endif()
+foreach(tree warmstart gnn bridge)
+  if(IS_DIRECTORY "${SOURCE_DIR}/${tree}")
+    check_tree("${SOURCE_DIR}/${tree}" "warmstart_petsc/;petsc" ANY)
+  endif()
+endforeach()
 
 # Adapters never include each other.
 foreach(name ${adapter_names})

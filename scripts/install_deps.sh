@@ -4,8 +4,10 @@
 # viewer/package-lock.json pins them (npm ci: three.js, esbuild). With --test also Debian's
 # chromium, in which the viewer tests load pages, and what the Python module and its tests need
 # (docs/python.md): Debian's Python headers, pybind11, numpy, scipy, pytest and torch (the
-# PyTorch interop; 165 packages, about 3.5 minutes of apt on the project's machine). Idempotent
-# and silent when everything is present; needs root (or sudo) to install.
+# PyTorch interop; 165 packages, about 3.5 minutes of apt on the project's machine), and Debian's
+# PETSc 3.18 with OpenMPI for the PETSc plugin and its tests under mpiexec (docs/petsc.md;
+# petsc-dev and openmpi-bin: 99 packages, about 1 minute of apt). Idempotent and silent when
+# everything is present; needs root (or sudo) to install.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 packages=(build-essential cmake libeigen3-dev libsuitesparse-dev libceres-dev nlohmann-json3-dev
@@ -13,7 +15,7 @@ packages=(build-essential cmake libeigen3-dev libsuitesparse-dev libceres-dev nl
 if ! command -v node >/dev/null || ! command -v npm >/dev/null; then packages+=(nodejs npm); fi
 if [ "${1:-}" = "--test" ]; then
   packages+=(chromium python3-dev pybind11-dev python3-numpy python3-scipy python3-pytest
-             python3-torch)
+             python3-torch petsc-dev openmpi-bin)
 fi
 missing=()
 for p in "${packages[@]}"; do

@@ -1,4 +1,5 @@
-# WARMSTART_SKIP_DIRS=gnn must give a project that configures, builds and installs what remains:
+# WARMSTART_SKIP_DIRS=gnn (and WARMSTART_WITH_PETSC=OFF) must give a project that configures,
+# builds and installs what remains:
 # the configure output names every target left out, gnn is not built, and the installed package
 # exports the targets below gnn and none above it.
 # Usage: cmake -DSOURCE_DIR=<repo> -DBINARY_DIR=<dir> -DGENERATOR=<name> -DCXX_COMPILER=<c++>
@@ -16,7 +17,12 @@ file(REMOVE_RECURSE "${BINARY_DIR}")
 run("configuring with WARMSTART_SKIP_DIRS=gnn" "${CMAKE_COMMAND}" -S "${SOURCE_DIR}"
     -B "${BINARY_DIR}" -G "${GENERATOR}" -DCMAKE_CXX_COMPILER=${CXX_COMPILER}
     -DCMAKE_BUILD_TYPE=Release -DWARMSTART_SKIP_DIRS=gnn -DWARMSTART_BUILD_TESTS=OFF
-    -DWARMSTART_BUILD_BENCHMARKS=OFF)
+    -DWARMSTART_BUILD_BENCHMARKS=OFF -DWARMSTART_WITH_PETSC=OFF)
+# Without PETSc (as on a machine without petsc-dev) the plugin is left out with the reason and
+# everything else still builds and installs.
+if(NOT output MATCHES "warmstart_petsc: not built \\(WARMSTART_WITH_PETSC=OFF\\)")
+  message(FATAL_ERROR "the configure output does not say that warmstart_petsc is left out:\n${output}")
+endif()
 foreach(skipped rod_learning rod_data rod rodsim)
   if(NOT output MATCHES "Skipping ${skipped}: it needs ")
     message(FATAL_ERROR "the configure output does not report ${skipped} as skipped:\n${output}")

@@ -1,0 +1,15 @@
+# Sequences of systems solved with PETSc's KSP under each initial guess, PETSc's own (fischer,
+# pod) and this library's (-ksp_guess_type warmstart): docs/petsc.md. Only with the PETSc plugin.
+if(NOT TARGET warmstart_petsc)
+  return()
+endif()
+add_executable(petsc_sequences petsc_sequences.cc)
+target_link_libraries(petsc_sequences PRIVATE warmstart_petsc warmstart_flags)
+if(WARMSTART_BUILD_TESTS)
+  # Every guess, PETSc's and the library's, on a small heat sequence over two ranks: each solve
+  # must meet the stopping rule (the program exits with 2 otherwise). About a second.
+  add_test(NAME PetscSequencesHeatMeetsTheStoppingRuleOnTwoRanks
+           COMMAND ${WARMSTART_MPIEXEC} -n 2 $<TARGET_FILE:petsc_sequences> -grid 24 -steps 8)
+  set_tests_properties(PetscSequencesHeatMeetsTheStoppingRuleOnTwoRanks PROPERTIES
+    ENVIRONMENT "${WARMSTART_MPI_TEST_ENVIRONMENT}" PROCESSORS 2 TIMEOUT 120)
+endif()

@@ -1,0 +1,240 @@
+// petsc_sequences: a sequence of linear systems solved by PETSc's CG under each initial guess,
+// PETSc's own (fischer, pod) and the library's (-ksp_guess_type warmstart), over however many
+// ranks mpiexec starts. The sequence is the implicit heat equation on the unit square,
+// u_t = kappa Laplace u + f, backward Euler with 5-point differences on a grid x grid interior
+// mesh and zero Dirichlet boundary: (I + dt kappa L) u^{n+1} = u^n + dt f(t_{n+1}), with a heat
+// source circling the square once per `period`. The operator is the same every step (as in
+// PETSc's own use of these guesses), the right-hand sides change. Prints one table row per guess:
+// iterations, KSPSolve wall time (the guesses run inside KSPSolve, so their cost is included) and
+// the ratios to the zero guess. Stopping rule: ||b - A x|| <= rtol ||b|| (unpreconditioned
+// norm, KSPConvergedDefault, which measures against ||b|| also for a nonzero guess), checked
+// afterwards on every solve (exit status 2 if one did not meet it).
+//
+// On a shared machine the wall times vary with the load: -repeats N runs the whole list N times,
+// interleaved, and reports each guess's fastest run (the iterations are the same every time).
+//
+//   mpiexec -n K petsc_sequences [-grid 160] [-steps 60] [-dt 0.01] [-rtol 1e-8] [-repeats 1]
+//                                [-guesses a,b,...]
+// where each guess is zero, fischer1, fischer2, pod, or a warmstart type (previous,
+// extrapolation, projection, recycled), optionally with :<history size>, e.g. projection:10.
+#include <petscksp.h>
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "warmstart_petsc/warm_start_guess.h"
+
+namespace {
+
+struct HeatProblem {
+  PetscInt grid = 160;
+  PetscInt steps = 60;
+  PetscInt repeats = 1;
+  PetscReal dt = 0.01;
+  PetscReal kappa = 1.0;
+  PetscReal period = 0.6;  // s per circle of the source
+  PetscReal rtol = 1e-8;
+};
+
+PetscErrorCode AssembleOperator(const HeatProblem& p, Mat* a) {
+  const PetscInt n = p.grid * p.grid;
+  const PetscReal h = 1.0 / (p.grid + 1);
+  const PetscReal c = p.dt * p.kappa / (h * h);
+  PetscFunctionBeginUser;
+  PetscCall(MatCreateAIJ(PETSC_COMM_WORLD, PETSC_DECIDE, PETSC_DECIDE, n, n, 5, nullptr, 2, nullptr, a));
+  PetscInt first = 0, end = 0;
+  PetscCall(MatGetOwnershipRange(*a, &first, &end));
+  for (PetscInt row = first; row < end; ++row) {
+    const PetscInt i = row % p.grid, j = row / p.grid;
+    PetscInt cols[5];
+    PetscScalar values[5];
+    int k = 0;
+    cols[k] = row, values[k++] = 1.0 + 4.0 * c;
+    if (i > 0) cols[k] = row - 1, values[k++] = -c;
+    if (i < p.grid - 1) cols[k] = row + 1, values[k++] = -c;
+    if (j > 0) cols[k] = row - p.grid, values[k++] = -c;
+    if (j < p.grid - 1) cols[k] = row + p.grid, values[k++] = -c;
+    PetscCall(MatSetValues(*a, 1, &row, k, cols, values, INSERT_VALUES));
+  }
+  PetscCall(MatAssemblyBegin(*a, MAT_FINAL_ASSEMBLY));
+  PetscCall(MatAssemblyEnd(*a, MAT_FINAL_ASSEMBLY));
+  PetscFunctionReturn(0);
+}
+
+// b = u + dt f(t): a Gaussian source of width 0.05 circling the centre at radius 0.25.
+PetscErrorCode AssembleRhs(const HeatProblem& p, Vec u, PetscReal t, Vec b) {
+  const PetscReal h = 1.0 / (p.grid + 1);
+  const PetscReal angle = 2.0 * M_PI * t / p.period;
+  const PetscReal cx = 0.5 + 0.25 * std::cos(angle), cy = 0.5 + 0.25 * std::sin(angle);
+  PetscInt first = 0, end = 0;
+  PetscFunctionBeginUser;
+  PetscCall(VecGetOwnershipRange(b, &first, &end));
+  const PetscScalar* uu = nullptr;
+  PetscScalar* bb = nullptr;
+  PetscCall(VecGetArrayRead(u, &uu));
+  PetscCall(VecGetArray(b, &bb));
+  for (PetscInt row = first; row < end; ++row) {
+    const PetscReal x = (row % p.grid + 1) * h, y = (row / p.grid + 1) * h;
+    const PetscReal r2 = (x - cx) * (x - cx) + (y - cy) * (y - cy);
+    bb[row - first] = uu[row - first] + p.dt * 100.0 * std::exp(-r2 / (2 * 0.05 * 0.05));
+  }
+  PetscCall(VecRestoreArray(b, &bb));
+  PetscCall(VecRestoreArrayRead(u, &uu));
+  PetscFunctionReturn(0);
+}
+
+struct RunResult {
+  PetscInt iterations = 0;
+  double seconds = 0;
+  double guess_seconds = -1;  // the warmstart guess's own share, -1 for the others
+  int violations = 0;         // solves whose true residual exceeds rtol ||b|| (1 + 1e-6)
+  int unconverged = 0;
+};
+
+// Selects a guess through the options database, as a user would on the command line.
+PetscErrorCode RunGuess(const HeatProblem& p, Mat a, const std::string& spec, int index,
+                        RunResult* result) {
+  const std::string prefix = "g" + std::to_string(index) + "_";
+  std::string name = spec, history;
+  if (const size_t colon = spec.find(':'); colon != std::string::npos) {
+    name = spec.substr(0, colon);
+    history = spec.substr(colon + 1);
+  }
+  auto set = [&](const std::string& key, const std::string& value) {
+    return PetscOptionsSetValue(nullptr, ("-" + prefix + key).c_str(), value.c_str());
+  };
+  PetscFunctionBeginUser;
+  if (name == "fischer1" || name == "fischer2") {
+    PetscCall(set("ksp_guess_type", "fischer"));
+    PetscCall(set("ksp_guess_fischer_model", std::string(name == "fischer1" ? "1" : "2") + "," +
+                                                 (history.empty() ? "10" : history)));
+  } else if (name == "pod") {
+    PetscCall(set("ksp_guess_type", "pod"));
+    if (!history.empty()) PetscCall(set("ksp_guess_pod_size", history));
+  } else if (name != "zero") {
+    PetscCall(set("ksp_guess_type", "warmstart"));
+    PetscCall(set("ksp_guess_warmstart_type", name));
+    if (!history.empty()) PetscCall(set("ksp_guess_warmstart_history_size", history));
+  }
+  KSP ksp = nullptr;
+  PetscCall(KSPCreate(PETSC_COMM_WORLD, &ksp));
+  PetscCall(KSPSetOptionsPrefix(ksp, prefix.c_str()));
+  PetscCall(KSPSetType(ksp, KSPCG));
+  PC pc = nullptr;
+  PetscCall(KSPGetPC(ksp, &pc));
+  PetscCall(PCSetType(pc, PCJACOBI));
+  PetscCall(KSPSetNormType(ksp, KSP_NORM_UNPRECONDITIONED));
+  PetscCall(KSPSetTolerances(ksp, p.rtol, 0.0, PETSC_DEFAULT, 10000));
+  PetscCall(KSPSetFromOptions(ksp));
+  PetscCall(KSPSetOperators(ksp, a, a));
+  PetscCall(KSPSetUp(ksp));
+  Vec u = nullptr, b = nullptr, r = nullptr;
+  PetscCall(MatCreateVecs(a, &u, &b));
+  PetscCall(VecDuplicate(b, &r));
+  PetscCall(VecSet(u, 0.0));
+  for (PetscInt step = 1; step <= p.steps; ++step) {
+    PetscCall(AssembleRhs(p, u, step * p.dt, b));
+    PetscCall(MPI_Barrier(PETSC_COMM_WORLD));
+    const double start = MPI_Wtime();
+    PetscCall(KSPSolve(ksp, b, u));  // u in: the last step's solution, ignored by zero guesses
+    PetscCall(MPI_Barrier(PETSC_COMM_WORLD));
+    result->seconds += MPI_Wtime() - start;
+    PetscInt iterations = 0;
+    KSPConvergedReason reason;
+    PetscCall(KSPGetIterationNumber(ksp, &iterations));
+    PetscCall(KSPGetConvergedReason(ksp, &reason));
+    result->iterations += iterations;
+    if (reason <= 0) ++result->unconverged;
+    PetscReal residual = 0, rhs = 0;
+    PetscCall(MatMult(a, u, r));
+    PetscCall(VecAYPX(r, -1.0, b));
+    PetscCall(VecNorm(r, NORM_2, &residual));
+    PetscCall(VecNorm(b, NORM_2, &rhs));
+    if (residual > p.rtol * rhs * (1 + 1e-6)) ++result->violations;
+  }
+  KSPGuess guess = nullptr;
+  PetscCall(KSPGetGuess(ksp, &guess));
+  PetscBool is_warmstart = PETSC_FALSE;
+  PetscCall(PetscObjectTypeCompare((PetscObject)guess, warmstart::petsc::kGuessTypeName, &is_warmstart));
+  if (is_warmstart) {
+    warmstart::petsc::GuessCounters counters;
+    PetscCall(warmstart::petsc::GetGuessCounters(guess, &counters));
+    result->guess_seconds = counters.guess_seconds;
+  }
+  PetscCall(VecDestroy(&u));
+  PetscCall(VecDestroy(&b));
+  PetscCall(VecDestroy(&r));
+  PetscCall(KSPDestroy(&ksp));
+  PetscFunctionReturn(0);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  PetscCall(PetscInitialize(&argc, &argv, nullptr,
+                            "petsc_sequences: the heat equation's implicit steps under each guess\n"));
+  PetscCall(warmstart::petsc::RegisterWarmStartGuess());
+  HeatProblem p;
+  char guesses[1024] = "zero,fischer1,fischer2,pod,previous,extrapolation,projection,projection:10,recycled";
+  PetscCall(PetscOptionsGetInt(nullptr, nullptr, "-grid", &p.grid, nullptr));
+  PetscCall(PetscOptionsGetInt(nullptr, nullptr, "-steps", &p.steps, nullptr));
+  PetscCall(PetscOptionsGetReal(nullptr, nullptr, "-dt", &p.dt, nullptr));
+  PetscCall(PetscOptionsGetReal(nullptr, nullptr, "-rtol", &p.rtol, nullptr));
+  PetscCall(PetscOptionsGetInt(nullptr, nullptr, "-repeats", &p.repeats, nullptr));
+  PetscCall(PetscOptionsGetString(nullptr, nullptr, "-guesses", guesses, sizeof(guesses), nullptr));
+  PetscCheck(p.grid >= 2 && p.steps >= 1 && p.dt > 0 && p.rtol > 0 && p.repeats >= 1,
+             PETSC_COMM_WORLD, PETSC_ERR_ARG_OUTOFRANGE,
+             "-grid >= 2, -steps >= 1, -dt > 0, -rtol > 0 and -repeats >= 1 are needed");
+  PetscMPIInt size = 1;
+  PetscCall(MPI_Comm_size(PETSC_COMM_WORLD, &size));
+  Mat a = nullptr;
+  PetscCall(AssembleOperator(p, &a));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD,
+                        "heat equation, %d x %d grid (%d unknowns), %d steps of dt %g, Jacobi-CG to "
+                        "rtol %g relative to ||b||, %d rank(s)\n\n",
+                        (int)p.grid, (int)p.grid, (int)(p.grid * p.grid), (int)p.steps, (double)p.dt,
+                        (double)p.rtol, (int)size));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD,
+                        "| guess | iterations | KSPSolve s | of which guess s | iterations vs zero | "
+                        "time vs zero | unconverged | residual above tolerance |\n"
+                        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n"));
+  std::stringstream list(guesses);
+  std::vector<std::string> specs;
+  for (std::string spec; std::getline(list, spec, ',');) specs.push_back(spec);
+  std::vector<RunResult> results(specs.size());
+  bool all_met = true;
+  for (PetscInt repeat = 0; repeat < p.repeats; ++repeat) {
+    for (size_t k = 0; k < specs.size(); ++k) {
+      RunResult result;
+      PetscCall(RunGuess(p, a, specs[k], static_cast<int>(k), &result));
+      all_met = all_met && result.unconverged == 0 && result.violations == 0;
+      PetscCheck(repeat == 0 || result.iterations == results[k].iterations, PETSC_COMM_WORLD,
+                 PETSC_ERR_PLIB, "%s: %d iterations in run %d, %d in the first", specs[k].c_str(),
+                 (int)result.iterations, (int)repeat + 1, (int)results[k].iterations);
+      if (repeat == 0 || result.seconds < results[k].seconds) results[k] = result;
+    }
+  }
+  const RunResult* zero = nullptr;
+  for (size_t k = 0; k < specs.size(); ++k) {
+    if (specs[k] == "zero") zero = &results[k];
+  }
+  for (size_t k = 0; k < specs.size(); ++k) {
+    const RunResult& result = results[k];
+    char guess_time[32] = "-";
+    if (result.guess_seconds >= 0) std::snprintf(guess_time, sizeof(guess_time), "%.3f", result.guess_seconds);
+    char ratios[64] = "- | -";
+    if (zero != nullptr) {
+      std::snprintf(ratios, sizeof(ratios), "%.3f | %.3f",
+                    (double)result.iterations / (double)zero->iterations, result.seconds / zero->seconds);
+    }
+    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "| %s | %d | %.3f | %s | %s | %d | %d |\n", specs[k].c_str(),
+                          (int)result.iterations, result.seconds, guess_time, ratios,
+                          result.unconverged, result.violations));
+  }
+  PetscCall(MatDestroy(&a));
+  PetscCall(PetscFinalize());
+  return all_met ? 0 : 2;  // 2: a solve did not meet the stopping rule
+}

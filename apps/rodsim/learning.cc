@@ -6,10 +6,15 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <memory>
 #include <string>
 
+#include <unistd.h>  // getpid
+
 #include "cli.h"
+#include "mpi_shards.h"
 #include "gnn/model_file.h"
 #include "gnn/trainer.h"
 #include "rod/rod_dataset.h"
@@ -33,6 +38,9 @@ const char* const kGenerateUsage = R"(usage: rodsim generate --scenario bending_
                      those of run time; the dlambda targets stay exact
 Simulates Table-1 trajectories with the direct solver and writes one sample per step (the first
 outer iteration: input graph, converged dlambda and the applied dp); format in rod/rod_dataset.h.
+Over MPI (rodsim built with it): mpiexec -n K rodsim generate ... gives each rank a contiguous
+shard of the trajectories (--threads threads each); rank 0 shows its shard's progress and writes
+the file the serial run writes, byte for byte.
 )";
 
 const char* const kTrainUsage = R"(usage: rodsim train --data FILE --validation FILE --out MODEL.json [options]
@@ -72,6 +80,43 @@ void CheckParent(const std::string& flag, const std::string& path) {
   if (!std::filesystem::is_directory(parent)) {
     throw UsageError(flag + ": directory '" + parent.string() + "' does not exist");
   }
+}
+
+}  // namespace
+
+namespace {
+
+// A data set as the bytes of its file (SaveDataset's format, which LoadDataset reads back bit
+// for bit), through a file of this process in the temporary directory: how shards travel to rank 0.
+std::filesystem::path ShardFile() {
+  return std::filesystem::temp_directory_path() /
+         ("rodsim_shard_" + std::to_string(static_cast<long long>(getpid())) + "_" +
+          std::to_string(World().rank) + ".bin");
+}
+
+std::string DatasetBytes(const rod::RodDataset& dataset) {
+  const std::filesystem::path path = ShardFile();
+  std::string error;
+  if (!rod::SaveDataset(path.string(), dataset, &error)) throw UsageError(error);
+  std::ifstream in(path, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::filesystem::remove(path);
+  return bytes;
+}
+
+rod::RodDataset DatasetFromBytes(const std::string& bytes) {
+  const std::filesystem::path path = ShardFile();
+  {
+    std::ofstream out(path, std::ios::binary);
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    if (!out) throw UsageError(path.string() + ": cannot write a shard");
+  }
+  rod::RodDataset dataset;
+  std::string error;
+  const bool loaded = rod::LoadDataset(path.string(), &dataset, &error);
+  std::filesystem::remove(path);
+  if (!loaded) throw UsageError("a shard from another rank: " + error);
+  return dataset;
 }
 
 }  // namespace
@@ -119,18 +164,56 @@ int Generate(int argc, char** argv) {
     if (options.cg_tolerances.empty()) throw UsageError("--cg-tolerances: empty list");
   }
   CheckParent("--out", flags["--out"]);
+  // Under mpiexec each rank simulates its contiguous shard of the trajectories (the seeds are
+  // those of the serial run) and rank 0 writes the gathered set: the serial run's bytes.
+  const MpiWorld& world = World();
+  if (world.size > 1) {
+    if (world.size > options.num_trajectories) {
+      throw UsageError("mpiexec -n " + std::to_string(world.size) + ": more ranks than the " +
+                       std::to_string(options.num_trajectories) + " trajectories (--trajectories)");
+    }
+    options.shard_index = world.rank;
+    options.num_shards = world.size;
+  }
   const bool quiet = flags.count("--quiet") > 0;
-  if (!quiet) {
-    options.progress = [](int done, int total) {
-      std::fprintf(stderr, "\rrodsim generate: trajectory %d/%d (%.0f%%)   ", done, total,
-                   100.0 * done / total);
+  if (!quiet && world.rank == 0) {
+    const int num_ranks = world.size;
+    options.progress = [num_ranks](int done, int total) {
+      if (num_ranks > 1) {
+        std::fprintf(stderr, "\rrodsim generate: rank 0 (of %d): trajectory %d/%d (%.0f%%)   ",
+                     num_ranks, done, total, 100.0 * done / total);
+      } else {
+        std::fprintf(stderr, "\rrodsim generate: trajectory %d/%d (%.0f%%)   ", done, total,
+                     100.0 * done / total);
+      }
       if (done == total) std::fprintf(stderr, "\n");
     };
   }
   const auto start = std::chrono::steady_clock::now();
   rod::RodDataset dataset;
   std::string error;
-  if (!rod::GenerateDataset(options, &dataset, &error)) throw UsageError(error);
+  const bool generated = rod::GenerateDataset(options, &dataset, &error);
+  if (world.size > 1) {
+    if (!AllRanksOk(generated)) {
+      throw UsageError(generated ? "another rank could not generate its trajectories" : error);
+    }
+    const std::vector<std::string> shards = GatherOnRankZero(DatasetBytes(dataset));
+    if (world.rank != 0) return 0;
+    rod::RodDataset merged;
+    merged.encoding = options.encoding;
+    for (const std::string& bytes : shards) {
+      rod::RodDataset shard = DatasetFromBytes(bytes);
+      for (gnn::Sample& sample : shard.samples) merged.samples.push_back(std::move(sample));
+      for (rod::SystemBlocks& system : shard.systems) merged.systems.push_back(std::move(system));
+    }
+    rod::DatasetOptions whole = options;
+    whole.shard_index = 0;
+    whole.num_shards = 1;
+    merged.metadata = rod::DatasetMetadata(whole, static_cast<int>(merged.samples.size()));
+    dataset = std::move(merged);
+  } else if (!generated) {
+    throw UsageError(error);
+  }
   dataset.metadata["command"] = CommandLine(argc, argv);
   if (!rod::SaveDataset(flags["--out"], dataset, &error)) throw UsageError(error);
   std::printf("rodsim generate: %zu samples from %d %s trajectories in %.1f s -> %s\n",

@@ -22,6 +22,7 @@
 #include "rod/scene_stepper.h"
 #include "cli.h"
 #include "evaluate.h"
+#include "mpi_shards.h"
 #include "learning.h"
 #include "sweep.h"
 #include "svg_plot.h"
@@ -290,7 +291,16 @@ int Simulate(int argc, char** argv) {
 }  // namespace
 }  // namespace rodsim
 
-int main(int argc, char** argv) {
+namespace {
+
+// " (rank r of K)" under mpiexec with several ranks, where every rank reports its own error.
+std::string RankLabel() {
+  const rodsim::MpiWorld& world = rodsim::World();
+  if (world.size == 1) return "";
+  return " (rank " + std::to_string(world.rank) + " of " + std::to_string(world.size) + ")";
+}
+
+int RunCommand(int argc, char** argv) {
   try {
     if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h" ||
         std::string(argv[1]) == "help") {
@@ -310,6 +320,10 @@ int main(int argc, char** argv) {
         return 0;
       }
     }
+    if (rodsim::World().size > 1 && command != "generate") {
+      throw rodsim::UsageError("mpiexec -n " + std::to_string(rodsim::World().size) + " rodsim " +
+                               command + ": only generate runs over several ranks");
+    }
     if (command == "simulate") return rodsim::Simulate(argc, argv);
     if (command == "sweep") return rodsim::Sweep(argc, argv);
     if (command == "generate") return rodsim::Generate(argc, argv);
@@ -318,10 +332,19 @@ int main(int argc, char** argv) {
     if (command == "view") return rodsim::View(argc, argv);
     throw rodsim::UsageError("unknown command '" + command + "' (see rodsim --help)");
   } catch (const rodsim::UsageError& e) {
-    std::fprintf(stderr, "rodsim: error: %s\n", e.what());
+    std::fprintf(stderr, "rodsim%s: error: %s\n", RankLabel().c_str(), e.what());
     return 1;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "rodsim: error: %s\n", e.what());
+    std::fprintf(stderr, "rodsim%s: error: %s\n", RankLabel().c_str(), e.what());
     return 1;
   }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  rodsim::StartMpiIfLaunched(&argc, &argv);
+  const int status = RunCommand(argc, argv);
+  rodsim::StopMpi();
+  return status;
 }

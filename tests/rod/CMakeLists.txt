@@ -41,6 +41,21 @@ warmstart_add_test(NAME rod_ceres_step_test SOURCES rod_ceres_step_test.cc
 warmstart_add_test(NAME scene_test SOURCES scene_test.cc LIBRARIES rod)
 warmstart_add_test(NAME assembly_hard_cases_test SOURCES assembly_hard_cases_test.cc LIBRARIES rod)
 
+# rodsim generate sharded over two ranks writes the serial file (when rodsim is built with MPI).
+if(TARGET rodsim)
+  find_package(MPI QUIET COMPONENTS C)
+  if(MPI_C_FOUND AND MPIEXEC_EXECUTABLE)
+    add_test(NAME RodsimGenerateOverTwoRanksWritesTheSerialBytes
+             COMMAND ${CMAKE_COMMAND} -DRODSIM=$<TARGET_FILE:rodsim> -DMPIEXEC=${MPIEXEC_EXECUTABLE}
+                     -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/mpi_generate
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/rodsim_mpi_generate_test.cmake)
+    # OpenMPI runs as root (CI) and with more ranks than detected slots only when told to.
+    set_tests_properties(RodsimGenerateOverTwoRanksWritesTheSerialBytes PROPERTIES
+      ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1"
+      PROCESSORS 2 TIMEOUT 300)
+  endif()
+endif()
+
 # rodsim on bad input: non-zero exit, a message naming file and key, no output file.
 if(TARGET rodsim)
   function(rodsim_bad_input_test name scene)

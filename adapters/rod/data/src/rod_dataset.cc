@@ -189,6 +189,14 @@ bool DatasetOptions::IsValid(std::string* error) const {
   if (!(time_step_in_seconds > 0)) return fail("time_step must be > 0 s");
   if (outer_iterations < 2) return fail("outer_iterations must be >= 2 (dp needs the second)");
   if (num_threads < 1) return fail("num_threads must be >= 1");
+  if (num_shards < 1 || num_shards > num_trajectories) {
+    return fail("num_shards = " + std::to_string(num_shards) + " must be in [1, num_trajectories = " +
+                std::to_string(num_trajectories) + "]");
+  }
+  if (shard_index < 0 || shard_index >= num_shards) {
+    return fail("shard_index = " + std::to_string(shard_index) + " must be in [0, " +
+                std::to_string(num_shards - 1) + "]");
+  }
   for (double tolerance : cg_tolerances) {
     if (!(tolerance > 0 && tolerance < 1)) {
       return fail("cg_tolerances: " + std::to_string(tolerance) + " is not in (0, 1)");
@@ -199,18 +207,21 @@ bool DatasetOptions::IsValid(std::string* error) const {
 
 bool GenerateDataset(const DatasetOptions& options, RodDataset* dataset, std::string* error) {
   if (!options.IsValid(error)) return false;
-  std::vector<RodDataset> per_trajectory(options.num_trajectories);
-  std::vector<std::string> errors(options.num_trajectories);
+  const auto [first, end] =
+      ShardTrajectories(options.num_trajectories, options.shard_index, options.num_shards);
+  const int count = end - first;
+  std::vector<RodDataset> per_trajectory(count);
+  std::vector<std::string> errors(count);
   std::atomic<int> next{0};
   std::atomic<int> done{0};
   std::mutex progress_mutex;
   auto worker = [&]() {
-    for (int t = next++; t < options.num_trajectories; t = next++) {
-      SimulateTrajectory(options, t, &per_trajectory[t], &errors[t]);
+    for (int k = next++; k < count; k = next++) {
+      SimulateTrajectory(options, first + k, &per_trajectory[k], &errors[k]);
       const int finished = ++done;
       if (options.progress) {
         std::lock_guard<std::mutex> lock(progress_mutex);
-        options.progress(finished, options.num_trajectories);
+        options.progress(finished, count);
       }
     }
   };
@@ -218,9 +229,9 @@ bool GenerateDataset(const DatasetOptions& options, RodDataset* dataset, std::st
   for (int i = 1; i < options.num_threads; ++i) threads.emplace_back(worker);
   worker();
   for (std::thread& thread : threads) thread.join();
-  for (int t = 0; t < options.num_trajectories; ++t) {
-    if (!errors[t].empty()) {
-      *error = errors[t];
+  for (int k = 0; k < count; ++k) {
+    if (!errors[k].empty()) {
+      *error = errors[k];
       return false;
     }
   }
@@ -237,6 +248,13 @@ bool GenerateDataset(const DatasetOptions& options, RodDataset* dataset, std::st
   result.metadata = DatasetMetadata(options, static_cast<int>(result.samples.size()));
   *dataset = std::move(result);
   return true;
+}
+
+std::pair<int, int> ShardTrajectories(int num_trajectories, int index, int count) {
+  const auto boundary = [&](int shard) {
+    return static_cast<int>(static_cast<int64_t>(num_trajectories) * shard / count);
+  };
+  return {boundary(index), boundary(index + 1)};
 }
 
 nlohmann::json DatasetMetadata(const DatasetOptions& options, int num_samples) {

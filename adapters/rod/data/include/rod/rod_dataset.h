@@ -30,6 +30,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -62,7 +63,14 @@ struct DatasetOptions {
   /// the node targets are the dp that was applied.
   std::vector<double> cg_tolerances;
   /// Called after every finished trajectory with (done, total); from worker threads, serialised.
+  /// With shards, total is the shard's number of trajectories.
   std::function<void(int, int)> progress;
+  /// Simulate only shard `shard_index` of `num_shards`: the contiguous trajectories
+  /// ShardTrajectories(num_trajectories, shard_index, num_shards), with the same seeds as in the
+  /// whole set, so that the shards' samples in shard order are the whole set's (rodsim generate
+  /// under mpiexec: one shard per rank). 0 <= shard_index < num_shards <= num_trajectories.
+  int shard_index = 0;
+  int num_shards = 1;
   bool IsValid(std::string* error) const;
 };
 
@@ -87,7 +95,11 @@ struct RodDataset {
 /// non-finite; `dataset` is untouched then.
 bool GenerateDataset(const DatasetOptions& options, RodDataset* dataset, std::string* error);
 
-/// The metadata block describing how a data set was made.
+/// The trajectories [first, end) of shard `index` of `count` over `num_trajectories`: contiguous
+/// blocks whose sizes differ by at most one, in order.
+std::pair<int, int> ShardTrajectories(int num_trajectories, int index, int count);
+
+/// The metadata block describing how a data set was made (the whole set's, whatever the shard).
 nlohmann::json DatasetMetadata(const DatasetOptions& options, int num_samples);
 
 /// The gnn normaliser layout of the rod encoding: log10 on the two moduli of the edges.

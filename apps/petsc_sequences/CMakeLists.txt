@@ -1,10 +1,15 @@
 # Sequences of systems solved with PETSc's KSP under each initial guess, PETSc's own (fischer,
 # pod) and this library's (-ksp_guess_type warmstart): docs/petsc.md. Only with the PETSc plugin.
+# The rod sequence needs the rod simulator (its scene stage).
 if(NOT TARGET warmstart_petsc)
   return()
 endif()
+if(NOT TARGET rod)
+  message(STATUS "Skipping petsc_sequences: it needs rod, which is not built")
+  return()
+endif()
 add_executable(petsc_sequences petsc_sequences.cc)
-target_link_libraries(petsc_sequences PRIVATE warmstart_petsc warmstart_flags)
+target_link_libraries(petsc_sequences PRIVATE warmstart_petsc rod warmstart_flags)
 if(WARMSTART_BUILD_TESTS)
   # Every guess, PETSc's and the library's, on a small heat sequence over two ranks: each solve
   # must meet the stopping rule (the program exits with 2 otherwise). About a second.

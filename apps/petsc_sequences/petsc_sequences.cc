@@ -10,10 +10,17 @@
 // norm, KSPConvergedDefault, which measures against ||b|| also for a nonzero guess), checked
 // afterwards on every solve (exit status 2 if one did not meet it).
 //
+// With -problem rod, the sequence is instead the rod projection systems S dlambda = b of a scene
+// (-scene, default scenes/net.json: 3,040 segments joined at 400 crossings): the scene is
+// stepped on rank 0 with Jacobi-CG and the assembled operator, the system of each step's first
+// outer iteration is recorded, broadcast, and replayed on all ranks with a new matrix per system
+// (the operator changes every step, so PETSc resets its fischer and pod guesses at every solve).
+//
 // On a shared machine the wall times vary with the load: -repeats N runs the whole list N times,
 // interleaved, and reports each guess's fastest run (the iterations are the same every time).
 //
-//   mpiexec -n K petsc_sequences [-grid 160] [-steps 60] [-dt 0.01] [-rtol 1e-8] [-repeats 1]
+//   mpiexec -n K petsc_sequences [-problem heat|rod] [-grid 160] [-steps 60] [-dt 0.01]
+//                                [-scene scenes/net.json] [-rtol 1e-8] [-repeats 1]
 //                                [-guesses a,b,...]
 // where each guess is zero, fischer1, fischer2, pod, or a warmstart type (previous,
 // extrapolation, projection, recycled), optionally with :<history size>, e.g. projection:10.
@@ -25,6 +32,11 @@
 #include <string>
 #include <vector>
 
+#include "rod/rod_state.h"
+#include "rod/scene.h"
+#include "rod/scene_stepper.h"
+#include "warmstart/warm_start.h"
+#include "warmstart_petsc/eigen_conversion.h"
 #include "warmstart_petsc/warm_start_guess.h"
 
 namespace {
@@ -86,6 +98,98 @@ PetscErrorCode AssembleRhs(const HeatProblem& p, Vec u, PetscReal t, Vec b) {
   PetscFunctionReturn(0);
 }
 
+// Records the system of each step's first outer iteration and guesses zero (the scene's own
+// solve is only the means of getting the sequence).
+class RecordingWarmStart final : public warmstart::WarmStart {
+ public:
+  std::vector<warmstart::SparseMatrix> matrices;
+  std::vector<warmstart::Vector> rhs;
+  std::string Name() const override { return "recording"; }
+
+ protected:
+  void DoPredictGuess(const warmstart::LinearOperator& op, const warmstart::Vector& b,
+                      warmstart::Vector* guess) override {
+    if (outer_iteration_ == 0 && op.sparse_matrix() != nullptr) {
+      matrices.push_back(*op.sparse_matrix());
+      rhs.push_back(b);
+    }
+    guess->setZero(op.rows());
+  }
+  void DoBeginOuterIteration(int outer_iteration) override { outer_iteration_ = outer_iteration; }
+  bool DoHasInformedGuess(int) const override { return false; }
+
+ private:
+  int outer_iteration_ = 0;
+};
+
+// Steps the scene on rank 0 and gives every rank the recorded systems.
+PetscErrorCode RecordRodSequence(const std::string& path, PetscInt steps,
+                                 std::vector<warmstart::SparseMatrix>* matrices,
+                                 std::vector<warmstart::Vector>* rhs) {
+  PetscMPIInt rank = 0;
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
+  int ok = 1;
+  std::string error;
+  RecordingWarmStart recorder;
+  if (rank == 0) {
+    rod::Scene scene;
+    rod::RodModel model;
+    std::unique_ptr<rod::SceneStepper> stepper;
+    ok = rod::LoadSceneFile(path, &scene, &error) &&
+         rod::SetSceneOption("solver.type", "cg", "-problem rod", &scene, &error) &&
+         rod::SetSceneOption("solver.operator", "assembled", "-problem rod", &scene, &error) &&
+         rod::BuildSceneModel(scene, &model, &error);
+    if (ok) stepper = rod::CreateStepper(scene, model, {}, &error);
+    ok = ok && stepper != nullptr && stepper->xpbd() != nullptr;
+    if (ok) {
+      stepper->xpbd()->set_warm_start(&recorder);
+      rod::RodState state = rod::MakeInitialState(model);
+      for (PetscInt step = 0; step < steps; ++step) stepper->Step(&state);
+    }
+  }
+  PetscCallMPI(MPI_Bcast(&ok, 1, MPI_INT, 0, PETSC_COMM_WORLD));
+  PetscCheck(ok, PETSC_COMM_WORLD, PETSC_ERR_USER, "-scene %s: %s", path.c_str(),
+             rank == 0 ? error.c_str() : "see rank 0");
+  long long count = static_cast<long long>(recorder.matrices.size());
+  PetscCallMPI(MPI_Bcast(&count, 1, MPI_LONG_LONG, 0, PETSC_COMM_WORLD));
+  matrices->resize(count);
+  rhs->resize(count);
+  for (long long k = 0; k < count; ++k) {
+    warmstart::SparseMatrix& a = (*matrices)[k];
+    warmstart::Vector& b = (*rhs)[k];
+    long long sizes[2] = {0, 0};  // rows, non-zeros
+    if (rank == 0) {
+      a = std::move(recorder.matrices[k]);
+      a.makeCompressed();
+      b = std::move(recorder.rhs[k]);
+      sizes[0] = a.rows();
+      sizes[1] = a.nonZeros();
+    }
+    PetscCallMPI(MPI_Bcast(sizes, 2, MPI_LONG_LONG, 0, PETSC_COMM_WORLD));
+    if (rank != 0) {
+      a.resize(sizes[0], sizes[0]);
+      a.resizeNonZeros(sizes[1]);
+      b.resize(sizes[0]);
+    }
+    PetscCallMPI(MPI_Bcast(a.outerIndexPtr(), static_cast<int>(sizes[0] + 1), MPI_INT, 0, PETSC_COMM_WORLD));
+    PetscCallMPI(MPI_Bcast(a.innerIndexPtr(), static_cast<int>(sizes[1]), MPI_INT, 0, PETSC_COMM_WORLD));
+    PetscCallMPI(MPI_Bcast(a.valuePtr(), static_cast<int>(sizes[1]), MPI_DOUBLE, 0, PETSC_COMM_WORLD));
+    PetscCallMPI(MPI_Bcast(b.data(), static_cast<int>(sizes[0]), MPI_DOUBLE, 0, PETSC_COMM_WORLD));
+  }
+  PetscFunctionReturn(0);
+}
+
+// One system of the sequence being solved: the operator and the right-hand side of step `step`
+// (1-based), given the last solution `u` (the heat equation needs it).
+struct Sequence {
+  HeatProblem heat;
+  Mat heat_operator = nullptr;                  // heat: the one operator
+  std::vector<warmstart::SparseMatrix> matrices;  // rod: the recorded systems
+  std::vector<warmstart::Vector> rhs;
+  PetscInt num_systems() const { return matrices.empty() ? heat.steps : (PetscInt)matrices.size(); }
+};
+
 struct RunResult {
   PetscInt iterations = 0;
   double seconds = 0;
@@ -95,8 +199,9 @@ struct RunResult {
 };
 
 // Selects a guess through the options database, as a user would on the command line.
-PetscErrorCode RunGuess(const HeatProblem& p, Mat a, const std::string& spec, int index,
+PetscErrorCode RunGuess(const Sequence& sequence, const std::string& spec, int index,
                         RunResult* result) {
+  const HeatProblem& p = sequence.heat;
   const std::string prefix = "g" + std::to_string(index) + "_";
   std::string name = spec, history;
   if (const size_t colon = spec.find(':'); colon != std::string::npos) {
@@ -129,14 +234,33 @@ PetscErrorCode RunGuess(const HeatProblem& p, Mat a, const std::string& spec, in
   PetscCall(KSPSetNormType(ksp, KSP_NORM_UNPRECONDITIONED));
   PetscCall(KSPSetTolerances(ksp, p.rtol, 0.0, PETSC_DEFAULT, 10000));
   PetscCall(KSPSetFromOptions(ksp));
-  PetscCall(KSPSetOperators(ksp, a, a));
-  PetscCall(KSPSetUp(ksp));
+  const bool heat = sequence.matrices.empty();
+  Mat a = sequence.heat_operator;
   Vec u = nullptr, b = nullptr, r = nullptr;
-  PetscCall(MatCreateVecs(a, &u, &b));
-  PetscCall(VecDuplicate(b, &r));
-  PetscCall(VecSet(u, 0.0));
-  for (PetscInt step = 1; step <= p.steps; ++step) {
-    PetscCall(AssembleRhs(p, u, step * p.dt, b));
+  if (heat) {
+    PetscCall(MatCreateVecs(a, &u, &b));
+    PetscCall(VecDuplicate(b, &r));
+    PetscCall(VecSet(u, 0.0));
+  }
+  PetscInt previous_size = -1;
+  for (PetscInt step = 1; step <= sequence.num_systems(); ++step) {
+    if (heat) {
+      PetscCall(AssembleRhs(p, u, step * p.dt, b));
+    } else {
+      // A new matrix per system, as a simulation assembles them (outside the timed region).
+      PetscCall(VecDestroy(&u));
+      PetscCall(VecDestroy(&b));
+      PetscCall(VecDestroy(&r));
+      if (step > 1) PetscCall(MatDestroy(&a));
+      const warmstart::SparseMatrix& matrix = sequence.matrices[step - 1];
+      if (previous_size != -1 && previous_size != matrix.rows()) PetscCall(KSPReset(ksp));
+      previous_size = matrix.rows();
+      PetscCall(warmstart::petsc::CreateDistributedMatrix(PETSC_COMM_WORLD, matrix, &a));
+      PetscCall(warmstart::petsc::CreateDistributedVector(a, sequence.rhs[step - 1], &b));
+      PetscCall(VecDuplicate(b, &u));
+      PetscCall(VecDuplicate(b, &r));
+    }
+    PetscCall(KSPSetOperators(ksp, a, a));
     PetscCall(MPI_Barrier(PETSC_COMM_WORLD));
     const double start = MPI_Wtime();
     PetscCall(KSPSolve(ksp, b, u));  // u in: the last step's solution, ignored by zero guesses
@@ -155,6 +279,7 @@ PetscErrorCode RunGuess(const HeatProblem& p, Mat a, const std::string& spec, in
     PetscCall(VecNorm(b, NORM_2, &rhs));
     if (residual > p.rtol * rhs * (1 + 1e-6)) ++result->violations;
   }
+  if (!heat) PetscCall(MatDestroy(&a));
   KSPGuess guess = nullptr;
   PetscCall(KSPGetGuess(ksp, &guess));
   PetscBool is_warmstart = PETSC_FALSE;
@@ -185,18 +310,36 @@ int main(int argc, char** argv) {
   PetscCall(PetscOptionsGetReal(nullptr, nullptr, "-rtol", &p.rtol, nullptr));
   PetscCall(PetscOptionsGetInt(nullptr, nullptr, "-repeats", &p.repeats, nullptr));
   PetscCall(PetscOptionsGetString(nullptr, nullptr, "-guesses", guesses, sizeof(guesses), nullptr));
+  char problem[16] = "heat", scene[PETSC_MAX_PATH_LEN] = "scenes/net.json";
+  PetscCall(PetscOptionsGetString(nullptr, nullptr, "-problem", problem, sizeof(problem), nullptr));
+  PetscCall(PetscOptionsGetString(nullptr, nullptr, "-scene", scene, sizeof(scene), nullptr));
   PetscCheck(p.grid >= 2 && p.steps >= 1 && p.dt > 0 && p.rtol > 0 && p.repeats >= 1,
              PETSC_COMM_WORLD, PETSC_ERR_ARG_OUTOFRANGE,
              "-grid >= 2, -steps >= 1, -dt > 0, -rtol > 0 and -repeats >= 1 are needed");
   PetscMPIInt size = 1;
   PetscCall(MPI_Comm_size(PETSC_COMM_WORLD, &size));
-  Mat a = nullptr;
-  PetscCall(AssembleOperator(p, &a));
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD,
-                        "heat equation, %d x %d grid (%d unknowns), %d steps of dt %g, Jacobi-CG to "
-                        "rtol %g relative to ||b||, %d rank(s)\n\n",
-                        (int)p.grid, (int)p.grid, (int)(p.grid * p.grid), (int)p.steps, (double)p.dt,
-                        (double)p.rtol, (int)size));
+  Sequence sequence;
+  sequence.heat = p;
+  if (std::string(problem) == "heat") {
+    PetscCall(AssembleOperator(p, &sequence.heat_operator));
+    PetscCall(PetscPrintf(PETSC_COMM_WORLD,
+                          "heat equation, %d x %d grid (%d unknowns), %d steps of dt %g, Jacobi-CG "
+                          "to rtol %g relative to ||b||, %d rank(s)\n\n",
+                          (int)p.grid, (int)p.grid, (int)(p.grid * p.grid), (int)p.steps,
+                          (double)p.dt, (double)p.rtol, (int)size));
+  } else {
+    PetscCheck(std::string(problem) == "rod", PETSC_COMM_WORLD, PETSC_ERR_ARG_OUTOFRANGE,
+               "-problem: value \"%s\" is not allowed (allowed: heat, rod)", problem);
+    PetscCall(RecordRodSequence(scene, p.steps, &sequence.matrices, &sequence.rhs));
+    PetscCheck(!sequence.matrices.empty(), PETSC_COMM_WORLD, PETSC_ERR_USER,
+               "-scene %s: no projection system was recorded", scene);
+    PetscCall(PetscPrintf(PETSC_COMM_WORLD,
+                          "rod projection systems of %s: %d steps (first outer iteration), %d rows "
+                          "and %d non-zeros in the first, Jacobi-CG to rtol %g relative to ||b||, "
+                          "%d rank(s)\n\n",
+                          scene, (int)sequence.matrices.size(), (int)sequence.matrices[0].rows(),
+                          (int)sequence.matrices[0].nonZeros(), (double)p.rtol, (int)size));
+  }
   PetscCall(PetscPrintf(PETSC_COMM_WORLD,
                         "| guess | iterations | KSPSolve s | of which guess s | iterations vs zero | "
                         "time vs zero | unconverged | residual above tolerance |\n"
@@ -209,7 +352,7 @@ int main(int argc, char** argv) {
   for (PetscInt repeat = 0; repeat < p.repeats; ++repeat) {
     for (size_t k = 0; k < specs.size(); ++k) {
       RunResult result;
-      PetscCall(RunGuess(p, a, specs[k], static_cast<int>(k), &result));
+      PetscCall(RunGuess(sequence, specs[k], static_cast<int>(k), &result));
       all_met = all_met && result.unconverged == 0 && result.violations == 0;
       PetscCheck(repeat == 0 || result.iterations == results[k].iterations, PETSC_COMM_WORLD,
                  PETSC_ERR_PLIB, "%s: %d iterations in run %d, %d in the first", specs[k].c_str(),
@@ -234,7 +377,7 @@ int main(int argc, char** argv) {
                           (int)result.iterations, result.seconds, guess_time, ratios,
                           result.unconverged, result.violations));
   }
-  PetscCall(MatDestroy(&a));
+  PetscCall(MatDestroy(&sequence.heat_operator));
   PetscCall(PetscFinalize());
   return all_met ? 0 : 2;  // 2: a solve did not meet the stopping rule
 }

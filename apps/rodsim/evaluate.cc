@@ -6,6 +6,8 @@
 #include "evaluate.h"
 
 #include <algorithm>
+#include <cstring>
+#include <functional>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -18,6 +20,7 @@
 #include <vector>
 
 #include "cli.h"
+#include "mpi_shards.h"
 #include "rod/block_tridiagonal_solver.h"
 #include "rod/projection_system.h"
 #include "rod/rod_dataset.h"
@@ -415,13 +418,71 @@ void PrintGuessRow(double rtol, warmstart::StoppingPolicy stopping, const std::s
   std::fflush(stdout);
 }
 
+// The RunStats fields that Accumulate sums, as doubles, for the gather over ranks.
+constexpr size_t kSummedFields = 12;
+void AppendSummedFields(const RunStats& run, std::string* bytes) {
+  const double fields[kSummedFields] = {
+      run.iterations, run.first_iterations, run.guess_ms, run.solve_ms, run.step_ms,
+      run.inference_ms, run.relative_energy_error, run.relative_residual,
+      run.stretch_relative_error, run.rotation_relative_error, static_cast<double>(run.unconverged),
+      run.finite ? 1.0 : 0.0};
+  bytes->append(reinterpret_cast<const char*>(fields), sizeof(fields));
+}
+RunStats SummedFieldsAt(const std::string& bytes, size_t* offset) {
+  double fields[kSummedFields];
+  std::memcpy(fields, bytes.data() + *offset, sizeof(fields));
+  *offset += sizeof(fields);
+  RunStats run;
+  run.iterations = fields[0];
+  run.first_iterations = fields[1];
+  run.guess_ms = fields[2];
+  run.solve_ms = fields[3];
+  run.step_ms = fields[4];
+  run.inference_ms = fields[5];
+  run.relative_energy_error = fields[6];
+  run.relative_residual = fields[7];
+  run.stretch_relative_error = fields[8];
+  run.rotation_relative_error = fields[9];
+  run.unconverged = static_cast<int>(fields[10]);
+  run.finite = fields[11] != 0.0;
+  return run;
+}
+
+// Runs measure(m), the results of model m, for the models of this rank's shard (all of them in
+// a serial run) and gives rank 0 every model's results in model order (the other ranks get an
+// empty list): under mpiexec the scenes of a study are shared by the ranks, and rank 0 sums them
+// in the serial order, so that everything but the times is what the serial run prints.
+std::vector<std::vector<RunStats>> MeasureShardedModels(
+    int num_models, int results_per_model, const std::function<std::vector<RunStats>(int)>& measure) {
+  const MpiWorld& world = World();
+  const auto [first, end] = rod::ShardTrajectories(num_models, world.rank, world.size);
+  std::vector<std::vector<RunStats>> local;
+  for (int m = first; m < end; ++m) local.push_back(measure(m));
+  if (world.size == 1) return local;
+  std::string bytes;
+  for (const auto& results : local) {
+    for (const RunStats& run : results) AppendSummedFields(run, &bytes);
+  }
+  const std::vector<std::string> shards = GatherOnRankZero(bytes);
+  std::vector<std::vector<RunStats>> all;
+  for (const std::string& shard : shards) {
+    for (size_t offset = 0; offset < shard.size();) {
+      all.emplace_back();
+      for (int k = 0; k < results_per_model; ++k) all.back().push_back(SummedFieldsAt(shard, &offset));
+    }
+  }
+  return all;
+}
+
 void DirectRow(const Settings& settings, const std::vector<StudyCase>& models, int steps) {
   rod::SimulatorOptions options = CgOptions(settings.base, 1e-8, warmstart::StoppingPolicy::kPerStep);
   options.solver.type = rod::ProjectionSolverType::kDirect;
+  const auto per_model = MeasureShardedModels(static_cast<int>(models.size()), 1, [&](int m) {
+    return std::vector<RunStats>{Run(models[m], options, {"direct"}, steps, false)};
+  });
+  if (World().rank != 0) return;
   RunStats sum;
-  for (const StudyCase& model : models) {
-    Accumulate(Run(model, options, {"direct"}, steps, false), 1.0 / models.size(), &sum);
-  }
+  for (const auto& results : per_model) Accumulate(results[0], 1.0 / models.size(), &sum);
   std::printf("\nDirect solver (block LDL^T, exact): projection %.4f ms / step, step %.4f ms.\n",
               sum.projection_ms(), sum.step_ms);
 }
@@ -435,11 +496,20 @@ void GuessStudy(const Settings& settings, const std::vector<StudyCase>& models, 
   const std::vector<Guess> guesses = AllGuesses(settings);
   for (double rtol : settings.tolerances) {
     for (warmstart::StoppingPolicy stopping : settings.stopping) {
+      const auto per_model = MeasureShardedModels(
+          static_cast<int>(models.size()), static_cast<int>(guesses.size()), [&](int m) {
+            std::vector<RunStats> results;
+            for (const Guess& guess : guesses) {
+              results.push_back(
+                  Measure(models[m], CgOptions(settings.base, rtol, stopping), guess, steps));
+            }
+            return results;
+          });
+      if (World().rank != 0) continue;
       std::vector<RunStats> sums(guesses.size());
-      for (const StudyCase& model : models) {
+      for (const auto& results : per_model) {
         for (size_t g = 0; g < guesses.size(); ++g) {
-          Accumulate(Measure(model, CgOptions(settings.base, rtol, stopping), guesses[g], steps),
-                     1.0 / models.size(), &sums[g]);
+          Accumulate(results[g], 1.0 / models.size(), &sums[g]);
         }
       }
       for (size_t g = 0; g < guesses.size(); ++g) {
@@ -803,6 +873,17 @@ int Evaluate(int argc, char** argv) {
     if (settings.stopping.empty()) throw UsageError("--stopping: empty list");
   }
   if (flags.count("--csv")) settings.csv_path = flags["--csv"];
+  // Under mpiexec the held-out scenes are shared by the ranks (MeasureShardedModels) and rank 0
+  // alone prints; the other studies run one scene at a time and stay serial.
+  if (World().size > 1) {
+    if (study != "heldout") {
+      throw UsageError("mpiexec -n " + std::to_string(World().size) + " rodsim evaluate --study " +
+                       study + ": only --study heldout runs over several ranks");
+    }
+    if (World().rank != 0 && std::freopen("/dev/null", "w", stdout) == nullptr) {
+      throw UsageError("cannot silence the standard output of rank " + std::to_string(World().rank));
+    }
+  }
   WarmUp(settings);
   if (study == "heldout") {
     const int steps = settings.steps > 0 ? settings.steps : 50;

@@ -320,9 +320,9 @@ int RunCommand(int argc, char** argv) {
         return 0;
       }
     }
-    if (rodsim::World().size > 1 && command != "generate") {
+    if (rodsim::World().size > 1 && command != "generate" && command != "evaluate") {
       throw rodsim::UsageError("mpiexec -n " + std::to_string(rodsim::World().size) + " rodsim " +
-                               command + ": only generate runs over several ranks");
+                               command + ": only generate and evaluate run over several ranks");
     }
     if (command == "simulate") return rodsim::Simulate(argc, argv);
     if (command == "sweep") return rodsim::Sweep(argc, argv);

@@ -41,7 +41,8 @@ warmstart_add_test(NAME rod_ceres_step_test SOURCES rod_ceres_step_test.cc
 warmstart_add_test(NAME scene_test SOURCES scene_test.cc LIBRARIES rod)
 warmstart_add_test(NAME assembly_hard_cases_test SOURCES assembly_hard_cases_test.cc LIBRARIES rod)
 
-# rodsim generate sharded over two ranks writes the serial file (when rodsim is built with MPI).
+# rodsim generate and evaluate sharded over two ranks give the serial outputs (when rodsim is
+# built with MPI).
 if(TARGET rodsim)
   find_package(MPI QUIET COMPONENTS C)
   if(MPI_C_FOUND AND MPIEXEC_EXECUTABLE)
@@ -49,8 +50,13 @@ if(TARGET rodsim)
              COMMAND ${CMAKE_COMMAND} -DRODSIM=$<TARGET_FILE:rodsim> -DMPIEXEC=${MPIEXEC_EXECUTABLE}
                      -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/mpi_generate
                      -P ${CMAKE_CURRENT_SOURCE_DIR}/rodsim_mpi_generate_test.cmake)
+    add_test(NAME RodsimEvaluateOverTwoRanksPrintsTheSerialTable
+             COMMAND ${CMAKE_COMMAND} -DRODSIM=$<TARGET_FILE:rodsim> -DMPIEXEC=${MPIEXEC_EXECUTABLE}
+                     -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/rodsim_mpi_evaluate_test.cmake)
     # OpenMPI runs as root (CI) and with more ranks than detected slots only when told to.
-    set_tests_properties(RodsimGenerateOverTwoRanksWritesTheSerialBytes PROPERTIES
+    set_tests_properties(RodsimGenerateOverTwoRanksWritesTheSerialBytes
+                         RodsimEvaluateOverTwoRanksPrintsTheSerialTable PROPERTIES
       ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1"
       PROCESSORS 2 TIMEOUT 300)
   endif()

@@ -423,10 +423,12 @@ PetscErrorCode SetFromOptions(KSPGuess guess) {
   PetscCall(PetscOptionsGetBool(object->options, prefix, "-ksp_guess_warmstart_reset_on_new_operator", &flag, &set));
   if (set) options.reset_on_new_operator = flag;
   std::string error;
-  PetscCheck(options.IsValid(&error), comm, PETSC_ERR_ARG_OUTOFRANGE, "%s",
-             (prefix != nullptr && *prefix != '\0'
-                  ? "(options prefix " + std::string(prefix) + ") " + error
-                  : error).c_str());
+  if (!options.IsValid(&error)) {
+    // IsValid names the option without the prefix ("-ksp_guess_warmstart_..."): name it as the
+    // user typed it.
+    if (prefix != nullptr && error.rfind("-", 0) == 0) error = "-" + std::string(prefix) + error.substr(1);
+    SETERRQ(comm, PETSC_ERR_ARG_OUTOFRANGE, "%s", error.c_str());
+  }
   PetscCall(SetGuessOptions(guess, options));
   PetscFunctionReturn(0);
 }

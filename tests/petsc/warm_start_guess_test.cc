@@ -328,8 +328,8 @@ TEST(WarmStartGuessOptionsTest, HistorySizeOutOfRangeNamesTheRangeOfTheType) {
                                                    {"-bad_ksp_guess_warmstart_type", "extrapolation"},
                                                    {"-bad_ksp_guess_warmstart_history_size", "4"}});
   EXPECT_EQ(message,
-            "(options prefix bad_) -ksp_guess_warmstart_history_size: value 4 is out of range "
-            "([2, 3] for extrapolation, an integer)");
+            "-bad_ksp_guess_warmstart_history_size: value 4 is out of range ([2, 3] for "
+            "extrapolation, an integer)");
 }
 
 TEST(WarmStartGuessOptionsTest, OptionsDatabaseSelectsTypeAndHistory) {

@@ -33,6 +33,23 @@ inline Vector Gather(Vec v) {
   return result;
 }
 
+/// A distributed system a x = b with a solution vector x of its layout, destroyed with the object.
+struct DistributedSystem {
+  Mat a = nullptr;
+  Vec b = nullptr, x = nullptr;
+  DistributedSystem(MPI_Comm comm, const SparseMatrix& matrix, const Vector& rhs)
+      : a(ToPetscMatrix(comm, matrix)), b(ToPetscVector(a, rhs)) {
+    VecDuplicate(b, &x);
+  }
+  DistributedSystem(const DistributedSystem&) = delete;
+  DistributedSystem& operator=(const DistributedSystem&) = delete;
+  ~DistributedSystem() {
+    VecDestroy(&x);
+    VecDestroy(&b);
+    MatDestroy(&a);
+  }
+};
+
 /// Jacobi-CG with the project's stopping rule (see the file comment).
 inline KSP MakeConjugateGradient(MPI_Comm comm, double relative_tolerance = 1e-8) {
   KSP ksp = nullptr;
@@ -54,6 +71,16 @@ struct SolveRecord {
   bool converged() const { return reason > 0; }
 };
 
+/// The KSP of a test, destroyed with the object.
+struct OwnedKsp {
+  KSP ksp = nullptr;
+  explicit OwnedKsp(KSP k) : ksp(k) {}
+  OwnedKsp(const OwnedKsp&) = delete;
+  OwnedKsp& operator=(const OwnedKsp&) = delete;
+  ~OwnedKsp() { KSPDestroy(&ksp); }
+  operator KSP() const { return ksp; }
+};
+
 /// Solves a x = b with `ksp` (x in: ignored unless a guess writes it; out: the solution).
 inline SolveRecord Solve(KSP ksp, Mat a, Vec b, Vec x) {
   SolveRecord record;
@@ -72,6 +99,9 @@ inline SolveRecord Solve(KSP ksp, Mat a, Vec b, Vec x) {
   record.rhs_norm = norm;
   VecDestroy(&r);
   return record;
+}
+inline SolveRecord Solve(KSP ksp, DistributedSystem& system) {
+  return Solve(ksp, system.a, system.b, system.x);
 }
 
 }  // namespace warmstart::petsc::testing

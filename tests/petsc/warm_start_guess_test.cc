@@ -67,17 +67,14 @@ SequenceResult RunChainSequence(MPI_Comm comm, KSP ksp, int num_systems) {
   Vector rhs;
   for (int k = 0; k < num_systems; ++k) {
     sequence.System(k, &matrix, &rhs);
-    Mat a = ToPetscMatrix(comm, matrix);
-    Vec b = ToPetscVector(a, rhs), x = nullptr;
-    VecDuplicate(b, &x);
+    testing::DistributedSystem petsc_system(comm, matrix, rhs);
+    Mat a = petsc_system.a;
+    Vec b = petsc_system.b, x = petsc_system.x;
     const testing::SolveRecord record = testing::Solve(ksp, a, b, x);
     result.iterations.push_back(record.num_iterations);
     result.residuals.push_back(record.final_residual_norm);
     result.total += static_cast<int>(record.num_iterations);
     result.all_converged = result.all_converged && record.converged();
-    VecDestroy(&x);
-    VecDestroy(&b);
-    MatDestroy(&a);
   }
   return result;
 }
@@ -86,52 +83,44 @@ class WarmStartGuessTest : public ::testing::TestWithParam<GuessType> {};
 
 TEST_P(WarmStartGuessTest, FirstGuessGivesAConvergedSolve) {
   const auto system = warmstart::testing::MakeRandomSpdSystem({.size = 25, .seed = 1});
-  KSP ksp = MakeSolver(PETSC_COMM_WORLD, GetParam());
-  Mat a = ToPetscMatrix(PETSC_COMM_WORLD, system.matrix);
-  Vec b = ToPetscVector(a, Vector::Ones(25)), x = nullptr;
-  VecDuplicate(b, &x);
+  testing::OwnedKsp ksp(MakeSolver(PETSC_COMM_WORLD, GetParam()));
+  testing::DistributedSystem petsc_system(PETSC_COMM_WORLD, system.matrix, Vector::Ones(25));
+  Mat a = petsc_system.a;
+  Vec b = petsc_system.b, x = petsc_system.x;
   const auto record = testing::Solve(ksp, a, b, x);
   EXPECT_TRUE(record.converged()) << record.reason;
   EXPECT_LE(record.final_residual_norm, 1e-8 * record.rhs_norm * (1 + kResidualSlack));
-  VecDestroy(&x);
-  VecDestroy(&b);
-  MatDestroy(&a);
-  KSPDestroy(&ksp);
 }
 
 TEST_P(WarmStartGuessTest, GuessFollowsSizeChanges) {
   KSPGuess guess = nullptr;
-  KSP ksp = MakeSolver(PETSC_COMM_WORLD, GetParam(), &guess);
+  testing::OwnedKsp ksp(MakeSolver(PETSC_COMM_WORLD, GetParam(), &guess));
   int previous_size = -1;
   for (int size : {40, 40, 40, 70, 70, 12}) {
     const auto system = warmstart::testing::MakeRandomSpdSystem({.size = size, .seed = 2u + size});
     if (previous_size != -1 && size != previous_size) KSPReset(ksp);  // PETSc's rule for new sizes
     previous_size = size;
-    Mat a = ToPetscMatrix(PETSC_COMM_WORLD, system.matrix);
-    Vec b = ToPetscVector(a, Vector::Ones(size)), x = nullptr;
-    VecDuplicate(b, &x);
+    testing::DistributedSystem petsc_system(PETSC_COMM_WORLD, system.matrix, Vector::Ones(size));
+    Mat a = petsc_system.a;
+    Vec b = petsc_system.b, x = petsc_system.x;
     const auto record = testing::Solve(ksp, a, b, x);
     EXPECT_TRUE(record.converged()) << "size " << size << ": " << record.reason;
     EXPECT_LE(record.final_residual_norm, 1e-8 * record.rhs_norm * (1 + kResidualSlack));
-    VecDestroy(&x);
-    VecDestroy(&b);
-    MatDestroy(&a);
   }
   GuessCounters counters;
   ASSERT_PETSC(GetGuessCounters(guess, &counters));
   EXPECT_EQ(counters.num_predictions, 6);
   EXPECT_EQ(counters.num_history_drops, 2);  // 40 -> 70 -> 12
   EXPECT_EQ(counters.num_ignored_observations, 0);
-  KSPDestroy(&ksp);
 }
 
 TEST_P(WarmStartGuessTest, NonFiniteObservationIsIgnored) {
   const auto system = warmstart::testing::MakeRandomSpdSystem({.size = 20, .seed = 3});
   KSPGuess guess = nullptr;
-  KSP ksp = MakeSolver(PETSC_COMM_WORLD, GetParam(), &guess);
-  Mat a = ToPetscMatrix(PETSC_COMM_WORLD, system.matrix);
-  Vec b = ToPetscVector(a, Vector::Ones(20)), x = nullptr;
-  VecDuplicate(b, &x);
+  testing::OwnedKsp ksp(MakeSolver(PETSC_COMM_WORLD, GetParam(), &guess));
+  testing::DistributedSystem petsc_system(PETSC_COMM_WORLD, system.matrix, Vector::Ones(20));
+  Mat a = petsc_system.a;
+  Vec b = petsc_system.b, x = petsc_system.x;
   testing::Solve(ksp, a, b, x);
   Vector bad = Vector::Ones(20);
   bad[2] = std::numeric_limits<double>::quiet_NaN();
@@ -145,10 +134,6 @@ TEST_P(WarmStartGuessTest, NonFiniteObservationIsIgnored) {
   ASSERT_PETSC(GetGuessCounters(guess, &counters));
   EXPECT_EQ(counters.num_rejected_guesses, 0);
   VecDestroy(&bad_solution);
-  VecDestroy(&x);
-  VecDestroy(&b);
-  MatDestroy(&a);
-  KSPDestroy(&ksp);
 }
 
 TEST_P(WarmStartGuessTest, NeverMakesTheSolveFail) {
@@ -156,7 +141,7 @@ TEST_P(WarmStartGuessTest, NeverMakesTheSolveFail) {
   // may cost iterations but never convergence.
   const auto system =
       warmstart::testing::MakeRandomSpdSystem({.size = 60, .scale_spread = 10, .seed = 4});
-  KSP ksp = MakeSolver(PETSC_COMM_WORLD, GetParam());
+  testing::OwnedKsp ksp(MakeSolver(PETSC_COMM_WORLD, GetParam()));
   Mat a = ToPetscMatrix(PETSC_COMM_WORLD, system.matrix);
   for (int k = 0; k < 12; ++k) {
     const Vector rhs = Vector::LinSpaced(60, -1.0, 1.0) * ((k % 2 == 0) ? 1.0 : -1e3) +
@@ -171,14 +156,13 @@ TEST_P(WarmStartGuessTest, NeverMakesTheSolveFail) {
     VecDestroy(&b);
   }
   MatDestroy(&a);
-  KSPDestroy(&ksp);
 }
 
 TEST_P(WarmStartGuessTest, ResetGivesTheGuessOfAFreshInstance) {
   const auto system = warmstart::testing::MakeRandomSpdSystem({.size = 30, .seed = 5});
   KSPGuess used = nullptr, fresh = nullptr;
-  KSP ksp_used = MakeSolver(PETSC_COMM_WORLD, GetParam(), &used);
-  KSP ksp_fresh = MakeSolver(PETSC_COMM_WORLD, GetParam(), &fresh);
+  testing::OwnedKsp ksp_used(MakeSolver(PETSC_COMM_WORLD, GetParam(), &used));
+  testing::OwnedKsp ksp_fresh(MakeSolver(PETSC_COMM_WORLD, GetParam(), &fresh));
   Mat a = ToPetscMatrix(PETSC_COMM_WORLD, system.matrix);
   KSPSetOperators(ksp_used, a, a);
   KSPSetOperators(ksp_fresh, a, a);
@@ -206,27 +190,23 @@ TEST_P(WarmStartGuessTest, ResetGivesTheGuessOfAFreshInstance) {
   VecDestroy(&x_fresh);
   VecDestroy(&b);
   MatDestroy(&a);
-  KSPDestroy(&ksp_used);
-  KSPDestroy(&ksp_fresh);
 }
 
 TEST_P(WarmStartGuessTest, SameHistoryGivesIdenticalSolves) {
-  KSP first = MakeSolver(PETSC_COMM_WORLD, GetParam());
-  KSP second = MakeSolver(PETSC_COMM_WORLD, GetParam());
+  testing::OwnedKsp first(MakeSolver(PETSC_COMM_WORLD, GetParam()));
+  testing::OwnedKsp second(MakeSolver(PETSC_COMM_WORLD, GetParam()));
   const SequenceResult a = RunChainSequence(PETSC_COMM_WORLD, first, 6);
   const SequenceResult b = RunChainSequence(PETSC_COMM_WORLD, second, 6);
   EXPECT_EQ(a.iterations, b.iterations);
   EXPECT_EQ(a.residuals, b.residuals);  // bit for bit: the same operations in the same order
-  KSPDestroy(&first);
-  KSPDestroy(&second);
 }
 
 TEST_P(WarmStartGuessTest, SavesIterationsOnASlowlyVaryingSequence) {
   if (GetParam() == GuessType::kZero) GTEST_SKIP() << "the baseline itself";
   if (GetParam() == GuessType::kLearned) GTEST_SKIP() << "the test's Jacobi callback is no model";
   constexpr int kNumSystems = 40;
-  KSP zero = testing::MakeConjugateGradient(PETSC_COMM_WORLD);
-  KSP warm = MakeSolver(PETSC_COMM_WORLD, GetParam());
+  testing::OwnedKsp zero(testing::MakeConjugateGradient(PETSC_COMM_WORLD));
+  testing::OwnedKsp warm(MakeSolver(PETSC_COMM_WORLD, GetParam()));
   const SequenceResult cold = RunChainSequence(PETSC_COMM_WORLD, zero, kNumSystems);
   const SequenceResult warmed = RunChainSequence(PETSC_COMM_WORLD, warm, kNumSystems);
   EXPECT_TRUE(cold.all_converged && warmed.all_converged);
@@ -234,8 +214,6 @@ TEST_P(WarmStartGuessTest, SavesIterationsOnASlowlyVaryingSequence) {
   RecordProperty("warm_iterations", warmed.total);
   EXPECT_LE(warmed.total, (1.0 - kMinimumIterationSaving) * cold.total)
       << GuessTypeToString(GetParam()) << ": " << warmed.total << " vs zero " << cold.total;
-  KSPDestroy(&zero);
-  KSPDestroy(&warm);
 }
 
 TEST_P(WarmStartGuessTest, GarbageHistoryIsCaughtByTheSafeguard) {
@@ -243,7 +221,7 @@ TEST_P(WarmStartGuessTest, GarbageHistoryIsCaughtByTheSafeguard) {
   // safeguard must replace the guess by zero (or, for Galerkin guesses, drop the direction).
   const auto system = warmstart::testing::MakeRandomSpdSystem({.size = 20, .seed = 6});
   KSPGuess guess = nullptr;
-  KSP ksp = MakeSolver(PETSC_COMM_WORLD, GetParam(), &guess);
+  testing::OwnedKsp ksp(MakeSolver(PETSC_COMM_WORLD, GetParam(), &guess));
   Mat a = ToPetscMatrix(PETSC_COMM_WORLD, system.matrix);
   KSPSetOperators(ksp, a, a);
   Vec b = ToPetscVector(a, Vector::Ones(20)), x = nullptr;
@@ -259,7 +237,6 @@ TEST_P(WarmStartGuessTest, GarbageHistoryIsCaughtByTheSafeguard) {
   VecDestroy(&x);
   VecDestroy(&b);
   MatDestroy(&a);
-  KSPDestroy(&ksp);
 }
 
 TEST_P(WarmStartGuessTest, SameIterationCountsOnOneAndTwoRanks) {
@@ -273,14 +250,12 @@ TEST_P(WarmStartGuessTest, SameIterationCountsOnOneAndTwoRanks) {
   // exactly unless a residual ends within that rounding of the tolerance, which no solve of this
   // sequence does; a guess computed differently on one rank than in the serial run (a missing
   // reduction, a rank-dependent branch) changes them.
-  KSP serial = MakeSolver(PETSC_COMM_SELF, GetParam());
-  KSP distributed = MakeSolver(PETSC_COMM_WORLD, GetParam());
+  testing::OwnedKsp serial(MakeSolver(PETSC_COMM_SELF, GetParam()));
+  testing::OwnedKsp distributed(MakeSolver(PETSC_COMM_WORLD, GetParam()));
   const SequenceResult one = RunChainSequence(PETSC_COMM_SELF, serial, 12);
   const SequenceResult two = RunChainSequence(PETSC_COMM_WORLD, distributed, 12);
   EXPECT_TRUE(one.all_converged && two.all_converged);
   EXPECT_EQ(one.iterations, two.iterations);
-  KSPDestroy(&serial);
-  KSPDestroy(&distributed);
 }
 
 INSTANTIATE_TEST_SUITE_P(AllTypes, WarmStartGuessTest,
@@ -304,14 +279,13 @@ struct ErrorCapture {
 
 std::string SetFromOptionsError(const std::vector<std::pair<std::string, std::string>>& options) {
   for (const auto& [name, value] : options) PetscOptionsSetValue(nullptr, name.c_str(), value.c_str());
-  KSP ksp = testing::MakeConjugateGradient(PETSC_COMM_WORLD);
+  testing::OwnedKsp ksp(testing::MakeConjugateGradient(PETSC_COMM_WORLD));
   KSPSetOptionsPrefix(ksp, "bad_");
   ErrorCapture capture;
   PetscPushErrorHandler(ErrorCapture::Handler, &capture);
   const PetscErrorCode code = KSPSetFromOptions(ksp);
   PetscPopErrorHandler();
   for (const auto& option : options) PetscOptionsClearValue(nullptr, option.first.c_str());
-  KSPDestroy(&ksp);
   return code == 0 ? "" : capture.message;
 }
 
@@ -337,7 +311,7 @@ TEST(WarmStartGuessOptionsTest, OptionsDatabaseSelectsTypeAndHistory) {
   PetscOptionsSetValue(nullptr, "-sel_ksp_guess_warmstart_type", "projection");
   PetscOptionsSetValue(nullptr, "-sel_ksp_guess_warmstart_history_size", "6");
   PetscOptionsSetValue(nullptr, "-sel_ksp_guess_warmstart_energy_scaling", "false");
-  KSP ksp = testing::MakeConjugateGradient(PETSC_COMM_WORLD);
+  testing::OwnedKsp ksp(testing::MakeConjugateGradient(PETSC_COMM_WORLD));
   KSPSetOptionsPrefix(ksp, "sel_");
   ASSERT_PETSC(KSPSetFromOptions(ksp));
   KSPGuess guess = nullptr;
@@ -352,17 +326,16 @@ TEST(WarmStartGuessOptionsTest, OptionsDatabaseSelectsTypeAndHistory) {
                            "-sel_ksp_guess_warmstart_energy_scaling"}) {
     PetscOptionsClearValue(nullptr, name);
   }
-  KSPDestroy(&ksp);
 }
 
 TEST(WarmStartGuessLearnedTest, CallbackReceivesTheRanksRows) {
   const auto system = warmstart::testing::MakeRandomSpdSystem({.size = 37, .seed = 7});
   const Vector rhs = Vector::LinSpaced(37, 1.0, 2.0);
   KSPGuess guess = nullptr;
-  KSP ksp = MakeSolver(PETSC_COMM_WORLD, GuessType::kLearned, &guess);
-  Mat a = ToPetscMatrix(PETSC_COMM_WORLD, system.matrix);
-  Vec b = ToPetscVector(a, rhs), x = nullptr;
-  VecDuplicate(b, &x);
+  testing::OwnedKsp ksp(MakeSolver(PETSC_COMM_WORLD, GuessType::kLearned, &guess));
+  testing::DistributedSystem petsc_system(PETSC_COMM_WORLD, system.matrix, rhs);
+  Mat a = petsc_system.a;
+  Vec b = petsc_system.b, x = petsc_system.x;
   PetscInt first = 0, end = 0;
   VecGetOwnershipRange(b, &first, &end);
   int calls = 0;
@@ -380,10 +353,6 @@ TEST(WarmStartGuessLearnedTest, CallbackReceivesTheRanksRows) {
   const auto record = testing::Solve(ksp, a, b, x);
   EXPECT_TRUE(record.converged());
   EXPECT_EQ(calls, 1);
-  VecDestroy(&x);
-  VecDestroy(&b);
-  MatDestroy(&a);
-  KSPDestroy(&ksp);
 }
 
 TEST(WarmStartGuessLearnedTest, ExactGuessTakesZeroIterations) {
@@ -391,21 +360,17 @@ TEST(WarmStartGuessLearnedTest, ExactGuessTakesZeroIterations) {
   const Vector solution = Vector::LinSpaced(40, -1.0, 3.0);
   const Vector rhs = system.matrix * solution;
   KSPGuess guess = nullptr;
-  KSP ksp = MakeSolver(PETSC_COMM_WORLD, GuessType::kLearned, &guess);
+  testing::OwnedKsp ksp(MakeSolver(PETSC_COMM_WORLD, GuessType::kLearned, &guess));
   SetLearnedGuessCallback(guess, [&](const LocalRows& rows, PetscScalar* out, std::string*) {
     for (PetscInt i = 0; i < rows.num_local_rows; ++i) out[i] = solution[rows.first_row + i];
     return true;
   });
-  Mat a = ToPetscMatrix(PETSC_COMM_WORLD, system.matrix);
-  Vec b = ToPetscVector(a, rhs), x = nullptr;
-  VecDuplicate(b, &x);
+  testing::DistributedSystem petsc_system(PETSC_COMM_WORLD, system.matrix, rhs);
+  Mat a = petsc_system.a;
+  Vec b = petsc_system.b, x = petsc_system.x;
   const auto record = testing::Solve(ksp, a, b, x);
   EXPECT_TRUE(record.converged());
   EXPECT_EQ(record.num_iterations, 0);
-  VecDestroy(&x);
-  VecDestroy(&b);
-  MatDestroy(&a);
-  KSPDestroy(&ksp);
 }
 
 TEST(WarmStartGuessLearnedTest, ScaledGuessIsNeverWorseThanZeroInTheEnergyNorm) {
@@ -416,7 +381,7 @@ TEST(WarmStartGuessLearnedTest, ScaledGuessIsNeverWorseThanZeroInTheEnergyNorm) 
   const Vector rhs = system.matrix * solution;
   const Vector poor = -3.0 * solution + Vector::LinSpaced(50, -5.0, 5.0);
   KSPGuess guess = nullptr;
-  KSP ksp = MakeSolver(PETSC_COMM_WORLD, GuessType::kLearned, &guess);
+  testing::OwnedKsp ksp(MakeSolver(PETSC_COMM_WORLD, GuessType::kLearned, &guess));
   SetLearnedGuessCallback(guess, [&](const LocalRows& rows, PetscScalar* out, std::string*) {
     for (PetscInt i = 0; i < rows.num_local_rows; ++i) out[i] = poor[rows.first_row + i];
     return true;
@@ -439,13 +404,12 @@ TEST(WarmStartGuessLearnedTest, ScaledGuessIsNeverWorseThanZeroInTheEnergyNorm) 
   VecDestroy(&x);
   VecDestroy(&b);
   MatDestroy(&a);
-  KSPDestroy(&ksp);
 }
 
 TEST(WarmStartGuessLearnedTest, FailureOnOneRankGivesZeroOnAll) {
   const auto system = warmstart::testing::MakeRandomSpdSystem({.size = 30, .seed = 10});
   KSPGuess guess = nullptr;
-  KSP ksp = MakeSolver(PETSC_COMM_WORLD, GuessType::kLearned, &guess);
+  testing::OwnedKsp ksp(MakeSolver(PETSC_COMM_WORLD, GuessType::kLearned, &guess));
   PetscMPIInt rank = 0, size = 1;
   MPI_Comm_rank(PETSC_COMM_WORLD, &rank);
   MPI_Comm_size(PETSC_COMM_WORLD, &size);
@@ -457,9 +421,9 @@ TEST(WarmStartGuessLearnedTest, FailureOnOneRankGivesZeroOnAll) {
     }
     return true;
   });
-  Mat a = ToPetscMatrix(PETSC_COMM_WORLD, system.matrix);
-  Vec b = ToPetscVector(a, Vector::Ones(30)), x = nullptr;
-  VecDuplicate(b, &x);
+  testing::DistributedSystem petsc_system(PETSC_COMM_WORLD, system.matrix, Vector::Ones(30));
+  Mat a = petsc_system.a;
+  Vec b = petsc_system.b, x = petsc_system.x;
   const auto record = testing::Solve(ksp, a, b, x);
   EXPECT_TRUE(record.converged());
   GuessCounters counters;
@@ -467,10 +431,6 @@ TEST(WarmStartGuessLearnedTest, FailureOnOneRankGivesZeroOnAll) {
   EXPECT_EQ(counters.num_rejected_guesses, 1);
   EXPECT_EQ(counters.last_error, rank == size - 1 ? "no model for these rows"
                                                   : "the learned guess failed on another rank");
-  VecDestroy(&x);
-  VecDestroy(&b);
-  MatDestroy(&a);
-  KSPDestroy(&ksp);
 }
 
 }  // namespace

@@ -36,8 +36,9 @@ endif()
 set(WARMSTART_HAVE_PETSC ON)
 set(WARMSTART_MPIEXEC ${MPIEXEC_EXECUTABLE})
 # OpenMPI refuses to run as root without both variables, and refuses more ranks than the slots it
-# detects (a container may report fewer than its cores) without the oversubscribe setting; other
-# MPI implementations ignore them.
+# detects (a container may report fewer than its cores) without the oversubscribe setting; in
+# containers that forbid ptrace its shared-memory transport's single-copy mode fails, so the
+# tests use the copy-in/copy-out mode. Other MPI implementations ignore these variables.
 set(WARMSTART_MPI_TEST_ENVIRONMENT OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
-    OMPI_MCA_rmaps_base_oversubscribe=1)
+    OMPI_MCA_rmaps_base_oversubscribe=1 OMPI_MCA_btl_vader_single_copy_mechanism=none)
 message(STATUS "warmstart_petsc: PETSc ${PETSC_VERSION} with MPI (${MPIEXEC_EXECUTABLE})")

@@ -54,10 +54,11 @@ if(TARGET rodsim)
              COMMAND ${CMAKE_COMMAND} -DRODSIM=$<TARGET_FILE:rodsim> -DMPIEXEC=${MPIEXEC_EXECUTABLE}
                      -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
                      -P ${CMAKE_CURRENT_SOURCE_DIR}/rodsim_mpi_evaluate_test.cmake)
-    # OpenMPI runs as root (CI) and with more ranks than detected slots only when told to.
+    # OpenMPI runs as root (CI) and with more ranks than detected slots only when told to, and in
+    # containers without ptrace only without its single-copy transport (cmake/WarmstartPetsc.cmake).
     set_tests_properties(RodsimGenerateOverTwoRanksWritesTheSerialBytes
                          RodsimEvaluateOverTwoRanksPrintsTheSerialTable PROPERTIES
-      ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1"
+      ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1;OMPI_MCA_btl_vader_single_copy_mechanism=none"
       PROCESSORS 2 TIMEOUT 300)
   endif()
 endif()

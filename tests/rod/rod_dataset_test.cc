@@ -10,6 +10,8 @@
 #include <fstream>
 #include <memory>
 #include <random>
+#include <utility>
+#include <vector>
 
 #include "gnn/loss.h"
 #include "rod/rod_learned_warm_start.h"
@@ -67,6 +69,45 @@ TEST(RodDatasetTest, DataDoNotDependOnTheThreadCount) {
     EXPECT_EQ(one.samples[k].graph.node_features, two.samples[k].graph.node_features);
     EXPECT_EQ(one.samples[k].targets.edge, two.samples[k].targets.edge);
   }
+}
+
+// What rodsim generate under mpiexec relies on: the shards, concatenated in shard order, are the
+// whole set (the same trajectories with the same seeds, in the same order).
+TEST(RodDatasetTest, ShardsInOrderAreTheWholeSet) {
+  EXPECT_EQ(ShardTrajectories(5, 0, 2), std::make_pair(0, 2));
+  EXPECT_EQ(ShardTrajectories(5, 1, 2), std::make_pair(2, 5));
+  EXPECT_EQ(ShardTrajectories(3, 2, 3), std::make_pair(2, 3));
+  RodDataset whole;
+  std::string error;
+  ASSERT_TRUE(GenerateDataset(SmallBendingRods(5, 2, 1), &whole, &error)) << error;
+  std::vector<gnn::Sample> concatenated;
+  for (int shard = 0; shard < 2; ++shard) {
+    DatasetOptions options = SmallBendingRods(5, 2, 1);
+    options.shard_index = shard;
+    options.num_shards = 2;
+    RodDataset part;
+    ASSERT_TRUE(GenerateDataset(options, &part, &error)) << error;
+    EXPECT_EQ(part.samples.size(), 2u * (shard == 0 ? 2 : 3));  // 2 steps per trajectory
+    for (const gnn::Sample& sample : part.samples) concatenated.push_back(sample);
+  }
+  ASSERT_EQ(concatenated.size(), whole.samples.size());
+  for (size_t k = 0; k < concatenated.size(); ++k) {
+    EXPECT_EQ(concatenated[k].graph.node_features, whole.samples[k].graph.node_features);
+    EXPECT_EQ(concatenated[k].targets.edge, whole.samples[k].targets.edge);
+  }
+}
+
+TEST(RodDatasetTest, InvalidShardIsRejected) {
+  DatasetOptions options = SmallBendingRods(3, 1, 1);
+  options.num_shards = 4;  // more shards than trajectories
+  RodDataset dataset;
+  std::string error;
+  EXPECT_FALSE(GenerateDataset(options, &dataset, &error));
+  EXPECT_EQ(error, "num_shards = 4 must be in [1, num_trajectories = 3]");
+  options.num_shards = 2;
+  options.shard_index = 2;
+  EXPECT_FALSE(GenerateDataset(options, &dataset, &error));
+  EXPECT_EQ(error, "shard_index = 2 must be in [0, 1]");
 }
 
 TEST(RodDatasetTest, FileRoundTripAndCorruptFilesAreRejected) {

@@ -63,6 +63,14 @@ if(TARGET rodsim)
   endif()
 endif()
 
+# rodsim's only MPI-dependent file also compiles without MPI (as on a machine without it, where
+# rodsim is built with RODSIM_HAVE_MPI=0): compiled, not run.
+if(TARGET rodsim)
+  add_test(NAME RodsimMpiShardsCompileWithoutMpi
+           COMMAND ${CMAKE_CXX_COMPILER} -std=c++20 -fsyntax-only -Wall -Wextra -Werror
+                   -DRODSIM_HAVE_MPI=0 ${PROJECT_SOURCE_DIR}/apps/rodsim/mpi_shards.cc)
+endif()
+
 # rodsim on bad input: non-zero exit, a message naming file and key, no output file.
 if(TARGET rodsim)
   function(rodsim_bad_input_test name scene)

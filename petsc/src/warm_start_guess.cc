@@ -304,7 +304,8 @@ PetscErrorCode FormGuess(KSPGuess guess, Vec b, Vec x) {
       status = GuessStatus::kRejectedNonFinite;
     } else if (known_energy >= 0) {
       // A Galerkin projection: x0'Ax0 = x0'b = ||c||^2, alpha = 1; the decision still applies.
-      status = DecideEnergyOptimalScale(known_energy, known_energy, false, &scale);
+      // c = 0 (b A-orthogonal to the span, e.g. b = 0) is the zero guess, not a rejection.
+      status = DecideEnergyOptimalScale(known_energy, known_energy, known_energy == 0.0, &scale);
     } else if (data->options.energy_optimal_scaling) {
       PetscScalar products[2] = {0, 0};
       Vec against[2] = {data->work, b};

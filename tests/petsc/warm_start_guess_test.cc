@@ -158,6 +158,24 @@ TEST_P(WarmStartGuessTest, NeverMakesTheSolveFail) {
   MatDestroy(&a);
 }
 
+TEST_P(WarmStartGuessTest, ZeroRhsGivesTheZeroSolutionWithoutARejection) {
+  // After a history, b = 0: every guess must give x = 0 (scaled guesses scale to zero, Galerkin
+  // guesses have zero coefficients), and none of that is a rejection.
+  const auto system = warmstart::testing::MakeRandomSpdSystem({.size = 30, .seed = 11});
+  KSPGuess guess = nullptr;
+  testing::OwnedKsp ksp(MakeSolver(PETSC_COMM_WORLD, GetParam(), &guess));
+  testing::DistributedSystem first(PETSC_COMM_WORLD, system.matrix, Vector::Ones(30));
+  testing::Solve(ksp, first);
+  testing::DistributedSystem zero(PETSC_COMM_WORLD, system.matrix, Vector::Zero(30));
+  const auto record = testing::Solve(ksp, zero);
+  EXPECT_TRUE(record.converged()) << record.reason;
+  EXPECT_EQ(record.num_iterations, 0);
+  EXPECT_EQ(testing::Gather(zero.x).norm(), 0.0);
+  GuessCounters counters;
+  ASSERT_PETSC(GetGuessCounters(guess, &counters));
+  EXPECT_EQ(counters.num_rejected_guesses, 0);
+}
+
 TEST_P(WarmStartGuessTest, ResetGivesTheGuessOfAFreshInstance) {
   const auto system = warmstart::testing::MakeRandomSpdSystem({.size = 30, .seed = 5});
   KSPGuess used = nullptr, fresh = nullptr;

@@ -79,7 +79,7 @@ PetscErrorCode AssembleOperator(const HeatProblem& p, Mat* a) {
 // b = u + dt f(t): a Gaussian source of width 0.05 circling the centre at radius 0.25.
 PetscErrorCode AssembleRhs(const HeatProblem& p, Vec u, PetscReal t, Vec b) {
   const PetscReal h = 1.0 / (p.grid + 1);
-  const PetscReal angle = 2.0 * M_PI * t / p.period;
+  const PetscReal angle = 2.0 * PETSC_PI * t / p.period;
   const PetscReal cx = 0.5 + 0.25 * std::cos(angle), cy = 0.5 + 0.25 * std::sin(angle);
   PetscInt first = 0, end = 0;
   PetscFunctionBeginUser;

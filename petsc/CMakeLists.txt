@@ -4,6 +4,7 @@
 add_library(warmstart_petsc
   src/warm_start_guess.cc
   src/eigen_conversion.cc
+  src/stopping_rule.cc
   src/internal/distributed_span.cc)
 target_include_directories(warmstart_petsc PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
                            PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

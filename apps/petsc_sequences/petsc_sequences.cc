@@ -37,6 +37,7 @@
 #include "rod/scene_stepper.h"
 #include "warmstart/warm_start.h"
 #include "warmstart_petsc/eigen_conversion.h"
+#include "warmstart_petsc/stopping_rule.h"
 #include "warmstart_petsc/warm_start_guess.h"
 
 namespace {
@@ -225,14 +226,8 @@ PetscErrorCode RunGuess(const Sequence& sequence, const std::string& spec, int i
     if (!history.empty()) PetscCall(set("ksp_guess_warmstart_history_size", history));
   }
   KSP ksp = nullptr;
-  PetscCall(KSPCreate(PETSC_COMM_WORLD, &ksp));
+  PetscCall(warmstart::petsc::CreateJacobiConjugateGradient(PETSC_COMM_WORLD, p.rtol, 10000, &ksp));
   PetscCall(KSPSetOptionsPrefix(ksp, prefix.c_str()));
-  PetscCall(KSPSetType(ksp, KSPCG));
-  PC pc = nullptr;
-  PetscCall(KSPGetPC(ksp, &pc));
-  PetscCall(PCSetType(pc, PCJACOBI));
-  PetscCall(KSPSetNormType(ksp, KSP_NORM_UNPRECONDITIONED));
-  PetscCall(KSPSetTolerances(ksp, p.rtol, 0.0, PETSC_DEFAULT, 10000));
   PetscCall(KSPSetFromOptions(ksp));
   const bool heat = sequence.matrices.empty();
   Mat a = sequence.heat_operator;

@@ -1,7 +1,6 @@
 // Test systems as distributed PETSc objects (rows in contiguous blocks, PETSC_DECIDE), and a CG
-// solve with the project's stopping rule ||b - A x|| <= max(rtol ||b||, atol): the unpreconditioned
-// residual norm and KSPConvergedDefault without KSPConvergedDefaultSetUIRNorm, which measures
-// relative to ||b|| also when the guess is nonzero.
+// solve with the project's stopping rule ||b - A x|| <= max(rtol ||b||, atol)
+// (warmstart_petsc/stopping_rule.h).
 #pragma once
 
 #include <gtest/gtest.h>
@@ -9,6 +8,7 @@
 
 #include "warmstart/types.h"
 #include "warmstart_petsc/eigen_conversion.h"
+#include "warmstart_petsc/stopping_rule.h"
 #include "warmstart_petsc/warm_start_guess.h"
 
 namespace warmstart::petsc::testing {
@@ -50,16 +50,10 @@ struct DistributedSystem {
   }
 };
 
-/// Jacobi-CG with the project's stopping rule (see the file comment).
+/// Jacobi-CG with the project's stopping rule (warmstart_petsc/stopping_rule.h).
 inline KSP MakeConjugateGradient(MPI_Comm comm, double relative_tolerance = 1e-8) {
   KSP ksp = nullptr;
-  KSPCreate(comm, &ksp);
-  KSPSetType(ksp, KSPCG);
-  PC pc = nullptr;
-  KSPGetPC(ksp, &pc);
-  PCSetType(pc, PCJACOBI);
-  KSPSetNormType(ksp, KSP_NORM_UNPRECONDITIONED);
-  KSPSetTolerances(ksp, relative_tolerance, 0.0, PETSC_DEFAULT, 5000);
+  EXPECT_EQ(CreateJacobiConjugateGradient(comm, relative_tolerance, 5000, &ksp), 0);
   return ksp;
 }
 

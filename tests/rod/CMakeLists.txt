@@ -41,6 +41,36 @@ warmstart_add_test(NAME rod_ceres_step_test SOURCES rod_ceres_step_test.cc
 warmstart_add_test(NAME scene_test SOURCES scene_test.cc LIBRARIES rod)
 warmstart_add_test(NAME assembly_hard_cases_test SOURCES assembly_hard_cases_test.cc LIBRARIES rod)
 
+# rodsim generate and evaluate sharded over two ranks give the serial outputs (when rodsim is
+# built with MPI).
+if(TARGET rodsim)
+  find_package(MPI QUIET COMPONENTS C)
+  if(MPI_C_FOUND AND MPIEXEC_EXECUTABLE)
+    add_test(NAME RodsimGenerateOverTwoRanksWritesTheSerialBytes
+             COMMAND ${CMAKE_COMMAND} -DRODSIM=$<TARGET_FILE:rodsim> -DMPIEXEC=${MPIEXEC_EXECUTABLE}
+                     -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/mpi_generate
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/rodsim_mpi_generate_test.cmake)
+    add_test(NAME RodsimEvaluateOverTwoRanksPrintsTheSerialTable
+             COMMAND ${CMAKE_COMMAND} -DRODSIM=$<TARGET_FILE:rodsim> -DMPIEXEC=${MPIEXEC_EXECUTABLE}
+                     -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/rodsim_mpi_evaluate_test.cmake)
+    # OpenMPI runs as root (CI) and with more ranks than detected slots only when told to, and in
+    # containers without ptrace only without its single-copy transport (cmake/WarmstartPetsc.cmake).
+    set_tests_properties(RodsimGenerateOverTwoRanksWritesTheSerialBytes
+                         RodsimEvaluateOverTwoRanksPrintsTheSerialTable PROPERTIES
+      ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1;OMPI_MCA_btl_vader_single_copy_mechanism=none"
+      PROCESSORS 2 TIMEOUT 300)
+  endif()
+endif()
+
+# rodsim's only MPI-dependent file also compiles without MPI (as on a machine without it, where
+# rodsim is built with RODSIM_HAVE_MPI=0): compiled, not run.
+if(TARGET rodsim)
+  add_test(NAME RodsimMpiShardsCompileWithoutMpi
+           COMMAND ${CMAKE_CXX_COMPILER} -std=c++20 -fsyntax-only -Wall -Wextra -Werror
+                   -DRODSIM_HAVE_MPI=0 ${PROJECT_SOURCE_DIR}/apps/rodsim/mpi_shards.cc)
+endif()
+
 # rodsim on bad input: non-zero exit, a message naming file and key, no output file.
 if(TARGET rodsim)
   function(rodsim_bad_input_test name scene)

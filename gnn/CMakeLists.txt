@@ -3,6 +3,7 @@
 add_library(gnn
   src/activation.cc
   src/graph.cc
+  src/graph_hierarchy.cc
   src/graph_network_config.cc
   src/network_parameters.cc
   src/normalizer.cc

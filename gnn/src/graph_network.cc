@@ -3,6 +3,7 @@
 #include "gnn/graph_network.h"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cassert>
 #include <cmath>
@@ -84,6 +85,167 @@ void RunMlpChunked(const MlpParameters<float>& mlp, Activation hidden_activation
     const ConstStridedMap input = ConstView(x, mlp.input_size(), first, columns);
     StridedMap output = View(*y, mlp.output_size(), first, columns);
     RunMlp(mlp, 0, hidden_activation, last_activation, input, output, scratch_a, scratch_b);
+  }
+}
+
+// The nodes, edges and buffers of one level: the graph itself or a coarse level.
+struct LevelView {
+  int num_nodes;
+  int num_edges;
+  const std::vector<int>* senders;
+  const std::vector<int>* receivers;
+  Eigen::MatrixXf* node_state;               // 2l x capacity: [V; aggregated E']
+  Eigen::MatrixXf* edges;                    // l x capacity
+  const Eigen::VectorXf* inverse_in_degree;  // capacity (mean aggregation)
+};
+
+// Scratch buffers shared by all levels (sized for the graph, the largest level).
+struct ChunkBuffers {
+  Eigen::MatrixXf* projections;
+  Eigen::MatrixXf* chunk_a;
+  Eigen::MatrixXf* chunk_b;
+  Eigen::MatrixXf* chunk_c;
+  Eigen::MatrixXf* chunk_d;
+};
+
+// Activates the first layer's output `first_layer` (in chunk_a) and runs the MLP's other layers
+// into chunk_d; a one-layer MLP's output stays where it is. Returns the MLP's output.
+StridedMap RunRemainingLayers(const GraphNetworkConfig& config, const MlpParameters<float>& mlp,
+                              StridedMap& first_layer, const ChunkBuffers& buffers) {
+  const bool single_layer = mlp.num_layers() == 1;
+  ApplyActivationToView(single_layer ? config.latent_activation : config.hidden_activation,
+                        first_layer);
+  if (single_layer) return first_layer;
+  StridedMap output = View(*buffers.chunk_d, config.latent_size, 0, first_layer.cols());
+  const ConstStridedMap input(first_layer.data(), first_layer.rows(), first_layer.cols(),
+                              Eigen::OuterStride<>(buffers.chunk_a->rows()));
+  RunMlp(mlp, 1, config.hidden_activation, config.latent_activation, input, output,
+         buffers.chunk_b, buffers.chunk_c);
+  return output;
+}
+
+// state += update (residual) or state = update.
+void UpdateState(bool residual, const StridedMap& update, StridedMap state) {
+  if (residual) {
+    state += update;
+  } else {
+    state = update;
+  }
+}
+
+// One GN-block (design note of graph_network.h, stage 3) on a level's nodes and edges, in place.
+void RunBlock(const GraphNetworkConfig& config, const BlockParameters<float>& block,
+              const Eigen::MatrixXf& projection_weight, const Eigen::VectorXf& projection_bias,
+              const LevelView& level, const ChunkBuffers& buffers) {
+  const int n = level.num_nodes;
+  const int m = level.num_edges;
+  const int l = config.latent_size;
+  const std::vector<int>& senders = *level.senders;
+  const std::vector<int>& receivers = *level.receivers;
+  Eigen::MatrixXf& node_state = *level.node_state;
+  Eigen::MatrixXf& edges_state = *level.edges;
+  const Eigen::VectorXf& inverse_in_degree = *level.inverse_in_degree;
+  Eigen::MatrixXf& projections = *buffers.projections;
+  Eigen::MatrixXf& chunk_a = *buffers.chunk_a;
+  const MlpParameters<float>& edge_mlp = block.edge_mlp;
+  const MlpParameters<float>& node_mlp = block.node_mlp;
+  const Eigen::MatrixXf& edge_weight = edge_mlp.weights[0];
+  const Eigen::Index first_width = edge_weight.rows();
+  // Sender and receiver projections once per node; the bias rides on the sender projection.
+  for (int first = 0; first < n; first += kChunkColumns) {
+    const int columns = std::min(kChunkColumns, n - first);
+    StridedMap projected = View(projections, 2 * first_width, first, columns);
+    projected.colwise() = projection_bias;
+    projected.noalias() += projection_weight * ConstView(node_state, l, first, columns);
+  }
+  StridedMap aggregated(node_state.data() + l, l, n, Eigen::OuterStride<>(2 * l));
+  aggregated.setZero();
+  const float* projection_data = projections.data();
+  const Eigen::Index projection_stride = projections.rows();
+  for (int first = 0; first < m; first += kChunkColumns) {
+    const int columns = std::min(kChunkColumns, m - first);
+    StridedMap hidden_values = View(chunk_a, first_width, 0, columns);
+    hidden_values.noalias() = edge_weight.leftCols(l) * ConstView(edges_state, l, first, columns);
+    for (int k = 0; k < columns; ++k) {
+      const int j = first + k;
+      hidden_values.col(k) +=
+          Eigen::Map<const Eigen::VectorXf>(projection_data + senders[j] * projection_stride,
+                                            first_width) +
+          Eigen::Map<const Eigen::VectorXf>(
+              projection_data + receivers[j] * projection_stride + first_width, first_width);
+    }
+    const StridedMap updated = RunRemainingLayers(config, edge_mlp, hidden_values, buffers);
+    for (int k = 0; k < columns; ++k)
+      aggregated.col(receivers[first + k]) += updated.col(k);
+    UpdateState(config.residual, updated, View(edges_state, l, first, columns));
+  }
+  if (config.aggregation == Aggregation::kMean) {
+    aggregated = aggregated * inverse_in_degree.head(n).asDiagonal();
+  }
+  const Eigen::MatrixXf& node_weight = node_mlp.weights[0];
+  const Eigen::Index node_first_width = node_weight.rows();
+  for (int first = 0; first < n; first += kChunkColumns) {
+    const int columns = std::min(kChunkColumns, n - first);
+    StridedMap hidden_values = View(chunk_a, node_first_width, 0, columns);
+    hidden_values.colwise() = node_mlp.biases[0];
+    hidden_values.noalias() += node_weight * ConstView(node_state, 2 * l, first, columns);
+    const StridedMap updated = RunRemainingLayers(config, node_mlp, hidden_values, buffers);
+    UpdateState(config.residual, updated, View(node_state, l, first, columns));
+  }
+}
+
+// 1 / in-degree of each of the n nodes (0 without incoming edges) into the head of *inverse.
+void ComputeInverseInDegree(const std::vector<int>& receivers, int n, Eigen::VectorXf* inverse) {
+  auto degree = inverse->head(n);
+  degree.setZero();
+  for (const int receiver : receivers) degree(receiver) += 1.0f;
+  for (int i = 0; i < n; ++i) degree(i) = degree(i) > 0.0f ? 1.0f / degree(i) : 0.0f;
+}
+
+// Grows a buffer to rows x at least cols (contents lost on growth, kept otherwise).
+void GrowColumns(Eigen::MatrixXf* matrix, Eigen::Index rows, Eigen::Index cols) {
+  if (matrix->rows() != rows || matrix->cols() < cols) matrix->resize(rows, cols);
+}
+
+// V_coarse = mean of the children's V; E_coarse (both edges of a pair) = mean of the finer edges
+// merged into the pair.
+void Restrict(const CoarseLevel& level, int l, const LevelView& finer, const LevelView& coarse) {
+  StridedMap coarse_nodes = View(*coarse.node_state, l, 0, coarse.num_nodes);
+  coarse_nodes.setZero();
+  const ConstStridedMap finer_nodes = ConstView(*finer.node_state, l, 0, finer.num_nodes);
+  for (int i = 0; i < finer.num_nodes; ++i) coarse_nodes.col(level.parent[i]) += finer_nodes.col(i);
+  for (int c = 0; c < coarse.num_nodes; ++c) {
+    if (level.num_children[c] > 1) coarse_nodes.col(c) *= 1.0f / level.num_children[c];
+  }
+  StridedMap coarse_edges = View(*coarse.edges, l, 0, coarse.num_edges);
+  coarse_edges.setZero();
+  const ConstStridedMap finer_edges = ConstView(*finer.edges, l, 0, finer.num_edges);
+  for (int j = 0; j < finer.num_edges; ++j) {
+    const int pair = level.edge_pair[j];
+    if (pair >= 0) coarse_edges.col(2 * pair) += finer_edges.col(j);
+  }
+  for (size_t pair = 0; pair < level.pair_size.size(); ++pair) {
+    coarse_edges.col(2 * pair) *= 1.0f / level.pair_size[pair];
+    coarse_edges.col(2 * pair + 1) = coarse_edges.col(2 * pair);
+  }
+}
+
+// V_finer += MLP_prolongation([V_finer; V_coarse of the parent]), chunk by chunk. The parent's
+// latent is copied into the finer node state's lower half (free between blocks).
+void Prolong(const GraphNetworkConfig& config, const MlpParameters<float>& prolongation,
+             const CoarseLevel& level, const LevelView& finer, const LevelView& coarse,
+             const ChunkBuffers& buffers) {
+  const int l = config.latent_size;
+  Eigen::MatrixXf& state = *finer.node_state;
+  for (int i = 0; i < finer.num_nodes; ++i) {
+    state.col(i).tail(l) = coarse.node_state->col(level.parent[i]).head(l);
+  }
+  for (int first = 0; first < finer.num_nodes; first += kChunkColumns) {
+    const int columns = std::min(kChunkColumns, finer.num_nodes - first);
+    StridedMap update = View(*buffers.chunk_d, l, 0, columns);
+    RunMlp(prolongation, 0, config.hidden_activation, config.latent_activation,
+           ConstView(state, 2 * l, first, columns), update, buffers.chunk_a, buffers.chunk_b);
+    View(state, l, first, columns) += update;
   }
 }
 
@@ -197,22 +359,27 @@ bool GraphNetwork::CheckConsistency(const GraphNetworkConfig& config,
                 MlpLayerSizes(config, config.edge_input_size, l), error)) {
     return false;
   }
-  if (static_cast<int>(parameters.blocks.size()) != config.num_blocks) {
-    if (error != nullptr) {
-      *error = "weights.blocks: expected " + std::to_string(config.num_blocks) + " blocks, found " +
-               std::to_string(parameters.blocks.size());
-    }
-    return false;
-  }
-  for (int k = 0; k < config.num_blocks; ++k) {
-    const std::string prefix = "blocks[" + std::to_string(k) + "].";
-    if (!CheckMlp(prefix + "edge_mlp", parameters.blocks[k].edge_mlp,
-                  MlpLayerSizes(config, 3 * l, l), error) ||
-        !CheckMlp(prefix + "node_mlp", parameters.blocks[k].node_mlp,
-                  MlpLayerSizes(config, 2 * l, l), error)) {
+  auto check_blocks = [&](const char* name, const std::vector<BlockParameters<float>>& blocks,
+                          int expected) {
+    if (static_cast<int>(blocks.size()) != expected) {
+      if (error != nullptr) {
+        *error = std::string("weights.") + name + ": expected " + std::to_string(expected) +
+                 " blocks, found " + std::to_string(blocks.size());
+      }
       return false;
     }
-  }
+    for (int k = 0; k < expected; ++k) {
+      const std::string prefix = std::string(name) + "[" + std::to_string(k) + "].";
+      if (!CheckMlp(prefix + "edge_mlp", blocks[k].edge_mlp, MlpLayerSizes(config, 3 * l, l),
+                    error) ||
+          !CheckMlp(prefix + "node_mlp", blocks[k].node_mlp, MlpLayerSizes(config, 2 * l, l),
+                    error)) {
+        return false;
+      }
+    }
+    return true;
+  };
+  if (!check_blocks("blocks", parameters.blocks, config.num_blocks)) return false;
   const std::vector<int> no_layers(1, l);
   if (!CheckMlp("node_decoder", parameters.node_decoder,
                 config.node_output_size > 0 ? MlpLayerSizes(config, l, config.node_output_size)
@@ -222,6 +389,16 @@ bool GraphNetwork::CheckConsistency(const GraphNetworkConfig& config,
                 config.edge_output_size > 0 ? MlpLayerSizes(config, l, config.edge_output_size)
                                             : no_layers,
                 error)) {
+    return false;
+  }
+  // The multilevel groups; empty (no blocks, no layers) for a single-level network.
+  const bool multilevel = config.is_multilevel();
+  if (!check_blocks("coarse_blocks", parameters.coarse_blocks,
+                    multilevel ? config.num_level_blocks : 0) ||
+      !CheckMlp("prolongation", parameters.prolongation,
+                multilevel ? MlpLayerSizes(config, 2 * l, l) : std::vector<int>(1, 2 * l),
+                error) ||
+      !check_blocks("up_blocks", parameters.up_blocks, multilevel ? config.num_level_blocks : 0)) {
     return false;
   }
   return normalizer.IsValid(config.node_input_size, config.edge_input_size, config.node_output_size,
@@ -255,14 +432,18 @@ void GraphNetwork::UpdateDerivedData() {
   const int l = config_.latent_size;
   projection_weights_.clear();
   projection_biases_.clear();
-  for (const BlockParameters<float>& block : parameters_.blocks) {
-    const Eigen::MatrixXf& weight = block.edge_mlp.weights[0];
+  std::vector<const BlockParameters<float>*> all_blocks;
+  for (const auto* group : {&parameters_.blocks, &parameters_.coarse_blocks, &parameters_.up_blocks}) {
+    for (const BlockParameters<float>& block : *group) all_blocks.push_back(&block);
+  }
+  for (const BlockParameters<float>* block : all_blocks) {
+    const Eigen::MatrixXf& weight = block->edge_mlp.weights[0];
     const Eigen::Index width = weight.rows();
     Eigen::MatrixXf projection(2 * width, l);
     projection.topRows(width) = weight.middleCols(l, l);
     projection.bottomRows(width) = weight.rightCols(l);
     Eigen::VectorXf bias = Eigen::VectorXf::Zero(2 * width);
-    bias.head(width) = block.edge_mlp.biases[0];
+    bias.head(width) = block->edge_mlp.biases[0];
     projection_weights_.push_back(std::move(projection));
     projection_biases_.push_back(std::move(bias));
   }
@@ -301,88 +482,20 @@ void GraphNetwork::Predict(const Graph& graph, InferenceWorkspace* workspace, Gr
   }
   View(w.edges_, l, 0, m) = ConstView(w.encoded_edges_, l, 0, m);
 
-  if (config_.aggregation == Aggregation::kMean && config_.num_blocks > 0) {
-    auto degree = w.inverse_in_degree_.head(n);
-    degree.setZero();
-    for (int j = 0; j < m; ++j) degree(graph.receivers[j]) += 1.0f;
-    for (int i = 0; i < n; ++i) degree(i) = degree(i) > 0.0f ? 1.0f / degree(i) : 0.0f;
+  if (config_.aggregation == Aggregation::kMean &&
+      (config_.num_blocks > 0 || config_.is_multilevel())) {
+    ComputeInverseInDegree(graph.receivers, n, &w.inverse_in_degree_);
   }
 
-  // 3. GN-blocks.
-  for (size_t block_index = 0; block_index < parameters_.blocks.size(); ++block_index) {
-    const BlockParameters<float>& block = parameters_.blocks[block_index];
-    const MlpParameters<float>& edge_mlp = block.edge_mlp;
-    const MlpParameters<float>& node_mlp = block.node_mlp;
-    const bool edge_single_layer = edge_mlp.num_layers() == 1;
-    const bool node_single_layer = node_mlp.num_layers() == 1;
-    const Eigen::MatrixXf& edge_weight = edge_mlp.weights[0];
-    const Eigen::Index first_width = edge_weight.rows();
-    const Eigen::MatrixXf& projection_weight = projection_weights_[block_index];
-    // Sender and receiver projections once per node; the bias rides on the sender projection.
-    for (int first = 0; first < n; first += kChunkColumns) {
-      const int columns = std::min(kChunkColumns, n - first);
-      StridedMap projections = View(w.projections_, 2 * first_width, first, columns);
-      projections.colwise() = projection_biases_[block_index];
-      projections.noalias() += projection_weight * ConstView(w.node_state_, l, first, columns);
-    }
-    StridedMap aggregated(w.node_state_.data() + l, l, n, Eigen::OuterStride<>(2 * l));
-    aggregated.setZero();
-    const float* projection_data = w.projections_.data();
-    const Eigen::Index projection_stride = w.projections_.rows();
-    for (int first = 0; first < m; first += kChunkColumns) {
-      const int columns = std::min(kChunkColumns, m - first);
-      StridedMap hidden_values = View(w.chunk_a_, first_width, 0, columns);
-      hidden_values.noalias() = edge_weight.leftCols(l) * ConstView(w.edges_, l, first, columns);
-      for (int k = 0; k < columns; ++k) {
-        const int j = first + k;
-        hidden_values.col(k) +=
-            Eigen::Map<const Eigen::VectorXf>(
-                projection_data + graph.senders[j] * projection_stride, first_width) +
-            Eigen::Map<const Eigen::VectorXf>(
-                projection_data + graph.receivers[j] * projection_stride + first_width,
-                first_width);
-      }
-      ApplyActivationToView(edge_single_layer ? latent : hidden, hidden_values);
-      StridedMap updated = edge_single_layer ? hidden_values : View(w.chunk_d_, l, 0, columns);
-      if (!edge_single_layer) {
-        const ConstStridedMap input(hidden_values.data(), first_width, columns,
-                                    Eigen::OuterStride<>(w.chunk_a_.rows()));
-        RunMlp(edge_mlp, 1, hidden, latent, input, updated, &w.chunk_b_, &w.chunk_c_);
-      }
-      for (int k = 0; k < columns; ++k)
-        aggregated.col(graph.receivers[first + k]) += updated.col(k);
-      StridedMap edges = View(w.edges_, l, first, columns);
-      if (config_.residual) {
-        edges += updated;
-      } else {
-        edges = updated;
-      }
-    }
-    if (config_.aggregation == Aggregation::kMean) {
-      aggregated = aggregated * w.inverse_in_degree_.head(n).asDiagonal();
-    }
-    const Eigen::MatrixXf& node_weight = node_mlp.weights[0];
-    const Eigen::Index node_first_width = node_weight.rows();
-    for (int first = 0; first < n; first += kChunkColumns) {
-      const int columns = std::min(kChunkColumns, n - first);
-      StridedMap hidden_values = View(w.chunk_a_, node_first_width, 0, columns);
-      hidden_values.colwise() = node_mlp.biases[0];
-      hidden_values.noalias() += node_weight * ConstView(w.node_state_, 2 * l, first, columns);
-      ApplyActivationToView(node_single_layer ? latent : hidden, hidden_values);
-      StridedMap updated = node_single_layer ? hidden_values : View(w.chunk_d_, l, 0, columns);
-      if (!node_single_layer) {
-        const ConstStridedMap input(hidden_values.data(), node_first_width, columns,
-                                    Eigen::OuterStride<>(w.chunk_a_.rows()));
-        RunMlp(node_mlp, 1, hidden, latent, input, updated, &w.chunk_b_, &w.chunk_c_);
-      }
-      StridedMap nodes = View(w.node_state_, l, first, columns);
-      if (config_.residual) {
-        nodes += updated;
-      } else {
-        nodes = updated;
-      }
-    }
+  // 3. GN-blocks on the graph, then (multilevel) down the hierarchy and back up.
+  const LevelView fine{n, m, &graph.senders, &graph.receivers, &w.node_state_, &w.edges_,
+                       &w.inverse_in_degree_};
+  ChunkBuffers chunks{&w.projections_, &w.chunk_a_, &w.chunk_b_, &w.chunk_c_, &w.chunk_d_};
+  for (size_t k = 0; k < parameters_.blocks.size(); ++k) {
+    RunBlock(config_, parameters_.blocks[k], projection_weights_[k], projection_biases_[k], fine,
+             chunks);
   }
+  if (config_.is_multilevel()) RunHierarchy(graph, &w);
 
   // 4. Decode and scale by the norms.
   outputs->node.resize(config_.node_output_size, n);
@@ -396,6 +509,54 @@ void GraphNetwork::Predict(const Graph& graph, InferenceWorkspace* workspace, Gr
     RunMlpChunked(parameters_.edge_decoder, hidden, config_.output_activation, w.edges_,
                   &outputs->edge, m, &w.chunk_a_, &w.chunk_b_);
     outputs->edge.array().colwise() *= edge_output_norms_.array();
+  }
+}
+
+void GraphNetwork::RunHierarchy(const Graph& graph, InferenceWorkspace* workspace) const noexcept {
+  InferenceWorkspace& w = *workspace;
+  const int l = config_.latent_size;
+  const GraphHierarchy& hierarchy =
+      w.hierarchy_.Get(graph.num_nodes(), graph.senders, graph.receivers,
+                       {config_.max_num_levels, config_.min_coarse_nodes});
+  const int depth = hierarchy.depth();
+  if (static_cast<int>(w.levels_.size()) < depth) w.levels_.resize(depth);
+  // views[0] is the graph, views[k] coarse level k.
+  std::array<LevelView, kMaxNumLevels + 1> views;
+  views[0] = {graph.num_nodes(), graph.num_edges(), &graph.senders, &graph.receivers,
+              &w.node_state_, &w.edges_, &w.inverse_in_degree_};
+  for (int k = 1; k <= depth; ++k) {
+    const CoarseLevel& level = hierarchy.levels[k - 1];
+    InferenceWorkspace::Level& buffers = w.levels_[k - 1];
+    GrowColumns(&buffers.node_state, 2 * l, level.num_nodes);
+    GrowColumns(&buffers.edges, l, level.num_edges());
+    if (buffers.inverse_in_degree.size() < level.num_nodes) {
+      buffers.inverse_in_degree.resize(level.num_nodes);
+    }
+    views[k] = {level.num_nodes,     level.num_edges(),   &level.senders,
+                &level.receivers,    &buffers.node_state, &buffers.edges,
+                &buffers.inverse_in_degree};
+  }
+  const ChunkBuffers chunks{&w.projections_, &w.chunk_a_, &w.chunk_b_, &w.chunk_c_, &w.chunk_d_};
+  const int coarse_slot = config_.num_blocks;
+  const int up_slot = coarse_slot + config_.num_level_blocks;
+  auto run_blocks = [&](const std::vector<BlockParameters<float>>& blocks, int first_slot,
+                        const LevelView& view) {
+    for (size_t b = 0; b < blocks.size(); ++b) {
+      RunBlock(config_, blocks[b], projection_weights_[first_slot + b],
+               projection_biases_[first_slot + b], view, chunks);
+    }
+  };
+  for (int k = 1; k <= depth; ++k) {
+    Restrict(hierarchy.levels[k - 1], l, views[k - 1], views[k]);
+    if (config_.aggregation == Aggregation::kMean) {
+      ComputeInverseInDegree(*views[k].receivers, views[k].num_nodes, &w.levels_[k - 1].inverse_in_degree);
+    }
+    run_blocks(parameters_.coarse_blocks, coarse_slot, views[k]);
+  }
+  for (int k = depth; k >= 1; --k) {
+    Prolong(config_, parameters_.prolongation, hierarchy.levels[k - 1], views[k - 1], views[k],
+            chunks);
+    run_blocks(parameters_.up_blocks, up_slot, views[k - 1]);
   }
 }
 

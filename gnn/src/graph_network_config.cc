@@ -44,6 +44,10 @@ bool GraphNetworkConfig::IsValid(std::string* error) const {
       {"hidden_width", hidden_width, 1, kMaxSize},
       {"num_mlp_layers", num_mlp_layers, 1, kMaxNumLayersOrBlocks},
       {"num_blocks", num_blocks, 0, kMaxNumLayersOrBlocks},
+      {"max_num_levels", max_num_levels, 0, kMaxNumLevels},
+      // Only a multilevel network uses these two (a single-level model file does not store them).
+      {"min_coarse_nodes", min_coarse_nodes, 1, 1 << 30},
+      {"num_level_blocks", num_level_blocks, 1, kMaxNumLayersOrBlocks},
   };
   for (const Range& range : ranges) {
     if (range.value < range.min || range.value > range.max) {

@@ -39,17 +39,28 @@ GraphNetworkParameters<double> MakeParameters(const GraphNetworkConfig& config,
   GraphNetworkParameters<double> parameters;
   parameters.node_encoder = MakeMlp(MlpLayerSizes(config, config.node_input_size, l), engine);
   parameters.edge_encoder = MakeMlp(MlpLayerSizes(config, config.edge_input_size, l), engine);
-  for (int k = 0; k < config.num_blocks; ++k) {
-    BlockParameters<double> block;
-    block.edge_mlp = MakeMlp(MlpLayerSizes(config, 3 * l, l), engine);
-    block.node_mlp = MakeMlp(MlpLayerSizes(config, 2 * l, l), engine);
-    parameters.blocks.push_back(std::move(block));
-  }
+  auto make_blocks = [&](int num_blocks) {
+    std::vector<BlockParameters<double>> blocks;
+    for (int k = 0; k < num_blocks; ++k) {
+      BlockParameters<double> block;
+      block.edge_mlp = MakeMlp(MlpLayerSizes(config, 3 * l, l), engine);
+      block.node_mlp = MakeMlp(MlpLayerSizes(config, 2 * l, l), engine);
+      blocks.push_back(std::move(block));
+    }
+    return blocks;
+  };
+  parameters.blocks = make_blocks(config.num_blocks);
   if (config.node_output_size > 0) {
     parameters.node_decoder = MakeMlp(MlpLayerSizes(config, l, config.node_output_size), engine);
   }
   if (config.edge_output_size > 0) {
     parameters.edge_decoder = MakeMlp(MlpLayerSizes(config, l, config.edge_output_size), engine);
+  }
+  // Drawn after the single-level groups, which therefore get the same weights for a seed.
+  if (config.is_multilevel()) {
+    parameters.coarse_blocks = make_blocks(config.num_level_blocks);
+    parameters.prolongation = MakeMlp(MlpLayerSizes(config, 2 * l, l), engine);
+    parameters.up_blocks = make_blocks(config.num_level_blocks);
   }
   return parameters;
 }

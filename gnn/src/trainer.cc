@@ -44,7 +44,7 @@ void EvaluateSamples(const GraphNetworkConfig& config,
   auto work = [&](int thread_index, int stride) {
     ThreadWorkspace& workspace = (*workspaces)[thread_index];
     GraphNetworkParameters<double>& gradient = workspace.gradient;
-    if (gradients != nullptr && gradient.blocks.size() != parameters.blocks.size()) {
+    if (gradients != nullptr && gradient.NumScalars() != parameters.NumScalars()) {
       gradient = ZeroParameters(config);
     }
     for (int i = thread_index; i < count; i += stride) {

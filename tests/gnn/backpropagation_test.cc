@@ -1,5 +1,6 @@
 // Finite-difference checks of the hand-written backward pass: every scalar of every weight and
-// bias, for every block type, aggregation, activation, with and without residuals.
+// bias, for every block type, aggregation, activation, with and without residuals, and for the
+// multilevel network (coarse blocks, prolongation, up blocks, restriction).
 #include "gnn/backpropagation.h"
 
 #include <gtest/gtest.h>
@@ -31,6 +32,8 @@ struct GradientCase {
   Activation output;
   int node_outputs;
   int edge_outputs;
+  int max_num_levels = 0;  // multilevel cases: > 0
+  int num_level_blocks = 1;
   friend void PrintTo(const GradientCase& c, std::ostream* os) { *os << c.name; }
 };
 
@@ -53,6 +56,9 @@ TEST_P(BackpropagationTest, GradientMatchesFiniteDifferencesForEveryParameter) {
   config.hidden_activation = c.hidden;
   config.latent_activation = c.latent;
   config.output_activation = c.output;
+  config.max_num_levels = c.max_num_levels;
+  config.num_level_blocks = c.num_level_blocks;
+  config.min_coarse_nodes = 2;
   GraphNetworkParameters<double> parameters = InitializeParameters(config, 5);
   // Non-zero biases so their gradients are exercised away from the initial point.
   std::mt19937_64 engine(6);
@@ -66,10 +72,26 @@ TEST_P(BackpropagationTest, GradientMatchesFiniteDifferencesForEveryParameter) {
   normalizer.node_inputs[1] = {false, 0.2, 1.5};
   normalizer.node_output_norms.setLinSpaced(c.node_outputs, 0.5, 2.0);
   normalizer.edge_output_norms.setLinSpaced(c.edge_outputs, 3.0, 1.0);
-  const Graph graph = MakeRandomGraph(6, 11, 3, 2, 7);
+  // A multilevel case needs a graph with at least two coarse levels (checked below): a chain
+  // through all nodes plus random edges (repeated edges, self-loops, a node without in-edges).
+  const int n = config.is_multilevel() ? 12 : 6;
+  const int m = config.is_multilevel() ? 20 : 11;
+  Graph graph = MakeRandomGraph(n, m, 3, 2, 7);
+  if (config.is_multilevel()) {
+    for (int j = 0; j + 1 < n; ++j) {
+      graph.senders[j] = j;
+      graph.receivers[j] = j + 1;
+    }
+  }
   GraphValues target;
-  target.node = Eigen::MatrixXd::Random(c.node_outputs, 6) * 0.5;
-  target.edge = Eigen::MatrixXd::Random(c.edge_outputs, 11) * 0.5;
+  target.node = Eigen::MatrixXd::Random(c.node_outputs, n) * 0.5;
+  target.edge = Eigen::MatrixXd::Random(c.edge_outputs, m) * 0.5;
+  if (config.is_multilevel()) {
+    GraphHierarchy hierarchy;
+    BuildGraphHierarchy(n, graph.senders, graph.receivers,
+                        {config.max_num_levels, config.min_coarse_nodes}, &hierarchy);
+    ASSERT_GE(hierarchy.depth(), std::min(2, config.max_num_levels));
+  }
 
   GraphNetworkParameters<double> gradient = ZeroParameters(config);
   EvaluateLossAndGradient(config, parameters, normalizer, graph, target, MseLoss(), LossContext{},
@@ -78,6 +100,15 @@ TEST_P(BackpropagationTest, GradientMatchesFiniteDifferencesForEveryParameter) {
   parameters.ToFlat(&flat);
   gradient.ToFlat(&analytic);
   ASSERT_GT(analytic.cwiseAbs().maxCoeff(), 0.0);
+  // Every multilevel group takes part (a group the passes skipped would have a zero gradient and
+  // pass the finite-difference check trivially).
+  GraphNetworkParameters<double>::VisitArrays(gradient, [&](const std::string& name,
+                                                            const auto& array) {
+    if (name.rfind("blocks", 0) != 0 && name.find("blocks[") != std::string::npos) {
+      EXPECT_GT(array.cwiseAbs().maxCoeff(), 0.0) << name;  // coarse_blocks, up_blocks
+    }
+    if (name.rfind("prolongation", 0) == 0) EXPECT_GT(array.cwiseAbs().maxCoeff(), 0.0) << name;
+  });
   // Names for the failure messages, in the same order as the flat vector.
   std::vector<std::string> names;
   GraphNetworkParameters<double>::VisitArrays(parameters,
@@ -125,7 +156,15 @@ INSTANTIATE_TEST_SUITE_P(
         GradientCase{"NodeOutputsOnly", Aggregation::kMean, true, 2, 2, Activation::kTanh,
                      Activation::kIdentity, Activation::kTanh, 3, 0},
         GradientCase{"EdgeOutputsOnly", Aggregation::kSum, true, 2, 2, Activation::kTanh,
-                     Activation::kIdentity, Activation::kTanh, 0, 2}),
+                     Activation::kIdentity, Activation::kTanh, 0, 2},
+        GradientCase{"MultilevelSumResidual", Aggregation::kSum, true, 2, 1, Activation::kTanh,
+                     Activation::kIdentity, Activation::kTanh, 2, 3, 3, 1},
+        GradientCase{"MultilevelMeanNoResidualTwoLevelBlocks", Aggregation::kMean, false, 2, 1,
+                     Activation::kSigmoid, Activation::kTanh, Activation::kTanh, 2, 3, 3, 2},
+        GradientCase{"MultilevelOneLayerNoFineBlocks", Aggregation::kSum, true, 1, 0,
+                     Activation::kTanh, Activation::kTanh, Activation::kTanh, 2, 3, 2, 1},
+        GradientCase{"MultilevelNodeOutputsOnly", Aggregation::kMean, true, 2, 1,
+                     Activation::kTanh, Activation::kIdentity, Activation::kTanh, 3, 0, 32, 1}),
     [](const ::testing::TestParamInfo<GradientCase>& info) { return info.param.name; });
 
 }  // namespace

@@ -46,6 +46,19 @@ GraphNetwork MakeNetworkWithNorms(const GraphNetworkConfig& config, uint64_t see
   return network;
 }
 
+// Predicts twice with one workspace and once with a fresh one; the three must be bit-identical.
+// Returns the prediction.
+GraphOutputs ExpectRepeatable(const GraphNetwork& network, const Graph& graph) {
+  InferenceWorkspace workspace, fresh_workspace;
+  GraphOutputs first, second, third;
+  network.Predict(graph, &workspace, &first);
+  network.Predict(graph, &workspace, &second);
+  network.Predict(graph, &fresh_workspace, &third);
+  ExpectBitIdentical(first, second);
+  ExpectBitIdentical(first, third);
+  return first;
+}
+
 TEST(GraphNetworkTest, PaperConfigHasThreeBlocksTwoLayersWidth32) {
   const GraphNetworkConfig config = GraphNetworkConfig::Paper(14, 5, 6, 6);
   EXPECT_EQ(config.num_blocks, 3);
@@ -61,15 +74,7 @@ TEST(GraphNetworkTest, PaperConfigHasThreeBlocksTwoLayersWidth32) {
 
 TEST(GraphNetworkTest, IdenticalInputsGiveBitIdenticalOutputs) {
   const GraphNetwork network = MakeNetworkWithNorms(GraphNetworkConfig::Paper(14, 5, 6, 6), 3);
-  const Graph graph = MakeChainGraph(700, 14, 5, 4);  // > 2 chunks
-  InferenceWorkspace workspace;
-  InferenceWorkspace fresh_workspace;
-  GraphOutputs first, second, third;
-  network.Predict(graph, &workspace, &first);
-  network.Predict(graph, &workspace, &second);
-  network.Predict(graph, &fresh_workspace, &third);
-  ExpectBitIdentical(first, second);
-  ExpectBitIdentical(first, third);
+  ExpectRepeatable(network, MakeChainGraph(700, 14, 5, 4));  // > 2 chunks
 }
 
 TEST(GraphNetworkTest, ReusingEncodedEdgesGivesBitIdenticalOutputs) {
@@ -157,6 +162,8 @@ struct ConfigCase {
   Activation latent;
   int node_outputs;
   int edge_outputs;
+  int max_num_levels = 0;  // multilevel cases: > 0
+  int num_level_blocks = 1;
   friend void PrintTo(const ConfigCase& c, std::ostream* os) { *os << c.name; }
 };
 
@@ -173,8 +180,17 @@ TEST_P(InferenceAgreesWithTrainingPass, OnARandomGraphLargerThanOneChunk) {
   config.num_blocks = c.num_blocks;
   config.hidden_activation = c.hidden;
   config.latent_activation = c.latent;
+  config.max_num_levels = c.max_num_levels;
+  config.num_level_blocks = c.num_level_blocks;
   const GraphNetwork network = MakeNetworkWithNorms(config, 11);
   const Graph graph = MakeRandomGraph(300, 700, 3, 2, 12);
+  if (config.is_multilevel()) {
+    // The coarse levels must exist for the case to test them.
+    GraphHierarchy hierarchy;
+    BuildGraphHierarchy(300, graph.senders, graph.receivers,
+                        {config.max_num_levels, config.min_coarse_nodes}, &hierarchy);
+    ASSERT_GE(hierarchy.depth(), std::min(config.max_num_levels, 3));
+  }
   InferenceWorkspace workspace;
   GraphOutputs outputs;
   network.Predict(graph, &workspace, &outputs);
@@ -209,8 +225,82 @@ INSTANTIATE_TEST_SUITE_P(
                       ConfigCase{"NodeOutputsOnly", Aggregation::kSum, true, 2, 2,
                                  Activation::kRelu, Activation::kIdentity, 4, 0},
                       ConfigCase{"EdgeOutputsOnly", Aggregation::kMean, true, 2, 2,
-                                 Activation::kRelu, Activation::kIdentity, 0, 1}),
+                                 Activation::kRelu, Activation::kIdentity, 0, 1},
+                      ConfigCase{"Multilevel", Aggregation::kSum, true, 2, 1, Activation::kRelu,
+                                 Activation::kIdentity, 2, 3, 32, 1},
+                      ConfigCase{"MultilevelMeanNoResidual", Aggregation::kMean, false, 2, 1,
+                                 Activation::kTanh, Activation::kIdentity, 2, 3, 4, 2},
+                      ConfigCase{"MultilevelOneLayerNoFineBlocks", Aggregation::kSum, true, 1, 0,
+                                 Activation::kSigmoid, Activation::kTanh, 2, 3, 2, 1},
+                      ConfigCase{"MultilevelThreeLayersNodeOutputsOnly", Aggregation::kMean,
+                                 true, 3, 2, Activation::kRelu, Activation::kIdentity, 4, 0, 3,
+                                 1}),
     [](const ::testing::TestParamInfo<ConfigCase>& info) { return info.param.name; });
+
+// The multilevel network on the graphs it is meant for: a chain longer than two chunks (seven
+// levels) and a grid, against the double pass, and bit-identical on repeat with a fresh workspace.
+TEST(GraphNetworkTest, MultilevelInferenceAgreesWithTrainingPassOnChainAndGrid) {
+  GraphNetworkConfig config = GraphNetworkConfig::Paper(3, 2, 2, 3);
+  config.num_blocks = 1;
+  config.max_num_levels = 32;
+  const GraphNetwork network = MakeNetworkWithNorms(config, 13);
+  Graph grid = MakeChainGraph(20 * 15, 3, 2, 14);
+  grid.senders.clear();
+  grid.receivers.clear();
+  for (int row = 0; row < 15; ++row) {
+    for (int column = 0; column < 20; ++column) {
+      const int i = row * 20 + column;
+      for (const int neighbour : {column + 1 < 20 ? i + 1 : -1, row + 1 < 15 ? i + 20 : -1}) {
+        if (neighbour < 0) continue;
+        grid.senders.push_back(i);
+        grid.receivers.push_back(neighbour);
+      }
+    }
+  }
+  grid.edge_features = Eigen::MatrixXf::Random(2, static_cast<Eigen::Index>(grid.senders.size()));
+  for (const Graph& graph : {MakeChainGraph(700, 3, 2, 15), grid}) {
+    const GraphOutputs outputs = ExpectRepeatable(network, graph);
+    ForwardPass pass;
+    RunForwardPass(config, network.parameters().Cast<double>(), network.normalizer(), graph,
+                   &pass);
+    ASSERT_GE(pass.hierarchy.hierarchy().depth(), 5);
+    for (int i = 0; i < outputs.node.rows(); ++i) {
+      EXPECT_LE(
+          (outputs.node.row(i).cast<double>() - pass.outputs.node.row(i)).cwiseAbs().maxCoeff(),
+          kFloatVersusDoubleTolerance * network.normalizer().node_output_norms(i));
+    }
+    for (int i = 0; i < outputs.edge.rows(); ++i) {
+      EXPECT_LE(
+          (outputs.edge.row(i).cast<double>() - pass.outputs.edge.row(i)).cwiseAbs().maxCoeff(),
+          kFloatVersusDoubleTolerance * network.normalizer().edge_output_norms(i));
+    }
+  }
+}
+
+// What the coarse levels are for: a change at one end of a chain reaches the other end, 64 joints
+// away, which three GN blocks alone (three joints of reach) cannot do.
+TEST(GraphNetworkTest, MultilevelNetworkCarriesInformationAlongTheWholeChain) {
+  GraphNetworkConfig config = GraphNetworkConfig::Paper(3, 2, 2, 0);
+  GraphNetworkConfig multilevel = config;
+  multilevel.num_blocks = 1;
+  multilevel.max_num_levels = 32;
+  Graph graph = MakeChainGraph(65, 3, 2, 16);
+  Graph changed = graph;
+  changed.node_features.col(0) *= -1.0f;
+  for (const GraphNetworkConfig& c : {config, multilevel}) {
+    const GraphNetwork network = MakeNetworkWithNorms(c, 17);
+    InferenceWorkspace workspace;
+    GraphOutputs before, after;
+    network.Predict(graph, &workspace, &before);
+    network.Predict(changed, &workspace, &after);
+    const float change_at_far_end = (before.node.col(64) - after.node.col(64)).cwiseAbs().maxCoeff();
+    if (c.is_multilevel()) {
+      EXPECT_GT(change_at_far_end, 0.0f);
+    } else {
+      EXPECT_EQ(change_at_far_end, 0.0f);
+    }
+  }
+}
 
 TEST(GraphNetworkTest, ValidateGraphRejectsWrongFeatureSizeBeforeInference) {
   const GraphNetwork network =

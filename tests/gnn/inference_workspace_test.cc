@@ -83,5 +83,23 @@ TEST(InferenceWorkspaceTest, MeanAggregationWithoutResidualsDoesNotAllocateEithe
   EXPECT_EQ(num_allocations.load() - before, 0);
 }
 
+TEST(InferenceWorkspaceTest, MultilevelPredictDoesNotAllocateAfterWarmUpOnTheSameGraph) {
+  if (!GNN_COUNTS_ALLOCATIONS) GTEST_SKIP() << "malloc is owned by AddressSanitizer";
+  GraphNetworkConfig config = GraphNetworkConfig::Paper(14, 5, 6, 6);
+  config.num_blocks = 1;
+  config.max_num_levels = 32;
+  const GraphNetwork network = GraphNetwork::CreateRandom(config, 3);
+  const Graph graph = MakeChainGraph(3000, 14, 5, 4);
+  InferenceWorkspace workspace;
+  GraphOutputs outputs;
+  network.Predict(graph, &workspace, &outputs);  // warm-up: coarsens the graph, sizes the levels
+  const long before = num_allocations.load();
+  for (int repeat = 0; repeat < 3; ++repeat) {
+    network.Predict(graph, &workspace, &outputs);
+    network.Predict(graph, &workspace, &outputs, /*reuse_encoded_edges=*/true);
+  }
+  EXPECT_EQ(num_allocations.load() - before, 0);
+}
+
 }  // namespace
 }  // namespace gnn

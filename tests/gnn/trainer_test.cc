@@ -118,6 +118,25 @@ TEST(TrainerTest, LearnsTheSumOfNeighbourFeaturesToAStatedValidationError) {
   EXPECT_EQ(summary.num_validation_samples, 64);
 }
 
+// Trains copies of `network` with one and two threads; losses and weights must be bit-identical.
+// Returns the one-thread summary.
+TrainingSummary ExpectThreadCountIndependence(const Dataset& training, TrainerOptions options,
+                                              const GraphNetwork& network) {
+  GraphNetwork one_thread = network;
+  GraphNetwork two_threads = network;
+  options.num_threads = 1;
+  const TrainingSummary a = Trainer(options).Train(training, nullptr, MseLoss(), &one_thread);
+  options.num_threads = 2;
+  const TrainingSummary b = Trainer(options).Train(training, nullptr, MseLoss(), &two_threads);
+  EXPECT_EQ(a.train_loss, b.train_loss);
+  EXPECT_EQ(a.validation_loss, b.validation_loss);
+  Eigen::VectorXd flat_a, flat_b;
+  one_thread.parameters().ToFlat(&flat_a);
+  two_threads.parameters().ToFlat(&flat_b);
+  EXPECT_EQ(flat_a, flat_b);
+  return a;
+}
+
 TEST(TrainerTest, ResultsAreIndependentOfTheThreadCount) {
   const Dataset training = MakeNeighbourSumDataset(40, 40);
   TrainerOptions options;
@@ -125,19 +144,78 @@ TEST(TrainerTest, ResultsAreIndependentOfTheThreadCount) {
   options.batch_size = 7;  // a last, smaller batch too
   options.validation_fraction = 0.25;
   options.seed = 41;
-  GraphNetwork one_thread = GraphNetwork::CreateRandom(NeighbourSumConfig(), 42);
-  GraphNetwork two_threads = one_thread;
-  options.num_threads = 1;
-  const TrainingSummary a = Trainer(options).Train(training, nullptr, MseLoss(), &one_thread);
-  options.num_threads = 2;
-  const TrainingSummary b = Trainer(options).Train(training, nullptr, MseLoss(), &two_threads);
-  EXPECT_EQ(a.train_loss, b.train_loss);
-  EXPECT_EQ(a.validation_loss, b.validation_loss);
-  EXPECT_EQ(a.num_validation_samples, 10);
-  Eigen::VectorXd flat_a, flat_b;
-  one_thread.parameters().ToFlat(&flat_a);
-  two_threads.parameters().ToFlat(&flat_b);
-  EXPECT_EQ(flat_a, flat_b);
+  const TrainingSummary summary = ExpectThreadCountIndependence(
+      training, options, GraphNetwork::CreateRandom(NeighbourSumConfig(), 42));
+  EXPECT_EQ(summary.num_validation_samples, 10);
+}
+
+// Chains of 24 to 40 nodes whose node features are a per-chain offset plus noise in [-1, 1]; each
+// node's target is the chain's mean feature: a quantity of the whole chain, which a node sees only
+// through the coarse levels (three blocks reach three joints).
+Dataset MakeChainMeanDataset(int num_samples, uint64_t seed) {
+  std::mt19937_64 engine(seed);
+  Dataset samples;
+  for (int s = 0; s < num_samples; ++s) {
+    const int n = 24 + static_cast<int>(engine() % 17);
+    Sample sample;
+    sample.graph = MakeChainGraph(n, 1, 1, engine());
+    const float offset = static_cast<float>(testing::Uniform(engine, -1.0, 1.0));
+    sample.graph.node_features.array() += offset;
+    sample.targets.node =
+        Eigen::MatrixXd::Constant(1, n, sample.graph.node_features.cast<double>().mean());
+    sample.targets.edge = Eigen::MatrixXd::Zero(0, n - 1);
+    samples.push_back(std::move(sample));
+  }
+  return samples;
+}
+
+// Targets (chain means) have a root mean square of about 0.58 (offsets uniform in [-1, 1]). Seen
+// with these seeds: 0.081 for the multilevel network, 0.228 for three blocks, whose best is a mean
+// of the few in-neighbours it sees (noise 0.58 / sqrt(4) ~ 0.29); the limits leave a margin of
+// about 1.5x for other compilers and vector widths.
+constexpr double kMultilevelChainMeanError = 0.12;
+
+GraphNetworkConfig ChainMeanConfig(bool multilevel) {
+  GraphNetworkConfig config = MakeTinyConfig(1, 1, 1, 0);
+  config.latent_size = 16;
+  config.hidden_width = 16;
+  config.hidden_activation = Activation::kTanh;
+  config.num_blocks = multilevel ? 1 : 3;
+  config.max_num_levels = multilevel ? 8 : 0;
+  return config;
+}
+
+TEST(TrainerTest, MultilevelNetworkLearnsAWholeChainQuantityTheSingleLevelOneCannotSee) {
+  const Dataset training = MakeChainMeanDataset(96, 60);
+  const Dataset validation = MakeChainMeanDataset(32, 61);
+  TrainerOptions options;
+  options.max_num_epochs = 60;
+  options.batch_size = 8;
+  options.adam.learning_rate = 3e-3;
+  options.seed = 62;
+  double errors[2];
+  for (const bool multilevel : {false, true}) {
+    GraphNetwork network = GraphNetwork::CreateRandom(ChainMeanConfig(multilevel), 63);
+    const TrainingSummary summary =
+        Trainer(options).Train(training, &validation, MseLoss(), &network);
+    errors[multilevel] = RootMeanSquareError(network, validation);
+    std::printf("%s: %s, validation root mean square error %.4f\n",
+                multilevel ? "multilevel" : "single-level", summary.BriefReport().c_str(),
+                errors[multilevel]);
+  }
+  EXPECT_LT(errors[1], kMultilevelChainMeanError);
+  EXPECT_LT(errors[1], errors[0] / 2);  // seen: 2.8x lower
+}
+
+TEST(TrainerTest, MultilevelResultsAreIndependentOfTheThreadCount) {
+  const Dataset training = MakeChainMeanDataset(20, 70);
+  TrainerOptions options;
+  options.max_num_epochs = 3;
+  options.batch_size = 6;
+  options.seed = 71;
+  const TrainingSummary summary = ExpectThreadCountIndependence(
+      training, options, GraphNetwork::CreateRandom(ChainMeanConfig(true), 72));
+  EXPECT_LT(summary.train_loss.back(), summary.train_loss.front());  // it did train
 }
 
 TEST(TrainerTest, EarlyStoppingEndsTrainingWhenValidationStopsImproving) {

@@ -1,6 +1,7 @@
 // The double-precision training pass: a forward pass that stores every layer's output, and the
-// hand-written backward pass through decoders, GN-blocks (aggregation, residuals, gathers) and
-// encoders. Checked against finite differences in tests/gnn/backpropagation_test.cc.
+// hand-written backward pass through decoders, GN-blocks (aggregation, residuals, gathers),
+// the multilevel network's prolongations and restrictions, and encoders. Checked against finite
+// differences in tests/gnn/backpropagation_test.cc.
 #ifndef GNN_BACKPROPAGATION_H_
 #define GNN_BACKPROPAGATION_H_
 
@@ -8,6 +9,7 @@
 #include <vector>
 
 #include "gnn/graph.h"
+#include "gnn/graph_hierarchy.h"
 #include "gnn/graph_network_config.h"
 #include "gnn/loss.h"
 #include "gnn/network_parameters.h"
@@ -46,23 +48,34 @@ struct MlpActivations {
   std::vector<GrowingMatrix> values;
 };
 
+/// The stored state of one level: the graph (levels[0]) or coarse level k (levels[k]).
+struct LevelPass {
+  GrowingMatrix nodes;                ///< Latent nodes (l x n), updated in place by the blocks.
+  GrowingMatrix edges;                ///< Latent edges (l x m), updated in place.
+  Eigen::VectorXd inverse_in_degree;  ///< Used by mean aggregation.
+  /// Blocks before going down: `blocks` on the graph, `coarse_blocks` on a coarse level.
+  std::vector<MlpActivations> down_edge_mlps;  ///< values[0] = [E; V_sender; V_receiver]
+  std::vector<MlpActivations> down_node_mlps;  ///< values[0] = [V; aggregated E']
+  MlpActivations prolongation;                 ///< values[0] = [V; V of the parent]
+  std::vector<MlpActivations> up_edge_mlps;    ///< `up_blocks` after prolongation
+  std::vector<MlpActivations> up_node_mlps;
+};
+
 /// Everything the backward pass needs from the forward pass of one graph.
 struct ForwardPass {
   MlpActivations node_encoder;
   MlpActivations edge_encoder;
-  std::vector<MlpActivations> block_edge_mlps;  ///< values[0] = [E; V_sender; V_receiver]
-  std::vector<MlpActivations> block_node_mlps;  ///< values[0] = [V; aggregated E']
+  /// levels[0] is the graph; levels[1..depth] the coarse levels of a multilevel network.
+  std::vector<LevelPass> levels;
   MlpActivations node_decoder;
   MlpActivations edge_decoder;
-  GrowingMatrix nodes;                ///< Latent nodes between blocks (l x n).
-  GrowingMatrix edges;                ///< Latent edges between blocks (l x m).
-  Eigen::VectorXd inverse_in_degree;  ///< Used by mean aggregation.
-  GraphValues outputs;                ///< Physical outputs (tanh output times norms).
+  GraphHierarchyCache hierarchy;  ///< The graph's coarse levels (multilevel), cached by structure.
+  GraphValues outputs;            ///< Physical outputs (tanh output times norms).
 };
 
 /// Buffers of the backward pass.
 struct BackwardBuffers {
-  GrowingMatrix node_gradient, edge_gradient;                  // d/d latent V, E
+  std::vector<GrowingMatrix> node_gradients, edge_gradients;   // d/d latent V, E per level
   GrowingMatrix updated_node_gradient, updated_edge_gradient;  // d/d V', E'
   GrowingMatrix node_input_gradient, edge_input_gradient;      // d/d MLP inputs
   GrowingMatrix decoder_gradient;                              // d/d tanh outputs

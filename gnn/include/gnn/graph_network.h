@@ -38,8 +38,10 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "gnn/graph.h"
+#include "gnn/graph_hierarchy.h"
 #include "gnn/graph_network_config.h"
 #include "gnn/network_parameters.h"
 #include "gnn/normalizer.h"
@@ -72,6 +74,14 @@ class InferenceWorkspace {
   Eigen::MatrixXf projections_;        // 2 first-layer widths x capacity: [W_s V + b; W_r V]
   Eigen::VectorXf inverse_in_degree_;  // capacity
   Eigen::MatrixXf chunk_a_, chunk_b_, chunk_c_, chunk_d_;  // max width x kChunkColumns
+  // Multilevel: the buffers of coarse level k in levels_[k - 1], and the graph's hierarchy.
+  struct Level {
+    Eigen::MatrixXf node_state;  // 2l x capacity
+    Eigen::MatrixXf edges;       // l x capacity
+    Eigen::VectorXf inverse_in_degree;
+  };
+  std::vector<Level> levels_;
+  GraphHierarchyCache hierarchy_;
   GraphNetworkConfig config_;
   int node_capacity_ = -1;
   int edge_capacity_ = -1;
@@ -132,13 +142,16 @@ class GraphNetwork {
   GraphNetwork(const GraphNetworkConfig& config, const GraphNetworkParameters<float>& parameters,
                const Normalizer& normalizer);
   void UpdateDerivedData();
+  // Multilevel stage 3b: restrict, coarse blocks, prolong and up blocks over the graph's hierarchy.
+  void RunHierarchy(const Graph& graph, InferenceWorkspace* workspace) const noexcept;
 
   GraphNetworkConfig config_;
   GraphNetworkParameters<float> parameters_;
   Normalizer normalizer_;
   nlohmann::json metadata_;
-  std::vector<Eigen::MatrixXf> projection_weights_;  // per block [W_s; W_r] of the edge MLP
-  std::vector<Eigen::VectorXf> projection_biases_;   // per block [b; 0]
+  // Per block [W_s; W_r] of the edge MLP and [b; 0]: blocks, then coarse_blocks, then up_blocks.
+  std::vector<Eigen::MatrixXf> projection_weights_;
+  std::vector<Eigen::VectorXf> projection_biases_;
   Eigen::VectorXf node_output_norms_;                // float copies used by Predict
   Eigen::VectorXf edge_output_norms_;
   uint64_t id_ = 0;  // changes whenever weights or normaliser change (edge cache key)

@@ -18,6 +18,10 @@ enum class Aggregation {
   kMean,  ///< sum divided by the in-degree (0 for a node without incoming edges)
 };
 
+/// The most coarse levels a multilevel network may have (32 halvings reach one node from any
+/// graph an int can index).
+inline constexpr int kMaxNumLevels = 32;
+
 /// "sum" or "mean".
 std::string_view AggregationName(Aggregation aggregation);
 /// Parses "sum" / "mean"; std::nullopt otherwise.
@@ -42,12 +46,23 @@ struct GraphNetworkConfig {
   Aggregation aggregation = Aggregation::kSum;
   bool residual = true;  ///< block output = block input + block update.
 
+  // The multilevel network (graph U-Net, graph_network.h): max_num_levels = 0 is the single-level
+  // network above. With max_num_levels >= 1 the graph is coarsened (graph_hierarchy.h) into up to
+  // max_num_levels coarse levels; num_blocks blocks run on the graph before restriction,
+  // num_level_blocks shared "coarse" blocks on every coarse level going down, and
+  // num_level_blocks shared "up" blocks on every level (the graph included) after prolongation.
+  int max_num_levels = 0;    ///< Coarse levels at most (0 = single-level; <= kMaxNumLevels).
+  int min_coarse_nodes = 4;  ///< Coarsening stops at a level of at most this many nodes (>= 1).
+  int num_level_blocks = 1;  ///< Coarse and up blocks per level (>= 1 when multilevel).
+
   /// The paper's best trade-off: 3 blocks, 2 layers, width 32, sum aggregation, residuals.
   static GraphNetworkConfig Paper(int node_input_size, int edge_input_size, int node_output_size,
                                   int edge_output_size);
 
   /// True if every field is in range; otherwise false with the field and allowed range in *error.
   bool IsValid(std::string* error) const;
+  /// True for the multilevel architecture (max_num_levels > 0).
+  bool is_multilevel() const { return max_num_levels > 0; }
 
   bool operator==(const GraphNetworkConfig&) const = default;
 };

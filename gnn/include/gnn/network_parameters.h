@@ -34,14 +34,21 @@ struct BlockParameters {
   MlpParameters<Scalar> node_mlp;
 };
 
-/// All weights. A decoder of an output size 0 has no layers.
+/// All weights. A decoder of an output size 0 has no layers. The last three groups belong to the
+/// multilevel network and are empty for a single-level one (max_num_levels = 0).
 template <typename Scalar>
 struct GraphNetworkParameters {
   MlpParameters<Scalar> node_encoder;
   MlpParameters<Scalar> edge_encoder;
-  std::vector<BlockParameters<Scalar>> blocks;
+  std::vector<BlockParameters<Scalar>> blocks;  ///< num_blocks, on the graph itself.
   MlpParameters<Scalar> node_decoder;
   MlpParameters<Scalar> edge_decoder;
+  /// num_level_blocks blocks run on every coarse level after restriction (shared by the levels).
+  std::vector<BlockParameters<Scalar>> coarse_blocks;
+  /// Input [V_fine; V_coarse of the node's parent] (2l) -> l, added to V_fine.
+  MlpParameters<Scalar> prolongation;
+  /// num_level_blocks blocks run on every level (the graph too) after prolongation.
+  std::vector<BlockParameters<Scalar>> up_blocks;
 
   /// Calls visit(name, matrix) for every weight matrix and bias vector in a fixed order.
   /// Names look like "blocks[1].edge_mlp[0].weight" (used in model-file error messages).
@@ -89,15 +96,22 @@ void GraphNetworkParameters<Scalar>::VisitArrays(Self& self, Visitor&& visit) {
       visit(prefix + "bias", mlp.biases[i]);
     }
   };
+  auto visit_blocks = [&visit_mlp](const std::string& name, auto& blocks) {
+    for (size_t k = 0; k < blocks.size(); ++k) {
+      const std::string prefix = name + "[" + std::to_string(k) + "].";
+      visit_mlp(prefix + "edge_mlp", blocks[k].edge_mlp);
+      visit_mlp(prefix + "node_mlp", blocks[k].node_mlp);
+    }
+  };
   visit_mlp("node_encoder", self.node_encoder);
   visit_mlp("edge_encoder", self.edge_encoder);
-  for (size_t k = 0; k < self.blocks.size(); ++k) {
-    const std::string prefix = "blocks[" + std::to_string(k) + "].";
-    visit_mlp(prefix + "edge_mlp", self.blocks[k].edge_mlp);
-    visit_mlp(prefix + "node_mlp", self.blocks[k].node_mlp);
-  }
+  visit_blocks("blocks", self.blocks);
   visit_mlp("node_decoder", self.node_decoder);
   visit_mlp("edge_decoder", self.edge_decoder);
+  // After the single-level groups, so that their order (and seeded initialisation) is unchanged.
+  visit_blocks("coarse_blocks", self.coarse_blocks);
+  visit_mlp("prolongation", self.prolongation);
+  visit_blocks("up_blocks", self.up_blocks);
 }
 
 template <typename Scalar>
@@ -109,14 +123,20 @@ void GraphNetworkParameters<Scalar>::ForEachArray(Self& self, Visitor&& visit) {
       visit(mlp.biases[i]);
     }
   };
+  auto visit_blocks = [&visit_mlp](auto& blocks) {
+    for (auto& block : blocks) {
+      visit_mlp(block.edge_mlp);
+      visit_mlp(block.node_mlp);
+    }
+  };
   visit_mlp(self.node_encoder);
   visit_mlp(self.edge_encoder);
-  for (auto& block : self.blocks) {
-    visit_mlp(block.edge_mlp);
-    visit_mlp(block.node_mlp);
-  }
+  visit_blocks(self.blocks);
   visit_mlp(self.node_decoder);
   visit_mlp(self.edge_decoder);
+  visit_blocks(self.coarse_blocks);
+  visit_mlp(self.prolongation);
+  visit_blocks(self.up_blocks);
 }
 
 template <typename Scalar>
@@ -128,14 +148,22 @@ GraphNetworkParameters<Other> GraphNetworkParameters<Scalar>::Cast() const {
     for (const auto& bias : mlp.biases) result.biases.push_back(bias.template cast<Other>());
     return result;
   };
+  auto cast_blocks = [&cast_mlp](const std::vector<BlockParameters<Scalar>>& blocks) {
+    std::vector<BlockParameters<Other>> result;
+    for (const auto& block : blocks) {
+      result.push_back({cast_mlp(block.edge_mlp), cast_mlp(block.node_mlp)});
+    }
+    return result;
+  };
   GraphNetworkParameters<Other> result;
   result.node_encoder = cast_mlp(node_encoder);
   result.edge_encoder = cast_mlp(edge_encoder);
-  for (const auto& block : blocks) {
-    result.blocks.push_back({cast_mlp(block.edge_mlp), cast_mlp(block.node_mlp)});
-  }
+  result.blocks = cast_blocks(blocks);
   result.node_decoder = cast_mlp(node_decoder);
   result.edge_decoder = cast_mlp(edge_decoder);
+  result.coarse_blocks = cast_blocks(coarse_blocks);
+  result.prolongation = cast_mlp(prolongation);
+  result.up_blocks = cast_blocks(up_blocks);
   return result;
 }
 

@@ -369,20 +369,25 @@ class Reader {
   std::string* error_;
 };
 
+json BlocksToJson(const std::vector<BlockParameters<float>>& blocks) {
+  json values = json::array();
+  for (const BlockParameters<float>& block : blocks) {
+    values.push_back(
+        {{"edge_mlp", MlpToJson(block.edge_mlp)}, {"node_mlp", MlpToJson(block.node_mlp)}});
+  }
+  return values;
+}
+
 }  // namespace
 
 json ModelToJson(const GraphNetwork& network) {
   const GraphNetworkConfig& c = network.config();
   const GraphNetworkParameters<float>& p = network.parameters();
   const Normalizer& n = network.normalizer();
-  json blocks = json::array();
-  for (const BlockParameters<float>& block : p.blocks) {
-    blocks.push_back(
-        {{"edge_mlp", MlpToJson(block.edge_mlp)}, {"node_mlp", MlpToJson(block.node_mlp)}});
-  }
   json model;
   model["format"] = kModelFormatName;
-  model["format_version"] = kModelFormatVersion;
+  model["format_version"] =
+      c.is_multilevel() ? kModelFormatVersion : kSingleLevelModelFormatVersion;
   model["architecture"] = {
       {"node_input_size", c.node_input_size},
       {"edge_input_size", c.edge_input_size},
@@ -398,6 +403,11 @@ json ModelToJson(const GraphNetwork& network) {
       {"aggregation", AggregationName(c.aggregation)},
       {"residual", c.residual},
   };
+  if (c.is_multilevel()) {
+    model["architecture"]["max_num_levels"] = c.max_num_levels;
+    model["architecture"]["min_coarse_nodes"] = c.min_coarse_nodes;
+    model["architecture"]["num_level_blocks"] = c.num_level_blocks;
+  }
   model["normalizer"] = {
       {"node_inputs", TransformsToJson(n.node_inputs)},
       {"edge_inputs", TransformsToJson(n.edge_inputs)},
@@ -407,10 +417,15 @@ json ModelToJson(const GraphNetwork& network) {
   model["weights"] = {
       {"node_encoder", MlpToJson(p.node_encoder)},
       {"edge_encoder", MlpToJson(p.edge_encoder)},
-      {"blocks", blocks},
+      {"blocks", BlocksToJson(p.blocks)},
       {"node_decoder", MlpToJson(p.node_decoder)},
       {"edge_decoder", MlpToJson(p.edge_decoder)},
   };
+  if (c.is_multilevel()) {
+    model["weights"]["coarse_blocks"] = BlocksToJson(p.coarse_blocks);
+    model["weights"]["prolongation"] = MlpToJson(p.prolongation);
+    model["weights"]["up_blocks"] = BlocksToJson(p.up_blocks);
+  }
   model["metadata"] = network.metadata();
   return model;
 }
@@ -429,9 +444,11 @@ bool ModelFromJson(const json& model, const std::string& source,
   }
   int version = 0;
   if (!reader.Int(model, "", "format_version", &version)) return false;
-  if (version != kModelFormatVersion) {
-    return reader.Fail("format_version", "expected " + std::to_string(kModelFormatVersion) +
-                                             ", found " + std::to_string(version));
+  if (version != kSingleLevelModelFormatVersion && version != kModelFormatVersion) {
+    return reader.Fail("format_version",
+                       "expected " + std::to_string(kSingleLevelModelFormatVersion) + " or " +
+                           std::to_string(kModelFormatVersion) + ", found " +
+                           std::to_string(version));
   }
   const json* a = nullptr;
   if (!reader.Require(model, "", "architecture", &a)) return false;
@@ -469,6 +486,14 @@ bool ModelFromJson(const json& model, const std::string& source,
   }
   config.aggregation = *parsed_aggregation;
   if (!reader.Bool(*a, "architecture", "residual", &config.residual)) return false;
+  // Version 1 has no multilevel keys (the defaults: single-level); version 2 requires them.
+  if (version >= 2) {
+    for (const auto& [key, field] : {std::pair{"max_num_levels", &config.max_num_levels},
+                                     std::pair{"min_coarse_nodes", &config.min_coarse_nodes},
+                                     std::pair{"num_level_blocks", &config.num_level_blocks}}) {
+      if (!reader.Int(*a, "architecture", key, field)) return false;
+    }
+  }
   std::string problem;
   if (!config.IsValid(&problem)) return Fail(error, source + ": " + problem);
 
@@ -498,25 +523,30 @@ bool ModelFromJson(const json& model, const std::string& source,
                   &parameters.edge_encoder)) {
     return false;
   }
-  const json* blocks = nullptr;
-  if (!reader.Require(*w, "weights", "blocks", &blocks)) return false;
-  if (!blocks->is_array() || static_cast<int>(blocks->size()) != config.num_blocks) {
-    return reader.Fail("weights.blocks", "expected an array of " +
-                                             std::to_string(config.num_blocks) +
-                                             " blocks (architecture.num_blocks), found " +
-                                             Reader::Show(*blocks));
-  }
-  parameters.blocks.resize(config.num_blocks);
-  for (int k = 0; k < config.num_blocks; ++k) {
-    const std::string path = "weights.blocks[" + std::to_string(k) + "]";
-    BlockParameters<float>& block = parameters.blocks[k];
-    if (!reader.Mlp((*blocks)[k], "edge_mlp", path, MlpLayerSizes(config, 3 * l, l),
-                    &block.edge_mlp) ||
-        !reader.Mlp((*blocks)[k], "node_mlp", path, MlpLayerSizes(config, 2 * l, l),
-                    &block.node_mlp)) {
-      return false;
+  auto read_blocks = [&](const char* key, int expected, const char* count_key,
+                         std::vector<BlockParameters<float>>* result) {
+    const std::string parent = std::string("weights.") + key;
+    const json* blocks = nullptr;
+    if (!reader.Require(*w, "weights", key, &blocks)) return false;
+    if (!blocks->is_array() || static_cast<int>(blocks->size()) != expected) {
+      return reader.Fail(parent, "expected an array of " + std::to_string(expected) +
+                                     " blocks (architecture." + count_key + "), found " +
+                                     Reader::Show(*blocks));
     }
-  }
+    result->resize(expected);
+    for (int k = 0; k < expected; ++k) {
+      const std::string path = parent + "[" + std::to_string(k) + "]";
+      BlockParameters<float>& block = (*result)[k];
+      if (!reader.Mlp((*blocks)[k], "edge_mlp", path, MlpLayerSizes(config, 3 * l, l),
+                      &block.edge_mlp) ||
+          !reader.Mlp((*blocks)[k], "node_mlp", path, MlpLayerSizes(config, 2 * l, l),
+                      &block.node_mlp)) {
+        return false;
+      }
+    }
+    return true;
+  };
+  if (!read_blocks("blocks", config.num_blocks, "num_blocks", &parameters.blocks)) return false;
   const std::vector<int> no_layers(1, l);
   if (!reader.Mlp(*w, "node_decoder", "weights",
                   config.node_output_size > 0 ? MlpLayerSizes(config, l, config.node_output_size)
@@ -526,6 +556,15 @@ bool ModelFromJson(const json& model, const std::string& source,
                   config.edge_output_size > 0 ? MlpLayerSizes(config, l, config.edge_output_size)
                                               : no_layers,
                   &parameters.edge_decoder)) {
+    return false;
+  }
+  if (config.is_multilevel() &&
+      (!read_blocks("coarse_blocks", config.num_level_blocks, "num_level_blocks",
+                    &parameters.coarse_blocks) ||
+       !reader.Mlp(*w, "prolongation", "weights", MlpLayerSizes(config, 2 * l, l),
+                   &parameters.prolongation) ||
+       !read_blocks("up_blocks", config.num_level_blocks, "num_level_blocks",
+                    &parameters.up_blocks))) {
     return false;
   }
 

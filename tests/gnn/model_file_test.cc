@@ -46,6 +46,21 @@ Graph MakeModelGraph() {
   return graph;
 }
 
+// A multilevel network (version 2) with the same normaliser and metadata.
+GraphNetwork MakeMultilevelModel() {
+  const GraphNetwork single_level = MakeModel();
+  GraphNetworkConfig config = single_level.config();
+  config.num_blocks = 1;
+  config.max_num_levels = 5;
+  config.min_coarse_nodes = 3;
+  config.num_level_blocks = 2;
+  GraphNetwork network = GraphNetwork::CreateRandom(config, 102);
+  std::string error;
+  EXPECT_TRUE(network.SetNormalizer(single_level.normalizer(), &error)) << error;
+  *network.mutable_metadata() = single_level.metadata();
+  return network;
+}
+
 // What a failed load must leave in its output: a different, recognisable network.
 GraphNetwork MakeOtherModel() {
   GraphNetwork network = GraphNetwork::CreateRandom(GraphNetworkConfig::Paper(3, 2, 1, 1), 7);
@@ -101,9 +116,74 @@ TEST(ModelFileTest, DocumentHasEveryTopLevelKey) {
        {"format", "format_version", "architecture", "normalizer", "weights", "metadata"}) {
     EXPECT_TRUE(model.contains(key)) << key;
   }
-  EXPECT_EQ(model["format_version"], kModelFormatVersion);
+  // A single-level network keeps the version-1 document (older readers load it).
+  EXPECT_EQ(model["format_version"], kSingleLevelModelFormatVersion);
+  EXPECT_FALSE(model["architecture"].contains("max_num_levels"));
+  EXPECT_FALSE(model["weights"].contains("prolongation"));
   EXPECT_EQ(model["weights"]["blocks"][2]["edge_mlp"][0]["weight"].size(), 32u);
   EXPECT_EQ(model["weights"]["blocks"][2]["edge_mlp"][0]["weight"][0].size(), 96u);
+}
+
+TEST(ModelFileTest, MultilevelModelIsVersionTwoAndRoundTripsBitIdentically) {
+  const GraphNetwork network = MakeMultilevelModel();
+  const json model = ModelToJson(network);
+  EXPECT_EQ(model["format_version"], kModelFormatVersion);
+  EXPECT_EQ(model["architecture"]["max_num_levels"], 5);
+  EXPECT_EQ(model["architecture"]["min_coarse_nodes"], 3);
+  EXPECT_EQ(model["architecture"]["num_level_blocks"], 2);
+  EXPECT_EQ(model["weights"]["coarse_blocks"].size(), 2u);
+  EXPECT_EQ(model["weights"]["up_blocks"].size(), 2u);
+  EXPECT_EQ(model["weights"]["prolongation"][0]["weight"][0].size(), 64u);  // [V; V_parent]
+  // Through the text, as a file: the exact floats survive ParseModel.
+  std::optional<GraphNetwork> loaded = MakeOtherModel();
+  std::string error;
+  ASSERT_TRUE(ParseModel(model.dump(1), "multilevel.json", &loaded, &error)) << error;
+  ASSERT_TRUE(loaded.has_value());
+  ExpectSameNetwork(*loaded, network);
+  // Predictions on a graph with several coarse levels too (ExpectSameNetwork's has 20 nodes).
+  const Graph graph = MakeChainGraph(500, 14, 5, 103);
+  InferenceWorkspace workspace;
+  GraphOutputs before, after;
+  network.Predict(graph, &workspace, &before);
+  loaded->Predict(graph, &workspace, &after);
+  testing::ExpectBitIdentical(before, after);
+}
+
+TEST(ModelFileTest, BadMultilevelKeysAreNamedWithTheAllowedRange) {
+  const json good = ModelToJson(MakeMultilevelModel());
+  json model = good;
+  model["architecture"].erase("num_level_blocks");
+  ExpectErrorContains(model, "test.json: architecture.num_level_blocks: missing key");
+  model = good;
+  model["architecture"]["max_num_levels"] = 40;
+  ExpectErrorContains(model,
+                      "test.json: architecture.max_num_levels = 40 outside the allowed range [0, 32]");
+  model = good;
+  model["architecture"]["min_coarse_nodes"] = 0;
+  ExpectErrorContains(model, "architecture.min_coarse_nodes = 0 outside the allowed range [1, ");
+  model = good;
+  model["architecture"]["num_level_blocks"] = 1;
+  ExpectErrorContains(model,
+                      "weights.coarse_blocks: expected an array of 1 blocks "
+                      "(architecture.num_level_blocks), found an array of 2 entries");
+  model = good;
+  model["weights"].erase("prolongation");
+  ExpectErrorContains(model, "test.json: weights.prolongation: missing key");
+  model = good;
+  for (json& row : model["weights"]["up_blocks"][1]["node_mlp"][0]["weight"]) row.push_back(0.0);
+  ExpectErrorContains(model,
+                      "weights.up_blocks[1].node_mlp[0].weight: expected shape 32x64, found 32x65");
+  model = good;
+  model["weights"]["coarse_blocks"][0]["edge_mlp"][1]["bias"][2] = "x";
+  ExpectErrorContains(model,
+                      "weights.coarse_blocks[0].edge_mlp[1].bias[2]: expected a number, found \"x\"");
+  // A version-1 document is single-level whatever extra keys it holds.
+  model = good;
+  model["format_version"] = 1;
+  std::optional<GraphNetwork> loaded;
+  std::string error;
+  ASSERT_TRUE(ModelFromJson(model, "test.json", &loaded, &error)) << error;
+  EXPECT_FALSE(loaded->config().is_multilevel());
 }
 
 TEST(ModelFileTest, MissingKeyIsNamed) {
@@ -204,8 +284,12 @@ TEST(ModelFileTest, NumberBeyondTheDoubleRangeIsReportedAsInvalidJson) {
 
 TEST(ModelFileTest, WrongFormatVersionAndNamesAreRejected) {
   json model = ModelToJson(MakeModel());
+  model["format_version"] = 3;
+  ExpectErrorContains(model, "format_version: expected 1 or 2, found 3");
+  // Version 2 requires the multilevel keys a version-1 document does not have.
+  model = ModelToJson(MakeModel());
   model["format_version"] = 2;
-  ExpectErrorContains(model, "format_version: expected 1, found 2");
+  ExpectErrorContains(model, "test.json: architecture.max_num_levels: missing key");
   model = ModelToJson(MakeModel());
   model["format"] = "something-else";
   ExpectErrorContains(model, "format: expected \"warmstart-gnn-model\"");

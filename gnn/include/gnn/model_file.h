@@ -14,8 +14,11 @@ namespace gnn {
 
 /// The value of the "format" key.
 inline constexpr const char* kModelFormatName = "warmstart-gnn-model";
-/// The value of the "format_version" key this code writes and reads.
-inline constexpr int kModelFormatVersion = 1;
+/// The newest "format_version" this code reads and writes: 2 adds the multilevel architecture.
+inline constexpr int kModelFormatVersion = 2;
+/// The version written for a single-level network (max_num_levels = 0), so that its file is the
+/// same as before version 2 existed and older readers still load it. Both versions are read.
+inline constexpr int kSingleLevelModelFormatVersion = 1;
 
 // Every function that reads or writes returns false with "<source>: <key>: <problem>" in *error,
 // e.g. "m.json: weights.blocks[0].edge_mlp[0].weight: expected shape 32x96, found 32x64", and

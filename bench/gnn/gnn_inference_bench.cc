@@ -1,6 +1,7 @@
 // Inference time of the paper's graph network (3 blocks, 2-layer MLPs, width 32; rod feature
 // sizes 14/5 in, 6/6 out) on chain graphs of 10..10000 nodes, its FLOP rate, and the rate of a
-// plain small float GEMM (32x32 times 32xn, 32x96 times 96xn) as this machine's practical peak.
+// plain small float GEMM (32x32 times 32xn, 32x96 times 96xn) as this machine's practical peak;
+// and the multilevel network against it per node on chains and grids of 100..10000 nodes.
 #include <benchmark/benchmark.h>
 #include <immintrin.h>
 
@@ -9,6 +10,7 @@
 
 #include "gnn/backpropagation.h"
 #include "gnn/graph.h"
+#include "gnn/graph_hierarchy.h"
 #include "gnn/graph_network.h"
 #include "gnn/trainer.h"
 
@@ -53,6 +55,99 @@ void RunInference(benchmark::State& state, bool reuse_encoded_edges) {
       benchmark::Counter(static_cast<double>(flops), benchmark::Counter::kIsIterationInvariantRate);
   state.counters["time/node"] = benchmark::Counter(
       static_cast<double>(num_nodes),
+      benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+
+// A width x height grid, nodes row by row, one edge per neighbour pair (right and down), as the
+// rod's graph has one edge per joint.
+Graph MakeGrid(int width, int height) {
+  Graph graph = MakeChain(width * height);
+  graph.senders.clear();
+  graph.receivers.clear();
+  for (int row = 0; row < height; ++row) {
+    for (int column = 0; column < width; ++column) {
+      const int i = row * width + column;
+      if (column + 1 < width) {
+        graph.senders.push_back(i);
+        graph.receivers.push_back(i + 1);
+      }
+      if (row + 1 < height) {
+        graph.senders.push_back(i);
+        graph.receivers.push_back(i + width);
+      }
+    }
+  }
+  std::mt19937_64 engine(2);
+  std::uniform_real_distribution<float> uniform(-1.0f, 1.0f);
+  graph.edge_features.resize(5, static_cast<Eigen::Index>(graph.senders.size()));
+  for (Eigen::Index i = 0; i < graph.edge_features.size(); ++i) {
+    graph.edge_features.data()[i] = uniform(engine);
+  }
+  return graph;
+}
+
+// The multilevel network of the benchmark: one block on the graph, one coarse and one up block per
+// level, coarsening down to 4 nodes; otherwise the paper's sizes.
+GraphNetworkConfig MultilevelConfig() {
+  GraphNetworkConfig config = GraphNetworkConfig::Paper(14, 5, 6, 6);
+  config.num_blocks = 1;
+  config.max_num_levels = kMaxNumLevels;
+  config.min_coarse_nodes = 4;
+  config.num_level_blocks = 1;
+  return config;
+}
+
+// range(0): 0 chain, 1 grid (floor(sqrt(n)) wide, n / width high); range(1): about n nodes;
+// range(2): 0 the paper's single-level network, 1 the multilevel one. The counter time/node is the
+// number to compare; levels is the depth of the graph's hierarchy, parameters the weights and biases.
+void BM_InferencePerNode(benchmark::State& state) {
+  const bool grid = state.range(0) == 1;
+  const int size = static_cast<int>(state.range(1));
+  const bool multilevel = state.range(2) == 1;
+  const GraphNetworkConfig config =
+      multilevel ? MultilevelConfig() : GraphNetworkConfig::Paper(14, 5, 6, 6);
+  const GraphNetwork network = GraphNetwork::CreateRandom(config, 7);
+  int width = 1;
+  while ((width + 1) * (width + 1) <= size) ++width;
+  const Graph graph = grid ? MakeGrid(width, size / width) : MakeChain(size);
+  InferenceWorkspace workspace;
+  GraphOutputs outputs;
+  network.Predict(graph, &workspace, &outputs);  // warm-up: sizes the workspace, coarsens
+  for (auto _ : state) {
+    network.Predict(graph, &workspace, &outputs);
+    benchmark::DoNotOptimize(outputs.node.data());
+    benchmark::ClobberMemory();
+  }
+  GraphHierarchy hierarchy;
+  BuildGraphHierarchy(graph.num_nodes(), graph.senders, graph.receivers,
+                      {config.max_num_levels, config.min_coarse_nodes}, &hierarchy);
+  const int64_t flops =
+      CountInferenceFlops(config, graph.num_nodes(), graph.num_edges(), &hierarchy);
+  state.counters["nodes"] = graph.num_nodes();
+  state.counters["levels"] = hierarchy.depth();
+  state.counters["parameters"] = static_cast<double>(network.parameters().NumScalars());
+  state.counters["FLOP/s"] =
+      benchmark::Counter(static_cast<double>(flops), benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["time/node"] = benchmark::Counter(
+      static_cast<double>(graph.num_nodes()),
+      benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+
+// Coarsening alone (what a structure change costs the multilevel network), on the same graphs.
+void BM_BuildGraphHierarchy(benchmark::State& state) {
+  const bool grid = state.range(0) == 1;
+  const int size = static_cast<int>(state.range(1));
+  int width = 1;
+  while ((width + 1) * (width + 1) <= size) ++width;
+  const Graph graph = grid ? MakeGrid(width, size / width) : MakeChain(size);
+  GraphHierarchy hierarchy;
+  for (auto _ : state) {
+    BuildGraphHierarchy(graph.num_nodes(), graph.senders, graph.receivers, {kMaxNumLevels, 4},
+                        &hierarchy);
+    benchmark::DoNotOptimize(hierarchy.levels.data());
+  }
+  state.counters["time/node"] = benchmark::Counter(
+      static_cast<double>(graph.num_nodes()),
       benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
 }
 
@@ -198,6 +293,8 @@ void BM_Gemm32x96(benchmark::State& state) { RunGemm(state, 32, 96); }
 BENCHMARK(BM_Inference)->Arg(10)->Arg(30)->Arg(100)->Arg(300)->Arg(1000)->Arg(3000)->Arg(10000);
 BENCHMARK(BM_InferenceCachedEdges)->Arg(10)->Arg(100)->Arg(1000)->Arg(10000);
 BENCHMARK(BM_InferenceBatch16)->Arg(30)->Arg(100);
+BENCHMARK(BM_InferencePerNode)->ArgsProduct({{0, 1}, {100, 1000, 10000}, {0, 1}});
+BENCHMARK(BM_BuildGraphHierarchy)->ArgsProduct({{0, 1}, {100, 1000, 10000}});
 BENCHMARK(BM_LossAndGradient)->Arg(30)->Arg(100)->Arg(1000);
 BENCHMARK(BM_TrainingEpochs)
     ->Args({30, 1})

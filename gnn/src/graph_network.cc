@@ -594,8 +594,8 @@ bool ValidateGraph(const GraphNetwork& network, const Graph& graph, std::string*
          check_positive(network.normalizer().edge_inputs, graph.edge_features, "edge_features");
 }
 
-int64_t CountInferenceFlops(const GraphNetworkConfig& config, int64_t num_nodes,
-                            int64_t num_edges) {
+int64_t CountInferenceFlops(const GraphNetworkConfig& config, int64_t num_nodes, int64_t num_edges,
+                            const GraphHierarchy* hierarchy) {
   auto mlp_flops = [&config](int input_size, int output_size) {
     const std::vector<int> sizes = MlpLayerSizes(config, input_size, output_size);
     int64_t flops = 0;
@@ -603,11 +603,26 @@ int64_t CountInferenceFlops(const GraphNetworkConfig& config, int64_t num_nodes,
     return flops;
   };
   const int l = config.latent_size;
+  auto block_flops = [&](int64_t nodes, int64_t edges) {
+    return edges * mlp_flops(3 * l, l) + nodes * mlp_flops(2 * l, l);
+  };
   int64_t flops = num_nodes * mlp_flops(config.node_input_size, l) +
                   num_edges * mlp_flops(config.edge_input_size, l);
-  flops += config.num_blocks * (num_edges * mlp_flops(3 * l, l) + num_nodes * mlp_flops(2 * l, l));
+  flops += config.num_blocks * block_flops(num_nodes, num_edges);
   if (config.node_output_size > 0) flops += num_nodes * mlp_flops(l, config.node_output_size);
   if (config.edge_output_size > 0) flops += num_edges * mlp_flops(l, config.edge_output_size);
+  if (config.is_multilevel() && hierarchy != nullptr) {
+    int64_t finer_nodes = num_nodes;
+    int64_t finer_edges = num_edges;
+    for (const CoarseLevel& level : hierarchy->levels) {
+      // Coarse blocks on this level; prolongation and up blocks on the finer one.
+      flops += config.num_level_blocks * (block_flops(level.num_nodes, level.num_edges()) +
+                                          block_flops(finer_nodes, finer_edges));
+      flops += finer_nodes * mlp_flops(2 * l, l);
+      finer_nodes = level.num_nodes;
+      finer_edges = level.num_edges();
+    }
+  }
   return flops;
 }
 

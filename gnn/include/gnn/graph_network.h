@@ -163,8 +163,12 @@ bool ValidateGraph(const GraphNetwork& network, const Graph& graph, std::string*
 
 /// Floating-point operations of one inference on n nodes and m edges, counting every linear layer
 /// as 2 * inputs * outputs per column (the concatenated-input MLP; the split first layer does the
-/// same multiply-adds). Activations, biases and aggregation are not counted.
-int64_t CountInferenceFlops(const GraphNetworkConfig& config, int64_t num_nodes, int64_t num_edges);
+/// same multiply-adds). Activations, biases, aggregation, restriction and the copies of
+/// prolongation are not counted. A multilevel network's count depends on the graph's coarse
+/// levels: pass its hierarchy (BuildGraphHierarchy with the config's max_num_levels and
+/// min_coarse_nodes); without one, only the graph's own levels are counted.
+int64_t CountInferenceFlops(const GraphNetworkConfig& config, int64_t num_nodes, int64_t num_edges,
+                            const GraphHierarchy* hierarchy = nullptr);
 
 }  // namespace gnn
 

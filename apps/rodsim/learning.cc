@@ -40,6 +40,9 @@ const char* const kTrainUsage = R"(usage: rodsim train --data FILE --validation 
   --batch N          samples per Adam step (default 32)
   --learning-rate R  Adam learning rate (default 1e-3, the paper's)
   --blocks M         GN blocks (default 3)  --layers L  MLP layers (default 2)  --width W (default 32)
+  --levels N         multilevel network (graph U-Net, docs/gnn.md): up to N coarse levels of the
+                     rod's graph (default 0: single-level); --level-blocks K coarse and up blocks
+                     per level (default 1), --min-coarse-nodes C (default 4)
   --patience P       early-stopping patience in epochs (default 5)
   --seed S           shuffling and initialisation seed (default 1)
   --checkpoint FILE  write the best model every epoch
@@ -143,7 +146,8 @@ int Generate(int argc, char** argv) {
 int Train(int argc, char** argv) {
   auto flags = ParseFlags(argc, argv, 2,
                           {"--data", "--validation", "--out", "--epochs", "--batch",
-                           "--learning-rate", "--blocks", "--layers", "--width", "--patience",
+                           "--learning-rate", "--blocks", "--layers", "--width", "--levels",
+                           "--level-blocks", "--min-coarse-nodes", "--patience",
                            "--seed", "--checkpoint", "--threads", "--loss", "--node-weight", "--initial", "--lr-decay", "--energy-reference"},
                           {"--quiet"});
   for (const char* required : {"--data", "--validation", "--out"}) {
@@ -191,6 +195,21 @@ int Train(int argc, char** argv) {
   if (flags.count("--width")) {
     config.hidden_width = config.latent_size = ParseInt("--width", flags["--width"], 1, 1024);
   }
+  if (flags.count("--levels")) {
+    config.max_num_levels = ParseInt("--levels", flags["--levels"], 0, gnn::kMaxNumLevels);
+  }
+  if ((flags.count("--level-blocks") || flags.count("--min-coarse-nodes")) &&
+      !config.is_multilevel()) {
+    throw UsageError("--level-blocks and --min-coarse-nodes belong to a multilevel network "
+                     "(--levels N with N >= 1)");
+  }
+  if (flags.count("--level-blocks")) {
+    config.num_level_blocks = ParseInt("--level-blocks", flags["--level-blocks"], 1, 16);
+  }
+  if (flags.count("--min-coarse-nodes")) {
+    config.min_coarse_nodes =
+        ParseInt("--min-coarse-nodes", flags["--min-coarse-nodes"], 1, 1'000'000);
+  }
   gnn::TrainerOptions options;
   options.max_num_epochs = flags.count("--epochs") ? ParseInt("--epochs", flags["--epochs"], 1, 100000) : 30;
   options.batch_size = flags.count("--batch") ? ParseInt("--batch", flags["--batch"], 1, 100000) : 32;
@@ -217,7 +236,9 @@ int Train(int argc, char** argv) {
     };
   }
   // The architecture comes from the flags and the data's encoding: check it before CreateRandom.
-  if (!config.IsValid(&error)) throw UsageError("--blocks/--layers/--width: " + error);
+  if (!config.IsValid(&error)) {
+    throw UsageError("--blocks/--layers/--width/--levels/--level-blocks: " + error);
+  }
   gnn::GraphNetwork network = gnn::GraphNetwork::CreateRandom(config, seed);
   if (!network.SetNormalizer(rod::RodNormalizerLayout(training.encoding), &error)) {
     throw UsageError(flags["--data"] + ": " + error);

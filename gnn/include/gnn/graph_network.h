@@ -1,6 +1,7 @@
 // The graph network (COPINGNet, "Accurately Solving Rod Dynamics with Graph Learning", NeurIPS
 // 2021, Section 3.2) for float32 inference on any graph: encode, M GN-blocks, decode, tanh, times
-// the recorded output norms. This is the main header of the gnn library.
+// the recorded output norms; optionally multilevel (a graph U-Net over coarsened copies of the
+// graph, so that information crosses the whole graph). This is the main header of the gnn library.
 //
 // Design note
 // -----------
@@ -12,6 +13,10 @@
 //   3. for each of the M blocks: E' = MLP_edge([E; V_sender; V_receiver]),
 //      A_i = sum (or mean) of E'_j over edges j with receiver i, V' = MLP_node([V; A]),
 //      then E += E', V += V' (residual) or E = E', V = V'
+//   3b. multilevel (config.max_num_levels > 0, a graph U-Net): down the graph's hierarchy
+//      (graph_hierarchy.h, cached in the workspace by structure) restrict V and E to each coarse
+//      level by the mean and run the shared coarse blocks there; back up, V_finer +=
+//      MLP_prolongation([V_finer; V_parent]) and run the shared up blocks on the finer level
 //   4. decode: y_v = tanh(MLP_node_dec(V)) .* node_norms, y_e = tanh(MLP_edge_dec(E)) .* edge_norms
 // Layout: every feature matrix is d x count, column-major, so every layer is one GEMM over all
 // nodes or edges (W * X + b). GEMMs run over chunks of kChunkColumns columns, which keeps the
@@ -21,7 +26,8 @@
 // docs/gnn.md). The node MLP input [V; A] is one 2l x n buffer, so its first layer is one GEMM.
 // Aggregation is a scatter-add over receivers in edge order (deterministic).
 // Memory: all buffers live in an InferenceWorkspace that grows to the largest graph seen and is
-// never shrunk, so after the first call of a given size Predict does no heap allocation.
+// never shrunk, so after the first call of a given size Predict does no heap allocation (for a
+// multilevel network: of a given structure; a new structure is coarsened again, which allocates).
 // Errors: nothing in gnn throws. Input (architectures, weights, normalisers, model files, graphs)
 // is checked at the boundary (Create, SetParameters, SetNormalizer, LoadModel, ValidateGraph,
 // TryPredict), which returns false with what is wrong and where (key, expected, found) and leaves
@@ -129,7 +135,7 @@ class GraphNetwork {
   /// reuse_encoded_edges the encoded edges of the previous call with this workspace are reused if
   /// it was this network with the same edge count; the caller promises the edge inputs are
   /// unchanged. Bit-identical outputs for identical inputs. No heap allocation once the workspace
-  /// has seen a graph this large.
+  /// has seen a graph this large (multilevel: and coarsened this structure, its last one).
   void Predict(const Graph& graph, InferenceWorkspace* workspace, GraphOutputs* outputs,
                bool reuse_encoded_edges = false) const noexcept;
 

@@ -99,7 +99,8 @@ GraphNetworkConfig MultilevelConfig() {
 
 // range(0): 0 chain, 1 grid (floor(sqrt(n)) wide, n / width high); range(1): about n nodes;
 // range(2): 0 the paper's single-level network, 1 the multilevel one. The counter time/node is the
-// number to compare; levels is the depth of the graph's hierarchy, parameters the weights and biases.
+// number to compare; levels is the depth of the graph's hierarchy, parameters the weights and
+// biases.
 void BM_InferencePerNode(benchmark::State& state) {
   const bool grid = state.range(0) == 1;
   const int size = static_cast<int>(state.range(1));

@@ -433,7 +433,8 @@ void GraphNetwork::UpdateDerivedData() {
   projection_weights_.clear();
   projection_biases_.clear();
   std::vector<const BlockParameters<float>*> all_blocks;
-  for (const auto* group : {&parameters_.blocks, &parameters_.coarse_blocks, &parameters_.up_blocks}) {
+  for (const auto* group :
+       {&parameters_.blocks, &parameters_.coarse_blocks, &parameters_.up_blocks}) {
     for (const BlockParameters<float>& block : *group) all_blocks.push_back(&block);
   }
   for (const BlockParameters<float>* block : all_blocks) {
@@ -549,7 +550,8 @@ void GraphNetwork::RunHierarchy(const Graph& graph, InferenceWorkspace* workspac
   for (int k = 1; k <= depth; ++k) {
     Restrict(hierarchy.levels[k - 1], l, views[k - 1], views[k]);
     if (config_.aggregation == Aggregation::kMean) {
-      ComputeInverseInDegree(*views[k].receivers, views[k].num_nodes, &w.levels_[k - 1].inverse_in_degree);
+      ComputeInverseInDegree(*views[k].receivers, views[k].num_nodes,
+                             &w.levels_[k - 1].inverse_in_degree);
     }
     run_blocks(parameters_.coarse_blocks, coarse_slot, views[k]);
   }

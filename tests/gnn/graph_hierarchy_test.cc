@@ -206,7 +206,8 @@ TEST(GraphHierarchyTest, SameStructureGivesTheSameHierarchyAndTheCacheFollowsCha
   EXPECT_EQ(cached->levels[0].parent, first.levels[0].parent);
   // Another structure (a chain of the same size) and other options rebuild it.
   const Edges chain = ChainEdges(grid.num_nodes);
-  const GraphHierarchy& rebuilt = cache.Get(chain.num_nodes, chain.senders, chain.receivers, {3, 2});
+  const GraphHierarchy& rebuilt =
+      cache.Get(chain.num_nodes, chain.senders, chain.receivers, {3, 2});
   EXPECT_EQ(rebuilt.levels[0].parent, Build(chain, 3, 2).levels[0].parent);
   EXPECT_EQ(cache.Get(chain.num_nodes, chain.senders, chain.receivers, {1, 2}).depth(), 1);
 }

@@ -293,7 +293,8 @@ TEST(GraphNetworkTest, MultilevelNetworkCarriesInformationAlongTheWholeChain) {
     GraphOutputs before, after;
     network.Predict(graph, &workspace, &before);
     network.Predict(changed, &workspace, &after);
-    const float change_at_far_end = (before.node.col(64) - after.node.col(64)).cwiseAbs().maxCoeff();
+    const float change_at_far_end =
+        (before.node.col(64) - after.node.col(64)).cwiseAbs().maxCoeff();
     if (c.is_multilevel()) {
       EXPECT_GT(change_at_far_end, 0.0f);
     } else {

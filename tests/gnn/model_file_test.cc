@@ -156,8 +156,8 @@ TEST(ModelFileTest, BadMultilevelKeysAreNamedWithTheAllowedRange) {
   ExpectErrorContains(model, "test.json: architecture.num_level_blocks: missing key");
   model = good;
   model["architecture"]["max_num_levels"] = 40;
-  ExpectErrorContains(model,
-                      "test.json: architecture.max_num_levels = 40 outside the allowed range [0, 32]");
+  ExpectErrorContains(
+      model, "test.json: architecture.max_num_levels = 40 outside the allowed range [0, 32]");
   model = good;
   model["architecture"]["min_coarse_nodes"] = 0;
   ExpectErrorContains(model, "architecture.min_coarse_nodes = 0 outside the allowed range [1, ");
@@ -175,8 +175,8 @@ TEST(ModelFileTest, BadMultilevelKeysAreNamedWithTheAllowedRange) {
                       "weights.up_blocks[1].node_mlp[0].weight: expected shape 32x64, found 32x65");
   model = good;
   model["weights"]["coarse_blocks"][0]["edge_mlp"][1]["bias"][2] = "x";
-  ExpectErrorContains(model,
-                      "weights.coarse_blocks[0].edge_mlp[1].bias[2]: expected a number, found \"x\"");
+  ExpectErrorContains(
+      model, "weights.coarse_blocks[0].edge_mlp[1].bias[2]: expected a number, found \"x\"");
   // A version-1 document is single-level whatever extra keys it holds.
   model = good;
   model["format_version"] = 1;

@@ -107,7 +107,9 @@ TEST_P(BackpropagationTest, GradientMatchesFiniteDifferencesForEveryParameter) {
     if (name.rfind("blocks", 0) != 0 && name.find("blocks[") != std::string::npos) {
       EXPECT_GT(array.cwiseAbs().maxCoeff(), 0.0) << name;  // coarse_blocks, up_blocks
     }
-    if (name.rfind("prolongation", 0) == 0) EXPECT_GT(array.cwiseAbs().maxCoeff(), 0.0) << name;
+    if (name.rfind("prolongation", 0) == 0) {
+      EXPECT_GT(array.cwiseAbs().maxCoeff(), 0.0) << name;
+    }
   });
   // Names for the failure messages, in the same order as the flat vector.
   std::vector<std::string> names;

@@ -13,6 +13,7 @@
 
 #include <gtest/gtest.h>
 
+#include "rod/paper_scenarios.h"
 #include "rod/rod_kernels.h"
 #include "rod_energy.h"
 
@@ -426,15 +427,12 @@ std::unique_ptr<ContactSimulation> MakeCoupledSimulation(
   return simulation;
 }
 
-// The free helix the falling-helix tests drop on the ground: N = 50, 2.5 windings of radius
-// 0.5 m over 0.5 m, G = 1e6 Pa, E = 2.6e6 Pa, its axis vertical, its base `height` above 0.
+// The free helix the falling-helix tests drop on the ground: the paper's helix (2.5 windings of
+// radius 0.5 m over 0.5 m) with N = 50, G = 1e6 Pa, E = 2.6e6 Pa, its axis vertical, its base
+// `height` above 0.
 RodDescription FallingHelix(double height) {
-  RodDescription helix;
-  helix.shape = RodShape::kHelix;
+  RodDescription helix = PaperHelix();
   helix.num_segments = 50;
-  helix.helix_radius = 0.5;
-  helix.helix_height = 0.5;
-  helix.windings = 2.5;
   helix.torsion_modulus = 1e6;
   helix.young_modulus = 2.6e6;
   helix.direction = Vector3::UnitY();

@@ -20,6 +20,19 @@ void ProjectionStrategy::ProjectContacts(const RodStepContext& context, RodState
   contacts_->Project(*context.model, context.time_step_in_seconds, state);
 }
 
+namespace {
+
+// J M^-1 J^T of a contact row for its segments' inverse masses (`inverse_mass_b` null for a
+// ground row).
+double ContactRowInverseMass(const CoupledContactRow& row, const Matrix6& inverse_mass_a,
+                             const Matrix6* inverse_mass_b) {
+  double w = row.jacobian.dot(inverse_mass_a * row.jacobian);
+  if (inverse_mass_b != nullptr) w += row.jacobian_b.dot(*inverse_mass_b * row.jacobian_b);
+  return w;
+}
+
+}  // namespace
+
 double ProjectionStrategy::ContactViolation(const RodStepContext& context,
                                             const RodState& state) const {
   return contacts_ != nullptr ? contacts_->Violation(*context.model, state) : 0.0;
@@ -162,14 +175,12 @@ double LinearizedProjection::CoupledRowsViolation(const RodState& state) const {
     if (row.tangent || !std::isfinite(row.value)) continue;
     double residual = -row.value;
     if (row.multiplier > 0) {
-      double w = row.jacobian.dot(
-          InverseMassMatrix(model_.segments()[row.segment], state.orientations[row.segment]) *
-          row.jacobian);
-      if (row.segment_b >= 0) {
-        w += row.jacobian_b.dot(InverseMassMatrix(model_.segments()[row.segment_b],
-                                                  state.orientations[row.segment_b]) *
-                                row.jacobian_b);
-      }
+      const auto inverse_mass = [&](int s) {
+        return InverseMassMatrix(model_.segments()[s], state.orientations[s]);
+      };
+      const Matrix6 inverse_mass_b = row.segment_b >= 0 ? inverse_mass(row.segment_b) : Matrix6();
+      const double w = ContactRowInverseMass(row, inverse_mass(row.segment),
+                                             row.segment_b >= 0 ? &inverse_mass_b : nullptr);
       residual = std::abs(row.value + kContactRegularization * w * row.multiplier);
     }
     violation = std::max(violation, residual * row.scale);
@@ -248,9 +259,8 @@ double LinearizedProjection::HysteresisMargin(const CoupledContactRow& row) cons
 }
 
 double LinearizedProjection::RowInverseMass(const CoupledContactRow& row) const {
-  double w = row.jacobian.dot(inverse_masses_[row.segment] * row.jacobian);
-  if (row.segment_b >= 0) w += row.jacobian_b.dot(inverse_masses_[row.segment_b] * row.jacobian_b);
-  return w;
+  return ContactRowInverseMass(row, inverse_masses_[row.segment],
+                               row.segment_b >= 0 ? &inverse_masses_[row.segment_b] : nullptr);
 }
 
 void LinearizedProjection::AddJointImpulses(const warmstart::Vector& delta_lambda,
@@ -407,10 +417,12 @@ bool LinearizedProjection::SetKineticFriction(int normal_row, double normal_mult
 bool LinearizedProjection::UpdateActiveSet(const warmstart::Vector& delta_lambda,
                                            bool joins_allowed) {
   // One primal-dual active-set update of the rows from a solve, all rows at once: (0) below;
-  // else (1) every normal row in S whose lambda + dlambda would pull (< 0) leaves S and goes to its bound lambda = 0 (its
-  // accumulated lambda given back: prescribed dlambda = -lambda); else (2) every normal row
-  // out of S that the correction would push into contact (linearised C below a small fraction of
-  // the tolerance) joins S. Returns whether anything changed (then S is solved again).
+  // else (1) every normal row in S whose lambda + dlambda would pull (< 0) leaves S and goes to
+  // its bound lambda = 0 (its accumulated lambda given back: prescribed dlambda = -lambda); else
+  // (1b) the kinetic friction targets follow lambda_n; else, when `joins_allowed`, (2) every
+  // normal row out of S that the correction would push into contact (linearised C below a small
+  // fraction of the tolerance) joins S. Returns whether anything changed (then S is solved
+  // again).
   const int num_joints = model_.num_joints();
   const int first = 6 * num_joints;
   const int num_rows = static_cast<int>(contact_rows_.size());
@@ -520,7 +532,9 @@ void LinearizedProjection::SolveContactComplementarity(warmstart::Vector* delta_
     if (!targets_changed_ &&
         std::find(seen_states_.begin(), seen_states_.end(), row_state_) != seen_states_.end()) {
       ++num_active_set_cycles_;
-      if (!joins_allowed) {  // not reachable while the sets only shrink; kept as a guard
+      // Without joins the sets only shrink, so they cannot cycle; they can still come back to a
+      // set seen before the joins stopped, and the loop then stops on that set's solution.
+      if (!joins_allowed) {
         row_state_ = previous_state;
         SetContactRows();
         break;

@@ -524,8 +524,9 @@ void LinearizedProjection::SolveContactComplementarity(warmstart::Vector* delta_
     if (!UpdateActiveSet(*delta_lambda, joins_allowed)) break;
     // Sets seen before in this loop: the updates cycle (possible, S is not an M-matrix: the rod
     // couples rows with both signs). From then on no row joins S, so the sets only shrink (and
-    // contacts only start to slip) and the loop ends on a solution whose rows all push: a row
-    // left out that penetrates joins at the next outer iteration's Linearize. (Keeping the
+    // contacts only start to slip) and the loop ends, as a rule on a solution whose rows all
+    // push (unless the shrinking comes back to a set seen before, below): a row left out that
+    // penetrates joins at the next outer iteration's Linearize. (Keeping the
     // cycle's last solution instead, with its pulling rows clamped to lambda = 0, broke the
     // balance of dependent rows: on rod_pile that correction moved segments by up to 5 cm and
     // left the step unconverged. A kinetic friction update keeps the sets and is not a cycle.)

@@ -25,12 +25,17 @@
 // Penetration: r_a + r_b minus the smallest axis distance of a segment of A and one of B, at the
 // end of each step, over the run; the table gives its peak over the trials and how many trials
 // exceed 10% of the radius (the bound at an impact's peak). "collided" counts trials in
-// which a rod-rod contact pushed within the first measure's window.
+// which a rod-rod contact pushed within the first measure's window. Length: the peak over the
+// trials of |polyline length / rest length - 1| of either rod at a step's end (the bound
+// is 1e-3). "unconverged" counts trials with at least one step that ended above the outer loop's
+// tolerance.
 //
 // Usage: impact_trials [trials per time step, default 1000] [seed, default 20261215]
 //                      [--outer-iterations K] (the cap of the outer loop, default 25)
 //                      [--substeps S] (substeps per step, default 1)
 //                      [--sweeps W] (rod_contacts.sweeps, default 4)
+//                      [--contact-projection alternating|coupled] (solver.contact_projection,
+//                      default alternating; the direct solver either way)
 //                      [--trace TRIAL H R] (logs trial TRIAL at h = H s, r = R m, step by step
 //                      and outer iteration by outer iteration, and prints no table)
 #include <algorithm>
@@ -46,6 +51,8 @@
 #include "rod/contact_geometry.h"
 #include "rod/rod_contacts.h"
 #include "rod/rod_simulator.h"
+#include "rod/rod_state.h"
+#include "rod/step_options.h"
 
 namespace {
 
@@ -247,6 +254,17 @@ class TracingHandler : public rod::ContactHandler {
                            rod::RodState* state) override {
     handler_->AfterVelocityUpdate(model, old_state, h, state);
   }
+  bool SetCoupledContacts(bool coupled) override { return handler_->SetCoupledContacts(coupled); }
+  void EvaluateCoupledRows(const rod::RodModel& model, const rod::RodState& state,
+                           std::vector<rod::CoupledContactRow>* rows) const override {
+    handler_->EvaluateCoupledRows(model, state, rows);
+  }
+  void AddToCoupledMultiplier(int row, const rod::CoupledContactRow& evaluated,
+                              double delta) override {
+    handler_->AddToCoupledMultiplier(row, evaluated, delta);
+  }
+  void SaveCoupledMultipliers() override { handler_->SaveCoupledMultipliers(); }
+  void RestoreCoupledMultipliers() override { handler_->RestoreCoupledMultipliers(); }
   std::vector<std::string> EffectNames() const override { return handler_->EffectNames(); }
 
  private:
@@ -273,6 +291,8 @@ struct Outcome {
   bool projection_flipped = false;  // the first measure
   bool axes_crossed = false;        // the measure
   double peak_penetration = 0;      // m, >= 0
+  double peak_length_change = 0;    // |length / rest length - 1|, either rod
+  bool unconverged = false;         // a step ended above the outer loop's tolerance
   bool finite = true;
 };
 
@@ -282,6 +302,7 @@ struct TrialOptions {
   int max_num_outer_iterations = rod::kDefaultMaxOuterIterations;
   int num_substeps = 1;
   int num_sweeps = rod::RodContactOptions().num_sweeps;
+  rod::ContactProjection contact_projection = rod::ContactProjection::kAlternating;
   bool trace = false;
 };
 
@@ -305,6 +326,7 @@ Outcome Trial(std::mt19937& random, const TrialOptions& trial) {
   options.time_step_in_seconds = time_step;
   options.solver.type = rod::ProjectionSolverType::kDirect;
   options.solver.outer.max_num_outer_iterations = trial.max_num_outer_iterations;
+  options.solver.contact_projection = trial.contact_projection;
   options.num_substeps = trial.num_substeps;
   rod::RodContactOptions contact_options;
   contact_options.num_sweeps = trial.num_sweeps;
@@ -333,6 +355,8 @@ Outcome Trial(std::mt19937& random, const TrialOptions& trial) {
   // followed from step to step; passing through is its height changing sign.
   const std::vector<Crossing> initial =
       CrossingsInXz(rod::RodPolyline(model, state, 0), rod::RodPolyline(model, state, 1));
+  const double rest_lengths[2] = {rod::PolylineLength(rod::RodPolyline(model, state, 0)),
+                                  rod::PolylineLength(rod::RodPolyline(model, state, 1))};
   std::optional<Crossing> tracked;
   if (initial.size() == 1) tracked = initial[0];
   int first_contact = -1;
@@ -342,13 +366,19 @@ Outcome Trial(std::mt19937& random, const TrialOptions& trial) {
     if (trial.trace) std::printf("step %d\n", step);
     const rod::StepSummary summary = simulator->Step(&state);
     if (trial.trace) {
-      std::printf("  end: %d outer iterations, converged %d, violation %.3g, stretch %.3g m\n",
+      std::printf("  end: %d outer iterations, converged %d, violation %.3g, stretch %.3g m;%s\n",
                   summary.num_outer_iterations, summary.converged, summary.violation,
-                  summary.max_stretch_violation);
+                  summary.max_stretch_violation, Describe(model, state).c_str());
     }
     if (!summary.finite) {
       outcome.finite = false;
       break;
+    }
+    outcome.unconverged = outcome.unconverged || !summary.converged;
+    for (int r = 0; r < 2; ++r) {
+      const double length = rod::PolylineLength(rod::RodPolyline(model, state, r));
+      outcome.peak_length_change =
+          std::max(outcome.peak_length_change, std::abs(length / rest_lengths[r] - 1));
     }
     if (!outcome.axes_crossed && AxesCrossed(model, before, state, trial.trace)) {
       outcome.axes_crossed = true;
@@ -390,6 +420,22 @@ int main(int argc, char** argv) {
       base.num_substeps = std::atoi(argv[++i]);
     } else if (argument == "--sweeps" && i + 1 < argc) {
       base.num_sweeps = std::atoi(argv[++i]);
+    } else if (argument == "--contact-projection" && i + 1 < argc) {
+      const std::string name = argv[++i];
+      bool known = false;
+      for (rod::ContactProjection projection : rod::AllContactProjections()) {
+        if (name == rod::ContactProjectionToString(projection)) {
+          base.contact_projection = projection;
+          known = true;
+        }
+      }
+      if (!known) {
+        std::fprintf(stderr,
+                     "impact_trials: --contact-projection: unknown value \"%s\" (alternating or "
+                     "coupled)\n",
+                     name.c_str());
+        return 1;
+      }
     } else if (argument == "--trace" && i + 3 < argc) {
       trace_trial = std::atoi(argv[++i]);
       base.time_step = std::atof(argv[++i]);
@@ -407,7 +453,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr,
                  "impact_trials: usage: impact_trials [trials >= 1] [seed] "
                  "[--outer-iterations K >= 1] [--substeps S >= 1] [--sweeps W >= 1] "
-                 "[--trace TRIAL H R]\n");
+                 "[--contact-projection alternating|coupled] [--trace TRIAL H R]\n");
     return 1;
   }
   if (trace_trial >= 0) {
@@ -425,16 +471,18 @@ int main(int argc, char** argv) {
   }
   std::printf(
       "| h (s) | r (mm) | trials | collided | passed through (axes crossed) | projection flipped "
-      "| peak penetration / r | trials above 10%% r | not finite |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|\n");
+      "| peak penetration / r | trials above 10%% r | peak length change | unconverged "
+      "| not finite |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (double time_step : {0.005, 0.01, 0.02}) {
     for (double radius : {0.005, 0.02}) {
       std::mt19937 random(seed);
       TrialOptions options = base;
       options.time_step = time_step;
       options.radius = radius;
-      int collided = 0, crossed = 0, flipped = 0, deep = 0, not_finite = 0;
-      double peak = 0;
+      int collided = 0, crossed = 0, flipped = 0, deep = 0, unconverged = 0, not_finite = 0;
+      double peak = 0, peak_length_change = 0;
+      int longest_trial = -1;
       std::string first_failures;
       for (int t = 0; t < trials; ++t) {
         const Outcome outcome = Trial(random, options);
@@ -442,12 +490,22 @@ int main(int argc, char** argv) {
         crossed += outcome.axes_crossed;
         flipped += outcome.projection_flipped;
         not_finite += !outcome.finite;
+        unconverged += outcome.unconverged;
+        if (outcome.peak_length_change > peak_length_change) {
+          peak_length_change = outcome.peak_length_change;
+          longest_trial = t;
+        }
         peak = std::max(peak, outcome.peak_penetration / radius);
         deep += outcome.peak_penetration > kPenetrationBound * radius;
         if (outcome.axes_crossed && crossed <= 5) first_failures += " " + std::to_string(t);
       }
-      std::printf("| %g | %g | %d | %d | %d | %d | %.3f | %d | %d |\n", time_step, 1e3 * radius,
-                  trials, collided, crossed, flipped, peak, deep, not_finite);
+      std::printf("| %g | %g | %d | %d | %d | %d | %.3f | %d | %.2g | %d | %d |\n", time_step,
+                  1e3 * radius, trials, collided, crossed, flipped, peak, deep, peak_length_change,
+                  unconverged, not_finite);
+      if (peak_length_change > 1e-3) {
+        std::fprintf(stderr, "h = %g s, r = %g m: largest length change %.2g in trial %d (--trace)\n",
+                     time_step, radius, peak_length_change, longest_trial);
+      }
       if (!first_failures.empty()) {
         std::fprintf(stderr, "h = %g s, r = %g m: axes crossed in trials%s (--trace)\n",
                      time_step, radius, first_failures.c_str());

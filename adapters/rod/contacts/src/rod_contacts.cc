@@ -26,6 +26,9 @@ double SecondsSince(Clock::time_point start) {
 constexpr double kNormalTolerance = 1e-3;
 // Distances (m) and direction lengths below this are treated as zero: no normal can be taken.
 constexpr double kTinyDistance = 1e-12;
+// Coupled rod pairs: the current closest-point normal is used while it stays within about 45
+// degrees of the pair's normal of the step (PairSeparation).
+constexpr double kSameSideCosine = 0.7;
 // A 2x2 system of two point rows is treated as singular when det <= this * (trace)^2, i.e. when
 // the two rows are dependent to about 1e-10 (a segment standing on its axis, zero length).
 constexpr double kSingularRatio = 1e-10;
@@ -860,10 +863,18 @@ bool RodContactHandler::PairSeparation(const RodModel& model, const RodState& st
   // Coupled: the normal of the closest points at this iterate, so that the row's Jacobian is the
   // derivative of C (with the normal kept from the time of impact, the closest points slide
   // along the axes and dC/dx gains terms the row lacks: Newton turned linear, ratio 0.6 per
-  // outer iteration, and the helix on the ground diverged at its 22nd step). The side test
-  // above still catches a pass-through. Alternating: the time-of-impact normal, kept for the
-  // step (a pass sees the pair once per sweep and must not turn it around).
-  const bool current_normal = coupled_ && distance > kTinyDistance;
+  // outer iteration, and the helix on the ground diverged at its 22nd step), as long as it stays
+  // within about 45 degrees (kSameSideCosine) of the time-of-impact normal. Past that the pair
+  // is crossing or going round an end within the step: in a fast impact the prediction puts one
+  // rod into the other, the pairs around the crossing then have closest-point normals pointing
+  // every way, their rows fight (multipliers of 100 kg m where the momentum is 0.2) and the rod
+  // is pushed on through (impact_trials, session 9). Those rows take the time-of-impact normal,
+  // as the alternation does for every row. The side test above still catches a pass-through.
+  // Alternating: the time-of-impact normal, kept for the step (a pass sees the pair once per
+  // sweep and must not turn it around).
+  const bool current_normal = coupled_ && distance > kTinyDistance &&
+                              (impact_normal.squaredNorm() == 0 ||
+                               difference.dot(impact_normal) > kSameSideCosine * distance);
   if (!crossed && impact_normal.squaredNorm() > 0 && !current_normal) {
     *normal = impact_normal;
     *signed_distance = difference.dot(impact_normal);

@@ -121,53 +121,19 @@ std::vector<std::pair<Vector3, Vector3>> SegmentAxes(const rod::RodModel& model,
   return axes;
 }
 
-rod::SweptSegment Sweep(const Vector3& p0, const Vector3& p1, const Vector3& q0,
-                        const Vector3& q1) {
-  rod::SweptSegment swept;
-  swept.begin[0] = p0, swept.begin[1] = p1, swept.end[0] = q0, swept.end[1] = q1;
-  return swept;
-}
-
-// True if, with every point moving on a straight line from `before` to `after`, a segment axis
-// of rod 0 meets one of rod 1, or an edge of rod 0's polyline meets one of rod 1's.
+// True if rod 0 passed through rod 1 on the straight sweep from `before` to `after`
+// (rod::RodsCrossed).
 bool AxesCrossed(const rod::RodModel& model, const rod::RodState& before,
                  const rod::RodState& after, bool trace = false) {
-  const auto axes_before = SegmentAxes(model, before);
-  const auto axes_after = SegmentAxes(model, after);
-  std::vector<rod::SweptSegment> sweeps[2];
-  for (int s = 0; s < model.num_segments(); ++s) {
-    sweeps[model.segments()[s].rod].push_back(Sweep(axes_before[s].first, axes_before[s].second,
-                                                    axes_after[s].first, axes_after[s].second));
+  const rod::RodCrossing crossing = rod::RodsCrossed(model, before, after, 0, 1);
+  if (crossing.crossed && trace) {
+    // Segments are numbered within their rod, as in the rest of the trace.
+    const int offset_b = crossing.edges ? 0 : kNumSegmentsPerRod;
+    std::printf("  axes crossed: %s %d of A and %d of B at tau = %.3f\n",
+                crossing.edges ? "polyline edge" : "segment", crossing.index_a,
+                crossing.index_b - offset_b, crossing.time);
   }
-  std::vector<rod::SweptSegment> edges[2];
-  for (int rod = 0; rod < 2; ++rod) {
-    const std::vector<Vector3> p = rod::RodPolyline(model, before, rod);
-    const std::vector<Vector3> q = rod::RodPolyline(model, after, rod);
-    for (std::size_t i = 0; i + 1 < p.size(); ++i) {
-      edges[rod].push_back(Sweep(p[i], p[i + 1], q[i], q[i + 1]));
-    }
-  }
-  for (const auto* family : {sweeps, edges}) {
-    for (std::size_t i = 0; i < family[0].size(); ++i) {
-      const rod::SweptSegment& a = family[0][i];
-      const rod::Aabb box_a = rod::SweptCapsuleAabb(a.begin[0], a.begin[1], a.end[0], a.end[1], 0);
-      for (std::size_t k = 0; k < family[1].size(); ++k) {
-        const rod::SweptSegment& b = family[1][k];
-        if (!box_a.Overlaps(
-                rod::SweptCapsuleAabb(b.begin[0], b.begin[1], b.end[0], b.end[1], 0))) {
-          continue;
-        }
-        const rod::TimeOfImpact crossing = rod::SegmentAxesCrossingTime(a, b);
-        if (!crossing.hit) continue;
-        if (trace) {
-          std::printf("  axes crossed: %s %zu of A and %zu of B at tau = %.3f\n",
-                      family == sweeps ? "segment" : "polyline edge", i, k, crossing.time);
-        }
-        return true;
-      }
-    }
-  }
-  return false;
+  return crossing.crossed;
 }
 
 // r_a + r_b minus the smallest axis distance between a segment of rod 0 and one of rod 1 (m;
@@ -316,6 +282,11 @@ Outcome Trial(std::mt19937& random, const TrialOptions& trial) {
   const Vector3 offset(0.5 * (unit(random) - 0.5), 0.0, 0.5 * (unit(random) - 0.5));
   const Vector3 drift(2.0 * (unit(random) - 0.5), 0.0, 2.0 * (unit(random) - 0.5));
   const Vector3 direction_b(std::cos(angle), 0.0, std::sin(angle));
+  if (trial.trace) {
+    std::printf("angle %.17g rad, speed %.17g m/s, share %.17g, offset (%.17g, 0, %.17g) m, "
+                "drift (%.17g, 0, %.17g) m/s\n",
+                angle, speed, share, offset.x(), offset.z(), drift.x(), drift.z());
+  }
   const std::vector<rod::RodDescription> rods = {
       Rod(Vector3(-0.5, 0, 0), Vector3::UnitX(), radius, Vector3(0, share * speed, 0)),
       Rod(offset + Vector3(0, 0.3, 0) - 0.5 * direction_b, direction_b, radius,

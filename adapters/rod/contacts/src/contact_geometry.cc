@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 namespace rod {
 namespace {
@@ -326,6 +327,57 @@ void SegmentEndPoints(const Segment& segment, const Vector3& position,
   const Vector3 half_axis = orientation * Vector3(0, 0, 0.5 * segment.length);
   *start = position - half_axis;
   *end = position + half_axis;
+}
+
+RodCrossing RodsCrossed(const RodModel& model, const RodState& before, const RodState& after,
+                        int rod_a, int rod_b) {
+  auto sweep = [](const Vector3& p0, const Vector3& p1, const Vector3& q0, const Vector3& q1) {
+    SweptSegment swept;
+    swept.begin[0] = p0, swept.begin[1] = p1, swept.end[0] = q0, swept.end[1] = q1;
+    return swept;
+  };
+  // Per rod: its segments' swept axes with their model indices, and its swept polyline edges.
+  std::vector<SweptSegment> axes[2], edges[2];
+  std::vector<int> segment_indices[2];
+  const int rods[2] = {rod_a, rod_b};
+  for (int side = 0; side < 2; ++side) {
+    for (int s = 0; s < model.num_segments(); ++s) {
+      const Segment& segment = model.segments()[s];
+      if (segment.rod != rods[side]) continue;
+      Vector3 p0, p1, q0, q1;
+      SegmentEndPoints(segment, before.positions[s], before.orientations[s], &p0, &p1);
+      SegmentEndPoints(segment, after.positions[s], after.orientations[s], &q0, &q1);
+      axes[side].push_back(sweep(p0, p1, q0, q1));
+      segment_indices[side].push_back(s);
+    }
+    const std::vector<Vector3> p = RodPolyline(model, before, rods[side]);
+    const std::vector<Vector3> q = RodPolyline(model, after, rods[side]);
+    for (std::size_t i = 0; i + 1 < p.size(); ++i) {
+      edges[side].push_back(sweep(p[i], p[i + 1], q[i], q[i + 1]));
+    }
+  }
+  for (const auto* family : {axes, edges}) {
+    for (std::size_t i = 0; i < family[0].size(); ++i) {
+      const SweptSegment& a = family[0][i];
+      const Aabb box_a = SweptCapsuleAabb(a.begin[0], a.begin[1], a.end[0], a.end[1], 0);
+      for (std::size_t k = 0; k < family[1].size(); ++k) {
+        const SweptSegment& b = family[1][k];
+        if (!box_a.Overlaps(SweptCapsuleAabb(b.begin[0], b.begin[1], b.end[0], b.end[1], 0))) {
+          continue;
+        }
+        const TimeOfImpact meeting = SegmentAxesCrossingTime(a, b);
+        if (!meeting.hit) continue;
+        RodCrossing crossing;
+        crossing.crossed = true;
+        crossing.edges = family == edges;
+        crossing.index_a = crossing.edges ? static_cast<int>(i) : segment_indices[0][i];
+        crossing.index_b = crossing.edges ? static_cast<int>(k) : segment_indices[1][k];
+        crossing.time = meeting.time;
+        return crossing;
+      }
+    }
+  }
+  return RodCrossing();
 }
 
 }  // namespace rod

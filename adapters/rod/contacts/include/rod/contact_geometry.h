@@ -36,6 +36,7 @@
 #include <Eigen/Core>
 
 #include "rod/rod_model.h"
+#include "rod/rod_state.h"
 
 namespace rod {
 
@@ -153,5 +154,24 @@ TimeOfImpact SegmentPlaneTimeOfImpact(const SweptSegment& a, double radius, cons
 /// axis is the rod tangent). `start` is at -l/2, `end` at +l/2.
 void SegmentEndPoints(const Segment& segment, const Vector3& position,
                       const Quaternion& orientation, Vector3* start, Vector3* end);
+
+/// Where two rods passed through each other on a straight sweep of every point from one state to
+/// another (RodsCrossed).
+struct RodCrossing {
+  bool crossed = false;
+  bool edges = false;  ///< false: two segment axes met; true: two polyline edges met
+  int index_a = -1;    ///< the segment (model index) or edge (along the rod) of the first rod
+  int index_b = -1;    ///< the same for the second rod
+  double time = 1.0;   ///< tau of that meeting
+};
+
+/// Whether rods `rod_a` and `rod_b` passed through each other from `before` to `after`, every
+/// point moving on a straight line: an axis of a segment of one meets an axis of a segment of the
+/// other, or an edge of one's polyline through its joint points (RodPolyline, closed even where
+/// a joint opens) meets one of the other's (SegmentAxesCrossingTime, exact). A rod cannot get
+/// to the other side of the other without that; wrapping around it or sliding past an end does
+/// not count. The first meeting found, segments before edges. The states must fit the model.
+RodCrossing RodsCrossed(const RodModel& model, const RodState& before, const RodState& after,
+                        int rod_a, int rod_b);
 
 }  // namespace rod

@@ -1021,6 +1021,68 @@ TEST(CoupledContactTest, DeflatedConjugateGradientSurvivesContactRowsJoiningAndL
   EXPECT_GT(num_deflated_steps, 0);
 }
 
+// Two free soft rods (N = 10, L = 1 m, E = 1e6 Pa, r = 20 mm) crossing at `angle` in the x-z
+// plane, B 0.3 m above A, closing along y at `speed` m/s (A takes `share` of it, B the rest plus
+// a lateral `drift`): trials of bench/contacts/impact_trials (seed 20261215; its --trace prints
+// these numbers) in which the coupled projection let B through A, or blew both rods up.
+struct FastCrossing {
+  double time_step, angle, speed, share;
+  Vector3 offset, drift;
+  double max_length_change;  // |length / rest length - 1| at any step's end
+};
+
+TEST(CoupledContactTest, SoftRodsCrossingFastNeitherPassThroughNorStretch) {
+  const FastCrossing crossings[] = {
+      // h = 0.005 s, trial 3: B went through A in its third step.
+      {0.005, 0.59894867269063035, 28.355061170055802, 0.60442150893843272,
+       Vector3(-0.094634221197224089, 0, -0.13455499276116167),
+       Vector3(0.7878911444347132, 0, -0.14156421794269403), 1e-3},
+      // h = 0.005 s, trial 18: through, then joints opened by metres.
+      {0.005, 0.86196691981046958, 22.902564020635992, 0.56747655756995463,
+       Vector3(-0.23971324787538639, 0, -0.043155958118359261),
+       Vector3(-0.7640274427631667, 0, 0.1726989812552866), 1e-3},
+      // h = 0.02 s, trial 544: a correction moved segments by 27 m and the rods grew 14-fold.
+      // The trust region on corrections (LimitCorrection) keeps them within 1.2%, in a step
+      // that does not converge and says so; the 1e-3 is not met here (docs/contacts.md).
+      {0.02, 1.3566461387978539, 20.671339172150731, 0.11986388166908181,
+       Vector3(0.016493669702792091, 0, 0.17046154306564526),
+       Vector3(-0.036220492153341333, 0, 0.97568231135988115), 0.02}};
+  for (const FastCrossing& crossing : crossings) {
+    const Vector3 direction_b(std::cos(crossing.angle), 0.0, std::sin(crossing.angle));
+    RodDescription a = StraightRod(10, 1.0, Vector3(-0.5, 0, 0), Vector3::UnitX());
+    RodDescription b =
+        StraightRod(10, 1.0, crossing.offset + Vector3(0, 0.3, 0) - 0.5 * direction_b, direction_b);
+    a.radius = b.radius = 0.02;
+    a.velocity = Vector3(0, crossing.share * crossing.speed, 0);
+    b.velocity = Vector3(0, -(1.0 - crossing.share) * crossing.speed, 0) + crossing.drift;
+    SimulatorOptions options;
+    options.time_step_in_seconds = crossing.time_step;
+    options.solver.type = ProjectionSolverType::kDirect;
+    options.solver.contact_projection = ContactProjection::kCoupled;
+    options.solver.outer = RodOuterLoopDefaults();
+    auto simulation = MakeSimulationWith({a, b}, std::nullopt, RodContactOptions(),
+                                         /*gravity=*/false, options);
+    ASSERT_TRUE(simulation->handler->coupled());
+    const RodModel& model = *simulation->model;
+    const int num_steps = static_cast<int>(std::ceil(0.3 / crossing.time_step));
+    for (int step = 0; step < num_steps; ++step) {
+      const RodState before = simulation->state;
+      const StepSummary summary = simulation->Step();
+      ASSERT_TRUE(summary.finite) << crossing.angle << " step " << step;
+      EXPECT_FALSE(RodsCrossed(model, before, simulation->state, 0, 1).crossed)
+          << crossing.angle << " step " << step;
+      // The bound on the length change in fast impacts, 1e-3: held, or the step says it
+      // did not converge.
+      for (int r = 0; r < 2; ++r) {
+        const double change =
+            std::abs(PolylineLength(RodPolyline(model, simulation->state, r)) - 1.0);
+        EXPECT_LT(change, crossing.max_length_change) << crossing.angle << " step " << step;
+        if (change > 1e-3) EXPECT_FALSE(summary.converged) << crossing.angle << " step " << step;
+      }
+    }
+  }
+}
+
 TEST(CoupledContactTest, DirectUsesCholmodForSystemsWithContactRowsAndSaysSo) {
   auto simulation = MakeCoupledSimulation(
       {StraightRod(10, 1.0, Vector3(0, kRadius, 0), Vector3::UnitX())}, Ground(0.5),

@@ -90,10 +90,12 @@ SceneRun RunScene(SceneStepper& stepper, RodState* state, const SceneRunOptions&
     }
     run.num_line_search_halvings += summary.num_line_search_halvings;
     run.num_failed_line_searches += summary.num_failed_line_searches;
+    run.num_limited_corrections += summary.num_limited_corrections;
     run.residual.push_back(summary.violation);
     run.residuals.push_back(summary.violations);
     run.line_search_halvings.push_back(summary.num_line_search_halvings);
     run.failed_line_searches.push_back(summary.num_failed_line_searches);
+    run.limited_corrections.push_back(summary.num_limited_corrections);
     run.converged.push_back(!summary.has_tolerance || summary.converged);
     run.max_constraint_violation =
         std::max(run.max_constraint_violation, summary.max_constraint_violation);
@@ -192,6 +194,7 @@ Json SceneRunSummaryJson(const Scene& scene, SceneStepper& stepper, const SceneR
          run.worst_violation_step >= 0 ? Json(run.worst_violation_step) : Json(nullptr)},
         {"line_search_halvings", run.num_line_search_halvings},
         {"failed_line_searches", run.num_failed_line_searches},
+        {"limited_corrections", run.num_limited_corrections},
         // Per step, the scaled residual of each iterate: the start, then after every correction.
         {"residual_per_iterate", run.residuals}}},
       {"seconds", seconds},
@@ -207,6 +210,7 @@ Json SceneRunSummaryJson(const Scene& scene, SceneStepper& stepper, const SceneR
                   {"converged", converged_series},
                   {"line_search_halvings", run.line_search_halvings},
                   {"failed_line_searches", run.failed_line_searches},
+                  {"limited_corrections", run.limited_corrections},
                   {"max_constraint_violation", run.constraint_violation},
                   {"max_stretch_violation", run.stretch_violation},
                   {"seconds", stage_series},

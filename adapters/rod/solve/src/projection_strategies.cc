@@ -22,6 +22,11 @@ void ProjectionStrategy::ProjectContacts(const RodStepContext& context, RodState
 
 namespace {
 
+// The trust region of a coupled correction: in one outer iteration a joint's two points move
+// apart by at most this fraction of the shorter segment's length plus the joint's gap
+// (LimitCorrection).
+constexpr double kMaxJointMotionPerLength = 0.5;
+
 // J M^-1 J^T of a contact row for its segments' inverse masses (`inverse_mass_b` null for a
 // ground row).
 double ContactRowInverseMass(const CoupledContactRow& row, const Matrix6& inverse_mass_a,
@@ -623,10 +628,52 @@ void LinearizedProjection::PrepareCorrection(warmstart::Vector* correction) {
     prepared_[first + r] =
         contact_rows_[r].tangent ? delta : std::max(delta, -contact_rows_[r].multiplier);
   }
+  LimitCorrection(&prepared_);
   correction->swap(prepared_);
   // The rows of this linearisation: ApplyCorrection uses their Jacobians for every trial of the
   // line search (Evaluate replaces contact_rows_ at each trial).
   linearized_rows_ = contact_rows_;
+}
+
+void LinearizedProjection::LimitCorrection(warmstart::Vector* prepared) {
+  const int first = 6 * model_.num_joints();
+  for (Vector6& impulse : segment_corrections_) impulse.setZero();
+  for (int r = 0; r < static_cast<int>(contact_rows_.size()); ++r) {
+    if ((*prepared)[first + r] != 0) {
+      AddRowImpulse(contact_rows_[r], (*prepared)[first + r], &segment_corrections_);
+    }
+  }
+  AddJointImpulses(*prepared, &segment_corrections_);
+  // The largest relative motion of a joint's two points, over what it may be: a fraction of the
+  // shorter segment's length plus the joint's present gap (a correction that closes a gap moves
+  // by it). A rigid motion of the rods, however large, is not limited: the linearisation gets
+  // it exactly.
+  const RodState& state = *state_;
+  double largest = 0.0;
+  auto motion = [&](int s) -> Vector6 {
+    if (model_.segments()[s].fixed) return Vector6::Zero();
+    return inverse_masses_[s] * segment_corrections_[s];
+  };
+  for (int j = 0; j < model_.num_joints(); ++j) {
+    const Joint& joint = model_.joints()[j];
+    const Vector6 dp_a = motion(joint.a);
+    const Vector6 dp_b = motion(joint.b);
+    const Vector3 rho_a = state.orientations[joint.a] * joint.joint_point_a;
+    const Vector3 rho_b = state.orientations[joint.b] * joint.joint_point_b;
+    const Vector3 relative = (dp_a.head<3>() + dp_a.tail<3>().cross(rho_a)) -
+                             (dp_b.head<3>() + dp_b.tail<3>().cross(rho_b));
+    const double gap =
+        ((state.positions[joint.a] + rho_a) - (state.positions[joint.b] + rho_b)).norm();
+    const double allowed =
+        kMaxJointMotionPerLength *
+            std::min(model_.segments()[joint.a].length, model_.segments()[joint.b].length) +
+        gap;
+    largest = std::max(largest, relative.norm() / allowed);
+  }
+  if (largest > 1.0) {
+    *prepared /= largest;
+    ++summary_->num_limited_corrections;
+  }
 }
 
 void LinearizedProjection::ApplyCorrection(const warmstart::Vector& correction) {

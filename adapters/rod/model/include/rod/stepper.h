@@ -55,6 +55,10 @@ struct StepSummary {
   /// the residual enough (the best was kept).
   int num_line_search_halvings = 0;
   int num_failed_line_searches = 0;
+  /// Coupled contacts: corrections scaled down before the line search because they would have
+  /// moved a segment end by more than half its segment's length (the trust region of
+  /// LinearizedProjection::LimitCorrection).
+  int num_limited_corrections = 0;
   /// max over rows of |C + alpha_tilde lambda| at the end of the step (stretch rows m,
   /// bend-twist rows 1/m); the nonlinear XPBD residual.
   double max_constraint_violation = 0;

@@ -55,6 +55,7 @@ struct SceneRun {
   int worst_violation_step = -1;
   int num_line_search_halvings = 0;
   int num_failed_line_searches = 0;
+  int num_limited_corrections = 0;
   /// No step ended above the tolerance (always true without one).
   bool Converged() const { return !has_tolerance || num_unconverged_steps == 0; }
   // Per step.
@@ -62,7 +63,7 @@ struct SceneRun {
   std::vector<double> constraint_violation, stretch_violation;
   std::vector<double> residual;  ///< StepSummary::violation: the scaled residual at the end.
   std::vector<std::vector<double>> residuals;  ///< StepSummary::violations (per iterate).
-  std::vector<int> line_search_halvings, failed_line_searches;
+  std::vector<int> line_search_halvings, failed_line_searches, limited_corrections;
   std::vector<bool> converged;
   std::vector<StageSeconds> stage_seconds;
   std::vector<SceneFrame> frames;

@@ -122,6 +122,9 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   // J M^-1 J^T of a contact row at this linearisation.
   double RowInverseMass(const CoupledContactRow& row) const;
   // J^T delta_lambda of the joint rows added to the per-segment generalised impulses.
+  // Scales a prepared coupled correction (joints, then every candidate row) so that no segment
+  // end moves by more than kMaxCorrectionPerLength of its segment's length.
+  void LimitCorrection(warmstart::Vector* prepared);
   void AddJointImpulses(const warmstart::Vector& delta_lambda,
                         std::vector<Vector6>* impulses) const;
   // J^T delta of a contact row added to the per-segment generalised impulses.

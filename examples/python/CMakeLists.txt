@@ -12,7 +12,8 @@ if(NOT no_torch)
 endif()
 # Small sizes: the tests check that the examples run, not what they measure.
 set(arguments_warm_started_sequence --side 32 --systems 8)
-set(arguments_rod_from_python --out ${CMAKE_CURRENT_BINARY_DIR}/rod_from_python.svg)
+set(arguments_rod_from_python --out ${CMAKE_CURRENT_BINARY_DIR}/rod_from_python.svg
+    --trajectory ${CMAKE_CURRENT_BINARY_DIR}/rod_from_python.json)
 set(arguments_train_in_pytorch --trajectories 2 --steps 10 --epochs 1
     --out ${CMAKE_CURRENT_BINARY_DIR}/torch_model.json --rodsim ${CMAKE_BINARY_DIR}/bin/rodsim)
 foreach(example ${examples})

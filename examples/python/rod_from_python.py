@@ -1,7 +1,10 @@
 """A rod stepped from Python, with a plot: the paper's bending rod (scenes/bending_rod.json) falls
 under gravity; the segment centres at every tenth step are drawn as a side view into an SVG (no
-plotting package needed), and the iterations per step are printed. Run from the build tree:
-    PYTHONPATH=build/python /usr/bin/python3 examples/python/rod_from_python.py --out rod.svg
+plotting package needed), and the iterations per step are printed. With --trajectory the run is
+also written as rodsim writes it (trajectory and summary JSON), for `rodsim view`. Run from the
+build tree:
+    PYTHONPATH=build/python /usr/bin/python3 examples/python/rod_from_python.py --out rod.svg \
+        --trajectory rod.json && build/bin/rodsim view --trajectory rod.json --out rod.html
 """
 import argparse
 import pathlib
@@ -34,8 +37,11 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scene", default=str(SCENES / "bending_rod.json"))
     parser.add_argument("--out", default="rod_from_python.svg")
+    parser.add_argument("--trajectory", help="also write the trajectory JSON (and next to it the "
+                        "summary, .summary.json) of the run, as rodsim simulate writes them")
     args = parser.parse_args()
-    sim = ws.rod.Simulator(args.scene)
+    # frame_every keeps every step's state for the trajectory (rodsim's --frame-every).
+    sim = ws.rod.Simulator(args.scene, frame_every=1 if args.trajectory else None)
     positions = sim.positions  # a view: it follows the state, no copies
     shown = [positions[:, :2].copy()]
     iterations = []
@@ -45,6 +51,9 @@ def main():
         if (step + 1) % 10 == 0:
             shown.append(positions[:, :2].copy())
     pathlib.Path(args.out).write_text(svg(shown))
+    if args.trajectory:
+        sim.write_trajectory(args.trajectory)
+        sim.write_summary(pathlib.Path(args.trajectory).with_suffix(".summary.json"))
     print(f"{sim.scene_steps} steps of {sim.num_segments} segments with {sim.solver_name}, "
           f"guess {sim.warm_start_name}: {sum(iterations)} inner iterations "
           f"(min {min(iterations)}, max {max(iterations)} per step); tip at "

@@ -4,7 +4,8 @@ used as the learned guess of the rod simulator from Python and by `rodsim simula
 
 The model is the paper's encoding (dlambda from scratch) trained for a few epochs on the MSE of
 the normalised outputs, gnn's default loss: a demonstration of the interop, not a guess that pays
-(docs/learned_warm_start.md has the trained ones). Run from the build tree:
+(docs/learned_warm_start.md has the trained ones). --levels N trains gnn/'s multilevel network
+instead (graph U-Net, as `rodsim train --levels N --blocks 1`). Run from the build tree:
     PYTHONPATH=build/python /usr/bin/python3 examples/python/train_in_pytorch.py --out model.json
 """
 import argparse
@@ -64,6 +65,8 @@ def main():
     parser.add_argument("--trajectories", type=int, default=8)
     parser.add_argument("--steps", type=int, default=30)
     parser.add_argument("--epochs", type=int, default=3)
+    parser.add_argument("--levels", type=int, default=0,
+                        help="coarse levels at most (0: the paper's single-level network)")
     parser.add_argument("--out", default="torch_model.json")
     parser.add_argument("--rodsim", default=str(ROOT / "build" / "bin" / "rodsim"))
     args = parser.parse_args()
@@ -76,9 +79,12 @@ def main():
     print(f"{len(samples)} samples from {args.trajectories} bending-rod trajectories in "
           f"{time.perf_counter() - start:.1f} s")
     first = samples[0]
-    net = pytorch.GraphNetwork(pytorch.paper_config(
+    config = pytorch.paper_config(
         first["node_features"].shape[1], first["edge_features"].shape[1],
-        first["node_targets"].shape[1], first["edge_targets"].shape[1]), seed=1)
+        first["node_targets"].shape[1], first["edge_targets"].shape[1])
+    if args.levels > 0:
+        config = dict(pytorch.multilevel_config(config, max_num_levels=args.levels), num_blocks=1)
+    net = pytorch.GraphNetwork(config, seed=1)
     fit_normaliser(net, samples)
     start = time.perf_counter()
     train(net, samples, args.epochs, seed=1)

@@ -1,5 +1,6 @@
 // The graph network of gnn/ from Python: load a model file (the project's JSON format), read its
-// architecture, run inference on numpy graphs. The same network serves LearnedWarmStart.
+// architecture, run inference on numpy graphs, and coarsen a graph as the multilevel network does
+// (warmstart.pytorch feeds those levels to torch). The same network serves LearnedWarmStart.
 #include <optional>
 #include <string>
 
@@ -7,6 +8,7 @@
 
 #include "bindings.h"
 #include "gnn/activation.h"
+#include "gnn/graph_hierarchy.h"
 #include "gnn/model_file.h"
 #include "network_handle.h"
 
@@ -46,6 +48,69 @@ std::vector<int> Indices(const py::handle& indices, const char* what) {
     result[k] = static_cast<int>(v);
   }
   return result;
+}
+
+
+template <typename Integer>
+py::array_t<int64_t> IndexArray(const std::vector<Integer>& values) {
+  py::array_t<int64_t> array(static_cast<py::ssize_t>(values.size()));
+  auto view = array.mutable_unchecked<1>();
+  for (size_t k = 0; k < values.size(); ++k) view(k) = values[k];
+  return array;
+}
+
+// The levels of gnn::BuildGraphHierarchy as dicts of int64 arrays (graph_hierarchy.h names them).
+py::list BuildHierarchy(int num_nodes, const py::object& senders_array,
+                        const py::object& receivers_array, int max_num_levels,
+                        int min_coarse_nodes) {
+  if (num_nodes < 0) {
+    throw py::value_error("num_nodes = " + std::to_string(num_nodes) + " must be >= 0");
+  }
+  if (max_num_levels < 0 || max_num_levels > gnn::kMaxNumLevels) {
+    throw py::value_error("max_num_levels = " + std::to_string(max_num_levels) +
+                          " outside the allowed range [0, " + std::to_string(gnn::kMaxNumLevels) +
+                          "]");
+  }
+  if (min_coarse_nodes < 1) {
+    throw py::value_error("min_coarse_nodes = " + std::to_string(min_coarse_nodes) +
+                          " must be >= 1");
+  }
+  const std::vector<int> senders = Indices(senders_array, "senders");
+  const std::vector<int> receivers = Indices(receivers_array, "receivers");
+  if (senders.size() != receivers.size()) {
+    throw py::value_error("senders and receivers: " + std::to_string(senders.size()) + " and " +
+                          std::to_string(receivers.size()) + " entries, expected one per edge");
+  }
+  for (const auto* indices : {&senders, &receivers}) {
+    for (size_t j = 0; j < indices->size(); ++j) {
+      if ((*indices)[j] >= num_nodes) {
+        throw py::value_error(std::string(indices == &senders ? "senders" : "receivers") + "[" +
+                              std::to_string(j) + "] = " + std::to_string((*indices)[j]) +
+                              " is not a node of a graph of " + std::to_string(num_nodes) +
+                              " nodes");
+      }
+    }
+  }
+  gnn::GraphHierarchy hierarchy;
+  {
+    py::gil_scoped_release release;
+    gnn::BuildGraphHierarchy(num_nodes, senders, receivers, {max_num_levels, min_coarse_nodes},
+                             &hierarchy);
+  }
+  py::list levels;
+  for (const gnn::CoarseLevel& level : hierarchy.levels) {
+    py::dict d;
+    d["num_nodes"] = level.num_nodes;
+    d["parent"] = IndexArray(level.parent);
+    d["num_children"] = IndexArray(level.num_children);
+    d["senders"] = IndexArray(level.senders);
+    d["receivers"] = IndexArray(level.receivers);
+    d["edge_pair"] = IndexArray(level.edge_pair);
+    d["pair_size"] = IndexArray(level.pair_size);
+    d["pair_weight"] = IndexArray(level.pair_weight);
+    levels.append(d);
+  }
+  return levels;
 }
 
 }  // namespace
@@ -102,10 +167,22 @@ void BindNetwork(py::module_& module) {
                                config["hidden_width"] = c.hidden_width;
                                config["num_mlp_layers"] = c.num_mlp_layers;
                                config["num_blocks"] = c.num_blocks;
+                               config["hidden_activation"] =
+                                   std::string(gnn::ActivationName(c.hidden_activation));
+                               config["latent_activation"] =
+                                   std::string(gnn::ActivationName(c.latent_activation));
+                               config["output_activation"] =
+                                   std::string(gnn::ActivationName(c.output_activation));
+                               config["aggregation"] =
+                                   std::string(gnn::AggregationName(c.aggregation));
                                config["residual"] = c.residual;
+                               config["max_num_levels"] = c.max_num_levels;
+                               config["min_coarse_nodes"] = c.min_coarse_nodes;
+                               config["num_level_blocks"] = c.num_level_blocks;
                                return config;
                              },
-                             "The architecture's sizes.")
+                             "The architecture (the model file's \"architecture\" keys; "
+                             "max_num_levels 0 is the single-level network).")
       .def_property_readonly("metadata",
                              [](const NetworkHandle& h) {
                                return py::module_::import("json").attr("loads")(
@@ -134,6 +211,16 @@ void BindNetwork(py::module_& module) {
 from senders[j] to receivers[j]. Returns (node_outputs (n, d_v_out), edge_outputs (m, d_e_out)) as
 float32 in physical units. ValueError (the library's message) for a graph the network does not
 fit.)");
+
+  module.def("build_graph_hierarchy", &BuildHierarchy, py::arg("num_nodes"), py::arg("senders"),
+             py::arg("receivers"), py::arg("max_num_levels"), py::arg("min_coarse_nodes") = 4,
+             R"(The coarse levels of the multilevel network for a graph of num_nodes nodes and edges
+senders[j] -> receivers[j] (gnn::BuildGraphHierarchy: greedy heavy-edge matching, docs/gnn.md).
+Returns a list, levels[0] coarsening the graph and levels[k] levels[k - 1], of dicts of int64
+arrays: num_nodes (int), parent (per finer node), num_children (per coarse node, 1 or 2), senders
+and receivers (coarse edges in pairs: 2u goes a -> b, 2u + 1 b -> a), edge_pair (per finer edge
+its pair, -1 inside a coarse node), pair_size (finer edges per pair), pair_weight (original edges
+per pair). ValueError naming the argument for indices out of range or options out of range.)");
 }
 
 }  // namespace warmstart_python

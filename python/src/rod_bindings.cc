@@ -2,9 +2,13 @@
 // scene key, a learned guess from a model file, stepping with the GIL released, and the state as
 // read-only numpy views of the simulator's own arrays (no copies). Wired exactly as
 // `rodsim simulate` wires it (load, set options, check, build, CreateStepper), so that the same
-// scene steps bit for bit the same.
+// scene steps bit for bit the same; the steps are recorded by rodsim's SceneRunRecorder, so the
+// run's summary and trajectory JSON are those rodsim writes.
+#include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -17,6 +21,7 @@
 #include "bindings.h"
 #include "rod/rod_state.h"
 #include "rod/scene.h"
+#include "rod/scene_run.h"
 #include "rod/scene_stepper.h"
 #include "rod/stepper.h"
 
@@ -33,6 +38,9 @@ struct SimulatorHandle {
   std::unique_ptr<rod::SceneStepper> stepper;
   rod::RodState state;
   int num_steps_taken = 0;
+  int frame_every = 0;  // keep every k-th step's frame (rodsim's --frame-every); 0: no frames
+  std::optional<rod::SceneRunRecorder> recorder;  // the run since construction or reset
+  int last_frame_step = 0;  // num_steps_taken when the recorder last kept a frame
   std::mutex mutex;
 };
 
@@ -41,6 +49,61 @@ std::string OptionText(const py::handle& value) {
   if (py::isinstance<py::str>(value)) return value.cast<std::string>();
   // repr of a float is its shortest round trip; ints print as they are.
   return py::repr(value).cast<std::string>();
+}
+
+// A scene built in Python as the JSON document ParseScene reads: dicts with str keys, lists and
+// tuples, str, bool, int, float, None, and numpy scalars and arrays (as their .tolist()). Python
+// ints and floats become JSON integers and floats, as the file's `0` and `0.0` do, so a dict equal
+// to a file's json.load parses to the same scene. ValueError naming the key path for anything
+// JSON cannot hold (NaN, inf, another type, a non-str key).
+nlohmann::json JsonFromPython(const py::handle& value, const std::string& source,
+                              const std::string& path) {
+  const auto fail = [&](const std::string& problem) {
+    return py::value_error(source + ": " + (path.empty() ? "<root>" : path) + ": " + problem);
+  };
+  if (value.is_none()) return nullptr;
+  if (py::isinstance<py::bool_>(value)) return value.cast<bool>();
+  if (py::isinstance<py::int_>(value)) {
+    try {
+      return value.cast<long long>();
+    } catch (const py::cast_error&) {
+      throw fail("integer " + py::repr(value).cast<std::string>() + " out of range");
+    }
+  }
+  if (py::isinstance<py::float_>(value)) {
+    const double number = value.cast<double>();
+    if (!std::isfinite(number)) {
+      throw fail(py::repr(value).cast<std::string>() + " is not a JSON number (NaN and inf "
+                 "cannot be scene values)");
+    }
+    return number;
+  }
+  if (py::isinstance<py::str>(value)) return value.cast<std::string>();
+  if (py::isinstance<py::dict>(value)) {
+    nlohmann::json object = nlohmann::json::object();
+    for (const auto& [key, item] : py::reinterpret_borrow<py::dict>(value)) {
+      if (!py::isinstance<py::str>(key)) {
+        throw fail("key " + py::repr(key).cast<std::string>() + " is not a str");
+      }
+      const std::string name = key.cast<std::string>();
+      object[name] = JsonFromPython(item, source, path.empty() ? name : path + "." + name);
+    }
+    return object;
+  }
+  if (py::isinstance<py::list>(value) || py::isinstance<py::tuple>(value)) {
+    nlohmann::json array = nlohmann::json::array();
+    const py::sequence items = py::reinterpret_borrow<py::sequence>(value);
+    for (size_t i = 0; i < items.size(); ++i) {
+      array.push_back(JsonFromPython(items[i], source, path + "[" + std::to_string(i) + "]"));
+    }
+    return array;
+  }
+  // numpy scalars and arrays (numpy.float64, an array of positions): their Python values.
+  if (py::isinstance<py::array>(value) || py::hasattr(value, "dtype")) {
+    return JsonFromPython(value.attr("tolist")(), source, path);
+  }
+  throw fail("a " + py::str(py::type::of(value).attr("__name__")).cast<std::string>() +
+             " is not a scene value (expected dict, list, str, bool, int, float or None)");
 }
 
 void CreateStepper(SimulatorHandle* sim) {
@@ -55,19 +118,31 @@ void CreateStepper(SimulatorHandle* sim) {
   const rod::RodState initial = rod::MakeInitialState(sim->model);
   sim->state = initial;
   sim->num_steps_taken = 0;
+  sim->recorder.emplace(*sim->stepper, sim->state, sim->frame_every > 0);
+  sim->last_frame_step = 0;
 }
 
 std::shared_ptr<SimulatorHandle> MakeSimulator(const py::object& scene, const py::dict& options,
                                                const py::object& model,
-                                               const py::object& combine_with) {
+                                               const py::object& combine_with,
+                                               const py::object& source_name,
+                                               std::optional<int> frame_every) {
   auto sim = std::make_shared<SimulatorHandle>();
+  if (frame_every.has_value()) {
+    sim->frame_every = *frame_every;
+    if (sim->frame_every < 1) {
+      throw py::value_error("frame_every = " + std::to_string(sim->frame_every) +
+                            " must be >= 1 (or None: no trajectory frames)");
+    }
+  }
   std::string error;
   if (py::isinstance<py::dict>(scene)) {
-    const std::string text = py::module_::import("json").attr("dumps")(scene).cast<std::string>();
-    if (!rod::ParseScene(nlohmann::json::parse(text), "<dict>", &sim->scene, &error)) {
+    const std::string source = source_name.is_none() ? "<dict>" : source_name.cast<std::string>();
+    if (!rod::ParseScene(JsonFromPython(scene, source, ""), source, &sim->scene, &error)) {
       throw py::value_error(error);
     }
   } else {
+    if (!source_name.is_none()) throw py::value_error("source: only for a scene given as a dict");
     const std::string path = py::str(scene).cast<std::string>();  // str or os.PathLike
     if (!rod::LoadSceneFile(path, &sim->scene, &error)) throw py::value_error(error);
   }
@@ -115,14 +190,24 @@ std::vector<rod::StepSummary> Step(SimulatorHandle& sim, int num_steps) {
   summaries.reserve(num_steps);
   py::gil_scoped_release release;
   std::lock_guard<std::mutex> lock(sim.mutex);
+  const auto start = std::chrono::steady_clock::now();
   const void* storage[] = {sim.state.positions.data(), sim.state.orientations.data(),
                            sim.state.velocities.data(), sim.state.angular_velocities.data(),
                            sim.state.multipliers.data()};
   for (int k = 0; k < num_steps; ++k) {
     summaries.push_back(sim.stepper->Step(&sim.state));
+    const rod::StepSummary& summary = summaries.back();
     ++sim.num_steps_taken;
-    if (!summaries.back().finite) break;
+    // RunScene's rule: every k-th step and a non-finite state; the last step is added when the
+    // trajectory is written (Trajectory below).
+    const bool frame = sim.frame_every > 0 &&
+                       (!summary.finite || sim.num_steps_taken % sim.frame_every == 0);
+    sim.recorder->AddStep(summary, *sim.stepper, sim.state, frame);
+    if (frame) sim.last_frame_step = sim.num_steps_taken;
+    if (!summary.finite) break;
   }
+  sim.recorder->run().total_seconds +=
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const void* after[] = {sim.state.positions.data(), sim.state.orientations.data(),
                          sim.state.velocities.data(), sim.state.angular_velocities.data(),
                          sim.state.multipliers.data()};
@@ -149,6 +234,47 @@ py::array View(const py::object& owner, const double* data, py::ssize_t count, p
   }
   array.attr("setflags")(py::arg("write") = false);
   return array;
+}
+
+py::object PythonFromJson(const nlohmann::json& json) {
+  return py::module_::import("json").attr("loads")(json.dump());
+}
+
+// The summary JSON of the run so far. Called with the GIL released: the simulator's lock is only
+// ever taken without it (Step holds the lock while it waits for the GIL back).
+nlohmann::json Summary(SimulatorHandle& sim) {
+  std::lock_guard<std::mutex> lock(sim.mutex);
+  return rod::SceneRunSummaryJson(sim.scene, *sim.stepper, sim.recorder->run(), "");
+}
+
+// The trajectory JSON of the run so far, ending with the current state as rodsim's ends with its
+// last step (added for the call, so that stepping on keeps the frame_every rule). GIL released.
+nlohmann::json Trajectory(SimulatorHandle& sim) {
+  std::lock_guard<std::mutex> lock(sim.mutex);
+  if (sim.frame_every == 0) {
+    throw py::value_error("trajectory: no frames were kept: create the Simulator with "
+                          "frame_every=k (rodsim's --frame-every)");
+  }
+  rod::SceneRun& run = sim.recorder->run();
+  const bool add_last = sim.last_frame_step != sim.num_steps_taken;
+  if (add_last) sim.recorder->AddFrame(*sim.stepper, sim.state);
+  nlohmann::json trajectory = rod::SceneRunTrajectoryJson(sim.scene, sim.model, run);
+  if (add_last) run.frames.pop_back();
+  return trajectory;
+}
+
+// Writes `content` to `path` as rodsim writes its outputs (through a temporary file, renamed).
+void WriteText(const std::string& path, const std::string& content) {
+  const std::string temporary = path + ".tmp";
+  {
+    std::ofstream out(temporary, std::ios::binary);
+    out << content;
+    if (!out) throw py::value_error(path + ": cannot write the file");
+  }
+  if (std::rename(temporary.c_str(), path.c_str()) != 0) {
+    std::remove(temporary.c_str());
+    throw py::value_error(path + ": cannot write the file");
+  }
 }
 
 py::dict StageSecondsDict(const rod::StageSeconds& s) {
@@ -204,13 +330,17 @@ void BindRod(py::module_& parent) {
       module, "Simulator",
       R"(A rod scene ready to step, wired as `rodsim simulate` wires it.
 
-scene: a scene file path (docs/scenes.md) or the scene as a dict. options: {scene key: value},
+scene: a scene file path (docs/scenes.md) or the scene as a dict with the file's keys (built in
+code or json.load-ed; numpy values allowed), read by the same parser with the same messages, which
+name `source` (default "<dict>") where they would name the file. options: {scene key: value},
 e.g. {"solver.relative_tolerance": 1e-8, "warm_start.type": "projection"}, each checked by the
 schema that declares it. model: a model file for the learned guess (as rodsim --model),
-combine_with: a classical guess combined with it (as --combine-with). Bad input raises ValueError
-with rodsim's message.)")
+combine_with: a classical guess combined with it (as --combine-with). frame_every: keep every k-th
+step's state for trajectory() (as --frame-every; None keeps none). Every step is recorded for
+summary(). Bad input raises ValueError with rodsim's message.)")
       .def(py::init(&MakeSimulator), py::arg("scene"), py::arg("options") = py::dict(),
-           py::kw_only(), py::arg("model") = py::none(), py::arg("combine_with") = py::none())
+           py::kw_only(), py::arg("model") = py::none(), py::arg("combine_with") = py::none(),
+           py::arg("source") = py::none(), py::arg("frame_every") = py::none())
       .def(
           "step", [](SimulatorHandle& sim) { return Step(sim, 1).front(); },
           "Advances one time step (GIL released); returns its StepSummary.")
@@ -225,11 +355,55 @@ with rodsim's message.)")
       .def(
           "reset",
           [](SimulatorHandle& sim) {
+            py::gil_scoped_release release;  // the lock is only taken without the GIL
             std::lock_guard<std::mutex> lock(sim.mutex);
             CreateStepper(&sim);
           },
-          "Back to the rest pose with a fresh stepper (warm-start history forgotten). Views taken "
-          "before stay valid and show the new state.")
+          "Back to the rest pose with a fresh stepper (warm-start history forgotten) and a new "
+          "run for summary() and trajectory(). Views taken before stay valid and show the new "
+          "state.")
+      .def(
+          "summary",
+          [](SimulatorHandle& sim) {
+            nlohmann::json summary;
+            {
+              py::gil_scoped_release release;
+              summary = Summary(sim);
+            }
+            return PythonFromJson(summary);
+          },
+          "The run since construction or reset() as a dict: the summary JSON of `rodsim simulate "
+          "--summary` (docs/rod_simulator.md), from the same writer; seconds.total is the wall "
+          "time spent in step() and run().")
+      .def(
+          "write_summary",
+          [](SimulatorHandle& sim, const py::object& path) {
+            const std::string file = py::str(path).cast<std::string>();
+            py::gil_scoped_release release;
+            WriteText(file, Summary(sim).dump(2) + "\n");
+          },
+          py::arg("path"), "Writes summary() as `rodsim simulate --summary` writes it.")
+      .def(
+          "trajectory",
+          [](SimulatorHandle& sim) {
+            nlohmann::json trajectory;
+            {
+              py::gil_scoped_release release;
+              trajectory = Trajectory(sim);
+            }
+            return PythonFromJson(trajectory);
+          },
+          "The kept frames and the current state as a dict: the trajectory JSON of `rodsim "
+          "simulate --trajectory` (docs/rod_simulator.md). Needs frame_every.")
+      .def(
+          "write_trajectory",
+          [](SimulatorHandle& sim, const py::object& path) {
+            const std::string file = py::str(path).cast<std::string>();
+            py::gil_scoped_release release;
+            WriteText(file, Trajectory(sim).dump() + "\n");
+          },
+          py::arg("path"),
+          "Writes trajectory() as `rodsim simulate --trajectory` writes it, for `rodsim view`.")
       .def_property_readonly("num_steps_taken",
                              [](const SimulatorHandle& s) { return s.num_steps_taken; })
       .def_property_readonly("scene_steps", [](const SimulatorHandle& s) { return s.scene.num_steps; },

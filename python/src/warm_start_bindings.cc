@@ -1,7 +1,8 @@
 // Warm starts as Python objects that persist across a sequence of solves: every classical guess,
-// their Galerkin combination, a Python callable, and the learned guess of a graph network with a
-// Python encoding. Every guess goes through WarmStart::PredictGuess and so through the library's
-// safeguard (wrong size or non-finite: zero; optional energy-optimal scaling).
+// their Galerkin combination, one warm start per outer iteration of a nonlinear solve, a Python
+// callable, and the learned guess of a graph network with a Python encoding. Every guess goes
+// through WarmStart::PredictGuess and so through the library's safeguard (wrong size or
+// non-finite: zero; optional energy-optimal scaling).
 #include <memory>
 #include <string>
 #include <utility>
@@ -156,6 +157,32 @@ class PythonEncoding final : public bridge::GraphEncoding {
   std::shared_ptr<PendingError> pending_;
 };
 
+// A slot of an OuterIterationWarmStart that is a warm start Python also holds: the composite owns
+// its slots, so it owns this forwarder, which shares the Python object's warm start. The slot's
+// own safeguard and counters apply (the composite's safeguard then sees a finite guess).
+class SharedSlot final : public warmstart::WarmStart {
+ public:
+  explicit SharedSlot(std::shared_ptr<warmstart::WarmStart> slot) : slot_(std::move(slot)) {}
+  std::string Name() const override { return slot_->Name(); }
+
+ protected:
+  void DoPredictGuess(const LinearOperator& op, const Vector& rhs, Vector* guess) override {
+    slot_->PredictGuess(op, rhs, guess);
+  }
+  void DoObserveSolution(const LinearOperator& op, const Vector& rhs,
+                         const Vector& solution) override {
+    slot_->ObserveSolution(op, rhs, solution);
+  }
+  void DoReset() override { slot_->Reset(); }
+  bool DoHasInformedGuess(int size) const override { return slot_->HasInformedGuess(size); }
+  void DoBeginOuterIteration(int outer_iteration) override {
+    slot_->BeginOuterIteration(outer_iteration);
+  }
+
+ private:
+  std::shared_ptr<warmstart::WarmStart> slot_;
+};
+
 std::shared_ptr<WarmStartHandle> Wrap(std::shared_ptr<warmstart::WarmStart> warm_start,
                                       bool energy_optimal_scaling) {
   auto handle = std::make_shared<WarmStartHandle>();
@@ -239,6 +266,52 @@ void BindWarmStarts(py::module_& module) {
              w.RethrowPending();
            },
            "Forgets the history.")
+      .def(
+          "begin_outer_iteration",
+          [](WarmStartHandle& w, int outer_iteration) {
+            if (outer_iteration < 0) {
+              throw py::value_error("outer_iteration = " + std::to_string(outer_iteration) +
+                                    " must be >= 0");
+            }
+            py::gil_scoped_release release;
+            std::lock_guard<std::mutex> lock(w.mutex);
+            w.warm_start->BeginOuterIteration(outer_iteration);
+          },
+          py::arg("outer_iteration"),
+          "Says which outer iteration of a nonlinear solve the next solves are for (0: the first "
+          "system of a step), as the library's outer loop does before each solve. "
+          "OuterIterationWarmStart picks its slot by it; other warm starts ignore it.")
+      .def(
+          "has_informed_guess",
+          [](WarmStartHandle& w, int size) {
+            py::gil_scoped_release release;
+            std::lock_guard<std::mutex> lock(w.mutex);
+            return w.warm_start->HasInformedGuess(size);
+          },
+          py::arg("size"),
+          "Whether a guess for `size` unknowns would come from history or a model rather than "
+          "the zero fallback.")
+      .def_property_readonly(
+          "slots",
+          [](WarmStartHandle& w) {
+            if (dynamic_cast<warmstart::OuterIterationWarmStart*>(w.warm_start.get()) == nullptr) {
+              throw py::attribute_error("slots: only an OuterIterationWarmStart has slots");
+            }
+            return w.members;
+          },
+          "An OuterIterationWarmStart's slots (the objects it was given), slot k serving outer "
+          "iteration k and the last every later one.")
+      .def_property_readonly(
+          "current_slot",
+          [](WarmStartHandle& w) {
+            const auto* outer =
+                dynamic_cast<warmstart::OuterIterationWarmStart*>(w.warm_start.get());
+            if (outer == nullptr) {
+              throw py::attribute_error("current_slot: only an OuterIterationWarmStart has slots");
+            }
+            return outer->current_slot();
+          },
+          "The slot begin_outer_iteration selected (OuterIterationWarmStart).")
       .def("__repr__",
            [](WarmStartHandle& w) { return "<warmstart.WarmStart " + w.warm_start->Name() + ">"; });
 
@@ -290,6 +363,40 @@ Options are checked with the library's messages.)");
       "The best guess in the A-norm within the span of the members' guesses (never worse than "
       "any member). The members are shared, not copied: do not solve with them elsewhere at the "
       "same time.");
+
+  module.def(
+      "OuterIterationWarmStart",
+      [](const std::vector<std::shared_ptr<WarmStartHandle>>& slots, bool energy_optimal_scaling) {
+        if (slots.empty()) throw py::value_error("OuterIterationWarmStart needs at least one slot");
+        std::vector<std::unique_ptr<warmstart::WarmStart>> forwarders;
+        for (size_t k = 0; k < slots.size(); ++k) {
+          if (slots[k] == nullptr) {
+            throw py::value_error("OuterIterationWarmStart: slot " + std::to_string(k) +
+                                  " is None");
+          }
+          for (size_t j = 0; j < k; ++j) {
+            if (slots[j] == slots[k]) {
+              throw py::value_error("OuterIterationWarmStart: slots " + std::to_string(j) +
+                                    " and " + std::to_string(k) +
+                                    " are the same object (each slot keeps its own history; "
+                                    "create one warm start per slot)");
+            }
+          }
+          forwarders.push_back(std::make_unique<SharedSlot>(slots[k]->warm_start));
+        }
+        auto handle = Wrap(std::make_shared<warmstart::OuterIterationWarmStart>(
+                               std::move(forwarders)),
+                           energy_optimal_scaling);
+        handle->members = slots;
+        return handle;
+      },
+      py::arg("slots"), py::kw_only(), py::arg("energy_optimal_scaling") = false,
+      R"(One warm start per outer iteration of a nonlinear solve
+(warmstart::OuterIterationWarmStart): slot k serves outer iteration k and the last slot every later one, selected by
+begin_outer_iteration(k) before each solve, so that "previous" in slot k is the last step's
+solution of the same outer iteration. Each slot observes only the solutions of the systems it
+predicted for. The slots are shared, not copied: do not solve with them elsewhere at the same time.
+E.g. OuterIterationWarmStart([ClassicalWarmStart("previous") for _ in range(4)]).)");
 
   module.def(
       "CallableWarmStart",

@@ -20,9 +20,11 @@ from ._core import (
     GraphNetwork,
     LearnedWarmStart,
     Matrix,
+    OuterIterationWarmStart,
     SolveSummary,
     Solver,
     WarmStart,
+    build_graph_hierarchy,
     preconditioners,
     warm_start_types,
 )
@@ -30,8 +32,9 @@ from . import rod
 
 __all__ = [
     "CallableWarmStart", "Cholmod", "ClassicalWarmStart", "ConjugateGradient",
-    "DeflatedConjugateGradient", "GalerkinCombination", "GaussSeidel", "GraphNetwork", "LearnedWarmStart", "Matrix",
-    "SolveSummary", "Solver", "WarmStart", "preconditioners", "warm_start_types", "rod", "solve",
+    "DeflatedConjugateGradient", "GalerkinCombination", "GaussSeidel", "GraphNetwork",
+    "LearnedWarmStart", "Matrix", "OuterIterationWarmStart", "SolveSummary", "Solver", "WarmStart",
+    "build_graph_hierarchy", "preconditioners", "warm_start_types", "rod", "solve",
 ]
 
 

@@ -162,3 +162,158 @@ def test_generate_rejects_bad_options():
         ws.rod.generate("bridge")
     with pytest.raises(ValueError, match="encoding"):
         ws.rod.generate(encoding={"target": "everything"})
+
+
+# Scenes built in code: a dict with the scene file's keys, read by the same parser.
+@pytest.mark.parametrize("scene, steps", [("bending_rod.json", 60), ("helix_on_ground.json", 40),
+                                          ("rod_on_rod.json", 30), ("tree.json", 3)])
+def test_a_dict_equal_to_a_scene_file_steps_bit_for_bit_as_the_file(scene, steps):
+    path = SCENES / scene
+    from_file = ws.rod.Simulator(path, {"steps": steps})
+    from_dict = ws.rod.Simulator(json.loads(path.read_text()), {"steps": steps})
+    assert from_dict.scene == from_file.scene
+    assert from_dict.solver_name == from_file.solver_name
+    for _ in range(steps):
+        ours, theirs = from_dict.step(), from_file.step()
+        assert ours.num_inner_iterations == theirs.num_inner_iterations
+        assert ours.violations == theirs.violations
+        for name in ("positions", "orientations", "velocities", "angular_velocities",
+                     "multipliers"):
+            assert np.array_equal(getattr(from_dict, name), getattr(from_file, name)), name
+    assert from_dict.time == from_file.time
+
+
+def two_rods_scene(vector=lambda *v: list(v)):
+    """A scene written in code: two straight rods under gravity, one of them pinned at both ends."""
+    rod = {"shape": "straight", "segments": 12, "length": 1.5, "radius": 0.02, "density": 800,
+           "young_modulus": 2e5, "torsion_modulus": 8e4, "direction": vector(1.0, 0.0, 0.0)}
+    return {"time_step": 0.01, "steps": 20, "gravity": vector(0.0, -9.81, 0.0),
+            "solver": {"type": "cg", "relative_tolerance": 1e-8, "outer_iterations": 3},
+            "warm_start": {"type": "projection"},
+            "rods": [dict(rod, origin=vector(0.0, 0.0, 0.0), fixed="first"),
+                     dict(rod, origin=vector(0.0, 0.5, 0.0), fixed="both")]}
+
+
+def test_a_scene_built_in_code_with_numpy_values_steps_as_its_json_file(tmp_path):
+    path = tmp_path / "two_rods.json"
+    path.write_text(json.dumps(two_rods_scene()))
+    from_file = ws.rod.Simulator(path)
+    from_numpy = ws.rod.Simulator(two_rods_scene(lambda *v: np.array(v)), source="two rods")
+    assert from_numpy.num_segments == 24 and len(from_numpy.rods) == 2
+    from_numpy.run(), from_file.run()
+    assert np.array_equal(from_numpy.positions, from_file.positions)
+    assert np.array_equal(from_numpy.multipliers, from_file.multipliers)
+    assert from_numpy.summary()["scene"] == "two rods"
+
+
+@pytest.mark.parametrize("change", [
+    lambda s: s["rods"][1].update(radius=-0.02),
+    lambda s: s["rods"][0].update(colour="red"),
+    lambda s: s["solver"].update(type="magic"),
+    lambda s: s.update(steps=2.5),
+    lambda s: s.update(gravity=[0, -9.81]),
+    lambda s: s.pop("rods"),
+], ids=["range", "unknown key", "choice", "type", "shape", "no rods"])
+def test_a_bad_dict_scene_raises_the_file_message_naming_the_key(tmp_path, change):
+    scene = two_rods_scene()
+    change(scene)
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(scene))
+    with pytest.raises(ValueError) as from_file:
+        ws.rod.Simulator(path)
+    with pytest.raises(ValueError) as from_dict:
+        ws.rod.Simulator(scene)
+    assert str(from_dict.value) == str(from_file.value).replace(str(path), "<dict>")
+
+
+def test_values_json_cannot_hold_are_refused_naming_the_key():
+    scene = two_rods_scene()
+    scene["rods"][0]["length"] = float("nan")
+    with pytest.raises(ValueError, match=r"^<dict>: rods\[0\].length: nan is not a JSON number"):
+        ws.rod.Simulator(scene)
+    scene = two_rods_scene()
+    scene["gravity"] = {1, 2}
+    with pytest.raises(ValueError, match="^my scene: gravity: a set is not a scene value"):
+        ws.rod.Simulator(scene, source="my scene")
+    with pytest.raises(ValueError, match=r"^<dict>: <root>: key 3 is not a str"):
+        ws.rod.Simulator({3: 1})
+    with pytest.raises(ValueError, match="source: only for a scene given as a dict"):
+        ws.rod.Simulator(SCENES / "bending_rod.json", source="x")
+
+
+# The run's summary and trajectory, from rodsim's own writers.
+def without_times(value):
+    """The summary without its wall times (the only fields two identical runs do not share)."""
+    if isinstance(value, dict):
+        return {k: without_times(v) for k, v in value.items()
+                if k not in ("seconds", "analysis_seconds")}
+    return value
+
+
+@pytest.mark.parametrize("scene, steps, frame_every", [("bending_rod.json", 30, 1),
+                                                       ("bending_rod.json", 30, 7),
+                                                       ("helix_on_ground.json", 25, 4)])
+def test_a_python_run_writes_the_summary_and_trajectory_rodsim_writes(tmp_path, scene, steps,
+                                                                      frame_every):
+    trajectory, summary = tmp_path / "trajectory.json", tmp_path / "summary.json"
+    subprocess.run([program("rodsim"), "simulate", "--scene", str(SCENES / scene), "--steps",
+                    str(steps), "--frame-every", str(frame_every), "--trajectory", str(trajectory),
+                    "--summary", str(summary), "--quiet"], check=True, capture_output=True)
+    sim = ws.rod.Simulator(SCENES / scene, frame_every=frame_every)
+    sim.run(steps // 2)
+    for _ in range(steps - steps // 2):
+        sim.step()  # stepped from Python, one call at a time
+    sim.write_trajectory(tmp_path / "python_trajectory.json")
+    assert (tmp_path / "python_trajectory.json").read_bytes() == trajectory.read_bytes()
+    assert sim.trajectory() == json.loads(trajectory.read_text())
+    ours, theirs = sim.summary(), json.loads(summary.read_text())
+    assert without_times(ours) == without_times(theirs)
+    assert ours["seconds"].keys() == theirs["seconds"].keys()
+    assert 0 < ours["seconds"]["total"]
+    sim.write_summary(tmp_path / "python_summary.json")
+    assert without_times(json.loads((tmp_path / "python_summary.json").read_text())) == \
+        without_times(theirs)
+
+
+def test_the_trajectory_follows_resets_and_needs_frames(tmp_path):
+    sim = ws.rod.Simulator(SCENES / "bending_rod.json", frame_every=2)
+    sim.run(3)
+    frames = sim.trajectory()["frames"]
+    assert [f["time"] for f in frames] == pytest.approx([0, 0.04, 0.06])  # every 2nd and the last
+    sim.step()
+    assert len(sim.trajectory()["frames"]) == 3  # steps 2 and 4: the last is a kept one
+    assert sim.summary()["steps"] == 4
+    sim.reset()
+    assert sim.summary()["steps"] == 0 and len(sim.trajectory()["frames"]) == 1
+    with pytest.raises(ValueError,
+                       match="no frames were kept: create the Simulator with frame_every"):
+        ws.rod.Simulator(SCENES / "bending_rod.json").trajectory()
+    with pytest.raises(ValueError, match="frame_every = 0 must be >= 1"):
+        ws.rod.Simulator(SCENES / "bending_rod.json", frame_every=0)
+    with pytest.raises(ValueError, match="cannot write the file"):
+        sim.write_summary(tmp_path / "missing" / "summary.json")
+
+
+def test_rodsim_view_reads_a_python_run(tmp_path):
+    sim = ws.rod.Simulator(SCENES / "bending_rod.json", frame_every=1)
+    sim.run(10)
+    sim.write_trajectory(tmp_path / "t.json")
+    sim.write_summary(tmp_path / "s.json")
+    view = lambda trajectory: subprocess.run(
+        [program("rodsim"), "view", "--trajectory", str(trajectory), "--summary",
+         str(tmp_path / "s.json"), "--out", str(tmp_path / "page.html")],
+        capture_output=True, text=True)
+    result = view(tmp_path / "t.json")
+    # rodsim view checks the trajectory and summary before it makes the page; a rodsim built
+    # without the viewer (no node_modules) stops only then, so reaching that error means the
+    # files passed the checks.
+    if result.returncode != 0:
+        assert "built without the viewer" in result.stderr, result.stderr
+    else:
+        assert (tmp_path / "page.html").stat().st_size > 0
+    broken = json.loads((tmp_path / "t.json").read_text())
+    del broken["frames"][3]["positions"]
+    (tmp_path / "broken.json").write_text(json.dumps(broken))
+    result = view(tmp_path / "broken.json")
+    assert result.returncode == 1 and "broken.json" in result.stderr
+    assert "built without the viewer" not in result.stderr

@@ -135,3 +135,83 @@ def test_predict_and_observe_can_be_called_directly(systems):
     assert np.array_equal(guess, x)
     previous.observe(A, b, np.full(b.size, np.inf))
     assert previous.num_ignored_observations == 1
+
+
+def outer_iteration_systems(num_steps=4, num_outer=3, n=40, seed=5):
+    """A nonlinear solve's systems: per step, outer iterations whose right-hand sides shrink by
+    orders of magnitude (the corrections of Newton-like iterations), slowly changing over steps."""
+    rng = np.random.default_rng(seed)
+    laplacian = sp.diags([-1.0, 2.0, -1.0], [-1, 0, 1], shape=(n, n), format="csr")
+    shapes = [rng.standard_normal(n) for _ in range(num_outer)]
+    return [[((laplacian + sp.diags(np.full(n, 0.1 + 0.01 * s))).tocsr(),
+              10.0 ** (-3 * k) * (shapes[k] + 0.05 * s))
+             for k in range(num_outer)] for s in range(num_steps)]
+
+
+def test_one_warm_start_per_outer_iteration_keeps_one_history_per_slot():
+    steps = outer_iteration_systems()
+    slots = [ws.ClassicalWarmStart("previous") for _ in range(3)]
+    outer = ws.OuterIterationWarmStart(slots)
+    assert outer.name == "previous" and outer.slots == slots
+    assert not outer.has_informed_guess(40)
+    solver = ws.ConjugateGradient()
+    solutions = []
+    for s, systems in enumerate(steps):
+        solutions.append([])
+        for k, (A, b) in enumerate(systems):
+            outer.begin_outer_iteration(k)
+            assert outer.current_slot == k
+            guess, status = outer.predict(A, b)
+            # Slot k's "previous" is the last step's solution of the same outer iteration.
+            expected = solutions[s - 1][k] if s > 0 else np.zeros(40)
+            assert np.array_equal(guess, expected)
+            x, summary = solver.solve(A, b, warm_start=outer, relative_tolerance=1e-10)
+            assert summary.converged
+            solutions[-1].append(x)
+    assert outer.has_informed_guess(40)
+    assert [slot.num_predictions for slot in slots] == [2 * len(steps)] * 3
+    outer.begin_outer_iteration(7)  # later outer iterations: the last slot
+    assert outer.current_slot == 2
+    outer.reset()
+    assert not any(slot.has_informed_guess(40) for slot in slots)
+
+
+def test_per_slot_history_beats_one_shared_history():
+    steps = outer_iteration_systems(num_steps=6)
+    solver = ws.ConjugateGradient()
+    def total_iterations(warm_start):
+        total = 0
+        for systems in steps:
+            for k, (A, b) in enumerate(systems):
+                warm_start.begin_outer_iteration(k)  # ignored by a plain warm start
+                total += solver.solve(A, b, warm_start=warm_start,
+                                      relative_tolerance=1e-8)[1].num_iterations
+        return total
+    per_slot = total_iterations(
+        ws.OuterIterationWarmStart([ws.ClassicalWarmStart("previous") for _ in range(3)]))
+    shared = total_iterations(ws.ClassicalWarmStart("previous"))
+    assert per_slot < shared
+
+
+def test_outer_iteration_slots_mix_kinds_and_report_callback_errors():
+    calls = []
+    def predict(A, b):
+        calls.append(b.size)
+        raise RuntimeError("slot 0 failed")
+    outer = ws.OuterIterationWarmStart([ws.CallableWarmStart(predict, name="mine"),
+                                        ws.ClassicalWarmStart("zero")])
+    assert outer.name == "mine, later zero"
+    A, b = outer_iteration_systems()[0][0]
+    outer.begin_outer_iteration(0)
+    with pytest.raises(RuntimeError, match="slot 0 failed"):
+        ws.ConjugateGradient().solve(A, b, warm_start=outer)
+    assert calls == [40]
+    with pytest.raises(ValueError, match="needs at least one slot"):
+        ws.OuterIterationWarmStart([])
+    previous = ws.ClassicalWarmStart("previous")
+    with pytest.raises(ValueError, match="slots 0 and 1 are the same object"):
+        ws.OuterIterationWarmStart([previous, previous])
+    with pytest.raises(ValueError, match="outer_iteration = -1 must be >= 0"):
+        outer.begin_outer_iteration(-1)
+    with pytest.raises(AttributeError, match="only an OuterIterationWarmStart has slots"):
+        previous.slots

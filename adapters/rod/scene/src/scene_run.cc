@@ -51,78 +51,91 @@ Json ContactsJson(const RodContactHandler* contacts) {
 
 }  // namespace
 
-SceneRun RunScene(SceneStepper& stepper, RodState* state, const SceneRunOptions& options) {
+SceneRunRecorder::SceneRunRecorder(const SceneStepper& stepper, const RodState& state,
+                                   bool keep_frames)
+    : keep_frames_(keep_frames) {
   const RodModel& model = stepper.model();
-  SceneRun run;
-  std::vector<double> rest_lengths(model.num_rods());
+  initial_lengths_.resize(model.num_rods());
   for (int r = 0; r < model.num_rods(); ++r) {
-    rest_lengths[r] = PolylineLength(RodPolyline(model, *state, r));
+    initial_lengths_[r] = PolylineLength(RodPolyline(model, state, r));
   }
-  run.max_relative_length_change.assign(model.num_rods(), 0.0);
-  auto record = [&]() {
-    SceneFrame frame;
-    frame.state = *state;
-    if (stepper.contacts() != nullptr) frame.contacts = stepper.contacts()->ActiveContacts();
-    run.frames.push_back(std::move(frame));
-  };
-  if (options.keep_frames) record();
+  run_.max_relative_length_change.assign(model.num_rods(), 0.0);
+  AddFrame(stepper, state);
+}
+
+void SceneRunRecorder::AddFrame(const SceneStepper& stepper, const RodState& state) {
+  if (!keep_frames_) return;
+  SceneFrame frame;
+  frame.state = state;
+  if (stepper.contacts() != nullptr) frame.contacts = stepper.contacts()->ActiveContacts();
+  run_.frames.push_back(std::move(frame));
+}
+
+void SceneRunRecorder::AddStep(const StepSummary& summary, const SceneStepper& stepper,
+                               const RodState& state, bool record_frame) {
+  SceneRun& run = run_;
+  const RodModel& model = stepper.model();
+  const int step = run.num_steps;
+  ++run.num_steps;
+  run.seconds.Add(summary.seconds);
+  run.inner_iterations.push_back(summary.num_inner_iterations);
+  run.outer_iterations.push_back(summary.num_outer_iterations);
+  run.num_inner_iterations += summary.num_inner_iterations;
+  run.num_unconverged_solves += summary.num_unconverged_solves;
+  run.num_failed_solves += summary.num_failed_solves;
+  run.num_failed_local_solves += summary.num_failed_local_solves;
+  run.has_tolerance = summary.has_tolerance;
+  if (summary.has_tolerance && !summary.converged) {
+    if (run.num_unconverged_steps == 0) run.first_unconverged_step = step;
+    ++run.num_unconverged_steps;
+  }
+  if (run.worst_violation_step < 0 || summary.violation > run.worst_violation) {
+    run.worst_violation = summary.violation;
+    run.worst_violation_step = step;
+  }
+  run.num_line_search_halvings += summary.num_line_search_halvings;
+  run.num_failed_line_searches += summary.num_failed_line_searches;
+  run.residual.push_back(summary.violation);
+  run.residuals.push_back(summary.violations);
+  run.line_search_halvings.push_back(summary.num_line_search_halvings);
+  run.failed_line_searches.push_back(summary.num_failed_line_searches);
+  run.converged.push_back(!summary.has_tolerance || summary.converged);
+  run.max_constraint_violation =
+      std::max(run.max_constraint_violation, summary.max_constraint_violation);
+  run.max_stretch_violation = std::max(run.max_stretch_violation, summary.max_stretch_violation);
+  run.constraint_violation.push_back(summary.max_constraint_violation);
+  run.stretch_violation.push_back(summary.max_stretch_violation);
+  run.stage_seconds.push_back(summary.seconds);
+  if (stepper.contacts() != nullptr) {
+    run.active_contacts.push_back(static_cast<int>(stepper.contacts()->ActiveContacts().size()));
+  }
+  for (int r = 0; r < model.num_rods(); ++r) {
+    const double length = PolylineLength(RodPolyline(model, state, r));
+    run.max_relative_length_change[r] =
+        std::max(run.max_relative_length_change[r], std::abs(length / initial_lengths_[r] - 1));
+  }
+  if (!summary.finite) run.finite = false;
+  if (record_frame) AddFrame(stepper, state);
+}
+
+SceneRun RunScene(SceneStepper& stepper, RodState* state, const SceneRunOptions& options) {
+  SceneRunRecorder recorder(stepper, *state, options.keep_frames);
   const Clock::time_point start = Clock::now();
   Clock::time_point last_progress = start;
   const int frame_every = std::max(1, options.frame_every);
   for (int step = 0; step < options.num_steps; ++step) {
     const StepSummary summary = stepper.Step(state);
-    ++run.num_steps;
-    run.seconds.Add(summary.seconds);
-    run.inner_iterations.push_back(summary.num_inner_iterations);
-    run.outer_iterations.push_back(summary.num_outer_iterations);
-    run.num_inner_iterations += summary.num_inner_iterations;
-    run.num_unconverged_solves += summary.num_unconverged_solves;
-    run.num_failed_solves += summary.num_failed_solves;
-    run.num_failed_local_solves += summary.num_failed_local_solves;
-    run.has_tolerance = summary.has_tolerance;
-    if (summary.has_tolerance && !summary.converged) {
-      if (run.num_unconverged_steps == 0) run.first_unconverged_step = step;
-      ++run.num_unconverged_steps;
-    }
-    if (run.worst_violation_step < 0 || summary.violation > run.worst_violation) {
-      run.worst_violation = summary.violation;
-      run.worst_violation_step = step;
-    }
-    run.num_line_search_halvings += summary.num_line_search_halvings;
-    run.num_failed_line_searches += summary.num_failed_line_searches;
-    run.residual.push_back(summary.violation);
-    run.residuals.push_back(summary.violations);
-    run.line_search_halvings.push_back(summary.num_line_search_halvings);
-    run.failed_line_searches.push_back(summary.num_failed_line_searches);
-    run.converged.push_back(!summary.has_tolerance || summary.converged);
-    run.max_constraint_violation =
-        std::max(run.max_constraint_violation, summary.max_constraint_violation);
-    run.max_stretch_violation = std::max(run.max_stretch_violation, summary.max_stretch_violation);
-    run.constraint_violation.push_back(summary.max_constraint_violation);
-    run.stretch_violation.push_back(summary.max_stretch_violation);
-    run.stage_seconds.push_back(summary.seconds);
-    if (stepper.contacts() != nullptr) {
-      run.active_contacts.push_back(static_cast<int>(stepper.contacts()->ActiveContacts().size()));
-    }
-    for (int r = 0; r < model.num_rods(); ++r) {
-      const double length = PolylineLength(RodPolyline(model, *state, r));
-      run.max_relative_length_change[r] =
-          std::max(run.max_relative_length_change[r], std::abs(length / rest_lengths[r] - 1));
-    }
-    if (!summary.finite) {
-      run.finite = false;
-      if (options.keep_frames) record();
-      break;
-    }
-    if (options.keep_frames &&
-        ((step + 1) % frame_every == 0 || step + 1 == options.num_steps)) {
-      record();
-    }
+    // A non-finite state ends the run and is kept; otherwise every k-th step and the last.
+    recorder.AddStep(summary, stepper, *state,
+                     !summary.finite || (step + 1) % frame_every == 0 ||
+                         step + 1 == options.num_steps);
+    if (!summary.finite) break;
     if (options.progress && SecondsSince(last_progress) > options.progress_interval_seconds) {
       options.progress(step + 1, options.num_steps, SecondsSince(start));
       last_progress = Clock::now();
     }
   }
+  SceneRun run = std::move(recorder.run());
   run.total_seconds = SecondsSince(start);
   return run;
 }

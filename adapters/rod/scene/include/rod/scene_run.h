@@ -68,6 +68,31 @@ struct SceneRun {
   std::vector<SceneFrame> frames;
 };
 
+/// Records a run step by step, as RunScene does around each step: for callers that step the
+/// stepper themselves (the Python module), so that their summary and trajectory are those RunScene
+/// would give. total_seconds is the caller's to set.
+class SceneRunRecorder {
+ public:
+  /// Starts a run at `state`: the rods' initial lengths (for the length change) and, with
+  /// keep_frames, frame 0.
+  SceneRunRecorder(const SceneStepper& stepper, const RodState& state, bool keep_frames);
+  /// Adds the step that just ended in `state` with `summary`: series, totals, length change, and
+  /// the frame if `record_frame` (and keep_frames).
+  void AddStep(const StepSummary& summary, const SceneStepper& stepper, const RodState& state,
+               bool record_frame);
+  /// Adds `state` as a frame with the contacts of the stepper's last step (if keep_frames).
+  void AddFrame(const SceneStepper& stepper, const RodState& state);
+
+  SceneRun& run() { return run_; }
+  const SceneRun& run() const { return run_; }
+  bool keep_frames() const { return keep_frames_; }
+
+ private:
+  SceneRun run_;
+  std::vector<double> initial_lengths_;  // per rod, m
+  bool keep_frames_ = false;
+};
+
 /// Steps `state` with `stepper` (stops early once the state is non-finite, keeping that frame).
 SceneRun RunScene(SceneStepper& stepper, RodState* state, const SceneRunOptions& options);
 

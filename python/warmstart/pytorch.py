@@ -37,7 +37,7 @@ trainer does after fitting it.
     pytorch.save(net, "fine_tuned.json", metadata={"command": "..."})
 """
 import json
-import math
+import os
 
 import numpy as np
 import torch
@@ -418,10 +418,25 @@ def to_json(net, metadata=None):
 
 def save(net, path, metadata=None):
     """Writes `net` as a model file that rodsim --model, warmstart.GraphNetwork.load and the C++
-    warm starts read."""
+    warm starts read. The file is written next to `path` first and read back by the C++ loader:
+    a document gnn/ would refuse (metadata it cannot hold, say) raises UnsupportedArchitecture with
+    the loader's message, and nothing is left at `path`."""
+    from . import _core
     model = to_json(net, metadata)
-    with open(path, "w") as out:
-        json.dump(model, out, allow_nan=False)
+    path = str(path)
+    temporary = path + ".tmp"
+    try:
+        with open(temporary, "w") as out:
+            json.dump(model, out, allow_nan=False)
+        try:
+            _core.GraphNetwork.load(temporary)
+        except ValueError as error:
+            raise UnsupportedArchitecture(
+                f"gnn/ cannot read the export: {str(error).replace(temporary, path)}") from None
+        os.replace(temporary, path)
+    finally:
+        if os.path.exists(temporary):
+            os.remove(temporary)
 
 
 def _load_mlp(mlp, layers, key):

@@ -378,3 +378,14 @@ def test_a_multilevel_file_gnn_refuses_is_refused_with_the_cpp_message(tmp_path)
     with pytest.raises(ValueError, match=r"extra.json: weights.coarse_blocks: expected an array of "
                                          r"1 blocks \(architecture.num_level_blocks\)"):
         pytorch.load(path)
+
+
+def test_an_export_the_cpp_loader_refuses_is_refused_with_its_message(tmp_path):
+    # A lone surrogate is a Python str but not JSON text: json.dump escapes it, gnn/'s parser
+    # rejects the escape. save reads every export back with the C++ loader before it is in place.
+    net = pytorch.GraphNetwork(pytorch.multilevel_config(pytorch.paper_config(3, 2, 1, 1)))
+    path = tmp_path / "m.json"
+    with pytest.raises(pytorch.UnsupportedArchitecture,
+                       match=r"gnn/ cannot read the export: .*m.json: not valid JSON"):
+        pytorch.save(net, path, metadata={"note": "\ud800"})
+    assert list(tmp_path.iterdir()) == []

@@ -36,12 +36,15 @@ Graph MakeChain(int num_nodes) {
   return graph;
 }
 
-void RunInference(benchmark::State& state, bool reuse_encoded_edges) {
+// reference: the first implementation's kernels (InferenceWorkspace::UseReferenceKernels), so that
+// one run measures both.
+void RunInference(benchmark::State& state, bool reuse_encoded_edges, bool reference = false) {
   const int num_nodes = static_cast<int>(state.range(0));
   const GraphNetworkConfig config = GraphNetworkConfig::Paper(14, 5, 6, 6);
   const GraphNetwork network = GraphNetwork::CreateRandom(config, 7);
   const Graph graph = MakeChain(num_nodes);
   InferenceWorkspace workspace;
+  workspace.UseReferenceKernels(reference);
   GraphOutputs outputs;
   network.Predict(graph, &workspace, &outputs);  // warm-up: sizes the workspace
   for (auto _ : state) {
@@ -98,7 +101,8 @@ GraphNetworkConfig MultilevelConfig() {
 }
 
 // range(0): 0 chain, 1 grid (floor(sqrt(n)) wide, n / width high); range(1): about n nodes;
-// range(2): 0 the paper's single-level network, 1 the multilevel one. The counter time/node is the
+// range(2): 0 the paper's single-level network, 1 the multilevel one; range(3): 0 the fused kernels,
+// 1 the reference kernels (UseReferenceKernels). The counter time/node is the
 // number to compare; levels is the depth of the graph's hierarchy, parameters the weights and
 // biases.
 void BM_InferencePerNode(benchmark::State& state) {
@@ -112,6 +116,7 @@ void BM_InferencePerNode(benchmark::State& state) {
   while ((width + 1) * (width + 1) <= size) ++width;
   const Graph graph = grid ? MakeGrid(width, size / width) : MakeChain(size);
   InferenceWorkspace workspace;
+  workspace.UseReferenceKernels(state.range(3) == 1);
   GraphOutputs outputs;
   network.Predict(graph, &workspace, &outputs);  // warm-up: sizes the workspace, coarsens
   for (auto _ : state) {
@@ -154,6 +159,7 @@ void BM_BuildGraphHierarchy(benchmark::State& state) {
 
 void BM_Inference(benchmark::State& state) { RunInference(state, false); }
 void BM_InferenceCachedEdges(benchmark::State& state) { RunInference(state, true); }
+void BM_InferenceReference(benchmark::State& state) { RunInference(state, false, true); }
 
 // A batch of 16 chains of 30 nodes, as one concatenated graph.
 void BM_InferenceBatch16(benchmark::State& state) {
@@ -292,9 +298,17 @@ void BM_Gemm32x32(benchmark::State& state) { RunGemm(state, 32, 32); }
 void BM_Gemm32x96(benchmark::State& state) { RunGemm(state, 32, 96); }
 
 BENCHMARK(BM_Inference)->Arg(10)->Arg(30)->Arg(100)->Arg(300)->Arg(1000)->Arg(3000)->Arg(10000);
+BENCHMARK(BM_InferenceReference)
+    ->Arg(10)
+    ->Arg(30)
+    ->Arg(100)
+    ->Arg(300)
+    ->Arg(1000)
+    ->Arg(3000)
+    ->Arg(10000);
 BENCHMARK(BM_InferenceCachedEdges)->Arg(10)->Arg(100)->Arg(1000)->Arg(10000);
 BENCHMARK(BM_InferenceBatch16)->Arg(30)->Arg(100);
-BENCHMARK(BM_InferencePerNode)->ArgsProduct({{0, 1}, {100, 1000, 10000}, {0, 1}});
+BENCHMARK(BM_InferencePerNode)->ArgsProduct({{0, 1}, {100, 1000, 10000}, {0, 1}, {0, 1}});
 BENCHMARK(BM_BuildGraphHierarchy)->ArgsProduct({{0, 1}, {100, 1000, 10000}});
 BENCHMARK(BM_LossAndGradient)->Arg(30)->Arg(100)->Arg(1000);
 BENCHMARK(BM_TrainingEpochs)

@@ -10,9 +10,34 @@
 #include <sstream>
 
 #include "internal/check.h"
+#include "internal/dense_kernel.h"
 
 namespace gnn {
+namespace internal {
+
+// One block's layers for the fused kernels: the edge MLP with its first layer reduced to the edge
+// columns W_e (no bias: it rides on the projections), the projection [W_s; W_r] with bias [b; 0],
+// and the node MLP.
+struct PackedBlock {
+  std::vector<PackedLayer> edge_mlp;
+  PackedLayer projection;
+  std::vector<PackedLayer> node_mlp;
+};
+
+struct PackedNetwork {
+  std::vector<PackedLayer> node_encoder, edge_encoder, node_decoder, edge_decoder, prolongation;
+  // blocks, then coarse_blocks, then up_blocks (the slots of projection_weights_).
+  std::vector<PackedBlock> blocks;
+  Eigen::VectorXf node_output_norms, edge_output_norms;  // padded to a multiple of kLanes
+};
+
+}  // namespace internal
 namespace {
+
+using internal::kLanes;
+using internal::kTileColumns;
+using internal::Packet;
+using internal::PackedLayer;
 
 using StridedMap = Eigen::Map<Eigen::MatrixXf, 0, Eigen::OuterStride<>>;
 using ConstStridedMap = Eigen::Map<const Eigen::MatrixXf, 0, Eigen::OuterStride<>>;
@@ -194,6 +219,109 @@ void RunBlock(const GraphNetworkConfig& config, const BlockParameters<float>& bl
   }
 }
 
+
+// ---- The fused kernels (internal/dense_kernel.h): the default path. ----
+
+std::vector<PackedLayer> PackMlp(const MlpParameters<float>& mlp) {
+  std::vector<PackedLayer> layers;
+  for (int i = 0; i < mlp.num_layers(); ++i) {
+    layers.push_back(internal::PackLayer(mlp.weights[i], mlp.biases[i]));
+  }
+  return layers;
+}
+
+Eigen::VectorXf PadVector(const Eigen::VectorXf& values) {
+  Eigen::VectorXf padded = Eigen::VectorXf::Zero((values.size() + kLanes - 1) / kLanes * kLanes);
+  padded.head(values.size()) = values;
+  return padded;
+}
+
+// Runs `mlp` over all `count` columns of x (stride x_stride) tile by tile; last_epilogue(column,
+// r, value) receives the activated output with the column's index in [0, count). A one-layer MLP
+// goes through a scratch tile, so that an epilogue may overwrite its own input (the residual
+// update in place) even when the layer has more than one panel of rows.
+template <typename Epilogue>
+void RunMlpFused(const std::vector<PackedLayer>& mlp, Activation hidden, Activation last,
+                 const float* x, Eigen::Index x_stride, int count, const ChunkBuffers& buffers,
+                 Epilogue&& last_epilogue) {
+  for (int first = 0; first < count; first += kTileColumns) {
+    const int columns = std::min(kTileColumns, count - first);
+    internal::RunMlpTile(
+        mlp, hidden, last, x + first * x_stride, x_stride, columns, internal::BiasInit(mlp[0]),
+        [&](int c, int r, Packet value) { last_epilogue(first + c, r, value); },
+        /*through_tile=*/mlp.size() == 1, buffers.chunk_a->data(), buffers.chunk_b->data(),
+        buffers.chunk_c->data(), buffers.chunk_a->rows());
+  }
+}
+
+// Stores value, or adds it to what is there (residual), into `rows` floats at data.
+inline void StoreOrAdd(bool add, float* data, int rows, Packet value) {
+  internal::StoreRows(data, rows,
+                      add ? Eigen::internal::padd(internal::LoadRows(data, rows), value) : value);
+}
+
+// One GN-block on a level with the fused kernels: the same stages as RunBlock.
+void RunBlockFused(const GraphNetworkConfig& config, const internal::PackedBlock& block,
+                   const LevelView& level, const ChunkBuffers& buffers) {
+  const int n = level.num_nodes;
+  const int m = level.num_edges;
+  const int l = config.latent_size;
+  const int* senders = level.senders->data();
+  const int* receivers = level.receivers->data();
+  float* node_state = level.node_state->data();
+  const Eigen::Index node_stride = level.node_state->rows();  // 2l
+  float* edges = level.edges->data();
+  const Eigen::Index edge_stride = level.edges->rows();  // l
+  float* projections = buffers.projections->data();
+  const Eigen::Index projection_stride = buffers.projections->rows();
+  const int first_width = block.edge_mlp[0].num_outputs;
+  // Sender and receiver projections once per node; the bias rides on the sender projection.
+  internal::RunLayer(block.projection, node_state, node_stride, n,
+                     internal::BiasInit(block.projection),
+                     internal::StoreEpilogue(block.projection, Activation::kIdentity, projections,
+                                             projection_stride));
+  StridedMap aggregated(node_state + l, l, n, Eigen::OuterStride<>(node_stride));
+  aggregated.setZero();
+  // Edges: the first layer starts from the gathered projections, the last one adds its output to
+  // the receiver's aggregate and to (or over) the edge state, in edge order.
+  const bool residual = config.residual;
+  const std::vector<PackedLayer>& edge_mlp = block.edge_mlp;
+  float* scratch_a = buffers.chunk_a->data();
+  float* scratch_b = buffers.chunk_b->data();
+  const Eigen::Index scratch_stride = buffers.chunk_a->rows();
+  for (int first = 0; first < m; first += kTileColumns) {
+    const int columns = std::min(kTileColumns, m - first);
+    auto gather = [&](int c, int r) {
+      const int j = first + c;
+      const int rows = internal::VectorRows(first_width, r);
+      return Eigen::internal::padd(
+          internal::LoadRows(projections + senders[j] * projection_stride + r * kLanes, rows),
+          internal::LoadRows(
+              projections + receivers[j] * projection_stride + first_width + r * kLanes, rows));
+    };
+    auto scatter = [&](int c, int r, Packet value) {
+      const int j = first + c;
+      const int rows = internal::VectorRows(l, r);
+      StoreOrAdd(true, node_state + receivers[j] * node_stride + l + r * kLanes, rows, value);
+      StoreOrAdd(residual, edges + j * edge_stride + r * kLanes, rows, value);
+    };
+    // A one-layer MLP goes through the scratch tile: its epilogue overwrites the edges it reads.
+    internal::RunMlpTile(edge_mlp, config.hidden_activation, config.latent_activation,
+                         edges + first * edge_stride, edge_stride, columns, gather, scatter,
+                         /*through_tile=*/edge_mlp.size() == 1, scratch_a, scratch_b,
+                         buffers.chunk_c->data(), scratch_stride);
+  }
+  if (config.aggregation == Aggregation::kMean) {
+    aggregated = aggregated * level.inverse_in_degree->head(n).asDiagonal();
+  }
+  // Nodes: [V; A] -> V' added to (or written over) V in place.
+  RunMlpFused(block.node_mlp, config.hidden_activation, config.latent_activation, node_state,
+              node_stride, n, buffers, [&](int i, int r, Packet value) {
+                StoreOrAdd(residual, node_state + i * node_stride + r * kLanes,
+                           internal::VectorRows(l, r), value);
+              });
+}
+
 // 1 / in-degree of each of the n nodes (0 without incoming edges) into the head of *inverse.
 void ComputeInverseInDegree(const std::vector<int>& receivers, int n, Eigen::VectorXf* inverse) {
   auto degree = inverse->head(n);
@@ -247,6 +375,24 @@ void Prolong(const GraphNetworkConfig& config, const MlpParameters<float>& prolo
            ConstView(state, 2 * l, first, columns), update, buffers.chunk_a, buffers.chunk_b);
     View(state, l, first, columns) += update;
   }
+}
+
+// Prolong with the fused kernels: the update is added to V_finer in the MLP's epilogue.
+void ProlongFused(const GraphNetworkConfig& config, const std::vector<PackedLayer>& prolongation,
+                  const CoarseLevel& level, const LevelView& finer, const LevelView& coarse,
+                  const ChunkBuffers& buffers) {
+  const int l = config.latent_size;
+  Eigen::MatrixXf& state = *finer.node_state;
+  for (int i = 0; i < finer.num_nodes; ++i) {
+    state.col(i).tail(l) = coarse.node_state->col(level.parent[i]).head(l);
+  }
+  float* data = state.data();
+  const Eigen::Index stride = state.rows();
+  RunMlpFused(prolongation, config.hidden_activation, config.latent_activation, data, stride,
+              finer.num_nodes, buffers, [&](int i, int r, Packet value) {
+                StoreOrAdd(true, data + i * stride + r * kLanes, internal::VectorRows(l, r),
+                           value);
+              });
 }
 
 std::atomic<uint64_t> next_network_id{1};
@@ -450,6 +596,24 @@ void GraphNetwork::UpdateDerivedData() {
   }
   node_output_norms_ = normalizer_.node_output_norms.cast<float>();
   edge_output_norms_ = normalizer_.edge_output_norms.cast<float>();
+  auto packed = std::make_shared<internal::PackedNetwork>();
+  packed->node_encoder = PackMlp(parameters_.node_encoder);
+  packed->edge_encoder = PackMlp(parameters_.edge_encoder);
+  packed->node_decoder = PackMlp(parameters_.node_decoder);
+  packed->edge_decoder = PackMlp(parameters_.edge_decoder);
+  packed->prolongation = PackMlp(parameters_.prolongation);
+  for (size_t b = 0; b < all_blocks.size(); ++b) {
+    internal::PackedBlock block;
+    block.edge_mlp = PackMlp(all_blocks[b]->edge_mlp);
+    const Eigen::MatrixXf& weight = all_blocks[b]->edge_mlp.weights[0];
+    block.edge_mlp[0] = internal::PackLayer(weight.leftCols(l), Eigen::VectorXf::Zero(weight.rows()));
+    block.projection = internal::PackLayer(projection_weights_[b], projection_biases_[b]);
+    block.node_mlp = PackMlp(all_blocks[b]->node_mlp);
+    packed->blocks.push_back(std::move(block));
+  }
+  packed->node_output_norms = PadVector(node_output_norms_);
+  packed->edge_output_norms = PadVector(edge_output_norms_);
+  packed_ = std::move(packed);
   id_ = next_network_id.fetch_add(1);
 }
 
@@ -458,31 +622,11 @@ void GraphNetwork::Predict(const Graph& graph, InferenceWorkspace* workspace, Gr
   assert(ValidateGraph(*this, graph, nullptr));
   const int n = graph.num_nodes();
   const int m = graph.num_edges();
-  const int l = config_.latent_size;
   InferenceWorkspace& w = *workspace;
   w.Reserve(config_, n, m);
-  const Activation hidden = config_.hidden_activation;
-  const Activation latent = config_.latent_activation;
 
   // 1-2. Standardise and encode.
-  {
-    StridedMap node_inputs = View(w.node_inputs_, config_.node_input_size, 0, n);
-    Normalizer::StandardiseInputs<float>(normalizer_.node_inputs, graph.node_features, node_inputs);
-  }
-  RunMlpChunked(parameters_.node_encoder, hidden, latent, w.node_inputs_, &w.node_state_, n,
-                &w.chunk_a_, &w.chunk_b_);
-  const bool cache_hit =
-      reuse_encoded_edges && w.cached_num_edges_ == m && w.cached_network_id_ == id_;
-  if (!cache_hit) {
-    StridedMap edge_inputs = View(w.edge_inputs_, config_.edge_input_size, 0, m);
-    Normalizer::StandardiseInputs<float>(normalizer_.edge_inputs, graph.edge_features, edge_inputs);
-    RunMlpChunked(parameters_.edge_encoder, hidden, latent, w.edge_inputs_, &w.encoded_edges_, m,
-                  &w.chunk_a_, &w.chunk_b_);
-    w.cached_num_edges_ = m;
-    w.cached_network_id_ = id_;
-  }
-  View(w.edges_, l, 0, m) = ConstView(w.encoded_edges_, l, 0, m);
-
+  Encode(graph, &w, reuse_encoded_edges);
   if (config_.aggregation == Aggregation::kMean &&
       (config_.num_blocks > 0 || config_.is_multilevel())) {
     ComputeInverseInDegree(graph.receivers, n, &w.inverse_in_degree_);
@@ -493,23 +637,111 @@ void GraphNetwork::Predict(const Graph& graph, InferenceWorkspace* workspace, Gr
                        &w.inverse_in_degree_};
   ChunkBuffers chunks{&w.projections_, &w.chunk_a_, &w.chunk_b_, &w.chunk_c_, &w.chunk_d_};
   for (size_t k = 0; k < parameters_.blocks.size(); ++k) {
-    RunBlock(config_, parameters_.blocks[k], projection_weights_[k], projection_biases_[k], fine,
-             chunks);
+    if (w.use_reference_kernels_) {
+      RunBlock(config_, parameters_.blocks[k], projection_weights_[k], projection_biases_[k],
+               fine, chunks);
+    } else {
+      RunBlockFused(config_, packed_->blocks[k], fine, chunks);
+    }
   }
   if (config_.is_multilevel()) RunHierarchy(graph, &w);
 
   // 4. Decode and scale by the norms.
+  Decode(n, m, &w, outputs);
+}
+
+void GraphNetwork::Encode(const Graph& graph, InferenceWorkspace* workspace,
+                          bool reuse_encoded_edges) const noexcept {
+  InferenceWorkspace& w = *workspace;
+  const int n = graph.num_nodes();
+  const int m = graph.num_edges();
+  const int l = config_.latent_size;
+  const Activation hidden = config_.hidden_activation;
+  const Activation latent = config_.latent_activation;
+  const bool reference = w.use_reference_kernels_;
+  const ChunkBuffers chunks{&w.projections_, &w.chunk_a_, &w.chunk_b_, &w.chunk_c_, &w.chunk_d_};
+  {
+    StridedMap node_inputs = View(w.node_inputs_, config_.node_input_size, 0, n);
+    Normalizer::StandardiseInputs<float>(normalizer_.node_inputs, graph.node_features, node_inputs);
+  }
+  if (reference) {
+    RunMlpChunked(parameters_.node_encoder, hidden, latent, w.node_inputs_, &w.node_state_, n,
+                  &w.chunk_a_, &w.chunk_b_);
+  } else {
+    float* state = w.node_state_.data();
+    const Eigen::Index stride = w.node_state_.rows();
+    RunMlpFused(packed_->node_encoder, hidden, latent, w.node_inputs_.data(),
+                w.node_inputs_.rows(), n, chunks, [&](int i, int r, Packet value) {
+                  internal::StoreRows(state + i * stride + r * kLanes, internal::VectorRows(l, r),
+                                      value);
+                });
+  }
+  const bool cache_hit =
+      reuse_encoded_edges && w.cached_num_edges_ == m && w.cached_network_id_ == id_;
+  if (!cache_hit) {
+    StridedMap edge_inputs = View(w.edge_inputs_, config_.edge_input_size, 0, m);
+    Normalizer::StandardiseInputs<float>(normalizer_.edge_inputs, graph.edge_features, edge_inputs);
+    if (reference) {
+      RunMlpChunked(parameters_.edge_encoder, hidden, latent, w.edge_inputs_, &w.encoded_edges_,
+                    m, &w.chunk_a_, &w.chunk_b_);
+    } else {
+      float* encoded = w.encoded_edges_.data();
+      const Eigen::Index stride = w.encoded_edges_.rows();
+      RunMlpFused(packed_->edge_encoder, hidden, latent, w.edge_inputs_.data(),
+                  w.edge_inputs_.rows(), m, chunks, [&](int j, int r, Packet value) {
+                    internal::StoreRows(encoded + j * stride + r * kLanes,
+                                        internal::VectorRows(l, r), value);
+                  });
+    }
+    w.cached_num_edges_ = m;
+    w.cached_network_id_ = id_;
+  }
+  View(w.edges_, l, 0, m) = ConstView(w.encoded_edges_, l, 0, m);
+}
+
+void GraphNetwork::Decode(int num_nodes, int num_edges, InferenceWorkspace* workspace,
+                          GraphOutputs* outputs) const noexcept {
+  InferenceWorkspace& w = *workspace;
+  const int n = num_nodes;
+  const int m = num_edges;
+  const Activation hidden = config_.hidden_activation;
+  const Activation output_activation = config_.output_activation;
   outputs->node.resize(config_.node_output_size, n);
   outputs->edge.resize(config_.edge_output_size, m);
+  if (w.use_reference_kernels_) {
+    if (config_.node_output_size > 0) {
+      RunMlpChunked(parameters_.node_decoder, hidden, output_activation, w.node_state_,
+                    &outputs->node, n, &w.chunk_a_, &w.chunk_b_);
+      outputs->node.array().colwise() *= node_output_norms_.array();
+    }
+    if (config_.edge_output_size > 0) {
+      RunMlpChunked(parameters_.edge_decoder, hidden, output_activation, w.edges_,
+                    &outputs->edge, m, &w.chunk_a_, &w.chunk_b_);
+      outputs->edge.array().colwise() *= edge_output_norms_.array();
+    }
+    return;
+  }
+  const ChunkBuffers chunks{&w.projections_, &w.chunk_a_, &w.chunk_b_, &w.chunk_c_, &w.chunk_d_};
+  // The activated output times the norms, stored straight into the outputs.
+  auto decode = [&](const std::vector<PackedLayer>& mlp, const Eigen::VectorXf& norms,
+                    const Eigen::MatrixXf& input, int count, Eigen::MatrixXf* output) {
+    float* data = output->data();
+    const int rows = static_cast<int>(output->rows());
+    const float* norm = norms.data();
+    RunMlpFused(mlp, hidden, output_activation, input.data(), input.rows(), count, chunks,
+                [&](int i, int r, Packet value) {
+                  internal::StoreRows(
+                      data + static_cast<Eigen::Index>(i) * rows + r * kLanes,
+                      internal::VectorRows(rows, r),
+                      Eigen::internal::pmul(value,
+                                            Eigen::internal::ploadu<Packet>(norm + r * kLanes)));
+                });
+  };
   if (config_.node_output_size > 0) {
-    RunMlpChunked(parameters_.node_decoder, hidden, config_.output_activation, w.node_state_,
-                  &outputs->node, n, &w.chunk_a_, &w.chunk_b_);
-    outputs->node.array().colwise() *= node_output_norms_.array();
+    decode(packed_->node_decoder, packed_->node_output_norms, w.node_state_, n, &outputs->node);
   }
   if (config_.edge_output_size > 0) {
-    RunMlpChunked(parameters_.edge_decoder, hidden, config_.output_activation, w.edges_,
-                  &outputs->edge, m, &w.chunk_a_, &w.chunk_b_);
-    outputs->edge.array().colwise() *= edge_output_norms_.array();
+    decode(packed_->edge_decoder, packed_->edge_output_norms, w.edges_, m, &outputs->edge);
   }
 }
 
@@ -543,8 +775,12 @@ void GraphNetwork::RunHierarchy(const Graph& graph, InferenceWorkspace* workspac
   auto run_blocks = [&](const std::vector<BlockParameters<float>>& blocks, int first_slot,
                         const LevelView& view) {
     for (size_t b = 0; b < blocks.size(); ++b) {
-      RunBlock(config_, blocks[b], projection_weights_[first_slot + b],
-               projection_biases_[first_slot + b], view, chunks);
+      if (w.use_reference_kernels_) {
+        RunBlock(config_, blocks[b], projection_weights_[first_slot + b],
+                 projection_biases_[first_slot + b], view, chunks);
+      } else {
+        RunBlockFused(config_, packed_->blocks[first_slot + b], view, chunks);
+      }
     }
   };
   for (int k = 1; k <= depth; ++k) {
@@ -556,8 +792,13 @@ void GraphNetwork::RunHierarchy(const Graph& graph, InferenceWorkspace* workspac
     run_blocks(parameters_.coarse_blocks, coarse_slot, views[k]);
   }
   for (int k = depth; k >= 1; --k) {
-    Prolong(config_, parameters_.prolongation, hierarchy.levels[k - 1], views[k - 1], views[k],
-            chunks);
+    if (w.use_reference_kernels_) {
+      Prolong(config_, parameters_.prolongation, hierarchy.levels[k - 1], views[k - 1], views[k],
+              chunks);
+    } else {
+      ProlongFused(config_, packed_->prolongation, hierarchy.levels[k - 1], views[k - 1],
+                   views[k], chunks);
+    }
     run_blocks(parameters_.up_blocks, up_slot, views[k - 1]);
   }
 }

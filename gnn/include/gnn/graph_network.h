@@ -41,6 +41,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -55,6 +56,9 @@
 namespace gnn {
 
 class GraphNetwork;
+namespace internal {
+struct PackedNetwork;
+}  // namespace internal
 
 /// Columns per GEMM chunk in inference.
 inline constexpr int kChunkColumns = 256;
@@ -69,6 +73,10 @@ class InferenceWorkspace {
   void Reserve(const GraphNetworkConfig& config, int num_nodes, int num_edges);
   /// Forgets the cached encoded edges (the next Predict encodes them again).
   void InvalidateEdgeCache() { cached_num_edges_ = -1; }
+  /// For tests and benchmarks: true runs the first implementation's kernels (Eigen GEMMs over
+  /// chunks, then separate bias, activation, gather and scatter passes) instead of the fused ones
+  /// (the default). Both agree within float rounding; neither allocates after warm-up.
+  void UseReferenceKernels(bool use) { use_reference_kernels_ = use; }
 
  private:
   friend class GraphNetwork;
@@ -93,6 +101,7 @@ class InferenceWorkspace {
   int edge_capacity_ = -1;
   int cached_num_edges_ = -1;
   uint64_t cached_network_id_ = 0;
+  bool use_reference_kernels_ = false;
 };
 
 /// A graph network ready for inference: architecture, float weights, normaliser and free-form
@@ -150,6 +159,11 @@ class GraphNetwork {
   void UpdateDerivedData();
   // Multilevel stage 3b: restrict, coarse blocks, prolong and up blocks over the graph's hierarchy.
   void RunHierarchy(const Graph& graph, InferenceWorkspace* workspace) const noexcept;
+  // Stages 2 (encoders) and 4 (decoders) with either kernel (UseReferenceKernels).
+  void Encode(const Graph& graph, InferenceWorkspace* workspace, bool reuse_encoded_edges) const
+      noexcept;
+  void Decode(int num_nodes, int num_edges, InferenceWorkspace* workspace,
+              GraphOutputs* outputs) const noexcept;
 
   GraphNetworkConfig config_;
   GraphNetworkParameters<float> parameters_;
@@ -158,6 +172,9 @@ class GraphNetwork {
   // Per block [W_s; W_r] of the edge MLP and [b; 0]: blocks, then coarse_blocks, then up_blocks.
   std::vector<Eigen::MatrixXf> projection_weights_;
   std::vector<Eigen::VectorXf> projection_biases_;
+  // Every layer padded to the SIMD width for the fused kernels (gnn/src/internal/dense_kernel.h);
+  // immutable, shared by copies, rebuilt with the weights.
+  std::shared_ptr<const internal::PackedNetwork> packed_;
   Eigen::VectorXf node_output_norms_;                // float copies used by Predict
   Eigen::VectorXf edge_output_norms_;
   uint64_t id_ = 0;  // changes whenever weights or normaliser change (edge cache key)

@@ -29,6 +29,12 @@ struct PackedNetwork {
   // blocks, then coarse_blocks, then up_blocks (the slots of projection_weights_).
   std::vector<PackedBlock> blocks;
   Eigen::VectorXf node_output_norms, edge_output_norms;  // padded to a multiple of kLanes
+  // The normaliser's input transforms as float vectors (the reference path's constants).
+  struct Standardisation {
+    Eigen::VectorXf mean, inverse_std;
+    std::vector<int> log10_rows;
+  };
+  Standardisation node_inputs, edge_inputs;
 };
 
 }  // namespace internal
@@ -230,6 +236,38 @@ std::vector<PackedLayer> PackMlp(const MlpParameters<float>& mlp) {
   return layers;
 }
 
+internal::PackedNetwork::Standardisation PackStandardisation(
+    const std::vector<FeatureTransform>& transforms) {
+  internal::PackedNetwork::Standardisation result;
+  const Eigen::Index size = static_cast<Eigen::Index>(transforms.size());
+  result.mean.resize(size);
+  result.inverse_std.resize(size);
+  for (Eigen::Index f = 0; f < size; ++f) {
+    result.mean(f) = static_cast<float>(transforms[f].mean);
+    result.inverse_std(f) = static_cast<float>(1.0 / transforms[f].std);
+    if (transforms[f].log10) result.log10_rows.push_back(static_cast<int>(f));
+  }
+  return result;
+}
+
+// Normalizer::StandardiseInputs column by column (the same float operations, (x - mean) *
+// inverse_std, so bit-identical), instead of one strided pass per feature; log10 rows are then
+// redone row by row as the normaliser does.
+void StandardiseFused(const internal::PackedNetwork::Standardisation& standardisation,
+                      const Eigen::MatrixXf& raw, Eigen::MatrixXf* standardised) {
+  const Eigen::Index rows = raw.rows();
+  const Eigen::Index columns = raw.cols();
+  Eigen::Map<Eigen::MatrixXf> out(standardised->data(), rows, columns);
+  out.noalias() = ((raw.colwise() - standardisation.mean).array().colwise() *
+                   standardisation.inverse_std.array())
+                      .matrix();
+  for (const int f : standardisation.log10_rows) {
+    const float mean = standardisation.mean(f);
+    const float inverse_std = standardisation.inverse_std(f);
+    out.row(f) = ((raw.row(f).array().log10() - mean) * inverse_std).matrix();
+  }
+}
+
 Eigen::VectorXf PadVector(const Eigen::VectorXf& values) {
   Eigen::VectorXf padded = Eigen::VectorXf::Zero((values.size() + kLanes - 1) / kLanes * kLanes);
   padded.head(values.size()) = values;
@@ -260,9 +298,12 @@ inline void StoreOrAdd(bool add, float* data, int rows, Packet value) {
                       add ? Eigen::internal::padd(internal::LoadRows(data, rows), value) : value);
 }
 
-// One GN-block on a level with the fused kernels: the same stages as RunBlock.
+// One GN-block on a level with the fused kernels: the same stages as RunBlock. The block's input
+// edges are read from edges_in (same layout as level.edges) when it is not null, and its output
+// edges written to level.edges, which saves copying the encoded edges before the first block.
 void RunBlockFused(const GraphNetworkConfig& config, const internal::PackedBlock& block,
-                   const LevelView& level, const ChunkBuffers& buffers) {
+                   const LevelView& level, const ChunkBuffers& buffers,
+                   const float* edges_in = nullptr) {
   const int n = level.num_nodes;
   const int m = level.num_edges;
   const int l = config.latent_size;
@@ -272,6 +313,7 @@ void RunBlockFused(const GraphNetworkConfig& config, const internal::PackedBlock
   const Eigen::Index node_stride = level.node_state->rows();  // 2l
   float* edges = level.edges->data();
   const Eigen::Index edge_stride = level.edges->rows();  // l
+  const float* input_edges = edges_in != nullptr ? edges_in : edges;
   float* projections = buffers.projections->data();
   const Eigen::Index projection_stride = buffers.projections->rows();
   const int first_width = block.edge_mlp[0].num_outputs;
@@ -303,11 +345,15 @@ void RunBlockFused(const GraphNetworkConfig& config, const internal::PackedBlock
       const int j = first + c;
       const int rows = internal::VectorRows(l, r);
       StoreOrAdd(true, node_state + receivers[j] * node_stride + l + r * kLanes, rows, value);
-      StoreOrAdd(residual, edges + j * edge_stride + r * kLanes, rows, value);
+      const Eigen::Index offset = j * edge_stride + r * kLanes;
+      internal::StoreRows(
+          edges + offset, rows,
+          residual ? Eigen::internal::padd(internal::LoadRows(input_edges + offset, rows), value)
+                   : value);
     };
     // A one-layer MLP goes through the scratch tile: its epilogue overwrites the edges it reads.
     internal::RunMlpTile(edge_mlp, config.hidden_activation, config.latent_activation,
-                         edges + first * edge_stride, edge_stride, columns, gather, scatter,
+                         input_edges + first * edge_stride, edge_stride, columns, gather, scatter,
                          /*through_tile=*/edge_mlp.size() == 1, scratch_a, scratch_b,
                          buffers.chunk_c->data(), scratch_stride);
   }
@@ -611,6 +657,8 @@ void GraphNetwork::UpdateDerivedData() {
     block.node_mlp = PackMlp(all_blocks[b]->node_mlp);
     packed->blocks.push_back(std::move(block));
   }
+  packed->node_inputs = PackStandardisation(normalizer_.node_inputs);
+  packed->edge_inputs = PackStandardisation(normalizer_.edge_inputs);
   packed->node_output_norms = PadVector(node_output_norms_);
   packed->edge_output_norms = PadVector(edge_output_norms_);
   packed_ = std::move(packed);
@@ -641,7 +689,9 @@ void GraphNetwork::Predict(const Graph& graph, InferenceWorkspace* workspace, Gr
       RunBlock(config_, parameters_.blocks[k], projection_weights_[k], projection_biases_[k],
                fine, chunks);
     } else {
-      RunBlockFused(config_, packed_->blocks[k], fine, chunks);
+      // The first block reads the encoded edges where the encoder left them.
+      RunBlockFused(config_, packed_->blocks[k], fine, chunks,
+                    k == 0 ? w.encoded_edges_.data() : nullptr);
     }
   }
   if (config_.is_multilevel()) RunHierarchy(graph, &w);
@@ -660,9 +710,11 @@ void GraphNetwork::Encode(const Graph& graph, InferenceWorkspace* workspace,
   const Activation latent = config_.latent_activation;
   const bool reference = w.use_reference_kernels_;
   const ChunkBuffers chunks{&w.projections_, &w.chunk_a_, &w.chunk_b_, &w.chunk_c_, &w.chunk_d_};
-  {
+  if (reference) {
     StridedMap node_inputs = View(w.node_inputs_, config_.node_input_size, 0, n);
     Normalizer::StandardiseInputs<float>(normalizer_.node_inputs, graph.node_features, node_inputs);
+  } else {
+    StandardiseFused(packed_->node_inputs, graph.node_features, &w.node_inputs_);
   }
   if (reference) {
     RunMlpChunked(parameters_.node_encoder, hidden, latent, w.node_inputs_, &w.node_state_, n,
@@ -679,8 +731,13 @@ void GraphNetwork::Encode(const Graph& graph, InferenceWorkspace* workspace,
   const bool cache_hit =
       reuse_encoded_edges && w.cached_num_edges_ == m && w.cached_network_id_ == id_;
   if (!cache_hit) {
-    StridedMap edge_inputs = View(w.edge_inputs_, config_.edge_input_size, 0, m);
-    Normalizer::StandardiseInputs<float>(normalizer_.edge_inputs, graph.edge_features, edge_inputs);
+    if (reference) {
+      StridedMap edge_inputs = View(w.edge_inputs_, config_.edge_input_size, 0, m);
+      Normalizer::StandardiseInputs<float>(normalizer_.edge_inputs, graph.edge_features,
+                                           edge_inputs);
+    } else {
+      StandardiseFused(packed_->edge_inputs, graph.edge_features, &w.edge_inputs_);
+    }
     if (reference) {
       RunMlpChunked(parameters_.edge_encoder, hidden, latent, w.edge_inputs_, &w.encoded_edges_,
                     m, &w.chunk_a_, &w.chunk_b_);
@@ -696,7 +753,10 @@ void GraphNetwork::Encode(const Graph& graph, InferenceWorkspace* workspace,
     w.cached_num_edges_ = m;
     w.cached_network_id_ = id_;
   }
-  View(w.edges_, l, 0, m) = ConstView(w.encoded_edges_, l, 0, m);
+  // The fused blocks read the first block's edges from the cache (RunBlockFused's edges_in).
+  if (reference || config_.num_blocks == 0) {
+    View(w.edges_, l, 0, m) = ConstView(w.encoded_edges_, l, 0, m);
+  }
 }
 
 void GraphNetwork::Decode(int num_nodes, int num_edges, InferenceWorkspace* workspace,

@@ -187,18 +187,25 @@ inline auto StoreEpilogue(const PackedLayer& layer, Activation activation, float
 inline void ActivateTile(Activation activation, float* tile, int rows, int columns,
                          Eigen::Index stride) {
   if (InRegisters(activation)) return;
+  if (stride == rows) {
+    // One vector, so that narrow outputs (the 6-row decoders) still use full SIMD packets.
+    Eigen::Map<Eigen::VectorXf> map(tile, static_cast<Eigen::Index>(rows) * columns);
+    ApplyActivation(activation, map);
+    return;
+  }
   Eigen::Map<Eigen::MatrixXf, 0, Eigen::OuterStride<>> map(tile, rows, columns,
                                                            Eigen::OuterStride<>(stride));
   ApplyActivation(activation, map);
 }
 
-/// Runs one layer on a tile into `tile` (stride tile_stride), applies `activation`, then hands
-/// every row-vector to epilogue(c, r, value): for activations that are not InRegisters, and for
-/// epilogues that overwrite the layer's own input.
+/// Runs one layer on a tile into `tile` (contiguous columns of num_outputs rows), applies
+/// `activation`, then hands every row-vector to epilogue(c, r, value): for activations that are
+/// not InRegisters, and for epilogues that overwrite the layer's own input.
 template <typename Init, typename Epilogue>
 void RunLayerThroughTile(const PackedLayer& layer, const float* x, Eigen::Index x_stride,
                          int num_columns, Init&& init, Activation activation, float* tile,
-                         Eigen::Index tile_stride, Epilogue&& epilogue) {
+                         Epilogue&& epilogue) {
+  const Eigen::Index tile_stride = layer.num_outputs;
   RunLayer(layer, x, x_stride, num_columns, init,
            StoreEpilogue(layer, activation, tile, tile_stride));
   ActivateTile(activation, tile, layer.num_outputs, num_columns, tile_stride);
@@ -230,10 +237,10 @@ void RunMlpTile(const std::vector<PackedLayer>& mlp, Activation hidden, Activati
       if (through_tile || !InRegisters(last)) {
         if (i == 0) {
           RunLayerThroughTile(layer, input, input_stride, num_columns, first_init, last,
-                              scratch_c, scratch_stride, last_epilogue);
+                              scratch_c, last_epilogue);
         } else {
           RunLayerThroughTile(layer, input, input_stride, num_columns, BiasInit(layer), last,
-                              scratch_c, scratch_stride, last_epilogue);
+                              scratch_c, last_epilogue);
         }
       } else {
         auto epilogue = [&](int c, int r, Packet value) {

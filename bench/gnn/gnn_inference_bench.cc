@@ -1,5 +1,6 @@
 // Inference time of the paper's graph network (3 blocks, 2-layer MLPs, width 32; rod feature
-// sizes 14/5 in, 6/6 out) on chain graphs of 10..10000 nodes, its FLOP rate, and the rate of a
+// sizes 14/5 in, 6/6 out) on chain graphs of 10..10000 nodes with the fused and the reference
+// kernels, narrower and shallower variants, its FLOP rate, and the rate of a
 // plain small float GEMM (32x32 times 32xn, 32x96 times 96xn) as this machine's practical peak;
 // and the multilevel network against it per node on chains and grids of 100..10000 nodes.
 #include <benchmark/benchmark.h>
@@ -161,6 +162,34 @@ void BM_Inference(benchmark::State& state) { RunInference(state, false); }
 void BM_InferenceCachedEdges(benchmark::State& state) { RunInference(state, true); }
 void BM_InferenceReference(benchmark::State& state) { RunInference(state, false, true); }
 
+// The time side of the accuracy-time front: the paper's network with other widths (latent size
+// = hidden width = range(1)) and block counts (range(2)) on a chain of range(0) nodes, fused
+// kernels. The accuracy side needs training on the rod's data (docs/gnn.md).
+void BM_InferenceArchitecture(benchmark::State& state) {
+  const int num_nodes = static_cast<int>(state.range(0));
+  GraphNetworkConfig config = GraphNetworkConfig::Paper(14, 5, 6, 6);
+  config.latent_size = static_cast<int>(state.range(1));
+  config.hidden_width = static_cast<int>(state.range(1));
+  config.num_blocks = static_cast<int>(state.range(2));
+  const GraphNetwork network = GraphNetwork::CreateRandom(config, 7);
+  const Graph graph = MakeChain(num_nodes);
+  InferenceWorkspace workspace;
+  GraphOutputs outputs;
+  network.Predict(graph, &workspace, &outputs);
+  for (auto _ : state) {
+    network.Predict(graph, &workspace, &outputs);
+    benchmark::DoNotOptimize(outputs.node.data());
+    benchmark::ClobberMemory();
+  }
+  state.counters["parameters"] = static_cast<double>(network.parameters().NumScalars());
+  state.counters["FLOP/s"] = benchmark::Counter(
+      static_cast<double>(CountInferenceFlops(config, num_nodes, num_nodes - 1)),
+      benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["time/node"] = benchmark::Counter(
+      static_cast<double>(num_nodes),
+      benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+
 // A batch of 16 chains of 30 nodes, as one concatenated graph.
 void BM_InferenceBatch16(benchmark::State& state) {
   const int num_nodes = static_cast<int>(state.range(0));
@@ -308,6 +337,7 @@ BENCHMARK(BM_InferenceReference)
     ->Arg(10000);
 BENCHMARK(BM_InferenceCachedEdges)->Arg(10)->Arg(100)->Arg(1000)->Arg(10000);
 BENCHMARK(BM_InferenceBatch16)->Arg(30)->Arg(100);
+BENCHMARK(BM_InferenceArchitecture)->ArgsProduct({{1000}, {16, 24, 32}, {1, 2, 3}});
 BENCHMARK(BM_InferencePerNode)->ArgsProduct({{0, 1}, {100, 1000, 10000}, {0, 1}, {0, 1}});
 BENCHMARK(BM_BuildGraphHierarchy)->ArgsProduct({{0, 1}, {100, 1000, 10000}});
 BENCHMARK(BM_LossAndGradient)->Arg(30)->Arg(100)->Arg(1000);

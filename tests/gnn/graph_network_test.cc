@@ -4,11 +4,13 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <optional>
 
 #include "gnn/backpropagation.h"
+#include "gnn/model_file.h"
 #include "expect_same_network.h"
 #include "test_graphs.h"
 
@@ -25,6 +27,46 @@ using testing::MakeTinyConfig;
 constexpr double kFloatVersusDoubleTolerance = 2e-4;
 // Batched vs per-graph GEMMs may use different kernel paths for the last columns of a chunk.
 constexpr float kBatchTolerance = 1e-5f;
+// Fused against reference kernels, both float: they sum each dot product in a different order
+// (Eigen's GEMM in blocks of k, the fused kernel in input order with one FMA per term) and add
+// the bias at a different point, so each layer differs by a few roundings (2^-24 relative) of
+// O(1) activations; through 3 residual blocks and the tanh that stays below 1e-5 of the norm
+// (measured: below 1e-5 for every single-level case). The multilevel networks' random weights
+// with sum aggregation and residuals over up to 7 coarse levels grow the activations and their
+// roundings (measured: up to 6.5e-5 of the norm); there both float paths are held to the float
+// versus double tolerance, which each of them meets against the double pass.
+constexpr double kFusedVersusReferenceTolerance = 1e-5;
+
+std::string SourceDir() {
+  const char* dir = std::getenv("WARMSTART_SOURCE_DIR");
+  return dir != nullptr ? dir : ".";
+}
+
+// Predicts with the fused kernels (the default) and with the reference kernels, each with its own
+// workspace, and checks every output row against the norm of that output.
+void ExpectFusedAgreesWithReference(const GraphNetwork& network, const Graph& graph) {
+  const double tolerance = network.config().is_multilevel() ? kFloatVersusDoubleTolerance
+                                                            : kFusedVersusReferenceTolerance;
+  InferenceWorkspace fused_workspace, reference_workspace;
+  reference_workspace.UseReferenceKernels(true);
+  GraphOutputs fused, reference;
+  network.Predict(graph, &fused_workspace, &fused);
+  network.Predict(graph, &reference_workspace, &reference);
+  ASSERT_EQ(fused.node.rows(), reference.node.rows());
+  ASSERT_EQ(fused.node.cols(), reference.node.cols());
+  ASSERT_EQ(fused.edge.rows(), reference.edge.rows());
+  ASSERT_EQ(fused.edge.cols(), reference.edge.cols());
+  for (int i = 0; i < fused.node.rows(); ++i) {
+    EXPECT_LE((fused.node.row(i) - reference.node.row(i)).cwiseAbs().maxCoeff(),
+              tolerance * network.normalizer().node_output_norms(i))
+        << "node output " << i;
+  }
+  for (int i = 0; i < fused.edge.rows(); ++i) {
+    EXPECT_LE((fused.edge.row(i) - reference.edge.row(i)).cwiseAbs().maxCoeff(),
+              tolerance * network.normalizer().edge_output_norms(i))
+        << "edge output " << i;
+  }
+}
 
 GraphNetwork MakeNetworkWithNorms(const GraphNetworkConfig& config, uint64_t seed) {
   GraphNetwork network = GraphNetwork::CreateRandom(config, seed);
@@ -169,6 +211,35 @@ struct ConfigCase {
 
 class InferenceAgreesWithTrainingPass : public ::testing::TestWithParam<ConfigCase> {};
 
+GraphNetworkConfig MakeCaseConfig(const ConfigCase& c) {
+  GraphNetworkConfig config = MakeTinyConfig(3, 2, c.node_outputs, c.edge_outputs);
+  config.latent_size = 8;
+  config.hidden_width = 12;
+  config.aggregation = c.aggregation;
+  config.residual = c.residual;
+  config.num_mlp_layers = c.num_mlp_layers;
+  config.num_blocks = c.num_blocks;
+  config.hidden_activation = c.hidden;
+  config.latent_activation = c.latent;
+  config.max_num_levels = c.max_num_levels;
+  config.num_level_blocks = c.num_level_blocks;
+  return config;
+}
+
+// Every option, with widths that are not a multiple of the SIMD width (partial vectors), and
+// again at the paper's widths (full vectors) and at widths of more than one panel of rows.
+TEST_P(InferenceAgreesWithTrainingPass, FusedKernelsAgreeWithTheReferenceKernels) {
+  GraphNetworkConfig config = MakeCaseConfig(GetParam());
+  const Graph graph = MakeRandomGraph(300, 700, 3, 2, 12);
+  ExpectFusedAgreesWithReference(MakeNetworkWithNorms(config, 11), graph);
+  for (const int width : {32, 80}) {
+    config.latent_size = width;
+    config.hidden_width = width;
+    SCOPED_TRACE("width " + std::to_string(width));
+    ExpectFusedAgreesWithReference(MakeNetworkWithNorms(config, 11), graph);
+  }
+}
+
 TEST_P(InferenceAgreesWithTrainingPass, OnARandomGraphLargerThanOneChunk) {
   const ConfigCase& c = GetParam();
   GraphNetworkConfig config = MakeTinyConfig(3, 2, c.node_outputs, c.edge_outputs);
@@ -237,6 +308,47 @@ INSTANTIATE_TEST_SUITE_P(
                                  1}),
     [](const ::testing::TestParamInfo<ConfigCase>& info) { return info.param.name; });
 
+// The paper's network on a chain of 1000 nodes (the benchmark's graph) and on a random multigraph
+// with self-loops and nodes without incoming edges.
+TEST(GraphNetworkTest, FusedKernelsAgreeWithTheReferenceKernelsForThePaperNetwork) {
+  const GraphNetwork network = MakeNetworkWithNorms(GraphNetworkConfig::Paper(14, 5, 6, 6), 21);
+  ExpectFusedAgreesWithReference(network, MakeChainGraph(1000, 14, 5, 22));
+  ExpectFusedAgreesWithReference(network, MakeRandomGraph(400, 1100, 14, 5, 23));
+}
+
+// The shipped rod model (models/bending.json: its trained weights and normaliser, two log10 edge
+// features) on a rod-sized chain: the fused kernels give the reference kernels' guess, and both the
+// double training pass's.
+TEST(GraphNetworkTest, ShippedModelGivesTheSameGuessWithFusedAndReferenceKernels) {
+  std::optional<GraphNetwork> network;
+  std::string error;
+  ASSERT_TRUE(LoadModel(SourceDir() + "/models/bending.json", &network, &error)) << error;
+  const GraphNetworkConfig& config = network->config();
+  Graph graph = MakeChainGraph(41, config.node_input_size, config.edge_input_size, 24);
+  for (size_t f = 0; f < network->normalizer().edge_inputs.size(); ++f) {
+    if (!network->normalizer().edge_inputs[f].log10) continue;
+    const auto row = graph.edge_features.row(static_cast<Eigen::Index>(f));
+    graph.edge_features.row(static_cast<Eigen::Index>(f)) =
+        (row.array() * 2.0f + 4.0f).exp().matrix();  // positive, e^2..e^6
+  }
+  ASSERT_TRUE(ValidateGraph(*network, graph, &error)) << error;
+  ExpectFusedAgreesWithReference(*network, graph);
+  InferenceWorkspace workspace;
+  GraphOutputs outputs;
+  network->Predict(graph, &workspace, &outputs);
+  ForwardPass pass;
+  RunForwardPass(config, network->parameters().Cast<double>(), network->normalizer(), graph,
+                 &pass);
+  for (int i = 0; i < outputs.node.rows(); ++i) {
+    EXPECT_LE((outputs.node.row(i).cast<double>() - pass.outputs.node.row(i)).cwiseAbs().maxCoeff(),
+              kFloatVersusDoubleTolerance * network->normalizer().node_output_norms(i));
+  }
+  for (int i = 0; i < outputs.edge.rows(); ++i) {
+    EXPECT_LE((outputs.edge.row(i).cast<double>() - pass.outputs.edge.row(i)).cwiseAbs().maxCoeff(),
+              kFloatVersusDoubleTolerance * network->normalizer().edge_output_norms(i));
+  }
+}
+
 // The multilevel network on the graphs it is meant for: a chain longer than two chunks (seven
 // levels) and a grid, against the double pass, and bit-identical on repeat with a fresh workspace.
 TEST(GraphNetworkTest, MultilevelInferenceAgreesWithTrainingPassOnChainAndGrid) {
@@ -259,6 +371,7 @@ TEST(GraphNetworkTest, MultilevelInferenceAgreesWithTrainingPassOnChainAndGrid) 
   }
   grid.edge_features = Eigen::MatrixXf::Random(2, static_cast<Eigen::Index>(grid.senders.size()));
   for (const Graph& graph : {MakeChainGraph(700, 3, 2, 15), grid}) {
+    ExpectFusedAgreesWithReference(network, graph);
     const GraphOutputs outputs = ExpectRepeatable(network, graph);
     ForwardPass pass;
     RunForwardPass(config, network.parameters().Cast<double>(), network.normalizer(), graph,

@@ -83,6 +83,33 @@ TEST(InferenceWorkspaceTest, MeanAggregationWithoutResidualsDoesNotAllocateEithe
   EXPECT_EQ(num_allocations.load() - before, 0);
 }
 
+// The fused kernels' other paths: one-layer MLPs (through the scratch tile), tanh and sigmoid
+// (applied over a stored tile), widths that are not a multiple of the SIMD width; and the
+// reference kernels.
+TEST(InferenceWorkspaceTest, EveryKernelPathDoesNotAllocateAfterWarmUp) {
+  if (!GNN_COUNTS_ALLOCATIONS) GTEST_SKIP() << "malloc is owned by AddressSanitizer";
+  GraphNetworkConfig config = GraphNetworkConfig::Paper(3, 2, 2, 3);
+  config.latent_size = 24;
+  config.hidden_width = 20;
+  for (const int num_mlp_layers : {1, 2}) {
+    config.num_mlp_layers = num_mlp_layers;
+    config.hidden_activation = Activation::kSigmoid;
+    config.latent_activation = Activation::kTanh;
+    const GraphNetwork network = GraphNetwork::CreateRandom(config, 5);
+    const Graph graph = MakeRandomGraph(500, 1200, 3, 2, 6);
+    for (const bool reference : {false, true}) {
+      InferenceWorkspace workspace;
+      workspace.UseReferenceKernels(reference);
+      GraphOutputs outputs;
+      network.Predict(graph, &workspace, &outputs);
+      const long before = num_allocations.load();
+      network.Predict(graph, &workspace, &outputs);
+      EXPECT_EQ(num_allocations.load() - before, 0)
+          << num_mlp_layers << " layers, reference kernels " << reference;
+    }
+  }
+}
+
 TEST(InferenceWorkspaceTest, MultilevelPredictDoesNotAllocateAfterWarmUpOnTheSameGraph) {
   if (!GNN_COUNTS_ALLOCATIONS) GTEST_SKIP() << "malloc is owned by AddressSanitizer";
   GraphNetworkConfig config = GraphNetworkConfig::Paper(14, 5, 6, 6);

@@ -18,13 +18,21 @@
 //      level by the mean and run the shared coarse blocks there; back up, V_finer +=
 //      MLP_prolongation([V_finer; V_parent]) and run the shared up blocks on the finer level
 //   4. decode: y_v = tanh(MLP_node_dec(V)) .* node_norms, y_e = tanh(MLP_edge_dec(E)) .* edge_norms
-// Layout: every feature matrix is d x count, column-major, so every layer is one GEMM over all
-// nodes or edges (W * X + b). GEMMs run over chunks of kChunkColumns columns, which keeps the
-// chunk's intermediate layers in L1/L2 and keeps Eigen's packing buffers on the stack.
-// The first edge-MLP layer is split by input block: [W_s; W_r] * V is one GEMM per node chunk and
+// Layout: every feature matrix is d x count, column-major, so every layer is one matrix product
+// over all nodes or edges (W * X + b).
+// The first edge-MLP layer is split by input block: [W_s; W_r] * V is computed once per node and
 // its two halves are gathered per edge, instead of building the 3l x m concatenation (see
-// docs/gnn.md). The node MLP input [V; A] is one 2l x n buffer, so its first layer is one GEMM.
+// docs/gnn.md). The node MLP input [V; A] is one 2l x n buffer, so its first layer is one product.
 // Aggregation is a scatter-add over receivers in edge order (deterministic).
+// Kernels: by default the fused float kernels of gnn/src/internal/dense_kernel.h. Each layer is a
+// register-blocked product over tiles of 96 columns (intermediates stay in L1) whose accumulators
+// start from the bias, or for an edge's first layer from its gathered sender and receiver
+// projections, and whose epilogue applies ReLU and stores, or adds the result to the edge and to
+// its receiver's aggregate, or to the node state (residual), while it is in registers; inputs are
+// read in place (no packing), weights are padded to the SIMD width once per network. The first
+// implementation (Eigen GEMMs over chunks of kChunkColumns, then separate bias, activation, gather
+// and scatter passes) stays selectable for tests and benchmarks
+// (InferenceWorkspace::UseReferenceKernels); the two agree within float rounding.
 // Memory: all buffers live in an InferenceWorkspace that grows to the largest graph seen and is
 // never shrunk, so after the first call of a given size Predict does no heap allocation (for a
 // multilevel network: of a given structure; a new structure is coarsened again, which allocates).
@@ -60,7 +68,7 @@ namespace internal {
 struct PackedNetwork;
 }  // namespace internal
 
-/// Columns per GEMM chunk in inference.
+/// Columns per GEMM chunk of the reference kernels (InferenceWorkspace::UseReferenceKernels).
 inline constexpr int kChunkColumns = 256;
 
 /// Preallocated buffers of GraphNetwork::Predict, sized on first use (grown, never shrunk). One

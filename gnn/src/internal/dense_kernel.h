@@ -126,12 +126,16 @@ inline void RegisterBlock(const PackedLayer& layer, const float* x, Eigen::Index
   }
 }
 
+// Accumulators per register block: 24 of the 32 vector registers of AVX-512, 12 of the 16 of
+// AVX or SSE (the rest hold weights and broadcasts).
+inline constexpr int kNumAccumulators = kLanes == 16 ? 24 : 12;
+
 // All columns [0, num_columns) for R row-vectors from r0: blocks of J columns, then 4, 2, 1 for
-// the rest. J keeps R * J accumulators within the 32 vector registers of AVX-512 (24 in use).
+// the rest.
 template <int R, typename Init, typename Epilogue>
 inline void RowPanel(const PackedLayer& layer, const float* x, Eigen::Index x_stride,
                      int num_columns, int r0, Init& init, Epilogue& epilogue) {
-  constexpr int J = R == 1 ? 12 : 24 / R;
+  constexpr int J = std::max(1, std::min(12, kNumAccumulators / R));
   int c = 0;
   for (; c + J <= num_columns; c += J) {
     RegisterBlock<R, J>(layer, x, x_stride, r0, c, init, epilogue);

@@ -102,8 +102,8 @@ GraphNetworkConfig MultilevelConfig() {
 }
 
 // range(0): 0 chain, 1 grid (floor(sqrt(n)) wide, n / width high); range(1): about n nodes;
-// range(2): 0 the paper's single-level network, 1 the multilevel one; range(3): 0 the fused kernels,
-// 1 the reference kernels (UseReferenceKernels). The counter time/node is the
+// range(2): 0 the paper's single-level network, 1 the multilevel one; range(3): 0 the fused
+// kernels, 1 the reference kernels (UseReferenceKernels). The counter time/node is the
 // number to compare; levels is the depth of the graph's hierarchy, parameters the weights and
 // biases.
 void BM_InferencePerNode(benchmark::State& state) {

@@ -652,7 +652,8 @@ void GraphNetwork::UpdateDerivedData() {
     internal::PackedBlock block;
     block.edge_mlp = PackMlp(all_blocks[b]->edge_mlp);
     const Eigen::MatrixXf& weight = all_blocks[b]->edge_mlp.weights[0];
-    block.edge_mlp[0] = internal::PackLayer(weight.leftCols(l), Eigen::VectorXf::Zero(weight.rows()));
+    block.edge_mlp[0] =
+        internal::PackLayer(weight.leftCols(l), Eigen::VectorXf::Zero(weight.rows()));
     block.projection = internal::PackLayer(projection_weights_[b], projection_biases_[b]);
     block.node_mlp = PackMlp(all_blocks[b]->node_mlp);
     packed->blocks.push_back(std::move(block));

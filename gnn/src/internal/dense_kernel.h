@@ -140,8 +140,12 @@ inline void RowPanel(const PackedLayer& layer, const float* x, Eigen::Index x_st
   for (; c + J <= num_columns; c += J) {
     RegisterBlock<R, J>(layer, x, x_stride, r0, c, init, epilogue);
   }
-  for (; c + 4 <= num_columns; c += 4) RegisterBlock<R, 4>(layer, x, x_stride, r0, c, init, epilogue);
-  for (; c + 2 <= num_columns; c += 2) RegisterBlock<R, 2>(layer, x, x_stride, r0, c, init, epilogue);
+  for (; c + 4 <= num_columns; c += 4) {
+    RegisterBlock<R, 4>(layer, x, x_stride, r0, c, init, epilogue);
+  }
+  for (; c + 2 <= num_columns; c += 2) {
+    RegisterBlock<R, 2>(layer, x, x_stride, r0, c, init, epilogue);
+  }
   for (; c < num_columns; ++c) RegisterBlock<R, 1>(layer, x, x_stride, r0, c, init, epilogue);
 }
 
@@ -174,7 +178,9 @@ void RunLayer(const PackedLayer& layer, const float* x, Eigen::Index x_stride, i
 /// The bias of `layer` as init.
 inline auto BiasInit(const PackedLayer& layer) {
   const float* bias = layer.bias.data();
-  return [bias](int /*column*/, int r) { return Eigen::internal::ploadu<Packet>(bias + r * kLanes); };
+  return [bias](int /*column*/, int r) {
+    return Eigen::internal::ploadu<Packet>(bias + r * kLanes);
+  };
 }
 
 /// An epilogue that stores column c into y + c * y_stride (num_outputs rows), after the
@@ -215,7 +221,8 @@ void RunLayerThroughTile(const PackedLayer& layer, const float* x, Eigen::Index 
   ActivateTile(activation, tile, layer.num_outputs, num_columns, tile_stride);
   for (int c = 0; c < num_columns; ++c) {
     for (int r = 0; r < layer.num_vectors(); ++r) {
-      epilogue(c, r, LoadRows(tile + c * tile_stride + r * kLanes, VectorRows(layer.num_outputs, r)));
+      epilogue(c, r,
+               LoadRows(tile + c * tile_stride + r * kLanes, VectorRows(layer.num_outputs, r)));
     }
   }
 }

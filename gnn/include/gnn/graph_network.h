@@ -18,13 +18,21 @@
 //      level by the mean and run the shared coarse blocks there; back up, V_finer +=
 //      MLP_prolongation([V_finer; V_parent]) and run the shared up blocks on the finer level
 //   4. decode: y_v = tanh(MLP_node_dec(V)) .* node_norms, y_e = tanh(MLP_edge_dec(E)) .* edge_norms
-// Layout: every feature matrix is d x count, column-major, so every layer is one GEMM over all
-// nodes or edges (W * X + b). GEMMs run over chunks of kChunkColumns columns, which keeps the
-// chunk's intermediate layers in L1/L2 and keeps Eigen's packing buffers on the stack.
-// The first edge-MLP layer is split by input block: [W_s; W_r] * V is one GEMM per node chunk and
+// Layout: every feature matrix is d x count, column-major, so every layer is one matrix product
+// over all nodes or edges (W * X + b).
+// The first edge-MLP layer is split by input block: [W_s; W_r] * V is computed once per node and
 // its two halves are gathered per edge, instead of building the 3l x m concatenation (see
-// docs/gnn.md). The node MLP input [V; A] is one 2l x n buffer, so its first layer is one GEMM.
+// docs/gnn.md). The node MLP input [V; A] is one 2l x n buffer, so its first layer is one product.
 // Aggregation is a scatter-add over receivers in edge order (deterministic).
+// Kernels: by default the fused float kernels of gnn/src/internal/dense_kernel.h. Each layer is a
+// register-blocked product over tiles of 96 columns (intermediates stay in L1) whose accumulators
+// start from the bias, or for an edge's first layer from its gathered sender and receiver
+// projections, and whose epilogue applies ReLU and stores, or adds the result to the edge and to
+// its receiver's aggregate, or to the node state (residual), while it is in registers; inputs are
+// read in place (no packing), weights are padded to the SIMD width once per network. The first
+// implementation (Eigen GEMMs over chunks of kChunkColumns, then separate bias, activation, gather
+// and scatter passes) stays selectable for tests and benchmarks
+// (InferenceWorkspace::UseReferenceKernels); the two agree within float rounding.
 // Memory: all buffers live in an InferenceWorkspace that grows to the largest graph seen and is
 // never shrunk, so after the first call of a given size Predict does no heap allocation (for a
 // multilevel network: of a given structure; a new structure is coarsened again, which allocates).
@@ -41,6 +49,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -55,8 +64,11 @@
 namespace gnn {
 
 class GraphNetwork;
+namespace internal {
+struct PackedNetwork;
+}  // namespace internal
 
-/// Columns per GEMM chunk in inference.
+/// Columns per GEMM chunk of the reference kernels (InferenceWorkspace::UseReferenceKernels).
 inline constexpr int kChunkColumns = 256;
 
 /// Preallocated buffers of GraphNetwork::Predict, sized on first use (grown, never shrunk). One
@@ -69,6 +81,10 @@ class InferenceWorkspace {
   void Reserve(const GraphNetworkConfig& config, int num_nodes, int num_edges);
   /// Forgets the cached encoded edges (the next Predict encodes them again).
   void InvalidateEdgeCache() { cached_num_edges_ = -1; }
+  /// For tests and benchmarks: true runs the first implementation's kernels (Eigen GEMMs over
+  /// chunks, then separate bias, activation, gather and scatter passes) instead of the fused ones
+  /// (the default). Both agree within float rounding; neither allocates after warm-up.
+  void UseReferenceKernels(bool use) { use_reference_kernels_ = use; }
 
  private:
   friend class GraphNetwork;
@@ -93,6 +109,7 @@ class InferenceWorkspace {
   int edge_capacity_ = -1;
   int cached_num_edges_ = -1;
   uint64_t cached_network_id_ = 0;
+  bool use_reference_kernels_ = false;
 };
 
 /// A graph network ready for inference: architecture, float weights, normaliser and free-form
@@ -150,6 +167,11 @@ class GraphNetwork {
   void UpdateDerivedData();
   // Multilevel stage 3b: restrict, coarse blocks, prolong and up blocks over the graph's hierarchy.
   void RunHierarchy(const Graph& graph, InferenceWorkspace* workspace) const noexcept;
+  // Stages 2 (encoders) and 4 (decoders) with either kernel (UseReferenceKernels).
+  void Encode(const Graph& graph, InferenceWorkspace* workspace, bool reuse_encoded_edges) const
+      noexcept;
+  void Decode(int num_nodes, int num_edges, InferenceWorkspace* workspace,
+              GraphOutputs* outputs) const noexcept;
 
   GraphNetworkConfig config_;
   GraphNetworkParameters<float> parameters_;
@@ -158,6 +180,9 @@ class GraphNetwork {
   // Per block [W_s; W_r] of the edge MLP and [b; 0]: blocks, then coarse_blocks, then up_blocks.
   std::vector<Eigen::MatrixXf> projection_weights_;
   std::vector<Eigen::VectorXf> projection_biases_;
+  // Every layer padded to the SIMD width for the fused kernels (gnn/src/internal/dense_kernel.h);
+  // immutable, shared by copies, rebuilt with the weights.
+  std::shared_ptr<const internal::PackedNetwork> packed_;
   Eigen::VectorXf node_output_norms_;                // float copies used by Predict
   Eigen::VectorXf edge_output_norms_;
   uint64_t id_ = 0;  // changes whenever weights or normaliser change (edge cache key)

@@ -89,10 +89,26 @@ def test_torch_and_cpp_agree_on_random_graphs(tmp_path, change):
         assert_close(torch_predict(net, graph), cpp.predict(*graph))
 
 
+def graph_like_the_training_data(net, num_nodes, seed):
+    """A random graph whose features are drawn per feature from the model's own normaliser
+    (mean + std * N(0, 1), in log10 for the log10 features), as the rods it was trained on give
+    them; standard normal features instead standardise to values of 1e5 on features whose std is
+    small, and drive the latents to 6e7, where float32 rounding is no longer a few ulps of O(1)."""
+    rng = np.random.default_rng(seed)
+    nodes, edges, senders, receivers = random_graph(net.config, num_nodes, seed)
+    for kind, features in (("node", nodes), ("edge", edges)):
+        mean = getattr(net, f"{kind}_input_mean").numpy()
+        std = getattr(net, f"{kind}_input_std").numpy()
+        log10 = getattr(net, f"{kind}_input_log10").numpy()
+        values = mean + std * rng.standard_normal(features.shape)
+        features[:] = np.where(log10, 10.0 ** values, values).astype(np.float32)
+    return nodes, edges, senders, receivers
+
+
 def test_torch_and_cpp_agree_on_a_shipped_model():
     net = pytorch.load(MODEL)
     cpp = ws.GraphNetwork.load(str(MODEL))
-    graph = random_graph(net.config, 30, 5, positive=(3, 4))  # E, G are log10 features
+    graph = graph_like_the_training_data(net, 30, 5)
     assert_close(torch_predict(net, graph), cpp.predict(*graph))
 
 

@@ -404,6 +404,16 @@ void Restrict(const CoarseLevel& level, int l, const LevelView& finer, const Lev
   }
 }
 
+// Copies each finer node's parent latent into the lower half of its node state (free between
+// blocks): the prolongation MLP's input [V_finer; V_parent].
+void CopyParentLatents(int l, const CoarseLevel& level, const LevelView& finer,
+                       const LevelView& coarse) {
+  Eigen::MatrixXf& state = *finer.node_state;
+  for (int i = 0; i < finer.num_nodes; ++i) {
+    state.col(i).tail(l) = coarse.node_state->col(level.parent[i]).head(l);
+  }
+}
+
 // V_finer += MLP_prolongation([V_finer; V_coarse of the parent]), chunk by chunk. The parent's
 // latent is copied into the finer node state's lower half (free between blocks).
 void Prolong(const GraphNetworkConfig& config, const MlpParameters<float>& prolongation,
@@ -411,9 +421,7 @@ void Prolong(const GraphNetworkConfig& config, const MlpParameters<float>& prolo
              const ChunkBuffers& buffers) {
   const int l = config.latent_size;
   Eigen::MatrixXf& state = *finer.node_state;
-  for (int i = 0; i < finer.num_nodes; ++i) {
-    state.col(i).tail(l) = coarse.node_state->col(level.parent[i]).head(l);
-  }
+  CopyParentLatents(l, level, finer, coarse);
   for (int first = 0; first < finer.num_nodes; first += kChunkColumns) {
     const int columns = std::min(kChunkColumns, finer.num_nodes - first);
     StridedMap update = View(*buffers.chunk_d, l, 0, columns);
@@ -429,9 +437,7 @@ void ProlongFused(const GraphNetworkConfig& config, const std::vector<PackedLaye
                   const ChunkBuffers& buffers) {
   const int l = config.latent_size;
   Eigen::MatrixXf& state = *finer.node_state;
-  for (int i = 0; i < finer.num_nodes; ++i) {
-    state.col(i).tail(l) = coarse.node_state->col(level.parent[i]).head(l);
-  }
+  CopyParentLatents(l, level, finer, coarse);
   float* data = state.data();
   const Eigen::Index stride = state.rows();
   RunMlpFused(prolongation, config.hidden_activation, config.latent_activation, data, stride,

@@ -241,18 +241,7 @@ TEST_P(InferenceAgreesWithTrainingPass, FusedKernelsAgreeWithTheReferenceKernels
 }
 
 TEST_P(InferenceAgreesWithTrainingPass, OnARandomGraphLargerThanOneChunk) {
-  const ConfigCase& c = GetParam();
-  GraphNetworkConfig config = MakeTinyConfig(3, 2, c.node_outputs, c.edge_outputs);
-  config.latent_size = 8;
-  config.hidden_width = 12;
-  config.aggregation = c.aggregation;
-  config.residual = c.residual;
-  config.num_mlp_layers = c.num_mlp_layers;
-  config.num_blocks = c.num_blocks;
-  config.hidden_activation = c.hidden;
-  config.latent_activation = c.latent;
-  config.max_num_levels = c.max_num_levels;
-  config.num_level_blocks = c.num_level_blocks;
+  const GraphNetworkConfig config = MakeCaseConfig(GetParam());
   const GraphNetwork network = MakeNetworkWithNorms(config, 11);
   const Graph graph = MakeRandomGraph(300, 700, 3, 2, 12);
   if (config.is_multilevel()) {

@@ -36,6 +36,12 @@ Runs the paper's bending rod (L = 4 m, r = 0.05 m, E = 1e5 Pa, phi0 = 0, gravity
                       warm start (projection: 4 vectors), at each inner relative tolerance
                       (default 1e-3,1e-5,1e-7), the scene's outer loop; error against the
                       direct solver with the outer tolerance 1e-8 (cap 100)
+  --table contact_hard_cases --scene FILE [--duration T]
+                      the hard-case grid of a contact scene (e.g. scenes/helix_on_ground.json):
+                      every rod's E (torsion modulus scaled with it) in 1e4..1e10 Pa, N in
+                      10, 50, 200, h in 1e-3..0.05 s for T seconds of simulated time (default 1),
+                      the scene's solver and outer loop: length change, unconverged steps, ground
+                      penetration, outer iterations, time per step
 )";
 
 namespace {
@@ -461,12 +467,102 @@ void SceneTable(const std::string& path, const std::vector<double>& tolerances, 
   }
 }
 
+// The hard-case grid of a contact scene: every rod's Young's (and torsion) modulus scaled to E,
+// its segment count set to N, the time step h for `duration` seconds of simulated time, with the
+// scene's own solver and outer loop (the shipped contact scenes: direct, coupled, tolerance
+// 1e-5, cap 25). Per case the peak relative length change of any rod at a step's end, the
+// unconverged steps, the deepest ground penetration over the radius (0 without a ground), the
+// outer iterations and the wall time per step.
+void ContactHardCasesTable(const std::string& path, double duration) {
+  rod::Scene base;
+  std::string error;
+  if (!rod::LoadSceneFile(path, &base, &error)) throw UsageError(error);
+  if (!base.HasContacts()) throw UsageError(path + ": the scene has no contacts");
+  std::printf("\n### Contact hard cases: %s, %g s of simulated time (solver %s, contact projection "
+              "%s, tolerance %g, cap %d)\n\n",
+              path.c_str(), duration, rod::ProjectionSolverTypeToString(base.simulator.solver.type),
+              rod::ContactProjectionToString(base.simulator.solver.contact_projection),
+              base.simulator.solver.outer.violation_tolerance,
+              base.simulator.solver.outer.max_num_outer_iterations);
+  std::printf("| E (Pa) | N | h (s) | steps | max length change | unconverged steps | ground "
+              "penetration / r | outer it. mean / max | ms / step |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|\n");
+  int cases = 0, reported = 0, held = 0;
+  double worst_converged = 0;
+  for (double young_modulus : {1e4, 1e6, 1e8, 1e10}) {
+    for (int num_segments : {10, 50, 200}) {
+      for (double time_step : {1e-3, 5e-3, 0.02, 0.05}) {
+        rod::Scene scene = base;
+        for (rod::RodDescription& rod : scene.rods) {
+          const double ratio = rod.torsion_modulus / rod.young_modulus;
+          rod.young_modulus = young_modulus;
+          rod.torsion_modulus = ratio * young_modulus;
+          rod.num_segments = num_segments;
+        }
+        scene.simulator.time_step_in_seconds = time_step;
+        if (!rod::CheckSimulatorOptions(scene.simulator, &error)) throw UsageError(error);
+        rod::RodModel model;
+        if (!rod::BuildSceneModel(scene, &model, &error)) throw UsageError(error);
+        auto stepper = rod::CreateStepper(scene, model, rod::StepperExtras(), &error);
+        if (stepper == nullptr) throw UsageError(error);
+        rod::RodState state = rod::MakeInitialState(model);
+        std::vector<double> rest_lengths(model.num_rods());
+        for (int r = 0; r < model.num_rods(); ++r) {
+          rest_lengths[r] = rod::PolylineLength(rod::RodPolyline(model, state, r));
+        }
+        const int num_steps = static_cast<int>(std::ceil(duration / time_step - 1e-9));
+        double seconds = 0, length_change = 0, penetration = 0, mean_outer = 0;
+        int unconverged = 0, max_outer = 0, steps_run = 0;
+        bool finite = true;
+        for (int step = 0; step < num_steps && finite; ++step, ++steps_run) {
+          const Clock::time_point start = Clock::now();
+          const rod::StepSummary summary = stepper->Step(&state);
+          seconds += std::chrono::duration<double>(Clock::now() - start).count();
+          finite = summary.finite;
+          unconverged += summary.has_tolerance && !summary.converged;
+          mean_outer += summary.num_outer_iterations;
+          max_outer = std::max(max_outer, summary.num_outer_iterations);
+          for (int r = 0; r < model.num_rods(); ++r) {
+            const double length = rod::PolylineLength(rod::RodPolyline(model, state, r));
+            length_change = std::max(length_change, std::abs(length / rest_lengths[r] - 1));
+          }
+          if (!scene.ground) continue;
+          for (int k = 0; k < model.num_segments(); ++k) {
+            const rod::Segment& segment = model.segments()[k];
+            rod::Vector3 ends[2];
+            rod::SegmentEndPoints(segment, state.positions[k], state.orientations[k], &ends[0],
+                                  &ends[1]);
+            for (const rod::Vector3& end : ends) {
+              const double depth =
+                  scene.ground->height + segment.radius - scene.ground->normal.dot(end);
+              penetration = std::max(penetration, depth / segment.radius);
+            }
+          }
+        }
+        ++cases;
+        reported += unconverged > 0;
+        held += length_change <= 1e-3;
+        if (unconverged == 0) worst_converged = std::max(worst_converged, length_change);
+        std::printf("| %g | %d | %g | %d | %.2e%s | %d | %.2e | %.2f / %d | %.2f |\n",
+                    young_modulus, num_segments, time_step, num_steps, length_change,
+                    finite ? "" : " (not finite)", unconverged, penetration,
+                    mean_outer / std::max(1, steps_run), max_outer,
+                    1e3 * seconds / std::max(1, steps_run));
+        std::fflush(stdout);
+      }
+    }
+  }
+  std::printf("\n%d cases: the length held within 1e-3 in %d; %d report unconverged steps; the "
+              "fully converged ones change it by at most %.2e.\n",
+              cases, held, reported, worst_converged);
+}
+
 }  // namespace
 
 int Sweep(int argc, char** argv) {
   const auto flags = ParseFlags(argc, argv, 2,
                                 {"--table", "--segments", "--accuracy-segments", "--steps", "--young",
-                                 "--scene", "--tolerances"},
+                                 "--scene", "--tolerances", "--duration"},
                                 {});
   auto value = [&](const std::string& name, const std::string& fallback) {
     auto it = flags.find(name);
@@ -474,9 +570,18 @@ int Sweep(int argc, char** argv) {
   };
   const std::string table = value("--table", "all");
   if (table != "all" && table != "scaling" && table != "accuracy" && table != "convergence" &&
-      table != "scene") {
+      table != "scene" && table != "contact_hard_cases") {
     throw UsageError("--table: '" + table +
-                     "' is not one of scaling, accuracy, convergence, scene, all");
+                     "' is not one of scaling, accuracy, convergence, scene, contact_hard_cases, "
+                     "all");
+  }
+  if (table == "contact_hard_cases") {
+    if (flags.find("--scene") == flags.end()) {
+      throw UsageError("--table contact_hard_cases needs --scene FILE");
+    }
+    ContactHardCasesTable(flags.at("--scene"),
+                          ParseDouble("--duration", value("--duration", "1"), 1e-3, 100.0));
+    return 0;
   }
   if (table == "scene") {
     if (flags.find("--scene") == flags.end()) throw UsageError("--table scene needs --scene FILE");

@@ -152,6 +152,19 @@ if(TARGET rodsim)
                    --tolerances 1e-3)
   set_tests_properties(RodsimSweepSceneTableRuns PROPERTIES
                        PASS_REGULAR_EXPRESSION "tree_ldlt, outer tolerance 1e-8 \\(reference\\).*gauss_seidel[^|]*\\| projection\\(4\\) \\| 1e-03")
+  # The contact hard-case grid runs end to end on the shipped helix on the ground (2 ms of
+  # simulated time: one or two steps per case, a smoke test; docs/contacts.md's table comes from
+  # the default 1 s), and refuses a scene without contacts by name.
+  add_test(NAME RodsimSweepContactHardCasesRun
+           COMMAND rodsim sweep --table contact_hard_cases
+                   --scene ${PROJECT_SOURCE_DIR}/scenes/helix_on_ground.json --duration 0.002)
+  set_tests_properties(RodsimSweepContactHardCasesRun PROPERTIES
+                       PASS_REGULAR_EXPRESSION "48 cases: the length held within 1e-3 in")
+  add_test(NAME RodsimSweepContactHardCasesNeedContacts
+           COMMAND rodsim sweep --table contact_hard_cases
+                   --scene ${PROJECT_SOURCE_DIR}/scenes/bending_rod.json)
+  set_tests_properties(RodsimSweepContactHardCasesNeedContacts PROPERTIES
+                       PASS_REGULAR_EXPRESSION "bending_rod.json: the scene has no contacts")
   rodsim_bad_flags_test(combine_without_model "--combine-with|projection"
                         "--combine-with needs --model")
   # A bad model falls back to the scene's guess only when asked, with the reason on stderr.

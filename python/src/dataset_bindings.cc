@@ -25,9 +25,23 @@ py::array_t<int64_t> Indices(const std::vector<int>& indices) {
   return array;
 }
 
+// Blocks as a (count, 6, 6) float64 array, each block row-major as numpy reads it.
+py::array_t<double> Blocks(const std::vector<rod::Matrix6>& blocks) {
+  py::array_t<double> array({static_cast<py::ssize_t>(blocks.size()), py::ssize_t{6},
+                             py::ssize_t{6}});
+  double* data = array.mutable_data();
+  for (size_t b = 0; b < blocks.size(); ++b) {
+    for (int i = 0; i < 6; ++i) {
+      for (int j = 0; j < 6; ++j) data[36 * b + 6 * i + j] = blocks[b](i, j);
+    }
+  }
+  return array;
+}
+
 py::dict ToPython(const rod::RodDataset& dataset) {
   py::list samples;
-  for (const gnn::Sample& sample : dataset.samples) {
+  for (size_t k = 0; k < dataset.samples.size(); ++k) {
+    const gnn::Sample& sample = dataset.samples[k];
     py::dict d;
     d["node_features"] = Rows(sample.graph.node_features);
     d["edge_features"] = Rows(sample.graph.edge_features);
@@ -35,6 +49,10 @@ py::dict ToPython(const rod::RodDataset& dataset) {
     d["receivers"] = Indices(sample.graph.receivers);
     d["node_targets"] = Rows(sample.targets.node);
     d["edge_targets"] = Rows(sample.targets.edge);
+    if (!dataset.systems.empty()) {
+      d["system_diagonal"] = Blocks(dataset.systems[k].diagonal);
+      d["system_upper"] = Blocks(dataset.systems[k].upper);
+    }
     samples.append(d);
   }
   py::dict result;
@@ -51,8 +69,11 @@ void BindDataset(py::module_& module) {
   module.def(
       "generate",
       [](const std::string& scenario, int num_trajectories, int num_steps, uint64_t seed,
-         const py::object& encoding, int num_threads) {
+         const py::object& encoding, int num_threads, bool system_blocks,
+         const std::vector<double>& cg_tolerances) {
         rod::DatasetOptions options;
+        options.record_system_blocks = system_blocks;
+        options.cg_tolerances = cg_tolerances;
         if (!rod::ParseScenario(scenario, &options.scenario)) {
           throw py::value_error("scenario: '" + scenario + "' is not one of bending_rod, helix");
         }
@@ -79,12 +100,17 @@ void BindDataset(py::module_& module) {
       },
       py::arg("scenario") = "bending_rod", py::kw_only(), py::arg("num_trajectories") = 16,
       py::arg("num_steps") = 50, py::arg("seed") = 1, py::arg("encoding") = py::none(),
-      py::arg("num_threads") = 2,
-      R"(Simulates Table-1 trajectories of a scenario (bending_rod or helix) with the direct
-solver, as `rodsim generate`, into {"samples": [...], "metadata": {...}, "encoding": {...}}: each
-sample a dict of node_features (n, 14), edge_features (m, 5 or 11), senders, receivers (m,),
-node_targets (n, 6) and edge_targets (m, 6), float32 except the indices. encoding: the model
-file's "rod_encoding" ({"positions": ..., "target": ...}; None: the paper's). GIL released.)");
+      py::arg("num_threads") = 2, py::arg("system_blocks") = false,
+      py::arg("cg_tolerances") = std::vector<double>(),
+      R"(Simulates Table-1 trajectories of a scenario (bending_rod or helix), as `rodsim generate`,
+into {"samples": [...], "metadata": {...}, "encoding": {...}}: each sample a dict of
+node_features (n, 14), edge_features (m, 5 or 11), senders, receivers (m,), node_targets (n, 6)
+and edge_targets (m, 6), float32 except the indices. encoding: the model file's "rod_encoding"
+({"positions": ..., "target": ...}; None: the paper's). system_blocks (--system-blocks): each
+sample also keeps its projection matrix S as system_diagonal (m, 6, 6) and system_upper
+(m - 1, 6, 6), float64 (S_{j, j+1} = system_upper[j]). cg_tolerances (--cg-tolerances): empty
+drives every trajectory by the direct solver; else trajectory t by Jacobi-CG at relative
+tolerance cg_tolerances[t % len], each in (0, 1). GIL released.)");
   module.def(
       "load_dataset",
       [](const std::string& path) {

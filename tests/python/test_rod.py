@@ -155,6 +155,37 @@ def test_generate_gives_the_samples_of_rodsim_generate(tmp_path, encoding, flag)
     assert sample["node_features"].shape == (n, 14) and sample["edge_targets"].shape == (n - 1, 6)
 
 
+def test_generate_with_system_blocks_and_cg_tolerances_gives_rodsim_generates_samples(tmp_path):
+    path = tmp_path / "data.bin"
+    subprocess.run([program("rodsim"), "generate", "--scenario", "bending_rod", "--trajectories",
+                    "2", "--steps", "4", "--seed", "3", "--system-blocks", "--cg-tolerances",
+                    "1e-2,1e-5", "--out", str(path)], check=True, capture_output=True)
+    ours = ws.rod.generate("bending_rod", num_trajectories=2, num_steps=4, seed=3,
+                           system_blocks=True, cg_tolerances=[1e-2, 1e-5])
+    theirs = ws.rod.load_dataset(str(path))
+    assert ours["metadata"]["driven_by"] == theirs["metadata"]["driven_by"]
+    assert len(ours["samples"]) == len(theirs["samples"]) == 8
+    for a, b in zip(ours["samples"], theirs["samples"]):
+        assert a.keys() == b.keys()
+        for key in a:
+            assert np.array_equal(a[key], b[key]), key
+    sample = ours["samples"][0]
+    m = sample["edge_targets"].shape[0]
+    diagonal, upper = sample["system_diagonal"], sample["system_upper"]
+    assert diagonal.shape == (m, 6, 6) and upper.shape == (m - 1, 6, 6)
+    assert diagonal.dtype == np.float64
+    # S is symmetric positive definite: its diagonal blocks are, to the round-off of their
+    # assembly (J M^-1 J^T, entries from 1e-16 to 1e5), relative to the largest entry.
+    asymmetry = np.abs(diagonal - diagonal.transpose(0, 2, 1)).max()
+    assert asymmetry <= 1e-12 * np.abs(diagonal).max()
+    assert all(np.linalg.eigvalsh(block).min() > 0 for block in diagonal)
+    # The tolerances drive different trajectories: the CG-driven sets differ from the direct one.
+    direct = ws.rod.generate("bending_rod", num_trajectories=2, num_steps=4, seed=3)
+    assert not np.array_equal(direct["samples"][-1]["node_features"],
+                              ours["samples"][-1]["node_features"])
+    assert "system_diagonal" not in direct["samples"][0]
+
+
 def test_generate_rejects_bad_options():
     with pytest.raises(ValueError, match="num_trajectories must be >= 1"):
         ws.rod.generate(num_trajectories=0)
@@ -162,6 +193,8 @@ def test_generate_rejects_bad_options():
         ws.rod.generate("bridge")
     with pytest.raises(ValueError, match="encoding"):
         ws.rod.generate(encoding={"target": "everything"})
+    with pytest.raises(ValueError, match=r"cg_tolerances: 2\.0+ is not in \(0, 1\)"):
+        ws.rod.generate(num_trajectories=1, num_steps=1, cg_tolerances=[2.0])
 
 
 # Scenes built in code: a dict with the scene file's keys, read by the same parser.

@@ -867,9 +867,9 @@ bool RodContactHandler::PairSeparation(const RodModel& model, const RodState& st
   // within about 45 degrees (kSameSideCosine) of the time-of-impact normal. Past that the pair
   // is crossing or going round an end within the step: in a fast impact the prediction puts one
   // rod into the other, the pairs around the crossing then have closest-point normals pointing
-  // every way, their rows fight (multipliers of 100 kg m where the momentum is 0.2) and the rod
-  // is pushed on through (impact_trials, session 9). Those rows take the time-of-impact normal,
-  // as the alternation does for every row. The side test above still catches a pass-through.
+  // every way, their rows fight (multipliers of 100 kg m where momentum times h is 0.2 kg m)
+  // and the rod is pushed on through (impact_trials, session 9). Those rows take the
+  // time-of-impact normal, as the alternation does for every row. The side test above still catches a pass-through.
   // Alternating: the time-of-impact normal, kept for the step (a pass sees the pair once per
   // sweep and must not turn it around).
   const bool current_normal = coupled_ && distance > kTinyDistance &&

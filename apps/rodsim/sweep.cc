@@ -15,6 +15,7 @@
 #include "cli.h"
 #include "rod/rod_simulator.h"
 #include "rod/scene.h"
+#include "rod/scene_run.h"
 #include "rod/scene_stepper.h"
 
 namespace rodsim {
@@ -357,17 +358,25 @@ struct SceneCaseResult {
   std::vector<std::vector<rod::Vector3>> trajectory;
 };
 
+// The stepper of `scene`, over `model` built from it (kept by the caller); a scene or option the
+// simulator refuses is a usage error with its message.
+std::unique_ptr<rod::SceneStepper> MakeSceneStepper(const rod::Scene& scene,
+                                                    rod::RodModel* model) {
+  std::string error;
+  if (!rod::CheckSimulatorOptions(scene.simulator, &error)) throw UsageError(error);
+  if (!rod::BuildSceneModel(scene, model, &error)) throw UsageError(error);
+  auto stepper = rod::CreateStepper(scene, *model, rod::StepperExtras(), &error);
+  if (stepper == nullptr) throw UsageError(error);
+  return stepper;
+}
+
 template <typename Configure>
 SceneCaseResult RunSceneCase(const rod::Scene& base, int num_steps, const Configure& configure,
                              const std::vector<std::vector<rod::Vector3>>* reference) {
   rod::Scene scene = base;
   configure(&scene);
-  std::string error;
-  if (!rod::CheckSimulatorOptions(scene.simulator, &error)) throw UsageError(error);
   rod::RodModel model;
-  if (!rod::BuildSceneModel(scene, &model, &error)) throw UsageError(error);
-  auto stepper = rod::CreateStepper(scene, model, rod::StepperExtras(), &error);
-  if (stepper == nullptr) throw UsageError(error);
+  const auto stepper = MakeSceneStepper(scene, &model);
   rod::RodState state = rod::MakeInitialState(model);
   SceneCaseResult result;
   result.solver = stepper->SolverName();
@@ -467,6 +476,24 @@ void SceneTable(const std::string& path, const std::vector<double>& tolerances, 
   }
 }
 
+// The deepest segment end point below the ground in `state`, over its segment's radius (0 when
+// every end is at or above the ground).
+double GroundPenetration(const rod::RodModel& model, const rod::RodState& state,
+                         const rod::GroundOptions& ground) {
+  double penetration = 0;
+  for (int k = 0; k < model.num_segments(); ++k) {
+    const rod::Segment& segment = model.segments()[k];
+    rod::Vector3 ends[2];
+    rod::SegmentEndPoints(segment, state.positions[k], state.orientations[k], &ends[0],
+                          &ends[1]);
+    for (const rod::Vector3& end : ends) {
+      const double depth = ground.height + segment.radius - ground.normal.dot(end);
+      penetration = std::max(penetration, depth / segment.radius);
+    }
+  }
+  return penetration;
+}
+
 // The hard-case grid of a contact scene: every rod's Young's (and torsion) modulus scaled to E,
 // its segment count set to N, the time step h for `duration` seconds of simulated time, with the
 // scene's own solver and outer loop (the shipped contact scenes: direct, coupled, tolerance
@@ -500,45 +527,35 @@ void ContactHardCasesTable(const std::string& path, double duration) {
           rod.num_segments = num_segments;
         }
         scene.simulator.time_step_in_seconds = time_step;
-        if (!rod::CheckSimulatorOptions(scene.simulator, &error)) throw UsageError(error);
         rod::RodModel model;
-        if (!rod::BuildSceneModel(scene, &model, &error)) throw UsageError(error);
-        auto stepper = rod::CreateStepper(scene, model, rod::StepperExtras(), &error);
-        if (stepper == nullptr) throw UsageError(error);
+        const auto stepper = MakeSceneStepper(scene, &model);
         rod::RodState state = rod::MakeInitialState(model);
-        std::vector<double> rest_lengths(model.num_rods());
-        for (int r = 0; r < model.num_rods(); ++r) {
-          rest_lengths[r] = rod::PolylineLength(rod::RodPolyline(model, state, r));
-        }
+        // The run's series and totals as rodsim simulate records them; the wall time is the
+        // steps' alone, and the ground penetration is this table's.
+        rod::SceneRunRecorder recorder(*stepper, state, /*keep_frames=*/false);
         const int num_steps = static_cast<int>(std::ceil(duration / time_step - 1e-9));
-        double seconds = 0, length_change = 0, penetration = 0, mean_outer = 0;
-        int unconverged = 0, max_outer = 0, steps_run = 0;
-        bool finite = true;
-        for (int step = 0; step < num_steps && finite; ++step, ++steps_run) {
+        double seconds = 0, penetration = 0;
+        for (int step = 0; step < num_steps && recorder.run().finite; ++step) {
           const Clock::time_point start = Clock::now();
           const rod::StepSummary summary = stepper->Step(&state);
           seconds += std::chrono::duration<double>(Clock::now() - start).count();
-          finite = summary.finite;
-          unconverged += summary.has_tolerance && !summary.converged;
-          mean_outer += summary.num_outer_iterations;
-          max_outer = std::max(max_outer, summary.num_outer_iterations);
-          for (int r = 0; r < model.num_rods(); ++r) {
-            const double length = rod::PolylineLength(rod::RodPolyline(model, state, r));
-            length_change = std::max(length_change, std::abs(length / rest_lengths[r] - 1));
-          }
-          if (!scene.ground) continue;
-          for (int k = 0; k < model.num_segments(); ++k) {
-            const rod::Segment& segment = model.segments()[k];
-            rod::Vector3 ends[2];
-            rod::SegmentEndPoints(segment, state.positions[k], state.orientations[k], &ends[0],
-                                  &ends[1]);
-            for (const rod::Vector3& end : ends) {
-              const double depth =
-                  scene.ground->height + segment.radius - scene.ground->normal.dot(end);
-              penetration = std::max(penetration, depth / segment.radius);
-            }
+          recorder.AddStep(summary, *stepper, state, /*record_frame=*/false);
+          if (scene.ground) {
+            penetration = std::max(penetration, GroundPenetration(model, state, *scene.ground));
           }
         }
+        const rod::SceneRun& run = recorder.run();
+        const int steps_run = std::max(1, run.num_steps);
+        const double length_change = *std::max_element(run.max_relative_length_change.begin(),
+                                                       run.max_relative_length_change.end());
+        const int unconverged = run.num_unconverged_steps;
+        double mean_outer = 0;
+        int max_outer = 0;
+        for (int outer : run.outer_iterations) {
+          mean_outer += outer;
+          max_outer = std::max(max_outer, outer);
+        }
+        const bool finite = run.finite;
         ++cases;
         reported += unconverged > 0;
         held += length_change <= 1e-3;
@@ -546,8 +563,7 @@ void ContactHardCasesTable(const std::string& path, double duration) {
         std::printf("| %g | %d | %g | %d | %.2e%s | %d | %.2e | %.2f / %d | %.2f |\n",
                     young_modulus, num_segments, time_step, num_steps, length_change,
                     finite ? "" : " (not finite)", unconverged, penetration,
-                    mean_outer / std::max(1, steps_run), max_outer,
-                    1e3 * seconds / std::max(1, steps_run));
+                    mean_outer / steps_run, max_outer, 1e3 * seconds / steps_run);
         std::fflush(stdout);
       }
     }

@@ -134,41 +134,44 @@ def test_bad_scenes_and_options_raise_rodsim_messages(tmp_path):
         ws.rod.Simulator(SCENES / "bending_rod.json", combine_with="projection")
 
 
-@pytest.mark.parametrize("encoding, flag", [(None, "paper"),
-                                            ({"positions": "rod_relative",
-                                              "target": "correction_to_previous"}, "correction")])
-def test_generate_gives_the_samples_of_rodsim_generate(tmp_path, encoding, flag):
+def rodsim_generate(tmp_path, *flags):
+    """`rodsim generate --scenario bending_rod FLAGS`, read back with load_dataset."""
     path = tmp_path / "data.bin"
-    subprocess.run([program("rodsim"), "generate", "--scenario", "bending_rod", "--trajectories",
-                    "3", "--steps", "5", "--seed", "4", "--encoding", flag, "--out", str(path)],
-                   check=True, capture_output=True)
-    ours = ws.rod.generate("bending_rod", num_trajectories=3, num_steps=5, seed=4, encoding=encoding)
-    theirs = ws.rod.load_dataset(str(path))
-    assert ours["encoding"] == theirs["encoding"]
-    assert len(ours["samples"]) == len(theirs["samples"]) == 15
+    subprocess.run([program("rodsim"), "generate", "--scenario", "bending_rod", *flags, "--out",
+                    str(path)], check=True, capture_output=True)
+    return ws.rod.load_dataset(str(path))
+
+
+def assert_same_samples(ours, theirs, count):
+    """The two data sets hold `count` samples each, equal array by array."""
+    assert len(ours["samples"]) == len(theirs["samples"]) == count
     for a, b in zip(ours["samples"], theirs["samples"]):
         assert a.keys() == b.keys()
         for key in a:
             assert np.array_equal(a[key], b[key]), key
+
+
+@pytest.mark.parametrize("encoding, flag", [(None, "paper"),
+                                            ({"positions": "rod_relative",
+                                              "target": "correction_to_previous"}, "correction")])
+def test_generate_gives_the_samples_of_rodsim_generate(tmp_path, encoding, flag):
+    ours = ws.rod.generate("bending_rod", num_trajectories=3, num_steps=5, seed=4, encoding=encoding)
+    theirs = rodsim_generate(tmp_path, "--trajectories", "3", "--steps", "5", "--seed", "4",
+                             "--encoding", flag)
+    assert ours["encoding"] == theirs["encoding"]
+    assert_same_samples(ours, theirs, 15)
     sample = ours["samples"][0]
     n = sample["node_features"].shape[0]
     assert sample["node_features"].shape == (n, 14) and sample["edge_targets"].shape == (n - 1, 6)
 
 
 def test_generate_with_system_blocks_and_cg_tolerances_gives_rodsim_generates_samples(tmp_path):
-    path = tmp_path / "data.bin"
-    subprocess.run([program("rodsim"), "generate", "--scenario", "bending_rod", "--trajectories",
-                    "2", "--steps", "4", "--seed", "3", "--system-blocks", "--cg-tolerances",
-                    "1e-2,1e-5", "--out", str(path)], check=True, capture_output=True)
     ours = ws.rod.generate("bending_rod", num_trajectories=2, num_steps=4, seed=3,
                            system_blocks=True, cg_tolerances=[1e-2, 1e-5])
-    theirs = ws.rod.load_dataset(str(path))
+    theirs = rodsim_generate(tmp_path, "--trajectories", "2", "--steps", "4", "--seed", "3",
+                             "--system-blocks", "--cg-tolerances", "1e-2,1e-5")
     assert ours["metadata"]["driven_by"] == theirs["metadata"]["driven_by"]
-    assert len(ours["samples"]) == len(theirs["samples"]) == 8
-    for a, b in zip(ours["samples"], theirs["samples"]):
-        assert a.keys() == b.keys()
-        for key in a:
-            assert np.array_equal(a[key], b[key]), key
+    assert_same_samples(ours, theirs, 8)
     sample = ours["samples"][0]
     m = sample["edge_targets"].shape[0]
     diagonal, upper = sample["system_diagonal"], sample["system_upper"]

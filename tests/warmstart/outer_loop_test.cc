@@ -43,6 +43,9 @@ class ScalarProblem : public LinearizedProblem {
   bool SupportsLineSearch() const override { return true; }
   void SaveIterate() override { saved_ = x_; }
   void RestoreIterate() override { x_ = saved_; }
+  bool SupportsBestIterate() const override { return supports_best_; }
+  void SaveBestIterate() override { best_ = x_; }
+  void RestoreBestIterate() override { x_ = best_; }
   bool AfterCorrection(int outer_iteration) override {
     after_.push_back(outer_iteration);
     return false;
@@ -53,12 +56,13 @@ class ScalarProblem : public LinearizedProblem {
   const Vector& x() const { return x_; }
   std::vector<int> evaluated_, linearized_, after_;
   bool cap_ = true;
+  bool supports_best_ = false;
 
  protected:
   Vector x_;
 
  private:
-  Vector saved_, rhs_;
+  Vector saved_, best_, rhs_;
   SparseMatrix jacobian_;
   std::unique_ptr<SparseMatrixOperator> op_;
 };
@@ -287,6 +291,49 @@ TEST(OuterLoopTest, ALineSearchWithMemoryLetsANonMonotoneIterationGoAndStillStop
   EXPECT_TRUE(damped.reached_violation_tolerance);
   EXPECT_GT(damped.num_line_search_halvings, 0);
   EXPECT_LT(std::abs(arctan.x()[0]), 1e-12);
+}
+
+TEST(OuterLoopTest, AnUnconvergedSolveEndsAtItsBestIterateWhenTheProblemSupportsIt) {
+  // NonMonotoneProblem's residuals 1, 0.5, 0.8 (memory 3 accepts the uphill step), stopped by a
+  // cap of 2 before the step that lands on 0: the last iterate is worse than the one before.
+  OuterLoopOptions options;
+  options.max_num_outer_iterations = 2;
+  options.violation_tolerance = 1e-12;
+  options.line_search = true;
+  options.line_search_memory = 3;
+  ConjugateGradientSolver solver;
+  PerSystemStopping stopping(1e-14, 10);
+  ZeroWarmStart zero;
+  OuterLoop loop;
+  NonMonotoneProblem last;
+  const OuterLoopSummary at_last = loop.Run(last, solver, zero, stopping, options);
+  ASSERT_EQ(at_last.violations.size(), 3u);
+  EXPECT_EQ(at_last.final_iterate, 2);
+  EXPECT_NEAR(at_last.final_violation, 0.8, 1e-12);
+  EXPECT_NEAR(std::abs(last.x()[0]), 0.8, 1e-12);
+  NonMonotoneProblem best;
+  best.supports_best_ = true;
+  const OuterLoopSummary at_best = loop.Run(best, solver, zero, stopping, options);
+  EXPECT_FALSE(at_best.reached_violation_tolerance);
+  EXPECT_EQ(at_best.violations, at_last.violations);  // every iterate is still reported
+  EXPECT_EQ(at_best.final_iterate, 1);
+  EXPECT_NEAR(at_best.final_violation, 0.5, 1e-12);
+  EXPECT_NEAR(std::abs(best.x()[0]), 0.5, 1e-12);  // the state is the best iterate's
+  // A converged solve ends where it converged, and a fixed count (no tolerance) at its last
+  // iterate: neither is moved.
+  options.max_num_outer_iterations = 10;
+  NonMonotoneProblem converged;
+  converged.supports_best_ = true;
+  const OuterLoopSummary done = loop.Run(converged, solver, zero, stopping, options);
+  EXPECT_TRUE(done.reached_violation_tolerance);
+  EXPECT_EQ(done.final_iterate, static_cast<int>(done.violations.size()) - 1);
+  options.violation_tolerance = 0;
+  options.max_num_outer_iterations = 2;
+  NonMonotoneProblem fixed;
+  fixed.supports_best_ = true;
+  const OuterLoopSummary fixed_count = loop.Run(fixed, solver, zero, stopping, options);
+  EXPECT_EQ(fixed_count.final_iterate, 2);
+  EXPECT_NEAR(std::abs(fixed.x()[0]), 0.8, 1e-12);
 }
 
 TEST(OuterLoopTest, ALineSearchThatFindsNoDecreaseIsCountedAndKeepsTheBestTrial) {

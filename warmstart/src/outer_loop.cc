@@ -98,6 +98,11 @@ OuterLoopSummary OuterLoop::Run(LinearizedProblem& problem, LinearSolver& solver
   summary.violations.push_back(problem.Violation());
   recent_merits_.clear();
   if (line_search) recent_merits_.push_back(problem.Merit());
+  // The iterate of smallest merit, where an unconverged solve ends (SupportsBestIterate).
+  const bool keep_best = check_violation && problem.SupportsBestIterate();
+  int best = 0;
+  double best_merit = keep_best ? problem.Merit() : 0.0;
+  if (keep_best) problem.SaveBestIterate();
   for (int j = 0;; ++j) {
     if (check_violation && summary.violations.back() < tolerance) {
       summary.reached_violation_tolerance = true;
@@ -152,9 +157,25 @@ OuterLoopSummary OuterLoop::Run(LinearizedProblem& problem, LinearSolver& solver
     }
     summary.violations.push_back(problem.Violation());
     if (line_search) recent_merits_.push_back(problem.Merit());
+    // A NaN merit is never below the best (which starts finite or not at all).
+    if (keep_best && problem.Merit() < best_merit) {
+      best = static_cast<int>(summary.violations.size()) - 1;
+      best_merit = problem.Merit();
+      problem.SaveBestIterate();
+    }
   }
   summary.initial_violation = summary.violations.front();
-  summary.final_violation = summary.violations.back();
+  summary.final_iterate = static_cast<int>(summary.violations.size()) - 1;
+  if (keep_best && !summary.reached_violation_tolerance && best != summary.final_iterate) {
+    internal::Stopwatch restore;
+    problem.RestoreBestIterate();
+    problem.Evaluate(best);
+    summary.linearize_seconds += restore.ElapsedSeconds();
+    summary.final_iterate = best;
+    summary.final_violation = problem.Violation();
+  } else {
+    summary.final_violation = summary.violations.back();
+  }
   return summary;
 }
 

@@ -22,7 +22,9 @@
 //     problem.AfterCorrection(j)            e.g. a separate contact pass;
 //     problem.Evaluate(j + 1)               (the line search's last evaluation is reused).
 // So the residual is known at every iterate, the last one included: OuterLoopSummary::violations
-// has one entry per iterate and final_violation says where the step really ended. A solve that
+// has one entry per iterate and final_violation says where the step really ended (with a
+// tolerance and a problem that supports it, an unconverged solve returns to its best iterate,
+// OuterLoopSummary::final_iterate). A solve that
 // does not converge still applies its (finite) result and is counted; nothing is hidden.
 //
 // Line search (inexact Newton backtracking, Eisenstat and Walker 1994, "Globally convergent
@@ -91,6 +93,15 @@ class LinearizedProblem {
   virtual bool SupportsLineSearch() const { return false; }
   virtual void SaveIterate() {}
   virtual void RestoreIterate() {}
+  /// Best-iterate support, a second slot like the line search's: SaveBestIterate remembers the
+  /// current iterate, RestoreBestIterate returns to it. With a tolerance, a solve that ends above
+  /// it ends at its iterate of smallest Merit() instead of its last one (the line search is
+  /// non-monotone with line_search_memory > 1, and a cap can stop it after an uphill step). The
+  /// merit rather than Violation(): it weighs every row, where the violation is the largest
+  /// one. Problems that return false are never asked.
+  virtual bool SupportsBestIterate() const { return false; }
+  virtual void SaveBestIterate() {}
+  virtual void RestoreBestIterate() {}
   /// Runs after the correction of outer iteration `outer_iteration`; returns true if it changed
   /// the iterate (then the loop evaluates it again). Default: nothing.
   virtual bool AfterCorrection(int outer_iteration) {
@@ -138,6 +149,9 @@ struct OuterLoopSummary {
   int num_failed_line_searches = 0;
   /// True if the final violation is below a tolerance > 0. With no tolerance, false.
   bool reached_violation_tolerance = false;
+  /// The iterate the solve ended at (index into violations): the last one, or for an unconverged
+  /// solve of a problem with SupportsBestIterate the one of smallest merit.
+  int final_iterate = 0;
   /// Evaluate and Linearize.
   double linearize_seconds = 0;
   double guess_seconds = 0;

@@ -229,8 +229,8 @@ class TracingHandler : public rod::ContactHandler {
                               double delta) override {
     handler_->AddToCoupledMultiplier(row, evaluated, delta);
   }
-  void SaveCoupledMultipliers() override { handler_->SaveCoupledMultipliers(); }
-  void RestoreCoupledMultipliers() override { handler_->RestoreCoupledMultipliers(); }
+  void SaveCoupledMultipliers(int slot) override { handler_->SaveCoupledMultipliers(slot); }
+  void RestoreCoupledMultipliers(int slot) override { handler_->RestoreCoupledMultipliers(slot); }
   std::vector<std::string> EffectNames() const override { return handler_->EffectNames(); }
 
  private:

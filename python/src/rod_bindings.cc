@@ -314,6 +314,7 @@ void BindRod(py::module_& parent) {
       .def_readonly("num_line_search_halvings", &rod::StepSummary::num_line_search_halvings)
       .def_readonly("num_failed_line_searches", &rod::StepSummary::num_failed_line_searches)
       .def_readonly("num_limited_corrections", &rod::StepSummary::num_limited_corrections)
+      .def_readonly("num_best_iterate_endings", &rod::StepSummary::num_best_iterate_endings)
       .def_readonly("max_constraint_violation", &rod::StepSummary::max_constraint_violation)
       .def_readonly("max_stretch_violation", &rod::StepSummary::max_stretch_violation, "m")
       .def_readonly("finite", &rod::StepSummary::finite)

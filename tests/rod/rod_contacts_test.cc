@@ -944,6 +944,29 @@ TEST(CoupledContactTest, FallingHelixNeverEndsBelowTheGround) {
   EXPECT_GT(num_active, 0);
 }
 
+TEST(CoupledContactTest, RowsLeavingTheActiveSetKeepTheSymbolicAnalysis) {
+  // The structure of S keeps a contact row that leaves the active set (decoupled: zero
+  // Jacobian, its own diagonal), so CHOLMOD analyses again only when a row joins from outside
+  // it. Most set changes of the active-set loop are releases (a row that pulls, a contact that
+  // starts to slip), so on the falling helix with friction the analyses must be a small part of
+  // the factorisations; when every set change made a new pattern they were nearly all of them
+  // (the pile: 2,352 analyses for 2,393 factorisations over 80 steps). The bound: at most half.
+  RodContactOptions rods;
+  rods.thickness_margin = 0.01;
+  auto simulation =
+      MakeCoupledSimulation({FallingHelix(0.3)}, Ground(0.3), rods, 0.01,
+                            ProjectionSolverType::kDirect);
+  for (int step = 0; step < 150; ++step) {
+    ASSERT_TRUE(simulation->Step().finite);
+  }
+  FactorizationStatistics statistics;
+  ASSERT_TRUE(simulation->simulator->Factorization(&statistics));
+  RecordProperty("symbolic_analyses", statistics.num_symbolic_analyses);
+  RecordProperty("factorizations", statistics.num_factorizations);
+  EXPECT_GT(statistics.num_factorizations, 0);
+  EXPECT_LE(2 * statistics.num_symbolic_analyses, statistics.num_factorizations);
+}
+
 TEST(CoupledContactTest, FallingHelixOnAFrictionlessGroundConvergesEveryStep) {
   // Ground normal rows alone (no friction pass, no rod-rod pass): Newton with the active set
   // converges every step, the impacts included (2 to 3 outer iterations).
@@ -1077,7 +1100,9 @@ TEST(CoupledContactTest, SoftRodsCrossingFastNeitherPassThroughNorStretch) {
         const double change =
             std::abs(PolylineLength(RodPolyline(model, simulation->state, r)) - 1.0);
         EXPECT_LT(change, crossing.max_length_change) << crossing.angle << " step " << step;
-        if (change > 1e-3) EXPECT_FALSE(summary.converged) << crossing.angle << " step " << step;
+        if (change > 1e-3) {
+          EXPECT_FALSE(summary.converged) << crossing.angle << " step " << step;
+        }
       }
     }
   }

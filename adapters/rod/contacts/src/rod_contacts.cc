@@ -631,14 +631,14 @@ void RodContactHandler::AddToCoupledMultiplier(int row, const CoupledContactRow&
   }
 }
 
-void RodContactHandler::SaveCoupledMultipliers() {
-  saved_ground_contacts_ = ground_contacts_;
-  saved_rod_pairs_ = rod_pairs_;
+void RodContactHandler::SaveCoupledMultipliers(int slot) {
+  saved_ground_contacts_[slot] = ground_contacts_;
+  saved_rod_pairs_[slot] = rod_pairs_;
 }
 
-void RodContactHandler::RestoreCoupledMultipliers() {
-  ground_contacts_ = saved_ground_contacts_;
-  rod_pairs_ = saved_rod_pairs_;
+void RodContactHandler::RestoreCoupledMultipliers(int slot) {
+  ground_contacts_ = saved_ground_contacts_[slot];
+  rod_pairs_ = saved_rod_pairs_[slot];
 }
 
 void RodContactHandler::ProjectGround(const RodModel& model, RodState* state) {

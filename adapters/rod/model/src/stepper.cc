@@ -37,6 +37,7 @@ void AddSubstep(const StepSummary& substep, StepSummary* step) {
   step->num_line_search_halvings += substep.num_line_search_halvings;
   step->num_failed_line_searches += substep.num_failed_line_searches;
   step->num_limited_corrections += substep.num_limited_corrections;
+  step->num_best_iterate_endings += substep.num_best_iterate_endings;
   step->seconds.Add(substep.seconds);
 }
 

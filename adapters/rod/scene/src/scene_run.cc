@@ -96,6 +96,7 @@ void SceneRunRecorder::AddStep(const StepSummary& summary, const SceneStepper& s
   run.num_line_search_halvings += summary.num_line_search_halvings;
   run.num_failed_line_searches += summary.num_failed_line_searches;
   run.num_limited_corrections += summary.num_limited_corrections;
+  run.num_best_iterate_endings += summary.num_best_iterate_endings;
   run.residual.push_back(summary.violation);
   run.residuals.push_back(summary.violations);
   run.line_search_halvings.push_back(summary.num_line_search_halvings);
@@ -208,6 +209,8 @@ Json SceneRunSummaryJson(const Scene& scene, SceneStepper& stepper, const SceneR
         {"line_search_halvings", run.num_line_search_halvings},
         {"failed_line_searches", run.num_failed_line_searches},
         {"limited_corrections", run.num_limited_corrections},
+        // Unconverged steps that ended at their best iterate, not their last.
+        {"best_iterate_endings", run.num_best_iterate_endings},
         // Per step, the scaled residual of each iterate: the start, then after every correction.
         {"residual_per_iterate", run.residuals}}},
       {"seconds", seconds},

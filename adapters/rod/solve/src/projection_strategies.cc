@@ -36,6 +36,20 @@ double ContactRowInverseMass(const CoupledContactRow& row, const Matrix6& invers
   return w;
 }
 
+// The identity of a coupled contact row across outer iterations and steps.
+std::uint64_t ContactRowKey(const CoupledContactRow& row) {
+  ConstraintKey key;
+  key.first = static_cast<std::uint32_t>(row.segment);
+  key.feature = row.feature;
+  if (row.segment_b >= 0) {
+    key.kind = ConstraintKind::kRodContact;
+    key.second = static_cast<std::uint32_t>(row.segment_b);
+  } else {
+    key.kind = ConstraintKind::kGroundContact;
+  }
+  return key.Pack();
+}
+
 }  // namespace
 
 double ProjectionStrategy::ContactViolation(const RodStepContext& context,
@@ -113,6 +127,7 @@ void LinearizedProjection::Project(const RodStepContext& context, RodState* stat
       external_warm_start_ != nullptr ? *external_warm_start_ : *warm_start_;
   in_final_set_.clear();  // the hysteresis and the slipping contacts are per step
   slipping_.clear();
+
   const warmstart::OuterLoopSummary loop =
       loop_.Run(*this, *solver_, warm_start, *stopping_, outer_);
   last_solve_ = loop.last_solve;
@@ -128,6 +143,8 @@ void LinearizedProjection::Project(const RodStepContext& context, RodState* stat
   summary->converged = loop.reached_violation_tolerance;
   summary->num_line_search_halvings = loop.num_line_search_halvings;
   summary->num_failed_line_searches = loop.num_failed_line_searches;
+  summary->num_best_iterate_endings =
+      loop.final_iterate + 1 < static_cast<int>(loop.violations.size()) ? 1 : 0;
   summary->seconds.assemble += loop.linearize_seconds;
   summary->seconds.guess += loop.guess_seconds;
   summary->seconds.solve += loop.solve_seconds;
@@ -229,6 +246,12 @@ void LinearizedProjection::LinearizeContacts() {
   if (static_cast<int>(in_final_set_.size()) != num_rows) in_final_set_.resize(num_rows, 0);
   if (static_cast<int>(slipping_.size()) != num_rows) slipping_.resize(num_rows, 0);
   row_state_.assign(num_rows, RowState::kAtLower);
+  row_keys_.resize(num_rows);
+  in_pattern_.resize(num_rows);
+  for (int r = 0; r < num_rows; ++r) {
+    row_keys_[r] = ContactRowKey(contact_rows_[r]);
+    in_pattern_[r] = std::binary_search(pattern_keys_.begin(), pattern_keys_.end(), row_keys_[r]);
+  }
   joint_rhs_ = rhs_.head(6 * model_.num_joints());
   friction_targets_.assign(num_rows, 0.0);
   for (int r = 0; r < num_rows; ++r) {
@@ -285,75 +308,105 @@ void LinearizedProjection::AddRowImpulse(const CoupledContactRow& row, double de
 
 void LinearizedProjection::SetContactRows() {
   const int num_joints = model_.num_joints();
+  const int num_rows = static_cast<int>(contact_rows_.size());
   active_rows_.clear();
-  for (int r = 0; r < static_cast<int>(contact_rows_.size()); ++r) {
+  for (int r = 0; r < num_rows; ++r) {
     if (row_state_[r] == RowState::kActive) active_rows_.push_back(r);
   }
-  const int num_active = static_cast<int>(active_rows_.size());
-  active_keys_.clear();
-  for (int r : active_rows_) {
-    const CoupledContactRow& row = contact_rows_[r];
-    ConstraintKey key;
-    key.first = static_cast<std::uint32_t>(row.segment);
-    key.feature = row.feature;
-    if (row.segment_b >= 0) {
-      key.kind = ConstraintKind::kRodContact;
-      key.second = static_cast<std::uint32_t>(row.segment_b);
-    } else {
-      key.kind = ConstraintKind::kGroundContact;
+  // The structure holds the rows of S at the last time a row joined S that was not in it
+  // (pattern_keys_): the rows in S now and those that have left it since, so that its pattern,
+  // and with it a direct solver's symbolic analysis, changes only when a row joins, not when
+  // one leaves (most updates of the active-set loop release rows: a normal row that pulls, a
+  // contact that starts to slip). A row of the structure out of S gets a zero Jacobian, b = 0
+  // and the diagonal J M^-1 J^T it would have in S: its row and column of S are zero but for
+  // that diagonal, so dlambda = 0 there and the rows in S solve exactly the system of the rows
+  // in S alone (PrescribedDelta moves the rows out of S). Keeping more rows costs fill: every
+  // candidate made the factor 23x larger (nnz(L) 1.27M against 55k over the pile's first 30
+  // steps); the rows in S at any time in this step and the last, 4x; those of the last final
+  // set and every row that joined since, 1.8x on average and 3x the factorisation time.
+  bool joined = false;
+  for (int r : active_rows_) joined = joined || !in_pattern_[r];
+  if (joined) {
+    pattern_keys_.clear();
+    std::fill(in_pattern_.begin(), in_pattern_.end(), 0);
+    for (int r : active_rows_) {
+      pattern_keys_.push_back(row_keys_[r]);
+      in_pattern_[r] = 1;
     }
-    active_keys_.push_back(key.Pack());
+    std::sort(pattern_keys_.begin(), pattern_keys_.end());
   }
-  if (active_keys_ != structure_keys_) {
-    // Rows appeared or vanished: a new pattern (allocates; the chain solver cannot take it).
+  structure_keys_scratch_.clear();
+  system_row_.assign(num_rows, -1);
+  int num_structure = 0;
+  for (int r = 0; r < num_rows; ++r) {
+    if (!in_pattern_[r]) continue;
+    structure_keys_scratch_.push_back(row_keys_[r]);
+    system_row_[r] = 6 * num_joints + num_structure++;
+  }
+  if (structure_keys_scratch_ != structure_keys_) {
+    // Rows joined the pattern or left the candidates: a new pattern (allocates; the chain
+    // solver cannot take it).
     blocks_ = joint_blocks_;
-    for (int i = 0; i < num_active; ++i) {
-      const CoupledContactRow& row = contact_rows_[active_rows_[i]];
+    for (int r = 0; r < num_rows; ++r) {
+      if (system_row_[r] < 0) continue;
+      const CoupledContactRow& row = contact_rows_[r];
       ConstraintBlock block;
       block.size = 1;
       block.segment_a = row.segment;
       block.segment_b = row.segment_b;
-      block.key = ConstraintKey::Unpack(active_keys_[i]);
+      block.key = ConstraintKey::Unpack(row_keys_[r]);
       if (!row.tangent) block.lower[0] = 0.0;
-      // A relative regularisation, alpha_tilde = kContactRegularization * (J M^-1 J^T)_ii:
-      // contact rows are often dependent (a crossing touches two segments of each rod at
-      // their shared joint, a segment lies on the ground at both ends next to its neighbour's),
-      // which makes S singular with compliance 0. On normal rows it leaves C = -alpha_tilde
-      // lambda at convergence: the regularisation times the displacement the contact's impulse
-      // causes (friction rows: see b below).
-      const double h = context_.time_step_in_seconds;
-      block.compliance[0] = kContactRegularization * RowInverseMass(row) * h * h;
       blocks_.push_back(block);
     }
     system_.SetStructure(blocks_, model_, system_.form());
-    structure_keys_ = active_keys_;
+    structure_keys_.swap(structure_keys_scratch_);
   }
-  const double inverse_h2 = 1.0 / (context_.time_step_in_seconds * context_.time_step_in_seconds);
-  jacobians_a_.resize(num_joints + num_active);
-  jacobians_b_.resize(num_joints + num_active);
-  rhs_.conservativeResize(6 * num_joints + num_active);
-  // b = -C - alpha_tilde lambda of the rows in the system, less what the rows out of it (with
+  const double h = context_.time_step_in_seconds;
+  const double inverse_h2 = 1.0 / (h * h);
+  jacobians_a_.resize(num_joints + num_structure);
+  jacobians_b_.resize(num_joints + num_structure);
+  rhs_.conservativeResize(6 * num_joints + num_structure);
+  // b = -C - alpha_tilde lambda of the rows in S, less what the rows out of it (with
   // dlambda = -lambda: a released contact gives its lambda back) already do to them:
   // b_i -= J_i M^-1 sum_f J_f^T dlambda_f.
   rhs_.head(6 * num_joints) = joint_rhs_;
-  for (int i = 0; i < num_active; ++i) {
-    const CoupledContactRow& row = contact_rows_[active_rows_[i]];
-    jacobians_a_[num_joints + i].setZero();
-    jacobians_a_[num_joints + i].row(0) = row.jacobian.transpose();
-    jacobians_b_[num_joints + i].setZero();
-    if (row.segment_b >= 0) jacobians_b_[num_joints + i].row(0) = row.jacobian_b.transpose();
+  for (int r = 0; r < num_rows; ++r) {
+    if (system_row_[r] < 0) continue;
+    const CoupledContactRow& row = contact_rows_[r];
+    const int block = num_joints + system_row_[r] - 6 * num_joints;
+    Matrix6& jacobian_a = jacobians_a_[block];
+    Matrix6& jacobian_b = jacobians_b_[block];
+    jacobian_a.setZero();
+    jacobian_b.setZero();
+    const double w = RowInverseMass(row);
+    Vector6 compliance = Vector6::Zero();
+    if (row_state_[r] != RowState::kActive) {
+      // Out of S: the diagonal alone (alpha_tilde = w, or 1 for a row on fixed segments).
+      compliance[0] = (w > 0 ? w : 1.0) * h * h;
+      system_.set_block_compliance(block, compliance);
+      rhs_[system_row_[r]] = 0.0;
+      continue;
+    }
+    jacobian_a.row(0) = row.jacobian.transpose();
+    if (row.segment_b >= 0) jacobian_b.row(0) = row.jacobian_b.transpose();
+    // A relative regularisation, alpha_tilde = kContactRegularization * (J M^-1 J^T)_ii: contact
+    // rows are often dependent (a crossing touches two segments of each rod at their shared
+    // joint, a segment lies on the ground at both ends next to its neighbour's), which makes S
+    // singular with compliance 0. On normal rows it leaves C = -alpha_tilde lambda at
+    // convergence: the regularisation times the displacement the contact's impulse causes.
+    compliance[0] = kContactRegularization * w * h * h;
+    system_.set_block_compliance(block, compliance);
     // The regularisation's -alpha_tilde lambda only on normal rows: it keeps the split of lambda
     // between dependent rows bounded (without it the helix on the ground diverged). A friction
     // row is solved for C_t = 0: its alpha_tilde only slows the outer iterations, it leaves no
     // bias (with -alpha_tilde lambda a sticking rod crept 2e-10 m per step whatever the
     // tolerance).
-    rhs_[6 * num_joints + i] =
-        row.tangent ? -row.value
-                    : -row.value - blocks_[num_joints + i].compliance[0] * inverse_h2 * row.multiplier;
+    rhs_[system_row_[r]] =
+        row.tangent ? -row.value : -row.value - compliance[0] * inverse_h2 * row.multiplier;
   }
   for (Vector6& motion : prescribed_motion_) motion.setZero();
   bool any_prescribed = false;
-  for (int r = 0; r < static_cast<int>(contact_rows_.size()); ++r) {
+  for (int r = 0; r < num_rows; ++r) {
     const double delta = PrescribedDelta(r);
     if (delta == 0) continue;
     AddRowImpulse(contact_rows_[r], delta, &prescribed_motion_);
@@ -368,11 +421,11 @@ void LinearizedProjection::SetContactRows() {
     rhs_.segment<6>(6 * j).noalias() -= jacobians_a_[j] * prescribed_motion_[joint.a];
     rhs_.segment<6>(6 * j).noalias() -= jacobians_b_[j] * prescribed_motion_[joint.b];
   }
-  for (int i = 0; i < num_active; ++i) {
-    const CoupledContactRow& row = contact_rows_[active_rows_[i]];
+  for (int r : active_rows_) {
+    const CoupledContactRow& row = contact_rows_[r];
     double change = row.jacobian.dot(prescribed_motion_[row.segment]);
     if (row.segment_b >= 0) change += row.jacobian_b.dot(prescribed_motion_[row.segment_b]);
-    rhs_[6 * num_joints + i] -= change;
+    rhs_[system_row_[r]] -= change;
   }
 }
 
@@ -428,15 +481,12 @@ bool LinearizedProjection::UpdateActiveSet(const warmstart::Vector& delta_lambda
   // normal row out of S that the correction would push into contact (linearised C below a small
   // fraction of the tolerance) joins S. Returns whether anything changed (then S is solved
   // again).
-  const int num_joints = model_.num_joints();
-  const int first = 6 * num_joints;
   const int num_rows = static_cast<int>(contact_rows_.size());
-  const int num_active = static_cast<int>(active_rows_.size());
   double largest = 0;
-  for (int i = 0; i < num_active; ++i) {
-    if (contact_rows_[active_rows_[i]].tangent) continue;
-    largest = std::max(largest, std::abs(contact_rows_[active_rows_[i]].multiplier +
-                                         delta_lambda[first + i]));
+  for (int r : active_rows_) {
+    if (contact_rows_[r].tangent) continue;
+    largest = std::max(largest,
+                       std::abs(contact_rows_[r].multiplier + delta_lambda[system_row_[r]]));
   }
   // (0) Coulomb's cone: a sticking contact whose friction impulse would leave it,
   // |lambda_t| > mu lambda_n, slips for the rest of the step (its friction rows leave S and are
@@ -444,7 +494,7 @@ bool LinearizedProjection::UpdateActiveSet(const warmstart::Vector& delta_lambda
   // step, so this cannot cycle.
   new_multipliers_.resize(num_rows);
   for (int r = 0; r < num_rows; ++r) new_multipliers_[r] = contact_rows_[r].multiplier;
-  for (int i = 0; i < num_active; ++i) new_multipliers_[active_rows_[i]] += delta_lambda[first + i];
+  for (int r : active_rows_) new_multipliers_[r] += delta_lambda[system_row_[r]];
   bool changed = false;
   for (int r = 0; r < num_rows; ++r) {
     const CoupledContactRow& row = contact_rows_[r];
@@ -463,8 +513,7 @@ bool LinearizedProjection::UpdateActiveSet(const warmstart::Vector& delta_lambda
   }
   if (changed) return true;
   // (1) Normal rows that would pull.
-  for (int i = 0; i < num_active; ++i) {
-    const int r = active_rows_[i];
+  for (int r : active_rows_) {
     if (contact_rows_[r].tangent) continue;
     if (new_multipliers_[r] < -1e-12 * largest) {
       SetNormalRowState(r, RowState::kAtLower);
@@ -485,8 +534,8 @@ bool LinearizedProjection::UpdateActiveSet(const warmstart::Vector& delta_lambda
   // The correction's motion of each segment, dp = M^-1 J^T dlambda, for the linearised gaps of
   // the rows out of S.
   for (Vector6& correction : segment_corrections_) correction.setZero();
-  for (int i = 0; i < num_active; ++i) {
-    AddRowImpulse(contact_rows_[active_rows_[i]], delta_lambda[first + i], &segment_corrections_);
+  for (int r : active_rows_) {
+    AddRowImpulse(contact_rows_[r], delta_lambda[system_row_[r]], &segment_corrections_);
   }
   for (int r = 0; r < num_rows; ++r) {
     const double delta = PrescribedDelta(r);
@@ -550,16 +599,19 @@ void LinearizedProjection::SolveContactComplementarity(warmstart::Vector* delta_
       if (!UpdateActiveSet(*delta_lambda, joins_allowed)) break;
     }
     seen_states_.push_back(row_state_);
+    previous_system_row_ = system_row_;  // the rows of *delta_lambda
     SetContactRows();
-    // The guess: the joint part and the rows that stay.
-    guess_.setZero(first + static_cast<int>(active_rows_.size()));
+    // The guess: the joint part and the rows that stay in S (their place in the system moves
+    // only when rows joined the structure); the others start at 0.
+    guess_.setZero(rhs_.size());
     guess_.head(first) = delta_lambda->head(first);
-    for (int i = 0, k = 0; i < static_cast<int>(active_rows_.size()); ++i) {
-      while (k < static_cast<int>(previous.size()) && previous[k] < active_rows_[i]) ++k;
-      if (k < static_cast<int>(previous.size()) && previous[k] == active_rows_[i]) {
-        guess_[first + i] = (*delta_lambda)[first + k];
+    for (int r : active_rows_) {
+      if (std::binary_search(previous.begin(), previous.end(), r)) {
+        guess_[system_row_[r]] = (*delta_lambda)[previous_system_row_[r]];
       }
     }
+    // What the correction is if this solve fails: the last one's, in this structure's rows.
+    mapped_guess_ = guess_;
     // S depends only on the rows in it (their Jacobians are this linearisation's): when only
     // kinetic-friction targets moved, b changed and S did not (a direct solver then reuses its
     // factorisation).
@@ -575,6 +627,7 @@ void LinearizedProjection::SolveContactComplementarity(warmstart::Vector* delta_
     ++num_active_set_solves_;
     if (solve.termination_type == warmstart::TerminationType::kInvalidInput ||
         !guess_.allFinite() || guess_.size() != rhs_.size()) {
+      delta_lambda->swap(mapped_guess_);
       break;
     }
     *delta_lambda = guess_;
@@ -589,18 +642,20 @@ double LinearizedProjection::InnerToleranceCap(double violation_tolerance) const
                             : std::numeric_limits<double>::infinity();
 }
 
-void LinearizedProjection::SaveIterate() {
-  saved_positions_ = state_->positions;
-  saved_orientations_ = state_->orientations;
-  saved_multipliers_ = state_->multipliers;
-  if (coupled_contacts()) contacts_->SaveCoupledMultipliers();
+void LinearizedProjection::SaveIterate(int slot) {
+  SavedIterate& saved = saved_[slot];
+  saved.positions = state_->positions;
+  saved.orientations = state_->orientations;
+  saved.multipliers = state_->multipliers;
+  if (coupled_contacts()) contacts_->SaveCoupledMultipliers(slot);
 }
 
-void LinearizedProjection::RestoreIterate() {
-  state_->positions = saved_positions_;
-  state_->orientations = saved_orientations_;
-  state_->multipliers = saved_multipliers_;
-  if (coupled_contacts()) contacts_->RestoreCoupledMultipliers();
+void LinearizedProjection::RestoreIterate(int slot) {
+  const SavedIterate& saved = saved_[slot];
+  state_->positions = saved.positions;
+  state_->orientations = saved.orientations;
+  state_->multipliers = saved.multipliers;
+  if (coupled_contacts()) contacts_->RestoreCoupledMultipliers(slot);
 }
 
 void LinearizedProjection::PrepareCorrection(warmstart::Vector* correction) {
@@ -615,6 +670,7 @@ void LinearizedProjection::PrepareCorrection(warmstart::Vector* correction) {
     // Hysteresis: the final set is where the next outer iteration's set starts.
     std::fill(in_final_set_.begin(), in_final_set_.end(), 0);
     for (int r : active_rows_) in_final_set_[r] = contact_rows_[r].tangent ? 0 : 1;
+
   }
   // The prepared correction: the joints' dlambda, then one dlambda per candidate row (rows in
   // S: the solve's, a normal row clamped to lambda + dlambda >= 0, which only a loop stopped at
@@ -624,7 +680,7 @@ void LinearizedProjection::PrepareCorrection(warmstart::Vector* correction) {
   for (int r = 0; r < num_rows; ++r) prepared_[first + r] = PrescribedDelta(r);
   for (int i = 0; i < static_cast<int>(active_rows_.size()); ++i) {
     const int r = active_rows_[i];
-    const double delta = (*correction)[first + i];
+    const double delta = (*correction)[system_row_[r]];
     prepared_[first + r] =
         contact_rows_[r].tangent ? delta : std::max(delta, -contact_rows_[r].multiplier);
   }

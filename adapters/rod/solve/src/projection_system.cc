@@ -223,6 +223,10 @@ void ProjectionSystem::SetStructure(const std::vector<ConstraintBlock>& blocks,
   entries_finite_ = BlocksFinite();
 }
 
+void ProjectionSystem::set_block_compliance(int block, const Vector6& compliance) {
+  blocks_[block].compliance = compliance;
+}
+
 void ProjectionSystem::Assemble(const std::vector<Matrix6>& jacobians_a,
                                 const std::vector<Matrix6>& jacobians_b,
                                 const std::vector<Matrix6>& inverse_masses,

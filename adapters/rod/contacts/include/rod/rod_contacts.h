@@ -172,8 +172,9 @@ class RodContactHandler : public ContactHandler {
   void EvaluateCoupledRows(const RodModel& model, const RodState& state,
                            std::vector<CoupledContactRow>* rows) const override;
   void AddToCoupledMultiplier(int row, const CoupledContactRow& evaluated, double delta) override;
-  void SaveCoupledMultipliers() override;
-  void RestoreCoupledMultipliers() override;
+  /// `slot` in [0, kNumMultiplierSlots).
+  void SaveCoupledMultipliers(int slot) override;
+  void RestoreCoupledMultipliers(int slot) override;
   bool coupled() const { return coupled_; }
 
   /// "ground_contacts" and/or "rod_contacts".
@@ -240,9 +241,10 @@ class RodContactHandler : public ContactHandler {
   Vector3 ground_normal_ = Vector3::UnitY();
   std::vector<GroundContact> ground_contacts_;
   std::vector<RodPairContact> rod_pairs_;
-  // SaveCoupledMultipliers' copies (the candidates do not change between save and restore).
-  std::vector<GroundContact> saved_ground_contacts_;
-  std::vector<RodPairContact> saved_rod_pairs_;
+  // SaveCoupledMultipliers' copies per slot (with the candidates: a contact pass between save
+  // and restore can add ground candidates).
+  std::vector<GroundContact> saved_ground_contacts_[kNumMultiplierSlots];
+  std::vector<RodPairContact> saved_rod_pairs_[kNumMultiplierSlots];
   std::vector<Vector3> old_positions_;
   std::vector<Quaternion> old_orientations_;
   // Per segment: the joint at its start (where it is joint.b) and at its end (joint.a), or -1.

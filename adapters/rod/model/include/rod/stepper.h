@@ -59,6 +59,10 @@ struct StepSummary {
   /// moved a segment end by more than half its segment's length (the trust region of
   /// LinearizedProjection::LimitCorrection).
   int num_limited_corrections = 0;
+  /// Unconverged projections (substeps) that ended at their iterate of smallest merit (the
+  /// line search's residual norm) instead of their last one (warmstart::OuterLoopSummary::final_iterate); `violation` is that
+  /// iterate's, `violations` still lists every iterate.
+  int num_best_iterate_endings = 0;
   /// max over rows of |C + alpha_tilde lambda| at the end of the step (stretch rows m,
   /// bend-twist rows 1/m); the nonlinear XPBD residual.
   double max_constraint_violation = 0;

@@ -56,6 +56,7 @@ struct SceneRun {
   int num_line_search_halvings = 0;
   int num_failed_line_searches = 0;
   int num_limited_corrections = 0;
+  int num_best_iterate_endings = 0;  ///< StepSummary::num_best_iterate_endings, summed.
   /// No step ended above the tolerance (always true without one).
   bool Converged() const { return !has_tolerance || num_unconverged_steps == 0; }
   // Per step.

@@ -81,10 +81,12 @@ class ContactHandler {
   virtual void AddToCoupledMultiplier(int row, const CoupledContactRow& evaluated, double delta) {
     (void)row, (void)evaluated, (void)delta;
   }
-  /// The line search of the coupled projection: remember the accumulated multipliers of every
-  /// candidate, and return to them (a rejected trial's AddToCoupledMultiplier calls undone).
-  virtual void SaveCoupledMultipliers() {}
-  virtual void RestoreCoupledMultipliers() {}
+  /// The coupled projection's saved iterates: remember the accumulated multipliers of every
+  /// candidate in `slot` (0: the line search's, a rejected trial's AddToCoupledMultiplier calls
+  /// undone; 1: the best iterate of the step), and return to them.
+  static constexpr int kNumMultiplierSlots = 2;
+  virtual void SaveCoupledMultipliers(int slot) { (void)slot; }
+  virtual void RestoreCoupledMultipliers(int slot) { (void)slot; }
   /// The effect names the simulator summary lists for this handler.
   virtual std::vector<std::string> EffectNames() const { return {"contacts"}; }
 };

@@ -99,15 +99,23 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   // that pass removes. Coupled: the contact rows are part of the correction and the handler's
   // multipliers part of the saved iterate.
   bool SupportsLineSearch() const override { return contacts_ == nullptr || coupled_contacts(); }
-  void SaveIterate() override;
-  void RestoreIterate() override;
+  void SaveIterate() override { SaveIterate(kLineSearchSlot); }
+  void RestoreIterate() override { RestoreIterate(kLineSearchSlot); }
+  // An unconverged step ends at its best iterate (the same condition: the alternation's contact
+  // pass keeps state of its own that no slot holds).
+  bool SupportsBestIterate() const override { return SupportsLineSearch(); }
+  void SaveBestIterate() override { SaveIterate(kBestSlot); }
+  void RestoreBestIterate() override { RestoreIterate(kBestSlot); }
+  static constexpr int kLineSearchSlot = 0, kBestSlot = 1;
+  void SaveIterate(int slot);
+  void RestoreIterate(int slot);
   bool AfterCorrection(int outer_iteration) override;
   // A coupled contact row: in S, or out of it at lambda = 0 (dlambda = -lambda prescribed).
   enum class RowState : std::uint8_t { kActive, kAtLower };
   // Coupled: the first sets, the structure if it changed, the contact Jacobians and b.
   void LinearizeContacts();
-  // The structure (if the rows in S changed), Jacobians and b of the rows in S, b less the
-  // effect of the prescribed rows.
+  // The structure (if the candidate rows changed), Jacobians and b of the rows in S (rows out
+  // of S decoupled), b less the effect of the prescribed rows.
   void SetContactRows();
   // A normal row in or out of S, and its friction rows with it (in S only while sticking).
   void SetNormalRowState(int normal_row, RowState state);
@@ -176,18 +184,29 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   std::vector<Vector6> prescribed_motion_;  // per segment: M^-1 J^T dlambda of rows at a bound
   warmstart::Vector joint_rhs_;             // the joints' b at this iterate
   std::vector<int> active_rows_;
-  std::vector<std::uint64_t> structure_keys_, active_keys_;
+  // Per candidate row: its key (ContactRowKey), whether it is in the structure (pattern_keys_)
+  // and its row in S then (-1 if not); the keys of the rows of the structure (the rows of S
+  // when a row last joined it from outside the structure, sorted; see SetContactRows) and of the
+  // structure last set (in system order).
+  std::vector<std::uint64_t> row_keys_;
+  std::vector<char> in_pattern_;
+  std::vector<int> system_row_, previous_system_row_;
+  std::vector<std::uint64_t> pattern_keys_, structure_keys_, structure_keys_scratch_;
   // Per candidate row: in the final set of the last solve of this step (the hysteresis).
   std::vector<char> in_final_set_;
-  warmstart::Vector prepared_, guess_;
+  warmstart::Vector prepared_, guess_, mapped_guess_;
   std::vector<CoupledContactRow> linearized_rows_;  // contact_rows_ at the last Linearize
   long long num_active_set_solves_ = 0;  // re-solves of the active-set loop, all steps
   long long num_active_set_cycles_ = 0;  // loops that returned to a state seen before
   std::vector<std::vector<RowState>> seen_states_;  // the states of the current loop
-  // The iterate saved for the line search.
-  std::vector<Vector3> saved_positions_;
-  std::vector<Quaternion> saved_orientations_;
-  Eigen::VectorXd saved_multipliers_;
+  // The iterates saved for the line search and the best one (slots kLineSearchSlot, kBestSlot;
+  // the contact handler keeps its multipliers in its slots of the same numbers).
+  struct SavedIterate {
+    std::vector<Vector3> positions;
+    std::vector<Quaternion> orientations;
+    Eigen::VectorXd multipliers;
+  };
+  SavedIterate saved_[ContactHandler::kNumMultiplierSlots];
 };
 
 /// Classic XPBD: each outer iteration is one Gauss-Seidel sweep over the joints, each joint's

@@ -92,6 +92,10 @@ class ProjectionSystem final : public warmstart::LinearOperator {
   void Assemble(const std::vector<Matrix6>& jacobians_a, const std::vector<Matrix6>& jacobians_b,
                 const std::vector<Matrix6>& inverse_masses, double time_step_in_seconds);
 
+  /// Replaces block `block`'s compliance (rows 0..size-1) without changing the structure; the
+  /// next Assemble uses it.
+  void set_block_compliance(int block, const Vector6& compliance);
+
   int rows() const override { return num_rows_; }
   int cols() const override { return num_rows_; }
   void Apply(const Eigen::Ref<const warmstart::Vector>& x,

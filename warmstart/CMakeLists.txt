@@ -1,4 +1,5 @@
-# The generic warm-start library: operators, solvers (CG, Gauss-Seidel, CHOLMOD), warm starts.
+# The generic warm-start library: operators, solvers (CG, Gauss-Seidel, CHOLMOD, block
+# Cholesky), warm starts.
 # Knows no physics and no neural network (checked by the LayeringIsOneDirectional test).
 add_library(warmstart
   src/linear_operator.cc
@@ -9,6 +10,7 @@ add_library(warmstart
   src/deflated_conjugate_gradient.cc
   src/gauss_seidel.cc
   src/cholmod_solver.cc
+  src/block_cholesky_solver.cc
   src/warm_start.cc
   src/classical_warm_starts.cc
   src/solve_with_warm_start.cc

@@ -1,6 +1,7 @@
 // Instantiates the solver conformance suite for every solver of the warmstart library.
 #include "solver_conformance.h"
 
+#include "warmstart/block_cholesky_solver.h"
 #include "warmstart/cholmod_solver.h"
 #include "warmstart/conjugate_gradient.h"
 #include "warmstart/deflated_conjugate_gradient.h"
@@ -40,6 +41,14 @@ struct CholmodTraits {
     options.factorization = kFactorization;
     return std::make_unique<CholmodSolver>(options);
   }
+};
+
+// The block Cholesky with its default partition: the suite's operators have no layout, so
+// uniform blocks of 6 rows (other partitions: tests/warmstart/block_cholesky_solver_test.cc; on
+// the random patterns here, smaller blocks only cost time: 5 s for blocks of 4, 15 s of 1).
+struct BlockCholeskyTraits {
+  static constexpr int kMaxIterations = 2;
+  static std::unique_ptr<LinearSolver> Make() { return std::make_unique<BlockCholeskySolver>(); }
 };
 
 // How a deflated solver enters each test: with no space yet, with the space it harvested from a
@@ -89,7 +98,8 @@ using Solvers = ::testing::Types<
     GaussSeidelTraits<1, SweepType::kForward, 100>, GaussSeidelTraits<6, SweepType::kForward, 100>,
     GaussSeidelTraits<6, SweepType::kSymmetric, 100>, GaussSeidelTraits<1, SweepType::kForward, 130>,
     CholmodTraits<CholmodFactorization::kSimplicial>,
-    CholmodTraits<CholmodFactorization::kSupernodal>, DeflatedTraits<Priming::kNone>,
+    CholmodTraits<CholmodFactorization::kSupernodal>, BlockCholeskyTraits,
+    DeflatedTraits<Priming::kNone>,
     DeflatedTraits<Priming::kHarvested>, DeflatedTraits<Priming::kRandom>>;
 INSTANTIATE_TYPED_TEST_SUITE_P(Warmstart, SolverConformanceTest, Solvers);
 

@@ -1,0 +1,173 @@
+// Unit tests of the block-sparse Cholesky solver: agreement with CHOLMOD under every partition
+// (uniform, a layout of mixed 1- to 8-row blocks), reuse of the symbolic analysis and of the
+// factorisation, and a non-SPD matrix refused with its failing block named.
+#include "warmstart/block_cholesky_solver.h"
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "warmstart/cholmod_solver.h"
+#include "warmstart/test_problems.h"
+
+namespace warmstart {
+namespace {
+
+// Two backward-stable factorisations of the same matrix: their solutions differ by about the
+// condition number (~1e7 for the rigid-body systems) times eps; 1e-9 relative leaves a margin of
+// about 100 over that.
+constexpr double kAgreement = 1e-9;
+// The residual test of the solves: what a direct solve reaches on these systems.
+const StoppingCriteria kDirect{0, 1e-10, 0.0};
+
+// A sparse operator that also says how its unknowns group (as a rod's projection system does).
+class LayoutOperator final : public LinearOperator {
+ public:
+  LayoutOperator(const SparseMatrix& matrix, UnknownLayout layout)
+      : matrix_(matrix), layout_(std::move(layout)) {}
+  int rows() const override { return static_cast<int>(matrix_.rows()); }
+  int cols() const override { return static_cast<int>(matrix_.cols()); }
+  void Apply(const Eigen::Ref<const Vector>& x, Eigen::Ref<Vector> y) const override {
+    y.noalias() = matrix_ * x;
+  }
+  const SparseMatrix* sparse_matrix() const override { return &matrix_; }
+  const UnknownLayout* layout() const override { return &layout_; }
+
+ private:
+  const SparseMatrix& matrix_;
+  UnknownLayout layout_;
+};
+
+// Blocks of the given sizes, repeated until n rows are covered (the last one cut short).
+UnknownLayout MakeLayout(int n, const std::vector<int>& sizes) {
+  UnknownLayout layout;
+  layout.block_offsets.push_back(0);
+  for (int b = 0; layout.block_offsets.back() < n; ++b) {
+    const int size = sizes[b % sizes.size()];
+    layout.block_offsets.push_back(std::min(n, layout.block_offsets.back() + size));
+    layout.block_keys.push_back(static_cast<std::uint64_t>(b));
+  }
+  return layout;
+}
+
+Vector SolveWithCholmod(const LinearOperator& op, const Vector& rhs) {
+  CholmodSolver cholmod;
+  Vector x;
+  EXPECT_TRUE(cholmod.Solve(op, rhs, kDirect, &x).IsConverged());
+  return x;
+}
+
+TEST(BlockCholeskySolverTest, EqualsCholmodOnRigidBodyLoopsUnderEveryPartition) {
+  // A tree of rigid bodies closed into loops (fill-in), 6x6 blocks of the rod's conditioning.
+  const SparseMatrix matrix = testing::MakeRigidBodyChainSystem(
+      {.num_joints = 40, .seed = 7, .branching = 3, .close_loop = true});
+  const int n = static_cast<int>(matrix.rows());
+  const Vector rhs = Vector::LinSpaced(n, -1.0, 2.0);
+  SparseMatrixOperator plain(matrix);
+  const Vector reference = SolveWithCholmod(plain, rhs);
+  for (int block_size : {6, 4, 1}) {
+    SCOPED_TRACE("uniform blocks of " + std::to_string(block_size));
+    BlockCholeskySolver solver({.block_size = block_size});
+    Vector x;
+    const SolveSummary summary = solver.Solve(plain, rhs, kDirect, &x);
+    ASSERT_TRUE(summary.IsConverged()) << summary.BriefReport();
+    EXPECT_EQ(summary.solver, "block_cholesky");
+    EXPECT_LE((x - reference).norm(), kAgreement * reference.norm());
+    EXPECT_GT(solver.factor_nonzeros(), 0.0);
+  }
+  // A layout of 1-, 6- and 8-row blocks (the 8-row ones split into 6 + 2), cutting across the
+  // matrix's own 6x6 blocks.
+  const LayoutOperator mixed(matrix, MakeLayout(n, {6, 1, 8, 1, 1, 6, 3}));
+  BlockCholeskySolver solver;
+  Vector x;
+  const SolveSummary summary = solver.Solve(mixed, rhs, kDirect, &x);
+  ASSERT_TRUE(summary.IsConverged()) << summary.BriefReport();
+  EXPECT_LE((x - reference).norm(), kAgreement * reference.norm());
+}
+
+TEST(BlockCholeskySolverTest, SymbolicAnalysisIsReusedWhileThePatternRepeats) {
+  const testing::ChainSystemSequence sequence({.num_joints = 40});
+  BlockCholeskySolver solver;
+  SparseMatrix matrix;
+  Vector rhs, x;
+  for (int k = 0; k < 5; ++k) {
+    sequence.System(k, &matrix, &rhs);
+    SparseMatrixOperator op(matrix);
+    ASSERT_TRUE(solver.Solve(op, rhs, kDirect, &x).IsConverged());
+    EXPECT_LE((x - SolveWithCholmod(op, rhs)).norm(), kAgreement * x.norm());
+  }
+  EXPECT_EQ(solver.num_symbolic_analyses(), 1);
+  EXPECT_EQ(solver.num_numeric_factorizations(), 5);
+  EXPECT_EQ(solver.num_reused_factorizations(), 0);
+  // The same matrix again (only the right-hand side changes): no factorisation.
+  SparseMatrixOperator op(matrix);
+  ASSERT_TRUE(solver.Solve(op, Vector(2.0 * rhs), kDirect, &x).IsConverged());
+  EXPECT_EQ(solver.num_numeric_factorizations(), 5);
+  EXPECT_EQ(solver.num_reused_factorizations(), 1);
+  EXPECT_GT(solver.analysis_seconds(), 0.0);
+  EXPECT_GT(solver.factorization_seconds(), 0.0);
+  EXPECT_GT(solver.FactorizationBytes(), 0u);
+
+  // Another pattern, and the same pattern under another partition: new analyses.
+  const SparseMatrix other = testing::MakeRigidBodyChainSystem({.num_joints = 41});
+  SparseMatrixOperator other_op(other);
+  ASSERT_TRUE(solver.Solve(other_op, Vector::Ones(other.rows()), kDirect, &x).IsConverged());
+  EXPECT_EQ(solver.num_symbolic_analyses(), 2);
+  const LayoutOperator repartitioned(other, MakeLayout(static_cast<int>(other.rows()), {3}));
+  ASSERT_TRUE(solver.Solve(repartitioned, Vector::Ones(other.rows()), kDirect, &x).IsConverged());
+  EXPECT_EQ(solver.num_symbolic_analyses(), 3);
+
+  BlockCholeskySolver no_reuse({.reuse_symbolic_analysis = false});
+  for (int k = 0; k < 2; ++k) ASSERT_TRUE(no_reuse.Solve(op, rhs, kDirect, &x).IsConverged());
+  EXPECT_EQ(no_reuse.num_symbolic_analyses(), 2);
+}
+
+TEST(BlockCholeskySolverTest, NonPositiveDefinitePivotIsRefusedNamingTheBlock) {
+  SparseMatrix matrix = testing::MakeRigidBodyChainSystem({.num_joints = 10, .seed = 3});
+  // Row 26 belongs to block 4 (rows 24..29): its Schur complement pivot has a negative diagonal
+  // entry whatever the elimination order, and every block eliminated before it stays SPD.
+  matrix.coeffRef(26, 26) = -matrix.coeff(26, 26);
+  SparseMatrixOperator op(matrix);
+  const Vector rhs = Vector::Ones(matrix.rows());
+  Vector x = Vector::Constant(matrix.rows(), 0.25);
+  const Vector before = x;
+  BlockCholeskySolver solver;
+  SolveSummary summary = solver.Solve(op, rhs, kDirect, &x);
+  EXPECT_EQ(summary.termination_type, TerminationType::kNumericalFailure);
+  EXPECT_NE(summary.message.find("not positive definite"), std::string::npos) << summary.message;
+  EXPECT_NE(summary.message.find("block 4 (rows 24..29"), std::string::npos) << summary.message;
+  EXPECT_EQ(x, before);
+  // Through a layout, the layout's block is named too: blocks of 2 rows, row 26 in block 13.
+  const LayoutOperator pairs(matrix, MakeLayout(static_cast<int>(matrix.rows()), {2}));
+  summary = solver.Solve(pairs, rhs, kDirect, &x);
+  EXPECT_EQ(summary.termination_type, TerminationType::kNumericalFailure);
+  EXPECT_NE(summary.message.find("rows 26..27"), std::string::npos) << summary.message;
+  EXPECT_NE(summary.message.find("layout block 13"), std::string::npos) << summary.message;
+  EXPECT_EQ(x, before);
+  // A failed factorisation is never reused: the same matrix fails again.
+  summary = solver.Solve(pairs, rhs, kDirect, &x);
+  EXPECT_EQ(summary.termination_type, TerminationType::kNumericalFailure);
+  EXPECT_EQ(solver.num_reused_factorizations(), 0);
+}
+
+TEST(BlockCholeskySolverTest, BadOptionsAndNonFiniteEntriesAreRefused) {
+  const SparseMatrix matrix = testing::MakeRigidBodyChainSystem({.num_joints = 3});
+  SparseMatrixOperator op(matrix);
+  const Vector rhs = Vector::Ones(matrix.rows());
+  Vector x = Vector::Zero(matrix.rows());
+  BlockCholeskySolver too_wide({.block_size = 7});
+  SolveSummary summary = too_wide.Solve(op, rhs, kDirect, &x);
+  EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput);
+  EXPECT_NE(summary.message.find("block_size"), std::string::npos) << summary.message;
+
+  SparseMatrix bad = matrix;
+  bad.valuePtr()[3] = std::numeric_limits<double>::quiet_NaN();
+  SparseMatrixOperator bad_op(bad);
+  summary = BlockCholeskySolver().Solve(bad_op, rhs, kDirect, &x);
+  EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput);
+  EXPECT_NE(summary.message.find("matrix"), std::string::npos) << summary.message;
+  EXPECT_TRUE(x.isZero(0.0));
+}
+
+}  // namespace
+}  // namespace warmstart

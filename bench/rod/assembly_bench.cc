@@ -6,6 +6,9 @@
 // Usage: assembly_bench [--quick]   (--quick: the small sizes only)
 //        assembly_bench --memory    (memory of the exact factorisation and time per step against
 //                                    size for trees and nets: direct, CG+Jacobi, CG+block-Jacobi)
+//        assembly_bench --block     (the block Cholesky against simplicial and supernodal CHOLMOD
+//                                    on the nets 9x9, 20x20 and 51x51: time and memory of one
+//                                    factorisation; then 10 steps of the 51x51 net each way)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -20,6 +23,7 @@
 #include "rod/rod_kernels.h"
 #include "rod/rod_simulator.h"
 #include "rod/tree_ldlt_solver.h"
+#include "warmstart/block_cholesky_solver.h"
 #include "warmstart/cholmod_solver.h"
 #include "warmstart/conjugate_gradient.h"
 
@@ -353,6 +357,119 @@ void MemoryAndTimeTable(const std::vector<Structure>& structures, int num_steps)
   }
 }
 
+// Per numeric factorisation on the net's linearised system: the block Cholesky against simplicial
+// and supernodal CHOLMOD, each re-factorising at every solve (reuse_factorization off), with the
+// solvers' own factorisation clocks (median over the repetitions), the whole solve call (factor,
+// solve, residual check), the analysis, nnz(L) and the bytes of the factor; the solutions are
+// compared with simplicial CHOLMOD's. Then whole steps of the 51x51 net (the shipped
+// net_large.json's net) with the block Cholesky and with simplicial CHOLMOD.
+void BlockCholeskyTable(const std::vector<Structure>& nets, int num_steps) {
+  std::printf("| structure | segments | rows of S | solver | analysis (ms) | factorisation (ms) | "
+              "solve call (ms) | factorisation / block_cholesky's | nnz(L) | factor memory (MB) | "
+              "|x - x_simplicial| / |x_simplicial| |\n");
+  std::printf("|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|\n");
+  const warmstart::StoppingCriteria exact{0, 1e-8, 0.0};
+  for (const Structure& structure : nets) {
+    auto linearized = Linearize(structure);
+    const int n = linearized->model.num_segments();
+    const int repetitions = n <= 5000 ? 21 : 7;
+    struct Entry {
+      std::string name;
+      std::unique_ptr<warmstart::LinearSolver> solver;
+    };
+    std::vector<Entry> entries;
+    entries.push_back({"block_cholesky", std::make_unique<warmstart::BlockCholeskySolver>(
+                                             warmstart::BlockCholeskyOptions{
+                                                 .reuse_factorization = false})});
+    for (auto factorization : {warmstart::CholmodFactorization::kSimplicial,
+                               warmstart::CholmodFactorization::kSupernodal}) {
+      warmstart::CholmodOptions options;
+      options.factorization = factorization;
+      options.reuse_factorization = false;
+      auto solver = std::make_unique<warmstart::CholmodSolver>(options);
+      const std::string name = solver->Name();
+      entries.push_back({name, std::move(solver)});
+    }
+    struct Row {
+      double analysis_ms, factorization_ms, call_ms, nonzeros, bytes;
+      warmstart::Vector x;
+      std::string failure;
+    };
+    std::vector<Row> rows;
+    for (Entry& entry : entries) {
+      auto* block = dynamic_cast<warmstart::BlockCholeskySolver*>(entry.solver.get());
+      auto* cholmod = dynamic_cast<warmstart::CholmodSolver*>(entry.solver.get());
+      auto factorization_seconds = [&] {
+        return block != nullptr ? block->factorization_seconds() : cholmod->factorization_seconds();
+      };
+      warmstart::Vector x = warmstart::Vector::Zero(linearized->rhs.size());
+      warmstart::SolveSummary summary;
+      std::vector<double> factorizations, calls;
+      for (int r = 0; r <= repetitions; ++r) {  // r = 0 also analyses: not counted
+        const double before = factorization_seconds();
+        const Clock::time_point start = Clock::now();
+        summary = entry.solver->Solve(linearized->system, linearized->rhs, exact, &x);
+        const double call = SecondsSince(start);
+        if (r > 0) {
+          factorizations.push_back(factorization_seconds() - before);
+          calls.push_back(call);
+        }
+      }
+      std::sort(factorizations.begin(), factorizations.end());
+      std::sort(calls.begin(), calls.end());
+      Row row;
+      row.analysis_ms =
+          1e3 * (block != nullptr ? block->analysis_seconds() : cholmod->analysis_seconds());
+      row.factorization_ms = 1e3 * factorizations[factorizations.size() / 2];
+      row.call_ms = 1e3 * calls[calls.size() / 2];
+      row.nonzeros = block != nullptr ? block->factor_nonzeros() : cholmod->factor_nonzeros();
+      row.bytes = static_cast<double>(block != nullptr ? block->FactorizationBytes()
+                                                       : cholmod->FactorizationBytes());
+      row.x = x;
+      if (!summary.IsConverged()) row.failure = summary.message;
+      rows.push_back(std::move(row));
+    }
+    const warmstart::Vector& simplicial = rows[1].x;
+    for (size_t e = 0; e < entries.size(); ++e) {
+      const Row& row = rows[e];
+      std::printf("| %s | %d | %d | %s | %.1f | %.2f | %.2f | %.2f | %.0f | %.1f | %.1e |\n",
+                  structure.name.c_str(), n, linearized->system.rows(), entries[e].name.c_str(),
+                  row.analysis_ms, row.factorization_ms, row.call_ms,
+                  row.factorization_ms / rows[0].factorization_ms, row.nonzeros, row.bytes / 1e6,
+                  (row.x - simplicial).norm() / simplicial.norm());
+      if (!row.failure.empty()) {
+        std::printf("|  |  |  | (%s did not converge: %s) |  |  |  |  |  |  |  |\n",
+                    entries[e].name.c_str(), row.failure.c_str());
+      }
+    }
+    std::fflush(stdout);
+  }
+  std::printf("\n| structure | segments | solver | ms / step | outer / step | factorisations | "
+              "factorisation ms (mean) |\n");
+  std::printf("|---|---:|---|---:|---:|---:|---:|\n");
+  const Structure& largest = nets.back();
+  const rod::RodModel model = BuildModel(largest);
+  for (rod::ProjectionSolverType type :
+       {rod::ProjectionSolverType::kDirect, rod::ProjectionSolverType::kCholmod}) {
+    rod::SimulatorOptions options;
+    options.solver.type = type;
+    std::string error;
+    auto simulator = rod::RodSimulator::Create(model, options, &error);
+    const RunTotals run = RunSteps(model, simulator.get(), num_steps);
+    rod::FactorizationStatistics statistics;
+    simulator->Factorization(&statistics);
+    std::printf("| %s | %d | %s | %.1f | %.1f | %d | %.1f |%s\n", largest.name.c_str(),
+                model.num_segments(), simulator->SolverName().c_str(),
+                1e3 * run.seconds / num_steps, static_cast<double>(run.outer) / num_steps,
+                statistics.num_factorizations,
+                statistics.num_factorizations > 0
+                    ? 1e3 * statistics.factorization_seconds / statistics.num_factorizations
+                    : 0.0,
+                run.UnconvergedNote().c_str());
+    std::fflush(stdout);
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -360,6 +477,10 @@ int main(int argc, char** argv) {
   if (argc > 1 && std::strcmp(argv[1], "--memory") == 0) {
     // Trees of about 100, 1,000 and 10,000 segments, nets of about 500, 3,000 and 20,000.
     MemoryAndTimeTable({Tree(3, 7), Tree(5, 16), Tree(9, 10), Net(9), Net(20), Net(51)}, 10);
+    return 0;
+  }
+  if (argc > 1 && std::strcmp(argv[1], "--block") == 0) {
+    BlockCholeskyTable({Net(9), Net(20), Net(51)}, 10);
     return 0;
   }
   if (argc > 1 && std::strcmp(argv[1], "--nets") == 0) {

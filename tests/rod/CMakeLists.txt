@@ -39,6 +39,8 @@ warmstart_add_test(NAME rod_dataset_test SOURCES rod_dataset_test.cc LIBRARIES r
 warmstart_add_test(NAME rod_ceres_step_test SOURCES rod_ceres_step_test.cc
                    LIBRARIES rod_ceres rod_solve)
 warmstart_add_test(NAME scene_test SOURCES scene_test.cc LIBRARIES rod)
+warmstart_add_test(NAME assembly_block_cholesky_test SOURCES assembly_block_cholesky_test.cc
+                   LIBRARIES rod)
 warmstart_add_test(NAME assembly_hard_cases_test SOURCES assembly_hard_cases_test.cc LIBRARIES rod)
 
 # rodsim generate and evaluate sharded over two ranks give the serial outputs (when rodsim is

@@ -105,6 +105,21 @@ double CholmodSolver::factorization_seconds() const { return impl_->factorizatio
 
 double CholmodSolver::analysis_seconds() const { return impl_->analysis_seconds; }
 
+std::size_t CholmodSolver::FactorizationBytes() const {
+  const cholmod_factor* factor = impl_->factor;
+  if (factor == nullptr) return 0;
+  const std::size_t n = factor->n;
+  std::size_t bytes = sizeof(int) * 2 * n;  // Perm, ColCount
+  if (factor->is_super) {
+    bytes += sizeof(double) * factor->xsize + sizeof(int) * factor->ssize +
+             sizeof(int) * 3 * (factor->nsuper + 1);  // super, pi, px
+  } else {
+    // x and i per entry; p (n + 1), nz (n), next and prev (n + 2 each) per column.
+    bytes += (sizeof(double) + sizeof(int)) * factor->nzmax + sizeof(int) * (4 * n + 5);
+  }
+  return bytes;
+}
+
 bool CholmodSolver::Impl::Factorize(cholmod_sparse* view, std::string* error) {
   // The numeric factorisation into `factor` (analysed for this pattern), checked for positive
   // definiteness; on failure the factor is dropped so the next call analyses afresh.

@@ -12,6 +12,7 @@
 // kConverged; the criteria's iteration budget is not used (at most two refinement steps).
 #pragma once
 
+#include <cstddef>
 #include <memory>
 #include <string>
 
@@ -65,6 +66,11 @@ class CholmodSolver final : public LinearSolver {
   double factorization_seconds() const;
   /// Wall time of all symbolic analyses so far, s.
   double analysis_seconds() const;
+  /// Bytes of the factor held between solves: simplicial, nnz(L) values and row indices plus
+  /// per column its pointer, count and links; supernodal, the supernodes' values (xsize), row
+  /// indices (ssize) and per-supernode pointers; both, the permutation and column counts. 0
+  /// before the first analysis. CHOLMOD's workspace in cholmod_common is not counted.
+  std::size_t FactorizationBytes() const;
 
  protected:
   void DoSolve(const LinearOperator& op, const Vector& rhs, const StoppingCriteria& criteria,

@@ -1,0 +1,105 @@
+// The generic block Cholesky (warmstart::BlockCholeskySolver) on the rod's projection systems: it
+// equals CHOLMOD on a net (loops, fill), a chain and a tree, system by system and step by step,
+// and keeps its symbolic analysis while the structure repeats.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+#include "rod/assembly_generators.h"
+#include "rod/projection_system.h"
+#include "rod/rod_simulator.h"
+#include "warmstart/block_cholesky_solver.h"
+#include "warmstart/cholmod_solver.h"
+#include "assembly_descriptions.h"
+
+namespace rod {
+namespace {
+
+// Two exact factorisations of the same SPD systems differ by round-off times the condition
+// number of S (about 1e7 on these structures).
+constexpr double kRelativeAgreement = 1e-9;
+
+struct Structure {
+  std::string name;
+  std::vector<RodDescription> rods;
+  std::vector<JunctionDescription> junctions;
+};
+
+Structure Net9x9() {
+  NetOptions options;  // 9 x 9 rods, corners pinned, the shipped nets' elastic stretch
+  options.rows = options.columns = 9;
+  options.stretch_compliance = 1e-4;
+  Structure net{"net 9x9", {}, {}};
+  GenerateNet(options, &net.rods, &net.junctions);
+  return net;
+}
+
+Structure Chain() {
+  return {"chain", {Straight(30, 1.5, Vector3::Zero(), Vector3::UnitX(), FixedEnds::kFirst)}, {}};
+}
+
+Structure Tree() {
+  TreeOptions options;
+  options.depth = 3;
+  options.segments = 6;
+  Structure tree{"tree", {}, {}};
+  GenerateTree(options, &tree.rods, &tree.junctions);
+  return tree;
+}
+
+RodModel Build(const Structure& structure) {
+  SceneEffects effects;
+  effects.gravity = Vector3(0, -9.81, 0);
+  RodModel model;
+  std::string error;
+  EXPECT_TRUE(RodModel::Build(structure.rods, structure.junctions, effects, &model, &error))
+      << error;
+  return model;
+}
+
+SimulatorOptions Options(ProjectionSolverType type) {
+  SimulatorOptions options;
+  options.time_step_in_seconds = 0.02;
+  options.solver.type = type;
+  return options;
+}
+
+TEST(AssemblyBlockCholeskyTest, EqualsCholmodOnTheSystemsOfANetAChainAndATree) {
+  for (const Structure& structure : {Net9x9(), Chain(), Tree()}) {
+    SCOPED_TRACE(structure.name);
+    const RodModel model = Build(structure);
+    std::string error;
+    auto simulator = RodSimulator::Create(model, Options(ProjectionSolverType::kCholmod), &error);
+    ASSERT_NE(simulator, nullptr) << error;
+    RodState state = MakeInitialState(model);
+    warmstart::BlockCholeskySolver block;
+    warmstart::CholmodSolver cholmod;
+    // The residual test at 1e-10 relative, what the net's round-off allows (about 1.5e-11
+    // relative after refinement); the agreement of the solutions is the test here.
+    warmstart::StoppingCriteria criteria;
+    criteria.relative_tolerance = 1e-10;
+    // The system of the last outer iteration of each of three steps (a moving, bent state):
+    // the same pattern with new values, so one analysis and three factorisations.
+    for (int step = 0; step < 3; ++step) {
+      ASSERT_TRUE(simulator->Step(&state).converged) << "step " << step;
+      const ProjectionSystem* system = simulator->system();
+      ASSERT_NE(system, nullptr);
+      const warmstart::Vector rhs = warmstart::Vector::LinSpaced(system->rows(), -1.0, 2.0);
+      warmstart::Vector x_block, x_cholmod;
+      const warmstart::SolveSummary block_summary = block.Solve(*system, rhs, criteria, &x_block);
+      ASSERT_TRUE(block_summary.IsConverged()) << block_summary.BriefReport();
+      ASSERT_TRUE(cholmod.Solve(*system, rhs, criteria, &x_cholmod).IsConverged());
+      EXPECT_LE((x_block - x_cholmod).norm(), kRelativeAgreement * x_cholmod.norm())
+          << "step " << step;
+    }
+    EXPECT_EQ(block.num_symbolic_analyses(), 1);
+    EXPECT_EQ(block.num_numeric_factorizations(), 3);
+    // The blocks represent at least the scalar factor's entries (both orderings are AMD's,
+    // of the block graph and of the scalar graph, and find about the same fill).
+    EXPECT_GT(block.factor_nonzeros(), 0.5 * cholmod.factor_nonzeros());
+    EXPECT_LT(block.factor_nonzeros(), 2.0 * cholmod.factor_nonzeros());
+  }
+}
+
+}  // namespace
+}  // namespace rod

@@ -9,6 +9,7 @@
 //        assembly_bench --block     (the block Cholesky against simplicial and supernodal CHOLMOD
 //                                    on the nets 9x9, 20x20 and 51x51: time and memory of one
 //                                    factorisation; then 10 steps of the 51x51 net each way)
+//        assembly_bench --block-large (the same factorisation table for the 113x113 net only)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -444,6 +445,7 @@ void BlockCholeskyTable(const std::vector<Structure>& nets, int num_steps) {
     }
     std::fflush(stdout);
   }
+  if (num_steps == 0) return;
   std::printf("\n| structure | segments | solver | ms / step | outer / step | factorisations | "
               "factorisation ms (mean) |\n");
   std::printf("|---|---:|---|---:|---:|---:|---:|\n");
@@ -481,6 +483,10 @@ int main(int argc, char** argv) {
   }
   if (argc > 1 && std::strcmp(argv[1], "--block") == 0) {
     BlockCholeskyTable({Net(9), Net(20), Net(51)}, 10);
+    return 0;
+  }
+  if (argc > 1 && std::strcmp(argv[1], "--block-large") == 0) {
+    BlockCholeskyTable({Net(113)}, 0);  // 101,248 segments, 683,000 rows: no steps
     return 0;
   }
   if (argc > 1 && std::strcmp(argv[1], "--nets") == 0) {

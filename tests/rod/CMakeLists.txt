@@ -196,12 +196,13 @@ if(TARGET rodsim)
                    --strict)
   set_tests_properties(RodsimRunsTheShippedTree PROPERTIES PASS_REGULAR_EXPRESSION "tree_ldlt")
   # net.json at 3,040 segments takes about 70 ms per step; net_large.json (20,400 segments,
-  # 0.8 s per step) is left to docs/assemblies.md's measurements, its model is built by
+  # 0.2 s per step) is left to docs/assemblies.md's measurements, its model is built by
   # SceneTest.EveryShippedSceneLoadsAndBuildsAModel.
   add_test(NAME RodsimRunsTheShippedNet
            COMMAND rodsim simulate --scene ${PROJECT_SOURCE_DIR}/scenes/net.json --steps 3
                    --strict)
-  set_tests_properties(RodsimRunsTheShippedNet PROPERTIES PASS_REGULAR_EXPRESSION "cholmod")
+  set_tests_properties(RodsimRunsTheShippedNet PROPERTIES PASS_REGULAR_EXPRESSION
+                       "block_cholesky")
   add_test(NAME RodsimRunsTheCeresStep
            COMMAND rodsim simulate --scene ${PROJECT_SOURCE_DIR}/scenes/bending_rod_ceres.json
                    --steps 10 --quiet

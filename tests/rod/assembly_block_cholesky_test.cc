@@ -101,5 +101,37 @@ TEST(AssemblyBlockCholeskyTest, EqualsCholmodOnTheSystemsOfANetAChainAndATree) {
   }
 }
 
+TEST(AssemblyBlockCholeskyTest, ANetStepsLikeCholmodEveryStep) {
+  const Structure net = Net9x9();
+  const RodModel model = Build(net);
+  std::string error;
+  auto direct = RodSimulator::Create(model, Options(ProjectionSolverType::kDirect), &error);
+  auto cholmod = RodSimulator::Create(model, Options(ProjectionSolverType::kCholmod), &error);
+  ASSERT_NE(direct, nullptr) << error;
+  EXPECT_EQ(direct->SolverName(), "block_cholesky");
+  RodState state = MakeInitialState(model);
+  for (int step = 0; step < 10; ++step) {
+    RodState from_cholmod = state;
+    ASSERT_TRUE(direct->Step(&state).converged) << "step " << step;
+    ASSERT_TRUE(cholmod->Step(&from_cholmod).converged) << "step " << step;
+    EXPECT_LE((state.multipliers - from_cholmod.multipliers).norm(),
+              kRelativeAgreement * from_cholmod.multipliers.norm())
+        << "step " << step;
+    double position_difference = 0.0;
+    for (int s = 0; s < model.num_segments(); ++s) {
+      position_difference =
+          std::max(position_difference, (state.positions[s] - from_cholmod.positions[s]).norm());
+    }
+    EXPECT_LE(position_difference, 1e-9) << "step " << step;  // m, a net of 0.8 m
+  }
+  // The run summary's factorisation statistics come from the block solver: one analysis for
+  // the whole run, one factorisation per outer iteration.
+  FactorizationStatistics statistics;
+  ASSERT_TRUE(direct->Factorization(&statistics));
+  EXPECT_EQ(statistics.num_symbolic_analyses, 1);
+  EXPECT_GE(statistics.num_factorizations, 10);
+  EXPECT_GT(statistics.factor_nonzeros, 0.0);
+}
+
 }  // namespace
 }  // namespace rod

@@ -95,7 +95,7 @@ TEST_P(AssemblyHardCaseTest, StaysFiniteConvergesKeepsItsLengthAndGainsNoEnergy)
   ASSERT_TRUE(BuildSceneModel(scene, &model, &error)) << error;
   auto stepper = CreateStepper(scene, model, StepperExtras(), &error);
   ASSERT_NE(stepper, nullptr) << error;
-  EXPECT_EQ(stepper->SolverName(), c.structure == "tree" ? "tree_ldlt" : "cholmod(simplicial)");
+  EXPECT_EQ(stepper->SolverName(), c.structure == "tree" ? "tree_ldlt" : "block_cholesky");
   RodState state = MakeInitialState(model);
   const double h = scene.simulator.time_step_in_seconds;
 

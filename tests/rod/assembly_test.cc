@@ -204,7 +204,7 @@ TEST(AssemblyTest, TreeLdltSolvesOneSystemLikeCholmod) {
   EXPECT_EQ(tree.num_symbolic_analyses(), 1);
 }
 
-TEST(AssemblyTest, LoopsAreNotLoopFreeAndDirectPicksCholmod) {
+TEST(AssemblyTest, LoopsAreNotLoopFreeAndDirectPicksTheBlockCholesky) {
   // A square of four rods joined at its corners: one loop.
   std::vector<RodDescription> rods = {
       Straight(4, 1.0, Vector3(0, 0, 0), Vector3::UnitX(), FixedEnds::kFirst),
@@ -218,8 +218,7 @@ TEST(AssemblyTest, LoopsAreNotLoopFreeAndDirectPicksCholmod) {
   closing.b.segment = 1;  // segment 0 is fixed; close the loop on segment 1's start
   junctions.push_back(closing);
   auto square = MakeSimulation(rods, junctions, Options(ProjectionSolverType::kDirect));
-  EXPECT_NE(square->simulator->SolverName().find("cholmod"), std::string::npos)
-      << square->simulator->SolverName();
+  EXPECT_EQ(square->simulator->SolverName(), "block_cholesky");
   for (int step = 0; step < 20; ++step) {
     ASSERT_TRUE(square->simulator->Step(&square->state).converged) << "step " << step;
   }
@@ -239,7 +238,7 @@ TEST(AssemblyTest, LoopsAreNotLoopFreeAndDirectPicksCholmod) {
   EXPECT_GE(statistics.num_factorizations, 20);
   EXPECT_GE(statistics.factor_nonzeros, 6.0 * 6.0 * square->model.num_joints() / 2);
   EXPECT_GT(statistics.factorization_seconds, 0.0);
-  // The tree solver reports none (it is not CHOLMOD).
+  // The tree solver reports none (it is not a sparse factorisation).
   std::vector<RodDescription> rods_y = SymmetricY();
   auto y = MakeSimulation(rods_y, YJunctions(JunctionType::kRigid),
                           Options(ProjectionSolverType::kDirect));

@@ -11,6 +11,7 @@
 #include "rod/projection_strategies.h"
 #include "rod/rod_kernels.h"
 #include "rod/tree_ldlt_solver.h"
+#include "warmstart/block_cholesky_solver.h"
 #include "warmstart/cholmod_solver.h"
 #include "warmstart/conjugate_gradient.h"
 #include "warmstart/deflated_conjugate_gradient.h"
@@ -118,12 +119,6 @@ class StructureDispatchSolver final : public warmstart::LinearSolver {
   bool loop_free_ = false;
 };
 
-warmstart::CholmodOptions SimplicialCholmod() {
-  warmstart::CholmodOptions cholmod;
-  cholmod.factorization = warmstart::CholmodFactorization::kSimplicial;
-  return cholmod;
-}
-
 }  // namespace
 
 std::unique_ptr<warmstart::LinearSolver> CreateProjectionSolver(
@@ -182,14 +177,11 @@ std::unique_ptr<warmstart::LinearSolver> CreateProjectionSolver(
   system.Initialize(model, OperatorForm::kBlocks);
   if (system.IsBlockTridiagonal()) return std::make_unique<BlockTridiagonalSolver>();
   if (TreeLdltSolver::IsLoopFree(system)) return std::make_unique<TreeLdltSolver>();
-  // Loops: simplicial and supernodal CHOLMOD tie at 137,000 rows (a net of 20,400 segments) and
-  // supernodal is 1.5x faster at 683,000 (docs/assemblies.md, assembly_bench).
-  constexpr int kSupernodalFromRows = 300'000;
-  warmstart::CholmodOptions cholmod = SimplicialCholmod();
-  if (system.rows() >= kSupernodalFromRows) {
-    cholmod.factorization = warmstart::CholmodFactorization::kSupernodal;
-  }
-  return std::make_unique<warmstart::CholmodSolver>(cholmod);
+  // Loops: the block Cholesky (6x6 kernels, AMD on the block graph; its partition is the
+  // system's layout, one block per joint) factorises the nets 4.5-7x faster than simplicial
+  // CHOLMOD and 7-20x faster than supernodal from 3,800 to 137,000 rows (docs/assemblies.md,
+  // assembly_bench --block).
+  return std::make_unique<warmstart::BlockCholeskySolver>();
 }
 
 bool CheckSimulatorOptions(const SimulatorOptions& options, std::string* error) {
@@ -295,6 +287,16 @@ const warmstart::SolveSummary& RodSimulator::last_solve_summary() const {
 }
 
 bool RodSimulator::Factorization(FactorizationStatistics* statistics) const {
+  if (const auto* block = dynamic_cast<const warmstart::BlockCholeskySolver*>(linear_solver_)) {
+    if (block->num_numeric_factorizations() == 0) return false;
+    statistics->factor_nonzeros = block->factor_nonzeros();
+    statistics->num_symbolic_analyses = block->num_symbolic_analyses();
+    statistics->num_factorizations = block->num_numeric_factorizations();
+    statistics->num_reused_factorizations = block->num_reused_factorizations();
+    statistics->factorization_seconds = block->factorization_seconds();
+    statistics->analysis_seconds = block->analysis_seconds();
+    return true;
+  }
   const warmstart::CholmodSolver* cholmod =
       dynamic_cast<const warmstart::CholmodSolver*>(linear_solver_);
   if (const auto* dispatch = dynamic_cast<const StructureDispatchSolver*>(linear_solver_)) {

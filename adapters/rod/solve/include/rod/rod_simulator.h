@@ -64,8 +64,8 @@ const RodStepContext* RodContextOf(const warmstart::LinearOperator& op);
 class ProjectionStrategy;
 class LinearizedProjection;
 
-/// What a sparse factorisation of the projection systems cost (CHOLMOD: the assemblies with
-/// loops, or the coupled contact rows): the fill of L under its fill-reducing ordering and the
+/// What a sparse factorisation of the projection systems cost (the block Cholesky: the
+/// assemblies with loops; CHOLMOD: the coupled contact rows, or type cholmod): the fill of L under its fill-reducing ordering and the
 /// numeric factorisations' time. Symbolic analyses run once per structure.
 struct FactorizationStatistics {
   double factor_nonzeros = -1;      ///< nnz(L) of the last analysis.
@@ -105,7 +105,7 @@ class RodSimulator final : public Stepper {
   /// The last linear solve (empty for the nonlinear Gauss-Seidel strategy).
   const warmstart::SolveSummary& last_solve_summary() const;
   /// The sparse factorisation's statistics when the projection solver is (or dispatched to)
-  /// CHOLMOD and has factorised at least once; false otherwise.
+  /// the block Cholesky or CHOLMOD and has factorised at least once; false otherwise.
   bool Factorization(FactorizationStatistics* statistics) const;
 
  private:

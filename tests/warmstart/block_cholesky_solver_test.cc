@@ -150,7 +150,7 @@ TEST(BlockCholeskySolverTest, NonPositiveDefinitePivotIsRefusedNamingTheBlock) {
   EXPECT_EQ(solver.num_reused_factorizations(), 0);
 }
 
-TEST(BlockCholeskySolverTest, BadOptionsAndNonFiniteEntriesAreRefused) {
+TEST(BlockCholeskySolverTest, BadOptionsLayoutsAndNonFiniteEntriesAreRefused) {
   const SparseMatrix matrix = testing::MakeRigidBodyChainSystem({.num_joints = 3});
   SparseMatrixOperator op(matrix);
   const Vector rhs = Vector::Ones(matrix.rows());
@@ -159,6 +159,19 @@ TEST(BlockCholeskySolverTest, BadOptionsAndNonFiniteEntriesAreRefused) {
   SolveSummary summary = too_wide.Solve(op, rhs, kDirect, &x);
   EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput);
   EXPECT_NE(summary.message.find("block_size"), std::string::npos) << summary.message;
+
+  // A layout that does not cover the rows: refused, whatever was analysed before.
+  BlockCholeskySolver solver;
+  ASSERT_TRUE(solver.Solve(op, rhs, kDirect, &x).IsConverged());
+  UnknownLayout short_layout = MakeLayout(static_cast<int>(matrix.rows()), {6});
+  short_layout.block_offsets.back() -= 1;
+  const LayoutOperator short_op(matrix, short_layout);
+  const Vector before = x;
+  summary = solver.Solve(short_op, rhs, kDirect, &x);
+  EXPECT_EQ(summary.termination_type, TerminationType::kInvalidInput);
+  EXPECT_NE(summary.message.find("layout"), std::string::npos) << summary.message;
+  EXPECT_EQ(x, before);
+  x.setZero();
 
   SparseMatrix bad = matrix;
   bad.valuePtr()[3] = std::numeric_limits<double>::quiet_NaN();

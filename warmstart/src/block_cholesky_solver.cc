@@ -62,6 +62,7 @@ struct BlockCholeskySolver::Impl {
   // The partition the analysis was made for: block b has rows offsets[b] .. offsets[b + 1] of
   // the matrix; layout_block[b] is the layout block it comes from (-1 without a layout).
   std::vector<int> offsets, layout_block;
+  bool from_layout = false;
   internal::SparsityPattern pattern;
   bool analysed = false;
   // Ordering: permutation[p] = the block eliminated at step p; position is its inverse.
@@ -108,10 +109,18 @@ bool MakePartition(int n, const UnknownLayout* layout, int block_size,
   offsets->assign(1, 0);
   layout_block->clear();
   if (layout != nullptr) {
-    std::string reason;
-    if (!layout->IsValid(n, &reason)) {
-      *error = "the operator's layout does not describe its " + std::to_string(n) +
-               " rows: " + reason;
+    // Only the offsets matter here (the keys are the warm starts' business): ascending from 0
+    // to n, one more than the blocks.
+    const std::vector<int>& layout_offsets = layout->block_offsets;
+    bool valid = layout_offsets.size() == static_cast<std::size_t>(layout->num_blocks()) + 1 &&
+                 layout_offsets.front() == 0 && layout_offsets.back() == n;
+    for (std::size_t b = 0; valid && b + 1 < layout_offsets.size(); ++b) {
+      valid = layout_offsets[b] < layout_offsets[b + 1];
+    }
+    if (!valid) {
+      *error = "the operator's layout does not partition its " + std::to_string(n) +
+               " rows into blocks (block_offsets must rise from 0 to " + std::to_string(n) +
+               ", one more than block_keys)";
       return false;
     }
     for (int b = 0; b < layout->num_blocks(); ++b) {
@@ -127,6 +136,33 @@ bool MakePartition(int n, const UnknownLayout* layout, int block_size,
     layout_block->push_back(-1);
   }
   return true;
+}
+
+// True if MakePartition would give `offsets` (from the layout when `from_layout`), without
+// building it: the check every solve makes before reusing the analysis, so it allocates nothing.
+bool PartitionMatches(int n, const UnknownLayout* layout, int block_size,
+                      const std::vector<int>& offsets, bool from_layout) {
+  if (offsets.empty() || (layout != nullptr) != from_layout) return false;
+  std::size_t next_offset = 1;
+  auto matches = [&](int end) {
+    return next_offset < offsets.size() && offsets[next_offset++] == end;
+  };
+  if (layout != nullptr) {
+    if (layout->block_offsets.empty() || layout->size() != n ||
+        layout->block_offsets.size() != static_cast<std::size_t>(layout->num_blocks()) + 1) {
+      return false;
+    }
+    for (int b = 0; b < layout->num_blocks(); ++b) {
+      for (int row = layout->block_offsets[b]; row < layout->block_offsets[b + 1]; row += kBlock) {
+        if (!matches(std::min(row + kBlock, layout->block_offsets[b + 1]))) return false;
+      }
+    }
+  } else {
+    for (int row = 0; row < n; row += block_size) {
+      if (!matches(std::min(row + block_size, n))) return false;
+    }
+  }
+  return next_offset == offsets.size();
 }
 
 }  // namespace
@@ -455,14 +491,17 @@ void BlockCholeskySolver::DoSolve(const LinearOperator& op, const Vector& rhs,
   const int n = static_cast<int>(matrix->rows());
   Impl& impl = *impl_;
 
-  std::vector<int> offsets, layout_block;
-  if (!MakePartition(n, op.layout(), options_.block_size, &offsets, &layout_block, &error)) {
-    return finish(TerminationType::kInvalidInput, error, -1);
-  }
-  if (!options_.reuse_symbolic_analysis || !impl.analysed || offsets != impl.offsets ||
+  const UnknownLayout* layout = op.layout();
+  if (!options_.reuse_symbolic_analysis || !impl.analysed ||
+      !PartitionMatches(n, layout, options_.block_size, impl.offsets, impl.from_layout) ||
       !impl.pattern.Matches(*matrix)) {
+    std::vector<int> offsets, layout_block;
+    if (!MakePartition(n, layout, options_.block_size, &offsets, &layout_block, &error)) {
+      return finish(TerminationType::kInvalidInput, error, -1);
+    }
     impl.offsets = std::move(offsets);
     impl.layout_block = std::move(layout_block);
+    impl.from_layout = layout != nullptr;
     internal::Stopwatch analysis_clock;
     const bool analysed = impl.Analyze(*matrix, &error);
     impl.analysis_seconds += analysis_clock.ElapsedSeconds();

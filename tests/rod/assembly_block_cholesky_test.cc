@@ -8,6 +8,8 @@
 #include "rod/assembly_generators.h"
 #include "rod/projection_system.h"
 #include "rod/rod_simulator.h"
+#include "rod/scene.h"
+#include "rod/scene_stepper.h"
 #include "warmstart/block_cholesky_solver.h"
 #include "warmstart/cholmod_solver.h"
 #include "assembly_descriptions.h"
@@ -131,6 +133,50 @@ TEST(AssemblyBlockCholeskyTest, ANetStepsLikeCholmodEveryStep) {
   EXPECT_EQ(statistics.num_symbolic_analyses, 1);
   EXPECT_GE(statistics.num_factorizations, 10);
   EXPECT_GT(statistics.factor_nonzeros, 0.0);
+}
+
+TEST(AssemblyBlockCholeskyTest, ANetOnTheGroundWithCoupledContactsStepsLikeCholmod) {
+  // A 6 x 6 net 2 cm above the ground, its corners pinned, sags onto it within a few steps; with
+  // coupled contacts each touching segment adds contact rows (blocks of fewer than 6 rows) to S,
+  // and direct's dispatch sends those systems to the block Cholesky.
+  nlohmann::json json = {
+      {"time_step", 0.02},
+      {"gravity", {0, -9.81, 0}},
+      {"solver", {{"type", "direct"}, {"contact_projection", "coupled"}}},
+      {"net", {{"rows", 6}, {"columns", 6}, {"spacing", 0.1}, {"segments_per_cell", 4},
+               {"radius", 0.01}, {"stretch_compliance", 1e-4}, {"origin", {0, 0.02, 0}},
+               {"pinned", "corners"}}},
+      {"ground", {{"height", 0}, {"normal", {0, 1, 0}}, {"friction", 0.2}}}};
+  Scene direct_scene, cholmod_scene;
+  std::string error;
+  ASSERT_TRUE(ParseScene(json, "net on the ground", &direct_scene, &error)) << error;
+  json["solver"]["type"] = "cholmod";
+  ASSERT_TRUE(ParseScene(json, "net on the ground", &cholmod_scene, &error)) << error;
+  RodModel model;
+  ASSERT_TRUE(BuildSceneModel(direct_scene, &model, &error)) << error;
+  auto direct = CreateStepper(direct_scene, model, StepperExtras(), &error);
+  auto cholmod = CreateStepper(cholmod_scene, model, StepperExtras(), &error);
+  ASSERT_NE(direct, nullptr) << error;
+  ASSERT_NE(cholmod, nullptr) << error;
+  EXPECT_EQ(direct->SolverName(), "direct(tree_ldlt, block_cholesky with contact rows)");
+  RodState state = MakeInitialState(model);
+  int steps_with_contact_rows = 0;
+  for (int step = 0; step < 8; ++step) {
+    RodState from_cholmod = state;
+    ASSERT_TRUE(direct->Step(&state).finite) << "step " << step;
+    ASSERT_TRUE(cholmod->Step(&from_cholmod).finite) << "step " << step;
+    if (direct->xpbd()->system()->rows() > 6 * model.num_joints()) ++steps_with_contact_rows;
+    EXPECT_LE((state.multipliers - from_cholmod.multipliers).norm(),
+              kRelativeAgreement * from_cholmod.multipliers.norm())
+        << "step " << step;
+    double position_difference = 0.0;
+    for (int s = 0; s < model.num_segments(); ++s) {
+      position_difference =
+          std::max(position_difference, (state.positions[s] - from_cholmod.positions[s]).norm());
+    }
+    EXPECT_LE(position_difference, 1e-9) << "step " << step;  // m
+  }
+  EXPECT_GE(steps_with_contact_rows, 6);  // 7 measured: all but the first
 }
 
 }  // namespace

@@ -66,15 +66,20 @@ class GuessOnlySolver final : public warmstart::LinearSolver {
 
 // "direct" with coupled contacts: the chain solver while S is block tridiagonal (no active
 // contact row), the tree solver while it is a loop-free structure of joints (an assembly without
-// loops and without contact rows), CHOLMOD otherwise (contact rows make S a general sparse SPD
-// matrix). All are exact, so the choice changes the cost of a step, not its result beyond
-// round-off.
+// loops and without contact rows), otherwise (contact rows make S a general sparse SPD matrix)
+// the block Cholesky for assemblies (their loops and contact rows; measured on net.json in
+// docs/assemblies.md) and CHOLMOD for chains. All are exact, so the choice changes the cost of a
+// step, not its result beyond round-off.
 class StructureDispatchSolver final : public warmstart::LinearSolver {
  public:
   explicit StructureDispatchSolver(bool with_tree) : with_tree_(with_tree) {
-    warmstart::CholmodOptions cholmod;
-    cholmod.factorization = warmstart::CholmodFactorization::kSimplicial;
-    general_ = std::make_unique<warmstart::CholmodSolver>(cholmod);
+    if (with_tree) {
+      general_ = std::make_unique<warmstart::BlockCholeskySolver>();
+    } else {
+      warmstart::CholmodOptions cholmod;
+      cholmod.factorization = warmstart::CholmodFactorization::kSimplicial;
+      general_ = std::make_unique<warmstart::CholmodSolver>(cholmod);
+    }
   }
   std::string Name() const override {
     return "direct(" + (with_tree_ ? tree_.Name() : chain_.Name()) + ", " + general_->Name() +
@@ -107,13 +112,13 @@ class StructureDispatchSolver final : public warmstart::LinearSolver {
   }
 
  public:
-  const warmstart::CholmodSolver& general() const { return *general_; }
+  const warmstart::LinearSolver& general() const { return *general_; }
 
  private:
   bool with_tree_ = false;
   BlockTridiagonalSolver chain_;
   TreeLdltSolver tree_;
-  std::unique_ptr<warmstart::CholmodSolver> general_;
+  std::unique_ptr<warmstart::LinearSolver> general_;
   const ProjectionSystem* checked_system_ = nullptr;
   int checked_version_ = -1;
   bool loop_free_ = false;
@@ -287,29 +292,28 @@ const warmstart::SolveSummary& RodSimulator::last_solve_summary() const {
 }
 
 bool RodSimulator::Factorization(FactorizationStatistics* statistics) const {
-  if (const auto* block = dynamic_cast<const warmstart::BlockCholeskySolver*>(linear_solver_)) {
-    if (block->num_numeric_factorizations() == 0) return false;
-    statistics->factor_nonzeros = block->factor_nonzeros();
-    statistics->num_symbolic_analyses = block->num_symbolic_analyses();
-    statistics->num_factorizations = block->num_numeric_factorizations();
-    statistics->num_reused_factorizations = block->num_reused_factorizations();
-    statistics->factorization_seconds = block->factorization_seconds();
-    statistics->analysis_seconds = block->analysis_seconds();
-    return true;
-  }
-  const warmstart::CholmodSolver* cholmod =
-      dynamic_cast<const warmstart::CholmodSolver*>(linear_solver_);
+  const warmstart::LinearSolver* solver = linear_solver_;
   if (const auto* dispatch = dynamic_cast<const StructureDispatchSolver*>(linear_solver_)) {
-    cholmod = &dispatch->general();
+    solver = &dispatch->general();
   }
-  if (cholmod == nullptr || cholmod->num_numeric_factorizations() == 0) return false;
-  statistics->factor_nonzeros = cholmod->factor_nonzeros();
-  statistics->num_symbolic_analyses = cholmod->num_symbolic_analyses();
-  statistics->num_factorizations = cholmod->num_numeric_factorizations();
-  statistics->num_reused_factorizations = cholmod->num_reused_factorizations();
-  statistics->factorization_seconds = cholmod->factorization_seconds();
-  statistics->analysis_seconds = cholmod->analysis_seconds();
-  return true;
+  // The block Cholesky and CHOLMOD count the same things under the same names.
+  auto fill = [statistics](const auto& factorizing) {
+    if (factorizing.num_numeric_factorizations() == 0) return false;
+    statistics->factor_nonzeros = factorizing.factor_nonzeros();
+    statistics->num_symbolic_analyses = factorizing.num_symbolic_analyses();
+    statistics->num_factorizations = factorizing.num_numeric_factorizations();
+    statistics->num_reused_factorizations = factorizing.num_reused_factorizations();
+    statistics->factorization_seconds = factorizing.factorization_seconds();
+    statistics->analysis_seconds = factorizing.analysis_seconds();
+    return true;
+  };
+  if (const auto* block = dynamic_cast<const warmstart::BlockCholeskySolver*>(solver)) {
+    return fill(*block);
+  }
+  if (const auto* cholmod = dynamic_cast<const warmstart::CholmodSolver*>(solver)) {
+    return fill(*cholmod);
+  }
+  return false;
 }
 
 void RodSimulator::UpdateVelocities(double h, RodState* state) const {

@@ -3,7 +3,7 @@ if(NOT TARGET rod OR NOT TARGET rod_data)
   message(STATUS "Skipping rodsim: it needs the rod and rod_data targets, which are not built")
   return()
 endif()
-add_executable(rodsim main.cc evaluate.cc learning.cc mpi_shards.cc svg_plot.cc sweep.cc view.cc)
+add_executable(rodsim main.cc assembly_samples.cc evaluate.cc learning.cc mpi_shards.cc svg_plot.cc sweep.cc view.cc)
 target_link_libraries(rodsim PRIVATE rod rod_data nlohmann_json::nlohmann_json warmstart_flags)
 # MPI is optional: with it, mpiexec -n K rodsim generate shards the trajectories over the ranks
 # (apps/rodsim/mpi_shards.h); without it, or started without a launcher, rodsim is serial.

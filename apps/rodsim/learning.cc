@@ -13,6 +13,7 @@
 
 #include <unistd.h>  // getpid
 
+#include "assembly_samples.h"
 #include "cli.h"
 #include "mpi_shards.h"
 #include "gnn/model_file.h"
@@ -22,7 +23,11 @@
 
 namespace rodsim {
 
-const char* const kGenerateUsage = R"(usage: rodsim generate --scenario bending_rod|helix --out FILE [options]
+const char* const kGenerateUsage = R"(usage: rodsim generate --scenario bending_rod|helix|tree --out FILE [options]
+  --scenario S       bending_rod, helix (Table 1) or tree: rod assemblies drawn from ranges of
+                     the tree generator's keys (apps/rodsim/assembly_samples.h: depth, branching,
+                     branch angle, taper, E, segments; 28..400 segments; --cg-tolerances solves
+                     their exact targets with tree LDL^T)
   --trajectories N   trajectories (default 256; the paper uses 256 training, 100 validation)
   --steps N          steps per trajectory (default 50)
   --seed S           seed of the Table-1 sampling (default 1; use another for validation)
@@ -129,11 +134,17 @@ int Generate(int argc, char** argv) {
                           {"--scenario", "--out", "--trajectories", "--steps", "--seed", "--threads",
                            "--encoding", "--cg-tolerances"},
                           {"--quiet", "--system-blocks"});
-  if (!flags.count("--scenario")) throw UsageError("--scenario bending_rod|helix is required");
+  if (!flags.count("--scenario")) throw UsageError("--scenario bending_rod|helix|tree is required");
   if (!flags.count("--out")) throw UsageError("--out FILE is required");
   rod::DatasetOptions options;
-  if (!rod::ParseScenario(flags["--scenario"], &options.scenario)) {
-    throw UsageError("--scenario: '" + flags["--scenario"] + "' is not one of bending_rod, helix");
+  if (flags["--scenario"] == "tree") {
+    const TreeRanges ranges;
+    options.assembly_sampler = TreeSampler(ranges);
+    options.assembly_name = "tree";
+    options.assembly_ranges = ranges.Describe();
+  } else if (!rod::ParseScenario(flags["--scenario"], &options.scenario)) {
+    throw UsageError("--scenario: '" + flags["--scenario"] +
+                     "' is not one of bending_rod, helix, tree");
   }
   if (flags.count("--trajectories")) {
     options.num_trajectories = ParseInt("--trajectories", flags["--trajectories"], 1, 1'000'000);
@@ -220,7 +231,9 @@ int Generate(int argc, char** argv) {
   dataset.metadata["command"] = CommandLine(argc, argv);
   if (!rod::SaveDataset(flags["--out"], dataset, &error)) throw UsageError(error);
   std::printf("rodsim generate: %zu samples from %d %s trajectories in %.1f s -> %s\n",
-              dataset.samples.size(), options.num_trajectories, rod::ScenarioToString(options.scenario),
+              dataset.samples.size(), options.num_trajectories,
+              options.assembly_sampler ? options.assembly_name.c_str()
+                                       : rod::ScenarioToString(options.scenario),
               std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
               flags["--out"].c_str());
   return 0;

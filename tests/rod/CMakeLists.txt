@@ -36,6 +36,8 @@ if(TARGET rod_adapter_conformance_test)
                              PRIVATE ${PROJECT_SOURCE_DIR}/tests/conformance)
 endif()
 warmstart_add_test(NAME rod_dataset_test SOURCES rod_dataset_test.cc LIBRARIES rod_data)
+warmstart_add_test(NAME rod_assembly_learning_test SOURCES rod_assembly_learning_test.cc
+                   LIBRARIES rod rod_data)
 warmstart_add_test(NAME rod_ceres_step_test SOURCES rod_ceres_step_test.cc
                    LIBRARIES rod_ceres rod_solve)
 warmstart_add_test(NAME scene_test SOURCES scene_test.cc LIBRARIES rod)

@@ -16,6 +16,7 @@
 #include "rod/block_tridiagonal_solver.h"
 #include "rod/projection_system.h"
 #include "rod/rod_learned_warm_start.h"
+#include "rod/tree_ldlt_solver.h"
 #include "rod/paper_scenarios.h"
 
 namespace rod {
@@ -27,6 +28,31 @@ constexpr char kMagic[8] = {'W', 'S', 'R', 'O', 'D', '0', '2', '\n'};
 // solve of outer iteration 0 is observed (the state behind the system is still p_0 then), dp when
 // outer iteration 1 begins (the state is p_1 by then). Keeps each step's dlambda as the next
 // step's "previous" for the correction target. Never predicts (the zero guess).
+}  // namespace
+
+void RecordSystemBlocks(const ProjectionSystem& system, SystemBlocks* blocks) {
+  blocks->diagonal = system.diagonal_blocks();
+  blocks->coupling_pairs.clear();
+  blocks->couplings.clear();
+  if (system.IsBlockTridiagonal()) {
+    blocks->upper = system.upper_blocks();
+    return;
+  }
+  const int m = system.num_blocks();
+  blocks->upper.assign(m > 0 ? m - 1 : 0, Matrix6::Zero());
+  for (int c = 0; c < system.num_couplings(); ++c) {
+    const int i = system.coupling_first(c), k = system.coupling_second(c);
+    if (k == i + 1) {
+      blocks->upper[i] = system.coupling_blocks()[c];
+    } else {
+      blocks->coupling_pairs.emplace_back(i, k);
+      blocks->couplings.push_back(system.coupling_blocks()[c]);
+    }
+  }
+}
+
+namespace {
+
 class SampleRecorder final : public warmstart::WarmStart {
  public:
   SampleRecorder(const DatasetOptions& options, RodDataset* dataset)
@@ -71,14 +97,25 @@ class SampleRecorder final : public warmstart::WarmStart {
     if (options_.cg_tolerances.empty() || system == nullptr) {
       pending_.targets.edge = Eigen::Map<const Eigen::MatrixXd>(solution.data(), 6, m);
     } else {
-      // Driven by a loose solve: the target is still the exact solution of this system. Without
-      // one the sample is dropped.
-      if (!direct_.Factorize(system->diagonal_blocks(), system->upper_blocks())) {
-        has_pending_ = false;
-        return;
-      }
+      // Driven by a loose solve: the target is still the exact solution of this system (the
+      // chain solver, or tree LDL^T for a loop-free assembly). Without one the sample is dropped.
       exact_.resize(solution.size());
-      direct_.SolveFactorized(rhs, &exact_);
+      if (system->IsBlockTridiagonal()) {
+        if (!direct_.Factorize(system->diagonal_blocks(), system->upper_blocks())) {
+          has_pending_ = false;
+          return;
+        }
+        direct_.SolveFactorized(rhs, &exact_);
+      } else {
+        exact_.setZero();
+        warmstart::StoppingCriteria exact_criteria;
+        if (!TreeLdltSolver::IsLoopFree(*system) ||
+            tree_.Solve(*system, rhs, exact_criteria, &exact_).termination_type !=
+                warmstart::TerminationType::kConverged) {
+          has_pending_ = false;
+          return;
+        }
+      }
       pending_.targets.edge = Eigen::Map<const Eigen::MatrixXd>(exact_.data(), 6, m);
     }
     // The state is still p_0 here (the correction is applied after the solve returns), so this
@@ -90,10 +127,7 @@ class SampleRecorder final : public warmstart::WarmStart {
     }
     pending_.targets.edge /= graph.output_scale;
     if (options_.record_system_blocks) {
-      if (system != nullptr) {
-        pending_system_.diagonal = system->diagonal_blocks();
-        pending_system_.upper = system->upper_blocks();
-      }
+      if (system != nullptr) RecordSystemBlocks(*system, &pending_system_);
     }
   }
 
@@ -105,6 +139,7 @@ class SampleRecorder final : public warmstart::WarmStart {
   RodBaseGuess base_guess_{options_.encoding};
   warmstart::Vector exact_, base_;
   BlockTridiagonalSolver direct_;
+  TreeLdltSolver tree_;
   std::vector<Vector3> positions_;
   std::vector<Quaternion> orientations_;
   const RodModel* model_ = nullptr;
@@ -118,13 +153,22 @@ bool SimulateTrajectory(const DatasetOptions& options, int index, RodDataset* sa
   std::seed_seq seeds{static_cast<uint32_t>(options.seed), static_cast<uint32_t>(options.seed >> 32),
                       static_cast<uint32_t>(index)};
   std::mt19937 random(seeds);
-  const RodDescription rod = options.scenario == Scenario::kBendingRod
-                                 ? SampleBendingRod(BendingRodRanges(), random)
-                                 : SampleHelix(HelixRanges(), random);
+  std::vector<RodDescription> rods;
+  std::vector<JunctionDescription> junctions;
+  if (options.assembly_sampler) {
+    if (!options.assembly_sampler(random, &rods, &junctions, error)) {
+      *error = "trajectory " + std::to_string(index) + ": " + *error;
+      return false;
+    }
+  } else {
+    rods.push_back(options.scenario == Scenario::kBendingRod
+                       ? SampleBendingRod(BendingRodRanges(), random)
+                       : SampleHelix(HelixRanges(), random));
+  }
   SceneEffects effects;
   effects.gravity = Vector3(0, -9.81, 0);
   RodModel model;
-  if (!RodModel::Build({rod}, effects, &model, error)) return false;
+  if (!RodModel::Build(rods, junctions, effects, &model, error)) return false;
   SimulatorOptions simulator_options;
   simulator_options.time_step_in_seconds = options.time_step_in_seconds;
   simulator_options.solver.type = ProjectionSolverType::kDirect;
@@ -258,7 +302,8 @@ std::pair<int, int> ShardTrajectories(int num_trajectories, int index, int count
 }
 
 nlohmann::json DatasetMetadata(const DatasetOptions& options, int num_samples) {
-  return {{"scenario", ScenarioToString(options.scenario)},
+  const bool assembly = static_cast<bool>(options.assembly_sampler);
+  return {{"scenario", assembly ? options.assembly_name : ScenarioToString(options.scenario)},
           {"trajectories", options.num_trajectories},
           {"steps", options.num_steps},
           {"time_step", options.time_step_in_seconds},
@@ -280,7 +325,8 @@ nlohmann::json DatasetMetadata(const DatasetOptions& options, int num_samples) {
                               ? "dlambda / max|b|"
                               : "dlambda") +
                          " per edge (direct solver)"},
-          {"ranges", options.scenario == Scenario::kBendingRod
+          {"ranges", assembly ? options.assembly_ranges
+                     : options.scenario == Scenario::kBendingRod
                          ? "paper Table 1: N in 10..55, E = 10^U(4,6) Pa, angle U(0,45) deg, "
                            "length U(1,5) m, r 0.05 m, rho 1000 kg/m^3"
                          : "paper Table 1: N in 45..105, G = 10^U(4,6) Pa, helix radius and "
@@ -305,6 +351,11 @@ void SystemBlocks::Apply(const Eigen::Ref<const Eigen::VectorXd>& x,
     if (j > 0) sum.noalias() += upper[j - 1].transpose() * x.segment<6>(6 * j - 6);
     y.segment<6>(6 * j) = sum;
   }
+  for (size_t c = 0; c < couplings.size(); ++c) {
+    const auto [i, k] = coupling_pairs[c];
+    y.segment<6>(6 * i).noalias() += couplings[c] * x.segment<6>(6 * k);
+    y.segment<6>(6 * k).noalias() += couplings[c].transpose() * x.segment<6>(6 * i);
+  }
 }
 
 bool SaveDataset(const std::string& path, const RodDataset& dataset, std::string* error) {
@@ -323,6 +374,16 @@ bool SaveDataset(const std::string& path, const RodDataset& dataset, std::string
   nlohmann::json metadata = dataset.metadata.is_object() ? dataset.metadata : nlohmann::json::object();
   metadata["rod_encoding"] = dataset.encoding.ToJson();
   metadata["system_blocks"] = with_blocks;
+  // Written only when some sample has them, so chain data sets keep their bytes.
+  bool with_couplings = false;
+  for (const SystemBlocks& system : dataset.systems) {
+    with_couplings = with_couplings || !system.couplings.empty();
+  }
+  if (with_couplings) {
+    metadata["system_couplings"] = true;
+  } else {
+    metadata.erase("system_couplings");
+  }
   const std::string text = metadata.dump();
   Write<uint64_t>(out, text.size());
   out.write(text.data(), static_cast<std::streamsize>(text.size()));
@@ -344,6 +405,14 @@ bool SaveDataset(const std::string& path, const RodDataset& dataset, std::string
       const SystemBlocks& system = dataset.systems[k];
       for (const Matrix6& block : system.diagonal) Write(out, block);
       for (const Matrix6& block : system.upper) Write(out, block);
+      if (with_couplings) {
+        Write<int32_t>(out, static_cast<int32_t>(system.couplings.size()));
+        for (const auto& [i, k] : system.coupling_pairs) {
+          Write<int32_t>(out, i);
+          Write<int32_t>(out, k);
+        }
+        for (const Matrix6& block : system.couplings) Write(out, block);
+      }
     }
   }
   if (!out) {
@@ -393,6 +462,14 @@ bool LoadDataset(const std::string& path, RodDataset* dataset, std::string* erro
     return false;
   }
   const bool with_blocks = blocks_flag.get<bool>();
+  const nlohmann::json couplings_flag =
+      loaded.metadata.value("system_couplings", nlohmann::json(false));
+  if (!couplings_flag.is_boolean() || (couplings_flag.get<bool>() && !with_blocks)) {
+    *error = path + ": metadata.system_couplings: expected true or false, and true only with "
+                    "system_blocks";
+    return false;
+  }
+  const bool with_couplings = couplings_flag.get<bool>();
   const int32_t expected_edge_inputs = loaded.encoding.edge_input_size();
   if (!Read(in, &count)) {
     *error = path + ": truncated sample count";
@@ -431,6 +508,26 @@ bool LoadDataset(const std::string& path, RodDataset* dataset, std::string* erro
       for (Matrix6& block : system.diagonal) ok = ok && Read(in, &block);
       for (Matrix6& block : system.upper) ok = ok && Read(in, &block);
     }
+    if (ok && with_couplings) {
+      int32_t c = -1;
+      ok = Read(in, &c) && c >= 0 && c <= 10'000'000;
+      if (ok) {
+        system.coupling_pairs.resize(c);
+        system.couplings.resize(c);
+      }
+      for (auto& [i, k] : system.coupling_pairs) {
+        int32_t first = -1, second = -1;
+        ok = ok && Read(in, &first) && Read(in, &second);
+        if (ok && !(first >= 0 && first + 1 < second && second < m)) {
+          *error = where + ": coupling (" + std::to_string(first) + ", " + std::to_string(second) +
+                   ") is not a pair i + 1 < k of blocks in [0, " + std::to_string(m) + ")";
+          return false;
+        }
+        i = first;
+        k = second;
+      }
+      for (Matrix6& block : system.couplings) ok = ok && Read(in, &block);
+    }
     if (!ok) {
       *error = where + ": truncated";
       return false;
@@ -448,6 +545,7 @@ bool LoadDataset(const std::string& path, RodDataset* dataset, std::string* erro
                   edge_targets.allFinite();
     for (const Matrix6& block : system.diagonal) finite = finite && block.allFinite();
     for (const Matrix6& block : system.upper) finite = finite && block.allFinite();
+    for (const Matrix6& block : system.couplings) finite = finite && block.allFinite();
     if (!finite) {
       *error = where + ": contains NaN or inf";
       return false;

@@ -23,12 +23,15 @@
 // float32 node features (14 x n, column per node), float32 edge features (e x m), int32 senders
 // (m), int32 receivers (m), float32 node targets (6 x n), float32 edge targets (6 x m) and, if
 // "system_blocks" is true, float64 diagonal blocks (36 x m, column-major 6x6 each) and float64
-// upper blocks (36 x (m - 1)). About 4 kB per sample at N = 30 without the blocks, 21 kB with.
+// upper blocks (36 x (m - 1)); if the metadata's "system_couplings" is true (assemblies: some
+// sample has a coupling S_ik with i + 1 < k), then int32 c, c pairs of int32 (i, k) and float64
+// blocks S_ik (36 x c). About 4 kB per sample at N = 30 without the blocks, 21 kB with.
 #pragma once
 
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <random>
 #include <string>
 #include <utility>
 #include <vector>
@@ -46,8 +49,22 @@ enum class Scenario { kBendingRod, kHelix };
 const char* ScenarioToString(Scenario scenario);
 bool ParseScenario(const std::string& name, Scenario* scenario);
 
+/// Draws the rods and junctions of one trajectory's scene (an assembly: a tree, a net) from
+/// `random`; false with *error if the draw is invalid. Called from worker threads, so it must not
+/// share mutable state. The generators of assemblies live above this library (rod/scene), so the
+/// caller (rodsim generate) supplies them.
+using AssemblySampler =
+    std::function<bool(std::mt19937& random, std::vector<RodDescription>* rods,
+                       std::vector<JunctionDescription>* junctions, std::string* error)>;
+
 struct DatasetOptions {
   Scenario scenario = Scenario::kBendingRod;
+  /// If set, every trajectory's scene is drawn by it instead of from `scenario`'s Table-1 ranges
+  /// (seeded per trajectory as they are); assembly_name and assembly_ranges describe it in the
+  /// metadata ("scenario", "ranges").
+  AssemblySampler assembly_sampler;
+  std::string assembly_name;
+  std::string assembly_ranges;
   int num_trajectories = 256;       ///< >= 1.
   int num_steps = 50;               ///< Steps per trajectory, >= 1.
   double time_step_in_seconds = 0.02;
@@ -74,13 +91,24 @@ struct DatasetOptions {
   bool IsValid(std::string* error) const;
 };
 
-/// The projection matrix of one sample: D_j and U_j = S_{j, j+1} (rod/projection_system.h).
+/// The projection matrix of one sample: D_j and U_j = S_{j, j+1} (rod/projection_system.h) and,
+/// for assemblies, the couplings S_ik of blocks that are not consecutive (junctions).
 struct SystemBlocks {
   std::vector<Matrix6> diagonal;
   std::vector<Matrix6> upper;  ///< diagonal.size() - 1 blocks (zero between rods).
+  /// S_ik for i + 1 < k (pairs (i, k) and their blocks, same length); empty for chains.
+  std::vector<std::pair<int, int>> coupling_pairs;
+  std::vector<Matrix6> couplings;
   /// y = S x for x of 6 * diagonal.size() entries.
   void Apply(const Eigen::Ref<const Eigen::VectorXd>& x, Eigen::Ref<Eigen::VectorXd> y) const;
 };
+
+class ProjectionSystem;
+
+/// S's blocks as a data set keeps them: a chain's bands as they are; for any other structure
+/// U_j from the couplings of consecutive blocks (zero where they do not couple) and the other
+/// couplings in coupling_pairs / couplings. Every block of `system` must have 6 rows.
+void RecordSystemBlocks(const ProjectionSystem& system, SystemBlocks* blocks);
 
 /// Samples with what they were made from. `systems` is empty or has one entry per sample.
 struct RodDataset {

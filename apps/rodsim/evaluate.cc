@@ -19,10 +19,12 @@
 #include <string>
 #include <vector>
 
+#include "assembly_samples.h"
 #include "cli.h"
 #include "mpi_shards.h"
 #include "rod/block_tridiagonal_solver.h"
 #include "rod/projection_system.h"
+#include "rod/tree_ldlt_solver.h"
 #include "rod/rod_dataset.h"
 #include "rod/rod_learned_warm_start.h"
 #include "rod/rod_simulator.h"
@@ -48,6 +50,13 @@ Studies (each prints a Markdown table; docs/learned_warm_start.md shows them wit
   pareto          what accuracy costs in time: CG at tolerances 1e-1..1e-8 and Gauss-Seidel at
                   budgets 1..32, each with every guess: time per step against the constraint
                   violation and the deviation from the direct solver's trajectory; --csv FILE
+  assemblies      rod assemblies: --scenes K held-out trees (--scenario tree, the ranges of
+                  rodsim generate --scenario tree, --seed S) or the scene --scene FILE (a tree or
+                  a net), 4 outer iterations: CG with every --preconditioners entry and every
+                  guess (classical, the recycled Krylov space of deflated CG alone and with
+                  projection(4), the learned models alone and with the recycled space) against
+                  the exact solver (tree LDL^T or CHOLMOD); iterations and times per step with
+                  the guess (inference) counted
 Options:
   --models LIST        comma-separated model files (learned guesses; default models/bending.json)
   --scenario S         bending_rod | helix (default bending_rod)
@@ -59,6 +68,7 @@ Options:
   --tolerances LIST    CG relative tolerances (default 1e-6,1e-3)
   --stopping LIST      stopping policies (default per_step,per_system)
   --csv FILE           per-step series (temporal, stability) or the points (pareto)
+  --preconditioners L  assemblies: jacobi,block_jacobi (default both)
 )";
 
 namespace {
@@ -74,6 +84,8 @@ struct Guess {
   bool with_projection = false;  // learned: Galerkin combination with projection(4)
   /// learned: the guess of the outer iterations after the first (the network serves the first).
   warmstart::WarmStartType later = warmstart::WarmStartType::kZero;
+  /// Solve with deflated CG (a recycled Krylov space kept across solves) instead of plain CG.
+  bool deflated = false;
 };
 
 struct RunStats {
@@ -101,7 +113,8 @@ struct RunStats {
 };
 
 // Wraps the step's warm start and measures its guess of the first outer iteration against the
-// exact solution of the same system (direct block LDL^T).
+// exact solution of the same system (direct block LDL^T for chains, tree LDL^T for loop-free
+// assemblies; systems with loops are not measured).
 class DiagnosingWarmStart final : public warmstart::WarmStart {
  public:
   explicit DiagnosingWarmStart(warmstart::WarmStart* inner) : inner_(inner) {}
@@ -117,13 +130,16 @@ class DiagnosingWarmStart final : public warmstart::WarmStart {
                       warmstart::Vector* guess) override {
     inner_->PredictGuess(op, rhs, guess);
     const auto* system = dynamic_cast<const rod::ProjectionSystem*>(&op);
-    if (iteration_ != 0 || system == nullptr || !system->IsBlockTridiagonal() ||
-        rhs.norm() == 0) {
+    if (iteration_ != 0 || system == nullptr || rhs.norm() == 0) return;
+    warmstart::Vector exact = warmstart::Vector::Zero(rhs.size()), product(rhs.size());
+    if (system->IsBlockTridiagonal()) {
+      if (!direct_.Factorize(system->diagonal_blocks(), system->upper_blocks())) return;
+      direct_.SolveFactorized(rhs, &exact);
+    } else if (!rod::TreeLdltSolver::IsLoopFree(*system) ||
+               tree_.Solve(*system, rhs, warmstart::StoppingCriteria(), &exact).termination_type !=
+                   warmstart::TerminationType::kConverged) {
       return;
     }
-    if (!direct_.Factorize(system->diagonal_blocks(), system->upper_blocks())) return;
-    warmstart::Vector exact(rhs.size()), product(rhs.size());
-    direct_.SolveFactorized(rhs, &exact);
     const warmstart::Vector error = *guess - exact;
     op.Apply(error, product);
     const double exact_energy = exact.dot(rhs);
@@ -149,6 +165,7 @@ class DiagnosingWarmStart final : public warmstart::WarmStart {
  private:
   warmstart::WarmStart* inner_;
   rod::BlockTridiagonalSolver direct_;
+  rod::TreeLdltSolver tree_;
   int iteration_ = 0;
 };
 
@@ -190,6 +207,7 @@ RunStats Run(const StudyCase& study, rod::SimulatorOptions options, const Guess&
              const std::vector<std::vector<rod::Vector3>>* reference = nullptr) {
   options.warm_start.type = guess.classical;
   options.warm_start.safeguard.energy_optimal_scaling = guess.energy_optimal_scaling;
+  if (guess.deflated) options.solver.type = rod::ProjectionSolverType::kDeflatedConjugateGradient;
   const rod::RodModel& model = study.model;
   rod::Scene scene = study.scene;
   scene.simulator = options;
@@ -318,6 +336,8 @@ struct Settings {
   std::vector<warmstart::StoppingPolicy> stopping = {warmstart::StoppingPolicy::kPerStep,
                                                warmstart::StoppingPolicy::kPerSystem};
   std::string csv_path;
+  std::vector<warmstart::PreconditionerType> preconditioners = {
+      warmstart::PreconditionerType::kJacobi, warmstart::PreconditionerType::kBlockJacobi};
   /// Time step and outer iterations of every run (the scene's own in the scene study).
   rod::SimulatorOptions base = [] {
     rod::SimulatorOptions options;
@@ -369,12 +389,14 @@ rod::SimulatorOptions CgOptions(const rod::SimulatorOptions& base, double rtol,
 }
 
 StudyCase BuildModel(const std::vector<rod::RodDescription>& rods,
-                     const rod::SceneEffects& effects) {
+                     const rod::SceneEffects& effects,
+                     const std::vector<rod::JunctionDescription>& junctions = {}) {
   StudyCase study;
   study.scene.rods = rods;
+  study.scene.junctions = junctions;
   study.scene.effects = effects;
   std::string error;
-  if (!rod::RodModel::Build(rods, effects, &study.model, &error)) throw UsageError(error);
+  if (!rod::BuildSceneModel(study.scene, &study.model, &error)) throw UsageError(error);
   return study;
 }
 
@@ -802,6 +824,110 @@ void ParetoStudy(const Settings& settings) {
   }
 }
 
+// Held-out trees: drawn from rodsim generate --scenario tree's ranges with a seed the training
+// data did not use (the data sets use 1 and 2).
+std::vector<StudyCase> HeldOutTrees(const Settings& settings) {
+  std::vector<StudyCase> cases;
+  const rod::AssemblySampler sampler = TreeSampler();
+  for (int k = 0; k < settings.num_scenes; ++k) {
+    std::seed_seq seeds{static_cast<uint32_t>(settings.seed),
+                        static_cast<uint32_t>(settings.seed >> 32), static_cast<uint32_t>(k)};
+    std::mt19937 random(seeds);
+    std::vector<rod::RodDescription> rods;
+    std::vector<rod::JunctionDescription> junctions;
+    std::string error;
+    if (!sampler(random, &rods, &junctions, &error)) throw UsageError(error);
+    cases.push_back(BuildModel(rods, Gravity(), junctions));
+  }
+  return cases;
+}
+
+// The assembly study's guesses: the classical ones with plain CG, the recycled Krylov space
+// (deflated CG, the classical bar) from zero and from projection(4), and per model the learned
+// guess (projection(4) in the later outer iterations) with plain CG, its Galerkin combination with
+// projection(4), and the learned guess with the recycled space.
+std::vector<Guess> AssemblyGuesses(const Settings& settings) {
+  using warmstart::WarmStartType;
+  std::vector<Guess> guesses = ClassicalGuesses();
+  Guess recycled{"recycled space (deflated CG, zero start)", WarmStartType::kZero};
+  recycled.deflated = true;
+  guesses.push_back(recycled);
+  Guess recycled_projection{"recycled space + projection(4)", WarmStartType::kProjection};
+  recycled_projection.deflated = true;
+  guesses.push_back(recycled_projection);
+  for (size_t k = 0; k < settings.models.size(); ++k) {
+    const std::string& path = settings.model_paths[k];
+    Guess learned{"learned " + path + " (later: projection(4))", WarmStartType::kZero,
+                  &settings.models[k], false, false, WarmStartType::kProjection};
+    guesses.push_back(learned);
+    // The best guess in span{learned, projection(4)} in the energy norm: never worse than
+    // projection(4), so it shows whether the correction carries anything useful at all.
+    Guess galerkin = learned;
+    galerkin.label = "galerkin(learned + projection(4)) " + path;
+    galerkin.with_projection = true;
+    guesses.push_back(galerkin);
+    learned.label = "learned " + path + " + recycled space";
+    learned.deflated = true;
+    guesses.push_back(learned);
+  }
+  return guesses;
+}
+
+// Every guess on `cases` with CG under each preconditioner and tolerance (per_step stopping,
+// ||b - S x|| <= rtol ||b||, atol 0), beside the exact solver the structure gets ("direct":
+// tree LDL^T without loops, CHOLMOD with them). Times per step, the guess's own time (encoding,
+// inference, decoding, safeguard) inside the projection time of every row.
+void AssemblyStudy(const Settings& settings, const std::vector<StudyCase>& cases, int steps,
+                   const std::string& what) {
+  const std::vector<Guess> guesses = AssemblyGuesses(settings);
+  rod::SimulatorOptions direct =
+      CgOptions(settings.base, 1e-8, warmstart::StoppingPolicy::kPerStep);
+  direct.solver.type = rod::ProjectionSolverType::kDirect;
+  RunStats exact;
+  int num_segments = 0;
+  for (const StudyCase& study : cases) {
+    Accumulate(Run(study, direct, {"direct"}, steps, false), 1.0 / cases.size(), &exact);
+    num_segments += study.model.num_segments();
+  }
+  std::printf("\n### Every guess on %s (%.0f segments on average, %d steps each, %d outer "
+              "iterations, h = %g s)\n\n",
+              what.c_str(), static_cast<double>(num_segments) / cases.size(), steps,
+              settings.base.solver.outer.max_num_outer_iterations,
+              settings.base.time_step_in_seconds);
+  std::printf("Exact solver (\"direct\": tree LDL^T or CHOLMOD): projection %.4f ms / step, "
+              "step %.4f ms / step.\n\n",
+              exact.projection_ms(), exact.step_ms);
+  std::printf("| preconditioner | rtol | guess | CG it / step | first outer it / step | ratio to "
+              "zero | energy error of guess | guess ms | projection ms (guess + solve) | "
+              "speed-up vs zero | speed-up vs exact | step ms | unconverged solves |\n");
+  std::printf("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+  for (warmstart::PreconditionerType preconditioner : settings.preconditioners) {
+    for (double rtol : settings.tolerances) {
+      rod::SimulatorOptions options =
+          CgOptions(settings.base, rtol, warmstart::StoppingPolicy::kPerStep);
+      options.solver.preconditioner = preconditioner;
+      std::vector<RunStats> sums(guesses.size());
+      for (const StudyCase& study : cases) {
+        for (size_t g = 0; g < guesses.size(); ++g) {
+          Accumulate(Measure(study, options, guesses[g], steps), 1.0 / cases.size(), &sums[g]);
+        }
+      }
+      for (size_t g = 0; g < guesses.size(); ++g) {
+        const RunStats& run = sums[g];
+        std::printf("| %s | %.0e | %s | %.1f | %.1f | %.2f | %.2e | %.4f | %.4f | %.2f | %.2f | "
+                    "%.4f | %d |%s\n",
+                    warmstart::PreconditionerTypeToString(preconditioner), rtol,
+                    guesses[g].label.c_str(), run.iterations, run.first_iterations,
+                    run.iterations / sums[0].iterations, run.relative_energy_error, run.guess_ms,
+                    run.projection_ms(), sums[0].projection_ms() / run.projection_ms(),
+                    exact.projection_ms() / run.projection_ms(), run.step_ms, run.unconverged,
+                    run.finite ? "" : " NOT FINITE");
+        std::fflush(stdout);
+      }
+    }
+  }
+}
+
 // The first runs of a process are slower (first touch of memory, caches, clock ramp-up) and would
 // inflate whichever configuration a study times first: a short throwaway run of each kind first.
 void WarmUp(const Settings& settings) {
@@ -821,19 +947,40 @@ void WarmUp(const Settings& settings) {
 int Evaluate(int argc, char** argv) {
   auto flags = ParseFlags(argc, argv, 2,
                           {"--study", "--models", "--scenario", "--scene", "--scenes", "--seed",
-                           "--steps", "--segments", "--tolerances", "--stopping", "--csv"},
+                           "--steps", "--segments", "--tolerances", "--stopping", "--csv",
+                           "--preconditioners"},
                           {});
   Settings settings;
   const std::string study = flags.count("--study") ? flags["--study"] : "";
   const std::vector<std::string> studies = {"heldout", "scene", "discretization", "temporal",
-                                            "stability", "architecture", "pareto"};
+                                            "stability", "architecture", "pareto", "assemblies"};
   if (std::find(studies.begin(), studies.end(), study) == studies.end()) {
     throw UsageError("--study: '" + study +
                      "' is not one of heldout, scene, discretization, temporal, stability, "
-                     "architecture, pareto");
+                     "architecture, pareto, assemblies");
   }
-  if (flags.count("--scenario") && !rod::ParseScenario(flags["--scenario"], &settings.scenario)) {
+  if (study == "assemblies") {
+    if (flags.count("--scenario") && flags["--scenario"] != "tree") {
+      throw UsageError("--scenario: '" + flags["--scenario"] +
+                       "' is not an assembly scenario (tree) for --study assemblies");
+    }
+  } else if (flags.count("--scenario") &&
+             !rod::ParseScenario(flags["--scenario"], &settings.scenario)) {
     throw UsageError("--scenario: '" + flags["--scenario"] + "' is not one of bending_rod, helix");
+  }
+  if (flags.count("--preconditioners")) {
+    if (study != "assemblies") throw UsageError("--preconditioners belongs to --study assemblies");
+    settings.preconditioners.clear();
+    for (const std::string& item : SplitList(flags["--preconditioners"])) {
+      warmstart::PreconditionerType type;
+      if (!warmstart::ParsePreconditionerType(item, &type) ||
+          (type != warmstart::PreconditionerType::kJacobi &&
+           type != warmstart::PreconditionerType::kBlockJacobi)) {
+        throw UsageError("--preconditioners: '" + item + "' is not one of jacobi, block_jacobi");
+      }
+      settings.preconditioners.push_back(type);
+    }
+    if (settings.preconditioners.empty()) throw UsageError("--preconditioners: empty list");
   }
   const std::string models = flags.count("--models") ? flags["--models"] : "models/bending.json";
   for (const std::string& path : SplitList(models)) {
@@ -900,7 +1047,7 @@ int Evaluate(int argc, char** argv) {
     settings.base = scene.simulator;  // the scene's time step and outer iterations
     // The scene as it is (its contacts too); each run takes the study's projection options.
     std::vector<StudyCase> cases(1);
-    cases[0] = BuildModel(scene.rods, scene.effects);
+    cases[0] = BuildModel(scene.rods, scene.effects, scene.junctions);
     cases[0].scene = scene;
     GuessStudy(settings, cases, steps, flags["--scene"]);
   } else if (study == "discretization") {
@@ -911,6 +1058,23 @@ int Evaluate(int argc, char** argv) {
     StabilityStudy(settings);
   } else if (study == "pareto") {
     ParetoStudy(settings);
+  } else if (study == "assemblies") {
+    const int steps = settings.steps > 0 ? settings.steps : 50;
+    if (flags.count("--scene")) {
+      rod::Scene scene;
+      std::string error;
+      if (!rod::LoadSceneFile(flags["--scene"], &scene, &error)) throw UsageError(error);
+      // The scene's time step, the study's 4 outer iterations (those of the training data).
+      settings.base.time_step_in_seconds = scene.simulator.time_step_in_seconds;
+      std::vector<StudyCase> cases(1);
+      cases[0] = BuildModel(scene.rods, scene.effects, scene.junctions);
+      cases[0].scene = scene;
+      AssemblyStudy(settings, cases, steps, flags["--scene"]);
+    } else {
+      AssemblyStudy(settings, HeldOutTrees(settings), steps,
+                    std::to_string(settings.num_scenes) + " held-out trees (seed " +
+                        std::to_string(settings.seed) + ")");
+    }
   } else {
     ArchitectureStudy(settings);
   }

@@ -11,11 +11,19 @@
 #                            with S stored per sample, on trajectories driven by Jacobi-CG at the
 #                            tolerances of run time (docs/learned_warm_start.md)
 #   models/helix.json        the same recipe on the helix data set
+#   models/tree.json         the same recipe on rod trees (rodsim generate --scenario tree: depth,
+#                            branching, angle, taper, E and segments drawn per trajectory); its
+#                            own entry, run alone with `scripts/train_models.sh tree` (about 20
+#                            minutes of CPU on 2 cores; docs/learned_warm_start.md, "Assemblies")
+# Usage: scripts/train_models.sh [all|rods|tree]   (default all)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+which=${1:-all}
 bash scripts/build.sh
 mkdir -p out/data models
 rodsim=./build/bin/rodsim
+
+if [ "$which" = all ] || [ "$which" = rods ]; then
 
 $rodsim generate --scenario bending_rod --trajectories 256 --steps 50 --seed 1 \
   --out out/data/bending_train.bin --quiet
@@ -37,3 +45,23 @@ for scenario in bending_rod helix; do
     --energy-reference base --node-weight 0.01 --learning-rate 1e-4 --epochs 60 --patience 8 \
     --seed 1 --out models/${name}.json --quiet
 done
+fi
+
+if [ "$which" = all ] || [ "$which" = tree ]; then
+  # Trees: seeds 1 (training) and 2 (validation); held-out evaluation uses seed 3. Learning rate
+  # 3e-6, not the rods' 1e-4: on trees every rate from 1e-4 to 1e-6 made the first epoch's guess
+  # worse than projection(4) (log10 energy ratio +1 to +4), 3e-6 recovered furthest (+0.12 best
+  # validation in 60 epochs on a 32-trajectory set; best seen: 1e-4 +1.1 in 15 epochs, 1e-5 +0.36
+  # in 22, 1e-6 +0.30 in 10, a multilevel network (--levels 3) at 3e-6 +0.29 in 25). Progress is
+  # printed (no --quiet): the run takes minutes.
+  $rodsim generate --scenario tree --trajectories 96 --steps 40 --seed 1 \
+    --encoding projection_correction --system-blocks --cg-tolerances 1e-2,1e-3,1e-4,1e-6 \
+    --out out/data/tree_projection_train.bin --quiet
+  $rodsim generate --scenario tree --trajectories 24 --steps 40 --seed 2 \
+    --encoding projection_correction --system-blocks --cg-tolerances 1e-2,1e-3,1e-4,1e-6 \
+    --out out/data/tree_projection_validation.bin --quiet
+  $rodsim train --data out/data/tree_projection_train.bin \
+    --validation out/data/tree_projection_validation.bin --loss log_energy \
+    --energy-reference base --node-weight 0.01 --learning-rate 3e-6 --epochs 150 --patience 20 \
+    --seed 1 --out models/tree.json
+fi

@@ -914,11 +914,16 @@ void AssemblyStudy(const Settings& settings, const std::vector<StudyCase>& cases
       }
       for (size_t g = 0; g < guesses.size(); ++g) {
         const RunStats& run = sums[g];
-        std::printf("| %s | %.0e | %s | %.1f | %.1f | %.2f | %.2e | %.4f | %.4f | %.2f | %.2f | "
+        // Systems with loops have no exact solve in the diagnostic pass: no energy error then.
+        char energy[32] = "-";
+        if (run.relative_energy_error > 0) {
+          std::snprintf(energy, sizeof(energy), "%.2e", run.relative_energy_error);
+        }
+        std::printf("| %s | %.0e | %s | %.1f | %.1f | %.2f | %s | %.4f | %.4f | %.2f | %.2f | "
                     "%.4f | %d |%s\n",
                     warmstart::PreconditionerTypeToString(preconditioner), rtol,
                     guesses[g].label.c_str(), run.iterations, run.first_iterations,
-                    run.iterations / sums[0].iterations, run.relative_energy_error, run.guess_ms,
+                    run.iterations / sums[0].iterations, energy, run.guess_ms,
                     run.projection_ms(), sums[0].projection_ms() / run.projection_ms(),
                     exact.projection_ms() / run.projection_ms(), run.step_ms, run.unconverged,
                     run.finite ? "" : " NOT FINITE");

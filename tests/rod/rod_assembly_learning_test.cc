@@ -1,18 +1,23 @@
-// Tests of the learned warm start's data on rod assemblies: the projection matrix a tree's
-// sample keeps (bands plus the junctions' couplings) applies as the simulator's own S, and a
-// data set of trees (CG-driven, exact targets from tree LDL^T) survives its file round trip.
+// Tests of the learned warm start on rod assemblies: the projection matrix a tree's sample keeps
+// (bands plus the junctions' couplings) applies as the simulator's own S, a data set of trees
+// (CG-driven, exact targets from tree LDL^T) survives its file round trip, and the shipped tree
+// model (models/tree.json) drives a short held-out tree replay (see the last test for what it is
+// and is not asserted to do).
 #include "rod/rod_dataset.h"
 
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <random>
 #include <string>
 #include <vector>
 
 #include "rod/assembly_generators.h"
 #include "rod/projection_system.h"
+#include "rod/rod_learned_warm_start.h"
 #include "rod/rod_simulator.h"
+#include "warmstart/classical_warm_starts.h"
 
 namespace rod {
 namespace {
@@ -130,6 +135,105 @@ TEST(RodAssemblyLearningTest, TreeDataSetKeepsItsCouplingsThroughTheFile) {
   context.sample_index = 2;
   EXPECT_NEAR(loss->Evaluate(zero, loaded.samples[2].targets, context, nullptr), 1.0, 1e-12);
   std::remove(path.c_str());
+}
+
+std::string SourceDir() {
+  const char* dir = std::getenv("WARMSTART_SOURCE_DIR");
+  return dir != nullptr ? dir : ".";
+}
+
+// A tree with keys inside the training ranges (apps/rodsim/assembly_samples.h) that no
+// training draw has exactly (they are continuous draws): 15 rods of 8 segments, 120 segments.
+RodModel HeldOutTree() {
+  TreeOptions tree;
+  tree.depth = 3;
+  tree.branching = 2;
+  tree.branch_angle_deg = 40;
+  tree.length = 1.0;
+  tree.radius = 0.05;
+  tree.length_ratio = 0.75;
+  tree.radius_ratio = 0.7;
+  tree.young_modulus = 3e6;
+  tree.segments = 8;
+  std::vector<RodDescription> rods;
+  std::vector<JunctionDescription> junctions;
+  GenerateTree(tree, &rods, &junctions);
+  SceneEffects effects;
+  effects.gravity = Vector3(0, -9.81, 0);
+  RodModel model;
+  std::string error;
+  EXPECT_TRUE(RodModel::Build(rods, junctions, effects, &model, &error)) << error;
+  return model;
+}
+
+struct Replay {
+  int iterations = 0;
+  int unconverged = 0;
+  bool finite = true;
+};
+
+// kSteps steps of Jacobi-CG at rtol 1e-6 (per_step), 4 outer iterations: the evaluation's setting.
+constexpr int kReplaySteps = 10;
+Replay RunReplay(const RodModel& model, warmstart::WarmStart* warm_start) {
+  SimulatorOptions options;
+  options.solver.type = ProjectionSolverType::kConjugateGradient;
+  options.solver.preconditioner = warmstart::PreconditionerType::kJacobi;
+  options.solver.inner.relative_tolerance = 1e-6;
+  options.solver.inner.max_num_iterations = 10000;
+  options.solver.outer = FixedOuterIterations(4);
+  std::string error;
+  auto simulator = RodSimulator::Create(model, options, &error);
+  EXPECT_NE(simulator, nullptr) << error;
+  Replay replay;
+  if (simulator == nullptr) return replay;
+  simulator->set_warm_start(warm_start);
+  RodState state = MakeInitialState(model);
+  for (int step = 0; step < kReplaySteps; ++step) {
+    const StepSummary summary = simulator->Step(&state);
+    replay.iterations += summary.num_inner_iterations;
+    replay.unconverged += summary.num_unconverged_solves;
+    replay.finite = replay.finite && summary.finite;
+  }
+  return replay;
+}
+
+TEST(RodAssemblyLearningTest, ShippedTreeModelLoadsAndGivesSafeguardedGuessesOnAHeldOutTree) {
+  std::string error;
+  const RodNetwork network = LoadRodNetwork(SourceDir() + "/models/tree.json", &error);
+  ASSERT_NE(network.network, nullptr) << error;
+  EXPECT_EQ(network.encoding, RodEncoding::ProjectionCorrection());
+  const RodModel model = HeldOutTree();
+  warmstart::ClassicalWarmStartOptions later;
+  later.type = warmstart::WarmStartType::kProjection;
+  auto learned = MakeLearnedWarmStart(network, {}, later, 4, nullptr, &error);
+  ASSERT_NE(learned, nullptr) << error;
+  const Replay with_model = RunReplay(model, learned.get());
+  warmstart::ClassicalWarmStartOptions zero_options;
+  auto zero = warmstart::CreateOuterIterationWarmStart(zero_options, 4, &error);
+  ASSERT_NE(zero, nullptr) << error;
+  const Replay with_zero = RunReplay(model, zero.get());
+  const auto& slot = dynamic_cast<const RodLearnedWarmStart&>(learned->slot(0));
+  ASSERT_TRUE(with_model.finite);
+  EXPECT_EQ(with_model.unconverged, 0);
+  EXPECT_EQ(slot.statistics().num_inferences, kReplaySteps);  // every step's first iteration
+  EXPECT_EQ(slot.statistics().num_encoding_failures, 0) << slot.statistics().last_error;
+  EXPECT_EQ(slot.num_rejected_guesses(), 0);  // finite and of the right size, every step
+  EXPECT_TRUE(slot.last_outputs().edge.allFinite());
+  warmstart::ClassicalWarmStartOptions projection_options;
+  projection_options.type = warmstart::WarmStartType::kProjection;
+  auto projection = warmstart::CreateOuterIterationWarmStart(projection_options, 4, &error);
+  ASSERT_NE(projection, nullptr) << error;
+  const Replay with_projection = RunReplay(model, projection.get());
+  std::printf("held-out tree, %d steps: learned %d, projection(4) %d, zero %d CG iterations\n",
+              kReplaySteps, with_model.iterations, with_projection.iterations,
+              with_zero.iterations);
+  // Measured: learned 2945, zero 3504 (0.84x). The bound 0.9x leaves 6% for rounding changes
+  // (other compilers, -march). It is the projection base (and projection(4) in the later outer
+  // iterations) that saves them: the network's correction is nearly zero (projection(4) alone
+  // took 2942, printed above; docs/learned_warm_start.md, "Rod assemblies"), so this asserts
+  // that the shipped model keeps that gain, not that the network adds one.
+  constexpr double kMaxRatioToZero = 0.9;
+  EXPECT_LT(with_model.iterations, kMaxRatioToZero * with_zero.iterations);
 }
 
 }  // namespace

@@ -181,6 +181,20 @@ if(TARGET rodsim)
   add_test(NAME RodsimEvaluateRunsAHeldOutStudy
            COMMAND rodsim evaluate --study heldout --models ${PROJECT_SOURCE_DIR}/models/bending.json
                    --scenes 1 --steps 3 --tolerances 1e-3 --stopping per_step)
+  # Trees as learning data and in the assembly study: generate takes --scenario tree (the
+  # samples line names it), and the assemblies study runs every guess and the exact solver on a
+  # held-out tree with the shipped tree model.
+  add_test(NAME RodsimGeneratesTreeData
+           COMMAND rodsim generate --scenario tree --trajectories 2 --steps 2 --threads 1
+                   --encoding projection_correction --system-blocks --cg-tolerances 1e-3
+                   --out ${CMAKE_CURRENT_BINARY_DIR}/tree_data.bin --quiet)
+  set_tests_properties(RodsimGeneratesTreeData PROPERTIES
+                       PASS_REGULAR_EXPRESSION "4 samples from 2 tree trajectories")
+  add_test(NAME RodsimEvaluateRunsTheAssemblyStudy
+           COMMAND rodsim evaluate --study assemblies --models ${PROJECT_SOURCE_DIR}/models/tree.json
+                   --scenes 1 --steps 2 --tolerances 1e-3 --preconditioners jacobi)
+  set_tests_properties(RodsimEvaluateRunsTheAssemblyStudy PROPERTIES
+                       PASS_REGULAR_EXPRESSION "recycled space \\+ projection\\(4\\)")
   add_test(NAME RodsimEvaluateRejectsAnUnknownStudy
            COMMAND rodsim evaluate --study figure9)
   set_tests_properties(RodsimEvaluateRejectsAnUnknownStudy PROPERTIES

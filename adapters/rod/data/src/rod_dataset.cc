@@ -24,10 +24,6 @@ namespace {
 
 constexpr char kMagic[8] = {'W', 'S', 'R', 'O', 'D', '0', '2', '\n'};
 
-// Records the first outer iteration of every step: the graph of p_0 and dlambda (and S) when the
-// solve of outer iteration 0 is observed (the state behind the system is still p_0 then), dp when
-// outer iteration 1 begins (the state is p_1 by then). Keeps each step's dlambda as the next
-// step's "previous" for the correction target. Never predicts (the zero guess).
 }  // namespace
 
 void RecordSystemBlocks(const ProjectionSystem& system, SystemBlocks* blocks) {
@@ -53,6 +49,10 @@ void RecordSystemBlocks(const ProjectionSystem& system, SystemBlocks* blocks) {
 
 namespace {
 
+// Records the first outer iteration of every step: the graph of p_0 and dlambda (and S) when the
+// solve of outer iteration 0 is observed (the state behind the system is still p_0 then), dp when
+// outer iteration 1 begins (the state is p_1 by then). Keeps each step's dlambda as the next
+// step's "previous" for the correction target. Never predicts (the zero guess).
 class SampleRecorder final : public warmstart::WarmStart {
  public:
   SampleRecorder(const DatasetOptions& options, RodDataset* dataset)

@@ -249,6 +249,8 @@ std::unique_ptr<RodSimulator> RodSimulator::Create(const RodModel& model,
     auto linearized = std::make_unique<LinearizedProjection>(
         model, std::move(linear), std::move(stopping), std::move(warm_start), solver.outer,
         solver.operator_form);
+    // guess_only applies the guess as it is, to measure it: never back to a better iterate.
+    linearized->set_end_at_best_iterate(solver.type != ProjectionSolverType::kGuessOnly);
     simulator->linearized_ = linearized.get();
     simulator->projection_ = std::move(linearized);
   }

@@ -72,6 +72,9 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   /// friction rows) is part of the step's violation. Only with a handler that accepts it
   /// (SetCoupledContacts). docs/contacts.md, "Coupled contacts".
   void set_coupled_contacts(bool coupled);
+  /// An unconverged step ends at its iterate of smallest merit (warmstart::LinearizedProblem::
+  /// SupportsBestIterate; default true, with coupled or no contacts); false: at its last one.
+  void set_end_at_best_iterate(bool end_at_best) { end_at_best_ = end_at_best; }
   bool coupled_contacts() const { return coupled_ && contacts_ != nullptr; }
   const ProjectionSystem& projection_system() const { return system_; }
   const warmstart::SolveSummary& last_solve_summary() const { return last_solve_; }
@@ -103,7 +106,7 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   void RestoreIterate() override { RestoreIterate(kLineSearchSlot); }
   // An unconverged step ends at its best iterate (the same condition: the alternation's contact
   // pass keeps state of its own that no slot holds).
-  bool SupportsBestIterate() const override { return SupportsLineSearch(); }
+  bool SupportsBestIterate() const override { return end_at_best_ && SupportsLineSearch(); }
   void SaveBestIterate() override { SaveIterate(kBestSlot); }
   void RestoreBestIterate() override { RestoreIterate(kBestSlot); }
   static constexpr int kLineSearchSlot = 0, kBestSlot = 1;
@@ -207,6 +210,7 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
     Eigen::VectorXd multipliers;
   };
   SavedIterate saved_[ContactHandler::kNumMultiplierSlots];
+  bool end_at_best_ = true;
 };
 
 /// Classic XPBD: each outer iteration is one Gauss-Seidel sweep over the joints, each joint's

@@ -31,7 +31,8 @@ enum class ProjectionSolverType {
   kGaussSeidel,        ///< "gauss_seidel" (block 6x6, forward sweeps)
   kCholmod,            ///< "cholmod" (simplicial)
   /// "direct": the exact solver of the structure: BlockTridiagonalSolver for chains,
-  /// TreeLdltSolver for loop-free assemblies, CHOLMOD for loops (CreateProjectionSolver).
+  /// TreeLdltSolver for loop-free assemblies, warmstart::BlockCholeskySolver for loops
+  /// (CreateProjectionSolver).
   kDirect,
   kXpbdGaussSeidel,    ///< "xpbd_gauss_seidel": per-joint nonlinear Gauss-Seidel, no S
   /// "ceres": the whole step as nonlinear least squares (RodCeresStepper, target rod_ceres);

@@ -540,31 +540,12 @@ void BlockCholeskySolver::DoSolve(const LinearOperator& op, const Vector& rhs,
     if (options_.reuse_factorization) impl.factored_values.assign(values, values + num_values);
   }
 
-  impl.SolveWithFactor(rhs, &impl.solution);
-  double residual_norm = internal::ResidualNorm(op, rhs, impl.solution, &impl.residual);
-  int refinements = 0;
-  while (residual_norm > summary.tolerance && refinements < options_.max_num_refinements &&
-         std::isfinite(residual_norm)) {
-    impl.SolveWithFactor(impl.residual, &impl.correction);
-    impl.solution += impl.correction;
-    residual_norm = internal::ResidualNorm(op, rhs, impl.solution, &impl.residual);
-    ++refinements;
-  }
-  summary.final_residual_norm = residual_norm;
-  if (!impl.solution.allFinite() || !std::isfinite(residual_norm)) {
-    return finish(TerminationType::kNumericalFailure, "solution is not finite; x unchanged",
-                  refinements);
-  }
-  *x = impl.solution;
-  if (residual_norm > summary.tolerance) {
-    std::ostringstream out;
-    out << "residual " << residual_norm << " exceeds tolerance " << summary.tolerance << " after "
-        << refinements << " refinement steps (ill-conditioned matrix)";
-    return finish(TerminationType::kNumericalFailure, out.str(), refinements);
-  }
-  finish(TerminationType::kConverged,
-         refinements == 0 ? "direct solve" : "direct solve with iterative refinement",
-         refinements);
+  const auto solve = [&impl](const Vector& b, Vector* out) {
+    impl.SolveWithFactor(b, out);
+    return true;
+  };
+  internal::RefineAndFinish(op, rhs, options_.max_num_refinements, solve, "", &impl.solution,
+                            &impl.residual, &impl.correction, x, &summary);
 }
 
 }  // namespace warmstart

@@ -34,7 +34,7 @@ struct CholmodSolver::Impl {
   double analysis_seconds = 0;
   // The values of the matrix `factor` holds (empty when it holds none or reuse is off).
   std::vector<double> factored_values;
-  Vector residual, correction;
+  Vector solution_vector, residual, correction;
 
   Impl() {
     cholmod_start(&common);
@@ -227,35 +227,13 @@ void CholmodSolver::DoSolve(const LinearOperator& op, const Vector& rhs, const S
     if (options_.reuse_factorization) impl_->factored_values.assign(values, values + num_values);
   }
 
-  Vector solution(n);
-  if (!impl_->SolveWithFactor(rhs, solution.data())) {
-    return finish(TerminationType::kNumericalFailure, "cholmod_solve failed", 0);
-  }
-  double residual_norm = internal::ResidualNorm(op, rhs, solution, &impl_->residual);
-  int refinements = 0;
-  impl_->correction.resize(n);
-  while (residual_norm > summary.tolerance && refinements < kMaxRefinementSteps &&
-         std::isfinite(residual_norm)) {
-    if (!impl_->SolveWithFactor(impl_->residual, impl_->correction.data())) break;
-    solution += impl_->correction;
-    residual_norm = internal::ResidualNorm(op, rhs, solution, &impl_->residual);
-    ++refinements;
-  }
-  summary.final_residual_norm = residual_norm;
-  if (!solution.allFinite() || !std::isfinite(residual_norm)) {
-    return finish(TerminationType::kNumericalFailure, "solution is not finite; x = 0",
-                  refinements);
-  }
-  *x = solution;
-  if (residual_norm > summary.tolerance) {
-    std::ostringstream out;
-    out << "residual " << residual_norm << " exceeds tolerance " << summary.tolerance << " after "
-        << refinements << " refinement steps (ill-conditioned matrix)";
-    return finish(TerminationType::kNumericalFailure, out.str(), refinements);
-  }
-  finish(TerminationType::kConverged,
-         refinements == 0 ? "direct solve" : "direct solve with iterative refinement",
-         refinements);
+  const auto solve = [this, n](const Vector& b, Vector* out) {
+    out->resize(n);
+    return impl_->SolveWithFactor(b, out->data());
+  };
+  internal::RefineAndFinish(op, rhs, kMaxRefinementSteps, solve, "cholmod_solve failed",
+                            &impl_->solution_vector, &impl_->residual, &impl_->correction, x,
+                            &summary);
 }
 
 }  // namespace warmstart

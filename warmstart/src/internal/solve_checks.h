@@ -1,9 +1,11 @@
 // Boundary checks and small utilities shared by the solvers: option ranges, input sizes and
-// finiteness, the wall clock, and the true residual norm.
+// finiteness, the wall clock, the true residual norm, and the refinement of direct solves.
 #pragma once
 
 #include <Eigen/Cholesky>
 #include <chrono>
+#include <cmath>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -46,6 +48,48 @@ bool InvertSpdBlockInPlace(Matrix* block, Eigen::LLT<Matrix>* llt);
 
 /// ||b - A x||, using `work` (op.rows() entries, resized if needed) as scratch.
 double ResidualNorm(const LinearOperator& op, const Vector& rhs, const Vector& x, Vector* work);
+
+/// The end of a direct solve with a factorisation (CHOLMOD, the block Cholesky): solve, then up to
+/// `max_refinements` steps of iterative refinement while ||b - A x|| is above summary->tolerance,
+/// and the termination: converged; or a numerical failure for a non-finite solution (x unchanged)
+/// or one above the tolerance (x kept: finite, reported). `solve(rhs, out)` applies the factor's
+/// inverse and returns false if it could not (`solve_failed` is then the message, x unchanged).
+template <typename Solve>
+void RefineAndFinish(const LinearOperator& op, const Vector& rhs, int max_refinements,
+                     const Solve& solve, const char* solve_failed, Vector* solution,
+                     Vector* residual, Vector* correction, Vector* x, SolveSummary* summary) {
+  if (!solve(rhs, solution)) {
+    summary->SetTermination(TerminationType::kNumericalFailure, solve_failed, 0);
+    return;
+  }
+  double residual_norm = ResidualNorm(op, rhs, *solution, residual);
+  int refinements = 0;
+  correction->resize(rhs.size());
+  while (residual_norm > summary->tolerance && refinements < max_refinements &&
+         std::isfinite(residual_norm)) {
+    if (!solve(*residual, correction)) break;
+    *solution += *correction;
+    residual_norm = ResidualNorm(op, rhs, *solution, residual);
+    ++refinements;
+  }
+  summary->final_residual_norm = residual_norm;
+  if (!solution->allFinite() || !std::isfinite(residual_norm)) {
+    summary->SetTermination(TerminationType::kNumericalFailure,
+                            "solution is not finite; x unchanged", refinements);
+    return;
+  }
+  *x = *solution;
+  if (residual_norm > summary->tolerance) {
+    std::ostringstream out;
+    out << "residual " << residual_norm << " exceeds tolerance " << summary->tolerance << " after "
+        << refinements << " refinement steps (ill-conditioned matrix)";
+    summary->SetTermination(TerminationType::kNumericalFailure, out.str(), refinements);
+    return;
+  }
+  summary->SetTermination(TerminationType::kConverged,
+                          refinements == 0 ? "direct solve" : "direct solve with iterative refinement",
+                          refinements);
+}
 
 class Stopwatch {
  public:

@@ -12,17 +12,22 @@ include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 set(WARMSTART_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/warmstart)
 
-# warmstart_install_library(<target> HEADERS <folder> [EXCLUDE <header names...>])
-# Installs <target> into the export set and the .h files under <folder> into include/ (the
-# folder holds <prefix>/<name>.h, e.g. include/rod/rod_model.h).
+# warmstart_install_library(<target> HEADERS <folder> [EXCLUDE <header names...>]
+#                           [EXPORT <export set>])
+# Installs <target> into the export set (warmstartTargets unless EXPORT names another, as the
+# PETSc plugin's component does) and the .h files under <folder> into include/ (the folder holds
+# <prefix>/<name>.h, e.g. include/rod/rod_model.h).
 function(warmstart_install_library target)
-  cmake_parse_arguments(ARG "" "HEADERS" "EXCLUDE" ${ARGN})
+  cmake_parse_arguments(ARG "" "HEADERS;EXPORT" "EXCLUDE" ${ARGN})
+  if(NOT ARG_EXPORT)
+    set(ARG_EXPORT warmstartTargets)
+  endif()
   if(NOT ARG_HEADERS)
     message(FATAL_ERROR "warmstart_install_library(${target}): HEADERS <folder> is missing")
   endif()
   # The public headers use C++20; users compiling with an older default get it from the target.
   target_compile_features(${target} PUBLIC cxx_std_20)
-  install(TARGETS ${target} EXPORT warmstartTargets
+  install(TARGETS ${target} EXPORT ${ARG_EXPORT}
           ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
           LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
           RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
@@ -56,6 +61,20 @@ function(warmstart_install_package)
     string(APPEND WARMSTART_FIND_DEPENDENCIES "\nfind_dependency(Ceres)\n"
            "include(\"\${CMAKE_CURRENT_LIST_DIR}/WarmstartCeres.cmake\")")
   endif()
+  # The PETSc plugin is the component "petsc" with an export set of its own
+  # (warmstartPetscTargets): only find_package(warmstart COMPONENTS petsc) looks for PETSc and MPI,
+  # so the users of the other libraries need neither (nor pkg-config), as the build does not.
+  set(WARMSTART_PETSC_COMPONENT_BUILT FALSE)
+  set(WARMSTART_PETSC_BUILT_VERSION "")
+  set(petsc_files "")
+  if(warmstart_petsc IN_LIST installed)
+    install(EXPORT warmstartPetscTargets NAMESPACE warmstart::
+            DESTINATION ${WARMSTART_INSTALL_CMAKEDIR})
+    set(WARMSTART_PETSC_COMPONENT_BUILT TRUE)
+    set(WARMSTART_PETSC_BUILT_VERSION ${PETSC_VERSION})
+    set(petsc_files ${PROJECT_SOURCE_DIR}/cmake/WarmstartPetscLibrary.cmake)
+    list(REMOVE_ITEM installed warmstart_petsc)
+  endif()
   string(REPLACE ";" " " WARMSTART_INSTALLED_TARGETS_TEXT "${installed}")
   configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/warmstartConfig.cmake.in
                                 ${PROJECT_BINARY_DIR}/warmstartConfig.cmake
@@ -66,7 +85,12 @@ function(warmstart_install_package)
   install(FILES ${PROJECT_BINARY_DIR}/warmstartConfig.cmake
                 ${PROJECT_BINARY_DIR}/warmstartConfigVersion.cmake
                 ${PROJECT_SOURCE_DIR}/cmake/FindCholmod.cmake
-                ${PROJECT_SOURCE_DIR}/cmake/WarmstartCeres.cmake
+                ${PROJECT_SOURCE_DIR}/cmake/WarmstartCeres.cmake ${petsc_files}
           DESTINATION ${WARMSTART_INSTALL_CMAKEDIR})
   message(STATUS "Installed and exported as warmstart::<name>: ${WARMSTART_INSTALLED_TARGETS_TEXT}")
+  if(WARMSTART_PETSC_COMPONENT_BUILT)
+    message(STATUS "Installed and exported as the component petsc: warmstart::warmstart_petsc")
+  else()
+    message(STATUS "Not in the package: warmstart::warmstart_petsc (the PETSc plugin is not built)")
+  endif()
 endfunction()

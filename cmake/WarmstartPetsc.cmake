@@ -1,5 +1,6 @@
 # Finds Debian's PETSc (pkg-config module "petsc", package petsc-dev) and the MPI it was built
-# with, for the optional PETSc plugin (petsc/, target warmstart_petsc) and its tests and programs.
+# with (cmake/WarmstartPetscLibrary.cmake, shared with the installed package), for the optional
+# PETSc plugin (petsc/, target warmstart_petsc) and its tests and programs.
 # Defines the imported targets warmstart::petsc_library and MPI::MPI_C and sets WARMSTART_HAVE_PETSC;
 # when either is missing, or WARMSTART_WITH_PETSC is OFF, it says so and the plugin is left out:
 # nothing else in the project depends on it.
@@ -12,26 +13,19 @@ if(NOT WARMSTART_WITH_PETSC)
                  "does not depend on it")
   return()
 endif()
-find_package(PkgConfig QUIET)
-if(PkgConfig_FOUND)
-  pkg_check_modules(PETSC QUIET IMPORTED_TARGET petsc)
-endif()
-if(NOT PETSC_FOUND)
-  message(STATUS "warmstart_petsc: not built: PETSc not found (pkg-config module \"petsc\"; "
-                 "install Debian's petsc-dev, e.g. scripts/install_deps.sh --test); the rest of "
-                 "the project does not depend on it")
+# warmstart::petsc_library: the same definition the installed package uses.
+include(WarmstartPetscLibrary)
+if(NOT WARMSTART_PETSC_LIBRARY_FOUND)
+  message(STATUS "warmstart_petsc: not built: ${WARMSTART_PETSC_LIBRARY_REASON}; the rest of the "
+                 "project does not depend on it")
   return()
 endif()
-find_package(MPI QUIET COMPONENTS C)
-if(NOT MPI_C_FOUND OR NOT MPIEXEC_EXECUTABLE)
+# The tests and programs also need the launcher.
+if(NOT MPIEXEC_EXECUTABLE)
   message(STATUS "warmstart_petsc: not built: PETSc ${PETSC_VERSION} found but no MPI for C with "
                  "a launcher (install openmpi-bin and libopenmpi-dev); the rest of the project "
                  "does not depend on it")
   return()
-endif()
-if(NOT TARGET warmstart::petsc_library)
-  add_library(warmstart::petsc_library INTERFACE IMPORTED)
-  target_link_libraries(warmstart::petsc_library INTERFACE PkgConfig::PETSC MPI::MPI_C)
 endif()
 set(WARMSTART_HAVE_PETSC ON)
 set(WARMSTART_MPIEXEC ${MPIEXEC_EXECUTABLE})

@@ -7,6 +7,13 @@ add_library(warmstart_petsc
   src/stopping_rule.cc
   src/internal/distributed_span.cc)
 target_include_directories(warmstart_petsc PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                                  $<INSTALL_INTERFACE:include>
                            PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+# The warning flags stay in the build tree (the exported target must not name them).
 target_link_libraries(warmstart_petsc PUBLIC warmstart warmstart::petsc_library
-                      PRIVATE warmstart_flags)
+                      PRIVATE $<BUILD_INTERFACE:warmstart_flags>)
+# Installed as the package's component "petsc" (export set warmstartPetscTargets,
+# cmake/WarmstartInstall.cmake): find_package(warmstart COMPONENTS petsc) ->
+# warmstart::warmstart_petsc. src/internal/ stays private; include/warmstart_petsc/ is installed.
+warmstart_install_library(warmstart_petsc HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/include
+                          EXPORT warmstartPetscTargets)

@@ -20,7 +20,8 @@ if(NOT PETSC_FOUND)
 endif()
 # PETSc's headers and library need MPI's C interface. FindMPI finds it through the C compiler when
 # C is enabled (as in the build); a C++-only project (a typical user) gets the same library and
-# headers through the C++ component, without the deprecated C++ bindings.
+# headers through the C++ component, with MPI_CXX_SKIP_MPICXX (set in the caller's scope) so that
+# mpi.h does not pull in the deprecated MPI-2 C++ bindings.
 get_property(_warmstart_languages GLOBAL PROPERTY ENABLED_LANGUAGES)
 if("C" IN_LIST _warmstart_languages)
   set(_warmstart_mpi_component C)

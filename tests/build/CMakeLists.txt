@@ -4,9 +4,14 @@
 # WARMSTART_SKIP_DIRS leaves a project that builds. None rebuilds this build tree; they need it
 # built, as every ctest does.
 set(prefix ${CMAKE_CURRENT_BINARY_DIR}/installed)
+if(TARGET warmstart_petsc)
+  set(with_petsc ON)
+else()
+  set(with_petsc OFF)
+endif()
 add_test(NAME BuildTreeInstallsIntoAPrefix
          COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DPREFIX=${prefix}
-                 -P ${CMAKE_CURRENT_SOURCE_DIR}/install_tree.cmake)
+                 -DWITH_PETSC=${with_petsc} -P ${CMAKE_CURRENT_SOURCE_DIR}/install_tree.cmake)
 set_tests_properties(BuildTreeInstallsIntoAPrefix PROPERTIES FIXTURES_SETUP installed_tree)
 
 if(TARGET rod)
@@ -19,6 +24,33 @@ if(TARGET rod)
                    -DSCENE=${PROJECT_SOURCE_DIR}/scenes/bending_rod.json
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer_test.cmake)
   set_tests_properties(InstalledTreeBuildsAConsumer PROPERTIES FIXTURES_REQUIRED installed_tree)
+endif()
+
+# The PETSc plugin from the installed tree (find_package(warmstart COMPONENTS petsc)): a consumer
+# that selects the guess type with -ksp_guess_type warmstart and solves on two ranks. Only when
+# the plugin is built; without PETSc the package says so instead (warmstartConfig.cmake).
+if(TARGET warmstart_petsc)
+  add_test(NAME InstalledTreeBuildsAPetscConsumer
+           COMMAND ${CMAKE_COMMAND} -DPREFIX=${prefix}
+                   -DSOURCE_DIR=${PROJECT_SOURCE_DIR}/tests/consumer/petsc
+                   -DBINARY_DIR=${CMAKE_CURRENT_BINARY_DIR}/petsc_consumer
+                   "-DGENERATOR=${CMAKE_GENERATOR}"
+                   -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
+                   -DMPIEXEC=${WARMSTART_MPIEXEC} -DRANKS=2
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/petsc_consumer_test.cmake)
+  # Two ranks busy-wait in MPI while they run; OpenMPI needs the test environment as root.
+  set_tests_properties(InstalledTreeBuildsAPetscConsumer PROPERTIES
+    FIXTURES_REQUIRED installed_tree ENVIRONMENT "${WARMSTART_MPI_TEST_ENVIRONMENT}" PROCESSORS 2)
+  # The same package on a machine whose pkg-config has no PETSc: the component is not found and
+  # find_package says why.
+  add_test(NAME InstalledTreeSaysWhyThePetscComponentIsMissing
+           COMMAND ${CMAKE_COMMAND} -DPREFIX=${prefix}
+                   -DSOURCE_DIR=${PROJECT_SOURCE_DIR}/tests/consumer/petsc
+                   -DBINARY_DIR=${CMAKE_CURRENT_BINARY_DIR}/petsc_consumer_hidden
+                   "-DGENERATOR=${CMAKE_GENERATOR}" -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
+                   -DHIDE_PETSC=ON -P ${CMAKE_CURRENT_SOURCE_DIR}/petsc_consumer_test.cmake)
+  set_tests_properties(InstalledTreeSaysWhyThePetscComponentIsMissing PROPERTIES
+                       FIXTURES_REQUIRED installed_tree)
 endif()
 
 # A translation unit compiled against the installed headers with other instruction-set flags than

@@ -284,6 +284,14 @@ int Simulate(int argc, char** argv) {
                  solver.outer.violation_tolerance, run.worst_violation, run.worst_violation_step,
                  solver.outer.max_num_outer_iterations);
   }
+  if (run.num_diverged_steps > 0) {
+    std::fprintf(stderr,
+                 "rodsim: warning: %d of %d steps diverged (scaled residual >= %g, from step %d: "
+                 "a constraint off by a segment's length); the outputs are not a solution of the "
+                 "scene, lower time_step or raise solver.outer_iterations\n",
+                 run.num_diverged_steps, run.num_steps, rod::kDivergedResidual,
+                 run.first_diverged_step);
+  }
   if (!run.finite) return 3;
   return scene.strict && !run.Converged() ? 3 : 0;
 }

@@ -1,6 +1,7 @@
 # A step that ends above solver.constraint_tolerance is never silent: without --strict rodsim
 # warns on stderr and exits 0, with --strict it exits 3; both write the outputs and mark them
-# unconverged. With enough outer iterations the same run converges and --strict exits 0.
+# unconverged. With enough outer iterations the same run converges and --strict exits 0. A step
+# whose scaled residual ends at 1 or more is reported as diverged, with or without a tolerance.
 # The scene is the soft rod (E = 1e4 Pa, h = 0.02 s): with a cap of 4 outer iterations some steps
 # between 38 and 53 end above 1e-5 (measured: 17 of the first 60), with 25 none do.
 # Usage: cmake -DRODSIM=<exe> -DSCENE=<soft_rod_length.json> -DOUTPUT_DIR=<dir> -P this.cmake
@@ -32,6 +33,7 @@ endfunction()
 
 # Capped at 4: warned, exit 0, outputs say unconverged.
 run(capped 0 --outer-iterations 4)
+set(capped_summary "${summary}")
 foreach(part "warning" "ended above solver.constraint_tolerance" "outer_iterations (now 4)")
   string(FIND "${stderr}" "${part}" position)
   if(position EQUAL -1)
@@ -73,4 +75,28 @@ endif()
 expect_json("${summary}" ON convergence converged)
 expect_json("${summary}" 0 convergence unconverged_steps)
 expect_json("${trajectory}" ON converged)
-message(STATUS "unconverged steps reported (${unconverged}, worst ${worst}); --strict exits 3")
+expect_json("${summary}" 0 convergence diverged_steps)
+string(JSON first_diverged_type TYPE "${summary}" convergence first_diverged_step)
+if(NOT first_diverged_type STREQUAL "NULL")
+  message(FATAL_ERROR "first_diverged_step is ${first_diverged_type}, expected null")
+endif()
+# The capped run missed the tolerance without diverging (its worst residual is far below 1).
+expect_json("${capped_summary}" 0 convergence diverged_steps)
+
+# One nonlinear Gauss-Seidel sweep per step diverges: the rod ends 93% longer, scaled residuals
+# up to 3.9 (measured). Reported as diverged on stderr and in the summary, exit 0 (no --strict).
+run(diverged 0 --solver xpbd_gauss_seidel --outer-iterations 1)
+foreach(part "warning" "diverged" "scaled residual >= 1")
+  string(FIND "${stderr}" "${part}" position)
+  if(position EQUAL -1)
+    message(FATAL_ERROR "the divergence warning does not mention '${part}': ${stderr}")
+  endif()
+endforeach()
+string(JSON diverged GET "${summary}" convergence diverged_steps)
+string(JSON first_diverged GET "${summary}" convergence first_diverged_step)
+string(JSON residual GET "${summary}" series residual ${first_diverged})
+if(diverged LESS 1 OR residual LESS 1)
+  message(FATAL_ERROR "diverged_steps ${diverged}, residual at step ${first_diverged} ${residual}")
+endif()
+message(STATUS "unconverged steps reported (${unconverged}, worst ${worst}); --strict exits 3; "
+               "${diverged} diverged steps reported")

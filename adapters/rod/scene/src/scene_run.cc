@@ -89,6 +89,10 @@ void SceneRunRecorder::AddStep(const StepSummary& summary, const SceneStepper& s
     if (run.num_unconverged_steps == 0) run.first_unconverged_step = step;
     ++run.num_unconverged_steps;
   }
+  if (!(summary.violation < kDivergedResidual)) {
+    if (run.num_diverged_steps == 0) run.first_diverged_step = step;
+    ++run.num_diverged_steps;
+  }
   if (run.worst_violation_step < 0 || summary.violation > run.worst_violation) {
     run.worst_violation = summary.violation;
     run.worst_violation_step = step;
@@ -204,6 +208,11 @@ Json SceneRunSummaryJson(const Scene& scene, SceneStepper& stepper, const SceneR
         {"first_unconverged_step",
          run.first_unconverged_step >= 0 ? Json(run.first_unconverged_step) : Json(nullptr)},
         {"worst_residual", run.worst_violation},
+        // Steps that ended with a scaled residual >= kDivergedResidual (1): diverged, not only
+        // unconverged; counted with a fixed count too.
+        {"diverged_steps", run.num_diverged_steps},
+        {"first_diverged_step",
+         run.first_diverged_step >= 0 ? Json(run.first_diverged_step) : Json(nullptr)},
         {"worst_residual_step",
          run.worst_violation_step >= 0 ? Json(run.worst_violation_step) : Json(nullptr)},
         {"line_search_halvings", run.num_line_search_halvings},

@@ -18,6 +18,13 @@
 
 namespace rod {
 
+/// A step that ends with a scaled residual (StepSummary::violation) of at least this has diverged
+/// rather than missed its tolerance: a constraint is off by as much as its segment's length (or
+/// by a rotation of about a radian), so the state has left the model. Counted in the summary
+/// with or without a tolerance (a fixed count claims no convergence, but a state this far off
+/// is still reported).
+inline constexpr double kDivergedResidual = 1.0;
+
 struct SceneRunOptions {
   int num_steps = 100;      ///< >= 0.
   bool keep_frames = false;  ///< Record trajectory frames (the initial state is frame 0).
@@ -51,6 +58,10 @@ struct SceneRun {
   bool has_tolerance = false;
   int num_unconverged_steps = 0;
   int first_unconverged_step = -1;
+  /// Steps whose final scaled residual is at least kDivergedResidual (or not a number), with or
+  /// without a tolerance, and the first of them (-1: none).
+  int num_diverged_steps = 0;
+  int first_diverged_step = -1;
   double worst_violation = 0;
   int worst_violation_step = -1;
   int num_line_search_halvings = 0;

@@ -127,7 +127,6 @@ void LinearizedProjection::Project(const RodStepContext& context, RodState* stat
       external_warm_start_ != nullptr ? *external_warm_start_ : *warm_start_;
   in_final_set_.clear();  // the hysteresis and the slipping contacts are per step
   slipping_.clear();
-
   const warmstart::OuterLoopSummary loop =
       loop_.Run(*this, *solver_, warm_start, *stopping_, outer_);
   last_solve_ = loop.last_solve;
@@ -322,8 +321,9 @@ void LinearizedProjection::SetContactRows() {
   // that diagonal, so dlambda = 0 there and the rows in S solve exactly the system of the rows
   // in S alone (PrescribedDelta moves the rows out of S). Keeping more rows costs fill: every
   // candidate made the factor 23x larger (nnz(L) 1.27M against 55k over the pile's first 30
-  // steps); the rows in S at any time in this step and the last, 4x; those of the last final
-  // set and every row that joined since, 1.8x on average and 3x the factorisation time.
+  // steps); the rows in S at any time in this step and the last, 4x (9x the factorisation
+  // time over the first 80 steps); those of the last final set and every row that joined
+  // since, 1.8x on average and 3.4x the factorisation time.
   bool joined = false;
   for (int r : active_rows_) joined = joined || !in_pattern_[r];
   if (joined) {
@@ -670,7 +670,6 @@ void LinearizedProjection::PrepareCorrection(warmstart::Vector* correction) {
     // Hysteresis: the final set is where the next outer iteration's set starts.
     std::fill(in_final_set_.begin(), in_final_set_.end(), 0);
     for (int r : active_rows_) in_final_set_[r] = contact_rows_[r].tangent ? 0 : 1;
-
   }
   // The prepared correction: the joints' dlambda, then one dlambda per candidate row (rows in
   // S: the solve's, a normal row clamped to lambda + dlambda >= 0, which only a loop stopped at

@@ -61,6 +61,8 @@ constexpr SceneFlag kSceneFlags[] = {
     {"--operator", "FORM", "solver.operator", "how S applies itself"},
     {"--contact-projection", "MODE", "solver.contact_projection",
      "ground contacts as a pass or as rows of S"},
+    {"--multiplier-warm-start", "WHAT", "solver.multiplier_warm_start",
+     "start each step from the previous step's lambda: none, contacts, all"},
     {"--guess", "TYPE", "warm_start.type", "warm start"},
 };
 

@@ -415,11 +415,13 @@ std::unique_ptr<ContactSimulation> MakeCoupledSimulation(
     const std::vector<RodDescription>& rods, std::optional<GroundOptions> ground,
     std::optional<RodContactOptions> rod_contacts, double time_step,
     ProjectionSolverType type = ProjectionSolverType::kCholmod,
-    double constraint_tolerance = kDefaultConstraintTolerance) {
+    double constraint_tolerance = kDefaultConstraintTolerance,
+    MultiplierWarmStart multiplier_warm_start = MultiplierWarmStart::kNone) {
   SimulatorOptions options;
   options.time_step_in_seconds = time_step;
   options.solver.type = type;
   options.solver.contact_projection = ContactProjection::kCoupled;
+  options.solver.multiplier_warm_start = multiplier_warm_start;
   options.solver.outer = RodOuterLoopDefaults();
   options.solver.outer.violation_tolerance = constraint_tolerance;
   auto simulation = MakeSimulationWith(rods, ground, rod_contacts, true, options);
@@ -965,6 +967,178 @@ TEST(CoupledContactTest, RowsLeavingTheActiveSetKeepTheSymbolicAnalysis) {
   RecordProperty("factorizations", statistics.num_factorizations);
   EXPECT_GT(statistics.num_factorizations, 0);
   EXPECT_LE(2 * statistics.num_symbolic_analyses, statistics.num_factorizations);
+}
+
+// ---- Warm-started multipliers (solver.multiplier_warm_start). ----
+
+// A rod on the ground (along x, N = 10, L = 1 m) and a second one dropped across it (along z,
+// 2 cm above touching), with friction and rod contacts, coupled, stepped `num_steps` times.
+std::unique_ptr<ContactSimulation> CrossingRods(MultiplierWarmStart start) {
+  RodContactOptions rods;
+  rods.friction = 0.3;
+  rods.thickness_margin = 0.01;
+  return MakeCoupledSimulation(
+      {StraightRod(10, 1.0, Vector3(-0.5, kRadius, 0), Vector3::UnitX()),
+       StraightRod(10, 1.0, Vector3(0, 3 * kRadius + 0.02, -0.5), Vector3::UnitZ())},
+      Ground(0.3), rods, 0.01, ProjectionSolverType::kCholmod, kDefaultConstraintTolerance,
+      start);
+}
+
+TEST(CoupledContactTest, WarmStartedMultipliersStartASettledCrossingWhereItEnded) {
+  // Once the crossing has settled, each step's prediction sinks by g h^2 (1e-3 m, 1e-2 of a
+  // segment) and XPBD's cold start begins there; the previous step's impulses, applied again,
+  // put every segment back where it ended, so the start's residual must fall by orders of
+  // magnitude (measured: 4.6e-5 against 0.16, the upper rod's bending rebuilt from lambda = 0;
+  // the bound asks for 100x). The warm run must
+  // stay physical: every step converged, at rest at the end, above the ground and the lower rod
+  // to the tolerance, lengths held. (Its resting state is not the cold run's: static friction
+  // holds any pose inside the cone, so the rest pose depends on the path, and the two paths
+  // differ by what the tolerance allows in each step; measured 0.7 mm apart.)
+  constexpr int kSteps = 150, kSettled = 100;
+  constexpr double kStartGain = 100;
+  constexpr double kRestSpeed = 1e-4;  // m/s over the settled steps: 1e-6 m per step
+  // Tolerance x segment length (0.1 m), with the regularisation's sink well inside it.
+  constexpr double kDepth = kDefaultConstraintTolerance * 0.1;
+  auto cold = CrossingRods(MultiplierWarmStart::kNone);
+  auto warm = CrossingRods(MultiplierWarmStart::kAll);
+  double cold_start = 0, warm_start = 0, max_speed = 0;
+  int num_unconverged = 0, num_warm_starts = 0;
+  for (int step = 0; step < kSteps; ++step) {
+    const StepSummary c = cold->Step(), w = warm->Step();
+    ASSERT_TRUE(c.finite && w.finite) << step;
+    num_unconverged += !c.converged + !w.converged;
+    num_warm_starts += w.num_multiplier_warm_starts;
+    if (step < kSettled) continue;
+    cold_start = std::max(cold_start, c.violations.front());
+    warm_start = std::max(warm_start, w.violations.front());
+    for (const Vector3& v : warm->state.velocities) max_speed = std::max(max_speed, v.norm());
+  }
+  RecordProperty("cold_start_residual", std::to_string(cold_start));
+  RecordProperty("warm_start_residual", std::to_string(warm_start));
+  EXPECT_EQ(num_unconverged, 0);
+  EXPECT_GT(num_warm_starts, kSteps / 2);
+  EXPECT_LT(kStartGain * warm_start, cold_start);
+  EXPECT_LT(max_speed, kRestSpeed);
+  const RodModel& model = *warm->model;
+  EXPECT_GT(MinGroundGapOfAll(model, warm->state, Vector3::UnitY()), -kDepth);
+  double axis_distance = std::numeric_limits<double>::infinity();
+  for (int a = 0; a < 10; ++a) {
+    for (int b = 10; b < 20; ++b) {
+      Vector3 a0, a1, b0, b1;
+      SegmentEndPoints(model.segments()[a], warm->state.positions[a],
+                       warm->state.orientations[a], &a0, &a1);
+      SegmentEndPoints(model.segments()[b], warm->state.positions[b],
+                       warm->state.orientations[b], &b0, &b1);
+      axis_distance = std::min(
+          axis_distance, std::sqrt(ClosestPointsBetweenSegments(a0, a1, b0, b1).distance_squared));
+    }
+  }
+  EXPECT_GT(axis_distance, 2 * kRadius - kDepth);
+  for (int r = 0; r < 2; ++r) {
+    EXPECT_NEAR(PolylineLength(RodPolyline(model, warm->state, r)), 1.0, kDepth) << r;
+  }
+  // Every contact that pushes at the end of a settled step pushed at the end of the one before,
+  // and each started from its own value.
+  const ContactStatistics& stats = warm->handler->statistics();
+  EXPECT_GT(stats.num_final_contacts, 0);
+  EXPECT_EQ(stats.num_persistent_contacts, stats.num_final_contacts);
+  EXPECT_EQ(stats.num_recalled_contacts, stats.num_final_contacts);
+  EXPECT_GT(stats.total_recalled_contacts, 0);
+  EXPECT_EQ(cold->handler->statistics().total_recalled_contacts, 0);
+}
+
+TEST(CoupledContactTest, RecalledMultipliersFollowTheirContactWhenCandidatesAppearVanishAndMove) {
+  // The handler carries each contact's multipliers by key (rod pair, or segment and end on the
+  // ground), not by position in the candidate list: the second step has other candidates in
+  // another order, and each contact it shares with the first must get its own values back; the
+  // new ones start at zero.
+  // 1 mm into the ground: every end is a candidate (a candidate comes within the margin, 0).
+  RodModel model =
+      BuildModel({StraightRod(6, 0.6, Vector3(-0.3, kRadius - 1e-3, 0), Vector3::UnitX())});
+  auto handler = MakeHandler(Ground(0.5), std::nullopt);
+  ASSERT_TRUE(handler->SetCoupledContacts(true));
+  RodState state = MakeInitialState(model);
+  // Step 1: segments 0, 1 and 2 near the ground, 3..5 lifted 1 m.
+  RodState first = state;
+  for (int s = 3; s < 6; ++s) first.positions[s].y() += 1.0;
+  handler->GenerateCandidates(model, first, first);
+  std::vector<CoupledContactRow> rows;
+  handler->EvaluateCoupledRows(model, first, &rows);
+  ASSERT_EQ(rows.size(), 18u);  // 3 segments x 2 ends x (normal + 2 friction rows)
+  // lambda_n = 1 + segment + end / 10 on every end, and a friction impulse on segment 1's rows.
+  for (int r = 0; r < static_cast<int>(rows.size()); ++r) {
+    if (rows[r].tangent) {
+      if (rows[r].segment == 1) handler->AddToCoupledMultiplier(r, rows[r], 0.25);
+      continue;
+    }
+    handler->AddToCoupledMultiplier(r, rows[r], 1 + rows[r].segment + 0.1 * (rows[r].feature / 3));
+  }
+  // Step 2: segment 0 lifted (vanishes), 1 and 2 stay, 3 comes down (appears).
+  RodState second = state;
+  second.positions[0].y() += 1.0;
+  for (int s = 4; s < 6; ++s) second.positions[s].y() += 1.0;
+  handler->GenerateCandidates(model, second, second);
+  std::vector<Vector6> impulses(model.num_segments(), Vector6::Zero());
+  EXPECT_EQ(handler->RecallCoupledMultipliers(&impulses), 4);  // both ends of 1 and 2
+  handler->EvaluateCoupledRows(model, second, &rows);
+  ASSERT_EQ(rows.size(), 18u);
+  for (const CoupledContactRow& row : rows) {
+    if (row.tangent) continue;
+    const double expected = row.segment == 3 ? 0.0 : 1 + row.segment + 0.1 * (row.feature / 3);
+    EXPECT_DOUBLE_EQ(row.multiplier, expected) << "segment " << row.segment;
+  }
+  // The impulses are those the rows applied: on segment 1 both ends' normal and friction
+  // rows, none on the vanished segment 0 or the new segment 3.
+  EXPECT_EQ(impulses[0], Vector6::Zero());
+  EXPECT_EQ(impulses[3], Vector6::Zero());
+  EXPECT_NEAR(impulses[2].head<3>().dot(Vector3::UnitY()), 3 + 3.1, 1e-12);
+  EXPECT_GT(impulses[1].head<3>().norm(), 2 + 2.1);
+  // Nothing carries over when the previous step had no coupled contacts.
+  auto fresh = MakeHandler(Ground(0.5), std::nullopt);
+  ASSERT_TRUE(fresh->SetCoupledContacts(true));
+  fresh->GenerateCandidates(model, second, second);
+  EXPECT_EQ(fresh->RecallCoupledMultipliers(&impulses), 0);
+}
+
+TEST(CoupledContactTest, AWarmStartThatTheSceneNoLongerFitsIsUndone) {
+  // A rod at rest on the ground is thrown up at 3 m/s: the previous step's ground impulses
+  // would push it further up from contacts it has left, a worse start than the prediction,
+  // and the safeguard must undo them: the step then flies as a cold one, v = 3 - g h.
+  constexpr double kThrow = 3.0;       // m/s
+  constexpr double kRoundOffSpeed = 1e-9;  // m/s
+  auto simulation = MakeCoupledSimulation(
+      {StraightRod(10, 1.0, Vector3(-0.5, kRadius, 0), Vector3::UnitX())}, Ground(0.5),
+      std::nullopt, 0.01, ProjectionSolverType::kCholmod, kDefaultConstraintTolerance,
+      MultiplierWarmStart::kAll);
+  int num_warm_starts = 0;
+  for (int step = 0; step < 20; ++step) {
+    const StepSummary summary = simulation->Step();
+    ASSERT_TRUE(summary.converged) << step;
+    num_warm_starts += summary.num_multiplier_warm_starts;
+    EXPECT_EQ(summary.num_rejected_multiplier_warm_starts, 0) << step;
+  }
+  EXPECT_GT(num_warm_starts, 10);
+  for (Vector3& v : simulation->state.velocities) v = Vector3(0, kThrow, 0);
+  const StepSummary thrown = simulation->Step();
+  EXPECT_TRUE(thrown.converged);
+  EXPECT_EQ(thrown.num_rejected_multiplier_warm_starts, 1);
+  EXPECT_EQ(thrown.num_multiplier_warm_starts, 0);
+  for (const Vector3& v : simulation->state.velocities) {
+    EXPECT_NEAR(v.y(), kThrow - kGravity * 0.01, kRoundOffSpeed);
+  }
+}
+
+TEST(CoupledContactTest, ContactWarmStartWithoutCoupledContactsIsRefusedWithTheKeyNamed) {
+  RodModel model = BuildModel({StraightRod(4, 1.0, Vector3::Zero(), Vector3::UnitX())});
+  SimulatorOptions options;
+  options.solver.type = ProjectionSolverType::kDirect;
+  options.solver.multiplier_warm_start = MultiplierWarmStart::kContacts;
+  std::string error;
+  EXPECT_EQ(RodSimulator::Create(model, options, &error), nullptr);
+  EXPECT_NE(error.find("solver.multiplier_warm_start"), std::string::npos) << error;
+  EXPECT_NE(error.find("contact_projection"), std::string::npos) << error;
+  options.solver.multiplier_warm_start = MultiplierWarmStart::kAll;  // the joints alone
+  EXPECT_NE(RodSimulator::Create(model, options, &error), nullptr) << error;
 }
 
 TEST(CoupledContactTest, FallingHelixOnAFrictionlessGroundConvergesEveryStep) {

@@ -10,6 +10,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
+#include "rod/projection_system.h"
 #include "rod/rod_kernels.h"
 
 namespace rod {
@@ -316,6 +317,7 @@ void RodContactHandler::GenerateCandidates(const RodModel& model, const RodState
   stats.num_projections = 0;
   stats.projection_seconds = stats.restitution_seconds = 0;
   ++stats.num_steps;
+  if (coupled_) KeepFinalContacts();
   ground_contacts_.clear();
   rod_pairs_.clear();
   ground_candidate_flags_.assign(model.num_segments(), 0);
@@ -614,6 +616,8 @@ void RodContactHandler::AddToCoupledMultiplier(int row, const CoupledContactRow&
   const int num_pair_rows = 3 * static_cast<int>(rod_pairs_.size());
   if (row < num_pair_rows) {
     RodPairContact& contact = rod_pairs_[row / 3];
+    contact.applied_impulse_a += evaluated.jacobian * delta;
+    contact.applied_impulse_b += evaluated.jacobian_b * delta;
     if (evaluated.tangent) {
       contact.tangent_impulse += delta * evaluated.direction;
     } else {
@@ -624,6 +628,7 @@ void RodContactHandler::AddToCoupledMultiplier(int row, const CoupledContactRow&
   row -= num_pair_rows;
   GroundContact& contact = ground_contacts_[row / 6];
   const int end = (row % 6) / 3;
+  contact.applied_impulse[end] += evaluated.jacobian * delta;
   if (evaluated.tangent) {
     contact.tangent_impulse[end] += delta * evaluated.direction;
   } else {
@@ -639,6 +644,118 @@ void RodContactHandler::SaveCoupledMultipliers(int slot) {
 void RodContactHandler::RestoreCoupledMultipliers(int slot) {
   ground_contacts_ = saved_ground_contacts_[slot];
   rod_pairs_ = saved_rod_pairs_[slot];
+}
+
+namespace {
+
+// Per kept contact: lambda_n, the friction impulse on a (world), then J^T lambda of its three
+// rows on segment a and on segment b (zero for the ground) at the end of its step.
+constexpr int kValuesPerContact = 16;
+
+std::uint64_t PairKey(int a, int b) {
+  ConstraintKey key;
+  key.kind = ConstraintKind::kRodContact;
+  key.first = static_cast<std::uint32_t>(a);
+  key.second = static_cast<std::uint32_t>(b);
+  return key.Pack();
+}
+
+std::uint64_t GroundKey(int segment, int end) {
+  ConstraintKey key;
+  key.kind = ConstraintKind::kGroundContact;
+  key.first = static_cast<std::uint32_t>(segment);
+  key.feature = static_cast<std::uint8_t>(3 * end);
+  return key.Pack();
+}
+
+}  // namespace
+
+void RodContactHandler::KeepFinalContacts() {
+  final_contacts_.Clear();
+  final_contacts_.block_offsets.push_back(0);
+  final_values_.resize(kValuesPerContact *
+                       static_cast<int>(rod_pairs_.size() + 2 * ground_contacts_.size()));
+  const auto keep = [&](std::uint64_t key, double normal_impulse, const Vector3& tangent_impulse,
+                        const Vector6& impulse_a, const Vector6& impulse_b) {
+    if (!(normal_impulse > 0)) return;
+    const int at = final_contacts_.size();
+    final_contacts_.block_keys.push_back(key);
+    final_contacts_.block_offsets.push_back(at + kValuesPerContact);
+    final_values_[at] = normal_impulse;
+    final_values_.segment<3>(at + 1) = tangent_impulse;
+    final_values_.segment<6>(at + 4) = impulse_a;
+    final_values_.segment<6>(at + 10) = impulse_b;
+  };
+  for (const RodPairContact& contact : rod_pairs_) {
+    keep(PairKey(contact.a, contact.b), contact.normal_impulse, contact.tangent_impulse,
+         contact.applied_impulse_a, contact.applied_impulse_b);
+  }
+  for (const GroundContact& contact : ground_contacts_) {
+    for (int k = 0; k < 2; ++k) {
+      keep(GroundKey(contact.segment, k), contact.normal_impulse[k], contact.tangent_impulse[k],
+           contact.applied_impulse[k], Vector6::Zero());
+    }
+  }
+  final_values_.conservativeResize(final_contacts_.size());
+  ContactStatistics& stats = statistics_;
+  stats.num_final_contacts = final_contacts_.num_blocks();
+  stats.num_persistent_contacts =
+      has_previous_contacts_ ? contact_map_.Remap(previous_contacts_, previous_values_,
+                                                  final_contacts_, &recalled_values_)
+                             : 0;
+  stats.total_final_contacts += stats.num_final_contacts;
+  stats.total_persistent_contacts += stats.num_persistent_contacts;
+  std::swap(previous_contacts_, final_contacts_);
+  std::swap(previous_values_, final_values_);
+  has_previous_contacts_ = true;
+}
+
+int RodContactHandler::RecallCoupledMultipliers(std::vector<Vector6>* impulses) {
+  ContactStatistics& stats = statistics_;
+  stats.num_recalled_contacts = 0;
+  if (!coupled_ || !valid_step_ || !has_previous_contacts_) return 0;
+  // This step's candidates by key, in the order of the rows (rod pairs, then ground ends).
+  candidate_contacts_.Clear();
+  candidate_contacts_.block_offsets.push_back(0);
+  const auto add = [&](std::uint64_t key) {
+    candidate_contacts_.block_keys.push_back(key);
+    candidate_contacts_.block_offsets.push_back(candidate_contacts_.size() + kValuesPerContact);
+  };
+  for (const RodPairContact& contact : rod_pairs_) add(PairKey(contact.a, contact.b));
+  for (const GroundContact& contact : ground_contacts_) {
+    for (int k = 0; k < 2; ++k) add(GroundKey(contact.segment, k));
+  }
+  contact_map_.Remap(previous_contacts_, previous_values_, candidate_contacts_, &recalled_values_);
+  // Unmatched blocks are zero; every kept contact pushed (lambda_n > 0).
+  int block = 0, matched = 0;
+  // The recalled impulse is applied now (by the caller), so it counts as applied in this step.
+  const auto recall = [&](int a, int b, double* normal_impulse, Vector3* tangent_impulse,
+                          Vector6* applied_a, Vector6* applied_b) {
+    const int at = kValuesPerContact * block++;
+    if (!(recalled_values_[at] > 0)) return;
+    *normal_impulse = recalled_values_[at];
+    *tangent_impulse = recalled_values_.segment<3>(at + 1);
+    *applied_a = recalled_values_.segment<6>(at + 4);
+    (*impulses)[a] += *applied_a;
+    if (b >= 0) {
+      *applied_b = recalled_values_.segment<6>(at + 10);
+      (*impulses)[b] += *applied_b;
+    }
+    ++matched;
+  };
+  for (RodPairContact& contact : rod_pairs_) {
+    recall(contact.a, contact.b, &contact.normal_impulse, &contact.tangent_impulse,
+           &contact.applied_impulse_a, &contact.applied_impulse_b);
+  }
+  for (GroundContact& contact : ground_contacts_) {
+    for (int k = 0; k < 2; ++k) {
+      recall(contact.segment, -1, &contact.normal_impulse[k], &contact.tangent_impulse[k],
+             &contact.applied_impulse[k], nullptr);
+    }
+  }
+  stats.num_recalled_contacts = matched;
+  stats.total_recalled_contacts += matched;
+  return matched;
 }
 
 void RodContactHandler::ProjectGround(const RodModel& model, RodState* state) {

@@ -36,6 +36,21 @@ const std::vector<ContactProjection>& AllContactProjections() {
   return projections;
 }
 
+const char* MultiplierWarmStartToString(MultiplierWarmStart start) {
+  switch (start) {
+    case MultiplierWarmStart::kNone: return "none";
+    case MultiplierWarmStart::kContacts: return "contacts";
+    case MultiplierWarmStart::kAll: return "all";
+  }
+  return "unknown";
+}
+
+const std::vector<MultiplierWarmStart>& AllMultiplierWarmStarts() {
+  static const std::vector<MultiplierWarmStart> starts = {
+      MultiplierWarmStart::kNone, MultiplierWarmStart::kContacts, MultiplierWarmStart::kAll};
+  return starts;
+}
+
 const std::vector<std::string>& RodCeresTrustRegionNames() {
   static const std::vector<std::string> names = {"levenberg_marquardt", "dogleg"};
   return names;
@@ -158,6 +173,12 @@ const warmstart::OptionSchema<ProjectionSolverOptions>& ProjectionSolverSchema()
          "contact_projection", AllContactProjections(), ContactProjectionToString,
          [](Options& o) -> ContactProjection& { return o.contact_projection; },
          "ground contacts as a separate pass after each outer iteration, or as rows of S")
+        .When(IsLinear, "a linear projection solver");
+    s.Choice<MultiplierWarmStart>(
+         "multiplier_warm_start", AllMultiplierWarmStarts(), MultiplierWarmStartToString,
+         [](Options& o) -> MultiplierWarmStart& { return o.multiplier_warm_start; },
+         "where each step's multipliers start: zero, or the previous step's of the same contact "
+         "(and joint)")
         .When(IsLinear, "a linear projection solver");
     s.Include(warmstart::InnerStoppingSchema(),
               [](Options& o) -> warmstart::InnerStoppingOptions& { return o.inner; }, IsLinear);

@@ -38,6 +38,8 @@ void AddSubstep(const StepSummary& substep, StepSummary* step) {
   step->num_failed_line_searches += substep.num_failed_line_searches;
   step->num_limited_corrections += substep.num_limited_corrections;
   step->num_best_iterate_endings += substep.num_best_iterate_endings;
+  step->num_multiplier_warm_starts += substep.num_multiplier_warm_starts;
+  step->num_rejected_multiplier_warm_starts += substep.num_rejected_multiplier_warm_starts;
   step->seconds.Add(substep.seconds);
 }
 

@@ -46,7 +46,13 @@ Json ContactsJson(const RodContactHandler* contacts) {
           {"ground_candidates", s.total_ground_candidates},
           {"rod_candidates", s.total_rod_candidates},
           {"active_ground_contacts", s.total_active_ground_contacts},
-          {"active_rod_contacts", s.total_active_rod_contacts}};
+          {"active_rod_contacts", s.total_active_rod_contacts},
+          // Coupled: contacts (rod pairs, ground end points) that pushed at the end of a step,
+          // those of them that pushed at the end of the step before (same contact by key), and
+          // the candidates started from a previous value (solver.multiplier_warm_start).
+          {"final_contacts", s.total_final_contacts},
+          {"persistent_contacts", s.total_persistent_contacts},
+          {"recalled_contacts", s.total_recalled_contacts}};
 }
 
 }  // namespace
@@ -101,6 +107,8 @@ void SceneRunRecorder::AddStep(const StepSummary& summary, const SceneStepper& s
   run.num_failed_line_searches += summary.num_failed_line_searches;
   run.num_limited_corrections += summary.num_limited_corrections;
   run.num_best_iterate_endings += summary.num_best_iterate_endings;
+  run.num_multiplier_warm_starts += summary.num_multiplier_warm_starts;
+  run.num_rejected_multiplier_warm_starts += summary.num_rejected_multiplier_warm_starts;
   run.residual.push_back(summary.violation);
   run.residuals.push_back(summary.violations);
   run.line_search_halvings.push_back(summary.num_line_search_halvings);
@@ -220,6 +228,10 @@ Json SceneRunSummaryJson(const Scene& scene, SceneStepper& stepper, const SceneR
         {"limited_corrections", run.num_limited_corrections},
         // Unconverged steps that ended at their best iterate, not their last.
         {"best_iterate_endings", run.num_best_iterate_endings},
+        // solver.multiplier_warm_start: steps (substeps) started from the previous step's
+        // multipliers, and those whose start was undone by the merit safeguard.
+        {"multiplier_warm_starts", run.num_multiplier_warm_starts},
+        {"rejected_multiplier_warm_starts", run.num_rejected_multiplier_warm_starts},
         // Per step, the scaled residual of each iterate: the start, then after every correction.
         {"residual_per_iterate", run.residuals}}},
       {"seconds", seconds},

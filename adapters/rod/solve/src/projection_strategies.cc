@@ -127,8 +127,11 @@ void LinearizedProjection::Project(const RodStepContext& context, RodState* stat
       external_warm_start_ != nullptr ? *external_warm_start_ : *warm_start_;
   in_final_set_.clear();  // the hysteresis and the slipping contacts are per step
   slipping_.clear();
+  step_joint_impulses_.assign(model_.num_segments(), Vector6::Zero());
+  if (multiplier_warm_start_ != MultiplierWarmStart::kNone) StartFromPreviousMultipliers();
   const warmstart::OuterLoopSummary loop =
       loop_.Run(*this, *solver_, warm_start, *stopping_, outer_);
+  if (multiplier_warm_start_ == MultiplierWarmStart::kAll) KeepJointImpulses();
   last_solve_ = loop.last_solve;
   summary->num_outer_iterations = loop.num_outer_iterations;
   summary->num_inner_iterations = loop.num_inner_iterations;
@@ -647,6 +650,7 @@ void LinearizedProjection::SaveIterate(int slot) {
   saved.positions = state_->positions;
   saved.orientations = state_->orientations;
   saved.multipliers = state_->multipliers;
+  saved.joint_impulses = step_joint_impulses_;
   if (coupled_contacts()) contacts_->SaveCoupledMultipliers(slot);
 }
 
@@ -655,6 +659,7 @@ void LinearizedProjection::RestoreIterate(int slot) {
   state_->positions = saved.positions;
   state_->orientations = saved.orientations;
   state_->multipliers = saved.multipliers;
+  step_joint_impulses_ = saved.joint_impulses;
   if (coupled_contacts()) contacts_->RestoreCoupledMultipliers(slot);
 }
 
@@ -750,13 +755,73 @@ void LinearizedProjection::ApplyCorrection(const warmstart::Vector& correction) 
       AddRowImpulse(linearized_rows_[r], delta, &segment_corrections_);
     }
   }
-  AddJointImpulses(correction, &segment_corrections_);
+  if (multiplier_warm_start_ == MultiplierWarmStart::kAll) {
+    // The joints' applied impulses are kept apart for the next step's start.
+    joint_corrections_.assign(model_.num_segments(), Vector6::Zero());
+    AddJointImpulses(correction, &joint_corrections_);
+    for (int s = 0; s < model_.num_segments(); ++s) {
+      step_joint_impulses_[s] += joint_corrections_[s];
+      segment_corrections_[s] += joint_corrections_[s];
+    }
+  } else {
+    AddJointImpulses(correction, &segment_corrections_);
+  }
   for (int s = 0; s < model_.num_segments(); ++s) {
     if (model_.segments()[s].fixed) continue;
     const Vector6 dp = inverse_masses_[s] * segment_corrections_[s];
     state->positions[s] += dp.head<3>();
     ApplyRotation(dp.tail<3>(), &state->orientations[s]);
   }
+}
+
+void LinearizedProjection::StartFromPreviousMultipliers() {
+  RodState* state = state_;
+  const bool joints = multiplier_warm_start_ == MultiplierWarmStart::kAll &&
+                      state->multipliers.size() > 0 &&
+                      previous_joint_multipliers_.size() == state->multipliers.size();
+  if (!joints && !coupled_contacts()) return;
+  Evaluate(0);
+  const double cold_merit = merit_;
+  SaveIterate(kLineSearchSlot);  // lambda = 0 everywhere, the handler's as well
+  // x += M^-1 P with P the generalised impulses the recalled rows applied over the previous step
+  // (sum J_k^T dlambda_k with each correction's own J), so that a settled scene starts where it
+  // ended. Not J^T lambda at this prediction: dependent rows (the ground rows at both ends of a
+  // segment and its joints, the pairs of a crossing) split lambda in directions J^T barely sees,
+  // and at a slightly different J those splits turned the pile's segments by up to 0.14 rad.
+  // Not J^T lambda at the previous step's last iterate either: in the pile's impact phase that
+  // differed from the motion the step made by more than the motion itself (4e-3 m against 3e-3).
+  for (Vector6& segment_correction : segment_corrections_) segment_correction.setZero();
+  const int recalled =
+      coupled_contacts() ? contacts_->RecallCoupledMultipliers(&segment_corrections_) : 0;
+  if (!joints && recalled == 0) return;
+  if (joints) {
+    state->multipliers = previous_joint_multipliers_;
+    step_joint_impulses_ = previous_joint_impulses_;
+    for (int s = 0; s < model_.num_segments(); ++s) {
+      segment_corrections_[s] += previous_joint_impulses_[s];
+    }
+  }
+  for (int s = 0; s < model_.num_segments(); ++s) {
+    if (model_.segments()[s].fixed) continue;
+    const Vector6 dp =
+        InverseMassMatrix(model_.segments()[s], state->orientations[s]) * segment_corrections_[s];
+    state->positions[s] += dp.head<3>();
+    ApplyRotation(dp.tail<3>(), &state->orientations[s]);
+  }
+  // The safeguard: a start that the previous step's impulses make worse than the prediction
+  // (the scene changed: a contact that separates, a state set from outside) is undone.
+  Evaluate(0);
+  if (merit_ <= cold_merit) {
+    ++summary_->num_multiplier_warm_starts;
+  } else {
+    RestoreIterate(kLineSearchSlot);
+    ++summary_->num_rejected_multiplier_warm_starts;
+  }
+}
+
+void LinearizedProjection::KeepJointImpulses() {
+  previous_joint_multipliers_ = state_->multipliers;
+  previous_joint_impulses_ = step_joint_impulses_;
 }
 
 bool LinearizedProjection::AfterCorrection(int) {

@@ -200,6 +200,12 @@ bool CheckSimulatorOptions(const SimulatorOptions& options, std::string* error) 
                            ProjectionSolverTypeToString(solver.type) +
                            ", which forms no projection system (allowed: alternating)");
   }
+  if (solver.multiplier_warm_start == MultiplierWarmStart::kContacts &&
+      solver.contact_projection != ContactProjection::kCoupled) {
+    return Fail(error, "solver.multiplier_warm_start: value \"contacts\" needs "
+                       "solver.contact_projection \"coupled\" (the alternating pass keeps no "
+                       "contact multipliers in the system; allowed: none, all)");
+  }
   if (const auto linear = CreateProjectionSolver(solver); linear != nullptr) {
     if (solver.operator_form == OperatorForm::kMatrixFree &&
         linear->requirements().needs_matrix_entries) {
@@ -251,6 +257,7 @@ std::unique_ptr<RodSimulator> RodSimulator::Create(const RodModel& model,
         solver.operator_form);
     // guess_only applies the guess as it is, to measure it: never back to a better iterate.
     linearized->set_end_at_best_iterate(solver.type != ProjectionSolverType::kGuessOnly);
+    linearized->set_multiplier_warm_start(solver.multiplier_warm_start);
     simulator->linearized_ = linearized.get();
     simulator->projection_ = std::move(linearized);
   }

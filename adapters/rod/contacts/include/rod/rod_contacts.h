@@ -79,6 +79,7 @@
 #include "rod/rod_state.h"
 #include "rod/spatial_hash.h"
 #include "warmstart/option_schema.h"
+#include "warmstart/unknown_layout.h"
 
 namespace rod {
 
@@ -125,6 +126,13 @@ struct ContactStatistics {
   double projection_seconds = 0;       ///< Last step: all Project calls.
   double restitution_seconds = 0;      ///< Last step: ApplyRestitution.
   std::int64_t num_steps = 0;          ///< GenerateCandidates calls.
+  /// Coupled: contacts that pushed at the end of the previous step (rod pairs and ground end
+  /// points), how many of them also pushed at the end of the step before (the same contact by
+  /// key), and how many of this step's candidates started from a previous value
+  /// (RecallCoupledMultipliers).
+  int num_final_contacts = 0, num_persistent_contacts = 0, num_recalled_contacts = 0;
+  std::int64_t total_final_contacts = 0, total_persistent_contacts = 0;
+  std::int64_t total_recalled_contacts = 0;
   std::int64_t total_ground_candidates = 0, total_rod_candidates = 0;
   std::int64_t total_active_ground_contacts = 0, total_active_rod_contacts = 0;
   double total_detection_seconds = 0, total_projection_seconds = 0;
@@ -175,6 +183,11 @@ class RodContactHandler : public ContactHandler {
   /// `slot` in [0, kNumMultiplierSlots).
   void SaveCoupledMultipliers(int slot) override;
   void RestoreCoupledMultipliers(int slot) override;
+  /// The previous step's contacts that pushed, by key: a rod pair by its two segments, a ground
+  /// end point by its segment and end (a warmstart::UnknownLayout, carried by
+  /// warmstart::LayoutMap): lambda_n, the world friction impulse, and the generalised impulse
+  /// its rows applied to each segment over that step (sum J^T dlambda).
+  int RecallCoupledMultipliers(std::vector<Vector6>* impulses) override;
   bool coupled() const { return coupled_; }
 
   /// "ground_contacts" and/or "rod_contacts".
@@ -197,6 +210,9 @@ class RodContactHandler : public ContactHandler {
     int segment = 0;
     double normal_impulse[2] = {0, 0};  // accumulated over the step, kg m
     Vector3 tangent_impulse[2] = {Vector3::Zero(), Vector3::Zero()};  // kg m
+    // Coupled: the generalised impulse sum J^T dlambda its rows applied to the segment over the
+    // step (with each correction's own J), for the next step's warm start.
+    Vector6 applied_impulse[2] = {Vector6::Zero(), Vector6::Zero()};
   };
   struct RodPairContact {
     int a = 0;
@@ -207,6 +223,8 @@ class RodContactHandler : public ContactHandler {
     Vector3 normal = Vector3::Zero();
     double normal_impulse = 0;             // kg m
     Vector3 tangent_impulse = Vector3::Zero();  // on a, kg m
+    // Coupled: sum J^T dlambda applied to a and to b over the step (as GroundContact's).
+    Vector6 applied_impulse_a = Vector6::Zero(), applied_impulse_b = Vector6::Zero();
   };
   void ProjectGround(const RodModel& model, RodState* state);
   // The parts of ProjectGround for one candidate: the 2x2 normal complementarity and the
@@ -235,6 +253,9 @@ class RodContactHandler : public ContactHandler {
                  const std::vector<Quaternion>& orientations, int segment, Vector3* start,
                  Vector3* end) const;
   void AddGroundCandidateIfNear(const RodModel& model, const RodState& state, int segment);
+  // Coupled: keeps the contacts of the step that ended (those that pushed) as the previous ones,
+  // and counts those that pushed in the step before as well (ContactStatistics).
+  void KeepFinalContacts();
 
   std::optional<GroundOptions> ground_;
   std::optional<RodContactOptions> rod_contacts_;
@@ -245,6 +266,11 @@ class RodContactHandler : public ContactHandler {
   // and restore can add ground candidates).
   std::vector<GroundContact> saved_ground_contacts_[kNumMultiplierSlots];
   std::vector<RodPairContact> saved_rod_pairs_[kNumMultiplierSlots];
+  // KeepFinalContacts: the previous step's pushing contacts and their multipliers.
+  warmstart::UnknownLayout previous_contacts_, final_contacts_, candidate_contacts_;
+  warmstart::Vector previous_values_, final_values_, recalled_values_;
+  bool has_previous_contacts_ = false;
+  warmstart::LayoutMap contact_map_;
   std::vector<Vector3> old_positions_;
   std::vector<Quaternion> old_orientations_;
   // Per segment: the joint at its start (where it is joint.b) and at its end (joint.a), or -1.

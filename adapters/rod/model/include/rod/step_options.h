@@ -68,6 +68,22 @@ enum class ContactProjection {
 const char* ContactProjectionToString(ContactProjection projection);
 const std::vector<ContactProjection>& AllContactProjections();
 
+/// Where a step's accumulated multipliers start (solver key "multiplier_warm_start"). XPBD starts
+/// every step at lambda = 0; a warm start starts it at the previous step's final lambda of the
+/// same constraint and moves the prediction by M^-1 J^T lambda, so the first iterate is the one the
+/// previous step's impulses would give (Box2D's and Bullet's warm-started impulses, at position
+/// level). A start whose merit (the line search's residual norm) is above the cold start's is
+/// undone (StepSummary::num_rejected_multiplier_starts). Linear projection solvers only.
+enum class MultiplierWarmStart {
+  kNone,      ///< "none": lambda = 0, XPBD's start.
+  /// "contacts": the coupled contact rows' lambda (normal and friction impulse), matched by contact
+  /// (rod pair, or segment and end on the ground); needs contact_projection "coupled".
+  kContacts,
+  kAll,       ///< "all": the contacts' as above and every joint's lambda.
+};
+const char* MultiplierWarmStartToString(MultiplierWarmStart start);
+const std::vector<MultiplierWarmStart>& AllMultiplierWarmStarts();
+
 /// Where each Ceres solve of the "ceres" step starts (RodCeresStepper, rod_ceres_step.h).
 enum class RodCeresStart {
   kInertialPrediction,  ///< "inertial": p* (the cold start).
@@ -146,6 +162,8 @@ struct ProjectionSolverOptions {
   OperatorForm operator_form = OperatorForm::kBlocks;
   /// Linear solvers only: alternating contact pass or contact rows inside S.
   ContactProjection contact_projection = ContactProjection::kAlternating;
+  /// Linear solvers only: where each step's multipliers start (MultiplierWarmStart).
+  MultiplierWarmStart multiplier_warm_start = MultiplierWarmStart::kNone;
   /// The inner (linear) solves: stopping policy, rtol, iteration budget per solve.
   warmstart::InnerStoppingOptions inner;
   /// The outer loop: by default it runs until the scaled residual (ConstraintRowScales) is

@@ -63,6 +63,10 @@ struct StepSummary {
   /// line search's residual norm) instead of their last one (warmstart::OuterLoopSummary::final_iterate); `violation` is that
   /// iterate's, `violations` still lists every iterate.
   int num_best_iterate_endings = 0;
+  /// solver.multiplier_warm_start: projections (substeps) that started from the previous step's
+  /// multipliers, and those whose warm start was undone (its merit was above the cold start's).
+  int num_multiplier_warm_starts = 0;
+  int num_rejected_multiplier_warm_starts = 0;
   /// max over rows of |C + alpha_tilde lambda| at the end of the step (stretch rows m,
   /// bend-twist rows 1/m); the nonlinear XPBD residual.
   double max_constraint_violation = 0;

@@ -87,6 +87,17 @@ class ContactHandler {
   static constexpr int kNumMultiplierSlots = 2;
   virtual void SaveCoupledMultipliers(int slot) { (void)slot; }
   virtual void RestoreCoupledMultipliers(int slot) { (void)slot; }
+  /// Coupled, at the start of a step's projection (solver.multiplier_warm_start): sets the
+  /// accumulated multipliers of this step's candidates to the values the same contacts had at the
+  /// end of the previous step (a contact keyed by what it touches, so that candidates that appear,
+  /// vanish or reorder between steps keep their own values), adds to (*impulses)[s] the
+  /// generalised impulse J^T lambda those contacts gave segment s at the end of the previous step,
+  /// and returns the number of contacts matched. The caller moves the state by M^-1 times the
+  /// impulses and may undo it with RestoreCoupledMultipliers. Default: nothing matched.
+  virtual int RecallCoupledMultipliers(std::vector<Vector6>* impulses) {
+    (void)impulses;
+    return 0;
+  }
   /// The effect names the simulator summary lists for this handler.
   virtual std::vector<std::string> EffectNames() const { return {"contacts"}; }
 };

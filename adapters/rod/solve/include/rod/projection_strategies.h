@@ -13,6 +13,7 @@
 #include "rod/rod_model.h"
 #include "rod/rod_state.h"
 #include "rod/step_context.h"
+#include "rod/step_options.h"
 #include "rod/stepper.h"
 #include "warmstart/inner_stopping.h"
 #include "warmstart/linear_solver.h"
@@ -75,6 +76,12 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   /// An unconverged step ends at its iterate of smallest merit (warmstart::LinearizedProblem::
   /// SupportsBestIterate; default true, with coupled or no contacts); false: at its last one.
   void set_end_at_best_iterate(bool end_at_best) { end_at_best_ = end_at_best; }
+  /// Where each step's multipliers start (MultiplierWarmStart, step_options.h): kContacts and
+  /// kAll recall the coupled contact rows' values of the previous step
+  /// (ContactHandler::RecallCoupledMultipliers), kAll also the joints' (those this object ended
+  /// its last projection with); the state moves by M^-1 J^T lambda. Kept only if it lowers the
+  /// merit below the cold start's.
+  void set_multiplier_warm_start(MultiplierWarmStart start) { multiplier_warm_start_ = start; }
   bool coupled_contacts() const { return coupled_ && contacts_ != nullptr; }
   const ProjectionSystem& projection_system() const { return system_; }
   const warmstart::SolveSummary& last_solve_summary() const { return last_solve_; }
@@ -113,6 +120,10 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   void SaveIterate(int slot);
   void RestoreIterate(int slot);
   bool AfterCorrection(int outer_iteration) override;
+  // The multiplier warm start (set_multiplier_warm_start) at the start of Project.
+  void StartFromPreviousMultipliers();
+  // kAll, at the end of Project: the joints' lambda and J^T lambda per segment.
+  void KeepJointImpulses();
   // A coupled contact row: in S, or out of it at lambda = 0 (dlambda = -lambda prescribed).
   enum class RowState : std::uint8_t { kActive, kAtLower };
   // Coupled: the first sets, the structure if it changed, the contact Jacobians and b.
@@ -208,9 +219,15 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
     std::vector<Vector3> positions;
     std::vector<Quaternion> orientations;
     Eigen::VectorXd multipliers;
+    std::vector<Vector6> joint_impulses;  // step_joint_impulses_
   };
   SavedIterate saved_[ContactHandler::kNumMultiplierSlots];
   bool end_at_best_ = true;
+  MultiplierWarmStart multiplier_warm_start_ = MultiplierWarmStart::kNone;
+  Eigen::VectorXd previous_joint_multipliers_;  // the joints' lambda at the end of the last step
+  // kAll: per segment, the impulses sum J^T dlambda the joints applied in this step (part of
+  // the saved iterates), and those of the last step.
+  std::vector<Vector6> step_joint_impulses_, previous_joint_impulses_, joint_corrections_;
 };
 
 /// Classic XPBD: each outer iteration is one Gauss-Seidel sweep over the joints, each joint's

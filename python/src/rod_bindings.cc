@@ -315,6 +315,14 @@ void BindRod(py::module_& parent) {
       .def_readonly("num_failed_line_searches", &rod::StepSummary::num_failed_line_searches)
       .def_readonly("num_limited_corrections", &rod::StepSummary::num_limited_corrections)
       .def_readonly("num_best_iterate_endings", &rod::StepSummary::num_best_iterate_endings)
+      .def_readonly("num_multiplier_warm_starts", &rod::StepSummary::num_multiplier_warm_starts,
+                    "solver.multiplier_warm_start: started from the previous step's lambda")
+      .def_readonly("num_rejected_multiplier_warm_starts",
+                    &rod::StepSummary::num_rejected_multiplier_warm_starts,
+                    "warm starts undone by the merit safeguard")
+      .def_readonly("num_multiplier_warm_start_retries",
+                    &rod::StepSummary::num_multiplier_warm_start_retries,
+                    "warm-started steps that did not converge, redone from the cold start")
       .def_readonly("max_constraint_violation", &rod::StepSummary::max_constraint_violation)
       .def_readonly("max_stretch_violation", &rod::StepSummary::max_stretch_violation, "m")
       .def_readonly("finite", &rod::StepSummary::finite)

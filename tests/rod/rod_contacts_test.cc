@@ -973,15 +973,22 @@ TEST(CoupledContactTest, RowsLeavingTheActiveSetKeepTheSymbolicAnalysis) {
 
 // A rod on the ground (along x, N = 10, L = 1 m) and a second one dropped across it (along z,
 // 2 cm above touching), with friction and rod contacts, coupled, stepped `num_steps` times.
-std::unique_ptr<ContactSimulation> CrossingRods(MultiplierWarmStart start) {
+std::unique_ptr<ContactSimulation> CrossingRods(MultiplierWarmStart start,
+                                                int max_outer_iterations = 0) {
   RodContactOptions rods;
   rods.friction = 0.3;
   rods.thickness_margin = 0.01;
-  return MakeCoupledSimulation(
+  SimulatorOptions options;
+  options.time_step_in_seconds = 0.01;
+  options.solver.type = ProjectionSolverType::kCholmod;
+  options.solver.contact_projection = ContactProjection::kCoupled;
+  options.solver.multiplier_warm_start = start;
+  options.solver.outer = RodOuterLoopDefaults();
+  if (max_outer_iterations > 0) options.solver.outer.max_num_outer_iterations = max_outer_iterations;
+  return MakeSimulationWith(
       {StraightRod(10, 1.0, Vector3(-0.5, kRadius, 0), Vector3::UnitX()),
        StraightRod(10, 1.0, Vector3(0, 3 * kRadius + 0.02, -0.5), Vector3::UnitZ())},
-      Ground(0.3), rods, 0.01, ProjectionSolverType::kCholmod, kDefaultConstraintTolerance,
-      start);
+      Ground(0.3), rods, true, options);
 }
 
 TEST(CoupledContactTest, WarmStartedMultipliersStartASettledCrossingWhereItEnded) {
@@ -1045,6 +1052,26 @@ TEST(CoupledContactTest, WarmStartedMultipliersStartASettledCrossingWhereItEnded
   EXPECT_EQ(stats.num_recalled_contacts, stats.num_final_contacts);
   EXPECT_GT(stats.total_recalled_contacts, 0);
   EXPECT_EQ(cold->handler->statistics().total_recalled_contacts, 0);
+}
+
+TEST(CoupledContactTest, AWarmStartedStepThatDoesNotConvergeIsRedoneFromTheColdStart) {
+  // With one outer iteration per step, warm-started steps of the falling crossing miss the
+  // tolerance; each is redone from the cold start, and the step's summary holds both runs: two
+  // outer iterations, and the iterates of both (start and end of each run), with the step's
+  // converged flag and violation those of the run that stands, the cold one.
+  auto simulation = CrossingRods(MultiplierWarmStart::kAll, /*max_outer_iterations=*/1);
+  int num_retries = 0;
+  for (int step = 0; step < 60; ++step) {
+    const StepSummary summary = simulation->Step();
+    ASSERT_TRUE(summary.finite) << step;
+    if (summary.num_multiplier_warm_start_retries == 0) continue;
+    ++num_retries;
+    EXPECT_EQ(summary.num_multiplier_warm_starts, 1) << step;
+    EXPECT_EQ(summary.num_outer_iterations, 2) << step;
+    EXPECT_EQ(summary.violations.size(), 4u) << step;
+    EXPECT_EQ(summary.converged, summary.violation < kDefaultConstraintTolerance) << step;
+  }
+  EXPECT_GT(num_retries, 0);
 }
 
 TEST(CoupledContactTest, RecalledMultipliersFollowTheirContactWhenCandidatesAppearVanishAndMove) {

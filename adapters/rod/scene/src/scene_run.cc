@@ -109,6 +109,7 @@ void SceneRunRecorder::AddStep(const StepSummary& summary, const SceneStepper& s
   run.num_best_iterate_endings += summary.num_best_iterate_endings;
   run.num_multiplier_warm_starts += summary.num_multiplier_warm_starts;
   run.num_rejected_multiplier_warm_starts += summary.num_rejected_multiplier_warm_starts;
+  run.num_multiplier_warm_start_retries += summary.num_multiplier_warm_start_retries;
   run.residual.push_back(summary.violation);
   run.residuals.push_back(summary.violations);
   run.line_search_halvings.push_back(summary.num_line_search_halvings);
@@ -229,9 +230,11 @@ Json SceneRunSummaryJson(const Scene& scene, SceneStepper& stepper, const SceneR
         // Unconverged steps that ended at their best iterate, not their last.
         {"best_iterate_endings", run.num_best_iterate_endings},
         // solver.multiplier_warm_start: steps (substeps) started from the previous step's
-        // multipliers, and those whose start was undone by the merit safeguard.
+        // multipliers, those whose start was undone by the merit safeguard, and warm-started
+        // steps that did not converge and were redone cold.
         {"multiplier_warm_starts", run.num_multiplier_warm_starts},
         {"rejected_multiplier_warm_starts", run.num_rejected_multiplier_warm_starts},
+        {"multiplier_warm_start_retries", run.num_multiplier_warm_start_retries},
         // Per step, the scaled residual of each iterate: the start, then after every correction.
         {"residual_per_iterate", run.residuals}}},
       {"seconds", seconds},

@@ -50,6 +50,30 @@ std::uint64_t ContactRowKey(const CoupledContactRow& row) {
   return key.Pack();
 }
 
+// The summary of a solve redone after an abandoned one: the kept run's result and iterates after
+// the abandoned run's, the costs of both.
+warmstart::OuterLoopSummary AfterAbandonedRun(const warmstart::OuterLoopSummary& abandoned,
+                                              warmstart::OuterLoopSummary kept) {
+  const auto prepend = [](const auto& first, auto* list) {
+    list->insert(list->begin(), first.begin(), first.end());
+  };
+  kept.num_outer_iterations += abandoned.num_outer_iterations;
+  kept.num_inner_iterations += abandoned.num_inner_iterations;
+  prepend(abandoned.inner_iterations_per_outer, &kept.inner_iterations_per_outer);
+  prepend(abandoned.rhs_norms, &kept.rhs_norms);
+  kept.final_iterate += static_cast<int>(abandoned.violations.size());
+  prepend(abandoned.violations, &kept.violations);
+  kept.initial_violation = abandoned.initial_violation;
+  kept.num_failed_solves += abandoned.num_failed_solves;
+  kept.num_unconverged_solves += abandoned.num_unconverged_solves;
+  kept.num_line_search_halvings += abandoned.num_line_search_halvings;
+  kept.num_failed_line_searches += abandoned.num_failed_line_searches;
+  kept.linearize_seconds += abandoned.linearize_seconds;
+  kept.guess_seconds += abandoned.guess_seconds;
+  kept.solve_seconds += abandoned.solve_seconds;
+  return kept;
+}
+
 }  // namespace
 
 double ProjectionStrategy::ContactViolation(const RodStepContext& context,
@@ -128,9 +152,19 @@ void LinearizedProjection::Project(const RodStepContext& context, RodState* stat
   in_final_set_.clear();  // the hysteresis and the slipping contacts are per step
   slipping_.clear();
   step_joint_impulses_.assign(model_.num_segments(), Vector6::Zero());
-  if (multiplier_warm_start_ != MultiplierWarmStart::kNone) StartFromPreviousMultipliers();
-  const warmstart::OuterLoopSummary loop =
-      loop_.Run(*this, *solver_, warm_start, *stopping_, outer_);
+  const bool warm = multiplier_warm_start_ != MultiplierWarmStart::kNone &&
+                    StartFromPreviousMultipliers();
+  warmstart::OuterLoopSummary loop = loop_.Run(*this, *solver_, warm_start, *stopping_, outer_);
+  if (warm && outer_.violation_tolerance > 0 && !loop.reached_violation_tolerance) {
+    // A warm start of lower merit is not always one the active-set Newton converges from (on
+    // rod_on_rod 5 of 100 steps hit the cap where the cold start converges): such a step is
+    // redone from the cold start, and both runs are counted.
+    RestoreIterate(kColdSlot);
+    in_final_set_.clear();
+    slipping_.clear();
+    loop = AfterAbandonedRun(loop, loop_.Run(*this, *solver_, warm_start, *stopping_, outer_));
+    ++summary->num_multiplier_warm_start_retries;
+  }
   if (multiplier_warm_start_ == MultiplierWarmStart::kAll) KeepJointImpulses();
   last_solve_ = loop.last_solve;
   summary->num_outer_iterations = loop.num_outer_iterations;
@@ -774,15 +808,15 @@ void LinearizedProjection::ApplyCorrection(const warmstart::Vector& correction) 
   }
 }
 
-void LinearizedProjection::StartFromPreviousMultipliers() {
+bool LinearizedProjection::StartFromPreviousMultipliers() {
   RodState* state = state_;
   const bool joints = multiplier_warm_start_ == MultiplierWarmStart::kAll &&
                       state->multipliers.size() > 0 &&
                       previous_joint_multipliers_.size() == state->multipliers.size();
-  if (!joints && !coupled_contacts()) return;
+  if (!joints && !coupled_contacts()) return false;
   Evaluate(0);
   const double cold_merit = merit_;
-  SaveIterate(kLineSearchSlot);  // lambda = 0 everywhere, the handler's as well
+  SaveIterate(kColdSlot);  // lambda = 0 everywhere, the handler's as well
   // x += M^-1 P with P the generalised impulses the recalled rows applied over the previous step
   // (sum J_k^T dlambda_k with each correction's own J), so that a settled scene starts where it
   // ended. Not J^T lambda at this prediction: dependent rows (the ground rows at both ends of a
@@ -793,7 +827,7 @@ void LinearizedProjection::StartFromPreviousMultipliers() {
   for (Vector6& segment_correction : segment_corrections_) segment_correction.setZero();
   const int recalled =
       coupled_contacts() ? contacts_->RecallCoupledMultipliers(&segment_corrections_) : 0;
-  if (!joints && recalled == 0) return;
+  if (!joints && recalled == 0) return false;
   if (joints) {
     state->multipliers = previous_joint_multipliers_;
     step_joint_impulses_ = previous_joint_impulses_;
@@ -813,10 +847,11 @@ void LinearizedProjection::StartFromPreviousMultipliers() {
   Evaluate(0);
   if (merit_ <= cold_merit) {
     ++summary_->num_multiplier_warm_starts;
-  } else {
-    RestoreIterate(kLineSearchSlot);
-    ++summary_->num_rejected_multiplier_warm_starts;
+    return true;
   }
+  RestoreIterate(kColdSlot);
+  ++summary_->num_rejected_multiplier_warm_starts;
+  return false;
 }
 
 void LinearizedProjection::KeepJointImpulses() {

@@ -70,6 +70,7 @@ struct SceneRun {
   int num_best_iterate_endings = 0;  ///< StepSummary::num_best_iterate_endings, summed.
   /// StepSummary::num_multiplier_warm_starts and num_rejected_multiplier_warm_starts, summed.
   int num_multiplier_warm_starts = 0, num_rejected_multiplier_warm_starts = 0;
+  int num_multiplier_warm_start_retries = 0;  ///< StepSummary's, summed.
   /// No step ended above the tolerance (always true without one).
   bool Converged() const { return !has_tolerance || num_unconverged_steps == 0; }
   // Per step.

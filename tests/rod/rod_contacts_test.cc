@@ -1054,24 +1054,30 @@ TEST(CoupledContactTest, WarmStartedMultipliersStartASettledCrossingWhereItEnded
   EXPECT_EQ(cold->handler->statistics().total_recalled_contacts, 0);
 }
 
-TEST(CoupledContactTest, AWarmStartedStepThatDoesNotConvergeIsRedoneFromTheColdStart) {
-  // With one outer iteration per step, warm-started steps of the falling crossing miss the
-  // tolerance; each is redone from the cold start, and the step's summary holds both runs: two
-  // outer iterations, and the iterates of both (start and end of each run), with the step's
-  // converged flag and violation those of the run that stands, the cold one.
+TEST(CoupledContactTest, AStepThatDoesNotConvergeRunsAgainFromTheOtherStart) {
+  // With one outer iteration per step, steps of the falling crossing miss the tolerance; each
+  // runs again from the other start (cold after a warm start, warm after one the safeguard
+  // undid), and its summary holds both runs: two outer iterations, the iterates of both (start
+  // and end of each run), and the converged flag and violation of the run it kept.
   auto simulation = CrossingRods(MultiplierWarmStart::kAll, /*max_outer_iterations=*/1);
-  int num_retries = 0;
+  int num_retries = 0, num_after_warm = 0;
   for (int step = 0; step < 60; ++step) {
     const StepSummary summary = simulation->Step();
     ASSERT_TRUE(summary.finite) << step;
     if (summary.num_multiplier_warm_start_retries == 0) continue;
     ++num_retries;
-    EXPECT_EQ(summary.num_multiplier_warm_starts, 1) << step;
+    num_after_warm += summary.num_multiplier_warm_starts;
+    EXPECT_EQ(summary.num_multiplier_warm_starts + summary.num_rejected_multiplier_warm_starts, 1)
+        << step;
     EXPECT_EQ(summary.num_outer_iterations, 2) << step;
-    EXPECT_EQ(summary.violations.size(), 4u) << step;
+    ASSERT_EQ(summary.violations.size(), 4u) << step;
     EXPECT_EQ(summary.converged, summary.violation < kDefaultConstraintTolerance) << step;
+    // The kept run ends lower than the other one, or converged.
+    const double other = std::min(summary.violations[1], summary.violations[3]);
+    EXPECT_TRUE(summary.converged || summary.violation <= other + kRoundOff) << step;
   }
   EXPECT_GT(num_retries, 0);
+  EXPECT_GT(num_after_warm, 0);
 }
 
 TEST(CoupledContactTest, RecalledMultipliersFollowTheirContactWhenCandidatesAppearVanishAndMove) {

@@ -317,6 +317,7 @@ void RodContactHandler::GenerateCandidates(const RodModel& model, const RodState
   stats.num_projections = 0;
   stats.projection_seconds = stats.restitution_seconds = 0;
   ++stats.num_steps;
+  stats.num_recalled_contacts = 0;
   if (coupled_) KeepFinalContacts();
   ground_contacts_.clear();
   rod_pairs_.clear();
@@ -712,7 +713,6 @@ void RodContactHandler::KeepFinalContacts() {
 
 int RodContactHandler::RecallCoupledMultipliers(std::vector<Vector6>* impulses) {
   ContactStatistics& stats = statistics_;
-  stats.num_recalled_contacts = 0;
   if (!coupled_ || !valid_step_ || !has_previous_contacts_) return 0;
   // This step's candidates by key, in the order of the rows (rod pairs, then ground ends).
   candidate_contacts_.Clear();
@@ -753,8 +753,9 @@ int RodContactHandler::RecallCoupledMultipliers(std::vector<Vector6>* impulses) 
              &contact.applied_impulse[k], nullptr);
     }
   }
+  // A step may recall twice (a run from the other start): its contacts count once.
+  stats.total_recalled_contacts += matched - stats.num_recalled_contacts;
   stats.num_recalled_contacts = matched;
-  stats.total_recalled_contacts += matched;
   return matched;
 }
 

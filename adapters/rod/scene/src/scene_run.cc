@@ -230,8 +230,8 @@ Json SceneRunSummaryJson(const Scene& scene, SceneStepper& stepper, const SceneR
         // Unconverged steps that ended at their best iterate, not their last.
         {"best_iterate_endings", run.num_best_iterate_endings},
         // solver.multiplier_warm_start: steps (substeps) started from the previous step's
-        // multipliers, those whose start was undone by the merit safeguard, and warm-started
-        // steps that did not converge and were redone cold.
+        // multipliers, those whose start was undone by the merit safeguard, and steps that did
+        // not converge and ran again from the other start.
         {"multiplier_warm_starts", run.num_multiplier_warm_starts},
         {"rejected_multiplier_warm_starts", run.num_rejected_multiplier_warm_starts},
         {"multiplier_warm_start_retries", run.num_multiplier_warm_start_retries},

@@ -152,18 +152,30 @@ void LinearizedProjection::Project(const RodStepContext& context, RodState* stat
   in_final_set_.clear();  // the hysteresis and the slipping contacts are per step
   slipping_.clear();
   step_joint_impulses_.assign(model_.num_segments(), Vector6::Zero());
-  const bool warm = multiplier_warm_start_ != MultiplierWarmStart::kNone &&
-                    StartFromPreviousMultipliers();
+  const MultiplierStart start = multiplier_warm_start_ != MultiplierWarmStart::kNone
+                                    ? StartFromPreviousMultipliers()
+                                    : MultiplierStart::kNoRecall;
   warmstart::OuterLoopSummary loop = loop_.Run(*this, *solver_, warm_start, *stopping_, outer_);
-  if (warm && outer_.violation_tolerance > 0 && !loop.reached_violation_tolerance) {
-    // A warm start of lower merit is not always one the active-set Newton converges from (on
-    // rod_on_rod 5 of 100 steps hit the cap where the cold start converges): such a step is
-    // redone from the cold start, and both runs are counted.
+  if (start != MultiplierStart::kNoRecall && outer_.violation_tolerance > 0 &&
+      !loop.reached_violation_tolerance) {
+    // A start of lower merit is not always one the active-set Newton converges from (on
+    // rod_on_rod 5 of 100 warm steps hit the cap where the cold start converged), nor is the
+    // cold one: a step that misses the tolerance runs again from the other start, both runs
+    // counted, and keeps the run that ends lower.
+    SaveIterate(kFirstRunSlot);
     RestoreIterate(kColdSlot);
+    if (start == MultiplierStart::kCold) ApplyRecalledImpulses();
     in_final_set_.clear();
     slipping_.clear();
-    loop = AfterAbandonedRun(loop, loop_.Run(*this, *solver_, warm_start, *stopping_, outer_));
+    const warmstart::OuterLoopSummary second =
+        loop_.Run(*this, *solver_, warm_start, *stopping_, outer_);
     ++summary->num_multiplier_warm_start_retries;
+    if (second.reached_violation_tolerance || second.final_violation <= loop.final_violation) {
+      loop = AfterAbandonedRun(loop, second);
+    } else {
+      RestoreIterate(kFirstRunSlot);
+      loop = AfterAbandonedRun(second, loop);
+    }
   }
   if (multiplier_warm_start_ == MultiplierWarmStart::kAll) KeepJointImpulses();
   last_solve_ = loop.last_solve;
@@ -808,15 +820,36 @@ void LinearizedProjection::ApplyCorrection(const warmstart::Vector& correction) 
   }
 }
 
-bool LinearizedProjection::StartFromPreviousMultipliers() {
+LinearizedProjection::MultiplierStart LinearizedProjection::StartFromPreviousMultipliers() {
+  if (!RecallsMultipliers()) return MultiplierStart::kNoRecall;
+  Evaluate(0);
+  const double cold_merit = merit_;
+  SaveIterate(kColdSlot);  // lambda = 0 everywhere, the handler's as well
+  if (!ApplyRecalledImpulses()) return MultiplierStart::kNoRecall;
+  // The safeguard: a start that the previous step's impulses make worse than the prediction
+  // (the scene changed: a contact that separates, a state set from outside) is undone.
+  Evaluate(0);
+  if (merit_ <= cold_merit) {
+    ++summary_->num_multiplier_warm_starts;
+    return MultiplierStart::kWarm;
+  }
+  RestoreIterate(kColdSlot);
+  ++summary_->num_rejected_multiplier_warm_starts;
+  return MultiplierStart::kCold;
+}
+
+bool LinearizedProjection::RecallsMultipliers() const {
+  const bool joints = multiplier_warm_start_ == MultiplierWarmStart::kAll &&
+                      state_->multipliers.size() > 0 &&
+                      previous_joint_multipliers_.size() == state_->multipliers.size();
+  return joints || coupled_contacts();
+}
+
+bool LinearizedProjection::ApplyRecalledImpulses() {
   RodState* state = state_;
   const bool joints = multiplier_warm_start_ == MultiplierWarmStart::kAll &&
                       state->multipliers.size() > 0 &&
                       previous_joint_multipliers_.size() == state->multipliers.size();
-  if (!joints && !coupled_contacts()) return false;
-  Evaluate(0);
-  const double cold_merit = merit_;
-  SaveIterate(kColdSlot);  // lambda = 0 everywhere, the handler's as well
   // x += M^-1 P with P the generalised impulses the recalled rows applied over the previous step
   // (sum J_k^T dlambda_k with each correction's own J), so that a settled scene starts where it
   // ended. Not J^T lambda at this prediction: dependent rows (the ground rows at both ends of a
@@ -842,16 +875,7 @@ bool LinearizedProjection::StartFromPreviousMultipliers() {
     state->positions[s] += dp.head<3>();
     ApplyRotation(dp.tail<3>(), &state->orientations[s]);
   }
-  // The safeguard: a start that the previous step's impulses make worse than the prediction
-  // (the scene changed: a contact that separates, a state set from outside) is undone.
-  Evaluate(0);
-  if (merit_ <= cold_merit) {
-    ++summary_->num_multiplier_warm_starts;
-    return true;
-  }
-  RestoreIterate(kColdSlot);
-  ++summary_->num_rejected_multiplier_warm_starts;
-  return false;
+  return true;
 }
 
 void LinearizedProjection::KeepJointImpulses() {

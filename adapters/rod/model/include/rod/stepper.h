@@ -67,8 +67,9 @@ struct StepSummary {
   /// multipliers, and those whose warm start was undone (its merit was above the cold start's).
   int num_multiplier_warm_starts = 0;
   int num_rejected_multiplier_warm_starts = 0;
-  /// Warm-started projections that did not converge and were redone from the cold start (the
-  /// counts, iterates and times above include both runs).
+  /// Projections with a recalled start that did not converge and ran again from the other start
+  /// (cold after warm, warm after an undone warm start), keeping the run that ended lower; the
+  /// counts, iterates (the abandoned run's first) and times above include both runs.
   int num_multiplier_warm_start_retries = 0;
   /// max over rows of |C + alpha_tilde lambda| at the end of the step (stretch rows m,
   /// bend-twist rows 1/m); the nonlinear XPBD residual.

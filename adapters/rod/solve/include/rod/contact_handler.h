@@ -83,9 +83,9 @@ class ContactHandler {
   }
   /// The coupled projection's saved iterates: remember the accumulated multipliers of every
   /// candidate in `slot` (0: the line search's, a rejected trial's AddToCoupledMultiplier calls
-  /// undone; 1: the best iterate of the step; 2: the cold start of a warm-started step), and
-  /// return to them.
-  static constexpr int kNumMultiplierSlots = 3;
+  /// undone; 1: the best iterate of the step; 2: the cold start of a warm-started step; 3: the
+  /// end of a first run that is run again), and return to them.
+  static constexpr int kNumMultiplierSlots = 4;
   virtual void SaveCoupledMultipliers(int slot) { (void)slot; }
   virtual void RestoreCoupledMultipliers(int slot) { (void)slot; }
   /// Coupled, at the start of a step's projection (solver.multiplier_warm_start): sets the

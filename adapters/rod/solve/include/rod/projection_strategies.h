@@ -80,8 +80,9 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   /// kAll recall the coupled contact rows' values of the previous step
   /// (ContactHandler::RecallCoupledMultipliers), kAll also the joints' (those this object ended
   /// its last projection with); the state moves by M^-1 J^T lambda. Kept only if it lowers the
-  /// merit below the cold start's, and a warm-started step that does not converge is redone from
-  /// the cold start (StepSummary::num_multiplier_warm_start_retries; both runs are counted).
+  /// merit below the cold start's, and a step that does not converge runs again from the other
+  /// start, keeping the run that ends lower (StepSummary::num_multiplier_warm_start_retries;
+  /// both runs are counted).
   void set_multiplier_warm_start(MultiplierWarmStart start) { multiplier_warm_start_ = start; }
   bool coupled_contacts() const { return coupled_ && contacts_ != nullptr; }
   const ProjectionSystem& projection_system() const { return system_; }
@@ -117,13 +118,19 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   bool SupportsBestIterate() const override { return end_at_best_ && SupportsLineSearch(); }
   void SaveBestIterate() override { SaveIterate(kBestSlot); }
   void RestoreBestIterate() override { RestoreIterate(kBestSlot); }
-  static constexpr int kLineSearchSlot = 0, kBestSlot = 1, kColdSlot = 2;
+  static constexpr int kLineSearchSlot = 0, kBestSlot = 1, kColdSlot = 2, kFirstRunSlot = 3;
   void SaveIterate(int slot);
   void RestoreIterate(int slot);
   bool AfterCorrection(int outer_iteration) override;
-  // The multiplier warm start (set_multiplier_warm_start) at the start of Project; true if the
-  // state now starts warm (the cold start is in slot kColdSlot either way).
-  bool StartFromPreviousMultipliers();
+  // The multiplier warm start (set_multiplier_warm_start) at the start of Project: kWarm if the
+  // state now starts from the recalled multipliers, kCold if the safeguard undid them, kNoRecall
+  // if there was nothing to recall. The cold start is in slot kColdSlot unless kNoRecall.
+  enum class MultiplierStart : std::uint8_t { kNoRecall, kWarm, kCold };
+  MultiplierStart StartFromPreviousMultipliers();
+  // Whether this step can recall anything (joints with a previous step, or coupled contacts).
+  bool RecallsMultipliers() const;
+  // Sets the recalled multipliers and moves the state by their impulses (false: none recalled).
+  bool ApplyRecalledImpulses();
   // kAll, at the end of Project: the joints' lambda and J^T lambda per segment.
   void KeepJointImpulses();
   // A coupled contact row: in S, or out of it at lambda = 0 (dlambda = -lambda prescribed).

@@ -201,7 +201,7 @@ void PerOuterIterationTable(const std::vector<Structure>& structures) {
       });
       std::string fill = "";
       if (const auto* cholmod = dynamic_cast<const warmstart::CholmodSolver*>(entry.solver.get())) {
-        fill = std::to_string(static_cast<long long>(cholmod->factor_nonzeros()));
+        fill = std::to_string(static_cast<long long>(cholmod->factorization()->factor_nonzeros));
       }
       std::printf("| %s | %d | %d | %s | %.0f | %.0f | %.3f | %s | %s |\n", structure.name.c_str(), n,
                   linearized->model.num_joints(), entry.name.c_str(), 1e6 * assemble, 1e6 * solve,
@@ -305,7 +305,7 @@ FactorMemory MeasureFactorMemory(const Structure& structure) {
     warmstart::CholmodSolver cholmod;
     cholmod.Solve(system, linearized->rhs, criteria, &x);
     memory.solver = cholmod.Name();
-    memory.factor_nonzeros = cholmod.factor_nonzeros();
+    memory.factor_nonzeros = cholmod.factorization()->factor_nonzeros;
     memory.bytes = memory.factor_nonzeros * (8.0 + 4.0) + 6.0 * 4.0 * system.rows();
   }
   return memory;
@@ -400,9 +400,8 @@ void BlockCholeskyTable(const std::vector<Structure>& nets, int num_steps) {
     for (Entry& entry : entries) {
       auto* block = dynamic_cast<warmstart::BlockCholeskySolver*>(entry.solver.get());
       auto* cholmod = dynamic_cast<warmstart::CholmodSolver*>(entry.solver.get());
-      auto factorization_seconds = [&] {
-        return block != nullptr ? block->factorization_seconds() : cholmod->factorization_seconds();
-      };
+      const warmstart::FactorizationStatistics& counters = *entry.solver->factorization();
+      auto factorization_seconds = [&] { return counters.factorization_seconds; };
       warmstart::Vector x = warmstart::Vector::Zero(linearized->rhs.size());
       warmstart::SolveSummary summary;
       std::vector<double> factorizations, calls;
@@ -419,11 +418,10 @@ void BlockCholeskyTable(const std::vector<Structure>& nets, int num_steps) {
       std::sort(factorizations.begin(), factorizations.end());
       std::sort(calls.begin(), calls.end());
       Row row;
-      row.analysis_ms =
-          1e3 * (block != nullptr ? block->analysis_seconds() : cholmod->analysis_seconds());
+      row.analysis_ms = 1e3 * counters.analysis_seconds;
       row.factorization_ms = 1e3 * factorizations[factorizations.size() / 2];
       row.call_ms = 1e3 * calls[calls.size() / 2];
-      row.nonzeros = block != nullptr ? block->factor_nonzeros() : cholmod->factor_nonzeros();
+      row.nonzeros = counters.factor_nonzeros;
       row.bytes = static_cast<double>(block != nullptr ? block->FactorizationBytes()
                                                        : cholmod->FactorizationBytes());
       row.x = x;
@@ -463,9 +461,9 @@ void BlockCholeskyTable(const std::vector<Structure>& nets, int num_steps) {
     std::printf("| %s | %d | %s | %.1f | %.1f | %d | %.1f |%s\n", largest.name.c_str(),
                 model.num_segments(), simulator->SolverName().c_str(),
                 1e3 * run.seconds / num_steps, static_cast<double>(run.outer) / num_steps,
-                statistics.num_factorizations,
-                statistics.num_factorizations > 0
-                    ? 1e3 * statistics.factorization_seconds / statistics.num_factorizations
+                statistics.num_numeric_factorizations,
+                statistics.num_numeric_factorizations > 0
+                    ? 1e3 * statistics.factorization_seconds / statistics.num_numeric_factorizations
                     : 0.0,
                 run.UnconvergedNote().c_str());
     std::fflush(stdout);

@@ -362,13 +362,13 @@ void BindSolvers(py::module_& module) {
            py::kw_only(), py::arg("factorization") = "simplicial",
            py::arg("reuse_symbolic_analysis") = true)
       .def_property_readonly("num_symbolic_analyses", [](CholmodHandle& s) {
-        return static_cast<warmstart::CholmodSolver&>(*s.solver).num_symbolic_analyses();
+        return s.solver->factorization()->num_symbolic_analyses;
       })
       .def_property_readonly("num_numeric_factorizations", [](CholmodHandle& s) {
-        return static_cast<warmstart::CholmodSolver&>(*s.solver).num_numeric_factorizations();
+        return s.solver->factorization()->num_numeric_factorizations;
       })
       .def_property_readonly("num_reused_factorizations", [](CholmodHandle& s) {
-        return static_cast<warmstart::CholmodSolver&>(*s.solver).num_reused_factorizations();
+        return s.solver->factorization()->num_reused_factorizations;
       });
 
   module.def("preconditioners", [] {

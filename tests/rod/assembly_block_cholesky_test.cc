@@ -94,12 +94,12 @@ TEST(AssemblyBlockCholeskyTest, EqualsCholmodOnTheSystemsOfANetAChainAndATree) {
       EXPECT_LE((x_block - x_cholmod).norm(), kRelativeAgreement * x_cholmod.norm())
           << "step " << step;
     }
-    EXPECT_EQ(block.num_symbolic_analyses(), 1);
-    EXPECT_EQ(block.num_numeric_factorizations(), 3);
+    EXPECT_EQ(block.factorization()->num_symbolic_analyses, 1);
+    EXPECT_EQ(block.factorization()->num_numeric_factorizations, 3);
     // The blocks represent at least the scalar factor's entries (both orderings are AMD's,
     // of the block graph and of the scalar graph, and find about the same fill).
-    EXPECT_GT(block.factor_nonzeros(), 0.5 * cholmod.factor_nonzeros());
-    EXPECT_LT(block.factor_nonzeros(), 2.0 * cholmod.factor_nonzeros());
+    EXPECT_GT(block.factorization()->factor_nonzeros, 0.5 * cholmod.factorization()->factor_nonzeros);
+    EXPECT_LT(block.factorization()->factor_nonzeros, 2.0 * cholmod.factorization()->factor_nonzeros);
   }
 }
 
@@ -131,7 +131,7 @@ TEST(AssemblyBlockCholeskyTest, ANetStepsLikeCholmodEveryStep) {
   FactorizationStatistics statistics;
   ASSERT_TRUE(direct->Factorization(&statistics));
   EXPECT_EQ(statistics.num_symbolic_analyses, 1);
-  EXPECT_GE(statistics.num_factorizations, 10);
+  EXPECT_GE(statistics.num_numeric_factorizations, 10);
   EXPECT_GT(statistics.factor_nonzeros, 0.0);
 }
 

@@ -235,7 +235,7 @@ TEST(AssemblyTest, LoopsAreNotLoopFreeAndDirectPicksTheBlockCholesky) {
   FactorizationStatistics statistics;
   ASSERT_TRUE(square->simulator->Factorization(&statistics));
   EXPECT_EQ(statistics.num_symbolic_analyses, 1);
-  EXPECT_GE(statistics.num_factorizations, 20);
+  EXPECT_GE(statistics.num_numeric_factorizations, 20);
   EXPECT_GE(statistics.factor_nonzeros, 6.0 * 6.0 * square->model.num_joints() / 2);
   EXPECT_GT(statistics.factorization_seconds, 0.0);
   // The tree solver reports none (it is not a sparse factorisation).

@@ -964,9 +964,9 @@ TEST(CoupledContactTest, RowsLeavingTheActiveSetKeepTheSymbolicAnalysis) {
   FactorizationStatistics statistics;
   ASSERT_TRUE(simulation->simulator->Factorization(&statistics));
   RecordProperty("symbolic_analyses", statistics.num_symbolic_analyses);
-  RecordProperty("factorizations", statistics.num_factorizations);
-  EXPECT_GT(statistics.num_factorizations, 0);
-  EXPECT_LE(2 * statistics.num_symbolic_analyses, statistics.num_factorizations);
+  RecordProperty("factorizations", statistics.num_numeric_factorizations);
+  EXPECT_GT(statistics.num_numeric_factorizations, 0);
+  EXPECT_LE(2 * statistics.num_symbolic_analyses, statistics.num_numeric_factorizations);
 }
 
 // ---- Warm-started multipliers (solver.multiplier_warm_start). ----

@@ -73,7 +73,7 @@ TEST(BlockCholeskySolverTest, EqualsCholmodOnRigidBodyLoopsUnderEveryPartition) 
     ASSERT_TRUE(summary.IsConverged()) << summary.BriefReport();
     EXPECT_EQ(summary.solver, "block_cholesky");
     EXPECT_LE((x - reference).norm(), kAgreement * reference.norm());
-    EXPECT_GT(solver.factor_nonzeros(), 0.0);
+    EXPECT_GT(solver.factorization()->factor_nonzeros, 0.0);
   }
   // A layout of 1-, 6- and 8-row blocks (the 8-row ones split into 6 + 2), cutting across the
   // matrix's own 6x6 blocks.
@@ -96,30 +96,30 @@ TEST(BlockCholeskySolverTest, SymbolicAnalysisIsReusedWhileThePatternRepeats) {
     ASSERT_TRUE(solver.Solve(op, rhs, kDirect, &x).IsConverged());
     EXPECT_LE((x - SolveWithCholmod(op, rhs)).norm(), kAgreement * x.norm());
   }
-  EXPECT_EQ(solver.num_symbolic_analyses(), 1);
-  EXPECT_EQ(solver.num_numeric_factorizations(), 5);
-  EXPECT_EQ(solver.num_reused_factorizations(), 0);
+  EXPECT_EQ(solver.factorization()->num_symbolic_analyses, 1);
+  EXPECT_EQ(solver.factorization()->num_numeric_factorizations, 5);
+  EXPECT_EQ(solver.factorization()->num_reused_factorizations, 0);
   // The same matrix again (only the right-hand side changes): no factorisation.
   SparseMatrixOperator op(matrix);
   ASSERT_TRUE(solver.Solve(op, Vector(2.0 * rhs), kDirect, &x).IsConverged());
-  EXPECT_EQ(solver.num_numeric_factorizations(), 5);
-  EXPECT_EQ(solver.num_reused_factorizations(), 1);
-  EXPECT_GT(solver.analysis_seconds(), 0.0);
-  EXPECT_GT(solver.factorization_seconds(), 0.0);
+  EXPECT_EQ(solver.factorization()->num_numeric_factorizations, 5);
+  EXPECT_EQ(solver.factorization()->num_reused_factorizations, 1);
+  EXPECT_GT(solver.factorization()->analysis_seconds, 0.0);
+  EXPECT_GT(solver.factorization()->factorization_seconds, 0.0);
   EXPECT_GT(solver.FactorizationBytes(), 0u);
 
   // Another pattern, and the same pattern under another partition: new analyses.
   const SparseMatrix other = testing::MakeRigidBodyChainSystem({.num_joints = 41});
   SparseMatrixOperator other_op(other);
   ASSERT_TRUE(solver.Solve(other_op, Vector::Ones(other.rows()), kDirect, &x).IsConverged());
-  EXPECT_EQ(solver.num_symbolic_analyses(), 2);
+  EXPECT_EQ(solver.factorization()->num_symbolic_analyses, 2);
   const LayoutOperator repartitioned(other, MakeLayout(static_cast<int>(other.rows()), {3}));
   ASSERT_TRUE(solver.Solve(repartitioned, Vector::Ones(other.rows()), kDirect, &x).IsConverged());
-  EXPECT_EQ(solver.num_symbolic_analyses(), 3);
+  EXPECT_EQ(solver.factorization()->num_symbolic_analyses, 3);
 
   BlockCholeskySolver no_reuse({.reuse_symbolic_analysis = false});
   for (int k = 0; k < 2; ++k) ASSERT_TRUE(no_reuse.Solve(op, rhs, kDirect, &x).IsConverged());
-  EXPECT_EQ(no_reuse.num_symbolic_analyses(), 2);
+  EXPECT_EQ(no_reuse.factorization()->num_symbolic_analyses, 2);
 }
 
 TEST(BlockCholeskySolverTest, NonPositiveDefinitePivotIsRefusedNamingTheBlock) {
@@ -147,7 +147,7 @@ TEST(BlockCholeskySolverTest, NonPositiveDefinitePivotIsRefusedNamingTheBlock) {
   // A failed factorisation is never reused: the same matrix fails again.
   summary = solver.Solve(pairs, rhs, kDirect, &x);
   EXPECT_EQ(summary.termination_type, TerminationType::kNumericalFailure);
-  EXPECT_EQ(solver.num_reused_factorizations(), 0);
+  EXPECT_EQ(solver.factorization()->num_reused_factorizations, 0);
 }
 
 TEST(BlockCholeskySolverTest, BadOptionsLayoutsAndNonFiniteEntriesAreRefused) {

@@ -28,13 +28,13 @@ TEST(CholmodSolverTest, SymbolicAnalysisIsReusedWhileThePatternRepeats) {
     SparseMatrixOperator op(matrix);
     ASSERT_TRUE(solver.Solve(op, rhs, kDirect, &x).IsConverged());
   }
-  EXPECT_EQ(solver.num_symbolic_analyses(), 1);
-  EXPECT_EQ(solver.num_numeric_factorizations(), 10);
+  EXPECT_EQ(solver.factorization()->num_symbolic_analyses, 1);
+  EXPECT_EQ(solver.factorization()->num_numeric_factorizations, 10);
 
   const SparseMatrix other = testing::MakeRigidBodyChainSystem({.num_joints = 41});
   SparseMatrixOperator other_op(other);
   ASSERT_TRUE(solver.Solve(other_op, Vector::Ones(other.rows()), kDirect, &x).IsConverged());
-  EXPECT_EQ(solver.num_symbolic_analyses(), 2);
+  EXPECT_EQ(solver.factorization()->num_symbolic_analyses, 2);
 }
 
 TEST(CholmodSolverTest, EveryOrderingSolvesAndReportsItsFillAndTime) {
@@ -46,13 +46,13 @@ TEST(CholmodSolverTest, EveryOrderingSolvesAndReportsItsFillAndTime) {
     CholmodOptions options;
     options.ordering = ordering;
     CholmodSolver solver(options);
-    EXPECT_EQ(solver.factor_nonzeros(), -1);
+    EXPECT_EQ(solver.factorization()->factor_nonzeros, -1);
     Vector x;
     ASSERT_TRUE(solver.Solve(op, Vector::Ones(60), kDirect, &x).IsConverged()) << solver.Name();
     // L holds at least the lower triangle of the matrix, at most a dense one.
-    EXPECT_GE(solver.factor_nonzeros(), (problem.matrix.nonZeros() + 60) / 2.0);
-    EXPECT_LE(solver.factor_nonzeros(), 60.0 * 61.0 / 2.0);
-    EXPECT_GT(solver.factorization_seconds(), 0.0);
+    EXPECT_GE(solver.factorization()->factor_nonzeros, (problem.matrix.nonZeros() + 60) / 2.0);
+    EXPECT_LE(solver.factorization()->factor_nonzeros, 60.0 * 61.0 / 2.0);
+    EXPECT_GT(solver.factorization()->factorization_seconds, 0.0);
     if (reference.size() == 0) reference = x;
     EXPECT_LE((x - reference).norm(), kFactorizationAgreement * reference.norm()) << solver.Name();
   }
@@ -76,12 +76,12 @@ TEST(CholmodSolverTest, SameSizeWithAnotherPatternGetsANewAnalysis) {
   ASSERT_TRUE(solver.Solve(op_b, Vector::Ones(50), kDirect, &x).IsConverged());
   // b's solution must be b's, which a stale analysis of a's pattern would not give.
   EXPECT_LE((Vector::Ones(50) - b.matrix * x).norm(), 1e-8 * std::sqrt(50.0));
-  EXPECT_EQ(solver.num_symbolic_analyses(), 2);
+  EXPECT_EQ(solver.factorization()->num_symbolic_analyses, 2);
   CholmodSolver no_reuse({.reuse_symbolic_analysis = false});
   for (int k = 0; k < 3; ++k) {
     ASSERT_TRUE(no_reuse.Solve(op_a, Vector::Ones(50), kDirect, &x).IsConverged());
   }
-  EXPECT_EQ(no_reuse.num_symbolic_analyses(), 3);
+  EXPECT_EQ(no_reuse.factorization()->num_symbolic_analyses, 3);
 }
 
 TEST(CholmodSolverTest, TheSameMatrixAgainReusesItsFactorization) {
@@ -92,8 +92,8 @@ TEST(CholmodSolverTest, TheSameMatrixAgainReusesItsFactorization) {
   Vector x;
   ASSERT_TRUE(solver.Solve(op, b1, kDirect, &x).IsConverged());
   ASSERT_TRUE(solver.Solve(op, b2, kDirect, &x).IsConverged());
-  EXPECT_EQ(solver.num_numeric_factorizations(), 1);
-  EXPECT_EQ(solver.num_reused_factorizations(), 1);
+  EXPECT_EQ(solver.factorization()->num_numeric_factorizations, 1);
+  EXPECT_EQ(solver.factorization()->num_reused_factorizations, 1);
   EXPECT_LE((b2 - problem.matrix * x).norm(), 1e-8 * b2.norm());
 
   // The same pattern with one value changed (the diagonal stays dominant): factorised again, and
@@ -102,14 +102,14 @@ TEST(CholmodSolverTest, TheSameMatrixAgainReusesItsFactorization) {
   changed.coeffRef(7, 7) *= 3.0;
   SparseMatrixOperator changed_op(changed);
   ASSERT_TRUE(solver.Solve(changed_op, b2, kDirect, &x).IsConverged());
-  EXPECT_EQ(solver.num_numeric_factorizations(), 2);
-  EXPECT_EQ(solver.num_symbolic_analyses(), 1);
+  EXPECT_EQ(solver.factorization()->num_numeric_factorizations, 2);
+  EXPECT_EQ(solver.factorization()->num_symbolic_analyses, 1);
   EXPECT_LE((b2 - changed * x).norm(), 1e-8 * b2.norm());
 
   CholmodSolver no_reuse({.reuse_factorization = false});
   for (int k = 0; k < 3; ++k) ASSERT_TRUE(no_reuse.Solve(op, b1, kDirect, &x).IsConverged());
-  EXPECT_EQ(no_reuse.num_numeric_factorizations(), 3);
-  EXPECT_EQ(no_reuse.num_reused_factorizations(), 0);
+  EXPECT_EQ(no_reuse.factorization()->num_numeric_factorizations, 3);
+  EXPECT_EQ(no_reuse.factorization()->num_reused_factorizations, 0);
 }
 
 TEST(CholmodSolverTest, AFailedFactorizationIsNeverReused) {
@@ -125,8 +125,8 @@ TEST(CholmodSolverTest, AFailedFactorizationIsNeverReused) {
               TerminationType::kNumericalFailure);
   }
   ASSERT_TRUE(solver.Solve(good_op, Vector::Ones(30), kDirect, &x).IsConverged());
-  EXPECT_EQ(solver.num_reused_factorizations(), 0);
-  EXPECT_EQ(solver.num_numeric_factorizations(), 4);
+  EXPECT_EQ(solver.factorization()->num_reused_factorizations, 0);
+  EXPECT_EQ(solver.factorization()->num_numeric_factorizations, 4);
   EXPECT_LE((Vector::Ones(30) - good.matrix * x).norm(), 1e-8 * std::sqrt(30.0));
 }
 

@@ -82,13 +82,8 @@ struct BlockCholeskySolver::Impl {
   Vector residual, correction, solution;
   std::vector<double> factored_values;  // values of the factorised matrix (reuse), or empty
   bool factor_valid = false;
-  int num_symbolic_analyses = 0;
-  int num_numeric_factorizations = 0;
-  int num_reused_factorizations = 0;
-  double factor_nonzeros = -1;
+  FactorizationStatistics statistics;
   double factor_blocks = -1;
-  double factorization_seconds = 0;
-  double analysis_seconds = 0;
 
   int num_blocks() const { return static_cast<int>(offsets.size()) - 1; }
   int size_of(int block) const { return offsets[block + 1] - offsets[block]; }
@@ -348,7 +343,7 @@ bool BlockCholeskySolver::Impl::Analyze(const SparseMatrix& matrix, std::string*
       nonzeros += column_size * size_of(permutation[row_index[q]]);
     }
   }
-  factor_nonzeros = nonzeros;
+  statistics.factor_nonzeros = nonzeros;
   factor_blocks = static_cast<double>(row_index.size());
   analysed = true;
   return true;
@@ -452,17 +447,10 @@ SolverRequirements BlockCholeskySolver::requirements() const {
   return requirements;
 }
 
-int BlockCholeskySolver::num_symbolic_analyses() const { return impl_->num_symbolic_analyses; }
-int BlockCholeskySolver::num_numeric_factorizations() const {
-  return impl_->num_numeric_factorizations;
+const FactorizationStatistics* BlockCholeskySolver::factorization() const {
+  return &impl_->statistics;
 }
-int BlockCholeskySolver::num_reused_factorizations() const {
-  return impl_->num_reused_factorizations;
-}
-double BlockCholeskySolver::factor_nonzeros() const { return impl_->factor_nonzeros; }
 double BlockCholeskySolver::factor_blocks() const { return impl_->factor_blocks; }
-double BlockCholeskySolver::factorization_seconds() const { return impl_->factorization_seconds; }
-double BlockCholeskySolver::analysis_seconds() const { return impl_->analysis_seconds; }
 
 std::size_t BlockCholeskySolver::FactorizationBytes() const {
   const Impl& impl = *impl_;
@@ -504,13 +492,13 @@ void BlockCholeskySolver::DoSolve(const LinearOperator& op, const Vector& rhs,
     impl.from_layout = layout != nullptr;
     internal::Stopwatch analysis_clock;
     const bool analysed = impl.Analyze(*matrix, &error);
-    impl.analysis_seconds += analysis_clock.ElapsedSeconds();
+    impl.statistics.analysis_seconds += analysis_clock.ElapsedSeconds();
     if (!analysed) {
       impl.pattern.Clear();
       return finish(TerminationType::kNumericalFailure, error, 0);
     }
     impl.pattern.Store(*matrix);
-    ++impl.num_symbolic_analyses;
+    ++impl.statistics.num_symbolic_analyses;
   }
 
   const double* values = matrix->valuePtr();
@@ -518,13 +506,13 @@ void BlockCholeskySolver::DoSolve(const LinearOperator& op, const Vector& rhs,
   if (options_.reuse_factorization && impl.factor_valid &&
       impl.factored_values.size() == num_values &&
       std::equal(values, values + num_values, impl.factored_values.begin())) {
-    ++impl.num_reused_factorizations;
+    ++impl.statistics.num_reused_factorizations;
   } else {
     int failed_block = -1;
     internal::Stopwatch factorization_clock;
     const bool factorized = impl.Factorize(*matrix, &failed_block);
-    impl.factorization_seconds += factorization_clock.ElapsedSeconds();
-    ++impl.num_numeric_factorizations;
+    impl.statistics.factorization_seconds += factorization_clock.ElapsedSeconds();
+    ++impl.statistics.num_numeric_factorizations;
     if (!factorized) {
       std::ostringstream out;
       out << "matrix is not positive definite: the pivot of block " << failed_block << " (rows "

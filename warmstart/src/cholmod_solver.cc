@@ -26,12 +26,7 @@ struct CholmodSolver::Impl {
   cholmod_dense* workspace_y = nullptr;
   cholmod_dense* workspace_e = nullptr;
   internal::SparsityPattern pattern;
-  int num_symbolic_analyses = 0;
-  int num_numeric_factorizations = 0;
-  int num_reused_factorizations = 0;
-  double factor_nonzeros = -1;
-  double factorization_seconds = 0;
-  double analysis_seconds = 0;
+  FactorizationStatistics statistics;
   // The values of the matrix `factor` holds (empty when it holds none or reuse is off).
   std::vector<double> factored_values;
   Vector solution_vector, residual, correction;
@@ -93,17 +88,9 @@ SolverRequirements CholmodSolver::requirements() const {
   return requirements;
 }
 
-int CholmodSolver::num_symbolic_analyses() const { return impl_->num_symbolic_analyses; }
-int CholmodSolver::num_numeric_factorizations() const {
-  return impl_->num_numeric_factorizations;
+const FactorizationStatistics* CholmodSolver::factorization() const {
+  return &impl_->statistics;
 }
-int CholmodSolver::num_reused_factorizations() const { return impl_->num_reused_factorizations; }
-
-double CholmodSolver::factor_nonzeros() const { return impl_->factor_nonzeros; }
-
-double CholmodSolver::factorization_seconds() const { return impl_->factorization_seconds; }
-
-double CholmodSolver::analysis_seconds() const { return impl_->analysis_seconds; }
 
 std::size_t CholmodSolver::FactorizationBytes() const {
   const cholmod_factor* factor = impl_->factor;
@@ -127,9 +114,9 @@ bool CholmodSolver::Impl::Factorize(cholmod_sparse* view, std::string* error) {
   factored_values.clear();  // whatever happens, the factor no longer holds them
   const auto factorize_start = std::chrono::steady_clock::now();
   cholmod_factorize(view, factor, &common);
-  factorization_seconds +=
+  statistics.factorization_seconds +=
       std::chrono::duration<double>(std::chrono::steady_clock::now() - factorize_start).count();
-  ++num_numeric_factorizations;
+  ++statistics.num_numeric_factorizations;
   // A simplicial LDL' factorisation succeeds on indefinite matrices (D has negative entries);
   // an SPD solver must refuse them, so D is checked here (the first entry of each column of L).
   if (common.status >= CHOLMOD_OK && !factor->is_super && !factor->is_ll) {
@@ -202,14 +189,14 @@ void CholmodSolver::DoSolve(const LinearOperator& op, const Vector& rhs, const S
     impl_->factored_values.clear();
     const auto analysis_start = std::chrono::steady_clock::now();
     impl_->factor = cholmod_analyze(&view, &common);
-    impl_->analysis_seconds +=
+    impl_->statistics.analysis_seconds +=
         std::chrono::duration<double>(std::chrono::steady_clock::now() - analysis_start).count();
     if (impl_->factor == nullptr) {
       return finish(TerminationType::kNumericalFailure, "cholmod_analyze failed", 0);
     }
     impl_->pattern.Store(*matrix);
-    ++impl_->num_symbolic_analyses;
-    impl_->factor_nonzeros = common.lnz;
+    ++impl_->statistics.num_symbolic_analyses;
+    impl_->statistics.factor_nonzeros = common.lnz;
   }
   // The same pattern with bitwise the same values as the factor's (only the right-hand side
   // changed): the factor is still exact, and comparing nnz(A) values costs far less than
@@ -218,7 +205,7 @@ void CholmodSolver::DoSolve(const LinearOperator& op, const Vector& rhs, const S
   const auto num_values = static_cast<std::size_t>(matrix->nonZeros());
   if (options_.reuse_factorization && impl_->factored_values.size() == num_values &&
       std::equal(values, values + num_values, impl_->factored_values.begin())) {
-    ++impl_->num_reused_factorizations;
+    ++impl_->statistics.num_reused_factorizations;
   } else {
     std::string error;
     if (!impl_->Factorize(&view, &error)) {

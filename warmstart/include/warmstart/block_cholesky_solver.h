@@ -62,21 +62,11 @@ class BlockCholeskySolver final : public LinearSolver {
   /// Entries, SPD; ignores the guess; no bounds.
   SolverRequirements requirements() const override;
 
-  /// How many symbolic analyses were run (1 for a simulation whose pattern never changes).
-  int num_symbolic_analyses() const;
-  /// How many numeric factorisations were run.
-  int num_numeric_factorizations() const;
-  /// How many solves reused the last factorisation (the same matrix again).
-  int num_reused_factorizations() const;
-  /// Scalar entries of L that the stored blocks represent (lower triangle with the diagonal,
-  /// padding excluded; comparable to CholmodSolver::factor_nonzeros), -1 before the first analysis.
-  double factor_nonzeros() const;
+  /// Its counters; factor_nonzeros counts the scalar entries of L the stored blocks represent
+  /// (lower triangle with the diagonal, padding excluded; comparable to CHOLMOD's).
+  const FactorizationStatistics* factorization() const override;
   /// Off-diagonal plus diagonal blocks of L, -1 before the first analysis.
   double factor_blocks() const;
-  /// Wall time of all numeric factorisations so far, s (the analyses not included).
-  double factorization_seconds() const;
-  /// Wall time of all symbolic analyses so far, s.
-  double analysis_seconds() const;
   /// Bytes held between solves: the 6x6 blocks of L (288 bytes each), their row indices and
   /// column pointers, the permutation, the CSR-to-block map (two ints per upper entry), the
   /// factorisation's integer workspace and the solve's padded vector. 0 before the first solve.

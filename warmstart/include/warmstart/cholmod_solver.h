@@ -53,19 +53,7 @@ class CholmodSolver final : public LinearSolver {
   /// Entries, SPD; ignores the guess; no bounds.
   SolverRequirements requirements() const override;
 
-  /// How many symbolic analyses were run (1 for a simulation whose pattern never changes).
-  int num_symbolic_analyses() const;
-  /// How many numeric factorisations were run.
-  int num_numeric_factorizations() const;
-  /// How many solves reused the last factorisation (the same matrix again).
-  int num_reused_factorizations() const;
-  /// Entries of the factor L of the last symbolic analysis (its fill under the fill-reducing
-  /// ordering), -1 before the first.
-  double factor_nonzeros() const;
-  /// Wall time of all numeric factorisations so far, s (the analyses not included).
-  double factorization_seconds() const;
-  /// Wall time of all symbolic analyses so far, s.
-  double analysis_seconds() const;
+  const FactorizationStatistics* factorization() const override;
   /// Bytes of the factor held between solves: simplicial, nnz(L) values and row indices plus
   /// per column its pointer, count and links; supernodal, the supernodes' values (xsize), row
   /// indices (ssize) and per-supernode pointers; both, the permutation and column counts. 0

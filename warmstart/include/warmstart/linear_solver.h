@@ -61,6 +61,18 @@ struct SolverRequirements {
   bool needs_loop_free_blocks = false;
 };
 
+/// What a factorising (direct) solver has done over its lifetime (LinearSolver::factorization).
+struct FactorizationStatistics {
+  int num_symbolic_analyses = 0;      ///< 1 for a sequence whose pattern never changes.
+  int num_numeric_factorizations = 0;
+  int num_reused_factorizations = 0;  ///< Solves that reused the last factor (the same matrix).
+  /// Entries of the factor L at the last analysis (its fill under the fill-reducing ordering),
+  /// -1 before the first.
+  double factor_nonzeros = -1;
+  double factorization_seconds = 0;  ///< Wall time of all numeric factorisations, s.
+  double analysis_seconds = 0;       ///< Wall time of all symbolic analyses, s.
+};
+
 class LinearSolver {
  public:
   virtual ~LinearSolver() = default;
@@ -74,6 +86,8 @@ class LinearSolver {
   /// Short name with the essential options, e.g. "conjugate_gradient(jacobi)".
   virtual std::string Name() const = 0;
   virtual SolverRequirements requirements() const = 0;
+  /// A factorising solver's counters (CHOLMOD, the block Cholesky); nullptr for the others.
+  virtual const FactorizationStatistics* factorization() const { return nullptr; }
 
  protected:
   /// The solve itself, called by Solve after every check passed, with rhs_norm > 0, rows() > 0,

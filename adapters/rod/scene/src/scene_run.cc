@@ -164,7 +164,7 @@ Json FactorizationJson(SceneStepper& stepper) {
   if (stepper.xpbd() == nullptr || !stepper.xpbd()->Factorization(&statistics)) return nullptr;
   return {{"factor_nonzeros", statistics.factor_nonzeros},
           {"symbolic_analyses", statistics.num_symbolic_analyses},
-          {"factorizations", statistics.num_factorizations},
+          {"factorizations", statistics.num_numeric_factorizations},
           {"reused_factorizations", statistics.num_reused_factorizations},
           {"seconds", statistics.factorization_seconds},
           {"analysis_seconds", statistics.analysis_seconds}};

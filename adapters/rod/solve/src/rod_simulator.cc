@@ -91,6 +91,10 @@ class StructureDispatchSolver final : public warmstart::LinearSolver {
     requirements.uses_initial_guess = false;
     return requirements;
   }
+  /// The general solver's (the chain and tree solvers factorise without fill or analysis).
+  const warmstart::FactorizationStatistics* factorization() const override {
+    return general_->factorization();
+  }
 
  protected:
   void DoSolve(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
@@ -110,9 +114,6 @@ class StructureDispatchSolver final : public warmstart::LinearSolver {
     }
     *summary = solver->Solve(op, rhs, criteria, x, bounds);
   }
-
- public:
-  const warmstart::LinearSolver& general() const { return *general_; }
 
  private:
   bool with_tree_ = false;
@@ -301,28 +302,11 @@ const warmstart::SolveSummary& RodSimulator::last_solve_summary() const {
 }
 
 bool RodSimulator::Factorization(FactorizationStatistics* statistics) const {
-  const warmstart::LinearSolver* solver = linear_solver_;
-  if (const auto* dispatch = dynamic_cast<const StructureDispatchSolver*>(linear_solver_)) {
-    solver = &dispatch->general();
-  }
-  // The block Cholesky and CHOLMOD count the same things under the same names.
-  auto fill = [statistics](const auto& factorizing) {
-    if (factorizing.num_numeric_factorizations() == 0) return false;
-    statistics->factor_nonzeros = factorizing.factor_nonzeros();
-    statistics->num_symbolic_analyses = factorizing.num_symbolic_analyses();
-    statistics->num_factorizations = factorizing.num_numeric_factorizations();
-    statistics->num_reused_factorizations = factorizing.num_reused_factorizations();
-    statistics->factorization_seconds = factorizing.factorization_seconds();
-    statistics->analysis_seconds = factorizing.analysis_seconds();
-    return true;
-  };
-  if (const auto* block = dynamic_cast<const warmstart::BlockCholeskySolver*>(solver)) {
-    return fill(*block);
-  }
-  if (const auto* cholmod = dynamic_cast<const warmstart::CholmodSolver*>(solver)) {
-    return fill(*cholmod);
-  }
-  return false;
+  const warmstart::FactorizationStatistics* counters =
+      linear_solver_ != nullptr ? linear_solver_->factorization() : nullptr;
+  if (counters == nullptr || counters->num_numeric_factorizations == 0) return false;
+  *statistics = *counters;
+  return true;
 }
 
 void RodSimulator::UpdateVelocities(double h, RodState* state) const {

@@ -67,14 +67,8 @@ class LinearizedProjection;
 /// What a sparse factorisation of the projection systems cost (the block Cholesky: the
 /// assemblies with loops; CHOLMOD: the coupled contact rows, or type cholmod): the fill of L under its fill-reducing ordering and the
 /// numeric factorisations' time. Symbolic analyses run once per structure.
-struct FactorizationStatistics {
-  double factor_nonzeros = -1;      ///< nnz(L) of the last analysis.
-  int num_symbolic_analyses = 0;
-  int num_factorizations = 0;
-  int num_reused_factorizations = 0;  ///< re-solves with the same matrix (no factorisation)
-  double factorization_seconds = 0;  ///< s, all numeric factorisations.
-  double analysis_seconds = 0;       ///< s, all symbolic analyses.
-};
+/// A factorising projection solver's counters (warmstart::LinearSolver::factorization).
+using FactorizationStatistics = warmstart::FactorizationStatistics;
 
 class RodSimulator final : public Stepper {
  public:

@@ -82,6 +82,28 @@ def test_the_deflated_solver_steps_bit_for_bit_as_rodsim(tmp_path, scene, steps)
     assert summary["failed_solves"] == 0
 
 
+def test_warm_started_multipliers_step_bit_for_bit_as_rodsim_and_report_their_starts(tmp_path):
+    # solver.multiplier_warm_start from Python: the same steps as rodsim's flag, and the step
+    # summaries count the starts the run summary counts.
+    steps = 40
+    trajectory, summary = rodsim_run(tmp_path, SCENES / "helix_on_ground.json", steps,
+                                     "--multiplier-warm-start", "all")
+    sim = ws.rod.Simulator(SCENES / "helix_on_ground.json",
+                           {"steps": steps, "solver.multiplier_warm_start": "all"})
+    step_summaries = [sim.step() for _ in range(steps)]
+    positions, _ = frame_arrays(trajectory["frames"][-1])
+    assert np.array_equal(sim.positions, positions)
+    convergence = summary["convergence"]
+    assert sum(s.num_multiplier_warm_starts for s in step_summaries) == \
+        convergence["multiplier_warm_starts"] > 0
+    assert sum(s.num_rejected_multiplier_warm_starts for s in step_summaries) == \
+        convergence["rejected_multiplier_warm_starts"]
+    assert sum(s.num_multiplier_warm_start_retries for s in step_summaries) == \
+        convergence["multiplier_warm_start_retries"]
+    with pytest.raises(ValueError, match="solver.multiplier_warm_start"):
+        ws.rod.Simulator(SCENES / "bending_rod.json", {"solver.multiplier_warm_start": "contacts"})
+
+
 def test_state_arrays_are_read_only_views_that_follow_the_state():
     sim = ws.rod.Simulator(SCENES / "bending_rod.json")
     positions, multipliers = sim.positions, sim.multipliers

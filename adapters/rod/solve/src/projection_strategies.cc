@@ -838,18 +838,18 @@ LinearizedProjection::MultiplierStart LinearizedProjection::StartFromPreviousMul
   return MultiplierStart::kCold;
 }
 
+bool LinearizedProjection::RecallsJointMultipliers() const {
+  return multiplier_warm_start_ == MultiplierWarmStart::kAll && state_->multipliers.size() > 0 &&
+         previous_joint_multipliers_.size() == state_->multipliers.size();
+}
+
 bool LinearizedProjection::RecallsMultipliers() const {
-  const bool joints = multiplier_warm_start_ == MultiplierWarmStart::kAll &&
-                      state_->multipliers.size() > 0 &&
-                      previous_joint_multipliers_.size() == state_->multipliers.size();
-  return joints || coupled_contacts();
+  return RecallsJointMultipliers() || coupled_contacts();
 }
 
 bool LinearizedProjection::ApplyRecalledImpulses() {
   RodState* state = state_;
-  const bool joints = multiplier_warm_start_ == MultiplierWarmStart::kAll &&
-                      state->multipliers.size() > 0 &&
-                      previous_joint_multipliers_.size() == state->multipliers.size();
+  const bool joints = RecallsJointMultipliers();
   // x += M^-1 P with P the generalised impulses the recalled rows applied over the previous step
   // (sum J_k^T dlambda_k with each correction's own J), so that a settled scene starts where it
   // ended. Not J^T lambda at this prediction: dependent rows (the ground rows at both ends of a

@@ -127,8 +127,10 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   // if there was nothing to recall. The cold start is in slot kColdSlot unless kNoRecall.
   enum class MultiplierStart : std::uint8_t { kNoRecall, kWarm, kCold };
   MultiplierStart StartFromPreviousMultipliers();
-  // Whether this step can recall anything (joints with a previous step, or coupled contacts).
+  // Whether this step can recall anything (joints with a previous step, or coupled contacts),
+  // and the joints' part of that.
   bool RecallsMultipliers() const;
+  bool RecallsJointMultipliers() const;
   // Sets the recalled multipliers and moves the state by their impulses (false: none recalled).
   bool ApplyRecalledImpulses();
   // kAll, at the end of Project: the joints' lambda and J^T lambda per segment.

@@ -1054,6 +1054,54 @@ TEST(CoupledContactTest, WarmStartedMultipliersStartASettledCrossingWhereItEnded
   EXPECT_EQ(cold->handler->statistics().total_recalled_contacts, 0);
 }
 
+TEST(CoupledContactTest, WarmStartedMultipliersStayBoundedOverALongRest) {
+  // A long run is where carried multipliers could drift: the ground rows at both ends of a
+  // segment and its joints are dependent, so a split of lambda that J^T does not see is never
+  // corrected, only carried on. Over 1000 steps at rest every step must converge, the
+  // multipliers stay bounded (no joint's lambda above 10x its value after the first second) and
+  // the rod stay put. Unlike the cold start (one exact Newton step per step: velocities 1e-8),
+  // a warm start that is already within the tolerance is accepted as it is, up to tol x l
+  // (1e-5 x 0.1 m) off the exact pose, and the next step corrects it: the velocity then
+  // alternates within tol x l / h = 1e-4 m/s (measured 9.9e-5) while the positions come back,
+  // so the drift stays at round-off (measured 1.3e-12 m; bounded by 1e-10 m, far below the
+  // 1e-6 m a single accepted step may be off).
+  constexpr double kCreepTolerance = 1e-10;  // m, drift after the first step, over 1000 steps
+  const double kVelocityTolerance = kDefaultConstraintTolerance * 0.1 / 0.01;  // m/s
+  constexpr double kGrowth = 10;
+  auto simulation = MakeCoupledSimulation(
+      {StraightRod(10, 1.0, Vector3(0, kRadius, 0), Vector3::UnitX())}, Ground(0.5),
+      std::nullopt, 0.01, ProjectionSolverType::kCholmod, kDefaultConstraintTolerance,
+      MultiplierWarmStart::kAll);
+  RodState after_first_step;
+  double max_speed = 0, lambda_at_one_second = 0, max_lambda = 0;
+  int num_unconverged = 0, num_warm_starts = 0, outer_iterations = 0;
+  for (int step = 0; step < 1000; ++step) {
+    const StepSummary summary = simulation->Step();
+    ASSERT_TRUE(summary.finite);
+    num_unconverged += !summary.converged;
+    num_warm_starts += summary.num_multiplier_warm_starts;
+    outer_iterations += summary.num_outer_iterations;
+    const double lambda = simulation->state.multipliers.lpNorm<Eigen::Infinity>();
+    if (step == 99) lambda_at_one_second = lambda;
+    max_lambda = std::max(max_lambda, lambda);
+    if (step == 0) {
+      after_first_step = simulation->state;
+      continue;
+    }
+    for (const Vector3& v : simulation->state.velocities) max_speed = std::max(max_speed, v.norm());
+  }
+  double drift = 0;
+  for (int s = 0; s < simulation->model->num_segments(); ++s) {
+    drift = std::max(drift, (simulation->state.positions[s] - after_first_step.positions[s]).norm());
+  }
+  RecordProperty("outer_iterations", outer_iterations);
+  EXPECT_EQ(num_unconverged, 0);
+  EXPECT_GT(num_warm_starts, 900);
+  EXPECT_LT(drift, kCreepTolerance);
+  EXPECT_LT(max_speed, kVelocityTolerance);
+  EXPECT_LT(max_lambda, kGrowth * lambda_at_one_second);
+}
+
 TEST(CoupledContactTest, AStepThatDoesNotConvergeRunsAgainFromTheOtherStart) {
   // With one outer iteration per step, steps of the falling crossing miss the tolerance; each
   // runs again from the other start (cold after a warm start, warm after one the safeguard

@@ -151,7 +151,10 @@ void LinearizedProjection::Project(const RodStepContext& context, RodState* stat
       external_warm_start_ != nullptr ? *external_warm_start_ : *warm_start_;
   in_final_set_.clear();  // the hysteresis and the slipping contacts are per step
   slipping_.clear();
-  step_joint_impulses_.assign(model_.num_segments(), Vector6::Zero());
+  // Only kAll keeps the joints' impulses (empty otherwise, so the saved iterates copy nothing).
+  if (multiplier_warm_start_ == MultiplierWarmStart::kAll) {
+    step_joint_impulses_.assign(model_.num_segments(), Vector6::Zero());
+  }
   const MultiplierStart start = multiplier_warm_start_ != MultiplierWarmStart::kNone
                                     ? StartFromPreviousMultipliers()
                                     : MultiplierStart::kNoRecall;
@@ -812,9 +815,14 @@ void LinearizedProjection::ApplyCorrection(const warmstart::Vector& correction) 
   } else {
     AddJointImpulses(correction, &segment_corrections_);
   }
+  MoveSegments(segment_corrections_);
+}
+
+void LinearizedProjection::MoveSegments(const std::vector<Vector6>& impulses) {
+  RodState* state = state_;
   for (int s = 0; s < model_.num_segments(); ++s) {
     if (model_.segments()[s].fixed) continue;
-    const Vector6 dp = inverse_masses_[s] * segment_corrections_[s];
+    const Vector6 dp = inverse_masses_[s] * impulses[s];
     state->positions[s] += dp.head<3>();
     ApplyRotation(dp.tail<3>(), &state->orientations[s]);
   }
@@ -868,13 +876,11 @@ bool LinearizedProjection::ApplyRecalledImpulses() {
       segment_corrections_[s] += previous_joint_impulses_[s];
     }
   }
+  // M^-1 at the prediction (Linearize recomputes it at every iterate).
   for (int s = 0; s < model_.num_segments(); ++s) {
-    if (model_.segments()[s].fixed) continue;
-    const Vector6 dp =
-        InverseMassMatrix(model_.segments()[s], state->orientations[s]) * segment_corrections_[s];
-    state->positions[s] += dp.head<3>();
-    ApplyRotation(dp.tail<3>(), &state->orientations[s]);
+    inverse_masses_[s] = InverseMassMatrix(model_.segments()[s], state->orientations[s]);
   }
+  MoveSegments(segment_corrections_);
   return true;
 }
 

@@ -160,6 +160,9 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   void LimitCorrection(warmstart::Vector* prepared);
   void AddJointImpulses(const warmstart::Vector& delta_lambda,
                         std::vector<Vector6>* impulses) const;
+  // x += (M^-1 impulse)_s, q <- normalize(q + G(q) dphi) for every free segment, with
+  // inverse_masses_.
+  void MoveSegments(const std::vector<Vector6>& impulses);
   // J^T delta of a contact row added to the per-segment generalised impulses.
   static void AddRowImpulse(const CoupledContactRow& row, double delta,
                             std::vector<Vector6>* impulses);
@@ -237,7 +240,7 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   MultiplierWarmStart multiplier_warm_start_ = MultiplierWarmStart::kNone;
   Eigen::VectorXd previous_joint_multipliers_;  // the joints' lambda at the end of the last step
   // kAll: per segment, the impulses sum J^T dlambda the joints applied in this step (part of
-  // the saved iterates), and those of the last step.
+  // the saved iterates; empty for the other starts), and those of the last step.
   std::vector<Vector6> step_joint_impulses_, previous_joint_impulses_, joint_corrections_;
 };
 

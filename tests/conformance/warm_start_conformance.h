@@ -96,12 +96,11 @@ struct KeyedSystem {
 };
 inline KeyedSystem MakeKeyedSystem(const std::vector<std::uint64_t>& keys) {
   UnknownLayout layout;
-  layout.block_offsets.push_back(0);
   std::vector<Eigen::Triplet<double, int>> triplets;
   std::vector<double> rhs;
   for (std::uint64_t key : keys) {
     const int size = 1 + static_cast<int>(key % 3);
-    const int offset = layout.block_offsets.back();
+    const int offset = layout.size();
     // The block of `key`: a fixed SPD matrix and right-hand side drawn from the key.
     std::srand(static_cast<unsigned>(key) * 7919u + 1u);
     const Matrix random = Matrix::Random(size, size);
@@ -110,10 +109,9 @@ inline KeyedSystem MakeKeyedSystem(const std::vector<std::uint64_t>& keys) {
       for (int c = 0; c < size; ++c) triplets.emplace_back(offset + r, offset + c, block(r, c));
       rhs.push_back(Vector::Random(1)[0] + 2.0);
     }
-    layout.block_keys.push_back(key);
-    layout.block_offsets.push_back(offset + size);
+    layout.AppendBlock(key, size);
   }
-  const int n = layout.block_offsets.back();
+  const int n = layout.size();
   SparseMatrix matrix(n, n);
   matrix.setFromTriplets(triplets.begin(), triplets.end());
   matrix.makeCompressed();

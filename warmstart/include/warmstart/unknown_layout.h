@@ -25,6 +25,13 @@ struct UnknownLayout {
   /// The same keys with the same sizes in the same order (values carry over unchanged).
   bool SameBlocks(const UnknownLayout& other) const;
   void Clear() { block_offsets.clear(), block_keys.clear(); }
+  /// Appends a block of `size` unknowns keyed `key` after the last one (the offsets start at 0
+  /// on an empty layout).
+  void AppendBlock(std::uint64_t key, int size) {
+    if (block_offsets.empty()) block_offsets.push_back(0);
+    block_keys.push_back(key);
+    block_offsets.push_back(block_offsets.back() + size);
+  }
 };
 
 /// Carries a vector from one layout to another by key. Keeps its lookup table between calls, so

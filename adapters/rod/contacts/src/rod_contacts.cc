@@ -649,8 +649,9 @@ void RodContactHandler::RestoreCoupledMultipliers(int slot) {
 
 namespace {
 
-// Per kept contact: lambda_n, the friction impulse on a (world), then J^T lambda of its three
-// rows on segment a and on segment b (zero for the ground) at the end of its step.
+// Per kept contact: lambda_n, the friction impulse on a (world), then the impulse sum
+// J^T dlambda its three rows applied over its step to segment a and to segment b (zero for the
+// ground).
 constexpr int kValuesPerContact = 16;
 
 std::uint64_t PairKey(int a, int b) {
@@ -673,15 +674,13 @@ std::uint64_t GroundKey(int segment, int end) {
 
 void RodContactHandler::KeepFinalContacts() {
   final_contacts_.Clear();
-  final_contacts_.block_offsets.push_back(0);
   final_values_.resize(kValuesPerContact *
                        static_cast<int>(rod_pairs_.size() + 2 * ground_contacts_.size()));
   const auto keep = [&](std::uint64_t key, double normal_impulse, const Vector3& tangent_impulse,
                         const Vector6& impulse_a, const Vector6& impulse_b) {
     if (!(normal_impulse > 0)) return;
     const int at = final_contacts_.size();
-    final_contacts_.block_keys.push_back(key);
-    final_contacts_.block_offsets.push_back(at + kValuesPerContact);
+    final_contacts_.AppendBlock(key, kValuesPerContact);
     final_values_[at] = normal_impulse;
     final_values_.segment<3>(at + 1) = tangent_impulse;
     final_values_.segment<6>(at + 4) = impulse_a;
@@ -716,14 +715,13 @@ int RodContactHandler::RecallCoupledMultipliers(std::vector<Vector6>* impulses) 
   if (!coupled_ || !valid_step_ || !has_previous_contacts_) return 0;
   // This step's candidates by key, in the order of the rows (rod pairs, then ground ends).
   candidate_contacts_.Clear();
-  candidate_contacts_.block_offsets.push_back(0);
-  const auto add = [&](std::uint64_t key) {
-    candidate_contacts_.block_keys.push_back(key);
-    candidate_contacts_.block_offsets.push_back(candidate_contacts_.size() + kValuesPerContact);
-  };
-  for (const RodPairContact& contact : rod_pairs_) add(PairKey(contact.a, contact.b));
+  for (const RodPairContact& contact : rod_pairs_) {
+    candidate_contacts_.AppendBlock(PairKey(contact.a, contact.b), kValuesPerContact);
+  }
   for (const GroundContact& contact : ground_contacts_) {
-    for (int k = 0; k < 2; ++k) add(GroundKey(contact.segment, k));
+    for (int k = 0; k < 2; ++k) {
+      candidate_contacts_.AppendBlock(GroundKey(contact.segment, k), kValuesPerContact);
+    }
   }
   contact_map_.Remap(previous_contacts_, previous_values_, candidate_contacts_, &recalled_values_);
   // Unmatched blocks are zero; every kept contact pushed (lambda_n > 0).

@@ -92,8 +92,8 @@ class ContactHandler {
   /// accumulated multipliers of this step's candidates to the values the same contacts had at the
   /// end of the previous step (a contact keyed by what it touches, so that candidates that appear,
   /// vanish or reorder between steps keep their own values), adds to (*impulses)[s] the
-  /// generalised impulse J^T lambda those contacts gave segment s at the end of the previous step,
-  /// and returns the number of contacts matched. The caller moves the state by M^-1 times the
+  /// generalised impulse those contacts applied to segment s over the previous step (the sum of
+  /// J^T dlambda of its corrections), and returns the number of contacts matched. The caller moves the state by M^-1 times the
   /// impulses and may undo it with RestoreCoupledMultipliers. Default: nothing matched.
   virtual int RecallCoupledMultipliers(std::vector<Vector6>* impulses) {
     (void)impulses;

@@ -2,14 +2,7 @@
 # <BINARY_DIR>, with no build type and no flags of the project, then checks what it printed.
 # Usage: cmake -DPREFIX=<dir> -DSOURCE_DIR=<tests/consumer> -DBINARY_DIR=<dir>
 #              -DCXX_COMPILER=<c++> -DGENERATOR=<name> -DSCENE=<scene.json> -P consumer_test.cmake
-function(run what)
-  execute_process(COMMAND ${ARGN} RESULT_VARIABLE result OUTPUT_VARIABLE output
-                  ERROR_VARIABLE output)
-  if(NOT result EQUAL 0)
-    message(FATAL_ERROR "${what} failed (${result}):\n${output}")
-  endif()
-  set(output "${output}" PARENT_SCOPE)
-endfunction()
+include("${CMAKE_CURRENT_LIST_DIR}/run_step.cmake")
 
 file(REMOVE_RECURSE "${BINARY_DIR}")
 run("configuring the consumer" "${CMAKE_COMMAND}" -S "${SOURCE_DIR}" -B "${BINARY_DIR}"

@@ -7,14 +7,7 @@
 # Usage: cmake -DPREFIX=<dir> -DSOURCE_DIR=<tests/consumer/petsc> -DBINARY_DIR=<dir>
 #              -DCXX_COMPILER=<c++> -DGENERATOR=<name> -DMPIEXEC=<launcher>
 #              -DRANKS=<n> [-DHIDE_PETSC=ON] -P petsc_consumer_test.cmake
-function(run what)
-  execute_process(COMMAND ${ARGN} RESULT_VARIABLE result OUTPUT_VARIABLE output
-                  ERROR_VARIABLE output)
-  if(NOT result EQUAL 0)
-    message(FATAL_ERROR "${what} failed (${result}):\n${output}")
-  endif()
-  set(output "${output}" PARENT_SCOPE)
-endfunction()
+include("${CMAKE_CURRENT_LIST_DIR}/run_step.cmake")
 
 file(REMOVE_RECURSE "${BINARY_DIR}")
 if(HIDE_PETSC)

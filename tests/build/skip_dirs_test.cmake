@@ -4,14 +4,7 @@
 # exports the targets below gnn and none above it.
 # Usage: cmake -DSOURCE_DIR=<repo> -DBINARY_DIR=<dir> -DGENERATOR=<name> -DCXX_COMPILER=<c++>
 #              -DJOBS=<n> -P skip_dirs_test.cmake
-function(run what)
-  execute_process(COMMAND ${ARGN} RESULT_VARIABLE result OUTPUT_VARIABLE output
-                  ERROR_VARIABLE output)
-  if(NOT result EQUAL 0)
-    message(FATAL_ERROR "${what} failed (${result}):\n${output}")
-  endif()
-  set(output "${output}" PARENT_SCOPE)
-endfunction()
+include("${CMAKE_CURRENT_LIST_DIR}/run_step.cmake")
 
 file(REMOVE_RECURSE "${BINARY_DIR}")
 run("configuring with WARMSTART_SKIP_DIRS=gnn" "${CMAKE_COMMAND}" -S "${SOURCE_DIR}"

@@ -50,42 +50,11 @@ PetscErrorCode FillRightHandSide(int solve, Vec b) {
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode Run(bool* ok) {
+// The sequence of solves with the selected guess `guess` (of type `guess_type`); *ok if every
+// check passed.
+PetscErrorCode SolveSequence(KSP ksp, KSPGuess guess, const char* guess_type, Mat matrix, Vec b,
+                             Vec x, Vec residual, bool* ok) {
   PetscFunctionBeginUser;
-  *ok = false;
-  PetscCall(warmstart::petsc::RegisterWarmStartGuess());
-  Mat matrix;
-  PetscCall(CreateMatrix(&matrix));
-  Vec b, x, residual;
-  PetscCall(MatCreateVecs(matrix, &x, &b));
-  PetscCall(VecDuplicate(b, &residual));
-
-  KSP ksp;
-  PetscCall(KSPCreate(PETSC_COMM_WORLD, &ksp));
-  PetscCall(KSPSetOperators(ksp, matrix, matrix));
-  PetscCall(KSPSetType(ksp, KSPCG));
-  PC pc;
-  PetscCall(KSPGetPC(ksp, &pc));
-  PetscCall(PCSetType(pc, PCJACOBI));
-  PetscCall(warmstart::petsc::UseProjectStoppingRule(ksp, kRelativeTolerance, 0.0, 1000));
-  PetscCall(KSPSetFromOptions(ksp));  // -ksp_guess_type warmstart [-ksp_guess_warmstart_type ...]
-
-  KSPGuess guess;
-  PetscCall(KSPGetGuess(ksp, &guess));
-  const char* guess_type = nullptr;
-  PetscCall(PetscObjectGetType(reinterpret_cast<PetscObject>(guess), &guess_type));
-  if (guess_type == nullptr || std::string(guess_type) != warmstart::petsc::kGuessTypeName) {
-    PetscCall(PetscPrintf(PETSC_COMM_WORLD,
-                          "warmstart_petsc: FAILED: the KSP's guess type is %s, not %s (run "
-                          "with -ksp_guess_type warmstart)\n",
-                          guess_type ? guess_type : "(none)", warmstart::petsc::kGuessTypeName));
-    PetscCall(KSPDestroy(&ksp));
-    PetscCall(VecDestroy(&residual));
-    PetscCall(VecDestroy(&x));
-    PetscCall(VecDestroy(&b));
-    PetscCall(MatDestroy(&matrix));
-    PetscFunctionReturn(0);
-  }
   warmstart::petsc::GuessOptions options;
   PetscCall(warmstart::petsc::GetGuessOptions(guess, &options));
 
@@ -137,6 +106,41 @@ PetscErrorCode Run(bool* ok) {
                           counters.num_predictions, kNumSolves));
   }
   *ok = all_met && warm_paid && counters.num_predictions == kNumSolves;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Run(bool* ok) {
+  PetscFunctionBeginUser;
+  *ok = false;
+  PetscCall(warmstart::petsc::RegisterWarmStartGuess());
+  Mat matrix;
+  PetscCall(CreateMatrix(&matrix));
+  Vec b, x, residual;
+  PetscCall(MatCreateVecs(matrix, &x, &b));
+  PetscCall(VecDuplicate(b, &residual));
+
+  KSP ksp;
+  PetscCall(KSPCreate(PETSC_COMM_WORLD, &ksp));
+  PetscCall(KSPSetOperators(ksp, matrix, matrix));
+  PetscCall(KSPSetType(ksp, KSPCG));
+  PC pc;
+  PetscCall(KSPGetPC(ksp, &pc));
+  PetscCall(PCSetType(pc, PCJACOBI));
+  PetscCall(warmstart::petsc::UseProjectStoppingRule(ksp, kRelativeTolerance, 0.0, 1000));
+  PetscCall(KSPSetFromOptions(ksp));  // -ksp_guess_type warmstart [-ksp_guess_warmstart_type ...]
+
+  KSPGuess guess;
+  PetscCall(KSPGetGuess(ksp, &guess));
+  const char* guess_type = nullptr;
+  PetscCall(PetscObjectGetType(reinterpret_cast<PetscObject>(guess), &guess_type));
+  if (guess_type != nullptr && std::string(guess_type) == warmstart::petsc::kGuessTypeName) {
+    PetscCall(SolveSequence(ksp, guess, guess_type, matrix, b, x, residual, ok));
+  } else {
+    PetscCall(PetscPrintf(PETSC_COMM_WORLD,
+                          "warmstart_petsc: FAILED: the KSP's guess type is %s, not %s (run "
+                          "with -ksp_guess_type warmstart)\n",
+                          guess_type ? guess_type : "(none)", warmstart::petsc::kGuessTypeName));
+  }
 
   PetscCall(KSPDestroy(&ksp));
   PetscCall(VecDestroy(&residual));

@@ -5,7 +5,6 @@
 #include <cholmod.h>
 
 #include <algorithm>
-#include <chrono>
 #include <sstream>
 #include <vector>
 
@@ -112,10 +111,9 @@ bool CholmodSolver::Impl::Factorize(cholmod_sparse* view, std::string* error) {
   // definiteness; on failure the factor is dropped so the next call analyses afresh.
   const int n = static_cast<int>(view->nrow);
   factored_values.clear();  // whatever happens, the factor no longer holds them
-  const auto factorize_start = std::chrono::steady_clock::now();
+  const internal::Stopwatch factorization_clock;
   cholmod_factorize(view, factor, &common);
-  statistics.factorization_seconds +=
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - factorize_start).count();
+  statistics.factorization_seconds += factorization_clock.ElapsedSeconds();
   ++statistics.num_numeric_factorizations;
   // A simplicial LDL' factorisation succeeds on indefinite matrices (D has negative entries);
   // an SPD solver must refuse them, so D is checked here (the first entry of each column of L).
@@ -187,10 +185,9 @@ void CholmodSolver::DoSolve(const LinearOperator& op, const Vector& rhs, const S
       !impl_->pattern.Matches(*matrix)) {
     if (impl_->factor != nullptr) cholmod_free_factor(&impl_->factor, &common);
     impl_->factored_values.clear();
-    const auto analysis_start = std::chrono::steady_clock::now();
+    const internal::Stopwatch analysis_clock;
     impl_->factor = cholmod_analyze(&view, &common);
-    impl_->statistics.analysis_seconds +=
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - analysis_start).count();
+    impl_->statistics.analysis_seconds += analysis_clock.ElapsedSeconds();
     if (impl_->factor == nullptr) {
       return finish(TerminationType::kNumericalFailure, "cholmod_analyze failed", 0);
     }

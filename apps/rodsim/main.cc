@@ -273,10 +273,18 @@ int Simulate(int argc, char** argv) {
       WriteFile(*path, RenderSideViewSvg(shown, plot_options));
     }
   }
-  std::printf("%s: %d steps, %s, warm start %s, %lld inner iterations, %.3f s, max violation %.3e%s\n",
-              scene.source.c_str(), run.num_steps, stepper->SolverName().c_str(),
-              stepper->WarmStartName().c_str(), run.num_inner_iterations, run.total_seconds,
-              run.max_constraint_violation, run.finite ? "" : ", NOT FINITE");
+  // The guess of the linear solves, and where the multipliers start when that is not lambda = 0
+  // (solver.multiplier_warm_start; without it "warm start none" read as if nothing started warm).
+  std::string multipliers;
+  if (solver.multiplier_warm_start != rod::MultiplierWarmStart::kNone) {
+    multipliers = std::string(", multipliers from the previous step (") +
+                  rod::MultiplierWarmStartToString(solver.multiplier_warm_start) + ")";
+  }
+  std::printf(
+      "%s: %d steps, %s, warm start %s%s, %lld inner iterations, %.3f s, max violation %.3e%s\n",
+      scene.source.c_str(), run.num_steps, stepper->SolverName().c_str(),
+      stepper->WarmStartName().c_str(), multipliers.c_str(), run.num_inner_iterations,
+      run.total_seconds, run.max_constraint_violation, run.finite ? "" : ", NOT FINITE");
   if (!run.Converged()) {
     std::fprintf(stderr,
                  "rodsim: %s: %d of %d steps ended above solver.constraint_tolerance = %g (worst "

@@ -178,6 +178,15 @@ if(TARGET rodsim)
                    --summary ${CMAKE_CURRENT_BINARY_DIR}/fallback_summary.json)
   set_tests_properties(RodsimFallsBackFromABadModelOnlyWhenAsked PROPERTIES
                        PASS_REGULAR_EXPRESSION "malformed.json.*running with the scene's warm start")
+  # The closing line names where the multipliers start when they start warm (it said only the
+  # linear solves' guess, "warm start none", before).
+  add_test(NAME RodsimSaysWhereTheMultipliersStart
+           COMMAND rodsim simulate --scene ${PROJECT_SOURCE_DIR}/scenes/rod_on_rod.json --steps 2
+                   --quiet --multiplier-warm-start all
+                   --summary ${CMAKE_CURRENT_BINARY_DIR}/multiplier_start_summary.json)
+  set_tests_properties(RodsimSaysWhereTheMultipliersStart PROPERTIES
+                       PASS_REGULAR_EXPRESSION
+                       "warm start none, multipliers from the previous step \\(all\\),")
   # rodsim evaluate runs a small study end to end with the shipped model (every guess, the
   # diagnostic pass included), and rejects an unknown study by name.
   add_test(NAME RodsimEvaluateRunsAHeldOutStudy

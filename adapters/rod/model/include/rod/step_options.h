@@ -70,10 +70,11 @@ const std::vector<ContactProjection>& AllContactProjections();
 
 /// Where a step's accumulated multipliers start (solver key "multiplier_warm_start"). XPBD starts
 /// every step at lambda = 0; a warm start starts it at the previous step's final lambda of the
-/// same constraint and moves the prediction by M^-1 J^T lambda, so the first iterate is the one the
+/// same constraint and moves the prediction by M^-1 P, P the impulse those rows applied over the
+/// previous step (the sum of J^T dlambda of its corrections), so the first iterate is the one the
 /// previous step's impulses would give (Box2D's and Bullet's warm-started impulses, at position
 /// level). A start whose merit (the line search's residual norm) is above the cold start's is
-/// undone (StepSummary::num_rejected_multiplier_starts). Linear projection solvers only.
+/// undone (StepSummary::num_rejected_multiplier_warm_starts). Linear projection solvers only.
 enum class MultiplierWarmStart {
   kNone,      ///< "none": lambda = 0, XPBD's start.
   /// "contacts": the coupled contact rows' lambda (normal and friction impulse), matched by contact

@@ -57,6 +57,8 @@ constexpr SceneFlag kSceneFlags[] = {
      "outer tolerance on the scaled residual (0: a fixed count)"},
     {"--line-search", "B", "solver.line_search", "backtrack outer corrections"},
     {"--substeps", "K", "substeps", "substeps per step"},
+    {"--max-substeps", "K", "max_substeps",
+     "split a step that does not converge, up to K substeps (0: never)"},
     {"--stopping", "POLICY", "solver.stopping", "inner stopping policy"},
     {"--operator", "FORM", "solver.operator", "how S applies itself"},
     {"--contact-projection", "MODE", "solver.contact_projection",
@@ -289,7 +291,7 @@ int Simulate(int argc, char** argv) {
     std::fprintf(stderr,
                  "rodsim: %s: %d of %d steps ended above solver.constraint_tolerance = %g (worst "
                  "residual %.3g at step %d); raise solver.outer_iterations (now %d), add substeps "
-                 "or lower time_step\n",
+                 "(or max_substeps, to split only such steps) or lower time_step\n",
                  scene.strict ? "error" : "warning", run.num_unconverged_steps, run.num_steps,
                  solver.outer.violation_tolerance, run.worst_violation, run.worst_violation_step,
                  solver.outer.max_num_outer_iterations);

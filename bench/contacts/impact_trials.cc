@@ -14,8 +14,9 @@
 //     of A's polyline (through its joint points, closed even where a joint opens) meets one of
 //     B's (rod::SegmentAxesCrossingTime, exact). A rod cannot get to the other side of the other
 //     without that; wrapping around it or sliding past an end does not trigger it. Judged over
-//     the whole run. With --substeps it sees only the step ends, not the states between the
-//     substeps, and over-counts.
+//     the whole run. With substeps (--substeps, or steps split by --max-substeps) every
+//     substep's sweep is judged (RodSimulator::set_keep_substep_states), as are the
+//     penetration and the length at every substep's end.
 //   - "projection flipped" (the first measure, kept for comparison): the crossing of the two
 //     rods' projections along y, followed from step to step (the nearest crossing within 0.2 m
 //     along both rods), has B's height over A change from positive to negative; judged until a
@@ -33,6 +34,8 @@
 // Usage: impact_trials [trials per time step, default 1000] [seed, default 20261215]
 //                      [--outer-iterations K] (the cap of the outer loop, default 25)
 //                      [--substeps S] (substeps per step, default 1)
+//                      [--max-substeps M] (split a step that does not converge into 2, 4, ...
+//                      times S substeps, up to M; default 0: never)
 //                      [--sweeps W] (rod_contacts.sweeps, default 4)
 //                      [--contact-projection alternating|coupled] (solver.contact_projection,
 //                      default alternating; the direct solver either way)
@@ -42,6 +45,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <numbers>
 #include <optional>
 #include <random>
@@ -259,6 +263,7 @@ struct Outcome {
   double peak_penetration = 0;      // m, >= 0
   double peak_length_change = 0;    // |length / rest length - 1|, either rod
   bool unconverged = false;         // a step ended above the outer loop's tolerance
+  int split_steps = 0;              // steps run again with more substeps (--max-substeps)
   bool finite = true;
 };
 
@@ -267,6 +272,7 @@ struct TrialOptions {
   double radius = 0.005;    // m
   int max_num_outer_iterations = rod::kDefaultMaxOuterIterations;
   int num_substeps = 1;
+  int max_substeps = 0;
   int num_sweeps = rod::RodContactOptions().num_sweeps;
   rod::ContactProjection contact_projection = rod::ContactProjection::kAlternating;
   bool trace = false;
@@ -299,6 +305,7 @@ Outcome Trial(std::mt19937& random, const TrialOptions& trial) {
   options.solver.outer.max_num_outer_iterations = trial.max_num_outer_iterations;
   options.solver.contact_projection = trial.contact_projection;
   options.num_substeps = trial.num_substeps;
+  options.max_substeps = trial.max_substeps;
   rod::RodContactOptions contact_options;
   contact_options.num_sweeps = trial.num_sweeps;
   auto handler = rod::RodContactHandler::Create(std::nullopt, contact_options, &error);
@@ -317,6 +324,7 @@ Outcome Trial(std::mt19937& random, const TrialOptions& trial) {
   } else {
     simulator->set_contact_handler(handler.get());
   }
+  simulator->set_keep_substep_states(true);
   rod::RodState state = rod::MakeInitialState(model);
   const int num_steps = static_cast<int>(std::ceil(0.3 / time_step));
   const int window = std::max(3, static_cast<int>(std::ceil(0.02 / time_step)));
@@ -346,15 +354,21 @@ Outcome Trial(std::mt19937& random, const TrialOptions& trial) {
       break;
     }
     outcome.unconverged = outcome.unconverged || !summary.converged;
-    for (int r = 0; r < 2; ++r) {
-      const double length = rod::PolylineLength(rod::RodPolyline(model, state, r));
-      outcome.peak_length_change =
-          std::max(outcome.peak_length_change, std::abs(length / rest_lengths[r] - 1));
+    outcome.split_steps += summary.num_abandoned_attempts > 0;
+    // Substep by substep: each substep's straight sweep, and its end's lengths and overlap.
+    const rod::RodState* start = &before;
+    for (const rod::RodState& end : simulator->substep_states()) {
+      for (int r = 0; r < 2; ++r) {
+        const double length = rod::PolylineLength(rod::RodPolyline(model, end, r));
+        outcome.peak_length_change =
+            std::max(outcome.peak_length_change, std::abs(length / rest_lengths[r] - 1));
+      }
+      if (!outcome.axes_crossed && AxesCrossed(model, *start, end, trial.trace)) {
+        outcome.axes_crossed = true;
+      }
+      outcome.peak_penetration = std::max(outcome.peak_penetration, Penetration(model, end));
+      start = &end;
     }
-    if (!outcome.axes_crossed && AxesCrossed(model, before, state, trial.trace)) {
-      outcome.axes_crossed = true;
-    }
-    outcome.peak_penetration = std::max(outcome.peak_penetration, Penetration(model, state));
     if (!judging_projection) continue;
     if (handler->statistics().num_active_rod_contacts > 0) {
       outcome.collided = true;
@@ -389,6 +403,8 @@ int main(int argc, char** argv) {
       base.max_num_outer_iterations = std::atoi(argv[++i]);
     } else if (argument == "--substeps" && i + 1 < argc) {
       base.num_substeps = std::atoi(argv[++i]);
+    } else if (argument == "--max-substeps" && i + 1 < argc) {
+      base.max_substeps = std::atoi(argv[++i]);
     } else if (argument == "--sweeps" && i + 1 < argc) {
       base.num_sweeps = std::atoi(argv[++i]);
     } else if (argument == "--contact-projection" && i + 1 < argc) {
@@ -419,11 +435,12 @@ int main(int argc, char** argv) {
   const unsigned seed =
       positional.size() > 1 ? static_cast<unsigned>(std::atoll(positional[1].c_str())) : 20261215u;
   if (trials < 1 || base.max_num_outer_iterations < 1 || base.num_substeps < 1 ||
-      base.num_sweeps < 1 ||
+      base.num_sweeps < 1 || (base.max_substeps != 0 && base.max_substeps <= base.num_substeps) ||
       (trace_trial >= 0 && !(base.time_step > 0 && base.radius > 0))) {
     std::fprintf(stderr,
                  "impact_trials: usage: impact_trials [trials >= 1] [seed] "
-                 "[--outer-iterations K >= 1] [--substeps S >= 1] [--sweeps W >= 1] "
+                 "[--outer-iterations K >= 1] [--substeps S >= 1] [--max-substeps 0 or M > S] "
+                 "[--sweeps W >= 1] "
                  "[--contact-projection alternating|coupled] [--trace TRIAL H R]\n");
     return 1;
   }
@@ -443,8 +460,8 @@ int main(int argc, char** argv) {
   std::printf(
       "| h (s) | r (mm) | trials | collided | passed through (axes crossed) | projection flipped "
       "| peak penetration / r | trials above 10%% r | peak length change | unconverged "
-      "| not finite |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+      "| not finite | split steps | CPU s |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (double time_step : {0.005, 0.01, 0.02}) {
     for (double radius : {0.005, 0.02}) {
       std::mt19937 random(seed);
@@ -452,6 +469,8 @@ int main(int argc, char** argv) {
       options.time_step = time_step;
       options.radius = radius;
       int collided = 0, crossed = 0, flipped = 0, deep = 0, unconverged = 0, not_finite = 0;
+      int split_steps = 0;
+      const std::clock_t clock_start = std::clock();
       double peak = 0, peak_length_change = 0;
       int longest_trial = -1;
       std::string first_failures;
@@ -462,6 +481,7 @@ int main(int argc, char** argv) {
         flipped += outcome.projection_flipped;
         not_finite += !outcome.finite;
         unconverged += outcome.unconverged;
+        split_steps += outcome.split_steps;
         if (outcome.peak_length_change > peak_length_change) {
           peak_length_change = outcome.peak_length_change;
           longest_trial = t;
@@ -470,9 +490,10 @@ int main(int argc, char** argv) {
         deep += outcome.peak_penetration > kPenetrationBound * radius;
         if (outcome.axes_crossed && crossed <= 5) first_failures += " " + std::to_string(t);
       }
-      std::printf("| %g | %g | %d | %d | %d | %d | %.3f | %d | %.2g | %d | %d |\n", time_step,
-                  1e3 * radius, trials, collided, crossed, flipped, peak, deep, peak_length_change,
-                  unconverged, not_finite);
+      const double cpu_seconds = static_cast<double>(std::clock() - clock_start) / CLOCKS_PER_SEC;
+      std::printf("| %g | %g | %d | %d | %d | %d | %.3f | %d | %.2g | %d | %d | %d | %.1f |\n",
+                  time_step, 1e3 * radius, trials, collided, crossed, flipped, peak, deep,
+                  peak_length_change, unconverged, not_finite, split_steps, cpu_seconds);
       if (peak_length_change > 1e-3) {
         std::fprintf(stderr, "h = %g s, r = %g m: largest length change %.2g in trial %d (--trace)\n",
                      time_step, radius, peak_length_change, longest_trial);

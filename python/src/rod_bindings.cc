@@ -323,6 +323,10 @@ void BindRod(py::module_& parent) {
       .def_readonly("num_multiplier_warm_start_retries",
                     &rod::StepSummary::num_multiplier_warm_start_retries,
                     "warm-started steps that did not converge, redone from the cold start")
+      .def_readonly("num_substeps", &rod::StepSummary::num_substeps,
+                    "the substeps the step ran with (more than the scene's when split)")
+      .def_readonly("num_abandoned_attempts", &rod::StepSummary::num_abandoned_attempts,
+                    "max_substeps: unconverged attempts run again with more substeps")
       .def_readonly("max_constraint_violation", &rod::StepSummary::max_constraint_violation)
       .def_readonly("max_stretch_violation", &rod::StepSummary::max_stretch_violation, "m")
       .def_readonly("finite", &rod::StepSummary::finite)

@@ -104,6 +104,27 @@ def test_warm_started_multipliers_step_bit_for_bit_as_rodsim_and_report_their_st
         ws.rod.Simulator(SCENES / "bending_rod.json", {"solver.multiplier_warm_start": "contacts"})
 
 
+def test_split_steps_step_bit_for_bit_as_rodsim_and_report_their_substeps(tmp_path):
+    # max_substeps from Python: the soft rod with a cap of 3 outer iterations splits some steps;
+    # the same states as rodsim's --max-substeps, and the step summaries' substeps and abandoned
+    # attempts are the run summary's.
+    steps = 60
+    trajectory, summary = rodsim_run(tmp_path, SCENES / "soft_rod_length.json", steps,
+                                     "--outer-iterations", "3", "--max-substeps", "8")
+    sim = ws.rod.Simulator(SCENES / "soft_rod_length.json",
+                           {"steps": steps, "solver.outer_iterations": 3, "max_substeps": 8})
+    step_summaries = [sim.step() for _ in range(steps)]
+    positions, _ = frame_arrays(trajectory["frames"][-1])
+    assert np.array_equal(sim.positions, positions)
+    assert [s.num_substeps for s in step_summaries] == summary["series"]["substeps"]
+    assert sum(s.num_abandoned_attempts for s in step_summaries) == \
+        summary["convergence"]["abandoned_attempts"] > 0
+    assert sum(s.num_substeps > 1 for s in step_summaries) == summary["convergence"]["split_steps"]
+    assert summary["convergence"]["unconverged_steps"] == 0
+    with pytest.raises(ValueError, match="max_substeps"):
+        ws.rod.Simulator(SCENES / "bending_rod.json", {"max_substeps": 1})
+
+
 def test_state_arrays_are_read_only_views_that_follow_the_state():
     sim = ws.rod.Simulator(SCENES / "bending_rod.json")
     positions, multipliers = sim.positions, sim.multipliers

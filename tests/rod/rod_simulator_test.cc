@@ -702,6 +702,97 @@ TEST(RodSimulatorTest, SubstepsAreStepsOfHOverKAndTheStepSummaryAddsThemUp) {
       << "the rod must have moved for the comparison to mean anything";
 }
 
+TEST(RodSimulatorTest, AStepThatDoesNotConvergeIsSplitIntoTheSubstepsOfASmallerStep) {
+  // The soft rod at h = 0.05 s with a cap of 3 outer iterations: some steps end above the
+  // tolerance (the case above needs up to 11). With max_substeps = 8 such a step runs again from
+  // its start with 2, 4, 8 substeps until one converges and keeps that attempt, so each step is
+  // bit for bit a simulator's step with that many substeps from the same state (0.05 / 2^k is the
+  // same arithmetic); every step converges; and the step's counts include the abandoned attempts.
+  constexpr int kSteps = 40;
+  SimulatorOptions capped = DirectOptions(0.05, 3);
+  SimulatorOptions split = capped;
+  split.max_substeps = 8;
+  auto a = MakeSimulation({BendingRod(30, 1e4)}, Gravity(), split);
+  std::vector<std::unique_ptr<Simulation>> fixed;  // 1, 2, 4 and 8 substeps, for each step
+  for (int substeps : {1, 2, 4, 8}) {
+    SimulatorOptions options = capped;
+    options.num_substeps = substeps;
+    fixed.push_back(MakeSimulation({BendingRod(30, 1e4)}, Gravity(), options));
+  }
+  int num_split = 0;
+  for (int step = 0; step < kSteps; ++step) {
+    std::vector<StepSummary> attempts;
+    for (auto& simulation : fixed) {
+      simulation->state = a->state;
+      attempts.push_back(simulation->simulator->Step(&simulation->state));
+    }
+    const StepSummary summary = a->simulator->Step(&a->state);
+    int kept = 0;
+    while (kept < 3 && !attempts[kept].converged) ++kept;
+    ASSERT_TRUE(summary.converged) << step;
+    EXPECT_EQ(summary.num_substeps, 1 << kept) << step;
+    EXPECT_EQ(summary.num_abandoned_attempts, kept) << step;
+    int outer = 0;
+    for (int k = 0; k <= kept; ++k) outer += attempts[k].num_outer_iterations;
+    EXPECT_EQ(summary.num_outer_iterations, outer) << step;
+    EXPECT_EQ(summary.violations, attempts[kept].violations) << step;
+    EXPECT_EQ(summary.violation, attempts[kept].violation) << step;
+    for (int s = 0; s < a->model.num_segments(); ++s) {
+      ASSERT_EQ(a->state.positions[s], fixed[kept]->state.positions[s]) << step << " " << s;
+      ASSERT_EQ(a->state.orientations[s].coeffs(), fixed[kept]->state.orientations[s].coeffs());
+    }
+    EXPECT_EQ(a->state.time, fixed[kept]->state.time);
+    if (kept > 0) ++num_split;
+  }
+  EXPECT_GT(num_split, 0) << "the case must have steps that do not converge in one";
+}
+
+TEST(RodSimulatorTest, AStepThatConvergesIsNeverSplit) {
+  // max_substeps only acts on unconverged steps: a run whose steps converge is bit for bit the
+  // run without it.
+  SimulatorOptions split = DirectOptions(0.02);
+  split.max_substeps = 16;
+  auto a = MakeSimulation({BendingRod(20)}, Gravity(), split);
+  auto b = MakeSimulation({BendingRod(20)}, Gravity(), DirectOptions(0.02));
+  for (int step = 0; step < 20; ++step) {
+    const StepSummary summary = a->simulator->Step(&a->state);
+    ASSERT_TRUE(b->simulator->Step(&b->state).converged);
+    EXPECT_EQ(summary.num_substeps, 1);
+    EXPECT_EQ(summary.num_abandoned_attempts, 0);
+  }
+  for (int s = 0; s < a->model.num_segments(); ++s) {
+    EXPECT_EQ(a->state.positions[s], b->state.positions[s]) << s;
+  }
+}
+
+TEST(RodSimulatorTest, MaxSubstepsIsRefusedWhereItCannotActWithTheKeyNamed) {
+  auto refused = [](SimulatorOptions options, const std::string& why) {
+    std::string error;
+    EXPECT_FALSE(options.IsValid(&error)) << why;
+    EXPECT_NE(error.find("max_substeps: value"), std::string::npos) << error;
+    EXPECT_NE(error.find(why), std::string::npos) << error;
+  };
+  SimulatorOptions options = DirectOptions(0.02);
+  std::string error;
+  options.max_substeps = 0;
+  EXPECT_TRUE(options.IsValid(&error)) << error;
+  options.max_substeps = 4;
+  EXPECT_TRUE(options.IsValid(&error)) << error;
+  options.num_substeps = 4;
+  refused(options, "above substeps (4)");
+  options.num_substeps = 1;
+  options.max_substeps = kMaxNumSubsteps + 1;
+  refused(options, "out of range ([0, 1000]");
+  options.max_substeps = 4;
+  options.solver.outer = FixedOuterIterations(4);
+  refused(options, "solver.constraint_tolerance");
+  options = DirectOptions(0.02);
+  options.max_substeps = 4;
+  options.solver.contact_projection = ContactProjection::kCoupled;
+  options.solver.multiplier_warm_start = MultiplierWarmStart::kAll;
+  refused(options, "solver.multiplier_warm_start");
+}
+
 TEST(RodSimulatorTest, StateAwareWarmStartReadsTheRodContextFromTheSystem) {
   class RecordingWarmStart final : public warmstart::WarmStart {
    public:

@@ -303,8 +303,8 @@ TEST(SceneTest, DocsListEveryDeclaredKeyAndNoOther) {
   EXPECT_EQ(DocumentedKeys("`tree`"), DeclaredKeys(TreeSchema()));
   EXPECT_EQ(DocumentedKeys("`net`"), DeclaredKeys(NetSchema()));
   EXPECT_EQ(DocumentedKeys("Top level"),
-            std::set<std::string>({"description", "time_step", "steps", "substeps", "strict",
-                                   "gravity", "damping", "external_forces", "solver",
+            std::set<std::string>({"description", "time_step", "steps", "substeps",
+                                   "max_substeps", "strict", "gravity", "damping", "external_forces", "solver",
                                    "warm_start", "rods", "ground", "rod_contacts",
                                    "connections", "tree", "net"}));
 }

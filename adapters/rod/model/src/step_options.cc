@@ -229,14 +229,39 @@ const warmstart::OptionSchema<SimulatorOptions>& SimulatorStepSchema() {
     s.Integer("substeps", 1, kMaxNumSubsteps,
               [](SimulatorOptions& o) -> int& { return o.num_substeps; },
               "each step runs as this many substeps of h / substeps");
+    s.Integer("max_substeps", 0, kMaxNumSubsteps,
+              [](SimulatorOptions& o) -> int& { return o.max_substeps; },
+              "a step that does not converge runs again with 2, 4, ... times the substeps, up to "
+              "this many (0: never)");
     return s;
   }();
   return schema;
 }
 
 bool SimulatorOptions::IsValid(std::string* error) const {
-  return SimulatorStepSchema().Validate(*this, "", error) && solver.IsValid(error) &&
-         warmstart::ClassicalWarmStartSchema().Validate(warm_start, "warm_start.", error);
+  if (!SimulatorStepSchema().Validate(*this, "", error) || !solver.IsValid(error) ||
+      !warmstart::ClassicalWarmStartSchema().Validate(warm_start, "warm_start.", error)) {
+    return false;
+  }
+  if (max_substeps == 0) return true;
+  auto fail = [&](const std::string& why) {
+    if (error != nullptr) *error = "max_substeps: value " + std::to_string(max_substeps) + ": " + why;
+    return false;
+  };
+  if (max_substeps <= num_substeps) {
+    return fail("must be 0 (never split a step) or above substeps (" +
+                std::to_string(num_substeps) + ")");
+  }
+  if (solver.outer.violation_tolerance <= 0) {
+    return fail("needs solver.constraint_tolerance > 0 (with a fixed count of outer iterations "
+                "no step is unconverged, so none would be split)");
+  }
+  if (solver.multiplier_warm_start != MultiplierWarmStart::kNone) {
+    return fail(std::string("needs solver.multiplier_warm_start \"none\", not \"") +
+                MultiplierWarmStartToString(solver.multiplier_warm_start) +
+                "\" (an attempt would start from the abandoned attempt's multipliers)");
+  }
+  return true;
 }
 
 }  // namespace rod

@@ -22,6 +22,17 @@ void StageSeconds::Add(const StageSeconds& other) {
   measure += other.measure;
 }
 
+void AddAbandonedAttempt(const StepSummary& abandoned, StepSummary* spent) {
+  StepSummary counts = abandoned;
+  counts.violations.clear();
+  counts.rhs_norms.clear();
+  counts.inner_iterations_per_outer.clear();
+  counts.violation = 0;
+  counts.converged = spent->converged;
+  AddSubstep(counts, spent);
+  ++spent->num_abandoned_attempts;
+}
+
 void AddSubstep(const StepSummary& substep, StepSummary* step) {
   auto append = [](const auto& from, auto* to) { to->insert(to->end(), from.begin(), from.end()); };
   step->num_outer_iterations += substep.num_outer_iterations;

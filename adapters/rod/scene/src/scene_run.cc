@@ -110,6 +110,9 @@ void SceneRunRecorder::AddStep(const StepSummary& summary, const SceneStepper& s
   run.num_multiplier_warm_starts += summary.num_multiplier_warm_starts;
   run.num_rejected_multiplier_warm_starts += summary.num_rejected_multiplier_warm_starts;
   run.num_multiplier_warm_start_retries += summary.num_multiplier_warm_start_retries;
+  if (summary.num_abandoned_attempts > 0) ++run.num_split_steps;
+  run.num_abandoned_attempts += summary.num_abandoned_attempts;
+  run.substeps.push_back(summary.num_substeps);
   run.residual.push_back(summary.violation);
   run.residuals.push_back(summary.violations);
   run.line_search_halvings.push_back(summary.num_line_search_halvings);
@@ -170,6 +173,17 @@ Json FactorizationJson(SceneStepper& stepper) {
           {"analysis_seconds", statistics.analysis_seconds}};
 }
 
+// The most substeps a step can run, over all its attempts: substeps, and when a step is split
+// (max_substeps) 2, 4, ... times that, the last attempt with max_substeps.
+int AttemptedSubsteps(const SimulatorOptions& options) {
+  int total = options.num_substeps;
+  for (int k = options.num_substeps; k < options.max_substeps;) {
+    k = std::min(2 * k, options.max_substeps);
+    total += k;
+  }
+  return total;
+}
+
 }  // namespace
 
 Json SceneRunSummaryJson(const Scene& scene, SceneStepper& stepper, const SceneRun& run,
@@ -199,12 +213,13 @@ Json SceneRunSummaryJson(const Scene& scene, SceneStepper& stepper, const SceneR
       {"finite", run.finite},
       {"strict", scene.strict},
       {"substeps", scene.simulator.num_substeps},
+      {"max_substeps", scene.simulator.max_substeps},
       {"num_rods", model.num_rods()},
       {"num_segments", model.num_segments()},
       {"num_joints", model.num_joints()},
       {"iterations", {{"total", run.num_inner_iterations}, {"per_step", run.inner_iterations}}},
       {"outer_iterations", {{"max_per_step", solver.outer.max_num_outer_iterations *
-                                                 scene.simulator.num_substeps},
+                                                 AttemptedSubsteps(scene.simulator)},
                             {"per_step", run.outer_iterations}}},
       {"unconverged_solves", run.num_unconverged_solves},
       {"failed_solves", run.num_failed_solves},
@@ -235,6 +250,10 @@ Json SceneRunSummaryJson(const Scene& scene, SceneStepper& stepper, const SceneR
         {"multiplier_warm_starts", run.num_multiplier_warm_starts},
         {"rejected_multiplier_warm_starts", run.num_rejected_multiplier_warm_starts},
         {"multiplier_warm_start_retries", run.num_multiplier_warm_start_retries},
+        // max_substeps: steps that did not converge and ran again with more substeps (the
+        // series' "substeps" has what each step ran with), and the attempts they abandoned.
+        {"split_steps", run.num_split_steps},
+        {"abandoned_attempts", run.num_abandoned_attempts},
         // Per step, the scaled residual of each iterate: the start, then after every correction.
         {"residual_per_iterate", run.residuals}}},
       {"seconds", seconds},
@@ -251,6 +270,7 @@ Json SceneRunSummaryJson(const Scene& scene, SceneStepper& stepper, const SceneR
                   {"line_search_halvings", run.line_search_halvings},
                   {"failed_line_searches", run.failed_line_searches},
                   {"limited_corrections", run.limited_corrections},
+                  {"substeps", run.substeps},
                   {"max_constraint_violation", run.constraint_violation},
                   {"max_stretch_violation", run.stretch_violation},
                   {"seconds", stage_series},

@@ -60,6 +60,12 @@ std::unique_ptr<SceneStepper> CreateStepper(const Scene& scene, const RodModel& 
                       "implicit: lower time_step instead)");
       return nullptr;
     }
+    if (options.max_substeps != 0) {
+      Fail(error, "max_substeps: value " + std::to_string(options.max_substeps) +
+                      " is not allowed with solver.type = ceres (allowed: 0; the Ceres step is "
+                      "implicit and is not split)");
+      return nullptr;
+    }
     RodCeresStepperOptions ceres;
     ceres.time_step_in_seconds = options.time_step_in_seconds;
     ceres.start = solver.ceres.start;

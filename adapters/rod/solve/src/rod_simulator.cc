@@ -353,18 +353,50 @@ StepSummary RodSimulator::Step(RodState* state) {
                 state->angular_velocities.size() == num_segments &&
                 state->multipliers.size() == model_.num_constraint_rows(),
             "the state does not match the model; make it with MakeInitialState(model)");
-  const int num_substeps = options_.num_substeps;
+  int num_substeps = options_.num_substeps;
+  const bool may_split = options_.max_substeps > num_substeps;
+  if (may_split) step_start_ = *state;
+  StepSummary summary = RunSubsteps(num_substeps, state);
+  // A step that did not converge runs again from its start with twice the substeps (the last
+  // attempt with max_substeps), until one converges; the step keeps its last attempt, whose
+  // handler and warm-start state are the current ones. Small steps converge where one large step
+  // does not (Macklin et al. 2019): the prediction is closer to the constraint manifold and a
+  // fast contact moves less within each.
+  StepSummary spent;
+  spent.converged = true;
+  spent.seconds = StageSeconds();
+  while (may_split && summary.has_tolerance && !summary.converged &&
+         num_substeps < options_.max_substeps) {
+    AddAbandonedAttempt(summary, &spent);
+    num_substeps = std::min(2 * num_substeps, options_.max_substeps);
+    *state = step_start_;
+    summary = RunSubsteps(num_substeps, state);
+  }
+  if (spent.num_abandoned_attempts > 0) {
+    const bool converged = summary.converged;
+    AddAbandonedAttempt(spent, &summary);  // the work of every attempt in the kept one's counts
+    summary.converged = converged;
+    summary.num_abandoned_attempts = spent.num_abandoned_attempts;
+  }
+  summary.num_substeps = num_substeps;
+  {
+    warmstart::ScopedTimer timer(&summary.seconds.measure);
+    Measure(options_.time_step_in_seconds / num_substeps, *state, &summary);
+  }
+  return summary;
+}
+
+StepSummary RodSimulator::RunSubsteps(int num_substeps, RodState* state) {
   const double h = options_.time_step_in_seconds / num_substeps;
+  substep_states_.clear();
   StepSummary summary;
   Substep(h, state, &summary);
+  if (keep_substep_states_) substep_states_.push_back(*state);
   for (int k = 1; k < num_substeps; ++k) {
     StepSummary substep;
     Substep(h, state, &substep);
     AddSubstep(substep, &summary);
-  }
-  {
-    warmstart::ScopedTimer timer(&summary.seconds.measure);
-    Measure(h, *state, &summary);
+    if (keep_substep_states_) substep_states_.push_back(*state);
   }
   return summary;
 }

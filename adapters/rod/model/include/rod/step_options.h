@@ -194,12 +194,21 @@ struct SimulatorOptions {
   /// Each step of h runs as this many substeps of h / num_substeps (Macklin et al. 2019, "Small
   /// steps in physics simulation"), in [1, kMaxNumSubsteps]; scene key "substeps".
   int num_substeps = 1;
+  /// Steps that do not converge are split (scene key "max_substeps"): a step that ends above
+  /// solver.constraint_tolerance runs again from its start with 2, 4, 8, ... times num_substeps
+  /// substeps, the last attempt with at most max_substeps, until one converges; the step keeps
+  /// its last attempt (StepSummary::num_substeps, num_abandoned_attempts). 0, the default, never
+  /// splits a step. Otherwise above num_substeps and at most kMaxNumSubsteps; needs a constraint
+  /// tolerance (a fixed count of outer iterations never reports a step unconverged) and
+  /// solver.multiplier_warm_start "none" (a recalled start would come from the abandoned
+  /// attempt).
+  int max_substeps = 0;
   ProjectionSolverOptions solver;
   warmstart::ClassicalWarmStartOptions warm_start;
   bool IsValid(std::string* error) const;
 };
 
-/// The step's own keys, "time_step" (s, > 0) and "substeps".
+/// The step's own keys, "time_step" (s, > 0), "substeps" and "max_substeps".
 const warmstart::OptionSchema<SimulatorOptions>& SimulatorStepSchema();
 
 }  // namespace rod

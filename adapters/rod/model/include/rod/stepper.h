@@ -71,6 +71,14 @@ struct StepSummary {
   /// (cold after warm, warm after an undone warm start), keeping the run that ended lower; the
   /// counts, iterates (the abandoned run's first) and times above include both runs.
   int num_multiplier_warm_start_retries = 0;
+  /// The substeps the step ran with: SimulatorOptions::num_substeps, or more when the step was
+  /// split (SimulatorOptions::max_substeps) because it did not converge with fewer.
+  int num_substeps = 1;
+  /// Split steps: the attempts with fewer substeps that did not converge and were run again from
+  /// the step's start. The counts and stage times above include them; the iterate lists
+  /// (violations, rhs_norms, inner_iterations_per_outer), `violation` and `converged` are the kept
+  /// (last) attempt's.
+  int num_abandoned_attempts = 0;
   /// max over rows of |C + alpha_tilde lambda| at the end of the step (stretch rows m,
   /// bend-twist rows 1/m); the nonlinear XPBD residual.
   double max_constraint_violation = 0;
@@ -85,6 +93,11 @@ struct StepSummary {
 /// violation is the worst substep's. The measured figures (max_constraint_violation,
 /// max_stretch_violation, finite) are left to the caller's measure stage.
 void AddSubstep(const StepSummary& substep, StepSummary* step);
+
+/// Folds an abandoned attempt of a split step into `spent`: its counts and stage times add (as
+/// AddSubstep), its iterate lists, violation and convergence are left out (they describe a run
+/// the step did not keep), and num_abandoned_attempts grows by one.
+void AddAbandonedAttempt(const StepSummary& abandoned, StepSummary* spent);
 
 class Stepper {
  public:

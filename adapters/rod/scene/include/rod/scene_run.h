@@ -71,6 +71,9 @@ struct SceneRun {
   /// StepSummary::num_multiplier_warm_starts and num_rejected_multiplier_warm_starts, summed.
   int num_multiplier_warm_starts = 0, num_rejected_multiplier_warm_starts = 0;
   int num_multiplier_warm_start_retries = 0;  ///< StepSummary's, summed.
+  /// max_substeps: steps that ran with more substeps than the scene's `substeps` (they were
+  /// split), and their abandoned attempts (StepSummary::num_abandoned_attempts, summed).
+  int num_split_steps = 0, num_abandoned_attempts = 0;
   /// No step ended above the tolerance (always true without one).
   bool Converged() const { return !has_tolerance || num_unconverged_steps == 0; }
   // Per step.
@@ -79,6 +82,7 @@ struct SceneRun {
   std::vector<double> residual;  ///< StepSummary::violation: the scaled residual at the end.
   std::vector<std::vector<double>> residuals;  ///< StepSummary::violations (per iterate).
   std::vector<int> line_search_halvings, failed_line_searches, limited_corrections;
+  std::vector<int> substeps;  ///< StepSummary::num_substeps: what each step ran with.
   std::vector<bool> converged;
   std::vector<StageSeconds> stage_seconds;
   std::vector<SceneFrame> frames;

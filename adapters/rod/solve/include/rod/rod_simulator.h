@@ -94,6 +94,12 @@ class RodSimulator final : public Stepper {
   void set_warm_start(warmstart::WarmStart* warm_start);
 
   const SimulatorOptions& options() const { return options_; }
+  /// With `keep`, each step keeps the state after every substep of the attempt it kept
+  /// (substep_states(); the last one is the step's end), for callers that judge the motion
+  /// substep by substep (bench/contacts/impact_trials: a crossing between two substeps is not
+  /// on the straight sweep from the step's start to its end). Off by default: no copies.
+  void set_keep_substep_states(bool keep) { keep_substep_states_ = keep; }
+  const std::vector<RodState>& substep_states() const { return substep_states_; }
   /// The last assembled system, or nullptr for the nonlinear Gauss-Seidel strategy.
   const ProjectionSystem* system() const;
   /// The last linear solve (empty for the nonlinear Gauss-Seidel strategy).
@@ -104,6 +110,8 @@ class RodSimulator final : public Stepper {
 
  private:
   RodSimulator(const RodModel& model, const SimulatorOptions& options);
+  // The step's substeps of h / num_substeps, without the measure stage.
+  StepSummary RunSubsteps(int num_substeps, RodState* state);
   // One (sub)step of h: predict, detect, project, velocity, post-stabilise.
   void Substep(double time_step_in_seconds, RodState* state, StepSummary* summary);
   void UpdateVelocities(double time_step_in_seconds, RodState* state) const;
@@ -116,6 +124,9 @@ class RodSimulator final : public Stepper {
   const warmstart::LinearSolver* linear_solver_ = nullptr;  // owned by linearized_
   ContactHandler* contact_handler_ = nullptr;
   RodState old_state_;
+  RodState step_start_;  // the state a split step (options_.max_substeps) runs again from
+  bool keep_substep_states_ = false;
+  std::vector<RodState> substep_states_;  // of the last attempt, when keep_substep_states_
   std::vector<Vector3> segment_forces_, segment_torques_;  // external force effect, world
 };
 

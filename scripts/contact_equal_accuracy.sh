@@ -7,8 +7,12 @@
 # Per scene: coupled (the shipped setting, direct solver) with multiplier_warm_start none and all;
 # then the alternation with the direct solver, and with Jacobi-CG on the two paper scenes (the
 # solver they shipped with before they switched to coupled), at caps CAPS. A ladder stops at the
-# first cap whose max_relative_length_change is <= the coupled none run's ("reached"), or when two
-# raises in a row did not bring it 10% below the best so far ("stalled"), or at the last cap.
+# first cap whose max_relative_length_change is <= EQUAL_WITHIN x the coupled none run's
+# ("reached"), or when two raises in a row did not bring it 10% below the best so far ("stalled"),
+# or at the last cap. EQUAL_WITHIN is 1.05, not 1: the largest change over rods can be a rod's
+# elastic stretch under its load (rod_on_rod's fixed rod, 3.5e-5), which is physics, not error,
+# and differs by about a percent between two trajectories; where a scene has at most two rods each
+# rod's change is shown.
 # Every run keeps the scene's constraint_tolerance (1e-5, the default) and writes every step to a
 # trajectory, from which scripts/contact_penetration.py takes the deepest penetrations of the run.
 # CPU seconds are user time (/usr/bin/time %U), steadier than wall time on the shared machine.
@@ -26,6 +30,7 @@ PILE_STEPS=${PILE_STEPS:-60}
 CAPS=${CAPS:-"25 50 100 200 400"}
 SCENES=${SCENES:-"scenes/helix_on_ground.json scenes/rod_on_rod.json scenes/rod_pile.json"}
 TOLERANCE=1e-5  # solver.constraint_tolerance's default, passed so that every run states it
+EQUAL_WITHIN=${EQUAL_WITHIN:-1.05}
 rodsim=build/bin/rodsim
 mkdir -p "$OUT"
 
@@ -68,6 +73,8 @@ if "ground" not in scene_json:
 if len(scene_json["rods"]) < 2:
     rod = "-"
 finite = "" if s.get("finite", True) else " (non-finite)"
+if len(s["max_relative_length_change"]) <= 2:
+    finite += " (%s)" % ", ".join("%.2g" % v for v in s["max_relative_length_change"])
 with open(f"{out}/rows.md", "a") as f:
     f.write("| %s | %s | %s | %s | %s | %d/%d | %.2g | %.1f | %.2g%s | %s | %s | %.2f | %.2f |\n" % (
         scene, projection, solver, start, cap, c["unconverged_steps"], s["steps"],
@@ -106,8 +113,8 @@ for scene in $SCENES; do
       run "$name" "$scene" "$steps" --solver "$solver" --contact-projection alternating \
         --outer-iterations "$cap"
       length=$(row "$name" "$scene" "$label" alternating "$solver" none "$cap")
-      if python3 -c "import sys; sys.exit(0 if float(sys.argv[1]) <= float(sys.argv[2]) else 1)" \
-          "$length" "$target"; then
+      if python3 -c "import sys; sys.exit(0 if float(sys.argv[1]) <= float(sys.argv[3]) * float(sys.argv[2]) else 1)" \
+          "$length" "$target" "$EQUAL_WITHIN"; then
         verdict="reached at cap $cap"
         break
       fi
@@ -130,16 +137,18 @@ echo "| scene | projection | solver | multiplier start | cap | unconverged | wor
 echo "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
 cat "$OUT/rows.md"
 echo
-echo "| scene | ladder | coupled (none) length change | result |"
+echo "| scene | ladder | coupled (none) length change | result (reached: <= $EQUAL_WITHIN x it) |"
 echo "|---|---|---:|---|"
 cat "$OUT/ladders.md"
 echo
 # At equal (or the closest reached) length error: the coupled none run against the alternation's
 # first run at or below it, else its run with the smallest length change.
-echo "| scene | alternation | its cap | its length change | its CPU s | coupled none: length change, CPU s | coupled all: length change, CPU s | alternation CPU / coupled none | / coupled all |"
+echo "| scene | alternation | its cap | its length change (/ coupled none's) | its CPU s | coupled none: length change, CPU s | coupled all: length change, CPU s | alternation CPU / coupled none | / coupled all |"
 echo "|---|---|---:|---:|---:|---:|---:|---:|---:|"
-python3 - "$OUT/runs.tsv" <<'PY'
+python3 - "$OUT/runs.tsv" "$EQUAL_WITHIN" <<'PY'
 import sys
+within = float(sys.argv[2])
+ratio = lambda a, b: "%.2f" % (float(a) / float(b)) if float(b) > 0 else "-"
 rows = [line.rstrip("\n").split("\t") for line in open(sys.argv[1])]
 scenes = list(dict.fromkeys(r[1] for r in rows))
 for scene in scenes:
@@ -149,12 +158,11 @@ for scene in scenes:
     target = float(none[4])
     for ladder in dict.fromkeys(r[2] for r in mine if r[2].startswith("alternating")):
         runs = [r for r in mine if r[2] == ladder]
-        hit = [r for r in runs if float(r[4]) <= target]
+        hit = [r for r in runs if float(r[4]) <= within * target]
         pick = hit[0] if hit else min(runs, key=lambda r: float(r[4]))
-        ratio = lambda a, b: "%.2f" % (float(a) / float(b)) if float(b) > 0 else "-"
-        print("| %s | %s | %s%s | %.2g | %.2f | %.2g, %.2f | %.2g, %.2f | %s | %s |" % (
+        print("| %s | %s | %s%s | %.2g (%s) | %.2f | %.2g, %.2f | %.2g, %.2f | %s | %s |" % (
             scene, ladder.replace("alternating ", ""), pick[3], "" if hit else " (closest)",
-            float(pick[4]), float(pick[5]), float(none[4]), float(none[5]), float(warm[4]),
+            float(pick[4]), "%.3g" % (float(pick[4]) / target) if target > 0 else "-", float(pick[5]), float(none[4]), float(none[5]), float(warm[4]),
             float(warm[5]), ratio(pick[5], none[5]), ratio(pick[5], warm[5])))
 PY
 python3 - "$OUT/runs.tsv" <<'PY'

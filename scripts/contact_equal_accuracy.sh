@@ -2,7 +2,8 @@
 # The coupled projection against the alternation at equal accuracy (docs/contacts.md, "Equal
 # accuracy"): scripts/contact_modes.sh compares them at one cap of 25 outer iterations, where the
 # alternation leaves most steps unconverged; here the alternation's cap climbs until its peak rod
-# length change is at or below the coupled projection's, so the two are timed at the same error.
+# length change is the coupled projection's (within EQUAL_WITHIN), so the two are timed at the
+# same error, or until it stalls or runs out of caps: then the closest run is compared.
 #
 # Per scene: coupled (the shipped setting, direct solver) with multiplier_warm_start none and all;
 # then the alternation with the direct solver, and with Jacobi-CG on the two paper scenes (the
@@ -13,8 +14,9 @@
 # elastic stretch under its load (rod_on_rod's fixed rod, 3.5e-5), which is physics, not error,
 # and differs by about a percent between two trajectories; where a scene has at most two rods each
 # rod's change is shown.
-# Every run keeps the scene's constraint_tolerance (1e-5, the default) and writes every step to a
-# trajectory, from which scripts/contact_penetration.py takes the deepest penetrations of the run.
+# Every run passes constraint_tolerance 1e-5 (the default, which the scenes keep) and writes every
+# step to a trajectory, from which scripts/contact_penetration.py takes the run's deepest
+# penetrations.
 # CPU seconds are user time (/usr/bin/time %U), steadier than wall time on the shared machine.
 #
 # The penetrations: the deepest ground penetration and the deepest overlap of segments of two

@@ -30,6 +30,7 @@
 #include "rod/rod_simulator.h"
 #include "rod/scene.h"
 #include "rod/scene_stepper.h"
+#include "warmstart/block_cholesky_solver.h"
 #include "warmstart/classical_warm_starts.h"
 
 namespace rodsim {
@@ -50,16 +51,18 @@ Studies (each prints a Markdown table; docs/learned_warm_start.md shows them wit
   pareto          what accuracy costs in time: CG at tolerances 1e-1..1e-8 and Gauss-Seidel at
                   budgets 1..32, each with every guess: time per step against the constraint
                   violation and the deviation from the direct solver's trajectory; --csv FILE
-  assemblies      rod assemblies: --scenes K held-out trees (--scenario tree, the ranges of
-                  rodsim generate --scenario tree, --seed S) or the scene --scene FILE (a tree or
-                  a net), 4 outer iterations: CG with every --preconditioners entry and every
-                  guess (classical, the recycled Krylov space of deflated CG alone and with
-                  projection(4), the learned models alone and with the recycled space) against
-                  the exact solver (tree LDL^T or CHOLMOD); iterations and times per step with
-                  the guess (inference) counted
+  assemblies      rod assemblies: --scenes K held-out trees or nets (--scenario tree|net, the
+                  ranges of rodsim generate --scenario tree|net, --seed S) or the scene
+                  --scene FILE (a tree or a net), 4 outer iterations: CG with every
+                  --preconditioners entry and every guess (classical, the recycled Krylov space
+                  of deflated CG alone and with projection(4), the learned models alone and with
+                  the recycled space) against the exact solver "direct" picks (tree LDL^T, or
+                  the block Cholesky with loops); iterations and times per step with the guess
+                  (inference) counted
 Options:
   --models LIST        comma-separated model files (learned guesses; default models/bending.json)
-  --scenario S         bending_rod | helix (default bending_rod)
+  --scenario S         bending_rod | helix (default bending_rod); assemblies: tree | net
+                       (default tree)
   --scene FILE         scene file (study scene)
   --scenes K           held-out scenes (default 20)      --seed S  their seed (default 3)
   --steps N            steps per run (default 50; temporal and stability 1000)
@@ -114,7 +117,7 @@ struct RunStats {
 
 // Wraps the step's warm start and measures its guess of the first outer iteration against the
 // exact solution of the same system (direct block LDL^T for chains, tree LDL^T for loop-free
-// assemblies; systems with loops are not measured).
+// assemblies, the block Cholesky with loops).
 class DiagnosingWarmStart final : public warmstart::WarmStart {
  public:
   explicit DiagnosingWarmStart(warmstart::WarmStart* inner) : inner_(inner) {}
@@ -135,10 +138,18 @@ class DiagnosingWarmStart final : public warmstart::WarmStart {
     if (system->IsBlockTridiagonal()) {
       if (!direct_.Factorize(system->diagonal_blocks(), system->upper_blocks())) return;
       direct_.SolveFactorized(rhs, &exact);
-    } else if (!rod::TreeLdltSolver::IsLoopFree(*system) ||
-               tree_.Solve(*system, rhs, warmstart::StoppingCriteria(), &exact).termination_type !=
-                   warmstart::TerminationType::kConverged) {
-      return;
+    } else {
+      if (system != checked_system_ || system->pattern_version() != checked_version_) {
+        checked_system_ = system;
+        checked_version_ = system->pattern_version();
+        loop_free_ = rod::TreeLdltSolver::IsLoopFree(*system);
+      }
+      warmstart::LinearSolver& solver =
+          loop_free_ ? static_cast<warmstart::LinearSolver&>(tree_) : loops_;
+      if (solver.Solve(*system, rhs, warmstart::StoppingCriteria(), &exact).termination_type !=
+          warmstart::TerminationType::kConverged) {
+        return;
+      }
     }
     const warmstart::Vector error = *guess - exact;
     op.Apply(error, product);
@@ -166,6 +177,10 @@ class DiagnosingWarmStart final : public warmstart::WarmStart {
   warmstart::WarmStart* inner_;
   rod::BlockTridiagonalSolver direct_;
   rod::TreeLdltSolver tree_;
+  warmstart::BlockCholeskySolver loops_;
+  const rod::ProjectionSystem* checked_system_ = nullptr;
+  int checked_version_ = -1;
+  bool loop_free_ = false;
   int iteration_ = 0;
 };
 
@@ -327,6 +342,7 @@ struct Settings {
   std::vector<rod::RodNetwork> models;
   std::vector<std::string> model_paths;
   rod::Scenario scenario = rod::Scenario::kBendingRod;
+  std::string assembly_scenario = "tree";  ///< the assemblies study's: tree or net
   std::string scene_path;
   int num_scenes = 20;
   uint64_t seed = 3;
@@ -824,11 +840,15 @@ void ParetoStudy(const Settings& settings) {
   }
 }
 
-// Held-out trees: drawn from rodsim generate --scenario tree's ranges with a seed the training
-// data did not use (the data sets use 1 and 2).
-std::vector<StudyCase> HeldOutTrees(const Settings& settings) {
+// Held-out trees or nets: drawn from rodsim generate --scenario tree|net's ranges with a seed
+// the training data did not use (the data sets use 1 and 2).
+std::vector<StudyCase> HeldOutAssemblies(const Settings& settings) {
   std::vector<StudyCase> cases;
-  const rod::AssemblySampler sampler = TreeSampler();
+  rod::AssemblySampler sampler;
+  std::string ranges;
+  if (!AssemblySamplerByName(settings.assembly_scenario, &sampler, &ranges)) {
+    throw UsageError("--scenario: '" + settings.assembly_scenario + "' is not tree or net");
+  }
   for (int k = 0; k < settings.num_scenes; ++k) {
     std::seed_seq seeds{static_cast<uint32_t>(settings.seed),
                         static_cast<uint32_t>(settings.seed >> 32), static_cast<uint32_t>(k)};
@@ -875,7 +895,7 @@ std::vector<Guess> AssemblyGuesses(const Settings& settings) {
 
 // Every guess on `cases` with CG under each preconditioner and tolerance (per_step stopping,
 // ||b - S x|| <= rtol ||b||, atol 0), beside the exact solver the structure gets ("direct":
-// tree LDL^T without loops, CHOLMOD with them). Times per step, the guess's own time (encoding,
+// tree LDL^T without loops, the block Cholesky with them). Times per step, the guess's own time (encoding,
 // inference, decoding, safeguard) inside the projection time of every row.
 void AssemblyStudy(const Settings& settings, const std::vector<StudyCase>& cases, int steps,
                    const std::string& what) {
@@ -894,7 +914,8 @@ void AssemblyStudy(const Settings& settings, const std::vector<StudyCase>& cases
               what.c_str(), static_cast<double>(num_segments) / cases.size(), steps,
               settings.base.solver.outer.max_num_outer_iterations,
               settings.base.time_step_in_seconds);
-  std::printf("Exact solver (\"direct\": tree LDL^T or CHOLMOD): projection %.4f ms / step, "
+  std::printf("Exact solver (\"direct\": tree LDL^T, or the block Cholesky with loops): "
+              "projection %.4f ms / step, "
               "step %.4f ms / step.\n\n",
               exact.projection_ms(), exact.step_ms);
   std::printf("| preconditioner | rtol | guess | CG it / step | first outer it / step | ratio to "
@@ -914,7 +935,7 @@ void AssemblyStudy(const Settings& settings, const std::vector<StudyCase>& cases
       }
       for (size_t g = 0; g < guesses.size(); ++g) {
         const RunStats& run = sums[g];
-        // Systems with loops have no exact solve in the diagnostic pass: no energy error then.
+        // "-" when the diagnostic pass had no exact solve (a failed factorisation).
         char energy[32] = "-";
         if (run.relative_energy_error > 0) {
           std::snprintf(energy, sizeof(energy), "%.2e", run.relative_energy_error);
@@ -965,9 +986,12 @@ int Evaluate(int argc, char** argv) {
                      "architecture, pareto, assemblies");
   }
   if (study == "assemblies") {
-    if (flags.count("--scenario") && flags["--scenario"] != "tree") {
-      throw UsageError("--scenario: '" + flags["--scenario"] +
-                       "' is not an assembly scenario (tree) for --study assemblies");
+    if (flags.count("--scenario")) {
+      if (flags["--scenario"] != "tree" && flags["--scenario"] != "net") {
+        throw UsageError("--scenario: '" + flags["--scenario"] +
+                         "' is not an assembly scenario (tree, net) for --study assemblies");
+      }
+      settings.assembly_scenario = flags["--scenario"];
     }
   } else if (flags.count("--scenario") &&
              !rod::ParseScenario(flags["--scenario"], &settings.scenario)) {
@@ -1076,9 +1100,10 @@ int Evaluate(int argc, char** argv) {
       cases[0].scene = scene;
       AssemblyStudy(settings, cases, steps, flags["--scene"]);
     } else {
-      AssemblyStudy(settings, HeldOutTrees(settings), steps,
-                    std::to_string(settings.num_scenes) + " held-out trees (seed " +
-                        std::to_string(settings.seed) + ")");
+      AssemblyStudy(settings, HeldOutAssemblies(settings), steps,
+                    std::to_string(settings.num_scenes) + " held-out " +
+                        settings.assembly_scenario + "s (seed " + std::to_string(settings.seed) +
+                        ")");
     }
   } else {
     ArchitectureStudy(settings);

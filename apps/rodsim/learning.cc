@@ -23,11 +23,13 @@
 
 namespace rodsim {
 
-const char* const kGenerateUsage = R"(usage: rodsim generate --scenario bending_rod|helix|tree --out FILE [options]
-  --scenario S       bending_rod, helix (Table 1) or tree: rod assemblies drawn from ranges of
-                     the tree generator's keys (apps/rodsim/assembly_samples.h: depth, branching,
-                     branch angle, taper, E, segments; 28..400 segments; --cg-tolerances solves
-                     their exact targets with tree LDL^T)
+const char* const kGenerateUsage = R"(usage: rodsim generate --scenario bending_rod|helix|tree|net --out FILE [options]
+  --scenario S       bending_rod, helix (Table 1), tree or net: rod assemblies drawn from ranges
+                     of the tree and net generators' keys (apps/rodsim/assembly_samples.h; tree:
+                     depth, branching, branch angle, taper, E, segments, 28..400 segments; net:
+                     4..8 rows and columns, spacing, segments per cell, radius, E, corners or
+                     edges pinned, 48..448 segments); --cg-tolerances solves their exact targets
+                     with tree LDL^T (trees) or the block Cholesky (nets, loops)
   --trajectories N   trajectories (default 256; the paper uses 256 training, 100 validation)
   --steps N          steps per trajectory (default 50)
   --seed S           seed of the Table-1 sampling (default 1; use another for validation)
@@ -134,17 +136,17 @@ int Generate(int argc, char** argv) {
                           {"--scenario", "--out", "--trajectories", "--steps", "--seed", "--threads",
                            "--encoding", "--cg-tolerances"},
                           {"--quiet", "--system-blocks"});
-  if (!flags.count("--scenario")) throw UsageError("--scenario bending_rod|helix|tree is required");
+  if (!flags.count("--scenario")) {
+    throw UsageError("--scenario bending_rod|helix|tree|net is required");
+  }
   if (!flags.count("--out")) throw UsageError("--out FILE is required");
   rod::DatasetOptions options;
-  if (flags["--scenario"] == "tree") {
-    const TreeRanges ranges;
-    options.assembly_sampler = TreeSampler(ranges);
-    options.assembly_name = "tree";
-    options.assembly_ranges = ranges.Describe();
+  if (AssemblySamplerByName(flags["--scenario"], &options.assembly_sampler,
+                            &options.assembly_ranges)) {
+    options.assembly_name = flags["--scenario"];
   } else if (!rod::ParseScenario(flags["--scenario"], &options.scenario)) {
     throw UsageError("--scenario: '" + flags["--scenario"] +
-                     "' is not one of bending_rod, helix, tree");
+                     "' is not one of bending_rod, helix, tree, net");
   }
   if (flags.count("--trajectories")) {
     options.num_trajectories = ParseInt("--trajectories", flags["--trajectories"], 1, 1'000'000);

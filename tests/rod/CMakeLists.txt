@@ -36,8 +36,14 @@ if(TARGET rod_adapter_conformance_test)
                              PRIVATE ${PROJECT_SOURCE_DIR}/tests/conformance)
 endif()
 warmstart_add_test(NAME rod_dataset_test SOURCES rod_dataset_test.cc LIBRARIES rod_data)
-warmstart_add_test(NAME rod_assembly_learning_test SOURCES rod_assembly_learning_test.cc
+# With rodsim's assembly samplers (apps/rodsim/assembly_samples.cc: tree and net ranges).
+warmstart_add_test(NAME rod_assembly_learning_test
+                   SOURCES rod_assembly_learning_test.cc
+                           ${PROJECT_SOURCE_DIR}/apps/rodsim/assembly_samples.cc
                    LIBRARIES rod rod_data)
+if(TARGET rod_assembly_learning_test)
+  target_include_directories(rod_assembly_learning_test PRIVATE ${PROJECT_SOURCE_DIR}/apps/rodsim)
+endif()
 warmstart_add_test(NAME rod_ceres_step_test SOURCES rod_ceres_step_test.cc
                    LIBRARIES rod_ceres rod_solve)
 warmstart_add_test(NAME scene_test SOURCES scene_test.cc LIBRARIES rod)
@@ -197,6 +203,13 @@ if(TARGET rodsim)
                    --scenes 1 --steps 2 --tolerances 1e-3 --preconditioners jacobi)
   set_tests_properties(RodsimEvaluateRunsTheAssemblyStudy PROPERTIES
                        PASS_REGULAR_EXPRESSION "recycled space \\+ projection\\(4\\)")
+  # Nets the same way: --scenario net (loops, exact targets from the block Cholesky).
+  add_test(NAME RodsimGeneratesNetData
+           COMMAND rodsim generate --scenario net --trajectories 2 --steps 2 --threads 1
+                   --encoding projection_correction --system-blocks --cg-tolerances 1e-3
+                   --out ${CMAKE_CURRENT_BINARY_DIR}/net_data.bin --quiet)
+  set_tests_properties(RodsimGeneratesNetData PROPERTIES
+                       PASS_REGULAR_EXPRESSION "4 samples from 2 net trajectories")
   add_test(NAME RodsimEvaluateRejectsAnUnknownStudy
            COMMAND rodsim evaluate --study figure9)
   set_tests_properties(RodsimEvaluateRejectsAnUnknownStudy PROPERTIES

@@ -1,18 +1,25 @@
 // Tests of the learned warm start on rod assemblies: the projection matrix a tree's sample keeps
 // (bands plus the junctions' couplings) applies as the simulator's own S, a data set of trees
-// (CG-driven, exact targets from tree LDL^T) survives its file round trip, and the shipped tree
-// model (models/tree.json) drives a short held-out tree replay (see the last test for what it is
-// and is not asserted to do).
+// (CG-driven, exact targets from tree LDL^T) survives its file round trip, rodsim's net sampler
+// (apps/rodsim/assembly_samples.h) draws valid nets inside its ranges, reproducibly, and refuses
+// bad ranges by key, a net data set gets exact targets through its loops, and the shipped tree
+// and net models (models/tree.json, models/net.json) drive short held-out replays (see those
+// tests for what they are and are not asserted to do).
 #include "rod/rod_dataset.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <functional>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
 
+#include "assembly_samples.h"
 #include "rod/assembly_generators.h"
 #include "rod/projection_system.h"
 #include "rod/rod_learned_warm_start.h"
@@ -135,6 +142,170 @@ TEST(RodAssemblyLearningTest, TreeDataSetKeepsItsCouplingsThroughTheFile) {
   context.sample_index = 2;
   EXPECT_NEAR(loss->Evaluate(zero, loaded.samples[2].targets, context, nullptr), 1.0, 1e-12);
   std::remove(path.c_str());
+}
+
+// Enough draws that every integer value and both pinnings occur (8..8 values per key).
+constexpr int kNumDraws = 200;
+
+TEST(RodAssemblyLearningTest, NetSamplerDrawsValidNetsInsideItsRanges) {
+  const rodsim::NetRanges ranges;
+  std::string error;
+  ASSERT_TRUE(ranges.IsValid(&error)) << error;
+  std::mt19937 random(11);
+  int num_corners = 0, num_edges = 0, min_segments = 1 << 30, max_segments = 0;
+  for (int draw = 0; draw < kNumDraws; ++draw) {
+    const NetOptions net = rodsim::SampleNet(ranges, random);
+    ASSERT_TRUE(net.IsValid(&error)) << error;
+    EXPECT_GE(net.rows, ranges.min_rows);
+    EXPECT_LE(net.rows, ranges.max_rows);
+    EXPECT_GE(net.columns, ranges.min_columns);
+    EXPECT_LE(net.columns, ranges.max_columns);
+    EXPECT_GE(net.spacing, ranges.min_spacing);
+    EXPECT_LE(net.spacing, ranges.max_spacing);
+    EXPECT_GE(net.segments_per_cell, ranges.min_segments_per_cell);
+    EXPECT_LE(net.segments_per_cell, ranges.max_segments_per_cell);
+    EXPECT_GE(net.radius, ranges.min_radius);
+    EXPECT_LE(net.radius, ranges.max_radius);
+    EXPECT_GE(std::log10(net.young_modulus), ranges.min_log10_young_modulus - 1e-12);
+    EXPECT_LE(std::log10(net.young_modulus), ranges.max_log10_young_modulus + 1e-12);
+    EXPECT_GT(net.stretch_compliance, 0.0);
+    EXPECT_EQ(net.junction, JunctionType::kElastic);
+    ASSERT_TRUE(net.pinned == NetPinning::kCorners || net.pinned == NetPinning::kEdges);
+    (net.pinned == NetPinning::kCorners ? num_corners : num_edges) += 1;
+    std::vector<RodDescription> rods;
+    std::vector<JunctionDescription> junctions;
+    GenerateNet(net, &rods, &junctions);
+    ASSERT_EQ(rods.size(), static_cast<size_t>(net.rows + net.columns));
+    ASSERT_EQ(junctions.size(), static_cast<size_t>(net.rows * net.columns));
+    int segments = 0;
+    for (const RodDescription& rod : rods) segments += rod.num_segments;
+    min_segments = std::min(min_segments, segments);
+    max_segments = std::max(max_segments, segments);
+  }
+  // The header's size bound: k (2 rows columns - rows - columns) segments, 48..448.
+  EXPECT_GE(min_segments, 48);
+  EXPECT_LE(max_segments, 448);
+  EXPECT_GT(num_corners, 0);
+  EXPECT_GT(num_edges, 0);
+  // The sampler's draws build models with junction joints (a junction between two pinned
+  // segments constrains nothing and has no joint, hence at most one per crossing).
+  const rod::AssemblySampler sampler = rodsim::NetSampler(ranges);
+  for (int draw = 0; draw < 3; ++draw) {
+    std::vector<RodDescription> rods;
+    std::vector<JunctionDescription> junctions;
+    ASSERT_TRUE(sampler(random, &rods, &junctions, &error)) << error;
+    RodModel model;
+    ASSERT_TRUE(RodModel::Build(rods, junctions, SceneEffects(), &model, &error)) << error;
+    EXPECT_GT(model.num_junction_joints(), 0);
+    EXPECT_LE(model.num_junction_joints(), static_cast<int>(junctions.size()));
+  }
+}
+
+// Every key that reaches the rods, compared exactly.
+bool SameRods(const std::vector<RodDescription>& a, const std::vector<RodDescription>& b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (a[i].num_segments != b[i].num_segments || a[i].length != b[i].length ||
+        a[i].radius != b[i].radius || a[i].young_modulus != b[i].young_modulus ||
+        a[i].stretch_compliance != b[i].stretch_compliance || a[i].fixed != b[i].fixed ||
+        a[i].origin != b[i].origin || a[i].direction != b[i].direction) {
+      return false;
+    }
+  }
+  return true;
+}
+
+TEST(RodAssemblyLearningTest, NetSamplerIsDeterministicForASeed) {
+  const rod::AssemblySampler sampler = rodsim::NetSampler();
+  auto draw = [&](uint32_t seed, std::vector<RodDescription>* rods) {
+    std::seed_seq seeds{seed, 0u, 5u};  // as rod::GenerateDataset seeds trajectory 5
+    std::mt19937 random(seeds);
+    std::vector<JunctionDescription> junctions;
+    std::string error;
+    EXPECT_TRUE(sampler(random, rods, &junctions, &error)) << error;
+  };
+  std::vector<RodDescription> first, again, other;
+  draw(1, &first);
+  draw(1, &again);
+  draw(2, &other);
+  EXPECT_TRUE(SameRods(first, again));
+  EXPECT_FALSE(SameRods(first, other));  // continuous draws: another seed, another net
+}
+
+struct BadNetRanges {
+  const char* what;
+  std::function<void(rodsim::NetRanges*)> change;
+  std::vector<std::string> expected;  // substrings of the message
+};
+
+TEST(RodAssemblyLearningTest, BadNetRangesAreRefusedWithAMessageNamingTheKey) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const std::vector<BadNetRanges> cases = {
+      {"min above max", [](rodsim::NetRanges* r) { r->min_rows = 9; }, {"max_rows", ">= min_rows"}},
+      {"too few rows", [](rodsim::NetRanges* r) { r->min_rows = 1; }, {"min_rows", "[2, 1000]"}},
+      {"too many segments per cell",
+       [](rodsim::NetRanges* r) { r->max_segments_per_cell = 101; },
+       {"max_segments_per_cell", "[1, 100]"}},
+      {"zero radius", [](rodsim::NetRanges* r) { r->min_radius = 0; }, {"min_radius", "> 0"}},
+      {"NaN spacing", [nan](rodsim::NetRanges* r) { r->max_spacing = nan; }, {"max_spacing"}},
+      {"huge E",
+       [](rodsim::NetRanges* r) {
+         r->min_log10_young_modulus = 40;
+         r->max_log10_young_modulus = 41;
+       },
+       {"min_log10_young_modulus", "[-30, 30]"}},
+      {"no pinning", [](rodsim::NetRanges* r) { r->pinnings.clear(); }, {"pinnings", "empty"}},
+      {"a pinning twice",
+       [](rodsim::NetRanges* r) { r->pinnings = {NetPinning::kEdges, NetPinning::kEdges}; },
+       {"pinnings", "edges", "twice"}}};
+  for (const BadNetRanges& c : cases) {
+    SCOPED_TRACE(c.what);
+    rodsim::NetRanges ranges;
+    c.change(&ranges);
+    std::string error;
+    EXPECT_FALSE(ranges.IsValid(&error));
+    EXPECT_EQ(error.rfind("net ranges: ", 0), 0u) << error;
+    for (const std::string& part : c.expected) EXPECT_NE(error.find(part), std::string::npos) << error;
+    // The sampler refuses them the same way and draws nothing.
+    std::vector<RodDescription> rods(1);
+    std::vector<JunctionDescription> junctions;
+    std::mt19937 random(1);
+    std::string sampler_error;
+    EXPECT_FALSE(rodsim::NetSampler(ranges)(random, &rods, &junctions, &sampler_error));
+    EXPECT_EQ(sampler_error, error);
+    EXPECT_EQ(rods.size(), 1u);
+    EXPECT_TRUE(junctions.empty());
+  }
+}
+
+TEST(RodAssemblyLearningTest, NetDataSetGetsExactTargetsThroughItsLoops) {
+  // The smallest nets of the ranges: 4 x 4 rods, 2 segments per cell (48 segments).
+  rodsim::NetRanges ranges;
+  ranges.max_rows = ranges.min_rows;
+  ranges.max_columns = ranges.min_columns;
+  ranges.max_segments_per_cell = ranges.min_segments_per_cell;
+  DatasetOptions options;
+  options.num_trajectories = 2;
+  options.num_steps = 3;
+  options.num_threads = 1;
+  options.encoding = RodEncoding::ProjectionCorrection();
+  options.record_system_blocks = true;
+  options.cg_tolerances = {1e-3};  // exact targets from the block Cholesky, states from loose CG
+  options.assembly_name = "net";
+  options.assembly_ranges = ranges.Describe();
+  options.assembly_sampler = rodsim::NetSampler(ranges);
+  RodDataset dataset;
+  std::string error;
+  ASSERT_TRUE(GenerateDataset(options, &dataset, &error)) << error;
+  ASSERT_EQ(dataset.samples.size(), 6u);  // no sample dropped: every target had its exact solve
+  ASSERT_EQ(dataset.systems.size(), 6u);
+  EXPECT_EQ(dataset.metadata["scenario"], "net");
+  EXPECT_NE(dataset.metadata["ranges"].get<std::string>().find("4..4 rows"), std::string::npos);
+  EXPECT_FALSE(dataset.systems[0].couplings.empty());  // the crossings close loops
+  for (const gnn::Sample& sample : dataset.samples) {
+    EXPECT_TRUE(sample.targets.edge.allFinite());
+    EXPECT_TRUE(sample.targets.node.allFinite());
+  }
 }
 
 std::string SourceDir() {

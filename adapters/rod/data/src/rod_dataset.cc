@@ -2,6 +2,7 @@
 // binary file format (see the header).
 #include "rod/rod_dataset.h"
 
+#include "warmstart/block_cholesky_solver.h"
 #include "warmstart/classical_warm_starts.h"
 #include "warmstart/enum_names.h"
 
@@ -97,8 +98,9 @@ class SampleRecorder final : public warmstart::WarmStart {
     if (options_.cg_tolerances.empty() || system == nullptr) {
       pending_.targets.edge = Eigen::Map<const Eigen::MatrixXd>(solution.data(), 6, m);
     } else {
-      // Driven by a loose solve: the target is still the exact solution of this system (the
-      // chain solver, or tree LDL^T for a loop-free assembly). Without one the sample is dropped.
+      // Driven by a loose solve: the target is still the exact solution of this system, from
+      // the exact solver "direct" picks for its structure (the chain solver, tree LDL^T without
+      // loops, the block Cholesky with them: nets). Without one the sample is dropped.
       exact_.resize(solution.size());
       if (system->IsBlockTridiagonal()) {
         if (!direct_.Factorize(system->diagonal_blocks(), system->upper_blocks())) {
@@ -109,9 +111,16 @@ class SampleRecorder final : public warmstart::WarmStart {
       } else {
         exact_.setZero();
         warmstart::StoppingCriteria exact_criteria;
-        if (!TreeLdltSolver::IsLoopFree(*system) ||
-            tree_.Solve(*system, rhs, exact_criteria, &exact_).termination_type !=
-                warmstart::TerminationType::kConverged) {
+        // The structure is checked once per pattern (a trajectory keeps its junctions).
+        if (system != checked_system_ || system->pattern_version() != checked_version_) {
+          checked_system_ = system;
+          checked_version_ = system->pattern_version();
+          loop_free_ = TreeLdltSolver::IsLoopFree(*system);
+        }
+        warmstart::LinearSolver& exact_solver =
+            loop_free_ ? static_cast<warmstart::LinearSolver&>(tree_) : loops_;
+        if (exact_solver.Solve(*system, rhs, exact_criteria, &exact_).termination_type !=
+            warmstart::TerminationType::kConverged) {
           has_pending_ = false;
           return;
         }
@@ -140,6 +149,10 @@ class SampleRecorder final : public warmstart::WarmStart {
   warmstart::Vector exact_, base_;
   BlockTridiagonalSolver direct_;
   TreeLdltSolver tree_;
+  warmstart::BlockCholeskySolver loops_;  // keeps its analysis while the pattern repeats
+  const ProjectionSystem* checked_system_ = nullptr;
+  int checked_version_ = -1;
+  bool loop_free_ = false;
   std::vector<Vector3> positions_;
   std::vector<Quaternion> orientations_;
   const RodModel* model_ = nullptr;

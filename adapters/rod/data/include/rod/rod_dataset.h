@@ -4,8 +4,8 @@
 //
 // Design note. A sample is the first outer iteration of one time step: the input graph is the
 // encoding (rod_graph.h, with the data set's RodEncoding) of the state p_0; the edge targets are
-// the converged dlambda of that iteration's projection system (direct block LDL^T, the exact
-// solution) in joint order, minus the previous step's converged dlambda when the encoding's target
+// the converged dlambda of that iteration's projection system (the exact solution: block LDL^T
+// for a rod, tree LDL^T for a tree, the block Cholesky for a net's loops) in joint order, minus the previous step's converged dlambda when the encoding's target
 // is the correction; the node targets are the segment corrections dp = (dx, dphi) that the
 // iteration applied (dphi the world rotation vector 2 Im(q_1 conj(q_0))). The network predicts for
 // the first outer iteration only (RodLearnedWarmStart's default): later iterations' corrections

@@ -15,7 +15,13 @@
 #                            branching, angle, taper, E and segments drawn per trajectory); its
 #                            own entry, run alone with `scripts/train_models.sh tree` (about 20
 #                            minutes of CPU on 2 cores; docs/learned_warm_start.md, "Assemblies")
-# Usage: scripts/train_models.sh [all|rods|tree]   (default all)
+#   models/net.json          the same recipe on rod nets (rodsim generate --scenario net: rows,
+#                            columns, spacing, segments per cell, radius, E and pinning drawn per
+#                            trajectory; exact targets from the block Cholesky through the loops);
+#                            its own entry, run alone with `scripts/train_models.sh net` (about
+#                            11 minutes on the shared 2-core machine: 29 s of data, 10.5 minutes
+#                            of training; docs/learned_warm_start.md, section 9)
+# Usage: scripts/train_models.sh [all|rods|tree|net]   (default all)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 which=${1:-all}
@@ -64,4 +70,22 @@ if [ "$which" = all ] || [ "$which" = tree ]; then
     --validation out/data/tree_projection_validation.bin --loss log_energy \
     --energy-reference base --node-weight 0.01 --learning-rate 3e-6 --epochs 150 --patience 20 \
     --seed 1 --out models/tree.json
+fi
+
+if [ "$which" = all ] || [ "$which" = net ]; then
+  # Nets: seeds 1 (training) and 2 (validation); held-out evaluation uses seed 3. The trees'
+  # sizes (96 + 24 trajectories of 40 steps) and their learning rate 3e-6: as on trees the first
+  # epoch's guess is worse than projection(4) (+0.50 validation) and training crawls back (best
+  # +0.18 at epoch 95 of 115); the rods' 1e-4 gave +1.73 after one epoch and a best of +0.81 at
+  # epoch 7 of 15. Progress is printed (no --quiet).
+  $rodsim generate --scenario net --trajectories 96 --steps 40 --seed 1 \
+    --encoding projection_correction --system-blocks --cg-tolerances 1e-2,1e-3,1e-4,1e-6 \
+    --out out/data/net_projection_train.bin --quiet
+  $rodsim generate --scenario net --trajectories 24 --steps 40 --seed 2 \
+    --encoding projection_correction --system-blocks --cg-tolerances 1e-2,1e-3,1e-4,1e-6 \
+    --out out/data/net_projection_validation.bin --quiet
+  $rodsim train --data out/data/net_projection_train.bin \
+    --validation out/data/net_projection_validation.bin --loss log_energy \
+    --energy-reference base --node-weight 0.01 --learning-rate 3e-6 --epochs 150 --patience 20 \
+    --seed 1 --out models/net.json
 fi

@@ -203,13 +203,20 @@ if(TARGET rodsim)
                    --scenes 1 --steps 2 --tolerances 1e-3 --preconditioners jacobi)
   set_tests_properties(RodsimEvaluateRunsTheAssemblyStudy PROPERTIES
                        PASS_REGULAR_EXPRESSION "recycled space \\+ projection\\(4\\)")
-  # Nets the same way: --scenario net (loops, exact targets from the block Cholesky).
+  # Nets the same way: --scenario net (loops, exact targets from the block Cholesky) and the
+  # study on a held-out net with the shipped net model.
   add_test(NAME RodsimGeneratesNetData
            COMMAND rodsim generate --scenario net --trajectories 2 --steps 2 --threads 1
                    --encoding projection_correction --system-blocks --cg-tolerances 1e-3
                    --out ${CMAKE_CURRENT_BINARY_DIR}/net_data.bin --quiet)
   set_tests_properties(RodsimGeneratesNetData PROPERTIES
                        PASS_REGULAR_EXPRESSION "4 samples from 2 net trajectories")
+  add_test(NAME RodsimEvaluateRunsTheAssemblyStudyOnNets
+           COMMAND rodsim evaluate --study assemblies --scenario net
+                   --models ${PROJECT_SOURCE_DIR}/models/net.json
+                   --scenes 1 --steps 2 --tolerances 1e-3 --preconditioners jacobi)
+  set_tests_properties(RodsimEvaluateRunsTheAssemblyStudyOnNets PROPERTIES
+                       PASS_REGULAR_EXPRESSION "learned [^|]*net.json \\+ recycled space")
   add_test(NAME RodsimEvaluateRejectsAnUnknownStudy
            COMMAND rodsim evaluate --study figure9)
   set_tests_properties(RodsimEvaluateRejectsAnUnknownStudy PROPERTIES

@@ -337,6 +337,30 @@ RodModel HeldOutTree() {
   return model;
 }
 
+// A net with keys inside the training ranges (apps/rodsim/assembly_samples.h, NetRanges) that no
+// training draw has exactly: 6 x 5 rods, 3 segments per cell, corners pinned, 147 segments.
+RodModel HeldOutNet() {
+  NetOptions net;
+  net.rows = 6;
+  net.columns = 5;
+  net.spacing = 0.1;
+  net.segments_per_cell = 3;
+  net.radius = 0.01;
+  net.young_modulus = 3e6;
+  net.pinned = NetPinning::kCorners;
+  net.stretch_compliance = (net.spacing / net.segments_per_cell) /
+                           (net.young_modulus * 3.141592653589793 * net.radius * net.radius);
+  std::vector<RodDescription> rods;
+  std::vector<JunctionDescription> junctions;
+  GenerateNet(net, &rods, &junctions);
+  SceneEffects effects;
+  effects.gravity = Vector3(0, -9.81, 0);
+  RodModel model;
+  std::string error;
+  EXPECT_TRUE(RodModel::Build(rods, junctions, effects, &model, &error)) << error;
+  return model;
+}
+
 struct Replay {
   int iterations = 0;
   int unconverged = 0;
@@ -404,6 +428,44 @@ TEST(RodAssemblyLearningTest, ShippedTreeModelLoadsAndGivesSafeguardedGuessesOnA
   // took 2942, printed above; docs/learned_warm_start.md, "Rod assemblies"), so this asserts
   // that the shipped model keeps that gain, not that the network adds one.
   constexpr double kMaxRatioToZero = 0.9;
+  EXPECT_LT(with_model.iterations, kMaxRatioToZero * with_zero.iterations);
+}
+
+TEST(RodAssemblyLearningTest, ShippedNetModelLoadsAndGivesSafeguardedGuessesOnAHeldOutNet) {
+  std::string error;
+  const RodNetwork network = LoadRodNetwork(SourceDir() + "/models/net.json", &error);
+  ASSERT_NE(network.network, nullptr) << error;
+  EXPECT_EQ(network.encoding, RodEncoding::ProjectionCorrection());
+  const RodModel model = HeldOutNet();
+  warmstart::ClassicalWarmStartOptions later;
+  later.type = warmstart::WarmStartType::kProjection;
+  auto learned = MakeLearnedWarmStart(network, {}, later, 4, nullptr, &error);
+  ASSERT_NE(learned, nullptr) << error;
+  const Replay with_model = RunReplay(model, learned.get());
+  warmstart::ClassicalWarmStartOptions zero_options;
+  auto zero = warmstart::CreateOuterIterationWarmStart(zero_options, 4, &error);
+  ASSERT_NE(zero, nullptr) << error;
+  const Replay with_zero = RunReplay(model, zero.get());
+  const auto& slot = dynamic_cast<const RodLearnedWarmStart&>(learned->slot(0));
+  ASSERT_TRUE(with_model.finite);
+  EXPECT_EQ(with_model.unconverged, 0);
+  EXPECT_EQ(slot.statistics().num_inferences, kReplaySteps);  // every step's first iteration
+  EXPECT_EQ(slot.statistics().num_encoding_failures, 0) << slot.statistics().last_error;
+  EXPECT_EQ(slot.num_rejected_guesses(), 0);  // finite and of the right size, every step
+  EXPECT_TRUE(slot.last_outputs().edge.allFinite());
+  warmstart::ClassicalWarmStartOptions projection_options;
+  projection_options.type = warmstart::WarmStartType::kProjection;
+  auto projection = warmstart::CreateOuterIterationWarmStart(projection_options, 4, &error);
+  ASSERT_NE(projection, nullptr) << error;
+  const Replay with_projection = RunReplay(model, projection.get());
+  std::printf("held-out net, %d steps: learned %d, projection(4) %d, zero %d CG iterations\n",
+              kReplaySteps, with_model.iterations, with_projection.iterations,
+              with_zero.iterations);
+  // Measured: learned 7988, projection(4) 7958, zero 8696 (0.92x). The bound 0.97x leaves 5% for
+  // rounding changes (other compilers, -march). As on trees the gain is the projection base's
+  // (docs/learned_warm_start.md, section 9): this asserts that the shipped model keeps it, not
+  // that the network adds one.
+  constexpr double kMaxRatioToZero = 0.97;
   EXPECT_LT(with_model.iterations, kMaxRatioToZero * with_zero.iterations);
 }
 

@@ -1,18 +1,25 @@
 // Tests of the learned warm start on rod assemblies: the projection matrix a tree's sample keeps
 // (bands plus the junctions' couplings) applies as the simulator's own S, a data set of trees
-// (CG-driven, exact targets from tree LDL^T) survives its file round trip, and the shipped tree
-// model (models/tree.json) drives a short held-out tree replay (see the last test for what it is
-// and is not asserted to do).
+// (CG-driven, exact targets from tree LDL^T) survives its file round trip, rodsim's net sampler
+// (apps/rodsim/assembly_samples.h) draws valid nets inside its ranges, reproducibly, and refuses
+// bad ranges by key, a net data set gets exact targets through its loops, and the shipped tree
+// and net models (models/tree.json, models/net.json) drive short held-out replays (see those
+// tests for what they are and are not asserted to do).
 #include "rod/rod_dataset.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <functional>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
 
+#include "assembly_samples.h"
 #include "rod/assembly_generators.h"
 #include "rod/projection_system.h"
 #include "rod/rod_learned_warm_start.h"
@@ -137,6 +144,170 @@ TEST(RodAssemblyLearningTest, TreeDataSetKeepsItsCouplingsThroughTheFile) {
   std::remove(path.c_str());
 }
 
+// Enough draws that every integer value and both pinnings occur (8..8 values per key).
+constexpr int kNumDraws = 200;
+
+TEST(RodAssemblyLearningTest, NetSamplerDrawsValidNetsInsideItsRanges) {
+  const rodsim::NetRanges ranges;
+  std::string error;
+  ASSERT_TRUE(ranges.IsValid(&error)) << error;
+  std::mt19937 random(11);
+  int num_corners = 0, num_edges = 0, min_segments = 1 << 30, max_segments = 0;
+  for (int draw = 0; draw < kNumDraws; ++draw) {
+    const NetOptions net = rodsim::SampleNet(ranges, random);
+    ASSERT_TRUE(net.IsValid(&error)) << error;
+    EXPECT_GE(net.rows, ranges.min_rows);
+    EXPECT_LE(net.rows, ranges.max_rows);
+    EXPECT_GE(net.columns, ranges.min_columns);
+    EXPECT_LE(net.columns, ranges.max_columns);
+    EXPECT_GE(net.spacing, ranges.min_spacing);
+    EXPECT_LE(net.spacing, ranges.max_spacing);
+    EXPECT_GE(net.segments_per_cell, ranges.min_segments_per_cell);
+    EXPECT_LE(net.segments_per_cell, ranges.max_segments_per_cell);
+    EXPECT_GE(net.radius, ranges.min_radius);
+    EXPECT_LE(net.radius, ranges.max_radius);
+    EXPECT_GE(std::log10(net.young_modulus), ranges.min_log10_young_modulus - 1e-12);
+    EXPECT_LE(std::log10(net.young_modulus), ranges.max_log10_young_modulus + 1e-12);
+    EXPECT_GT(net.stretch_compliance, 0.0);
+    EXPECT_EQ(net.junction, JunctionType::kElastic);
+    ASSERT_TRUE(net.pinned == NetPinning::kCorners || net.pinned == NetPinning::kEdges);
+    (net.pinned == NetPinning::kCorners ? num_corners : num_edges) += 1;
+    std::vector<RodDescription> rods;
+    std::vector<JunctionDescription> junctions;
+    GenerateNet(net, &rods, &junctions);
+    ASSERT_EQ(rods.size(), static_cast<size_t>(net.rows + net.columns));
+    ASSERT_EQ(junctions.size(), static_cast<size_t>(net.rows * net.columns));
+    int segments = 0;
+    for (const RodDescription& rod : rods) segments += rod.num_segments;
+    min_segments = std::min(min_segments, segments);
+    max_segments = std::max(max_segments, segments);
+  }
+  // The header's size bound: k (2 rows columns - rows - columns) segments, 48..448.
+  EXPECT_GE(min_segments, 48);
+  EXPECT_LE(max_segments, 448);
+  EXPECT_GT(num_corners, 0);
+  EXPECT_GT(num_edges, 0);
+  // The sampler's draws build models with junction joints (a junction between two pinned
+  // segments constrains nothing and has no joint, hence at most one per crossing).
+  const rod::AssemblySampler sampler = rodsim::NetSampler(ranges);
+  for (int draw = 0; draw < 3; ++draw) {
+    std::vector<RodDescription> rods;
+    std::vector<JunctionDescription> junctions;
+    ASSERT_TRUE(sampler(random, &rods, &junctions, &error)) << error;
+    RodModel model;
+    ASSERT_TRUE(RodModel::Build(rods, junctions, SceneEffects(), &model, &error)) << error;
+    EXPECT_GT(model.num_junction_joints(), 0);
+    EXPECT_LE(model.num_junction_joints(), static_cast<int>(junctions.size()));
+  }
+}
+
+// Every key that reaches the rods, compared exactly.
+bool SameRods(const std::vector<RodDescription>& a, const std::vector<RodDescription>& b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (a[i].num_segments != b[i].num_segments || a[i].length != b[i].length ||
+        a[i].radius != b[i].radius || a[i].young_modulus != b[i].young_modulus ||
+        a[i].stretch_compliance != b[i].stretch_compliance || a[i].fixed != b[i].fixed ||
+        a[i].origin != b[i].origin || a[i].direction != b[i].direction) {
+      return false;
+    }
+  }
+  return true;
+}
+
+TEST(RodAssemblyLearningTest, NetSamplerIsDeterministicForASeed) {
+  const rod::AssemblySampler sampler = rodsim::NetSampler();
+  auto draw = [&](uint32_t seed, std::vector<RodDescription>* rods) {
+    std::seed_seq seeds{seed, 0u, 5u};  // as rod::GenerateDataset seeds trajectory 5
+    std::mt19937 random(seeds);
+    std::vector<JunctionDescription> junctions;
+    std::string error;
+    EXPECT_TRUE(sampler(random, rods, &junctions, &error)) << error;
+  };
+  std::vector<RodDescription> first, again, other;
+  draw(1, &first);
+  draw(1, &again);
+  draw(2, &other);
+  EXPECT_TRUE(SameRods(first, again));
+  EXPECT_FALSE(SameRods(first, other));  // continuous draws: another seed, another net
+}
+
+struct BadNetRanges {
+  const char* what;
+  std::function<void(rodsim::NetRanges*)> change;
+  std::vector<std::string> expected;  // substrings of the message
+};
+
+TEST(RodAssemblyLearningTest, BadNetRangesAreRefusedWithAMessageNamingTheKey) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const std::vector<BadNetRanges> cases = {
+      {"min above max", [](rodsim::NetRanges* r) { r->min_rows = 9; }, {"max_rows", ">= min_rows"}},
+      {"too few rows", [](rodsim::NetRanges* r) { r->min_rows = 1; }, {"min_rows", "[2, 1000]"}},
+      {"too many segments per cell",
+       [](rodsim::NetRanges* r) { r->max_segments_per_cell = 101; },
+       {"max_segments_per_cell", "[1, 100]"}},
+      {"zero radius", [](rodsim::NetRanges* r) { r->min_radius = 0; }, {"min_radius", "> 0"}},
+      {"NaN spacing", [nan](rodsim::NetRanges* r) { r->max_spacing = nan; }, {"max_spacing"}},
+      {"huge E",
+       [](rodsim::NetRanges* r) {
+         r->min_log10_young_modulus = 40;
+         r->max_log10_young_modulus = 41;
+       },
+       {"min_log10_young_modulus", "[-30, 30]"}},
+      {"no pinning", [](rodsim::NetRanges* r) { r->pinnings.clear(); }, {"pinnings", "empty"}},
+      {"a pinning twice",
+       [](rodsim::NetRanges* r) { r->pinnings = {NetPinning::kEdges, NetPinning::kEdges}; },
+       {"pinnings", "edges", "twice"}}};
+  for (const BadNetRanges& c : cases) {
+    SCOPED_TRACE(c.what);
+    rodsim::NetRanges ranges;
+    c.change(&ranges);
+    std::string error;
+    EXPECT_FALSE(ranges.IsValid(&error));
+    EXPECT_EQ(error.rfind("net ranges: ", 0), 0u) << error;
+    for (const std::string& part : c.expected) EXPECT_NE(error.find(part), std::string::npos) << error;
+    // The sampler refuses them the same way and draws nothing.
+    std::vector<RodDescription> rods(1);
+    std::vector<JunctionDescription> junctions;
+    std::mt19937 random(1);
+    std::string sampler_error;
+    EXPECT_FALSE(rodsim::NetSampler(ranges)(random, &rods, &junctions, &sampler_error));
+    EXPECT_EQ(sampler_error, error);
+    EXPECT_EQ(rods.size(), 1u);
+    EXPECT_TRUE(junctions.empty());
+  }
+}
+
+TEST(RodAssemblyLearningTest, NetDataSetGetsExactTargetsThroughItsLoops) {
+  // The smallest nets of the ranges: 4 x 4 rods, 2 segments per cell (48 segments).
+  rodsim::NetRanges ranges;
+  ranges.max_rows = ranges.min_rows;
+  ranges.max_columns = ranges.min_columns;
+  ranges.max_segments_per_cell = ranges.min_segments_per_cell;
+  DatasetOptions options;
+  options.num_trajectories = 2;
+  options.num_steps = 3;
+  options.num_threads = 1;
+  options.encoding = RodEncoding::ProjectionCorrection();
+  options.record_system_blocks = true;
+  options.cg_tolerances = {1e-3};  // exact targets from the block Cholesky, states from loose CG
+  options.assembly_name = "net";
+  options.assembly_ranges = ranges.Describe();
+  options.assembly_sampler = rodsim::NetSampler(ranges);
+  RodDataset dataset;
+  std::string error;
+  ASSERT_TRUE(GenerateDataset(options, &dataset, &error)) << error;
+  ASSERT_EQ(dataset.samples.size(), 6u);  // no sample dropped: every target had its exact solve
+  ASSERT_EQ(dataset.systems.size(), 6u);
+  EXPECT_EQ(dataset.metadata["scenario"], "net");
+  EXPECT_NE(dataset.metadata["ranges"].get<std::string>().find("4..4 rows"), std::string::npos);
+  EXPECT_FALSE(dataset.systems[0].couplings.empty());  // the crossings close loops
+  for (const gnn::Sample& sample : dataset.samples) {
+    EXPECT_TRUE(sample.targets.edge.allFinite());
+    EXPECT_TRUE(sample.targets.node.allFinite());
+  }
+}
+
 std::string SourceDir() {
   const char* dir = std::getenv("WARMSTART_SOURCE_DIR");
   return dir != nullptr ? dir : ".";
@@ -158,6 +329,30 @@ RodModel HeldOutTree() {
   std::vector<RodDescription> rods;
   std::vector<JunctionDescription> junctions;
   GenerateTree(tree, &rods, &junctions);
+  SceneEffects effects;
+  effects.gravity = Vector3(0, -9.81, 0);
+  RodModel model;
+  std::string error;
+  EXPECT_TRUE(RodModel::Build(rods, junctions, effects, &model, &error)) << error;
+  return model;
+}
+
+// A net with keys inside the training ranges (apps/rodsim/assembly_samples.h, NetRanges) that no
+// training draw has exactly: 6 x 5 rods, 3 segments per cell, corners pinned, 147 segments.
+RodModel HeldOutNet() {
+  NetOptions net;
+  net.rows = 6;
+  net.columns = 5;
+  net.spacing = 0.1;
+  net.segments_per_cell = 3;
+  net.radius = 0.01;
+  net.young_modulus = 3e6;
+  net.pinned = NetPinning::kCorners;
+  net.stretch_compliance = (net.spacing / net.segments_per_cell) /
+                           (net.young_modulus * 3.141592653589793 * net.radius * net.radius);
+  std::vector<RodDescription> rods;
+  std::vector<JunctionDescription> junctions;
+  GenerateNet(net, &rods, &junctions);
   SceneEffects effects;
   effects.gravity = Vector3(0, -9.81, 0);
   RodModel model;
@@ -233,6 +428,44 @@ TEST(RodAssemblyLearningTest, ShippedTreeModelLoadsAndGivesSafeguardedGuessesOnA
   // took 2942, printed above; docs/learned_warm_start.md, "Rod assemblies"), so this asserts
   // that the shipped model keeps that gain, not that the network adds one.
   constexpr double kMaxRatioToZero = 0.9;
+  EXPECT_LT(with_model.iterations, kMaxRatioToZero * with_zero.iterations);
+}
+
+TEST(RodAssemblyLearningTest, ShippedNetModelLoadsAndGivesSafeguardedGuessesOnAHeldOutNet) {
+  std::string error;
+  const RodNetwork network = LoadRodNetwork(SourceDir() + "/models/net.json", &error);
+  ASSERT_NE(network.network, nullptr) << error;
+  EXPECT_EQ(network.encoding, RodEncoding::ProjectionCorrection());
+  const RodModel model = HeldOutNet();
+  warmstart::ClassicalWarmStartOptions later;
+  later.type = warmstart::WarmStartType::kProjection;
+  auto learned = MakeLearnedWarmStart(network, {}, later, 4, nullptr, &error);
+  ASSERT_NE(learned, nullptr) << error;
+  const Replay with_model = RunReplay(model, learned.get());
+  warmstart::ClassicalWarmStartOptions zero_options;
+  auto zero = warmstart::CreateOuterIterationWarmStart(zero_options, 4, &error);
+  ASSERT_NE(zero, nullptr) << error;
+  const Replay with_zero = RunReplay(model, zero.get());
+  const auto& slot = dynamic_cast<const RodLearnedWarmStart&>(learned->slot(0));
+  ASSERT_TRUE(with_model.finite);
+  EXPECT_EQ(with_model.unconverged, 0);
+  EXPECT_EQ(slot.statistics().num_inferences, kReplaySteps);  // every step's first iteration
+  EXPECT_EQ(slot.statistics().num_encoding_failures, 0) << slot.statistics().last_error;
+  EXPECT_EQ(slot.num_rejected_guesses(), 0);  // finite and of the right size, every step
+  EXPECT_TRUE(slot.last_outputs().edge.allFinite());
+  warmstart::ClassicalWarmStartOptions projection_options;
+  projection_options.type = warmstart::WarmStartType::kProjection;
+  auto projection = warmstart::CreateOuterIterationWarmStart(projection_options, 4, &error);
+  ASSERT_NE(projection, nullptr) << error;
+  const Replay with_projection = RunReplay(model, projection.get());
+  std::printf("held-out net, %d steps: learned %d, projection(4) %d, zero %d CG iterations\n",
+              kReplaySteps, with_model.iterations, with_projection.iterations,
+              with_zero.iterations);
+  // Measured: learned 7988, projection(4) 7958, zero 8696 (0.92x). The bound 0.97x leaves 5% for
+  // rounding changes (other compilers, -march). As on trees the gain is the projection base's
+  // (docs/learned_warm_start.md, section 9): this asserts that the shipped model keeps it, not
+  // that the network adds one.
+  constexpr double kMaxRatioToZero = 0.97;
   EXPECT_LT(with_model.iterations, kMaxRatioToZero * with_zero.iterations);
 }
 

@@ -220,6 +220,11 @@ class TracingHandler : public rod::ContactHandler {
   double Violation(const rod::RodModel& model, const rod::RodState& state) const override {
     return handler_->Violation(model, state);
   }
+  double MissedContactViolation(const rod::RodModel& model, const rod::RodState& state) override {
+    const double missed = handler_->MissedContactViolation(model, state);
+    if (missed > 0) std::printf("  missed contacts: depth / length %.3g\n", missed);
+    return missed;
+  }
   void AfterVelocityUpdate(const rod::RodModel& model, const rod::RodState& old_state, double h,
                            rod::RodState* state) override {
     handler_->AfterVelocityUpdate(model, old_state, h, state);
@@ -472,7 +477,7 @@ int main(int argc, char** argv) {
       int split_steps = 0;
       const std::clock_t clock_start = std::clock();
       double peak = 0, peak_length_change = 0;
-      int longest_trial = -1;
+      int longest_trial = -1, deepest_trial = -1;
       std::string first_failures;
       for (int t = 0; t < trials; ++t) {
         const Outcome outcome = Trial(random, options);
@@ -486,7 +491,10 @@ int main(int argc, char** argv) {
           peak_length_change = outcome.peak_length_change;
           longest_trial = t;
         }
-        peak = std::max(peak, outcome.peak_penetration / radius);
+        if (outcome.peak_penetration / radius > peak) {
+          peak = outcome.peak_penetration / radius;
+          deepest_trial = t;
+        }
         deep += outcome.peak_penetration > kPenetrationBound * radius;
         if (outcome.axes_crossed && crossed <= 5) first_failures += " " + std::to_string(t);
       }
@@ -497,6 +505,10 @@ int main(int argc, char** argv) {
       if (peak_length_change > 1e-3) {
         std::fprintf(stderr, "h = %g s, r = %g m: largest length change %.2g in trial %d (--trace)\n",
                      time_step, radius, peak_length_change, longest_trial);
+      }
+      if (peak > kPenetrationBound) {
+        std::fprintf(stderr, "h = %g s, r = %g m: deepest penetration %.3g r in trial %d (--trace)\n",
+                     time_step, radius, peak, deepest_trial);
       }
       if (!first_failures.empty()) {
         std::fprintf(stderr, "h = %g s, r = %g m: axes crossed in trials%s (--trace)\n",

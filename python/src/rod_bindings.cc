@@ -323,6 +323,8 @@ void BindRod(py::module_& parent) {
       .def_readonly("num_multiplier_warm_start_retries",
                     &rod::StepSummary::num_multiplier_warm_start_retries,
                     "warm-started steps that did not converge, redone from the cold start")
+      .def_readonly("num_missed_contact_endings", &rod::StepSummary::num_missed_contact_endings,
+                    "converged projections ending with an overlap of a non-candidate contact")
       .def_readonly("num_substeps", &rod::StepSummary::num_substeps,
                     "the substeps the step ran with (more than the scene's when split)")
       .def_readonly("num_abandoned_attempts", &rod::StepSummary::num_abandoned_attempts,

@@ -256,6 +256,50 @@ TEST(RodContactHandlerTest, TheNeighboursOfACandidatePairAlongTheOtherRodAreCand
             (std::set<std::pair<int, int>>{{1, 7}, {2, 6}, {2, 7}, {2, 8}, {3, 7}}));
 }
 
+TEST(RodContactHandlerTest, OverlapsThatWereNoCandidatesAndPassesThroughAreReportedAsMissed) {
+  // The candidates come from the sweep to the prediction; an iterate that ends elsewhere can
+  // overlap pairs that never were candidates. Rod B (5 segments of 0.2 m) crosses 0.2 m above rod
+  // A's segment 2 and is predicted to stay there: no candidates. An iterate that moves B's
+  // segment 7 down onto A's segment 2 (depth 5 mm) reports depth / 0.2 m as missed; an iterate
+  // whose overlapping pair is a candidate, and a segment below the ground that is a ground
+  // candidate, report nothing missed (Violation covers them); a segment that reaches 4 mm below
+  // the ground from a prediction above it is missed by 4 mm / 0.2 m; and so is a candidate pair
+  // whose axes passed through each other.
+  RodDescription a = StraightRod(5, 1.0, Vector3(-0.5, 0.5, 0), Vector3::UnitX());
+  RodDescription b = StraightRod(5, 1.0, Vector3(0, 0.7, -0.5), Vector3::UnitZ());
+  a.radius = b.radius = 0.01;
+  const RodModel model = BuildModel({a, b});
+  auto handler = MakeHandler(Ground(), RodContactOptions());
+  const RodState start = MakeInitialState(model);
+  handler->GenerateCandidates(model, start, start);
+  ASSERT_TRUE(handler->RodCandidates().empty());
+  RodState iterate = start;
+  EXPECT_EQ(handler->MissedContactViolation(model, iterate), 0.0);
+  iterate.positions[7].y() = 0.5 + 0.015;  // axes 15 mm apart, contact distance 20 mm
+  EXPECT_NEAR(handler->MissedContactViolation(model, iterate), 0.005 / 0.2, 1e-12);
+  // The same overlap as a candidate: not missed.
+  handler->GenerateCandidates(model, start, iterate);
+  ASSERT_FALSE(handler->RodCandidates().empty());
+  EXPECT_EQ(handler->MissedContactViolation(model, iterate), 0.0);
+  // The ground: segment 0 ends 4 mm below it (its axis at 6 mm, radius 10 mm).
+  handler->GenerateCandidates(model, start, start);
+  iterate = start;
+  iterate.positions[0].y() = 0.006;
+  EXPECT_NEAR(handler->MissedContactViolation(model, iterate), 0.004 / 0.2, 1e-12);
+  handler->GenerateCandidates(model, start, iterate);  // now a ground candidate
+  EXPECT_EQ(handler->MissedContactViolation(model, iterate), 0.0);
+  // A candidate pair left on the far side: B's segment 7 predicted and ending 0.1 m below A's
+  // segment 2 (from 0.2 m above it), its axis swept through A's. Depth: the contact distance plus
+  // the 0.1 m between the axes; a move that stops above A is not a crossing.
+  iterate = start;
+  for (int s = 5; s < 10; ++s) iterate.positions[s].y() = 0.4;
+  handler->GenerateCandidates(model, start, iterate);
+  ASSERT_FALSE(handler->RodCandidates().empty());
+  EXPECT_NEAR(handler->MissedContactViolation(model, iterate), (0.02 + 0.1) / 0.2, 1e-12);
+  for (int s = 5; s < 10; ++s) iterate.positions[s].y() = 0.53;
+  EXPECT_EQ(handler->MissedContactViolation(model, iterate), 0.0);
+}
+
 TEST(RodContactHandlerTest, SegmentsOfOneRodThatOverlapAtRestAreNoCandidates) {
   // Segments of 0.02 m with r = 0.05 m: i and i + 2 overlap at rest and must not push apart.
   const RodModel model = BuildModel({StraightRod(10, 0.2, Vector3::Zero(), Vector3::UnitX())});

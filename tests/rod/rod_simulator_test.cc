@@ -902,6 +902,55 @@ TEST(RodSimulatorTest, ContactHandlerIsCalledAtLines6And13AndAfterTheVelocities)
   EXPECT_EQ(simulation->simulator->EffectNames(), (std::vector<std::string>{"gravity", "contacts"}));
 }
 
+TEST(RodSimulatorTest, AConvergedStepWithAMissedContactIsUnconvergedAndSplit) {
+  // A handler whose candidates are always complete but for the first (sub)step of each step,
+  // which ends with a missed overlap of 0.01 (depth over length): that substep is reported
+  // unconverged with the missed depth as its violation; with max_substeps the step runs again
+  // with 2 substeps, whose projections miss nothing, and converges.
+  class MissingHandler final : public ContactHandler {
+   public:
+    void GenerateCandidates(const RodModel&, const RodState&, const RodState&) override {
+      ++num_generate_calls;
+    }
+    void Project(const RodModel&, double, RodState*) override {}
+    double MissedContactViolation(const RodModel&, const RodState&) override {
+      ++num_missed_calls;
+      return num_generate_calls == 1 ? 0.01 : 0.0;
+    }
+    int num_generate_calls = 0, num_missed_calls = 0;
+  };
+  SimulatorOptions options = DirectOptions(0.02);
+  auto simulation = MakeSimulation({BendingRod(5)}, Gravity(), options);
+  MissingHandler handler;
+  simulation->simulator->set_contact_handler(&handler);
+  StepSummary summary = simulation->simulator->Step(&simulation->state);
+  EXPECT_FALSE(summary.converged);
+  EXPECT_EQ(summary.violation, 0.01);
+  EXPECT_EQ(summary.num_missed_contact_endings, 1);
+  EXPECT_EQ(handler.num_missed_calls, 1);
+
+  options.max_substeps = 2;
+  simulation = MakeSimulation({BendingRod(5)}, Gravity(), options);
+  MissingHandler splitting;
+  simulation->simulator->set_contact_handler(&splitting);
+  summary = simulation->simulator->Step(&simulation->state);
+  EXPECT_TRUE(summary.converged);
+  EXPECT_EQ(summary.num_substeps, 2);
+  EXPECT_EQ(summary.num_abandoned_attempts, 1);
+  EXPECT_EQ(summary.num_missed_contact_endings, 1);  // the abandoned attempt's
+  EXPECT_EQ(splitting.num_generate_calls, 3);
+  EXPECT_LT(summary.violation, options.solver.outer.violation_tolerance);
+
+  // Without a tolerance (a fixed count) nothing claims convergence and nothing is checked.
+  SimulatorOptions fixed = DirectOptions(0.02);
+  fixed.solver.outer = FixedOuterIterations(4);
+  simulation = MakeSimulation({BendingRod(5)}, Gravity(), fixed);
+  MissingHandler unchecked;
+  simulation->simulator->set_contact_handler(&unchecked);
+  simulation->simulator->Step(&simulation->state);
+  EXPECT_EQ(unchecked.num_missed_calls, 0);
+}
+
 TEST(RodSimulatorTest, ContactViolationKeepsTheOuterLoopRunningUntilItIsBelowTheTolerance) {
   // A straight rod falling under gravity satisfies its joints at the prediction, so only the
   // contact violation can keep the loop going. This handler reports a violation that each

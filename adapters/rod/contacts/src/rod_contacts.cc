@@ -160,6 +160,24 @@ double GroundGap(const Body& body, const Vector3& local, double radius, const Ve
   return normal.dot(body.x + body.rotation * local) - height - radius;
 }
 
+// Segments a and b of the same rod that touch or overlap in the rest pose (within round-off):
+// by construction, not a contact. False for segments of different rods.
+bool TouchingAtRest(const RodModel& model, int a, int b) {
+  const std::vector<Segment>& segments = model.segments();
+  const RestPose& rest = model.rest_pose();
+  const int n = model.num_segments();
+  if (segments[a].rod != segments[b].rod || static_cast<int>(rest.positions.size()) != n ||
+      static_cast<int>(rest.orientations.size()) != n) {
+    return false;
+  }
+  Vector3 a0, a1, b0, b1;
+  SegmentEndPoints(segments[a], rest.positions[a], rest.orientations[a], &a0, &a1);
+  SegmentEndPoints(segments[b], rest.positions[b], rest.orientations[b], &b0, &b1);
+  const SegmentClosestPoints closest = ClosestPointsBetweenSegments(a0, a1, b0, b1);
+  const double touching = (segments[a].radius + segments[b].radius) * (1.0 + kRestTouchingTolerance);
+  return closest.distance_squared <= touching * touching;
+}
+
 // Adds to `pairs` (sorted, unique) each pair's neighbours along either rod: (a +- 1, b) and
 // (a, b +- 1), for pairs of different rods that are not both fixed. The
 // broad phase sweeps each segment from its old pose to its prediction, but the projection moves
@@ -390,24 +408,11 @@ void RodContactHandler::GenerateCandidates(const RodModel& model, const RodState
     }
     spatial_hash_.FindCandidatePairs(broad_phase_input_, &pairs_);
     AddNeighbourPairs(model, &pairs_);
-    const RestPose& rest = model.rest_pose();
-    const bool have_rest = static_cast<int>(rest.positions.size()) == n &&
-                           static_cast<int>(rest.orientations.size()) == n;
     for (const CandidatePair& pair : pairs_) {
       const Segment& segment_a = segments[pair.first];
       const Segment& segment_b = segments[pair.second];
+      if (TouchingAtRest(model, pair.first, pair.second)) continue;
       const double contact_distance = segment_a.radius + segment_b.radius;
-      if (segment_a.rod == segment_b.rod && have_rest) {
-        Vector3 a0, a1, b0, b1;
-        SegmentEndPoints(segment_a, rest.positions[pair.first], rest.orientations[pair.first],
-                         &a0, &a1);
-        SegmentEndPoints(segment_b, rest.positions[pair.second], rest.orientations[pair.second],
-                         &b0, &b1);
-        const SegmentClosestPoints closest = ClosestPointsBetweenSegments(a0, a1, b0, b1);
-        // Touching or overlapping at rest (within round-off): by construction, not a contact.
-        const double touching = contact_distance * (1.0 + kRestTouchingTolerance);
-        if (closest.distance_squared <= touching * touching) continue;
-      }
       RodPairContact contact;
       contact.a = pair.first;
       contact.b = pair.second;
@@ -1062,6 +1067,77 @@ double RodContactHandler::Violation(const RodModel& model, const RodState& state
     // Coupled: a pushing pair must touch (|C|), a free one must not penetrate.
     const double residual = coupled_ && contact.normal_impulse > 0 ? std::abs(depth) : depth;
     violation = std::max(violation, residual / std::min(segment_a.length, segment_b.length));
+  }
+  return violation;
+}
+
+double RodContactHandler::MissedContactViolation(const RodModel& model, const RodState& state) {
+  if (!valid_step_ || !SizesMatch(model, state)) return 0.0;
+  const std::vector<Segment>& segments = model.segments();
+  const int n = model.num_segments();
+  double violation = 0.0;
+  if (ground_) {
+    for (int s = 0; s < n; ++s) {
+      if (segments[s].fixed || ground_candidate_flags_[s] != 0) continue;
+      Vector3 start, end;
+      SegmentEndPoints(segments[s], state.positions[s], state.orientations[s], &start, &end);
+      const double gap = std::min(ground_normal_.dot(start), ground_normal_.dot(end)) -
+                         ground_->height - segments[s].radius;
+      violation = std::max(violation, -gap / segments[s].length);
+    }
+  }
+  if (rod_contacts_) {
+    missed_input_.boxes.resize(n);
+    missed_input_.groups.resize(n);
+    missed_input_.fixed.resize(n);
+    for (int s = 0; s < n; ++s) {
+      Vector3 start, end;
+      SegmentEndPoints(segments[s], state.positions[s], state.orientations[s], &start, &end);
+      missed_input_.boxes[s] = SweptCapsuleAabb(start, end, start, end, segments[s].radius);
+      missed_input_.groups[s] = segments[s].rod;
+      missed_input_.fixed[s] = segments[s].fixed ? 1 : 0;
+    }
+    // Candidate pairs whose axes met on the straight sweep from the start of the step to `state`:
+    // one went through the other, and the projection left it on the far side (its side test
+    // follows closed axes from iterate to iterate). On the wrong side, the depth is the contact
+    // distance plus the distance between the axes.
+    for (const RodPairContact& contact : rod_pairs_) {
+      if (segments[contact.a].rod == segments[contact.b].rod) continue;
+      SweptSegment sweep[2];
+      const int pair[2] = {contact.a, contact.b};
+      for (int k = 0; k < 2; ++k) {
+        const int s = pair[k];
+        SegmentEndPoints(segments[s], old_positions_[s], old_orientations_[s], &sweep[k].begin[0],
+                         &sweep[k].begin[1]);
+        SegmentEndPoints(segments[s], state.positions[s], state.orientations[s], &sweep[k].end[0],
+                         &sweep[k].end[1]);
+      }
+      if (!SweptCapsuleAabb(sweep[0].begin[0], sweep[0].begin[1], sweep[0].end[0], sweep[0].end[1],
+                            0.0)
+               .Overlaps(SweptCapsuleAabb(sweep[1].begin[0], sweep[1].begin[1], sweep[1].end[0],
+                                          sweep[1].end[1], 0.0)) ||
+          !SegmentAxesCrossingTime(sweep[0], sweep[1]).hit) {
+        continue;
+      }
+      const double distance = std::sqrt(ClosestPointsBetweenSegments(sweep[0].end[0], sweep[0].end[1],
+                                                                     sweep[1].end[0], sweep[1].end[1])
+                                            .distance_squared);
+      const Segment& a = segments[contact.a];
+      const Segment& b = segments[contact.b];
+      violation = std::max(violation, (a.radius + b.radius + distance) / std::min(a.length, b.length));
+    }
+    spatial_hash_.FindCandidatePairs(missed_input_, &missed_pairs_);
+    for (const CandidatePair& pair : missed_pairs_) {
+      if (std::binary_search(pairs_.begin(), pairs_.end(), pair)) continue;
+      if (TouchingAtRest(model, pair.first, pair.second)) continue;
+      const Segment& a = segments[pair.first];
+      const Segment& b = segments[pair.second];
+      Vector3 a0, a1, b0, b1;
+      SegmentEndPoints(a, state.positions[pair.first], state.orientations[pair.first], &a0, &a1);
+      SegmentEndPoints(b, state.positions[pair.second], state.orientations[pair.second], &b0, &b1);
+      const double distance = std::sqrt(ClosestPointsBetweenSegments(a0, a1, b0, b1).distance_squared);
+      violation = std::max(violation, (a.radius + b.radius - distance) / std::min(a.length, b.length));
+    }
   }
   return violation;
 }

@@ -52,6 +52,7 @@ void AddSubstep(const StepSummary& substep, StepSummary* step) {
   step->num_multiplier_warm_starts += substep.num_multiplier_warm_starts;
   step->num_rejected_multiplier_warm_starts += substep.num_rejected_multiplier_warm_starts;
   step->num_multiplier_warm_start_retries += substep.num_multiplier_warm_start_retries;
+  step->num_missed_contact_endings += substep.num_missed_contact_endings;
   step->seconds.Add(substep.seconds);
 }
 

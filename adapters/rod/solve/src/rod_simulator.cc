@@ -417,6 +417,17 @@ void RodSimulator::Substep(double h, RodState* state, StepSummary* summary) {
   context.previous_state = &old_state_;
   context.time_step_in_seconds = h;
   projection_->Project(context, state, summary);
+  if (contact_handler_ != nullptr && summary->has_tolerance && summary->converged) {
+    // A projection converges on the rows it has: a contact that was never a candidate can still
+    // overlap at its end, and then the substep is not a solution of the scene.
+    warmstart::ScopedTimer timer(&summary->seconds.detect);
+    const double missed = contact_handler_->MissedContactViolation(model_, *state);
+    if (missed > options_.solver.outer.violation_tolerance) {
+      summary->converged = false;
+      summary->violation = std::max(summary->violation, missed);
+      ++summary->num_missed_contact_endings;
+    }
+  }
   {
     warmstart::ScopedTimer timer(&summary->seconds.velocity);
     UpdateVelocities(h, state);

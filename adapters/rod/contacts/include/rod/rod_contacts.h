@@ -158,6 +158,14 @@ class RodContactHandler : public ContactHandler {
   /// of the (shorter) segment in contact, so that it compares with the strain-scaled joint
   /// violation; 0 when nothing penetrates.
   double Violation(const RodModel& model, const RodState& state) const override;
+  /// Segments below the ground that were not ground candidates, pairs of segments that overlap
+  /// at `state` and were not candidate pairs (same-rod pairs touching at rest excepted, as for
+  /// candidates), and candidate pairs of two rods whose segment axes met on the straight sweep
+  /// from the start of the step to `state` (one passed through the other: depth r_a + r_b plus
+  /// their distance): the deepest penetration over the shorter segment's length. One broad phase
+  /// over the boxes at `state` (no sweep, no margin) and one crossing test per candidate pair
+  /// whose swept axes' boxes meet.
+  double MissedContactViolation(const RodModel& model, const RodState& state) override;
   /// After the velocity update of the same step: restitution of the active ground contacts (see
   /// the design note); changes v and w only. Does nothing when ground restitution is 0.
   void ApplyRestitution(const RodModel& model, const RodState& old_state,
@@ -283,6 +291,8 @@ class RodContactHandler : public ContactHandler {
   bool coupled_ = false;  // SetCoupledContacts
   BroadPhaseInput broad_phase_input_;
   std::vector<CandidatePair> pairs_;
+  BroadPhaseInput missed_input_;             // MissedContactViolation's boxes at the iterate
+  std::vector<CandidatePair> missed_pairs_;  // and the pairs they give
   SpatialHash spatial_hash_;
   ContactStatistics statistics_;
 };

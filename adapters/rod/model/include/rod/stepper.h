@@ -71,6 +71,10 @@ struct StepSummary {
   /// (cold after warm, warm after an undone warm start), keeping the run that ended lower; the
   /// counts, iterates (the abandoned run's first) and times above include both runs.
   int num_multiplier_warm_start_retries = 0;
+  /// Projections (substeps) that converged on their rows but ended with a contact that was not
+  /// among their candidates overlapping by more than the tolerance
+  /// (ContactHandler::MissedContactViolation): reported unconverged, `violation` that depth.
+  int num_missed_contact_endings = 0;
   /// The substeps the step ran with: SimulatorOptions::num_substeps, or more when the step was
   /// split (SimulatorOptions::max_substeps) because it did not converge with fewer.
   int num_substeps = 1;

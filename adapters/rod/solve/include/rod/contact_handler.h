@@ -55,6 +55,16 @@ class ContactHandler {
     (void)model, (void)state;
     return 0.0;
   }
+  /// After a projection that converged: the deepest penetration at `state`, in Violation's units,
+  /// of contacts the projection did not resolve: contacts that were not among this step's
+  /// candidates (their rows were never projected: the iterate moved far from the sweep to the
+  /// prediction that the candidates came from), or that it left on the wrong side.
+  /// Above the constraint tolerance the simulator reports the (sub)step unconverged, so that a
+  /// split step (SimulatorOptions::max_substeps) runs again with shorter sweeps. Default: 0.
+  virtual double MissedContactViolation(const RodModel& model, const RodState& state) {
+    (void)model, (void)state;
+    return 0.0;
+  }
   /// After the velocity update of the same step (e.g. restitution, which changes v and w only).
   /// `old_state` is the state at the start of the step. Default: nothing.
   virtual void AfterVelocityUpdate(const RodModel& model, const RodState& old_state,

@@ -392,81 +392,64 @@ Replay RunReplay(const RodModel& model, warmstart::WarmStart* warm_start) {
   return replay;
 }
 
-TEST(RodAssemblyLearningTest, ShippedTreeModelLoadsAndGivesSafeguardedGuessesOnAHeldOutTree) {
+// The replays of a shipped assembly model on a held-out assembly: the model loads and fits its
+// encoding, is inferred at every step's first outer iteration without an encoding failure or a
+// rejected guess, no solve is unconverged; returns the CG iterations with the model (projection(4)
+// in the later outer iterations), with zero and with projection(4) alone, and prints them.
+struct ShippedModelReplays {
+  int learned = 0, zero = 0, projection = 0;
+};
+
+ShippedModelReplays ReplayShippedModel(const std::string& file, const RodModel& model,
+                                       const char* what) {
+  ShippedModelReplays replays;
   std::string error;
-  const RodNetwork network = LoadRodNetwork(SourceDir() + "/models/tree.json", &error);
-  ASSERT_NE(network.network, nullptr) << error;
+  const RodNetwork network = LoadRodNetwork(SourceDir() + "/models/" + file, &error);
+  EXPECT_NE(network.network, nullptr) << error;
+  if (network.network == nullptr) return replays;
   EXPECT_EQ(network.encoding, RodEncoding::ProjectionCorrection());
-  const RodModel model = HeldOutTree();
-  warmstart::ClassicalWarmStartOptions later;
-  later.type = warmstart::WarmStartType::kProjection;
-  auto learned = MakeLearnedWarmStart(network, {}, later, 4, nullptr, &error);
-  ASSERT_NE(learned, nullptr) << error;
+  warmstart::ClassicalWarmStartOptions projection_options;
+  projection_options.type = warmstart::WarmStartType::kProjection;
+  auto learned = MakeLearnedWarmStart(network, {}, projection_options, 4, nullptr, &error);
+  auto zero = warmstart::CreateOuterIterationWarmStart({}, 4, &error);
+  auto projection = warmstart::CreateOuterIterationWarmStart(projection_options, 4, &error);
+  EXPECT_TRUE(learned != nullptr && zero != nullptr && projection != nullptr) << error;
+  if (learned == nullptr || zero == nullptr || projection == nullptr) return replays;
   const Replay with_model = RunReplay(model, learned.get());
-  warmstart::ClassicalWarmStartOptions zero_options;
-  auto zero = warmstart::CreateOuterIterationWarmStart(zero_options, 4, &error);
-  ASSERT_NE(zero, nullptr) << error;
-  const Replay with_zero = RunReplay(model, zero.get());
   const auto& slot = dynamic_cast<const RodLearnedWarmStart&>(learned->slot(0));
-  ASSERT_TRUE(with_model.finite);
+  EXPECT_TRUE(with_model.finite);
   EXPECT_EQ(with_model.unconverged, 0);
   EXPECT_EQ(slot.statistics().num_inferences, kReplaySteps);  // every step's first iteration
   EXPECT_EQ(slot.statistics().num_encoding_failures, 0) << slot.statistics().last_error;
   EXPECT_EQ(slot.num_rejected_guesses(), 0);  // finite and of the right size, every step
   EXPECT_TRUE(slot.last_outputs().edge.allFinite());
-  warmstart::ClassicalWarmStartOptions projection_options;
-  projection_options.type = warmstart::WarmStartType::kProjection;
-  auto projection = warmstart::CreateOuterIterationWarmStart(projection_options, 4, &error);
-  ASSERT_NE(projection, nullptr) << error;
-  const Replay with_projection = RunReplay(model, projection.get());
-  std::printf("held-out tree, %d steps: learned %d, projection(4) %d, zero %d CG iterations\n",
-              kReplaySteps, with_model.iterations, with_projection.iterations,
-              with_zero.iterations);
+  replays.learned = with_model.iterations;
+  replays.zero = RunReplay(model, zero.get()).iterations;
+  replays.projection = RunReplay(model, projection.get()).iterations;
+  std::printf("%s, %d steps: learned %d, projection(4) %d, zero %d CG iterations\n", what,
+              kReplaySteps, replays.learned, replays.projection, replays.zero);
+  return replays;
+}
+
+TEST(RodAssemblyLearningTest, ShippedTreeModelLoadsAndGivesSafeguardedGuessesOnAHeldOutTree) {
+  const ShippedModelReplays replays = ReplayShippedModel("tree.json", HeldOutTree(), "held-out tree");
   // Measured: learned 2945, zero 3504 (0.84x). The bound 0.9x leaves 6% for rounding changes
   // (other compilers, -march). It is the projection base (and projection(4) in the later outer
   // iterations) that saves them: the network's correction is nearly zero (projection(4) alone
   // took 2942, printed above; docs/learned_warm_start.md, "Rod assemblies"), so this asserts
   // that the shipped model keeps that gain, not that the network adds one.
   constexpr double kMaxRatioToZero = 0.9;
-  EXPECT_LT(with_model.iterations, kMaxRatioToZero * with_zero.iterations);
+  EXPECT_LT(replays.learned, kMaxRatioToZero * replays.zero);
 }
 
 TEST(RodAssemblyLearningTest, ShippedNetModelLoadsAndGivesSafeguardedGuessesOnAHeldOutNet) {
-  std::string error;
-  const RodNetwork network = LoadRodNetwork(SourceDir() + "/models/net.json", &error);
-  ASSERT_NE(network.network, nullptr) << error;
-  EXPECT_EQ(network.encoding, RodEncoding::ProjectionCorrection());
-  const RodModel model = HeldOutNet();
-  warmstart::ClassicalWarmStartOptions later;
-  later.type = warmstart::WarmStartType::kProjection;
-  auto learned = MakeLearnedWarmStart(network, {}, later, 4, nullptr, &error);
-  ASSERT_NE(learned, nullptr) << error;
-  const Replay with_model = RunReplay(model, learned.get());
-  warmstart::ClassicalWarmStartOptions zero_options;
-  auto zero = warmstart::CreateOuterIterationWarmStart(zero_options, 4, &error);
-  ASSERT_NE(zero, nullptr) << error;
-  const Replay with_zero = RunReplay(model, zero.get());
-  const auto& slot = dynamic_cast<const RodLearnedWarmStart&>(learned->slot(0));
-  ASSERT_TRUE(with_model.finite);
-  EXPECT_EQ(with_model.unconverged, 0);
-  EXPECT_EQ(slot.statistics().num_inferences, kReplaySteps);  // every step's first iteration
-  EXPECT_EQ(slot.statistics().num_encoding_failures, 0) << slot.statistics().last_error;
-  EXPECT_EQ(slot.num_rejected_guesses(), 0);  // finite and of the right size, every step
-  EXPECT_TRUE(slot.last_outputs().edge.allFinite());
-  warmstart::ClassicalWarmStartOptions projection_options;
-  projection_options.type = warmstart::WarmStartType::kProjection;
-  auto projection = warmstart::CreateOuterIterationWarmStart(projection_options, 4, &error);
-  ASSERT_NE(projection, nullptr) << error;
-  const Replay with_projection = RunReplay(model, projection.get());
-  std::printf("held-out net, %d steps: learned %d, projection(4) %d, zero %d CG iterations\n",
-              kReplaySteps, with_model.iterations, with_projection.iterations,
-              with_zero.iterations);
+  const ShippedModelReplays replays = ReplayShippedModel("net.json", HeldOutNet(), "held-out net");
   // Measured: learned 7988, projection(4) 7958, zero 8696 (0.92x). The bound 0.97x leaves 5% for
   // rounding changes (other compilers, -march). As on trees the gain is the projection base's
   // (docs/learned_warm_start.md, section 9): this asserts that the shipped model keeps it, not
   // that the network adds one.
   constexpr double kMaxRatioToZero = 0.97;
-  EXPECT_LT(with_model.iterations, kMaxRatioToZero * with_zero.iterations);
+  EXPECT_LT(replays.learned, kMaxRatioToZero * replays.zero);
 }
 
 }  // namespace

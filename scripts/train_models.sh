@@ -53,39 +53,35 @@ for scenario in bending_rod helix; do
 done
 fi
 
-if [ "$which" = all ] || [ "$which" = tree ]; then
-  # Trees: seeds 1 (training) and 2 (validation); held-out evaluation uses seed 3. Learning rate
-  # 3e-6, not the rods' 1e-4: on trees every rate from 1e-4 to 1e-6 made the first epoch's guess
-  # worse than projection(4) (log10 energy ratio +1 to +4), 3e-6 recovered furthest (+0.12 best
-  # validation in 60 epochs on a 32-trajectory set; best seen: 1e-4 +1.1 in 15 epochs, 1e-5 +0.36
-  # in 22, 1e-6 +0.30 in 10, a multilevel network (--levels 3) at 3e-6 +0.29 in 25). Progress is
-  # printed (no --quiet): the run takes minutes.
-  $rodsim generate --scenario tree --trajectories 96 --steps 40 --seed 1 \
+# An assembly model (tree or net): CG-driven data with exact targets from rodsim generate
+# --scenario $1, seeds 1 (training) and 2 (validation; held-out evaluation uses seed 3), 96 + 24
+# trajectories of 40 steps, learning rate 3e-6. Progress is printed (no --quiet): minutes.
+train_assembly() {
+  local name=$1
+  $rodsim generate --scenario "$name" --trajectories 96 --steps 40 --seed 1 \
     --encoding projection_correction --system-blocks --cg-tolerances 1e-2,1e-3,1e-4,1e-6 \
-    --out out/data/tree_projection_train.bin --quiet
-  $rodsim generate --scenario tree --trajectories 24 --steps 40 --seed 2 \
+    --out "out/data/${name}_projection_train.bin" --quiet
+  $rodsim generate --scenario "$name" --trajectories 24 --steps 40 --seed 2 \
     --encoding projection_correction --system-blocks --cg-tolerances 1e-2,1e-3,1e-4,1e-6 \
-    --out out/data/tree_projection_validation.bin --quiet
-  $rodsim train --data out/data/tree_projection_train.bin \
-    --validation out/data/tree_projection_validation.bin --loss log_energy \
+    --out "out/data/${name}_projection_validation.bin" --quiet
+  $rodsim train --data "out/data/${name}_projection_train.bin" \
+    --validation "out/data/${name}_projection_validation.bin" --loss log_energy \
     --energy-reference base --node-weight 0.01 --learning-rate 3e-6 --epochs 150 --patience 20 \
-    --seed 1 --out models/tree.json
+    --seed 1 --out "models/${name}.json"
+}
+
+if [ "$which" = all ] || [ "$which" = tree ]; then
+  # Trees: learning rate 3e-6, not the rods' 1e-4: on trees every rate from 1e-4 to 1e-6 made the
+  # first epoch's guess worse than projection(4) (log10 energy ratio +1 to +4), 3e-6 recovered
+  # furthest (+0.12 best validation in 60 epochs on a 32-trajectory set; best seen: 1e-4 +1.1 in
+  # 15 epochs, 1e-5 +0.36 in 22, 1e-6 +0.30 in 10, a multilevel network (--levels 3) at 3e-6
+  # +0.29 in 25).
+  train_assembly tree
 fi
 
 if [ "$which" = all ] || [ "$which" = net ]; then
-  # Nets: seeds 1 (training) and 2 (validation); held-out evaluation uses seed 3. The trees'
-  # sizes (96 + 24 trajectories of 40 steps) and their learning rate 3e-6: as on trees the first
-  # epoch's guess is worse than projection(4) (+0.50 validation) and training crawls back (best
-  # +0.18 at epoch 95 of 115); the rods' 1e-4 gave +1.73 after one epoch and a best of +0.81 at
-  # epoch 7 of 15. Progress is printed (no --quiet).
-  $rodsim generate --scenario net --trajectories 96 --steps 40 --seed 1 \
-    --encoding projection_correction --system-blocks --cg-tolerances 1e-2,1e-3,1e-4,1e-6 \
-    --out out/data/net_projection_train.bin --quiet
-  $rodsim generate --scenario net --trajectories 24 --steps 40 --seed 2 \
-    --encoding projection_correction --system-blocks --cg-tolerances 1e-2,1e-3,1e-4,1e-6 \
-    --out out/data/net_projection_validation.bin --quiet
-  $rodsim train --data out/data/net_projection_train.bin \
-    --validation out/data/net_projection_validation.bin --loss log_energy \
-    --energy-reference base --node-weight 0.01 --learning-rate 3e-6 --epochs 150 --patience 20 \
-    --seed 1 --out models/net.json
+  # Nets: the trees' recipe. As on trees the first epoch's guess is worse than projection(4)
+  # (+0.50 validation) and training crawls back (best +0.18 at epoch 95 of 115); the rods' 1e-4
+  # gave +1.73 after one epoch and a best of +0.81 at epoch 7 of 15.
+  train_assembly net
 fi

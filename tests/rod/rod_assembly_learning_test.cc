@@ -15,6 +15,7 @@
 #include <cstdlib>
 #include <functional>
 #include <limits>
+#include <numbers>
 #include <random>
 #include <string>
 #include <vector>
@@ -313,6 +314,17 @@ std::string SourceDir() {
   return dir != nullptr ? dir : ".";
 }
 
+// An assembly's model under gravity.
+RodModel BuildUnderGravity(const std::vector<RodDescription>& rods,
+                           const std::vector<JunctionDescription>& junctions) {
+  SceneEffects effects;
+  effects.gravity = Vector3(0, -9.81, 0);
+  RodModel model;
+  std::string error;
+  EXPECT_TRUE(RodModel::Build(rods, junctions, effects, &model, &error)) << error;
+  return model;
+}
+
 // A tree with keys inside the training ranges (apps/rodsim/assembly_samples.h) that no
 // training draw has exactly (they are continuous draws): 15 rods of 8 segments, 120 segments.
 RodModel HeldOutTree() {
@@ -329,12 +341,7 @@ RodModel HeldOutTree() {
   std::vector<RodDescription> rods;
   std::vector<JunctionDescription> junctions;
   GenerateTree(tree, &rods, &junctions);
-  SceneEffects effects;
-  effects.gravity = Vector3(0, -9.81, 0);
-  RodModel model;
-  std::string error;
-  EXPECT_TRUE(RodModel::Build(rods, junctions, effects, &model, &error)) << error;
-  return model;
+  return BuildUnderGravity(rods, junctions);
 }
 
 // A net with keys inside the training ranges (apps/rodsim/assembly_samples.h, NetRanges) that no
@@ -349,16 +356,11 @@ RodModel HeldOutNet() {
   net.young_modulus = 3e6;
   net.pinned = NetPinning::kCorners;
   net.stretch_compliance = (net.spacing / net.segments_per_cell) /
-                           (net.young_modulus * 3.141592653589793 * net.radius * net.radius);
+                           (net.young_modulus * std::numbers::pi * net.radius * net.radius);
   std::vector<RodDescription> rods;
   std::vector<JunctionDescription> junctions;
   GenerateNet(net, &rods, &junctions);
-  SceneEffects effects;
-  effects.gravity = Vector3(0, -9.81, 0);
-  RodModel model;
-  std::string error;
-  EXPECT_TRUE(RodModel::Build(rods, junctions, effects, &model, &error)) << error;
-  return model;
+  return BuildUnderGravity(rods, junctions);
 }
 
 struct Replay {

@@ -13,6 +13,7 @@
 #include "bindings.h"
 #include "matrix_operator.h"
 #include "warm_start_handle.h"
+#include "warmstart/block_cholesky_solver.h"
 #include "warmstart/cholmod_solver.h"
 #include "warmstart/conjugate_gradient.h"
 #include "warmstart/deflated_conjugate_gradient.h"
@@ -43,6 +44,7 @@ struct DeflatedConjugateGradientHandle : SolverHandle {
 };
 struct GaussSeidelHandle : SolverHandle {};
 struct CholmodHandle : SolverHandle {};
+struct BlockCholeskyHandle : SolverHandle {};
 
 // LinearSolver::Solve's input checks without the solve: the same requirements and name as the
 // real solver, a DoSolve that does nothing. Its summary is invalid_input with the library's
@@ -370,6 +372,38 @@ void BindSolvers(py::module_& module) {
       .def_property_readonly("num_reused_factorizations", [](CholmodHandle& s) {
         return s.solver->factorization()->num_reused_factorizations;
       });
+
+  py::class_<BlockCholeskyHandle, SolverHandle, std::shared_ptr<BlockCholeskyHandle>>(
+      module, "BlockCholesky",
+      "Sparse Cholesky with dense 6x6 block kernels, the exact solver rod assemblies with loops get "
+      "(SPD; ignores the guess). A matrix from Python has no layout: its unknowns are cut into "
+      "blocks of block_size rows (1..6).")
+      .def(py::init([](int block_size, int max_num_refinements, bool reuse_symbolic_analysis) {
+             warmstart::BlockCholeskyOptions options;
+             options.block_size = block_size;
+             options.max_num_refinements = max_num_refinements;
+             options.reuse_symbolic_analysis = reuse_symbolic_analysis;
+             std::string error;
+             if (!options.IsValid(&error)) throw py::value_error(error);
+             auto handle = std::make_shared<BlockCholeskyHandle>();
+             handle->solver = std::make_unique<warmstart::BlockCholeskySolver>(options);
+             return handle;
+           }),
+           py::kw_only(), py::arg("block_size") = 6, py::arg("max_num_refinements") = 2,
+           py::arg("reuse_symbolic_analysis") = true)
+      .def_property_readonly("num_symbolic_analyses", [](BlockCholeskyHandle& s) {
+        return s.solver->factorization()->num_symbolic_analyses;
+      })
+      .def_property_readonly("num_numeric_factorizations", [](BlockCholeskyHandle& s) {
+        return s.solver->factorization()->num_numeric_factorizations;
+      })
+      .def_property_readonly("num_reused_factorizations", [](BlockCholeskyHandle& s) {
+        return s.solver->factorization()->num_reused_factorizations;
+      })
+      .def_property_readonly("factor_nonzeros", [](BlockCholeskyHandle& s) {
+        return s.solver->factorization()->factor_nonzeros;
+      }, "scalar entries of L (lower triangle with the diagonal, padding excluded); -1 before "
+         "the first solve");
 
   module.def("preconditioners", [] {
     return warmstart::EnumNames(warmstart::AllPreconditionerTypes(),

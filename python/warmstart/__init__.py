@@ -10,6 +10,7 @@ run in the C++ libraries with the GIL released; see docs/python.md.
         print(summary.num_iterations, summary.termination)
 """
 from ._core import (
+    BlockCholesky,
     CallableWarmStart,
     Cholmod,
     ClassicalWarmStart,
@@ -31,7 +32,7 @@ from ._core import (
 from . import rod
 
 __all__ = [
-    "CallableWarmStart", "Cholmod", "ClassicalWarmStart", "ConjugateGradient",
+    "BlockCholesky", "CallableWarmStart", "Cholmod", "ClassicalWarmStart", "ConjugateGradient",
     "DeflatedConjugateGradient", "GalerkinCombination", "GaussSeidel", "GraphNetwork",
     "LearnedWarmStart", "Matrix", "OuterIterationWarmStart", "SolveSummary", "Solver", "WarmStart",
     "build_graph_hierarchy", "preconditioners", "warm_start_types", "rod", "solve",

@@ -5,13 +5,14 @@
 // FILE: "num_systems n" then per system nnz, indptr (n + 1), indices, data, rhs (%.17g numbers).
 // SOLVER: cg-none, cg-jacobi, cg-block_jacobi, cg-incomplete_cholesky, deflated-jacobi (k = 4,
 // l = 16: one object for the sequence, so later solves are deflated), gauss_seidel,
-// block_gauss_seidel, sor, cholmod. WARM_START: none (x0 = 0 each solve) or a classical type: zero, previous,
+// block_gauss_seidel, sor, cholmod, block_cholesky (blocks of 2 rows). WARM_START: none (x0 = 0 each solve) or a classical type: zero, previous,
 // extrapolation1, extrapolation2, projection.
 #include <cstdio>
 #include <fstream>
 #include <memory>
 #include <string>
 
+#include "warmstart/block_cholesky_solver.h"
 #include "warmstart/cholmod_solver.h"
 #include "warmstart/classical_warm_starts.h"
 #include "warmstart/conjugate_gradient.h"
@@ -47,6 +48,11 @@ std::unique_ptr<LinearSolver> MakeSolver(const std::string& name) {
     return std::make_unique<GaussSeidelSolver>(options);
   }
   if (name == "cholmod") return std::make_unique<CholmodSolver>();
+  if (name == "block_cholesky") {
+    BlockCholeskyOptions block;
+    block.block_size = 2;
+    return std::make_unique<BlockCholeskySolver>(block);
+  }
   return nullptr;
 }
 

@@ -28,6 +28,7 @@ SOLVERS = {
     "block_gauss_seidel": lambda: ws.GaussSeidel(block_size=2, sweep="symmetric"),
     "sor": lambda: ws.GaussSeidel(relaxation=1.5),
     "cholmod": lambda: ws.Cholmod(),
+    "block_cholesky": lambda: ws.BlockCholesky(block_size=2),
 }
 WARM_STARTS = {
     "none": lambda: None,
@@ -272,6 +273,28 @@ def test_cholmod_reuses_its_factorization_for_the_same_matrix(systems):
     assert summary.converged
     assert np.linalg.norm(A @ x - 2.0 * b) <= 1e-8 * np.linalg.norm(2.0 * b)
     assert (cholmod.num_numeric_factorizations, cholmod.num_reused_factorizations) == (1, 1)
+
+
+def test_block_cholesky_reuses_its_analysis_and_factorization_and_counts_its_fill(systems):
+    # The same matrix twice: one analysis, one numeric factorisation and one reuse; a matrix with
+    # the same pattern and other values: a new factorisation on the kept analysis. Its fill counts
+    # scalar entries of L, so it is at least the lower triangle of A (diagonal included).
+    A, b = systems[0]
+    block = ws.BlockCholesky(block_size=3)
+    assert block.factor_nonzeros == -1
+    block.solve(A, b)
+    x, summary = block.solve(A, 2.0 * b)
+    assert summary.converged and summary.solver == "block_cholesky"
+    assert np.linalg.norm(A @ x - 2.0 * b) <= 1e-8 * np.linalg.norm(2.0 * b)
+    assert (block.num_symbolic_analyses, block.num_numeric_factorizations,
+            block.num_reused_factorizations) == (1, 1, 1)
+    block.solve(2.0 * A, b)
+    assert (block.num_symbolic_analyses, block.num_numeric_factorizations) == (1, 2)
+    assert block.factor_nonzeros >= sp.tril(A).nnz
+    with pytest.raises(ValueError, match="block_size"):
+        ws.BlockCholesky(block_size=7)
+    with pytest.raises(ValueError, match="max_num_refinements"):
+        ws.BlockCholesky(max_num_refinements=-1)
 
 
 def test_an_indefinite_matrix_is_a_numerical_failure_not_an_exception():

@@ -43,8 +43,9 @@ const char* const kGenerateUsage = R"(usage: rodsim generate --scenario bending_
   --cg-tolerances L  drive trajectory t by Jacobi-CG at tolerance L[t % |L|] (e.g. 1e-2,1e-4,1e-6)
                      instead of the direct solver, so the states and previous multipliers are
                      those of run time; the dlambda targets stay exact
-Simulates Table-1 trajectories with the direct solver and writes one sample per step (the first
-outer iteration: input graph, converged dlambda and the applied dp); format in rod/rod_dataset.h.
+Simulates the scenario's trajectories (Table-1 rods, or random trees or nets) with the direct
+solver and writes one sample per step (the first outer iteration: input graph, converged dlambda
+and the applied dp); format in rod/rod_dataset.h.
 Over MPI (rodsim built with it): mpiexec -n K rodsim generate ... gives each rank a contiguous
 shard of the trajectories (--threads threads each); rank 0 shows its shard's progress and writes
 the file the serial run writes, byte for byte.

@@ -72,7 +72,7 @@ std::string Usage() {
   std::string usage = R"(usage:
   rodsim simulate --scene FILE [options]   simulate a scene (docs/scenes.md)
   rodsim sweep [options]                   print the cost/accuracy tables (docs/rod_simulator.md)
-  rodsim generate --scenario S --out FILE  simulate Table-1 trajectories into a data set
+  rodsim generate --scenario S --out FILE  simulate Table-1 rods, trees or nets into a data set
   rodsim train --data F --validation F --out MODEL.json   train the learned warm start
   rodsim evaluate --study NAME [options]   the learned guess beside every classical one
   rodsim view --trajectory T.json --out PAGE.html   play runs in 3D in a browser (docs/viewer.md)

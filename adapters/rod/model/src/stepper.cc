@@ -28,7 +28,7 @@ void AddAbandonedAttempt(const StepSummary& abandoned, StepSummary* spent) {
   counts.rhs_norms.clear();
   counts.inner_iterations_per_outer.clear();
   counts.violation = 0;
-  counts.converged = spent->converged;
+  counts.converged = true;  // leaves spent->converged as it is
   AddSubstep(counts, spent);
   ++spent->num_abandoned_attempts;
 }

@@ -362,9 +362,7 @@ StepSummary RodSimulator::Step(RodState* state) {
   // handler and warm-start state are the current ones. Small steps converge where one large step
   // does not (Macklin et al. 2019): the prediction is closer to the constraint manifold and a
   // fast contact moves less within each.
-  StepSummary spent;
-  spent.converged = true;
-  spent.seconds = StageSeconds();
+  StepSummary spent;  // the abandoned attempts' counts and times
   while (may_split && summary.has_tolerance && !summary.converged &&
          num_substeps < options_.max_substeps) {
     AddAbandonedAttempt(summary, &spent);
@@ -373,9 +371,7 @@ StepSummary RodSimulator::Step(RodState* state) {
     summary = RunSubsteps(num_substeps, state);
   }
   if (spent.num_abandoned_attempts > 0) {
-    const bool converged = summary.converged;
     AddAbandonedAttempt(spent, &summary);  // the work of every attempt in the kept one's counts
-    summary.converged = converged;
     summary.num_abandoned_attempts = spent.num_abandoned_attempts;
   }
   summary.num_substeps = num_substeps;

@@ -100,7 +100,8 @@ void AddSubstep(const StepSummary& substep, StepSummary* step);
 
 /// Folds an abandoned attempt of a split step into `spent`: its counts and stage times add (as
 /// AddSubstep), its iterate lists, violation and convergence are left out (they describe a run
-/// the step did not keep), and num_abandoned_attempts grows by one.
+/// the step did not keep: spent->violation and spent->converged stay as they are), and
+/// num_abandoned_attempts grows by one.
 void AddAbandonedAttempt(const StepSummary& abandoned, StepSummary* spent);
 
 class Stepper {

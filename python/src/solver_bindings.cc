@@ -177,6 +177,23 @@ std::string FactorizationName(warmstart::CholmodFactorization f) {
   return "unknown";
 }
 
+// The counters of a factorising solver (warmstart::FactorizationStatistics) as read-only
+// properties: Cholmod and BlockCholesky.
+template <typename Class>
+void DefineFactorizationCounters(Class& solver_class) {
+  using Handle = typename Class::type;
+  solver_class
+      .def_property_readonly("num_symbolic_analyses", [](Handle& s) {
+        return s.solver->factorization()->num_symbolic_analyses;
+      })
+      .def_property_readonly("num_numeric_factorizations", [](Handle& s) {
+        return s.solver->factorization()->num_numeric_factorizations;
+      })
+      .def_property_readonly("num_reused_factorizations", [](Handle& s) {
+        return s.solver->factorization()->num_reused_factorizations;
+      });
+}
+
 }  // namespace
 
 void BindSolvers(py::module_& module) {
@@ -337,11 +354,11 @@ void BindSolvers(py::module_& module) {
            py::arg("sweep") = "forward", py::arg("residual_check_interval") = 1,
            py::arg("record_residual_history") = false);
 
-  py::class_<CholmodHandle, SolverHandle, std::shared_ptr<CholmodHandle>>(
+  py::class_<CholmodHandle, SolverHandle, std::shared_ptr<CholmodHandle>> cholmod(
       module, "Cholmod",
       "CHOLMOD's sparse Cholesky, the direct reference (SPD; ignores the guess). factorization: "
-      "simplicial, supernodal, automatic.")
-      .def(py::init([](const std::string& factorization, bool reuse_symbolic_analysis) {
+      "simplicial, supernodal, automatic.");
+  cholmod.def(py::init([](const std::string& factorization, bool reuse_symbolic_analysis) {
              warmstart::CholmodOptions options;
              bool known = false;
              for (auto f : {warmstart::CholmodFactorization::kSimplicial,
@@ -361,24 +378,16 @@ void BindSolvers(py::module_& module) {
              handle->solver = std::make_unique<warmstart::CholmodSolver>(options);
              return handle;
            }),
-           py::kw_only(), py::arg("factorization") = "simplicial",
-           py::arg("reuse_symbolic_analysis") = true)
-      .def_property_readonly("num_symbolic_analyses", [](CholmodHandle& s) {
-        return s.solver->factorization()->num_symbolic_analyses;
-      })
-      .def_property_readonly("num_numeric_factorizations", [](CholmodHandle& s) {
-        return s.solver->factorization()->num_numeric_factorizations;
-      })
-      .def_property_readonly("num_reused_factorizations", [](CholmodHandle& s) {
-        return s.solver->factorization()->num_reused_factorizations;
-      });
+              py::kw_only(), py::arg("factorization") = "simplicial",
+              py::arg("reuse_symbolic_analysis") = true);
+  DefineFactorizationCounters(cholmod);
 
-  py::class_<BlockCholeskyHandle, SolverHandle, std::shared_ptr<BlockCholeskyHandle>>(
-      module, "BlockCholesky",
+  py::class_<BlockCholeskyHandle, SolverHandle, std::shared_ptr<BlockCholeskyHandle>>
+      block_cholesky(module, "BlockCholesky",
       "Sparse Cholesky with dense 6x6 block kernels, the exact solver rod assemblies with loops get "
       "(SPD; ignores the guess). A matrix from Python has no layout: its unknowns are cut into "
-      "blocks of block_size rows (1..6).")
-      .def(py::init([](int block_size, int max_num_refinements, bool reuse_symbolic_analysis) {
+      "blocks of block_size rows (1..6).");
+  block_cholesky.def(py::init([](int block_size, int max_num_refinements, bool reuse_symbolic_analysis) {
              warmstart::BlockCholeskyOptions options;
              options.block_size = block_size;
              options.max_num_refinements = max_num_refinements;
@@ -389,21 +398,14 @@ void BindSolvers(py::module_& module) {
              handle->solver = std::make_unique<warmstart::BlockCholeskySolver>(options);
              return handle;
            }),
-           py::kw_only(), py::arg("block_size") = 6, py::arg("max_num_refinements") = 2,
-           py::arg("reuse_symbolic_analysis") = true)
-      .def_property_readonly("num_symbolic_analyses", [](BlockCholeskyHandle& s) {
-        return s.solver->factorization()->num_symbolic_analyses;
-      })
-      .def_property_readonly("num_numeric_factorizations", [](BlockCholeskyHandle& s) {
-        return s.solver->factorization()->num_numeric_factorizations;
-      })
-      .def_property_readonly("num_reused_factorizations", [](BlockCholeskyHandle& s) {
-        return s.solver->factorization()->num_reused_factorizations;
-      })
-      .def_property_readonly("factor_nonzeros", [](BlockCholeskyHandle& s) {
-        return s.solver->factorization()->factor_nonzeros;
-      }, "scalar entries of L (lower triangle with the diagonal, padding excluded); -1 before "
-         "the first solve");
+                     py::kw_only(), py::arg("block_size") = 6,
+                     py::arg("max_num_refinements") = 2, py::arg("reuse_symbolic_analysis") = true);
+  DefineFactorizationCounters(block_cholesky);
+  block_cholesky.def_property_readonly(
+      "factor_nonzeros",
+      [](BlockCholeskyHandle& s) { return s.solver->factorization()->factor_nonzeros; },
+      "scalar entries of L (lower triangle with the diagonal, padding excluded); -1 before the "
+      "first solve");
 
   module.def("preconditioners", [] {
     return warmstart::EnumNames(warmstart::AllPreconditionerTypes(),

@@ -707,7 +707,8 @@ TEST(RodSimulatorTest, AStepThatDoesNotConvergeIsSplitIntoTheSubstepsOfASmallerS
   // tolerance (the case above needs up to 11). With max_substeps = 8 such a step runs again from
   // its start with 2, 4, 8 substeps until one converges and keeps that attempt, so each step is
   // bit for bit a simulator's step with that many substeps from the same state (0.05 / 2^k is the
-  // same arithmetic); every step converges; and the step's counts include the abandoned attempts.
+  // same arithmetic); every step converges; and the step's counts include the abandoned attempts,
+  // each of which stops at its first unconverged substep (the step is split again anyway).
   constexpr int kSteps = 40;
   SimulatorOptions capped = DirectOptions(0.05, 3);
   SimulatorOptions split = capped;
@@ -719,11 +720,20 @@ TEST(RodSimulatorTest, AStepThatDoesNotConvergeIsSplitIntoTheSubstepsOfASmallerS
     options.num_substeps = substeps;
     fixed.push_back(MakeSimulation({BendingRod(30, 1e4)}, Gravity(), options));
   }
-  int num_split = 0;
+  // One substep of each attempt as a step of its own (h / 2^k, one substep), for the cost of an
+  // attempt that stops at its first unconverged substep.
+  std::vector<std::unique_ptr<Simulation>> fine;
+  for (int substeps : {1, 2, 4}) {
+    SimulatorOptions options = capped;
+    options.time_step_in_seconds = capped.time_step_in_seconds / substeps;
+    fine.push_back(MakeSimulation({BendingRod(30, 1e4)}, Gravity(), options));
+  }
+  int num_split = 0, num_cut_short = 0;
   for (int step = 0; step < kSteps; ++step) {
+    const RodState start = a->state;
     std::vector<StepSummary> attempts;
     for (auto& simulation : fixed) {
-      simulation->state = a->state;
+      simulation->state = start;
       attempts.push_back(simulation->simulator->Step(&simulation->state));
     }
     const StepSummary summary = a->simulator->Step(&a->state);
@@ -732,8 +742,18 @@ TEST(RodSimulatorTest, AStepThatDoesNotConvergeIsSplitIntoTheSubstepsOfASmallerS
     ASSERT_TRUE(summary.converged) << step;
     EXPECT_EQ(summary.num_substeps, 1 << kept) << step;
     EXPECT_EQ(summary.num_abandoned_attempts, kept) << step;
-    int outer = 0;
-    for (int k = 0; k <= kept; ++k) outer += attempts[k].num_outer_iterations;
+    int outer = attempts[kept].num_outer_iterations;
+    for (int k = 0; k < kept; ++k) {
+      // The abandoned attempt with 2^k substeps: its substeps up to the first unconverged one.
+      fine[k]->state = start;
+      for (int substep = 0; substep < (1 << k); ++substep) {
+        const StepSummary part = fine[k]->simulator->Step(&fine[k]->state);
+        outer += part.num_outer_iterations;
+        if (part.converged) continue;
+        if (substep + 1 < (1 << k)) ++num_cut_short;
+        break;
+      }
+    }
     EXPECT_EQ(summary.num_outer_iterations, outer) << step;
     EXPECT_EQ(summary.violations, attempts[kept].violations) << step;
     EXPECT_EQ(summary.violation, attempts[kept].violation) << step;
@@ -745,6 +765,7 @@ TEST(RodSimulatorTest, AStepThatDoesNotConvergeIsSplitIntoTheSubstepsOfASmallerS
     if (kept > 0) ++num_split;
   }
   EXPECT_GT(num_split, 0) << "the case must have steps that do not converge in one";
+  EXPECT_GT(num_cut_short, 0) << "the case must have an attempt that stops before its last substep";
 }
 
 TEST(RodSimulatorTest, AStepThatConvergesIsNeverSplit) {

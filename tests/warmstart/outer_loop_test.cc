@@ -356,6 +356,57 @@ TEST(OuterLoopTest, ALineSearchThatFindsNoDecreaseIsCountedAndKeepsTheBestTrial)
   EXPECT_FALSE(summary.reached_violation_tolerance);
 }
 
+TEST(OuterLoopTest, AStalledIterationStopsAfterTheFailedLineSearchesInARowItWasGiven) {
+  // Every correction of UphillProblem points uphill: each outer iteration's line search fails.
+  // With max_consecutive_failed_line_searches = 3 the loop stops after 3 of its 20, says why,
+  // and ends unconverged at its best iterate (the start); without it, all 20 run.
+  ConjugateGradientSolver solver;
+  PerSystemStopping stopping(1e-14, 10);
+  ZeroWarmStart zero;
+  OuterLoopOptions options;
+  options.max_num_outer_iterations = 20;
+  options.violation_tolerance = 1e-12;
+  options.line_search = true;
+  options.max_num_halvings = 4;
+  OuterLoop loop;
+  UphillProblem uncapped;
+  const OuterLoopSummary full = loop.Run(uncapped, solver, zero, stopping, options);
+  EXPECT_EQ(full.num_outer_iterations, 20);
+  EXPECT_EQ(full.num_failed_line_searches, 20);
+  EXPECT_FALSE(full.stalled);
+  options.max_consecutive_failed_line_searches = 3;
+  UphillProblem stopped;
+  const OuterLoopSummary summary = loop.Run(stopped, solver, zero, stopping, options);
+  EXPECT_EQ(summary.num_outer_iterations, 3);
+  EXPECT_EQ(summary.num_failed_line_searches, 3);
+  EXPECT_TRUE(summary.stalled);
+  EXPECT_FALSE(summary.reached_violation_tolerance);
+  EXPECT_EQ(summary.violations.size(), 4u);
+}
+
+TEST(OuterLoopTest, TheStallLimitLeavesAnIterationWhoseLineSearchesSucceedAlone) {
+  // Newton on atan from x = 2 overshoots, so its line search halves steps, and none fails: the
+  // limit never acts, and the run is the one without it, iterate for iterate.
+  ConjugateGradientSolver solver;
+  PerSystemStopping stopping(1e-14, 10);
+  ZeroWarmStart zero;
+  OuterLoopOptions options;
+  options.max_num_outer_iterations = 30;
+  options.violation_tolerance = 1e-12;
+  options.line_search = true;
+  OuterLoop loop;
+  ArctanProblem plain(2.0);
+  const OuterLoopSummary reference = loop.Run(plain, solver, zero, stopping, options);
+  ASSERT_TRUE(reference.reached_violation_tolerance);
+  ASSERT_GT(reference.num_line_search_halvings, 0) << "the case must exercise the line search";
+  options.max_consecutive_failed_line_searches = 1;
+  ArctanProblem limited(2.0);
+  const OuterLoopSummary summary = loop.Run(limited, solver, zero, stopping, options);
+  EXPECT_FALSE(summary.stalled);
+  EXPECT_EQ(summary.violations, reference.violations);
+  EXPECT_EQ(limited.x(), plain.x());
+}
+
 TEST(OuterLoopTest, TheInnerToleranceCapKeepsALooseAbsoluteTargetFromStallingNewton) {
   // per_step asks the later solves for rtol ||b_0|| = 1e-3 x 10 absolute; once the residual is
   // below that, a solve "converges" at once with dx = 0 and Newton stalls above 1e-10.
@@ -412,6 +463,12 @@ TEST(OuterLoopTest, OptionsNameTheSceneKeys) {
   options.line_search = true;
   EXPECT_FALSE(options.IsValid(&error));
   EXPECT_NE(error.find("line_search_halvings"), std::string::npos) << error;
+  options.max_num_halvings = 8;
+  options.max_consecutive_failed_line_searches = -1;
+  EXPECT_FALSE(options.IsValid(&error));
+  EXPECT_EQ(error,
+            "max_consecutive_failed_line_searches: value -1 is out of range ([0, 1000], an "
+            "integer)");
 }
 
 }  // namespace

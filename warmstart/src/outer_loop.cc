@@ -36,7 +36,16 @@ const OptionSchema<OuterLoopOptions>& OuterLoopSchema() {
 }
 
 bool OuterLoopOptions::IsValid(std::string* error) const {
-  return OuterLoopSchema().Validate(*this, "", error);
+  if (!OuterLoopSchema().Validate(*this, "", error)) return false;
+  if (max_consecutive_failed_line_searches < 0 || max_consecutive_failed_line_searches > 1000) {
+    if (error != nullptr) {
+      *error = "max_consecutive_failed_line_searches: value " +
+               std::to_string(max_consecutive_failed_line_searches) +
+               " is out of range ([0, 1000], an integer)";
+    }
+    return false;
+  }
+  return true;
 }
 
 void OuterLoop::ApplyWithLineSearch(LinearizedProblem& problem, int outer_iteration, double eta,
@@ -103,6 +112,7 @@ OuterLoopSummary OuterLoop::Run(LinearizedProblem& problem, LinearSolver& solver
   int best = 0;
   double best_merit = keep_best ? problem.Merit() : 0.0;
   if (keep_best) problem.SaveBestIterate();
+  int failed_in_a_row = 0;  // consecutive line searches that found no decrease
   for (int j = 0;; ++j) {
     if (check_violation && summary.violations.back() < tolerance) {
       summary.reached_violation_tolerance = true;
@@ -111,6 +121,11 @@ OuterLoopSummary OuterLoop::Run(LinearizedProblem& problem, LinearSolver& solver
     // A non-finite residual cannot be iterated away: stop and let the caller report it.
     if (!std::isfinite(summary.violations.back())) break;
     if (j == options.max_num_outer_iterations) break;
+    if (options.max_consecutive_failed_line_searches > 0 &&
+        failed_in_a_row >= options.max_consecutive_failed_line_searches) {
+      summary.stalled = true;
+      break;
+    }
     internal::Stopwatch linearize;
     problem.Linearize(j);
     summary.linearize_seconds += linearize.ElapsedSeconds();
@@ -144,7 +159,10 @@ OuterLoopSummary OuterLoop::Run(LinearizedProblem& problem, LinearSolver& solver
       ++summary.num_failed_solves;
     } else if (line_search) {
       const double eta = rhs_norm > 0 ? summary.last_solve.final_residual_norm / rhs_norm : 0.0;
+      const int failed_before = summary.num_failed_line_searches;
       ApplyWithLineSearch(problem, j, eta, options, &summary);
+      failed_in_a_row =
+          summary.num_failed_line_searches > failed_before ? failed_in_a_row + 1 : 0;
       evaluated = true;
     } else {
       problem.ApplyCorrection(correction_);

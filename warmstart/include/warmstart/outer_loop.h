@@ -123,7 +123,13 @@ struct OuterLoopOptions {
   /// monotone Armijo rule; more lets a (quasi-)Newton iteration whose residual is not monotone go
   /// its way and still damps a correction that makes the residual grow past its recent values.
   int line_search_memory = 1;
-  /// OuterLoopSchema().Validate with no key prefix.
+  /// in [0, 1000]; with a tolerance and a line search, > 0 stops the loop (unconverged, with
+  /// OuterLoopSummary::stalled) after this many outer iterations in a row whose line search
+  /// found no trial of sufficient decrease: the iteration has stalled, and a caller that has
+  /// something better to do with the time (a rod step that can split into substeps) does it
+  /// sooner. 0: run to the cap. Not a scene key: callers set it for themselves.
+  int max_consecutive_failed_line_searches = 0;
+  /// OuterLoopSchema().Validate with no key prefix, and the range of the fields outside it.
   bool IsValid(std::string* error) const;
 };
 
@@ -147,6 +153,8 @@ struct OuterLoopSummary {
   /// enough (the best trial was kept).
   int num_line_search_halvings = 0;
   int num_failed_line_searches = 0;
+  /// True if the loop stopped early for OuterLoopOptions::max_consecutive_failed_line_searches.
+  bool stalled = false;
   /// True if the final violation is below a tolerance > 0. With no tolerance, false.
   bool reached_violation_tolerance = false;
   /// The iterate the solve ended at (index into violations): the last one, or for an unconverged

@@ -112,6 +112,7 @@ void SceneRunRecorder::AddStep(const StepSummary& summary, const SceneStepper& s
   run.num_multiplier_warm_start_retries += summary.num_multiplier_warm_start_retries;
   if (summary.num_abandoned_attempts > 0) ++run.num_split_steps;
   run.num_abandoned_attempts += summary.num_abandoned_attempts;
+  run.num_stalled_projections += summary.num_stalled_projections;
   run.num_missed_contact_endings += summary.num_missed_contact_endings;
   run.substeps.push_back(summary.num_substeps);
   run.residual.push_back(summary.violation);
@@ -255,6 +256,9 @@ Json SceneRunSummaryJson(const Scene& scene, SceneStepper& stepper, const SceneR
         // series' "substeps" has what each step ran with), and the attempts they abandoned.
         {"split_steps", run.num_split_steps},
         {"abandoned_attempts", run.num_abandoned_attempts},
+        // Projections of those attempts that stopped before their cap because their line
+        // search found no decrease 3 times in a row (the attempt gave up early).
+        {"stalled_projections", run.num_stalled_projections},
         // Projections that converged on their rows but ended with a contact that was never a
         // candidate overlapping (reported unconverged).
         {"missed_contact_endings", run.num_missed_contact_endings},

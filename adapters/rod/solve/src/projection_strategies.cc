@@ -159,6 +159,7 @@ void LinearizedProjection::Project(const RodStepContext& context, RodState* stat
                                     ? StartFromPreviousMultipliers()
                                     : MultiplierStart::kNoRecall;
   warmstart::OuterLoopSummary loop = loop_.Run(*this, *solver_, warm_start, *stopping_, outer_);
+  summary->num_stalled_projections += loop.stalled ? 1 : 0;
   if (start != MultiplierStart::kNoRecall && outer_.violation_tolerance > 0 &&
       !loop.reached_violation_tolerance) {
     // A start of lower merit is not always one the active-set Newton converges from (on
@@ -172,6 +173,7 @@ void LinearizedProjection::Project(const RodStepContext& context, RodState* stat
     slipping_.clear();
     const warmstart::OuterLoopSummary second =
         loop_.Run(*this, *solver_, warm_start, *stopping_, outer_);
+    summary->num_stalled_projections += second.stalled ? 1 : 0;
     ++summary->num_multiplier_warm_start_retries;
     if (second.reached_violation_tolerance || second.final_violation <= loop.final_violation) {
       loop = AfterAbandonedRun(loop, second);

@@ -356,7 +356,8 @@ StepSummary RodSimulator::Step(RodState* state) {
   int num_substeps = options_.num_substeps;
   const bool may_split = options_.max_substeps > num_substeps;
   if (may_split) step_start_ = *state;
-  StepSummary summary = RunSubsteps(num_substeps, state);
+  StepSummary summary =
+      RunSubsteps(num_substeps, may_split && num_substeps < options_.max_substeps, state);
   // A step that did not converge runs again from its start with twice the substeps (the last
   // attempt with max_substeps), until one converges; the step keeps its last attempt, whose
   // handler and warm-start state are the current ones. Small steps converge where one large step
@@ -368,7 +369,7 @@ StepSummary RodSimulator::Step(RodState* state) {
     AddAbandonedAttempt(summary, &spent);
     num_substeps = std::min(2 * num_substeps, options_.max_substeps);
     *state = step_start_;
-    summary = RunSubsteps(num_substeps, state);
+    summary = RunSubsteps(num_substeps, num_substeps < options_.max_substeps, state);
   }
   if (spent.num_abandoned_attempts > 0) {
     AddAbandonedAttempt(spent, &summary);  // the work of every attempt in the kept one's counts
@@ -382,18 +383,22 @@ StepSummary RodSimulator::Step(RodState* state) {
   return summary;
 }
 
-StepSummary RodSimulator::RunSubsteps(int num_substeps, RodState* state) {
+StepSummary RodSimulator::RunSubsteps(int num_substeps, bool may_split_again, RodState* state) {
   const double h = options_.time_step_in_seconds / num_substeps;
   substep_states_.clear();
+  projection_->set_stop_when_stalled(may_split_again ? kStalledLineSearches : 0);
   StepSummary summary;
   Substep(h, state, &summary);
   if (keep_substep_states_) substep_states_.push_back(*state);
   for (int k = 1; k < num_substeps; ++k) {
+    // An unconverged substep dooms the attempt: the step runs again with more substeps.
+    if (may_split_again && summary.has_tolerance && !summary.converged) break;
     StepSummary substep;
     Substep(h, state, &substep);
     AddSubstep(substep, &summary);
     if (keep_substep_states_) substep_states_.push_back(*state);
   }
+  projection_->set_stop_when_stalled(0);
   return summary;
 }
 

@@ -83,6 +83,11 @@ struct StepSummary {
   /// (violations, rhs_norms, inner_iterations_per_outer), `violation` and `converged` are the kept
   /// (last) attempt's.
   int num_abandoned_attempts = 0;
+  /// Projections (substeps) stopped before their cap because their line search found no decrease
+  /// several times in a row (warmstart::OuterLoopOptions::max_consecutive_failed_line_searches):
+  /// only in attempts of a split step that can still split, which RodSimulator::Step then runs
+  /// again with more substeps instead of spending the rest of the cap on a stalled iteration.
+  int num_stalled_projections = 0;
   /// max over rows of |C + alpha_tilde lambda| at the end of the step (stretch rows m,
   /// bend-twist rows 1/m); the nonlinear XPBD residual.
   double max_constraint_violation = 0;

@@ -74,6 +74,9 @@ struct SceneRun {
   /// max_substeps: steps that ran with more substeps than the scene's `substeps` (they were
   /// split), and their abandoned attempts (StepSummary::num_abandoned_attempts, summed).
   int num_split_steps = 0, num_abandoned_attempts = 0;
+  /// Of those attempts' projections, the ones that stopped early because they stalled
+  /// (StepSummary::num_stalled_projections, summed).
+  int num_stalled_projections = 0;
   int num_missed_contact_endings = 0;  ///< StepSummary's, summed.
   /// No step ended above the tolerance (always true without one).
   bool Converged() const { return !has_tolerance || num_unconverged_steps == 0; }

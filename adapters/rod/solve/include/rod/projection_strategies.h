@@ -35,6 +35,10 @@ class ProjectionStrategy {
   virtual std::string WarmStartName() const = 0;
   /// Not owned; nullptr: no contacts.
   void set_contact_handler(ContactHandler* handler) { contacts_ = handler; }
+  /// > 0: a projection whose line search finds no decrease this many outer iterations in a row
+  /// stops there, unconverged (StepSummary::num_stalled_projections); 0: it runs to its cap.
+  /// Strategies without a line search ignore it.
+  virtual void set_stop_when_stalled(int failed_line_searches) { (void)failed_line_searches; }
 
  protected:
   /// The contact pass after outer iteration j (timed as contact_projection).
@@ -61,6 +65,9 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
 
   /// Not owned; nullptr restores the own warm start.
   void set_warm_start(warmstart::WarmStart* warm_start) { external_warm_start_ = warm_start; }
+  void set_stop_when_stalled(int failed_line_searches) override {
+    outer_.max_consecutive_failed_line_searches = failed_line_searches;
+  }
   /// The coupled contact projection (solver.contact_projection "coupled"): the handler's contact
   /// rows (ContactHandler::EvaluateCoupledRows: per contact point a normal row and two friction
   /// rows, 1-row blocks on the ground segment or on both segments of a rod pair) join the joints

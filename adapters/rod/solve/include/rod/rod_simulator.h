@@ -111,7 +111,14 @@ class RodSimulator final : public Stepper {
  private:
   RodSimulator(const RodModel& model, const SimulatorOptions& options);
   // The step's substeps of h / num_substeps, without the measure stage.
-  StepSummary RunSubsteps(int num_substeps, RodState* state);
+  // One attempt of a step. `may_split_again`: the attempt is not the last one a split step may
+  // take, so it stops at its first unconverged substep, and its projections stop once they
+  // stall (kStalledLineSearches); the step then runs again with more substeps.
+  StepSummary RunSubsteps(int num_substeps, bool may_split_again, RodState* state);
+  // Line searches in a row without decrease after which an attempt that can still split gives
+  // up. Converging steps have had at most 2 failed line searches (in 41 outer iterations) in the
+  // 1,680-segment pile at 2 and 4 substeps; the step that did not converge failed 43 of 50.
+  static constexpr int kStalledLineSearches = 3;
   // One (sub)step of h: predict, detect, project, velocity, post-stabilise.
   void Substep(double time_step_in_seconds, RodState* state, StepSummary* summary);
   void UpdateVelocities(double time_step_in_seconds, RodState* state) const;

@@ -329,6 +329,8 @@ void BindRod(py::module_& parent) {
                     "the substeps the step ran with (more than the scene's when split)")
       .def_readonly("num_abandoned_attempts", &rod::StepSummary::num_abandoned_attempts,
                     "max_substeps: unconverged attempts run again with more substeps")
+      .def_readonly("num_stalled_projections", &rod::StepSummary::num_stalled_projections,
+                    "max_substeps: projections of those attempts stopped early, stalled")
       .def_readonly("max_constraint_violation", &rod::StepSummary::max_constraint_violation)
       .def_readonly("max_stretch_violation", &rod::StepSummary::max_stretch_violation, "m")
       .def_readonly("finite", &rod::StepSummary::finite)

@@ -120,6 +120,8 @@ def test_split_steps_step_bit_for_bit_as_rodsim_and_report_their_substeps(tmp_pa
     assert sum(s.num_abandoned_attempts for s in step_summaries) == \
         summary["convergence"]["abandoned_attempts"] > 0
     assert sum(s.num_substeps > 1 for s in step_summaries) == summary["convergence"]["split_steps"]
+    assert sum(s.num_stalled_projections for s in step_summaries) == \
+        summary["convergence"]["stalled_projections"]
     assert summary["convergence"]["unconverged_steps"] == 0
     with pytest.raises(ValueError, match="max_substeps"):
         ws.rod.Simulator(SCENES / "bending_rod.json", {"max_substeps": 1})

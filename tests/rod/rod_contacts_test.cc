@@ -861,8 +861,10 @@ TEST(CoupledContactTest, StepViolationIsTheJointAndContactComplementarityResidua
       const double w = row.jacobian.dot(
           InverseMassMatrix(segment, simulation->state.orientations[row.segment]) * row.jacobian);
       const double contact =
-          row.multiplier > 0 ? std::abs(row.value + kContactRegularization * w * row.multiplier)
-                             : -row.value;
+          row.multiplier > 0
+              ? std::max(std::abs(row.value + kContactRegularization * w * row.multiplier),
+                         -row.value - row.depth_limit)
+              : -row.value;
       measured = std::max(measured, contact * row.scale);
     }
     EXPECT_NEAR(summary.violation, measured, kAgreement) << step;
@@ -903,6 +905,71 @@ TEST(CoupledContactTest, AnImpactWhoseRegularisedDepthExceedsTheToleranceStillCo
   EXPECT_GT(deepest_pushing, kDefaultConstraintTolerance);
   // And the depth is the regularisation's, a few eps v h / l (bounded here by ten of them).
   EXPECT_LT(deepest_pushing, 10 * kContactRegularization * kSpeed * kTimeStep / kSegmentLength);
+}
+
+TEST(CoupledContactTest, AContactRestingDeeperThanATenthOfItsRadiusIsNoSolution) {
+  // The regularised depth eps w lambda of an impact is about eps v h, whatever the radius (w
+  // lambda is a displacement: 1/m times about m v h). The case above, on a rod whose radius is
+  // 2.5 times that depth, so that it is 4 times the depth limit of a tenth of the radius: the
+  // impact steps cannot converge (their rows sit where the regularised equation holds, below
+  // the limit), and split into substeps (depth h / k) they converge and rest within the limit.
+  constexpr double kTimeStep = 0.02;
+  constexpr double kSpeed = 20.0;
+  constexpr int kSegments = 50;
+  constexpr double kLength = 0.2;
+  constexpr int kSteps = 4;
+  auto deepest_pushing = [](ContactSimulation& simulation, double* limit) {
+    std::vector<CoupledContactRow> rows;
+    simulation.handler->EvaluateCoupledRows(*simulation.model, simulation.state, &rows);
+    double depth = 0;
+    for (const CoupledContactRow& row : rows) {
+      if (row.tangent || row.multiplier <= 0) continue;
+      depth = std::max(depth, -row.value);
+      *limit = row.depth_limit;
+    }
+    return depth;
+  };
+  auto falling_rod = [&](double radius, int max_substeps) {
+    RodDescription rod = StraightRod(kSegments, kLength, Vector3(0, radius + 0.2, 0),
+                                     Vector3::UnitX());
+    rod.radius = radius;
+    SimulatorOptions options;
+    options.time_step_in_seconds = kTimeStep;
+    options.max_substeps = max_substeps;
+    options.solver.type = ProjectionSolverType::kCholmod;
+    options.solver.contact_projection = ContactProjection::kCoupled;
+    options.solver.outer = RodOuterLoopDefaults();
+    options.solver.outer.violation_tolerance = kDefaultConstraintTolerance;
+    auto simulation = MakeSimulationWith({rod}, Ground(0.0), std::nullopt, true, options);
+    for (Vector3& v : simulation->state.velocities) v = Vector3(0, -kSpeed, 0);
+    return simulation;
+  };
+  double depth = 0, limit = 0;
+  auto reference = falling_rod(kRadius, 0);
+  for (int step = 0; step < kSteps; ++step) {
+    ASSERT_TRUE(reference->Step().converged) << step;
+    depth = std::max(depth, deepest_pushing(*reference, &limit));
+  }
+  ASSERT_GT(depth, 0) << "the rod must rest on the ground, pushing";
+  ASSERT_LT(depth, 0.1 * kRadius);
+  const double thin = 2.5 * depth;
+  auto plain = falling_rod(thin, 0);
+  int unconverged = 0;
+  for (int step = 0; step < kSteps; ++step) unconverged += plain->Step().converged ? 0 : 1;
+  EXPECT_GT(unconverged, 0) << "a depth of 4 limits is no solution";
+  auto split = falling_rod(thin, 64);
+  int num_split = 0;
+  for (int step = 0; step < kSteps; ++step) {
+    const StepSummary summary = split->Step();
+    ASSERT_TRUE(summary.finite) << step;
+    EXPECT_TRUE(summary.converged) << step << " violation " << summary.violation;
+    num_split += summary.num_substeps > 1;
+    // Converged: the excess over the limit is within the tolerance (a fraction of a segment).
+    EXPECT_LE(deepest_pushing(*split, &limit),
+              limit + kDefaultConstraintTolerance * kLength / kSegments) << step;
+    EXPECT_DOUBLE_EQ(limit, 0.1 * thin);
+  }
+  EXPECT_GT(num_split, 0);
 }
 
 TEST(CoupledContactTest, GroundRowJacobiansMatchFiniteDifferences) {

@@ -41,6 +41,10 @@ constexpr double kRestTouchingTolerance = 1e-9;
 // (the normal pass leaves resolved contacts at a gap of about 0; a contact lifted off by more
 // than this is no longer touching).
 constexpr double kFrictionGapFraction = 1e-2;
+// Coupled normal rows: the deepest a pushing contact may rest, over the (smaller) radius
+// (CoupledContactRow::depth_limit). The bound on penetration at the peak of an impact;
+// resting contacts are eps w lambda deep, 1e-5 r and less in the shipped scenes.
+constexpr double kMaxRestingDepthPerRadius = 0.1;
 
 // Everything a point constraint needs of one segment at the current iterate.
 struct Body {
@@ -553,6 +557,7 @@ void RodContactHandler::EvaluateCoupledRows(const RodModel& model, const RodStat
     const Segment& segment_a = model.segments()[contact.a];
     const Segment& segment_b = model.segments()[contact.b];
     row.scale = 1.0 / std::min(segment_a.length, segment_b.length);
+    row.depth_limit = kMaxRestingDepthPerRadius * std::min(segment_a.radius, segment_b.radius);
     SegmentClosestPoints closest;
     Vector3 n;
     double signed_distance;
@@ -607,6 +612,7 @@ void RodContactHandler::EvaluateCoupledRows(const RodModel& model, const RodStat
       row.jacobian.tail<3>() = rho.cross(n);
       row.multiplier = contact.normal_impulse[k];
       row.scale = 1.0 / segment.length;
+      row.depth_limit = kMaxRestingDepthPerRadius * segment.radius;
       const Vector3 displacement =
           state.positions[s] + rho - (old_positions_[s] + old_orientations_[s] * local);
       rows->push_back(row);

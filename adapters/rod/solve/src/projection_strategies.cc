@@ -241,7 +241,10 @@ double LinearizedProjection::CoupledRowsViolation(const RodState& state) const {
   //   for what the system does not solve: a pile's bottom contact (lambda = 7.3e-3 N s, w = 93)
   //   rests 6.8e-7 m deep by design, 1.4e-5 > 1e-5 over its 5 cm segment, and its step could
   //   never converge. (w at this iterate; S holds the w of the linearisation that set the rows,
-  //   which differs by the rotation since, a second-order amount of a 1e-6-relative term.)
+  //   which differs by the rotation since, a second-order amount of a 1e-6-relative term.) But
+  //   no deeper than the row's depth_limit: the regularised equation is a solution only while
+  //   its depth is small (four balanced rows at a pinched crossing rested 1.8 r deep in a step
+  //   that converged), so the excess -C - depth_limit counts as well;
   // - a free normal row must not penetrate: max(0, -C);
   // - a sticking contact (pushing, not slipped in this step) must not have moved along the ground
   //   or the other rod: |C_t| of its friction rows.
@@ -256,7 +259,8 @@ double LinearizedProjection::CoupledRowsViolation(const RodState& state) const {
       const Matrix6 inverse_mass_b = row.segment_b >= 0 ? inverse_mass(row.segment_b) : Matrix6();
       const double w = ContactRowInverseMass(row, inverse_mass(row.segment),
                                              row.segment_b >= 0 ? &inverse_mass_b : nullptr);
-      residual = std::abs(row.value + kContactRegularization * w * row.multiplier);
+      residual = std::max(std::abs(row.value + kContactRegularization * w * row.multiplier),
+                          -row.value - row.depth_limit);
     }
     violation = std::max(violation, residual * row.scale);
   }

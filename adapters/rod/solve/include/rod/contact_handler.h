@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -37,6 +38,12 @@ struct CoupledContactRow {
   /// The accumulated lambda of this step along `direction`, kg m (normal rows: >= 0).
   double multiplier = 0;
   double scale = 1;  ///< 1 / segment length (1/m): C times it is the scaled violation.
+  /// Normal rows, m: the deepest the row may rest while it pushes. Its regularised equation
+  /// (LinearizedProjection) leaves it eps w lambda deep by design; past this depth that is no
+  /// longer a solution (a pinched crossing's balanced impulses reached 1.8 r), and the row's
+  /// residual counts the excess. RodContactHandler sets kMaxRestingDepthPerRadius times the
+  /// (smaller) radius.
+  double depth_limit = std::numeric_limits<double>::infinity();
 };
 
 class ContactHandler {

@@ -765,6 +765,20 @@ TEST(RodSimulatorTest, AStepThatConvergesIsNeverSplit) {
   }
 }
 
+TEST(RodSimulatorTest, SetNumSubstepsRefusesWhatTheOptionsRefuseWithTheKeyNamed) {
+  SimulatorOptions split = DirectOptions(0.02);
+  split.max_substeps = 4;
+  auto simulation = MakeSimulation({BendingRod(5)}, Gravity(), split);
+  std::string error;
+  EXPECT_TRUE(simulation->simulator->set_num_substeps(2, &error)) << error;
+  EXPECT_EQ(simulation->simulator->options().num_substeps, 2);
+  EXPECT_FALSE(simulation->simulator->set_num_substeps(4, &error));
+  EXPECT_NE(error.find("max_substeps: value 4"), std::string::npos) << error;
+  EXPECT_FALSE(simulation->simulator->set_num_substeps(0, &error));
+  EXPECT_NE(error.find("substeps"), std::string::npos) << error;
+  EXPECT_EQ(simulation->simulator->options().num_substeps, 2);
+}
+
 TEST(RodSimulatorTest, MaxSubstepsIsRefusedWhereItCannotActWithTheKeyNamed) {
   auto refused = [](SimulatorOptions options, const std::string& why) {
     std::string error;

@@ -288,6 +288,14 @@ void RodSimulator::set_contact_handler(ContactHandler* handler) {
   }
 }
 
+bool RodSimulator::set_num_substeps(int num_substeps, std::string* error) {
+  SimulatorOptions options = options_;
+  options.num_substeps = num_substeps;
+  if (!options.IsValid(error)) return false;
+  options_.num_substeps = num_substeps;
+  return true;
+}
+
 void RodSimulator::set_warm_start(warmstart::WarmStart* warm_start) {
   if (linearized_ != nullptr) linearized_->set_warm_start(warm_start);
 }

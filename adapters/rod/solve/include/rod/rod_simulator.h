@@ -94,6 +94,12 @@ class RodSimulator final : public Stepper {
   void set_warm_start(warmstart::WarmStart* warm_start);
 
   const SimulatorOptions& options() const { return options_; }
+  /// The substeps of the steps that follow (SimulatorOptions::num_substeps), for a driver that
+  /// chooses them step by step (the split-step tests take a split run's choices with it, warm
+  /// starts carried over). False with SimulatorOptions::IsValid's `error` (the key named) and
+  /// nothing changed if the options would not be valid with it (substeps out of
+  /// [1, kMaxNumSubsteps], or max_substeps not above it).
+  bool set_num_substeps(int num_substeps, std::string* error);
   /// With `keep`, each step keeps the state after every substep of the attempt it kept
   /// (substep_states(); the last one is the step's end), for callers that judge the motion
   /// substep by substep (bench/contacts/impact_trials: a crossing between two substeps is not

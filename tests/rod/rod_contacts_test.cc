@@ -1018,7 +1018,8 @@ TEST(CoupledContactTest, RowsLeavingTheActiveSetKeepTheSymbolicAnalysis) {
 // A rod on the ground (along x, N = 10, L = 1 m) and a second one dropped across it (along z,
 // 2 cm above touching), with friction and rod contacts, coupled, stepped `num_steps` times.
 std::unique_ptr<ContactSimulation> CrossingRods(MultiplierWarmStart start,
-                                                int max_outer_iterations = 0) {
+                                                int max_outer_iterations = 0,
+                                                int max_substeps = 0) {
   RodContactOptions rods;
   rods.friction = 0.3;
   rods.thickness_margin = 0.01;
@@ -1029,6 +1030,7 @@ std::unique_ptr<ContactSimulation> CrossingRods(MultiplierWarmStart start,
   options.solver.multiplier_warm_start = start;
   options.solver.outer = RodOuterLoopDefaults();
   if (max_outer_iterations > 0) options.solver.outer.max_num_outer_iterations = max_outer_iterations;
+  options.max_substeps = max_substeps;
   return MakeSimulationWith(
       {StraightRod(10, 1.0, Vector3(-0.5, kRadius, 0), Vector3::UnitX()),
        StraightRod(10, 1.0, Vector3(0, 3 * kRadius + 0.02, -0.5), Vector3::UnitZ())},
@@ -1223,6 +1225,87 @@ TEST(CoupledContactTest, RecalledMultipliersFollowTheirContactWhenCandidatesAppe
   ASSERT_TRUE(fresh->SetCoupledContacts(true));
   fresh->GenerateCandidates(model, second, second);
   EXPECT_EQ(fresh->RecallCoupledMultipliers(&impulses), 0);
+}
+
+TEST(CoupledContactTest, AWarmStartedSplitStepIsTheStepOfItsSubstepsFromTheSameContacts) {
+  // The falling crossing with 1 outer iteration per step and max_substeps 8: steps of the
+  // impact do not converge in one and are split. A run told each step's substeps
+  // (set_num_substeps) recalls its contacts' and joints' multipliers over the same steps, so the
+  // two agree bit for bit at every step: an attempt that runs again starts from the contacts
+  // the step started with (RestoreStepStart), not from those the abandoned attempt ended with.
+  // Without a warm start as well: the rows of the system's structure carry over steps, and
+  // with them the pattern CHOLMOD factorises and its round-off.
+  constexpr int kSteps = 60;
+  for (MultiplierWarmStart start : {MultiplierWarmStart::kNone, MultiplierWarmStart::kContacts,
+                                    MultiplierWarmStart::kAll}) {
+    SCOPED_TRACE(MultiplierWarmStartToString(start));
+    auto split = CrossingRods(start, /*max_outer_iterations=*/1, /*max_substeps=*/8);
+    auto fixed = CrossingRods(start, /*max_outer_iterations=*/1);
+    int num_split = 0;
+    for (int step = 0; step < kSteps; ++step) {
+      const StepSummary summary = split->Step();
+      std::string error;
+      ASSERT_TRUE(fixed->simulator->set_num_substeps(summary.num_substeps, &error)) << error;
+      const StepSummary kept = fixed->Step();
+      ASSERT_TRUE(summary.finite) << step;
+      EXPECT_EQ(summary.violations, kept.violations) << step;
+      EXPECT_EQ(summary.converged, kept.converged) << step;
+      for (int s = 0; s < split->model->num_segments(); ++s) {
+        ASSERT_EQ(split->state.positions[s], fixed->state.positions[s]) << step << " " << s;
+        ASSERT_EQ(split->state.orientations[s].coeffs(), fixed->state.orientations[s].coeffs())
+            << step << " " << s;
+      }
+      if (summary.num_abandoned_attempts > 0) ++num_split;
+    }
+    EXPECT_GT(num_split, 0) << "the impact must split steps";
+    if (start == MultiplierWarmStart::kNone) continue;
+    EXPECT_GT(fixed->handler->statistics().total_recalled_contacts, 0)
+        << "substeps must start from recalled contacts";
+  }
+}
+
+TEST(CoupledContactTest, RestoringTheStepStartRecallsTheContactsTheStepStartedWith) {
+  // SaveStepStart after a step whose ground ends pushed; an attempt that then recalls, pushes
+  // other values and ends; RestoreStepStart: the next candidates recall the first values again,
+  // as a handler that never ran the attempt does.
+  RodModel model = BuildModel({StraightRod(4, 0.4, Vector3(-0.2, kRadius - 1e-3, 0),
+                                           Vector3::UnitX())});
+  RodState state = MakeInitialState(model);
+  auto push = [&](RodContactHandler* handler, double value) {
+    std::vector<CoupledContactRow> rows;
+    handler->EvaluateCoupledRows(model, state, &rows);
+    for (int r = 0; r < static_cast<int>(rows.size()); ++r) {
+      if (!rows[r].tangent) handler->AddToCoupledMultiplier(r, rows[r], value + rows[r].segment);
+    }
+  };
+  auto recalled = [&](RodContactHandler* handler) {
+    std::vector<Vector6> impulses(model.num_segments(), Vector6::Zero());
+    handler->RecallCoupledMultipliers(&impulses);
+    std::vector<CoupledContactRow> rows;
+    handler->EvaluateCoupledRows(model, state, &rows);
+    std::vector<double> multipliers;
+    for (const CoupledContactRow& row : rows) multipliers.push_back(row.multiplier);
+    return multipliers;
+  };
+  auto handler = MakeHandler(Ground(0.5), std::nullopt);
+  auto reference = MakeHandler(Ground(0.5), std::nullopt);
+  for (RodContactHandler* h : {handler.get(), reference.get()}) {
+    ASSERT_TRUE(h->SetCoupledContacts(true));
+    h->GenerateCandidates(model, state, state);
+    push(h, 1.0);
+  }
+  handler->SaveStepStart();
+  handler->GenerateCandidates(model, state, state);  // the abandoned attempt
+  EXPECT_EQ(recalled(handler.get())[0], 1.0);
+  push(handler.get(), 2.0);
+  handler->RestoreStepStart();
+  handler->GenerateCandidates(model, state, state);
+  reference->GenerateCandidates(model, state, state);
+  const std::vector<double> expected = recalled(reference.get());
+  ASSERT_FALSE(expected.empty());
+  EXPECT_EQ(recalled(handler.get()), expected);
+  EXPECT_EQ(handler->statistics().num_persistent_contacts,
+            reference->statistics().num_persistent_contacts);
 }
 
 TEST(CoupledContactTest, AWarmStartThatTheSceneNoLongerFitsIsUndone) {

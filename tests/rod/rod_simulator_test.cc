@@ -765,6 +765,101 @@ TEST(RodSimulatorTest, AStepThatConvergesIsNeverSplit) {
   }
 }
 
+TEST(RodSimulatorTest, AWarmStartedSplitStepIsTheStepOfItsSubstepsFromTheSameMultipliers) {
+  // The soft rod of the split test above, each step starting from the previous step's joint
+  // multipliers (multiplier_warm_start "all"). The split run and a run that is told each step's
+  // substeps (set_num_substeps: the split run's choice, no attempt abandoned) carry their
+  // multipliers over the same steps, so they agree bit for bit at every step: an attempt that
+  // runs again starts from the multipliers the step started from, not from those the abandoned
+  // attempt ended with, and its substep k > 1 from substep k - 1's.
+  constexpr int kSteps = 40;
+  SimulatorOptions warm = DirectOptions(0.05, 3);
+  warm.solver.multiplier_warm_start = MultiplierWarmStart::kAll;
+  SimulatorOptions split = warm;
+  split.max_substeps = 8;
+  auto a = MakeSimulation({BendingRod(30, 1e4)}, Gravity(), split);
+  auto b = MakeSimulation({BendingRod(30, 1e4)}, Gravity(), warm);
+  int num_split = 0, num_warm_starts = 0;
+  for (int step = 0; step < kSteps; ++step) {
+    const StepSummary summary = a->simulator->Step(&a->state);
+    std::string error;
+    ASSERT_TRUE(b->simulator->set_num_substeps(summary.num_substeps, &error)) << error;
+    const StepSummary fixed = b->simulator->Step(&b->state);
+    EXPECT_EQ(summary.converged, fixed.converged) << step;
+    EXPECT_EQ(fixed.num_abandoned_attempts, 0) << step;
+    EXPECT_EQ(summary.violations, fixed.violations) << step;
+    EXPECT_EQ(summary.violation, fixed.violation) << step;
+    for (int s = 0; s < a->model.num_segments(); ++s) {
+      ASSERT_EQ(a->state.positions[s], b->state.positions[s]) << step << " " << s;
+      ASSERT_EQ(a->state.orientations[s].coeffs(), b->state.orientations[s].coeffs());
+    }
+    EXPECT_EQ(a->state.time, b->state.time);
+    if (summary.num_abandoned_attempts > 0) ++num_split;
+    num_warm_starts += fixed.num_multiplier_warm_starts;
+  }
+  EXPECT_GT(num_split, 0) << "the case must have steps that do not converge in one";
+  EXPECT_GT(num_warm_starts, 0) << "substeps must start from recalled multipliers";
+}
+
+TEST(RodSimulatorTest, AWarmStartedRerunAttemptIsAFreshSimulatorsStepWithThoseSubsteps) {
+  // From the states of a split, warm-started run: a fresh split simulator and fresh simulators
+  // with 1, 2, 4 and 8 substeps (no multipliers to recall at their first substep) take one
+  // step; the split one must equal the fixed one with the substeps it kept. Were the abandoned
+  // attempt's multipliers left behind, the kept attempt's first substep would recall them where
+  // the fixed simulator recalls nothing.
+  constexpr int kSteps = 30;
+  SimulatorOptions warm = DirectOptions(0.05, 3);
+  warm.solver.multiplier_warm_start = MultiplierWarmStart::kAll;
+  SimulatorOptions split = warm;
+  split.max_substeps = 8;
+  auto run = MakeSimulation({BendingRod(30, 1e4)}, Gravity(), split);
+  int num_split = 0;
+  for (int step = 0; step < kSteps; ++step) {
+    auto a = MakeSimulation({BendingRod(30, 1e4)}, Gravity(), split);
+    a->state = run->state;
+    const StepSummary summary = a->simulator->Step(&a->state);
+    SimulatorOptions options = warm;
+    options.num_substeps = summary.num_substeps;
+    auto fixed = MakeSimulation({BendingRod(30, 1e4)}, Gravity(), options);
+    fixed->state = run->state;
+    const StepSummary kept = fixed->simulator->Step(&fixed->state);
+    EXPECT_EQ(summary.violations, kept.violations) << step;
+    for (int s = 0; s < a->model.num_segments(); ++s) {
+      ASSERT_EQ(a->state.positions[s], fixed->state.positions[s]) << step << " " << s;
+      ASSERT_EQ(a->state.orientations[s].coeffs(), fixed->state.orientations[s].coeffs());
+    }
+    if (summary.num_abandoned_attempts > 0) ++num_split;
+    run->simulator->Step(&run->state);
+  }
+  EXPECT_GT(num_split, 0) << "the case must have steps that do not converge in one";
+}
+
+TEST(RodSimulatorTest, AWarmStartedStepThatConvergesIsNeverSplit) {
+  // max_substeps with multiplier_warm_start "all" on a run whose steps converge: bit for bit
+  // the run without it (saving the step's start changes nothing), warm starts taken.
+  SimulatorOptions warm = DirectOptions(0.02);
+  warm.solver.multiplier_warm_start = MultiplierWarmStart::kAll;
+  SimulatorOptions split = warm;
+  split.max_substeps = 16;
+  auto a = MakeSimulation({BendingRod(20)}, Gravity(), split);
+  auto b = MakeSimulation({BendingRod(20)}, Gravity(), warm);
+  int num_warm_starts = 0;
+  for (int step = 0; step < 20; ++step) {
+    const StepSummary summary = a->simulator->Step(&a->state);
+    const StepSummary plain = b->simulator->Step(&b->state);
+    ASSERT_TRUE(plain.converged) << step;
+    EXPECT_EQ(summary.num_substeps, 1);
+    EXPECT_EQ(summary.num_abandoned_attempts, 0);
+    EXPECT_EQ(summary.violations, plain.violations) << step;
+    num_warm_starts += summary.num_multiplier_warm_starts;
+  }
+  for (int s = 0; s < a->model.num_segments(); ++s) {
+    EXPECT_EQ(a->state.positions[s], b->state.positions[s]) << s;
+    EXPECT_EQ(a->state.orientations[s].coeffs(), b->state.orientations[s].coeffs()) << s;
+  }
+  EXPECT_GT(num_warm_starts, 0);
+}
+
 TEST(RodSimulatorTest, SetNumSubstepsRefusesWhatTheOptionsRefuseWithTheKeyNamed) {
   SimulatorOptions split = DirectOptions(0.02);
   split.max_substeps = 4;
@@ -800,11 +895,15 @@ TEST(RodSimulatorTest, MaxSubstepsIsRefusedWhereItCannotActWithTheKeyNamed) {
   options.max_substeps = 4;
   options.solver.outer = FixedOuterIterations(4);
   refused(options, "solver.constraint_tolerance");
+  // Warm-started multipliers are allowed: each attempt starts from the step's start
+  // (AWarmStartedSplitStepIsTheStepOfItsSubstepsFromTheSameMultipliers).
   options = DirectOptions(0.02);
   options.max_substeps = 4;
-  options.solver.contact_projection = ContactProjection::kCoupled;
-  options.solver.multiplier_warm_start = MultiplierWarmStart::kAll;
-  refused(options, "solver.multiplier_warm_start");
+  for (MultiplierWarmStart start : {MultiplierWarmStart::kContacts, MultiplierWarmStart::kAll}) {
+    options.solver.contact_projection = ContactProjection::kCoupled;
+    options.solver.multiplier_warm_start = start;
+    EXPECT_TRUE(options.IsValid(&error)) << error;
+  }
 }
 
 TEST(RodSimulatorTest, StateAwareWarmStartReadsTheRodContextFromTheSystem) {

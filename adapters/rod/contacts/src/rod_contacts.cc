@@ -715,6 +715,27 @@ void RodContactHandler::KeepFinalContacts() {
   has_previous_contacts_ = true;
 }
 
+void RodContactHandler::SaveStepStart() {
+  if (!coupled_) return;
+  step_start_.ground_contacts = ground_contacts_;
+  step_start_.rod_pairs = rod_pairs_;
+  step_start_.previous_contacts = previous_contacts_;
+  step_start_.previous_values = previous_values_;
+  step_start_.has_previous_contacts = has_previous_contacts_;
+}
+
+void RodContactHandler::RestoreStepStart() {
+  // The candidates' geometry (old poses, normals, flags) is set again by the attempt's first
+  // GenerateCandidates; what it keeps from before is what KeepFinalContacts reads: the
+  // multipliers and impulses of the contacts, and the previous contacts for the statistics.
+  if (!coupled_) return;
+  ground_contacts_ = step_start_.ground_contacts;
+  rod_pairs_ = step_start_.rod_pairs;
+  previous_contacts_ = step_start_.previous_contacts;
+  previous_values_ = step_start_.previous_values;
+  has_previous_contacts_ = step_start_.has_previous_contacts;
+}
+
 int RodContactHandler::RecallCoupledMultipliers(std::vector<Vector6>* impulses) {
   ContactStatistics& stats = statistics_;
   if (!coupled_ || !valid_step_ || !has_previous_contacts_) return 0;

@@ -256,11 +256,6 @@ bool SimulatorOptions::IsValid(std::string* error) const {
     return fail("needs solver.constraint_tolerance > 0 (with a fixed count of outer iterations "
                 "no step is unconverged, so none would be split)");
   }
-  if (solver.multiplier_warm_start != MultiplierWarmStart::kNone) {
-    return fail(std::string("needs solver.multiplier_warm_start \"none\", not \"") +
-                MultiplierWarmStartToString(solver.multiplier_warm_start) +
-                "\" (an attempt would start from the abandoned attempt's multipliers)");
-  }
   return true;
 }
 

@@ -124,6 +124,20 @@ std::string LinearizedProjection::WarmStartName() const {
   return (external_warm_start_ != nullptr ? external_warm_start_ : warm_start_.get())->Name();
 }
 
+void LinearizedProjection::SaveStepStart() {
+  step_start_.previous_joint_multipliers = previous_joint_multipliers_;
+  step_start_.previous_joint_impulses = previous_joint_impulses_;
+  step_start_.pattern_keys = pattern_keys_;
+}
+
+void LinearizedProjection::RestoreStepStart() {
+  // structure_keys_ stays: it names the structure system_ holds now, and SetContactRows sets the
+  // structure again when the restored pattern differs from it.
+  previous_joint_multipliers_ = step_start_.previous_joint_multipliers;
+  previous_joint_impulses_ = step_start_.previous_joint_impulses;
+  pattern_keys_ = step_start_.pattern_keys;
+}
+
 void LinearizedProjection::Project(const RodStepContext& context, RodState* state,
                                    StepSummary* summary) {
   context_ = context;

@@ -363,19 +363,32 @@ StepSummary RodSimulator::Step(RodState* state) {
             "the state does not match the model; make it with MakeInitialState(model)");
   int num_substeps = options_.num_substeps;
   const bool may_split = options_.max_substeps > num_substeps;
-  if (may_split) step_start_ = *state;
+  if (may_split) {
+    step_start_ = *state;
+    SaveStepStart();
+  }
   StepSummary summary = RunSubsteps(num_substeps, state);
   // A step that did not converge runs again from its start with twice the substeps (the last
   // attempt with max_substeps), until one converges; the step keeps its last attempt, whose
   // handler and warm-start state are the current ones. Small steps converge where one large step
   // does not (Macklin et al. 2019): the prediction is closer to the constraint manifold and a
   // fast contact moves less within each.
+  // Each attempt starts from the state and from the memory the first one started from
+  // (RestoreStepStart: the multipliers solver.multiplier_warm_start recalls, the coupled
+  // contacts' structure), never from an abandoned attempt's: a split step is bit for bit the step
+  // a simulator with that many substeps takes from the same state and memory (with an iterative
+  // solver, up to its own warm start's guesses, which see every solve; see
+  // LinearizedProjection::SaveStepStart). Within an attempt substep k > 1 recalls substep
+  // k - 1's multipliers, as every substep of such a simulator does (a substep of h / K is a step
+  // of h / K); the first recalls the previous step's last substep, whatever its length (the
+  // safeguard undoes a recalled start that is worse than the cold one).
   StepSummary spent;  // the abandoned attempts' counts and times
   while (may_split && summary.has_tolerance && !summary.converged &&
          num_substeps < options_.max_substeps) {
     AddAbandonedAttempt(summary, &spent);
     num_substeps = std::min(2 * num_substeps, options_.max_substeps);
     *state = step_start_;
+    RestoreStepStart();
     summary = RunSubsteps(num_substeps, state);
   }
   if (spent.num_abandoned_attempts > 0) {
@@ -388,6 +401,16 @@ StepSummary RodSimulator::Step(RodState* state) {
     Measure(options_.time_step_in_seconds / num_substeps, *state, &summary);
   }
   return summary;
+}
+
+void RodSimulator::SaveStepStart() {
+  projection_->SaveStepStart();
+  if (contact_handler_ != nullptr) contact_handler_->SaveStepStart();
+}
+
+void RodSimulator::RestoreStepStart() {
+  projection_->RestoreStepStart();
+  if (contact_handler_ != nullptr) contact_handler_->RestoreStepStart();
 }
 
 StepSummary RodSimulator::RunSubsteps(int num_substeps, RodState* state) {

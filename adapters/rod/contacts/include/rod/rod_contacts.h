@@ -196,6 +196,11 @@ class RodContactHandler : public ContactHandler {
   /// warmstart::LayoutMap): lambda_n, the world friction impulse, and the generalised impulse
   /// its rows applied to each segment over that step (sum J^T dlambda).
   int RecallCoupledMultipliers(std::vector<Vector6>* impulses) override;
+  /// Coupled: the contacts of the step that ended (the candidates and their multipliers and
+  /// applied impulses, which the next GenerateCandidates keeps as the previous ones) and the
+  /// previous contacts themselves. Alternating: nothing (its impulses are per step).
+  void SaveStepStart() override;
+  void RestoreStepStart() override;
   bool coupled() const { return coupled_; }
 
   /// "ground_contacts" and/or "rod_contacts".
@@ -278,6 +283,15 @@ class RodContactHandler : public ContactHandler {
   warmstart::UnknownLayout previous_contacts_, final_contacts_, candidate_contacts_;
   warmstart::Vector previous_values_, final_values_, recalled_values_;
   bool has_previous_contacts_ = false;
+  // SaveStepStart's copies (coupled only).
+  struct StepStart {
+    std::vector<GroundContact> ground_contacts;
+    std::vector<RodPairContact> rod_pairs;
+    warmstart::UnknownLayout previous_contacts;
+    warmstart::Vector previous_values;
+    bool has_previous_contacts = false;
+  };
+  StepStart step_start_;
   warmstart::LayoutMap contact_map_;
   std::vector<Vector3> old_positions_;
   std::vector<Quaternion> old_orientations_;

@@ -199,9 +199,9 @@ struct SimulatorOptions {
   /// substeps, the last attempt with at most max_substeps, until one converges; the step keeps
   /// its last attempt (StepSummary::num_substeps, num_abandoned_attempts). 0, the default, never
   /// splits a step. Otherwise above num_substeps and at most kMaxNumSubsteps; needs a constraint
-  /// tolerance (a fixed count of outer iterations never reports a step unconverged) and
-  /// solver.multiplier_warm_start "none" (a recalled start would come from the abandoned
-  /// attempt).
+  /// tolerance (a fixed count of outer iterations never reports a step unconverged). Each
+  /// attempt starts from the multipliers solver.multiplier_warm_start recalls at the step's start,
+  /// not from an abandoned attempt's (RodSimulator::Step).
   int max_substeps = 0;
   ProjectionSolverOptions solver;
   warmstart::ClassicalWarmStartOptions warm_start;

@@ -109,6 +109,13 @@ class ContactHandler {
     (void)impulses;
     return 0;
   }
+  /// Split steps (SimulatorOptions::max_substeps): SaveStepStart, called at the start of a step
+  /// that may be split, remembers what the handler carries from one step into the next (the
+  /// coupled contacts' multipliers that RecallCoupledMultipliers starts from);
+  /// RestoreStepStart returns to it before an attempt runs again, so that no attempt starts from
+  /// an abandoned attempt's contacts. Default: nothing (a handler that carries nothing).
+  virtual void SaveStepStart() {}
+  virtual void RestoreStepStart() {}
   /// The effect names the simulator summary lists for this handler.
   virtual std::vector<std::string> EffectNames() const { return {"contacts"}; }
 };

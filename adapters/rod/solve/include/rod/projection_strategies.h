@@ -33,6 +33,11 @@ class ProjectionStrategy {
   /// The solver's name, e.g. "conjugate_gradient(jacobi)" or "xpbd_gauss_seidel".
   virtual std::string SolverName() const = 0;
   virtual std::string WarmStartName() const = 0;
+  /// Split steps (SimulatorOptions::max_substeps): SaveStepStart remembers what this strategy
+  /// carries from one step into the next, RestoreStepStart returns to it before an attempt runs
+  /// again (as ContactHandler's of the same names). Default: nothing (it carries nothing).
+  virtual void SaveStepStart() {}
+  virtual void RestoreStepStart() {}
   /// Not owned; nullptr: no contacts.
   void set_contact_handler(ContactHandler* handler) { contacts_ = handler; }
 
@@ -58,6 +63,16 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   void Project(const RodStepContext& context, RodState* state, StepSummary* summary) override;
   std::string SolverName() const override { return solver_->Name(); }
   std::string WarmStartName() const override;
+  /// What a step carries into the next: the joints' multipliers and impulses of the last
+  /// projection (multiplier_warm_start kAll) and the coupled contact rows of the system's
+  /// structure (pattern_keys_, which decide the pattern S is factorised with, and so its
+  /// round-off). The active sets' hysteresis and the slipping contacts are per projection
+  /// (cleared by Project). Not part of it: the linear solver's guesses (the classical or
+  /// set_warm_start's warm start, deflated_cg's recycled space), which observe every solve, an
+  /// abandoned attempt's as well; they change an iterative solve's iterations and round-off, not
+  /// what it converges to, and a direct solver uses none.
+  void SaveStepStart() override;
+  void RestoreStepStart() override;
 
   /// Not owned; nullptr restores the own warm start.
   void set_warm_start(warmstart::WarmStart* warm_start) { external_warm_start_ = warm_start; }
@@ -242,6 +257,13 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   // kAll: per segment, the impulses sum J^T dlambda the joints applied in this step (part of
   // the saved iterates; empty for the other starts), and those of the last step.
   std::vector<Vector6> step_joint_impulses_, previous_joint_impulses_, joint_corrections_;
+  // SaveStepStart's copies of what a step carries into the next.
+  struct StepStart {
+    Eigen::VectorXd previous_joint_multipliers;
+    std::vector<Vector6> previous_joint_impulses;
+    std::vector<std::uint64_t> pattern_keys;
+  };
+  StepStart step_start_;
 };
 
 /// Classic XPBD: each outer iteration is one Gauss-Seidel sweep over the joints, each joint's

@@ -116,6 +116,9 @@ class RodSimulator final : public Stepper {
 
  private:
   RodSimulator(const RodModel& model, const SimulatorOptions& options);
+  // Split steps: the projection's and the handler's SaveStepStart / RestoreStepStart.
+  void SaveStepStart();
+  void RestoreStepStart();
   // The step's substeps of h / num_substeps, without the measure stage.
   StepSummary RunSubsteps(int num_substeps, RodState* state);
   // One (sub)step of h: predict, detect, project, velocity, post-stabilise.

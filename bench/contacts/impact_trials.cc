@@ -39,6 +39,8 @@
 //                      [--sweeps W] (rod_contacts.sweeps, default 4)
 //                      [--contact-projection alternating|coupled] (solver.contact_projection,
 //                      default alternating; the direct solver either way)
+//                      [--multiplier-warm-start none|contacts|all]
+//                      (solver.multiplier_warm_start, default none; contacts needs coupled)
 //                      [--trace TRIAL H R] (logs trial TRIAL at h = H s, r = R m, step by step
 //                      and outer iteration by outer iteration, and prints no table)
 #include <algorithm>
@@ -280,6 +282,7 @@ struct TrialOptions {
   int max_substeps = 0;
   int num_sweeps = rod::RodContactOptions().num_sweeps;
   rod::ContactProjection contact_projection = rod::ContactProjection::kAlternating;
+  rod::MultiplierWarmStart multiplier_warm_start = rod::MultiplierWarmStart::kNone;
   bool trace = false;
 };
 
@@ -309,6 +312,7 @@ Outcome Trial(std::mt19937& random, const TrialOptions& trial) {
   options.solver.type = rod::ProjectionSolverType::kDirect;
   options.solver.outer.max_num_outer_iterations = trial.max_num_outer_iterations;
   options.solver.contact_projection = trial.contact_projection;
+  options.solver.multiplier_warm_start = trial.multiplier_warm_start;
   options.num_substeps = trial.num_substeps;
   options.max_substeps = trial.max_substeps;
   rod::RodContactOptions contact_options;
@@ -428,6 +432,22 @@ int main(int argc, char** argv) {
                      name.c_str());
         return 1;
       }
+    } else if (argument == "--multiplier-warm-start" && i + 1 < argc) {
+      const std::string name = argv[++i];
+      bool known = false;
+      for (rod::MultiplierWarmStart start : rod::AllMultiplierWarmStarts()) {
+        if (name == rod::MultiplierWarmStartToString(start)) {
+          base.multiplier_warm_start = start;
+          known = true;
+        }
+      }
+      if (!known) {
+        std::fprintf(stderr,
+                     "impact_trials: --multiplier-warm-start: unknown value \"%s\" (none, "
+                     "contacts or all)\n",
+                     name.c_str());
+        return 1;
+      }
     } else if (argument == "--trace" && i + 3 < argc) {
       trace_trial = std::atoi(argv[++i]);
       base.time_step = std::atof(argv[++i]);
@@ -446,7 +466,8 @@ int main(int argc, char** argv) {
                  "impact_trials: usage: impact_trials [trials >= 1] [seed] "
                  "[--outer-iterations K >= 1] [--substeps S >= 1] [--max-substeps 0 or M > S] "
                  "[--sweeps W >= 1] "
-                 "[--contact-projection alternating|coupled] [--trace TRIAL H R]\n");
+                 "[--contact-projection alternating|coupled] "
+                 "[--multiplier-warm-start none|contacts|all] [--trace TRIAL H R]\n");
     return 1;
   }
   if (trace_trial >= 0) {

@@ -125,6 +125,25 @@ def test_split_steps_step_bit_for_bit_as_rodsim_and_report_their_substeps(tmp_pa
         ws.rod.Simulator(SCENES / "bending_rod.json", {"max_substeps": 1})
 
 
+def test_warm_started_split_steps_step_bit_for_bit_as_rodsim(tmp_path):
+    # max_substeps with solver.multiplier_warm_start "all" (refused until each attempt started
+    # from the step's start): accepted from Python, some steps split, the same states as rodsim.
+    steps = 60
+    trajectory, summary = rodsim_run(tmp_path, SCENES / "soft_rod_length.json", steps,
+                                     "--outer-iterations", "3", "--max-substeps", "8",
+                                     "--multiplier-warm-start", "all")
+    sim = ws.rod.Simulator(SCENES / "soft_rod_length.json",
+                           {"steps": steps, "solver.outer_iterations": 3, "max_substeps": 8,
+                            "solver.multiplier_warm_start": "all"})
+    step_summaries = [sim.step() for _ in range(steps)]
+    positions, _ = frame_arrays(trajectory["frames"][-1])
+    assert np.array_equal(sim.positions, positions)
+    assert [s.num_substeps for s in step_summaries] == summary["series"]["substeps"]
+    assert summary["convergence"]["split_steps"] > 0
+    assert sum(s.num_multiplier_warm_starts for s in step_summaries) == \
+        summary["convergence"]["multiplier_warm_starts"] > 0
+
+
 def test_state_arrays_are_read_only_views_that_follow_the_state():
     sim = ws.rod.Simulator(SCENES / "bending_rod.json")
     positions, multipliers = sim.positions, sim.multipliers

@@ -94,6 +94,12 @@ class RodSimulator final : public Stepper {
   void set_warm_start(warmstart::WarmStart* warm_start);
 
   const SimulatorOptions& options() const { return options_; }
+  /// The substeps of the steps that follow (SimulatorOptions::num_substeps), for a driver that
+  /// chooses them step by step (the split-step tests take a split run's choices with it, warm
+  /// starts carried over). False with SimulatorOptions::IsValid's `error` (the key named) and
+  /// nothing changed if the options would not be valid with it (substeps out of
+  /// [1, kMaxNumSubsteps], or max_substeps not above it).
+  bool set_num_substeps(int num_substeps, std::string* error);
   /// With `keep`, each step keeps the state after every substep of the attempt it kept
   /// (substep_states(); the last one is the step's end), for callers that judge the motion
   /// substep by substep (bench/contacts/impact_trials: a crossing between two substeps is not
@@ -110,6 +116,9 @@ class RodSimulator final : public Stepper {
 
  private:
   RodSimulator(const RodModel& model, const SimulatorOptions& options);
+  // Split steps: the projection's and the handler's SaveStepStart / RestoreStepStart.
+  void SaveStepStart();
+  void RestoreStepStart();
   // The step's substeps of h / num_substeps, without the measure stage.
   // One attempt of a step. `may_split_again`: the attempt is not the last one a split step may
   // take, so it stops at its first unconverged substep, and its projections stop once they

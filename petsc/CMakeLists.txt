@@ -5,6 +5,7 @@ add_library(warmstart_petsc
   src/warm_start_guess.cc
   src/eigen_conversion.cc
   src/stopping_rule.cc
+  src/galerkin_projection.cc
   src/internal/distributed_span.cc)
 target_include_directories(warmstart_petsc PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
                                                   $<INSTALL_INTERFACE:include>

@@ -66,6 +66,7 @@ struct DirectionRecorder {
 struct GuessData {
   GuessOptions options;
   LearnedGuessCallback learned;
+  LearnedObserveCallback learned_observer;
   GuessCounters counters;
   // The layout the history belongs to: global and this rank's size.
   PetscInt global_size = -1, local_size = -1;
@@ -383,8 +384,21 @@ PetscErrorCode Update(KSPGuess guess, Vec b, Vec x) {
       data->counters.recycled_dimension = static_cast<int>(data->recycled.size());
     }
     PetscCall(PushSolution(data, x));
+    if (data->options.type == GuessType::kLearned && data->learned_observer) {
+      LocalRows rows{PetscObjectComm(reinterpret_cast<PetscObject>(guess)), guess->A, 0, 0, 0,
+                     nullptr};
+      PetscInt end = 0;
+      PetscCall(VecGetOwnershipRange(x, &rows.first_row, &end));
+      rows.num_local_rows = end - rows.first_row;
+      rows.global_size = global_size;
+      const PetscScalar* solution = nullptr;
+      PetscCall(VecGetArrayRead(b, &rows.rhs));
+      PetscCall(VecGetArrayRead(x, &solution));
+      data->learned_observer(rows, solution);
+      PetscCall(VecRestoreArrayRead(x, &solution));
+      PetscCall(VecRestoreArrayRead(b, &rows.rhs));
+    }
   }
-  (void)b;
   PetscCall(PetscTime(&end));
   data->counters.guess_seconds += end - start;
   PetscFunctionReturn(0);
@@ -581,6 +595,13 @@ PetscErrorCode SetLearnedGuessCallback(KSPGuess guess, LearnedGuessCallback call
   PetscFunctionBeginUser;
   PetscCall(CheckType(guess));
   DataOf(guess)->learned = std::move(callback);
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode SetLearnedObserveCallback(KSPGuess guess, LearnedObserveCallback callback) {
+  PetscFunctionBeginUser;
+  PetscCall(CheckType(guess));
+  DataOf(guess)->learned_observer = std::move(callback);
   PetscFunctionReturn(0);
 }
 

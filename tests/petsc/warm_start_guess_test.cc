@@ -9,6 +9,7 @@
 
 #include "petsc_test_systems.h"
 #include "warmstart/test_problems.h"
+#include "warmstart_petsc/galerkin_projection.h"
 #include "warmstart_petsc/warm_start_guess.h"
 
 namespace warmstart::petsc {
@@ -371,6 +372,62 @@ TEST(WarmStartGuessLearnedTest, CallbackReceivesTheRanksRows) {
   const auto record = testing::Solve(ksp, a, b, x);
   EXPECT_TRUE(record.converged());
   EXPECT_EQ(calls, 1);
+}
+
+TEST(WarmStartGuessLearnedTest, ObserverReceivesTheRanksRowsOfEachSolution) {
+  const auto system = warmstart::testing::MakeRandomSpdSystem({.size = 41, .seed = 11});
+  const Vector rhs = Vector::LinSpaced(41, -1.0, 2.0);
+  KSPGuess guess = nullptr;
+  testing::OwnedKsp ksp(MakeSolver(PETSC_COMM_WORLD, GuessType::kLearned, &guess));
+  testing::DistributedSystem petsc_system(PETSC_COMM_WORLD, system.matrix, rhs);
+  Mat a = petsc_system.a;
+  Vec b = petsc_system.b, x = petsc_system.x;
+  PetscInt first = 0, end = 0;
+  VecGetOwnershipRange(b, &first, &end);
+  std::vector<std::vector<PetscScalar>> observed;
+  SetLearnedObserveCallback(guess, [&](const LocalRows& rows, const PetscScalar* solution) {
+    EXPECT_EQ(rows.first_row, first);
+    EXPECT_EQ(rows.num_local_rows, end - first);
+    EXPECT_EQ(rows.global_size, 41);
+    EXPECT_EQ(rows.op, a);
+    for (PetscInt i = 0; i < rows.num_local_rows; ++i) EXPECT_EQ(rows.rhs[i], rhs[first + i]);
+    observed.emplace_back(solution, solution + rows.num_local_rows);
+  });
+  for (int solve = 0; solve < 2; ++solve) {
+    const auto record = testing::Solve(ksp, a, b, x);
+    EXPECT_TRUE(record.converged());
+    ASSERT_EQ(observed.size(), static_cast<size_t>(solve + 1));
+    const PetscScalar* values = nullptr;
+    VecGetArrayRead(x, &values);
+    for (PetscInt i = 0; i < end - first; ++i) EXPECT_EQ(observed.back()[i], values[i]);
+    VecRestoreArrayRead(x, &values);
+  }
+  // A non-finite solution is not observed (as the other types ignore it).
+  VecSet(x, NAN);
+  ASSERT_PETSC(KSPGuessUpdate(guess, b, x));
+  EXPECT_EQ(observed.size(), 2u);
+}
+
+TEST(GalerkinProjectionTest, ProjectionOntoSolutionsHoldingTheSolutionGivesIt) {
+  // A^-1 b in the span gives A^-1 b (rounding of the A-orthonormalisation, 1e-10 relative on this
+  // conditioning); no solution gives zero.
+  const auto system = warmstart::testing::MakeRandomSpdSystem({.size = 30, .seed = 12});
+  const Vector solution = Vector::LinSpaced(30, 1.0, 2.0);
+  const Vector other = Vector::LinSpaced(30, -1.0, 0.5);
+  Mat a = ToPetscMatrix(PETSC_COMM_WORLD, system.matrix);
+  Vec b = ToPetscVector(a, system.matrix * solution);
+  Vec u = ToPetscVector(a, 2.0 * solution + other), v = ToPetscVector(a, other);
+  Vec guess = nullptr;
+  VecDuplicate(b, &guess);
+  int basis_size = -1;
+  ASSERT_PETSC(ProjectOntoSolutions(a, b, {}, guess, &basis_size));
+  EXPECT_EQ(basis_size, 0);
+  EXPECT_EQ(testing::Gather(guess).norm(), 0.0);
+  ASSERT_PETSC(ProjectOntoSolutions(a, b, {u, v}, guess, &basis_size));
+  EXPECT_EQ(basis_size, 2);
+  EXPECT_LE((testing::Gather(guess) - solution).norm(), 1e-10 * solution.norm());
+  for (Vec* w : {&guess, &u, &v, &b}) VecDestroy(w);
+  MatDestroy(&a);
 }
 
 TEST(WarmStartGuessLearnedTest, ExactGuessTakesZeroIterations) {

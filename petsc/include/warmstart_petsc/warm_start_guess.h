@@ -92,6 +92,13 @@ struct LocalRows {
 using LearnedGuessCallback =
     std::function<bool(const LocalRows& rows, PetscScalar* guess, std::string* error)>;
 
+/// Receives the rank's rows of each usable solution (finite, of the layout of the last guess)
+/// after a solve of the learned type, on every rank at once (it may communicate), e.g. for a
+/// learned guess that predicts a correction to a guess formed from earlier solutions. `rows.rhs`
+/// is that solve's b. The owner of the callbacks resets its own history (ResetGuess does not).
+using LearnedObserveCallback =
+    std::function<void(const LocalRows& rows, const PetscScalar* solution)>;
+
 /// What the guess did so far (the same on every rank).
 struct GuessCounters {
   int num_predictions = 0;
@@ -113,6 +120,8 @@ PetscErrorCode SetGuessOptions(KSPGuess guess, const GuessOptions& options);
 PetscErrorCode GetGuessOptions(KSPGuess guess, GuessOptions* options);
 /// The callback of the "learned" type (a FormGuess without one fails with a clear error).
 PetscErrorCode SetLearnedGuessCallback(KSPGuess guess, LearnedGuessCallback callback);
+/// The optional observer of the "learned" type's solutions (see LearnedObserveCallback).
+PetscErrorCode SetLearnedObserveCallback(KSPGuess guess, LearnedObserveCallback callback);
 PetscErrorCode GetGuessCounters(KSPGuess guess, GuessCounters* counters);
 /// Forgets every solution and the recycled space (a new sequence).
 PetscErrorCode ResetGuess(KSPGuess guess);

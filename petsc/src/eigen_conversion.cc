@@ -5,14 +5,18 @@
 
 namespace warmstart::petsc {
 
-PetscErrorCode CreateDistributedMatrix(MPI_Comm comm, const SparseMatrix& matrix, Mat* result) {
+PetscErrorCode CreateDistributedMatrix(MPI_Comm comm, const SparseMatrix& matrix, Mat* result,
+                                       PetscInt block_size) {
   PetscFunctionBeginUser;
   PetscCheck(matrix.rows() == matrix.cols(), comm, PETSC_ERR_ARG_SIZ,
              "CreateDistributedMatrix: the matrix is %d x %d, not square", (int)matrix.rows(),
              (int)matrix.cols());
+  PetscCheck(block_size >= 1 && matrix.rows() % block_size == 0, comm, PETSC_ERR_ARG_SIZ,
+             "CreateDistributedMatrix: block_size %d does not divide the %d rows", (int)block_size,
+             (int)matrix.rows());
   PetscInt n = static_cast<PetscInt>(matrix.rows());
   PetscInt local = PETSC_DECIDE, end = 0;
-  PetscCall(PetscSplitOwnership(comm, &local, &n));
+  PetscCall(PetscSplitOwnershipBlock(comm, block_size, &local, &n));
   PetscCallMPI(MPI_Scan(&local, &end, 1, MPIU_INT, MPI_SUM, comm));
   const PetscInt first = end - local;
   Mat a = nullptr;

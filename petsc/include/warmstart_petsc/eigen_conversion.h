@@ -10,8 +10,11 @@
 namespace warmstart::petsc {
 
 /// An AIJ matrix over `comm` (MPIAIJ on several ranks, SeqAIJ on one) with this rank's rows of
-/// `matrix` (square), preallocated exactly. The caller destroys it.
-PetscErrorCode CreateDistributedMatrix(MPI_Comm comm, const SparseMatrix& matrix, Mat* result);
+/// `matrix` (square), preallocated exactly. With `block_size` > 1 the split gives every rank whole
+/// blocks of that many rows (PetscSplitOwnershipBlock; e.g. 6 for the rod systems' joints); it
+/// must divide the rows. The caller destroys it.
+PetscErrorCode CreateDistributedMatrix(MPI_Comm comm, const SparseMatrix& matrix, Mat* result,
+                                       PetscInt block_size = 1);
 /// A Vec with the row layout of `matrix` holding this rank's rows of `values` (of the matrix's
 /// global size).
 PetscErrorCode CreateDistributedVector(Mat matrix, const Vector& values, Vec* result);

@@ -69,27 +69,39 @@ bool RodEncoding::FromJson(const nlohmann::json& json, RodEncoding* encoding, st
   return true;
 }
 
+Eigen::Matrix<double, 1, RodGraph::kNodeInputSize> EncodeRodSegment(
+    const RodModel& model, int rod, int segment_in_rod, const Vector3& position,
+    const Quaternion& orientation, const Vector3& rod_origin, const RodEncoding& encoding) {
+  const RodRange& range = model.rods()[rod];
+  const bool first_free = !model.segments()[range.first_segment].fixed;
+  const bool last_free = !model.segments()[range.first_segment + range.num_segments - 1].fixed;
+  const Vector3 origin =
+      encoding.positions == RodPositionFrame::kRodRelative ? rod_origin : Vector3::Zero();
+  const int s = range.first_segment + segment_in_rod;
+  const Segment& segment = model.segments()[s];
+  const Quaternion q = AlignHemisphere(orientation, model.rest_pose().orientations[s]);
+  Eigen::Matrix<double, 1, RodGraph::kNodeInputSize> inputs;
+  for (int k = 0; k < 3; ++k) inputs[k] = position[k] - origin[k];
+  inputs.tail<RodGraph::kNodeInputSize - 3>() << q.w(), q.x(), q.y(), q.z(), segment.radius,
+      segment.density, segment.length,
+      range.num_segments > 1 ? static_cast<double>(segment_in_rod) / (range.num_segments - 1)
+                             : 0.0,
+      segment.fixed ? 0.0 : 1.0, first_free ? 1.0 : 0.0, last_free ? 1.0 : 0.0;
+  return inputs;
+}
+
 RodGraph EncodeRodGraph(const RodModel& model, const RodState& state, const RodEncoding& encoding,
                         const Eigen::VectorXd* previous_multipliers, const Eigen::VectorXd* rhs) {
   RodGraph graph;
   graph.num_nodes = model.num_segments();
   graph.node_inputs.resize(graph.num_nodes, RodGraph::kNodeInputSize);
-  for (const RodRange& range : model.rods()) {
-    const bool first_free = !model.segments()[range.first_segment].fixed;
-    const bool last_free = !model.segments()[range.first_segment + range.num_segments - 1].fixed;
-    const Vector3 origin = encoding.positions == RodPositionFrame::kRodRelative
-                               ? state.positions[range.first_segment]
-                               : Vector3::Zero();
+  for (int rod = 0; rod < model.num_rods(); ++rod) {
+    const RodRange& range = model.rods()[rod];
     for (int i = 0; i < range.num_segments; ++i) {
       const int s = range.first_segment + i;
-      const Segment& segment = model.segments()[s];
-      const Quaternion q = AlignHemisphere(state.orientations[s], model.rest_pose().orientations[s]);
-      for (int k = 0; k < 3; ++k) graph.node_inputs(s, k) = state.positions[s][k] - origin[k];
-      Eigen::Matrix<double, RodGraph::kNodeInputSize - 3, 1> rest;
-      rest << q.w(), q.x(), q.y(), q.z(), segment.radius, segment.density, segment.length,
-          range.num_segments > 1 ? static_cast<double>(i) / (range.num_segments - 1) : 0.0,
-          segment.fixed ? 0.0 : 1.0, first_free ? 1.0 : 0.0, last_free ? 1.0 : 0.0;
-      graph.node_inputs.row(s).tail<RodGraph::kNodeInputSize - 3>() = rest.transpose();
+      graph.node_inputs.row(s) =
+          EncodeRodSegment(model, rod, i, state.positions[s], state.orientations[s],
+                           state.positions[range.first_segment], encoding);
     }
   }
   const int m = model.num_joints();

@@ -88,6 +88,14 @@ struct RodGraph {
   int num_edges() const { return static_cast<int>(senders.size()); }
 };
 
+/// The node inputs of segment `segment_in_rod` of rod `rod`, at `position` and `orientation`;
+/// `rod_origin` is the position of the rod's first segment (used by the rod-relative frame only).
+/// EncodeRodGraph encodes every segment with it; a distributed encoding (adapters/rod/petsc)
+/// encodes the segments a rank sees with it, so that both give the same inputs.
+Eigen::Matrix<double, 1, RodGraph::kNodeInputSize> EncodeRodSegment(
+    const RodModel& model, int rod, int segment_in_rod, const Vector3& position,
+    const Quaternion& orientation, const Vector3& rod_origin, const RodEncoding& encoding);
+
 /// Encodes the model and the current state. Orientations are made hemisphere-consistent with the
 /// rest pose (w >= 0 relative to it) so that q and -q encode alike. With a correction target,
 /// `previous_multipliers` (the base guess, 6 per joint, joint order) are appended to the edge

@@ -54,6 +54,10 @@ add_subdirectory(adapters)
 include(WarmstartPetsc)
 if(WARMSTART_HAVE_PETSC)
   add_subdirectory(petsc)
+  # The rod network per rank (a rod stage that needs the plugin, so it comes after it).
+  if(TARGET rod_learning)
+    add_subdirectory(adapters/rod/petsc)
+  endif()
 endif()
 # Every library exists now: the package cmake --install writes (find_package(warmstart)).
 warmstart_install_package()

@@ -7,7 +7,8 @@
 #     model < solve < {contacts, learning < data}, model < ceres, and scene (the top) sees all;
 #     model, solve, contacts and ceres include nothing of gnn or the bridge (learning is above
 #     solve); likewise the springs adapter outside its learning folder;
-#   the PETSc plugin (petsc/) sees warmstart only, and warmstart, gnn and the bridge see no PETSc.
+#   the PETSc plugin (petsc/) sees warmstart only, and warmstart, gnn and the bridge see no PETSc;
+#   in the rod adapter only its petsc stage (above learning) sees the plugin and PETSc.
 # Usage: cmake -DSOURCE_DIR=<repo> -P CheckLayering.cmake
 set(violations "")
 
@@ -105,21 +106,23 @@ foreach(part include src)
 endforeach()
 
 # The stages of the rod adapter.
-set(rod_stages model solve contacts learning data ceres scene)
+set(rod_stages model solve contacts learning data ceres scene petsc)
 set(below_model model)
 set(below_solve model solve)
 set(below_contacts model solve contacts)
 set(below_learning model solve learning)
 set(below_data model solve learning data)
 set(below_ceres model ceres)
-set(below_scene ${rod_stages})
-set(generic_only_model "gnn/;bridge/;ceres/")
-set(generic_only_solve "gnn/;bridge/;ceres/")
-set(generic_only_contacts "gnn/;bridge/;ceres/")
-set(generic_only_learning "ceres/")
-set(generic_only_data "ceres/")
-set(generic_only_ceres "gnn/;bridge/")
-set(generic_only_scene "")
+set(below_scene model solve contacts learning data ceres scene)
+set(below_petsc model solve learning petsc)
+set(generic_only_model "gnn/;bridge/;ceres/;warmstart_petsc/;petsc")
+set(generic_only_solve "gnn/;bridge/;ceres/;warmstart_petsc/;petsc")
+set(generic_only_contacts "gnn/;bridge/;ceres/;warmstart_petsc/;petsc")
+set(generic_only_learning "ceres/;warmstart_petsc/;petsc")
+set(generic_only_data "ceres/;warmstart_petsc/;petsc")
+set(generic_only_ceres "gnn/;bridge/;warmstart_petsc/;petsc")
+set(generic_only_scene "warmstart_petsc/;petsc")
+set(generic_only_petsc "ceres/")
 if(IS_DIRECTORY "${SOURCE_DIR}/adapters/rod/model")
   foreach(stage ${rod_stages})
     set(headers_${stage} "")

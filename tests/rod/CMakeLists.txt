@@ -258,3 +258,24 @@ if(TARGET rodsim)
                    -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/rodsim_outputs
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/rodsim_outputs_test.cmake)
 endif()
+
+# The rod network per rank with its halo (adapters/rod/petsc), under mpiexec with one and two
+# ranks like the plugin's own tests (tests/petsc), with their main (PETSc initialised, a failure
+# on either rank fails both). Only when the plugin is built.
+if(TARGET rod_petsc AND TARGET rod)
+  add_executable(rod_petsc_learned_guess_test rod_petsc_learned_guess_test.cc
+                 ${PROJECT_SOURCE_DIR}/tests/petsc/petsc_test_main.cc)
+  target_link_libraries(rod_petsc_learned_guess_test PRIVATE rod_petsc rod GTest::gtest warmstart_flags)
+  foreach(ranks 1 2)
+    if(ranks EQUAL 1)
+      set(name RodPetscLearnedGuessTest.OneRank)
+    else()
+      set(name RodPetscLearnedGuessTest.TwoRanks)
+    endif()
+    add_test(NAME ${name}
+             COMMAND ${WARMSTART_MPIEXEC} -n ${ranks} $<TARGET_FILE:rod_petsc_learned_guess_test>)
+    set_tests_properties(${name} PROPERTIES
+      ENVIRONMENT "${WARMSTART_MPI_TEST_ENVIRONMENT};WARMSTART_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
+      PROCESSORS ${ranks} TIMEOUT 300)
+  endforeach()
+endif()

@@ -15,24 +15,34 @@
 // stepped on rank 0 with Jacobi-CG and the assembled operator, the system of each step's first
 // outer iteration is recorded, broadcast, and replayed on all ranks with a new matrix per system
 // (the operator changes every step, so PETSc resets its fischer and pod guesses at every solve).
+// The rod sequence also records each system's state, for the guess "learned": the rod network
+// (-model, default models/net.json) per rank on its joints and their halo (rod::
+// RodPetscLearnedGuess, adapters/rod/petsc), given each rank's own segments' state before each
+// solve; its scatters, projection base and inference run inside KSPSolve and are timed with it.
+// The rod systems are split over the ranks in whole joints (6 rows).
 //
 // On a shared machine the wall times vary with the load: -repeats N runs the whole list N times,
 // interleaved, and reports each guess's fastest run (the iterations are the same every time).
 //
 //   mpiexec -n K petsc_sequences [-problem heat|rod] [-grid 160] [-steps 60] [-dt 0.01]
 //                                [-scene scenes/net.json] [-rtol 1e-8] [-repeats 1]
-//                                [-guesses a,b,...]
+//                                [-guesses a,b,...] [-model models/net.json]
 // where each guess is zero, fischer1, fischer2, pod, or a warmstart type (previous,
-// extrapolation, projection, recycled), optionally with :<history size>, e.g. projection:10.
+// extrapolation, projection, recycled), optionally with :<history size>, e.g. projection:10, or
+// (rod only, and in the rod's default list) learned.
 #include <petscksp.h>
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "rod/rod_learned_warm_start.h"
+#include "rod/rod_petsc_learned_guess.h"
 #include "rod/rod_state.h"
+#include "rod/step_context.h"
 #include "rod/scene.h"
 #include "rod/scene_stepper.h"
 #include "warmstart/warm_start.h"
@@ -105,14 +115,18 @@ class RecordingWarmStart final : public warmstart::WarmStart {
  public:
   std::vector<warmstart::SparseMatrix> matrices;
   std::vector<warmstart::Vector> rhs;
+  std::vector<rod::RodState> states;  // of each system (positions and orientations)
   std::string Name() const override { return "recording"; }
 
  protected:
   void DoPredictGuess(const warmstart::LinearOperator& op, const warmstart::Vector& b,
                       warmstart::Vector* guess) override {
-    if (outer_iteration_ == 0 && op.sparse_matrix() != nullptr) {
+    const rod::RodStepContext* context = rod::RodContextOf(op);
+    if (outer_iteration_ == 0 && op.sparse_matrix() != nullptr && context != nullptr &&
+        context->state != nullptr) {
       matrices.push_back(*op.sparse_matrix());
       rhs.push_back(b);
+      states.push_back(*context->state);
     }
     guess->setZero(op.rows());
   }
@@ -123,39 +137,42 @@ class RecordingWarmStart final : public warmstart::WarmStart {
   int outer_iteration_ = 0;
 };
 
-// Steps the scene on rank 0 and gives every rank the recorded systems.
-PetscErrorCode RecordRodSequence(const std::string& path, PetscInt steps,
+// Steps the scene on rank 0 and gives every rank the recorded systems and states; every rank
+// builds the scene's model (the learned guess needs it on every rank).
+PetscErrorCode RecordRodSequence(const std::string& path, PetscInt steps, rod::RodModel* model,
                                  std::vector<warmstart::SparseMatrix>* matrices,
-                                 std::vector<warmstart::Vector>* rhs) {
+                                 std::vector<warmstart::Vector>* rhs,
+                                 std::vector<rod::RodState>* states) {
   PetscMPIInt rank = 0;
   PetscFunctionBeginUser;
   PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
   int ok = 1;
   std::string error;
   RecordingWarmStart recorder;
-  if (rank == 0) {
-    rod::Scene scene;
-    rod::RodModel model;
+  rod::Scene scene;
+  ok = rod::LoadSceneFile(path, &scene, &error) &&
+       rod::SetSceneOption("solver.type", "cg", "-problem rod", &scene, &error) &&
+       rod::SetSceneOption("solver.operator", "assembled", "-problem rod", &scene, &error) &&
+       rod::BuildSceneModel(scene, model, &error);
+  if (rank == 0 && ok) {
     std::unique_ptr<rod::SceneStepper> stepper;
-    ok = rod::LoadSceneFile(path, &scene, &error) &&
-         rod::SetSceneOption("solver.type", "cg", "-problem rod", &scene, &error) &&
-         rod::SetSceneOption("solver.operator", "assembled", "-problem rod", &scene, &error) &&
-         rod::BuildSceneModel(scene, &model, &error);
-    if (ok) stepper = rod::CreateStepper(scene, model, {}, &error);
+    stepper = rod::CreateStepper(scene, *model, {}, &error);
     ok = ok && stepper != nullptr && stepper->xpbd() != nullptr;
     if (ok) {
       stepper->xpbd()->set_warm_start(&recorder);
-      rod::RodState state = rod::MakeInitialState(model);
+      rod::RodState state = rod::MakeInitialState(*model);
       for (PetscInt step = 0; step < steps; ++step) stepper->Step(&state);
     }
   }
-  PetscCallMPI(MPI_Bcast(&ok, 1, MPI_INT, 0, PETSC_COMM_WORLD));
-  PetscCheck(ok, PETSC_COMM_WORLD, PETSC_ERR_USER, "-scene %s: %s", path.c_str(),
-             rank == 0 ? error.c_str() : "see rank 0");
+  int all_ok = 0;
+  PetscCallMPI(MPI_Allreduce(&ok, &all_ok, 1, MPI_INT, MPI_MIN, PETSC_COMM_WORLD));
+  PetscCheck(all_ok, PETSC_COMM_WORLD, PETSC_ERR_USER, "-scene %s: %s", path.c_str(),
+             !ok ? error.c_str() : "see rank 0");
   long long count = static_cast<long long>(recorder.matrices.size());
   PetscCallMPI(MPI_Bcast(&count, 1, MPI_LONG_LONG, 0, PETSC_COMM_WORLD));
   matrices->resize(count);
   rhs->resize(count);
+  states->resize(count);
   for (long long k = 0; k < count; ++k) {
     warmstart::SparseMatrix& a = (*matrices)[k];
     warmstart::Vector& b = (*rhs)[k];
@@ -177,6 +194,30 @@ PetscErrorCode RecordRodSequence(const std::string& path, PetscInt steps,
     PetscCallMPI(MPI_Bcast(a.innerIndexPtr(), static_cast<int>(sizes[1]), MPI_INT, 0, PETSC_COMM_WORLD));
     PetscCallMPI(MPI_Bcast(a.valuePtr(), static_cast<int>(sizes[1]), MPI_DOUBLE, 0, PETSC_COMM_WORLD));
     PetscCallMPI(MPI_Bcast(b.data(), static_cast<int>(sizes[0]), MPI_DOUBLE, 0, PETSC_COMM_WORLD));
+    // The state, 7 numbers per segment (every rank keeps its own segments' part when it uses it).
+    const int num_segments = model->num_segments();
+    std::vector<double> packed(7 * static_cast<size_t>(num_segments));
+    rod::RodState& state = (*states)[k];
+    if (rank == 0) {
+      state = std::move(recorder.states[k]);
+      for (int i = 0; i < num_segments; ++i) {
+        const rod::Quaternion& q = state.orientations[i];
+        const rod::Vector3& x = state.positions[i];
+        double* out = packed.data() + 7 * i;
+        out[0] = x.x(), out[1] = x.y(), out[2] = x.z(), out[3] = q.w(), out[4] = q.x(),
+        out[5] = q.y(), out[6] = q.z();
+      }
+    }
+    PetscCallMPI(MPI_Bcast(packed.data(), 7 * num_segments, MPI_DOUBLE, 0, PETSC_COMM_WORLD));
+    if (rank != 0) {
+      state.positions.resize(num_segments);
+      state.orientations.resize(num_segments);
+      for (int i = 0; i < num_segments; ++i) {
+        const double* in = packed.data() + 7 * i;
+        state.positions[i] = rod::Vector3(in[0], in[1], in[2]);
+        state.orientations[i] = rod::Quaternion(in[3], in[4], in[5], in[6]);
+      }
+    }
   }
   PetscFunctionReturn(0);
 }
@@ -188,6 +229,9 @@ struct Sequence {
   Mat heat_operator = nullptr;                  // heat: the one operator
   std::vector<warmstart::SparseMatrix> matrices;  // rod: the recorded systems
   std::vector<warmstart::Vector> rhs;
+  std::vector<rod::RodState> states;               // rod: each system's state
+  rod::RodModel model;                             // rod: the scene's model, on every rank
+  rod::RodNetwork network;                         // rod: the learned guess's model file
   PetscInt num_systems() const { return matrices.empty() ? heat.steps : (PetscInt)matrices.size(); }
 };
 
@@ -195,6 +239,7 @@ struct RunResult {
   PetscInt iterations = 0;
   double seconds = 0;
   double guess_seconds = -1;  // the warmstart guess's own share, -1 for the others
+  rod::RodPetscGuessStatistics learned;  // learned: rank 0's costs and subgraph
   int violations = 0;         // solves whose true residual exceeds rtol ||b|| (1 + 1e-6)
   int unconverged = 0;
 };
@@ -220,6 +265,11 @@ PetscErrorCode RunGuess(const Sequence& sequence, const std::string& spec, int i
   } else if (name == "pod") {
     PetscCall(set("ksp_guess_type", "pod"));
     if (!history.empty()) PetscCall(set("ksp_guess_pod_size", history));
+  } else if (name == "learned") {
+    PetscCheck(!sequence.matrices.empty(), PETSC_COMM_WORLD, PETSC_ERR_ARG_OUTOFRANGE,
+               "-guesses: learned needs -problem rod (the rod network predicts rod systems)");
+    PetscCall(set("ksp_guess_type", "warmstart"));
+    PetscCall(set("ksp_guess_warmstart_type", "learned"));
   } else if (name != "zero") {
     PetscCall(set("ksp_guess_type", "warmstart"));
     PetscCall(set("ksp_guess_warmstart_type", name));
@@ -229,6 +279,17 @@ PetscErrorCode RunGuess(const Sequence& sequence, const std::string& spec, int i
   PetscCall(warmstart::petsc::CreateJacobiConjugateGradient(PETSC_COMM_WORLD, p.rtol, 10000, &ksp));
   PetscCall(KSPSetOptionsPrefix(ksp, prefix.c_str()));
   PetscCall(KSPSetFromOptions(ksp));
+  std::unique_ptr<rod::RodPetscLearnedGuess> learned;
+  if (name == "learned") {
+    std::string error;
+    learned = rod::RodPetscLearnedGuess::Create(PETSC_COMM_WORLD, sequence.network, sequence.model,
+                                                {}, &error);
+    PetscCheck(learned != nullptr, PETSC_COMM_WORLD, PETSC_ERR_ARG_WRONG, "-model: %s",
+               error.c_str());
+    KSPGuess guess = nullptr;
+    PetscCall(KSPGetGuess(ksp, &guess));
+    PetscCall(learned->Attach(guess));
+  }
   const bool heat = sequence.matrices.empty();
   Mat a = sequence.heat_operator;
   Vec u = nullptr, b = nullptr, r = nullptr;
@@ -250,12 +311,18 @@ PetscErrorCode RunGuess(const Sequence& sequence, const std::string& spec, int i
       const warmstart::SparseMatrix& matrix = sequence.matrices[step - 1];
       if (previous_size != -1 && previous_size != matrix.rows()) PetscCall(KSPReset(ksp));
       previous_size = matrix.rows();
-      PetscCall(warmstart::petsc::CreateDistributedMatrix(PETSC_COMM_WORLD, matrix, &a));
+      PetscCall(warmstart::petsc::CreateDistributedMatrix(PETSC_COMM_WORLD, matrix, &a, 6));
       PetscCall(warmstart::petsc::CreateDistributedVector(a, sequence.rhs[step - 1], &b));
       PetscCall(VecDuplicate(b, &u));
       PetscCall(VecDuplicate(b, &r));
     }
     PetscCall(KSPSetOperators(ksp, a, a));
+    if (learned != nullptr) {
+      // The rank's own segments' state, as a distributed simulation would hold it.
+      std::string error;
+      PetscCheck(learned->SetOwnedStateFrom(sequence.states[step - 1], &error), PETSC_COMM_SELF,
+                 PETSC_ERR_PLIB, "%s", error.c_str());
+    }
     PetscCall(MPI_Barrier(PETSC_COMM_WORLD));
     const double start = MPI_Wtime();
     PetscCall(KSPSolve(ksp, b, u));  // u in: the last step's solution, ignored by zero guesses
@@ -284,6 +351,14 @@ PetscErrorCode RunGuess(const Sequence& sequence, const std::string& spec, int i
     PetscCall(warmstart::petsc::GetGuessCounters(guess, &counters));
     result->guess_seconds = counters.guess_seconds;
   }
+  if (learned != nullptr) {
+    const rod::RodPetscGuessStatistics& statistics = learned->statistics();
+    PetscCheck(statistics.num_failures == 0, PETSC_COMM_SELF, PETSC_ERR_PLIB,
+               "learned: %d of %d guesses failed (last error: %s)", statistics.num_failures,
+               statistics.num_failures + statistics.num_inferences, statistics.last_error.c_str());
+    result->learned = statistics;
+    learned.reset();  // before the KSP (and PetscFinalize)
+  }
   PetscCall(VecDestroy(&u));
   PetscCall(VecDestroy(&b));
   PetscCall(VecDestroy(&r));
@@ -299,15 +374,18 @@ int main(int argc, char** argv) {
   PetscCall(warmstart::petsc::RegisterWarmStartGuess());
   HeatProblem p;
   char guesses[1024] = "zero,fischer1,fischer2,pod,previous,extrapolation,projection,projection:10,recycled";
+  PetscBool guesses_given = PETSC_FALSE;
   PetscCall(PetscOptionsGetInt(nullptr, nullptr, "-grid", &p.grid, nullptr));
   PetscCall(PetscOptionsGetInt(nullptr, nullptr, "-steps", &p.steps, nullptr));
   PetscCall(PetscOptionsGetReal(nullptr, nullptr, "-dt", &p.dt, nullptr));
   PetscCall(PetscOptionsGetReal(nullptr, nullptr, "-rtol", &p.rtol, nullptr));
   PetscCall(PetscOptionsGetInt(nullptr, nullptr, "-repeats", &p.repeats, nullptr));
-  PetscCall(PetscOptionsGetString(nullptr, nullptr, "-guesses", guesses, sizeof(guesses), nullptr));
+  PetscCall(PetscOptionsGetString(nullptr, nullptr, "-guesses", guesses, sizeof(guesses), &guesses_given));
   char problem[16] = "heat", scene[PETSC_MAX_PATH_LEN] = "scenes/net.json";
+  char model_file[PETSC_MAX_PATH_LEN] = "models/net.json";
   PetscCall(PetscOptionsGetString(nullptr, nullptr, "-problem", problem, sizeof(problem), nullptr));
   PetscCall(PetscOptionsGetString(nullptr, nullptr, "-scene", scene, sizeof(scene), nullptr));
+  PetscCall(PetscOptionsGetString(nullptr, nullptr, "-model", model_file, sizeof(model_file), nullptr));
   PetscCheck(p.grid >= 2 && p.steps >= 1 && p.dt > 0 && p.rtol > 0 && p.repeats >= 1,
              PETSC_COMM_WORLD, PETSC_ERR_ARG_OUTOFRANGE,
              "-grid >= 2, -steps >= 1, -dt > 0, -rtol > 0 and -repeats >= 1 are needed");
@@ -325,7 +403,9 @@ int main(int argc, char** argv) {
   } else {
     PetscCheck(std::string(problem) == "rod", PETSC_COMM_WORLD, PETSC_ERR_ARG_OUTOFRANGE,
                "-problem: value \"%s\" is not allowed (allowed: heat, rod)", problem);
-    PetscCall(RecordRodSequence(scene, p.steps, &sequence.matrices, &sequence.rhs));
+    PetscCall(RecordRodSequence(scene, p.steps, &sequence.model, &sequence.matrices, &sequence.rhs,
+                                &sequence.states));
+    if (!guesses_given) std::strcat(guesses, ",learned");
     PetscCheck(!sequence.matrices.empty(), PETSC_COMM_WORLD, PETSC_ERR_USER,
                "-scene %s: no projection system was recorded", scene);
     PetscCall(PetscPrintf(PETSC_COMM_WORLD,
@@ -342,6 +422,13 @@ int main(int argc, char** argv) {
   std::stringstream list(guesses);
   std::vector<std::string> specs;
   for (std::string spec; std::getline(list, spec, ',');) specs.push_back(spec);
+  for (const std::string& spec : specs) {
+    if (spec != "learned") continue;
+    std::string error;
+    sequence.network = rod::LoadRodNetwork(model_file, &error);
+    PetscCheck(sequence.network.network != nullptr, PETSC_COMM_WORLD, PETSC_ERR_FILE_OPEN,
+               "-model: %s", error.c_str());
+  }
   std::vector<RunResult> results(specs.size());
   bool all_met = true;
   for (PetscInt repeat = 0; repeat < p.repeats; ++repeat) {
@@ -371,6 +458,17 @@ int main(int argc, char** argv) {
     PetscCall(PetscPrintf(PETSC_COMM_WORLD, "| %s | %d | %.3f | %s | %s | %d | %d |\n", specs[k].c_str(),
                           (int)result.iterations, result.seconds, guess_time, ratios,
                           result.unconverged, result.violations));
+  }
+  for (size_t k = 0; k < specs.size(); ++k) {
+    const rod::RodPetscGuessStatistics& learned = results[k].learned;
+    if (specs[k] != "learned") continue;
+    PetscCall(PetscPrintf(PETSC_COMM_WORLD,
+                          "\nlearned (%s): of the guess's time on rank 0, %.3f s inference, %.3f s "
+                          "encoding, %.3f s exchange and projection base; rank 0's subgraph: %d "
+                          "segments and %d joints for its %d joints\n",
+                          model_file, learned.inference_seconds, learned.encode_seconds,
+                          learned.exchange_seconds, learned.num_subgraph_segments,
+                          learned.num_subgraph_joints, learned.num_own_joints));
   }
   PetscCall(MatDestroy(&sequence.heat_operator));
   PetscCall(PetscFinalize());

@@ -18,3 +18,12 @@ target_link_libraries(warmstart_petsc PUBLIC warmstart warmstart::petsc_library
 # warmstart::warmstart_petsc. src/internal/ stays private; include/warmstart_petsc/ is installed.
 warmstart_install_library(warmstart_petsc HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/include
                           EXPORT warmstartPetscTargets)
+
+# The same type as a PETSc dynamic library (-dll_append, docs/petsc.md "As a dynamic plugin"):
+# a module with the static plugin and library inside (all position-independent), resolving PETSc
+# against the program's own libpetsc. Debian's PETSc is built with dynamic libraries
+# (PETSC_HAVE_DYNAMIC_LIBRARIES). In the build tree's lib/; not installed yet.
+add_library(warmstart_petsc_dynamic MODULE src/dynamic_library.cc)
+target_link_libraries(warmstart_petsc_dynamic PRIVATE warmstart_petsc warmstart_flags)
+set_target_properties(warmstart_petsc_dynamic PROPERTIES
+  LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)

@@ -18,3 +18,23 @@ foreach(ranks 1 2)
   set_tests_properties(${name} PROPERTIES ENVIRONMENT "${WARMSTART_MPI_TEST_ENVIRONMENT}"
                        PROCESSORS ${ranks} TIMEOUT 300)
 endforeach()
+
+# The plugin as a PETSc dynamic library: a program linking only PETSc gets the type through
+# -dll_append (two ranks, projection guess: the warm solves must save iterations), and without it
+# -ksp_guess_type warmstart is an unknown type (the test passes only if the program fails).
+add_executable(dynamic_plugin_host dynamic_plugin_host.cc)
+target_link_libraries(dynamic_plugin_host PRIVATE warmstart::petsc_library warmstart_flags)
+add_dependencies(dynamic_plugin_host warmstart_petsc_dynamic)
+add_test(NAME DynamicPluginIsLoadedWithDllAppend
+         COMMAND ${WARMSTART_MPIEXEC} -n 2 $<TARGET_FILE:dynamic_plugin_host>
+                 -dll_append $<TARGET_FILE:warmstart_petsc_dynamic> -ksp_guess_type warmstart
+                 -ksp_guess_warmstart_type projection -expect_savings)
+add_test(NAME WithoutDllAppendTheTypeIsUnknown
+         COMMAND ${WARMSTART_MPIEXEC} -n 1 $<TARGET_FILE:dynamic_plugin_host>
+                 -ksp_guess_type warmstart)
+set_tests_properties(DynamicPluginIsLoadedWithDllAppend PROPERTIES
+                     ENVIRONMENT "${WARMSTART_MPI_TEST_ENVIRONMENT}" PROCESSORS 2 TIMEOUT 60
+                     PASS_REGULAR_EXPRESSION "guess warmstart, [0-9]+, [0-9]+, [0-9]+ iterations\n")
+set_tests_properties(WithoutDllAppendTheTypeIsUnknown PROPERTIES
+                     ENVIRONMENT "${WARMSTART_MPI_TEST_ENVIRONMENT}" TIMEOUT 60
+                     PASS_REGULAR_EXPRESSION "Unable to find requested KSPGuess type warmstart")

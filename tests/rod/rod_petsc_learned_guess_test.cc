@@ -60,7 +60,7 @@ int Size() {
 }
 
 // The held-out net of rod_assembly_learning_test (6 x 5 rods, 3 segments per cell, pinned
-// corners: 99 segments, 125 joints) under gravity.
+// corners: 147 segments, 166 joints with the junctions) under gravity.
 RodModel SmallNet() {
   NetOptions net;
   net.rows = 6;

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Remakes the tables of docs/petsc.md: the heat equation and the net's rod projection systems
-# under PETSc's guesses and the library's, on 1 and 2 ranks (about 25 minutes on a loaded 2-core
+# under PETSc's guesses and the library's (the rod runs include the rod network per rank,
+# "learned", with models/net.json), on 1 and 2 ranks (about 25 minutes on a loaded 2-core
 # machine). Needs the build with the PETSc plugin (scripts/install_deps.sh --test, then
 # scripts/build.sh). OpenMPI as root needs the two variables; yield_when_idle keeps waiting ranks
 # from spinning when the machine has fewer free cores than ranks.

@@ -57,6 +57,8 @@ if(WARMSTART_HAVE_PETSC)
   # The rod network per rank (a rod stage that needs the plugin, so it comes after it).
   if(TARGET rod_learning)
     add_subdirectory(adapters/rod/petsc)
+  else()
+    message(STATUS "Skipping rod_petsc: it needs rod_learning, which is not built")
   endif()
 endif()
 # Every library exists now: the package cmake --install writes (find_package(warmstart)).

@@ -212,6 +212,31 @@ TEST(RodSimulatorTest, SoftHangingRodKeepsItsLengthOver1000Steps) {
   EXPECT_LT(change, kLengthTolerance);
 }
 
+TEST(RodSimulatorTest, TheJointsMultiplierWarmStartKeepsASwingingSoftRodConvergedAndItsLength) {
+  // multiplier_warm_start "all" starts each step from the previous step's joint multipliers. The
+  // displacement it starts with must be those multipliers' impulses J^T lambda at this
+  // prediction: the previous step's impulses in world axes (the rod has swung since) moved the
+  // segments along the constraint manifold, where no correction takes the motion back, and the
+  // soft rod gained energy until step 108 diverged (89 of 200 steps; length change 8.7). The
+  // 1e-3 bar is the test above's.
+  constexpr double kLengthTolerance = 1e-3;
+  SimulatorOptions warm = DirectOptions(0.02);
+  warm.solver.multiplier_warm_start = MultiplierWarmStart::kAll;
+  auto simulation = MakeSimulation({BendingRod(30, 1e4)}, Gravity(), warm);
+  const double rest_length = PolylineLength(RodPolyline(simulation->model, simulation->state, 0));
+  double max_change = 0;
+  int num_warm_starts = 0;
+  for (int step = 0; step < 200; ++step) {
+    const StepSummary summary = simulation->simulator->Step(&simulation->state);
+    ASSERT_TRUE(summary.converged) << step << " violation " << summary.violation;
+    num_warm_starts += summary.num_multiplier_warm_starts;
+    const double length = PolylineLength(RodPolyline(simulation->model, simulation->state, 0));
+    max_change = std::max(max_change, std::abs(length / rest_length - 1));
+  }
+  EXPECT_LT(max_change, kLengthTolerance);
+  EXPECT_GT(num_warm_starts, 0) << "steps must start from recalled multipliers";
+}
+
 TEST(RodSimulatorTest, SoftRodAtALargeStepKeepsItsLengthUnderTheDefaultTolerance) {
   // E = 1e4 Pa, h = 0.05 s: the paper's fixed K = 4 leaves the Newton iteration far from
   // converged and the rod stretches to more than twice its length (measured 1.19 relative

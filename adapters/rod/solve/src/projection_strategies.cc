@@ -127,6 +127,7 @@ std::string LinearizedProjection::WarmStartName() const {
 void LinearizedProjection::SaveStepStart() {
   step_start_.previous_joint_multipliers = previous_joint_multipliers_;
   step_start_.previous_joint_impulses = previous_joint_impulses_;
+  step_start_.previous_body_joint_impulses = previous_body_joint_impulses_;
   step_start_.pattern_keys = pattern_keys_;
 }
 
@@ -135,6 +136,7 @@ void LinearizedProjection::RestoreStepStart() {
   // structure again when the restored pattern differs from it.
   previous_joint_multipliers_ = step_start_.previous_joint_multipliers;
   previous_joint_impulses_ = step_start_.previous_joint_impulses;
+  previous_body_joint_impulses_ = step_start_.previous_body_joint_impulses;
   pattern_keys_ = step_start_.pattern_keys;
 }
 
@@ -182,7 +184,7 @@ void LinearizedProjection::Project(const RodStepContext& context, RodState* stat
     // counted, and keeps the run that ends lower.
     SaveIterate(kFirstRunSlot);
     RestoreIterate(kColdSlot);
-    if (start == MultiplierStart::kCold) ApplyRecalledImpulses();
+    if (start == MultiplierStart::kCold) ApplyRecalledImpulses(recalled_co_rotated_);
     in_final_set_.clear();
     slipping_.clear();
     const warmstart::OuterLoopSummary second =
@@ -853,10 +855,30 @@ LinearizedProjection::MultiplierStart LinearizedProjection::StartFromPreviousMul
   Evaluate(0);
   const double cold_merit = merit_;
   SaveIterate(kColdSlot);  // lambda = 0 everywhere, the handler's as well
+  recalled_co_rotated_ = false;
   if (!ApplyRecalledImpulses()) return MultiplierStart::kNoRecall;
   // The safeguard: a start that the previous step's impulses make worse than the prediction
   // (the scene changed: a contact that separates, a state set from outside) is undone.
   Evaluate(0);
+  if (RecallsJointMultipliers()) {
+    // The joints' impulses in world axes restart a scene at rest where it ended, with its
+    // joints and contacts in balance to round-off; on a rod that swings they push along
+    // directions the rod has turned away from, motion along the constraints that no correction
+    // takes back (a soft rod swinging at h = 0.02 s gained energy until it diverged). Turned
+    // with their segments they follow the swing. The start of lower merit is kept.
+    const double world_merit = merit_;
+    SaveIterate(kFirstRunSlot);
+    RestoreIterate(kColdSlot);
+    ApplyRecalledImpulses(/*co_rotated=*/true);
+    Evaluate(0);
+    if (merit_ >= world_merit) {
+      RestoreIterate(kFirstRunSlot);
+      Evaluate(0);
+    } else {
+      recalled_co_rotated_ = true;
+      ++summary_->num_co_rotated_multiplier_warm_starts;
+    }
+  }
   if (merit_ <= cold_merit) {
     ++summary_->num_multiplier_warm_starts;
     return MultiplierStart::kWarm;
@@ -875,7 +897,7 @@ bool LinearizedProjection::RecallsMultipliers() const {
   return RecallsJointMultipliers() || coupled_contacts();
 }
 
-bool LinearizedProjection::ApplyRecalledImpulses() {
+bool LinearizedProjection::ApplyRecalledImpulses(bool co_rotated) {
   RodState* state = state_;
   const bool joints = RecallsJointMultipliers();
   // x += M^-1 P with P the generalised impulses the recalled rows applied over the previous step
@@ -892,8 +914,15 @@ bool LinearizedProjection::ApplyRecalledImpulses() {
   if (joints) {
     state->multipliers = previous_joint_multipliers_;
     step_joint_impulses_ = previous_joint_impulses_;
+    if (co_rotated) {
+      for (int s = 0; s < model_.num_segments(); ++s) {
+        const Matrix3 rotation = state->orientations[s].toRotationMatrix();
+        step_joint_impulses_[s].head<3>() = rotation * previous_body_joint_impulses_[s].head<3>();
+        step_joint_impulses_[s].tail<3>() = rotation * previous_body_joint_impulses_[s].tail<3>();
+      }
+    }
     for (int s = 0; s < model_.num_segments(); ++s) {
-      segment_corrections_[s] += previous_joint_impulses_[s];
+      segment_corrections_[s] += step_joint_impulses_[s];
     }
   }
   // M^-1 at the prediction (Linearize recomputes it at every iterate).
@@ -907,6 +936,12 @@ bool LinearizedProjection::ApplyRecalledImpulses() {
 void LinearizedProjection::KeepJointImpulses() {
   previous_joint_multipliers_ = state_->multipliers;
   previous_joint_impulses_ = step_joint_impulses_;
+  previous_body_joint_impulses_.resize(previous_joint_impulses_.size());
+  for (size_t s = 0; s < previous_joint_impulses_.size(); ++s) {
+    const Matrix3 to_body = state_->orientations[s].toRotationMatrix().transpose();
+    previous_body_joint_impulses_[s].head<3>() = to_body * previous_joint_impulses_[s].head<3>();
+    previous_body_joint_impulses_[s].tail<3>() = to_body * previous_joint_impulses_[s].tail<3>();
+  }
 }
 
 bool LinearizedProjection::AfterCorrection(int) {

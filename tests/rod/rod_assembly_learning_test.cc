@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "held_out_net.h"
 #include "assembly_samples.h"
 #include "rod/assembly_generators.h"
 #include "rod/projection_system.h"
@@ -347,19 +348,9 @@ RodModel HeldOutTree() {
 // A net with keys inside the training ranges (apps/rodsim/assembly_samples.h, NetRanges) that no
 // training draw has exactly: 6 x 5 rods, 3 segments per cell, corners pinned, 147 segments.
 RodModel HeldOutNet() {
-  NetOptions net;
-  net.rows = 6;
-  net.columns = 5;
-  net.spacing = 0.1;
-  net.segments_per_cell = 3;
-  net.radius = 0.01;
-  net.young_modulus = 3e6;
-  net.pinned = NetPinning::kCorners;
-  net.stretch_compliance = (net.spacing / net.segments_per_cell) /
-                           (net.young_modulus * std::numbers::pi * net.radius * net.radius);
   std::vector<RodDescription> rods;
   std::vector<JunctionDescription> junctions;
-  GenerateNet(net, &rods, &junctions);
+  GenerateNet(HeldOutNetOptions(), &rods, &junctions);
   return BuildUnderGravity(rods, junctions);
 }
 

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "held_out_net.h"
 #include "bridge/learned_warm_start.h"
 #include "gnn/graph_network.h"
 #include "rod/assembly_generators.h"
@@ -62,19 +63,9 @@ int Size() {
 // The held-out net of rod_assembly_learning_test (6 x 5 rods, 3 segments per cell, pinned
 // corners: 147 segments, 166 joints with the junctions) under gravity.
 RodModel SmallNet() {
-  NetOptions net;
-  net.rows = 6;
-  net.columns = 5;
-  net.spacing = 0.1;
-  net.segments_per_cell = 3;
-  net.radius = 0.01;
-  net.young_modulus = 3e6;
-  net.pinned = NetPinning::kCorners;
-  net.stretch_compliance = (net.spacing / net.segments_per_cell) /
-                           (net.young_modulus * std::numbers::pi * net.radius * net.radius);
   std::vector<RodDescription> rods;
   std::vector<JunctionDescription> junctions;
-  GenerateNet(net, &rods, &junctions);
+  GenerateNet(HeldOutNetOptions(), &rods, &junctions);
   SceneEffects effects;
   effects.gravity = Vector3(0, -9.81, 0);
   RodModel model;

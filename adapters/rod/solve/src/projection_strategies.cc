@@ -876,11 +876,11 @@ LinearizedProjection::MultiplierStart LinearizedProjection::StartFromPreviousMul
       Evaluate(0);
     } else {
       recalled_co_rotated_ = true;
-      ++summary_->num_co_rotated_multiplier_warm_starts;
     }
   }
   if (merit_ <= cold_merit) {
     ++summary_->num_multiplier_warm_starts;
+    if (recalled_co_rotated_) ++summary_->num_co_rotated_multiplier_warm_starts;
     return MultiplierStart::kWarm;
   }
   RestoreIterate(kColdSlot);

@@ -2,9 +2,14 @@
 // net model on it.
 #pragma once
 
+#include <gtest/gtest.h>
+
 #include <numbers>
+#include <string>
+#include <vector>
 
 #include "rod/assembly_generators.h"
+#include "rod/rod_model.h"
 
 namespace rod {
 
@@ -22,6 +27,19 @@ inline NetOptions HeldOutNetOptions() {
   net.stretch_compliance = (net.spacing / net.segments_per_cell) /
                            (net.young_modulus * std::numbers::pi * net.radius * net.radius);
   return net;
+}
+
+/// That net under gravity (166 joints with the junctions).
+inline RodModel HeldOutNet() {
+  std::vector<RodDescription> rods;
+  std::vector<JunctionDescription> junctions;
+  GenerateNet(HeldOutNetOptions(), &rods, &junctions);
+  SceneEffects effects;
+  effects.gravity = Vector3(0, -9.81, 0);
+  RodModel model;
+  std::string error;
+  EXPECT_TRUE(RodModel::Build(rods, junctions, effects, &model, &error)) << error;
+  return model;
 }
 
 }  // namespace rod

@@ -345,15 +345,6 @@ RodModel HeldOutTree() {
   return BuildUnderGravity(rods, junctions);
 }
 
-// A net with keys inside the training ranges (apps/rodsim/assembly_samples.h, NetRanges) that no
-// training draw has exactly: 6 x 5 rods, 3 segments per cell, corners pinned, 147 segments.
-RodModel HeldOutNet() {
-  std::vector<RodDescription> rods;
-  std::vector<JunctionDescription> junctions;
-  GenerateNet(HeldOutNetOptions(), &rods, &junctions);
-  return BuildUnderGravity(rods, junctions);
-}
-
 struct Replay {
   int iterations = 0;
   int unconverged = 0;

@@ -60,20 +60,6 @@ int Size() {
   return size;
 }
 
-// The held-out net of rod_assembly_learning_test (6 x 5 rods, 3 segments per cell, pinned
-// corners: 147 segments, 166 joints with the junctions) under gravity.
-RodModel SmallNet() {
-  std::vector<RodDescription> rods;
-  std::vector<JunctionDescription> junctions;
-  GenerateNet(HeldOutNetOptions(), &rods, &junctions);
-  SceneEffects effects;
-  effects.gravity = Vector3(0, -9.81, 0);
-  RodModel model;
-  std::string error;
-  EXPECT_TRUE(RodModel::Build(rods, junctions, effects, &model, &error)) << error;
-  return model;
-}
-
 // The paper's bending rod (one rod, pinned at one end) under gravity: a chain, where the halo
 // must reach num_blocks - 1 joints upstream of a rank's first joint.
 RodModel PaperRod() {
@@ -233,7 +219,7 @@ void ExpectSerialRows(const char* what, const RodNetwork& network, const RodMode
 
 TEST(RodPetscLearnedGuessTest, ShippedNetModelGivesTheSerialRowsOnEveryRank) {
   ExpectSerialRows("models/net.json (projection correction), net", LoadShipped("net.json"),
-                   SmallNet(), kProjectionBaseRounding);
+                   HeldOutNet(), kProjectionBaseRounding);
 }
 
 TEST(RodPetscLearnedGuessTest, ShippedNetModelGivesTheSerialRowsOfARodOnEveryRank) {
@@ -247,17 +233,17 @@ TEST(RodPetscLearnedGuessTest, ShippedNetModelGivesTheSerialRowsOfARodOnEveryRan
 TEST(RodPetscLearnedGuessTest, PaperEncodingModelGivesTheSerialRowsOnEveryRank) {
   // World positions, dlambda from scratch: no base guess, no exchange of joint rows.
   ExpectSerialRows("models/bending_mse.json (paper encoding), net",
-                   LoadShipped("bending_mse.json"), SmallNet(), kSameOperations);
+                   LoadShipped("bending_mse.json"), HeldOutNet(), kSameOperations);
 }
 
 TEST(RodPetscLearnedGuessTest, CorrectionToPreviousGivesTheSerialRowsOnEveryRank) {
   ExpectSerialRows("random network, correction to previous, net",
-                   RandomNetwork(RodEncoding::Correction()), SmallNet(), kSameOperations);
+                   RandomNetwork(RodEncoding::Correction()), HeldOutNet(), kSameOperations);
 }
 
 TEST(RodPetscLearnedGuessTest, RhsScaledTargetGivesTheSerialRowsOnEveryRank) {
   ExpectSerialRows("random network, rhs-scaled, net", RandomNetwork(RodEncoding::RhsScaled()),
-                   SmallNet(), kSameOperations);
+                   HeldOutNet(), kSameOperations);
 }
 
 TEST(RodPetscLearnedGuessTest, HaloOneHopShallowerThanTheReceptiveFieldChangesTheRows) {
@@ -281,7 +267,7 @@ TEST(RodPetscLearnedGuessTest, HaloOneHopShallowerThanTheReceptiveFieldChangesTh
 TEST(RodPetscLearnedGuessTest, FailureOnOneRankGivesZeroOnEveryRankAndIsCounted) {
   const RodNetwork network = LoadShipped("net.json");
   ASSERT_NE(network.network, nullptr);
-  const RodModel model = SmallNet();
+  const RodModel model = HeldOutNet();
   const SerialRun run = RunSerially(model, network);
   ASSERT_FALSE(run.matrices.empty());
   std::string error;
@@ -340,7 +326,7 @@ TEST(RodPetscLearnedGuessTest, FailureOnOneRankGivesZeroOnEveryRankAndIsCounted)
 }
 
 TEST(RodPetscLearnedGuessTest, BadInputIsRefusedWithItsProblemNamed) {
-  const RodModel model = SmallNet();
+  const RodModel model = HeldOutNet();
   std::string error;
   RodNetwork network = LoadShipped("net.json");
   ASSERT_NE(network.network, nullptr);

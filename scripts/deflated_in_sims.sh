@@ -18,7 +18,9 @@ trap 'rm -f "$summary"' EXIT
 
 # scene, steps, guesses, extra flags (net.json ships with direct: the rows choose the solver).
 # Every classical guess on the single rods; zero and projection(4) on the long runs.
-scenes=("scenes/net.json|50|zero projection|"
+# The net's row was measured while net.json shipped with alternating contacts (docs/warmstart.md):
+# its contacts stay a separate pass here, so S keeps the joints' rows that the recycled space is of.
+scenes=("scenes/net.json|50|zero projection|--contact-projection alternating"
         "scenes/bending_rod.json|100|zero previous extrapolation projection|"
         "scenes/helix.json|100|zero previous extrapolation projection|"
         "scenes/helix_on_ground.json|100|zero projection|--contact-projection coupled")

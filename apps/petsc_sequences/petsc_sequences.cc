@@ -153,6 +153,11 @@ PetscErrorCode RecordRodSequence(const std::string& path, PetscInt steps, rod::R
   ok = rod::LoadSceneFile(path, &scene, &error) &&
        rod::SetSceneOption("solver.type", "cg", "-problem rod", &scene, &error) &&
        rod::SetSceneOption("solver.operator", "assembled", "-problem rod", &scene, &error) &&
+       // The distributed learned guess has no contact rows (RodPetscLearnedGuess refuses them):
+       // the contacts of a scene that couples them are recorded as separate passes instead, so
+       // every recorded system has the joints' rows only.
+       rod::SetSceneOption("solver.contact_projection", "alternating", "-problem rod", &scene,
+                           &error) &&
        rod::BuildSceneModel(scene, model, &error);
   if (rank == 0 && ok) {
     std::unique_ptr<rod::SceneStepper> stepper;

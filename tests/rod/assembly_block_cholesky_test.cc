@@ -158,7 +158,9 @@ TEST(AssemblyBlockCholeskyTest, ANetOnTheGroundWithCoupledContactsStepsLikeCholm
   auto cholmod = CreateStepper(cholmod_scene, model, StepperExtras(), &error);
   ASSERT_NE(direct, nullptr) << error;
   ASSERT_NE(cholmod, nullptr) << error;
-  EXPECT_EQ(direct->SolverName(), "direct(tree_ldlt, block_cholesky with contact rows)");
+  // The net's loops rule out the tree solver whatever the contacts, so direct names the block
+  // Cholesky alone.
+  EXPECT_EQ(direct->SolverName(), "block_cholesky");
   RodState state = MakeInitialState(model);
   int steps_with_contact_rows = 0;
   for (int step = 0; step < 8; ++step) {

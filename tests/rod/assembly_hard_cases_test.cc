@@ -4,7 +4,9 @@
 // solver "direct" picks. Every case must keep a finite state, report each step as converged or
 // not (and, here, converge), keep the rods' lengths within what the constraint tolerance and the
 // stretch compliance allow, and never gain energy: released from rest under gravity with no
-// damping, the total energy may only fall (XPBD's implicit step dissipates).
+// damping, the total energy may only fall (XPBD's implicit step dissipates). The net also drops
+// onto the ground with coupled contacts (friction too), where the same must hold and no segment may
+// rest deeper than the contact rows' depth limit.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -39,11 +41,18 @@ struct HardCase {
   int segments_factor = 1;
   double time_step_factor = 1;
   int num_steps = 100;
+  // Net only: released 10 cm above the ground (friction 0.2, coupled contact rows), so its
+  // centre lands after about 6 steps and most of it lies on the ground by the end.
+  bool on_ground = false;
 };
 
 void PrintTo(const HardCase& c, std::ostream* os) { *os << c.name; }
 
 constexpr double kTimeStep = 0.02;  // s, as the shipped scenes
+constexpr double kDropHeight = 0.1;  // m, of the net's plane above the ground (on_ground)
+// A pushing contact row counts any depth beyond a tenth of the radius in its residual
+// (CoupledContactRow::depth_limit), so a converged step rests within it.
+constexpr double kDepthLimitPerRadius = 0.1;
 
 // A small tree (15 rods of 8 segments: depth 3, two children, the shipped tree's material) or a
 // small net (6 x 6 rods joined at 36 crossings, 240 segments, corners pinned, the shipped net's
@@ -71,6 +80,11 @@ nlohmann::json SceneJson(const HardCase& c) {
                     {"origin", {0, 1.0, 0}},
                     {"pinned", "corners"},
                     {"junction", "elastic"}};
+    if (c.on_ground) {
+      scene["net"]["origin"] = {0, kDropHeight, 0};
+      scene["ground"] = {{"height", 0}, {"normal", {0, 1, 0}}, {"friction", 0.2}};
+      scene["solver"]["contact_projection"] = "coupled";
+    }
   }
   return scene;
 }
@@ -120,7 +134,7 @@ TEST_P(AssemblyHardCaseTest, StaysFiniteConvergesKeepsItsLengthAndGainsNoEnergy)
   // kConstraintTolerance lbar, and a rod's polyline through its joint points changes length by
   // at most the sum of its joints' gaps: the bound, per rod and step, that the length must keep.
   double max_length_change = 0, max_elastic_share = 0, worst_bound_ratio = 0;
-  double max_energy_excess = -INFINITY;
+  double max_energy_excess = -INFINITY, max_depth = -INFINITY;
   int num_unconverged = 0, first_unconverged = -1, max_outer = 0;
   for (int step = 0; step < c.num_steps; ++step) {
     const StepSummary summary = stepper->Step(&state);
@@ -151,6 +165,18 @@ TEST_P(AssemblyHardCaseTest, StaysFiniteConvergesKeepsItsLengthAndGainsNoEnergy)
       worst_bound_ratio = std::max(worst_bound_ratio, change / bound);
     }
     max_energy_excess = std::max(max_energy_excess, TotalEnergy(model, state) - initial_energy);
+    if (c.on_ground) {
+      // A segment's centre is on its centreline, so a centre below r (1 - limit) would be a
+      // contact deeper than the limit (the segment's lower end can only be deeper still).
+      for (int s = 0; s < model.num_segments(); ++s) {
+        const double depth = model.segments()[s].radius - state.positions[s].y();
+        max_depth = std::max(max_depth, depth / model.segments()[s].radius);
+        if (summary.converged) {
+          ASSERT_LE(depth, kDepthLimitPerRadius * model.segments()[s].radius)
+              << "segment " << s << ", step " << step;
+        }
+      }
+    }
   }
   for (const Vector3& x : state.positions) ASSERT_TRUE(x.allFinite());
   EXPECT_EQ(num_unconverged, 0) << "first at step " << first_unconverged
@@ -159,6 +185,11 @@ TEST_P(AssemblyHardCaseTest, StaysFiniteConvergesKeepsItsLengthAndGainsNoEnergy)
       << "initial energy " << initial_energy << " J, tolerance " << energy_tolerance << " J";
   // Something happened: the tree sways, the net sags (energy went into motion and springs).
   EXPECT_LT(TotalEnergy(model, state), initial_energy);
+  if (c.on_ground) {
+    // It reached the ground: some segment touches it (its centre within 1% of r of r above).
+    EXPECT_GT(max_depth, -0.01) << "the net never touched the ground";
+    std::printf("%s: deepest segment %.3g r\n", c.name.c_str(), max_depth);
+  }
   std::printf("%s: %d segments, max outer %d, length change %.3g (elastic %.3g, worst change / "
               "bound %.2f), energy excess %.3g J (tolerance %.3g J, initial %.4g J, final %.4g J)\n",
               c.name.c_str(), model.num_segments(), max_outer, max_length_change, max_elastic_share,
@@ -173,8 +204,36 @@ INSTANTIATE_TEST_SUITE_P(
                       HardCase{"tree_long_run", "tree", 1, 1, 1, 2000}, HardCase{"net", "net"},
                       HardCase{"net_stiff", "net", 1000}, HardCase{"net_fine", "net", 1, 4},
                       HardCase{"net_big_step", "net", 1, 1, 4},
-                      HardCase{"net_long_run", "net", 1, 1, 1, 500}),
+                      HardCase{"net_long_run", "net", 1, 1, 1, 500},
+                      HardCase{"net_on_ground", "net", 1, 1, 1, 40, true},
+                      HardCase{"net_on_ground_big_step", "net", 1, 1, 4, 10, true}),
     [](const ::testing::TestParamInfo<HardCase>& info) { return info.param.name; });
+
+// The dropped net is a case the coupling must solve: with the contacts as a separate pass after
+// each outer iteration (the alternative the scenes can choose) the junctions and the contacts
+// undo each other, and at the default cap most steps after the landing end above the tolerance
+// (35 of 40 measured). The hard case above, coupled, must converge every step.
+TEST(AssemblyOnTheGroundTest, TheAlternatingContactPassLeavesTheDroppedNetUnconverged) {
+  HardCase c{"net_on_ground_alternating", "net", 1, 1, 1, 40, true};
+  nlohmann::json json = SceneJson(c);
+  json["solver"]["contact_projection"] = "alternating";
+  Scene scene;
+  std::string error;
+  ASSERT_TRUE(ParseScene(json, c.name, &scene, &error)) << error;
+  RodModel model;
+  ASSERT_TRUE(BuildSceneModel(scene, &model, &error)) << error;
+  auto stepper = CreateStepper(scene, model, StepperExtras(), &error);
+  ASSERT_NE(stepper, nullptr) << error;
+  RodState state = MakeInitialState(model);
+  int num_unconverged = 0;
+  for (int step = 0; step < c.num_steps; ++step) {
+    const StepSummary summary = stepper->Step(&state);
+    ASSERT_TRUE(summary.finite) << "step " << step;
+    EXPECT_EQ(summary.converged, summary.violation <= kConstraintTolerance) << "step " << step;
+    if (!summary.converged) ++num_unconverged;
+  }
+  EXPECT_GE(num_unconverged, c.num_steps / 2);
+}
 
 }  // namespace
 }  // namespace rod

@@ -175,14 +175,18 @@ std::unique_ptr<warmstart::LinearSolver> CreateProjectionSolver(
   if (options.type != ProjectionSolverType::kDirect || model.num_junction_joints() == 0) {
     return CreateProjectionSolver(options);
   }
-  if (options.contact_projection == ContactProjection::kCoupled) {
-    return std::make_unique<StructureDispatchSolver>(/*with_tree=*/true);
-  }
   // The structure of the joints' system decides (SetStructure is cheap next to a step).
   ProjectionSystem system;
   system.Initialize(model, OperatorForm::kBlocks);
+  const bool loop_free = TreeLdltSolver::IsLoopFree(system);
+  if (options.contact_projection == ContactProjection::kCoupled && loop_free) {
+    return std::make_unique<StructureDispatchSolver>(/*with_tree=*/true);
+  }
   if (system.IsBlockTridiagonal()) return std::make_unique<BlockTridiagonalSolver>();
-  if (TreeLdltSolver::IsLoopFree(system)) return std::make_unique<TreeLdltSolver>();
+  if (loop_free) return std::make_unique<TreeLdltSolver>();
+  // Contact rows add couplings but never remove a loop, so an assembly with loops takes the
+  // block Cholesky for every system, with or without coupled contact rows, and the summary names
+  // the one solver it uses.
   // Loops: the block Cholesky (6x6 kernels, AMD on the block graph; its partition is the
   // system's layout, one block per joint) factorises the nets 4.5-7x faster than simplicial
   // CHOLMOD and 7-20x faster than supernodal from 3,800 to 137,000 rows (docs/assemblies.md,

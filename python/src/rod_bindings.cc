@@ -320,9 +320,6 @@ void BindRod(py::module_& parent) {
       .def_readonly("num_rejected_multiplier_warm_starts",
                     &rod::StepSummary::num_rejected_multiplier_warm_starts,
                     "warm starts undone by the merit safeguard")
-      .def_readonly("num_co_rotated_multiplier_warm_starts",
-                    &rod::StepSummary::num_co_rotated_multiplier_warm_starts,
-                    "\"all\": starts with the joints' impulses turned with their segments")
       .def_readonly("num_multiplier_warm_start_retries",
                     &rod::StepSummary::num_multiplier_warm_start_retries,
                     "warm-started steps that did not converge, redone from the cold start")

@@ -100,8 +100,6 @@ def test_warm_started_multipliers_step_bit_for_bit_as_rodsim_and_report_their_st
         convergence["rejected_multiplier_warm_starts"]
     assert sum(s.num_multiplier_warm_start_retries for s in step_summaries) == \
         convergence["multiplier_warm_start_retries"]
-    assert sum(s.num_co_rotated_multiplier_warm_starts for s in step_summaries) == \
-        convergence["co_rotated_multiplier_warm_starts"]
     with pytest.raises(ValueError, match="solver.multiplier_warm_start"):
         ws.rod.Simulator(SCENES / "bending_rod.json", {"solver.multiplier_warm_start": "contacts"})
 

@@ -4,6 +4,7 @@
 #include "rod/rod_simulator.h"
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <numbers>
 
@@ -235,6 +236,40 @@ TEST(RodSimulatorTest, TheJointsMultiplierWarmStartKeepsASwingingSoftRodConverge
   }
   EXPECT_LT(max_change, kLengthTolerance);
   EXPECT_GT(num_warm_starts, 0) << "steps must start from recalled multipliers";
+}
+
+TEST(RodSimulatorTest, TheJointsMultiplierWarmStartFollowsTheColdStartedSwing) {
+  // A converged step satisfies C + alpha_tilde lambda = 0 wherever its iterations went; where it
+  // ends along the constraints depends on the impulses that moved it. Starting from J^T lambda
+  // at the prediction, a warm step moves as a cold one does (x - x_pred = M^-1 sum J^T dlambda,
+  // J of its iterates), and differs from it only by the linearisation's path dependence: 1.2e-4 m
+  // in the first warm step (1% of that step's motion), 1.9e-2 m after 25 steps of this 4 m rod
+  // (measured). The last step's applied impulses instead (in world axes or turned with their
+  // segments) left motion that no correction takes back: 0.36 m after 25 steps, 5.3 m after 200.
+  // Bound: 5e-2 m, 1.25% of the rod's length; the tolerance noise is 3e-6 m here (cold at 1e-5
+  // against cold at 1e-8).
+  constexpr double kDeviationBound = 5e-2;  // m
+  constexpr int kSteps = 25;
+  SimulatorOptions warm = DirectOptions(0.02);
+  warm.solver.multiplier_warm_start = MultiplierWarmStart::kAll;
+  auto warm_run = MakeSimulation({BendingRod(30, 1e4)}, Gravity(), warm);
+  auto cold_run = MakeSimulation({BendingRod(30, 1e4)}, Gravity(), DirectOptions(0.02));
+  int num_warm_starts = 0;
+  double deviation = 0;
+  for (int step = 0; step < kSteps; ++step) {
+    const StepSummary summary = warm_run->simulator->Step(&warm_run->state);
+    ASSERT_TRUE(summary.converged) << step;
+    ASSERT_TRUE(cold_run->simulator->Step(&cold_run->state).converged) << step;
+    num_warm_starts += summary.num_multiplier_warm_starts;
+    for (size_t s = 0; s < warm_run->state.positions.size(); ++s) {
+      deviation = std::max(deviation,
+                           (warm_run->state.positions[s] - cold_run->state.positions[s]).norm());
+    }
+  }
+  EXPECT_GT(num_warm_starts, 0) << "steps must start from recalled multipliers";
+  EXPECT_LT(deviation, kDeviationBound);
+  std::printf("warm against cold after %d steps: %.3g m (%d warm starts)\n", kSteps, deviation,
+              num_warm_starts);
 }
 
 TEST(RodSimulatorTest, SoftRodAtALargeStepKeepsItsLengthUnderTheDefaultTolerance) {

@@ -51,7 +51,6 @@ void AddSubstep(const StepSummary& substep, StepSummary* step) {
   step->num_best_iterate_endings += substep.num_best_iterate_endings;
   step->num_multiplier_warm_starts += substep.num_multiplier_warm_starts;
   step->num_rejected_multiplier_warm_starts += substep.num_rejected_multiplier_warm_starts;
-  step->num_co_rotated_multiplier_warm_starts += substep.num_co_rotated_multiplier_warm_starts;
   step->num_multiplier_warm_start_retries += substep.num_multiplier_warm_start_retries;
   step->num_missed_contact_endings += substep.num_missed_contact_endings;
   step->num_stalled_projections += substep.num_stalled_projections;

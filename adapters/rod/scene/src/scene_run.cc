@@ -110,7 +110,6 @@ void SceneRunRecorder::AddStep(const StepSummary& summary, const SceneStepper& s
   run.num_multiplier_warm_starts += summary.num_multiplier_warm_starts;
   run.num_rejected_multiplier_warm_starts += summary.num_rejected_multiplier_warm_starts;
   run.num_multiplier_warm_start_retries += summary.num_multiplier_warm_start_retries;
-  run.num_co_rotated_multiplier_warm_starts += summary.num_co_rotated_multiplier_warm_starts;
   if (summary.num_abandoned_attempts > 0) ++run.num_split_steps;
   run.num_abandoned_attempts += summary.num_abandoned_attempts;
   run.num_stalled_projections += summary.num_stalled_projections;
@@ -255,7 +254,6 @@ Json SceneRunSummaryJson(const Scene& scene, SceneStepper& stepper, const SceneR
         {"multiplier_warm_start_retries", run.num_multiplier_warm_start_retries},
         // "all": of the kept warm starts, those whose joints' impulses were turned with their
         // segments (their merit was the lower).
-        {"co_rotated_multiplier_warm_starts", run.num_co_rotated_multiplier_warm_starts},
         // max_substeps: steps that did not converge and ran again with more substeps (the
         // series' "substeps" has what each step ran with), and the attempts they abandoned.
         {"split_steps", run.num_split_steps},

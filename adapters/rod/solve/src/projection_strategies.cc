@@ -126,8 +126,6 @@ std::string LinearizedProjection::WarmStartName() const {
 
 void LinearizedProjection::SaveStepStart() {
   step_start_.previous_joint_multipliers = previous_joint_multipliers_;
-  step_start_.previous_joint_impulses = previous_joint_impulses_;
-  step_start_.previous_body_joint_impulses = previous_body_joint_impulses_;
   step_start_.pattern_keys = pattern_keys_;
 }
 
@@ -135,8 +133,6 @@ void LinearizedProjection::RestoreStepStart() {
   // structure_keys_ stays: it names the structure system_ holds now, and SetContactRows sets the
   // structure again when the restored pattern differs from it.
   previous_joint_multipliers_ = step_start_.previous_joint_multipliers;
-  previous_joint_impulses_ = step_start_.previous_joint_impulses;
-  previous_body_joint_impulses_ = step_start_.previous_body_joint_impulses;
   pattern_keys_ = step_start_.pattern_keys;
 }
 
@@ -167,10 +163,6 @@ void LinearizedProjection::Project(const RodStepContext& context, RodState* stat
       external_warm_start_ != nullptr ? *external_warm_start_ : *warm_start_;
   in_final_set_.clear();  // the hysteresis and the slipping contacts are per step
   slipping_.clear();
-  // Only kAll keeps the joints' impulses (empty otherwise, so the saved iterates copy nothing).
-  if (multiplier_warm_start_ == MultiplierWarmStart::kAll) {
-    step_joint_impulses_.assign(model_.num_segments(), Vector6::Zero());
-  }
   const MultiplierStart start = multiplier_warm_start_ != MultiplierWarmStart::kNone
                                     ? StartFromPreviousMultipliers()
                                     : MultiplierStart::kNoRecall;
@@ -184,7 +176,7 @@ void LinearizedProjection::Project(const RodStepContext& context, RodState* stat
     // counted, and keeps the run that ends lower.
     SaveIterate(kFirstRunSlot);
     RestoreIterate(kColdSlot);
-    if (start == MultiplierStart::kCold) ApplyRecalledImpulses(recalled_co_rotated_);
+    if (start == MultiplierStart::kCold) ApplyRecalledImpulses();
     in_final_set_.clear();
     slipping_.clear();
     const warmstart::OuterLoopSummary second =
@@ -198,7 +190,9 @@ void LinearizedProjection::Project(const RodStepContext& context, RodState* stat
       loop = AfterAbandonedRun(second, loop);
     }
   }
-  if (multiplier_warm_start_ == MultiplierWarmStart::kAll) KeepJointImpulses();
+  if (multiplier_warm_start_ == MultiplierWarmStart::kAll) {
+    previous_joint_multipliers_ = state_->multipliers;
+  }
   last_solve_ = loop.last_solve;
   summary->num_outer_iterations = loop.num_outer_iterations;
   summary->num_inner_iterations = loop.num_inner_iterations;
@@ -721,7 +715,6 @@ void LinearizedProjection::SaveIterate(int slot) {
   saved.positions = state_->positions;
   saved.orientations = state_->orientations;
   saved.multipliers = state_->multipliers;
-  saved.joint_impulses = step_joint_impulses_;
   if (coupled_contacts()) contacts_->SaveCoupledMultipliers(slot);
 }
 
@@ -730,7 +723,6 @@ void LinearizedProjection::RestoreIterate(int slot) {
   state_->positions = saved.positions;
   state_->orientations = saved.orientations;
   state_->multipliers = saved.multipliers;
-  step_joint_impulses_ = saved.joint_impulses;
   if (coupled_contacts()) contacts_->RestoreCoupledMultipliers(slot);
 }
 
@@ -826,17 +818,7 @@ void LinearizedProjection::ApplyCorrection(const warmstart::Vector& correction) 
       AddRowImpulse(linearized_rows_[r], delta, &segment_corrections_);
     }
   }
-  if (multiplier_warm_start_ == MultiplierWarmStart::kAll) {
-    // The joints' applied impulses are kept apart for the next step's start.
-    joint_corrections_.assign(model_.num_segments(), Vector6::Zero());
-    AddJointImpulses(correction, &joint_corrections_);
-    for (int s = 0; s < model_.num_segments(); ++s) {
-      step_joint_impulses_[s] += joint_corrections_[s];
-      segment_corrections_[s] += joint_corrections_[s];
-    }
-  } else {
-    AddJointImpulses(correction, &segment_corrections_);
-  }
+  AddJointImpulses(correction, &segment_corrections_);
   MoveSegments(segment_corrections_);
 }
 
@@ -855,32 +837,12 @@ LinearizedProjection::MultiplierStart LinearizedProjection::StartFromPreviousMul
   Evaluate(0);
   const double cold_merit = merit_;
   SaveIterate(kColdSlot);  // lambda = 0 everywhere, the handler's as well
-  recalled_co_rotated_ = false;
   if (!ApplyRecalledImpulses()) return MultiplierStart::kNoRecall;
   // The safeguard: a start that the previous step's impulses make worse than the prediction
   // (the scene changed: a contact that separates, a state set from outside) is undone.
   Evaluate(0);
-  if (RecallsJointMultipliers()) {
-    // The joints' impulses in world axes restart a scene at rest where it ended, with its
-    // joints and contacts in balance to round-off; on a rod that swings they push along
-    // directions the rod has turned away from, motion along the constraints that no correction
-    // takes back (a soft rod swinging at h = 0.02 s gained energy until it diverged). Turned
-    // with their segments they follow the swing. The start of lower merit is kept.
-    const double world_merit = merit_;
-    SaveIterate(kFirstRunSlot);
-    RestoreIterate(kColdSlot);
-    ApplyRecalledImpulses(/*co_rotated=*/true);
-    Evaluate(0);
-    if (merit_ >= world_merit) {
-      RestoreIterate(kFirstRunSlot);
-      Evaluate(0);
-    } else {
-      recalled_co_rotated_ = true;
-    }
-  }
   if (merit_ <= cold_merit) {
     ++summary_->num_multiplier_warm_starts;
-    if (recalled_co_rotated_) ++summary_->num_co_rotated_multiplier_warm_starts;
     return MultiplierStart::kWarm;
   }
   RestoreIterate(kColdSlot);
@@ -897,51 +859,45 @@ bool LinearizedProjection::RecallsMultipliers() const {
   return RecallsJointMultipliers() || coupled_contacts();
 }
 
-bool LinearizedProjection::ApplyRecalledImpulses(bool co_rotated) {
+bool LinearizedProjection::ApplyRecalledImpulses() {
   RodState* state = state_;
   const bool joints = RecallsJointMultipliers();
-  // x += M^-1 P with P the generalised impulses the recalled rows applied over the previous step
-  // (sum J_k^T dlambda_k with each correction's own J), so that a settled scene starts where it
-  // ended. Not J^T lambda at this prediction: dependent rows (the ground rows at both ends of a
-  // segment and its joints, the pairs of a crossing) split lambda in directions J^T barely sees,
-  // and at a slightly different J those splits turned the pile's segments by up to 0.14 rad.
-  // Not J^T lambda at the previous step's last iterate either: in the pile's impact phase that
-  // differed from the motion the step made by more than the motion itself (4e-3 m against 3e-3).
+  // The contacts: x += M^-1 P with P the generalised impulses the recalled rows applied over the
+  // previous step (sum J_k^T dlambda_k with each correction's own J), so that a settled scene
+  // starts where it ended. Not J^T lambda at this prediction: dependent rows (the ground rows at
+  // both ends of a segment and its joints, the pairs of a crossing) split lambda in directions
+  // J^T barely sees, and at a slightly different J those splits turned the pile's segments by up
+  // to 0.14 rad. Not J^T lambda at the previous step's last iterate either: in the pile's impact
+  // phase that differed from the motion the step made by more than the motion itself (4e-3 m
+  // against 3e-3).
   for (Vector6& segment_correction : segment_corrections_) segment_correction.setZero();
   const int recalled =
       coupled_contacts() ? contacts_->RecallCoupledMultipliers(&segment_corrections_) : 0;
   if (!joints && recalled == 0) return false;
-  if (joints) {
-    state->multipliers = previous_joint_multipliers_;
-    step_joint_impulses_ = previous_joint_impulses_;
-    if (co_rotated) {
-      for (int s = 0; s < model_.num_segments(); ++s) {
-        const Matrix3 rotation = state->orientations[s].toRotationMatrix();
-        step_joint_impulses_[s].head<3>() = rotation * previous_body_joint_impulses_[s].head<3>();
-        step_joint_impulses_[s].tail<3>() = rotation * previous_body_joint_impulses_[s].tail<3>();
-      }
-    }
-    for (int s = 0; s < model_.num_segments(); ++s) {
-      segment_corrections_[s] += step_joint_impulses_[s];
-    }
-  }
   // M^-1 at the prediction (Linearize recomputes it at every iterate).
   for (int s = 0; s < model_.num_segments(); ++s) {
     inverse_masses_[s] = InverseMassMatrix(model_.segments()[s], state->orientations[s]);
   }
+  if (joints) {
+    // The joints: J^T lambda with J at this prediction, the impulse the recalled lambda applies
+    // here. The step then ends where its corrections' sum of J^T dlambda says, as a cold step
+    // does, so it solves the same equations of motion (x - x_pred = M^-1 J^T lambda to the
+    // linearisation's order). The last step's applied impulses instead (in world axes, or turned
+    // with their segments) left motion along the constraints that no correction takes back: a
+    // net falling freely under gravity was 0.18 m from its cold-started trajectory after 20
+    // steps, where the tolerance allows 3e-7 m, and a soft swinging rod gained energy.
+    state->multipliers = previous_joint_multipliers_;
+    Vector6 value;
+    for (int j = 0; j < model_.num_joints(); ++j) {
+      const Joint& joint = model_.joints()[j];
+      EvaluateJoint(joint, state->positions[joint.a], state->orientations[joint.a],
+                    state->positions[joint.b], state->orientations[joint.b], &value,
+                    &jacobians_a_[j], &jacobians_b_[j]);
+    }
+    AddJointImpulses(state->multipliers, &segment_corrections_);
+  }
   MoveSegments(segment_corrections_);
   return true;
-}
-
-void LinearizedProjection::KeepJointImpulses() {
-  previous_joint_multipliers_ = state_->multipliers;
-  previous_joint_impulses_ = step_joint_impulses_;
-  previous_body_joint_impulses_.resize(previous_joint_impulses_.size());
-  for (size_t s = 0; s < previous_joint_impulses_.size(); ++s) {
-    const Matrix3 to_body = state_->orientations[s].toRotationMatrix().transpose();
-    previous_body_joint_impulses_[s].head<3>() = to_body * previous_joint_impulses_[s].head<3>();
-    previous_body_joint_impulses_[s].tail<3>() = to_body * previous_joint_impulses_[s].tail<3>();
-  }
 }
 
 bool LinearizedProjection::AfterCorrection(int) {

@@ -67,10 +67,6 @@ struct StepSummary {
   /// multipliers, and those whose warm start was undone (its merit was above the cold start's).
   int num_multiplier_warm_starts = 0;
   int num_rejected_multiplier_warm_starts = 0;
-  /// multiplier_warm_start "all": of num_multiplier_warm_starts, those whose joints' recalled
-  /// impulses were turned with their segments, because that start had the lower merit
-  /// (LinearizedProjection).
-  int num_co_rotated_multiplier_warm_starts = 0;
   /// Projections with a recalled start that did not converge and ran again from the other start
   /// (cold after warm, warm after an undone warm start), keeping the run that ended lower; the
   /// counts, iterates (the abandoned run's first) and times above include both runs.

@@ -71,7 +71,6 @@ struct SceneRun {
   /// StepSummary::num_multiplier_warm_starts and num_rejected_multiplier_warm_starts, summed.
   int num_multiplier_warm_starts = 0, num_rejected_multiplier_warm_starts = 0;
   int num_multiplier_warm_start_retries = 0;  ///< StepSummary's, summed.
-  int num_co_rotated_multiplier_warm_starts = 0;  ///< StepSummary's, summed.
   /// max_substeps: steps that ran with more substeps than the scene's `substeps` (they were
   /// split), and their abandoned attempts (StepSummary::num_abandoned_attempts, summed).
   int num_split_steps = 0, num_abandoned_attempts = 0;

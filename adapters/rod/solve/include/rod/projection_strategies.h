@@ -153,11 +153,8 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   // and the joints' part of that.
   bool RecallsMultipliers() const;
   bool RecallsJointMultipliers() const;
-  // Sets the recalled multipliers and moves the state by their impulses (false: none recalled);
-  // `co_rotated`: the joints' impulses turned with their segments since the last step's end.
-  bool ApplyRecalledImpulses(bool co_rotated = false);
-  // kAll, at the end of Project: the joints' lambda and J^T lambda per segment.
-  void KeepJointImpulses();
+  // Sets the recalled multipliers and moves the state by their impulses (false: none recalled).
+  bool ApplyRecalledImpulses();
   // A coupled contact row: in S, or out of it at lambda = 0 (dlambda = -lambda prescribed).
   enum class RowState : std::uint8_t { kActive, kAtLower };
   // Coupled: the first sets, the structure if it changed, the contact Jacobians and b.
@@ -256,22 +253,14 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
     std::vector<Vector3> positions;
     std::vector<Quaternion> orientations;
     Eigen::VectorXd multipliers;
-    std::vector<Vector6> joint_impulses;  // step_joint_impulses_
   };
   SavedIterate saved_[ContactHandler::kNumMultiplierSlots];
   bool end_at_best_ = true;
   MultiplierWarmStart multiplier_warm_start_ = MultiplierWarmStart::kNone;
   Eigen::VectorXd previous_joint_multipliers_;  // the joints' lambda at the end of the last step
-  // kAll: per segment, the impulses sum J^T dlambda the joints applied in this step (part of
-  // the saved iterates; empty for the other starts), and those of the last step.
-  std::vector<Vector6> step_joint_impulses_, previous_joint_impulses_, joint_corrections_;
-  // The last step's joint impulses in each segment's axes at its end (the co-rotated start).
-  std::vector<Vector6> previous_body_joint_impulses_;
-  bool recalled_co_rotated_ = false;  // this step's recalled start turns the joints' impulses
   // SaveStepStart's copies of what a step carries into the next.
   struct StepStart {
     Eigen::VectorXd previous_joint_multipliers;
-    std::vector<Vector6> previous_joint_impulses, previous_body_joint_impulses;
     std::vector<std::uint64_t> pattern_keys;
   };
   StepStart step_start_;

@@ -7,6 +7,8 @@ warmstart_add_test(NAME spring_system_test SOURCES spring_system_test.cc LIBRARI
 warmstart_add_test(NAME spring_simulator_test SOURCES spring_simulator_test.cc LIBRARIES springs)
 warmstart_add_test(NAME springs_adapter_conformance_test
                    SOURCES springs_adapter_conformance_test.cc LIBRARIES springs_learning)
-target_include_directories(springs_adapter_conformance_test
-                           PRIVATE ${PROJECT_SOURCE_DIR}/tests/conformance)
+if(TARGET springs_adapter_conformance_test)  # not built without gnn (WARMSTART_SKIP_DIRS)
+  target_include_directories(springs_adapter_conformance_test
+                             PRIVATE ${PROJECT_SOURCE_DIR}/tests/conformance)
+endif()
 warmstart_add_test(NAME spring_graph_test SOURCES spring_graph_test.cc LIBRARIES springs_learning)

@@ -19,13 +19,16 @@ namespace rodsim {
 struct TreeRanges {
   int min_depth = 2, max_depth = 4;         ///< with branching 2; at most 3 with branching 3
   int min_branching = 2, max_branching = 3;
-  double min_angle_deg = 15, max_angle_deg = 50;
+  double min_branch_angle_deg = 15, max_branch_angle_deg = 50;
   double min_length = 0.6, max_length = 1.4;             ///< m, the stem
   double min_radius = 0.03, max_radius = 0.07;           ///< m, the stem
   double min_length_ratio = 0.6, max_length_ratio = 0.85;
   double min_radius_ratio = 0.6, max_radius_ratio = 0.8;
   double min_log10_young_modulus = 5, max_log10_young_modulus = 7.5;  ///< E = 10^U Pa
   int min_segments = 4, max_segments = 10;               ///< per rod
+  /// Every min <= its max and inside the tree generator's range of the key (TreeSchema), and
+  /// min_depth <= 3 when max_branching >= 3; the message names the key ("tree ranges: ...").
+  bool IsValid(std::string* error) const;
   /// One line for data set metadata.
   std::string Describe() const;
 };
@@ -33,7 +36,8 @@ struct TreeRanges {
 /// One tree drawn from `ranges`; its junctions are elastic (the shipped tree's).
 rod::TreeOptions SampleTree(const TreeRanges& ranges, std::mt19937& random);
 
-/// The sampler rodsim generate --scenario tree gives rod::GenerateDataset.
+/// The sampler rodsim generate --scenario tree gives rod::GenerateDataset; it refuses invalid
+/// ranges (the message of TreeRanges::IsValid) and draws nothing then.
 rod::AssemblySampler TreeSampler(const TreeRanges& ranges = {});
 
 /// The ranges nets are drawn from (uniform unless said otherwise). Nets have loops: their exact

@@ -234,50 +234,85 @@ TEST(RodAssemblyLearningTest, NetSamplerIsDeterministicForASeed) {
   EXPECT_FALSE(SameRods(first, other));  // continuous draws: another seed, another net
 }
 
-struct BadNetRanges {
+template <typename Ranges>
+struct BadRanges {
   const char* what;
-  std::function<void(rodsim::NetRanges*)> change;
+  std::function<void(Ranges*)> change;
   std::vector<std::string> expected;  // substrings of the message
 };
 
-TEST(RodAssemblyLearningTest, BadNetRangesAreRefusedWithAMessageNamingTheKey) {
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  const std::vector<BadNetRanges> cases = {
-      {"min above max", [](rodsim::NetRanges* r) { r->min_rows = 9; }, {"max_rows", ">= min_rows"}},
-      {"too few rows", [](rodsim::NetRanges* r) { r->min_rows = 1; }, {"min_rows", "[2, 1000]"}},
-      {"too many segments per cell",
-       [](rodsim::NetRanges* r) { r->max_segments_per_cell = 101; },
-       {"max_segments_per_cell", "[1, 100]"}},
-      {"zero radius", [](rodsim::NetRanges* r) { r->min_radius = 0; }, {"min_radius", "> 0"}},
-      {"NaN spacing", [nan](rodsim::NetRanges* r) { r->max_spacing = nan; }, {"max_spacing"}},
-      {"huge E",
-       [](rodsim::NetRanges* r) {
-         r->min_log10_young_modulus = 40;
-         r->max_log10_young_modulus = 41;
-       },
-       {"min_log10_young_modulus", "[-30, 30]"}},
-      {"no pinning", [](rodsim::NetRanges* r) { r->pinnings.clear(); }, {"pinnings", "empty"}},
-      {"a pinning twice",
-       [](rodsim::NetRanges* r) { r->pinnings = {NetPinning::kEdges, NetPinning::kEdges}; },
-       {"pinnings", "edges", "twice"}}};
-  for (const BadNetRanges& c : cases) {
+// Each case's ranges are refused with a message that starts with `prefix` and names the key,
+// and the sampler made from them refuses them the same way and draws nothing.
+template <typename Ranges>
+void ExpectRefused(const std::vector<BadRanges<Ranges>>& cases, const std::string& prefix,
+                   rod::AssemblySampler (*make_sampler)(const Ranges&)) {
+  for (const BadRanges<Ranges>& c : cases) {
     SCOPED_TRACE(c.what);
-    rodsim::NetRanges ranges;
+    Ranges ranges;
     c.change(&ranges);
     std::string error;
     EXPECT_FALSE(ranges.IsValid(&error));
-    EXPECT_EQ(error.rfind("net ranges: ", 0), 0u) << error;
+    EXPECT_EQ(error.rfind(prefix, 0), 0u) << error;
     for (const std::string& part : c.expected) EXPECT_NE(error.find(part), std::string::npos) << error;
-    // The sampler refuses them the same way and draws nothing.
     std::vector<RodDescription> rods(1);
     std::vector<JunctionDescription> junctions;
     std::mt19937 random(1);
     std::string sampler_error;
-    EXPECT_FALSE(rodsim::NetSampler(ranges)(random, &rods, &junctions, &sampler_error));
+    EXPECT_FALSE(make_sampler(ranges)(random, &rods, &junctions, &sampler_error));
     EXPECT_EQ(sampler_error, error);
     EXPECT_EQ(rods.size(), 1u);
     EXPECT_TRUE(junctions.empty());
   }
+}
+
+TEST(RodAssemblyLearningTest, BadNetRangesAreRefusedWithAMessageNamingTheKey) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  using R = rodsim::NetRanges;
+  const std::vector<BadRanges<R>> cases = {
+      {"min above max", [](R* r) { r->min_rows = 9; }, {"max_rows", ">= min_rows"}},
+      {"too few rows", [](R* r) { r->min_rows = 1; }, {"min_rows", "[2, 1000]"}},
+      {"too many segments per cell", [](R* r) { r->max_segments_per_cell = 101; },
+       {"max_segments_per_cell", "[1, 100]"}},
+      {"zero radius", [](R* r) { r->min_radius = 0; }, {"min_radius", "> 0"}},
+      {"NaN spacing", [nan](R* r) { r->max_spacing = nan; }, {"max_spacing"}},
+      {"huge E",
+       [](R* r) {
+         r->min_log10_young_modulus = 40;
+         r->max_log10_young_modulus = 41;
+       },
+       {"min_log10_young_modulus", "[-30, 30]"}},
+      {"no pinning", [](R* r) { r->pinnings.clear(); }, {"pinnings", "empty"}},
+      {"a pinning twice", [](R* r) { r->pinnings = {NetPinning::kEdges, NetPinning::kEdges}; },
+       {"pinnings", "edges", "twice"}}};
+  ExpectRefused(cases, "net ranges: ", &rodsim::NetSampler);
+}
+
+TEST(RodAssemblyLearningTest, BadTreeRangesAreRefusedWithAMessageNamingTheKey) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  using R = rodsim::TreeRanges;
+  std::string error;
+  EXPECT_TRUE(R().IsValid(&error)) << error;  // the defaults that rodsim generate uses
+  const std::vector<BadRanges<R>> cases = {
+      {"min above max", [](R* r) { r->min_segments = 11; }, {"max_segments", ">= min_segments"}},
+      {"NaN angle", [nan](R* r) { r->min_branch_angle_deg = nan; }, {"max_branch_angle_deg", ">= min_branch_angle_deg"}},
+      {"angle beyond 90 degrees", [](R* r) { r->max_branch_angle_deg = 95; },
+       {"max_branch_angle_deg", "[0, 90]"}},
+      {"no branching", [](R* r) { r->min_branching = 0; }, {"min_branching", "[1, 8]"}},
+      {"ratio above one", [](R* r) { r->max_length_ratio = 1.5; }, {"max_length_ratio"}},
+      {"zero radius", [](R* r) { r->min_radius = 0; }, {"min_radius", "> 0"}},
+      {"huge E",
+       [](R* r) {
+         r->min_log10_young_modulus = 40;
+         r->max_log10_young_modulus = 41;
+       },
+       {"min_log10_young_modulus", "[-30, 30]"}},
+      {"deep trees of three children",
+       [](R* r) {
+         r->min_depth = 4;
+         r->max_depth = 4;
+       },
+       {"min_depth", "<= 3 while max_branching >= 3"}}};
+  ExpectRefused(cases, "tree ranges: ", &rodsim::TreeSampler);
 }
 
 TEST(RodAssemblyLearningTest, NetDataSetGetsExactTargetsThroughItsLoops) {

@@ -1,7 +1,7 @@
 // The hard cases for rod assemblies (the project's standing requirement, docs/rod_simulator.md
 // "The hard-case grid", extended to trees and nets): small trees and nets, stiff (E x 1000),
-// fine (4x the segments), a big time step (x4) and a long run (2,000 steps), each run with the
-// solver "direct" picks. Every case must keep a finite state, report each step as converged or
+// soft (E / 1000), fine (4x the segments), coarse (half), a big time step (x4) and a long run
+// (2,000 steps), each run with the solver "direct" picks. Every case must keep a finite state, report each step as converged or
 // not (and, here, converge), keep the rods' lengths within what the constraint tolerance and the
 // stretch compliance allow, and never gain energy: released from rest under gravity with no
 // damping, the total energy may only fall (XPBD's implicit step dissipates). The net also drops
@@ -38,12 +38,16 @@ struct HardCase {
   std::string name;
   std::string structure;  // "tree" or "net"
   double young_modulus_factor = 1;
-  int segments_factor = 1;
+  double segments_factor = 1;  // 0.5: coarse (half the segments)
   double time_step_factor = 1;
   int num_steps = 100;
   // Net only: released 10 cm above the ground (friction 0.2, coupled contact rows), so its
   // centre lands after about 6 steps and most of it lies on the ground by the end.
   bool on_ground = false;
+  // Split a step that does not converge, up to this many substeps (the scene key; 0: never). The
+  // soft net (E / 1000) needs more than the default cap of 25 outer iterations in 2 of its 100
+  // steps (measured: worst residual 0.012; with a cap of 100, or split steps, all converge).
+  int max_substeps = 0;
 };
 
 void PrintTo(const HardCase& c, std::ostream* os) { *os << c.name; }
@@ -62,17 +66,18 @@ nlohmann::json SceneJson(const HardCase& c) {
                           {"steps", c.num_steps},
                           {"gravity", {0, -9.81, 0}},
                           {"solver", {{"type", "direct"}}}};
+  if (c.max_substeps > 0) scene["max_substeps"] = c.max_substeps;
   if (c.structure == "tree") {
     scene["tree"] = {{"depth", 3},          {"branching", 2},    {"branch_angle_deg", 35},
                      {"length", 1.0},       {"radius", 0.05},    {"length_ratio", 0.75},
-                     {"radius_ratio", 0.7}, {"segments", 8 * c.segments_factor},
+                     {"radius_ratio", 0.7}, {"segments", static_cast<int>(8 * c.segments_factor)},
                      {"density", 1000},     {"young_modulus", 2e7 * c.young_modulus_factor},
                      {"junction", "elastic"}};
   } else {
     scene["net"] = {{"rows", 6},
                     {"columns", 6},
                     {"spacing", 0.1},
-                    {"segments_per_cell", 4 * c.segments_factor},
+                    {"segments_per_cell", static_cast<int>(4 * c.segments_factor)},
                     {"radius", 0.01},
                     {"density", 1000},
                     {"young_modulus", 1e6 * c.young_modulus_factor},
@@ -130,7 +135,7 @@ TEST_P(AssemblyHardCaseTest, StaysFiniteConvergesKeepsItsLengthAndGainsNoEnergy)
     rest_length[r] = PolylineLength(RodPolyline(model, state, r));
   }
   // Each joint's three stretch rows hold to the tolerance around the elastic gap alpha F (F =
-  // |lambda_s| / h^2, the step's tension), so its gap |C_s| is at most alpha F + sqrt(3)
+  // |lambda_s| / h^2 with h of the last substep, the step's tension), so its gap |C_s| is at most alpha F + sqrt(3)
   // kConstraintTolerance lbar, and a rod's polyline through its joint points changes length by
   // at most the sum of its joints' gaps: the bound, per rod and step, that the length must keep.
   double max_length_change = 0, max_elastic_share = 0, worst_bound_ratio = 0;
@@ -152,14 +157,17 @@ TEST_P(AssemblyHardCaseTest, StaysFiniteConvergesKeepsItsLengthAndGainsNoEnergy)
     for (int j = 0; j < model.num_joints(); ++j) {
       const Joint& joint = model.joints()[j];
       if (joint.junction >= 0) continue;
-      const double force = state.multipliers.segment<3>(6 * j).norm() / (h * h);
+      // lambda is the last substep's (h / num_substeps when the step was split).
+      const double substep = h / summary.num_substeps;
+      const double force = state.multipliers.segment<3>(6 * j).norm() / (substep * substep);
       elastic_gap[joint.rod] += joint.compliance[0] * force;
       tolerated_gap[joint.rod] += std::sqrt(3.0) * kConstraintTolerance * joint.average_length;
     }
     for (int r = 0; r < model.num_rods(); ++r) {
       const double change = std::abs(PolylineLength(RodPolyline(model, state, r)) / rest_length[r] - 1);
       const double bound = (elastic_gap[r] + tolerated_gap[r]) / rest_length[r];
-      ASSERT_LE(change, bound) << "rod " << r << ", step " << step;
+      ASSERT_LE(change, bound) << "rod " << r << ", step " << step
+                               << (summary.converged ? ", converged" : ", not converged");
       max_length_change = std::max(max_length_change, change);
       max_elastic_share = std::max(max_elastic_share, elastic_gap[r] / rest_length[r]);
       worst_bound_ratio = std::max(worst_bound_ratio, change / bound);
@@ -205,6 +213,8 @@ INSTANTIATE_TEST_SUITE_P(
                       HardCase{"net_stiff", "net", 1000}, HardCase{"net_fine", "net", 1, 4},
                       HardCase{"net_big_step", "net", 1, 1, 4},
                       HardCase{"net_long_run", "net", 1, 1, 1, 500},
+                      HardCase{"tree_soft", "tree", 1e-3}, HardCase{"tree_coarse", "tree", 1, 0.5},
+                      HardCase{"net_soft", "net", 1e-3, 1, 1, 100, false, 8}, HardCase{"net_coarse", "net", 1, 0.5},
                       HardCase{"net_on_ground", "net", 1, 1, 1, 40, true},
                       HardCase{"net_on_ground_big_step", "net", 1, 1, 4, 10, true}),
     [](const ::testing::TestParamInfo<HardCase>& info) { return info.param.name; });

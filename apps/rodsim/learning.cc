@@ -55,7 +55,8 @@ const char* const kTrainUsage = R"(usage: rodsim train --data FILE --validation 
   --epochs N         maximum epochs (default 30)
   --batch N          samples per Adam step (default 32)
   --learning-rate R  Adam learning rate (default 1e-3, the paper's)
-  --blocks M         GN blocks (default 3)  --layers L  MLP layers (default 2)  --width W (default 32)
+  --blocks M         GN blocks (default 3, in 0..16)  --layers L  MLP layers (default 2, in 1..8)
+  --width W          latent size and hidden width of every MLP (default 32, in 1..1024)
   --levels N         multilevel network (graph U-Net, docs/gnn.md): up to N coarse levels of the
                      rod's graph (default 0: single-level); --level-blocks K coarse and up blocks
                      per level (default 1), --min-coarse-nodes C (default 4)
@@ -264,6 +265,18 @@ int Train(int argc, char** argv) {
   }
   const double node_weight =
       flags.count("--node-weight") ? ParseDouble("--node-weight", flags["--node-weight"], 0, 1e6) : 0.1;
+  // The architecture flags are checked before the data sets load (hundreds of MB for the
+  // shipped recipes), so a bad value is reported at once; the paper's 3 blocks, 2 layers, 32.
+  const gnn::GraphNetworkConfig paper = gnn::GraphNetworkConfig::Paper(1, 1, 1, 1);
+  const int num_blocks =
+      flags.count("--blocks") ? ParseInt("--blocks", flags["--blocks"], 0, 16) : paper.num_blocks;
+  const int num_mlp_layers =
+      flags.count("--layers") ? ParseInt("--layers", flags["--layers"], 1, 8) : paper.num_mlp_layers;
+  const int width =
+      flags.count("--width") ? ParseInt("--width", flags["--width"], 1, 1024) : paper.latent_size;
+  const int max_num_levels = flags.count("--levels")
+                                 ? ParseInt("--levels", flags["--levels"], 0, gnn::kMaxNumLevels)
+                                 : paper.max_num_levels;
   rod::RodDataset training, validation;
   std::string error;
   if (!rod::LoadDataset(flags["--data"], &training, &error)) throw UsageError(error);
@@ -289,14 +302,10 @@ int Train(int argc, char** argv) {
   gnn::GraphNetworkConfig config = gnn::GraphNetworkConfig::Paper(
       rod::RodGraph::kNodeInputSize, training.encoding.edge_input_size(),
       rod::RodGraph::kNodeOutputSize, rod::RodGraph::kEdgeOutputSize);
-  if (flags.count("--blocks")) config.num_blocks = ParseInt("--blocks", flags["--blocks"], 0, 16);
-  if (flags.count("--layers")) config.num_mlp_layers = ParseInt("--layers", flags["--layers"], 1, 8);
-  if (flags.count("--width")) {
-    config.hidden_width = config.latent_size = ParseInt("--width", flags["--width"], 1, 1024);
-  }
-  if (flags.count("--levels")) {
-    config.max_num_levels = ParseInt("--levels", flags["--levels"], 0, gnn::kMaxNumLevels);
-  }
+  config.num_blocks = num_blocks;
+  config.num_mlp_layers = num_mlp_layers;
+  config.hidden_width = config.latent_size = width;
+  config.max_num_levels = max_num_levels;
   if ((flags.count("--level-blocks") || flags.count("--min-coarse-nodes")) &&
       !config.is_multilevel()) {
     throw UsageError("--level-blocks and --min-coarse-nodes belong to a multilevel network "

@@ -226,6 +226,24 @@ if(TARGET rodsim)
                    --scenes 1 --steps 2 --tolerances 1e-3 --preconditioners jacobi)
   set_tests_properties(RodsimEvaluateRunsTheAssemblyStudyOnNets PROPERTIES
                        PASS_REGULAR_EXPRESSION "learned [^|]*net.json \\+ recycled space")
+  # rodsim train's architecture flags (the accuracy-time front trains other widths and depths,
+  # docs/gnn.md) are checked before the data load: a bad value is named with its allowed range
+  # even when the data file does not exist.
+  function(rodsim_train_bad_architecture_test flag value range)
+    add_test(NAME RodsimTrainRejectsABad.${flag}.${value}
+             COMMAND rodsim train --data ${data}/does_not_exist.bin
+                     --validation ${data}/does_not_exist.bin
+                     --out ${CMAKE_CURRENT_BINARY_DIR}/bad_architecture_model.json
+                     --${flag} ${value})
+    # The range's brackets as '.': they would be a character class.
+    set_tests_properties(RodsimTrainRejectsABad.${flag}.${value} PROPERTIES
+                         PASS_REGULAR_EXPRESSION
+                         "--${flag}: value '${value}' is not an integer in .${range}.")
+  endfunction()
+  rodsim_train_bad_architecture_test(width 0 "1, 1024")
+  rodsim_train_bad_architecture_test(width 16.5 "1, 1024")
+  rodsim_train_bad_architecture_test(blocks 17 "0, 16")
+  rodsim_train_bad_architecture_test(layers 0 "1, 8")
   add_test(NAME RodsimEvaluateRejectsAnUnknownStudy
            COMMAND rodsim evaluate --study figure9)
   set_tests_properties(RodsimEvaluateRejectsAnUnknownStudy PROPERTIES

@@ -1,15 +1,18 @@
 #!/usr/bin/env bash
 # The accuracy side of the learned guess's accuracy-time front (issue 14, lever 4; the time side
-# is docs/gnn.md, "Narrower and shallower networks"): trains models/bending.json's recipe from
+# is docs/gnn.md, "Narrower and shallower networks"; the tables are in docs/learned_warm_start.md,
+# "The accuracy-time front of the architecture"). Trains models/bending.json's recipe from
 # scripts/train_models.sh (the same data commands and seeds, projection_correction encoding,
-# log_energy loss, node weight 0.01, LR 1e-4, 60 epochs, patience 8, seed 1) at widths x blocks
-# 16x3, 32x1, 32x2 and the paper's 32x3, evaluates every model on the held-out scenes in one
-# rodsim evaluate run (as docs/learned_warm_start.md section 1 evaluates models/bending.json),
-# and times the same architectures' inference in one benchmark run. Models and tables go to
-# out/pareto_front/ (never to models/). About 20 minutes for one scenario on the shared machine,
-# training single-threaded (rodsim train gives the same weights for any --threads).
-# Usage: scripts/pareto_front.sh [bending|helix|timing|inference|table|all]   (default all; needs build/bin/rodsim and
-#        build/bin/gnn_inference_bench: cmake --build build --target rodsim gnn_inference_bench)
+# log_energy loss, node weight 0.01, LR 1e-4, 60 epochs, patience 8, seed 1) at width x blocks
+# 16x3, 32x1, 32x2 and the paper's 32x3, on the bending rod and the helix; evaluates each set of
+# four models in one held-out run (as section 1 of that page evaluates models/bending.json),
+# repeats the timed part, and benchmarks the same shapes' inference in one run. Models and tables
+# go to out/pareto_front/ (never to models/). About 25 minutes on the shared 2-core machine
+# (training, single-threaded: 5 minutes on the bending rod, 16 on the helix; rodsim train gives
+# the same weights for any --threads).
+# Usage: scripts/pareto_front.sh [bending|helix|timing|inference|table|all]   (default all)
+#   needs build/bin/rodsim and build/bin/gnn_inference_bench
+#   (cmake --build build -j1 --target rodsim gnn_inference_bench)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 which=${1:-all}
@@ -20,13 +23,14 @@ architectures=("16 3" "32 1" "32 2" "32 3")
 
 front() {
   local scenario=$1 name=${1%_rod} scenes=$2 tolerances=$3 stopping=$4
-  local train=out/data/${name}_projection_train.bin validation=out/data/${name}_projection_validation.bin
+  local train=out/data/${name}_projection_train.bin
+  local validation=out/data/${name}_projection_validation.bin
   # The data commands of scripts/train_models.sh (deterministic, so made once and reused).
-  [ -f "$train" ] || $rodsim generate --scenario "$scenario" --trajectories 256 --steps 50 --seed 1 \
-    --encoding projection_correction --system-blocks --cg-tolerances 1e-2,1e-3,1e-4,1e-6 \
+  [ -f "$train" ] || $rodsim generate --scenario "$scenario" --trajectories 256 --steps 50 \
+    --seed 1 --encoding projection_correction --system-blocks --cg-tolerances 1e-2,1e-3,1e-4,1e-6 \
     --out "$train" --quiet --threads 1
-  [ -f "$validation" ] || $rodsim generate --scenario "$scenario" --trajectories 100 --steps 50 --seed 2 \
-    --encoding projection_correction --system-blocks --cg-tolerances 1e-2,1e-3,1e-4,1e-6 \
+  [ -f "$validation" ] || $rodsim generate --scenario "$scenario" --trajectories 100 --steps 50 \
+    --seed 2 --encoding projection_correction --system-blocks --cg-tolerances 1e-2,1e-3,1e-4,1e-6 \
     --out "$validation" --quiet --threads 1
   local models=()
   for spec in "${architectures[@]}"; do
@@ -43,7 +47,8 @@ front() {
   done
   uptime > "$out/heldout_${name}.md"
   $rodsim evaluate --study heldout --scenario "$scenario" --models "$(IFS=,; echo "${models[*]}")" \
-    --scenes "$scenes" --tolerances "$tolerances" --stopping "$stopping" >> "$out/heldout_${name}.md"
+    --scenes "$scenes" --tolerances "$tolerances" --stopping "$stopping" \
+    >> "$out/heldout_${name}.md"
   uptime >> "$out/heldout_${name}.md"
   # The time side in the simulation: the architecture study (inference ms per step measured
   # inside the learned warm start, projection time relative to zero's) at the first tolerance,
@@ -63,12 +68,19 @@ if [ "$which" = all ] || [ "$which" = bending ]; then
 fi
 if [ "$which" = all ] || [ "$which" = helix ]; then
   front helix 5 1e-6,1e-3 per_step
+  # The shipped helix model beside the retrained paper network (the helix data's last bits
+  # depend on the thread count on AVX-512 builds, so the retrained weights differ).
+  { uptime
+    $rodsim evaluate --study heldout --scenario helix \
+      --models models/helix.json,$out/helix_w32_b3.json --scenes 5 --tolerances 1e-6,1e-3 \
+      --stopping per_step
+    uptime; } > $out/heldout_helix_shipped.md
 fi
 
 # Times in the simulation move with the shared machine's load by more than the variants differ
 # (one run's projection(4) ratio was 0.97, the next 1.25), so the held-out study at the first
-# tolerance, per_step, is repeated (guesses interleaved per scene, as in one run) and the table
-# takes each guess's median over the repeats; iteration counts are the same in every repeat.
+# tolerance, per_step, is repeated (guesses interleaved per scene, as in one run) and summarised
+# below; iteration counts are the same in every repeat (checked).
 timing() {
   local scenario=$1 name=${1%_rod} scenes=$2 tolerance=$3 repeats=$4
   local models=()
@@ -79,8 +91,9 @@ timing() {
   : > "$out/timing_${name}.md"
   for run in $(seq "$repeats"); do
     uptime >> "$out/timing_${name}.md"
-    $rodsim evaluate --study heldout --scenario "$scenario" --models "$(IFS=,; echo "${models[*]}")" \
-      --scenes "$scenes" --tolerances "$tolerance" --stopping per_step >> "$out/timing_${name}.md"
+    $rodsim evaluate --study heldout --scenario "$scenario" \
+      --models "$(IFS=,; echo "${models[*]}")" --scenes "$scenes" --tolerances "$tolerance" \
+      --stopping per_step >> "$out/timing_${name}.md"
   done
   uptime >> "$out/timing_${name}.md"
   summarize "$name"
@@ -112,7 +125,8 @@ print("| guess | CG it / step | vs zero | vs projection(4) | energy error | gues
 print("|---|---:|---:|---:|---:|---:|---:|---:|")
 projection = float(rows["projection(4)"][0][3])
 for label, runs in rows.items():
-    if "outer iterations: zero" in label or label.startswith("galerkin") or label in ("previous", "extrapolation(1)"):
+    if ("outer iterations: zero" in label or label.startswith("galerkin")
+            or label in ("previous", "extrapolation(1)")):
         continue
     assert len({r[3] for r in runs}) == 1, "iterations differ between repeats: " + label
     ratios = [float(r[11]) for r in runs]

@@ -164,7 +164,7 @@ void BM_InferenceReference(benchmark::State& state) { RunInference(state, false,
 
 // The time side of the accuracy-time front: the paper's network with other widths (latent size
 // = hidden width = range(1)) and block counts (range(2)) on a chain of range(0) nodes, fused
-// kernels. The accuracy side needs training on the rod's data (docs/gnn.md).
+// kernels. The accuracy side (trained on the rod's data): scripts/pareto_front.sh.
 void BM_InferenceArchitecture(benchmark::State& state) {
   const int num_nodes = static_cast<int>(state.range(0));
   GraphNetworkConfig config = GraphNetworkConfig::Paper(14, 5, 6, 6);

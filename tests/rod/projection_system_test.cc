@@ -2,6 +2,7 @@
 // the CSR, block and matrix-free applies agree.
 #include "rod/projection_system.h"
 
+#include <algorithm>
 #include <cstdint>
 #include <limits>
 #include <random>
@@ -226,6 +227,96 @@ TEST(ProjectionSystemTest, BlocksOfAnySizeBetweenAnySegmentsGiveTheDenseProduct)
     EXPECT_EQ(ConstraintKey::Unpack(system.layout()->block_keys.back()).kind,
               ConstraintKind::kJunction);
     EXPECT_TRUE(system.AllEntriesFinite());
+  }
+}
+
+TEST(ProjectionSystemTest, ReassemblingTheBlocksAfterTheJointsEqualsAFullAssembly) {
+  // The active-set loop changes the contact blocks (after the joints') between solves: their
+  // Jacobians (a row that enters or leaves S) and compliances. ReassembleFrom refills those
+  // blocks only and must give exactly the values of a full assembly (the same products in the
+  // same order); after a new structure it must assemble everything.
+  const RodModel model = TwoRodModel();
+  RodState state = MakeInitialState(model);
+  const Linearization joints = Linearize(model, &state);
+  std::vector<ConstraintBlock> blocks = JointBlocks(model);
+  std::vector<Matrix6> jacobians_a = joints.jacobians_a, jacobians_b = joints.jacobians_b;
+  std::mt19937 random(kSeed + 3);
+  std::normal_distribution<double> normal;
+  auto random_rows = [&](int size) {
+    Matrix6 jacobian = Matrix6::Zero();
+    for (int r = 0; r < size; ++r) {
+      for (int c = 0; c < 6; ++c) jacobian(r, c) = normal(random);
+    }
+    return jacobian;
+  };
+  const int segment_pairs[][2] = {{3, -1}, {2, 9}, {4, 12}, {4, 3}};
+  for (const auto& pair : segment_pairs) {
+    ConstraintBlock block;
+    block.size = 1;
+    block.segment_a = pair[0];
+    block.segment_b = pair[1];
+    block.key.kind = pair[1] < 0 ? ConstraintKind::kGroundContact : ConstraintKind::kRodContact;
+    block.key.first = static_cast<std::uint32_t>(pair[0]);
+    block.key.second = static_cast<std::uint32_t>(std::max(pair[1], 0));
+    block.compliance[0] = 1e-7;
+    blocks.push_back(block);
+    jacobians_a.push_back(random_rows(1));
+    jacobians_b.push_back(pair[1] >= 0 ? random_rows(1) : Matrix6::Zero());
+  }
+  const int first_contact = model.num_joints();
+  const int num_blocks = static_cast<int>(blocks.size());
+  const double h = 0.01;
+  for (OperatorForm form :
+       {OperatorForm::kAssembled, OperatorForm::kBlocks, OperatorForm::kMatrixFree}) {
+    SCOPED_TRACE(OperatorFormToString(form));
+    ProjectionSystem partial, full;
+    partial.SetStructure(blocks, model, form);
+    full.SetStructure(blocks, model, form);
+    partial.Assemble(jacobians_a, jacobians_b, joints.inverse_masses, h);
+    // An update of the loop: one contact leaves S (zero Jacobian, its diagonal alone), another
+    // gets new rows, a third a new compliance.
+    jacobians_a[first_contact].setZero();
+    partial.set_block_compliance(first_contact, Vector6::Constant(2e-4));
+    full.set_block_compliance(first_contact, Vector6::Constant(2e-4));
+    jacobians_a[first_contact + 1] = random_rows(1);
+    jacobians_b[first_contact + 1] = random_rows(1);
+    partial.set_block_compliance(first_contact + 2, Vector6::Constant(3e-6));
+    full.set_block_compliance(first_contact + 2, Vector6::Constant(3e-6));
+    partial.ReassembleFrom(first_contact, jacobians_a, jacobians_b, joints.inverse_masses, h);
+    full.Assemble(jacobians_a, jacobians_b, joints.inverse_masses, h);
+    const int rows = full.rows();
+    Eigen::VectorXd v(rows), y_partial(rows), y_full(rows);
+    for (int i = 0; i < rows; ++i) v[i] = normal(random);
+    partial.Apply(v, y_partial);
+    full.Apply(v, y_full);
+    EXPECT_EQ(y_partial, y_full);
+    if (form != OperatorForm::kMatrixFree) {
+      EXPECT_EQ(Eigen::MatrixXd(*partial.sparse_matrix()), Eigen::MatrixXd(*full.sparse_matrix()));
+    }
+    EXPECT_TRUE(partial.AllEntriesFinite());
+    // A new structure (here the same blocks again) with new joint Jacobians: ReassembleFrom
+    // cannot keep the joints' old values and must assemble them too.
+    partial.SetStructure(blocks, model, form);
+    full.SetStructure(blocks, model, form);
+    for (int j = 0; j < first_contact; ++j) jacobians_a[j] *= 1.5;
+    partial.ReassembleFrom(first_contact, jacobians_a, jacobians_b, joints.inverse_masses, h);
+    full.Assemble(jacobians_a, jacobians_b, joints.inverse_masses, h);
+    partial.Apply(v, y_partial);
+    full.Apply(v, y_full);
+    EXPECT_EQ(y_partial, y_full);
+    // A non-finite contact block is reported, and the next partial assembly of finite values
+    // clears it only after assembling everything.
+    jacobians_a[num_blocks - 1](0, 0) = std::numeric_limits<double>::quiet_NaN();
+    partial.ReassembleFrom(first_contact, jacobians_a, jacobians_b, joints.inverse_masses, h);
+    EXPECT_FALSE(partial.AllEntriesFinite());
+    jacobians_a[num_blocks - 1](0, 0) = 1.0;
+    partial.ReassembleFrom(first_contact, jacobians_a, jacobians_b, joints.inverse_masses, h);
+    full.Assemble(jacobians_a, jacobians_b, joints.inverse_masses, h);
+    EXPECT_TRUE(partial.AllEntriesFinite());
+    partial.Apply(v, y_partial);
+    full.Apply(v, y_full);
+    EXPECT_EQ(y_partial, y_full);
+    for (int j = 0; j < first_contact; ++j) jacobians_a[j] /= 1.5;
   }
 }
 

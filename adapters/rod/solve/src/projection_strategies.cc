@@ -683,8 +683,11 @@ void LinearizedProjection::SolveContactComplementarity(warmstart::Vector* delta_
     // S depends only on the rows in it (their Jacobians are this linearisation's): when only
     // kinetic-friction targets moved, b changed and S did not (a direct solver then reuses its
     // factorisation).
+    // The joints' blocks (the first num_joints) are this linearisation's and do not change in
+    // the loop: only the contact rows' blocks and their couplings are filled again.
     if (active_rows_ != previous) {
-      system_.Assemble(jacobians_a_, jacobians_b_, inverse_masses_, context_.time_step_in_seconds);
+      system_.ReassembleFrom(model_.num_joints(), jacobians_a_, jacobians_b_, inverse_masses_,
+                             context_.time_step_in_seconds);
     }
     warmstart::StoppingCriteria criteria;
     criteria.max_num_iterations = 10 * static_cast<int>(rhs_.size()) + 100;

@@ -231,13 +231,41 @@ void ProjectionSystem::Assemble(const std::vector<Matrix6>& jacobians_a,
                                 const std::vector<Matrix6>& jacobians_b,
                                 const std::vector<Matrix6>& inverse_masses,
                                 double time_step_in_seconds) {
+  AssembleFrom(0, jacobians_a, jacobians_b, inverse_masses, time_step_in_seconds);
+  entries_finite_ = BlocksFinite();
+  assembled_version_ = pattern_version_;
+  assembled_h_ = time_step_in_seconds;
+  assembled_inverse_masses_ = &inverse_masses;
+}
+
+void ProjectionSystem::ReassembleFrom(int first_block, const std::vector<Matrix6>& jacobians_a,
+                                      const std::vector<Matrix6>& jacobians_b,
+                                      const std::vector<Matrix6>& inverse_masses,
+                                      double time_step_in_seconds) {
+  // The blocks before first_block keep their values only if the last full assembly was of this
+  // structure, with these masses and this h, and was finite (a non-finite one is redone whole so
+  // that entries_finite_ describes every block).
+  if (assembled_version_ != pattern_version_ || !entries_finite_ ||
+      assembled_h_ != time_step_in_seconds || assembled_inverse_masses_ != &inverse_masses ||
+      first_block <= 0 || first_block > num_blocks()) {
+    Assemble(jacobians_a, jacobians_b, inverse_masses, time_step_in_seconds);
+    return;
+  }
+  AssembleFrom(first_block, jacobians_a, jacobians_b, inverse_masses, time_step_in_seconds);
+  entries_finite_ = BlocksFinite(first_block);
+}
+
+void ProjectionSystem::AssembleFrom(int first_block, const std::vector<Matrix6>& jacobians_a,
+                                    const std::vector<Matrix6>& jacobians_b,
+                                    const std::vector<Matrix6>& inverse_masses,
+                                    double time_step_in_seconds) {
   jacobians_a_ = &jacobians_a;
   jacobians_b_ = &jacobians_b;
   inverse_masses_ = &inverse_masses;
   const double inverse_h2 = 1.0 / (time_step_in_seconds * time_step_in_seconds);
   const int num_blocks = static_cast<int>(blocks_.size());
   Matrix6 weighted;
-  for (int i = 0; i < num_blocks; ++i) {
+  for (int i = first_block; i < num_blocks; ++i) {
     const ConstraintBlock& block = blocks_[i];
     const Vector6 alpha = block.compliance * inverse_h2;
     for (int r = 0; r < block.size; ++r) scaled_compliance_[layout_.block_offsets[i] + r] = alpha[r];
@@ -257,8 +285,10 @@ void ProjectionSystem::Assemble(const std::vector<Matrix6>& jacobians_a,
     // 6-vectors (-Warray-bounds false positives), and the blocks are tiny.
     for (int r = 0; r < block.size; ++r) d(r, r) += alpha[r];
   }
+  // A coupling has i < k: it changes with block k.
   for (size_t c = 0; c < couplings_.size(); ++c) {
     const Coupling& coupling = couplings_[c];
+    if (coupling.k < first_block) continue;
     Matrix6& u = coupling_blocks_[c];
     for (int t = 0; t < coupling.num_shared; ++t) {
       weighted.noalias() = JacobianOf(jacobians_a, jacobians_b, coupling.i,
@@ -279,23 +309,26 @@ void ProjectionSystem::Assemble(const std::vector<Matrix6>& jacobians_a,
       upper_blocks_[couplings_[c].i] = coupling_blocks_[c];
     }
   }
-  // Checked here, once per assembly, rather than by every Solve of the same values.
-  entries_finite_ = BlocksFinite();
   if (form_ == OperatorForm::kMatrixFree) return;
   double* values = matrix_.valuePtr();
   const int* outer = matrix_.outerIndexPtr();
   for (int i = 0; i < num_blocks; ++i) {
     const int size = blocks_[i].size;
+    const bool refilled = i >= first_block;
     for (int r = 0; r < size; ++r) {
       double* row = values + outer[layout_.block_offsets[i] + r];
-      double* diagonal = row + diagonal_position_[i];
-      for (int c = 0; c < size; ++c) diagonal[c] = diagonal_blocks_[i](r, c);
-      for (int p : lower_couplings_[i]) {
-        double* lower = row + coupling_position_in_k_[p];
-        const int size_i = blocks_[couplings_[p].i].size;
-        for (int c = 0; c < size_i; ++c) lower[c] = coupling_blocks_[p](c, r);
+      if (refilled) {
+        double* diagonal = row + diagonal_position_[i];
+        for (int c = 0; c < size; ++c) diagonal[c] = diagonal_blocks_[i](r, c);
+        // Every lower coupling of a refilled block has k = i >= first_block.
+        for (int p : lower_couplings_[i]) {
+          double* lower = row + coupling_position_in_k_[p];
+          const int size_i = blocks_[couplings_[p].i].size;
+          for (int c = 0; c < size_i; ++c) lower[c] = coupling_blocks_[p](c, r);
+        }
       }
       for (int p : upper_couplings_[i]) {
+        if (couplings_[p].k < first_block) continue;
         double* upper = row + coupling_position_in_i_[p];
         const int size_k = blocks_[couplings_[p].k].size;
         for (int c = 0; c < size_k; ++c) upper[c] = coupling_blocks_[p](r, c);
@@ -438,14 +471,15 @@ const warmstart::SparseMatrix* ProjectionSystem::sparse_matrix() const {
 
 bool ProjectionSystem::AllEntriesFinite() const { return entries_finite_; }
 
-bool ProjectionSystem::BlocksFinite() const {
-  for (const Matrix6& block : diagonal_blocks_) {
-    if (!block.allFinite()) return false;
+bool ProjectionSystem::BlocksFinite(int first_block) const {
+  for (size_t i = first_block; i < diagonal_blocks_.size(); ++i) {
+    if (!diagonal_blocks_[i].allFinite()) return false;
   }
-  for (const Matrix6& block : coupling_blocks_) {
-    if (!block.allFinite()) return false;
+  for (size_t c = 0; c < coupling_blocks_.size(); ++c) {
+    if (couplings_[c].k >= first_block && !coupling_blocks_[c].allFinite()) return false;
   }
-  return scaled_compliance_.allFinite();
+  const int first_row = first_block < num_blocks() ? layout_.block_offsets[first_block] : num_rows_;
+  return scaled_compliance_.tail(num_rows_ - first_row).allFinite();
 }
 
 void ProjectionSystem::CorrectionBounds(const warmstart::Vector& multipliers,

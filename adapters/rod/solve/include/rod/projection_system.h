@@ -92,8 +92,17 @@ class ProjectionSystem final : public warmstart::LinearOperator {
   void Assemble(const std::vector<Matrix6>& jacobians_a, const std::vector<Matrix6>& jacobians_b,
                 const std::vector<Matrix6>& inverse_masses, double time_step_in_seconds);
 
+  /// Assemble for the blocks from `first_block` on only (their diagonal blocks, couplings and
+  /// CSR entries): the earlier blocks keep the values of the last Assemble, so their Jacobians
+  /// must not have changed since. For the active-set loop, whose updates change the contact
+  /// blocks (after the joints') and not the joints'. A full Assemble when the structure, the
+  /// masses' vector or h changed since the last one, or it was not finite. Does not allocate.
+  void ReassembleFrom(int first_block, const std::vector<Matrix6>& jacobians_a,
+                      const std::vector<Matrix6>& jacobians_b,
+                      const std::vector<Matrix6>& inverse_masses, double time_step_in_seconds);
+
   /// Replaces block `block`'s compliance (rows 0..size-1) without changing the structure; the
-  /// next Assemble uses it.
+  /// next Assemble (or ReassembleFrom a block up to it) uses it.
   void set_block_compliance(int block, const Vector6& compliance);
 
   int rows() const override { return num_rows_; }
@@ -147,7 +156,11 @@ class ProjectionSystem final : public warmstart::LinearOperator {
   const RodStepContext& context() const { return context_; }
 
  private:
-  bool BlocksFinite() const;
+  // The values of the blocks from first_block on and of their couplings (k >= first_block).
+  bool BlocksFinite(int first_block = 0) const;
+  void AssembleFrom(int first_block, const std::vector<Matrix6>& jacobians_a,
+                    const std::vector<Matrix6>& jacobians_b,
+                    const std::vector<Matrix6>& inverse_masses, double time_step_in_seconds);
   // A coupling S_ik (i < k) through one or two shared segments.
   struct Coupling {
     int i = 0, k = 0;
@@ -174,6 +187,10 @@ class ProjectionSystem final : public warmstart::LinearOperator {
   std::vector<Matrix6> diagonal_blocks_, coupling_blocks_, upper_blocks_;
   Eigen::VectorXd scaled_compliance_;
   bool entries_finite_ = true;  // BlocksFinite() of the last Assemble or SetStructure
+  // What the last full Assemble was of (ReassembleFrom's check): the structure, h, the masses.
+  int assembled_version_ = -1;
+  double assembled_h_ = 0;
+  const std::vector<Matrix6>* assembled_inverse_masses_ = nullptr;
   std::vector<int> block_of_row_;
   warmstart::SparseMatrix matrix_;
   // Where a block's columns start inside a CSR row, relative to the row's first entry (the same

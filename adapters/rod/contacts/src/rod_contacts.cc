@@ -1102,12 +1102,18 @@ double RodContactHandler::MissedContactViolation(const RodModel& model, const Ro
   if (!valid_step_ || !SizesMatch(model, state)) return 0.0;
   const std::vector<Segment>& segments = model.segments();
   const int n = model.num_segments();
+  // Every segment's end points at `state`, once, for the ground, the sweeps and the pairs.
+  missed_end_points_.resize(n);
+  for (int s = 0; s < n; ++s) {
+    SegmentEndPoints(segments[s], state.positions[s], state.orientations[s],
+                     &missed_end_points_[s][0], &missed_end_points_[s][1]);
+  }
   double violation = 0.0;
   if (ground_) {
     for (int s = 0; s < n; ++s) {
       if (segments[s].fixed || ground_candidate_flags_[s] != 0) continue;
-      Vector3 start, end;
-      SegmentEndPoints(segments[s], state.positions[s], state.orientations[s], &start, &end);
+      const Vector3& start = missed_end_points_[s][0];
+      const Vector3& end = missed_end_points_[s][1];
       const double gap = std::min(ground_normal_.dot(start), ground_normal_.dot(end)) -
                          ground_->height - segments[s].radius;
       violation = std::max(violation, -gap / segments[s].length);
@@ -1118,8 +1124,8 @@ double RodContactHandler::MissedContactViolation(const RodModel& model, const Ro
     missed_input_.groups.resize(n);
     missed_input_.fixed.resize(n);
     for (int s = 0; s < n; ++s) {
-      Vector3 start, end;
-      SegmentEndPoints(segments[s], state.positions[s], state.orientations[s], &start, &end);
+      const Vector3& start = missed_end_points_[s][0];
+      const Vector3& end = missed_end_points_[s][1];
       missed_input_.boxes[s] = SweptCapsuleAabb(start, end, start, end, segments[s].radius);
       missed_input_.groups[s] = segments[s].rod;
       missed_input_.fixed[s] = segments[s].fixed ? 1 : 0;
@@ -1136,8 +1142,8 @@ double RodContactHandler::MissedContactViolation(const RodModel& model, const Ro
         const int s = pair[k];
         SegmentEndPoints(segments[s], old_positions_[s], old_orientations_[s], &sweep[k].begin[0],
                          &sweep[k].begin[1]);
-        SegmentEndPoints(segments[s], state.positions[s], state.orientations[s], &sweep[k].end[0],
-                         &sweep[k].end[1]);
+        sweep[k].end[0] = missed_end_points_[s][0];
+        sweep[k].end[1] = missed_end_points_[s][1];
       }
       if (!SweptCapsuleAabb(sweep[0].begin[0], sweep[0].begin[1], sweep[0].end[0], sweep[0].end[1],
                             0.0)
@@ -1159,10 +1165,10 @@ double RodContactHandler::MissedContactViolation(const RodModel& model, const Ro
       if (TouchingAtRest(model, pair.first, pair.second)) continue;
       const Segment& a = segments[pair.first];
       const Segment& b = segments[pair.second];
-      Vector3 a0, a1, b0, b1;
-      SegmentEndPoints(a, state.positions[pair.first], state.orientations[pair.first], &a0, &a1);
-      SegmentEndPoints(b, state.positions[pair.second], state.orientations[pair.second], &b0, &b1);
-      const double distance = std::sqrt(ClosestPointsBetweenSegments(a0, a1, b0, b1).distance_squared);
+      const auto& ends_a = missed_end_points_[pair.first];
+      const auto& ends_b = missed_end_points_[pair.second];
+      const double distance = std::sqrt(
+          ClosestPointsBetweenSegments(ends_a[0], ends_a[1], ends_b[0], ends_b[1]).distance_squared);
       violation = std::max(violation, (a.radius + b.radius - distance) / std::min(a.length, b.length));
     }
   }

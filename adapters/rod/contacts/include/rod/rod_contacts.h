@@ -66,6 +66,7 @@
 //   jitter). Rod-rod contacts are inelastic (scenes have no restitution key for them).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -305,6 +306,7 @@ class RodContactHandler : public ContactHandler {
   bool coupled_ = false;  // SetCoupledContacts
   BroadPhaseInput broad_phase_input_;
   std::vector<CandidatePair> pairs_;
+  std::vector<std::array<Vector3, 2>> missed_end_points_;  // MissedContactViolation's, per segment
   BroadPhaseInput missed_input_;             // MissedContactViolation's boxes at the iterate
   std::vector<CandidatePair> missed_pairs_;  // and the pairs they give
   SpatialHash spatial_hash_;

@@ -6,13 +6,14 @@
 // the whole page.
 // URL hash parameters (for links, reproducible pictures and the tests): frame=N|last, field=NAME,
 // canvas=WxH (a fixed size of each viewport in CSS px), camera=x,y,z,tx,ty,tz (position and
-// target), selftest=1, measure=1 (time ten frames of playback into the report).
+// target), draw=auto|tubes|lines (how segments are drawn, rods.js), selftest=1, measure=1 (time
+// ten frames of playback into the report).
 import { problems } from './errors.js';
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import css from './viewer.css';
 import { readMeta, RunData, FIELDS, fieldValues } from './data.js';
-import { RodScene, ROD_COLOURS, sceneBox, upDirection } from './rods.js';
+import { DRAW_MODES, MANY_SEGMENTS, RodScene, ROD_COLOURS, resolveDrawMode, sceneBox, upDirection } from './rods.js';
 import { buildCharts, RUN_COLOURS } from './charts.js';
 import { runSelfTest, writeReport } from './selftest.js';
 
@@ -38,8 +39,9 @@ function viridis(t, colour) {
 }
 
 export class Viewer {
-  // `size`: null to fill the window, or {width, height} of each viewport in CSS px.
-  constructor(meta, size = null) {
+  // `size`: null to fill the window, or {width, height} of each viewport in CSS px; `drawMode`:
+  // one of DRAW_MODES.
+  constructor(meta, size = null, drawMode = 'auto') {
     this.meta = meta;
     this.times = meta.frame_times;
     this.numFrames = this.times.length;
@@ -54,10 +56,11 @@ export class Viewer {
     this.fixedSize = size;
     this.buildPage();
     // Multisampling costs more than it shows when the rods are many and thin.
-    this.renderer = new THREE.WebGLRenderer({ antialias: meta.num_segments <= 5000 });
+    this.renderer = new THREE.WebGLRenderer({ antialias: meta.num_segments <= MANY_SEGMENTS });
     this.renderer.setPixelRatio(window.devicePixelRatio || 1);
     this.holder.appendChild(this.renderer.domElement);
-    this.scenes = this.runs.map((data) => new RodScene(meta, data));
+    this.scenes = this.runs.map((data) => new RodScene(meta, data, drawMode));
+    this.showDrawMode(drawMode);
     timing.built = performance.now();
     this.camera = new THREE.PerspectiveCamera(FIELD_OF_VIEW, 1, 1e-3, 1e3);
     this.camera.up.copy(upDirection(meta));
@@ -132,8 +135,14 @@ export class Viewer {
     this.axes.setAttribute('width', 64);
     this.axes.setAttribute('height', 64);
     this.scaleText = html('div', { id: 'ws-scale', class: 'ws-sub' });
+    const automatic = resolveDrawMode('auto', meta.num_segments);
+    this.drawSelect = html('select', { id: 'ws-draw', title: `automatic: lines above ${MANY_SEGMENTS} segments, else tubes` },
+      ...DRAW_MODES.map((mode) => html('option', { value: mode, text: mode === 'auto' ? `automatic (${automatic})` : mode })));
+    this.drawSelect.addEventListener('change', () => this.setDrawMode(this.drawSelect.value));
+    this.drawnText = html('span', { id: 'ws-drawn', class: 'ws-sub' });
     const hasContacts = runs.some((r) => r.contacts);
-    sidebar.append(this.axes, html('div', { class: 'ws-row' }, 'colour by', this.fieldSelect), this.colourBar,
+    sidebar.append(this.axes, html('div', { class: 'ws-row' }, 'draw rods as', this.drawSelect, this.drawnText),
+      html('div', { class: 'ws-row' }, 'colour by', this.fieldSelect), this.colourBar,
       html('div', { class: 'ws-row' }, contacts, html('label', { for: 'ws-contacts',
         text: hasContacts ? 'active contacts (red beads)' : 'active contacts (none in this scene)' })),
       html('div', { class: 'ws-sub', text: 'dark boxes: fixed segments; dark stripes: the segments\' local +x and -x axes (twist)' }),
@@ -161,6 +170,19 @@ export class Viewer {
     this.charts = buildCharts(charts, runs);
     sidebar.append(html('div', { class: 'ws-help', text: 'Drag: orbit. Right-drag or shift-drag: pan. Wheel: zoom. ' +
       'Space: play/pause. Left/right arrows: previous/next frame.' }));
+  }
+
+  // Tubes or lines (one of DRAW_MODES), for every run.
+  setDrawMode(mode) {
+    this.scenes.forEach((scene) => scene.setDrawMode(mode));
+    this.showDrawMode(mode);
+    this.dirty = true;
+  }
+
+  showDrawMode(mode) {
+    const shape = this.scenes[0].segmentShape;
+    this.drawSelect.value = mode;
+    this.drawnText.textContent = shape === 'line' ? 'lines: 1 px, no radius or twist' : `${shape}s`;
   }
 
   resize() {
@@ -375,7 +397,9 @@ function start() {
   let viewer = null;
   try {
     const size = /^(\d+)x(\d+)$/.exec(hash.get('canvas') || '');
-    viewer = new Viewer(readMeta(), size ? { width: Number(size[1]), height: Number(size[2]) } : null);
+    const draw = hash.get('draw');
+    viewer = new Viewer(readMeta(), size ? { width: Number(size[1]), height: Number(size[2]) } : null,
+                        DRAW_MODES.includes(draw) ? draw : 'auto');
     const camera = (hash.get('camera') || '').split(',').map(Number);
     if (camera.length === 6 && camera.every(Number.isFinite)) viewer.setCamera(camera.slice(0, 3), camera.slice(3));
   } catch (error) {

@@ -1,7 +1,8 @@
 // One run as a three.js scene: every segment a capsule of the rod's radius and segment length,
 // placed by its centre and orientation (local z = tangent) with two dark stripes along its local
-// +x and -x axes, so that twist shows from every side; boxes around fixed segments, red beads at active contacts, and the
-// ground plane with a grid (or, without a ground, a reference grid below the rods).
+// +x and -x axes, so that twist shows from every side; or, for large scenes, every segment a line
+// (see DRAW_MODES); boxes around fixed segments, red beads at active contacts, and the ground
+// plane with a grid (or, without a ground, a reference grid below the rods).
 import * as THREE from 'three';
 
 export const ROD_COLOURS = ['#d9622b', '#2f7fd8', '#2ea86b', '#a04fd0', '#c9a227', '#d8437f',
@@ -13,10 +14,20 @@ const FIXED_COLOUR = '#303030';
 const STRIPE_BRIGHTNESS = 0.3;  // the stripe's colour relative to the rod's
 const STRIPE_HALF_WIDTH = Math.PI / 9;  // rad, around the local +x and -x axes
 
-// Above this many segments, a segment is a few pixels on screen: each is drawn as an open
-// hexagonal prism (24 vertices) with cheaper lighting instead of a capsule (about 1,000), since
-// drawing is what playback of a large scene costs.
-const MANY_SEGMENTS = 5000;
+// Above this many segments, a segment is a few pixels on screen: as a tube, each is drawn as an
+// open hexagonal prism (24 vertices) with cheaper lighting instead of a capsule (about 1,000), and
+// the automatic draw mode is lines, since drawing is what playback of a large scene costs (in
+// software WebGL a prism frame of 20,000 segments takes most of a second; docs/viewer.md).
+export const MANY_SEGMENTS = 5000;
+
+// How the segments are drawn: 'tubes' (capsules, or prisms above MANY_SEGMENTS), 'lines' (each
+// segment a 1 px line from joint to joint, in its colour, unlit: no radius and no twist shown, a
+// few vertices per segment) or 'auto' (lines above MANY_SEGMENTS, else tubes).
+export const DRAW_MODES = ['auto', 'tubes', 'lines'];
+export function resolveDrawMode(mode, numSegments) {
+  if (mode !== 'auto') return mode;
+  return numSegments > MANY_SEGMENTS ? 'lines' : 'tubes';
+}
 
 // An open hexagonal prism along z of the given radius and length: a face centred on +x and one
 // on -x drawn dark (the stripes), normals pointing away from the axis so that it shades round.
@@ -97,8 +108,18 @@ function writeRigidMatrix(array, offset, p, q, s) {
   array[offset + 12] = p[3 * s]; array[offset + 13] = p[3 * s + 1]; array[offset + 14] = p[3 * s + 2]; array[offset + 15] = 1;
 }
 
+// The tangent (local z axis) of segment s from its quaternion x, y, z, w in q, times `scale`,
+// into out[0..2]: the third column of writeRigidMatrix's rotation.
+function writeTangent(out, q, s, scale) {
+  const x = q[4 * s], y = q[4 * s + 1], z = q[4 * s + 2], w = q[4 * s + 3];
+  out[0] = 2 * (x * z + w * y) * scale;
+  out[1] = 2 * (y * z - w * x) * scale;
+  out[2] = (1 - 2 * (x * x + y * y)) * scale;
+}
+
 export class RodScene {
-  constructor(meta, data) {
+  // `drawMode`: one of DRAW_MODES.
+  constructor(meta, data, drawMode = 'auto') {
     this.meta = meta;
     this.data = data;
     this.scene = new THREE.Scene();
@@ -109,7 +130,7 @@ export class RodScene {
     this.scene.add(sun);
 
     const many = meta.num_segments > MANY_SEGMENTS;
-    this.segmentShape = many ? 'prism' : 'capsule';
+    this.tubeShape = many ? 'prism' : 'capsule';
     const material = many ? new THREE.MeshLambertMaterial({ vertexColors: true, side: THREE.DoubleSide })
                           : new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.55, metalness: 0 });
     // One instanced mesh, so one draw call, per shape: the segments of all rods of one radius and
@@ -120,15 +141,33 @@ export class RodScene {
       if (!shapes.has(key)) shapes.set(key, { rod, segments: [] });
       for (let i = 0; i < rod.segments; ++i) shapes.get(key).segments.push(rod.first_segment + i);
     });
+    this.tubes = new THREE.Group();
+    this.scene.add(this.tubes);
     this.segmentMeshes = [...shapes.values()].map(({ rod, segments }) => {
       const mesh = new THREE.InstancedMesh(stripedSegment(rod.radius, rod.length / rod.segments, many),
                                            material, segments.length);
       mesh.frustumCulled = false;  // instances move every frame; their bounds are not tracked
       mesh.instanceMatrix.setUsage(THREE.DynamicDrawUsage);
       mesh.setColorAt(0, new THREE.Color());  // creates the per-instance colour buffer
-      this.scene.add(mesh);
+      this.tubes.add(mesh);
       return { mesh, segments: Int32Array.from(segments) };
     });
+
+    // The same segments as lines, all rods in one draw call: segment s is vertices 2s and 2s + 1,
+    // its two ends at half the rest segment length along the tangent (the joints when nothing
+    // stretches, as the tubes are drawn), both in the segment's colour.
+    this.halfLengths = new Float32Array(meta.num_segments);
+    meta.rods.forEach((rod) => this.halfLengths.fill(rod.length / rod.segments / 2, rod.first_segment,
+                                                     rod.first_segment + rod.segments));
+    const lineGeometry = new THREE.BufferGeometry();
+    lineGeometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(6 * meta.num_segments), 3)
+      .setUsage(THREE.DynamicDrawUsage));
+    lineGeometry.setAttribute('color', new THREE.BufferAttribute(new Float32Array(6 * meta.num_segments), 3)
+      .setUsage(THREE.DynamicDrawUsage));
+    this.lines = new THREE.LineSegments(lineGeometry, new THREE.LineBasicMaterial({ vertexColors: true }));
+    this.lines.frustumCulled = false;  // the vertices move every frame; their bounds are not tracked
+    this.scene.add(this.lines);
+    this.tangent = new Float32Array(3);
 
     // Fixed segments: a dark box around each.
     this.fixed = [];
@@ -155,6 +194,21 @@ export class RodScene {
     this.positions = new Float32Array(3 * meta.num_segments);
     this.orientations = new Float32Array(4 * meta.num_segments);
     this.frame = -1;
+    this.setDrawMode(drawMode);
+  }
+
+  // Shows the tubes or the lines (`mode` one of DRAW_MODES); only the shown ones are placed each
+  // frame, so the others are placed again here. segmentShape says what is drawn: 'capsule',
+  // 'prism' or 'line'.
+  setDrawMode(mode) {
+    const lines = resolveDrawMode(mode, this.meta.num_segments) === 'lines';
+    this.drawMode = mode;
+    this.segmentShape = lines ? 'line' : this.tubeShape;
+    this.lines.visible = lines;
+    this.tubes.visible = !lines;
+    const frame = this.frame;
+    this.frame = -1;
+    if (frame >= 0) this.setFrame(frame);
   }
 
   // The ground (a plane with a grid) or, without one, a faint reference grid under the rods.
@@ -198,10 +252,22 @@ export class RodScene {
     this.frame = frame;
     const p = this.data.positions(frame, this.positions), q = this.data.orientations(frame, this.orientations);
     const matrix = new THREE.Matrix4(), quaternion = new THREE.Quaternion(), position = new THREE.Vector3();
-    for (const { mesh, segments } of this.segmentMeshes) {
-      const array = mesh.instanceMatrix.array;
-      for (let i = 0; i < segments.length; ++i) writeRigidMatrix(array, 16 * i, p, q, segments[i]);
-      mesh.instanceMatrix.needsUpdate = true;
+    if (this.lines.visible) {
+      const attribute = this.lines.geometry.getAttribute('position'), array = attribute.array, t = this.tangent;
+      for (let s = 0; s < this.meta.num_segments; ++s) {
+        writeTangent(t, q, s, this.halfLengths[s]);
+        for (let k = 0; k < 3; ++k) {
+          array[6 * s + k] = p[3 * s + k] - t[k];
+          array[6 * s + 3 + k] = p[3 * s + k] + t[k];
+        }
+      }
+      attribute.needsUpdate = true;
+    } else {
+      for (const { mesh, segments } of this.segmentMeshes) {
+        const array = mesh.instanceMatrix.array;
+        for (let i = 0; i < segments.length; ++i) writeRigidMatrix(array, 16 * i, p, q, segments[i]);
+        mesh.instanceMatrix.needsUpdate = true;
+      }
     }
     this.fixed.forEach(({ rod, segment }, k) => {
       const r = this.meta.rods[rod], l = r.length / r.segments;
@@ -249,6 +315,20 @@ export class RodScene {
       }
       mesh.instanceColor.needsUpdate = true;
     }
+    const attribute = this.lines.geometry.getAttribute('color'), array = attribute.array;
+    for (let s = 0; s < this.meta.num_segments; ++s) {
+      for (let k = 0; k < 3; ++k) array[6 * s + k] = array[6 * s + 3 + k] = colours[3 * s + k];  // both ends
+    }
+    attribute.needsUpdate = true;
+  }
+
+  // What the tests read back: the placement and the colours of what is drawn.
+  drawnPlacement() {
+    return this.lines.visible ? this.lines.geometry.getAttribute('position').array : this.segmentMeshes[0].mesh.instanceMatrix.array;
+  }
+
+  drawnColours() {
+    return this.lines.visible ? this.lines.geometry.getAttribute('color').array : this.segmentMeshes[0].mesh.instanceColor.array;
   }
 
   activeContacts() {

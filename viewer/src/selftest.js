@@ -1,6 +1,6 @@
 // Page-side hooks for the tests (tests/viewer): a report of the page's state (camera, viewports,
 // timings, problems) in <pre id="ws-report">, and with #selftest=1 checks that use the controls
-// as a person would (slider, play, speed, colouring, reset view) in <pre id="ws-selftest">.
+// as a person would (slider, play, speed, colouring, draw mode, reset view) in <pre id="ws-selftest">.
 // Both are hidden; headless Chromium's --dump-dom returns them.
 import { FIELDS } from './data.js';
 import { formatValue } from './charts.js';
@@ -31,13 +31,14 @@ export function writeReport(viewer, timing, problems) {
     report.activeContacts = viewer.scenes.map((s) => s.activeContacts());
     report.gridStep = viewer.scenes[0].gridStep;
     report.segmentShape = viewer.scenes[0].segmentShape;
+    report.drawMode = viewer.scenes[0].drawMode;
     report.groundHeight = viewer.scenes[0].groundHeight;
   }
   writeJson('ws-report', report);
 }
 
 function matrices(viewer) {
-  return Array.from(viewer.scenes[0].segmentMeshes[0].mesh.instanceMatrix.array);
+  return Array.from(viewer.scenes[0].drawnPlacement());
 }
 
 function same(a, b) {
@@ -97,11 +98,26 @@ export function runSelfTest(viewer) {
   for (const field of Object.keys(FIELDS)) {
     viewer.fieldSelect.value = field;
     viewer.fieldSelect.dispatchEvent(new Event('change'));
-    const colours = Array.from(viewer.scenes[0].segmentMeshes[0].mesh.instanceColor.array);
+    const colours = Array.from(viewer.scenes[0].drawnColours());
     check(`colouring by ${field} gives colours`, viewer.field === field && colours.every((c) => Number.isFinite(c) && c >= 0 && c <= 1));
     if (!FIELDS[field].categorical) ranges[field] = viewer.range(field);
   }
   viewer.setField(startField);
+
+  // The draw control switches every run between tubes and lines; back in the first mode, the
+  // rods are placed as before.
+  const startMode = viewer.drawSelect.value, startPlacement = matrices(viewer);
+  const choose = (mode) => {
+    viewer.drawSelect.value = mode;
+    viewer.drawSelect.dispatchEvent(new Event('change'));
+  };
+  for (const [mode, shape] of [['tubes', viewer.scenes[0].tubeShape], ['lines', 'line']]) {
+    choose(mode);
+    check(`drawing as ${mode} draws ${shape}s`, viewer.scenes.every((scene) => scene.segmentShape === shape),
+          viewer.scenes.map((scene) => scene.segmentShape).join(', '));
+  }
+  choose(startMode);
+  check('the draw control returns to the first placement', same(matrices(viewer), startPlacement));
 
   // Reset view brings an orbited camera back.
   const home = viewer.camera.position.clone();

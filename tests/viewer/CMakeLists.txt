@@ -1,6 +1,6 @@
 # The viewer (docs/viewer.md): pages loaded in headless Chromium (check_viewer_page.mjs: a single
-# rod, a contact scene, two runs side by side), rodsim view refusing bad input, and the plot
-# plane flag. Tests that need the viewer or Chromium are skipped with the reason when missing.
+# rod, a contact scene, two runs side by side, 5,100 segments as lines and as prisms), rodsim view
+# refusing bad input, and the plot plane flag. Tests that need the viewer or Chromium are skipped with the reason when missing.
 if(NOT TARGET rodsim)
   return()
 endif()
@@ -9,7 +9,7 @@ set(data ${CMAKE_CURRENT_SOURCE_DIR}/data)
 
 # In the browser: one test per kind of page, never two Chromiums at once.
 foreach(pair "ASingleRod;single" "AContactScene;contact" "TwoRunsSideBySide;side_by_side"
-             "FiveThousandSegmentsAsPrisms;many")
+             "FiveThousandSegmentsAsLinesOrAsPrisms;many")
   list(GET pair 0 name)
   list(GET pair 1 case)
   set(test ViewerInChromiumShows.${name})

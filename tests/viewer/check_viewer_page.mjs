@@ -1,7 +1,8 @@
 // Loads a page written by `rodsim view` in headless Chromium and checks it as a person would see
 // it: no console errors, nothing fetched, the canvas drawn with the rods' pixels where their
 // projected positions say (first and last frame, and not where they were in the other frame),
-// the slider, play and colouring working (the page's #selftest), the overlay showing the
+// the slider, play, colouring and draw mode working (the page's #selftest), a large page drawn
+// as lines by default and as prisms on request (#draw=tubes), the overlay showing the
 // summary's numbers, contacts and side-by-side differences matching what this script computes
 // from the trajectory files itself.
 // Usage: node check_viewer_page.mjs --case single|contact|side_by_side|many --rodsim BIN
@@ -22,6 +23,11 @@ const kWindow = 3;
 // Segments whose projected centre must find a rod pixel nearby; the rest may be hidden behind
 // other rods or markers (contact beads, fixed-segment boxes).
 const kMinHitFraction = 0.9;
+// Lines (rods.js, large scenes) are unlit, 1 px and not antialiased: coloured by rod, a line's
+// pixels have its rod's colour (ROD_COLOURS, which the page reports) up to rounding in the
+// conversion to sRGB, so the pixel near a segment's centre must be of its own rod's colour, not
+// merely saturated (a neighbour's line within the window would pass that).
+const kLineColourTolerance = 8;  // per 8-bit channel
 // A point counts as "away from the rods" when it is this many pixels farther than the rod's
 // projected radius from the projected centre line of every rod of the shown frame.
 const kClearance = 5;
@@ -114,12 +120,15 @@ function rodPixel(png, x, y) {
   return Math.max(r, g, b) - Math.min(r, g, b) >= kRodChroma;
 }
 
-function rodNear(png, x, y, radius, viewport) {
+// Whether a rod pixel lies within `radius` px of (x, y) in the viewport; with `colour` ([r, g, b],
+// 8-bit sRGB), a pixel of that colour.
+function rodNear(png, x, y, radius, viewport, colour = null) {
   for (let dy = -radius; dy <= radius; ++dy) {
     for (let dx = -radius; dx <= radius; ++dx) {
       const px = Math.round(x) + dx, py = Math.round(y) + dy;
       if (px < viewport.x || py < viewport.y || px >= viewport.x + viewport.width || py >= viewport.y + viewport.height) continue;
-      if (rodPixel(png, px, py)) return true;
+      if (colour ? png.rgb(px, py).every((v, k) => Math.abs(v - colour[k]) <= kLineColourTolerance)
+                 : rodPixel(png, px, py)) return true;
     }
   }
   return false;
@@ -176,16 +185,21 @@ function projectedCentres(trajectory, frame, project) {
   });
 }
 
-// Rod pixels at the projected centres of `frame` (all but fixed segments), none at points of the
-// `other` frame that are clear of every rod of `frame`.
+// Rod pixels at the projected centres of `frame` (all but fixed segments; drawn as lines, of
+// the segment's rod's colour), none at points of the `other` frame that are clear of every rod
+// of `frame`.
 function checkPixels(name, shot, trajectory, frame, other, runIndex) {
   const viewport = shot.report.viewports[runIndex], project = projector(shot.report.camera, viewport);
   const shown = projectedCentres(trajectory, frame, project);
   const visible = shown.filter((c) => !c.fixed && c.x >= viewport.x && c.x < viewport.x + viewport.width &&
                                       c.y >= viewport.y && c.y < viewport.y + viewport.height);
-  const hits = visible.filter((c) => rodNear(shot.png, c.x, c.y, kWindow, viewport)).length;
+  const lines = shot.report.segmentShape === 'line' && shot.report.field === 'rod';
+  const palette = shot.report.rodColours.map((hex) => [1, 3, 5].map((i) => parseInt(hex.slice(i, i + 2), 16)));
+  const hits = visible.filter((c) => rodNear(shot.png, c.x, c.y, kWindow, viewport,
+                                             lines ? palette[c.rod % palette.length] : null)).length;
   expect(visible.length > 0 && hits >= kMinHitFraction * visible.length,
-         `${name}: rod pixels at ${hits} of ${visible.length} projected segment centres (need ${kMinHitFraction})`);
+         `${name}: ${lines ? 'pixels of the rod\'s colour' : 'rod pixels'} at ${hits} of ${visible.length} ` +
+         `projected segment centres (need ${kMinHitFraction})`);
   const clear = projectedCentres(trajectory, other, project).filter((q) =>
     q.x >= viewport.x + 2 && q.x < viewport.x + viewport.width - 2 && q.y >= viewport.y + 2 &&
     q.y < viewport.y + viewport.height - 2 && clearOfRods(q, shown));
@@ -195,16 +209,27 @@ function checkPixels(name, shot, trajectory, frame, other, runIndex) {
          `(need >= ${kMinClearPoints}; ${wrong.length} wrong)`);
 }
 
-function checkNotBlank(name, shot) {
-  const v = shot.report.viewports[0], colours = new Set();
+// Lit tubes shade into many colours; unlit lines without antialiasing have only their rods'
+// colours, so there every colour of the palette that a rod has must be sampled instead.
+function checkNotBlank(name, shot, numRods) {
+  const v = shot.report.viewports[0], colours = new Set(), rodColours = new Set();
+  const palette = shot.report.rodColours.map((hex) => [1, 3, 5].map((i) => parseInt(hex.slice(i, i + 2), 16)));
   let rod = 0;
   for (let y = v.y; y < v.y + v.height; y += 2) {
     for (let x = v.x; x < v.x + v.width; x += 2) {
-      colours.add(shot.png.rgb(x, y).join(','));
-      if (rodPixel(shot.png, x, y)) ++rod;
+      const rgb = shot.png.rgb(x, y);
+      colours.add(rgb.join(','));
+      if (!rodPixel(shot.png, x, y)) continue;
+      ++rod;
+      const k = palette.findIndex((c) => c.every((value, i) => Math.abs(value - rgb[i]) <= kLineColourTolerance));
+      if (k >= 0) rodColours.add(k);
     }
   }
-  expect(colours.size > 50 && rod > 20, `${name}: the canvas is drawn (${colours.size} colours, ${rod} rod pixels sampled)`);
+  const lines = shot.report.segmentShape === 'line' && shot.report.field === 'rod';
+  const wanted = Math.min(numRods, palette.length);
+  expect((lines ? rodColours.size >= wanted : colours.size > 50) && rod > 20,
+         `${name}: the canvas is drawn (${colours.size} colours, ${rod} rod pixels sampled` +
+         `${lines ? `, ${rodColours.size} of the ${wanted} rod colours` : ''})`);
 }
 
 function checkPage(name, shot) {
@@ -260,7 +285,8 @@ function main() {
     contact: [['helix_on_ground.json', ['--steps', '60']]],
     side_by_side: [['bending_rod.json', ['--steps', '40']],
                    ['bending_rod.json', ['--steps', '40', '--model', join(source, 'models', 'bending.json')]]],
-    // Above 5,000 segments the viewer draws prisms instead of capsules (viewer/src/rods.js).
+    // Above 5,000 segments the viewer draws lines, or prisms instead of capsules as tubes
+    // (viewer/src/rods.js): the last frame is checked in both.
     many: [[join(source, 'tests', 'viewer', 'data', 'many_segments.json'), ['--steps', '20']]],
   }[name];
   const trajectories = [], summaries = [];
@@ -290,13 +316,19 @@ function main() {
   const firstOk = checkPage('first frame', first), finalOk = checkPage('last frame', final);
   if (!firstOk || !finalOk) return;
   expect(first.report.frame === 0 && final.report.frame === last, `the hash selects the frame (0 and ${last})`);
-  const shape = name === 'many' ? 'prism' : 'capsule';
+  const shape = name === 'many' ? 'line' : 'capsule';
   expect(final.report.segmentShape === shape, `segments are drawn as ${final.report.segmentShape}s (${shape}s expected)`);
+  const tubes = name === 'many' ? load(chromium, page, `frame=last&canvas=${w}x${hgt}&draw=tubes`, join(out, 'last_tubes.png')) : null;
+  if (tubes && checkPage('last frame as tubes', tubes)) {
+    expect(tubes.report.segmentShape === 'prism', `#draw=tubes: segments are drawn as ${tubes.report.segmentShape}s (prisms expected)`);
+    checkNotBlank('last frame as tubes', tubes, trajectory[0].rods.length);
+    checkPixels('last frame as tubes, run 0', tubes, trajectory[0], last, 0, 0);
+  }
   for (const c of first.selftest ? first.selftest.checks : [{ name: 'the self-test ran', ok: false }]) {
     expect(c.ok, `self-test: ${c.name}${c.detail ? ` (${c.detail})` : ''}`);
   }
-  checkNotBlank('first frame', first);
-  checkNotBlank('last frame', final);
+  checkNotBlank('first frame', first, trajectory[0].rods.length);
+  checkNotBlank('last frame', final, trajectory[0].rods.length);
   trajectory.forEach((t, k) => {
     checkPixels(`first frame, run ${k}`, first, t, 0, last, k);
     checkPixels(`last frame, run ${k}`, final, t, last, 0, k);

@@ -4,6 +4,7 @@
 // Both are hidden; headless Chromium's --dump-dom returns them.
 import { FIELDS } from './data.js';
 import { formatValue } from './charts.js';
+import { ROD_COLOURS } from './rods.js';
 
 function writeJson(id, value) {
   let pre = document.getElementById(id);
@@ -32,6 +33,7 @@ export function writeReport(viewer, timing, problems) {
     report.gridStep = viewer.scenes[0].gridStep;
     report.segmentShape = viewer.scenes[0].segmentShape;
     report.drawMode = viewer.scenes[0].drawMode;
+    report.rodColours = ROD_COLOURS;
     report.groundHeight = viewer.scenes[0].groundHeight;
   }
   writeJson('ws-report', report);

@@ -285,7 +285,7 @@ function main() {
     contact: [['helix_on_ground.json', ['--steps', '60']]],
     side_by_side: [['bending_rod.json', ['--steps', '40']],
                    ['bending_rod.json', ['--steps', '40', '--model', join(source, 'models', 'bending.json')]]],
-    // Above 5,000 segments the viewer draws lines, or prisms instead of capsules as tubes
+    // Above 2,000 segments the viewer draws lines, or prisms instead of capsules as tubes
     // (viewer/src/rods.js): the last frame is checked in both.
     many: [[join(source, 'tests', 'viewer', 'data', 'many_segments.json'), ['--steps', '20']]],
   }[name];

@@ -14,11 +14,13 @@ const FIXED_COLOUR = '#303030';
 const STRIPE_BRIGHTNESS = 0.3;  // the stripe's colour relative to the rod's
 const STRIPE_HALF_WIDTH = Math.PI / 9;  // rad, around the local +x and -x axes
 
-// Above this many segments, a segment is a few pixels on screen: as a tube, each is drawn as an
-// open hexagonal prism (24 vertices) with cheaper lighting instead of a capsule (about 1,000), and
-// the automatic draw mode is lines, since drawing is what playback of a large scene costs (in
-// software WebGL a prism frame of 20,000 segments takes most of a second; docs/viewer.md).
-export const MANY_SEGMENTS = 5000;
+// Above this many segments, drawing is what playback costs: the automatic draw mode is lines,
+// and as a tube each segment is an open hexagonal prism (24 vertices) with cheaper lighting and
+// no multisampling instead of a capsule (about 1,000 vertices). Chosen from measure_load.mjs in
+// software WebGL (docs/viewer.md): capsules take about 0.45 ms per segment and frame (0.9 s per
+// frame at 2,000), prisms 0.1 to 0.4 s and lines under 0.1 s per frame at 2,500 to 20,000
+// segments; the shipped scenes up to the tree's 1,008 segments keep their tubes.
+export const MANY_SEGMENTS = 2000;
 
 // How the segments are drawn: 'tubes' (capsules, or prisms above MANY_SEGMENTS), 'lines' (each
 // segment a 1 px line from joint to joint, in its colour, unlit: no radius and no twist shown, a

@@ -140,12 +140,13 @@ export class Viewer {
       ...DRAW_MODES.map((mode) => html('option', { value: mode, text: mode === 'auto' ? `automatic (${automatic})` : mode })));
     this.drawSelect.addEventListener('change', () => this.setDrawMode(this.drawSelect.value));
     this.drawnText = html('span', { id: 'ws-drawn', class: 'ws-sub' });
+    this.legendText = html('div', { class: 'ws-sub' });
     const hasContacts = runs.some((r) => r.contacts);
-    sidebar.append(this.axes, html('div', { class: 'ws-row' }, 'draw rods as', this.drawSelect, this.drawnText),
+    sidebar.append(this.axes, html('div', { class: 'ws-row' }, 'draw as', this.drawSelect, this.drawnText),
       html('div', { class: 'ws-row' }, 'colour by', this.fieldSelect), this.colourBar,
       html('div', { class: 'ws-row' }, contacts, html('label', { for: 'ws-contacts',
         text: hasContacts ? 'active contacts (red beads)' : 'active contacts (none in this scene)' })),
-      html('div', { class: 'ws-sub', text: 'dark boxes: fixed segments; dark stripes: the segments\' local +x and -x axes (twist)' }),
+      this.legendText,
       this.scaleText);
 
     // Differences between runs, from positions of double precision (view.cc).
@@ -183,6 +184,8 @@ export class Viewer {
     const shape = this.scenes[0].segmentShape;
     this.drawSelect.value = mode;
     this.drawnText.textContent = shape === 'line' ? 'lines: 1 px, no radius or twist' : `${shape}s`;
+    this.legendText.textContent = shape === 'line' ? 'dark boxes: fixed segments'
+      : 'dark boxes: fixed segments; dark stripes: the segments\' local +x and -x axes (twist)';
   }
 
   resize() {

@@ -39,6 +39,9 @@ const char* const kGenerateUsage = R"(usage: rodsim generate --scenario bending_
                      projection_correction (dlambda minus the projection(4) guess) or rhs_scaled
                      (rod-relative positions, b / max|b| as edge inputs, dlambda / max|b|);
                      rod/rod_graph.h
+  --residual-input   with any --encoding, also feed per joint the base guess's residual
+                     D_j^-1 (b - S x_base)_j (D_j the joint's 6x6 diagonal block of S; x_base the
+                     target's base guess, zero without one) as six more edge inputs
   --system-blocks    also store each sample's projection matrix S (for --loss energy in train)
   --cg-tolerances L  drive trajectory t by Jacobi-CG at tolerance L[t % |L|] (e.g. 1e-2,1e-4,1e-6)
                      instead of the direct solver, so the states and previous multipliers are
@@ -137,7 +140,7 @@ int Generate(int argc, char** argv) {
   auto flags = ParseFlags(argc, argv, 2,
                           {"--scenario", "--out", "--trajectories", "--steps", "--seed", "--threads",
                            "--encoding", "--cg-tolerances"},
-                          {"--quiet", "--system-blocks"});
+                          {"--quiet", "--system-blocks", "--residual-input"});
   if (!flags.count("--scenario")) {
     throw UsageError("--scenario bending_rod|helix|tree|net is required");
   }
@@ -172,6 +175,7 @@ int Generate(int argc, char** argv) {
                        "' is not one of paper, correction, projection_correction, rhs_scaled");
     }
   }
+  options.encoding.residual_input = flags.count("--residual-input") > 0;
   options.record_system_blocks = flags.count("--system-blocks") > 0;
   if (flags.count("--cg-tolerances")) {
     std::stringstream list(flags["--cg-tolerances"]);

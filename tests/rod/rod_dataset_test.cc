@@ -13,6 +13,8 @@
 #include <utility>
 #include <vector>
 
+#include <Eigen/Cholesky>
+
 #include "gnn/loss.h"
 #include "rod/rod_learned_warm_start.h"
 #include "rod/paper_scenarios.h"
@@ -152,6 +154,51 @@ TEST(RodDatasetTest, FileRoundTripAndCorruptFilesAreRejected) {
   std::remove(path.c_str());
   std::remove(truncated.c_str());
   std::remove(bad_magic.c_str());
+}
+
+// The residual input of a data set is the run time's (the same function, tested against S in
+// rod_learned_warm_start_test), and it is b - S x_base for this sample's own system: the target is
+// x* - x_base with S x* = b, so D_j^{-1} (S target)_j from the recorded blocks must equal it.
+// Agreement to float32 features (6e-8 of each entry) plus the direct solve's rounding (a few eps
+// of |S| |x*|, at most 1e-8 of r here): 1e-6 of the sample's largest entry.
+constexpr double kResidualFeatureAgreement = 1e-6;
+
+TEST(RodDatasetTest, ResidualInputIsTheSystemTimesTheTargetScaledByItsBlocks) {
+  DatasetOptions options = SmallBendingRods(2, 6, 1);
+  options.encoding = RodEncoding::ProjectionCorrectionWithResidual();
+  options.record_system_blocks = true;
+  RodDataset dataset;
+  std::string error;
+  ASSERT_TRUE(GenerateDataset(options, &dataset, &error)) << error;
+  ASSERT_EQ(dataset.samples.size(), 12u);
+  ASSERT_EQ(dataset.systems.size(), dataset.samples.size());
+  EXPECT_EQ(dataset.metadata["rod_encoding"]["residual_input"], true);
+  for (size_t k = 0; k < dataset.samples.size(); ++k) {
+    const gnn::Sample& sample = dataset.samples[k];
+    const int m = sample.graph.num_edges();
+    ASSERT_EQ(sample.graph.edge_features.rows(), 17);
+    const Eigen::VectorXd target =
+        Eigen::Map<const Eigen::VectorXd>(sample.targets.edge.data(), 6 * m);
+    Eigen::VectorXd product(6 * m);
+    dataset.systems[k].Apply(target, product);
+    Eigen::VectorXd expected(6 * m), encoded(6 * m);
+    for (int j = 0; j < m; ++j) {
+      expected.segment<6>(6 * j) =
+          dataset.systems[k].diagonal[j].ldlt().solve(product.segment<6>(6 * j));
+      encoded.segment<6>(6 * j) = sample.graph.edge_features.col(j).tail<6>().cast<double>();
+    }
+    EXPECT_LE((encoded - expected).cwiseAbs().maxCoeff(),
+              kResidualFeatureAgreement * expected.cwiseAbs().maxCoeff())
+        << "sample " << k;
+  }
+  // The file keeps the option and the 17 inputs.
+  const std::string path = ::testing::TempDir() + "/rod_dataset_residual.bin";
+  ASSERT_TRUE(SaveDataset(path, dataset, &error)) << error;
+  RodDataset loaded;
+  ASSERT_TRUE(LoadDataset(path, &loaded, &error)) << error;
+  EXPECT_EQ(loaded.encoding, RodEncoding::ProjectionCorrectionWithResidual());
+  EXPECT_EQ(loaded.samples[3].graph.edge_features, dataset.samples[3].graph.edge_features);
+  std::remove(path.c_str());
 }
 
 // The energy losses' gradients against central differences, for every variant (plain, log10,

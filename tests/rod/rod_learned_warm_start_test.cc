@@ -1,12 +1,18 @@
 // Tests of the rod's learned warm start: the simulator drives it with the rod context, a random
 // network never makes a step fail, later outer iterations get the zero guess, and model files that
-// do not fit the rod encoding are rejected with the field named.
+// do not fit the rod encoding are rejected with the field named. The residual input is checked
+// against b - S x_base from the system's CSR entries, and the shipped model (no residual input)
+// against the pipeline of the pieces it was made with.
 #include "rod/rod_learned_warm_start.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
+
+#include <Eigen/Cholesky>
 
 #include "gnn/model_file.h"
 #include "warmstart/classical_warm_starts.h"
@@ -122,6 +128,197 @@ TEST(RodEncodingTest, ReadsItsJsonAndNamesBadKeysAndValues) {
   EXPECT_EQ(untouched, RodEncoding::Correction());
   ASSERT_TRUE(RodEncoding::FromJson(nlohmann::json(), &untouched, &error));
   EXPECT_EQ(untouched, RodEncoding::Paper());  // files without the key are the paper's
+}
+
+TEST(RodEncodingTest, ResidualInputRoundTripsAndABadValueIsRefusedWithKeyAndValue) {
+  const RodEncoding with_residual = RodEncoding::ProjectionCorrectionWithResidual();
+  EXPECT_EQ(with_residual.edge_input_size(), 17);
+  EXPECT_EQ(with_residual.residual_input_offset(), 11);
+  RodEncoding parsed;
+  std::string error;
+  ASSERT_TRUE(RodEncoding::FromJson(with_residual.ToJson(), &parsed, &error)) << error;
+  EXPECT_EQ(parsed, with_residual);
+  EXPECT_EQ(with_residual.ToJson()["residual_input"], true);
+  // Encodings without it are written as before (no key), and read back without it.
+  EXPECT_FALSE(RodEncoding::ProjectionCorrection().ToJson().contains("residual_input"));
+  ASSERT_TRUE(RodEncoding::FromJson(
+      {{"positions", "rod_relative"}, {"target", "correction_to_projection"}}, &parsed, &error));
+  EXPECT_EQ(parsed, RodEncoding::ProjectionCorrection());
+  EXPECT_EQ(parsed.edge_input_size(), 11);
+  ASSERT_TRUE(RodEncoding::FromJson({{"residual_input", false}}, &parsed, &error)) << error;
+  EXPECT_EQ(parsed, RodEncoding::Paper());
+  ASSERT_TRUE(RodEncoding::FromJson({{"residual_input", true}}, &parsed, &error)) << error;
+  EXPECT_EQ(parsed.edge_input_size(), 11);  // the paper's 5 and the residual's 6
+  RodEncoding untouched = RodEncoding::Correction();
+  for (const nlohmann::json& bad : {nlohmann::json("yes"), nlohmann::json(1), nlohmann::json()}) {
+    EXPECT_FALSE(RodEncoding::FromJson({{"residual_input", bad}}, &untouched, &error));
+    EXPECT_NE(error.find("rod_encoding.residual_input: '" + bad.dump() + "' is not one of true, "
+                         "false"),
+              std::string::npos)
+        << error;
+  }
+  EXPECT_EQ(untouched, RodEncoding::Correction());
+}
+
+// Relative agreement of the residual input with the dense reference: the two compute b - S x in
+// double in different orders (CSR rows against 6x6 blocks) and solve with D_j by LLT against
+// LDLT; both round at a few eps of |S| |x|, and r is at least 1e-6 of that here.
+constexpr double kResidualRounding = 1e-9;
+// The graph stores features as float32: one rounding of 6e-8 of each entry, below 1e-6 of the
+// largest.
+constexpr double kFloatFeatureRounding = 1e-6;
+
+// At every first outer iteration: the residual input from ScaledBaseResidual and from the run
+// time's encoder, against D_j^{-1} (b - S x_base)_j from the system's CSR entries, with x_base
+// the projection(4) guess of an independent history (and a fixed vector, so that a zero base
+// does not hide S). Predicts zero.
+class ResidualInputChecker final : public warmstart::WarmStart {
+ public:
+  std::string Name() const override { return "residual input checker"; }
+  int num_checked = 0;
+  double max_function_error = 0, max_encoder_error = 0, max_base_error = 0;
+
+ protected:
+  void DoPredictGuess(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
+                      warmstart::Vector*) override {
+    const RodStepContext* context = RodContextOf(op);
+    if (context == nullptr || context->outer_iteration != 0) return;
+    const auto& system = static_cast<const ProjectionSystem&>(op);
+    const int m = context->model->num_joints();
+    ASSERT_EQ(system.num_blocks(), m);
+    ASSERT_NE(system.sparse_matrix(), nullptr);
+    const Eigen::MatrixXd dense = Eigen::MatrixXd(*system.sparse_matrix());
+    auto reference = [&](const Eigen::VectorXd& base) {
+      const Eigen::VectorXd residual = rhs - dense * base;
+      Eigen::VectorXd scaled(6 * m);
+      for (int j = 0; j < m; ++j) {
+        scaled.segment<6>(6 * j) =
+            dense.block(6 * j, 6 * j, 6, 6).ldlt().solve(residual.segment<6>(6 * j));
+      }
+      return scaled;
+    };
+    auto relative = [](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+      return (a - b).cwiseAbs().maxCoeff() / std::max(b.cwiseAbs().maxCoeff(), 1e-300);
+    };
+    std::vector<int> joint_blocks;
+    std::string error;
+    ASSERT_TRUE(FindJointBlocks(system, *context->model, &joint_blocks, &error)) << error;
+    warmstart::Vector scratch;
+    Eigen::VectorXd features;
+    const Eigen::VectorXd fixed = Eigen::VectorXd::LinSpaced(6 * m, -1e-3, 2e-3);
+    ScaledBaseResidual(system, rhs, fixed, joint_blocks, &scratch, &features);
+    max_function_error = std::max(max_function_error, relative(features, reference(fixed)));
+    warmstart::Vector base;
+    projection_.PredictGuess(op, rhs, &base);
+    const Eigen::VectorXd expected = reference(base);
+    ScaledBaseResidual(system, rhs, base, joint_blocks, &scratch, &features);
+    max_function_error = std::max(max_function_error, relative(features, expected));
+    gnn::Graph graph;
+    ASSERT_TRUE(encoding_.Encode(op, rhs, &graph, &error)) << error;
+    ASSERT_EQ(graph.edge_features.rows(), 17);
+    const Eigen::MatrixXd encoded_residual = graph.edge_features.bottomRows(6).cast<double>();
+    const Eigen::MatrixXd encoded_base = graph.edge_features.middleRows(5, 6).cast<double>();
+    max_encoder_error = std::max(
+        max_encoder_error,
+        relative(Eigen::Map<const Eigen::VectorXd>(encoded_residual.data(), 6 * m), expected));
+    max_base_error = std::max(
+        max_base_error,
+        relative(Eigen::Map<const Eigen::VectorXd>(encoded_base.data(), 6 * m), base));
+    ++num_checked;
+  }
+  void DoObserveSolution(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
+                         const warmstart::Vector& solution) override {
+    const RodStepContext* context = RodContextOf(op);
+    if (context == nullptr || context->outer_iteration != 0) return;
+    projection_.ObserveSolution(op, rhs, solution);
+    encoding_.Observe(op, rhs, solution);
+  }
+
+ private:
+  warmstart::ProjectionWarmStart projection_{4};
+  RodGraphEncoding encoding_{RodEncoding::ProjectionCorrectionWithResidual()};
+};
+
+TEST(RodEncodingTest, ResidualInputIsTheBaseResidualScaledByTheJointBlocks) {
+  const RodModel model = RodUnderGravity(9);
+  std::string error;
+  SimulatorOptions options;
+  options.solver.outer = FixedOuterIterations(4);
+  options.solver.inner.relative_tolerance = 1e-6;
+  auto simulator = RodSimulator::Create(model, options, &error);
+  ASSERT_NE(simulator, nullptr) << error;
+  ResidualInputChecker checker;
+  simulator->set_warm_start(&checker);
+  RodState state = MakeInitialState(model);
+  constexpr int kSteps = 8;  // beyond the projection's four vectors
+  for (int step = 0; step < kSteps; ++step) ASSERT_TRUE(simulator->Step(&state).finite);
+  EXPECT_EQ(checker.num_checked, kSteps);
+  EXPECT_LE(checker.max_function_error, kResidualRounding);
+  EXPECT_LE(checker.max_encoder_error, kFloatFeatureRounding);
+  EXPECT_LE(checker.max_base_error, kFloatFeatureRounding);
+}
+
+// Encodes every first-iteration system with the paper's encoding and with the paper's plus the
+// residual input, and records whether each says its edge inputs are unchanged since the last.
+class EdgeCacheChecker final : public warmstart::WarmStart {
+ public:
+  std::string Name() const override { return "edge cache checker"; }
+  int num_paper_unchanged = 0, num_residual_unchanged = 0, num_encoded = 0;
+
+ protected:
+  void DoPredictGuess(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
+                      warmstart::Vector*) override {
+    const RodStepContext* context = RodContextOf(op);
+    if (context == nullptr || context->outer_iteration != 0) return;
+    gnn::Graph graph;
+    std::string error;
+    ASSERT_TRUE(paper_.Encode(op, rhs, &graph, &error)) << error;
+    ASSERT_TRUE(residual_.Encode(op, rhs, &graph, &error)) << error;
+    num_paper_unchanged += paper_.EdgeInputsUnchanged() ? 1 : 0;
+    num_residual_unchanged += residual_.EdgeInputsUnchanged() ? 1 : 0;
+    ++num_encoded;
+  }
+
+ private:
+  RodGraphEncoding paper_{RodEncoding::Paper()};
+  RodGraphEncoding residual_{{RodPositionFrame::kWorld, RodTarget::kMultipliers, true}};
+};
+
+TEST(RodEncodingTest, ResidualInputNeverReusesTheEncodedEdges) {
+  const RodModel model = RodUnderGravity(7);
+  std::string error;
+  SimulatorOptions options;
+  options.solver.outer = FixedOuterIterations(2);
+  auto simulator = RodSimulator::Create(model, options, &error);
+  ASSERT_NE(simulator, nullptr) << error;
+  EdgeCacheChecker checker;
+  simulator->set_warm_start(&checker);
+  RodState state = MakeInitialState(model);
+  for (int step = 0; step < 4; ++step) ASSERT_TRUE(simulator->Step(&state).finite);
+  EXPECT_EQ(checker.num_encoded, 4);
+  EXPECT_EQ(checker.num_paper_unchanged, 3);  // constant model inputs: cached after the first
+  EXPECT_EQ(checker.num_residual_unchanged, 0);
+}
+
+TEST(RodEncodingTest, ResidualInputFillsTheLastSixColumnsOnlyWhenAsked) {
+  const RodModel model = RodUnderGravity(6);
+  const RodState state = MakeInitialState(model);
+  const int m = model.num_joints();
+  const Eigen::VectorXd base = Eigen::VectorXd::Constant(6 * m, 0.5);
+  const Eigen::VectorXd residual = Eigen::VectorXd::LinSpaced(6 * m, -3.0, 3.0);
+  const RodGraph with = EncodeRodGraph(model, state, RodEncoding::ProjectionCorrectionWithResidual(),
+                                       &base, nullptr, &residual);
+  ASSERT_EQ(with.edge_inputs.cols(), 17);
+  for (int j = 0; j < m; ++j) {
+    EXPECT_EQ(with.edge_inputs.row(j).segment<6>(5).transpose(), base.segment<6>(6 * j));
+    EXPECT_EQ(with.edge_inputs.row(j).tail<6>().transpose(), residual.segment<6>(6 * j));
+  }
+  // An encoding without the option ignores the argument: its graph is the one of before.
+  const RodGraph without = EncodeRodGraph(model, state, RodEncoding::ProjectionCorrection(), &base,
+                                          nullptr, &residual);
+  const RodGraph before = EncodeRodGraph(model, state, RodEncoding::ProjectionCorrection(), &base);
+  EXPECT_EQ(without.edge_inputs, before.edge_inputs);
+  EXPECT_EQ(without.node_inputs, before.node_inputs);
 }
 
 TEST(RodEncodingTest, RodRelativePositionsAreInvariantToTranslatingTheScene) {
@@ -263,6 +460,132 @@ TEST(RodLearnedWarmStartTest, ZeroCorrectionToProjectionReproducesTheProjectionG
 
 TEST(RodLearnedWarmStartTest, ZeroCorrectionToPreviousReproducesThePreviousGuess) {
   ExpectZeroCorrectionReproduces(RodEncoding::Correction(), warmstart::WarmStartType::kPrevious);
+}
+
+TEST(RodLearnedWarmStartTest, ZeroCorrectionWithTheResidualInputReproducesTheProjectionGuess) {
+  ExpectZeroCorrectionReproduces(RodEncoding::ProjectionCorrectionWithResidual(),
+                                 warmstart::WarmStartType::kProjection);
+}
+
+TEST(RodLearnedWarmStartTest, ModelWithTheResidualInputLoadsAndPredictsFiniteGuesses) {
+  const std::string path = ::testing::TempDir() + "/residual_input.json";
+  const RodEncoding encoding = RodEncoding::ProjectionCorrectionWithResidual();
+  gnn::GraphNetwork network = gnn::GraphNetwork::CreateRandom(
+      gnn::GraphNetworkConfig::Paper(RodGraph::kNodeInputSize, encoding.edge_input_size(),
+                                     RodGraph::kNodeOutputSize, RodGraph::kEdgeOutputSize),
+      13);
+  (*network.mutable_metadata())["rod_encoding"] = encoding.ToJson();
+  std::string error;
+  ASSERT_TRUE(gnn::SaveModel(network, path, &error)) << error;
+  const RodNetwork loaded = LoadRodNetwork(path, &error);
+  ASSERT_NE(loaded.network, nullptr) << error;
+  EXPECT_EQ(loaded.encoding, encoding);
+  const RodModel model = RodUnderGravity(14);
+  SimulatorOptions options;
+  options.solver.outer = FixedOuterIterations(4);
+  options.solver.inner.relative_tolerance = 1e-8;
+  auto simulator = RodSimulator::Create(model, options, &error);
+  ASSERT_NE(simulator, nullptr) << error;
+  warmstart::ClassicalWarmStartOptions later;
+  later.type = warmstart::WarmStartType::kProjection;
+  auto warm_start = MakeLearnedWarmStart(loaded, {}, later, 4, nullptr, &error);
+  ASSERT_NE(warm_start, nullptr) << error;
+  simulator->set_warm_start(warm_start.get());
+  RodState state = MakeInitialState(model);
+  constexpr int kSteps = 10;
+  for (int step = 0; step < kSteps; ++step) {
+    const StepSummary summary = simulator->Step(&state);
+    ASSERT_TRUE(summary.finite);
+    EXPECT_EQ(summary.num_unconverged_solves, 0);
+    EXPECT_EQ(summary.num_failed_solves, 0);
+  }
+  const RodLearnedWarmStart& learned = LearnedSlot(*warm_start);
+  EXPECT_EQ(learned.statistics().num_inferences, kSteps);
+  EXPECT_EQ(learned.statistics().num_encoding_failures, 0);
+  EXPECT_EQ(learned.num_rejected_guesses(), 0);  // every guess finite and of the right size
+  EXPECT_TRUE(learned.last_outputs().edge.allFinite());
+  EXPECT_EQ(learned.last_outputs().edge.cols(), model.num_joints());
+  // The same network with a residual key it does not fit, and a bad value, are refused.
+  (*network.mutable_metadata())["rod_encoding"] = RodEncoding::ProjectionCorrection().ToJson();
+  ASSERT_TRUE(gnn::SaveModel(network, path, &error)) << error;
+  EXPECT_EQ(LoadRodNetwork(path, &error).network, nullptr);
+  EXPECT_NE(error.find("edge_input_size"), std::string::npos) << error;
+  (*network.mutable_metadata())["rod_encoding"]["residual_input"] = "on";
+  ASSERT_TRUE(gnn::SaveModel(network, path, &error)) << error;
+  EXPECT_EQ(LoadRodNetwork(path, &error).network, nullptr);
+  EXPECT_NE(error.find("metadata.rod_encoding.residual_input: '\"on\"'"), std::string::npos)
+      << error;
+  std::remove(path.c_str());
+}
+
+// Wraps the learned warm start of a model without the residual input and checks, at every first
+// outer iteration, that its guess is bit for bit the one of the pieces it was trained with: the
+// projection(4) base of an independent history, EncodeRodGraph with the base (no residual),
+// the network's Predict, base + correction. Predicts the learned guess.
+class ShippedModelChecker final : public warmstart::WarmStart {
+ public:
+  explicit ShippedModelChecker(const RodNetwork& model) : model_(model), learned_(model) {}
+  std::string Name() const override { return "shipped model checker"; }
+  int num_checked = 0, num_differing = 0;
+
+ protected:
+  void DoPredictGuess(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
+                      warmstart::Vector* guess) override {
+    const RodStepContext* context = RodContextOf(op);
+    if (context == nullptr || context->outer_iteration != 0) return;
+    learned_.PredictGuess(op, rhs, guess);
+    warmstart::Vector base;
+    projection_.PredictGuess(op, rhs, &base);
+    const RodGraph rod_graph =
+        EncodeRodGraph(*context->model, *context->state, model_.encoding, &base, &rhs);
+    ToNetworkGraph(rod_graph, &graph_);
+    model_.network->Predict(graph_, &workspace_, &outputs_);
+    warmstart::Vector expected = base;
+    for (int j = 0; j < outputs_.edge.cols(); ++j) {
+      expected.segment<6>(6 * j) += outputs_.edge.col(j).cast<double>();
+    }
+    ++num_checked;
+    if (guess->size() != expected.size() || *guess != expected) ++num_differing;
+  }
+  void DoObserveSolution(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
+                         const warmstart::Vector& solution) override {
+    const RodStepContext* context = RodContextOf(op);
+    if (context == nullptr || context->outer_iteration != 0) return;
+    learned_.ObserveSolution(op, rhs, solution);
+    projection_.ObserveSolution(op, rhs, solution);
+  }
+
+ private:
+  RodNetwork model_;
+  RodLearnedWarmStart learned_;
+  warmstart::ProjectionWarmStart projection_{4};
+  gnn::Graph graph_;
+  gnn::InferenceWorkspace workspace_;
+  gnn::GraphOutputs outputs_;
+};
+
+TEST(RodLearnedWarmStartTest, ShippedModelWithoutTheResidualKeyPredictsAsBefore) {
+  const char* dir = std::getenv("WARMSTART_SOURCE_DIR");
+  const std::string path = std::string(dir != nullptr ? dir : ".") + "/models/bending.json";
+  std::string error;
+  const RodNetwork shipped = LoadRodNetwork(path, &error);
+  ASSERT_NE(shipped.network, nullptr) << error;
+  EXPECT_EQ(shipped.encoding, RodEncoding::ProjectionCorrection());
+  EXPECT_FALSE(shipped.encoding.residual_input);
+  EXPECT_EQ(shipped.network->config().edge_input_size, 11);
+  const RodModel model = RodUnderGravity(20);
+  SimulatorOptions options;
+  options.solver.outer = FixedOuterIterations(4);
+  options.solver.inner.relative_tolerance = 1e-6;
+  auto simulator = RodSimulator::Create(model, options, &error);
+  ASSERT_NE(simulator, nullptr) << error;
+  ShippedModelChecker checker(shipped);
+  simulator->set_warm_start(&checker);
+  RodState state = MakeInitialState(model);
+  constexpr int kSteps = 12;
+  for (int step = 0; step < kSteps; ++step) ASSERT_TRUE(simulator->Step(&state).finite);
+  EXPECT_EQ(checker.num_checked, kSteps);
+  EXPECT_EQ(checker.num_differing, 0);
 }
 
 }  // namespace

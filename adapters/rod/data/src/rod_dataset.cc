@@ -129,7 +129,17 @@ class SampleRecorder final : public warmstart::WarmStart {
     }
     // The state is still p_0 here (the correction is applied after the solve returns), so this
     // is the graph RodGraphEncoding builds for the same solve.
-    const RodGraph graph = EncodeRodGraph(*model_, *state_, options_.encoding, &base_, &rhs);
+    // The residual input exactly as RodGraphEncoding computes it at run time (the same function
+    // on the same system, rhs and base).
+    residual_features_.resize(0);
+    if (options_.encoding.residual_input && system != nullptr) {
+      std::string unused;
+      if (FindJointBlocks(*system, *model_, &joint_blocks_, &unused)) {
+        ScaledBaseResidual(*system, rhs, base_, joint_blocks_, &residual_, &residual_features_);
+      }
+    }
+    const RodGraph graph = EncodeRodGraph(*model_, *state_, options_.encoding, &base_, &rhs,
+                                          &residual_features_);
     ToNetworkGraph(graph, &pending_.graph);
     if (options_.encoding.has_base_guess() && base_.size() == solution.size()) {
       pending_.targets.edge -= Eigen::Map<const Eigen::MatrixXd>(base_.data(), 6, m);
@@ -146,7 +156,9 @@ class SampleRecorder final : public warmstart::WarmStart {
   gnn::Sample pending_;
   SystemBlocks pending_system_;
   RodBaseGuess base_guess_{options_.encoding};
-  warmstart::Vector exact_, base_;
+  warmstart::Vector exact_, base_, residual_;
+  Eigen::VectorXd residual_features_;
+  std::vector<int> joint_blocks_;
   BlockTridiagonalSolver direct_;
   TreeLdltSolver tree_;
   warmstart::BlockCholeskySolver loops_;  // keeps its analysis while the pattern repeats
@@ -597,7 +609,8 @@ std::unique_ptr<RodEnergyLoss> RodEnergyLoss::Create(const RodDataset& training,
       Eigen::VectorXd full = Eigen::Map<const Eigen::VectorXd>(sample.targets.edge.data(), 6 * m);
       if (correction && !relative_to_base) {
         for (int j = 0; j < m; ++j) {
-          full.segment<6>(6 * j) += sample.graph.edge_features.col(j).tail<6>().cast<double>();
+          full.segment<6>(6 * j) +=
+              sample.graph.edge_features.col(j).segment<6>(5).cast<double>();
         }
       }
       Eigen::VectorXd product(6 * m);

@@ -1,4 +1,4 @@
-// The paper's graph encoding (nodes = segments, edges = joints) and its two options.
+// The paper's graph encoding (nodes = segments, edges = joints) and its options.
 #include "rod/rod_graph.h"
 
 #include <cmath>
@@ -23,8 +23,10 @@ const char* RodTargetToString(RodTarget target) {
 }
 
 nlohmann::json RodEncoding::ToJson() const {
-  return {{"positions", RodPositionFrameToString(positions)},
-          {"target", RodTargetToString(target)}};
+  nlohmann::json json = {{"positions", RodPositionFrameToString(positions)},
+                         {"target", RodTargetToString(target)}};
+  if (residual_input) json["residual_input"] = true;
+  return json;
 }
 
 bool RodEncoding::FromJson(const nlohmann::json& json, RodEncoding* encoding, std::string* error) {
@@ -38,11 +40,18 @@ bool RodEncoding::FromJson(const nlohmann::json& json, RodEncoding* encoding, st
     return false;
   }
   for (const auto& [key, value] : json.items()) {
-    if (key != "positions" && key != "target") {
-      *error = "rod_encoding: unknown key '" + key + "' (allowed: positions, target)";
+    if (key != "positions" && key != "target" && key != "residual_input") {
+      *error = "rod_encoding: unknown key '" + key +
+               "' (allowed: positions, target, residual_input)";
       return false;
     }
-    if (!value.is_string()) {
+    if (key == "residual_input") {
+      if (!value.is_boolean()) {
+        *error = "rod_encoding.residual_input: '" + value.dump() + "' is not one of true, false";
+        return false;
+      }
+      parsed.residual_input = value.get<bool>();
+    } else if (!value.is_string()) {
       *error = "rod_encoding." + key + ": expected a string";
       return false;
     }
@@ -91,7 +100,8 @@ Eigen::Matrix<double, 1, RodGraph::kNodeInputSize> EncodeRodSegment(
 }
 
 RodGraph EncodeRodGraph(const RodModel& model, const RodState& state, const RodEncoding& encoding,
-                        const Eigen::VectorXd* previous_multipliers, const Eigen::VectorXd* rhs) {
+                        const Eigen::VectorXd* previous_multipliers, const Eigen::VectorXd* rhs,
+                        const Eigen::VectorXd* base_residual) {
   RodGraph graph;
   graph.num_nodes = model.num_segments();
   graph.node_inputs.resize(graph.num_nodes, RodGraph::kNodeInputSize);
@@ -116,7 +126,7 @@ RodGraph EncodeRodGraph(const RodModel& model, const RodState& state, const RodE
     graph.edge_inputs.row(j).head<5>() << joint.rest_darboux.transpose(), joint.young_modulus,
         joint.torsion_modulus;
     if (with_previous) {
-      graph.edge_inputs.row(j).tail<6>() = previous_multipliers->segment<6>(6 * j).transpose();
+      graph.edge_inputs.row(j).segment<6>(5) = previous_multipliers->segment<6>(6 * j).transpose();
     }
   }
   if (encoding.target == RodTarget::kScaledByRhs && rhs != nullptr && rhs->size() == 6 * m) {
@@ -124,8 +134,15 @@ RodGraph EncodeRodGraph(const RodModel& model, const RodState& state, const RodE
     if (beta > 0 && std::isfinite(beta)) {
       graph.output_scale = beta;
       for (int j = 0; j < m; ++j) {
-        graph.edge_inputs.row(j).tail<6>() = rhs->segment<6>(6 * j).transpose() / beta;
+        graph.edge_inputs.row(j).segment<6>(5) = rhs->segment<6>(6 * j).transpose() / beta;
       }
+    }
+  }
+  if (encoding.residual_input && base_residual != nullptr && base_residual->size() == 6 * m) {
+    const int offset = encoding.residual_input_offset();
+    for (int j = 0; j < m; ++j) {
+      graph.edge_inputs.row(j).segment<6>(offset) =
+          base_residual->segment<6>(6 * j).transpose() / graph.output_scale;
     }
   }
   return graph;

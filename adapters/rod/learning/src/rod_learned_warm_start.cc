@@ -5,6 +5,8 @@
 #include <chrono>
 #include <optional>
 
+#include <Eigen/Cholesky>
+
 #include "gnn/model_file.h"
 
 namespace rod {
@@ -27,25 +29,21 @@ bool RodGraphEncoding::Encode(const warmstart::LinearOperator& op, const warmsta
   const auto& system = static_cast<const ProjectionSystem&>(op);
   const RodModel& model = *context->model;
   // Edge j (joint j) must have a block of the system: the network predicts joints only.
-  joint_offsets_.assign(model.num_joints(), -1);
-  for (int b = 0; b < system.num_blocks(); ++b) {
-    const ConstraintBlock& block = system.blocks()[b];
-    if (block.key.kind == ConstraintKind::kJoint &&
-        block.key.first < static_cast<std::uint32_t>(model.num_joints())) {
-      joint_offsets_[block.key.first] = system.block_offset(b);
-    }
-  }
-  for (int j = 0; j < model.num_joints(); ++j) {
-    if (joint_offsets_[j] < 0) {
-      *error = "joint " + std::to_string(j) + " has no rows in the system";
-      return false;
-    }
+  if (!FindJointBlocks(system, model, &joint_blocks_, error)) return false;
+  joint_offsets_.resize(joint_blocks_.size());
+  for (size_t j = 0; j < joint_blocks_.size(); ++j) {
+    joint_offsets_[j] = system.block_offset(joint_blocks_[j]);
   }
   // The base guesses are histories of first-iteration solutions: they belong to outer iteration
   // 0 only (a network asked for later ones gets none, as on a first step).
   base_.resize(0);
   if (context->outer_iteration == 0) base_guess_.Form(op, rhs, &base_);
-  const RodGraph rod_graph = EncodeRodGraph(model, *context->state, encoding_, &base_, &rhs);
+  // The residual input's S x product is part of the guess's time (encoding).
+  if (encoding_.residual_input) {
+    ScaledBaseResidual(system, rhs, base_, joint_blocks_, &residual_, &residual_features_);
+  }
+  const RodGraph rod_graph = EncodeRodGraph(model, *context->state, encoding_, &base_, &rhs,
+                                            &residual_features_);
   output_scale_ = rod_graph.output_scale;
   ToNetworkGraph(rod_graph, graph);
   encoded_model_ = last_model_;
@@ -70,6 +68,48 @@ void RodGraphEncoding::Observe(const warmstart::LinearOperator& op, const warmst
   const RodStepContext* context = RodContextOf(op);
   if (context != nullptr && context->outer_iteration == 0) {
     base_guess_.Observe(op, rhs, solution);
+  }
+}
+
+bool FindJointBlocks(const ProjectionSystem& system, const RodModel& model,
+                     std::vector<int>* joint_blocks, std::string* error) {
+  joint_blocks->assign(model.num_joints(), -1);
+  for (int b = 0; b < system.num_blocks(); ++b) {
+    const ConstraintBlock& block = system.blocks()[b];
+    if (block.key.kind == ConstraintKind::kJoint &&
+        block.key.first < static_cast<std::uint32_t>(model.num_joints())) {
+      (*joint_blocks)[block.key.first] = b;
+    }
+  }
+  for (int j = 0; j < model.num_joints(); ++j) {
+    if ((*joint_blocks)[j] < 0) {
+      *error = "joint " + std::to_string(j) + " has no rows in the system";
+      return false;
+    }
+  }
+  return true;
+}
+
+void ScaledBaseResidual(const ProjectionSystem& system, const warmstart::Vector& rhs,
+                        const warmstart::Vector& base, const std::vector<int>& joint_blocks,
+                        warmstart::Vector* residual, Eigen::VectorXd* features) {
+  residual->resize(rhs.size());
+  if (base.size() == rhs.size()) {
+    system.Apply(base, *residual);
+    *residual = rhs - *residual;
+  } else {
+    *residual = rhs;
+  }
+  const int m = static_cast<int>(joint_blocks.size());
+  features->resize(6 * m);
+  for (int j = 0; j < m; ++j) {
+    const int b = joint_blocks[j];
+    const Eigen::LLT<Matrix6> cholesky(system.diagonal_blocks()[b]);
+    if (cholesky.info() == Eigen::Success) {
+      features->segment<6>(6 * j) = cholesky.solve(residual->segment<6>(system.block_offset(b)));
+    } else {
+      features->segment<6>(6 * j).setZero();
+    }
   }
 }
 

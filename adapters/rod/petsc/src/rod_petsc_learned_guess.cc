@@ -71,6 +71,13 @@ std::unique_ptr<RodPetscLearnedGuess> RodPetscLearnedGuess::Create(
              "distributed guess needs a single-level network";
     return nullptr;
   }
+  if (network.encoding.residual_input) {
+    // Its features need S x_base and the joints' diagonal blocks of the distributed operator,
+    // which this guess does not form: refused rather than run with zero features.
+    *error = "rod encoding " + network.encoding.ToJson().dump() +
+             ": residual_input is not supported by the distributed guess";
+    return nullptr;
+  }
   std::string shape_error;
   if (!bridge::NetworkFitsShape(*network.network, RodEncodingShape(network.encoding),
                                 &shape_error)) {

@@ -19,7 +19,7 @@
 //
 // File format (little-endian): the 8 bytes "WSROD02\n"; uint64 length and that many bytes of
 // JSON metadata (scenario, counts, seed, command, "rod_encoding", "system_blocks"); uint64 number
-// of samples; then per sample int32 n (nodes), int32 m (edges), int32 e (edge inputs, 5 or 11),
+// of samples; then per sample int32 n (nodes), int32 m (edges), int32 e (edge inputs, 5, 11 or 17),
 // float32 node features (14 x n, column per node), float32 edge features (e x m), int32 senders
 // (m), int32 receivers (m), float32 node targets (6 x n), float32 edge targets (6 x m) and, if
 // "system_blocks" is true, float64 diagonal blocks (36 x m, column-major 6x6 each) and float64

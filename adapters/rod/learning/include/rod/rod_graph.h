@@ -22,8 +22,17 @@
 //   the network predicts dlambda / beta. The solution is linear in b, so this target does not
 //   change with the load's size, and the constraint violation that b carries, invisible in
 //   positions of metres stored as floats, becomes an input.
+// - and, with any target, the residual input (residual_input): per joint j the base guess's
+//   residual r = b - S x_base (x_base the target's base guess, zero if it has none) scaled by
+//   the joint's own 6x6 diagonal block of S, D_j^{-1} r_j, appended as the last six edge inputs.
+//   It is what one block-Jacobi step would add to x_base (a preconditioner applied once): in the
+//   units of dlambda, the same for every joint whatever its stiffness, and it carries what the
+//   base misses, which neither positions nor x_base show. Block-Jacobi rather than Jacobi
+//   (diag(S)^{-1} r) because a joint's six rows couple strongly (stretch and bend share its
+//   segments) and the data sets keep exactly these blocks. Costs one S x product per prediction.
 // The encoding is stored in the model file's metadata ("rod_encoding"), so a model always runs
-// with the encoding it was trained on; a file without the key is the paper's encoding.
+// with the encoding it was trained on; a file without the key is the paper's encoding, one
+// without "residual_input" has none.
 #pragma once
 
 #include <string>
@@ -45,6 +54,8 @@ const char* RodTargetToString(RodTarget target);
 struct RodEncoding {
   RodPositionFrame positions = RodPositionFrame::kWorld;
   RodTarget target = RodTarget::kMultipliers;
+  /// Append D_j^{-1} (b - S x_base)_j per joint (ScaledBaseResidual) as the last six edge inputs.
+  bool residual_input = false;
 
   /// The paper's encoding (world frame, dlambda from scratch).
   static RodEncoding Paper() { return {}; }
@@ -56,20 +67,32 @@ struct RodEncoding {
   static RodEncoding ProjectionCorrection() {
     return {RodPositionFrame::kRodRelative, RodTarget::kCorrectionToProjection};
   }
-  /// True if the target is a correction to a base guess given in the last six edge inputs.
+  /// ProjectionCorrection with the residual input.
+  static RodEncoding ProjectionCorrectionWithResidual() {
+    return {RodPositionFrame::kRodRelative, RodTarget::kCorrectionToProjection, true};
+  }
+  /// True if the target is a correction to a base guess given in edge inputs 5 to 10.
   bool has_base_guess() const {
     return target == RodTarget::kCorrectionToPrevious ||
            target == RodTarget::kCorrectionToProjection;
   }
   /// Rod-relative positions, dlambda / beta with b / beta as edge inputs.
   static RodEncoding RhsScaled() { return {RodPositionFrame::kRodRelative, RodTarget::kScaledByRhs}; }
-  int edge_input_size() const { return target == RodTarget::kMultipliers ? 5 : 11; }
+  /// 5 model inputs, 6 more for a base guess or b, 6 more for the residual input.
+  int edge_input_size() const {
+    return (target == RodTarget::kMultipliers ? 5 : 11) + (residual_input ? 6 : 0);
+  }
+  /// First column of the residual input (valid with residual_input).
+  int residual_input_offset() const { return edge_input_size() - 6; }
   bool operator==(const RodEncoding&) const = default;
 
+  /// Writes "residual_input" only when it is true, so that files of the encodings before it are
+  /// written as they were.
   nlohmann::json ToJson() const;
   /// Reads {"positions": "world"|"rod_relative", "target": "multipliers"|
-  /// "correction_to_previous"}; a missing object is the paper's encoding. False with the key and
-  /// the value named in *error otherwise; *encoding untouched then.
+  /// "correction_to_previous"|"rhs_scaled"|"correction_to_projection", "residual_input":
+  /// true|false}; a missing object is the paper's encoding, a missing key its default. False
+  /// with the key and the value named in *error otherwise; *encoding untouched then.
   static bool FromJson(const nlohmann::json& json, RodEncoding* encoding, std::string* error);
 };
 
@@ -101,10 +124,14 @@ Eigen::Matrix<double, 1, RodGraph::kNodeInputSize> EncodeRodSegment(
 /// `previous_multipliers` (the base guess, 6 per joint, joint order) are appended to the edge
 /// inputs; null or of the wrong size means none (zeros, as on a trajectory's first step). With the rhs-scaled
 /// target, `rhs` (6 per joint) gives the inputs and output_scale; null or a zero rhs gives zero
-/// inputs and output_scale 1.
+/// inputs and output_scale 1. With residual_input, `base_residual` (6 per joint, joint order:
+/// ScaledBaseResidual's features, rod_learned_warm_start.h) fills the last six edge inputs,
+/// divided by output_scale so that they scale like the target; null or of the wrong size gives
+/// zeros.
 RodGraph EncodeRodGraph(const RodModel& model, const RodState& state,
                         const RodEncoding& encoding = RodEncoding::Paper(),
                         const Eigen::VectorXd* previous_multipliers = nullptr,
-                        const Eigen::VectorXd* rhs = nullptr);
+                        const Eigen::VectorXd* rhs = nullptr,
+                        const Eigen::VectorXd* base_residual = nullptr);
 
 }  // namespace rod

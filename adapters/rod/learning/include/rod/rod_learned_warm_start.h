@@ -46,6 +46,23 @@ RodNetwork LoadRodNetwork(const std::string& path, std::string* error);
 /// Converts the rod encoding to the network's graph type (features as float columns).
 void ToNetworkGraph(const RodGraph& rod_graph, gnn::Graph* graph);
 
+/// The block of `system` that holds joint j's six rows, per joint of `model` (kJoint keys). False
+/// with the first joint that has no rows named in *error.
+bool FindJointBlocks(const ProjectionSystem& system, const RodModel& model,
+                     std::vector<int>* joint_blocks, std::string* error);
+
+/// The residual input of RodEncoding::residual_input, the one function the encoder at run time
+/// (RodGraphEncoding) and the data set's recorder both call: per joint j (block
+/// joint_blocks[j]), D_j^{-1} (b - S x_base)_j, D_j the block's 6x6 diagonal block of S,
+/// into `features` (6 per joint, joint order). A `base` not of S's size (empty: no base yet)
+/// means x_base = 0, r = b. Costs one S x product (skipped for an empty base) and one 6x6 Cholesky
+/// solve per joint; a block whose Cholesky fails (not positive definite: a bug upstream) gets
+/// zeros. `residual` is scratch (S's size after the call), kept by the caller so that repeated
+/// calls do not allocate.
+void ScaledBaseResidual(const ProjectionSystem& system, const warmstart::Vector& rhs,
+                        const warmstart::Vector& base, const std::vector<int>& joint_blocks,
+                        warmstart::Vector* residual, Eigen::VectorXd* features);
+
 /// The base guess of the correction targets (RodEncoding::has_base_guess): the previous step's
 /// first-iteration solution, or the projection(4) guess over the earlier ones, formed for the
 /// system about to be solved. RodGraphEncoding (run time) and the training-data recorder share
@@ -77,12 +94,12 @@ class RodGraphEncoding final : public bridge::GraphEncoding {
               std::string* error) override;
   void Decode(const gnn::GraphOutputs& outputs, const warmstart::LinearOperator& op,
               const warmstart::Vector& rhs, warmstart::Vector* guess) override;
-  /// Edge inputs are the model's (rest Darboux vector, moduli): constant for one model.
   /// Edge inputs are the model's (rest Darboux vector, moduli) and, with the correction or the
-  /// rhs-scaled target, the previous multipliers or b, which change every solve.
+  /// rhs-scaled target or the residual input, the previous multipliers, b or the residual, which
+  /// change every solve.
   bool EdgeInputsUnchanged() const override {
-    return encoding_.target == RodTarget::kMultipliers && encoded_model_ != nullptr &&
-           encoded_model_ == last_model_;
+    return encoding_.target == RodTarget::kMultipliers && !encoding_.residual_input &&
+           encoded_model_ != nullptr && encoded_model_ == last_model_;
   }
   /// Keeps the first outer iteration's solution for the next step's base guess.
   void Observe(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
@@ -94,6 +111,9 @@ class RodGraphEncoding final : public bridge::GraphEncoding {
   RodBaseGuess base_guess_;    // over first-iteration solutions
   warmstart::Vector base_;     // the base guess of the last encoding
   double output_scale_ = 1.0;   // beta of the last encoding (rhs-scaled target)
+  warmstart::Vector residual_;        // b - S x_base (residual input)
+  Eigen::VectorXd residual_features_;  // D_j^{-1} r_j per joint (residual input)
+  std::vector<int> joint_blocks_;      // block of joint j in the last system
   const RodModel* encoded_model_ = nullptr;  // of the encoding before the last
   const RodModel* last_model_ = nullptr;     // of the last encoding
   std::vector<int> joint_offsets_;           // row of joint j's block in the last system
@@ -101,7 +121,8 @@ class RodGraphEncoding final : public bridge::GraphEncoding {
 
 /// The network's node outputs as segment corrections dp (dx, world rotation vector) for a state:
 /// the guess of solvers over positions (the Ceres step's predicted_correction start) and of the end-to-end mode.
-/// Inputs that need a solve (previous multipliers, b) are encoded as zeros, as on a first step.
+/// Inputs that need a solve (previous multipliers, b, the residual input) are encoded as zeros,
+/// as on a first step.
 class RodCorrectionNetwork {
  public:
   explicit RodCorrectionNetwork(const RodNetwork& model) : model_(model) {}

@@ -1,0 +1,92 @@
+#!/usr/bin/env bash
+# The residual input (issue 14, lever 2): models/bending.json's recipe from scripts/train_models.sh
+# (the same data commands and seeds, projection_correction, log_energy loss relative to the base,
+# node weight 0.01, LR 1e-4, 60 epochs, patience 8, seed 1) with `rodsim generate
+# --residual-input`, which adds D_j^-1 (b - S x_base)_j per joint to the edge inputs (rod/rod_graph.h).
+# The new model is evaluated on the held-out scenes of docs/learned_warm_start.md, section 1, in
+# one run together with models/bending.json (so that time ratios share the machine's load), then
+# the timed part is repeated. Models and tables go to out/residual_input/ (never to models/).
+# Usage: scripts/residual_input.sh [data|train|heldout|timing|table|all]   (default all)
+#   needs build/bin/rodsim (cmake --build build -j1 --target rodsim)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+which=${1:-all}
+rodsim=./build/bin/rodsim
+out=out/residual_input
+mkdir -p out/data $out
+train=out/data/bending_projection_residual_train.bin
+validation=out/data/bending_projection_residual_validation.bin
+model=$out/bending_residual.json
+
+if [ "$which" = all ] || [ "$which" = data ]; then
+  # scripts/train_models.sh's bending data commands plus --residual-input (single-threaded on the
+  # shared machine; bending-rod data do not depend on the thread count).
+  /usr/bin/time -f "$train: %e s" $rodsim generate --scenario bending_rod --trajectories 256 \
+    --steps 50 --seed 1 --encoding projection_correction --residual-input --system-blocks \
+    --cg-tolerances 1e-2,1e-3,1e-4,1e-6 --out "$train" --quiet --threads 1
+  /usr/bin/time -f "$validation: %e s" $rodsim generate --scenario bending_rod --trajectories 100 \
+    --steps 50 --seed 2 --encoding projection_correction --residual-input --system-blocks \
+    --cg-tolerances 1e-2,1e-3,1e-4,1e-6 --out "$validation" --quiet --threads 1
+fi
+
+if [ "$which" = all ] || [ "$which" = train ]; then
+  /usr/bin/time -f "$model: %e s" $rodsim train --data "$train" --validation "$validation" \
+    --loss log_energy --energy-reference base --node-weight 0.01 --learning-rate 1e-4 \
+    --epochs 60 --patience 8 --seed 1 --threads 1 --out "$model" 2> "$out/train.log"
+  tail -1 "$out/train.log"
+fi
+
+models=models/bending.json,$model
+
+# Section 1's held-out run (20 bending rods, seed 3, 50 steps, Jacobi-CG, 4 outer iterations)
+# with both models: every guess at the three tolerances, per_step.
+if [ "$which" = all ] || [ "$which" = heldout ]; then
+  { uptime
+    $rodsim evaluate --study heldout --scenario bending_rod --models "$models" --scenes 20 \
+      --tolerances 1e-6,1e-3,1e-2 --stopping per_step
+    uptime; } > $out/heldout_bending.md
+fi
+
+# Times move with the shared machine's load by more than guesses differ, so the run at each
+# tolerance is repeated (iteration counts are the same in every repeat; checked by the table).
+if [ "$which" = all ] || [ "$which" = timing ]; then
+  : > $out/timing_bending.md
+  for run in 1 2 3 4 5; do
+    uptime >> $out/timing_bending.md
+    $rodsim evaluate --study heldout --scenario bending_rod --models "$models" --scenes 20 \
+      --tolerances 1e-6,1e-3,1e-2 --stopping per_step >> $out/timing_bending.md
+  done
+  uptime >> $out/timing_bending.md
+fi
+
+# The table: iteration counts (exact, the same in every run) and, per guess, the minimum guess
+# time (noise only adds time) and the median (range) of the projection ratio to zero.
+if [ "$which" = all ] || [ "$which" = table ] || [ "$which" = timing ]; then
+  python3 - $out/timing_bending.md <<'PY' > $out/table_bending.md
+import re, statistics, sys
+text = open(sys.argv[1]).read()
+rows = {}
+for line in text.splitlines():
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    if len(cells) == 13 and cells[1] == "per_step":
+        rows.setdefault((cells[0], cells[2]), []).append(cells)
+loads = [float(m) for m in re.findall(r"load average: ([0-9.]+)", text)]
+print("%d repeats, load average (1 min) %.1f-%.1f\n" % (
+    len(rows[next(iter(rows))]), min(loads), max(loads)))
+print("| rtol | guess | CG it / step | 1st outer it | vs zero | vs projection(4) | energy error "
+      "| guess ms (min) | projection ratio to zero (median, range) |")
+print("|---:|---|---:|---:|---:|---:|---:|---:|---:|")
+for (rtol, label), runs in rows.items():
+    if label in ("previous", "extrapolation(1)") or label.startswith("galerkin") \
+            or "outer iterations: zero" in label or "+ recycled" in label:
+        continue
+    assert len({r[3] for r in runs}) == 1, "iterations differ between repeats: " + label
+    projection = float(rows[(rtol, "projection(4)")][0][3])
+    ratios = [float(r[11]) for r in runs]
+    print("| %s | %s | %s | %s | %s | %.3f | %s | %.4f | %.2f (%.2f-%.2f) |" % (
+        rtol, label, runs[0][3], runs[0][4], runs[0][5], float(runs[0][3]) / projection,
+        runs[0][6], min(float(r[9]) for r in runs), statistics.median(ratios), min(ratios),
+        max(ratios)))
+PY
+  cat $out/table_bending.md
+fi

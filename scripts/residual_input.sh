@@ -2,7 +2,8 @@
 # The residual input (issue 14, lever 2): models/bending.json's recipe from scripts/train_models.sh
 # (the same data commands and seeds, projection_correction, log_energy loss relative to the base,
 # node weight 0.01, LR 1e-4, 60 epochs, patience 8, seed 1) with `rodsim generate
-# --residual-input`, which adds D_j^-1 (b - S x_base)_j per joint to the edge inputs (rod/rod_graph.h).
+# --residual-input`, which adds D_j^-1 (b - S x_base)_j per joint to the edge inputs
+# (rod/rod_graph.h). About 5 minutes on the shared 2-core machine (training: 231 s).
 # The new model is evaluated on the held-out scenes of docs/learned_warm_start.md, section 1, in
 # one run together with models/bending.json (so that time ratios share the machine's load), then
 # the timed part is repeated. Models and tables go to out/residual_input/ (never to models/).

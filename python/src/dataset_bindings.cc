@@ -104,13 +104,14 @@ void BindDataset(py::module_& module) {
       py::arg("cg_tolerances") = std::vector<double>(),
       R"(Simulates Table-1 trajectories of a scenario (bending_rod or helix), as `rodsim generate`,
 into {"samples": [...], "metadata": {...}, "encoding": {...}}: each sample a dict of
-node_features (n, 14), edge_features (m, 5 or 11), senders, receivers (m,), node_targets (n, 6)
-and edge_targets (m, 6), float32 except the indices. encoding: the model file's "rod_encoding"
-({"positions": ..., "target": ...}; None: the paper's). system_blocks (--system-blocks): each
-sample also keeps its projection matrix S as system_diagonal (m, 6, 6) and system_upper
-(m - 1, 6, 6), float64 (S_{j, j+1} = system_upper[j]). cg_tolerances (--cg-tolerances): empty
-drives every trajectory by the direct solver; else trajectory t by Jacobi-CG at relative
-tolerance cg_tolerances[t % len], each in (0, 1). GIL released.)");
+node_features (n, 14), edge_features (m, 5, 11 or 17), senders, receivers (m,), node_targets
+(n, 6) and edge_targets (m, 6), float32 except the indices. encoding: the model file's
+"rod_encoding" ({"positions": ..., "target": ..., "residual_input": ...}; None: the paper's).
+system_blocks (--system-blocks): each sample also keeps its projection matrix S as
+system_diagonal (m, 6, 6) and system_upper (m - 1, 6, 6), float64 (S_{j, j+1} =
+system_upper[j]). cg_tolerances (--cg-tolerances): empty drives every trajectory by the direct
+solver; else trajectory t by Jacobi-CG at relative tolerance cg_tolerances[t % len], each in
+(0, 1). GIL released.)");
   module.def(
       "load_dataset",
       [](const std::string& path) {

@@ -306,8 +306,8 @@ TEST(RodEncodingTest, ResidualInputFillsTheLastSixColumnsOnlyWhenAsked) {
   const int m = model.num_joints();
   const Eigen::VectorXd base = Eigen::VectorXd::Constant(6 * m, 0.5);
   const Eigen::VectorXd residual = Eigen::VectorXd::LinSpaced(6 * m, -3.0, 3.0);
-  const RodGraph with = EncodeRodGraph(model, state, RodEncoding::ProjectionCorrectionWithResidual(),
-                                       &base, nullptr, &residual);
+  const RodGraph with = EncodeRodGraph(
+      model, state, RodEncoding::ProjectionCorrectionWithResidual(), &base, nullptr, &residual);
   ASSERT_EQ(with.edge_inputs.cols(), 17);
   for (int j = 0; j < m; ++j) {
     EXPECT_EQ(with.edge_inputs.row(j).segment<6>(5).transpose(), base.segment<6>(6 * j));

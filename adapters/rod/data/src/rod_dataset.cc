@@ -127,10 +127,9 @@ class SampleRecorder final : public warmstart::WarmStart {
       }
       pending_.targets.edge = Eigen::Map<const Eigen::MatrixXd>(exact_.data(), 6, m);
     }
-    // The state is still p_0 here (the correction is applied after the solve returns), so this
-    // is the graph RodGraphEncoding builds for the same solve.
     // The residual input exactly as RodGraphEncoding computes it at run time (the same function
-    // on the same system, rhs and base).
+    // on the same system, rhs and base); zero features if a joint has no rows (a system the
+    // run time refuses to encode).
     residual_features_.resize(0);
     if (options_.encoding.residual_input && system != nullptr) {
       std::string unused;
@@ -138,6 +137,8 @@ class SampleRecorder final : public warmstart::WarmStart {
         ScaledBaseResidual(*system, rhs, base_, joint_blocks_, &residual_, &residual_features_);
       }
     }
+    // The state is still p_0 here (the correction is applied after the solve returns), so this
+    // is the graph RodGraphEncoding builds for the same solve.
     const RodGraph graph = EncodeRodGraph(*model_, *state_, options_.encoding, &base_, &rhs,
                                           &residual_features_);
     ToNetworkGraph(graph, &pending_.graph);

@@ -252,8 +252,6 @@ Json SceneRunSummaryJson(const Scene& scene, SceneStepper& stepper, const SceneR
         {"multiplier_warm_starts", run.num_multiplier_warm_starts},
         {"rejected_multiplier_warm_starts", run.num_rejected_multiplier_warm_starts},
         {"multiplier_warm_start_retries", run.num_multiplier_warm_start_retries},
-        // "all": of the kept warm starts, those whose joints' impulses were turned with their
-        // segments (their merit was the lower).
         // max_substeps: steps that did not converge and ran again with more substeps (the
         // series' "substeps" has what each step ran with), and the attempts they abandoned.
         {"split_steps", run.num_split_steps},

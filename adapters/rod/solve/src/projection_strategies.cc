@@ -285,21 +285,30 @@ double LinearizedProjection::CoupledRowsViolation(const RodState& state) const {
 }
 
 void LinearizedProjection::Linearize(int outer_iteration) {
-  const RodState& state = *state_;
   context_.outer_iteration = outer_iteration;
   system_.set_context(context_);
+  UpdateInverseMasses();
+  UpdateJointJacobians();
+  if (coupled_contacts()) LinearizeContacts();
+  system_.Assemble(jacobians_a_, jacobians_b_, inverse_masses_, context_.time_step_in_seconds);
+}
+
+void LinearizedProjection::UpdateInverseMasses() {
+  const RodState& state = *state_;
   for (int s = 0; s < model_.num_segments(); ++s) {
     inverse_masses_[s] = InverseMassMatrix(model_.segments()[s], state.orientations[s]);
   }
-  Vector6 value;  // already in rhs_ from Evaluate at this iterate
+}
+
+void LinearizedProjection::UpdateJointJacobians() {
+  const RodState& state = *state_;
+  Vector6 value;  // the joints' values come from Evaluate
   for (int j = 0; j < model_.num_joints(); ++j) {
     const Joint& joint = model_.joints()[j];
     EvaluateJoint(joint, state.positions[joint.a], state.orientations[joint.a],
                   state.positions[joint.b], state.orientations[joint.b], &value,
                   &jacobians_a_[j], &jacobians_b_[j]);
   }
-  if (coupled_contacts()) LinearizeContacts();
-  system_.Assemble(jacobians_a_, jacobians_b_, inverse_masses_, context_.time_step_in_seconds);
 }
 
 void LinearizedProjection::LinearizeContacts() {
@@ -877,10 +886,7 @@ bool LinearizedProjection::ApplyRecalledImpulses() {
   const int recalled =
       coupled_contacts() ? contacts_->RecallCoupledMultipliers(&segment_corrections_) : 0;
   if (!joints && recalled == 0) return false;
-  // M^-1 at the prediction (Linearize recomputes it at every iterate).
-  for (int s = 0; s < model_.num_segments(); ++s) {
-    inverse_masses_[s] = InverseMassMatrix(model_.segments()[s], state->orientations[s]);
-  }
+  UpdateInverseMasses();  // M^-1 at the prediction (Linearize recomputes it at every iterate)
   if (joints) {
     // The joints: J^T lambda with J at this prediction, the impulse the recalled lambda applies
     // here. The step then ends where its corrections' sum of J^T dlambda says, as a cold step
@@ -890,13 +896,7 @@ bool LinearizedProjection::ApplyRecalledImpulses() {
     // net falling freely under gravity was 0.18 m from its cold-started trajectory after 20
     // steps, where the tolerance allows 3e-7 m, and a soft swinging rod gained energy.
     state->multipliers = previous_joint_multipliers_;
-    Vector6 value;
-    for (int j = 0; j < model_.num_joints(); ++j) {
-      const Joint& joint = model_.joints()[j];
-      EvaluateJoint(joint, state->positions[joint.a], state->orientations[joint.a],
-                    state->positions[joint.b], state->orientations[joint.b], &value,
-                    &jacobians_a_[j], &jacobians_b_[j]);
-    }
+    UpdateJointJacobians();
     AddJointImpulses(state->multipliers, &segment_corrections_);
   }
   MoveSegments(segment_corrections_);

@@ -159,6 +159,10 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   enum class RowState : std::uint8_t { kActive, kAtLower };
   // Coupled: the first sets, the structure if it changed, the contact Jacobians and b.
   void LinearizeContacts();
+  // M^-1 per segment and the joints' Jacobians, at the current state (Linearize, and the
+  // joints' recalled start at the prediction).
+  void UpdateInverseMasses();
+  void UpdateJointJacobians();
   // The structure (if the candidate rows changed), Jacobians and b of the rows in S (rows out
   // of S decoupled), b less the effect of the prescribed rows.
   void SetContactRows();

@@ -1,14 +1,17 @@
 #!/usr/bin/env python3
 """Penetrations and rod lengths over the last frames of a rodsim trajectory (docs/contacts.md).
 
-usage: contact_penetration.py TRAJECTORY.json [--last K]
+usage: contact_penetration.py TRAJECTORY.json [--last K] [--against-rod R]
 
 For each of the last K frames (default 10) of `rodsim simulate --trajectory`: the deepest
 penetration of a segment's axis end point into the ground (relative to the segment's radius),
 the deepest overlap of two segments of different rods (closest points of the axes against
 r_a + r_b, relative to the smaller radius), and the relative length change of every rod against
 frame 0, reported as its largest value and its 99th percentile over rods and frames. Axis points
-are what the contacts constrain (docs/contacts.md, "Deviations"). Standard library only.
+are what the contacts constrain (docs/contacts.md, "Deviations"). `--against-rod R` counts only
+the overlaps of rod R (0-based, the trajectory's order) with the others: the rods of a net or tree
+cross at their junctions, which is no contact (rodsim skips such pairs; the trajectory does not
+list the junctions). Standard library only.
 """
 import argparse
 import json
@@ -53,12 +56,16 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("trajectory")
     parser.add_argument("--last", type=int, default=10)
+    parser.add_argument("--against-rod", type=int, default=None, metavar="R",
+                        help="only overlaps of rod R with the other rods")
     args = parser.parse_args()
     with open(args.trajectory) as f:
         data = json.load(f)
     frames, rods = data["frames"], data["rods"]
     if not frames or args.last < 1:
         sys.exit(f"{args.trajectory}: no frames to measure (or --last < 1)")
+    if args.against_rod is not None and not 0 <= args.against_rod < len(rods):
+        sys.exit(f"--against-rod {args.against_rod}: the trajectory has rods 0..{len(rods) - 1}")
     ground = data.get("ground")
     lengths0 = None
     ground_worst = rod_worst = 0.0
@@ -111,6 +118,8 @@ def main():
             for i in members:
                 for j in neighbours:
                     if j <= i or owner[i] == owner[j]:
+                        continue
+                    if args.against_rod is not None and args.against_rod not in (owner[i], owner[j]):
                         continue
                     if math.dist(centres[i], centres[j]) > cell:
                         continue

@@ -5,7 +5,8 @@
 // not (and, here, converge), keep the rods' lengths within what the constraint tolerance and the
 // stretch compliance allow, and never gain energy: released from rest under gravity with no
 // damping, the total energy may only fall (XPBD's implicit step dissipates). The net also drops
-// onto the ground with coupled contacts (friction too), where the same must hold and no segment may
+// onto the ground, and sags onto a bar fixed at both ends (contacts between the net's rods and
+// another rod), with coupled contacts (friction too), where the same must hold and no segment may
 // rest deeper than the contact rows' depth limit.
 #include <algorithm>
 #include <cmath>
@@ -16,6 +17,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "rod/contact_geometry.h"
 #include "rod/rod_kernels.h"
 #include "rod/rod_state.h"
 #include "rod/scene.h"
@@ -34,6 +36,17 @@ constexpr double kConstraintTolerance = 1e-5;
 // turn the allowed constraint error into spurious energy.
 constexpr double kSpringCompliance = 1e-8;
 
+// What the net meets besides gravity (net only).
+enum class Support {
+  kNone,
+  // Released 10 cm above the ground (friction 0.2, coupled contact rows), so its centre lands
+  // after about 6 steps and most of it lies on the ground by the end.
+  kGround,
+  // A stiff bar fixed at both ends, 5 cm below the net across its middle (rod contacts with
+  // friction 0.2, coupled): the net sags onto it within a few steps and hangs over it.
+  kBar,
+};
+
 struct HardCase {
   std::string name;
   std::string structure;  // "tree" or "net"
@@ -41,9 +54,7 @@ struct HardCase {
   double segments_factor = 1;  // 0.5: coarse (half the segments)
   double time_step_factor = 1;
   int num_steps = 100;
-  // Net only: released 10 cm above the ground (friction 0.2, coupled contact rows), so its
-  // centre lands after about 6 steps and most of it lies on the ground by the end.
-  bool on_ground = false;
+  Support support = Support::kNone;
   // Split a step that does not converge, up to this many substeps (the scene key; 0: never). The
   // soft net (E / 1000) needs more than the default cap of 25 outer iterations in 2 of its 100
   // steps (measured: worst residual 0.012; with a cap of 100, or split steps, all converge).
@@ -53,7 +64,8 @@ struct HardCase {
 void PrintTo(const HardCase& c, std::ostream* os) { *os << c.name; }
 
 constexpr double kTimeStep = 0.02;  // s, as the shipped scenes
-constexpr double kDropHeight = 0.1;  // m, of the net's plane above the ground (on_ground)
+constexpr double kDropHeight = 0.1;  // m, of the net's plane above the ground (kGround)
+constexpr double kBarDepth = 0.05;   // m, of the bar's axis below the net's plane (kBar)
 // A pushing contact row counts any depth beyond a tenth of the radius in its residual
 // (CoupledContactRow::depth_limit), so a converged step rests within it.
 constexpr double kDepthLimitPerRadius = 0.1;
@@ -85,11 +97,19 @@ nlohmann::json SceneJson(const HardCase& c) {
                     {"origin", {0, 1.0, 0}},
                     {"pinned", "corners"},
                     {"junction", "elastic"}};
-    if (c.on_ground) {
+    if (c.support == Support::kGround) {
       scene["net"]["origin"] = {0, kDropHeight, 0};
       scene["ground"] = {{"height", 0}, {"normal", {0, 1, 0}}, {"friction", 0.2}};
-      scene["solver"]["contact_projection"] = "coupled";
+    } else if (c.support == Support::kBar) {
+      // Along x under the middle row of crossings (z = 0.25 m of the 0.5 m net), 0.25 m beyond
+      // the net on both sides; 20 segments of the net's radius, stiff (E 1e9 Pa).
+      scene["rods"] = {{{"shape", "straight"}, {"segments", 20}, {"length", 1.0},
+                        {"radius", 0.01}, {"young_modulus", 1e9},
+                        {"origin", {-0.25, 1.0 - kBarDepth, 0.25}}, {"direction", {1, 0, 0}},
+                        {"angle_deg", 0}, {"fixed", "both"}}};
+      scene["rod_contacts"] = {{"friction", 0.2}, {"thickness_margin", 0.005}};
     }
+    if (c.support != Support::kNone) scene["solver"]["contact_projection"] = "coupled";
   }
   return scene;
 }
@@ -100,6 +120,35 @@ double TotalEnergy(const RodModel& model, const RodState& state) {
   return RodEnergy(model, state, [](const Joint& joint, int row) {
     return joint.compliance[row] >= kSpringCompliance;
   });
+}
+
+// The deepest contact with the support, per radius (negative: a gap). The ground: a segment's
+// centre is on its centreline, so a centre below r (1 - limit) is a contact deeper than the limit
+// (its lower end can only be deeper still). The bar (rod 0, the scene's "rods" come first): the
+// closest points of the axes of a bar segment and a net segment, r_a + r_b less their distance,
+// per the smaller radius (the contact rows' own measure, CoupledContactRow::depth_limit).
+double DeepestContact(Support support, const RodModel& model, const RodState& state) {
+  const std::vector<Segment>& segments = model.segments();
+  double deepest = -INFINITY;
+  if (support == Support::kGround) {
+    for (int s = 0; s < model.num_segments(); ++s) {
+      deepest = std::max(deepest, (segments[s].radius - state.positions[s].y()) / segments[s].radius);
+    }
+    return deepest;
+  }
+  const RodRange& bar = model.rods()[0];
+  for (int a = bar.first_segment; a < bar.first_segment + bar.num_segments; ++a) {
+    Vector3 a0, a1;
+    SegmentEndPoints(segments[a], state.positions[a], state.orientations[a], &a0, &a1);
+    for (int b = bar.first_segment + bar.num_segments; b < model.num_segments(); ++b) {
+      Vector3 b0, b1;
+      SegmentEndPoints(segments[b], state.positions[b], state.orientations[b], &b0, &b1);
+      const double distance = std::sqrt(ClosestPointsBetweenSegments(a0, a1, b0, b1).distance_squared);
+      deepest = std::max(deepest, (segments[a].radius + segments[b].radius - distance) /
+                                      std::min(segments[a].radius, segments[b].radius));
+    }
+  }
+  return deepest;
 }
 
 class AssemblyHardCaseTest : public ::testing::TestWithParam<HardCase> {};
@@ -173,16 +222,11 @@ TEST_P(AssemblyHardCaseTest, StaysFiniteConvergesKeepsItsLengthAndGainsNoEnergy)
       worst_bound_ratio = std::max(worst_bound_ratio, change / bound);
     }
     max_energy_excess = std::max(max_energy_excess, TotalEnergy(model, state) - initial_energy);
-    if (c.on_ground) {
-      // A segment's centre is on its centreline, so a centre below r (1 - limit) would be a
-      // contact deeper than the limit (the segment's lower end can only be deeper still).
-      for (int s = 0; s < model.num_segments(); ++s) {
-        const double depth = model.segments()[s].radius - state.positions[s].y();
-        max_depth = std::max(max_depth, depth / model.segments()[s].radius);
-        if (summary.converged) {
-          ASSERT_LE(depth, kDepthLimitPerRadius * model.segments()[s].radius)
-              << "segment " << s << ", step " << step;
-        }
+    if (c.support != Support::kNone) {
+      const double depth = DeepestContact(c.support, model, state);
+      max_depth = std::max(max_depth, depth);
+      if (summary.converged) {
+        ASSERT_LE(depth, kDepthLimitPerRadius) << "step " << step;
       }
     }
   }
@@ -193,9 +237,9 @@ TEST_P(AssemblyHardCaseTest, StaysFiniteConvergesKeepsItsLengthAndGainsNoEnergy)
       << "initial energy " << initial_energy << " J, tolerance " << energy_tolerance << " J";
   // Something happened: the tree sways, the net sags (energy went into motion and springs).
   EXPECT_LT(TotalEnergy(model, state), initial_energy);
-  if (c.on_ground) {
-    // It reached the ground: some segment touches it (its centre within 1% of r of r above).
-    EXPECT_GT(max_depth, -0.01) << "the net never touched the ground";
+  if (c.support != Support::kNone) {
+    // It reached the ground or the bar: some segment touches it (within 1% of r).
+    EXPECT_GT(max_depth, -0.01) << "the net never touched its support";
     std::printf("%s: deepest segment %.3g r\n", c.name.c_str(), max_depth);
   }
   std::printf("%s: %d segments, max outer %d, length change %.3g (elastic %.3g, worst change / "
@@ -214,9 +258,10 @@ INSTANTIATE_TEST_SUITE_P(
                       HardCase{"net_big_step", "net", 1, 1, 4},
                       HardCase{"net_long_run", "net", 1, 1, 1, 500},
                       HardCase{"tree_soft", "tree", 1e-3}, HardCase{"tree_coarse", "tree", 1, 0.5},
-                      HardCase{"net_soft", "net", 1e-3, 1, 1, 100, false, 8}, HardCase{"net_coarse", "net", 1, 0.5},
-                      HardCase{"net_on_ground", "net", 1, 1, 1, 40, true},
-                      HardCase{"net_on_ground_big_step", "net", 1, 1, 4, 10, true}),
+                      HardCase{"net_soft", "net", 1e-3, 1, 1, 100, Support::kNone, 8}, HardCase{"net_coarse", "net", 1, 0.5},
+                      HardCase{"net_on_ground", "net", 1, 1, 1, 40, Support::kGround},
+                      HardCase{"net_on_ground_big_step", "net", 1, 1, 4, 10, Support::kGround},
+                      HardCase{"net_on_bar", "net", 1, 1, 1, 100, Support::kBar}),
     [](const ::testing::TestParamInfo<HardCase>& info) { return info.param.name; });
 
 // The dropped net is a case the coupling must solve: with the contacts as a separate pass after
@@ -224,7 +269,7 @@ INSTANTIATE_TEST_SUITE_P(
 // undo each other, and at the default cap most steps after the landing end above the tolerance
 // (35 of 40 measured). The hard case above, coupled, must converge every step.
 TEST(AssemblyOnTheGroundTest, TheAlternatingContactPassLeavesTheDroppedNetUnconverged) {
-  HardCase c{"net_on_ground_alternating", "net", 1, 1, 1, 40, true};
+  HardCase c{"net_on_ground_alternating", "net", 1, 1, 1, 40, Support::kGround};
   nlohmann::json json = SceneJson(c);
   json["solver"]["contact_projection"] = "alternating";
   Scene scene;

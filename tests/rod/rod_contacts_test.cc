@@ -39,12 +39,13 @@ RodDescription StraightRod(int num_segments, double length, const Vector3& origi
   return rod;
 }
 
-RodModel BuildModel(const std::vector<RodDescription>& rods, bool gravity = false) {
+RodModel BuildModel(const std::vector<RodDescription>& rods, bool gravity = false,
+                    const std::vector<JunctionDescription>& junctions = {}) {
   SceneEffects effects;
   if (gravity) effects.gravity = Vector3(0, -kGravity, 0);
   RodModel model;
   std::string error;
-  EXPECT_TRUE(RodModel::Build(rods, effects, &model, &error)) << error;
+  EXPECT_TRUE(RodModel::Build(rods, junctions, effects, &model, &error)) << error;
   return model;
 }
 
@@ -307,6 +308,43 @@ TEST(RodContactHandlerTest, SegmentsOfOneRodThatOverlapAtRestAreNoCandidates) {
   const RodState state = MakeInitialState(model);
   handler->GenerateCandidates(model, state, state);
   EXPECT_TRUE(handler->RodCandidates().empty());
+}
+
+TEST(RodContactHandlerTest, CrossingRodsAreCandidatesUnlessAJunctionJoinsThem) {
+  // Two rods of 10 segments crossing at their middles (the joint points between segments 4 and
+  // 5 of both) at the same height: their axes meet, r = 0.05 m each. Free rods there overlap
+  // (a contact); joined there by a junction (a net's crossing) the junction holds them, and a
+  // contact row would push them 0.1 m apart against it.
+  const std::vector<RodDescription> rods = {
+      StraightRod(10, 1.0, Vector3(-0.5, 0, 0), Vector3::UnitX()),
+      StraightRod(10, 1.0, Vector3(0, 0, -0.5), Vector3::UnitZ())};
+  JunctionDescription crossing;
+  crossing.a = {0, 4, SegmentEnd::kEnd};
+  crossing.b = {1, 4, SegmentEnd::kEnd};
+  for (const bool joined : {false, true}) {
+    const RodModel model = BuildModel(rods, false, joined ? std::vector{crossing}
+                                                          : std::vector<JunctionDescription>{});
+    EXPECT_EQ(model.RodsJoined(0, 1), joined);
+    EXPECT_EQ(model.RodsJoined(1, 0), joined);
+    EXPECT_FALSE(model.RodsJoined(0, 0));
+    auto handler = MakeHandler(std::nullopt, RodContactOptions());
+    const RodState start = MakeInitialState(model);
+    RodState state = start;
+    handler->GenerateCandidates(model, start, state);
+    handler->Project(model, 0.01, &state);
+    // Free: the crossing pushes (pairs of segments 4 and 5 of both rods); joined: nothing does,
+    // and nothing moves (near pairs that do not touch at rest stay candidates, as in one rod).
+    EXPECT_EQ(handler->ActiveContacts().empty(), joined) << (joined ? "joined" : "free");
+    double moved = 0;
+    for (int s = 0; s < model.num_segments(); ++s) {
+      moved = std::max(moved, (state.positions[s] - start.positions[s]).norm());
+    }
+    if (joined) {
+      EXPECT_EQ(moved, 0.0);
+    } else {
+      EXPECT_GT(moved, 0.01);  // of the 0.1 m overlap
+    }
+  }
 }
 
 // A horizontal segment resting on the ground (old state) predicted `penetration` into it and

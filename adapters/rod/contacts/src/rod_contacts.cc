@@ -164,13 +164,18 @@ double GroundGap(const Body& body, const Vector3& local, double radius, const Ve
   return normal.dot(body.x + body.rotation * local) - height - radius;
 }
 
-// Segments a and b of the same rod that touch or overlap in the rest pose (within round-off):
-// by construction, not a contact. False for segments of different rods.
+// Segments a and b of the same rod, or of two rods a junction joins, that touch or overlap in
+// the rest pose (within round-off): by construction, not a contact (a rod's neighbours, the
+// crossing of a net's rods, a branch's base on its parent: the joints hold them there, and a
+// contact row would push them apart against the joints). False for segments of other rods,
+// even where they touch at rest (a pile's rods laid on each other are in contact).
 bool TouchingAtRest(const RodModel& model, int a, int b) {
   const std::vector<Segment>& segments = model.segments();
   const RestPose& rest = model.rest_pose();
   const int n = model.num_segments();
-  if (segments[a].rod != segments[b].rod || static_cast<int>(rest.positions.size()) != n ||
+  const bool joined =
+      segments[a].rod == segments[b].rod || model.RodsJoined(segments[a].rod, segments[b].rod);
+  if (!joined || static_cast<int>(rest.positions.size()) != n ||
       static_cast<int>(rest.orientations.size()) != n) {
     return false;
   }
@@ -355,6 +360,9 @@ void RodContactHandler::GenerateCandidates(const RodModel& model, const RodState
   joint_at_start_.assign(model.num_segments(), -1);
   joint_at_end_.assign(model.num_segments(), -1);
   for (int j = 0; j < model.num_joints(); ++j) {
+    // A rod's own joints only: a junction sits at either end of either segment, and its joint
+    // (stored after the rods') would take the place of the rod's joint there.
+    if (model.joints()[j].junction >= 0) continue;
     joint_at_end_[model.joints()[j].a] = j;
     joint_at_start_[model.joints()[j].b] = j;
   }

@@ -4,6 +4,7 @@
 
 #include "warmstart/enum_names.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <sstream>
@@ -341,6 +342,14 @@ bool RodModel::Build(const std::vector<RodDescription>& rods,
   RodModel built;
   built.descriptions_ = rods;
   built.junctions_ = junctions;
+  for (const JunctionDescription& junction : junctions) {
+    if (junction.a.rod == junction.b.rod) continue;
+    built.joined_rods_.emplace_back(std::min(junction.a.rod, junction.b.rod),
+                                    std::max(junction.a.rod, junction.b.rod));
+  }
+  std::sort(built.joined_rods_.begin(), built.joined_rods_.end());
+  built.joined_rods_.erase(std::unique(built.joined_rods_.begin(), built.joined_rods_.end()),
+                           built.joined_rods_.end());
   built.effects_ = effects;
   for (size_t r = 0; r < rods.size(); ++r) {
     const RodDescription& rod = rods[r];
@@ -443,6 +452,12 @@ bool RodModel::Build(const std::vector<RodDescription>& rods,
   }
   *model = std::move(built);
   return true;
+}
+
+bool RodModel::RodsJoined(int rod_a, int rod_b) const {
+  return rod_a != rod_b && std::binary_search(joined_rods_.begin(), joined_rods_.end(),
+                                              std::make_pair(std::min(rod_a, rod_b),
+                                                             std::max(rod_a, rod_b)));
 }
 
 std::vector<std::string> RodModel::EffectNames() const {

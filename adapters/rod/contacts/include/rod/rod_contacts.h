@@ -296,7 +296,8 @@ class RodContactHandler : public ContactHandler {
   warmstart::LayoutMap contact_map_;
   std::vector<Vector3> old_positions_;
   std::vector<Quaternion> old_orientations_;
-  // Per segment: the joint at its start (where it is joint.b) and at its end (joint.a), or -1.
+  // Per segment: its rod's joint at its start (where it is joint.b) and at its end (joint.a),
+  // or -1 (junctions are not in it).
   std::vector<int> joint_at_start_, joint_at_end_;
   // Per segment: its closed axis (CloseAxis) at the start of the step.
   std::vector<Vector3> old_closed_starts_, old_closed_ends_;

@@ -17,6 +17,7 @@
 #pragma once
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -219,6 +220,10 @@ class RodModel {
   const std::vector<JunctionDescription>& junctions() const { return junctions_; }
   /// Joints that come from junctions (the last ones of joints()).
   int num_junction_joints() const { return num_junction_joints_; }
+  /// Whether a junction joins a segment of rod `rod_a` to one of rod `rod_b` (either order;
+  /// false when they are the same rod). Contacts use it: segments of joined rods that touch at
+  /// rest touch at their junction, which holds them, and are no contact pair.
+  bool RodsJoined(int rod_a, int rod_b) const;
   const SceneEffects& effects() const { return effects_; }
   const RestPose& rest_pose() const { return rest_pose_; }
 
@@ -232,6 +237,7 @@ class RodModel {
   std::vector<RodDescription> descriptions_;
   std::vector<JunctionDescription> junctions_;
   int num_junction_joints_ = 0;
+  std::vector<std::pair<int, int>> joined_rods_;  // (lower, higher) rod per junction, sorted, unique
   SceneEffects effects_;
   RestPose rest_pose_;
 };

@@ -290,5 +290,40 @@ TEST(AssemblyOnTheGroundTest, TheAlternatingContactPassLeavesTheDroppedNetUnconv
   EXPECT_GE(num_unconverged, c.num_steps / 2);
 }
 
+// Rod contacts on a tree whose branches never strike each other: the segments that touch at
+// rest (each branch's base on its parent and on its sibling) are held by the junctions and are
+// no contact pair (TouchingAtRest in rod_contacts.cc), so the tree sways exactly as without
+// contacts. When siblings, which no junction joins directly, were contact pairs, they pushed
+// apart from the first step (the shipped tree: 20 steps unconverged, a length change of 0.22).
+TEST(AssemblyContactsTest, ATreeWithRodContactsSwaysAsWithout) {
+  const HardCase c{"tree_with_rod_contacts", "tree", 1, 1, 1, 50};
+  std::vector<RodState> states;
+  for (const bool contacts : {false, true}) {
+    nlohmann::json json = SceneJson(c);
+    if (contacts) {
+      json["rod_contacts"] = {{"friction", 0.3}};
+      json["solver"]["contact_projection"] = "coupled";
+    }
+    Scene scene;
+    std::string error;
+    ASSERT_TRUE(ParseScene(json, c.name, &scene, &error)) << error;
+    RodModel model;
+    ASSERT_TRUE(BuildSceneModel(scene, &model, &error)) << error;
+    auto stepper = CreateStepper(scene, model, StepperExtras(), &error);
+    ASSERT_NE(stepper, nullptr) << error;
+    RodState state = MakeInitialState(model);
+    for (int step = 0; step < c.num_steps; ++step) {
+      ASSERT_TRUE(stepper->Step(&state).converged) << (contacts ? "contacts, " : "") << "step " << step;
+    }
+    states.push_back(state);
+  }
+  double largest = 0;
+  for (std::size_t s = 0; s < states[0].positions.size(); ++s) {
+    largest = std::max(largest, (states[1].positions[s] - states[0].positions[s]).norm());
+  }
+  // The same systems solved by the same exact solver: equal but for round-off.
+  EXPECT_LT(largest, 1e-12);
+}
+
 }  // namespace
 }  // namespace rod

@@ -310,7 +310,16 @@ TEST(RodContactHandlerTest, SegmentsOfOneRodThatOverlapAtRestAreNoCandidates) {
   EXPECT_TRUE(handler->RodCandidates().empty());
 }
 
-TEST(RodContactHandlerTest, CrossingRodsAreCandidatesUnlessAJunctionJoinsThem) {
+// The largest distance any segment moved between two states (m).
+double LargestMove(const RodState& from, const RodState& to) {
+  double moved = 0;
+  for (std::size_t s = 0; s < from.positions.size(); ++s) {
+    moved = std::max(moved, (to.positions[s] - from.positions[s]).norm());
+  }
+  return moved;
+}
+
+TEST(RodContactHandlerTest, RodsThatTouchAtRestPushUnlessJunctionsJoinThem) {
   // Two rods of 10 segments crossing at their middles (the joint points between segments 4 and
   // 5 of both) at the same height: their axes meet, r = 0.05 m each. Free rods there overlap
   // (a contact); joined there by a junction (a net's crossing) the junction holds them, and a
@@ -321,28 +330,44 @@ TEST(RodContactHandlerTest, CrossingRodsAreCandidatesUnlessAJunctionJoinsThem) {
   JunctionDescription crossing;
   crossing.a = {0, 4, SegmentEnd::kEnd};
   crossing.b = {1, 4, SegmentEnd::kEnd};
-  for (const bool joined : {false, true}) {
-    const RodModel model = BuildModel(rods, false, joined ? std::vector{crossing}
-                                                          : std::vector<JunctionDescription>{});
-    EXPECT_EQ(model.RodsJoined(0, 1), joined);
-    EXPECT_EQ(model.RodsJoined(1, 0), joined);
-    EXPECT_FALSE(model.RodsJoined(0, 0));
+  // A Y: two branches leave a stem's tip at +-30 degrees. Each is joined to the stem, not to the
+  // other, and the two touch at their common base: one assembly all the same.
+  const Vector3 tip(1.0, 0, 0);
+  const std::vector<RodDescription> y_rods = {
+      StraightRod(10, 1.0, Vector3::Zero(), Vector3::UnitX()),
+      StraightRod(10, 1.0, tip, Vector3(std::cos(0.5236), std::sin(0.5236), 0)),
+      StraightRod(10, 1.0, tip, Vector3(std::cos(0.5236), -std::sin(0.5236), 0))};
+  JunctionDescription branch_1, branch_2;
+  branch_1.a = branch_2.a = {0, -1, SegmentEnd::kEnd};
+  branch_1.b = {1, 0, SegmentEnd::kStart};
+  branch_2.b = {2, 0, SegmentEnd::kStart};
+  struct Case {
+    const char* name;
+    const std::vector<RodDescription>* rods;
+    std::vector<JunctionDescription> junctions;
+  };
+  const Case cases[] = {{"free crossing", &rods, {}},
+                        {"joined crossing", &rods, {crossing}},
+                        {"free Y", &y_rods, {}},
+                        {"joined Y", &y_rods, {branch_1, branch_2}}};
+  for (const Case& c : cases) {
+    const bool joined = !c.junctions.empty();
+    const RodModel model = BuildModel(*c.rods, false, c.junctions);
+    for (int r = 1; r < model.num_rods(); ++r) {
+      EXPECT_EQ(model.AssemblyOf(r) == model.AssemblyOf(0), joined) << c.name << ", rod " << r;
+    }
     auto handler = MakeHandler(std::nullopt, RodContactOptions());
     const RodState start = MakeInitialState(model);
     RodState state = start;
     handler->GenerateCandidates(model, start, state);
     handler->Project(model, 0.01, &state);
-    // Free: the crossing pushes (pairs of segments 4 and 5 of both rods); joined: nothing does,
-    // and nothing moves (near pairs that do not touch at rest stay candidates, as in one rod).
-    EXPECT_EQ(handler->ActiveContacts().empty(), joined) << (joined ? "joined" : "free");
-    double moved = 0;
-    for (int s = 0; s < model.num_segments(); ++s) {
-      moved = std::max(moved, (state.positions[s] - start.positions[s]).norm());
-    }
+    // Free: the touching segments push apart; joined: nothing pushes and nothing moves (near
+    // pairs that do not touch at rest stay candidates, as in one rod).
+    EXPECT_EQ(handler->ActiveContacts().empty(), joined) << c.name;
     if (joined) {
-      EXPECT_EQ(moved, 0.0);
+      EXPECT_EQ(LargestMove(start, state), 0.0) << c.name;
     } else {
-      EXPECT_GT(moved, 0.01);  // of the 0.1 m overlap
+      EXPECT_GT(LargestMove(start, state), 0.01) << c.name;  // of an overlap of up to 0.1 m
     }
   }
 }

@@ -164,17 +164,17 @@ double GroundGap(const Body& body, const Vector3& local, double radius, const Ve
   return normal.dot(body.x + body.rotation * local) - height - radius;
 }
 
-// Segments a and b of the same rod, or of two rods a junction joins, that touch or overlap in
-// the rest pose (within round-off): by construction, not a contact (a rod's neighbours, the
-// crossing of a net's rods, a branch's base on its parent: the joints hold them there, and a
-// contact row would push them apart against the joints). False for segments of other rods,
-// even where they touch at rest (a pile's rods laid on each other are in contact).
+// Segments a and b of one rod, or of one assembly (rods joined by junctions, directly or
+// through others), that touch or overlap in the rest pose (within round-off): by construction,
+// not a contact (a rod's neighbours, the crossing of a net's rods, a branch's base on its parent
+// and on its siblings: the joints hold them there, and a contact row would push them apart
+// against the joints). False for segments of separate rods, even where they touch at rest (a
+// pile's rods laid on each other are in contact).
 bool TouchingAtRest(const RodModel& model, int a, int b) {
   const std::vector<Segment>& segments = model.segments();
   const RestPose& rest = model.rest_pose();
   const int n = model.num_segments();
-  const bool joined =
-      segments[a].rod == segments[b].rod || model.RodsJoined(segments[a].rod, segments[b].rod);
+  const bool joined = model.AssemblyOf(segments[a].rod) == model.AssemblyOf(segments[b].rod);
   if (!joined || static_cast<int>(rest.positions.size()) != n ||
       static_cast<int>(rest.orientations.size()) != n) {
     return false;

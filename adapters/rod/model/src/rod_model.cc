@@ -86,6 +86,29 @@ int SegmentOf(const std::vector<RodRange>& ranges, const JunctionSide& side) {
   return range.first_segment + local;
 }
 
+// RodModel::AssemblyOf for every rod: the connected components of the rods under the junctions
+// (union-find), numbered in the order of their first rod.
+std::vector<int> RodAssemblies(int num_rods, const std::vector<JunctionDescription>& junctions) {
+  std::vector<int> parent(num_rods);
+  for (int r = 0; r < num_rods; ++r) parent[r] = r;
+  auto root = [&](int r) {
+    while (parent[r] != r) r = parent[r] = parent[parent[r]];
+    return r;
+  };
+  for (const JunctionDescription& junction : junctions) {
+    const int a = root(junction.a.rod), b = root(junction.b.rod);
+    if (a != b) parent[std::max(a, b)] = std::min(a, b);
+  }
+  std::vector<int> assembly(num_rods, -1), number(num_rods, -1);
+  int num_assemblies = 0;
+  for (int r = 0; r < num_rods; ++r) {
+    int& n = number[root(r)];
+    if (n < 0) n = num_assemblies++;
+    assembly[r] = n;
+  }
+  return assembly;
+}
+
 }  // namespace
 
 const char* SegmentEndToString(SegmentEnd end) {
@@ -342,14 +365,7 @@ bool RodModel::Build(const std::vector<RodDescription>& rods,
   RodModel built;
   built.descriptions_ = rods;
   built.junctions_ = junctions;
-  for (const JunctionDescription& junction : junctions) {
-    if (junction.a.rod == junction.b.rod) continue;
-    built.joined_rods_.emplace_back(std::min(junction.a.rod, junction.b.rod),
-                                    std::max(junction.a.rod, junction.b.rod));
-  }
-  std::sort(built.joined_rods_.begin(), built.joined_rods_.end());
-  built.joined_rods_.erase(std::unique(built.joined_rods_.begin(), built.joined_rods_.end()),
-                           built.joined_rods_.end());
+  built.rod_assemblies_ = RodAssemblies(static_cast<int>(rods.size()), junctions);
   built.effects_ = effects;
   for (size_t r = 0; r < rods.size(); ++r) {
     const RodDescription& rod = rods[r];
@@ -452,12 +468,6 @@ bool RodModel::Build(const std::vector<RodDescription>& rods,
   }
   *model = std::move(built);
   return true;
-}
-
-bool RodModel::RodsJoined(int rod_a, int rod_b) const {
-  return rod_a != rod_b && std::binary_search(joined_rods_.begin(), joined_rods_.end(),
-                                              std::make_pair(std::min(rod_a, rod_b),
-                                                             std::max(rod_a, rod_b)));
 }
 
 std::vector<std::string> RodModel::EffectNames() const {

@@ -17,7 +17,6 @@
 #pragma once
 
 #include <string>
-#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -220,10 +219,13 @@ class RodModel {
   const std::vector<JunctionDescription>& junctions() const { return junctions_; }
   /// Joints that come from junctions (the last ones of joints()).
   int num_junction_joints() const { return num_junction_joints_; }
-  /// Whether a junction joins a segment of rod `rod_a` to one of rod `rod_b` (either order;
-  /// false when they are the same rod). Contacts use it: segments of joined rods that touch at
-  /// rest touch at their junction, which holds them, and are no contact pair.
-  bool RodsJoined(int rod_a, int rod_b) const;
+  /// The assembly rod `rod` belongs to: rods joined by junctions, directly or through other
+  /// rods, share one (numbered from 0 in the order of their first rod); a rod without junctions
+  /// is an assembly of its own. Contacts use it: segments of one assembly that touch at rest
+  /// (a net's crossing, a branch on its parent, two branches at their common base) are held
+  /// there by junctions, as a rod's own touching segments are by its joints, and are no contact
+  /// pair.
+  int AssemblyOf(int rod) const { return rod_assemblies_[rod]; }
   const SceneEffects& effects() const { return effects_; }
   const RestPose& rest_pose() const { return rest_pose_; }
 
@@ -237,7 +239,7 @@ class RodModel {
   std::vector<RodDescription> descriptions_;
   std::vector<JunctionDescription> junctions_;
   int num_junction_joints_ = 0;
-  std::vector<std::pair<int, int>> joined_rods_;  // (lower, higher) rod per junction, sorted, unique
+  std::vector<int> rod_assemblies_;  // per rod: AssemblyOf
   SceneEffects effects_;
   RestPose rest_pose_;
 };

@@ -1,11 +1,15 @@
 // Rod assemblies against size (docs/assemblies.md): per outer iteration, the cost of assembling
-// S and solving it exactly (chain solver, tree LDL^T, CHOLMOD simplicial and supernodal) or with
-// Jacobi-CG from the zero guess, on chains, trees and nets; then whole steps of RodSimulator with
-// the default exact solver and with CG and its warm starts. Prints two Markdown tables.
+// S and solving it exactly (chain solver, tree LDL^T, the block Cholesky, CHOLMOD simplicial and
+// supernodal) or with Jacobi-CG from the zero guess, on chains, trees and nets, with each exact
+// solver's fill and factor memory; then whole steps of RodSimulator with the default exact solver
+// (and simplicial CHOLMOD on nets) and with CG and its warm starts. Prints two Markdown tables.
 //
 // Usage: assembly_bench [--quick]   (--quick: the small sizes only)
 //        assembly_bench --memory    (memory of the exact factorisation and time per step against
-//                                    size for trees and nets: direct, CG+Jacobi, CG+block-Jacobi)
+//                                    size for trees and nets: direct's pick, simplicial CHOLMOD
+//                                    on nets, CG+Jacobi, CG+block-Jacobi)
+//        assembly_bench --nets      (the per-outer-iteration table for the nets 20x20 and 51x51,
+//                                    with the METIS and nested-dissection orderings)
 //        assembly_bench --block     (the block Cholesky against simplicial and supernodal CHOLMOD
 //                                    on the nets 9x9, 20x20 and 51x51: time and memory of one
 //                                    factorisation; then 10 steps of the 51x51 net each way)
@@ -144,10 +148,26 @@ double Median(int repetitions, const std::function<void()>& run) {
   return times[times.size() / 2];
 }
 
+// Bytes an exact solver's factorisation holds between solves, by the solver's own
+// FactorizationBytes() (tree LDL^T, the block Cholesky, CHOLMOD; each says what it counts); -1 for
+// the others (CG keeps none; the chain solver does not count its own).
+double FactorizationBytes(const warmstart::LinearSolver& solver) {
+  if (const auto* tree = dynamic_cast<const rod::TreeLdltSolver*>(&solver)) {
+    return static_cast<double>(tree->FactorizationBytes());
+  }
+  if (const auto* block = dynamic_cast<const warmstart::BlockCholeskySolver*>(&solver)) {
+    return static_cast<double>(block->FactorizationBytes());
+  }
+  if (const auto* cholmod = dynamic_cast<const warmstart::CholmodSolver*>(&solver)) {
+    return static_cast<double>(cholmod->FactorizationBytes());
+  }
+  return -1;
+}
+
 void PerOuterIterationTable(const std::vector<Structure>& structures) {
   std::printf("| structure | segments | joints | solver | assemble (us) | solve (us) | "
-              "us / segment (assemble + solve) | iterations | nnz(L) |\n");
-  std::printf("|---|---:|---:|---|---:|---:|---:|---:|---:|\n");
+              "us / segment (assemble + solve) | iterations | nnz(L) | factor memory (MB) |\n");
+  std::printf("|---|---:|---:|---|---:|---:|---:|---:|---:|---:|\n");
   const warmstart::StoppingCriteria exact{0, 1e-8, 0.0};
   const warmstart::StoppingCriteria cg_criteria{20000, 1e-6, 0.0};
   for (const Structure& structure : structures) {
@@ -168,9 +188,18 @@ void PerOuterIterationTable(const std::vector<Structure>& structures) {
     if (structure.loop_free) {
       entries.push_back({"tree_ldlt", std::make_unique<rod::TreeLdltSolver>(), exact});
     }
+    // The block Cholesky is direct's pick for loops; on chains and trees it is a comparison.
+    // The repetitions solve one matrix, so no factorising solver may skip the numeric
+    // factorisation of a bitwise repeated matrix (each outer iteration brings a new one); the
+    // symbolic analysis is kept, as in a step.
+    entries.push_back({"block_cholesky",
+                       std::make_unique<warmstart::BlockCholeskySolver>(
+                           warmstart::BlockCholeskyOptions{.reuse_factorization = false}),
+                       exact});
     warmstart::CholmodOptions simplicial, supernodal;
     simplicial.factorization = warmstart::CholmodFactorization::kSimplicial;
     supernodal.factorization = warmstart::CholmodFactorization::kSupernodal;
+    simplicial.reuse_factorization = supernodal.reuse_factorization = false;
     entries.push_back({"cholmod(simplicial)", std::make_unique<warmstart::CholmodSolver>(simplicial),
                        exact});
     entries.push_back({"cholmod(supernodal)", std::make_unique<warmstart::CholmodSolver>(supernodal),
@@ -199,18 +228,20 @@ void PerOuterIterationTable(const std::vector<Structure>& structures) {
         x.setZero();
         summary = entry.solver->Solve(linearized->system, linearized->rhs, entry.criteria, &x);
       });
-      std::string fill = "";
-      if (const auto* cholmod = dynamic_cast<const warmstart::CholmodSolver*>(entry.solver.get())) {
-        fill = std::to_string(static_cast<long long>(cholmod->factorization()->factor_nonzeros));
+      char fill[32] = "", memory[32] = "";
+      if (const warmstart::FactorizationStatistics* statistics = entry.solver->factorization()) {
+        std::snprintf(fill, sizeof(fill), "%.0f", statistics->factor_nonzeros);
       }
-      std::printf("| %s | %d | %d | %s | %.0f | %.0f | %.3f | %s | %s |\n", structure.name.c_str(), n,
-                  linearized->model.num_joints(), entry.name.c_str(), 1e6 * assemble, 1e6 * solve,
-                  1e6 * (assemble + solve) / n,
-                  iterative ? std::to_string(summary.num_iterations).c_str() : "-",
-                  fill.c_str());
+      if (const double bytes = FactorizationBytes(*entry.solver); bytes >= 0) {
+        std::snprintf(memory, sizeof(memory), "%.3f", bytes / 1e6);
+      }
+      std::printf("| %s | %d | %d | %s | %.0f | %.0f | %.3f | %s | %s | %s |\n",
+                  structure.name.c_str(), n, linearized->model.num_joints(), entry.name.c_str(),
+                  1e6 * assemble, 1e6 * solve, 1e6 * (assemble + solve) / n,
+                  iterative ? std::to_string(summary.num_iterations).c_str() : "-", fill, memory);
       if (!summary.IsConverged()) {
-        std::printf("|  |  |  | (%s did not converge: %s) |  |  |  |  |  |\n", entry.name.c_str(),
-                    summary.message.c_str());
+        std::printf("|  |  |  | (%s did not converge: %s) |  |  |  |  |  |  |\n",
+                    entry.name.c_str(), summary.message.c_str());
       }
     }
     std::fflush(stdout);
@@ -255,6 +286,9 @@ void StepTable(const std::vector<Structure>& structures, int num_steps) {
       warmstart::WarmStartType warm_start;
     };
     std::vector<Case> cases = {{rod::ProjectionSolverType::kDirect, warmstart::WarmStartType::kZero}};
+    if (!structure.loop_free) {  // direct's pick before the block Cholesky, for comparison
+      cases.push_back({rod::ProjectionSolverType::kCholmod, warmstart::WarmStartType::kZero});
+    }
     if (model.num_segments() <= 5000) {
       for (warmstart::WarmStartType w : {warmstart::WarmStartType::kZero,
                                          warmstart::WarmStartType::kPrevious,
@@ -279,34 +313,27 @@ void StepTable(const std::vector<Structure>& structures, int num_steps) {
   }
 }
 
-// Bytes held by the exact factorisation that "direct" picks for the structure, measured on its
-// linearised system: tree_ldlt's own count (6x6 pivots, gains, working couplings and diagonals,
-// index lists); CHOLMOD's simplicial L as nnz(L) values (8 bytes) and row indices (4 bytes,
-// CHOLMOD_INT) plus per column its pointer, count, links, permutation and column count (6 ints).
+// The factorisation of an exact projection solver type (direct or cholmod) on the structure's
+// linearised system, by the solver CreateProjectionSolver gives its model (so "direct" is the
+// simulator's pick): FactorizationBytes and nnz(L), -1 where the solver reports none.
 struct FactorMemory {
-  std::string solver;
-  double bytes = 0;
+  double bytes = -1;
   double factor_nonzeros = -1;
 };
 
-FactorMemory MeasureFactorMemory(const Structure& structure) {
-  auto linearized = Linearize(structure);
-  const rod::ProjectionSystem& system = linearized->system;
+FactorMemory MeasureFactorMemory(const Linearized& linearized, rod::ProjectionSolverType type) {
+  rod::ProjectionSolverOptions options;
+  options.type = type;
+  const std::unique_ptr<warmstart::LinearSolver> solver =
+      rod::CreateProjectionSolver(options, linearized.model);
   warmstart::StoppingCriteria criteria;
   criteria.relative_tolerance = 1e-8;
-  warmstart::Vector x = warmstart::Vector::Zero(system.rows());
+  warmstart::Vector x = warmstart::Vector::Zero(linearized.system.rows());
+  solver->Solve(linearized.system, linearized.rhs, criteria, &x);
   FactorMemory memory;
-  if (rod::TreeLdltSolver::IsLoopFree(system)) {
-    rod::TreeLdltSolver tree;
-    tree.Solve(system, linearized->rhs, criteria, &x);
-    memory.solver = tree.Name();
-    memory.bytes = static_cast<double>(tree.FactorizationBytes());
-  } else {
-    warmstart::CholmodSolver cholmod;
-    cholmod.Solve(system, linearized->rhs, criteria, &x);
-    memory.solver = cholmod.Name();
-    memory.factor_nonzeros = cholmod.factorization()->factor_nonzeros;
-    memory.bytes = memory.factor_nonzeros * (8.0 + 4.0) + 6.0 * 4.0 * system.rows();
+  memory.bytes = FactorizationBytes(*solver);
+  if (const warmstart::FactorizationStatistics* statistics = solver->factorization()) {
+    memory.factor_nonzeros = statistics->factor_nonzeros;
   }
   return memory;
 }
@@ -316,18 +343,22 @@ void MemoryAndTimeTable(const std::vector<Structure>& structures, int num_steps)
               "nnz(L) | ms / step | outer / step | inner / step |\n");
   std::printf("|---|---:|---:|---|---:|---:|---:|---:|---:|---:|\n");
   for (const Structure& structure : structures) {
-    const rod::RodModel model = BuildModel(structure);
+    const auto linearized = Linearize(structure);
+    const rod::RodModel& model = linearized->model;
     std::string error;
     const int rows = 6 * model.num_joints();
-    const FactorMemory memory = MeasureFactorMemory(structure);
+    using rod::ProjectionSolverType;
+    using warmstart::PreconditionerType;
     struct Case {
-      rod::ProjectionSolverType type;
-      warmstart::PreconditionerType preconditioner;
+      ProjectionSolverType type;
+      PreconditionerType preconditioner;
     };
-    const std::vector<Case> cases = {
-        {rod::ProjectionSolverType::kDirect, warmstart::PreconditionerType::kNone},
-        {rod::ProjectionSolverType::kConjugateGradient, warmstart::PreconditionerType::kJacobi},
-        {rod::ProjectionSolverType::kConjugateGradient, warmstart::PreconditionerType::kBlockJacobi}};
+    std::vector<Case> cases = {{ProjectionSolverType::kDirect, PreconditionerType::kNone}};
+    if (!structure.loop_free) {  // direct's pick before the block Cholesky, for comparison
+      cases.push_back({ProjectionSolverType::kCholmod, PreconditionerType::kNone});
+    }
+    cases.push_back({ProjectionSolverType::kConjugateGradient, PreconditionerType::kJacobi});
+    cases.push_back({ProjectionSolverType::kConjugateGradient, PreconditionerType::kBlockJacobi});
     for (const Case& c : cases) {
       rod::SimulatorOptions options;
       options.solver.type = c.type;
@@ -338,19 +369,22 @@ void MemoryAndTimeTable(const std::vector<Structure>& structures, int num_steps)
       const RunTotals run = RunSteps(model, simulator.get(), num_steps);
       // CG keeps no factorisation: its preconditioner holds the inverse diagonal (Jacobi: one
       // double per row) or the 6x6 blocks' factors (block-Jacobi: 36 doubles per block).
-      const bool direct = c.type == rod::ProjectionSolverType::kDirect;
-      const double bytes = direct ? memory.bytes
-                           : c.preconditioner == warmstart::PreconditionerType::kJacobi
-                               ? 8.0 * rows
-                               : 8.0 * 36.0 * model.num_joints();
+      FactorMemory memory;
+      if (c.type != ProjectionSolverType::kConjugateGradient) {
+        memory = MeasureFactorMemory(*linearized, c.type);
+      } else {
+        memory.bytes = c.preconditioner == PreconditionerType::kJacobi
+                           ? 8.0 * rows
+                           : 8.0 * 36.0 * model.num_joints();
+      }
       char nonzeros[32] = "";
-      if (direct && memory.factor_nonzeros >= 0) {
+      if (memory.factor_nonzeros >= 0) {
         std::snprintf(nonzeros, sizeof(nonzeros), "%.0f", memory.factor_nonzeros);
       }
       std::printf("| %s | %d | %d | %s | %.3f | %.0f | %s | %.2f | %.1f | %.0f |%s\n",
                   structure.name.c_str(), model.num_segments(), rows,
-                  direct ? memory.solver.c_str() : simulator->SolverName().c_str(), bytes / 1e6,
-                  bytes / rows, nonzeros, 1e3 * run.seconds / num_steps,
+                  simulator->SolverName().c_str(), memory.bytes / 1e6, memory.bytes / rows,
+                  nonzeros, 1e3 * run.seconds / num_steps,
                   static_cast<double>(run.outer) / num_steps,
                   static_cast<double>(run.inner) / num_steps, run.UnconvergedNote().c_str());
       std::fflush(stdout);
@@ -398,8 +432,6 @@ void BlockCholeskyTable(const std::vector<Structure>& nets, int num_steps) {
     };
     std::vector<Row> rows;
     for (Entry& entry : entries) {
-      auto* block = dynamic_cast<warmstart::BlockCholeskySolver*>(entry.solver.get());
-      auto* cholmod = dynamic_cast<warmstart::CholmodSolver*>(entry.solver.get());
       const warmstart::FactorizationStatistics& counters = *entry.solver->factorization();
       auto factorization_seconds = [&] { return counters.factorization_seconds; };
       warmstart::Vector x = warmstart::Vector::Zero(linearized->rhs.size());
@@ -422,8 +454,7 @@ void BlockCholeskyTable(const std::vector<Structure>& nets, int num_steps) {
       row.factorization_ms = 1e3 * factorizations[factorizations.size() / 2];
       row.call_ms = 1e3 * calls[calls.size() / 2];
       row.nonzeros = counters.factor_nonzeros;
-      row.bytes = static_cast<double>(block != nullptr ? block->FactorizationBytes()
-                                                       : cholmod->FactorizationBytes());
+      row.bytes = FactorizationBytes(*entry.solver);
       row.x = x;
       if (!summary.IsConverged()) row.failure = summary.message;
       rows.push_back(std::move(row));

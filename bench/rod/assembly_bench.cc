@@ -8,8 +8,8 @@
 //        assembly_bench --memory    (memory of the exact factorisation and time per step against
 //                                    size for trees and nets: direct's pick, simplicial CHOLMOD
 //                                    on nets, CG+Jacobi, CG+block-Jacobi)
-//        assembly_bench --nets      (the per-outer-iteration table for the nets 20x20 and 51x51,
-//                                    with the METIS and nested-dissection orderings)
+//        assembly_bench --nets      (the per-outer-iteration table for the nets 20x20, 51x51 and
+//                                    113x113, with the METIS and nested-dissection orderings)
 //        assembly_bench --block     (the block Cholesky against simplicial and supernodal CHOLMOD
 //                                    on the nets 9x9, 20x20 and 51x51: time and memory of one
 //                                    factorisation; then 10 steps of the 51x51 net each way)
@@ -216,7 +216,9 @@ void PerOuterIterationTable(const std::vector<Structure>& structures) {
       entries.push_back({"cholmod(supernodal, nesdis)",
                          std::make_unique<warmstart::CholmodSolver>(supernodal), exact});
     }
-    if (n <= 30000) {
+    // CG's iteration count grows with a chain's or tree's size but stays near 400 on nets, so
+    // nets get CG at every size.
+    if (n <= 30000 || !structure.loop_free) {
       entries.push_back({"cg(jacobi) 1e-6, zero guess",
                          std::make_unique<warmstart::ConjugateGradientSolver>(), cg_criteria});
     }
@@ -519,7 +521,7 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (argc > 1 && std::strcmp(argv[1], "--nets") == 0) {
-    PerOuterIterationTable({Net(20), Net(51)});
+    PerOuterIterationTable({Net(20), Net(51), Net(113)});
     return 0;
   }
   std::vector<Structure> structures = {Chain(1000), Tree(5, 16), Net(20)};

@@ -48,8 +48,10 @@ std::unique_ptr<warmstart::LinearSolver> CreateProjectionSolver(
     const ProjectionSolverOptions& options);
 /// The same for the systems of `model`: "direct" picks the exact solver for the model's
 /// structure (docs/assemblies.md): the chain solver for chains, TreeLdltSolver for loop-free
-/// assemblies, CHOLMOD (simplicial, symbolic analysis once per structure) for assemblies with
-/// loops; with coupled contacts a dispatch among them per system. The other types as above.
+/// assemblies, the block Cholesky (warmstart::BlockCholeskySolver, symbolic analysis once per
+/// structure) for assemblies with loops; with coupled contacts a dispatch per system (chain or
+/// tree solver while no contact row is in S, otherwise the block Cholesky for loop-free
+/// assemblies and simplicial CHOLMOD for chains). The other types as above.
 std::unique_ptr<warmstart::LinearSolver> CreateProjectionSolver(
     const ProjectionSolverOptions& options, const RodModel& model);
 

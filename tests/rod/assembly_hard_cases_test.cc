@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -151,18 +152,32 @@ double DeepestContact(Support support, const RodModel& model, const RodState& st
   return deepest;
 }
 
+// A scene's model and stepper (the stepper refers to the model, so this object stays put).
+struct PreparedScene {
+  Scene scene;
+  RodModel model;
+  std::unique_ptr<SceneStepper> stepper;
+};
+
+// Parses, builds and makes the stepper of `json`; a refusal fails the calling test.
+void Prepare(const nlohmann::json& json, const std::string& name, PreparedScene* prepared) {
+  std::string error;
+  ASSERT_TRUE(ParseScene(json, name, &prepared->scene, &error)) << error;
+  ASSERT_TRUE(BuildSceneModel(prepared->scene, &prepared->model, &error)) << error;
+  prepared->stepper = CreateStepper(prepared->scene, prepared->model, StepperExtras(), &error);
+  ASSERT_NE(prepared->stepper, nullptr) << error;
+}
+
 class AssemblyHardCaseTest : public ::testing::TestWithParam<HardCase> {};
 
 TEST_P(AssemblyHardCaseTest, StaysFiniteConvergesKeepsItsLengthAndGainsNoEnergy) {
   const HardCase& c = GetParam();
-  Scene scene;
-  std::string error;
-  ASSERT_TRUE(ParseScene(SceneJson(c), c.name, &scene, &error)) << error;
+  PreparedScene prepared;
+  ASSERT_NO_FATAL_FAILURE(Prepare(SceneJson(c), c.name, &prepared));
+  const Scene& scene = prepared.scene;
+  const RodModel& model = prepared.model;
+  SceneStepper* stepper = prepared.stepper.get();
   ASSERT_EQ(scene.simulator.solver.outer.violation_tolerance, kConstraintTolerance);
-  RodModel model;
-  ASSERT_TRUE(BuildSceneModel(scene, &model, &error)) << error;
-  auto stepper = CreateStepper(scene, model, StepperExtras(), &error);
-  ASSERT_NE(stepper, nullptr) << error;
   EXPECT_EQ(stepper->SolverName(), c.structure == "tree" ? "tree_ldlt" : "block_cholesky");
   RodState state = MakeInitialState(model);
   const double h = scene.simulator.time_step_in_seconds;
@@ -272,17 +287,12 @@ TEST(AssemblyOnTheGroundTest, TheAlternatingContactPassLeavesTheDroppedNetUnconv
   HardCase c{"net_on_ground_alternating", "net", 1, 1, 1, 40, Support::kGround};
   nlohmann::json json = SceneJson(c);
   json["solver"]["contact_projection"] = "alternating";
-  Scene scene;
-  std::string error;
-  ASSERT_TRUE(ParseScene(json, c.name, &scene, &error)) << error;
-  RodModel model;
-  ASSERT_TRUE(BuildSceneModel(scene, &model, &error)) << error;
-  auto stepper = CreateStepper(scene, model, StepperExtras(), &error);
-  ASSERT_NE(stepper, nullptr) << error;
-  RodState state = MakeInitialState(model);
+  PreparedScene prepared;
+  ASSERT_NO_FATAL_FAILURE(Prepare(json, c.name, &prepared));
+  RodState state = MakeInitialState(prepared.model);
   int num_unconverged = 0;
   for (int step = 0; step < c.num_steps; ++step) {
-    const StepSummary summary = stepper->Step(&state);
+    const StepSummary summary = prepared.stepper->Step(&state);
     ASSERT_TRUE(summary.finite) << "step " << step;
     EXPECT_EQ(summary.converged, summary.violation <= kConstraintTolerance) << "step " << step;
     if (!summary.converged) ++num_unconverged;
@@ -304,16 +314,11 @@ TEST(AssemblyContactsTest, ATreeWithRodContactsSwaysAsWithout) {
       json["rod_contacts"] = {{"friction", 0.3}};
       json["solver"]["contact_projection"] = "coupled";
     }
-    Scene scene;
-    std::string error;
-    ASSERT_TRUE(ParseScene(json, c.name, &scene, &error)) << error;
-    RodModel model;
-    ASSERT_TRUE(BuildSceneModel(scene, &model, &error)) << error;
-    auto stepper = CreateStepper(scene, model, StepperExtras(), &error);
-    ASSERT_NE(stepper, nullptr) << error;
-    RodState state = MakeInitialState(model);
+    PreparedScene prepared;
+    ASSERT_NO_FATAL_FAILURE(Prepare(json, c.name, &prepared));
+    RodState state = MakeInitialState(prepared.model);
     for (int step = 0; step < c.num_steps; ++step) {
-      ASSERT_TRUE(stepper->Step(&state).converged) << (contacts ? "contacts, " : "") << "step " << step;
+      ASSERT_TRUE(prepared.stepper->Step(&state).converged) << (contacts ? "contacts, " : "") << "step " << step;
     }
     states.push_back(state);
   }

@@ -42,13 +42,21 @@ const char* const kGenerateUsage = R"(usage: rodsim generate --scenario bending_
   --residual-input   with any --encoding, also feed per joint the base guess's residual
                      D_j^-1 (b - S x_base)_j (D_j the joint's 6x6 diagonal block of S; x_base the
                      target's base guess, zero without one) as six more edge inputs
+  --scale-by-residual  with --residual-input, divide each sample's target and residual input by
+                     the residual input's largest entry (the guess is the base plus that scale
+                     times the output): an O(1) target in every outer iteration (rod/rod_graph.h)
+  --record-outer-iterations W  first (default) or all: one sample per step (the first outer
+                     iteration) or one per outer iteration, each with that iteration's system,
+                     base guess (projection(4) over the earlier steps' same iteration) and
+                     residual
   --system-blocks    also store each sample's projection matrix S (for --loss energy in train)
   --cg-tolerances L  drive trajectory t by Jacobi-CG at tolerance L[t % |L|] (e.g. 1e-2,1e-4,1e-6)
                      instead of the direct solver, so the states and previous multipliers are
                      those of run time; the dlambda targets stay exact
 Simulates the scenario's trajectories (Table-1 rods, or random trees or nets) with the direct
-solver and writes one sample per step (the first outer iteration: input graph, converged dlambda
-and the applied dp); format in rod/rod_dataset.h.
+solver and writes one sample per step (the first outer iteration, or every one with
+--record-outer-iterations all: input graph, converged dlambda and the applied dp); format in
+rod/rod_dataset.h.
 Over MPI (rodsim built with it): mpiexec -n K rodsim generate ... gives each rank a contiguous
 shard of the trajectories (--threads threads each); rank 0 shows its shard's progress and writes
 the file the serial run writes, byte for byte.
@@ -139,8 +147,9 @@ rod::RodDataset DatasetFromBytes(const std::string& bytes) {
 int Generate(int argc, char** argv) {
   auto flags = ParseFlags(argc, argv, 2,
                           {"--scenario", "--out", "--trajectories", "--steps", "--seed", "--threads",
-                           "--encoding", "--cg-tolerances"},
-                          {"--quiet", "--system-blocks", "--residual-input"});
+                           "--encoding", "--cg-tolerances", "--record-outer-iterations"},
+                          {"--quiet", "--system-blocks", "--residual-input",
+                           "--scale-by-residual"});
   if (!flags.count("--scenario")) {
     throw UsageError("--scenario bending_rod|helix|tree|net is required");
   }
@@ -176,6 +185,21 @@ int Generate(int argc, char** argv) {
     }
   }
   options.encoding.residual_input = flags.count("--residual-input") > 0;
+  options.encoding.scale_by_residual = flags.count("--scale-by-residual") > 0;
+  if (options.encoding.scale_by_residual &&
+      (!options.encoding.residual_input ||
+       options.encoding.target == rod::RodTarget::kScaledByRhs)) {
+    throw UsageError("--scale-by-residual needs --residual-input and an --encoding other than "
+                     "rhs_scaled");
+  }
+  if (flags.count("--record-outer-iterations")) {
+    std::string error;
+    if (!rod::ParseOuterIterationSet("--record-outer-iterations",
+                                     flags["--record-outer-iterations"],
+                                     &options.record_outer_iterations, &error)) {
+      throw UsageError(error);
+    }
+  }
   options.record_system_blocks = flags.count("--system-blocks") > 0;
   if (flags.count("--cg-tolerances")) {
     std::stringstream list(flags["--cg-tolerances"]);

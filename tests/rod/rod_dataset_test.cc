@@ -1,10 +1,13 @@
 // Tests of the learned warm start's data: generation (targets are the direct solver's dlambda and
-// the applied dp, independent of the thread count), the file format (round trip, corrupt files),
-// and a tiny model trained on its own scenes that must beat the zero guess there.
+// the applied dp, independent of the thread count; every outer iteration recorded on request,
+// each with its own system; targets scaled per sample by the residual), the file format (round
+// trip, corrupt files), and a tiny model trained on its own scenes that must beat the zero guess
+// there.
 #include "rod/rod_dataset.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -199,6 +202,131 @@ TEST(RodDatasetTest, ResidualInputIsTheSystemTimesTheTargetScaledByItsBlocks) {
   EXPECT_EQ(loaded.encoding, RodEncoding::ProjectionCorrectionWithResidual());
   EXPECT_EQ(loaded.samples[3].graph.edge_features, dataset.samples[3].graph.edge_features);
   std::remove(path.c_str());
+}
+
+// The residual input of sample `k` against D_j^{-1} (S target)_j from its own recorded blocks
+// (see the test above): the largest deviation relative to the sample's largest entry.
+double ResidualInputMismatch(const RodDataset& dataset, size_t k) {
+  const gnn::Sample& sample = dataset.samples[k];
+  const int m = sample.graph.num_edges();
+  const Eigen::VectorXd target =
+      Eigen::Map<const Eigen::VectorXd>(sample.targets.edge.data(), 6 * m);
+  Eigen::VectorXd product(6 * m), expected(6 * m), encoded(6 * m);
+  dataset.systems[k].Apply(target, product);
+  for (int j = 0; j < m; ++j) {
+    expected.segment<6>(6 * j) =
+        dataset.systems[k].diagonal[j].ldlt().solve(product.segment<6>(6 * j));
+    encoded.segment<6>(6 * j) = sample.graph.edge_features.col(j).tail<6>().cast<double>();
+  }
+  return (encoded - expected).cwiseAbs().maxCoeff() / expected.cwiseAbs().maxCoeff();
+}
+
+TEST(RodDatasetTest, OuterIterationsToRecordAreParsedAndABadValueNamesTheKey) {
+  OuterIterationSet set = OuterIterationSet::kAll;
+  std::string error;
+  ASSERT_TRUE(ParseOuterIterationSet("--record-outer-iterations", "first", &set, &error));
+  EXPECT_EQ(set, OuterIterationSet::kFirst);
+  ASSERT_TRUE(ParseOuterIterationSet("--record-outer-iterations", "all", &set, &error));
+  EXPECT_EQ(set, OuterIterationSet::kAll);
+  for (const char* bad : {"every", "All", "", "2"}) {
+    EXPECT_FALSE(ParseOuterIterationSet("--record-outer-iterations", bad, &set, &error));
+    EXPECT_EQ(error, "--record-outer-iterations: '" + std::string(bad) +
+                         "' is not one of first, all");
+    EXPECT_EQ(set, OuterIterationSet::kAll);  // untouched
+  }
+  EXPECT_STREQ(OuterIterationSetToString(OuterIterationSet::kFirst), "first");
+  EXPECT_STREQ(OuterIterationSetToString(OuterIterationSet::kAll), "all");
+}
+
+// Recording every outer iteration: four samples per step (outer_iterations = 4), in order; the
+// first of each step is the sample the default recording writes, bit for bit; the later ones are
+// the later iterations' own systems: their residual input is D_j^{-1} S target for their own
+// recorded S (the iteration-0 system would not fit it), their S and state differ from the first
+// iteration's, and their right-hand sides (so residuals) are orders of magnitude smaller.
+TEST(RodDatasetTest, RecordingEveryOuterIterationWritesTheLaterIterationsSystems) {
+  DatasetOptions options = SmallBendingRods(2, 6, 1);
+  options.encoding = RodEncoding::ProjectionCorrectionWithResidual();
+  options.record_system_blocks = true;
+  options.cg_tolerances = {1e-6};
+  RodDataset first, all;
+  std::string error;
+  ASSERT_TRUE(GenerateDataset(options, &first, &error)) << error;
+  options.record_outer_iterations = OuterIterationSet::kAll;
+  ASSERT_TRUE(GenerateDataset(options, &all, &error)) << error;
+  const size_t kOuter = static_cast<size_t>(options.outer_iterations);
+  ASSERT_EQ(first.samples.size(), 12u);
+  ASSERT_EQ(all.samples.size(), kOuter * first.samples.size());
+  ASSERT_EQ(all.systems.size(), all.samples.size());
+  EXPECT_EQ(all.metadata["recorded_outer_iterations"], "all");
+  EXPECT_FALSE(first.metadata.contains("recorded_outer_iterations"));
+  EXPECT_EQ(all.metadata["samples"], 48);
+  for (size_t t = 0; t < first.samples.size(); ++t) {
+    const size_t k0 = kOuter * t;
+    EXPECT_EQ(all.samples[k0].graph.node_features, first.samples[t].graph.node_features) << t;
+    EXPECT_EQ(all.samples[k0].graph.edge_features, first.samples[t].graph.edge_features) << t;
+    EXPECT_EQ(all.samples[k0].targets.edge, first.samples[t].targets.edge) << t;
+    EXPECT_EQ(all.samples[k0].targets.node, first.samples[t].targets.node) << t;
+    EXPECT_EQ(all.systems[k0].diagonal, first.systems[t].diagonal) << t;
+    const double first_residual =
+        all.samples[k0].graph.edge_features.bottomRows(6).cwiseAbs().maxCoeff();
+    for (size_t k = k0 + 1; k < k0 + kOuter; ++k) {
+      EXPECT_LE(ResidualInputMismatch(all, k), kResidualFeatureAgreement) << "sample " << k;
+      EXPECT_NE(all.systems[k].diagonal, all.systems[k0].diagonal) << "sample " << k;
+      EXPECT_NE(all.samples[k].graph.node_features, all.samples[k0].graph.node_features)
+          << "sample " << k;
+      EXPECT_LT(all.samples[k].graph.edge_features.bottomRows(6).cwiseAbs().maxCoeff(),
+                1e-1 * first_residual)
+          << "sample " << k;
+      EXPECT_TRUE(all.samples[k].targets.node.allFinite()) << "sample " << k;
+    }
+  }
+  // The iteration-0 system does not explain a later sample's residual, so the check can fail
+  // (measured: 0.46 for sample 1, 0.006-0.46 over the steps, against 4e-8 with its own).
+  RodDataset swapped = all;
+  std::swap(swapped.systems[1], swapped.systems[0]);
+  EXPECT_GT(ResidualInputMismatch(swapped, 1), 1e3 * kResidualFeatureAgreement);
+}
+
+// With scale_by_residual every sample's residual input has largest magnitude 1 and its target is
+// the unscaled one divided by the same s: later iterations' targets become O(1).
+TEST(RodDatasetTest, ScaledResidualTargetsAreTheCorrectionOverTheResidualsLargestEntry) {
+  DatasetOptions options = SmallBendingRods(1, 6, 1);
+  options.encoding = RodEncoding::ProjectionCorrectionWithResidual();
+  options.record_system_blocks = true;
+  options.cg_tolerances = {1e-6};
+  options.record_outer_iterations = OuterIterationSet::kAll;
+  RodDataset plain, scaled;
+  std::string error;
+  ASSERT_TRUE(GenerateDataset(options, &plain, &error)) << error;
+  options.encoding = RodEncoding::ProjectionCorrectionWithScaledResidual();
+  ASSERT_TRUE(GenerateDataset(options, &scaled, &error)) << error;
+  EXPECT_EQ(scaled.metadata["rod_encoding"]["scale_by_residual"], true);
+  ASSERT_EQ(plain.samples.size(), scaled.samples.size());
+  double smallest_plain = 1e300, smallest_scaled = 1e300;
+  for (size_t k = 0; k < plain.samples.size(); ++k) {
+    const double s = plain.samples[k].graph.edge_features.bottomRows(6).cwiseAbs().maxCoeff();
+    ASSERT_GT(s, 0.0);
+    EXPECT_NEAR(scaled.samples[k].graph.edge_features.bottomRows(6).cwiseAbs().maxCoeff(), 1.0,
+                kResidualFeatureAgreement);
+    EXPECT_LE((scaled.samples[k].targets.edge * s - plain.samples[k].targets.edge).norm(),
+              kResidualFeatureAgreement * plain.samples[k].targets.edge.norm())
+        << "sample " << k;
+    // The base guess's inputs stay in dlambda's units.
+    EXPECT_EQ(scaled.samples[k].graph.edge_features.middleRows(5, 6),
+              plain.samples[k].graph.edge_features.middleRows(5, 6));
+    smallest_plain = std::min(smallest_plain, plain.samples[k].targets.edge.cwiseAbs().maxCoeff());
+    smallest_scaled =
+        std::min(smallest_scaled, scaled.samples[k].targets.edge.cwiseAbs().maxCoeff());
+  }
+  // Measured: the smallest largest entry of an unscaled target is 2.5e-9 (a later outer
+  // iteration), of a scaled one 1.0.
+  EXPECT_LT(smallest_plain, 1e-3);
+  EXPECT_GT(smallest_scaled, 1e-2);
+  // The energy loss refuses the zero reference on scaled targets (its lambda* would mix units).
+  auto loss = RodEnergyLoss::Create(scaled, nullptr, 0.01, &error);
+  EXPECT_EQ(loss, nullptr);
+  EXPECT_NE(error.find("--energy-reference base"), std::string::npos) << error;
+  EXPECT_NE(RodEnergyLoss::Create(scaled, nullptr, 0.01, &error, true, true), nullptr) << error;
 }
 
 // The energy losses' gradients against central differences, for every variant (plain, log10,

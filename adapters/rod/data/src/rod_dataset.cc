@@ -53,12 +53,21 @@ namespace {
 // Records the first outer iteration of every step: the graph of p_0 and dlambda (and S) when the
 // solve of outer iteration 0 is observed (the state behind the system is still p_0 then), dp when
 // outer iteration 1 begins (the state is p_1 by then). Keeps each step's dlambda as the next
-// step's "previous" for the correction target. Never predicts (the zero guess).
+// step's "previous" for the correction target. Never predicts (the zero guess). With
+// record_outer_iterations = kAll, every outer iteration k likewise (dp when k + 1 begins, or in
+// FinishStep for the last), each with the base guess of its own history.
 class SampleRecorder final : public warmstart::WarmStart {
  public:
   SampleRecorder(const DatasetOptions& options, RodDataset* dataset)
-      : options_(options), dataset_(dataset) {}
+      : options_(options), dataset_(dataset) {
+    const int slots =
+        options.record_outer_iterations == OuterIterationSet::kAll ? options.outer_iterations : 1;
+    for (int k = 0; k < slots; ++k) base_guesses_.emplace_back(options.encoding);
+  }
   std::string Name() const override { return "recorder"; }
+  /// Completes the last outer iteration's sample once the step is done (its state is the
+  /// step's result, p_K, then).
+  void FinishStep() { CompletePending(); }
 
  protected:
   void DoPredictGuess(const warmstart::LinearOperator&, const warmstart::Vector&,
@@ -66,7 +75,11 @@ class SampleRecorder final : public warmstart::WarmStart {
   void DoBeginOuterIteration(int outer_iteration) override {
     iteration_ = outer_iteration;
     if (iteration_ == 0) has_pending_ = false;  // a sample never outlives its step
-    if (iteration_ != 1 || !has_pending_) return;
+    if (iteration_ >= 1) CompletePending();
+  }
+  // The pending sample's dp: the state moved from p_k (kept with the sample) to p_{k+1}.
+  void CompletePending() {
+    if (!has_pending_) return;
     const int n = static_cast<int>(positions_.size());
     pending_.targets.node.resize(6, n);
     for (int s = 0; s < n; ++s) {
@@ -81,8 +94,9 @@ class SampleRecorder final : public warmstart::WarmStart {
   void DoObserveSolution(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
                          const warmstart::Vector& solution) override {
     const RodStepContext* context = RodContextOf(op);
-    if (iteration_ != 0 || context == nullptr) return;
-    // A new step: its graph is encoded now, from p_0 and this system's b and base guess.
+    if (iteration_ >= static_cast<int>(base_guesses_.size()) || context == nullptr) return;
+    RodBaseGuess& base_guess = base_guesses_[static_cast<size_t>(iteration_)];
+    // A new sample: its graph is encoded now, from p_k and this system's b and base guess.
     pending_ = gnn::Sample();
     positions_ = context->state->positions;
     orientations_ = context->state->orientations;
@@ -93,8 +107,8 @@ class SampleRecorder final : public warmstart::WarmStart {
     const auto* system = dynamic_cast<const ProjectionSystem*>(&op);
     // The base for this system, formed from the earlier steps' solutions as at run time; then
     // this solution joins the history, whatever becomes of the sample.
-    base_guess_.Form(op, rhs, &base_);
-    base_guess_.Observe(op, rhs, solution);
+    base_guess.Form(op, rhs, &base_);
+    base_guess.Observe(op, rhs, solution);
     if (options_.cg_tolerances.empty() || system == nullptr) {
       pending_.targets.edge = Eigen::Map<const Eigen::MatrixXd>(solution.data(), 6, m);
     } else {
@@ -156,7 +170,7 @@ class SampleRecorder final : public warmstart::WarmStart {
   RodDataset* dataset_;
   gnn::Sample pending_;
   SystemBlocks pending_system_;
-  RodBaseGuess base_guess_{options_.encoding};
+  std::vector<RodBaseGuess> base_guesses_;  // one history per recorded outer iteration
   warmstart::Vector exact_, base_, residual_;
   Eigen::VectorXd residual_features_;
   std::vector<int> joint_blocks_;
@@ -217,6 +231,7 @@ bool SimulateTrajectory(const DatasetOptions& options, int index, RodDataset* sa
                std::to_string(step);
       return false;
     }
+    recorder.FinishStep();
   }
   return true;
 }
@@ -329,34 +344,42 @@ std::pair<int, int> ShardTrajectories(int num_trajectories, int index, int count
 
 nlohmann::json DatasetMetadata(const DatasetOptions& options, int num_samples) {
   const bool assembly = static_cast<bool>(options.assembly_sampler);
-  return {{"scenario", assembly ? options.assembly_name : ScenarioToString(options.scenario)},
-          {"trajectories", options.num_trajectories},
-          {"steps", options.num_steps},
-          {"time_step", options.time_step_in_seconds},
-          {"outer_iterations", options.outer_iterations},
-          {"seed", options.seed},
-          {"samples", num_samples},
-          {"rod_encoding", options.encoding.ToJson()},
-          {"system_blocks", options.record_system_blocks},
-          {"driven_by", options.cg_tolerances.empty()
-                            ? nlohmann::json("direct")
-                            : nlohmann::json({{"solver", "cg(jacobi), per_step"},
-                                              {"tolerances", options.cg_tolerances}})},
-          {"sample", std::string("first outer iteration of each step; targets: dp per node, ") +
-                         (options.encoding.target == RodTarget::kCorrectionToPrevious
-                              ? "dlambda minus the previous step's dlambda"
-                          : options.encoding.target == RodTarget::kCorrectionToProjection
-                              ? "dlambda minus the projection(4) guess"
-                          : options.encoding.target == RodTarget::kScaledByRhs
-                              ? "dlambda / max|b|"
-                              : "dlambda") +
-                         " per edge (direct solver)"},
-          {"ranges", assembly ? options.assembly_ranges
-                     : options.scenario == Scenario::kBendingRod
-                         ? "paper Table 1: N in 10..55, E = 10^U(4,6) Pa, angle U(0,45) deg, "
-                           "length U(1,5) m, r 0.05 m, rho 1000 kg/m^3"
-                         : "paper Table 1: N in 45..105, G = 10^U(4,6) Pa, helix radius and "
-                           "height U(0.4,0.6) m, windings U(2,3), r 0.05 m, rho 1000 kg/m^3"}};
+  const bool every = options.record_outer_iterations == OuterIterationSet::kAll;
+  nlohmann::json metadata = {
+      {"scenario", assembly ? options.assembly_name : ScenarioToString(options.scenario)},
+      {"trajectories", options.num_trajectories},
+      {"steps", options.num_steps},
+      {"time_step", options.time_step_in_seconds},
+      {"outer_iterations", options.outer_iterations},
+      {"seed", options.seed},
+      {"samples", num_samples},
+      {"rod_encoding", options.encoding.ToJson()},
+      {"system_blocks", options.record_system_blocks},
+      {"driven_by", options.cg_tolerances.empty()
+                        ? nlohmann::json("direct")
+                        : nlohmann::json({{"solver", "cg(jacobi), per_step"},
+                                          {"tolerances", options.cg_tolerances}})},
+      {"sample", std::string(every ? "every outer iteration of each step, in order"
+                                   : "first outer iteration of each step") +
+                     "; targets: dp per node, " +
+                     (options.encoding.target == RodTarget::kCorrectionToPrevious
+                          ? "dlambda minus the previous step's dlambda"
+                      : options.encoding.target == RodTarget::kCorrectionToProjection
+                          ? "dlambda minus the projection(4) guess"
+                      : options.encoding.target == RodTarget::kScaledByRhs
+                          ? "dlambda / max|b|"
+                          : "dlambda") +
+                     (options.encoding.scale_by_residual ? " / max|D^-1 r|" : "") +
+                     " per edge (direct solver)"},
+      {"ranges", assembly ? options.assembly_ranges
+                 : options.scenario == Scenario::kBendingRod
+                     ? "paper Table 1: N in 10..55, E = 10^U(4,6) Pa, angle U(0,45) deg, "
+                       "length U(1,5) m, r 0.05 m, rho 1000 kg/m^3"
+                     : "paper Table 1: N in 45..105, G = 10^U(4,6) Pa, helix radius and "
+                       "height U(0.4,0.6) m, windings U(2,3), r 0.05 m, rho 1000 kg/m^3"}};
+  // Written only for data of every outer iteration, so that the first's keep their bytes.
+  if (every) metadata["recorded_outer_iterations"] = "all";
+  return metadata;
 }
 
 gnn::Normalizer RodNormalizerLayout(const RodEncoding& encoding) {
@@ -600,6 +623,14 @@ std::unique_ptr<RodEnergyLoss> RodEnergyLoss::Create(const RodDataset& training,
     if (set.systems.size() != set.samples.size()) {
       *error = std::string("the energy loss needs the projection matrices: the ") + name +
                " data set has none (generate it with --system-blocks)";
+      return false;
+    }
+    // Scaled targets are correction / s per sample while the base inputs stay in dlambda's
+    // units: lambda* = target + base has no meaning there, the base's own energy does.
+    if (set.encoding.scale_by_residual && !relative_to_base) {
+      *error = std::string("the ") + name + " data set's targets are scaled per sample "
+               "(rod_encoding.scale_by_residual): the energy loss needs the base reference "
+               "(--energy-reference base)";
       return false;
     }
     const bool correction = set.encoding.has_base_guess();

@@ -22,10 +22,25 @@ const char* RodTargetToString(RodTarget target) {
   return "multipliers";
 }
 
+const char* OuterIterationSetToString(OuterIterationSet set) {
+  return set == OuterIterationSet::kAll ? "all" : "first";
+}
+
+bool ParseOuterIterationSet(const std::string& key, const std::string& value,
+                            OuterIterationSet* set, std::string* error) {
+  if (warmstart::ParseEnumName(value, {OuterIterationSet::kFirst, OuterIterationSet::kAll},
+                               OuterIterationSetToString, set)) {
+    return true;
+  }
+  if (error != nullptr) *error = key + ": '" + value + "' is not one of first, all";
+  return false;
+}
+
 nlohmann::json RodEncoding::ToJson() const {
   nlohmann::json json = {{"positions", RodPositionFrameToString(positions)},
                          {"target", RodTargetToString(target)}};
   if (residual_input) json["residual_input"] = true;
+  if (scale_by_residual) json["scale_by_residual"] = true;
   return json;
 }
 
@@ -40,17 +55,19 @@ bool RodEncoding::FromJson(const nlohmann::json& json, RodEncoding* encoding, st
     return false;
   }
   for (const auto& [key, value] : json.items()) {
-    if (key != "positions" && key != "target" && key != "residual_input") {
+    if (key != "positions" && key != "target" && key != "residual_input" &&
+        key != "scale_by_residual") {
       *error = "rod_encoding: unknown key '" + key +
-               "' (allowed: positions, target, residual_input)";
+               "' (allowed: positions, target, residual_input, scale_by_residual)";
       return false;
     }
-    if (key == "residual_input") {
+    if (key == "residual_input" || key == "scale_by_residual") {
       if (!value.is_boolean()) {
-        *error = "rod_encoding.residual_input: '" + value.dump() + "' is not one of true, false";
+        *error = "rod_encoding." + key + ": '" + value.dump() + "' is not one of true, false";
         return false;
       }
-      parsed.residual_input = value.get<bool>();
+      (key == "residual_input" ? parsed.residual_input : parsed.scale_by_residual) =
+          value.get<bool>();
     } else if (!value.is_string()) {
       *error = "rod_encoding." + key + ": expected a string";
       return false;
@@ -72,6 +89,13 @@ bool RodEncoding::FromJson(const nlohmann::json& json, RodEncoding* encoding, st
     *error = "rod_encoding.target: '" + json["target"].get<std::string>() +
              "' is not one of multipliers, correction_to_previous, rhs_scaled, "
              "correction_to_projection";
+    return false;
+  }
+  if (parsed.scale_by_residual &&
+      (!parsed.residual_input || parsed.target == RodTarget::kScaledByRhs)) {
+    *error = "rod_encoding.scale_by_residual: true needs residual_input true and a target other "
+             "than rhs_scaled (target is '" + std::string(RodTargetToString(parsed.target)) +
+             "', residual_input " + (parsed.residual_input ? "true" : "false") + ")";
     return false;
   }
   *encoding = parsed;
@@ -140,6 +164,11 @@ RodGraph EncodeRodGraph(const RodModel& model, const RodState& state, const RodE
   }
   if (encoding.residual_input && base_residual != nullptr && base_residual->size() == 6 * m) {
     const int offset = encoding.residual_input_offset();
+    if (encoding.scale_by_residual && encoding.target != RodTarget::kScaledByRhs) {
+      // s: the largest block-Jacobi step, so the inputs' largest entry is 1 (rod_graph.h).
+      const double scale = m > 0 ? base_residual->lpNorm<Eigen::Infinity>() : 0.0;
+      if (scale > 0 && std::isfinite(scale)) graph.output_scale = scale;
+    }
     for (int j = 0; j < m; ++j) {
       graph.edge_inputs.row(j).segment<6>(offset) =
           base_residual->segment<6>(6 * j).transpose() / graph.output_scale;

@@ -9,7 +9,14 @@
 // is the correction; the node targets are the segment corrections dp = (dx, dphi) that the
 // iteration applied (dphi the world rotation vector 2 Im(q_1 conj(q_0))). The network predicts for
 // the first outer iteration only (RodLearnedWarmStart's default): later iterations' corrections
-// are orders of magnitude smaller and would dominate nothing but the normalisation. Optionally
+// are orders of magnitude smaller and would dominate nothing but the normalisation. With
+// record_outer_iterations = kAll every outer iteration k of every step is a sample, in order k =
+// 0, 1, ... after each other: the encoding of p_k, the exact solution of iteration k's own
+// system, its base guess formed from the earlier steps' iteration-k solutions (the projection(4)
+// guess the classical slot k gets at run time), its residual input, and the dp iteration k
+// applied (for the last one, read after the step: no later iteration begins). Their right-hand
+// sides are 1e-2..1e-4 of the first's, so such data want an output scale per sample
+// (RodEncoding::scale_by_residual). Optionally
 // the sample keeps the projection matrix S itself (its diagonal and upper 6x6 blocks), so that a
 // loss can measure the error in the norm CG works in (RodEnergyLoss). Trajectories are independent
 // and seeded by (seed, index). With a portable build the data are the same for any thread count;
@@ -72,6 +79,8 @@ struct DatasetOptions {
   uint64_t seed = 1;
   int num_threads = 2;              ///< Threads over trajectories, >= 1.
   RodEncoding encoding;             ///< Inputs and targets of the samples.
+  /// Which outer iterations of each step become samples: the first (the shipped data) or all.
+  OuterIterationSet record_outer_iterations = OuterIterationSet::kFirst;
   bool record_system_blocks = false;  ///< Keep S per sample (for RodEnergyLoss).
   /// Empty: the direct solver drives every trajectory (exact states). Otherwise trajectory t is
   /// driven by Jacobi-CG (per_step stopping) at relative tolerance cg_tolerances[t % size], so

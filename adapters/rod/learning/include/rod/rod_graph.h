@@ -30,6 +30,16 @@
 //   base misses, which neither positions nor x_base show. Block-Jacobi rather than Jacobi
 //   (diag(S)^{-1} r) because a joint's six rows couple strongly (stretch and bend share its
 //   segments) and the data sets keep exactly these blocks. Costs one S x product per prediction.
+// - and, with the residual input, optionally a per-sample scale (scale_by_residual): the target
+//   and the residual input are divided by s = max_j |D_j^{-1} r_j|, the largest entry of the
+//   residual input, and the guess is the base plus s times the output. A network that serves
+//   every outer iteration (rod_learned_warm_start.h) sees right-hand sides from 1 down to 1e-4 of
+//   the first iteration's, and a max-abs normaliser over such a data set leaves the later
+//   iterations' targets 1e-2..1e-4 of its scale, where the float network's output carries no
+//   digits. The correction x* - x_base = S^{-1} r is linear in r, so dividing r and the target
+//   by the same s makes every sample's target O(1) and leaves their relation unchanged; s is
+//   known at run time (it comes from r, not from x*). The base guess's own inputs (5..10) stay
+//   in the units of dlambda: how large the base is tells an outer iteration from another.
 // The encoding is stored in the model file's metadata ("rod_encoding"), so a model always runs
 // with the encoding it was trained on; a file without the key is the paper's encoding, one
 // without "residual_input" has none.
@@ -51,11 +61,25 @@ enum class RodTarget { kMultipliers, kCorrectionToPrevious, kScaledByRhs, kCorre
 const char* RodPositionFrameToString(RodPositionFrame frame);
 const char* RodTargetToString(RodTarget target);
 
+/// Which outer iterations of a step a learned guess serves (rodsim evaluate
+/// --learned-outer-iterations) or a data set records (rodsim generate --record-outer-iterations):
+/// the first only (the default, the shipped models') or every one, each with its own system,
+/// base guess and residual.
+enum class OuterIterationSet { kFirst, kAll };
+const char* OuterIterationSetToString(OuterIterationSet set);
+/// Parses "first" or "all". False with "<key>: '<value>' is not one of first, all" in *error
+/// otherwise (*set untouched then).
+bool ParseOuterIterationSet(const std::string& key, const std::string& value,
+                            OuterIterationSet* set, std::string* error);
+
 struct RodEncoding {
   RodPositionFrame positions = RodPositionFrame::kWorld;
   RodTarget target = RodTarget::kMultipliers;
   /// Append D_j^{-1} (b - S x_base)_j per joint (ScaledBaseResidual) as the last six edge inputs.
   bool residual_input = false;
+  /// With residual_input: divide the target and the residual input by the residual input's
+  /// largest entry per sample (RodGraph::output_scale), for data of every outer iteration.
+  bool scale_by_residual = false;
 
   /// The paper's encoding (world frame, dlambda from scratch).
   static RodEncoding Paper() { return {}; }
@@ -70,6 +94,10 @@ struct RodEncoding {
   /// ProjectionCorrection with the residual input.
   static RodEncoding ProjectionCorrectionWithResidual() {
     return {RodPositionFrame::kRodRelative, RodTarget::kCorrectionToProjection, true};
+  }
+  /// ProjectionCorrectionWithResidual with the per-sample scale of the residual.
+  static RodEncoding ProjectionCorrectionWithScaledResidual() {
+    return {RodPositionFrame::kRodRelative, RodTarget::kCorrectionToProjection, true, true};
   }
   /// True if the target is a correction to a base guess given in edge inputs 5 to 10.
   bool has_base_guess() const {
@@ -86,13 +114,15 @@ struct RodEncoding {
   int residual_input_offset() const { return edge_input_size() - 6; }
   bool operator==(const RodEncoding&) const = default;
 
-  /// Writes "residual_input" only when it is true, so that files of the encodings before it are
-  /// written as they were.
+  /// Writes "residual_input" and "scale_by_residual" only when true, so that files of the
+  /// encodings before them are written as they were.
   nlohmann::json ToJson() const;
   /// Reads {"positions": "world"|"rod_relative", "target": "multipliers"|
   /// "correction_to_previous"|"rhs_scaled"|"correction_to_projection", "residual_input":
-  /// true|false}; a missing object is the paper's encoding, a missing key its default. False
-  /// with the key and the value named in *error otherwise; *encoding untouched then.
+  /// true|false, "scale_by_residual": true|false}; a missing object is the paper's encoding, a
+  /// missing key its default. scale_by_residual needs residual_input and a target other than
+  /// rhs_scaled (which has its own scale). False with the key and the value named in *error
+  /// otherwise; *encoding untouched then.
   static bool FromJson(const nlohmann::json& json, RodEncoding* encoding, std::string* error);
 };
 
@@ -106,7 +136,8 @@ struct RodGraph {
   std::vector<int> receivers;  ///< joint b per edge
   Eigen::MatrixXd node_inputs;  ///< num_nodes x 14
   Eigen::MatrixXd edge_inputs;  ///< num_edges x encoding.edge_input_size()
-  /// beta of the kScaledByRhs target (outputs times it are dlambda); 1 otherwise.
+  /// beta of the kScaledByRhs target, or s of scale_by_residual (outputs times it are dlambda,
+  /// or the correction); 1 otherwise.
   double output_scale = 1.0;
   int num_edges() const { return static_cast<int>(senders.size()); }
 };
@@ -127,7 +158,8 @@ Eigen::Matrix<double, 1, RodGraph::kNodeInputSize> EncodeRodSegment(
 /// inputs and output_scale 1. With residual_input, `base_residual` (6 per joint, joint order:
 /// ScaledBaseResidual's features, rod_learned_warm_start.h) fills the last six edge inputs,
 /// divided by output_scale so that they scale like the target; null or of the wrong size gives
-/// zeros.
+/// zeros. With scale_by_residual, output_scale is their largest magnitude (1 if that is zero or
+/// not finite, or without them).
 RodGraph EncodeRodGraph(const RodModel& model, const RodState& state,
                         const RodEncoding& encoding = RodEncoding::Paper(),
                         const Eigen::VectorXd* previous_multipliers = nullptr,

@@ -72,6 +72,10 @@ Options:
   --stopping LIST      stopping policies (default per_step,per_system)
   --csv FILE           per-step series (temporal, stability) or the points (pareto)
   --preconditioners L  assemblies: jacobi,block_jacobi (default both)
+  --learned-outer-iterations L  heldout, scene: first (default; the network in the first outer
+                       iteration, classical guesses in the later ones: three rows per model)
+                       and / or all (the network in every outer iteration, each slot's base its
+                       own projection(4) history, the same safeguard: one row per model)
 )";
 
 namespace {
@@ -89,6 +93,8 @@ struct Guess {
   warmstart::WarmStartType later = warmstart::WarmStartType::kZero;
   /// Solve with deflated CG (a recycled Krylov space kept across solves) instead of plain CG.
   bool deflated = false;
+  /// learned: the outer iterations the network serves (kAll: every one; `later` unused).
+  rod::OuterIterationSet served = rod::OuterIterationSet::kFirst;
 };
 
 struct RunStats {
@@ -202,7 +208,8 @@ std::unique_ptr<warmstart::OuterIterationWarmStart> MakeLearned(const Guess& gue
   projection.type = warmstart::WarmStartType::kProjection;
   std::string error;
   auto learned = rod::MakeLearnedWarmStart(*guess.learned, safeguard, later, num_outer_iterations,
-                                           guess.with_projection ? &projection : nullptr, &error);
+                                           guess.with_projection ? &projection : nullptr, &error,
+                                           guess.served);
   if (learned == nullptr) throw UsageError(error);
   return learned;
 }
@@ -238,9 +245,12 @@ RunStats Run(const StudyCase& study, rod::SimulatorOptions options, const Guess&
           ? MakeLearned(guess, num_outer)
           : warmstart::CreateOuterIterationWarmStart(options.warm_start, num_outer, &error);
   if (warm_start == nullptr) throw UsageError(error);
-  const auto* learned = guess.learned != nullptr
-                            ? &dynamic_cast<const rod::RodLearnedWarmStart&>(warm_start->slot(0))
-                            : nullptr;
+  // The learned slots (the first, or every one): their inference times add up.
+  std::vector<const rod::RodLearnedWarmStart*> learned;
+  for (int k = 0; guess.learned != nullptr && k < warm_start->num_slots(); ++k) {
+    const auto* slot = dynamic_cast<const rod::RodLearnedWarmStart*>(&warm_start->slot(k));
+    if (slot != nullptr) learned.push_back(slot);
+  }
   std::unique_ptr<DiagnosingWarmStart> diagnosing;
   if (diagnose) {
     diagnosing = std::make_unique<DiagnosingWarmStart>(warm_start.get());
@@ -285,7 +295,9 @@ RunStats Run(const StudyCase& study, rod::SimulatorOptions options, const Guess&
                         &stats.solve_ms, &stats.step_ms}) {
     *value /= n;
   }
-  if (learned != nullptr) stats.inference_ms = 1e3 * learned->statistics().inference_seconds / n;
+  for (const rod::RodLearnedWarmStart* slot : learned) {
+    stats.inference_ms += 1e3 * slot->statistics().inference_seconds / n;
+  }
   if (diagnosing != nullptr && !diagnosing->energy.empty()) {
     stats.relative_energy_error = Median(diagnosing->energy);
     stats.relative_residual = Median(diagnosing->residual);
@@ -354,6 +366,8 @@ struct Settings {
   std::string csv_path;
   std::vector<warmstart::PreconditionerType> preconditioners = {
       warmstart::PreconditionerType::kJacobi, warmstart::PreconditionerType::kBlockJacobi};
+  /// Which outer iterations the learned rows of the heldout and scene studies serve.
+  std::vector<rod::OuterIterationSet> learned_outer_iterations = {rod::OuterIterationSet::kFirst};
   /// Time step and outer iterations of every run (the scene's own in the scene study).
   rod::SimulatorOptions base = [] {
     rod::SimulatorOptions options;
@@ -371,20 +385,30 @@ std::vector<Guess> ClassicalGuesses() {
           {"projection(4)", WarmStartType::kProjection}};
 }
 
-// The classical guesses, then three rows per model: alone, with projection(4) in the later
-// outer iterations, and combined with projection(4).
+// The classical guesses, then per model three rows with the network in the first outer iteration
+// (alone, with projection(4) in the later outer iterations, and combined with projection(4)) and
+// one with it in every outer iteration, as --learned-outer-iterations asks.
 std::vector<Guess> AllGuesses(const Settings& settings) {
   using warmstart::WarmStartType;
   std::vector<Guess> guesses = ClassicalGuesses();
   for (size_t k = 0; k < settings.models.size(); ++k) {
     const std::string& path = settings.model_paths[k];
-    guesses.push_back({"learned " + path + " (later outer iterations: zero)", WarmStartType::kZero,
-                       &settings.models[k]});
-    guesses.push_back({"learned " + path + " (later: projection(4))", WarmStartType::kZero,
-                       &settings.models[k], false, false, WarmStartType::kProjection});
-    guesses.push_back({"galerkin(learned + projection(4)) " + path + " (later: projection(4))",
-                       WarmStartType::kZero, &settings.models[k], false, true,
-                       WarmStartType::kProjection});
+    for (rod::OuterIterationSet served : settings.learned_outer_iterations) {
+      if (served == rod::OuterIterationSet::kAll) {
+        Guess every{"learned " + path + " (every outer iteration)", WarmStartType::kZero,
+                    &settings.models[k]};
+        every.served = served;
+        guesses.push_back(every);
+        continue;
+      }
+      guesses.push_back({"learned " + path + " (later outer iterations: zero)",
+                         WarmStartType::kZero, &settings.models[k]});
+      guesses.push_back({"learned " + path + " (later: projection(4))", WarmStartType::kZero,
+                         &settings.models[k], false, false, WarmStartType::kProjection});
+      guesses.push_back({"galerkin(learned + projection(4)) " + path + " (later: projection(4))",
+                         WarmStartType::kZero, &settings.models[k], false, true,
+                         WarmStartType::kProjection});
+    }
   }
   return guesses;
 }
@@ -974,7 +998,7 @@ int Evaluate(int argc, char** argv) {
   auto flags = ParseFlags(argc, argv, 2,
                           {"--study", "--models", "--scenario", "--scene", "--scenes", "--seed",
                            "--steps", "--segments", "--tolerances", "--stopping", "--csv",
-                           "--preconditioners"},
+                           "--preconditioners", "--learned-outer-iterations"},
                           {});
   Settings settings;
   const std::string study = flags.count("--study") ? flags["--study"] : "";
@@ -1010,6 +1034,23 @@ int Evaluate(int argc, char** argv) {
       settings.preconditioners.push_back(type);
     }
     if (settings.preconditioners.empty()) throw UsageError("--preconditioners: empty list");
+  }
+  if (flags.count("--learned-outer-iterations")) {
+    if (study != "heldout" && study != "scene") {
+      throw UsageError("--learned-outer-iterations belongs to --study heldout and scene");
+    }
+    settings.learned_outer_iterations.clear();
+    for (const std::string& item : SplitList(flags["--learned-outer-iterations"])) {
+      rod::OuterIterationSet served;
+      std::string error;
+      if (!rod::ParseOuterIterationSet("--learned-outer-iterations", item, &served, &error)) {
+        throw UsageError(error);
+      }
+      settings.learned_outer_iterations.push_back(served);
+    }
+    if (settings.learned_outer_iterations.empty()) {
+      throw UsageError("--learned-outer-iterations: empty list");
+    }
   }
   const std::string models = flags.count("--models") ? flags["--models"] : "models/bending.json";
   for (const std::string& path : SplitList(models)) {

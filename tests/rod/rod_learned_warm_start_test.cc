@@ -1,6 +1,7 @@
 // Tests of the rod's learned warm start: the simulator drives it with the rod context, a random
-// network never makes a step fail, later outer iterations get the zero guess, and model files that
-// do not fit the rod encoding are rejected with the field named. The residual input is checked
+// network never makes a step fail, later outer iterations get the zero guess (or, served in every
+// outer iteration, each slot its own base and a finite guess), and model files that do not fit
+// the rod encoding are rejected with the field named. The residual input is checked
 // against b - S x_base from the system's CSR entries, and the shipped model (no residual input)
 // against the pipeline of the pieces it was made with.
 #include "rod/rod_learned_warm_start.h"
@@ -408,7 +409,8 @@ TEST(RodLearnedWarmStartTest, CorrectionEncodingAddsThePreviousSolutionAndCombin
 // solutions as the simulator's own slot-0 warm start, and the later slots get the same classical
 // guess. A base dropped, added twice, taken from the wrong slot or mis-ordered changes the
 // iteration counts.
-void ExpectZeroCorrectionReproduces(const RodEncoding& encoding, warmstart::WarmStartType base) {
+void ExpectZeroCorrectionReproduces(const RodEncoding& encoding, warmstart::WarmStartType base,
+                                    OuterIterationSet served = OuterIterationSet::kFirst) {
   const RodModel model = RodUnderGravity(15);
   std::string error;
   gnn::GraphNetwork network = gnn::GraphNetwork::CreateRandom(
@@ -419,8 +421,12 @@ void ExpectZeroCorrectionReproduces(const RodEncoding& encoding, warmstart::Warm
   parameters.edge_decoder.weights.back().setZero();
   parameters.edge_decoder.biases.back().setZero();
   ASSERT_TRUE(network.SetParameters(parameters, &error)) << error;
-  auto learned = LearnedFirstIteration(
-      std::make_shared<const gnn::GraphNetwork>(std::move(network)), encoding, base);
+  warmstart::ClassicalWarmStartOptions later_options;
+  later_options.type = base;
+  auto learned = MakeLearnedWarmStart(
+      {std::make_shared<const gnn::GraphNetwork>(std::move(network)), encoding}, {},
+      later_options, 4, nullptr, &error, served);
+  ASSERT_NE(learned, nullptr) << error;
   warmstart::ClassicalWarmStartOptions classical_options;
   classical_options.type = base;
   SimulatorOptions options;
@@ -442,7 +448,15 @@ void ExpectZeroCorrectionReproduces(const RodEncoding& encoding, warmstart::Warm
   }
   EXPECT_EQ(learned_iterations, classical_iterations);
   EXPECT_EQ(LearnedSlot(*learned).statistics().num_inferences, 20);
-  EXPECT_EQ(learned->Name(), "learned(rod), later " + learned->slot(1).Name());
+  if (served == OuterIterationSet::kAll) {
+    for (int k = 1; k < learned->num_slots(); ++k) {
+      const auto& slot = dynamic_cast<const RodLearnedWarmStart&>(learned->slot(k));
+      EXPECT_EQ(slot.statistics().num_inferences, 20) << "slot " << k;
+    }
+    EXPECT_EQ(learned->Name(), "learned(rod)");
+  } else {
+    EXPECT_EQ(learned->Name(), "learned(rod), later " + learned->slot(1).Name());
+  }
   // The zero guess would need more: the base was really used.
   SimulatorOptions zero_options;
   zero_options.solver.outer = FixedOuterIterations(4);
@@ -465,6 +479,110 @@ TEST(RodLearnedWarmStartTest, ZeroCorrectionToPreviousReproducesThePreviousGuess
 TEST(RodLearnedWarmStartTest, ZeroCorrectionWithTheResidualInputReproducesTheProjectionGuess) {
   ExpectZeroCorrectionReproduces(RodEncoding::ProjectionCorrectionWithResidual(),
                                  warmstart::WarmStartType::kProjection);
+}
+
+// In every outer iteration the zero correction gives each slot's projection(4) guess, which is
+// what the classical slots give: each slot's base is formed from its own iteration's history.
+TEST(RodLearnedWarmStartTest, ZeroCorrectionInEveryOuterIterationReproducesProjectionInEach) {
+  ExpectZeroCorrectionReproduces(RodEncoding::ProjectionCorrectionWithScaledResidual(),
+                                 warmstart::WarmStartType::kProjection, OuterIterationSet::kAll);
+}
+
+// A random network with the scaled residual in every outer iteration: every slot predicts every
+// step, its guesses are finite and of the right size (none rejected by the safeguard), and every
+// solve converges; the energy-optimal safeguard of the first slot is every slot's.
+TEST(RodLearnedWarmStartTest, EveryOuterIterationGuessIsFiniteAndEverySolveConverges) {
+  const RodEncoding encoding = RodEncoding::ProjectionCorrectionWithScaledResidual();
+  const RodModel model = RodUnderGravity(16);
+  std::string error;
+  SimulatorOptions options;
+  options.solver.outer = FixedOuterIterations(4);
+  options.solver.inner.relative_tolerance = 1e-8;
+  auto simulator = RodSimulator::Create(model, options, &error);
+  ASSERT_NE(simulator, nullptr) << error;
+  const RodNetwork network{
+      std::make_shared<const gnn::GraphNetwork>(gnn::GraphNetwork::CreateRandom(
+          gnn::GraphNetworkConfig::Paper(RodGraph::kNodeInputSize, encoding.edge_input_size(),
+                                         RodGraph::kNodeOutputSize, RodGraph::kEdgeOutputSize),
+          17)),
+      encoding};
+  warmstart::SafeguardOptions safeguard;
+  safeguard.energy_optimal_scaling = true;
+  warmstart::ClassicalWarmStartOptions unused_later;
+  auto warm_start = MakeLearnedWarmStart(network, safeguard, unused_later, 4, nullptr, &error,
+                                         OuterIterationSet::kAll);
+  ASSERT_NE(warm_start, nullptr) << error;
+  ASSERT_EQ(warm_start->num_slots(), 4);
+  simulator->set_warm_start(warm_start.get());
+  RodState state = MakeInitialState(model);
+  constexpr int kSteps = 12;
+  for (int step = 0; step < kSteps; ++step) {
+    const StepSummary summary = simulator->Step(&state);
+    ASSERT_TRUE(summary.finite);
+    EXPECT_EQ(summary.num_unconverged_solves, 0) << step;
+    EXPECT_EQ(summary.num_failed_solves, 0) << step;
+    EXPECT_EQ(summary.inner_iterations_per_outer.size(), 4u);
+  }
+  for (int k = 0; k < warm_start->num_slots(); ++k) {
+    const auto& slot = dynamic_cast<const RodLearnedWarmStart&>(warm_start->slot(k));
+    EXPECT_EQ(slot.statistics().num_inferences, kSteps) << "slot " << k;
+    EXPECT_EQ(slot.statistics().num_encoding_failures, 0) << "slot " << k;
+    EXPECT_EQ(slot.num_rejected_guesses(), 0) << "slot " << k;
+    EXPECT_TRUE(slot.safeguard_options().energy_optimal_scaling) << "slot " << k;
+    EXPECT_TRUE(slot.last_outputs().edge.allFinite()) << "slot " << k;
+    EXPECT_EQ(slot.last_outputs().edge.cols(), model.num_joints()) << "slot " << k;
+  }
+  EXPECT_EQ(simulator->WarmStartName(), "learned(rod)");
+}
+
+TEST(RodEncodingTest, ScaleByResidualRoundTripsAndNeedsTheResidualInput) {
+  const RodEncoding scaled = RodEncoding::ProjectionCorrectionWithScaledResidual();
+  RodEncoding parsed;
+  std::string error;
+  ASSERT_TRUE(RodEncoding::FromJson(scaled.ToJson(), &parsed, &error)) << error;
+  EXPECT_EQ(parsed, scaled);
+  EXPECT_EQ(scaled.ToJson()["scale_by_residual"], true);
+  EXPECT_EQ(scaled.edge_input_size(), 17);
+  EXPECT_FALSE(RodEncoding::ProjectionCorrectionWithResidual().ToJson().contains(
+      "scale_by_residual"));
+  RodEncoding untouched = RodEncoding::Correction();
+  EXPECT_FALSE(RodEncoding::FromJson({{"scale_by_residual", "yes"}}, &untouched, &error));
+  EXPECT_NE(error.find("rod_encoding.scale_by_residual: '\"yes\"' is not one of true, false"),
+            std::string::npos)
+      << error;
+  EXPECT_FALSE(RodEncoding::FromJson({{"target", "correction_to_projection"},
+                                      {"scale_by_residual", true}},
+                                     &untouched, &error));
+  EXPECT_NE(error.find("rod_encoding.scale_by_residual: true needs residual_input true"),
+            std::string::npos)
+      << error;
+  EXPECT_FALSE(RodEncoding::FromJson(
+      {{"target", "rhs_scaled"}, {"residual_input", true}, {"scale_by_residual", true}},
+      &untouched, &error));
+  EXPECT_NE(error.find("target is 'rhs_scaled'"), std::string::npos) << error;
+  EXPECT_EQ(untouched, RodEncoding::Correction());
+}
+
+TEST(RodEncodingTest, ScaleByResidualDividesTheResidualInputByItsLargestEntry) {
+  const RodModel model = RodUnderGravity(6);
+  const RodState state = MakeInitialState(model);
+  const int m = model.num_joints();
+  const Eigen::VectorXd base = Eigen::VectorXd::Constant(6 * m, 0.5);
+  const Eigen::VectorXd residual = Eigen::VectorXd::LinSpaced(6 * m, -3e-5, 2e-5);
+  const RodGraph graph =
+      EncodeRodGraph(model, state, RodEncoding::ProjectionCorrectionWithScaledResidual(), &base,
+                     nullptr, &residual);
+  EXPECT_EQ(graph.output_scale, 3e-5);
+  for (int j = 0; j < m; ++j) {
+    EXPECT_EQ(graph.edge_inputs.row(j).segment<6>(5).transpose(), base.segment<6>(6 * j));
+    EXPECT_EQ(graph.edge_inputs.row(j).tail<6>().transpose(), residual.segment<6>(6 * j) / 3e-5);
+  }
+  // A zero residual (an exact base) keeps the scale 1.
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(6 * m);
+  EXPECT_EQ(EncodeRodGraph(model, state, RodEncoding::ProjectionCorrectionWithScaledResidual(),
+                           &base, nullptr, &zero)
+                .output_scale,
+            1.0);
 }
 
 TEST(RodLearnedWarmStartTest, ModelWithTheResidualInputLoadsAndPredictsFiniteGuesses) {

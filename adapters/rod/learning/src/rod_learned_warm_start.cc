@@ -35,9 +35,10 @@ bool RodGraphEncoding::Encode(const warmstart::LinearOperator& op, const warmsta
     joint_offsets_[j] = system.block_offset(joint_blocks_[j]);
   }
   // The base guesses are histories of first-iteration solutions: they belong to outer iteration
-  // 0 only (a network asked for later ones gets none, as on a first step).
+  // 0 only (a network asked for later ones gets none, as on a first step), unless this encoding
+  // serves one slot of every outer iteration (its history is then that slot's).
   base_.resize(0);
-  if (context->outer_iteration == 0) base_guess_.Form(op, rhs, &base_);
+  if (context->outer_iteration == 0 || every_outer_iteration_) base_guess_.Form(op, rhs, &base_);
   // The residual input's S x product is part of the guess's time (encoding).
   if (encoding_.residual_input) {
     ScaledBaseResidual(system, rhs, base_, joint_blocks_, &residual_, &residual_features_);
@@ -66,7 +67,7 @@ void RodGraphEncoding::Decode(const gnn::GraphOutputs& outputs, const warmstart:
 void RodGraphEncoding::Observe(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
                                const warmstart::Vector& solution) {
   const RodStepContext* context = RodContextOf(op);
-  if (context != nullptr && context->outer_iteration == 0) {
+  if (context != nullptr && (context->outer_iteration == 0 || every_outer_iteration_)) {
     base_guess_.Observe(op, rhs, solution);
   }
 }
@@ -222,20 +223,31 @@ void RodLearnedWarmStart::DoObserveSolution(const warmstart::LinearOperator& op,
 std::unique_ptr<warmstart::OuterIterationWarmStart> MakeLearnedWarmStart(
     const RodNetwork& network, const warmstart::SafeguardOptions& safeguard,
     const warmstart::ClassicalWarmStartOptions& later, int num_outer_iterations,
-    const warmstart::ClassicalWarmStartOptions* combine_with, std::string* error) {
+    const warmstart::ClassicalWarmStartOptions* combine_with, std::string* error,
+    OuterIterationSet served) {
   if (network.network == nullptr) {
     if (error != nullptr) *error = "no network";
     return nullptr;
   }
-  auto learned = std::make_unique<RodLearnedWarmStart>(network);
-  learned->set_safeguard_options(safeguard);
-  if (combine_with != nullptr && !learned->CombineWithClassical(*combine_with, error)) {
-    return nullptr;
-  }
+  const bool every = served == OuterIterationSet::kAll;
+  auto make_learned = [&]() -> std::unique_ptr<RodLearnedWarmStart> {
+    auto learned = std::make_unique<RodLearnedWarmStart>(network);
+    learned->set_safeguard_options(safeguard);
+    learned->set_every_outer_iteration(every);
+    if (combine_with != nullptr && !learned->CombineWithClassical(*combine_with, error)) {
+      return nullptr;
+    }
+    return learned;
+  };
   std::vector<std::unique_ptr<warmstart::WarmStart>> slots;
-  slots.push_back(std::move(learned));
+  slots.push_back(make_learned());
+  if (slots.back() == nullptr) return nullptr;
   for (int k = 1; k < num_outer_iterations; ++k) {
-    slots.push_back(warmstart::CreateClassicalWarmStart(later, error));
+    if (every) {
+      slots.push_back(make_learned());
+    } else {
+      slots.push_back(warmstart::CreateClassicalWarmStart(later, error));
+    }
     if (slots.back() == nullptr) return nullptr;
   }
   return std::make_unique<warmstart::OuterIterationWarmStart>(std::move(slots));

@@ -11,7 +11,11 @@
 // step's total for outer iterations 2 and 3 of a 40-segment rod), so the network serves the first
 // outer iteration and classical guesses the later ones, composed by
 // warmstart::OuterIterationWarmStart (MakeLearnedWarmStart). Every guess passes the safeguard of
-// WarmStart::PredictGuess like any other.
+// WarmStart::PredictGuess like any other. Optionally (OuterIterationSet::kAll) the network serves
+// every outer iteration, one RodLearnedWarmStart per slot: each forms its base guess from its own
+// slot's earlier solutions (the classical guess that slot would otherwise get) and, with the
+// residual input, sees that iteration's own residual; an encoding with scale_by_residual
+// (rod_graph.h) makes the later iterations' small right-hand sides O(1) for the network.
 #pragma once
 
 #include <memory>
@@ -101,14 +105,21 @@ class RodGraphEncoding final : public bridge::GraphEncoding {
     return encoding_.target == RodTarget::kMultipliers && !encoding_.residual_input &&
            encoded_model_ != nullptr && encoded_model_ == last_model_;
   }
-  /// Keeps the first outer iteration's solution for the next step's base guess.
+  /// Keeps the first outer iteration's solution for the next step's base guess (every outer
+  /// iteration's, with set_every_outer_iteration).
   void Observe(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
                const warmstart::Vector& solution) override;
   void Reset() override { base_guess_.Reset(); }
+  /// false (default): the base guess is formed and observed in outer iteration 0 only, later
+  /// iterations get none. true: in every outer iteration it is asked about, from the solutions of
+  /// the iterations it was asked about before (one instance per slot keeps one history per
+  /// outer iteration, as the classical slots do).
+  void set_every_outer_iteration(bool every) { every_outer_iteration_ = every; }
 
  private:
   RodEncoding encoding_;
-  RodBaseGuess base_guess_;    // over first-iteration solutions
+  RodBaseGuess base_guess_;    // over first-iteration solutions (or every_outer_iteration_'s)
+  bool every_outer_iteration_ = false;
   warmstart::Vector base_;     // the base guess of the last encoding
   double output_scale_ = 1.0;   // beta of the last encoding (rhs-scaled target)
   warmstart::Vector residual_;        // b - S x_base (residual input)
@@ -157,6 +168,8 @@ class RodLearnedWarmStart final : public warmstart::WarmStart {
   /// (nothing changes then).
   bool CombineWithClassical(const warmstart::ClassicalWarmStartOptions& options,
                             std::string* error);
+  /// See RodGraphEncoding::set_every_outer_iteration.
+  void set_every_outer_iteration(bool every) { encoding_->set_every_outer_iteration(every); }
   const bridge::LearnedWarmStartStatistics& statistics() const { return learned_.statistics(); }
   /// The network outputs of the last inference (dp per node, dlambda per edge).
   const gnn::GraphOutputs& last_outputs() const { return learned_.last_outputs(); }
@@ -180,10 +193,14 @@ class RodLearnedWarmStart final : public warmstart::WarmStart {
 
 /// The warm start of a step with a learned guess: outer iteration 0 the network (with the
 /// safeguard `safeguard`, combined with a classical `combine_with` when given), the later ones
-/// each a classical warm start of `later`. nullptr with *error for invalid options.
+/// each a classical warm start of `later`. With `served` = kAll every one of the
+/// num_outer_iterations slots is the network, each with the same safeguard and combination and
+/// its own history (set_every_outer_iteration); `later` is then unused. nullptr with *error for
+/// invalid options.
 std::unique_ptr<warmstart::OuterIterationWarmStart> MakeLearnedWarmStart(
     const RodNetwork& network, const warmstart::SafeguardOptions& safeguard,
     const warmstart::ClassicalWarmStartOptions& later, int num_outer_iterations,
-    const warmstart::ClassicalWarmStartOptions* combine_with, std::string* error);
+    const warmstart::ClassicalWarmStartOptions* combine_with, std::string* error,
+    OuterIterationSet served = OuterIterationSet::kFirst);
 
 }  // namespace rod

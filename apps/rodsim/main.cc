@@ -93,6 +93,8 @@ simulate options:
                         scene's warm start (the summary's "model_fallback" says why)
   --combine-with TYPE   with --model: the best guess in the span of the network's and this
                         classical guess (Galerkin; e.g. projection)
+  --learned-outer-iterations L  with --model: first (default) or all (the network in every outer
+                        iteration; for models trained with --record-outer-iterations all)
   --summary OUT.json    write the run summary
   --trajectory OUT.json write segment centres and orientations per frame
   --frame-every K       keep every K-th step in the trajectory and plot (default: steps/100)
@@ -134,7 +136,7 @@ int Simulate(int argc, char** argv) {
       [] {
         std::vector<std::string> valued = {"--scene", "--summary", "--trajectory", "--frame-every",
                                            "--plot", "--model", "--combine-with", "--view",
-                                           "--plot-plane"};
+                                           "--plot-plane", "--learned-outer-iterations"};
         for (const SceneFlag& f : kSceneFlags) valued.push_back(f.flag);
         return valued;
       }(),
@@ -189,6 +191,16 @@ int Simulate(int argc, char** argv) {
     throw UsageError("--combine-with needs --model and an XPBD projection solver");
   }
   rod::StepperExtras extras;
+  if (const std::string* served = flag("--learned-outer-iterations"); served != nullptr) {
+    if (flag("--model") == nullptr) throw UsageError("--learned-outer-iterations needs --model");
+    if (!rod::ParseOuterIterationSet("--learned-outer-iterations", *served, &extras.served,
+                                     &error)) {
+      throw UsageError(error);
+    }
+    if (solver.type == rod::ProjectionSolverType::kCeres) {
+      throw UsageError("--learned-outer-iterations needs an XPBD projection solver");
+    }
+  }
   rod::RodNetwork network;
   std::string model_fallback;  // why --model-fallback was needed, empty if it was not
   if (const std::string* path = flag("--model"); path != nullptr) {

@@ -140,6 +140,20 @@ if(TARGET rodsim)
                      -DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/shipped_${model_name}
                      -P ${CMAKE_CURRENT_SOURCE_DIR}/rodsim_shipped_model_test.cmake)
   endforeach()
+  # The learned guess in every outer iteration (docs/learned_warm_start.md "Every outer
+  # iteration"): a bad value and a missing model are refused; with "all" the summary line names
+  # the network alone, with no classical guess for the later iterations ("later zero" otherwise).
+  rodsim_bad_flags_test(bad_learned_outer_iterations
+                        "--model|${PROJECT_SOURCE_DIR}/models/bending.json|--learned-outer-iterations|every"
+                        --learned-outer-iterations "'every' is not one of first, all")
+  rodsim_bad_flags_test(learned_outer_iterations_without_model "--learned-outer-iterations|all"
+                        "--learned-outer-iterations needs --model")
+  add_test(NAME RodsimServesEveryOuterIterationWithTheNetwork
+           COMMAND rodsim simulate --scene ${PROJECT_SOURCE_DIR}/scenes/bending_rod.json --steps 5
+                   --quiet --model ${PROJECT_SOURCE_DIR}/models/bending.json
+                   --learned-outer-iterations all)
+  set_tests_properties(RodsimServesEveryOuterIterationWithTheNetwork PROPERTIES
+                       PASS_REGULAR_EXPRESSION "warm start learned\\(rod\\), [0-9]+ inner iterations")
   rodsim_bad_flags_test(zero_substeps "--substeps|0" --substeps "[1, 1000]")
   rodsim_bad_flags_test(negative_constraint_tolerance "--constraint-tolerance|-1"
                         --constraint-tolerance ">= 0")

@@ -112,10 +112,11 @@ std::unique_ptr<SceneStepper> CreateStepper(const Scene& scene, const RodModel& 
       combine = options.warm_start;
       combine->type = *extras.combine_with;
     }
-    // The network serves the first outer iteration; the scene's guess serves the others.
+    // The network serves the first outer iteration (or every one, extras.served); the scene's
+    // guess serves the others.
     stepper->warm_start_ =
         MakeLearnedWarmStart(*extras.network, options.warm_start.safeguard, options.warm_start,
-                             num_outer, combine ? &*combine : nullptr, error);
+                             num_outer, combine ? &*combine : nullptr, error, extras.served);
     stepper->learned_ = true;
   } else {
     stepper->warm_start_ =

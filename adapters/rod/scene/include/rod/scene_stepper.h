@@ -29,6 +29,10 @@ struct StepperExtras {
   /// XPBD with a network only: the best guess in the span of the network's and this classical
   /// guess (Galerkin), e.g. projection.
   std::optional<warmstart::WarmStartType> combine_with;
+  /// XPBD with a network only: the outer iterations it serves (kAll: every one, each slot with
+  /// its own base history; the model should be trained on every iteration's data,
+  /// docs/learned_warm_start.md "Every outer iteration").
+  OuterIterationSet served = OuterIterationSet::kFirst;
 };
 
 /// Whether `network` can serve `scene`'s stepper: a model whose encoding needs the projection's

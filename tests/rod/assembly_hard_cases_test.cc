@@ -330,5 +330,62 @@ TEST(AssemblyContactsTest, ATreeWithRodContactsSwaysAsWithout) {
   EXPECT_LT(largest, 1e-12);
 }
 
+// Contacts between two rods of one assembly away from their junction: a bar fixed at both ends
+// (y = 0.5 m) and a rod hinged to its end by a very soft elastic junction, pointing back over it
+// 20 degrees up. Gravity folds the rod down onto the bar. The segments that touch at rest near
+// the hinge are no contact pair (as in one rod); the ones further out are, so the rod lands on
+// the bar (mu = 1) and stays on it, its tip above it (measured: 0.68 m, still swaying by 2 mm:
+// nothing damps it; lowest over the second second 0.67 m). Without rod contacts the same rod
+// swings through the bar and below it (lowest -0.28 m). A rule that skipped every pair of one
+// assembly would let it through as well.
+TEST(AssemblyContactsTest, ARodFoldedOntoTheRodItIsJoinedToStaysOnIt) {
+  const double bar_height = 0.5, radius = 0.02;
+  std::vector<double> tip_heights;
+  for (const bool contacts : {true, false}) {
+    nlohmann::json json = {
+        {"time_step", 0.01},
+        {"steps", 200},
+        {"gravity", {0, -9.81, 0}},
+        {"solver", {{"type", "direct"}}},
+        {"rods",
+         {{{"shape", "straight"}, {"segments", 20}, {"length", 1.0}, {"radius", radius},
+           {"young_modulus", 1e8}, {"origin", {0, bar_height, 0}}, {"direction", {1, 0, 0}},
+           {"angle_deg", 0}, {"fixed", "both"}},
+          {{"shape", "straight"}, {"segments", 16}, {"length", 0.8}, {"radius", radius},
+           {"young_modulus", 1e8}, {"origin", {1, bar_height, 0}},
+           {"direction", {-std::cos(20 * M_PI / 180), std::sin(20 * M_PI / 180), 0}},
+           {"angle_deg", 0}, {"fixed", "none"}}}},
+        {"connections",
+         {{{"a", {{"rod", 0}, {"segment", "end"}}},
+           {"b", {{"rod", 1}, {"segment", "start"}}},
+           {"type", "elastic"},
+           {"young_modulus", 1e3}}}}};
+    if (contacts) {
+      json["rod_contacts"] = {{"friction", 1.0}};
+      json["solver"]["contact_projection"] = "coupled";
+    }
+    PreparedScene prepared;
+    ASSERT_NO_FATAL_FAILURE(Prepare(json, "folded_rod", &prepared));
+    const RodModel& model = prepared.model;
+    ASSERT_EQ(model.AssemblyOf(0), model.AssemblyOf(1));
+    RodState state = MakeInitialState(model);
+    const int tip = model.num_segments() - 1;
+    // The tip's lowest height over the second second (it lands within the first).
+    double lowest = INFINITY;
+    for (int step = 0; step < 200; ++step) {
+      ASSERT_TRUE(prepared.stepper->Step(&state).converged)
+          << (contacts ? "contacts, " : "") << "step " << step;
+      if (step >= 100) lowest = std::min(lowest, state.positions[tip].y());
+    }
+    tip_heights.push_back(lowest);
+  }
+  // With contacts the tip stays above the bar's top surface plus its own radius; without them
+  // it went through the bar.
+  EXPECT_GT(tip_heights[0], bar_height + 2 * radius);
+  EXPECT_LT(tip_heights[1], bar_height - 2 * radius);
+  std::printf("folded rod: lowest tip over the second second %.3f m with contacts, %.3f m "
+              "without\n", tip_heights[0], tip_heights[1]);
+}
+
 }  // namespace
 }  // namespace rod

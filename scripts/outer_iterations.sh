@@ -79,35 +79,7 @@ fi
 # first guess's energy error, the minimum guess time (noise only adds time) and the median (range)
 # of the projection time (guess and inference included) relative to zero's.
 if [ "$which" = all ] || [ "$which" = table ] || [ "$which" = timing ]; then
-  python3 - $out/timing_bending.md <<'PY' > $out/table_bending.md
-import re, statistics, sys
-text = open(sys.argv[1]).read()
-rows = {}
-for line in text.splitlines():
-    cells = [c.strip() for c in line.strip("|").split("|")]
-    if len(cells) == 13 and cells[1] == "per_step":
-        rows.setdefault((cells[0], cells[2]), []).append(cells)
-loads = [float(m) for m in re.findall(r"load average: ([0-9.]+)", text)]
-print("%d repeats, load average (1 min) %.1f-%.1f\n" % (
-    len(rows[next(iter(rows))]), min(loads), max(loads)))
-print("| rtol | guess | CG it / step | 1st outer it | later outer it | vs zero | vs projection(4) "
-      "| later vs projection(4) | energy error (1st) | guess ms (min) "
-      "| projection ratio to zero (median, range) |")
-print("|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
-for (rtol, label), runs in rows.items():
-    if label in ("previous", "extrapolation(1)") or label.startswith("galerkin") \
-            or "outer iterations: zero" in label:
-        continue
-    assert len({r[3] for r in runs}) == 1, "iterations differ between repeats: " + label
-    total, first = float(runs[0][3]), float(runs[0][4])
-    projection = rows[(rtol, "projection(4)")][0]
-    projection_later = float(projection[3]) - float(projection[4])
-    ratios = [float(r[11]) for r in runs]
-    print("| %s | %s | %.1f | %.1f | %.1f | %s | %.3f | %.3f | %s | %.4f | %.2f (%.2f-%.2f) |" % (
-        rtol, label, total, first, total - first, runs[0][5], total / float(projection[3]),
-        (total - first) / projection_later, runs[0][6], min(float(r[9]) for r in runs),
-        statistics.median(ratios), min(ratios), max(ratios)))
-PY
+  python3 scripts/heldout_table.py $out/timing_bending.md --later > $out/table_bending.md
   cat $out/table_bending.md
 fi
 

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <string>
+#include <vector>
 
 #include "warmstart/cholmod_solver.h"
 #include "warmstart/test_problems.h"
@@ -139,15 +140,77 @@ TEST(BlockCholeskySolverTest, NonPositiveDefinitePivotIsRefusedNamingTheBlock) {
   EXPECT_EQ(x, before);
   // Through a layout, the layout's block is named too: blocks of 2 rows, row 26 in block 13.
   const LayoutOperator pairs(matrix, MakeLayout(static_cast<int>(matrix.rows()), {2}));
-  summary = solver.Solve(pairs, rhs, kDirect, &x);
+  BlockCholeskySolver unmerged({.merge_alike_blocks = false});
+  summary = unmerged.Solve(pairs, rhs, kDirect, &x);
   EXPECT_EQ(summary.termination_type, TerminationType::kNumericalFailure);
   EXPECT_NE(summary.message.find("rows 26..27"), std::string::npos) << summary.message;
   EXPECT_NE(summary.message.find("layout block 13"), std::string::npos) << summary.message;
   EXPECT_EQ(x, before);
   // A failed factorisation is never reused: the same matrix fails again.
+  summary = unmerged.Solve(pairs, rhs, kDirect, &x);
+  EXPECT_EQ(summary.termination_type, TerminationType::kNumericalFailure);
+  EXPECT_EQ(unmerged.factorization()->num_reused_factorizations, 0);
+  // Merged (the default), the three pairs of the joint are one block, and all three are named.
   summary = solver.Solve(pairs, rhs, kDirect, &x);
   EXPECT_EQ(summary.termination_type, TerminationType::kNumericalFailure);
-  EXPECT_EQ(solver.factorization()->num_reused_factorizations, 0);
+  EXPECT_NE(summary.message.find("rows 24..29"), std::string::npos) << summary.message;
+  EXPECT_NE(summary.message.find("layout blocks 12..14"), std::string::npos) << summary.message;
+  EXPECT_EQ(x, before);
+}
+
+TEST(BlockCholeskySolverTest, BlocksWithTheSameCouplingsAreMergedWithoutFill) {
+  // Rigid-body loops of dense 6x6 blocks under a layout of 1-row blocks (as a contact's normal
+  // and friction rows come): the six rows of each joint couple to the same joints, so the merge
+  // gives back the 6-row partition, with its factor exactly (same fill, same solution up to
+  // round-off) and less storage than the 1-row blocks padded to 6x6 each.
+  const SparseMatrix matrix = testing::MakeRigidBodyChainSystem(
+      {.num_joints = 30, .seed = 5, .branching = 3, .close_loop = true});
+  const int n = static_cast<int>(matrix.rows());
+  const Vector rhs = Vector::LinSpaced(n, 1.0, -1.0);
+  SparseMatrixOperator plain(matrix);
+  const Vector reference = SolveWithCholmod(plain, rhs);
+  BlockCholeskySolver six;
+  Vector x;
+  ASSERT_TRUE(six.Solve(plain, rhs, kDirect, &x).IsConverged());
+  EXPECT_EQ(six.partition_blocks(), n / 6);
+
+  const LayoutOperator rows(matrix, MakeLayout(n, {1}));
+  BlockCholeskySolver merged;
+  EXPECT_EQ(merged.partition_blocks(), -1);
+  ASSERT_TRUE(merged.Solve(rows, rhs, kDirect, &x).IsConverged());
+  EXPECT_LE((x - reference).norm(), kAgreement * reference.norm());
+  EXPECT_EQ(merged.partition_blocks(), n / 6);
+  EXPECT_EQ(merged.factorization()->factor_nonzeros, six.factorization()->factor_nonzeros);
+
+  BlockCholeskySolver unmerged({.merge_alike_blocks = false});
+  ASSERT_TRUE(unmerged.Solve(rows, rhs, kDirect, &x).IsConverged());
+  EXPECT_LE((x - reference).norm(), kAgreement * reference.norm());
+  EXPECT_EQ(unmerged.partition_blocks(), n);
+  EXPECT_LT(merged.FactorizationBytes(), unmerged.FactorizationBytes());
+
+  // The analysis is kept while the layout and the pattern repeat (it compares the layout's
+  // partition, not the merged one).
+  ASSERT_TRUE(merged.Solve(rows, Vector(2.0 * rhs), kDirect, &x).IsConverged());
+  EXPECT_EQ(merged.factorization()->num_symbolic_analyses, 1);
+
+  // Rows that couple to different neighbours are not merged: a scalar tridiagonal matrix (each
+  // row couples to the row before and the row after it) keeps its 1-row blocks.
+  const int m = 20;
+  SparseMatrix laplacian(m, m);
+  std::vector<Eigen::Triplet<double>> entries;
+  for (int i = 0; i < m; ++i) {
+    entries.emplace_back(i, i, 2.0);
+    if (i > 0) entries.emplace_back(i, i - 1, -1.0);
+    if (i + 1 < m) entries.emplace_back(i, i + 1, -1.0);
+  }
+  laplacian.setFromTriplets(entries.begin(), entries.end());
+  laplacian.makeCompressed();
+  const LayoutOperator chain(laplacian, MakeLayout(m, {1}));
+  const Vector ones = Vector::Ones(m);
+  SparseMatrixOperator chain_plain(laplacian);
+  ASSERT_TRUE(merged.Solve(chain, ones, kDirect, &x).IsConverged());
+  EXPECT_LE((x - SolveWithCholmod(chain_plain, ones)).norm(), kAgreement * x.norm());
+  EXPECT_EQ(merged.partition_blocks(), m);
 }
 
 TEST(BlockCholeskySolverTest, BadOptionsLayoutsAndNonFiniteEntriesAreRefused) {

@@ -43,6 +43,20 @@ bool FactorPivotInPlace(Matrix6* block) {
   return true;
 }
 
+// target(0:rows, 0:cols) -= a(0:rows, 0:inner) b(0:cols, 0:inner)^T: the update of the
+// left-looking factorisation restricted to the blocks' true sizes (their padding is zero off the
+// pivots), so that a 1-row block costs 1/6 of a 6-row one instead of the same.
+void SubtractProduct(const Matrix6& a, const Matrix6& b, int rows, int cols, int inner,
+                     Matrix6* target) {
+  for (int c = 0; c < cols; ++c) {
+    for (int r = 0; r < rows; ++r) {
+      double sum = 0.0;
+      for (int t = 0; t < inner; ++t) sum += a(r, t) * b(c, t);
+      (*target)(r, c) -= sum;
+    }
+  }
+}
+
 }  // namespace
 
 bool BlockCholeskyOptions::IsValid(std::string* error) const {
@@ -60,13 +74,16 @@ bool BlockCholeskyOptions::IsValid(std::string* error) const {
 
 struct BlockCholeskySolver::Impl {
   // The partition the analysis was made for: block b has rows offsets[b] .. offsets[b + 1] of
-  // the matrix; layout_block[b] is the layout block it comes from (-1 without a layout).
-  std::vector<int> offsets, layout_block;
+  // the matrix; layout_block[b] .. layout_block_last[b] are the layout blocks it comes from (-1
+  // without a layout). piece_offsets is the partition before merge_alike_blocks (what
+  // PartitionMatches compares; with the pattern it determines the merged one).
+  std::vector<int> offsets, layout_block, layout_block_last, piece_offsets;
   bool from_layout = false;
   internal::SparsityPattern pattern;
   bool analysed = false;
   // Ordering: permutation[p] = the block eliminated at step p; position is its inverse.
   std::vector<int> permutation, position;
+  std::vector<int> position_size;  // rows of the block eliminated at each step
   // L by block columns in elimination order: column p holds rows row_index[first[p] ..
   // first[p + 1]), ascending, the first being p itself (the pivot); values[q] is block q.
   std::vector<int> first, row_index;
@@ -131,6 +148,64 @@ bool MakePartition(int n, const UnknownLayout* layout, int block_size,
     layout_block->push_back(-1);
   }
   return true;
+}
+
+// Merges runs of consecutive blocks of the partition (`offsets`, `layout_block`) into blocks of
+// at most 6 rows where each block of the run is coupled to the one before it and, apart from
+// the run itself, to exactly the same blocks (merge_alike_blocks in the header). The blocks'
+// coupling sets come from the upper triangle of `matrix`, read both ways.
+void MergeAlikeBlocks(const SparseMatrix& matrix, std::vector<int>* offsets,
+                      std::vector<int>* layout_block, std::vector<int>* layout_block_last) {
+  const int n = static_cast<int>(matrix.rows());
+  const int nb = static_cast<int>(offsets->size()) - 1;
+  *layout_block_last = *layout_block;
+  std::vector<int> block_of_row(n);
+  for (int b = 0; b < nb; ++b) {
+    std::fill(block_of_row.begin() + (*offsets)[b], block_of_row.begin() + (*offsets)[b + 1], b);
+  }
+  // Each block's coupled blocks (itself excluded), sorted and unique.
+  std::vector<std::vector<int>> coupled(nb);
+  const int* outer = matrix.outerIndexPtr();
+  const int* inner = matrix.innerIndexPtr();
+  for (int row = 0; row < n; ++row) {
+    const int b = block_of_row[row];
+    for (int e = outer[row]; e < outer[row + 1]; ++e) {
+      if (inner[e] < row) continue;
+      const int k = block_of_row[inner[e]];
+      if (k == b) continue;
+      coupled[b].push_back(k);
+      coupled[k].push_back(b);
+    }
+  }
+  for (std::vector<int>& blocks : coupled) {
+    std::sort(blocks.begin(), blocks.end());
+    blocks.erase(std::unique(blocks.begin(), blocks.end()), blocks.end());
+  }
+  // The coupling set of `b` without the blocks first..last (the run and its candidate).
+  const auto outside = [&](int b, int first, int last) {
+    std::vector<int> kept;
+    for (int k : coupled[b]) {
+      if (k < first || k > last) kept.push_back(k);
+    }
+    return kept;
+  };
+  std::vector<int> merged_offsets(1, 0), merged_first, merged_last;
+  for (int start = 0; start < nb;) {
+    int end = start;  // the run is start..end
+    while (end + 1 < nb &&
+           (*offsets)[end + 2] - (*offsets)[start] <= kBlock &&
+           std::binary_search(coupled[end + 1].begin(), coupled[end + 1].end(), end) &&
+           outside(start, start, end + 1) == outside(end + 1, start, end + 1)) {
+      ++end;
+    }
+    merged_offsets.push_back((*offsets)[end + 1]);
+    merged_first.push_back((*layout_block)[start]);
+    merged_last.push_back((*layout_block)[end]);
+    start = end + 1;
+  }
+  offsets->swap(merged_offsets);
+  layout_block->swap(merged_first);
+  layout_block_last->swap(merged_last);
 }
 
 // True if MakePartition would give `offsets` (from the layout when `from_layout`), without
@@ -231,7 +306,11 @@ bool BlockCholeskySolver::Impl::Analyze(const SparseMatrix& matrix, std::string*
     cholmod_finish(&common);
   }
   position.assign(nb, 0);
-  for (int p = 0; p < nb; ++p) position[permutation[p]] = p;
+  position_size.assign(nb, 0);
+  for (int p = 0; p < nb; ++p) {
+    position[permutation[p]] = p;
+    position_size[p] = size_of(permutation[p]);
+  }
 
   // A's lower block pattern in elimination order, by columns.
   std::vector<int> a_first(nb + 1, 0), a_rows(pattern_rows.size());
@@ -373,9 +452,23 @@ bool BlockCholeskySolver::Impl::Factorize(const SparseMatrix& matrix, int* faile
     while (k != -1) {
       const int following = link[k];
       const int p = next[k];  // row_index[p] == j
-      const Matrix6 coupling_transposed = values[p].transpose();
-      for (int q = p; q < first[k + 1]; ++q) {
-        values[slot[row_index[q]]].noalias() -= values[q] * coupling_transposed;
+      const int size_k = position_size[k], size_j = position_size[j];
+      if (size_k == kBlock && size_j == kBlock) {
+        const Matrix6 coupling_transposed = values[p].transpose();
+        for (int q = p; q < first[k + 1]; ++q) {
+          const int size_i = position_size[row_index[q]];
+          if (size_i == kBlock) {
+            values[slot[row_index[q]]].noalias() -= values[q] * coupling_transposed;
+          } else {
+            SubtractProduct(values[q], values[p], size_i, size_j, size_k,
+                            &values[slot[row_index[q]]]);
+          }
+        }
+      } else {
+        for (int q = p; q < first[k + 1]; ++q) {
+          SubtractProduct(values[q], values[p], position_size[row_index[q]], size_j, size_k,
+                          &values[slot[row_index[q]]]);
+        }
       }
       next[k] = p + 1;
       if (p + 1 < first[k + 1]) {
@@ -451,13 +544,17 @@ const FactorizationStatistics* BlockCholeskySolver::factorization() const {
   return &impl_->statistics;
 }
 double BlockCholeskySolver::factor_blocks() const { return impl_->factor_blocks; }
+int BlockCholeskySolver::partition_blocks() const {
+  return impl_->analysed ? impl_->num_blocks() : -1;
+}
 
 std::size_t BlockCholeskySolver::FactorizationBytes() const {
   const Impl& impl = *impl_;
   if (!impl.analysed) return 0;
   const std::size_t ints =
-      impl.offsets.size() + impl.layout_block.size() + impl.permutation.size() +
-      impl.position.size() + impl.first.size() + impl.row_index.size() +
+      impl.offsets.size() + impl.layout_block.size() + impl.layout_block_last.size() +
+      impl.piece_offsets.size() + impl.permutation.size() +
+      impl.position.size() + impl.position_size.size() + impl.first.size() + impl.row_index.size() +
       impl.gather_first.size() + impl.gather_source.size() + impl.gather_target.size() +
       impl.slot.size() + impl.head.size() + impl.link.size() + impl.next.size();
   return sizeof(Matrix6) * impl.values.size() + sizeof(int) * ints +
@@ -481,14 +578,21 @@ void BlockCholeskySolver::DoSolve(const LinearOperator& op, const Vector& rhs,
 
   const UnknownLayout* layout = op.layout();
   if (!options_.reuse_symbolic_analysis || !impl.analysed ||
-      !PartitionMatches(n, layout, options_.block_size, impl.offsets, impl.from_layout) ||
+      !PartitionMatches(n, layout, options_.block_size, impl.piece_offsets, impl.from_layout) ||
       !impl.pattern.Matches(*matrix)) {
-    std::vector<int> offsets, layout_block;
+    std::vector<int> offsets, layout_block, layout_block_last;
     if (!MakePartition(n, layout, options_.block_size, &offsets, &layout_block, &error)) {
       return finish(TerminationType::kInvalidInput, error, -1);
     }
+    impl.piece_offsets = offsets;
+    if (options_.merge_alike_blocks) {
+      MergeAlikeBlocks(*matrix, &offsets, &layout_block, &layout_block_last);
+    } else {
+      layout_block_last = layout_block;
+    }
     impl.offsets = std::move(offsets);
     impl.layout_block = std::move(layout_block);
+    impl.layout_block_last = std::move(layout_block_last);
     impl.from_layout = layout != nullptr;
     internal::Stopwatch analysis_clock;
     const bool analysed = impl.Analyze(*matrix, &error);
@@ -519,7 +623,10 @@ void BlockCholeskySolver::DoSolve(const LinearOperator& op, const Vector& rhs,
           << impl.offsets[failed_block] << ".." << impl.offsets[failed_block + 1] - 1 << " of "
           << n;
       if (impl.layout_block[failed_block] >= 0) {
-        out << ", layout block " << impl.layout_block[failed_block];
+        const int first = impl.layout_block[failed_block];
+        const int last = impl.layout_block_last[failed_block];
+        out << (first == last ? ", layout block " : ", layout blocks ") << first;
+        if (last != first) out << ".." << last;
       }
       out << ") is not positive definite after the elimination of the blocks before it; x "
              "unchanged";

@@ -10,9 +10,15 @@
 // more than 6 rows is split into pieces of at most 6, and an operator without a layout is cut
 // into uniform blocks of BlockCholeskyOptions::block_size rows. Every block is stored padded to
 // 6x6, the padding rows and columns zero except a unit diagonal: the padded matrix is the
-// original one plus decoupled identity rows, its factor the original factor plus identity, so
-// every kernel is a fixed-size 6x6 product whatever the partition (a 1-row block then costs a
-// 6-row one: the price of one code path; the rod's systems are almost all 6-row blocks).
+// original one plus decoupled identity rows, its factor the original factor plus identity. The
+// updates between three 6-row blocks are fixed-size 6x6 products; an update that involves a
+// smaller block runs over its true rows only (the padding is zero off the pivots), and pivots and
+// triangular solves stay padded. So that small blocks do not each pay for a block, consecutive
+// blocks of the partition that couple to each other and to the same other blocks (the normal
+// and friction rows of one contact, the two ends of a segment on the ground: one row each in the
+// layout, the same segments behind them) are merged into one block of up to 6 rows
+// (merge_alike_blocks). Their rows have the same pattern, so the merge adds no fill to L; it
+// only replaces several blocks by one.
 //
 // Symbolic analysis, once per pattern (the CSR pattern and the partition; kept while both
 // repeat, as CholmodSolver does): the block graph is ordered by AMD through cholmod_analyze on
@@ -48,6 +54,9 @@ struct BlockCholeskyOptions {
   bool reuse_symbolic_analysis = true;  ///< Keep the analysis while the pattern is unchanged.
   /// Skip the numeric factorisation when the matrix is bitwise the last factorised one.
   bool reuse_factorization = true;
+  /// Merge consecutive blocks of the partition that are coupled to each other and to the same
+  /// other blocks, up to 6 rows (see the design note); false keeps the partition as it is.
+  bool merge_alike_blocks = true;
   bool IsValid(std::string* error) const;
 };
 
@@ -67,6 +76,9 @@ class BlockCholeskySolver final : public LinearSolver {
   const FactorizationStatistics* factorization() const override;
   /// Off-diagonal plus diagonal blocks of L, -1 before the first analysis.
   double factor_blocks() const;
+  /// Blocks of the partition the last analysis factorised (after merge_alike_blocks), -1 before
+  /// the first.
+  int partition_blocks() const;
   /// Bytes held between solves: the 6x6 blocks of L (288 bytes each), their row indices and
   /// column pointers, the permutation, the CSR-to-block map (two ints per upper entry), the
   /// factorisation's integer workspace and the solve's padded vector. 0 before the first solve.

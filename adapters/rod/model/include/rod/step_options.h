@@ -62,7 +62,8 @@ enum class ContactProjection {
   /// "coupled": the active ground-contact normal rows are rows of the projection system itself,
   /// solved with the joints in each outer iteration (active set between outer iterations,
   /// accumulated lambda >= 0); friction and rod-rod contacts keep their pass after each solve.
-  /// Linear projection solvers only; `direct` then uses CHOLMOD for the systems with contact rows.
+  /// Linear projection solvers only; `direct` then uses the block Cholesky for the systems with
+  /// contact rows.
   kCoupled,
 };
 const char* ContactProjectionToString(ContactProjection projection);

@@ -11,3 +11,8 @@ if(TARGET rod_solve)
   add_executable(impact_trials impact_trials.cc)
   target_link_libraries(impact_trials PRIVATE rod_contacts rod_solve warmstart_flags)
 endif()
+# The exact solvers on the same coupled contact systems of a scene (docs/contacts.md).
+if(TARGET rod)
+  add_executable(contact_factor_bench contact_factor_bench.cc)
+  target_link_libraries(contact_factor_bench PRIVATE rod warmstart_flags)
+endif()

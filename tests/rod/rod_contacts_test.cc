@@ -1620,12 +1620,11 @@ TEST(CoupledContactTest, SoftRodsCrossingFastNeitherPassThroughNorStretch) {
   }
 }
 
-TEST(CoupledContactTest, DirectUsesTheBlockCholeskyForSystemsWithContactRowsAndSaysSo) {
+TEST(CoupledContactTest, DirectUsesCholmodForSystemsWithContactRowsAndSaysSo) {
   auto simulation = MakeCoupledSimulation(
       {StraightRod(10, 1.0, Vector3(0, kRadius, 0), Vector3::UnitX())}, Ground(0.5),
       std::nullopt, 0.01, ProjectionSolverType::kDirect);
-  EXPECT_NE(simulation->simulator->SolverName().find("block_cholesky with contact rows"),
-            std::string::npos)
+  EXPECT_NE(simulation->simulator->SolverName().find("cholmod"), std::string::npos)
       << simulation->simulator->SolverName();
   for (int step = 0; step < 20; ++step) {
     const StepSummary summary = simulation->Step();
@@ -1636,10 +1635,10 @@ TEST(CoupledContactTest, DirectUsesTheBlockCholeskyForSystemsWithContactRowsAndS
   EXPECT_GT(simulation->simulator->system()->rows(), 6 * simulation->model->num_joints());
 }
 
-TEST(CoupledContactTest, DirectsBlockCholeskyFollowsCholmodThroughContactsWithFriction) {
+TEST(CoupledContactTest, TheBlockCholeskyFollowsCholmodThroughContactsWithFriction) {
   // Two crossed rods dropped on the ground with friction: ground rows and rod-rod rows, normal
-  // and friction rows merged into blocks by the block Cholesky (the structure `direct` gives a
-  // chain with contact rows). CHOLMOD is the reference for the same systems. Both solve to their
+  // and friction rows merged into blocks by the block Cholesky (solver type block_cholesky on
+  // chains with contact rows). CHOLMOD is the reference for the same systems. Both solve to their
   // residual test, so the trajectories may part only by round-off amplified over the steps; 1e-9
   // m over 60 steps leaves a margin of 1e3-1e4 over the observed differences (1e-13..1e-12 m)
   // and is 1e-6 of the 1 cm the rods fall onto each other. A wrong factor is caught: with the
@@ -1650,25 +1649,25 @@ TEST(CoupledContactTest, DirectsBlockCholeskyFollowsCholmodThroughContactsWithFr
       StraightRod(10, 1.0, Vector3(0.5, 3 * kRadius + 0.03, -0.5), Vector3::UnitZ())};
   RodContactOptions rod_contacts;
   rod_contacts.friction = 0.5;
-  auto direct = MakeCoupledSimulation(rods, Ground(0.5), rod_contacts, 0.01,
-                                      ProjectionSolverType::kDirect);
+  auto block = MakeCoupledSimulation(rods, Ground(0.5), rod_contacts, 0.01,
+                                     ProjectionSolverType::kBlockCholesky);
   auto cholmod = MakeCoupledSimulation(rods, Ground(0.5), rod_contacts, 0.01,
                                        ProjectionSolverType::kCholmod);
   constexpr double kAgreement = 1e-9;
   double largest = 0;
   for (int step = 0; step < 60; ++step) {
-    ASSERT_TRUE(direct->Step().converged) << step;
+    ASSERT_TRUE(block->Step().converged) << step;
     ASSERT_TRUE(cholmod->Step().converged) << step;
-    for (int s = 0; s < direct->model->num_segments(); ++s) {
+    for (int s = 0; s < block->model->num_segments(); ++s) {
       largest = std::max(largest,
-                         (direct->state.positions[s] - cholmod->state.positions[s]).norm());
+                         (block->state.positions[s] - cholmod->state.positions[s]).norm());
     }
   }
   EXPECT_LT(largest, kAgreement);
-  const ContactStatistics& stats = direct->handler->statistics();
+  const ContactStatistics& stats = block->handler->statistics();
   EXPECT_GT(stats.total_active_rod_contacts, 0);
   EXPECT_GT(stats.total_active_ground_contacts, 0);
-  EXPECT_NE(direct->simulator->SolverName().find("block_cholesky"), std::string::npos);
+  EXPECT_NE(block->simulator->SolverName().find("block_cholesky"), std::string::npos);
 }
 
 TEST(CoupledContactTest, CoupledWithASolverThatFormsNoSystemIsRefusedWithTheKeyNamed) {

@@ -431,6 +431,8 @@ TEST(RodSimulatorTest, AllLinearSolversGiveTheDirectTrajectory) {
        OperatorForm::kAssembled},
       {"cholmod", ProjectionSolverType::kCholmod, warmstart::PreconditionerType::kNone,
        OperatorForm::kAssembled},
+      {"block_cholesky", ProjectionSolverType::kBlockCholesky,
+       warmstart::PreconditionerType::kNone, OperatorForm::kAssembled},
       // The recycled space changes the path of each solve, not the target it must meet.
       {"deflated_cg(jacobi), blocks", ProjectionSolverType::kDeflatedConjugateGradient,
        warmstart::PreconditionerType::kJacobi, OperatorForm::kBlocks},

@@ -73,6 +73,7 @@ const char* ProjectionSolverTypeToString(ProjectionSolverType type) {
     case ProjectionSolverType::kCeres: return "ceres";
     case ProjectionSolverType::kGuessOnly: return "guess_only";
     case ProjectionSolverType::kDeflatedConjugateGradient: return "deflated_cg";
+    case ProjectionSolverType::kBlockCholesky: return "block_cholesky";
   }
   return "unknown";
 }
@@ -81,8 +82,8 @@ const std::vector<ProjectionSolverType>& SelectableProjectionSolverTypes() {
   static const std::vector<ProjectionSolverType> types = {
       ProjectionSolverType::kConjugateGradient, ProjectionSolverType::kDeflatedConjugateGradient,
       ProjectionSolverType::kGaussSeidel,       ProjectionSolverType::kCholmod,
-      ProjectionSolverType::kDirect,            ProjectionSolverType::kXpbdGaussSeidel,
-      ProjectionSolverType::kCeres};
+      ProjectionSolverType::kBlockCholesky,     ProjectionSolverType::kDirect,
+      ProjectionSolverType::kXpbdGaussSeidel,   ProjectionSolverType::kCeres};
   return types;
 }
 

@@ -67,16 +67,20 @@ class GuessOnlySolver final : public warmstart::LinearSolver {
 // "direct" with coupled contacts: the chain solver while S is block tridiagonal (no active
 // contact row), the tree solver while it is a loop-free structure of joints (an assembly without
 // loops and without contact rows), otherwise (contact rows make S a general sparse SPD matrix)
-// the block Cholesky, for chains as for assemblies. Its merge of each contact's 1-row blocks
-// (normal and friction rows, both ends of a segment on the ground) into one block made it 3x
-// faster than simplicial CHOLMOD per factorisation on a resting pile of stiff rods and as fast on
-// the sliding rod_pile, factorising the same matrices (docs/contacts.md, "The block Cholesky for
-// contact rows"); until session 16 chains took CHOLMOD. All are exact, so the choice changes
-// the cost of a step, not its result beyond round-off.
+// the block Cholesky for assemblies (their loops and contact rows; measured on net.json in
+// docs/assemblies.md) and CHOLMOD for chains. All are exact, so the choice changes the cost of a
+// step, not its result beyond round-off.
 class StructureDispatchSolver final : public warmstart::LinearSolver {
  public:
-  explicit StructureDispatchSolver(bool with_tree)
-      : with_tree_(with_tree), general_(std::make_unique<warmstart::BlockCholeskySolver>()) {}
+  explicit StructureDispatchSolver(bool with_tree) : with_tree_(with_tree) {
+    if (with_tree) {
+      general_ = std::make_unique<warmstart::BlockCholeskySolver>();
+    } else {
+      warmstart::CholmodOptions cholmod;
+      cholmod.factorization = warmstart::CholmodFactorization::kSimplicial;
+      general_ = std::make_unique<warmstart::CholmodSolver>(cholmod);
+    }
+  }
   std::string Name() const override {
     return "direct(" + (with_tree_ ? tree_.Name() : chain_.Name()) + ", " + general_->Name() +
            " with contact rows)";
@@ -152,6 +156,8 @@ std::unique_ptr<warmstart::LinearSolver> CreateProjectionSolver(
       cholmod.factorization = warmstart::CholmodFactorization::kSimplicial;
       return std::make_unique<warmstart::CholmodSolver>(cholmod);
     }
+    case ProjectionSolverType::kBlockCholesky:
+      return std::make_unique<warmstart::BlockCholeskySolver>();
     case ProjectionSolverType::kDirect:
       if (options.contact_projection == ContactProjection::kCoupled) {
         return std::make_unique<StructureDispatchSolver>(/*with_tree=*/false);

@@ -48,6 +48,13 @@ enum class ProjectionSolverType {
   /// the space harvested in one solve deflates the next, across outer iterations and steps; a
   /// system of another size (coupled contact rows joining or leaving) drops it.
   kDeflatedConjugateGradient,
+  /// "block_cholesky": warmstart::BlockCholeskySolver on every system, whatever its structure
+  /// (the exact solver `direct` picks for loops). With coupled contacts on chains it is the
+  /// faster exact choice where contacts are many and sticking (3.9x CHOLMOD's factorisation on
+  /// a resting pile of stiff rods) and the slower one where they are few or slide (2.3-4.4x on
+  /// the shipped piles), so `direct` keeps CHOLMOD there (docs/contacts.md, "The block
+  /// Cholesky for contact rows").
+  kBlockCholesky,
 };
 const char* ProjectionSolverTypeToString(ProjectionSolverType type);
 bool ParseProjectionSolverType(const std::string& name, ProjectionSolverType* type);
@@ -62,8 +69,7 @@ enum class ContactProjection {
   /// "coupled": the active ground-contact normal rows are rows of the projection system itself,
   /// solved with the joints in each outer iteration (active set between outer iterations,
   /// accumulated lambda >= 0); friction and rod-rod contacts keep their pass after each solve.
-  /// Linear projection solvers only; `direct` then uses the block Cholesky for the systems with
-  /// contact rows.
+  /// Linear projection solvers only; `direct` then uses CHOLMOD for the systems with contact rows.
   kCoupled,
 };
 const char* ContactProjectionToString(ContactProjection projection);

@@ -149,7 +149,7 @@ int main(int argc, char** argv) {
   }
   mean_rows /= kept.size();
   mean_contact_rows /= kept.size();
-  std::printf("%s: %zu systems kept (every %d-th of %d steps), %d segments, %.0f rows on average "
+  std::printf("%s: %zu systems kept (one step in %d of %d), %d segments, %.0f rows on average "
               "(%.0f contact rows); median of %d factorisations per system and solver\n\n",
               scene_path.c_str(), kept.size(), every, scene.num_steps, model.num_segments(),
               mean_rows, mean_contact_rows, repeats);

@@ -156,6 +156,8 @@ std::unique_ptr<warmstart::LinearSolver> CreateProjectionSolver(
       cholmod.factorization = warmstart::CholmodFactorization::kSimplicial;
       return std::make_unique<warmstart::CholmodSolver>(cholmod);
     }
+    case ProjectionSolverType::kBlockCholesky:
+      return std::make_unique<warmstart::BlockCholeskySolver>();
     case ProjectionSolverType::kDirect:
       if (options.contact_projection == ContactProjection::kCoupled) {
         return std::make_unique<StructureDispatchSolver>(/*with_tree=*/false);

@@ -65,6 +65,8 @@ constexpr SceneFlag kSceneFlags[] = {
      "ground contacts as a pass or as rows of S"},
     {"--multiplier-warm-start", "WHAT", "solver.multiplier_warm_start",
      "start each step from the previous step's lambda: none, contacts, all"},
+    {"--contact-solver", "SOLVER", "solver.contact_solver",
+     "coupled contacts: active_set (re-factorise S) or contact_space (projected Gauss-Seidel)"},
     {"--guess", "TYPE", "warm_start.type", "warm start"},
 };
 

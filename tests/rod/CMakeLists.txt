@@ -117,6 +117,12 @@ if(TARGET rodsim)
                         solver.contact_projection together alternating coupled)
   rodsim_bad_input_test(coupled_without_contacts ${data}/coupled_without_contacts.json
                         solver.contact_projection "needs contacts")
+  # solver.contact_solver: a value that is not a solver, and contact_space where it cannot run
+  # (bending_rod.json has no coupled contacts).
+  rodsim_bad_flags_test(unknown_contact_solver "--contact-solver|pgs" --contact-solver
+                        active_set contact_space)
+  rodsim_bad_flags_test(contact_space_without_coupled "--contact-solver|contact_space"
+                        solver.contact_solver coupled direct)
   # A model that does not fit the rod encoding (or does not load) is an error, not a silent zero.
   rodsim_bad_flags_test(mismatched_model "--model|${data}/not_a_rod_model.json"
                         --model "node_input_size is 12, the encoding needs 14")

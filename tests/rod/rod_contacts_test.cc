@@ -1769,5 +1769,207 @@ TEST(RodContactSimulationTest, SameSceneWithAndWithoutContactsIsIdenticalUntilFi
   EXPECT_GT(with_contacts->handler->statistics().total_ground_candidates, 0);
 }
 
+// solver.contact_solver "contact_space" (docs/contacts.md, "A contact-space projected solver"):
+// the crossing of CrossingRods (two rods of 10 segments, one across the other on the ground)
+// with mu = 1, run by the direct solver with one contact solver or the other.
+std::unique_ptr<ContactSimulation> CrossingWithContactSolver(ContactSolver contact_solver,
+                                                             double constraint_tolerance,
+                                                             double friction = 1.0) {
+  RodContactOptions rods;
+  rods.friction = friction;
+  rods.thickness_margin = 0.01;
+  SimulatorOptions options;
+  options.time_step_in_seconds = 0.01;
+  options.solver.type = ProjectionSolverType::kDirect;
+  options.solver.contact_projection = ContactProjection::kCoupled;
+  options.solver.contact_solver = contact_solver;
+  options.solver.outer = RodOuterLoopDefaults();
+  options.solver.outer.violation_tolerance = constraint_tolerance;
+  return MakeSimulationWith(
+      {StraightRod(10, 1.0, Vector3(-0.5, kRadius, 0), Vector3::UnitX()),
+       StraightRod(10, 1.0, Vector3(0, 3 * kRadius + 0.02, -0.5), Vector3::UnitZ())},
+      Ground(friction), rods, true, options);
+}
+
+TEST(ContactSpaceSolverTest, ReachesTheActiveSetLoopsSolutionOnACrossingOnTheGround) {
+  // Each step starts both solvers from the same state (the active-set run's), so a step's
+  // result is compared, not two paths that part by what the tolerance allows. Frictionless, so
+  // that the problem of each outer iteration, a regularised LCP on a positive definite W, has
+  // one solution: with mu = 1 the two differ by up to 0.39 mm in one step, both converged,
+  // because a contact the projected solve leaves on the friction disc slips (its C_t is not
+  // part of the step's violation) where the active-set loop keeps it sticking, or slips with
+  // its own kinetic target. Both run each step until the scaled residual is below the
+  // tolerance, every row within tol x 0.1 m = 1e-6 m, so the positions may differ by a few
+  // 1e-6 m through the conditioning of the dependent rows (measured 4.3e-6 m), and no more.
+  constexpr double kPositionAgreement = 1e-5;  // m, 10 x tol x segment length
+  constexpr int kSteps = 40;
+  constexpr double kFriction = 0.0;
+  auto active_set = CrossingWithContactSolver(ContactSolver::kActiveSet, kDefaultConstraintTolerance, kFriction);
+  auto contact_space = CrossingWithContactSolver(ContactSolver::kContactSpace, kDefaultConstraintTolerance, kFriction);
+  EXPECT_NE(contact_space->simulator->SolverName().find("contact_space"), std::string::npos);
+  double max_difference = 0;
+  int num_contact_space_solves = 0, num_sweeps = 0, max_active_contacts = 0;
+  int num_unconverged_solves = 0;
+  for (int step = 0; step < kSteps; ++step) {
+    contact_space->state = active_set->state;
+    const StepSummary a = active_set->Step(), c = contact_space->Step();
+    ASSERT_TRUE(a.converged) << step;
+    ASSERT_TRUE(c.converged) << step;
+    num_contact_space_solves += c.num_contact_space_solves;
+    num_sweeps += c.num_contact_space_sweeps;
+    num_unconverged_solves += c.num_unconverged_contact_space_solves;
+    EXPECT_EQ(a.num_contact_space_solves, 0);
+    max_active_contacts =
+        std::max(max_active_contacts,
+                 contact_space->handler->statistics().num_active_rod_contacts +
+                     contact_space->handler->statistics().num_active_ground_contacts);
+    for (int s = 0; s < active_set->model->num_segments(); ++s) {
+      max_difference = std::max(
+          max_difference,
+          (active_set->state.positions[s] - contact_space->state.positions[s]).norm());
+    }
+  }
+  // The projected solve may stop at its sweep cap (the dependent rows' split converges slowly;
+  // measured: 9 of 59 solves): the step's own test decides, and every step converged above.
+  RecordProperty("max_position_difference", std::to_string(max_difference));
+  RecordProperty("unconverged_projected_solves", std::to_string(num_unconverged_solves));
+  EXPECT_GT(max_active_contacts, 20);  // both rods on the ground and the crossing pushing
+  EXPECT_GT(num_contact_space_solves, kSteps);
+  EXPECT_GT(num_sweeps, num_contact_space_solves);
+  EXPECT_LT(max_difference, kPositionAgreement);
+}
+
+TEST(ContactSpaceSolverTest, ARodRestingOnTheGroundStaysThereWithItsLengthHeld) {
+  // CoupledContactTest.RodRestingOnTheGround... under the contact-space solve: every step
+  // converges, the rod sinks once and then stays, and its length holds within the tolerance's
+  // bound (tolerance x segment length). The sink: the regularisation's 2 eps g h^2 (2e-9 m), as
+  // with the active-set loop, plus what the projected solve leaves, which stops with every row
+  // within 0.05 x tolerance x segment length (5e-8 m; measured sink 7.3e-9 m, deepest end
+  // 2.2e-8 m below the ground) where the active-set loop's factorisation is exact.
+  constexpr double kTimeStep = 0.01;
+  constexpr int kSteps = 200;
+  constexpr double kSegmentLength = 0.1;  // m
+  const double kSinkTolerance = 2 * kContactRegularization * kGravity * kTimeStep * kTimeStep +
+                                0.05 * kDefaultConstraintTolerance * kSegmentLength;
+  constexpr double kCreepTolerance = 1e-9;  // m over the steps after the first
+  constexpr double kLength = kDefaultConstraintTolerance * kSegmentLength;  // m
+  SimulatorOptions options;
+  options.time_step_in_seconds = kTimeStep;
+  options.solver.type = ProjectionSolverType::kDirect;
+  options.solver.contact_projection = ContactProjection::kCoupled;
+  options.solver.contact_solver = ContactSolver::kContactSpace;
+  options.solver.outer = RodOuterLoopDefaults();
+  auto simulation = MakeSimulationWith(
+      {StraightRod(10, 1.0, Vector3(0, kRadius, 0), Vector3::UnitX())}, Ground(0.5),
+      std::nullopt, true, options);
+  const RodState initial = simulation->state;
+  RodState after_first_step;
+  int num_unconverged = 0, num_solves = 0;
+  double deepest = 0;
+  for (int step = 0; step < kSteps; ++step) {
+    const StepSummary summary = simulation->Step();
+    ASSERT_TRUE(summary.finite);
+    num_unconverged += !summary.converged;
+    num_solves += summary.num_contact_space_solves;
+    if (step == 0) after_first_step = simulation->state;
+    for (int s = 0; s < simulation->model->num_segments(); ++s) {
+      deepest = std::min(deepest, MinGroundGap(*simulation->model, simulation->state, s,
+                                               Vector3::UnitY()));
+    }
+  }
+  double sink = 0, drift = 0;
+  for (int s = 0; s < simulation->model->num_segments(); ++s) {
+    sink = std::max(sink, (after_first_step.positions[s] - initial.positions[s]).norm());
+    drift = std::max(drift, (simulation->state.positions[s] - after_first_step.positions[s]).norm());
+  }
+  EXPECT_EQ(num_unconverged, 0);
+  EXPECT_GE(num_solves, kSteps);
+  EXPECT_LT(sink, kSinkTolerance);
+  EXPECT_LT(drift, kCreepTolerance);
+  EXPECT_GT(deepest, -kSinkTolerance);
+  EXPECT_NEAR(PolylineLength(RodPolyline(*simulation->model, simulation->state, 0)), 1.0, kLength);
+  EXPECT_EQ(simulation->handler->statistics().num_active_ground_contacts, 20);
+}
+
+TEST(ContactSpaceSolverTest, ARodOnARodHoldsItsLengthAndDoesNotSinkIntoIt) {
+  // The crossing with mu = 0.3 (contacts may slip) at the default tolerance for 100 steps (the
+  // upper rod lands in step 2 and settles): every step converges, the overlap with the other
+  // rod and the ground stays within tolerance x segment length (0.1 m), as in the active-set
+  // loop's WarmStartedMultipliersStartASettledCrossingWhereItEnded, and each rod's length, over
+  // every step, within its 9 joints' gaps of tolerance x segment length each (measured 3.7e-6).
+  constexpr int kSteps = 100;
+  constexpr double kDepth = kDefaultConstraintTolerance * 0.1;  // m
+  constexpr double kLength = 9 * kDepth;  // m
+  auto simulation =
+      CrossingWithContactSolver(ContactSolver::kContactSpace, kDefaultConstraintTolerance, 0.3);
+  const RodModel& model = *simulation->model;
+  int num_unconverged = 0;
+  double axis_distance = std::numeric_limits<double>::infinity(), ground_gap = 0, length = 0;
+  for (int step = 0; step < kSteps; ++step) {
+    const StepSummary summary = simulation->Step();
+    ASSERT_TRUE(summary.finite) << step;
+    num_unconverged += !summary.converged;
+    for (int a = 0; a < 10; ++a) {
+      for (int b = 10; b < 20; ++b) {
+        axis_distance = std::min(axis_distance, AxisDistance(model, simulation->state, a, b));
+      }
+    }
+    ground_gap = std::min(ground_gap, MinGroundGapOfAll(model, simulation->state, Vector3::UnitY()));
+    for (int r = 0; r < 2; ++r) {
+      length = std::max(length,
+                        std::abs(PolylineLength(RodPolyline(model, simulation->state, r)) - 1.0));
+    }
+  }
+  EXPECT_EQ(num_unconverged, 0);
+  EXPECT_GT(simulation->handler->statistics().num_active_rod_contacts, 0);
+  EXPECT_GT(axis_distance, 2 * kRadius - kDepth);
+  EXPECT_GT(ground_gap, -kDepth);
+  EXPECT_LT(length, kLength);
+}
+
+TEST(ContactSpaceSolverTest, ItIsRefusedWithTheKeyNamedWhereItCannotRun) {
+  RodModel model = BuildModel({StraightRod(4, 1.0, Vector3::Zero(), Vector3::UnitX())});
+  SimulatorOptions options;
+  options.solver.type = ProjectionSolverType::kCholmod;
+  options.solver.contact_projection = ContactProjection::kCoupled;
+  options.solver.contact_solver = ContactSolver::kContactSpace;
+  std::string error;
+  EXPECT_EQ(RodSimulator::Create(model, options, &error), nullptr);  // not direct
+  EXPECT_NE(error.find("solver.contact_solver"), std::string::npos) << error;
+  EXPECT_NE(error.find("direct"), std::string::npos) << error;
+  options.solver.type = ProjectionSolverType::kDirect;
+  options.solver.contact_projection = ContactProjection::kAlternating;
+  error.clear();
+  EXPECT_EQ(RodSimulator::Create(model, options, &error), nullptr);  // not coupled
+  EXPECT_NE(error.find("solver.contact_solver"), std::string::npos) << error;
+  EXPECT_NE(error.find("coupled"), std::string::npos) << error;
+  options.solver.contact_projection = ContactProjection::kCoupled;
+  EXPECT_NE(RodSimulator::Create(model, options, &error), nullptr) << error;
+  // Junctions: the restricted solves need chains.
+  JunctionDescription junction;
+  junction.a.rod = 0;
+  junction.a.segment = -1;
+  junction.a.end = SegmentEnd::kEnd;
+  junction.b.rod = 1;
+  junction.b.segment = 0;
+  junction.b.end = SegmentEnd::kStart;
+  RodModel joined = BuildModel({StraightRod(4, 1.0, Vector3::Zero(), Vector3::UnitX()),
+                                StraightRod(4, 1.0, Vector3(1, 0, 0), Vector3::UnitY())},
+                               false, {junction});
+  ASSERT_GT(joined.num_junction_joints(), 0);
+  error.clear();
+  EXPECT_EQ(RodSimulator::Create(joined, options, &error), nullptr);
+  EXPECT_NE(error.find("solver.contact_solver"), std::string::npos) << error;
+  EXPECT_NE(error.find("junction"), std::string::npos) << error;
+  // A value that is not a solver, as a scene gives it.
+  ProjectionSolverOptions parsed;
+  error.clear();
+  EXPECT_FALSE(ProjectionSolverSchema().SetFromText("contact_solver", "pgs",
+                                                    "solver.contact_solver", &parsed, &error));
+  EXPECT_NE(error.find("solver.contact_solver"), std::string::npos) << error;
+  EXPECT_NE(error.find("contact_space"), std::string::npos) << error;
+  EXPECT_EQ(parsed.contact_solver, ContactSolver::kActiveSet);
+}
+
 }  // namespace
 }  // namespace rod

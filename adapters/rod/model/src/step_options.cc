@@ -51,6 +51,20 @@ const std::vector<MultiplierWarmStart>& AllMultiplierWarmStarts() {
   return starts;
 }
 
+const char* ContactSolverToString(ContactSolver solver) {
+  switch (solver) {
+    case ContactSolver::kActiveSet: return "active_set";
+    case ContactSolver::kContactSpace: return "contact_space";
+  }
+  return "unknown";
+}
+
+const std::vector<ContactSolver>& AllContactSolvers() {
+  static const std::vector<ContactSolver> solvers = {ContactSolver::kActiveSet,
+                                                     ContactSolver::kContactSpace};
+  return solvers;
+}
+
 const std::vector<std::string>& RodCeresTrustRegionNames() {
   static const std::vector<std::string> names = {"levenberg_marquardt", "dogleg"};
   return names;
@@ -179,6 +193,12 @@ const warmstart::OptionSchema<ProjectionSolverOptions>& ProjectionSolverSchema()
          [](Options& o) -> MultiplierWarmStart& { return o.multiplier_warm_start; },
          "where each step's multipliers start: zero, or the previous step's of the same contact "
          "(and joint)")
+        .When(IsLinear, "a linear projection solver");
+    s.Choice<ContactSolver>(
+         "contact_solver", AllContactSolvers(), ContactSolverToString,
+         [](Options& o) -> ContactSolver& { return o.contact_solver; },
+         "coupled contacts: an active-set loop re-factorising S, or projected Gauss-Seidel on "
+         "the contact rows' Schur complement (type direct)")
         .When(IsLinear, "a linear projection solver");
     s.Include(warmstart::InnerStoppingSchema(),
               [](Options& o) -> warmstart::InnerStoppingOptions& { return o.inner; }, IsLinear);

@@ -53,6 +53,11 @@ void AddSubstep(const StepSummary& substep, StepSummary* step) {
   step->num_rejected_multiplier_warm_starts += substep.num_rejected_multiplier_warm_starts;
   step->num_multiplier_warm_start_retries += substep.num_multiplier_warm_start_retries;
   step->num_missed_contact_endings += substep.num_missed_contact_endings;
+  step->num_contact_space_solves += substep.num_contact_space_solves;
+  step->num_contact_space_sweeps += substep.num_contact_space_sweeps;
+  step->num_unconverged_contact_space_solves += substep.num_unconverged_contact_space_solves;
+  step->contact_space_forming_seconds += substep.contact_space_forming_seconds;
+  step->contact_space_sweep_seconds += substep.contact_space_sweep_seconds;
   step->num_stalled_projections += substep.num_stalled_projections;
   step->seconds.Add(substep.seconds);
 }

@@ -114,6 +114,11 @@ void SceneRunRecorder::AddStep(const StepSummary& summary, const SceneStepper& s
   run.num_abandoned_attempts += summary.num_abandoned_attempts;
   run.num_stalled_projections += summary.num_stalled_projections;
   run.num_missed_contact_endings += summary.num_missed_contact_endings;
+  run.num_contact_space_solves += summary.num_contact_space_solves;
+  run.num_contact_space_sweeps += summary.num_contact_space_sweeps;
+  run.num_unconverged_contact_space_solves += summary.num_unconverged_contact_space_solves;
+  run.contact_space_forming_seconds += summary.contact_space_forming_seconds;
+  run.contact_space_sweep_seconds += summary.contact_space_sweep_seconds;
   run.substeps.push_back(summary.num_substeps);
   run.residual.push_back(summary.violation);
   run.residuals.push_back(summary.violations);
@@ -266,6 +271,18 @@ Json SceneRunSummaryJson(const Scene& scene, SceneStepper& stepper, const SceneR
         {"residual_per_iterate", run.residuals}}},
       {"seconds", seconds},
       {"factorization", FactorizationJson(stepper)},
+      // solver.contact_solver "contact_space": the projected solves of the contact rows (one
+      // per outer iteration with candidates), their Gauss-Seidel sweeps, those stopped at the
+      // sweep cap, and the CPU seconds of forming W (S_jj's factor included) and of the sweeps
+      // (both inside seconds.solve); null with the active-set loop.
+      {"contact_space",
+       solver.contact_solver == ContactSolver::kContactSpace
+           ? Json{{"solves", run.num_contact_space_solves},
+                  {"sweeps", run.num_contact_space_sweeps},
+                  {"unconverged_solves", run.num_unconverged_contact_space_solves},
+                  {"forming_seconds", run.contact_space_forming_seconds},
+                  {"sweep_seconds", run.contact_space_sweep_seconds}}
+           : Json(nullptr)},
       {"contacts", ContactsJson(stepper.contacts())},
       {"max_constraint_violation", run.max_constraint_violation},
       {"max_stretch_violation", run.max_stretch_violation},

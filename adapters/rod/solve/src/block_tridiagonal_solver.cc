@@ -84,6 +84,21 @@ void BlockTridiagonalSolver::SolveFactorized(const warmstart::Vector& rhs,
   }
 }
 
+void BlockTridiagonalSolver::SolveFactorizedRange(int first_block, int end_block,
+                                                  Eigen::Ref<Eigen::VectorXd> x) const {
+  const int n = end_block - first_block;
+  for (int i = 1; i < n; ++i) {
+    const int j = first_block + i;
+    x.segment<6>(6 * i).noalias() -= gains_[j - 1].transpose() * x.segment<6>(6 * (i - 1));
+  }
+  for (int i = n - 1; i >= 0; --i) {
+    const int j = first_block + i;
+    Vector6 value = pivots_[j].solve(Vector6(x.segment<6>(6 * i)));
+    if (i + 1 < n) value.noalias() -= gains_[j] * x.segment<6>(6 * (i + 1));
+    x.segment<6>(6 * i) = value;
+  }
+}
+
 void BlockTridiagonalSolver::DoSolve(const warmstart::LinearOperator& op,
                                      const warmstart::Vector& rhs,
                                      const warmstart::StoppingCriteria&, const warmstart::Bounds*,

@@ -74,6 +74,25 @@ warmstart::OuterLoopSummary AfterAbandonedRun(const warmstart::OuterLoopSummary&
   return kept;
 }
 
+// The projected Gauss-Seidel update of a contact's two friction rows in contact space: the
+// accumulated impulse (lambda1, lambda2) moved by W_tt^-1 g (W_tt = [w11 w12; w12 w22] the
+// rows' block of W, g their residual b~ - W dl) and projected onto the disc of `radius`
+// (mu lambda_n). A singular block leaves the impulse where it is before the projection.
+void ProjectFrictionImpulse(double w11, double w12, double w22, double g1, double g2,
+                            double radius, double* lambda1, double* lambda2) {
+  const double determinant = w11 * w22 - w12 * w12;
+  if (determinant > 0) {
+    *lambda1 += (w22 * g1 - w12 * g2) / determinant;
+    *lambda2 += (w11 * g2 - w12 * g1) / determinant;
+  }
+  const double length = std::hypot(*lambda1, *lambda2);
+  if (length > radius) {
+    const double shrink = length > 0 ? radius / length : 0.0;
+    *lambda1 *= shrink;
+    *lambda2 *= shrink;
+  }
+}
+
 }  // namespace
 
 double ProjectionStrategy::ContactViolation(const RodStepContext& context,
@@ -289,7 +308,9 @@ void LinearizedProjection::Linearize(int outer_iteration) {
   system_.set_context(context_);
   UpdateInverseMasses();
   UpdateJointJacobians();
-  if (coupled_contacts()) LinearizeContacts();
+  // The contact-space solve keeps S the joints' system (the contact rows are solved in
+  // PrepareCorrection, SolveInContactSpace).
+  if (coupled_contacts() && !contact_space()) LinearizeContacts();
   system_.Assemble(jacobians_a_, jacobians_b_, inverse_masses_, context_.time_step_in_seconds);
 }
 
@@ -714,6 +735,351 @@ void LinearizedProjection::SolveContactComplementarity(warmstart::Vector* delta_
   }
 }
 
+// ---------------------------------------------------------------------------------------------
+// ContactSolver::kContactSpace: the contact rows' complementarity problem in contact space.
+//
+// With the joints' rows j and the candidate contact rows c, S dlambda = b reads
+//   S_jj dl_j + S_jc dl_c = b_j,   S_cj dl_j + S_cc dl_c (+ the rows' regularisation) ~ b_c,
+// the contact rows complementary (normal: lambda + dl >= 0, the regularised gap g =
+// (S dl - b)_n >= 0, one of them zero; friction: the accumulated impulse in the disc
+// |lambda_t| <= mu lambda_n, g_t = 0 inside it). Eliminating dl_j = S_jj^-1 (b_j - S_jc dl_c)
+// leaves the problem on W = S_cc - S_cj S_jj^-1 S_jc and b~ = b_c - S_cj S_jj^-1 b_j, solved by
+// projected block Gauss-Seidel, one contact point (its normal row, then its two friction rows as
+// a 2x2 block) at a time. The joints' factor is the outer loop's system (joints only in this
+// mode) factorised once; a contact row's column of S_jc has non-zeros only at the joints of its
+// one or two segments, and S_jj^-1 of it only over the run of joints (one rod) those belong to,
+// so W couples two rows only when they touch a common rod, and forming it costs a few solves
+// per row restricted to one rod.
+
+void LinearizedProjection::SetJointRuns() {
+  const int num_joints = model_.num_joints();
+  const int num_segments = model_.num_segments();
+  segment_joints_.assign(num_segments, {});
+  for (int j = 0; j < num_joints; ++j) {
+    segment_joints_[model_.joints()[j].a].push_back(j);
+    segment_joints_[model_.joints()[j].b].push_back(j);
+  }
+  // Runs: maximal ranges of consecutive joints that each share a segment with the next. In a
+  // model without junctions only consecutive joints couple (S_jj block tridiagonal), so the
+  // upper block between two runs is zero and a solve restricted to one run is exact.
+  run_first_.clear();
+  segment_run_.assign(num_segments, -1);
+  for (int j = 0; j < num_joints; ++j) {
+    const Joint& joint = model_.joints()[j];
+    bool continues = false;
+    if (j > 0) {
+      const Joint& previous = model_.joints()[j - 1];
+      continues = joint.a == previous.a || joint.a == previous.b || joint.b == previous.a ||
+                  joint.b == previous.b;
+    }
+    if (!continues) run_first_.push_back(j);
+    const int run = static_cast<int>(run_first_.size()) - 1;
+    segment_run_[joint.a] = run;
+    segment_run_[joint.b] = run;
+  }
+  run_first_.push_back(num_joints);
+}
+
+bool LinearizedProjection::FormContactSpaceSystem(const warmstart::Vector& joint_solution) {
+  warmstart::ScopedTimer timer(&summary_->contact_space_forming_seconds);
+  const int num_rows = static_cast<int>(contact_rows_.size());
+  const int num_runs = static_cast<int>(run_first_.size()) - 1;
+  const auto& segments = model_.segments();
+  // The rows solved (free) and those held at lambda = 0: a normal row without a direction and
+  // the friction rows of a contact without friction or direction (as the active-set loop holds
+  // them out of S).
+  contact_space_free_.assign(num_rows, 0);
+  contact_space_delta_.setZero(num_rows);
+  for (int r = 0; r < num_rows; ++r) {
+    const CoupledContactRow& row = contact_rows_[r];
+    const CoupledContactRow& normal = contact_rows_[row.tangent ? row.normal_row : r];
+    const bool valid = std::isfinite(normal.value);
+    contact_space_free_[r] = valid && (!row.tangent || normal.friction > 0) ? 1 : 0;
+    if (!contact_space_free_[r]) contact_space_delta_[r] = -row.multiplier;
+  }
+  // The rows that take part: free rows and held rows that give a multiplier back.
+  auto takes_part = [&](int r) {
+    return contact_space_free_[r] != 0 || contact_space_delta_[r] != 0;
+  };
+  contact_space_motion_a_.assign(num_rows, Vector6::Zero());
+  contact_space_motion_b_.assign(num_rows, Vector6::Zero());
+  segment_rows_.assign(model_.num_segments(), {});
+  run_rows_.assign(num_runs, {});
+  contact_space_columns_.assign(num_rows, {});
+  for (int r = 0; r < num_rows; ++r) {
+    if (!takes_part(r)) continue;
+    const CoupledContactRow& row = contact_rows_[r];
+    const int row_segments[2] = {row.segment, row.segment_b};
+    for (int side = 0; side < 2; ++side) {
+      const int s = row_segments[side];
+      if (s < 0 || segments[s].fixed) continue;
+      const Vector6& jacobian = side == 0 ? row.jacobian : row.jacobian_b;
+      (side == 0 ? contact_space_motion_a_ : contact_space_motion_b_)[r] =
+          inverse_masses_[s] * jacobian;
+      segment_rows_[s].push_back(r);
+      const int run = segment_run_[s];
+      if (run < 0) continue;
+      // The row's column of S_jc in this run: S_{j, r} = J_{j,s} M_s^-1 J_{r,s}^T per joint j on s.
+      std::vector<ContactSpaceColumn>& columns = contact_space_columns_[r];
+      ContactSpaceColumn* column = nullptr;
+      for (ContactSpaceColumn& c : columns) column = c.run == run ? &c : column;
+      if (column == nullptr) {
+        columns.emplace_back();
+        column = &columns.back();
+        column->run = run;
+        run_rows_[run].push_back(r);
+      }
+      const Vector6& motion = (side == 0 ? contact_space_motion_a_ : contact_space_motion_b_)[r];
+      for (int j : segment_joints_[s]) {
+        const Joint& joint = model_.joints()[j];
+        const Vector6 entry =
+            (joint.a == s ? jacobians_a_[j] : jacobians_b_[j]) * motion;
+        const auto found = std::find(column->joints.begin(), column->joints.end(), j);
+        if (found == column->joints.end()) {
+          column->joints.push_back(j);
+          column->entries.push_back(entry);
+        } else {
+          column->entries[found - column->joints.begin()] += entry;
+        }
+      }
+    }
+  }
+  // Y = S_jj^-1 S_jc, one solve restricted to the run per (row, run).
+  for (int r = 0; r < num_rows; ++r) {
+    for (ContactSpaceColumn& column : contact_space_columns_[r]) {
+      const int first = run_first_[column.run];
+      const int end = run_first_[column.run + 1];
+      column.solution.setZero(6 * (end - first));
+      for (size_t k = 0; k < column.joints.size(); ++k) {
+        column.solution.segment<6>(6 * (column.joints[k] - first)) += column.entries[k];
+      }
+      joint_factor_.SolveFactorizedRange(first, end, column.solution);
+    }
+  }
+  // The rows of W (diagonal first) and b~.
+  contact_space_matrix_.assign(num_rows, {});
+  contact_space_rhs_.setZero(num_rows);
+  contact_space_column_position_.assign(num_rows, -1);
+  for (int r = 0; r < num_rows; ++r) {
+    if (!takes_part(r)) continue;
+    const CoupledContactRow& row = contact_rows_[r];
+    std::vector<std::pair<int, double>>& entries = contact_space_matrix_[r];
+    auto add = [&](int q, double value) {
+      int& position = contact_space_column_position_[q];
+      if (position < 0) {
+        position = static_cast<int>(entries.size());
+        entries.emplace_back(q, 0.0);
+      }
+      entries[position].second += value;
+    };
+    add(r, 0.0);
+    // S_cc: rows sharing a movable segment.
+    const int row_segments[2] = {row.segment, row.segment_b};
+    for (int side = 0; side < 2; ++side) {
+      const int s = row_segments[side];
+      if (s < 0 || segments[s].fixed) continue;
+      const Vector6& jacobian = side == 0 ? row.jacobian : row.jacobian_b;
+      for (int q : segment_rows_[s]) {
+        const CoupledContactRow& other = contact_rows_[q];
+        add(q, jacobian.dot(other.segment == s ? contact_space_motion_a_[q]
+                                               : contact_space_motion_b_[q]));
+      }
+    }
+    // The regularisation alpha_tilde = kContactRegularization (J M^-1 J^T)_rr (SetContactRows).
+    const double w = entries[0].second;
+    entries[0].second += kContactRegularization * w;
+    // - S_cj S_jj^-1 S_jc over the runs the row touches, and b~ = b - S_cj S_jj^-1 b_j.
+    double rhs = row.tangent ? -row.value
+                             : -row.value - kContactRegularization * w * row.multiplier;
+    for (const ContactSpaceColumn& column : contact_space_columns_[r]) {
+      const int first = run_first_[column.run];
+      for (size_t k = 0; k < column.joints.size(); ++k) {
+        rhs -= column.entries[k].dot(joint_solution.segment<6>(6 * column.joints[k]));
+      }
+      for (int q : run_rows_[column.run]) {
+        const ContactSpaceColumn* other = nullptr;
+        for (const ContactSpaceColumn& c : contact_space_columns_[q]) {
+          other = c.run == column.run ? &c : other;
+        }
+        double product = 0.0;
+        for (size_t k = 0; k < column.joints.size(); ++k) {
+          product +=
+              column.entries[k].dot(other->solution.segment<6>(6 * (column.joints[k] - first)));
+        }
+        add(q, -product);
+      }
+    }
+    contact_space_rhs_[r] = rhs;
+    for (const auto& entry : entries) contact_space_column_position_[entry.first] = -1;
+    if (!std::isfinite(entries[0].second) || !std::isfinite(rhs)) return false;
+  }
+  return true;
+}
+
+double LinearizedProjection::ContactSpaceResidual() {
+  // The natural map of the problem in the units of b, zero exactly at a solution (and at the
+  // sweep's fixed point): per normal row W_rr (dl - max(-lambda, dl + g / W_rr)) with
+  // g = b~ - W dl, per contact's friction rows W_tt (dl_t - (P(lambda_t + W_tt^-1 g_t) -
+  // lambda_t)), P the projection onto the disc of radius mu (lambda_n + dl_n). Returned as the
+  // largest row times its scale (1 / segment length): the units and the norm of the step's
+  // violation, which it bounds to the linearisation's order. The 2-norm (the active-set loop's
+  // ||r||_2 <= 0.1 InnerToleranceCap) asks sqrt(rows) more of it than the outer test needs, and
+  // projected Gauss-Seidel cannot give that: on the pile's 2,160 rows its residual stalls at
+  // 2e-7 m in the 2-norm after 30 sweeps (the split of lambda between dependent rows, which
+  // the regularisation alone conditions, converges at 1e-5 per sweep), 10x above that cap,
+  // while every row is within 1e-8 m.
+  const int num_rows = static_cast<int>(contact_rows_.size());
+  auto gap = [&](int r) {
+    double g = contact_space_rhs_[r];
+    for (const auto& [q, value] : contact_space_matrix_[r]) g -= value * contact_space_delta_[q];
+    return g;
+  };
+  double largest = 0.0;
+  for (int r = 0; r < num_rows; ++r) {
+    const CoupledContactRow& row = contact_rows_[r];
+    if (row.tangent || !contact_space_free_[r]) continue;
+    const double diagonal = contact_space_matrix_[r][0].second;
+    const double delta = contact_space_delta_[r];
+    if (!(diagonal > 0)) continue;  // held at lambda = 0 by the sweep
+    const double projected = std::max(-row.multiplier, delta + gap(r) / diagonal);
+    const double residual = diagonal * (delta - projected);
+    largest = std::max(largest, std::abs(residual) * row.scale);
+    if (!contact_space_free_[r + 1]) continue;
+    // The friction rows: W_tt (target - lambda_t) with the sweep's target, so that the residual
+    // vanishes exactly at the sweep's fixed point (inside the disc: g_t = 0; on it: W_tt^-1 g_t
+    // along lambda_t, outward).
+    const int t1 = r + 1, t2 = r + 2;
+    double w12 = 0.0;
+    for (const auto& [q, value] : contact_space_matrix_[t1]) w12 = q == t2 ? value : w12;
+    const double w11 = contact_space_matrix_[t1][0].second;
+    const double w22 = contact_space_matrix_[t2][0].second;
+    const double lambda1 = contact_rows_[t1].multiplier + contact_space_delta_[t1];
+    const double lambda2 = contact_rows_[t2].multiplier + contact_space_delta_[t2];
+    double target1 = lambda1, target2 = lambda2;
+    ProjectFrictionImpulse(w11, w12, w22, gap(t1), gap(t2),
+                           row.friction * std::max(0.0, row.multiplier + delta), &target1,
+                           &target2);
+    const double d1 = target1 - lambda1, d2 = target2 - lambda2;
+    const double r1 = w11 * d1 + w12 * d2, r2 = w12 * d1 + w22 * d2;
+    largest = std::max(largest, std::max(std::abs(r1), std::abs(r2)) * row.scale);
+    if (!std::isfinite(r1 + r2 + residual)) return std::numeric_limits<double>::infinity();
+  }
+  return largest;
+}
+
+int LinearizedProjection::SweepContactSpace(double tolerance) {
+  warmstart::ScopedTimer timer(&summary_->contact_space_sweep_seconds);
+  const int num_rows = static_cast<int>(contact_rows_.size());
+  auto gap = [&](int r) {
+    double g = contact_space_rhs_[r];
+    for (const auto& [q, value] : contact_space_matrix_[r]) g -= value * contact_space_delta_[q];
+    return g;
+  };
+  for (int sweep = 1; sweep <= kMaxContactSpaceSweeps; ++sweep) {
+    for (int r = 0; r < num_rows; ++r) {
+      const CoupledContactRow& row = contact_rows_[r];
+      if (row.tangent || !contact_space_free_[r]) continue;
+      // The normal row: its Gauss-Seidel update, then lambda_n + dl_n >= 0.
+      const double diagonal = contact_space_matrix_[r][0].second;
+      if (!(diagonal > 0)) {
+        contact_space_delta_[r] = -row.multiplier;
+      } else {
+        contact_space_delta_[r] =
+            std::max(-row.multiplier, contact_space_delta_[r] + gap(r) / diagonal);
+      }
+      if (!contact_space_free_[r + 1]) continue;
+      // The friction rows: their 2x2 block solved, the accumulated impulse projected onto the
+      // disc of radius mu lambda_n (Coulomb's cone at position level, as the active-set loop's).
+      const int t1 = r + 1, t2 = r + 2;
+      double w12 = 0.0;
+      for (const auto& [q, value] : contact_space_matrix_[t1]) w12 = q == t2 ? value : w12;
+      const double w11 = contact_space_matrix_[t1][0].second;
+      const double w22 = contact_space_matrix_[t2][0].second;
+      double lambda1 = contact_rows_[t1].multiplier + contact_space_delta_[t1];
+      double lambda2 = contact_rows_[t2].multiplier + contact_space_delta_[t2];
+      ProjectFrictionImpulse(w11, w12, w22, gap(t1), gap(t2),
+                             row.friction * std::max(0.0, row.multiplier + contact_space_delta_[r]),
+                             &lambda1, &lambda2);
+      contact_space_delta_[t1] = lambda1 - contact_rows_[t1].multiplier;
+      contact_space_delta_[t2] = lambda2 - contact_rows_[t2].multiplier;
+    }
+    // The residual costs a sweep: it is checked every few sweeps and at the cap.
+    if (sweep % kContactSpaceResidualInterval != 0 && sweep != kMaxContactSpaceSweeps) continue;
+    const double residual = ContactSpaceResidual();
+    if (!std::isfinite(residual)) return -sweep;
+    if (residual <= tolerance) return sweep;
+  }
+  return -kMaxContactSpaceSweeps;
+}
+
+void LinearizedProjection::SolveInContactSpace(warmstart::Vector* correction) {
+  const int first = 6 * model_.num_joints();
+  const int num_rows = static_cast<int>(contact_rows_.size());
+  prepared_.resize(first + num_rows);
+  prepared_.head(first) = correction->head(first);
+  slipping_.assign(num_rows, 0);
+  bool solved = num_rows == 0;
+  if (num_rows > 0) {
+    if (static_cast<int>(segment_run_.size()) != model_.num_segments()) SetJointRuns();
+    // S_jj's factor: the system is the joints' alone in this mode (Linearize), and only
+    // consecutive joints couple in a model without junctions.
+    bool factorized = true;
+    {
+      warmstart::ScopedTimer timer(&summary_->contact_space_forming_seconds);
+      factorized = system_.IsBlockTridiagonal() &&
+                   joint_factor_.Factorize(system_.diagonal_blocks(), system_.upper_blocks());
+    }
+    if (factorized && FormContactSpaceSystem(*correction)) {
+      // The library's stopping rule on the projected residual, ||r|| <= max(rtol ||b~||, atol),
+      // in the scaled max norm of the step's violation (ContactSpaceResidual): rtol 1e-10 and
+      // atol a tenth of the half of the outer tolerance left to the linear solve, as the
+      // active-set loop's solves (0.1 InnerToleranceCap, there in the 2-norm).
+      double rhs_norm = 0.0;
+      for (int r = 0; r < num_rows; ++r) {
+        rhs_norm = std::max(rhs_norm, std::abs(contact_space_rhs_[r]) * contact_rows_[r].scale);
+      }
+      const double absolute =
+          outer_.violation_tolerance > 0 ? 0.1 * 0.5 * outer_.violation_tolerance : 0.0;
+      const double tolerance = std::max(1e-10 * rhs_norm, absolute);
+      ++summary_->num_contact_space_solves;
+      const int sweeps = ContactSpaceResidual() <= tolerance ? 0 : SweepContactSpace(tolerance);
+      summary_->num_contact_space_sweeps += std::abs(sweeps);
+      if (sweeps < 0) ++summary_->num_unconverged_contact_space_solves;
+      solved = contact_space_delta_.allFinite();
+    }
+    if (solved) {
+      // dl_j = S_jj^-1 b_j - sum_c Y_c dl_c, over the runs each row touches.
+      for (int r = 0; r < num_rows; ++r) {
+        const double delta = contact_space_delta_[r];
+        prepared_[first + r] = delta;
+        if (delta == 0) continue;
+        for (const ContactSpaceColumn& column : contact_space_columns_[r]) {
+          const int start = 6 * run_first_[column.run];
+          prepared_.segment(start, column.solution.size()) -= delta * column.solution;
+        }
+      }
+      // The contacts whose friction impulse ends on the disc slip in this iterate (their
+      // friction rows then do not count as sticking in the step's violation).
+      for (int r = 0; r < num_rows; ++r) {
+        const CoupledContactRow& row = contact_rows_[r];
+        if (row.tangent || !contact_space_free_[r] || !contact_space_free_[r + 1]) continue;
+        const double radius = row.friction * (row.multiplier + prepared_[first + r]);
+        const double length =
+            std::hypot(contact_rows_[r + 1].multiplier + prepared_[first + r + 1],
+                       contact_rows_[r + 2].multiplier + prepared_[first + r + 2]);
+        slipping_[r] = length >= radius * (1.0 - 1e-9) ? 1 : 0;
+      }
+    } else {
+      // No usable solve: the joints alone, every contact row held where it is.
+      ++summary_->num_unconverged_contact_space_solves;
+      for (int r = 0; r < num_rows; ++r) prepared_[first + r] = 0.0;
+    }
+  }
+  LimitCorrection(&prepared_);
+  correction->swap(prepared_);
+  linearized_rows_ = contact_rows_;
+}
+
 double LinearizedProjection::InnerToleranceCap(double violation_tolerance) const {
   // |w_i r_i| <= max(w) ||r||_2: a linear residual below tol / (2 max w) leaves at most half the
   // tolerance to the linearisation, so a solve that stops there has done what the outer
@@ -740,6 +1106,10 @@ void LinearizedProjection::RestoreIterate(int slot) {
 
 void LinearizedProjection::PrepareCorrection(warmstart::Vector* correction) {
   if (!coupled_contacts()) return;
+  if (contact_space()) {
+    SolveInContactSpace(correction);
+    return;
+  }
   // The complementarity problem of the linearised contact rows, solved once per outer
   // iteration; the line search then scales its result, which stays feasible: lambda + s dlambda
   // >= 0 and inside the friction disc for s in [0, 1] when it holds at s = 0 and s = 1.

@@ -211,6 +211,16 @@ bool CheckSimulatorOptions(const SimulatorOptions& options, std::string* error) 
                        "solver.contact_projection \"coupled\" (the alternating pass keeps no "
                        "contact multipliers in the system; allowed: none, all)");
   }
+  if (solver.contact_solver == ContactSolver::kContactSpace &&
+      (solver.contact_projection != ContactProjection::kCoupled ||
+       solver.type != ProjectionSolverType::kDirect)) {
+    return Fail(error, std::string("solver.contact_solver: value \"contact_space\" needs "
+                                   "solver.contact_projection \"coupled\" and solver.type "
+                                   "\"direct\" (it factorises the joints' rows exactly; got ") +
+                           ContactProjectionToString(solver.contact_projection) + " and " +
+                           ProjectionSolverTypeToString(solver.type) +
+                           "; allowed otherwise: active_set)");
+  }
   if (const auto linear = CreateProjectionSolver(solver); linear != nullptr) {
     if (solver.operator_form == OperatorForm::kMatrixFree &&
         linear->requirements().needs_matrix_entries) {
@@ -243,6 +253,13 @@ std::unique_ptr<RodSimulator> RodSimulator::Create(const RodModel& model,
                 "RodSimulator");
     return nullptr;
   }
+  if (solver.contact_solver == ContactSolver::kContactSpace && model.num_junction_joints() > 0) {
+    Fail(error, "solver.contact_solver: value \"contact_space\" needs a model without junctions "
+                "(its solves restricted to one rod use the chain factorisation; this model has " +
+                    std::to_string(model.num_junction_joints()) +
+                    " junction joints; allowed: active_set)");
+    return nullptr;
+  }
   std::unique_ptr<RodSimulator> simulator(new RodSimulator(model, options));
   if (solver.type == ProjectionSolverType::kXpbdGaussSeidel) {
     simulator->projection_ = std::make_unique<NonlinearGaussSeidelProjection>(model, solver.outer);
@@ -263,6 +280,7 @@ std::unique_ptr<RodSimulator> RodSimulator::Create(const RodModel& model,
     // guess_only applies the guess as it is, to measure it: never back to a better iterate.
     linearized->set_end_at_best_iterate(solver.type != ProjectionSolverType::kGuessOnly);
     linearized->set_multiplier_warm_start(solver.multiplier_warm_start);
+    linearized->set_contact_solver(solver.contact_solver);
     simulator->linearized_ = linearized.get();
     simulator->projection_ = std::move(linearized);
   }

@@ -85,6 +85,22 @@ enum class MultiplierWarmStart {
 const char* MultiplierWarmStartToString(MultiplierWarmStart start);
 const std::vector<MultiplierWarmStart>& AllMultiplierWarmStarts();
 
+/// How a coupled step solves the complementarity problem of its contact rows in each outer
+/// iteration (solver key "contact_solver"; docs/contacts.md, "A contact-space projected solver").
+enum class ContactSolver {
+  /// "active_set": a primal-dual active-set loop over S (joints and contact rows), every change
+  /// of the set re-assembling and re-factorising S (the default).
+  kActiveSet,
+  /// "contact_space": the joints' part S_jj factorised once per outer iteration, the contact
+  /// rows' Schur complement W = S_cc - S_cj S_jj^-1 S_jc formed from solves restricted to the
+  /// rods a contact touches, projected block Gauss-Seidel on W (lambda_n >= 0, the friction disc
+  /// on the accumulated multipliers), the joints recovered from S_jj. Needs type "direct",
+  /// contact_projection "coupled" and a model without junctions (chains of rods).
+  kContactSpace,
+};
+const char* ContactSolverToString(ContactSolver solver);
+const std::vector<ContactSolver>& AllContactSolvers();
+
 /// Where each Ceres solve of the "ceres" step starts (RodCeresStepper, rod_ceres_step.h).
 enum class RodCeresStart {
   kInertialPrediction,  ///< "inertial": p* (the cold start).
@@ -165,6 +181,8 @@ struct ProjectionSolverOptions {
   ContactProjection contact_projection = ContactProjection::kAlternating;
   /// Linear solvers only: where each step's multipliers start (MultiplierWarmStart).
   MultiplierWarmStart multiplier_warm_start = MultiplierWarmStart::kNone;
+  /// Coupled contacts only: how each outer iteration solves the contact rows (ContactSolver).
+  ContactSolver contact_solver = ContactSolver::kActiveSet;
   /// The inner (linear) solves: stopping policy, rtol, iteration budget per solve.
   warmstart::InnerStoppingOptions inner;
   /// The outer loop: by default it runs until the scaled residual (ConstraintRowScales) is

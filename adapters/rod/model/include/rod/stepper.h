@@ -75,6 +75,15 @@ struct StepSummary {
   /// among their candidates overlapping by more than the tolerance
   /// (ContactHandler::MissedContactViolation): reported unconverged, `violation` that depth.
   int num_missed_contact_endings = 0;
+  /// solver.contact_solver "contact_space": the projected solves in contact space (one per outer
+  /// iteration with contact rows), their projected Gauss-Seidel sweeps, the solves that reached
+  /// their sweep cap above their tolerance, and the seconds spent forming the Schur complement W
+  /// and sweeping (both inside seconds.solve).
+  int num_contact_space_solves = 0;
+  int num_contact_space_sweeps = 0;
+  int num_unconverged_contact_space_solves = 0;
+  double contact_space_forming_seconds = 0;
+  double contact_space_sweep_seconds = 0;
   /// The substeps the step ran with: SimulatorOptions::num_substeps, or more when the step was
   /// split (SimulatorOptions::max_substeps) because it did not converge with fewer.
   int num_substeps = 1;

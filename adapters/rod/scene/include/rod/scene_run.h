@@ -78,6 +78,11 @@ struct SceneRun {
   /// (StepSummary::num_stalled_projections, summed).
   int num_stalled_projections = 0;
   int num_missed_contact_endings = 0;  ///< StepSummary's, summed.
+  /// solver.contact_solver "contact_space": StepSummary's contact-space counts and seconds,
+  /// summed.
+  long long num_contact_space_solves = 0, num_contact_space_sweeps = 0;
+  int num_unconverged_contact_space_solves = 0;
+  double contact_space_forming_seconds = 0, contact_space_sweep_seconds = 0;
   /// No step ended above the tolerance (always true without one).
   bool Converged() const { return !has_tolerance || num_unconverged_steps == 0; }
   // Per step.

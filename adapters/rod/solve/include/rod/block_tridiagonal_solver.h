@@ -43,6 +43,11 @@ class BlockTridiagonalSolver final : public warmstart::LinearSolver {
   bool Factorize(const std::vector<Matrix6>& diagonal, const std::vector<Matrix6>& upper);
   /// Solves with the last factorisation (rhs and x of size 6 * blocks; may alias).
   void SolveFactorized(const warmstart::Vector& rhs, warmstart::Vector* x) const;
+  /// Solves in place with the last factorisation restricted to blocks [first_block, end_block)
+  /// (x of size 6 * (end_block - first_block)): exact when the upper blocks that join the range
+  /// to the rest are zero (a run of joints that shares no segment with the others, e.g. one rod
+  /// of a model without junctions), since their gains then vanish.
+  void SolveFactorizedRange(int first_block, int end_block, Eigen::Ref<Eigen::VectorXd> x) const;
 
  protected:
   void DoSolve(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,

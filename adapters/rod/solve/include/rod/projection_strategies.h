@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "rod/block_tridiagonal_solver.h"
 #include "rod/contact_handler.h"
 #include "rod/projection_system.h"
 #include "rod/rod_model.h"
@@ -65,7 +66,11 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
                        std::unique_ptr<warmstart::WarmStart> warm_start,
                        const warmstart::OuterLoopOptions& outer, OperatorForm form);
   void Project(const RodStepContext& context, RodState* state, StepSummary* summary) override;
-  std::string SolverName() const override { return solver_->Name(); }
+  std::string SolverName() const override {
+    return contact_solver_ == ContactSolver::kContactSpace && coupled_contacts()
+               ? solver_->Name() + " + contact_space(projected_gauss_seidel)"
+               : solver_->Name();
+  }
   std::string WarmStartName() const override;
   /// What a step carries into the next: the joints' multipliers and impulses of the last
   /// projection (multiplier_warm_start kAll) and the coupled contact rows of the system's
@@ -106,6 +111,11 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   /// start, keeping the run that ends lower (StepSummary::num_multiplier_warm_start_retries;
   /// both runs are counted).
   void set_multiplier_warm_start(MultiplierWarmStart start) { multiplier_warm_start_ = start; }
+  /// How each coupled outer iteration solves its contact rows (ContactSolver, step_options.h):
+  /// the active-set loop over S (default) or the projected solve in contact space
+  /// (SolveInContactSpace). kContactSpace needs a model whose joints form chains (no junctions)
+  /// and a direct solver (checked by RodSimulator::Create).
+  void set_contact_solver(ContactSolver solver) { contact_solver_ = solver; }
   bool coupled_contacts() const { return coupled_ && contacts_ != nullptr; }
   const ProjectionSystem& projection_system() const { return system_; }
   const warmstart::SolveSummary& last_solve_summary() const { return last_solve_; }
@@ -195,6 +205,19 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   bool UpdateActiveSet(const warmstart::Vector& delta_lambda, bool joins_allowed);
   // The primal-dual active-set loop: re-solves until the linearised rows are complementary.
   void SolveContactComplementarity(warmstart::Vector* delta_lambda);
+  // ContactSolver::kContactSpace. `joint_solution` is S_jj^-1 b_j (the outer loop's solve of the
+  // joints-only system) in, the prepared correction (joints, then every candidate row) out.
+  bool contact_space() const { return contact_solver_ == ContactSolver::kContactSpace; }
+  void SolveInContactSpace(warmstart::Vector* correction);
+  // The joints' runs (consecutive joints sharing a segment) and each segment's run (-1: none).
+  void SetJointRuns();
+  // Forms W and b~ of the candidate rows (contact_space_*), timed as forming.
+  bool FormContactSpaceSystem(const warmstart::Vector& joint_solution);
+  // Projected block Gauss-Seidel on W; returns the sweeps taken (negative: not converged).
+  int SweepContactSpace(double tolerance);
+  // The natural-map residual of the contact-space problem at contact_space_delta_, its largest
+  // row times the row's scale (the units of the step's violation).
+  double ContactSpaceResidual();
 
   const RodModel& model_;
   std::unique_ptr<warmstart::LinearSolver> solver_;
@@ -268,6 +291,31 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
     std::vector<std::uint64_t> pattern_keys;
   };
   StepStart step_start_;
+  // ContactSolver::kContactSpace: S_jj's factor (its runs are independent, so a solve restricted
+  // to one run is exact), the runs [run_first_[k], run_first_[k + 1]) of joints, each segment's
+  // run, and per candidate row: b~, the rows of W (columns and values, the diagonal first), the
+  // runs it touches with its column of S_jc there (sparse: the joints of its segments) and
+  // Y = S_jj^-1 S_jc restricted to the run; dlambda of the rows, and the rows' contacts (normal
+  // row of each contact point with friction).
+  ContactSolver contact_solver_ = ContactSolver::kActiveSet;
+  static constexpr int kMaxContactSpaceSweeps = 500;
+  static constexpr int kContactSpaceResidualInterval = 5;
+  BlockTridiagonalSolver joint_factor_;
+  std::vector<int> run_first_, segment_run_;
+  std::vector<std::vector<int>> segment_joints_;  // per segment: the joints that act on it
+  std::vector<Vector6> contact_space_motion_a_, contact_space_motion_b_;  // M^-1 J^T per row
+  struct ContactSpaceColumn {
+    int run = -1;
+    std::vector<int> joints;          // joints of the row's segments in the run
+    std::vector<Vector6> entries;     // S_{joint, row} for those joints
+    Eigen::VectorXd solution;         // Y = S_jj^-1 S_jc over the run's joints (6 per joint)
+  };
+  std::vector<std::vector<ContactSpaceColumn>> contact_space_columns_;  // per candidate row
+  std::vector<std::vector<int>> run_rows_, segment_rows_;
+  std::vector<std::vector<std::pair<int, double>>> contact_space_matrix_;  // rows of W
+  Eigen::VectorXd contact_space_rhs_, contact_space_delta_;
+  std::vector<char> contact_space_free_;  // per row: solved (1) or held at lambda = 0 (0)
+  std::vector<int> contact_space_column_position_;  // scratch: column -> entry in a row of W
 };
 
 /// Classic XPBD: each outer iteration is one Gauss-Seidel sweep over the joints, each joint's

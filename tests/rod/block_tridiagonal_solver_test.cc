@@ -50,6 +50,45 @@ TEST(BlockTridiagonalSolverTest, AgreesWithADenseSolve) {
   EXPECT_TRUE(solver.requirements().needs_block_tridiagonal);
 }
 
+TEST(BlockTridiagonalSolverTest, ARangeSolveOfOneIndependentChainIsTheFullSolveThere) {
+  // Three chains of 7, 5 and 8 blocks in one system, the upper blocks between them zero (rods
+  // of a model without junctions): a solve restricted to the middle chain is the full solve of a
+  // right-hand side that is zero outside it, and a solve over a range that cuts a chain is not
+  // (the check that the restriction is not trivially right).
+  std::mt19937 random(kSeed);
+  const int sizes[3] = {7, 5, 8};
+  std::vector<Matrix6> diagonal, upper;
+  for (int chain = 0; chain < 3; ++chain) {
+    const warmstart::SparseMatrix part = RandomBlockTridiagonal(sizes[chain], random);
+    const Eigen::MatrixXd dense(part);
+    for (int j = 0; j < sizes[chain]; ++j) {
+      diagonal.push_back(dense.block<6, 6>(6 * j, 6 * j));
+      if (j + 1 < sizes[chain]) upper.push_back(dense.block<6, 6>(6 * j, 6 * (j + 1)));
+    }
+    if (chain < 2) upper.push_back(Matrix6::Zero());
+  }
+  BlockTridiagonalSolver solver;
+  ASSERT_TRUE(solver.Factorize(diagonal, upper));
+  const int first = sizes[0], end = sizes[0] + sizes[1];
+  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(6 * static_cast<int>(diagonal.size()));
+  rhs.segment(6 * first, 6 * sizes[1]).setRandom();
+  Eigen::VectorXd full;
+  solver.SolveFactorized(rhs, &full);
+  Eigen::VectorXd restricted = rhs.segment(6 * first, 6 * sizes[1]);
+  solver.SolveFactorizedRange(first, end, restricted);
+  EXPECT_LT((restricted - full.segment(6 * first, 6 * sizes[1])).norm(),
+            kDirectAccuracy * full.norm());
+  EXPECT_LT(full.head(6 * first).norm() + full.tail(6 * sizes[2]).norm(),
+            kDirectAccuracy * full.norm());
+  // A range that cuts the first chain misses its coupling to the blocks left out.
+  Eigen::VectorXd head_rhs = Eigen::VectorXd::Zero(rhs.size());
+  head_rhs.head(6 * first).setRandom();
+  solver.SolveFactorized(head_rhs, &full);
+  Eigen::VectorXd cut = head_rhs.head(6 * (first - 2));
+  solver.SolveFactorizedRange(0, first - 2, cut);
+  EXPECT_GT((cut - full.head(6 * (first - 2))).norm(), 1e-6 * full.norm());
+}
+
 TEST(BlockTridiagonalSolverTest, SolvingInPlaceOfTheRhsIsInvalidInputNotAWrongResult) {
   std::mt19937 random(kSeed);
   const warmstart::SparseMatrix matrix = RandomBlockTridiagonal(4, random);

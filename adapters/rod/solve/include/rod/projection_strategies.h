@@ -205,7 +205,7 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   bool UpdateActiveSet(const warmstart::Vector& delta_lambda, bool joins_allowed);
   // The primal-dual active-set loop: re-solves until the linearised rows are complementary.
   void SolveContactComplementarity(warmstart::Vector* delta_lambda);
-  // ContactSolver::kContactSpace. `joint_solution` is S_jj^-1 b_j (the outer loop's solve of the
+  // ContactSolver::kContactSpace. `correction`: S_jj^-1 b_j (the outer loop's solve of the
   // joints-only system) in, the prepared correction (joints, then every candidate row) out.
   bool contact_space() const { return contact_solver_ == ContactSolver::kContactSpace; }
   void SolveInContactSpace(warmstart::Vector* correction);
@@ -295,8 +295,7 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   // to one run is exact), the runs [run_first_[k], run_first_[k + 1]) of joints, each segment's
   // run, and per candidate row: b~, the rows of W (columns and values, the diagonal first), the
   // runs it touches with its column of S_jc there (sparse: the joints of its segments) and
-  // Y = S_jj^-1 S_jc restricted to the run; dlambda of the rows, and the rows' contacts (normal
-  // row of each contact point with friction).
+  // Y = S_jj^-1 S_jc restricted to the run; dlambda of the rows, and which rows are solved.
   ContactSolver contact_solver_ = ContactSolver::kActiveSet;
   static constexpr int kMaxContactSpaceSweeps = 500;
   static constexpr int kContactSpaceResidualInterval = 5;

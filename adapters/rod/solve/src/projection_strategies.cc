@@ -74,6 +74,30 @@ warmstart::OuterLoopSummary AfterAbandonedRun(const warmstart::OuterLoopSummary&
   return kept;
 }
 
+// The inner stopping of a run that starts from recalled or predicted multipliers, measured from
+// the cold start's right-hand side (LinearizedProjection::set_tolerance_from_cold_start): the
+// first solve gets the absolute target the policy gives a first system of norm ||b_cold||, and
+// the later ones the policy's own targets after that first norm.
+class ColdReferenceStopping final : public warmstart::InnerStopping {
+ public:
+  ColdReferenceStopping(warmstart::InnerStopping* inner, const double* cold_rhs_norm)
+      : inner_(inner), cold_rhs_norm_(cold_rhs_norm) {}
+  void Begin() override { inner_->Begin(); }
+  warmstart::StoppingCriteria Next(int outer_iteration, double rhs_norm) override {
+    if (outer_iteration != 0) return inner_->Next(outer_iteration, rhs_norm);
+    warmstart::StoppingCriteria criteria = inner_->Next(0, *cold_rhs_norm_);
+    criteria.absolute_tolerance = std::max(criteria.absolute_tolerance,
+                                           criteria.relative_tolerance * *cold_rhs_norm_);
+    criteria.relative_tolerance = 0;
+    return criteria;
+  }
+  std::string Name() const override { return inner_->Name(); }
+
+ private:
+  warmstart::InnerStopping* inner_;
+  const double* cold_rhs_norm_;
+};
+
 }  // namespace
 
 double ProjectionStrategy::ContactViolation(const RodStepContext& context,
@@ -163,10 +187,15 @@ void LinearizedProjection::Project(const RodStepContext& context, RodState* stat
       external_warm_start_ != nullptr ? *external_warm_start_ : *warm_start_;
   in_final_set_.clear();  // the hysteresis and the slipping contacts are per step
   slipping_.clear();
-  const MultiplierStart start = multiplier_warm_start_ != MultiplierWarmStart::kNone
-                                    ? StartFromPreviousMultipliers()
-                                    : MultiplierStart::kNoRecall;
-  warmstart::OuterLoopSummary loop = loop_.Run(*this, *solver_, warm_start, *stopping_, outer_);
+  MultiplierStart start = MultiplierStart::kNoRecall;
+  if (multiplier_warm_start_ != MultiplierWarmStart::kNone) {
+    // The start is the step's guess: its cost (the merit checks, the impulses, a learned
+    // prediction) counts as guess time.
+    warmstart::ScopedTimer timer(&summary->seconds.guess);
+    start = StartFromPreviousMultipliers();
+  }
+  warmstart::OuterLoopSummary loop =
+      loop_.Run(*this, *solver_, warm_start, RunStopping(start == MultiplierStart::kWarm), outer_);
   summary->num_stalled_projections += loop.stalled ? 1 : 0;
   if (start != MultiplierStart::kNoRecall && outer_.violation_tolerance > 0 &&
       !loop.reached_violation_tolerance) {
@@ -179,8 +208,8 @@ void LinearizedProjection::Project(const RodStepContext& context, RodState* stat
     if (start == MultiplierStart::kCold) ApplyRecalledImpulses();
     in_final_set_.clear();
     slipping_.clear();
-    const warmstart::OuterLoopSummary second =
-        loop_.Run(*this, *solver_, warm_start, *stopping_, outer_);
+    const warmstart::OuterLoopSummary second = loop_.Run(
+        *this, *solver_, warm_start, RunStopping(start == MultiplierStart::kCold), outer_);
     summary->num_stalled_projections += second.stalled ? 1 : 0;
     ++summary->num_multiplier_warm_start_retries;
     if (second.reached_violation_tolerance || second.final_violation <= loop.final_violation) {
@@ -192,6 +221,9 @@ void LinearizedProjection::Project(const RodStepContext& context, RodState* stat
   }
   if (multiplier_warm_start_ == MultiplierWarmStart::kAll) {
     previous_joint_multipliers_ = state_->multipliers;
+    if (step_predictor_ != nullptr && !coupled_contacts()) {
+      step_predictor_->ObserveSolution(system_, rhs_, state_->multipliers);
+    }
   }
   last_solve_ = loop.last_solve;
   summary->num_outer_iterations = loop.num_outer_iterations;
@@ -848,6 +880,7 @@ LinearizedProjection::MultiplierStart LinearizedProjection::StartFromPreviousMul
   if (!RecallsMultipliers()) return MultiplierStart::kNoRecall;
   Evaluate(0);
   const double cold_merit = merit_;
+  cold_rhs_norm_ = rhs_.norm();
   SaveIterate(kColdSlot);  // lambda = 0 everywhere, the handler's as well
   if (!ApplyRecalledImpulses()) return MultiplierStart::kNoRecall;
   // The safeguard: a start that the previous step's impulses make worse than the prediction
@@ -895,12 +928,36 @@ bool LinearizedProjection::ApplyRecalledImpulses() {
     // with their segments) left motion along the constraints that no correction takes back: a
     // net falling freely under gravity was 0.18 m from its cold-started trajectory after 20
     // steps, where the tolerance allows 3e-7 m, and a soft swinging rod gained energy.
-    state->multipliers = previous_joint_multipliers_;
+    if (step_predictor_ != nullptr && !coupled_contacts()) {
+      PredictStepMultipliers();
+    } else {
+      state->multipliers = previous_joint_multipliers_;
+    }
     UpdateJointJacobians();
     AddJointImpulses(state->multipliers, &segment_corrections_);
   }
   MoveSegments(segment_corrections_);
   return true;
+}
+
+void LinearizedProjection::PredictStepMultipliers() {
+  // The state is the prediction with lambda = 0 (the cold start), so Evaluate and Linearize give
+  // the first outer iteration's b and S of a cold step: the system the network's data recorded.
+  Evaluate(0);
+  Linearize(0);
+  step_predictor_->PredictGuess(system_, rhs_, &step_guess_);
+  state_->multipliers = step_guess_.size() == state_->multipliers.size()
+                            ? step_guess_
+                            : previous_joint_multipliers_;
+}
+
+warmstart::InnerStopping& LinearizedProjection::RunStopping(bool warm) {
+  if (!warm || !tolerance_from_cold_start_ || coupled_contacts()) return *stopping_;
+  if (cold_reference_stopping_ == nullptr) {
+    cold_reference_stopping_ =
+        std::make_unique<ColdReferenceStopping>(stopping_.get(), &cold_rhs_norm_);
+  }
+  return *cold_reference_stopping_;
 }
 
 bool LinearizedProjection::AfterCorrection(int) {

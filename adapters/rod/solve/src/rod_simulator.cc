@@ -304,6 +304,14 @@ void RodSimulator::set_warm_start(warmstart::WarmStart* warm_start) {
   if (linearized_ != nullptr) linearized_->set_warm_start(warm_start);
 }
 
+void RodSimulator::set_step_start_predictor(warmstart::WarmStart* predictor) {
+  if (linearized_ != nullptr) linearized_->set_step_start_predictor(predictor);
+}
+
+void RodSimulator::set_tolerance_from_cold_start(bool cold) {
+  if (linearized_ != nullptr) linearized_->set_tolerance_from_cold_start(cold);
+}
+
 const ProjectionSystem* RodSimulator::system() const {
   return linearized_ != nullptr ? &linearized_->projection_system() : nullptr;
 }

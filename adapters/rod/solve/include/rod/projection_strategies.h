@@ -106,6 +106,24 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   /// start, keeping the run that ends lower (StepSummary::num_multiplier_warm_start_retries;
   /// both runs are counted).
   void set_multiplier_warm_start(MultiplierWarmStart start) { multiplier_warm_start_ = start; }
+  /// The learned whole-step start (docs/learned_warm_start.md, "The step's whole correction"):
+  /// with multiplier_warm_start kAll and without coupled contacts, each step that recalls the
+  /// joints' multipliers asks `predictor` for the step's final joint multipliers, as its guess
+  /// for the first outer iteration's system at the prediction (S and b at p*, lambda = 0), and
+  /// starts from that guess instead of the previous step's lambda: the same impulses
+  /// M^-1 J^T lambda, the same merit safeguard (a guess worse than the cold start is undone) and
+  /// the same retry. The predictor observes each step's final multipliers (its base for the
+  /// next step). Its time is part of the step's guess seconds, as the whole start's is. Not
+  /// owned; nullptr (the default): the previous step's lambda.
+  void set_step_start_predictor(warmstart::WarmStart* predictor) { step_predictor_ = predictor; }
+  /// false (default): a step that starts from recalled or predicted multipliers solves to its
+  /// stopping policy's targets for the right-hand sides it meets, so per_step's rtol is relative
+  /// to the first outer iteration's b at that start, which a good start makes small (a tighter
+  /// absolute target than a cold step's). true: the first solve's target is the cold start's,
+  /// rtol ||b_cold|| absolute (b_cold: b at the prediction with lambda = 0), and the policy's
+  /// later targets follow from that norm: the step is solved to a cold step's accuracy whatever
+  /// its start. Without coupled contacts only (with them it is ignored).
+  void set_tolerance_from_cold_start(bool cold) { tolerance_from_cold_start_ = cold; }
   bool coupled_contacts() const { return coupled_ && contacts_ != nullptr; }
   const ProjectionSystem& projection_system() const { return system_; }
   const warmstart::SolveSummary& last_solve_summary() const { return last_solve_; }
@@ -155,6 +173,13 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   bool RecallsJointMultipliers() const;
   // Sets the recalled multipliers and moves the state by their impulses (false: none recalled).
   bool ApplyRecalledImpulses();
+  // The learned whole-step start (set_step_start_predictor): at the prediction with lambda = 0,
+  // sets the joints' multipliers to the predictor's guess of the step's final ones (the previous
+  // step's lambda if the guess has another size). Forms S and b there as outer iteration 0 would.
+  void PredictStepMultipliers();
+  // The stopping policy of a run of the outer loop that starts warm (`warm`) or cold: stopping_
+  // itself, or with set_tolerance_from_cold_start its targets measured from the cold start's b.
+  warmstart::InnerStopping& RunStopping(bool warm);
   // A coupled contact row: in S, or out of it at lambda = 0 (dlambda = -lambda prescribed).
   enum class RowState : std::uint8_t { kActive, kAtLower };
   // Coupled: the first sets, the structure if it changed, the contact Jacobians and b.
@@ -262,6 +287,11 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   bool end_at_best_ = true;
   MultiplierWarmStart multiplier_warm_start_ = MultiplierWarmStart::kNone;
   Eigen::VectorXd previous_joint_multipliers_;  // the joints' lambda at the end of the last step
+  warmstart::WarmStart* step_predictor_ = nullptr;  // set_step_start_predictor; not owned
+  warmstart::Vector step_guess_;                    // its last guess
+  bool tolerance_from_cold_start_ = false;
+  double cold_rhs_norm_ = 0;  // ||b|| at the prediction with lambda = 0, at the step's start
+  std::unique_ptr<warmstart::InnerStopping> cold_reference_stopping_;
   // SaveStepStart's copies of what a step carries into the next.
   struct StepStart {
     Eigen::VectorXd previous_joint_multipliers;

@@ -94,6 +94,12 @@ class RodSimulator final : public Stepper {
   /// OuterIterationWarmStart with a learned guess in slot 0); nullptr restores the classical one.
   /// Ignored by the nonlinear Gauss-Seidel strategy, which forms no system.
   void set_warm_start(warmstart::WarmStart* warm_start);
+  /// The learned whole-step start (LinearizedProjection::set_step_start_predictor; not owned,
+  /// nullptr: the previous step's multipliers). Acts only with solver.multiplier_warm_start
+  /// "all" and without coupled contacts; ignored by the nonlinear Gauss-Seidel strategy.
+  void set_step_start_predictor(warmstart::WarmStart* predictor);
+  /// LinearizedProjection::set_tolerance_from_cold_start (default false).
+  void set_tolerance_from_cold_start(bool cold);
 
   const SimulatorOptions& options() const { return options_; }
   /// The substeps of the steps that follow (SimulatorOptions::num_substeps), for a driver that

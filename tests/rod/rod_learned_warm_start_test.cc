@@ -3,7 +3,9 @@
 // outer iteration, each slot its own base and a finite guess), and model files that do not fit
 // the rod encoding are rejected with the field named. The residual input is checked
 // against b - S x_base from the system's CSR entries, and the shipped model (no residual input)
-// against the pipeline of the pieces it was made with.
+// against the pipeline of the pieces it was made with. The learned whole-step start: a zero
+// correction is the previous-multipliers start, a garbage one is undone by the merit check, and
+// a model of the other role is refused.
 #include "rod/rod_learned_warm_start.h"
 
 #include <gtest/gtest.h>
@@ -704,6 +706,130 @@ TEST(RodLearnedWarmStartTest, ShippedModelWithoutTheResidualKeyPredictsAsBefore)
   for (int step = 0; step < kSteps; ++step) ASSERT_TRUE(simulator->Step(&state).finite);
   EXPECT_EQ(checker.num_checked, kSteps);
   EXPECT_EQ(checker.num_differing, 0);
+}
+
+// ---- The learned whole-step start (docs/learned_warm_start.md, "The step's whole correction").
+
+// A network of the step target (rod_encoding.target step_correction_to_previous): random
+// weights, its edge outputs (the correction to the previous step's final multipliers) scaled by
+// `output_scale` through the normaliser, or zero with `zero_output`.
+RodNetwork StepStartNetwork(uint64_t seed, double output_scale, bool zero_output = false) {
+  const RodEncoding encoding = RodEncoding::StepCorrection();
+  gnn::GraphNetwork network = gnn::GraphNetwork::CreateRandom(
+      gnn::GraphNetworkConfig::Paper(RodGraph::kNodeInputSize, encoding.edge_input_size(),
+                                     RodGraph::kNodeOutputSize, RodGraph::kEdgeOutputSize),
+      seed);
+  std::string error;
+  gnn::Normalizer normalizer = network.normalizer();
+  normalizer.edge_output_norms *= output_scale;
+  EXPECT_TRUE(network.SetNormalizer(normalizer, &error)) << error;
+  if (zero_output) {
+    gnn::GraphNetworkParameters<float> parameters = network.parameters();
+    parameters.edge_decoder.weights.back().setZero();
+    parameters.edge_decoder.biases.back().setZero();
+    EXPECT_TRUE(network.SetParameters(parameters, &error)) << error;
+  }
+  return {std::make_shared<const gnn::GraphNetwork>(std::move(network)), encoding};
+}
+
+// Each role refuses the other's model, naming the key and its value: a step-start model as the
+// guess of an outer iteration, an outer-iteration model as the step's start.
+TEST(RodLearnedWarmStartTest, AModelOfTheWrongRoleIsRefusedNamingItsTarget) {
+  std::string error;
+  const RodNetwork step = StepStartNetwork(3, 1.0);
+  EXPECT_EQ(MakeLearnedWarmStart(step, {}, {}, 4, nullptr, &error), nullptr);
+  EXPECT_NE(error.find("rod_encoding.target: 'step_correction_to_previous'"), std::string::npos)
+      << error;
+  EXPECT_NE(MakeLearnedStepStart(step, &error), nullptr) << error;
+  const RodEncoding per_iteration = RodEncoding::ProjectionCorrection();
+  const RodNetwork solve{
+      std::make_shared<const gnn::GraphNetwork>(gnn::GraphNetwork::CreateRandom(
+          gnn::GraphNetworkConfig::Paper(RodGraph::kNodeInputSize, per_iteration.edge_input_size(),
+                                         RodGraph::kNodeOutputSize, RodGraph::kEdgeOutputSize),
+          4)),
+      per_iteration};
+  error.clear();
+  EXPECT_EQ(MakeLearnedStepStart(solve, &error), nullptr);
+  EXPECT_NE(error.find("rod_encoding.target: 'correction_to_projection'"), std::string::npos)
+      << error;
+  EXPECT_NE(error.find("step_correction_to_previous"), std::string::npos) << error;
+  // The key round-trips through the model file's encoding.
+  RodEncoding parsed;
+  ASSERT_TRUE(RodEncoding::FromJson(RodEncoding::StepCorrection().ToJson(), &parsed, &error))
+      << error;
+  EXPECT_EQ(parsed, RodEncoding::StepCorrection());
+  EXPECT_TRUE(parsed.predicts_step());
+  EXPECT_EQ(parsed.edge_input_size(), 11);
+}
+
+// A network whose correction is zero starts every step from the previous step's final
+// multipliers: the classical whole-step start (multiplier_warm_start "all") bit for bit. The
+// base must be the last step's final lambda, observed once per step; a base that is missing,
+// stale or another iteration's solution changes the iterations.
+TEST(RodLearnedWarmStartTest, ZeroStepCorrectionReproducesThePreviousMultipliersStart) {
+  const RodModel model = RodUnderGravity(15);
+  std::string error;
+  SimulatorOptions options;
+  options.solver.outer = FixedOuterIterations(4);
+  options.solver.multiplier_warm_start = MultiplierWarmStart::kAll;
+  auto classical = RodSimulator::Create(model, options, &error);
+  auto learned = RodSimulator::Create(model, options, &error);
+  ASSERT_NE(classical, nullptr) << error;
+  ASSERT_NE(learned, nullptr) << error;
+  auto step_start = MakeLearnedStepStart(StepStartNetwork(5, 1.0, /*zero_output=*/true), &error);
+  ASSERT_NE(step_start, nullptr) << error;
+  learned->set_step_start_predictor(step_start.get());
+  RodState a = MakeInitialState(model), b = MakeInitialState(model);
+  constexpr int kSteps = 15;
+  int num_warm = 0;
+  for (int step = 0; step < kSteps; ++step) {
+    const StepSummary expected = classical->Step(&a);
+    const StepSummary actual = learned->Step(&b);
+    EXPECT_EQ(actual.inner_iterations_per_outer, expected.inner_iterations_per_outer) << step;
+    EXPECT_EQ(actual.num_multiplier_warm_starts, expected.num_multiplier_warm_starts) << step;
+    EXPECT_EQ(b.positions, a.positions) << step;
+    num_warm += actual.num_multiplier_warm_starts;
+  }
+  EXPECT_GT(num_warm, kSteps / 2);  // the start was kept, so the base was really used
+  // Every step but the first (which recalls nothing) asked the network once.
+  EXPECT_EQ(step_start->statistics().num_inferences, kSteps - 1);
+  EXPECT_EQ(step_start->statistics().num_encoding_failures, 0);
+}
+
+// A garbage prediction (random weights, outputs 1e3 times the normaliser's) never makes a step
+// fail: the merit check undoes every start it makes, and each step then runs from the cold start
+// exactly as a simulator without any multiplier start does.
+TEST(RodLearnedWarmStartTest, GarbageStepStartIsUndoneAndTheStepRunsAsCold) {
+  constexpr double kGarbageScale = 1e3;
+  const RodModel model = RodUnderGravity(16);
+  std::string error;
+  SimulatorOptions options;
+  options.solver.outer = FixedOuterIterations(4);
+  options.solver.inner.relative_tolerance = 1e-8;
+  auto cold = RodSimulator::Create(model, options, &error);
+  ASSERT_NE(cold, nullptr) << error;
+  options.solver.multiplier_warm_start = MultiplierWarmStart::kAll;
+  auto learned = RodSimulator::Create(model, options, &error);
+  ASSERT_NE(learned, nullptr) << error;
+  auto step_start = MakeLearnedStepStart(StepStartNetwork(7, kGarbageScale), &error);
+  ASSERT_NE(step_start, nullptr) << error;
+  learned->set_step_start_predictor(step_start.get());
+  RodState a = MakeInitialState(model), b = MakeInitialState(model);
+  constexpr int kSteps = 12;
+  for (int step = 0; step < kSteps; ++step) {
+    const StepSummary expected = cold->Step(&a);
+    const StepSummary actual = learned->Step(&b);
+    ASSERT_TRUE(actual.finite) << step;
+    EXPECT_EQ(actual.num_failed_solves, 0) << step;
+    EXPECT_EQ(actual.num_unconverged_solves, 0) << step;
+    EXPECT_EQ(actual.num_multiplier_warm_starts, 0) << step;
+    EXPECT_EQ(actual.num_rejected_multiplier_warm_starts, step > 0 ? 1 : 0) << step;
+    EXPECT_EQ(actual.inner_iterations_per_outer, expected.inner_iterations_per_outer) << step;
+    EXPECT_EQ(b.positions, a.positions) << step;
+    EXPECT_EQ(b.multipliers, a.multipliers) << step;
+  }
+  EXPECT_EQ(step_start->statistics().num_inferences, kSteps - 1);
+  EXPECT_TRUE(step_start->last_outputs().edge.allFinite());
 }
 
 }  // namespace

@@ -17,6 +17,7 @@ const char* RodTargetToString(RodTarget target) {
     case RodTarget::kCorrectionToPrevious: return "correction_to_previous";
     case RodTarget::kScaledByRhs: return "rhs_scaled";
     case RodTarget::kCorrectionToProjection: return "correction_to_projection";
+    case RodTarget::kStepCorrectionToPrevious: return "step_correction_to_previous";
     case RodTarget::kMultipliers: break;
   }
   return "multipliers";
@@ -84,11 +85,12 @@ bool RodEncoding::FromJson(const nlohmann::json& json, RodEncoding* encoding, st
   if (json.contains("target") &&
       !warmstart::ParseEnumName(json["target"].get<std::string>(),
                                 {RodTarget::kMultipliers, RodTarget::kCorrectionToPrevious,
-                                 RodTarget::kScaledByRhs, RodTarget::kCorrectionToProjection},
+                                 RodTarget::kScaledByRhs, RodTarget::kCorrectionToProjection,
+                                 RodTarget::kStepCorrectionToPrevious},
                                 RodTargetToString, &parsed.target)) {
     *error = "rod_encoding.target: '" + json["target"].get<std::string>() +
              "' is not one of multipliers, correction_to_previous, rhs_scaled, "
-             "correction_to_projection";
+             "correction_to_projection, step_correction_to_previous";
     return false;
   }
   if (parsed.scale_by_residual &&

@@ -67,7 +67,9 @@ void RodGraphEncoding::Decode(const gnn::GraphOutputs& outputs, const warmstart:
 void RodGraphEncoding::Observe(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
                                const warmstart::Vector& solution) {
   const RodStepContext* context = RodContextOf(op);
-  if (context != nullptr && (context->outer_iteration == 0 || every_outer_iteration_)) {
+  // A step start observes only what the projection hands it: each step's final multipliers.
+  if (context != nullptr &&
+      (context->outer_iteration == 0 || every_outer_iteration_ || encoding_.predicts_step())) {
     base_guess_.Observe(op, rhs, solution);
   }
 }
@@ -117,7 +119,8 @@ void ScaledBaseResidual(const ProjectionSystem& system, const warmstart::Vector&
 void RodBaseGuess::Form(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
                         warmstart::Vector* base) {
   base->resize(0);
-  if (encoding_.target == RodTarget::kCorrectionToPrevious) {
+  if (encoding_.target == RodTarget::kCorrectionToPrevious ||
+      encoding_.target == RodTarget::kStepCorrectionToPrevious) {
     *base = previous_;
   } else if (encoding_.target == RodTarget::kCorrectionToProjection) {
     projection_.PredictGuess(op, rhs, base);
@@ -126,7 +129,10 @@ void RodBaseGuess::Form(const warmstart::LinearOperator& op, const warmstart::Ve
 
 void RodBaseGuess::Observe(const warmstart::LinearOperator& op, const warmstart::Vector& rhs,
                            const warmstart::Vector& solution) {
-  if (encoding_.target == RodTarget::kCorrectionToPrevious) previous_ = solution;
+  if (encoding_.target == RodTarget::kCorrectionToPrevious ||
+      encoding_.target == RodTarget::kStepCorrectionToPrevious) {
+    previous_ = solution;
+  }
   if (encoding_.target == RodTarget::kCorrectionToProjection) {
     projection_.ObserveSolution(op, rhs, solution);
   }
@@ -229,6 +235,7 @@ std::unique_ptr<warmstart::OuterIterationWarmStart> MakeLearnedWarmStart(
     if (error != nullptr) *error = "no network";
     return nullptr;
   }
+  if (!CheckNetworkRole(network.encoding, /*step_start=*/false, error)) return nullptr;
   const bool every = served == OuterIterationSet::kAll;
   auto make_learned = [&]() -> std::unique_ptr<RodLearnedWarmStart> {
     auto learned = std::make_unique<RodLearnedWarmStart>(network);
@@ -251,6 +258,31 @@ std::unique_ptr<warmstart::OuterIterationWarmStart> MakeLearnedWarmStart(
     if (slots.back() == nullptr) return nullptr;
   }
   return std::make_unique<warmstart::OuterIterationWarmStart>(std::move(slots));
+}
+
+bool CheckNetworkRole(const RodEncoding& encoding, bool step_start, std::string* error) {
+  if (encoding.predicts_step() == step_start) return true;
+  if (error != nullptr) {
+    *error = std::string("rod_encoding.target: '") + RodTargetToString(encoding.target) + "' " +
+             (step_start ? "predicts the solve of an outer iteration (rodsim --model, evaluate "
+                           "--models); the step's start needs 'step_correction_to_previous'"
+                         : "predicts the step's final multipliers, the step's start (rodsim "
+                           "--step-model, evaluate --step-models), not the guess of an outer "
+                           "iteration's solve");
+  }
+  return false;
+}
+
+std::unique_ptr<RodLearnedWarmStart> MakeLearnedStepStart(const RodNetwork& network,
+                                                          std::string* error) {
+  if (network.network == nullptr) {
+    if (error != nullptr) *error = "no network";
+    return nullptr;
+  }
+  if (!CheckNetworkRole(network.encoding, /*step_start=*/true, error)) return nullptr;
+  // No safeguard beyond size and finiteness: the step's merit check is the safeguard, and an
+  // energy-optimal scaling in the first system would rescale the non-linear part as well.
+  return std::make_unique<RodLearnedWarmStart>(network);
 }
 
 }  // namespace rod

@@ -71,6 +71,7 @@ std::unique_ptr<RodPetscLearnedGuess> RodPetscLearnedGuess::Create(
              "distributed guess needs a single-level network";
     return nullptr;
   }
+  if (!CheckNetworkRole(network.encoding, /*step_start=*/false, error)) return nullptr;
   if (network.encoding.residual_input) {
     // Its features need S x_base and the joints' diagonal blocks of the distributed operator,
     // which this guess does not form: refused rather than run with zero features.

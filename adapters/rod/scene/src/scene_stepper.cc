@@ -48,6 +48,30 @@ std::unique_ptr<SceneStepper> CreateStepper(const Scene& scene, const RodModel& 
   if (extras.network != nullptr && !CheckLearnedModelFits(scene, *extras.network, error)) {
     return nullptr;
   }
+  if (extras.step_network != nullptr) {
+    if (solver.type == ProjectionSolverType::kCeres ||
+        solver.type == ProjectionSolverType::kXpbdGaussSeidel) {
+      Fail(error, std::string("the learned step start needs an XPBD projection solver that "
+                              "forms the system (solver.type is ") +
+                      ProjectionSolverTypeToString(solver.type) + ")");
+      return nullptr;
+    }
+    if (solver.multiplier_warm_start != MultiplierWarmStart::kAll) {
+      Fail(error, std::string("solver.multiplier_warm_start: value \"") +
+                      MultiplierWarmStartToString(solver.multiplier_warm_start) +
+                      "\" does not start from the joints' multipliers; the learned step start "
+                      "needs \"all\"");
+      return nullptr;
+    }
+    if (solver.contact_projection == ContactProjection::kCoupled) {
+      Fail(error, "solver.contact_projection: value \"coupled\" is not allowed with the learned "
+                  "step start, which predicts the joints' multipliers alone (allowed: "
+                  "alternating)");
+      return nullptr;
+    }
+    stepper->step_start_ = MakeLearnedStepStart(*extras.step_network, error);
+    if (stepper->step_start_ == nullptr) return nullptr;
+  }
 
   if (solver.type == ProjectionSolverType::kCeres) {
     if (scene.HasContacts()) {
@@ -124,6 +148,7 @@ std::unique_ptr<SceneStepper> CreateStepper(const Scene& scene, const RodModel& 
   }
   if (stepper->warm_start_ == nullptr) return nullptr;
   simulator->set_warm_start(stepper->warm_start_.get());
+  simulator->set_step_start_predictor(stepper->step_start_.get());
   stepper->xpbd_ = simulator.get();
   stepper->stepper_ = std::move(simulator);
   return stepper;

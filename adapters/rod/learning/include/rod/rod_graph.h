@@ -40,6 +40,15 @@
 //   by the same s makes every sample's target O(1) and leaves their relation unchanged; s is
 //   known at run time (it comes from r, not from x*). The base guess's own inputs (5..10) stay
 //   in the units of dlambda: how large the base is tells an outer iteration from another.
+// - or the step's whole correction (step_correction_to_previous): the network predicts the
+//   step's final accumulated joint multipliers, as a correction to the previous step's final
+//   ones (appended to the edge inputs like the correction target's), from the prediction p*
+//   (lambda = 0) and the first outer iteration's system there; the step starts from base +
+//   correction (LinearizedProjection::set_step_start_predictor, multiplier_warm_start "all")
+//   instead of the previous step's lambda, and the outer iterations correct from there. Such a
+//   model predicts a start, not a solve: rod_learned_warm_start.h refuses it as the guess of an
+//   outer iteration, and a per-iteration model as the step's start, naming
+//   rod_encoding.target.
 // The encoding is stored in the model file's metadata ("rod_encoding"), so a model always runs
 // with the encoding it was trained on; a file without the key is the paper's encoding, one
 // without "residual_input" has none.
@@ -57,7 +66,13 @@
 namespace rod {
 
 enum class RodPositionFrame { kWorld, kRodRelative };
-enum class RodTarget { kMultipliers, kCorrectionToPrevious, kScaledByRhs, kCorrectionToProjection };
+enum class RodTarget {
+  kMultipliers,
+  kCorrectionToPrevious,
+  kScaledByRhs,
+  kCorrectionToProjection,
+  kStepCorrectionToPrevious,  ///< the step's final multipliers less the previous step's
+};
 const char* RodPositionFrameToString(RodPositionFrame frame);
 const char* RodTargetToString(RodTarget target);
 
@@ -99,11 +114,20 @@ struct RodEncoding {
   static RodEncoding ProjectionCorrectionWithScaledResidual() {
     return {RodPositionFrame::kRodRelative, RodTarget::kCorrectionToProjection, true, true};
   }
+  /// Rod-relative positions, the step's final multipliers as a correction to the previous
+  /// step's, with the residual input scaled per sample (the whole-step start's recipe).
+  static RodEncoding StepCorrection() {
+    return {RodPositionFrame::kRodRelative, RodTarget::kStepCorrectionToPrevious};
+  }
   /// True if the target is a correction to a base guess given in edge inputs 5 to 10.
   bool has_base_guess() const {
     return target == RodTarget::kCorrectionToPrevious ||
-           target == RodTarget::kCorrectionToProjection;
+           target == RodTarget::kCorrectionToProjection ||
+           target == RodTarget::kStepCorrectionToPrevious;
   }
+  /// True if the model predicts the step's final multipliers (the step's start), not the
+  /// solution of one outer iteration's system.
+  bool predicts_step() const { return target == RodTarget::kStepCorrectionToPrevious; }
   /// Rod-relative positions, dlambda / beta with b / beta as edge inputs.
   static RodEncoding RhsScaled() { return {RodPositionFrame::kRodRelative, RodTarget::kScaledByRhs}; }
   /// 5 model inputs, 6 more for a base guess or b, 6 more for the residual input.
@@ -118,7 +142,8 @@ struct RodEncoding {
   /// encodings before them are written as they were.
   nlohmann::json ToJson() const;
   /// Reads {"positions": "world"|"rod_relative", "target": "multipliers"|
-  /// "correction_to_previous"|"rhs_scaled"|"correction_to_projection", "residual_input":
+  /// "correction_to_previous"|"rhs_scaled"|"correction_to_projection"|
+  /// "step_correction_to_previous", "residual_input":
   /// true|false, "scale_by_residual": true|false}; a missing object is the paper's encoding, a
   /// missing key its default. scale_by_residual needs residual_input and a target other than
   /// rhs_scaled (which has its own scale). False with the key and the value named in *error

@@ -196,11 +196,26 @@ class RodLearnedWarmStart final : public warmstart::WarmStart {
 /// each a classical warm start of `later`. With `served` = kAll every one of the
 /// num_outer_iterations slots is the network, each with the same safeguard and combination and
 /// its own history (set_every_outer_iteration); `later` is then unused. nullptr with *error for
-/// invalid options.
+/// invalid options, and for a network that predicts the step's start
+/// (RodEncoding::predicts_step; the error names rod_encoding.target).
 std::unique_ptr<warmstart::OuterIterationWarmStart> MakeLearnedWarmStart(
     const RodNetwork& network, const warmstart::SafeguardOptions& safeguard,
     const warmstart::ClassicalWarmStartOptions& later, int num_outer_iterations,
     const warmstart::ClassicalWarmStartOptions* combine_with, std::string* error,
     OuterIterationSet served = OuterIterationSet::kFirst);
+
+/// Whether a model of `encoding` serves the role asked for: the step's start (`step_start`
+/// true; RodEncoding::predicts_step) or the guess of an outer iteration's solve (false). False
+/// with rod_encoding.target, its value and the flag of the other role named in *error.
+bool CheckNetworkRole(const RodEncoding& encoding, bool step_start, std::string* error);
+
+/// The learned whole-step start (RodSimulator::set_step_start_predictor): the network of a
+/// model whose encoding predicts the step's final multipliers (target
+/// step_correction_to_previous), asked once per step for the first outer iteration's system at
+/// the prediction; its base is the last final multipliers it observed. No safeguard beyond the
+/// public entry's size and finiteness checks: the step's merit check is the safeguard. nullptr
+/// with *error (naming rod_encoding.target) for a model that predicts an outer iteration's solve.
+std::unique_ptr<RodLearnedWarmStart> MakeLearnedStepStart(const RodNetwork& network,
+                                                          std::string* error);
 
 }  // namespace rod

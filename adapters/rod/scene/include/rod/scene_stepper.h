@@ -33,6 +33,12 @@ struct StepperExtras {
   /// its own base history; the model should be trained on every iteration's data,
   /// docs/learned_warm_start.md "Every outer iteration").
   OuterIterationSet served = OuterIterationSet::kFirst;
+  /// The learned whole-step start (MakeLearnedStepStart: a model whose rod_encoding.target is
+  /// step_correction_to_previous): each step starts from its prediction of the step's final
+  /// multipliers instead of the previous step's (RodSimulator::set_step_start_predictor). Needs
+  /// an XPBD linear projection solver, solver.multiplier_warm_start "all" and no coupled
+  /// contacts. Not owned.
+  const RodNetwork* step_network = nullptr;
 };
 
 /// Whether `network` can serve `scene`'s stepper: a model whose encoding needs the projection's
@@ -59,6 +65,8 @@ class SceneStepper final : public Stepper {
   warmstart::OuterIterationWarmStart* warm_start() { return warm_start_.get(); }
   /// The network's slot of the warm start, or nullptr without a network.
   const RodLearnedWarmStart* learned() const;
+  /// The learned whole-step start, or nullptr without StepperExtras::step_network.
+  const RodLearnedWarmStart* step_start() const { return step_start_.get(); }
 
  private:
   friend std::unique_ptr<SceneStepper> CreateStepper(const Scene&, const RodModel&,
@@ -67,6 +75,7 @@ class SceneStepper final : public Stepper {
   RodSimulator* xpbd_ = nullptr;
   std::unique_ptr<RodContactHandler> contacts_;
   std::unique_ptr<warmstart::OuterIterationWarmStart> warm_start_;
+  std::unique_ptr<RodLearnedWarmStart> step_start_;
   bool learned_ = false;
 };
 

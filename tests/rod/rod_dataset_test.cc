@@ -1,6 +1,7 @@
 // Tests of the learned warm start's data: generation (targets are the direct solver's dlambda and
 // the applied dp, independent of the thread count; every outer iteration recorded on request,
-// each with its own system; targets scaled per sample by the residual), the file format (round
+// each with its own system; targets scaled per sample by the residual; the step target: the step's
+// final multipliers less the previous step's), the file format (round
 // trip, corrupt files), and a tiny model trained on its own scenes that must beat the zero guess
 // there.
 #include "rod/rod_dataset.h"
@@ -459,6 +460,91 @@ TEST(RodDatasetTest, ATinyModelTrainedOnItsScenesBeatsTheZeroGuessThere) {
   // Measured: about 0.90 with an energy error of 0.09 (both deterministic for one build); 0.95
   // leaves room for other CPUs' rounding, and still fails for a guess that does not help.
   EXPECT_LT(learned, 0.95 * zero) << summary.BriefReport();
+}
+
+// The step target (--encoding step_correction): one sample per step after a trajectory's first,
+// encoded at the step's first outer iteration (p*, its S), whose edge target plus its base
+// (edge inputs 5..10, the previous step's final multipliers) is the step's final multipliers, and
+// whose node target is the whole step's dp (finite; zero at the fixed end). Checked against the
+// same trajectory simulated here, driven by the direct solver and by a loose CG (the target is
+// what the step ended with, not an exact solve).
+TEST(RodDatasetTest, StepTargetIsTheStepsFinalMultipliersLessThePreviousOnes) {
+  // float32 edge inputs hold the base: its rounding, relative to the multipliers' size.
+  constexpr double kFloatRounding = 1e-6;
+  for (const std::vector<double>& tolerances : {std::vector<double>{}, std::vector<double>{1e-3}}) {
+    DatasetOptions options = SmallBendingRods(1, 4, 1);
+    options.encoding = RodEncoding::StepCorrection();
+    options.record_system_blocks = true;
+    options.cg_tolerances = tolerances;
+    RodDataset dataset;
+    std::string error;
+    ASSERT_TRUE(GenerateDataset(options, &dataset, &error)) << error;
+    ASSERT_EQ(dataset.samples.size(), 3u);  // steps 2..4
+    ASSERT_EQ(dataset.systems.size(), 3u);
+    EXPECT_EQ(dataset.encoding, RodEncoding::StepCorrection());
+    // The same trajectory, with its final multipliers and states per step.
+    std::seed_seq seeds{static_cast<uint32_t>(options.seed),
+                        static_cast<uint32_t>(options.seed >> 32), 0u};
+    std::mt19937 random(seeds);
+    SceneEffects effects;
+    effects.gravity = Vector3(0, -9.81, 0);
+    RodModel model;
+    ASSERT_TRUE(RodModel::Build({SampleBendingRod(BendingRodRanges(), random)}, {}, effects,
+                                &model, &error))
+        << error;
+    SimulatorOptions simulator_options;
+    simulator_options.time_step_in_seconds = options.time_step_in_seconds;
+    simulator_options.solver.type = ProjectionSolverType::kDirect;
+    simulator_options.solver.outer = FixedOuterIterations(options.outer_iterations);
+    if (!tolerances.empty()) {
+      simulator_options.solver.type = ProjectionSolverType::kConjugateGradient;
+      simulator_options.solver.preconditioner = warmstart::PreconditionerType::kJacobi;
+      simulator_options.solver.inner.max_num_iterations = 10000;
+      simulator_options.solver.inner.relative_tolerance = tolerances[0];
+    }
+    auto simulator = RodSimulator::Create(model, simulator_options, &error);
+    ASSERT_NE(simulator, nullptr) << error;
+    RodState state = MakeInitialState(model);
+    std::vector<Eigen::VectorXd> final_multipliers;
+    for (int step = 0; step < options.num_steps; ++step) {
+      simulator->Step(&state);
+      final_multipliers.push_back(state.multipliers);
+    }
+    const int m = model.num_joints();
+    for (size_t k = 0; k < dataset.samples.size(); ++k) {
+      const gnn::Sample& sample = dataset.samples[k];
+      const size_t step = k + 1;
+      ASSERT_EQ(sample.graph.num_edges(), m);
+      ASSERT_EQ(sample.graph.edge_features.rows(), 11);
+      const Eigen::VectorXd& previous = final_multipliers[step - 1];
+      const Eigen::VectorXd& expected = final_multipliers[step];
+      const Eigen::MatrixXd base = sample.graph.edge_features.middleRows(5, 6).cast<double>();
+      EXPECT_LE((Eigen::Map<const Eigen::VectorXd>(base.data(), 6 * m) - previous).norm(),
+                kFloatRounding * previous.norm())
+          << "sample " << k;
+      // The target itself is kept in double: plus the exact base it is the final lambda.
+      const Eigen::VectorXd target =
+          Eigen::Map<const Eigen::VectorXd>(sample.targets.edge.data(), 6 * m);
+      EXPECT_LE((target + previous - expected).norm(), 1e-12 * expected.norm())
+          << "sample " << k;
+      EXPECT_GT(target.norm(), 0.0);
+      // dp of the whole step (its end less the prediction p*): finite, zero at the fixed end.
+      EXPECT_TRUE(sample.targets.node.allFinite()) << "sample " << k;
+      EXPECT_TRUE(sample.targets.node.col(0).head<3>().isZero(0.0)) << "sample " << k;
+    }
+  }
+}
+
+// The step target has one sample per step: recording every outer iteration is refused, naming
+// the key.
+TEST(RodDatasetTest, StepTargetRefusesEveryOuterIteration) {
+  DatasetOptions options = SmallBendingRods(1, 2, 1);
+  options.encoding = RodEncoding::StepCorrection();
+  options.record_outer_iterations = OuterIterationSet::kAll;
+  std::string error;
+  EXPECT_FALSE(options.IsValid(&error));
+  EXPECT_NE(error.find("record_outer_iterations"), std::string::npos) << error;
+  EXPECT_NE(error.find("step_correction_to_previous"), std::string::npos) << error;
 }
 
 }  // namespace

@@ -62,12 +62,33 @@ class SampleRecorder final : public warmstart::WarmStart {
       : options_(options), dataset_(dataset) {
     const int slots =
         options.record_outer_iterations == OuterIterationSet::kAll ? options.outer_iterations : 1;
+    step_ = options.encoding.predicts_step();
     for (int k = 0; k < slots; ++k) base_guesses_.emplace_back(options.encoding);
   }
   std::string Name() const override { return "recorder"; }
   /// Completes the last outer iteration's sample once the step is done (its state is the
-  /// step's result, p_K, then).
-  void FinishStep() { CompletePending(); }
+  /// step's result, p_K, then). The step target's sample is completed here: its edge target is
+  /// the step's final multipliers less the base (the previous step's final ones), and those
+  /// final multipliers are the next step's base. A step without a base (a trajectory's first)
+  /// gives no sample: at run time the first step recalls nothing, so nothing is predicted.
+  void FinishStep() {
+    if (!step_) {
+      CompletePending();
+      return;
+    }
+    if (state_ == nullptr || step_op_ == nullptr) return;
+    const Eigen::VectorXd& final_multipliers = state_->multipliers;
+    if (has_pending_ && base_.size() == final_multipliers.size()) {
+      const int m = static_cast<int>(final_multipliers.size()) / 6;
+      const Eigen::VectorXd correction = final_multipliers - base_;
+      pending_.targets.edge =
+          Eigen::Map<const Eigen::MatrixXd>(correction.data(), 6, m) / pending_scale_;
+      CompletePending();
+    }
+    has_pending_ = false;
+    // RodBaseGuess reads only the solution for this target.
+    base_guesses_[0].Observe(*step_op_, final_multipliers, final_multipliers);
+  }
 
  protected:
   void DoPredictGuess(const warmstart::LinearOperator&, const warmstart::Vector&,
@@ -75,7 +96,7 @@ class SampleRecorder final : public warmstart::WarmStart {
   void DoBeginOuterIteration(int outer_iteration) override {
     iteration_ = outer_iteration;
     if (iteration_ == 0) has_pending_ = false;  // a sample never outlives its step
-    if (iteration_ >= 1) CompletePending();
+    if (iteration_ >= 1 && !step_) CompletePending();
   }
   // The pending sample's dp: the state moved from p_k (kept with the sample) to p_{k+1}.
   void CompletePending() {
@@ -108,8 +129,13 @@ class SampleRecorder final : public warmstart::WarmStart {
     // The base for this system, formed from the earlier steps' solutions as at run time; then
     // this solution joins the history, whatever becomes of the sample.
     base_guess.Form(op, rhs, &base_);
-    base_guess.Observe(op, rhs, solution);
-    if (options_.cg_tolerances.empty() || system == nullptr) {
+    if (!step_) base_guess.Observe(op, rhs, solution);
+    if (step_) {
+      // The step target: the sample is completed at the step's end (FinishStep), which also
+      // extends the base's history; this system is S of the first outer iteration at p*.
+      step_op_ = &op;
+      pending_.targets.edge.setZero(6, m);
+    } else if (options_.cg_tolerances.empty() || system == nullptr) {
       pending_.targets.edge = Eigen::Map<const Eigen::MatrixXd>(solution.data(), 6, m);
     } else {
       // Driven by a loose solve: the target is still the exact solution of this system, from
@@ -156,10 +182,11 @@ class SampleRecorder final : public warmstart::WarmStart {
     const RodGraph graph = EncodeRodGraph(*model_, *state_, options_.encoding, &base_, &rhs,
                                           &residual_features_);
     ToNetworkGraph(graph, &pending_.graph);
-    if (options_.encoding.has_base_guess() && base_.size() == solution.size()) {
+    pending_scale_ = graph.output_scale;
+    if (!step_ && options_.encoding.has_base_guess() && base_.size() == solution.size()) {
       pending_.targets.edge -= Eigen::Map<const Eigen::MatrixXd>(base_.data(), 6, m);
     }
-    pending_.targets.edge /= graph.output_scale;
+    if (!step_) pending_.targets.edge /= graph.output_scale;
     if (options_.record_system_blocks) {
       if (system != nullptr) RecordSystemBlocks(*system, &pending_system_);
     }
@@ -186,6 +213,9 @@ class SampleRecorder final : public warmstart::WarmStart {
   const RodState* state_ = nullptr;
   int iteration_ = 0;
   bool has_pending_ = false;
+  bool step_ = false;  // the step target (RodEncoding::predicts_step)
+  double pending_scale_ = 1.0;  // the pending sample's output scale
+  const warmstart::LinearOperator* step_op_ = nullptr;  // the step's first system (step target)
 };
 
 bool SimulateTrajectory(const DatasetOptions& options, int index, RodDataset* samples,
@@ -282,6 +312,10 @@ bool DatasetOptions::IsValid(std::string* error) const {
     return fail("shard_index = " + std::to_string(shard_index) + " must be in [0, " +
                 std::to_string(num_shards - 1) + "]");
   }
+  if (encoding.predicts_step() && record_outer_iterations == OuterIterationSet::kAll) {
+    return fail("rod_encoding.target 'step_correction_to_previous' has one sample per step (the "
+                "step's final multipliers): record_outer_iterations must be first");
+  }
   for (double tolerance : cg_tolerances) {
     if (!(tolerance > 0 && tolerance < 1)) {
       return fail("cg_tolerances: " + std::to_string(tolerance) + " is not in (0, 1)");
@@ -360,9 +394,15 @@ nlohmann::json DatasetMetadata(const DatasetOptions& options, int num_samples) {
                         : nlohmann::json({{"solver", "cg(jacobi), per_step"},
                                           {"tolerances", options.cg_tolerances}})},
       {"sample", std::string(every ? "every outer iteration of each step, in order"
-                                   : "first outer iteration of each step") +
-                     "; targets: dp per node, " +
-                     (options.encoding.target == RodTarget::kCorrectionToPrevious
+                             : options.encoding.predicts_step()
+                                 ? "the first outer iteration's system of each step after the "
+                                   "first"
+                                 : "first outer iteration of each step") +
+                     "; targets: dp per node" +
+                     (options.encoding.predicts_step() ? " (the whole step's), " : ", ") +
+                     (options.encoding.predicts_step()
+                          ? "the step's final lambda minus the previous step's final lambda"
+                      : options.encoding.target == RodTarget::kCorrectionToPrevious
                           ? "dlambda minus the previous step's dlambda"
                       : options.encoding.target == RodTarget::kCorrectionToProjection
                           ? "dlambda minus the projection(4) guess"
@@ -370,7 +410,8 @@ nlohmann::json DatasetMetadata(const DatasetOptions& options, int num_samples) {
                           ? "dlambda / max|b|"
                           : "dlambda") +
                      (options.encoding.scale_by_residual ? " / max|D^-1 r|" : "") +
-                     " per edge (direct solver)"},
+                     (options.encoding.predicts_step() ? " per edge (as the step ended)"
+                                                       : " per edge (direct solver)")},
       {"ranges", assembly ? options.assembly_ranges
                  : options.scenario == Scenario::kBendingRod
                      ? "paper Table 1: N in 10..55, E = 10^U(4,6) Pa, angle U(0,45) deg, "

@@ -16,7 +16,12 @@
 // guess the classical slot k gets at run time), its residual input, and the dp iteration k
 // applied (for the last one, read after the step: no later iteration begins). Their right-hand
 // sides are 1e-2..1e-4 of the first's, so such data want an output scale per sample
-// (RodEncoding::scale_by_residual). Optionally
+// (RodEncoding::scale_by_residual). With the step target (RodEncoding::predicts_step) a sample
+// is still encoded at the first outer iteration (p_0 = p*, its S and b, the residual input from
+// the base), but its edge target is the step's final accumulated multipliers less the base (the
+// previous step's final ones), read after the step, as the node target is the whole step's dp;
+// a trajectory's first step has no base and gives no sample. The target is what the driving
+// solver ended with (a loose CG's included), not an exact solve. Optionally
 // the sample keeps the projection matrix S itself (its diagonal and upper 6x6 blocks), so that a
 // loss can measure the error in the norm CG works in (RodEnergyLoss). Trajectories are independent
 // and seeded by (seed, index). With a portable build the data are the same for any thread count;

@@ -76,6 +76,21 @@ Options:
                        iteration, classical guesses in the later ones: three rows per model)
                        and / or all (the network in every outer iteration, each slot's base its
                        own projection(4) history, the same safeguard: one row per model)
+  --multiplier-warm-start all  heldout, scene: also the classical whole-step start
+                       (solver.multiplier_warm_start all: each step starts from the previous
+                       step's final multipliers, kept if it lowers the merit), with zero and
+                       with projection(4) in every outer iteration
+  --step-models LIST   heldout, scene: models that predict the step's final multipliers
+                       (rod_encoding.target step_correction_to_previous, rodsim generate
+                       --encoding step_correction): each step starts from the prediction through
+                       the same start and safeguard, with zero and with projection(4) in every
+                       outer iteration (two rows per model; the start's time, inference
+                       included, is guess time)
+  --tolerance-reference L  with the whole-step rows: warm (default: per_step's rtol relative to
+                       the first outer iteration's b at the step's start, which a good start
+                       makes small) and / or cold (relative to b at the prediction with
+                       lambda = 0, the cold step's: every start solved to a cold step's
+                       accuracy); a row per reference
 )";
 
 namespace {
@@ -95,6 +110,13 @@ struct Guess {
   bool deflated = false;
   /// learned: the outer iterations the network serves (kAll: every one; `later` unused).
   rod::OuterIterationSet served = rod::OuterIterationSet::kFirst;
+  /// Where each step's multipliers start (kAll: the previous step's final ones, the classical
+  /// whole-step start) and, with step_start, the learned whole-step start in their place.
+  rod::MultiplierWarmStart multipliers = rod::MultiplierWarmStart::kNone;
+  const rod::RodNetwork* step_start = nullptr;
+  /// With a multiplier start: the inner targets measured from the cold start's b
+  /// (RodSimulator::set_tolerance_from_cold_start).
+  bool cold_tolerance = false;
 };
 
 struct RunStats {
@@ -105,6 +127,9 @@ struct RunStats {
   double solve_ms = 0;
   double step_ms = 0;
   double inference_ms = 0;      // learned only
+  double outer_iterations = 0;  // per step
+  double kept_starts = 0;       // per step: steps that started from recalled or predicted lambda
+  double undone_starts = 0;     // per step: such starts the merit safeguard undid
   int unconverged = 0;
   bool finite = true;
   std::vector<int> iterations_per_step;
@@ -230,15 +255,19 @@ RunStats Run(const StudyCase& study, rod::SimulatorOptions options, const Guess&
   options.warm_start.type = guess.classical;
   options.warm_start.safeguard.energy_optimal_scaling = guess.energy_optimal_scaling;
   if (guess.deflated) options.solver.type = rod::ProjectionSolverType::kDeflatedConjugateGradient;
+  options.solver.multiplier_warm_start = guess.multipliers;
   const rod::RodModel& model = study.model;
   rod::Scene scene = study.scene;
   scene.simulator = options;
   std::string error;
-  std::unique_ptr<rod::SceneStepper> stepper = rod::CreateStepper(scene, model, {}, &error);
+  rod::StepperExtras extras;
+  extras.step_network = guess.step_start;
+  std::unique_ptr<rod::SceneStepper> stepper = rod::CreateStepper(scene, model, extras, &error);
   if (stepper == nullptr || stepper->xpbd() == nullptr) {
     throw UsageError(stepper == nullptr ? error : "the evaluation needs an XPBD solver");
   }
   rod::RodSimulator* simulator = stepper->xpbd();
+  simulator->set_tolerance_from_cold_start(guess.cold_tolerance);
   const int num_outer = options.solver.outer.max_num_outer_iterations;
   std::unique_ptr<warmstart::OuterIterationWarmStart> warm_start =
       guess.learned != nullptr
@@ -272,6 +301,9 @@ RunStats Run(const StudyCase& study, rod::SimulatorOptions options, const Guess&
     stats.guess_ms += 1e3 * summary.seconds.guess;
     stats.solve_ms += 1e3 * summary.seconds.solve;
     stats.unconverged += summary.num_unconverged_solves;
+    stats.outer_iterations += summary.num_outer_iterations;
+    stats.kept_starts += summary.num_multiplier_warm_starts;
+    stats.undone_starts += summary.num_rejected_multiplier_warm_starts;
     stats.iterations_per_step.push_back(summary.num_inner_iterations);
     stats.length_ratio_per_step.push_back(
         rod::PolylineLength(rod::RodPolyline(model, state, 0)) / rest_length);
@@ -292,11 +324,15 @@ RunStats Run(const StudyCase& study, rod::SimulatorOptions options, const Guess&
   }
   const double n = std::max(1, stats.steps);
   for (double* value : {&stats.iterations, &stats.first_iterations, &stats.guess_ms,
-                        &stats.solve_ms, &stats.step_ms}) {
+                        &stats.solve_ms, &stats.step_ms, &stats.outer_iterations,
+                        &stats.kept_starts, &stats.undone_starts}) {
     *value /= n;
   }
   for (const rod::RodLearnedWarmStart* slot : learned) {
     stats.inference_ms += 1e3 * slot->statistics().inference_seconds / n;
+  }
+  if (stepper->step_start() != nullptr) {
+    stats.inference_ms += 1e3 * stepper->step_start()->statistics().inference_seconds / n;
   }
   if (diagnosing != nullptr && !diagnosing->energy.empty()) {
     stats.relative_energy_error = Median(diagnosing->energy);
@@ -332,6 +368,9 @@ void Accumulate(const RunStats& run, double weight, RunStats* sum) {
   sum->solve_ms += weight * run.solve_ms;
   sum->step_ms += weight * run.step_ms;
   sum->inference_ms += weight * run.inference_ms;
+  sum->outer_iterations += weight * run.outer_iterations;
+  sum->kept_starts += weight * run.kept_starts;
+  sum->undone_starts += weight * run.undone_starts;
   sum->relative_energy_error += weight * run.relative_energy_error;
   sum->relative_residual += weight * run.relative_residual;
   sum->stretch_relative_error += weight * run.stretch_relative_error;
@@ -368,6 +407,13 @@ struct Settings {
       warmstart::PreconditionerType::kJacobi, warmstart::PreconditionerType::kBlockJacobi};
   /// Which outer iterations the learned rows of the heldout and scene studies serve.
   std::vector<rod::OuterIterationSet> learned_outer_iterations = {rod::OuterIterationSet::kFirst};
+  /// The heldout and scene studies' whole-step rows: the previous step's multipliers
+  /// (--multiplier-warm-start all) and the learned step starts (--step-models).
+  bool previous_multiplier_rows = false;
+  std::vector<rod::RodNetwork> step_models;
+  std::vector<std::string> step_model_paths;
+  /// The whole-step rows' tolerance references (false: the start's b, true: the cold start's).
+  std::vector<bool> cold_tolerances = {false};
   /// Time step and outer iterations of every run (the scene's own in the scene study).
   rod::SimulatorOptions base = [] {
     rod::SimulatorOptions options;
@@ -409,6 +455,25 @@ std::vector<Guess> AllGuesses(const Settings& settings) {
                          WarmStartType::kZero, &settings.models[k], false, true,
                          WarmStartType::kProjection});
     }
+  }
+  // The whole-step starts, each with zero and with projection(4) in every outer iteration.
+  auto add_step_rows = [&](const std::string& name, const rod::RodNetwork* step_start) {
+    for (bool cold : settings.cold_tolerances) {
+      for (WarmStartType type : {WarmStartType::kZero, WarmStartType::kProjection}) {
+        Guess guess{name + (type == WarmStartType::kZero ? " (per iteration: zero"
+                                                         : " (per iteration: projection(4)") +
+                        (cold ? "; tolerance of the cold start)" : ")"),
+                    type};
+        guess.multipliers = rod::MultiplierWarmStart::kAll;
+        guess.step_start = step_start;
+        guess.cold_tolerance = cold;
+        guesses.push_back(guess);
+      }
+    }
+  };
+  if (settings.previous_multiplier_rows) add_step_rows("previous multipliers", nullptr);
+  for (size_t k = 0; k < settings.step_models.size(); ++k) {
+    add_step_rows("learned step start " + settings.step_model_paths[k], &settings.step_models[k]);
   }
   return guesses;
 }
@@ -481,13 +546,13 @@ void PrintGuessRow(double rtol, warmstart::StoppingPolicy stopping, const std::s
 }
 
 // The RunStats fields that Accumulate sums, as doubles, for the gather over ranks.
-constexpr size_t kSummedFields = 12;
+constexpr size_t kSummedFields = 15;
 void AppendSummedFields(const RunStats& run, std::string* bytes) {
   const double fields[kSummedFields] = {
       run.iterations, run.first_iterations, run.guess_ms, run.solve_ms, run.step_ms,
       run.inference_ms, run.relative_energy_error, run.relative_residual,
       run.stretch_relative_error, run.rotation_relative_error, static_cast<double>(run.unconverged),
-      run.finite ? 1.0 : 0.0};
+      run.finite ? 1.0 : 0.0, run.outer_iterations, run.kept_starts, run.undone_starts};
   bytes->append(reinterpret_cast<const char*>(fields), sizeof(fields));
 }
 RunStats SummedFieldsAt(const std::string& bytes, size_t* offset) {
@@ -507,6 +572,9 @@ RunStats SummedFieldsAt(const std::string& bytes, size_t* offset) {
   run.rotation_relative_error = fields[9];
   run.unconverged = static_cast<int>(fields[10]);
   run.finite = fields[11] != 0.0;
+  run.outer_iterations = fields[12];
+  run.kept_starts = fields[13];
+  run.undone_starts = fields[14];
   return run;
 }
 
@@ -556,6 +624,8 @@ void GuessStudy(const Settings& settings, const std::vector<StudyCase>& models, 
               settings.base.time_step_in_seconds);
   PrintGuessTableHeader();
   const std::vector<Guess> guesses = AllGuesses(settings);
+  // The whole-step rows' starts, printed after the table (its rows keep their 13 columns).
+  std::string starts;
   for (double rtol : settings.tolerances) {
     for (warmstart::StoppingPolicy stopping : settings.stopping) {
       const auto per_model = MeasureShardedModels(
@@ -576,8 +646,21 @@ void GuessStudy(const Settings& settings, const std::vector<StudyCase>& models, 
       }
       for (size_t g = 0; g < guesses.size(); ++g) {
         PrintGuessRow(rtol, stopping, guesses[g].label, sums[g], sums[0]);
+        if (guesses[g].multipliers == rod::MultiplierWarmStart::kNone) continue;
+        char line[512];
+        std::snprintf(line, sizeof(line), "| %.0e | %s | %s | %.2f | %.3f | %.3f | %.4f |\n", rtol,
+                      warmstart::StoppingPolicyToString(stopping), guesses[g].label.c_str(),
+                      sums[g].outer_iterations, sums[g].kept_starts, sums[g].undone_starts,
+                      sums[g].inference_ms);
+        starts += line;
       }
     }
+  }
+  if (!starts.empty()) {
+    std::printf("\nWhole-step starts (per step: outer iterations, starts kept and undone by the "
+                "merit safeguard, inference ms):\n\n| rtol | stopping | guess | outer it / step "
+                "| kept | undone | inference ms |\n|---:|---|---|---:|---:|---:|---:|\n%s",
+                starts.c_str());
   }
   DirectRow(settings, models, steps);
 }
@@ -998,7 +1081,8 @@ int Evaluate(int argc, char** argv) {
   auto flags = ParseFlags(argc, argv, 2,
                           {"--study", "--models", "--scenario", "--scene", "--scenes", "--seed",
                            "--steps", "--segments", "--tolerances", "--stopping", "--csv",
-                           "--preconditioners", "--learned-outer-iterations"},
+                           "--preconditioners", "--learned-outer-iterations",
+                           "--multiplier-warm-start", "--step-models", "--tolerance-reference"},
                           {});
   Settings settings;
   const std::string study = flags.count("--study") ? flags["--study"] : "";
@@ -1057,8 +1141,51 @@ int Evaluate(int argc, char** argv) {
     std::string error;
     rod::RodNetwork network = rod::LoadRodNetwork(path, &error);
     if (network.network == nullptr) throw UsageError("--models: " + error);
+    if (!rod::CheckNetworkRole(network.encoding, /*step_start=*/false, &error)) {
+      throw UsageError("--models: " + path + ": " + error);
+    }
     settings.models.push_back(std::move(network));
     settings.model_paths.push_back(path);
+  }
+  if (flags.count("--multiplier-warm-start") || flags.count("--step-models") ||
+      flags.count("--tolerance-reference")) {
+    if (study != "heldout" && study != "scene") {
+      throw UsageError("--multiplier-warm-start, --step-models and --tolerance-reference belong "
+                       "to --study heldout and scene");
+    }
+  }
+  if (flags.count("--tolerance-reference")) {
+    if (!flags.count("--multiplier-warm-start") && !flags.count("--step-models")) {
+      throw UsageError("--tolerance-reference needs --multiplier-warm-start or --step-models");
+    }
+    settings.cold_tolerances.clear();
+    for (const std::string& item : SplitList(flags["--tolerance-reference"])) {
+      if (item != "warm" && item != "cold") {
+        throw UsageError("--tolerance-reference: '" + item + "' is not one of warm, cold");
+      }
+      settings.cold_tolerances.push_back(item == "cold");
+    }
+    if (settings.cold_tolerances.empty()) throw UsageError("--tolerance-reference: empty list");
+  }
+  if (flags.count("--multiplier-warm-start")) {
+    if (flags["--multiplier-warm-start"] != "all") {
+      throw UsageError("--multiplier-warm-start: '" + flags["--multiplier-warm-start"] +
+                       "' is not all (the rows without it are the default ones)");
+    }
+    settings.previous_multiplier_rows = true;
+  }
+  if (flags.count("--step-models")) {
+    for (const std::string& path : SplitList(flags["--step-models"])) {
+      std::string error;
+      rod::RodNetwork network = rod::LoadRodNetwork(path, &error);
+      if (network.network == nullptr) throw UsageError("--step-models: " + error);
+      if (!rod::CheckNetworkRole(network.encoding, /*step_start=*/true, &error)) {
+        throw UsageError("--step-models: " + path + ": " + error);
+      }
+      settings.step_models.push_back(std::move(network));
+      settings.step_model_paths.push_back(path);
+    }
+    if (settings.step_models.empty()) throw UsageError("--step-models: empty list");
   }
   if (flags.count("--scenes")) settings.num_scenes = ParseInt("--scenes", flags["--scenes"], 1, 100000);
   if (flags.count("--seed")) {

@@ -37,8 +37,11 @@ const char* const kGenerateUsage = R"(usage: rodsim generate --scenario bending_
   --encoding E       paper (world positions, dlambda from scratch; default) or correction
                      (rod-relative positions, dlambda minus the previous step's),
                      projection_correction (dlambda minus the projection(4) guess) or rhs_scaled
-                     (rod-relative positions, b / max|b| as edge inputs, dlambda / max|b|);
-                     rod/rod_graph.h
+                     (rod-relative positions, b / max|b| as edge inputs, dlambda / max|b|) or
+                     step_correction (the step's whole correction: the step's final lambda
+                     minus the previous step's final lambda, one sample per step after a
+                     trajectory's first, encoded at the prediction with the first outer
+                     iteration's system; for rodsim --step-model); rod/rod_graph.h
   --residual-input   with any --encoding, also feed per joint the base guess's residual
                      D_j^-1 (b - S x_base)_j (D_j the joint's 6x6 diagonal block of S; x_base the
                      target's base guess, zero without one) as six more edge inputs
@@ -179,9 +182,12 @@ int Generate(int argc, char** argv) {
       options.encoding = rod::RodEncoding::ProjectionCorrection();
     } else if (flags["--encoding"] == "rhs_scaled") {
       options.encoding = rod::RodEncoding::RhsScaled();
+    } else if (flags["--encoding"] == "step_correction") {
+      options.encoding = rod::RodEncoding::StepCorrection();
     } else {
       throw UsageError("--encoding: '" + flags["--encoding"] +
-                       "' is not one of paper, correction, projection_correction, rhs_scaled");
+                       "' is not one of paper, correction, projection_correction, rhs_scaled, "
+                       "step_correction");
     }
   }
   options.encoding.residual_input = flags.count("--residual-input") > 0;
@@ -198,6 +204,11 @@ int Generate(int argc, char** argv) {
                                      flags["--record-outer-iterations"],
                                      &options.record_outer_iterations, &error)) {
       throw UsageError(error);
+    }
+    if (options.encoding.predicts_step() &&
+        options.record_outer_iterations == rod::OuterIterationSet::kAll) {
+      throw UsageError("--record-outer-iterations all: not with --encoding step_correction, "
+                       "which has one sample per step (the step's final multipliers)");
     }
   }
   options.record_system_blocks = flags.count("--system-blocks") > 0;

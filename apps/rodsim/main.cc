@@ -95,6 +95,12 @@ simulate options:
                         classical guess (Galerkin; e.g. projection)
   --learned-outer-iterations L  with --model: first (default) or all (the network in every outer
                         iteration; for models trained with --record-outer-iterations all)
+  --step-model MODEL.json  the learned whole-step start: each step starts from the model's
+                        prediction of its final multipliers (rod_encoding.target
+                        step_correction_to_previous, rodsim generate --encoding step_correction)
+                        instead of the previous step's, through solver.multiplier_warm_start
+                        "all" (set by this flag when the scene has "none") and its merit
+                        safeguard; an XPBD linear projection solver, no coupled contacts
   --summary OUT.json    write the run summary
   --trajectory OUT.json write segment centres and orientations per frame
   --frame-every K       keep every K-th step in the trajectory and plot (default: steps/100)
@@ -136,7 +142,8 @@ int Simulate(int argc, char** argv) {
       [] {
         std::vector<std::string> valued = {"--scene", "--summary", "--trajectory", "--frame-every",
                                            "--plot", "--model", "--combine-with", "--view",
-                                           "--plot-plane", "--learned-outer-iterations"};
+                                           "--plot-plane", "--learned-outer-iterations",
+                                           "--step-model"};
         for (const SceneFlag& f : kSceneFlags) valued.push_back(f.flag);
         return valued;
       }(),
@@ -211,11 +218,25 @@ int Simulate(int argc, char** argv) {
       std::fprintf(stderr, "rodsim: warning: --model: %s; running with the scene's warm start "
                    "instead (--model-fallback)\n", error.c_str());
     } else {
-      if (!rod::CheckLearnedModelFits(scene, network, &error)) {
+      if (!rod::CheckLearnedModelFits(scene, network, &error) ||
+          !rod::CheckNetworkRole(network.encoding, /*step_start=*/false, &error)) {
         throw UsageError("--model: " + *path + ": " + error);
       }
       extras.network = &network;
     }
+  }
+  rod::RodNetwork step_network;
+  if (const std::string* path = flag("--step-model"); path != nullptr) {
+    step_network = rod::LoadRodNetwork(*path, &error);
+    if (step_network.network == nullptr) throw UsageError("--step-model: " + error);
+    if (!rod::CheckNetworkRole(step_network.encoding, /*step_start=*/true, &error)) {
+      throw UsageError("--step-model: " + *path + ": " + error);
+    }
+    // The learned start takes the place of the previous step's multipliers in their start.
+    if (solver.multiplier_warm_start == rod::MultiplierWarmStart::kNone) {
+      solver.multiplier_warm_start = rod::MultiplierWarmStart::kAll;
+    }
+    extras.step_network = &step_network;
   }
   if (const std::string* with = flag("--combine-with"); with != nullptr) {
     warmstart::WarmStartType type;
@@ -290,7 +311,9 @@ int Simulate(int argc, char** argv) {
   // The guess of the linear solves, and where the multipliers start when that is not lambda = 0
   // (solver.multiplier_warm_start; without it "warm start none" read as if nothing started warm).
   std::string multipliers;
-  if (solver.multiplier_warm_start != rod::MultiplierWarmStart::kNone) {
+  if (extras.step_network != nullptr) {
+    multipliers = ", multipliers from the learned step start (" + *flag("--step-model") + ")";
+  } else if (solver.multiplier_warm_start != rod::MultiplierWarmStart::kNone) {
     multipliers = std::string(", multipliers from the previous step (") +
                   rod::MultiplierWarmStartToString(solver.multiplier_warm_start) + ")";
   }

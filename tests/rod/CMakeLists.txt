@@ -148,6 +148,12 @@ if(TARGET rodsim)
                         --learned-outer-iterations "'every' is not one of first, all")
   rodsim_bad_flags_test(learned_outer_iterations_without_model "--learned-outer-iterations|all"
                         "--learned-outer-iterations needs --model")
+  # The learned whole-step start (docs/learned_warm_start.md "The step's whole correction"): a
+  # model of the other role is refused, naming its rod_encoding.target.
+  rodsim_bad_flags_test(step_model_of_another_role
+                        "--step-model|${PROJECT_SOURCE_DIR}/models/bending.json"
+                        --step-model "rod_encoding.target: 'correction_to_projection'"
+                        step_correction_to_previous)
   add_test(NAME RodsimServesEveryOuterIterationWithTheNetwork
            COMMAND rodsim simulate --scene ${PROJECT_SOURCE_DIR}/scenes/bending_rod.json --steps 5
                    --quiet --model ${PROJECT_SOURCE_DIR}/models/bending.json

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """The table of repeated `rodsim evaluate --study heldout` runs (scripts/residual_input.sh,
-scripts/outer_iterations.sh; docs/learned_warm_start.md).
+scripts/outer_iterations.sh, scripts/whole_step.sh; docs/learned_warm_start.md).
 
 usage: heldout_table.py TIMING.md [--later]
 

@@ -9,13 +9,18 @@
 #   previous multipliers                        the classical whole-step start: the previous
 #                                               step's final lambda (rodsim evaluate
 #                                               --multiplier-warm-start all), with zero and with
-#                                               projection(4) in every outer iteration
+#                                               projection(4) in every outer iteration, each
+#                                               with per_step's rtol measured from the start's
+#                                               b and from the cold start's (--tolerance-reference
+#                                               warm,cold: a good start makes the first b small,
+#                                               which tightens the step's targets)
 #   out/whole_step/bending_step.json            this script's model: the step's final lambda as a
 #                                               correction to the previous step's (rodsim generate
 #                                               --encoding step_correction) with the residual
 #                                               input scaled per sample, as the start (rodsim
 #                                               evaluate --step-models), with zero and with
-#                                               projection(4) in every outer iteration
+#                                               projection(4) in every outer iteration, both
+#                                               tolerance references
 #   out/outer_iterations/bending_all.json       scripts/outer_iterations.sh's model in every outer
 #                                               iteration, if it is there (the `every` stage makes
 #                                               it with that script's data and training commands)
@@ -82,7 +87,8 @@ if [ -f "$every_model" ]; then models=$every_model served=all; fi
 evaluate() {
   $rodsim evaluate --study heldout --scenario bending_rod --models "$models" \
     --learned-outer-iterations $served --scenes 20 --tolerances 1e-6,1e-3,1e-2 \
-    --stopping per_step --multiplier-warm-start all --step-models "$model"
+    --stopping per_step --multiplier-warm-start all --step-models "$model" \
+    --tolerance-reference warm,cold
 }
 
 # Section 1's held-out run (20 bending rods, seed 3, 50 steps, Jacobi-CG, 4 outer iterations).

@@ -371,6 +371,7 @@ void Accumulate(const RunStats& run, double weight, RunStats* sum) {
   sum->outer_iterations += weight * run.outer_iterations;
   sum->kept_starts += weight * run.kept_starts;
   sum->undone_starts += weight * run.undone_starts;
+  sum->max_violation += weight * run.max_violation;  // the mean of the scenes' largest
   sum->relative_energy_error += weight * run.relative_energy_error;
   sum->relative_residual += weight * run.relative_residual;
   sum->stretch_relative_error += weight * run.stretch_relative_error;
@@ -546,13 +547,14 @@ void PrintGuessRow(double rtol, warmstart::StoppingPolicy stopping, const std::s
 }
 
 // The RunStats fields that Accumulate sums, as doubles, for the gather over ranks.
-constexpr size_t kSummedFields = 15;
+constexpr size_t kSummedFields = 16;
 void AppendSummedFields(const RunStats& run, std::string* bytes) {
   const double fields[kSummedFields] = {
       run.iterations, run.first_iterations, run.guess_ms, run.solve_ms, run.step_ms,
       run.inference_ms, run.relative_energy_error, run.relative_residual,
       run.stretch_relative_error, run.rotation_relative_error, static_cast<double>(run.unconverged),
-      run.finite ? 1.0 : 0.0, run.outer_iterations, run.kept_starts, run.undone_starts};
+      run.finite ? 1.0 : 0.0, run.outer_iterations, run.kept_starts, run.undone_starts,
+      run.max_violation};
   bytes->append(reinterpret_cast<const char*>(fields), sizeof(fields));
 }
 RunStats SummedFieldsAt(const std::string& bytes, size_t* offset) {
@@ -575,6 +577,7 @@ RunStats SummedFieldsAt(const std::string& bytes, size_t* offset) {
   run.outer_iterations = fields[12];
   run.kept_starts = fields[13];
   run.undone_starts = fields[14];
+  run.max_violation = fields[15];
   return run;
 }
 
@@ -646,20 +649,26 @@ void GuessStudy(const Settings& settings, const std::vector<StudyCase>& models, 
       }
       for (size_t g = 0; g < guesses.size(); ++g) {
         PrintGuessRow(rtol, stopping, guesses[g].label, sums[g], sums[0]);
-        if (guesses[g].multipliers == rod::MultiplierWarmStart::kNone) continue;
+        // The whole-step rows, and the cold-started zero and projection(4) to compare with.
+        if (guesses[g].multipliers == rod::MultiplierWarmStart::kNone &&
+            guesses[g].label != "zero" && guesses[g].label != "projection(4)") {
+          continue;
+        }
         char line[512];
-        std::snprintf(line, sizeof(line), "| %.0e | %s | %s | %.2f | %.3f | %.3f | %.4f |\n", rtol,
-                      warmstart::StoppingPolicyToString(stopping), guesses[g].label.c_str(),
+        std::snprintf(line, sizeof(line), "| %.0e | %s | %s | %.2f | %.3f | %.3f | %.4f | %.2e |\n",
+                      rtol, warmstart::StoppingPolicyToString(stopping), guesses[g].label.c_str(),
                       sums[g].outer_iterations, sums[g].kept_starts, sums[g].undone_starts,
-                      sums[g].inference_ms);
+                      sums[g].inference_ms, sums[g].max_violation);
         starts += line;
       }
     }
   }
-  if (!starts.empty()) {
+  if (settings.previous_multiplier_rows || !settings.step_models.empty()) {
     std::printf("\nWhole-step starts (per step: outer iterations, starts kept and undone by the "
-                "merit safeguard, inference ms):\n\n| rtol | stopping | guess | outer it / step "
-                "| kept | undone | inference ms |\n|---:|---|---|---:|---:|---:|---:|\n%s",
+                "merit safeguard, inference ms; the scenes' largest constraint violation "
+                "max |C + alpha_tilde lambda|, mean over scenes):\n\n| rtol | stopping | guess "
+                "| outer it / step | kept | undone | inference ms | max violation |\n"
+                "|---:|---|---|---:|---:|---:|---:|---:|\n%s",
                 starts.c_str());
   }
   DirectRow(settings, models, steps);

@@ -21,6 +21,10 @@
 #                                               evaluate --step-models), with zero and with
 #                                               projection(4) in every outer iteration, both
 #                                               tolerance references
+#   oracle step start                           the bound: each step starts from the final lambda
+#                                               of the same step taken by the direct solver
+#                                               (rodsim evaluate --step-oracle; its time means
+#                                               nothing)
 #   out/outer_iterations/bending_all.json       scripts/outer_iterations.sh's model in every outer
 #                                               iteration, if it is there (the `every` stage makes
 #                                               it with that script's data and training commands)
@@ -87,7 +91,7 @@ if [ -f "$every_model" ]; then models=$every_model served=all; fi
 evaluate() {
   $rodsim evaluate --study heldout --scenario bending_rod --models "$models" \
     --learned-outer-iterations $served --scenes 20 --tolerances 1e-6,1e-3,1e-2 \
-    --stopping per_step --multiplier-warm-start all --step-models "$model" \
+    --stopping per_step --multiplier-warm-start all --step-models "$model" --step-oracle \
     --tolerance-reference warm,cold
 }
 

@@ -86,6 +86,9 @@ Options:
                        the same start and safeguard, with zero and with projection(4) in every
                        outer iteration (two rows per model; the start's time, inference
                        included, is guess time)
+  --step-oracle        heldout, scene: also the whole-step start's bound: each step starts from
+                       the final multipliers of the same step taken by the direct solver (as if
+                       a network predicted them exactly; its time, a whole step, means nothing)
   --tolerance-reference L  with the whole-step rows: warm (default: per_step's rtol relative to
                        the first outer iteration's b at the step's start, which a good start
                        makes small) and / or cold (relative to b at the prediction with
@@ -117,6 +120,8 @@ struct Guess {
   /// With a multiplier start: the inner targets measured from the cold start's b
   /// (RodSimulator::set_tolerance_from_cold_start).
   bool cold_tolerance = false;
+  /// With a multiplier start: the exact step's final multipliers as the start (OracleStepStart).
+  bool step_oracle = false;
 };
 
 struct RunStats {
@@ -215,6 +220,36 @@ class DiagnosingWarmStart final : public warmstart::WarmStart {
   int iteration_ = 0;
 };
 
+// The whole-step start's bound (--step-oracle): asked at the prediction, it takes the same step
+// from the step's start state with the direct solver (exact solves, the same outer iterations, a
+// cold start) and returns that step's final multipliers, the start a perfect network would
+// predict. Its time is a whole step and is no cost a start could have.
+class OracleStepStart final : public warmstart::WarmStart {
+ public:
+  OracleStepStart(const rod::RodModel& model, rod::SimulatorOptions options) {
+    options.solver.type = rod::ProjectionSolverType::kDirect;
+    options.solver.multiplier_warm_start = rod::MultiplierWarmStart::kNone;
+    std::string error;
+    simulator_ = rod::RodSimulator::Create(model, options, &error);
+    if (simulator_ == nullptr) throw UsageError("--step-oracle: " + error);
+  }
+  std::string Name() const override { return "oracle"; }
+
+ protected:
+  void DoPredictGuess(const warmstart::LinearOperator& op, const warmstart::Vector&,
+                      warmstart::Vector* guess) override {
+    const rod::RodStepContext* context = rod::RodContextOf(op);
+    if (context == nullptr || context->previous_state == nullptr) return;
+    state_ = *context->previous_state;
+    simulator_->Step(&state_);
+    if (state_.multipliers.size() == guess->size()) *guess = state_.multipliers;
+  }
+
+ private:
+  std::unique_ptr<rod::RodSimulator> simulator_;
+  rod::RodState state_;
+};
+
 // The median: the errors of single steps span orders of magnitude, a mean would be one step's.
 double Median(std::vector<double> values) {
   std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
@@ -268,6 +303,11 @@ RunStats Run(const StudyCase& study, rod::SimulatorOptions options, const Guess&
   }
   rod::RodSimulator* simulator = stepper->xpbd();
   simulator->set_tolerance_from_cold_start(guess.cold_tolerance);
+  std::unique_ptr<OracleStepStart> oracle;
+  if (guess.step_oracle) {
+    oracle = std::make_unique<OracleStepStart>(model, options);
+    simulator->set_step_start_predictor(oracle.get());
+  }
   const int num_outer = options.solver.outer.max_num_outer_iterations;
   std::unique_ptr<warmstart::OuterIterationWarmStart> warm_start =
       guess.learned != nullptr
@@ -411,6 +451,7 @@ struct Settings {
   /// The heldout and scene studies' whole-step rows: the previous step's multipliers
   /// (--multiplier-warm-start all) and the learned step starts (--step-models).
   bool previous_multiplier_rows = false;
+  bool step_oracle_rows = false;  ///< --step-oracle
   std::vector<rod::RodNetwork> step_models;
   std::vector<std::string> step_model_paths;
   /// The whole-step rows' tolerance references (false: the start's b, true: the cold start's).
@@ -458,7 +499,8 @@ std::vector<Guess> AllGuesses(const Settings& settings) {
     }
   }
   // The whole-step starts, each with zero and with projection(4) in every outer iteration.
-  auto add_step_rows = [&](const std::string& name, const rod::RodNetwork* step_start) {
+  auto add_step_rows = [&](const std::string& name, const rod::RodNetwork* step_start,
+                           bool oracle = false) {
     for (bool cold : settings.cold_tolerances) {
       for (WarmStartType type : {WarmStartType::kZero, WarmStartType::kProjection}) {
         Guess guess{name + (type == WarmStartType::kZero ? " (per iteration: zero"
@@ -468,6 +510,7 @@ std::vector<Guess> AllGuesses(const Settings& settings) {
         guess.multipliers = rod::MultiplierWarmStart::kAll;
         guess.step_start = step_start;
         guess.cold_tolerance = cold;
+        guess.step_oracle = oracle;
         guesses.push_back(guess);
       }
     }
@@ -476,6 +519,7 @@ std::vector<Guess> AllGuesses(const Settings& settings) {
   for (size_t k = 0; k < settings.step_models.size(); ++k) {
     add_step_rows("learned step start " + settings.step_model_paths[k], &settings.step_models[k]);
   }
+  if (settings.step_oracle_rows) add_step_rows("oracle step start", nullptr, true);
   return guesses;
 }
 
@@ -663,7 +707,8 @@ void GuessStudy(const Settings& settings, const std::vector<StudyCase>& models, 
       }
     }
   }
-  if (settings.previous_multiplier_rows || !settings.step_models.empty()) {
+  if (settings.previous_multiplier_rows || !settings.step_models.empty() ||
+      settings.step_oracle_rows) {
     std::printf("\nWhole-step starts (per step: outer iterations, starts kept and undone by the "
                 "merit safeguard, inference ms; the scenes' largest constraint violation "
                 "max |C + alpha_tilde lambda|, mean over scenes):\n\n| rtol | stopping | guess "
@@ -1092,7 +1137,7 @@ int Evaluate(int argc, char** argv) {
                            "--steps", "--segments", "--tolerances", "--stopping", "--csv",
                            "--preconditioners", "--learned-outer-iterations",
                            "--multiplier-warm-start", "--step-models", "--tolerance-reference"},
-                          {});
+                          {"--step-oracle"});
   Settings settings;
   const std::string study = flags.count("--study") ? flags["--study"] : "";
   const std::vector<std::string> studies = {"heldout", "scene", "discretization", "temporal",
@@ -1157,15 +1202,18 @@ int Evaluate(int argc, char** argv) {
     settings.model_paths.push_back(path);
   }
   if (flags.count("--multiplier-warm-start") || flags.count("--step-models") ||
-      flags.count("--tolerance-reference")) {
+      flags.count("--tolerance-reference") || flags.count("--step-oracle")) {
     if (study != "heldout" && study != "scene") {
-      throw UsageError("--multiplier-warm-start, --step-models and --tolerance-reference belong "
-                       "to --study heldout and scene");
+      throw UsageError("--multiplier-warm-start, --step-models, --step-oracle and "
+                       "--tolerance-reference belong to --study heldout and scene");
     }
   }
+  settings.step_oracle_rows = flags.count("--step-oracle") > 0;
   if (flags.count("--tolerance-reference")) {
-    if (!flags.count("--multiplier-warm-start") && !flags.count("--step-models")) {
-      throw UsageError("--tolerance-reference needs --multiplier-warm-start or --step-models");
+    if (!flags.count("--multiplier-warm-start") && !flags.count("--step-models") &&
+        !settings.step_oracle_rows) {
+      throw UsageError("--tolerance-reference needs --multiplier-warm-start, --step-models or "
+                       "--step-oracle");
     }
     settings.cold_tolerances.clear();
     for (const std::string& item : SplitList(flags["--tolerance-reference"])) {

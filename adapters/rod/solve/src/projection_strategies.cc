@@ -205,7 +205,10 @@ void LinearizedProjection::Project(const RodStepContext& context, RodState* stat
     // counted, and keeps the run that ends lower.
     SaveIterate(kFirstRunSlot);
     RestoreIterate(kColdSlot);
-    if (start == MultiplierStart::kCold) ApplyRecalledImpulses();
+    if (start == MultiplierStart::kCold) {
+      warmstart::ScopedTimer timer(&summary->seconds.guess);  // as the first start
+      ApplyRecalledImpulses();
+    }
     in_final_set_.clear();
     slipping_.clear();
     const warmstart::OuterLoopSummary second = loop_.Run(

@@ -218,6 +218,22 @@ if(TARGET rodsim)
   add_test(NAME RodsimEvaluateRunsAHeldOutStudy
            COMMAND rodsim evaluate --study heldout --models ${PROJECT_SOURCE_DIR}/models/bending.json
                    --scenes 1 --steps 3 --tolerances 1e-3 --stopping per_step)
+  # The whole-step rows (docs/learned_warm_start.md "The step's whole correction"): the
+  # classical start and the oracle under both tolerance references run end to end, and a
+  # per-iteration model is refused as a step start, naming its rod_encoding.target.
+  add_test(NAME RodsimEvaluateRunsTheWholeStepRows
+           COMMAND rodsim evaluate --study heldout --models ${PROJECT_SOURCE_DIR}/models/bending.json
+                   --scenes 1 --steps 3 --tolerances 1e-3 --stopping per_step
+                   --multiplier-warm-start all --step-oracle --tolerance-reference warm,cold)
+  set_tests_properties(RodsimEvaluateRunsTheWholeStepRows PROPERTIES
+                       PASS_REGULAR_EXPRESSION
+                       "projection\\(4\\); tolerance of the cold start\\) \\| 4.00 \\|")
+  add_test(NAME RodsimEvaluateRefusesAPerIterationModelAsAStepStart
+           COMMAND rodsim evaluate --study heldout --models ${PROJECT_SOURCE_DIR}/models/bending.json
+                   --step-models ${PROJECT_SOURCE_DIR}/models/bending.json)
+  set_tests_properties(RodsimEvaluateRefusesAPerIterationModelAsAStepStart PROPERTIES
+                       PASS_REGULAR_EXPRESSION
+                       "--step-models: [^ ]*bending.json: rod_encoding.target: 'correction_to_projection'")
   # Trees as learning data and in the assembly study: generate takes --scenario tree (the
   # samples line names it), and the assemblies study runs every guess and the exact solver on a
   # held-out tree with the shipped tree model.

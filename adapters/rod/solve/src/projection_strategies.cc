@@ -92,6 +92,7 @@ void ProjectFrictionImpulse(double w11, double w12, double w22, double g1, doubl
     *lambda2 *= shrink;
   }
 }
+
 // The inner stopping of a run that starts from recalled or predicted multipliers, measured from
 // the cold start's right-hand side (LinearizedProjection::set_tolerance_from_cold_start): the
 // first solve gets the absolute target the policy gives a first system of norm ||b_cold||, and

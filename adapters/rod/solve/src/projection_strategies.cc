@@ -984,12 +984,9 @@ double LinearizedProjection::ContactSpaceResidual() {
     // vanishes exactly at the sweep's fixed point (inside the disc: g_t = 0; on it: W_tt^-1 g_t
     // along lambda_t, outward).
     const int t1 = r + 1, t2 = r + 2;
-    double w12 = 0.0;
-    for (const auto& [q, value] : contact_space_matrix_[t1]) w12 = q == t2 ? value : w12;
-    const double w11 = contact_space_matrix_[t1][0].second;
-    const double w22 = contact_space_matrix_[t2][0].second;
-    const double lambda1 = contact_rows_[t1].multiplier + contact_space_delta_[t1];
-    const double lambda2 = contact_rows_[t2].multiplier + contact_space_delta_[t2];
+    const FrictionBlock block = ContactSpaceFrictionBlock(r);
+    const double w11 = block.w11, w12 = block.w12, w22 = block.w22;
+    const double lambda1 = block.lambda1, lambda2 = block.lambda2;
     double target1 = lambda1, target2 = lambda2;
     ProjectFrictionImpulse(w11, w12, w22, gap(t1), gap(t2),
                            row.friction * std::max(0.0, row.multiplier + delta), &target1,
@@ -1000,6 +997,18 @@ double LinearizedProjection::ContactSpaceResidual() {
     if (!std::isfinite(r1 + r2 + residual)) return std::numeric_limits<double>::infinity();
   }
   return largest;
+}
+
+LinearizedProjection::FrictionBlock LinearizedProjection::ContactSpaceFrictionBlock(
+    int normal_row) const {
+  const int t1 = normal_row + 1, t2 = normal_row + 2;
+  FrictionBlock block;
+  for (const auto& [q, value] : contact_space_matrix_[t1]) block.w12 = q == t2 ? value : block.w12;
+  block.w11 = contact_space_matrix_[t1][0].second;
+  block.w22 = contact_space_matrix_[t2][0].second;
+  block.lambda1 = contact_rows_[t1].multiplier + contact_space_delta_[t1];
+  block.lambda2 = contact_rows_[t2].multiplier + contact_space_delta_[t2];
+  return block;
 }
 
 int LinearizedProjection::SweepContactSpace(double tolerance) {
@@ -1026,13 +1035,9 @@ int LinearizedProjection::SweepContactSpace(double tolerance) {
       // The friction rows: their 2x2 block solved, the accumulated impulse projected onto the
       // disc of radius mu lambda_n (Coulomb's cone at position level, as the active-set loop's).
       const int t1 = r + 1, t2 = r + 2;
-      double w12 = 0.0;
-      for (const auto& [q, value] : contact_space_matrix_[t1]) w12 = q == t2 ? value : w12;
-      const double w11 = contact_space_matrix_[t1][0].second;
-      const double w22 = contact_space_matrix_[t2][0].second;
-      double lambda1 = contact_rows_[t1].multiplier + contact_space_delta_[t1];
-      double lambda2 = contact_rows_[t2].multiplier + contact_space_delta_[t2];
-      ProjectFrictionImpulse(w11, w12, w22, gap(t1), gap(t2),
+      const FrictionBlock block = ContactSpaceFrictionBlock(r);
+      double lambda1 = block.lambda1, lambda2 = block.lambda2;
+      ProjectFrictionImpulse(block.w11, block.w12, block.w22, gap(t1), gap(t2),
                              row.friction * std::max(0.0, row.multiplier + contact_space_delta_[r]),
                              &lambda1, &lambda2);
       contact_space_delta_[t1] = lambda1 - contact_rows_[t1].multiplier;

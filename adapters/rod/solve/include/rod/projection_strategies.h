@@ -240,6 +240,12 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
   bool FormContactSpaceSystem(const warmstart::Vector& joint_solution);
   // Projected block Gauss-Seidel on W; returns the sweeps taken (negative: not converged).
   int SweepContactSpace(double tolerance);
+  // A contact's two friction rows in contact space: their 2x2 block of W and their accumulated
+  // multipliers at the sweep's iterate (the rows after `normal_row`).
+  struct FrictionBlock {
+    double w11 = 0, w12 = 0, w22 = 0, lambda1 = 0, lambda2 = 0;
+  };
+  FrictionBlock ContactSpaceFrictionBlock(int normal_row) const;
   // The natural-map residual of the contact-space problem at contact_space_delta_, its largest
   // row times the row's scale (the units of the step's violation).
   double ContactSpaceResidual();

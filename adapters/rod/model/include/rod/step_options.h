@@ -66,10 +66,11 @@ enum class ContactProjection {
   /// "alternating": a separate contact pass after every outer iteration (ContactHandler::Project),
   /// alternating with the joint solve.
   kAlternating,
-  /// "coupled": the active ground-contact normal rows are rows of the projection system itself,
-  /// solved with the joints in each outer iteration (active set between outer iterations,
-  /// accumulated lambda >= 0); friction and rod-rod contacts keep their pass after each solve.
-  /// Linear projection solvers only; `direct` then uses CHOLMOD for the systems with contact rows.
+  /// "coupled": every active contact's normal row and two friction rows (ground and rod-rod) are
+  /// rows of the projection system itself, solved with the joints in each outer iteration (an
+  /// active-set loop keeps the accumulated lambda_n >= 0 and the friction in Coulomb's disc, or
+  /// solver.contact_solver "contact_space"). Linear projection solvers only; `direct` then uses
+  /// CHOLMOD for a chain's systems with contact rows and the block Cholesky for an assembly's.
   kCoupled,
 };
 const char* ContactProjectionToString(ContactProjection projection);

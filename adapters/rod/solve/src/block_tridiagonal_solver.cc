@@ -71,17 +71,8 @@ bool BlockTridiagonalSolver::Factorize(const std::vector<Matrix6>& diagonal,
 
 void BlockTridiagonalSolver::SolveFactorized(const warmstart::Vector& rhs,
                                              warmstart::Vector* x) const {
-  const int n = static_cast<int>(pivots_.size());
   if (x != &rhs) *x = rhs;
-  warmstart::Vector& z = *x;
-  for (int j = 1; j < n; ++j) {
-    z.segment<6>(6 * j).noalias() -= gains_[j - 1].transpose() * z.segment<6>(6 * (j - 1));
-  }
-  for (int j = n - 1; j >= 0; --j) {
-    Vector6 value = pivots_[j].solve(Vector6(z.segment<6>(6 * j)));
-    if (j + 1 < n) value.noalias() -= gains_[j] * z.segment<6>(6 * (j + 1));
-    z.segment<6>(6 * j) = value;
-  }
+  SolveFactorizedRange(0, static_cast<int>(pivots_.size()), *x);
 }
 
 void BlockTridiagonalSolver::SolveFactorizedRange(int first_block, int end_block,

@@ -855,12 +855,9 @@ bool LinearizedProjection::FormContactSpaceSystem(const warmstart::Vector& joint
       const int run = segment_run_[s];
       if (run < 0) continue;
       // The row's column of S_jc in this run: S_{j, r} = J_{j,s} M_s^-1 J_{r,s}^T per joint j on s.
-      std::vector<ContactSpaceColumn>& columns = contact_space_columns_[r];
-      ContactSpaceColumn* column = nullptr;
-      for (ContactSpaceColumn& c : columns) column = c.run == run ? &c : column;
+      ContactSpaceColumn* column = ContactSpaceColumnIn(r, run);
       if (column == nullptr) {
-        columns.emplace_back();
-        column = &columns.back();
+        column = &contact_space_columns_[r].emplace_back();
         column->run = run;
         run_rows_[run].push_back(r);
       }
@@ -932,10 +929,7 @@ bool LinearizedProjection::FormContactSpaceSystem(const warmstart::Vector& joint
         rhs -= column.entries[k].dot(joint_solution.segment<6>(6 * column.joints[k]));
       }
       for (int q : run_rows_[column.run]) {
-        const ContactSpaceColumn* other = nullptr;
-        for (const ContactSpaceColumn& c : contact_space_columns_[q]) {
-          other = c.run == column.run ? &c : other;
-        }
+        const ContactSpaceColumn* other = ContactSpaceColumnIn(q, column.run);
         double product = 0.0;
         for (size_t k = 0; k < column.joints.size(); ++k) {
           product +=
@@ -964,11 +958,7 @@ double LinearizedProjection::ContactSpaceResidual() {
   // the regularisation alone conditions, converges at 1e-5 per sweep), 10x above that cap,
   // while every row is within 1e-8 m.
   const int num_rows = static_cast<int>(contact_rows_.size());
-  auto gap = [&](int r) {
-    double g = contact_space_rhs_[r];
-    for (const auto& [q, value] : contact_space_matrix_[r]) g -= value * contact_space_delta_[q];
-    return g;
-  };
+  auto gap = [this](int r) { return ContactSpaceGap(r); };
   double largest = 0.0;
   for (int r = 0; r < num_rows; ++r) {
     const CoupledContactRow& row = contact_rows_[r];
@@ -999,6 +989,20 @@ double LinearizedProjection::ContactSpaceResidual() {
   return largest;
 }
 
+double LinearizedProjection::ContactSpaceGap(int r) const {
+  double g = contact_space_rhs_[r];
+  for (const auto& [q, value] : contact_space_matrix_[r]) g -= value * contact_space_delta_[q];
+  return g;
+}
+
+LinearizedProjection::ContactSpaceColumn* LinearizedProjection::ContactSpaceColumnIn(int r,
+                                                                                     int run) {
+  for (ContactSpaceColumn& column : contact_space_columns_[r]) {
+    if (column.run == run) return &column;
+  }
+  return nullptr;
+}
+
 LinearizedProjection::FrictionBlock LinearizedProjection::ContactSpaceFrictionBlock(
     int normal_row) const {
   const int t1 = normal_row + 1, t2 = normal_row + 2;
@@ -1014,11 +1018,7 @@ LinearizedProjection::FrictionBlock LinearizedProjection::ContactSpaceFrictionBl
 int LinearizedProjection::SweepContactSpace(double tolerance) {
   warmstart::ScopedTimer timer(&summary_->contact_space_sweep_seconds);
   const int num_rows = static_cast<int>(contact_rows_.size());
-  auto gap = [&](int r) {
-    double g = contact_space_rhs_[r];
-    for (const auto& [q, value] : contact_space_matrix_[r]) g -= value * contact_space_delta_[q];
-    return g;
-  };
+  auto gap = [this](int r) { return ContactSpaceGap(r); };
   for (int sweep = 1; sweep <= kMaxContactSpaceSweeps; ++sweep) {
     for (int r = 0; r < num_rows; ++r) {
       const CoupledContactRow& row = contact_rows_[r];

@@ -246,6 +246,11 @@ class LinearizedProjection final : public ProjectionStrategy, private warmstart:
     double w11 = 0, w12 = 0, w22 = 0, lambda1 = 0, lambda2 = 0;
   };
   FrictionBlock ContactSpaceFrictionBlock(int normal_row) const;
+  // Row r's residual b~_r - (W dl)_r at contact_space_delta_.
+  double ContactSpaceGap(int r) const;
+  // Row r's column of S_jc in joint run `run` (contact_space_columns_), or nullptr.
+  struct ContactSpaceColumn;
+  ContactSpaceColumn* ContactSpaceColumnIn(int r, int run);
   // The natural-map residual of the contact-space problem at contact_space_delta_, its largest
   // row times the row's scale (the units of the step's violation).
   double ContactSpaceResidual();

@@ -115,7 +115,8 @@ struct RodEncoding {
     return {RodPositionFrame::kRodRelative, RodTarget::kCorrectionToProjection, true, true};
   }
   /// Rod-relative positions, the step's final multipliers as a correction to the previous
-  /// step's, with the residual input scaled per sample (the whole-step start's recipe).
+  /// step's (rodsim generate --encoding step_correction; scripts/whole_step.sh adds the residual
+  /// input scaled per sample, --residual-input --scale-by-residual).
   static RodEncoding StepCorrection() {
     return {RodPositionFrame::kRodRelative, RodTarget::kStepCorrectionToPrevious};
   }

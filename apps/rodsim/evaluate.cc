@@ -250,6 +250,19 @@ class OracleStepStart final : public warmstart::WarmStart {
   rod::RodState state_;
 };
 
+// A model of `flag` loaded and checked for its role (the step's start, or an outer iteration's
+// guess: rod::CheckNetworkRole); a UsageError naming the flag (and the file) otherwise.
+rod::RodNetwork LoadModelForRole(const std::string& flag, const std::string& path,
+                                 bool step_start) {
+  std::string error;
+  rod::RodNetwork network = rod::LoadRodNetwork(path, &error);
+  if (network.network == nullptr) throw UsageError(flag + ": " + error);
+  if (!rod::CheckNetworkRole(network.encoding, step_start, &error)) {
+    throw UsageError(flag + ": " + path + ": " + error);
+  }
+  return network;
+}
+
 // The median: the errors of single steps span orders of magnitude, a mean would be one step's.
 double Median(std::vector<double> values) {
   std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
@@ -1192,13 +1205,7 @@ int Evaluate(int argc, char** argv) {
   }
   const std::string models = flags.count("--models") ? flags["--models"] : "models/bending.json";
   for (const std::string& path : SplitList(models)) {
-    std::string error;
-    rod::RodNetwork network = rod::LoadRodNetwork(path, &error);
-    if (network.network == nullptr) throw UsageError("--models: " + error);
-    if (!rod::CheckNetworkRole(network.encoding, /*step_start=*/false, &error)) {
-      throw UsageError("--models: " + path + ": " + error);
-    }
-    settings.models.push_back(std::move(network));
+    settings.models.push_back(LoadModelForRole("--models", path, /*step_start=*/false));
     settings.model_paths.push_back(path);
   }
   if (flags.count("--multiplier-warm-start") || flags.count("--step-models") ||
@@ -1233,13 +1240,7 @@ int Evaluate(int argc, char** argv) {
   }
   if (flags.count("--step-models")) {
     for (const std::string& path : SplitList(flags["--step-models"])) {
-      std::string error;
-      rod::RodNetwork network = rod::LoadRodNetwork(path, &error);
-      if (network.network == nullptr) throw UsageError("--step-models: " + error);
-      if (!rod::CheckNetworkRole(network.encoding, /*step_start=*/true, &error)) {
-        throw UsageError("--step-models: " + path + ": " + error);
-      }
-      settings.step_models.push_back(std::move(network));
+      settings.step_models.push_back(LoadModelForRole("--step-models", path, /*step_start=*/true));
       settings.step_model_paths.push_back(path);
     }
     if (settings.step_models.empty()) throw UsageError("--step-models: empty list");

@@ -15,6 +15,7 @@
 #   (cmake --build build -j1 --target rodsim gnn_inference_bench)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source scripts/with_load.sh
 which=${1:-all}
 rodsim=./build/bin/rodsim
 out=out/pareto_front
@@ -45,22 +46,15 @@ front() {
     fi
     models+=("$model")
   done
-  uptime > "$out/heldout_${name}.md"
-  $rodsim evaluate --study heldout --scenario "$scenario" --models "$(IFS=,; echo "${models[*]}")" \
-    --scenes "$scenes" --tolerances "$tolerances" --stopping "$stopping" \
-    >> "$out/heldout_${name}.md"
-  uptime >> "$out/heldout_${name}.md"
+  with_load "$out/heldout_${name}.md" $rodsim evaluate --study heldout --scenario "$scenario" \
+    --models "$(IFS=,; echo "${models[*]}")" --scenes "$scenes" --tolerances "$tolerances" \
+    --stopping "$stopping"
   # The time side in the simulation: the architecture study (inference ms per step measured
   # inside the learned warm start, projection time relative to zero's) at the first tolerance,
   # per_step, three times, because one run's times move with the shared machine's load.
-  : > "$out/architecture_${name}.md"
-  for run in 1 2 3; do
-    uptime >> "$out/architecture_${name}.md"
-    $rodsim evaluate --study architecture --scenario "$scenario" \
-      --models "$(IFS=,; echo "${models[*]}")" --scenes "$scenes" --tolerances "${tolerances%%,*}" \
-      --stopping per_step >> "$out/architecture_${name}.md"
-  done
-  uptime >> "$out/architecture_${name}.md"
+  repeat_with_load 3 "$out/architecture_${name}.md" $rodsim evaluate --study architecture \
+    --scenario "$scenario" --models "$(IFS=,; echo "${models[*]}")" --scenes "$scenes" \
+    --tolerances "${tolerances%%,*}" --stopping per_step
 }
 
 if [ "$which" = all ] || [ "$which" = bending ]; then
@@ -70,11 +64,9 @@ if [ "$which" = all ] || [ "$which" = helix ]; then
   front helix 5 1e-6,1e-3 per_step
   # The shipped helix model beside the retrained paper network (the helix data's last bits
   # depend on the thread count on AVX-512 builds, so the retrained weights differ).
-  { uptime
-    $rodsim evaluate --study heldout --scenario helix \
-      --models models/helix.json,$out/helix_w32_b3.json --scenes 5 --tolerances 1e-6,1e-3 \
-      --stopping per_step
-    uptime; } > $out/heldout_helix_shipped.md
+  with_load $out/heldout_helix_shipped.md $rodsim evaluate --study heldout --scenario helix \
+    --models models/helix.json,$out/helix_w32_b3.json --scenes 5 --tolerances 1e-6,1e-3 \
+    --stopping per_step
 fi
 
 # Times in the simulation move with the shared machine's load by more than the variants differ
@@ -88,14 +80,9 @@ timing() {
     read -r width blocks <<<"$spec"
     models+=("$out/${name}_w${width}_b${blocks}.json")
   done
-  : > "$out/timing_${name}.md"
-  for run in $(seq "$repeats"); do
-    uptime >> "$out/timing_${name}.md"
-    $rodsim evaluate --study heldout --scenario "$scenario" \
-      --models "$(IFS=,; echo "${models[*]}")" --scenes "$scenes" --tolerances "$tolerance" \
-      --stopping per_step >> "$out/timing_${name}.md"
-  done
-  uptime >> "$out/timing_${name}.md"
+  repeat_with_load "$repeats" "$out/timing_${name}.md" $rodsim evaluate --study heldout \
+    --scenario "$scenario" --models "$(IFS=,; echo "${models[*]}")" --scenes "$scenes" \
+    --tolerances "$tolerance" --stopping per_step
   summarize "$name"
 }
 

@@ -11,6 +11,7 @@
 #   needs build/bin/rodsim (cmake --build build -j1 --target rodsim)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source scripts/with_load.sh
 which=${1:-all}
 rodsim=./build/bin/rodsim
 out=out/residual_input
@@ -42,22 +43,16 @@ models=models/bending.json,$model
 # Section 1's held-out run (20 bending rods, seed 3, 50 steps, Jacobi-CG, 4 outer iterations)
 # with both models: every guess at the three tolerances, per_step.
 if [ "$which" = all ] || [ "$which" = heldout ]; then
-  { uptime
-    $rodsim evaluate --study heldout --scenario bending_rod --models "$models" --scenes 20 \
-      --tolerances 1e-6,1e-3,1e-2 --stopping per_step
-    uptime; } > $out/heldout_bending.md
+  with_load $out/heldout_bending.md $rodsim evaluate --study heldout --scenario bending_rod \
+    --models "$models" --scenes 20 --tolerances 1e-6,1e-3,1e-2 --stopping per_step
 fi
 
 # Times move with the shared machine's load by more than guesses differ, so the run at each
 # tolerance is repeated (iteration counts are the same in every repeat; checked by the table).
 if [ "$which" = all ] || [ "$which" = timing ]; then
-  : > $out/timing_bending.md
-  for run in 1 2 3 4 5; do
-    uptime >> $out/timing_bending.md
-    $rodsim evaluate --study heldout --scenario bending_rod --models "$models" --scenes 20 \
-      --tolerances 1e-6,1e-3,1e-2 --stopping per_step >> $out/timing_bending.md
-  done
-  uptime >> $out/timing_bending.md
+  repeat_with_load 5 $out/timing_bending.md $rodsim evaluate --study heldout \
+    --scenario bending_rod --models "$models" --scenes 20 --tolerances 1e-6,1e-3,1e-2 \
+    --stopping per_step
 fi
 
 # The table: iteration counts (exact, the same in every run) and, per guess, the minimum guess

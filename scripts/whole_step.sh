@@ -37,6 +37,7 @@
 #   needs build/bin/rodsim (cmake --build build -j1 --target rodsim)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source scripts/with_load.sh
 which=${1:-all}
 rodsim=${RODSIM:-./build/bin/rodsim}
 out=out/whole_step
@@ -97,18 +98,13 @@ evaluate() {
 
 # Section 1's held-out run (20 bending rods, seed 3, 50 steps, Jacobi-CG, 4 outer iterations).
 if [ "$which" = all ] || [ "$which" = heldout ]; then
-  { uptime; evaluate; uptime; } > $out/heldout_bending.md
+  with_load $out/heldout_bending.md evaluate
 fi
 
 # Times move with the shared machine's load by more than guesses differ: five repeats
 # (iteration counts are the same in every repeat; the table checks it).
 if [ "$which" = all ] || [ "$which" = timing ]; then
-  : > $out/timing_bending.md
-  for run in 1 2 3 4 5; do
-    uptime >> $out/timing_bending.md
-    evaluate >> $out/timing_bending.md
-  done
-  uptime >> $out/timing_bending.md
+  repeat_with_load 5 $out/timing_bending.md evaluate
 fi
 
 # The table: iterations per step in the first and in the later outer iterations (exact), the
